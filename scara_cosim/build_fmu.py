@@ -1,0 +1,26 @@
+"""Command ``python -m scara_cosim.build_fmu``: build build/ScaraSR800.fmu from fmu_src/."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from .fmu import FmuBuildError, build_fmu
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--build-dir", default=None, help="CMake build folder (default build/)")
+    parser.add_argument("--quiet", action="store_true", help="print only the FMU path")
+    args = parser.parse_args(argv)
+    try:
+        path = build_fmu(args.build_dir, quiet=args.quiet)
+    except FmuBuildError as exc:
+        print(f"scara-cosim: {exc}", file=sys.stderr)
+        return 1
+    print(path)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
