@@ -1,0 +1,19 @@
+"""Shared pytest fixtures: the cached reference solution of the FMU accuracy case."""
+
+import pytest
+
+import reference_plant as rp
+
+
+@pytest.fixture(scope="session")
+def accuracy_reference_full():
+    """Return the :class:`reference_plant.ReferenceResult` of the 10 s accuracy case."""
+    case = rp.ACCURACY_CASE
+    return rp.simulate_reference_full(rp.accuracy_case_torque, case["t_end"], case["dt"],
+                                      case["q0"], case["qd0"])
+
+
+@pytest.fixture(scope="session")
+def accuracy_reference(accuracy_reference_full):
+    """Return ``(t, states)`` of the 10 s accuracy case, states as (q1, q2, qd1, qd2)."""
+    return accuracy_reference_full.t, accuracy_reference_full.states
