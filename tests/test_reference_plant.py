@@ -1,6 +1,7 @@
 """Checks that the independent reference plant (tests/reference_plant.py) is itself right."""
 
 import math
+import subprocess
 import time
 
 import numpy as np
@@ -8,6 +9,7 @@ import pytest
 from scipy.linalg import expm
 
 import reference_plant as rp
+from fmi_harness import compile_harness
 
 LINEAR = {"fc1": 0.0, "fc2": 0.0, "C11_s2": 0.0, "C12_s2": 0.0, "C21_s2": 0.0,
           "M11_c2": 0.0, "M12_c2": 0.0}
@@ -178,3 +180,9 @@ def test_accuracy_case_sticks_and_slips(accuracy_reference_full, accuracy_refere
         assert counts[("stick", j)] >= 1 and counts[("slip", j)] >= 1
     t, states = accuracy_reference
     assert len(t) == 10001 and states.shape == (10001, 4) and np.all(np.isfinite(states))
+
+
+def test_fmi_harness_compiles_and_checks_its_arguments():
+    exe = compile_harness()
+    proc = subprocess.run([str(exe)], capture_output=True, text=True)
+    assert proc.returncode == 2 and "usage" in proc.stderr

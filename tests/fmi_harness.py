@@ -1,0 +1,144 @@
+"""Runs the FMU through the independent C importer tests/fmi_harness.c instead of fmpy."""
+
+from __future__ import annotations
+
+import functools
+import shutil
+import subprocess
+import tempfile
+from collections.abc import Mapping
+from pathlib import Path
+
+import numpy as np
+from fmpy import extract, read_model_description
+
+__all__ = ["HarnessError", "compile_harness", "run_harness", "bench_harness"]
+
+MODEL_IDENTIFIER = "ScaraSR800"
+SOURCE = Path(__file__).with_name("fmi_harness.c")
+CFLAGS = ("-O2", "-std=c99", "-Wall", "-Wextra", "-Werror")
+_OUTPUTS = ("q1", "q2", "qd1", "qd2")
+
+
+class HarnessError(RuntimeError):
+    """The harness could not be built or the FMU failed under it."""
+
+
+@functools.lru_cache(maxsize=None)
+def _compile_cached(source: str, mtime_ns: int) -> Path:
+    # Keyed on the source's mtime so an edit during a session recompiles; the directory
+    # lives for the whole process, which is the session cache the tests want.
+    cc = shutil.which("cc") or shutil.which("gcc")
+    if cc is None:
+        raise HarnessError("no C compiler (cc) on PATH")
+    exe = Path(tempfile.mkdtemp(prefix="fmi_harness_")) / "harness"
+    proc = subprocess.run([cc, *CFLAGS, "-o", str(exe), source, "-ldl", "-lm"],
+                          capture_output=True, text=True)
+    if proc.returncode != 0:
+        raise HarnessError(f"compiling {source} failed:\n{proc.stderr}")
+    return exe
+
+
+def compile_harness() -> Path:
+    """Compile tests/fmi_harness.c once per session and return the executable.
+
+    Returns
+    -------
+    pathlib.Path
+    """
+    return _compile_cached(str(SOURCE), SOURCE.stat().st_mtime_ns)
+
+
+def _command(fmu_dir: Path, t_end: float, dt: float, q0, start_values: Mapping[str, float] | None,
+             bench: int | None) -> list[str]:
+    md = read_model_description(str(fmu_dir))
+    if md.coSimulation is None:
+        raise HarnessError("the FMU declares no CoSimulation interface")
+    if md.coSimulation.modelIdentifier != MODEL_IDENTIFIER:
+        raise HarnessError(f"modelIdentifier is {md.coSimulation.modelIdentifier!r}")
+    vrs = {v.name: v.valueReference for v in md.modelVariables}
+    missing = {"tau1", "tau2", *_OUTPUTS} - set(vrs)
+    if missing:
+        raise HarnessError(f"modelDescription lacks {sorted(missing)}")
+    so = fmu_dir / "binaries" / "linux64" / f"{MODEL_IDENTIFIER}.so"
+    cmd = [str(compile_harness()), str(so), (fmu_dir / "resources").as_uri(), md.guid,
+           *(str(vrs[n]) for n in ("tau1", "tau2", *_OUTPUTS)),
+           repr(float(q0[0])), repr(float(q0[1])), repr(float(t_end)), repr(float(dt))]
+    for name, value in (start_values or {}).items():
+        if name not in vrs:
+            raise HarnessError(f"no variable {name!r} in the FMU")
+        cmd += ["--set", str(vrs[name]), repr(float(value))]
+    if bench is not None:
+        cmd += ["--bench", str(int(bench))]
+    return cmd
+
+
+def _run(fmu_path, t_end, dt, q0, start_values, bench, timeout) -> str:
+    with tempfile.TemporaryDirectory(prefix="fmu_") as tmp:
+        fmu_dir = Path(extract(str(fmu_path), unzipdir=tmp))
+        cmd = _command(fmu_dir, t_end, dt, q0, start_values, bench)
+        proc = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout)
+    if proc.returncode != 0:
+        raise HarnessError(f"harness exited with {proc.returncode}:\n{proc.stderr[-4000:]}")
+    return proc.stdout
+
+
+def run_harness(fmu_path, t_end: float, dt: float, q0, start_values: Mapping[str, float] | None = None,
+                timeout: float = 300.0) -> np.ndarray:
+    """Run the accuracy-case torques through the FMU with the C importer.
+
+    Parameters
+    ----------
+    fmu_path : str or Path
+        The ``.fmu`` archive.
+    t_end, dt : float
+        Length and communication step; ``round(t_end / dt)`` steps are made, at ``k * dt``.
+    q0 : sequence of float
+        Start values of q1 and q2.
+    start_values : mapping, optional
+        Further real start values by variable name (parameters such as ``FP``).
+    timeout : float
+        Seconds before the harness is killed.
+
+    Returns
+    -------
+    ndarray, shape (N, 5)
+        Columns time, q1, q2, qd1, qd2 at every communication point, t = 0 included.
+
+    Raises
+    ------
+    HarnessError
+        If the harness cannot be built, the FMU reports an error, or the output is bad.
+    """
+    out = _run(fmu_path, t_end, dt, q0, start_values, None, timeout)
+    lines = out.splitlines()
+    if not lines or lines[0] != "time,q1,q2,qd1,qd2":
+        raise HarnessError(f"unexpected harness output: {out[:200]!r}")
+    data = np.array([[float(v) for v in line.split(",")] for line in lines[1:]])
+    if data.shape != (int(round(t_end / dt)) + 1, 5):
+        raise HarnessError(f"harness printed {data.shape} values")
+    return data
+
+
+def bench_harness(fmu_path, n_steps: int, dt: float = 1e-3, q0=(0.3, -0.5),
+                  start_values: Mapping[str, float] | None = None) -> float:
+    """Return the mean wall time of one fmi2DoStep in ns, timed in C over ``n_steps`` steps.
+
+    Parameters
+    ----------
+    fmu_path : str or Path
+    n_steps : int
+    dt : float
+        Communication step.
+    q0 : sequence of float
+    start_values : mapping, optional
+
+    Returns
+    -------
+    float
+    """
+    out = _run(fmu_path, n_steps * dt, dt, q0, start_values, n_steps, 600.0)
+    for line in out.splitlines():
+        if line.startswith("ns_per_step "):
+            return float(line.split()[1])
+    raise HarnessError(f"no timing in harness output: {out[:200]!r}")
