@@ -166,6 +166,24 @@ def test_naive_rk4_converges_only_linearly():
     assert errors[-1] > 1e-6  # far above the reference's own error
 
 
+def test_random_cases_agree_with_fine_naive_rk4():
+    # Two unrelated methods reaching the same Filippov solution: the naive scheme is off by
+    # O(h) only, so at h = 2.5e-5 it must be within a few 1e-5 rad of the reference.
+    rng = np.random.default_rng(7)
+    for _ in range(3):
+        a, w, b = rng.uniform(0.5, 3, 2), rng.uniform(0.5, 20, 2), rng.uniform(-1, 1, 2)
+
+        def torque(t, a=a, w=w, b=b):
+            return a[0] * math.sin(w[0] * t) + b[0], a[1] * math.cos(w[1] * t) + b[1]
+
+        q0, qd0 = rng.uniform(-3, 3, 2), tuple(rng.choice([0.0, 0.5, -0.3], 2))
+        res = rp.simulate_reference_full(torque, 1.0, 1e-3, q0, qd0)
+        _check_mode_consistency(res, torque)
+        assert res.count("stick") >= 1
+        _, naive = rp.simulate_naive_rk4(torque, 1.0, 1e-3, 2.5e-5, q0, qd0)
+        assert np.abs(naive[:, :2] - res.states[:, :2]).max() < 5e-5
+
+
 @pytest.mark.slow
 def test_accuracy_case_sticks_and_slips(accuracy_reference_full, accuracy_reference):
     res = accuracy_reference_full
