@@ -1,0 +1,273 @@
+"""Nominal rigid-body model of the SR-800 (SPEC section 1) in numpy, plus a scalar fast path.
+
+The vectorised functions take joint arrays with a last axis of length 2 and broadcast
+over leading axes. :class:`NominalModel` evaluates the same formulas on plain floats for
+controllers that run once per communication step. Both describe the *sliding* model
+``M qdd = tau - C qd - f`` with ``sign(0) = 0``; resolving stiction (a joint stuck at zero
+velocity) is the FMU's job and is deliberately not attempted here.
+
+FP scales M12, M21 and M22 only (paper eq. 22). These functions apply ``params.FP`` (or an
+explicit ``fp``) for all time; switching at ``t_perturb`` belongs to the plant, not to a
+model of it.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .kinematics import forward_kinematics, inverse_kinematics, jacobian, jacobian_dot
+from .parameters import PlantParameters
+
+__all__ = [
+    "inertia_matrix",
+    "coriolis_matrix",
+    "coriolis_times_qd",
+    "friction",
+    "forward_dynamics",
+    "inverse_dynamics",
+    "NominalModel",
+    "forward_kinematics",
+    "jacobian",
+    "jacobian_dot",
+    "inverse_kinematics",
+]
+
+
+def _pair(a: np.ndarray, name: str) -> np.ndarray:
+    a = np.asarray(a, dtype=float)
+    if a.shape[-1:] != (2,):
+        raise ValueError(f"{name} must have a last axis of length 2, got shape {a.shape}")
+    return a
+
+
+def inertia_matrix(q2: np.ndarray, params: PlantParameters, fp: float | None = None) -> np.ndarray:
+    """Inertia matrix M(q2) with the perturbation factor on M12, M21, M22 (eq. 22).
+
+    Parameters
+    ----------
+    q2 : array_like
+        Elbow angle(s) in rad; M does not depend on q1.
+    params : PlantParameters
+        Model coefficients.
+    fp : float, optional
+        Perturbation factor; ``params.FP`` when omitted.
+
+    Returns
+    -------
+    ndarray, shape q2.shape + (2, 2)
+        Symmetric inertia matrix in kg.m2.
+    """
+    fp = params.FP if fp is None else float(fp)
+    c2 = np.cos(np.asarray(q2, dtype=float))
+    m11 = params.M11_0 + params.M11_c2 * c2
+    m12 = params.M12_0 * fp + params.M12_c2 * c2
+    m22 = np.full_like(c2, params.M22_0 * fp)
+    return np.stack((np.stack((m11, m12), axis=-1), np.stack((m12, m22), axis=-1)), axis=-2)
+
+
+def coriolis_matrix(q: np.ndarray, qd: np.ndarray, params: PlantParameters) -> np.ndarray:
+    """Matrix C(q, qd) exactly as printed (eq. 8), including the doubtful C21 coefficient.
+
+    Parameters
+    ----------
+    q, qd : array_like, shape (..., 2)
+        Joint angles (rad) and velocities (rad/s).
+    params : PlantParameters
+        Model coefficients.
+
+    Returns
+    -------
+    ndarray, shape (..., 2, 2)
+        C with ``C11 = C11_0 - C11_s2 s2 qd2``, ``C12 = -C12_s2 s2 (qd1 + qd2)``,
+        ``C21 = C21_s2 s2 qd1``, ``C22 = C22_0``.
+    """
+    q, qd = _pair(q, "q"), _pair(qd, "qd")
+    q, qd = np.broadcast_arrays(q, qd)
+    s2 = np.sin(q[..., 1])
+    w1, w2 = qd[..., 0], qd[..., 1]
+    c11 = params.C11_0 - params.C11_s2 * s2 * w2
+    c12 = -params.C12_s2 * s2 * (w1 + w2)
+    c21 = params.C21_s2 * s2 * w1
+    c22 = np.full_like(s2, params.C22_0)
+    return np.stack((np.stack((c11, c12), axis=-1), np.stack((c21, c22), axis=-1)), axis=-2)
+
+
+def coriolis_times_qd(q: np.ndarray, qd: np.ndarray, params: PlantParameters) -> np.ndarray:
+    """Product C(q, qd) qd, shape (..., 2), in N.m."""
+    qd = _pair(qd, "qd")
+    return np.einsum("...ij,...j->...i", coriolis_matrix(q, qd, params), qd)
+
+
+def friction(qd: np.ndarray, params: PlantParameters) -> np.ndarray:
+    """Friction torque f(qd) of eq. 9 for a sliding joint.
+
+    Parameters
+    ----------
+    qd : array_like, shape (..., 2)
+        Joint velocities in rad/s.
+    params : PlantParameters
+        ``fc1``, ``fc2`` and ``friction_eps``.
+
+    Returns
+    -------
+    ndarray, shape (..., 2)
+        ``fc_i sign(qd_i)`` (0 at qd_i = 0) when ``friction_eps == 0``, otherwise the
+        smooth ``fc_i tanh(qd_i / friction_eps)``.
+    """
+    qd = _pair(qd, "qd")
+    fc = np.array((params.fc1, params.fc2))
+    if params.friction_eps > 0.0:
+        return fc * np.tanh(qd / params.friction_eps)
+    return fc * np.sign(qd)
+
+
+def _solve2(m: np.ndarray, b: np.ndarray) -> np.ndarray:
+    # Explicit 2x2 solve: vectorises over any leading shape and avoids LAPACK overhead
+    # for the many tiny systems of a trajectory.
+    m11, m12 = m[..., 0, 0], m[..., 0, 1]
+    m21, m22 = m[..., 1, 0], m[..., 1, 1]
+    det = m11 * m22 - m12 * m21
+    x1 = (m22 * b[..., 0] - m12 * b[..., 1]) / det
+    x2 = (m11 * b[..., 1] - m21 * b[..., 0]) / det
+    return np.stack((x1, x2), axis=-1)
+
+
+def forward_dynamics(
+    q: np.ndarray,
+    qd: np.ndarray,
+    tau: np.ndarray,
+    params: PlantParameters,
+    fp: float | None = None,
+) -> np.ndarray:
+    """Joint acceleration ``M^-1 (tau - C qd - f)`` of the sliding model (eq. 6).
+
+    Exact wherever every joint velocity is nonzero; at a zero velocity it uses
+    ``sign(0) = 0`` and therefore ignores stiction.
+
+    Parameters
+    ----------
+    q, qd, tau : array_like, shape (..., 2)
+        Joint angles (rad), velocities (rad/s) and torques (N.m); broadcast together.
+    params : PlantParameters
+        Model coefficients.
+    fp : float, optional
+        Perturbation factor; ``params.FP`` when omitted.
+
+    Returns
+    -------
+    ndarray, shape (..., 2)
+        Joint accelerations in rad/s2.
+    """
+    q, qd, tau = _pair(q, "q"), _pair(qd, "qd"), _pair(tau, "tau")
+    rhs = tau - coriolis_times_qd(q, qd, params) - friction(qd, params)
+    return _solve2(inertia_matrix(q[..., 1], params, fp), rhs)
+
+
+def inverse_dynamics(
+    q: np.ndarray,
+    qd: np.ndarray,
+    qdd: np.ndarray,
+    params: PlantParameters,
+    fp: float | None = None,
+) -> np.ndarray:
+    """Torque ``M qdd + C qd + f`` that produces acceleration qdd while sliding.
+
+    Parameters
+    ----------
+    q, qd, qdd : array_like, shape (..., 2)
+        Joint angles, velocities and accelerations.
+    params : PlantParameters
+        Model coefficients.
+    fp : float, optional
+        Perturbation factor; ``params.FP`` when omitted.
+
+    Returns
+    -------
+    ndarray, shape (..., 2)
+        Joint torques in N.m.
+    """
+    q, qd, qdd = _pair(q, "q"), _pair(qd, "qd"), _pair(qdd, "qdd")
+    m = inertia_matrix(q[..., 1], params, fp)
+    return (
+        np.einsum("...ij,...j->...i", m, qdd)
+        + coriolis_times_qd(q, qd, params)
+        + friction(qd, params)
+    )
+
+
+class NominalModel:
+    """The same model on plain Python floats, for per-step controller evaluation.
+
+    Every method takes and returns floats (tuples of two for vectors) and allocates no
+    numpy arrays, so that a model-based control law costs a few microseconds.
+
+    Parameters
+    ----------
+    params : PlantParameters
+        Model coefficients; ``params.FP`` is applied to M12, M21, M22 for all time.
+    """
+
+    __slots__ = (
+        "l1", "l2", "m11_0", "m11_c2", "m12_0", "m12_c2", "m22",
+        "c11_0", "c11_s2", "c12_s2", "c21_s2", "c22_0", "fc1", "fc2", "eps",
+    )
+
+    def __init__(self, params: PlantParameters) -> None:
+        fp = float(params.FP)
+        self.l1 = float(params.l1)
+        self.l2 = float(params.l2)
+        self.m11_0 = float(params.M11_0)
+        self.m11_c2 = float(params.M11_c2)
+        self.m12_0 = float(params.M12_0) * fp
+        self.m12_c2 = float(params.M12_c2)
+        self.m22 = float(params.M22_0) * fp
+        self.c11_0 = float(params.C11_0)
+        self.c11_s2 = float(params.C11_s2)
+        self.c12_s2 = float(params.C12_s2)
+        self.c21_s2 = float(params.C21_s2)
+        self.c22_0 = float(params.C22_0)
+        self.fc1 = float(params.fc1)
+        self.fc2 = float(params.fc2)
+        self.eps = float(params.friction_eps)
+
+    def friction(self, qd1: float, qd2: float) -> tuple[float, float]:
+        """Friction torques (f1, f2) at velocities (qd1, qd2), as :func:`friction`."""
+        eps = self.eps
+        if eps > 0.0:
+            return self.fc1 * math.tanh(qd1 / eps), self.fc2 * math.tanh(qd2 / eps)
+        f1 = self.fc1 if qd1 > 0.0 else (-self.fc1 if qd1 < 0.0 else 0.0)
+        f2 = self.fc2 if qd2 > 0.0 else (-self.fc2 if qd2 < 0.0 else 0.0)
+        return f1, f2
+
+    def inertia(self, q2: float) -> tuple[float, float, float]:
+        """Entries (M11, M12, M22) of the symmetric inertia matrix at elbow angle q2."""
+        c2 = math.cos(q2)
+        return self.m11_0 + self.m11_c2 * c2, self.m12_0 + self.m12_c2 * c2, self.m22
+
+    def bias(self, q2: float, qd1: float, qd2: float) -> tuple[float, float]:
+        """Velocity-dependent torques ``C(q, qd) qd + f(qd)``."""
+        s2 = math.sin(q2)
+        f1, f2 = self.friction(qd1, qd2)
+        h1 = (self.c11_0 - self.c11_s2 * s2 * qd2) * qd1 - self.c12_s2 * s2 * (qd1 + qd2) * qd2
+        h2 = self.c21_s2 * s2 * qd1 * qd1 + self.c22_0 * qd2
+        return h1 + f1, h2 + f2
+
+    def inverse_dynamics(
+        self, q2: float, qd1: float, qd2: float, a1: float, a2: float
+    ) -> tuple[float, float]:
+        """Torques ``M(q) a + C(q, qd) qd + f(qd)`` for a joint acceleration a = (a1, a2)."""
+        m11, m12, m22 = self.inertia(q2)
+        h1, h2 = self.bias(q2, qd1, qd2)
+        return m11 * a1 + m12 * a2 + h1, m12 * a1 + m22 * a2 + h2
+
+    def forward_dynamics(
+        self, q2: float, qd1: float, qd2: float, tau1: float, tau2: float
+    ) -> tuple[float, float]:
+        """Joint accelerations ``M^-1 (tau - C qd - f)`` of the sliding model."""
+        m11, m12, m22 = self.inertia(q2)
+        h1, h2 = self.bias(q2, qd1, qd2)
+        b1, b2 = tau1 - h1, tau2 - h2
+        det = m11 * m22 - m12 * m12
+        return (m22 * b1 - m12 * b2) / det, (m11 * b2 - m12 * b1) / det
