@@ -178,8 +178,8 @@ class _Plant:
             return a1, 0.0, f1, b2 - m12 * a1
         return 0.0, 0.0, b1, b2
 
-    def rhs(self, t, y, tau1, tau2, fp, m1, m2):
-        """Right-hand side for solve_ivp in a fixed mode."""
+    def rhs(self, t, y, tau1, tau2, fp, m1, m2, *_):
+        """Right-hand side for solve_ivp in a fixed mode (``_``: event-only arguments)."""
         _, q2, qd1, qd2 = y.tolist()
         a1, a2, _, _ = self.accel(q2, qd1, qd2, tau1, tau2, fp, m1, m2)
         return [qd1, qd2, a1, a2]
@@ -203,10 +203,17 @@ class _Plant:
         self._events[mode] = (funcs, meaning)
         return funcs, meaning
 
-    @staticmethod
-    def _stop_event(i: int, sigma: int):
-        def event(t, y, *args):
-            return y[2 + i]
+    def _stop_event(self, i: int, sigma: int):
+        # A joint that leaves rest at t0 has qd_i(t0) = 0, a root the root finder would
+        # return again and again (a micro-slip that stops within the first step would then
+        # stall). qd_i / (t - t0), with its limit qdd_i at t0, has the same later roots.
+        def event(t, y, tau1, tau2, fp, m1, m2, t0, rest1, rest2):
+            if not (rest1, rest2)[i]:
+                return y[2 + i]
+            if t > t0:
+                return y[2 + i] / (t - t0)
+            _, q2, qd1, qd2 = y.tolist()
+            return self.accel(q2, qd1, qd2, tau1, tau2, fp, m1, m2)[i]
         event.terminal = True
         event.direction = -sigma
         return event
@@ -214,7 +221,7 @@ class _Plant:
     def _break_event(self, i: int, sigma: int):
         fc = self.fc[i]
 
-        def event(t, y, tau1, tau2, fp, m1, m2):
+        def event(t, y, tau1, tau2, fp, m1, m2, *_):
             _, q2, qd1, qd2 = y.tolist()
             f = self.accel(q2, qd1, qd2, tau1, tau2, fp, m1, m2)[2 + i]
             return sigma * f - fc
@@ -292,7 +299,8 @@ def _integrate_mode_segments(plant: _Plant, ta, tb, y, tau, fp, mode, log):
             return y, mode, first
         funcs, meaning = plant.events(mode)
         sol = solve_ivp(plant.rhs, (t, tb), y, method="DOP853", rtol=RTOL, atol=ATOL,
-                        events=funcs, args=(tau[0], tau[1], fp, mode[0], mode[1]))
+                        events=funcs, args=(tau[0], tau[1], fp, mode[0], mode[1], t,
+                                            y[2] == 0.0, y[3] == 0.0))
         if sol.status < 0:
             raise RuntimeError(f"solve_ivp failed at t={t!r}: {sol.message}")
         t_new, y = float(sol.t[-1]), sol.y[:, -1].copy()

@@ -117,13 +117,13 @@ def test_single_joint_breakaway_closed_form():
     assert np.all(res.states[~before, 3] < 0.0)
 
 
-def _check_mode_consistency(res, torque_fn):
+def _check_mode_consistency(res, torque_fn, fp=1.0, t_perturb=math.inf):
     """Assert that every stuck joint is exactly at rest within +-fc, and sliders move right."""
     c = rp.coefficients()
     fc = np.array([c["fc1"], c["fc2"]])
     # The last row's mode was decided with the previous step's torque: leave it out.
     states, modes, t = res.states[:-1], res.modes[:-1], res.t[:-1]
-    hold = rp.holding_torques(states, modes, t, torque_fn)
+    hold = rp.holding_torques(states, modes, t, torque_fn, fp=fp, t_perturb=t_perturb)
     stuck = modes == 0
     assert np.all(states[:, 2:][stuck] == 0.0)
     assert np.all(np.abs(hold[stuck]) <= np.broadcast_to(fc, hold.shape)[stuck])
@@ -140,6 +140,19 @@ def test_accuracy_case_first_seconds_are_consistent():
     res = rp.simulate_reference_full(rp.accuracy_case_torque, 3.0, case["dt"], case["q0"])
     _check_mode_consistency(res, rp.accuracy_case_torque)
     assert res.count("stick") >= 2 and res.count("slip") >= 2
+
+
+def test_micro_slip_from_rest_does_not_stall():
+    # At FP = 150, joint 2 at rest is pulled just past fc2 at t = 4.136 and slides for
+    # under a step before it sticks again (and so on at the next few torque updates): the
+    # stop event must not fire at the slide's own start.
+    case = rp.ACCURACY_CASE
+    res = rp.simulate_reference_full(rp.accuracy_case_torque, 4.2, case["dt"], case["q0"],
+                                     fp=150.0, t_perturb=2.0)
+    _check_mode_consistency(res, rp.accuracy_case_torque, fp=150.0, t_perturb=2.0)
+    micro = [e for e in res.events if e.joint == 1 and 4.13 < e.t < 4.14]
+    assert [e.kind for e in micro[:2]] == ["slip", "stick"]
+    assert micro[0].t == 4.136 and 0.0 < micro[1].t - micro[0].t < case["dt"]
 
 
 def test_reference_is_converged_in_tolerance(monkeypatch):
