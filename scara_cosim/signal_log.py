@@ -1,0 +1,145 @@
+"""Signals of one co-simulation run at the communication points, and their CSV export."""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+import numpy as np
+
+from .trajectory import COLUMNS, Q1D, Q1D_DOT, Q2D, Q2D_DOT, XD, YD
+
+__all__ = ["OUTPUT_COLUMNS", "TORQUE_COLUMNS", "ERROR_COLUMNS", "SignalLog"]
+
+OUTPUT_COLUMNS = ("q1", "q2", "qd1", "qd2", "x", "y")
+TORQUE_COLUMNS = ("tau1", "tau2")
+#: ex = xd - x, ey = yd - y, e_i = q_id - q_i, ed_i = q_id_dot - qd_i.
+ERROR_COLUMNS = ("ex", "ey", "e1", "e2", "ed1", "ed2")
+
+
+@dataclasses.dataclass(frozen=True)
+class SignalLog:
+    """Sampled signals of a run; row k belongs to t_k = k dt.
+
+    Build it with :meth:`from_arrays`, which derives the errors.
+
+    Attributes
+    ----------
+    t : ndarray, shape (N,)
+        Communication points in s.
+    reference : ndarray, shape (N, 12)
+        Reference rows, columns as :data:`scara_cosim.trajectory.COLUMNS`.
+    outputs : ndarray, shape (N, 6)
+        Plant outputs, columns as :data:`OUTPUT_COLUMNS`.
+    torque : ndarray, shape (N, 2)
+        Torque computed at t_k and held over [t_k, t_k+1), in N.m.
+    errors : ndarray, shape (N, 6)
+        Tracking errors, columns as :data:`ERROR_COLUMNS`.
+    """
+
+    t: np.ndarray
+    reference: np.ndarray
+    outputs: np.ndarray
+    torque: np.ndarray
+    errors: np.ndarray
+
+    @classmethod
+    def from_arrays(cls, t: np.ndarray, reference: np.ndarray, outputs: np.ndarray,
+                    torque: np.ndarray) -> "SignalLog":
+        """Assemble a log and compute its errors.
+
+        Parameters
+        ----------
+        t : array_like, shape (N,)
+        reference : array_like, shape (N, 12)
+        outputs : array_like, shape (N, 6)
+        torque : array_like, shape (N, 2)
+
+        Raises
+        ------
+        ValueError
+            If the lengths or widths do not match.
+        """
+        t = np.asarray(t, dtype=float)
+        n = t.shape[0]
+        shapes = {"reference": (np.shape(reference), (n, len(COLUMNS))),
+                  "outputs": (np.shape(outputs), (n, len(OUTPUT_COLUMNS))),
+                  "torque": (np.shape(torque), (n, len(TORQUE_COLUMNS)))}
+        for name, (got, want) in shapes.items():
+            if got != want:
+                raise ValueError(f"{name} has shape {got}, expected {want}")
+        ref, out = np.asarray(reference, float), np.asarray(outputs, float)
+        errors = np.column_stack((
+            ref[:, XD] - out[:, 4], ref[:, YD] - out[:, 5],
+            ref[:, Q1D] - out[:, 0], ref[:, Q2D] - out[:, 1],
+            ref[:, Q1D_DOT] - out[:, 2], ref[:, Q2D_DOT] - out[:, 3],
+        ))
+        return cls(t=t, reference=ref, outputs=out, torque=np.asarray(torque, float),
+                   errors=errors)
+
+    def __len__(self) -> int:
+        return self.t.shape[0]
+
+    def column(self, name: str) -> np.ndarray:
+        """Any column by its CSV name ("time", "xd", "q1", "tau1", "ex", ...).
+
+        Raises
+        ------
+        KeyError
+            If there is no such column.
+        """
+        if name == "time":
+            return self.t
+        for names, table in ((COLUMNS, self.reference), (OUTPUT_COLUMNS, self.outputs),
+                             (TORQUE_COLUMNS, self.torque), (ERROR_COLUMNS, self.errors)):
+            if name in names:
+                return table[:, names.index(name)]
+        raise KeyError(f"no signal {name!r}; columns are {self.column_names()}")
+
+    @property
+    def ex(self) -> np.ndarray:
+        """xd - x in m."""
+        return self.errors[:, 0]
+
+    @property
+    def ey(self) -> np.ndarray:
+        """yd - y in m."""
+        return self.errors[:, 1]
+
+    @property
+    def error_norm(self) -> np.ndarray:
+        """Euclidean tracking error sqrt(ex^2 + ey^2) in m."""
+        return np.hypot(self.errors[:, 0], self.errors[:, 1])
+
+    def head(self, n: int) -> "SignalLog":
+        """The first ``n`` samples (views, no copy)."""
+        return SignalLog(self.t[:n], self.reference[:n], self.outputs[:n], self.torque[:n],
+                         self.errors[:n])
+
+    @staticmethod
+    def column_names() -> tuple[str, ...]:
+        """CSV header: time first, then references, outputs, torques and errors."""
+        return ("time",) + COLUMNS + OUTPUT_COLUMNS + TORQUE_COLUMNS + ERROR_COLUMNS
+
+    def to_csv(self, path: str | Path, every: int = 1) -> Path:
+        """Write the log as CSV with a header row, readable by ``fmpy.util.read_csv``.
+
+        Parameters
+        ----------
+        path : str or Path
+            Destination file (its folder must exist).
+        every : int
+            Keep every ``every``-th sample, to make long runs' files smaller.
+
+        Returns
+        -------
+        Path
+        """
+        if every < 1:
+            raise ValueError(f"every={every!r} must be >= 1")
+        table = np.column_stack((self.t, self.reference, self.outputs, self.torque,
+                                 self.errors))[::every]
+        path = Path(path)
+        np.savetxt(path, table, delimiter=",", header=",".join(self.column_names()),
+                   comments="", fmt="%.17g")
+        return path
