@@ -17,3 +17,19 @@ def accuracy_reference_full():
 def accuracy_reference(accuracy_reference_full):
     """Return ``(t, states)`` of the 10 s accuracy case, states as (q1, q2, qd1, qd2)."""
     return accuracy_reference_full.t, accuracy_reference_full.states
+
+
+@pytest.fixture(scope="session")
+def fmu_path():
+    """Return the path of the built FMU (built now if missing or stale)."""
+    from scara_cosim.fmu import fmu_path as locate
+
+    return locate()
+
+
+@pytest.fixture(scope="session")
+def fmu_files(fmu_path):
+    """Return the extracted FMU with its model description (see fmu_util.FmuFiles)."""
+    import fmu_util
+
+    return fmu_util.open_fmu(str(fmu_path))

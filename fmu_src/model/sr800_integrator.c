@@ -80,12 +80,12 @@ Sr800Result sr800_refresh_modes(const double *v, Sr800HybridState *s, const doub
     int decide[2];
     for (int i = 0; i < 2; ++i) {
         const double qd = s->x[2 + i];
-        if (qd == 0.0 || s->mode[i] == SR800_STUCK) {
-            decide[i] = 1;
-        } else {
-            /* a moving joint slides the way it moves, whatever mode it was told */
-            decide[i] = 0;
-            s->mode[i] = qd > 0.0 ? SR800_SLIDE_POS : SR800_SLIDE_NEG;
+        decide[i] = qd == 0.0;
+        if (qd != 0.0) {
+            /* a moving joint slides the way it moves, whatever mode it had */
+            const int sliding = qd > 0.0 ? SR800_SLIDE_POS : SR800_SLIDE_NEG;
+            report(sink, s->time, i, s->mode[i], sliding);
+            s->mode[i] = sliding;
         }
     }
     return settle_modes(&m, s, tau, decide, sink);
@@ -321,13 +321,19 @@ Sr800Result sr800_handle_state_event(const double *v, Sr800HybridState *s, const
     }
     int decide[2];
     for (int i = 0; i < 2; ++i) {
-        const int sliding = s->mode[i] != SR800_STUCK;
-        /* a solver stops at a root only to within its tolerance */
-        decide[i] = sliding ? g[i] <= velocity_tol : g[i] < 0.0;
-        /* a stuck joint is re-decided at every event: the torques may have jumped */
-        decide[i] = decide[i] || !sliding;
-        if (decide[i] && sliding && s->x[2 + i] != 0.0) {
-            *state_changed = 1;
+        const double qd = s->x[2 + i];
+        if (s->mode[i] == SR800_STUCK) {
+            /* re-decided at every event, since the torques may have jumped; unless the
+             * importer has set the joint moving, when it slides the way it moves */
+            decide[i] = qd == 0.0;
+            if (qd != 0.0) {
+                report(sink, s->time, i, s->mode[i], qd > 0.0 ? SR800_SLIDE_POS : SR800_SLIDE_NEG);
+                s->mode[i] = qd > 0.0 ? SR800_SLIDE_POS : SR800_SLIDE_NEG;
+            }
+        } else {
+            /* a solver stops at a root only to within its tolerance */
+            decide[i] = g[i] <= velocity_tol;
+            *state_changed |= decide[i] && qd != 0.0;
         }
     }
     return settle_modes(&m, s, tau, decide, sink);

@@ -1,0 +1,134 @@
+"""FMU trajectories against the independent stiction-resolving reference (tests/reference_plant)."""
+
+import math
+
+import numpy as np
+import pytest
+from fmpy import simulate_fmu
+
+import fmu_util
+import reference_plant as rp
+
+# Stated tolerances (measured values in the comments, on this machine):
+CS_TOL = 1e-6          # co-simulation vs reference, rad; measured about 4e-15
+ME_TOL = 1e-7          # model exchange under CVODE at rtol 1e-10, rad; measured about 8e-9
+GRID_TOL = 1e-10       # different communication grids, same held torque, rad
+
+
+def _start(case):
+    return {"q1": case["q0"][0], "q2": case["q0"][1],
+            "qd1": case["qd0"][0], "qd2": case["qd0"][1]}
+
+
+def test_accuracy_case_sticks_and_slips(accuracy_reference_full):
+    kinds = {(e.joint, e.kind) for e in accuracy_reference_full.events}
+    # both joints leave rest and come back to it: stiction really matters in this case
+    assert {(0, "slip"), (0, "stick"), (1, "slip"), (1, "stick")} <= kinds
+
+
+def test_cosimulation_matches_reference(fmu_files, accuracy_reference):
+    t, ref = accuracy_reference
+    case = rp.ACCURACY_CASE
+    states = fmu_util.run_cosim(fmu_files, rp.accuracy_case_torque, t, _start(case))
+    err = np.abs(states[:, :2] - ref[:, :2]).max()
+    assert err < CS_TOL, err
+    np.testing.assert_allclose(states[:, 2:], ref[:, 2:], rtol=0, atol=1e-6)
+
+
+def _zoh_input(t, torque_fn):
+    """A structured input that holds torque_fn(t_k) on [t_k, t_k+1) for fmpy."""
+    tau = np.array([torque_fn(tk) for tk in t])
+    sig = np.zeros(2 * len(t) - 1, dtype=[("time", float), ("tau1", float), ("tau2", float)])
+    sig["time"] = np.repeat(t, 2)[1:]
+    sig["tau1"] = np.repeat(tau[:, 0], 2)[:-1]
+    sig["tau2"] = np.repeat(tau[:, 1], 2)[:-1]
+    return sig
+
+
+@pytest.mark.slow
+def test_model_exchange_under_cvode_matches_reference(fmu_path, accuracy_reference):
+    t, ref = accuracy_reference
+    case = rp.ACCURACY_CASE
+    result = simulate_fmu(str(fmu_path), fmi_type="ModelExchange", start_values=_start(case),
+                          input=_zoh_input(t, rp.accuracy_case_torque), stop_time=t[-1],
+                          output_interval=case["dt"], relative_tolerance=1e-10,
+                          output=["q1", "q2"])
+    q = np.column_stack([np.interp(t, result["time"], result[n]) for n in ("q1", "q2")])
+    err = np.abs(q - ref[:, :2]).max()
+    assert err < ME_TOL, err
+
+
+# A coasting case: moving joints under constant torque decelerate and stick inside steps.
+COAST = {"q0": (0.2, 1.1), "qd0": (1.5, -2.0), "tau": (0.4, -0.6), "t_end": 0.555}
+
+
+def _coast_torque(t):
+    return COAST["tau"]
+
+
+def _coast_start():
+    return {"q1": COAST["q0"][0], "q2": COAST["q0"][1],
+            "qd1": COAST["qd0"][0], "qd2": COAST["qd0"][1]}
+
+
+def _grid(step):
+    n = round(COAST["t_end"] / step)
+    return np.arange(n + 1) * step
+
+
+def _varying_grid(seed=3):
+    rng = np.random.default_rng(seed)
+    points = [0.0]
+    while points[-1] < COAST["t_end"]:
+        points.append(points[-1] + rng.uniform(0.2e-3, 4e-3))
+    points[-1] = COAST["t_end"]
+    # keep the common check points 0.111 k on the grid
+    points = sorted(set(points) | {round(0.111 * k, 12) for k in range(6)})
+    return np.array(points)
+
+
+@pytest.fixture(scope="module")
+def coast_reference():
+    res = rp.simulate_reference_full(_coast_torque, COAST["t_end"], 1e-3, COAST["q0"],
+                                     COAST["qd0"])
+    kinds = {e.kind for e in res.events}
+    assert "stick" in kinds, "the coasting case must stick inside a step"
+    return res
+
+
+@pytest.mark.parametrize("grid", [_grid(1e-3), _grid(1.5e-3), _grid(3.7e-3), _varying_grid()],
+                         ids=["1ms", "1.5ms", "3.7ms", "varying"])
+def test_any_communication_grid_gives_the_same_trajectory(fmu_files, coast_reference, grid):
+    states = fmu_util.run_cosim(fmu_files, _coast_torque, grid, _coast_start())
+    checks = [round(0.111 * k, 12) for k in range(6)]
+    for tc in checks:
+        i = int(np.argmin(np.abs(grid - tc)))
+        j = int(np.argmin(np.abs(coast_reference.t - tc)))
+        assert abs(grid[i] - tc) < 1e-12 and abs(coast_reference.t[j] - tc) < 1e-12
+        np.testing.assert_allclose(states[i], coast_reference.states[j], rtol=0, atol=GRID_TOL)
+
+
+def test_fp_switches_exactly_at_t_perturb(fmu_files):
+    """A switch inside a communication step lands where t_perturb says, not on the grid."""
+    fp, t_perturb, dt, t_end = 40.0, 0.2005, 1e-3, 0.4
+    t = np.arange(round(t_end / dt) + 1) * dt
+    start = {"q1": 0.3, "q2": -0.5, "FP": fp, "t_perturb": t_perturb}
+    torque = rp.accuracy_case_torque
+    states = fmu_util.run_cosim(fmu_files, torque, t, start)
+    _, ref = rp.simulate_reference(torque, t_end, dt, (0.3, -0.5), fp=fp, t_perturb=t_perturb)
+    np.testing.assert_allclose(states, ref, rtol=0, atol=1e-9)
+    # the test can tell: switching one grid point later gives a visibly different run
+    late = fmu_util.run_cosim(fmu_files, torque, t, dict(start, t_perturb=0.201))
+    assert np.abs(late - ref).max() > 1e3 * np.abs(states - ref).max()
+
+
+def test_smooth_friction_option(fmu_files):
+    """friction_eps > 0 gives fc tanh(qd/eps) friction, against the reference's smooth plant."""
+    eps, dt, t_end = 0.05, 1e-3, 1.0
+    t = np.arange(round(t_end / dt) + 1) * dt
+    states = fmu_util.run_cosim(fmu_files, rp.accuracy_case_torque, t,
+                                {"q1": 0.3, "q2": -0.5, "friction_eps": eps})
+    _, ref = rp.simulate_smooth(rp.accuracy_case_torque, t_end, dt, (0.3, -0.5),
+                                friction="tanh", eps=eps)
+    np.testing.assert_allclose(states, ref, rtol=0, atol=1e-9)
+    assert math.isfinite(states[-1, 0])
