@@ -44,7 +44,8 @@ __all__ = [
 ]
 
 
-def _gain(name: str, value: float | Sequence[float], *, positive: bool = True) -> tuple[float, float]:
+def _gain(name: str, value: float | Sequence[float], *,
+          positive: bool = True) -> tuple[float, float]:
     """Validate a diagonal gain; return it as two floats.
 
     Raises ``ValueError`` naming the gain and the offending value.
@@ -304,7 +305,11 @@ class TaskSpaceSlidingMode(_SlidingModeGains, Controller):
     ``|det J| < singular_det`` the inverse becomes the damped least-squares
     ``J^T (J J^T + lam^2 I)^-1`` with ``lam^2 = damping^2 (1 - (det J / singular_det)^2)``,
     which is continuous and equals J^-1 at the threshold. Away from singularities (the
-    whole flower) the law is exact.
+    whole flower, where |det J| >= 0.10 m^2) the law is exact. The defaults come from a
+    quick check from q = (0, 0) with the paper's gains: with ``singular_det = damping =
+    1e-2`` the arm whipped back through q2 = 0 and diverged within 0.2 s; with the
+    defaults it ran the 130 s (though with large, lightly damped errors, see
+    :meth:`error_dynamics_roots`).
 
     Parameters
     ----------
@@ -323,7 +328,7 @@ class TaskSpaceSlidingMode(_SlidingModeGains, Controller):
 
     def __init__(self, lp=0.1, li=70.0, ld=0.5, beta=0.6, delta=1.2,
                  params: PlantParameters | None = None,
-                 singular_det: float = 1e-2, damping: float = 1e-2) -> None:
+                 singular_det: float = 5e-2, damping: float = 1e-1) -> None:
         _SlidingModeGains.__init__(self, lp, li, ld, beta, delta)
         self._det_min = _gain("singular_det", singular_det)[0]
         self._damping = _gain("damping", damping)[0]

@@ -202,7 +202,8 @@ def test_model_based_torques_match_numpy_model():
 
 def test_task_space_torque_matches_numpy_model():
     ctrl = TaskSpaceSlidingMode(lp=(0.2, 0.1), li=(50, 70))
-    q, qd = np.array(Y[:2]), np.array(Y[2:])
+    y = [0.1, 0.9, 0.3, -0.4]  # |det J| = 0.124 m^2: the exact-inverse branch
+    q, qd = np.array(y[:2]), np.array(y[2:])
     r = FLOWER.reference_row(40.0, P)
     xc = np.array([1e-3, -2e-3])
     jac = jacobian(q, P)
@@ -215,9 +216,19 @@ def test_task_space_torque_matches_numpy_model():
     jdot_qd = -np.array([l1 * math.cos(q[0]) * qd[0] ** 2 + l2 * math.cos(q12) * w12**2,
                          l1 * math.sin(q[0]) * qd[0] ** 2 + l2 * math.sin(q12) * w12**2])
     qdd = np.linalg.solve(jac, ax - jdot_qd)
-    np.testing.assert_allclose(ctrl.torque(0.0, xc, Y, r), inverse_dynamics(q, qd, qdd, P), rtol=1e-12)
-    np.testing.assert_allclose(ctrl.sliding_surface(xc, Y, r), s, rtol=1e-12)
-    np.testing.assert_allclose(ctrl.state_derivative(0.0, xc, Y, r), ex, rtol=1e-14)
+    np.testing.assert_allclose(ctrl.torque(0.0, xc, y, r), inverse_dynamics(q, qd, qdd, P),
+                               rtol=1e-12)
+    np.testing.assert_allclose(ctrl.sliding_surface(xc, y, r), s, rtol=1e-12)
+    np.testing.assert_allclose(ctrl.state_derivative(0.0, xc, y, r), ex, rtol=1e-14)
+
+
+def test_task_space_damped_inverse_is_continuous_at_its_threshold():
+    ctrl = TaskSpaceSlidingMode(singular_det=0.05)
+    r = FLOWER.reference_row(3.0, P)
+    q2 = math.asin(0.05 / (P.l1 * P.l2))
+    below = ctrl.torque(0.0, [0.0, 0.0], [0.2, q2 - 1e-9, 0.1, -0.2], r)
+    above = ctrl.torque(0.0, [0.0, 0.0], [0.2, q2 + 1e-9, 0.1, -0.2], r)
+    np.testing.assert_allclose(below, above, rtol=1e-6)
 
 
 def test_task_space_is_finite_at_the_stretched_start():

@@ -76,7 +76,8 @@ def test_fk_of_ik_is_identity_and_elbow_branch():
     q = inverse_kinematics(x, y, P)
     assert q.shape == (20000, 2)
     assert np.all((q[:, 1] > 0.0) & (q[:, 1] < np.pi))
-    np.testing.assert_allclose(forward_kinematics(q, P), np.stack((x, y), axis=1), rtol=0, atol=1e-12)
+    np.testing.assert_allclose(forward_kinematics(q, P), np.stack((x, y), axis=1),
+                               rtol=0, atol=1e-12)
 
 
 def test_ik_of_fk_recovers_branch_angles():
