@@ -8,15 +8,12 @@
 
 static fmi2Status check_cosim(Sr800Instance *c, const char *function, unsigned allowed)
 {
-    if (sr800_check_state(c, function, allowed) != fmi2OK) {
+    if (c != NULL && c->type != fmi2CoSimulation) {
+        sr800_log(c, fmi2Error, SR800_LOG_ERROR, "%s is a co-simulation function; this instance is %s",
+                  function, c->type == fmi2CoSimulation ? "co-simulation" : "model exchange");
         return fmi2Error;
     }
-    if (c->type != fmi2CoSimulation) {
-        sr800_log(c, fmi2Error, SR800_LOG_ERROR,
-                  "%s is a co-simulation function; this instance is model exchange", function);
-        return fmi2Error;
-    }
-    return fmi2OK;
+    return sr800_check_state(c, function, allowed);
 }
 
 fmi2Status fmi2DoStep(fmi2Component component, fmi2Real currentCommunicationPoint,

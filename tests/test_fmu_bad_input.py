@@ -1,0 +1,165 @@
+"""Bad input to the FMU: the right status, one clear log line naming the value, no crash."""
+
+import ctypes
+import math
+
+import numpy as np
+import pytest
+from fmpy.fmi1 import FMICallException
+from fmpy.fmi2 import fmi2LastSuccessfulTime
+
+import fmu_util
+
+ERROR, DISCARD = 3, 2
+
+
+@pytest.fixture
+def recorded(fmu_files):
+    """A co-simulation instance, initialised at q = (0.3, -0.5), with a message recorder."""
+    rec = fmu_util.Recorder()
+    fmu = fmu_util.instantiate(fmu_files, "cs", {"q1": 0.3, "q2": -0.5}, recorder=rec)
+    yield fmu, rec
+    fmu.freeInstance()
+
+
+def _status_of(call):
+    with pytest.raises(FMICallException) as err:
+        call()
+    return err.value.status
+
+
+def _assert_one_line(rec, *fragments):
+    errors = [m for m in rec.messages if m[0] >= DISCARD]
+    assert len(errors) == 1, rec.messages
+    for fragment in fragments:
+        assert fragment in errors[0][2], errors[0][2]
+
+
+@pytest.mark.parametrize("name,value,fragment", [
+    ("tau1", math.nan, "tau1 = nan is not finite"),
+    ("tau2", math.inf, "tau2 = inf is not finite"),
+    ("FP", 0.0, "FP = 0 is out of range: it must be > 0"),
+    ("FP", -3.0, "FP = -3 is out of range: it must be > 0"),
+    ("FP", math.nan, "FP = nan is not finite"),
+])
+def test_bad_values_are_rejected_and_change_nothing(recorded, fmu_files, name, value, fragment):
+    fmu, rec = recorded
+    vr = fmu_files.vr[name]
+    before = fmu.getReal([vr])
+    assert _status_of(lambda: fmu.setReal([vr], [value])) == ERROR
+    _assert_one_line(rec, fragment)
+    assert fmu.getReal([vr]) == before
+    fmu.doStep(currentCommunicationPoint=0.0, communicationStepSize=1e-3)  # still usable
+
+
+@pytest.mark.parametrize("name,value,fragment", [
+    ("l1", 0.0, "l1 = 0 is out of range"),
+    ("h_internal", -1e-4, "h_internal = -0.0001 is out of range"),
+    ("fc1", -1.0, "fc1 = -1 is out of range: it must be >= 0"),
+])
+def test_bad_parameters_before_initialisation(fmu_files, name, value, fragment):
+    rec = fmu_util.Recorder()
+    fmu = fmu_util.instantiate(fmu_files, "cs", recorder=rec, initialize=False)
+    assert _status_of(lambda: fmu.setReal([fmu_files.vr[name]], [value])) == ERROR
+    _assert_one_line(rec, fragment)
+    fmu.freeInstance()
+
+
+def test_wrong_call_order(fmu_files):
+    rec = fmu_util.Recorder()
+    fmu = fmu_util.instantiate(fmu_files, "cs", recorder=rec, initialize=False)
+    status = _status_of(lambda: fmu.doStep(currentCommunicationPoint=0.0,
+                                           communicationStepSize=1e-3))
+    assert status == ERROR
+    _assert_one_line(rec, "fmi2DoStep must not be called in state Instantiated")
+    fmu.freeInstance()
+
+
+def test_fixed_parameter_cannot_change_after_initialisation(recorded, fmu_files):
+    fmu, rec = recorded
+    assert _status_of(lambda: fmu.setReal([fmu_files.vr["l1"]], [0.5])) == ERROR
+    _assert_one_line(rec, "l1 (value reference", "cannot be set in state StepComplete")
+
+
+def test_model_exchange_call_on_cosimulation_instance(recorded):
+    fmu, rec = recorded
+    set_time = fmu.dll.fmi2SetTime  # fmpy binds only the co-simulation functions here
+    set_time.argtypes = [ctypes.c_void_p, ctypes.c_double]
+    set_time.restype = ctypes.c_int
+    assert set_time(fmu.component, 1.0) == ERROR
+    _assert_one_line(rec, "fmi2SetTime is a model-exchange function")
+
+
+def test_null_arguments(recorded):
+    fmu, rec = recorded
+    assert _status_of(lambda: fmu.fmi2SetReal(fmu.component, None, 2, None)) == ERROR
+    _assert_one_line(rec, "fmi2SetReal: argument vr is NULL (n = 2)")
+    rec.messages.clear()
+    vr = (ctypes.c_uint * 1)(2)
+    assert _status_of(lambda: fmu.fmi2GetReal(fmu.component, vr, 1, None)) == ERROR
+    _assert_one_line(rec, "fmi2GetReal: argument value is NULL (n = 1)")
+
+
+def test_unknown_value_reference(recorded):
+    fmu, rec = recorded
+    assert _status_of(lambda: fmu.getReal([999])) == ERROR
+    _assert_one_line(rec, "fmi2GetReal: unknown value reference 999")
+    rec.messages.clear()
+    assert _status_of(lambda: fmu.setReal([12345], [1.0])) == ERROR
+    _assert_one_line(rec, "fmi2SetReal: unknown value reference 12345")
+
+
+def test_wrong_guid_is_refused(fmu_files):
+    from fmpy.fmi2 import FMU2Slave
+
+    fmu = FMU2Slave(guid="{not-this-fmu}", unzipDirectory=fmu_files.unzipdir,
+                    modelIdentifier="ScaraSR800", instanceName="x")
+    with pytest.raises(Exception):
+        fmu.instantiate()
+
+
+def test_inertia_not_positive_definite_discards_at_the_switch(fmu_files):
+    """FP = 300 from t = 10.5 ms at q2 = 2 rad makes det M < 0: Discard exactly there."""
+    rec = fmu_util.Recorder()
+    start = {"q1": 0.0, "q2": 2.0, "FP": 300.0, "t_perturb": 0.0105}
+    fmu = fmu_util.instantiate(fmu_files, "cs", start, recorder=rec)
+    status = None
+    for k in range(20):
+        try:
+            fmu.doStep(currentCommunicationPoint=k * 1e-3, communicationStepSize=1e-3)
+        except FMICallException as err:
+            status = err.status
+            break
+    assert status == DISCARD and k == 10
+    _assert_one_line(rec, "M(q) is not positive definite at t = 0.0105", "q2 = 2",
+                     "FP in force = 300")
+    assert fmu.getRealStatus(fmi2LastSuccessfulTime) == 0.0105
+    # the state of the last good time is still readable, and the process is alive
+    q = fmu.getReal([fmu_files.vr["q1"], fmu_files.vr["q2"]])
+    assert np.all(np.isfinite(q))
+    assert _status_of(lambda: fmu.doStep(currentCommunicationPoint=0.011,
+                                         communicationStepSize=1e-3)) == ERROR
+    fmu.freeInstance()
+
+
+def test_non_finite_state_discards(fmu_files):
+    rec = fmu_util.Recorder()
+    fmu = fmu_util.instantiate(fmu_files, "cs", recorder=rec)
+    fmu.setReal([fmu_files.vr["tau1"], fmu_files.vr["tau2"]], [1e308, -1e308])  # finite
+    assert _status_of(lambda: fmu.doStep(currentCommunicationPoint=0.0,
+                                         communicationStepSize=1e-3)) == DISCARD
+    _assert_one_line(rec, "the state became non-finite after t = 0")
+    last = fmu.getRealStatus(fmi2LastSuccessfulTime)
+    assert 0.0 <= last < 1e-3
+    fmu.freeInstance()
+
+
+def test_start_pose_outside_positive_definite_region_fails_initialisation(fmu_files):
+    rec = fmu_util.Recorder()
+    fmu = fmu_util.instantiate(fmu_files, "cs", {"q2": 3.1, "FP": 300.0}, recorder=rec,
+                               initialize=False)
+    fmu.setupExperiment(startTime=0.0)
+    fmu.enterInitializationMode()
+    assert _status_of(fmu.exitInitializationMode) == ERROR
+    _assert_one_line(rec, "fmi2ExitInitializationMode: M(q) is not positive definite")
+    fmu.freeInstance()
