@@ -187,14 +187,30 @@ def c_tables(variables: list[dict]) -> str:
     return "\n".join(lines)
 
 
+def markdown_table(variables: list[dict]) -> str:
+    """The variable table of docs/fmu.md (kept in step with this source by a test)."""
+    rows = ["| value ref. | name | causality | variability | unit | start | description |",
+            "|---|---|---|---|---|---|---|"]
+    for vr, v in enumerate(variables):
+        start = repr(float(v["start"])) if "start" in v else "(calculated)"
+        rows.append(f"| {vr} | `{v['name']}` | {v['causality']} | {v['variability']} | "
+                    f"{v['unit']} | {start} | {v['description']} |")
+    return "\n".join(rows) + "\n"
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("variables", type=Path, help="plant_variables.toml")
     parser.add_argument("out_dir", type=Path, help="folder for the generated files")
     parser.add_argument("--source", action="append", default=[],
                         help="a C source file name to declare in modelDescription (repeat)")
+    parser.add_argument("--markdown", action="store_true",
+                        help="print the Markdown variable table instead of writing files")
     args = parser.parse_args(argv)
     model, variables, digest = load(args.variables)
+    if args.markdown:
+        sys.stdout.write(markdown_table(variables))
+        return 0
     names = [v["name"] for v in variables]
     if len(set(names)) != len(names):
         print(f"duplicate variable names in {args.variables}", file=sys.stderr)
