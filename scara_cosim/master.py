@@ -178,7 +178,7 @@ class Master:
         if len(reference) < self.n + 1:
             raise ValueError(f"reference has {len(reference)} rows, the run needs {self.n + 1}")
         self.reference = reference
-        self._t = t_grid
+        self.t_grid = t_grid
         # Python floats: numpy scalars would make each control law several times slower.
         self._rows = reference.rows_as_lists()
         self._own_plant = plant is None
@@ -212,9 +212,16 @@ class Master:
         return snap
 
     def restore(self, snap: Snapshot, fp: float | None = None,
-                t_perturb: float | None = None) -> None:
-        """Go back to ``snap``; optionally change the plant's tunable FP / t_perturb."""
+                t_perturb: float | None = None, error_bound: float | None = None) -> None:
+        """Go back to ``snap``; optionally change FP, t_perturb and the error bound.
+
+        A tighter ``error_bound`` lets a search stop a candidate as soon as it fails.
+        """
         self.plant.set_state(snap.fmu_state)
+        if error_bound is not None:
+            if not error_bound > 0.0:
+                raise ValueError(f"error_bound={error_bound!r} must be > 0")
+            self.error_bound = float(error_bound)
         self._out[:snap.k] = snap.outputs
         self._tau[:snap.k] = snap.torque
         self._xc = list(snap.xc)
@@ -342,7 +349,7 @@ class Master:
             t_fail, reason, n_logged = self._fail
             status = "diverged"
         n_logged = max(0, min(n_logged, self.n + 1))
-        log = SignalLog.from_arrays(self._t[:n_logged], self.reference.rows[:n_logged],
+        log = SignalLog.from_arrays(self.t_grid[:n_logged], self.reference.rows[:n_logged],
                                     self._out[:n_logged].copy(), self._tau[:n_logged].copy())
         metrics = None
         if n_logged >= 2:

@@ -1,0 +1,271 @@
+"""Command-line interface ``scara-cosim``: single runs, the paper's experiments, FP search, reproduction."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import time
+from collections.abc import Sequence
+from pathlib import Path
+
+from .controllers import make_controller
+from .fmu import FmuBuildError, fmu_path
+from .experiments import ALL_CONTROLLERS, experiment, results_as_dicts, run_experiment, write_logs
+from .plant import Plant
+from .master import DEFAULT_DT, DEFAULT_ERROR_BOUND, simulate
+
+__all__ = ["main", "build_parser", "Progress"]
+
+
+class Progress:
+    """A one-line progress bar on stderr (``\\r``-rewritten); silent when ``quiet``."""
+
+    def __init__(self, label: str, quiet: bool = False, width: int = 30) -> None:
+        self.label, self.quiet, self.width = label, quiet, width
+        self._start = time.perf_counter()
+
+    def __call__(self, done: int, total: int) -> None:
+        if self.quiet or total <= 0:
+            return
+        filled = int(self.width * done / total)
+        bar = "#" * filled + "-" * (self.width - filled)
+        elapsed = time.perf_counter() - self._start
+        sys.stderr.write(f"\r{self.label} [{bar}] {done}/{total} {elapsed:5.1f} s")
+        if done >= total:
+            sys.stderr.write("\n")
+        sys.stderr.flush()
+
+
+def _positive(name: str):
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{name} {text!r} is not a number") from None
+        if not (math.isfinite(value) and value > 0.0):
+            raise argparse.ArgumentTypeError(f"{name} {text!r} must be a finite number > 0")
+        return value
+    return parse
+
+
+def _gain(text: str) -> tuple[str, object]:
+    name, sep, value = text.partition("=")
+    if not sep or not name:
+        raise argparse.ArgumentTypeError(f"--gain {text!r} must look like NAME=VALUE")
+    try:
+        parts = [float(v) for v in value.split(",")]
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"--gain {text!r}: {value!r} is not a number or a pair 'a,b'") from None
+    if len(parts) not in (1, 2):
+        raise argparse.ArgumentTypeError(f"--gain {text!r}: give one value or two (a,b)")
+    return name, parts[0] if len(parts) == 1 else tuple(parts)
+
+
+def _common(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--quiet", action="store_true", help="no progress bar on stderr")
+    p.add_argument("--workers", type=int, default=2,
+                   help="processes for independent runs (default 2)")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of ``scara-cosim`` (all sub-commands)."""
+    parser = argparse.ArgumentParser(
+        prog="scara-cosim",
+        description="Co-simulate the Bosch SR-800 SCARA FMU with the paper's controllers.")
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    run = sub.add_parser("run", help="one closed-loop run",
+                         description="One closed-loop run from rest at q = (0, 0).")
+    run.add_argument("--controller", required=True, choices=ALL_CONTROLLERS,
+                     help="control law")
+    run.add_argument("--t-end", type=_positive("--t-end"), default=130.0,
+                     help="run length in s (default 130, experiment 1)")
+    run.add_argument("--dt", type=_positive("--dt"), default=DEFAULT_DT,
+                     help="communication step in s (default 0.001)")
+    run.add_argument("--fp", type=_positive("--fp"), default=1.0,
+                     help="inertia perturbation factor on the plant (default 1)")
+    run.add_argument("--t-perturb", type=float, default=0.0,
+                     help="time in s from which --fp acts (default 0)")
+    run.add_argument("--gain", type=_gain, action="append", default=[], metavar="NAME=VALUE",
+                     help="controller argument, e.g. kp=40 or kp=40,20 (repeatable)")
+    run.add_argument("--error-bound", type=_positive("--error-bound"),
+                     default=DEFAULT_ERROR_BOUND,
+                     help="tracking-error norm in m counted as divergence (default 1)")
+    run.add_argument("--json", type=Path, metavar="FILE", help="write the SPEC 7 result here")
+    run.add_argument("--csv", type=Path, metavar="FILE", help="write the signal log here")
+    run.add_argument("--quiet", action="store_true", help="no progress bar on stderr")
+
+    exp = sub.add_parser("experiment", help="experiment 1 or 2 for every controller")
+    exp.add_argument("number", type=int, choices=(1, 2), help="1: 130 s nominal; 2: 260 s, "
+                     "FP from 130 s")
+    exp.add_argument("--fp", type=_positive("--fp"), default=None,
+                     help="experiment 2's FP for all controllers (default: the paper's "
+                          "value per controller)")
+    exp.add_argument("--out", type=Path, required=True, help="output folder")
+    exp.add_argument("--quick", action="store_true", help="tenfold shorter runs")
+    _common(exp)
+
+    rob = sub.add_parser("robustness", help="largest tolerated FP per controller")
+    rob.add_argument("--out", type=Path, required=True, help="output folder")
+    rob.add_argument("--tol", type=_positive("--tol"), default=0.5,
+                     help="bisection tolerance in FP (default 0.5)")
+    rob.add_argument("--error-bound", type=_positive("--error-bound"), default=0.1,
+                     help="error norm in m a tolerated run stays below (default 0.1)")
+    rob.add_argument("--quick", action="store_true", help="tenfold shorter runs")
+    _common(rob)
+
+    rep = sub.add_parser("reproduce", help="everything: Table 1, FP search, figures, summary")
+    rep.add_argument("--out", type=Path, required=True, help="output folder")
+    rep.add_argument("--quick", action="store_true",
+                     help="13 s / 26 s runs (perturbation at 13 s): end to end in seconds")
+    rep.add_argument("--tol", type=_positive("--tol"), default=0.5,
+                     help="FP search tolerance (default 0.5)")
+    _common(rep)
+    return parser
+
+
+def _writable_dir(parser: argparse.ArgumentParser, path: Path) -> Path:
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+        probe = path / ".scara-cosim-write-test"
+        probe.write_text("")
+        probe.unlink()
+    except OSError as exc:
+        parser.error(f"--out {str(path)!r} is not a writable folder: {exc.strerror or exc}")
+    return path
+
+
+def _writable_file(parser: argparse.ArgumentParser, flag: str, path: Path | None) -> None:
+    if path is None:
+        return
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        with open(path, "a"):
+            pass
+    except OSError as exc:
+        parser.error(f"{flag} {str(path)!r} cannot be written: {exc.strerror or exc}")
+
+
+def _write_json(path: Path, data) -> None:
+    path.write_text(json.dumps(data, indent=2, allow_nan=True) + "\n", encoding="utf-8")
+
+
+def _cmd_run(parser, args) -> int:
+    if args.t_end < args.dt:
+        parser.error(f"--t-end {args.t_end!r} must be >= --dt {args.dt!r}")
+    _writable_file(parser, "--json", args.json)
+    _writable_file(parser, "--csv", args.csv)
+    try:
+        controller = make_controller(args.controller, **dict(args.gain))
+    except ValueError as exc:
+        parser.error(str(exc))
+    plant = Plant(args.fmu)
+    try:
+        res = simulate(controller, args.t_end, args.dt, fp=args.fp, t_perturb=args.t_perturb,
+                       error_bound=args.error_bound, plant=plant,
+                       progress=Progress(f"run {args.controller}", args.quiet))
+    finally:
+        plant.close()
+    data = res.to_dict()
+    if args.json:
+        _write_json(args.json, data)
+    if args.csv:
+        res.log.to_csv(args.csv)
+    ise, itse = data["ise"], data["itse"]
+    print(f"{res.controller}: {res.status}"
+          + (f" at t={res.t_fail:.6g} s ({res.reason})" if res.t_fail is not None else "")
+          + f"; ISE x={ise['x']} y={ise['y']}; ITSE x={itse['x']} y={itse['y']}")
+    return 0  # a diverged run is a result (status in the JSON), not a usage error
+
+
+def _experiment_outputs(number: int, results, out: Path, quick: bool) -> None:
+    from .figures import plot_errors, plot_tracking
+
+    exp = experiment(number, quick)
+    write_logs(results, out, f"experiment{number}")
+    fig = (3, 4) if number == 1 else (5, 6)
+    suffix = "" if number == 1 else "_perturbed"
+    what = "without" if number == 1 else "with"
+    plot_tracking(results, out / f"fig{fig[0]}_tracking{suffix}.png",
+                  f"Trajectories {what} perturbation")
+    plot_errors(results, out / f"fig{fig[1]}_errors{suffix}.png",
+                f"Position errors {what} perturbation", t_perturb=exp.t_perturb)
+
+
+def _cmd_experiment(parser, args) -> int:
+    out = _writable_dir(parser, args.out)
+    results = run_experiment(args.number, fp=args.fp, quick=args.quick, workers=args.workers,
+                             fmu=args.fmu, progress=Progress(f"experiment {args.number}", args.quiet))
+    name = "table1.json" if args.number == 1 else "experiment2.json"
+    _write_json(out / name, results_as_dicts(results))
+    _experiment_outputs(args.number, results, out, args.quick)
+    for n, r in results.items():
+        print(f"{n}: {r.status}" + (f" t_fail={r.t_fail:.6g}" if r.t_fail is not None else ""))
+    return 0
+
+
+def _search(args, controllers):
+    from .robustness import ToleranceCriterion, search_all
+
+    exp = experiment(2, args.quick)
+    return search_all(controllers, workers=args.workers, tol=args.tol, fmu=args.fmu,
+                      criterion=ToleranceCriterion(getattr(args, "error_bound", 0.1)),
+                      t_perturb=exp.t_perturb, t_end=exp.t_end,
+                      progress=Progress("FP search", args.quiet))
+
+
+def _cmd_robustness(parser, args) -> int:
+    out = _writable_dir(parser, args.out)
+    searches = _search(args, ALL_CONTROLLERS)
+    _write_json(out / "robustness.json", {n: s.to_dict() for n, s in searches.items()})
+    for n, s in searches.items():
+        print(f"{n}: tolerated FP {s.fp_tolerated} (first failing {s.fp_failed}); "
+              f"paper {s.paper_fp}")
+    return 0
+
+
+def _cmd_reproduce(parser, args) -> int:
+    from .figures import plot_fp_search
+    from .report import summary_markdown
+
+    out = _writable_dir(parser, args.out)
+    table1 = run_experiment(1, quick=args.quick, workers=args.workers, fmu=args.fmu,
+                            progress=Progress("experiment 1", args.quiet))
+    _write_json(out / "table1.json", results_as_dicts(table1))
+    _experiment_outputs(1, table1, out, args.quick)
+    exp2 = run_experiment(2, quick=args.quick, workers=args.workers, fmu=args.fmu,
+                          progress=Progress("experiment 2", args.quiet))
+    _write_json(out / "experiment2.json", results_as_dicts(exp2))
+    _experiment_outputs(2, exp2, out, args.quick)
+    searches = _search(args, ALL_CONTROLLERS)
+    _write_json(out / "robustness.json", {n: s.to_dict() for n, s in searches.items()})
+    plot_fp_search(searches, out / "fp_search.png")
+    (out / "summary.md").write_text(summary_markdown(table1, searches, args.quick, exp2),
+                                    encoding="utf-8")
+    if not args.quiet:
+        print(f"wrote {out}/summary.md, table1.json, robustness.json, figures and CSV logs")
+    return 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point; returns the exit code (2 for bad arguments; 0 also for a diverged run)."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if getattr(args, "workers", 1) < 1:
+        parser.error(f"--workers {args.workers!r} must be >= 1")
+    try:
+        # Resolve (and if needed build) the FMU once, not once per worker or phase.
+        args.fmu = str(fmu_path())
+    except FmuBuildError as exc:
+        print(f"scara-cosim: {exc}", file=sys.stderr)
+        return 2
+    handlers = {"run": _cmd_run, "experiment": _cmd_experiment,
+                "robustness": _cmd_robustness, "reproduce": _cmd_reproduce}
+    return handlers[args.command](parser, args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

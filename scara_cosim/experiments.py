@@ -1,0 +1,217 @@
+"""The paper's experiments 1 (130 s, nominal) and 2 (260 s, FP on the plant from 130 s) per controller."""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable, Iterable, Mapping
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+from .controllers import CONTROLLERS, make_controller
+from .fmu import fmu_path
+from .master import DEFAULT_DT, DEFAULT_ERROR_BOUND, RunResult, simulate
+from .paper import PAPER_FP_TOLERATED
+from .plant import Plant
+
+__all__ = [
+    "ALL_CONTROLLERS",
+    "Experiment",
+    "RunTask",
+    "experiment",
+    "default_fp",
+    "run_task",
+    "run_tasks",
+    "run_experiment",
+    "results_as_dicts",
+    "write_logs",
+]
+
+#: Every registered controller, the paper's four first, then the variants.
+ALL_CONTROLLERS = tuple(CONTROLLERS)
+QUICK_SCALE = 0.1  # --quick: 13 s and 26 s runs, perturbation at 13 s
+
+
+@dataclasses.dataclass(frozen=True)
+class Experiment:
+    """Length and perturbation of one of the paper's experiments.
+
+    Attributes
+    ----------
+    number : int
+        1 or 2.
+    t_end : float
+        Run length in s.
+    t_perturb : float or None
+        When FP starts acting on the plant; None for no perturbation.
+    """
+
+    number: int
+    t_end: float
+    t_perturb: float | None
+
+
+def experiment(number: int, quick: bool = False) -> Experiment:
+    """The paper's experiment ``number`` (1 or 2), shortened tenfold when ``quick``.
+
+    Raises
+    ------
+    ValueError
+        For a number other than 1 or 2.
+    """
+    scale = QUICK_SCALE if quick else 1.0
+    if number == 1:
+        return Experiment(1, 130.0 * scale, None)
+    if number == 2:
+        return Experiment(2, 260.0 * scale, 130.0 * scale)
+    raise ValueError(f"experiment {number!r} does not exist; choose 1 or 2")
+
+
+def default_fp(controller: str) -> float:
+    """The paper's tolerated FP for ``controller``; variants of the SMCD use the SMCD's."""
+    base = controller.split("-")[0]
+    return PAPER_FP_TOLERATED.get(controller, PAPER_FP_TOLERATED.get(base, 1.0))
+
+
+@dataclasses.dataclass(frozen=True)
+class RunTask:
+    """Everything a worker process needs for one run (picklable).
+
+    Attributes
+    ----------
+    controller : str
+        Registry name.
+    t_end, dt : float
+        Run length and communication step in s.
+    fp, t_perturb : float
+        Plant perturbation.
+    gains : mapping
+        Controller constructor arguments.
+    error_bound : float
+        Divergence bound on the tracking-error norm in m.
+    fmu : str or None
+        FMU path, resolved once by the parent so that workers never build it.
+    """
+
+    controller: str
+    t_end: float
+    dt: float = DEFAULT_DT
+    fp: float = 1.0
+    t_perturb: float = 0.0
+    gains: Mapping[str, object] = dataclasses.field(default_factory=dict)
+    error_bound: float = DEFAULT_ERROR_BOUND
+    fmu: str | None = None
+
+
+def run_task(task: RunTask) -> RunResult:
+    """Run one task in this process; divergence is a result, not an exception."""
+    plant = Plant(task.fmu)
+    try:
+        return simulate(make_controller(task.controller, **dict(task.gains)), task.t_end,
+                        task.dt, fp=task.fp, t_perturb=task.t_perturb,
+                        error_bound=task.error_bound, plant=plant)
+    finally:
+        plant.close()
+
+
+def run_tasks(tasks: Iterable[RunTask], workers: int = 2,
+              progress: Callable[[int, int], None] | None = None) -> list[RunResult]:
+    """Run independent tasks, on ``workers`` processes when more than one.
+
+    Parameters
+    ----------
+    tasks : iterable of RunTask
+    workers : int
+        Process count; 1 runs everything here.
+    progress : callable, optional
+        ``progress(done, total)`` after each finished run.
+
+    Returns
+    -------
+    list of RunResult
+        In the order of ``tasks``.
+    """
+    tasks = list(tasks)
+    if any(t.fmu is None for t in tasks):
+        path = str(fmu_path())
+        tasks = [dataclasses.replace(t, fmu=t.fmu or path) for t in tasks]
+    total = len(tasks)
+    if workers <= 1 or total <= 1:
+        out = []
+        for i, task in enumerate(tasks):
+            out.append(run_task(task))
+            if progress is not None:
+                progress(i + 1, total)
+        return out
+    with ProcessPoolExecutor(max_workers=min(workers, total)) as pool:
+        futures = [pool.submit(run_task, t) for t in tasks]
+        out = []
+        for i, fut in enumerate(futures):
+            out.append(fut.result())
+            if progress is not None:
+                progress(i + 1, total)
+        return out
+
+
+def run_experiment(number: int, controllers: Iterable[str] = ALL_CONTROLLERS, *,
+                   fp: float | Mapping[str, float] | None = None, quick: bool = False,
+                   dt: float = DEFAULT_DT, workers: int = 2,
+                   progress: Callable[[int, int], None] | None = None,
+                   fmu: str | None = None) -> dict[str, RunResult]:
+    """Run experiment 1 or 2 for each controller.
+
+    Parameters
+    ----------
+    number : int
+        1 (no perturbation) or 2 (FP from the middle of the run; the controllers keep the
+        nominal model).
+    controllers : iterable of str
+        Registry names.
+    fp : float or mapping, optional
+        Experiment 2's FP, one for all or per controller; default the paper's values.
+    quick : bool
+        Tenfold shorter runs.
+    dt : float
+        Communication step in s.
+    workers : int
+        Processes to use.
+    progress : callable, optional
+        ``progress(done, total)``.
+    fmu : str, optional
+        FMU path; :func:`scara_cosim.fmu.fmu_path` when omitted.
+
+    Returns
+    -------
+    dict
+        Controller name to :class:`RunResult`.
+    """
+    exp = experiment(number, quick)
+    names = list(controllers)
+    tasks = []
+    for name in names:
+        if exp.t_perturb is None:
+            tasks.append(RunTask(name, exp.t_end, dt, fmu=fmu))
+            continue
+        if fp is None:
+            value = default_fp(name)
+        elif isinstance(fp, Mapping):
+            value = fp.get(name, default_fp(name))
+        else:
+            value = float(fp)
+        tasks.append(RunTask(name, exp.t_end, dt, fp=value, t_perturb=exp.t_perturb, fmu=fmu))
+    return dict(zip(names, run_tasks(tasks, workers, progress)))
+
+
+def results_as_dicts(results: Mapping[str, RunResult]) -> dict[str, dict]:
+    """SPEC 7 form of a set of results: controller name to its run-result mapping."""
+    return {name: res.to_dict() for name, res in results.items()}
+
+
+def write_logs(results: Mapping[str, RunResult], folder: Path, prefix: str,
+               every: int = 10) -> list[Path]:
+    """Write each result's signal log as ``folder/<prefix>_<controller>.csv``.
+
+    ``every`` thins the samples (10 keeps 100 Hz from the 1 kHz runs) to keep files small.
+    """
+    folder.mkdir(parents=True, exist_ok=True)
+    return [res.log.to_csv(folder / f"{prefix}_{name}.csv", every=every)
+            for name, res in results.items()]

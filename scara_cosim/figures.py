@@ -1,0 +1,129 @@
+"""Figures like the paper's 3-6 (tracking in the plane, x/y errors vs time), drawn from run results."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402  (the backend must be chosen first)
+
+from .master import RunResult  # noqa: E402
+
+__all__ = ["LABELS", "plot_tracking", "plot_errors", "plot_fp_search"]
+
+LABELS = {"pd": "PD", "pdg": "PD+G", "id": "Inverse dynamics", "smcd": "SMCD",
+          "smcd-task": "SMCD (task space)"}
+_THIN = 10  # plot every 10th sample: 100 Hz is plenty for the flower's slow signals
+
+
+def _label(name: str) -> str:
+    return LABELS.get(name, name)
+
+
+def _title(res: RunResult) -> str:
+    text = _label(res.controller)
+    if res.fp != 1.0:
+        text += f", FP = {res.fp:g}"
+    if res.status != "ok":
+        text += f" (diverged at {res.t_fail:.3g} s)"
+    return text
+
+
+def plot_tracking(results: Mapping[str, RunResult], path: str | Path,
+                  title: str = "Trajectory tracking") -> Path:
+    """Reference flower and end-effector path per controller, one panel each (Fig. 3, 5).
+
+    Parameters
+    ----------
+    results : mapping
+        Controller name to result.
+    path : str or Path
+        PNG to write.
+    title : str
+        Figure title.
+    """
+    n = len(results)
+    cols = min(n, 3)
+    rows = -(-n // cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 4.0 * rows), squeeze=False)
+    for ax, res in zip(axes.flat, results.values()):
+        log = res.log
+        ax.plot(log.column("xd")[::_THIN], log.column("yd")[::_THIN], "k--", lw=1.0,
+                label="reference")
+        ax.plot(log.column("x")[::_THIN], log.column("y")[::_THIN], lw=1.0, label="robot")
+        ax.set_title(_title(res), fontsize=10)
+        ax.set_xlabel("x (m)")
+        ax.set_ylabel("y (m)")
+        ax.set_aspect("equal", adjustable="datalim")
+        ax.grid(True, alpha=0.3)
+    for ax in list(axes.flat)[n:]:
+        ax.set_visible(False)
+    axes.flat[0].legend(fontsize=8)
+    fig.suptitle(title)
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def plot_errors(results: Mapping[str, RunResult], path: str | Path,
+                title: str = "Position errors", t_perturb: float | None = None) -> Path:
+    """x and y tracking errors vs time, one row per controller (Fig. 4, 6).
+
+    Parameters
+    ----------
+    results : mapping
+        Controller name to result.
+    path : str or Path
+        PNG to write.
+    title : str
+        Figure title.
+    t_perturb : float, optional
+        Marks the perturbation time with a vertical line.
+    """
+    n = len(results)
+    fig, axes = plt.subplots(n, 2, figsize=(10, 2.2 * n), squeeze=False, sharex=True)
+    for row, res in zip(axes, results.values()):
+        log = res.log
+        for ax, err, axis in ((row[0], log.ex, "x"), (row[1], log.ey, "y")):
+            ax.plot(log.t[::_THIN], err[::_THIN], lw=0.8)
+            ax.set_ylabel(f"e{axis} (m)")
+            ax.set_title(f"{_title(res)}: {axis} error", fontsize=9)
+            ax.grid(True, alpha=0.3)
+            if t_perturb is not None:
+                ax.axvline(t_perturb, color="r", ls=":", lw=1.0)
+    for ax in axes[-1]:
+        ax.set_xlabel("t (s)")
+    fig.suptitle(title)
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def plot_fp_search(searches: Mapping[str, object], path: str | Path) -> Path:
+    """Largest tolerated FP per controller beside the paper's and the ceilings (bar chart).
+
+    ``searches`` maps names to :class:`scara_cosim.robustness.FpSearchResult`.
+    """
+    names = list(searches)
+    ours = [searches[n].fp_tolerated or 0.0 for n in names]
+    paper = [searches[n].paper_fp or 0.0 for n in names]
+    fig, ax = plt.subplots(figsize=(7, 3.5))
+    xs = range(len(names))
+    ax.bar([x - 0.2 for x in xs], ours, width=0.4, label="ours")
+    ax.bar([x + 0.2 for x in xs], paper, width=0.4, label="paper")
+    ceiling = next(iter(searches.values())).global_ceiling if names else None
+    if ceiling is not None:
+        ax.axhline(ceiling, color="k", ls="--", lw=1.0, label=f"global ceiling {ceiling:.2f}")
+    ax.set_xticks(list(xs), [_label(n) for n in names], fontsize=8)
+    ax.set_ylabel("largest tolerated FP")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def _save(fig, path: str | Path) -> Path:
+    path = Path(path)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path

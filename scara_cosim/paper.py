@@ -1,0 +1,39 @@
+"""The paper's published numbers (Table 1 and section 4.2), kept apart from anything we compute."""
+
+from __future__ import annotations
+
+from types import MappingProxyType
+
+__all__ = ["PAPER_CONTROLLERS", "PAPER_TABLE1", "PAPER_FP_TOLERATED", "SPEC_FP_CEILING",
+           "paper_row"]
+
+#: Controllers the paper reports on, in its column order.
+PAPER_CONTROLLERS = ("pd", "pdg", "id", "smcd")
+
+#: The paper's Table 1: ISE and ITSE of the x and y tracking errors over experiment 1
+#: (130 s, no perturbation). Source: paper.txt, Table 1 (SPEC section 6).
+PAPER_TABLE1 = MappingProxyType({
+    "pd": MappingProxyType({"ise": (0.05944, 0.1115), "itse": (1.913, 2.99)}),
+    "pdg": MappingProxyType({"ise": (0.0584, 0.1068), "itse": (0.6313, 0.8451)}),
+    "id": MappingProxyType({"ise": (0.0334, 0.0624), "itse": (0.5995, 0.9947)}),
+    "smcd": MappingProxyType({"ise": (0.00503, 0.0125), "itse": (0.00150, 0.00083)}),
+})
+
+#: The paper's largest tolerated inertia perturbation factor FP per controller
+#: (section 4.2), perturbation from t = 130 s of a 260 s run.
+PAPER_FP_TOLERATED = MappingProxyType({"pd": 110.0, "pdg": 90.0, "id": 82.0, "smcd": 163.0})
+
+#: SPEC section 1: M stays positive definite for every q2 only while FP < 169.56 (at
+#: cos q2 = -1). Not the paper's number; :mod:`scara_cosim.robustness` recomputes it.
+SPEC_FP_CEILING = 169.56
+
+
+def paper_row(controller: str) -> dict | None:
+    """Table 1 row of ``controller`` as ``{"ise": {"x", "y"}, "itse": {"x", "y"}}``.
+
+    Variants the paper does not have (e.g. "smcd-task") give None.
+    """
+    row = PAPER_TABLE1.get(controller)
+    if row is None:
+        return None
+    return {k: {"x": v[0], "y": v[1]} for k, v in row.items()}

@@ -1,0 +1,324 @@
+"""Experiment 2's robustness study: the largest tolerated FP per controller and the plant's ceilings."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from collections.abc import Callable, Iterable, Mapping
+from concurrent.futures import ProcessPoolExecutor
+
+import numpy as np
+
+from .controllers import make_controller
+from .fmu import fmu_path
+from .master import DEFAULT_DT, Master, RunResult
+from .paper import PAPER_FP_TOLERATED, SPEC_FP_CEILING
+from .parameters import PlantParameters, nominal_parameters
+from .plant import Plant
+
+__all__ = [
+    "ToleranceCriterion",
+    "Evaluation",
+    "FpSearchResult",
+    "fp_roots",
+    "global_ceiling",
+    "trajectory_ceiling",
+    "search_fp",
+    "search_all",
+]
+
+
+@dataclasses.dataclass(frozen=True)
+class ToleranceCriterion:
+    """When a controller "tolerates" a perturbation FP (SPEC 6 default).
+
+    The run must complete (the FMU discards a step whose state is non-finite or leaves M
+    positive definite, and the master stops on non-finite torques), the logged state must
+    be finite, det M(q2, FP) > 0 on every logged sample after the perturbation, and the
+    tracking-error norm must stay below ``error_bound`` from the perturbation to the end.
+
+    Attributes
+    ----------
+    error_bound : float
+        Bound on sqrt(ex^2 + ey^2) after the perturbation, in m.
+    """
+
+    error_bound: float = 0.1
+
+    def __post_init__(self) -> None:
+        if not self.error_bound > 0.0:
+            raise ValueError(f"error_bound={self.error_bound!r} must be > 0")
+
+    def judge(self, result: RunResult, t_perturb: float,
+              params: PlantParameters | None = None) -> tuple[bool, str, float]:
+        """Apply the criterion to a run.
+
+        Returns
+        -------
+        tolerated : bool
+        why : str
+            The first condition that failed, "" when tolerated.
+        max_error : float
+            Largest error norm logged after the perturbation (m); NaN if none.
+        """
+        log = result.log
+        after = log.t >= t_perturb
+        norm = log.error_norm[after]
+        max_error = float(norm.max()) if norm.size else math.nan
+        if result.status != "ok":
+            return False, f"run diverged at t={result.t_fail}: {result.reason}", max_error
+        if not (np.all(np.isfinite(log.outputs)) and np.all(np.isfinite(log.torque))):
+            return False, "non-finite state or torque", max_error
+        params = nominal_parameters() if params is None else params
+        q2 = log.outputs[after, 1]
+        if q2.size and np.any(_det_inertia(np.cos(q2), result.fp, params) <= 0.0):
+            return False, "M(q) not positive definite on the trajectory", max_error
+        if not max_error < self.error_bound:
+            return False, f"error norm {max_error:.4g} m >= {self.error_bound} m", max_error
+        return True, "", max_error
+
+
+def _det_inertia(c2: np.ndarray, fp: float, p: PlantParameters) -> np.ndarray:
+    m12 = p.M12_0 * fp + p.M12_c2 * c2
+    return (p.M11_0 + p.M11_c2 * c2) * p.M22_0 * fp - m12 * m12
+
+
+def fp_roots(cos_q2: np.ndarray, params: PlantParameters | None = None) -> np.ndarray:
+    """Largest FP with det M(q2, FP) = 0, in closed form, for each cos q2.
+
+    det M = a FP - (b FP + d)^2 with ``a = (M11_0 + M11_c2 c) M22_0``, ``b = M12_0``,
+    ``d = M12_c2 c``: the quadratic ``b^2 FP^2 - (a - 2 b d) FP + d^2 = 0``. det M > 0
+    strictly between its roots, so the larger root is the ceiling at that pose.
+    """
+    p = nominal_parameters() if params is None else params
+    c = np.asarray(cos_q2, dtype=float)
+    a = (p.M11_0 + p.M11_c2 * c) * p.M22_0
+    b, d = p.M12_0, p.M12_c2 * c
+    lin = a - 2.0 * b * d
+    disc = np.sqrt(np.maximum(lin * lin - 4.0 * b * b * d * d, 0.0))
+    return (lin + disc) / (2.0 * b * b)
+
+
+def global_ceiling(params: PlantParameters | None = None) -> float:
+    """Smallest ceiling over every q2 (SPEC 1 states 169.56, at cos q2 = -1)."""
+    return float(fp_roots(np.linspace(-1.0, 1.0, 4001), params).min())
+
+
+def trajectory_ceiling(q2: np.ndarray, params: PlantParameters | None = None) -> float:
+    """Ceiling along visited elbow angles: min over samples of :func:`fp_roots`."""
+    return float(fp_roots(np.cos(np.asarray(q2, dtype=float)), params).min())
+
+
+@dataclasses.dataclass(frozen=True)
+class Evaluation:
+    """One candidate FP of a search."""
+
+    fp: float
+    tolerated: bool
+    why: str
+    status: str
+    t_fail: float | None
+    max_error: float
+
+
+@dataclasses.dataclass(frozen=True)
+class FpSearchResult:
+    """Largest tolerated FP of one controller.
+
+    Attributes
+    ----------
+    controller : str
+    fp_tolerated : float or None
+        Largest FP found tolerated (None if even FP = 1 fails); the true boundary lies in
+        [fp_tolerated, fp_failed) within ``tol``.
+    fp_failed : float or None
+        Smallest FP above it found not tolerated (None if the whole range passed).
+    tol : float
+        Bracket width the bisection stopped at.
+    fp_range : tuple of float
+        Searched interval [1, upper end].
+    trajectory_ceiling : float
+        Ceiling along this controller's nominal (FP = 1) trajectory after the perturbation time.
+    reference_ceiling : float
+        Ceiling along the reference's q2d after the perturbation time.
+    global_ceiling : float
+        Ceiling over all q2.
+    paper_fp : float or None
+        The paper's value.
+    monotone : bool
+        False when a tolerated FP was found above a failed one on the coarse grid.
+    evaluations : tuple of Evaluation
+    wall_time : float
+    steps_simulated, steps_saved : int
+        Steps run, and steps the snapshot at the perturbation time saved.
+    criterion : ToleranceCriterion
+    """
+
+    controller: str
+    fp_tolerated: float | None
+    fp_failed: float | None
+    tol: float
+    fp_range: tuple[float, float]
+    trajectory_ceiling: float
+    reference_ceiling: float
+    global_ceiling: float
+    paper_fp: float | None
+    monotone: bool
+    evaluations: tuple[Evaluation, ...]
+    wall_time: float
+    steps_simulated: int
+    steps_saved: int
+    criterion: ToleranceCriterion
+
+    def to_dict(self) -> dict:
+        """JSON-ready mapping (robustness.json entry)."""
+        out = dataclasses.asdict(self)
+        out["evaluations"] = [dataclasses.asdict(e) for e in self.evaluations]
+        out["spec_ceiling"] = SPEC_FP_CEILING
+        return out
+
+
+class _Search:
+    """A master paused at the perturbation time, replayed for each candidate FP."""
+
+    def __init__(self, master: Master, t_perturb: float, criterion: ToleranceCriterion):
+        self.master, self.t_perturb, self.criterion = master, t_perturb, criterion
+        self.snap = master.snapshot()
+        self.evaluations: list[Evaluation] = []
+        self.steps = 0
+
+    def run(self, fp: float) -> tuple[Evaluation, RunResult]:
+        m = self.master
+        m.restore(self.snap, fp=fp, error_bound=self.criterion.error_bound)
+        m.run_until()
+        res = m.result()
+        self.steps += len(res.log) - self.snap.k
+        ok, why, err = self.criterion.judge(res, self.t_perturb)
+        ev = Evaluation(float(fp), ok, why, res.status, res.t_fail, err)
+        self.evaluations.append(ev)
+        return ev, res
+
+
+def _bracket(grid_results: list[Evaluation]) -> tuple[int | None, bool]:
+    """Index of the highest tolerated grid point, and whether the grid is monotone."""
+    flags = [e.tolerated for e in grid_results]
+    best = max((i for i, f in enumerate(flags) if f), default=None)
+    first_fail = next((i for i, f in enumerate(flags) if not f), None)
+    monotone = first_fail is None or best is None or best < first_fail
+    return best, monotone
+
+
+def search_fp(controller: str, *, criterion: ToleranceCriterion | None = None,
+              tol: float = 0.5, t_perturb: float = 130.0, t_end: float = 260.0,
+              dt: float = DEFAULT_DT, fp_max: float | None = None, coarse: int = 8,
+              gains: Mapping[str, object] | None = None, fmu: str | None = None) -> FpSearchResult:
+    """Largest tolerated FP on [1, fp_max] by a coarse scan then bisection to ``tol``.
+
+    [0, t_perturb] is simulated once; each candidate restores the FMU state, the
+    controller state and the log at t_perturb, sets FP and simulates [t_perturb, t_end].
+
+    Parameters
+    ----------
+    controller : str
+        Registry name.
+    criterion : ToleranceCriterion, optional
+        Default: SPEC 6 (error norm below 0.1 m after the perturbation).
+    tol : float
+        Width of the final bracket in FP.
+    t_perturb, t_end, dt : float
+        Experiment 2's timing.
+    fp_max : float, optional
+        Upper end; default the ceiling along the controller's nominal trajectory.
+    coarse : int
+        Intervals of the coarse scan, which guards against a non-monotone response.
+    gains : mapping, optional
+        Controller arguments.
+    fmu : str, optional
+        FMU path.
+
+    Returns
+    -------
+    FpSearchResult
+    """
+    if not tol > 0.0:
+        raise ValueError(f"tol={tol!r} must be > 0")
+    criterion = ToleranceCriterion() if criterion is None else criterion
+    wall = time.perf_counter()
+    master = Master(make_controller(controller, **dict(gains or {})), t_end, dt,
+                    plant=Plant(fmu))
+    try:
+        master.start(fp=1.0, t_perturb=t_perturb)
+        master.run_until(t_perturb)
+        search = _Search(master, t_perturb, criterion)
+        nominal_ev, nominal = search.run(1.0)
+        after = nominal.log.t >= t_perturb
+        ref_q2 = master.reference.column("q2d")[master.t_grid >= t_perturb]
+        # A controller that fails even at FP = 1 visits no q2 after t_perturb: use the
+        # global ceiling then, which bounds every pose.
+        q2_after = nominal.log.outputs[after, 1]
+        traj_ceiling = trajectory_ceiling(q2_after) if q2_after.size else global_ceiling()
+        hi = traj_ceiling if fp_max is None else float(fp_max)
+        lo_fp, hi_fp, monotone = _locate(search, nominal_ev, 1.0, hi, tol, coarse)
+        return FpSearchResult(
+            controller=controller, fp_tolerated=lo_fp, fp_failed=hi_fp, tol=tol,
+            fp_range=(1.0, hi), trajectory_ceiling=traj_ceiling,
+            reference_ceiling=trajectory_ceiling(ref_q2), global_ceiling=global_ceiling(),
+            paper_fp=PAPER_FP_TOLERATED.get(controller), monotone=monotone,
+            evaluations=tuple(search.evaluations), wall_time=time.perf_counter() - wall,
+            steps_simulated=search.steps + search.snap.k,
+            steps_saved=search.snap.k * (len(search.evaluations) - 1), criterion=criterion)
+    finally:
+        master.free()  # snapshots first: they belong to the plant instance
+        master.plant.close()
+
+
+def _locate(search: _Search, nominal: Evaluation, lo: float, hi: float, tol: float,
+            coarse: int) -> tuple[float | None, float | None, bool]:
+    if not nominal.tolerated:
+        return None, lo, True
+    grid = np.linspace(lo, hi, max(1, coarse) + 1)
+    evs = [nominal] + [search.run(fp)[0] for fp in grid[1:]]
+    best, monotone = _bracket(evs)
+    if best == len(grid) - 1:
+        return float(grid[-1]), None, monotone
+    a, b = float(grid[best]), float(grid[best + 1])
+    while b - a > tol:
+        mid = 0.5 * (a + b)
+        if search.run(mid)[0].tolerated:
+            a = mid
+        else:
+            b = mid
+    return a, b, monotone
+
+
+def _search_task(args: tuple) -> FpSearchResult:
+    name, kwargs = args
+    return search_fp(name, **kwargs)
+
+
+def search_all(controllers: Iterable[str], *, workers: int = 2,
+               progress: Callable[[int, int], None] | None = None,
+               **kwargs) -> dict[str, FpSearchResult]:
+    """:func:`search_fp` for several controllers, on ``workers`` processes.
+
+    Extra keyword arguments go to :func:`search_fp`.
+    """
+    names = list(controllers)
+    if kwargs.get("fmu") is None:
+        kwargs["fmu"] = str(fmu_path())
+    jobs = [(n, kwargs) for n in names]
+    out: dict[str, FpSearchResult] = {}
+    if workers <= 1 or len(names) <= 1:
+        results = map(_search_task, jobs)
+        for i, (n, r) in enumerate(zip(names, results)):
+            out[n] = r
+            if progress is not None:
+                progress(i + 1, len(names))
+        return out
+    with ProcessPoolExecutor(max_workers=min(workers, len(names))) as pool:
+        for i, (n, r) in enumerate(zip(names, pool.map(_search_task, jobs))):
+            out[n] = r
+            if progress is not None:
+                progress(i + 1, len(names))
+    return out

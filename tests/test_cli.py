@@ -1,0 +1,96 @@
+"""Tests of the scara-cosim command line: argument validation and the SPEC 7 JSON of a run."""
+
+import json
+import os
+
+import pytest
+
+from scara_cosim.cli import main
+
+__all__ = []
+
+
+def _fails(argv, capsys, *fragments):
+    with pytest.raises(SystemExit) as info:
+        main(argv)
+    assert info.value.code == 2
+    err = capsys.readouterr().err
+    for text in fragments:
+        assert text in err, err
+    return err
+
+
+def test_unknown_controller(capsys):
+    _fails(["run", "--controller", "lqr"], capsys, "lqr")
+
+
+@pytest.mark.parametrize("value", ["0", "-0.001"])
+def test_dt_not_positive(capsys, value):
+    _fails(["run", "--controller", "pd", "--dt", value], capsys, "--dt", value)
+
+
+def test_t_end_below_dt(capsys):
+    _fails(["run", "--controller", "pd", "--t-end", "0.0005", "--dt", "0.001"], capsys,
+           "--t-end", "0.0005")
+
+
+@pytest.mark.parametrize("value", ["0", "-3"])
+def test_fp_not_positive(capsys, value):
+    _fails(["run", "--controller", "pd", "--fp", value], capsys, "--fp", value)
+
+
+def test_fp_not_a_number(capsys):
+    _fails(["experiment", "2", "--fp", "abc", "--out", "x"], capsys, "abc")
+
+
+def test_bad_gain(capsys):
+    _fails(["run", "--controller", "pd", "--t-end", "0.01", "--gain", "kq=3"], capsys, "kq")
+
+
+@pytest.mark.skipif(os.geteuid() == 0, reason="root can write anywhere")
+def test_unwritable_out_permissions(capsys, tmp_path):
+    locked = tmp_path / "locked"
+    locked.mkdir(mode=0o500)
+    _fails(["experiment", "1", "--quick", "--out", str(locked / "o")], capsys, "--out")
+
+
+def test_unwritable_out(capsys, tmp_path):
+    blocker = tmp_path / "file"
+    blocker.write_text("not a folder")
+    target = str(blocker / "sub")
+    _fails(["reproduce", "--quick", "--out", target], capsys, "--out", target)
+
+
+def test_help_explains_flags(capsys):
+    with pytest.raises(SystemExit) as info:
+        main(["run", "--help"])
+    assert info.value.code == 0
+    out = capsys.readouterr().out
+    for flag in ("--controller", "--t-end", "--dt", "--fp", "--t-perturb", "--gain",
+                 "--json", "--csv", "--quiet"):
+        assert flag in out
+
+
+def test_run_json_has_spec7_keys(tmp_path, capsys):
+    out, csv = tmp_path / "r.json", tmp_path / "r.csv"
+    code = main(["run", "--controller", "pdg", "--t-end", "0.5", "--json", str(out),
+                 "--csv", str(csv), "--quiet", "--gain", "kp=40,20"])
+    assert code == 0
+    data = json.loads(out.read_text())
+    for key in ("controller", "t_end", "dt", "status", "ise", "itse"):
+        assert key in data
+    assert data["controller"] == "pdg" and data["status"] == "ok"
+    assert data["t_end"] == 0.5 and data["dt"] == 0.001
+    assert set(data["ise"]) == {"x", "y"} and set(data["itse"]) == {"x", "y"}
+    assert "t_fail" not in data
+    assert csv.read_text().startswith("time,")
+    assert "run pdg [" not in capsys.readouterr().err  # --quiet: no progress bar
+
+
+def test_run_json_diverged_has_t_fail(tmp_path):
+    out = tmp_path / "d.json"
+    assert main(["run", "--controller", "pd", "--t-end", "1", "--fp", "300",
+                 "--t-perturb", "0.5", "--json", str(out), "--quiet"]) == 0
+    data = json.loads(out.read_text())
+    assert data["status"] == "diverged"
+    assert 0.5 <= data["t_fail"] <= 0.7
