@@ -1,0 +1,299 @@
+"""python-control blocks of the closed loop: the plant FMU through model exchange, and the controllers.
+
+The plant block is the FMU itself: its update function sets the FMU's continuous states
+and torques and returns ``fmi2GetDerivatives``; its outputs are its states. The
+controller blocks call the very controller objects the co-simulation uses
+(:meth:`Controller.torque`, :meth:`Controller.state_derivative`). The two are joined by
+``control.interconnect`` with the 12 reference signals of
+:data:`scara_cosim.trajectory.COLUMNS` as external inputs.
+
+Coulomb friction ``fc sign(qd)`` is constant in a sliding mode, so it adds nothing to a
+Jacobian; the FMU fixes each joint's mode when it is initialised (from the start
+velocities), so a :class:`FmuPlant` is opened at the point it is to be evaluated at, with
+every joint velocity nonzero. At ``qd_i = 0`` (stiction) the plant is not differentiable
+and no linearisation exists.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import dataclasses
+import math
+from collections.abc import Sequence
+from pathlib import Path
+
+import control
+import numpy as np
+from fmpy.fmi1 import FMICallException
+from fmpy.fmi2 import FMU2Model
+
+from scara_cosim.controllers import Controller
+from scara_cosim.parameters import PlantParameters, nominal_parameters
+from scara_cosim.plant import unpacked_fmu
+from scara_cosim.trajectory import COLUMNS
+
+__all__ = [
+    "STATE_NAMES",
+    "TORQUE_NAMES",
+    "REFERENCE_NAMES",
+    "PlantEvaluationError",
+    "FmuPlant",
+    "plant_system",
+    "controller_system",
+    "closed_loop_system",
+    "JacobianCheck",
+    "check_plant_jacobian",
+]
+
+STATE_NAMES = ("q1", "q2", "qd1", "qd2")
+TORQUE_NAMES = ("tau1", "tau2")
+#: External inputs of the closed loop: one reference row.
+REFERENCE_NAMES = tuple(COLUMNS)
+_DERIVATIVE_NAMES = tuple(f"der({n})" for n in STATE_NAMES)
+
+
+class PlantEvaluationError(RuntimeError):
+    """The FMU refused a state or input (e.g. M not positive definite for this FP)."""
+
+
+class FmuPlant:
+    """One model-exchange instance of the SR-800 FMU, opened at a given state.
+
+    The friction mode of each joint is a discrete state the FMU sets at initialisation
+    from the start velocities; a joint started with ``qd_i != 0`` slides the way it moves,
+    and stays in that mode while the instance is only evaluated (no event mode is
+    entered). Evaluate it only near the state it was opened at.
+
+    Parameters
+    ----------
+    x0 : sequence of 4 floats
+        State ``[q1, q2, qd1, qd2]`` to initialise at.
+    params : PlantParameters, optional
+        Plant coefficients, FP included; :func:`nominal_parameters` when omitted.
+        ``t_perturb`` is forced to 0 so that FP acts at every time.
+    fmu : str or Path, optional
+        The FMU file; :func:`scara_cosim.fmu.fmu_path` when omitted.
+    instance_name : str
+        FMI instance name.
+
+    Raises
+    ------
+    PlantEvaluationError
+        If the FMU rejects the parameters or the start state.
+    """
+
+    def __init__(self, x0: Sequence[float], params: PlantParameters | None = None,
+                 fmu: str | Path | None = None, instance_name: str = "analysis") -> None:
+        directory, md = unpacked_fmu(fmu)
+        self._vr = {v.name: v.valueReference for v in md.modelVariables}
+        self.params = nominal_parameters() if params is None else params
+        self._x = np.zeros(4)
+        self._dx = np.zeros(4)
+        self._fmu = FMU2Model(guid=md.guid, unzipDirectory=directory,
+                              modelIdentifier=md.modelExchange.modelIdentifier,
+                              instanceName=instance_name)
+        self._fmu.instantiate(loggingOn=False)
+        self._initialized = False
+        start = self.params.as_start_values()
+        start["t_perturb"] = 0.0
+        start.update(zip(STATE_NAMES, (float(v) for v in x0)))
+        try:
+            self._fmu.setReal([self._vr[k] for k in start], list(start.values()))
+            self._fmu.setupExperiment(startTime=0.0)
+            self._fmu.enterInitializationMode()
+            self._fmu.exitInitializationMode()
+            self._initialized = True
+            # Event iteration settles the friction modes before continuous-time mode.
+            while self._fmu.newDiscreteStates()[0]:
+                pass
+            self._fmu.enterContinuousTimeMode()
+        except FMICallException as exc:
+            self.close()
+            raise PlantEvaluationError(
+                f"FMU rejected x0={list(x0)} with FP={self.params.FP}: {exc}") from None
+        self._vr_tau = [self._vr[n] for n in TORQUE_NAMES]
+        self._vr_known = [self._vr[n] for n in STATE_NAMES + TORQUE_NAMES]
+        self._vr_der = [self._vr[n] for n in _DERIVATIVE_NAMES]
+        self._px = self._x.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
+        self._pdx = self._dx.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
+
+    def _put(self, t: float, x: Sequence[float], tau: Sequence[float]) -> None:
+        self._x[:] = x
+        try:
+            self._fmu.setTime(float(t))
+            self._fmu.setContinuousStates(self._px, 4)
+            self._fmu.setReal(self._vr_tau, [float(tau[0]), float(tau[1])])
+        except FMICallException as exc:
+            raise PlantEvaluationError(
+                f"FMU rejected x={list(x)}, tau={list(tau)} (FP={self.params.FP}): {exc}"
+            ) from None
+
+    def derivatives(self, t: float, x: Sequence[float], tau: Sequence[float]) -> np.ndarray:
+        """State derivative ``[qd1, qd2, qdd1, qdd2]`` at state x and torques tau.
+
+        Raises
+        ------
+        PlantEvaluationError
+            If the FMU rejects the state or the torques.
+        """
+        self._put(t, x, tau)
+        try:
+            self._fmu.getDerivatives(self._pdx, 4)
+        except FMICallException as exc:
+            raise PlantEvaluationError(f"getDerivatives failed at x={list(x)}: {exc}") from None
+        return self._dx.copy()
+
+    def directional_jacobian(self, t: float, x: Sequence[float],
+                             tau: Sequence[float]) -> tuple[np.ndarray, np.ndarray]:
+        """The FMU's analytic Jacobian (A, B) of the derivatives at (x, tau).
+
+        Built column by column from ``fmi2GetDirectionalDerivative``.
+        """
+        self._put(t, x, tau)
+        cols = []
+        for j in range(6):
+            seed = [0.0] * 6
+            seed[j] = 1.0
+            cols.append(self._fmu.getDirectionalDerivative(self._vr_der, self._vr_known, seed))
+        jac = np.array(cols).T
+        return jac[:, :4], jac[:, 4:]
+
+    def close(self) -> None:
+        """Terminate and free the instance; safe to call twice."""
+        if self._fmu is None:
+            return
+        try:
+            if self._initialized:
+                self._fmu.terminate()
+        except FMICallException:
+            pass  # an instance in error state cannot terminate; freeing it still works
+        self._fmu.freeInstance()
+        self._fmu = None
+
+    def __enter__(self) -> "FmuPlant":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+def plant_system(plant: FmuPlant, name: str = "plant") -> control.NonlinearIOSystem:
+    """The FMU as a ``control.nlsys`` block: inputs tau1, tau2; states = outputs q, qd.
+
+    Parameters
+    ----------
+    plant : FmuPlant
+        An open model-exchange instance (kept open as long as the block is used).
+    name : str
+        Block name.
+    """
+    def updfcn(t, x, u, params):
+        return plant.derivatives(t, x, u)
+
+    def outfcn(t, x, u, params):
+        return np.asarray(x, dtype=float)
+
+    return control.nlsys(updfcn, outfcn, inputs=list(TORQUE_NAMES), outputs=list(STATE_NAMES),
+                         states=list(STATE_NAMES), name=name)
+
+
+def controller_system(controller: Controller, name: str | None = None
+                      ) -> control.NonlinearIOSystem:
+    """A controller object as a ``control.nlsys`` block.
+
+    Inputs are the plant outputs ``q1, q2, qd1, qd2`` then the 12 reference signals;
+    outputs ``tau1, tau2``; states the controller's internal states (the integral of the
+    error for the sliding-mode laws). The block calls ``controller`` itself, so it is
+    exactly the law the co-simulation runs.
+    """
+    n = controller.n_states
+    name = name or f"ctrl_{controller.name}".replace("-", "_")
+
+    def updfcn(t, x, u, params):
+        return np.array(controller.state_derivative(t, x, u[:4], u[4:]), dtype=float)
+
+    def outfcn(t, x, u, params):
+        return np.array(controller.torque(t, x, u[:4], u[4:]), dtype=float)
+
+    signals = {"inputs": list(STATE_NAMES + REFERENCE_NAMES), "outputs": list(TORQUE_NAMES),
+               "name": name}
+    if n == 0:
+        # A static law: python-control wants no update function and no states at all.
+        return control.nlsys(None, outfcn, **signals)
+    return control.nlsys(updfcn, outfcn, states=[f"z{i + 1}" for i in range(n)], **signals)
+
+
+def closed_loop_system(plant: FmuPlant, controller: Controller
+                       ) -> control.InterconnectedSystem:
+    """Plant and controller joined by signal name; the reference row is the external input.
+
+    States are the plant's ``q1, q2, qd1, qd2`` followed by the controller's; outputs
+    are the plant states and the torques.
+    """
+    ctrl = controller_system(controller)
+    return control.interconnect(
+        [plant_system(plant), ctrl],
+        inplist=list(REFERENCE_NAMES), inputs=list(REFERENCE_NAMES),
+        outlist=list(STATE_NAMES + TORQUE_NAMES), outputs=list(STATE_NAMES + TORQUE_NAMES),
+        name=f"loop_{ctrl.name}")
+
+
+@dataclasses.dataclass(frozen=True)
+class JacobianCheck:
+    """python-control's numerical plant Jacobian against the FMU's analytic one.
+
+    Attributes
+    ----------
+    a_linearize, b_linearize : ndarray
+        From ``control.linearize`` of :func:`plant_system`.
+    a_fmu, b_fmu : ndarray
+        From the FMU's directional derivatives.
+    max_abs_error : float
+        Largest entry-wise difference.
+    max_rel_error : float
+        Largest difference scaled by ``max(1, |analytic row|)``.
+    """
+
+    a_linearize: np.ndarray
+    b_linearize: np.ndarray
+    a_fmu: np.ndarray
+    b_fmu: np.ndarray
+    max_abs_error: float
+    max_rel_error: float
+
+
+def check_plant_jacobian(x0: Sequence[float], tau0: Sequence[float],
+                         params: PlantParameters | None = None, eps: float = 1e-7,
+                         fmu: str | Path | None = None) -> JacobianCheck:
+    """Compare ``control.linearize`` of the plant block with the FMU's analytic Jacobian.
+
+    Parameters
+    ----------
+    x0 : sequence of 4 floats
+        State; both joint velocities must be nonzero (a definite sliding mode).
+    tau0 : sequence of 2 floats
+        Torques.
+    params : PlantParameters, optional
+        Plant coefficients; nominal when omitted.
+    eps : float
+        Forward-difference step of ``control.linearize``.
+    fmu : str or Path, optional
+        The FMU file.
+
+    Raises
+    ------
+    ValueError
+        If a joint velocity is zero (the Jacobian does not exist there).
+    """
+    if any(v == 0.0 or not math.isfinite(v) for v in x0[2:4]):
+        raise ValueError(f"joint velocities {list(x0[2:4])} must be nonzero and finite")
+    with FmuPlant(x0, params, fmu) as plant:
+        lin = control.linearize(plant_system(plant), np.asarray(x0, float),
+                                np.asarray(tau0, float), eps=eps)
+        a_fmu, b_fmu = plant.directional_jacobian(0.0, x0, tau0)
+    ab_lin = np.hstack((lin.A, lin.B))
+    ab_fmu = np.hstack((a_fmu, b_fmu))
+    diff = np.abs(ab_lin - ab_fmu)
+    scale = np.maximum(1.0, np.abs(ab_fmu).max(axis=1, keepdims=True))
+    return JacobianCheck(np.asarray(lin.A), np.asarray(lin.B), a_fmu, b_fmu,
+                         float(diff.max()), float((diff / scale).max()))

@@ -1,0 +1,252 @@
+"""Frozen-time poles against the plant's inertia factor FP, and the linear stability limit in FP.
+
+The plant is the FMU with FP set (acting from t = 0); every controller keeps its nominal
+model. For each FP the loop is linearised at every point of the flower
+(:mod:`analysis.linearize`); the *linear stability limit* is the smallest FP at which
+some pole reaches Re >= 0 at some point, located by a coarse scan and bisection on
+[1, ceiling], where the ceiling is the smallest FP at which M(q) stops being positive
+definite for some q2 (SPEC 1). Beyond it the plant is not physical, so a loop stable up
+to the ceiling is reported as such, not given a number above it.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+import numpy as np
+
+from scara_cosim.fmu import fmu_path
+from scara_cosim.parameters import PlantParameters, nominal_parameters
+
+from .linearize import ControllerPoles, LinearisationPoint, controller_poles, linearisation_points
+from .paper_values import paper_fp_tolerated
+
+__all__ = [
+    "fp_ceiling_at",
+    "fp_ceiling",
+    "FpSweep",
+    "StabilityLimit",
+    "FpRow",
+    "sweep_fp",
+    "linear_stability_limit",
+    "time_domain_limits",
+    "fp_table",
+]
+
+
+def fp_ceiling_at(cos_q2: float, params: PlantParameters | None = None) -> float:
+    """Largest FP at which M is still positive definite for the given cos q2 (closed form).
+
+    With ``a = (M11_0 + M11_c2 c) M22_0``, ``b = M12_0``, ``d = M12_c2 c``,
+    ``det M = a FP - (b FP + d)^2``; it is positive between the roots of
+    ``b^2 FP^2 - (a - 2 b d) FP + d^2 = 0`` and this returns the larger root.
+    M11 > 0 and M22 > 0 hold for every FP > 0 with the nominal coefficients, so the
+    determinant decides.
+    """
+    p = nominal_parameters() if params is None else params
+    c = float(cos_q2)
+    a = (p.M11_0 + p.M11_c2 * c) * p.M22_0
+    b, d = p.M12_0, p.M12_c2 * c
+    lin = a - 2.0 * b * d
+    return (lin + math.sqrt(lin * lin - 4.0 * b * b * d * d)) / (2.0 * b * b)
+
+
+def fp_ceiling(params: PlantParameters | None = None) -> float:
+    """The ceiling over every elbow angle, ``min(fp_ceiling_at(-1), fp_ceiling_at(+1))``.
+
+    The larger root grows with cos q2 for the SR-800 coefficients (M11 and the
+    determinant's linear term both grow with it), so the minimum is at an end of
+    [-1, 1]; both ends are evaluated rather than assuming which. 169.56 at cos q2 = -1
+    for the nominal coefficients (SPEC 1).
+    """
+    return min(fp_ceiling_at(-1.0, params), fp_ceiling_at(1.0, params))
+
+
+@dataclasses.dataclass(frozen=True)
+class FpSweep:
+    """Poles of one loop on a grid of FP.
+
+    Attributes
+    ----------
+    controller : str
+    fps : tuple of float
+    poles : tuple of ControllerPoles
+        One entry per FP, every linearisation point.
+    """
+
+    controller: str
+    fps: tuple[float, ...]
+    poles: tuple[ControllerPoles, ...]
+
+    @property
+    def max_real(self) -> np.ndarray:
+        """Largest real part over the trajectory, per FP."""
+        return np.array([cp.max_real for cp in self.poles])
+
+
+@dataclasses.dataclass(frozen=True)
+class StabilityLimit:
+    """Smallest FP at which the linearised loop has a pole with Re >= 0 somewhere.
+
+    Attributes
+    ----------
+    controller : str
+    fp_limit : float or None
+        Smallest FP found unstable; the boundary lies in ``(fp_stable, fp_limit]`` with
+        ``fp_limit - fp_stable <= tol``. None when the loop is stable on the whole
+        range up to the ceiling.
+    fp_stable : float or None
+        Largest FP found stable below ``fp_limit`` (None if FP = 1 is unstable already).
+    tol : float
+        Bracket width of the bisection, in FP.
+    ceiling : float
+        Upper end of the search: where M stops being positive definite (SPEC 1).
+    max_real_at_ceiling : float or None
+        Largest real part at the top of the range, when it was stable there.
+    n_points : int
+        Linearisation points per FP.
+    monotone : bool
+        False when the coarse scan found a stable FP above an unstable one.
+    """
+
+    controller: str
+    fp_limit: float | None
+    fp_stable: float | None
+    tol: float
+    ceiling: float
+    max_real_at_ceiling: float | None
+    n_points: int
+    monotone: bool
+
+    @property
+    def stable_to_ceiling(self) -> bool:
+        """True when no pole reaches Re >= 0 below the ceiling."""
+        return self.fp_limit is None
+
+
+@dataclasses.dataclass(frozen=True)
+class FpRow:
+    """One row of the FP table: the linear limit beside the time-domain and paper values."""
+
+    controller: str
+    linear_limit: float | None
+    linear_stable_to_ceiling: bool
+    linear_tol: float
+    time_domain: float | None
+    paper: float | None
+    ceiling: float
+
+
+def _grid_poles(controller: str, fps: Sequence[float], points, fmu) -> tuple[ControllerPoles, ...]:
+    nominal = nominal_parameters()
+    return tuple(controller_poles(controller, points, dataclasses.replace(nominal, FP=float(fp)),
+                                  fmu=fmu) for fp in fps)
+
+
+def sweep_fp(controller: str, fps: Sequence[float] | None = None,
+             points: Sequence[LinearisationPoint] | None = None, *,
+             fmu: str | Path | None = None) -> FpSweep:
+    """Poles of ``controller``'s loop with the plant's FP on a grid.
+
+    Parameters
+    ----------
+    controller : str
+        Registry name (paper gains, nominal model).
+    fps : sequence of float, optional
+        FP grid; 12 values from 1 to just below the ceiling when omitted.
+    points : sequence of LinearisationPoint, optional
+        Default :func:`linearisation_points`.
+    fmu : str or Path, optional
+        The FMU file.
+    """
+    pts = linearisation_points() if points is None else tuple(points)
+    fmu = fmu_path() if fmu is None else fmu
+    if fps is None:
+        fps = np.linspace(1.0, fp_ceiling() - 0.01, 12)
+    fps = tuple(float(f) for f in fps)
+    return FpSweep(controller, fps, _grid_poles(controller, fps, pts, fmu))
+
+
+def linear_stability_limit(controller: str,
+                           points: Sequence[LinearisationPoint] | None = None, *,
+                           tol: float = 0.1, sweep: FpSweep | None = None,
+                           fmu: str | Path | None = None) -> StabilityLimit:
+    """Smallest FP in [1, ceiling) at which some frozen-time pole has Re >= 0.
+
+    A coarse scan (``sweep``, or :func:`sweep_fp`'s default grid) brackets the first
+    unstable FP; bisection then narrows the bracket to ``tol``. Instability is assumed
+    not to come and go inside one coarse interval (``monotone`` reports whether the scan
+    itself saw it come and go).
+
+    Parameters
+    ----------
+    controller : str
+        Registry name.
+    points : sequence of LinearisationPoint, optional
+        Default :func:`linearisation_points`.
+    tol : float
+        Final bracket width in FP (> 0).
+    sweep : FpSweep, optional
+        A scan already computed for this controller and these points.
+    fmu : str or Path, optional
+        The FMU file.
+    """
+    if not tol > 0.0:
+        raise ValueError(f"tol={tol!r} must be > 0")
+    pts = linearisation_points() if points is None else tuple(points)
+    fmu = fmu_path() if fmu is None else fmu
+    ceiling = fp_ceiling()
+    scan = sweep_fp(controller, points=pts, fmu=fmu) if sweep is None else sweep
+    unstable = scan.max_real >= 0.0
+    first = int(np.argmax(unstable)) if unstable.any() else None
+    monotone = first is None or bool(unstable[first:].all())
+    if first is None:
+        return StabilityLimit(controller, None, scan.fps[-1], tol, ceiling,
+                              float(scan.max_real[-1]), len(pts), monotone)
+    if first == 0:
+        return StabilityLimit(controller, scan.fps[0], None, tol, ceiling, None, len(pts),
+                              monotone)
+    lo, hi = scan.fps[first - 1], scan.fps[first]
+    while hi - lo > tol:
+        mid = 0.5 * (lo + hi)
+        if _grid_poles(controller, (mid,), pts, fmu)[0].max_real >= 0.0:
+            hi = mid
+        else:
+            lo = mid
+    return StabilityLimit(controller, hi, lo, tol, ceiling, None, len(pts), monotone)
+
+
+def time_domain_limits(results: Mapping | None = None) -> dict[str, float | None] | None:
+    """Largest tolerated FP per controller from the co-simulation search, if at hand.
+
+    Parameters
+    ----------
+    results : mapping, optional
+        Controller name to a :class:`scara_cosim.robustness.FpSearchResult` or its
+        ``to_dict()`` form (as in ``robustness.json``). The search takes minutes, so it
+        is never started from here; without results this returns None.
+    """
+    if not results:
+        return None
+    out: dict[str, float | None] = {}
+    for name, res in results.items():
+        value = res.get("fp_tolerated") if isinstance(res, Mapping) else getattr(
+            res, "fp_tolerated", None)
+        out[name] = None if value is None else float(value)
+    return out
+
+
+def fp_table(limits: Mapping[str, StabilityLimit],
+             time_domain: Mapping[str, float | None] | None = None) -> tuple[FpRow, ...]:
+    """Rows joining the linear limits, the time-domain limits (or None) and the paper's."""
+    paper = paper_fp_tolerated()
+    rows = []
+    for name, lim in limits.items():
+        rows.append(FpRow(controller=name, linear_limit=lim.fp_limit,
+                          linear_stable_to_ceiling=lim.stable_to_ceiling, linear_tol=lim.tol,
+                          time_domain=None if time_domain is None else time_domain.get(name),
+                          paper=paper.get(name), ceiling=lim.ceiling))
+    return tuple(rows)

@@ -1,0 +1,299 @@
+"""Frozen-time poles of each closed loop, linearised by python-control at points of the flower.
+
+At a point ``t_i`` of the reference the state is put on the reference (``q = q_d``,
+``qd = qd_d``, controller integral states 0, so ``s = 0`` for the sliding-mode laws) and
+the inputs are the reference row. The point is not an equilibrium: ``control.linearize``
+still returns the Jacobian A there, and its eigenvalues are *frozen-time* poles. They
+describe the loop exactly where the error dynamics are linear and time-invariant in the
+state's own coordinates (inverse dynamics, joint-space SMCD with the exact model); in
+general they are a local indication, not a proof of stability of the time-varying loop.
+
+Coulomb friction ``fc sign(qd)`` is constant in each sliding mode and has zero
+derivative, so it is absent from A; points where a reference joint velocity is near 0
+(stiction, no linearisation) are avoided by shifting the sample.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Sequence
+from pathlib import Path
+
+import control
+import numpy as np
+
+from scara_cosim.controllers import Controller, make_controller
+from scara_cosim.fmu import fmu_path
+from scara_cosim.parameters import PlantParameters, nominal_parameters
+from scara_cosim.trajectory import Q1D, Q1D_DOT, Q2D, Q2D_DOT, FlowerTrajectory
+
+from .closed_loop import FmuPlant, closed_loop_system
+
+__all__ = [
+    "ANALYSED_CONTROLLERS",
+    "LinearisationPoint",
+    "PointPoles",
+    "ControllerPoles",
+    "flower_period",
+    "linearisation_points",
+    "closed_loop_matrix",
+    "point_poles",
+    "controller_poles",
+    "nominal_poles",
+]
+
+#: Controllers analysed by default: the paper's four and the task-space SMCD variant.
+ANALYSED_CONTROLLERS = ("pd", "pdg", "id", "smcd", "smcd-task")
+
+
+@dataclasses.dataclass(frozen=True)
+class LinearisationPoint:
+    """A point of the reference where the loop is linearised.
+
+    Attributes
+    ----------
+    t : float
+        Time on the flower in s.
+    reference : ndarray, shape (12,)
+        The reference row there (the closed loop's input).
+    """
+
+    t: float
+    reference: np.ndarray
+
+    def plant_state(self) -> np.ndarray:
+        """``[q1d, q2d, q1d_dot, q2d_dot]``: the plant state on the reference."""
+        r = self.reference
+        return np.array([r[Q1D], r[Q2D], r[Q1D_DOT], r[Q2D_DOT]])
+
+
+@dataclasses.dataclass(frozen=True)
+class PointPoles:
+    """Poles of the linearised loop at one point.
+
+    Attributes
+    ----------
+    t : float
+        Time of the point in s.
+    poles : ndarray of complex
+        Eigenvalues of A, sorted by real part.
+    damping, wn : ndarray
+        Damping ratio and natural frequency (rad/s) of each pole, as ``control.damp``.
+    a_matrix : ndarray
+        The linearised A.
+    """
+
+    t: float
+    poles: np.ndarray
+    damping: np.ndarray
+    wn: np.ndarray
+    a_matrix: np.ndarray
+
+    @property
+    def max_real(self) -> float:
+        """Largest real part (>= 0 means not asymptotically stable at this point)."""
+        return float(np.max(self.poles.real))
+
+    @property
+    def slowest(self) -> complex:
+        """The pole closest to the imaginary axis (largest real part)."""
+        return complex(self.poles[int(np.argmax(self.poles.real))])
+
+    @property
+    def least_damped(self) -> complex:
+        """The pole of smallest damping ratio (ties, e.g. all real, go to the slowest)."""
+        order = np.lexsort((-self.poles.real, np.round(self.damping, 12)))
+        return complex(self.poles[int(order[0])])
+
+    @property
+    def min_damping(self) -> float:
+        """Smallest damping ratio at this point."""
+        return float(np.min(self.damping))
+
+
+@dataclasses.dataclass(frozen=True)
+class ControllerPoles:
+    """Frozen-time poles of one controller's loop at every linearisation point.
+
+    Attributes
+    ----------
+    controller : str
+        Registry name.
+    fp : float
+        Inertia factor of the plant (the controller keeps its own, nominal model).
+    points : tuple of PointPoles
+    """
+
+    controller: str
+    fp: float
+    points: tuple[PointPoles, ...]
+
+    @property
+    def max_real(self) -> float:
+        """Largest real part over all points."""
+        return max(p.max_real for p in self.points)
+
+    @property
+    def slowest(self) -> tuple[float, complex]:
+        """(t, pole) of the slowest pole over all points."""
+        p = max(self.points, key=lambda pp: pp.max_real)
+        return p.t, p.slowest
+
+    @property
+    def least_damped(self) -> tuple[float, complex, float]:
+        """(t, pole, damping ratio) of the least damped pole over all points."""
+        p = min(self.points, key=lambda pp: (round(pp.min_damping, 12), -pp.max_real))
+        return p.t, p.least_damped, p.min_damping
+
+    def all_poles(self) -> np.ndarray:
+        """Every pole of every point, concatenated."""
+        return np.concatenate([p.poles for p in self.points])
+
+
+def flower_period(trajectory: FlowerTrajectory | None = None) -> float:
+    """Time after which the flower repeats, ``2 pi / gcd``-free form ``2 pi / w_turn`` in s.
+
+    The default flower has ``w_petal = 5 w_turn``, so one turn holds all five petals.
+    """
+    traj = FlowerTrajectory() if trajectory is None else trajectory
+    return 2.0 * math.pi / traj.w_turn
+
+
+def linearisation_points(n: int = 24, params: PlantParameters | None = None,
+                         trajectory: FlowerTrajectory | None = None,
+                         min_speed: float = 2e-3, shift: float | None = None
+                         ) -> tuple[LinearisationPoint, ...]:
+    """``n`` points spread over one period of the flower, all with moving joints.
+
+    The nominal times are ``(i + 1/2) T / n``; where ``|qd_d|`` of a joint is below
+    ``min_speed`` the sample moves forward by ``shift`` until both joints move, because
+    at a zero velocity the plant is stuck (stiction) and has no linearisation.
+
+    Parameters
+    ----------
+    n : int
+        Number of points (>= 1).
+    params : PlantParameters, optional
+        Link lengths for the inverse kinematics; nominal when omitted.
+    trajectory : FlowerTrajectory, optional
+        The reference; the paper's flower when omitted.
+    min_speed : float
+        Smallest accepted reference joint speed in rad/s (the flower's peaks are about
+        0.06 and 0.11 rad/s).
+    shift : float, optional
+        Step of the forward shift in s; ``T / (40 n)`` when omitted.
+
+    Raises
+    ------
+    ValueError
+        If ``n < 1`` or no moving sample is found within a half-interval.
+    """
+    if n < 1:
+        raise ValueError(f"n={n!r} must be >= 1")
+    params = nominal_parameters() if params is None else params
+    traj = FlowerTrajectory() if trajectory is None else trajectory
+    period = flower_period(traj)
+    step = period / (40.0 * n) if shift is None else float(shift)
+    out = []
+    for i in range(n):
+        t = (i + 0.5) * period / n
+        for _ in range(21):
+            row = traj.reference_row(t, params)
+            if min(abs(row[Q1D_DOT]), abs(row[Q2D_DOT])) >= min_speed:
+                break
+            t += step
+        else:
+            raise ValueError(f"no sample near t={(i + 0.5) * period / n:.3f} s has both "
+                             f"joint speeds >= {min_speed} rad/s")
+        out.append(LinearisationPoint(t=float(t), reference=row))
+    return tuple(out)
+
+
+def closed_loop_matrix(controller: Controller, point: LinearisationPoint,
+                       plant_params: PlantParameters | None = None, *,
+                       fmu: str | Path | None = None, eps: float = 1e-7,
+                       richardson: bool = True) -> np.ndarray:
+    """A matrix of ``control.linearize`` of the interconnected loop at one point.
+
+    Parameters
+    ----------
+    controller : Controller
+        The law (its own model stays as built, normally nominal).
+    point : LinearisationPoint
+        Where to linearise; the controller states are 0 there.
+    plant_params : PlantParameters, optional
+        The plant's coefficients (FP included); nominal when omitted.
+    fmu : str or Path, optional
+        The FMU file; resolve it once with :func:`scara_cosim.fmu.fmu_path` when calling
+        this many times.
+    eps : float
+        Forward-difference step of ``control.linearize``.
+    richardson : bool
+        Combine the steps ``eps`` and ``eps/2`` as ``2 A(eps/2) - A(eps)``. The reaching
+        law ``s/(|s| + beta)`` has a kink in its curvature at s = 0, where every point
+        sits, so a plain forward difference is off by ``li eps / beta`` relative (1e-4 at
+        eps = 1e-6); the extrapolation removes that first-order error.
+
+    Returns
+    -------
+    ndarray, shape (4 + n_states, 4 + n_states)
+    """
+    x0 = np.concatenate((point.plant_state(), controller.initial_state()))
+    u0 = np.asarray(point.reference, dtype=float)
+    with FmuPlant(point.plant_state(), plant_params, fmu) as plant:
+        loop = closed_loop_system(plant, controller)
+
+        def jac(h: float) -> np.ndarray:
+            return np.asarray(control.linearize(loop, x0, u0, t=point.t, eps=h).A)
+
+        if not richardson:
+            return jac(eps)
+        return 2.0 * jac(eps / 2.0) - jac(eps)
+
+
+def point_poles(a_matrix: np.ndarray, t: float) -> PointPoles:
+    """Poles, damping ratios and natural frequencies of one A matrix via ``control.damp``."""
+    sys = control.ss(a_matrix, np.zeros((a_matrix.shape[0], 1)),
+                     np.zeros((1, a_matrix.shape[0])), 0.0)
+    wn, damping, poles = control.damp(sys, doprint=False)
+    order = np.lexsort((np.imag(poles), np.real(poles)))
+    return PointPoles(t=float(t), poles=np.asarray(poles, complex)[order],
+                      damping=np.asarray(damping, float)[order],
+                      wn=np.asarray(wn, float)[order], a_matrix=np.array(a_matrix))
+
+
+def controller_poles(controller: Controller | str,
+                     points: Sequence[LinearisationPoint] | None = None,
+                     plant_params: PlantParameters | None = None, *,
+                     fmu: str | Path | None = None, eps: float = 1e-7,
+                     richardson: bool = True) -> ControllerPoles:
+    """Frozen-time poles of one loop at every point.
+
+    Parameters
+    ----------
+    controller : Controller or str
+        The law, or a registry name (built with the paper's gains and nominal model).
+    points : sequence of LinearisationPoint, optional
+        :func:`linearisation_points` (24 points) when omitted.
+    plant_params : PlantParameters, optional
+        Plant coefficients, e.g. with a perturbed FP; nominal when omitted.
+    fmu, eps, richardson
+        As :func:`closed_loop_matrix`.
+    """
+    ctrl = make_controller(controller) if isinstance(controller, str) else controller
+    pts = linearisation_points() if points is None else tuple(points)
+    fmu = fmu_path() if fmu is None else fmu
+    params = nominal_parameters() if plant_params is None else plant_params
+    res = tuple(point_poles(closed_loop_matrix(ctrl, p, params, fmu=fmu, eps=eps,
+                                               richardson=richardson), p.t) for p in pts)
+    return ControllerPoles(controller=ctrl.name, fp=float(params.FP), points=res)
+
+
+def nominal_poles(controllers: Sequence[str] = ANALYSED_CONTROLLERS,
+                  points: Sequence[LinearisationPoint] | None = None, *,
+                  fmu: str | Path | None = None) -> dict[str, ControllerPoles]:
+    """:func:`controller_poles` of each named controller with the nominal plant."""
+    pts = linearisation_points() if points is None else tuple(points)
+    fmu = fmu_path() if fmu is None else fmu
+    return {name: controller_poles(name, pts, fmu=fmu) for name in controllers}
