@@ -1,0 +1,222 @@
+"""Frozen-time linearisation of the closed loops (analysis.closed_loop/linearize/fp_sweep) against closed forms and an independent model."""
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+from scipy.optimize import linear_sum_assignment
+
+from analysis.closed_loop import check_plant_jacobian, controller_system
+from analysis.fp_sweep import fp_ceiling, fp_ceiling_at, linear_stability_limit, sweep_fp
+from analysis.linearize import closed_loop_matrix, controller_poles, linearisation_points
+from scara_cosim.controllers import make_controller
+from scara_cosim.parameters import nominal_parameters
+from scara_cosim.trajectory import Q1D, Q1D_DDOT, Q1D_DOT, Q2D, Q2D_DDOT, Q2D_DOT
+
+# Stated tolerances: poles to 1e-6 (absolute, rad/s); A matrices to 1e-6 relative to
+# max(1, largest entry of the row).
+POLE_TOL = 1e-6
+A_TOL = 1e-6
+
+
+@pytest.fixture(scope="module")
+def fmu(fmu_path):
+    return str(fmu_path)
+
+
+@pytest.fixture(scope="module")
+def points():
+    return linearisation_points(24)
+
+
+def _assert_same_poles(computed, expected, tol=POLE_TOL):
+    computed, expected = np.asarray(computed), np.asarray(expected)
+    assert computed.shape == expected.shape
+    cost = np.abs(computed[:, None] - expected[None, :])
+    rows, cols = linear_sum_assignment(cost)
+    worst = cost[rows, cols].max()
+    assert worst < tol, f"poles {np.sort_complex(computed)} vs {np.sort_complex(expected)}"
+
+
+def test_points_avoid_zero_velocity(points):
+    assert len(points) >= 24
+    for p in points:
+        r = p.reference
+        assert min(abs(r[Q1D_DOT]), abs(r[Q2D_DOT])) >= 2e-3
+    ts = [p.t for p in points]
+    assert ts == sorted(ts) and ts[-1] - ts[0] > 100.0  # spread over the 125.7 s period
+
+
+def test_plant_block_jacobian_matches_fmu_directional_derivatives(points, fmu):
+    params = nominal_parameters()
+    for fp, p in zip((1.0, 1.0, 40.0, 150.0), points[::6]):
+        chk = check_plant_jacobian(p.plant_state(), (2.5, -1.5),
+                                   dataclasses.replace(params, FP=fp), fmu=fmu)
+        assert chk.max_rel_error < 1e-6, chk
+
+
+def test_controller_block_calls_the_same_object():
+    ctrl = make_controller("smcd")
+    calls = []
+    original = ctrl.torque
+
+    def spy(t, xc, y, r):
+        calls.append(t)
+        return original(t, xc, y, r)
+
+    ctrl.torque = spy  # an instance attribute: seen only if the block calls this object
+    block = controller_system(ctrl)
+    u = np.arange(16, dtype=float) * 0.01
+    out = block.output(0.5, np.array([0.1, -0.2]), u)
+    assert calls == [0.5]
+    np.testing.assert_array_equal(out, original(0.5, [0.1, -0.2], u[:4], u[4:]))
+    np.testing.assert_array_equal(block.dynamics(0.5, np.zeros(2), u),
+                                  ctrl.state_derivative(0.5, np.zeros(2), u[:4], u[4:]))
+
+
+def test_inverse_dynamics_poles_are_the_design_roots(points, fmu):
+    kp, kv = (40.0, 25.0), (10.0, 7.0)
+    ctrl = make_controller("id", kp=kp, kv=kv)
+    expected = np.concatenate([np.roots([1.0, v, p]) for p, v in zip(kp, kv)])
+    res = controller_poles(ctrl, points, fmu=fmu)
+    assert len(res.points) == len(points)
+    for pp in res.points:
+        _assert_same_poles(pp.poles, expected)
+
+
+@pytest.mark.parametrize("gains", [
+    {},  # the paper's lp=0.1, li=70, ld=0.5, beta=0.6, delta=1.2
+    {"lp": (0.1, 2.0), "li": (70.0, 30.0), "ld": (0.5, 0.8), "beta": (0.6, 0.4),
+     "delta": (1.2, 3.0)},
+], ids=["paper", "per-joint"])
+def test_smcd_poles_are_surface_roots_and_reaching_pole(points, fmu, gains):
+    ctrl = make_controller("smcd", **gains)
+    g = ctrl.gains()
+    # With the exact model qdd = (lp ed + li e)/ld + qdd_d + (delta/ld) sigma(s), so
+    # ed' = -(lp ed + li e)/ld - (delta/ld) sigma(s) and s' = lp ed + li e + ld ed'
+    # = -delta sigma(s), sigma(s) = s/(|s| + beta), sigma'(0) = 1/beta: s' = -(delta/beta) s.
+    # In (z, e, s) the system is triangular: s decoupled, (z, e) with z' = e,
+    # ld e' = -(li z + lp e) + s, whose poles are the roots of ld r^2 + lp r + li.
+    expected = []
+    for lp, li, ld, beta, delta in zip(g["lp"], g["li"], g["ld"], g["beta"], g["delta"]):
+        expected += list(np.roots([ld, lp, li])) + [-delta / beta]
+    res = controller_poles(ctrl, points, fmu=fmu)
+    for pp in res.points:
+        assert pp.poles.size == 6
+        _assert_same_poles(pp.poles, np.array(expected))
+
+
+# --- an independent closed-loop model, written again from SPEC sections 1 and 5 ---------
+
+def _plant_rhs(x, tau, p, fp):
+    q2, w1, w2 = x[1], x[2], x[3]
+    c2, s2 = math.cos(q2), math.sin(q2)
+    m = np.array([[p.M11_0 + p.M11_c2 * c2, fp * p.M12_0 + p.M12_c2 * c2],
+                  [fp * p.M12_0 + p.M12_c2 * c2, fp * p.M22_0]])
+    c = np.array([[p.C11_0 - p.C11_s2 * s2 * w2, -p.C12_s2 * s2 * (w1 + w2)],
+                  [p.C21_s2 * s2 * w1, p.C22_0]])
+    f = np.array([p.fc1 * np.sign(w1), p.fc2 * np.sign(w2)])
+    qdd = np.linalg.solve(m, np.asarray(tau) - c @ np.array([w1, w2]) - f)
+    return np.array([w1, w2, qdd[0], qdd[1]])
+
+
+def _pd_loop(x, r, p, fp, kp=(40.0, 40.0), kv=(10.0, 10.0)):
+    e = np.array([r[Q1D] - x[0], r[Q2D] - x[1]])
+    ed = np.array([r[Q1D_DOT] - x[2], r[Q2D_DOT] - x[3]])
+    return _plant_rhs(x, np.array(kv) * ed + np.array(kp) * e, p, fp)
+
+
+def _smcd_loop(x, r, p, fp, lp=0.1, li=70.0, ld=0.5, beta=0.6, delta=1.2):
+    e = np.array([r[Q1D] - x[0], r[Q2D] - x[1]])
+    ed = np.array([r[Q1D_DOT] - x[2], r[Q2D_DOT] - x[3]])
+    s = lp * e + li * x[4:6] + ld * ed
+    a = (lp * ed + li * e) / ld + np.array([r[Q1D_DDOT], r[Q2D_DDOT]]) \
+        + (delta / ld) * s / (np.abs(s) + beta)
+    # The controller's model: nominal coefficients, FP = 1, as printed in SPEC 1.
+    c2, s2 = math.cos(x[1]), math.sin(x[1])
+    w1, w2 = x[2], x[3]
+    m = np.array([[1.7277 + 0.1908 * c2, 0.0918 + 0.0954 * c2], [0.0918 + 0.0954 * c2, 0.9184]])
+    c = np.array([[31.8192 - 0.0954 * s2 * w2, -0.0954 * s2 * (w1 + w2)],
+                  [0.3418 * s2 * w1, 12.578]])
+    tau = m @ a + c @ np.array([w1, w2]) + np.array([1.0256 * np.sign(w1), 1.7842 * np.sign(w2)])
+    return np.concatenate((_plant_rhs(x[:4], tau, p, fp), e))
+
+
+def _central_jacobian(fun, x0, h):
+    def d(step):
+        cols = []
+        for j in range(x0.size):
+            dx = np.zeros_like(x0)
+            dx[j] = step
+            cols.append((fun(x0 + dx) - fun(x0 - dx)) / (2.0 * step))
+        return np.array(cols).T
+    # The reaching law's curvature jumps at s = 0, which leaves a first-order error in a
+    # central difference; 2 D(h/2) - D(h) removes it and keeps O(h^2) elsewhere.
+    return 2.0 * d(h / 2.0) - d(h)
+
+
+def _assert_close_rows(a, b):
+    scale = np.maximum(1.0, np.abs(b).max(axis=1, keepdims=True))
+    worst = (np.abs(a - b) / scale).max()
+    assert worst < A_TOL, f"worst scaled difference {worst:.2e}"
+
+
+def test_pd_linearisation_matches_independent_model(points, fmu):
+    p = nominal_parameters()
+    ctrl = make_controller("pd")
+    for pt in points[::4]:
+        a_ctrl = closed_loop_matrix(ctrl, pt, fmu=fmu)
+        x0 = pt.plant_state()
+        a_ind = _central_jacobian(lambda x: _pd_loop(x, pt.reference, p, 1.0), x0, 1e-6)
+        _assert_close_rows(a_ctrl, a_ind)
+
+
+def test_perturbed_smcd_matches_independent_model(points, fmu):
+    """The plant with FP set and the nominal SMCD: same A as the independent model."""
+    p = nominal_parameters()
+    fp = 1.5
+    ctrl = make_controller("smcd")
+    for pt in points[::6]:
+        a_ctrl = closed_loop_matrix(ctrl, pt, dataclasses.replace(p, FP=fp), fmu=fmu)
+        x0 = np.concatenate((pt.plant_state(), np.zeros(2)))
+        a_ind = _central_jacobian(lambda x: _smcd_loop(x, pt.reference, p, fp), x0, 1e-6)
+        _assert_close_rows(a_ctrl, a_ind)
+        np.testing.assert_allclose(np.sort_complex(np.linalg.eigvals(a_ctrl)),
+                                   np.sort_complex(np.linalg.eigvals(a_ind)), atol=1e-5)
+
+
+def test_ceiling_in_closed_form():
+    p = nominal_parameters()
+    ceiling = fp_ceiling(p)
+    assert ceiling == pytest.approx(169.56, abs=0.01)  # SPEC 1
+    assert fp_ceiling_at(1.0, p) == pytest.approx(206.99, abs=0.01)
+    for fp, sign in ((ceiling * (1 - 1e-6), 1.0), (ceiling * (1 + 1e-6), -1.0)):
+        m12 = p.M12_0 * fp - p.M12_c2
+        det = (p.M11_0 - p.M11_c2) * p.M22_0 * fp - m12 * m12
+        assert sign * det > 0.0
+    # the minimum over cos q2 is at an end of [-1, 1]
+    grid = [fp_ceiling_at(c, p) for c in np.linspace(-1.0, 1.0, 201)]
+    assert min(grid) == pytest.approx(ceiling, rel=1e-12)
+
+
+def test_pd_linear_limit_not_above_the_ceiling(points, fmu):
+    lim = linear_stability_limit("pd", points, tol=0.1, fmu=fmu)
+    assert lim.ceiling == pytest.approx(fp_ceiling())
+    assert lim.fp_limit is None or lim.fp_limit <= lim.ceiling
+    # The scan reaches up to the ceiling: the verdict covers the whole physical range.
+    assert lim.fp_stable is not None and lim.ceiling - lim.fp_stable < 0.1
+    if lim.fp_limit is None:
+        assert lim.max_real_at_ceiling < 0.0
+
+
+def test_smcd_limit_bracket_is_consistent(points, fmu):
+    pts = points[::3]
+    sweep = sweep_fp("smcd", (1.0, 2.0, 10.0), pts, fmu=fmu)
+    lim = linear_stability_limit("smcd", pts, tol=0.1, sweep=sweep, fmu=fmu)
+    assert lim.fp_limit is not None and lim.fp_stable is not None
+    assert 0.0 < lim.fp_limit - lim.fp_stable <= 0.1
+    nominal = nominal_parameters()
+    at = {fp: controller_poles("smcd", pts, dataclasses.replace(nominal, FP=fp), fmu=fmu)
+          for fp in (lim.fp_stable, lim.fp_limit)}
+    assert at[lim.fp_stable].max_real < 0.0 <= at[lim.fp_limit].max_real

@@ -1,0 +1,85 @@
+"""Sliding-surface analysis (analysis.surface) against closed-form roots and damping."""
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+from analysis.surface import PAPER_SURFACE, analyse_surface, design_surface
+from scara_cosim.controllers import SlidingModeDynamic
+
+# Stated tolerance for closed-form comparisons.
+TOL = 1e-9
+
+
+def test_hand_checked_case():
+    # ld=1, lp=3, li=2: s^2 + 3 s + 2 = (s + 1)(s + 2)
+    a = analyse_surface(lp=3.0, li=2.0, ld=1.0)
+    np.testing.assert_allclose(sorted(r.real for r in a.roots), [-2.0, -1.0], atol=TOL)
+    assert all(abs(r.imag) < TOL for r in a.roots)
+    assert a.zeta == pytest.approx(3.0 / (2.0 * math.sqrt(2.0)), abs=TOL)  # 1.0607
+    assert a.zeta == pytest.approx(1.0607, abs=1e-4)
+    assert a.omega_n == pytest.approx(math.sqrt(2.0), abs=TOL)
+    assert a.condition_met
+    assert a.discriminant == pytest.approx(1.0, abs=TOL)
+    np.testing.assert_allclose(a.pole_damping, [1.0, 1.0], atol=TOL)
+    np.testing.assert_allclose(sorted(a.pole_wn), [1.0, 2.0], atol=TOL)
+    assert a.decay_time_constant == pytest.approx(1.0, abs=TOL)
+
+
+def test_paper_values_fail_the_condition():
+    a = analyse_surface(**PAPER_SURFACE)
+    assert not a.condition_met
+    assert 0.1 ** 2 < 4 * 0.5 * 70  # 0.01 < 140
+    assert a.discriminant == pytest.approx(0.01 - 140.0, abs=TOL)
+    assert a.zeta == pytest.approx(0.1 / (2 * math.sqrt(35.0)), abs=TOL)  # 0.00845
+    assert a.zeta == pytest.approx(0.0085, abs=1e-4)
+    assert a.omega_n == pytest.approx(math.sqrt(140.0), abs=TOL)  # 11.83 rad/s
+    for r in a.roots:
+        assert r.real == pytest.approx(-0.1, abs=TOL)
+        assert abs(r.imag) == pytest.approx(math.sqrt(140.0 - 0.01) / 1.0, abs=1e-9)
+    assert a.decay_time_constant == pytest.approx(10.0, abs=1e-9)
+    assert "FAILS" in a.summary()
+
+
+def test_agrees_with_the_controllers_own_roots():
+    ctrl = SlidingModeDynamic()
+    a = analyse_surface(**PAPER_SURFACE)
+    for axis_roots in ctrl.error_dynamics_roots():
+        np.testing.assert_allclose(sorted(axis_roots, key=lambda z: (z.real, z.imag)),
+                                   a.roots, atol=TOL)
+
+
+@pytest.mark.parametrize("zeta, omega_n, ld", [(1.2, 11.83, 0.5), (3.0, 2.0, 1.0), (1.001, 50.0, 0.1)])
+def test_design_meets_the_condition(zeta, omega_n, ld):
+    lp, li = design_surface(ld, zeta, omega_n)
+    assert lp == pytest.approx(2 * zeta * omega_n * ld, rel=TOL)
+    assert li == pytest.approx(omega_n ** 2 * ld, rel=TOL)
+    a = analyse_surface(lp, li, ld)
+    assert a.condition_met and lp ** 2 > 4 * ld * li
+    assert a.zeta == pytest.approx(zeta, rel=1e-9)
+    assert a.omega_n == pytest.approx(omega_n, rel=1e-9)
+    assert all(abs(r.imag) < 1e-9 and r.real < 0 for r in a.roots)
+
+
+@pytest.mark.parametrize("zeta", [1.0, 0.5, -1.0, float("nan")])
+def test_design_rejects_zeta_not_above_one(zeta):
+    with pytest.raises(ValueError, match="zeta"):
+        design_surface(0.5, zeta, 10.0)
+
+
+@pytest.mark.parametrize("kwargs", [{"ld": 0.0}, {"ld": -1.0}, {"lp": float("inf")}, {"li": -2.0}])
+def test_bad_gains_are_named(kwargs):
+    gains = {"lp": 1.0, "li": 1.0, "ld": 1.0, **kwargs}
+    name = next(iter(kwargs))
+    with pytest.raises(ValueError, match=name):
+        analyse_surface(**gains)
+
+
+def test_result_is_frozen_and_serialisable():
+    a = analyse_surface(3.0, 2.0, 1.0)
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        a.lp = 1.0
+    d = a.to_dict()
+    assert d["roots"][0] == [-2.0, 0.0] and d["condition_met"] is True
