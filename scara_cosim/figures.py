@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from pathlib import Path
+from types import MappingProxyType
 
 import matplotlib
 
@@ -14,8 +15,8 @@ from .master import RunResult  # noqa: E402
 
 __all__ = ["LABELS", "plot_tracking", "plot_errors", "plot_fp_search"]
 
-LABELS = {"pd": "PD", "pdg": "PD+G", "id": "Inverse dynamics", "smcd": "SMCD",
-          "smcd-task": "SMCD (task space)"}
+LABELS = MappingProxyType({"pd": "PD", "pdg": "PD+G", "id": "Inverse dynamics", "smcd": "SMCD",
+                          "smcd-task": "SMCD (task space)"})
 _THIN = 10  # plot every 10th sample: 100 Hz is plenty for the flower's slow signals
 
 
