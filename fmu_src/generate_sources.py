@@ -223,10 +223,10 @@ def main(argv: list[str] | None = None) -> int:
         "sr800_variables.h": c_header(model, variables, guid),
         "sr800_variables.c": c_tables(variables),
     }
+    # always written: their time stamps are what tells CMake (and scara_cosim.fmu) the
+    # FMU is up to date with this generator and its source
     for name, text in files.items():
-        target = args.out_dir / name
-        if not target.exists() or target.read_text(encoding="utf-8") != text:
-            target.write_text(text, encoding="utf-8")
+        (args.out_dir / name).write_text(text, encoding="utf-8")
     return 0
 
 
