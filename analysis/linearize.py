@@ -162,12 +162,13 @@ def flower_period(trajectory: FlowerTrajectory | None = None) -> float:
 
 def linearisation_points(n: int = 24, params: PlantParameters | None = None,
                          trajectory: FlowerTrajectory | None = None,
-                         min_speed: float = 2e-3, shift: float | None = None
-                         ) -> tuple[LinearisationPoint, ...]:
+                         min_speed: float = 2e-3, shift: float | None = None,
+                         floor: float = 1e-4) -> tuple[LinearisationPoint, ...]:
     """``n`` points spread over one period of the flower, all with moving joints.
 
     The nominal times are ``(i + 1/2) T / n``; where ``|qd_d|`` of a joint is below
-    ``min_speed`` the sample moves forward by ``shift`` until both joints move, because
+    ``min_speed`` the sample moves by multiples of ``shift``, alternately later and
+    earlier, up to half an interval, until both joints move, because
     at a zero velocity the plant is stuck (stiction) and has no linearisation.
 
     Parameters
@@ -182,12 +183,17 @@ def linearisation_points(n: int = 24, params: PlantParameters | None = None,
         Smallest accepted reference joint speed in rad/s (the flower's peaks are about
         0.06 and 0.11 rad/s).
     shift : float, optional
-        Step of the forward shift in s; ``T / (40 n)`` when omitted.
+        Step of the shift in s; ``T / (40 n)`` when omitted.
+    floor : float
+        Where no sample within half an interval reaches ``min_speed`` (joint 1 creeps
+        below 2e-3 rad/s for about 4 s near t = 64 s), the fastest one is kept if both
+        speeds are at least ``floor``; still 1000 times the finite-difference step, so
+        the friction mode cannot flip during the linearisation.
 
     Raises
     ------
     ValueError
-        If ``n < 1`` or no moving sample is found within a half-interval.
+        If ``n < 1`` or no sample within half an interval has both speeds >= ``floor``.
     """
     if n < 1:
         raise ValueError(f"n={n!r} must be >= 1")
@@ -197,15 +203,22 @@ def linearisation_points(n: int = 24, params: PlantParameters | None = None,
     step = period / (40.0 * n) if shift is None else float(shift)
     out = []
     for i in range(n):
-        t = (i + 0.5) * period / n
-        for _ in range(21):
+        t0 = (i + 0.5) * period / n
+        # Try t0, then t0 + step, t0 - step, t0 + 2 step, ... within half an interval.
+        n_try = int(0.5 * period / n / step)
+        best = (-1.0, t0, None)
+        for k in range(2 * n_try + 1):
+            t = t0 + step * ((k + 1) // 2) * (1 if k % 2 else -1)
             row = traj.reference_row(t, params)
-            if min(abs(row[Q1D_DOT]), abs(row[Q2D_DOT])) >= min_speed:
+            speed = min(abs(row[Q1D_DOT]), abs(row[Q2D_DOT]))
+            if speed > best[0]:
+                best = (speed, t, row)
+            if speed >= min_speed:
                 break
-            t += step
-        else:
-            raise ValueError(f"no sample near t={(i + 0.5) * period / n:.3f} s has both "
-                             f"joint speeds >= {min_speed} rad/s")
+        speed, t, row = best
+        if speed < floor:
+            raise ValueError(f"no sample near t={t0:.3f} s has both joint speeds >= "
+                             f"{floor} rad/s")
         out.append(LinearisationPoint(t=float(t), reference=row))
     return tuple(out)
 

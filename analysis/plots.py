@@ -45,7 +45,8 @@ def plot_pole_maps(poles: Mapping[str, ControllerPoles], path: str | Path | None
     matplotlib.figure.Figure
     """
     rows, cols = _grid(len(poles))
-    fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 3.6 * rows), squeeze=False)
+    fig, axes = plt.subplots(rows, cols, figsize=(4.6 * cols, 3.8 * rows), squeeze=False,
+                             layout="constrained")
     for ax, (name, cp) in zip(axes.flat, poles.items()):
         t = np.concatenate([np.full(p.poles.size, p.t) for p in cp.points])
         z = cp.all_poles()
@@ -73,7 +74,8 @@ def plot_pole_migration(sweeps: Mapping[str, FpSweep], path: str | Path | None =
         Where to write the PNG.
     """
     rows, cols = _grid(len(sweeps))
-    fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 3.6 * rows), squeeze=False)
+    fig, axes = plt.subplots(rows, cols, figsize=(4.6 * cols, 3.8 * rows), squeeze=False,
+                             layout="constrained")
     for ax, (name, sw) in zip(axes.flat, sweeps.items()):
         zs = [cp.all_poles() for cp in sw.poles]
         fp = np.concatenate([np.full(z.size, f) for z, f in zip(zs, sw.fps)])
