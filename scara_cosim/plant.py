@@ -147,12 +147,9 @@ class Plant:
         cb.logger = fmi2CallbackLoggerTYPE(logger)
         cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(_fmpy_calloc)
         cb.freeMemory = fmi2CallbackFreeMemoryTYPE(_fmpy_free)
-        try:
-            # The proxy formats the printf-style message in C before Python sees it.
-            from fmpy.logging import addLoggerProxy
-            addLoggerProxy(ctypes.byref(cb))
-        except Exception:  # noqa: BLE001 - unformatted messages are still useful
-            pass
+        # No fmpy.logging.addLoggerProxy here: it keeps one process-wide logger, so the
+        # next instance anywhere would call this closure after it is gone. The FMU sends
+        # finished text (with '%' doubled), which needs no formatting.
         self._logger_ref = logger  # keep the closure alive as long as the FMU
         return cb
 

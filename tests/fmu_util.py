@@ -11,7 +11,6 @@ from fmpy import extract, read_model_description
 from fmpy import calloc, free
 from fmpy.fmi2 import FMU2Model, FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
 from fmpy.fmi2 import fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE
-from fmpy.logging import addLoggerProxy
 
 __all__ = ["FmuFiles", "open_fmu", "Recorder", "instantiate", "run_cosim", "STATE_NAMES"]
 
@@ -50,8 +49,8 @@ class Recorder:
         self.callbacks.logger = self._logger
         self.callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
         self.callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-        # fmpy's native proxy formats the variadic message before it reaches Python
-        addLoggerProxy(ctypes.byref(self.callbacks))
+        # No fmpy.logging.addLoggerProxy: it keeps one process-wide logger, so a later
+        # instance would call this callback after it is gone. The FMU sends finished text.
 
     def text(self) -> str:
         return "\n".join(m[2] for m in self.messages)

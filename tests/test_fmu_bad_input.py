@@ -2,6 +2,9 @@
 
 import ctypes
 import math
+import subprocess
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -163,3 +166,36 @@ def test_start_pose_outside_positive_definite_region_fails_initialisation(fmu_fi
     assert _status_of(fmu.exitInitializationMode) == ERROR
     _assert_one_line(rec, "fmi2ExitInitializationMode: M(q) is not positive definite")
     fmu.freeInstance()
+
+
+def test_logging_needs_no_proxy_and_survives_dead_loggers(fmu_path, tmp_path):
+    """Regression: messages reach a plain ctypes logger as finished text, and an FMU that
+    logs through fmpy's default callbacks after our own loggers are gone does not crash."""
+    script = tmp_path / "log_check.py"
+    script.write_text(f"""
+import gc, sys
+sys.path.insert(0, {str(Path(__file__).parent)!r})
+import fmu_util
+from fmpy.fmi2 import FMU2Slave
+files = fmu_util.open_fmu({str(fmu_path)!r})
+rec = fmu_util.Recorder()
+fmu = fmu_util.instantiate(files, "cs", recorder=rec)
+try:
+    fmu.setReal([files.vr["FP"]], [-2.0])
+except Exception:
+    pass
+assert rec.messages[-1][2] == "fmi2SetReal: FP = -2 is out of range: it must be > 0; rejected"
+fmu.freeInstance()
+del fmu, rec
+gc.collect()
+other = FMU2Slave(guid="{{wrong}}", unzipDirectory=files.unzipdir, modelIdentifier="ScaraSR800",
+                  instanceName="x")
+try:
+    other.instantiate()
+except Exception:
+    print("refused cleanly")
+""")
+    proc = subprocess.run([sys.executable, str(script)], capture_output=True, text=True,
+                          timeout=60)
+    assert proc.returncode == 0, proc.stderr
+    assert "refused cleanly" in proc.stdout

@@ -45,8 +45,19 @@ void sr800_log(const Sr800Instance *c, fmi2Status status, unsigned category, con
     while (index < 3 && (1u << index) != category) {
         ++index;
     }
-    /* the message goes in as an argument, never as a format string */
-    c->logger(c->environment, c->name, status, names[index], "%s", message);
+    /* The text goes in as the format itself, with '%' doubled: importers that format it
+     * print it as written, and importers that cannot take variadic arguments (ctypes
+     * callbacks) need no proxy to read it. */
+    char escaped[2 * sizeof message];
+    size_t n = 0;
+    for (const char *p = message; *p != '\0' && n + 2 < sizeof escaped; ++p) {
+        escaped[n++] = *p;
+        if (*p == '%') {
+            escaped[n++] = '%';
+        }
+    }
+    escaped[n] = '\0';
+    c->logger(c->environment, c->name, status, names[index], escaped);
 }
 
 fmi2Status sr800_check_state(Sr800Instance *c, const char *function, unsigned allowed)
