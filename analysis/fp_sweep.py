@@ -140,40 +140,49 @@ class FpRow:
     ceiling: float
 
 
-def _grid_poles(controller: str, fps: Sequence[float], points, fmu) -> tuple[ControllerPoles, ...]:
+def _key(controller, key: str | None) -> str:
+    if key is not None:
+        return key
+    return controller if isinstance(controller, str) else controller.name
+
+
+def _grid_poles(controller, fps: Sequence[float], points, fmu) -> tuple[ControllerPoles, ...]:
     nominal = nominal_parameters()
     return tuple(controller_poles(controller, points, dataclasses.replace(nominal, FP=float(fp)),
                                   fmu=fmu) for fp in fps)
 
 
-def sweep_fp(controller: str, fps: Sequence[float] | None = None,
+def sweep_fp(controller, fps: Sequence[float] | None = None,
              points: Sequence[LinearisationPoint] | None = None, *,
-             fmu: str | Path | None = None) -> FpSweep:
+             fmu: str | Path | None = None, key: str | None = None) -> FpSweep:
     """Poles of ``controller``'s loop with the plant's FP on a grid.
 
     Parameters
     ----------
-    controller : str
-        Registry name (paper gains, nominal model).
+    controller : str or Controller
+        Registry name (paper gains, nominal model) or a controller object.
     fps : sequence of float, optional
         FP grid; 12 values from 1 to just below the ceiling when omitted.
     points : sequence of LinearisationPoint, optional
         Default :func:`linearisation_points`.
     fmu : str or Path, optional
         The FMU file.
+    key : str, optional
+        Name of the result; the registry name (or the controller's name) when omitted.
     """
     pts = linearisation_points() if points is None else tuple(points)
     fmu = fmu_path() if fmu is None else fmu
     if fps is None:
         fps = np.linspace(1.0, fp_ceiling() - 0.01, 12)
     fps = tuple(float(f) for f in fps)
-    return FpSweep(controller, fps, _grid_poles(controller, fps, pts, fmu))
+    return FpSweep(_key(controller, key), fps, _grid_poles(controller, fps, pts, fmu))
 
 
-def linear_stability_limit(controller: str,
+def linear_stability_limit(controller,
                            points: Sequence[LinearisationPoint] | None = None, *,
                            tol: float = 0.1, sweep: FpSweep | None = None,
-                           fmu: str | Path | None = None) -> StabilityLimit:
+                           fmu: str | Path | None = None,
+                           key: str | None = None) -> StabilityLimit:
     """Smallest FP in [1, ceiling) at which some frozen-time pole has Re >= 0.
 
     A coarse scan (``sweep``, or :func:`sweep_fp`'s default grid) brackets the first
@@ -183,8 +192,8 @@ def linear_stability_limit(controller: str,
 
     Parameters
     ----------
-    controller : str
-        Registry name.
+    controller : str or Controller
+        Registry name or a controller object.
     points : sequence of LinearisationPoint, optional
         Default :func:`linearisation_points`.
     tol : float
@@ -199,15 +208,16 @@ def linear_stability_limit(controller: str,
     pts = linearisation_points() if points is None else tuple(points)
     fmu = fmu_path() if fmu is None else fmu
     ceiling = fp_ceiling()
-    scan = sweep_fp(controller, points=pts, fmu=fmu) if sweep is None else sweep
+    name = _key(controller, key)
+    scan = sweep_fp(controller, points=pts, fmu=fmu, key=name) if sweep is None else sweep
     unstable = scan.max_real >= 0.0
     first = int(np.argmax(unstable)) if unstable.any() else None
     monotone = first is None or bool(unstable[first:].all())
     if first is None:
-        return StabilityLimit(controller, None, scan.fps[-1], tol, ceiling,
+        return StabilityLimit(name, None, scan.fps[-1], tol, ceiling,
                               float(scan.max_real[-1]), len(pts), monotone)
     if first == 0:
-        return StabilityLimit(controller, scan.fps[0], None, tol, ceiling, None, len(pts),
+        return StabilityLimit(name, scan.fps[0], None, tol, ceiling, None, len(pts),
                               monotone)
     lo, hi = scan.fps[first - 1], scan.fps[first]
     while hi - lo > tol:
@@ -216,7 +226,7 @@ def linear_stability_limit(controller: str,
             hi = mid
         else:
             lo = mid
-    return StabilityLimit(controller, hi, lo, tol, ceiling, None, len(pts), monotone)
+    return StabilityLimit(name, hi, lo, tol, ceiling, None, len(pts), monotone)
 
 
 def time_domain_limits(results: Mapping | None = None) -> dict[str, float | None] | None:

@@ -9,11 +9,12 @@ from pathlib import Path
 
 import numpy as np
 
+from scara_cosim.experiments import as_spec
 from scara_cosim.fmu import fmu_path
 
 from . import plots
 from .fp_sweep import fp_ceiling, fp_table, linear_stability_limit, sweep_fp, time_domain_limits
-from .linearize import ANALYSED_CONTROLLERS, linearisation_points, nominal_poles
+from .linearize import ANALYSED_CONTROLLERS, controller_poles, linearisation_points
 from .surface import PAPER_SURFACE, analyse_surface, design_surface
 
 __all__ = ["write_analysis", "main_analyse"]
@@ -50,7 +51,7 @@ def _load_robustness(out_dir: Path, robustness) -> Mapping | None:
 
 
 def write_analysis(out_dir: str | Path, quick: bool = False,
-                   controllers: Sequence[str] = ANALYSED_CONTROLLERS,
+                   controllers: Sequence = ANALYSED_CONTROLLERS,
                    robustness: Mapping | None = None) -> dict:
     """Compute the surface, nominal poles and FP sweep; write poles.json, PNGs, analysis.md.
 
@@ -60,8 +61,8 @@ def write_analysis(out_dir: str | Path, quick: bool = False,
         Output folder (created).
     quick : bool
         24 points, 6 FP values and tolerance 0.5 instead of 48 points, 16 values, 0.1.
-    controllers : sequence of str
-        Registry names to analyse.
+    controllers : sequence of str or ControllerSpec
+        Registry names (the paper's gains) or specs of variants; results by name or key.
     robustness : mapping, optional
         Time-domain FP search results by controller (``FpSearchResult`` or its dict);
         when omitted, ``out_dir/robustness.json`` is read if it exists.
@@ -79,12 +80,13 @@ def write_analysis(out_dir: str | Path, quick: bool = False,
     surface = analyse_surface(**PAPER_SURFACE)
     lp_d, li_d = design_surface(PAPER_SURFACE["ld"], 1.2, surface.omega_n)
     designed = analyse_surface(lp_d, li_d, PAPER_SURFACE["ld"])
-    nominal = nominal_poles(controllers, points, fmu=fmu)
+    laws = {spec.key: spec.build() for spec in map(as_spec, controllers)}
+    nominal = {k: controller_poles(c, points, fmu=fmu) for k, c in laws.items()}
     ceiling = fp_ceiling()
     fps = np.linspace(1.0, ceiling - 0.01, size["n_fp"])
-    sweeps = {n: sweep_fp(n, fps, points, fmu=fmu) for n in controllers}
-    limits = {n: linear_stability_limit(n, points, tol=size["tol"], sweep=sweeps[n], fmu=fmu)
-              for n in controllers}
+    sweeps = {k: sweep_fp(c, fps, points, fmu=fmu, key=k) for k, c in laws.items()}
+    limits = {k: linear_stability_limit(c, points, tol=size["tol"], sweep=sweeps[k], fmu=fmu,
+                                        key=k) for k, c in laws.items()}
     td = time_domain_limits(_load_robustness(out, robustness))
     table = fp_table(limits, td)
 

@@ -15,6 +15,8 @@ from .plant import Plant
 
 __all__ = [
     "ALL_CONTROLLERS",
+    "ControllerSpec",
+    "as_spec",
     "Experiment",
     "RunTask",
     "experiment",
@@ -64,6 +66,56 @@ def experiment(number: int, quick: bool = False) -> Experiment:
     if number == 2:
         return Experiment(2, 260.0 * scale, 130.0 * scale)
     raise ValueError(f"experiment {number!r} does not exist; choose 1 or 2")
+
+
+@dataclasses.dataclass(frozen=True)
+class ControllerSpec:
+    """A controller of a study: a registry law with its gains, under its own result key.
+
+    Attributes
+    ----------
+    key : str
+        Name of the results (``"smcd-designed"``); the registry name for the paper's laws.
+    controller : str
+        Registry name of the law (``"smcd"``).
+    gains : tuple of (name, value) pairs
+        Constructor arguments; empty for the paper's values.
+    label : str
+        Human-readable name for tables and figures.
+    paper : bool
+        True when this is one of the paper's controllers with the paper's values (it then
+        has a row of the paper's to compare with).
+    """
+
+    key: str
+    controller: str
+    gains: tuple = ()
+    label: str = ""
+    paper: bool = False
+
+    def __post_init__(self) -> None:
+        if self.controller not in CONTROLLERS:
+            raise ValueError(f"controller {self.controller!r} is not one of {sorted(CONTROLLERS)}")
+        make_controller(self.controller, **dict(self.gains))  # bad gains fail here, early
+
+    def build(self):
+        """A fresh controller object."""
+        return make_controller(self.controller, **dict(self.gains))
+
+    def with_gains(self, **changes) -> ControllerSpec:
+        """This spec with some gains replaced (no longer the paper's when any is given)."""
+        gains = dict(self.gains)
+        gains.update(changes)
+        return dataclasses.replace(self, gains=tuple(gains.items()),
+                                   paper=self.paper and not changes)
+
+
+def as_spec(item: str | ControllerSpec) -> ControllerSpec:
+    """A spec for a registry name (the paper's gains) or the spec itself."""
+    if isinstance(item, ControllerSpec):
+        return item
+    return ControllerSpec(key=item, controller=item, label=item,
+                          paper=item in PAPER_FP_TOLERATED)
 
 
 def default_fp(controller: str) -> float:
@@ -164,10 +216,10 @@ def run_experiment(number: int, controllers: Iterable[str] = ALL_CONTROLLERS, *,
     number : int
         1 (no perturbation) or 2 (FP from the middle of the run; the controllers keep the
         nominal model).
-    controllers : iterable of str
-        Registry names.
+    controllers : iterable of str or ControllerSpec
+        Registry names (the paper's gains) or specs; results are keyed by spec key.
     fp : float or mapping, optional
-        Experiment 2's FP, one for all or per controller; default the paper's values.
+        Experiment 2's FP, one for all or per key; default the paper's values.
     quick : bool
         Tenfold shorter runs.
     dt : float
@@ -185,20 +237,22 @@ def run_experiment(number: int, controllers: Iterable[str] = ALL_CONTROLLERS, *,
         Controller name to :class:`RunResult`.
     """
     exp = experiment(number, quick)
-    names = list(controllers)
+    specs = [as_spec(c) for c in controllers]
     tasks = []
-    for name in names:
+    for spec in specs:
+        gains = dict(spec.gains)
         if exp.t_perturb is None:
-            tasks.append(RunTask(name, exp.t_end, dt, fmu=fmu))
+            tasks.append(RunTask(spec.controller, exp.t_end, dt, gains=gains, fmu=fmu))
             continue
         if fp is None:
-            value = default_fp(name)
+            value = default_fp(spec.controller)
         elif isinstance(fp, Mapping):
-            value = fp.get(name, default_fp(name))
+            value = fp.get(spec.key, default_fp(spec.controller))
         else:
             value = float(fp)
-        tasks.append(RunTask(name, exp.t_end, dt, fp=value, t_perturb=exp.t_perturb, fmu=fmu))
-    return dict(zip(names, run_tasks(tasks, workers, progress)))
+        tasks.append(RunTask(spec.controller, exp.t_end, dt, fp=value, t_perturb=exp.t_perturb,
+                             gains=gains, fmu=fmu))
+    return dict(zip([s.key for s in specs], run_tasks(tasks, workers, progress)))
 
 
 def results_as_dicts(results: Mapping[str, RunResult]) -> dict[str, dict]:

@@ -11,6 +11,7 @@ from concurrent.futures import ProcessPoolExecutor
 import numpy as np
 
 from .controllers import make_controller
+from .experiments import as_spec
 from .fmu import fmu_path
 from .master import DEFAULT_DT, Master, RunResult
 from .paper import PAPER_FP_TOLERATED, SPEC_FP_CEILING
@@ -297,17 +298,20 @@ def _search_task(args: tuple) -> FpSearchResult:
     return search_fp(name, **kwargs)
 
 
-def search_all(controllers: Iterable[str], *, workers: int = 2,
+def search_all(controllers: Iterable, *, workers: int = 2,
                progress: Callable[[int, int], None] | None = None,
                **kwargs) -> dict[str, FpSearchResult]:
     """:func:`search_fp` for several controllers, on ``workers`` processes.
 
-    Extra keyword arguments go to :func:`search_fp`.
+    ``controllers`` holds registry names or :class:`~scara_cosim.experiments.ControllerSpec`
+    objects; results are keyed by name or spec key. Extra keyword arguments go to
+    :func:`search_fp`.
     """
-    names = list(controllers)
+    specs = [as_spec(c) for c in controllers]
+    names = [s.key for s in specs]
     if kwargs.get("fmu") is None:
         kwargs["fmu"] = str(fmu_path())
-    jobs = [(n, kwargs) for n in names]
+    jobs = [(s.controller, {**kwargs, "gains": dict(s.gains)}) for s in specs]
     out: dict[str, FpSearchResult] = {}
     if workers <= 1 or len(names) <= 1:
         results = map(_search_task, jobs)
