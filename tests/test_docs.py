@@ -1,9 +1,12 @@
 """The documentation stays true: generated tables are current and code examples run."""
 
+import os
 import re
 import subprocess
 import sys
 from pathlib import Path
+
+import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -30,3 +33,24 @@ def test_fmu_doc_examples_run(tmp_path):
         proc = subprocess.run([sys.executable, str(script)], capture_output=True, text=True,
                               cwd=tmp_path, timeout=120)
         assert proc.returncode == 0, proc.stderr
+
+
+_DOC_PAGES = sorted((ROOT / "docs").glob("*.md"))
+
+
+@pytest.mark.parametrize("page", [p for p in _DOC_PAGES if _python_blocks(p)],
+                         ids=lambda p: p.name)
+def test_doc_page_examples_run(page, tmp_path):
+    """All ```python blocks of a page run in order as one script (later ones use earlier names)."""
+    parts = [f"# --- docs/{page.name}, python block {i + 1} ---\n{block}"
+             for i, block in enumerate(_python_blocks(page))]
+    script = tmp_path / f"{page.stem}_examples.py"
+    script.write_text("\n".join(parts))
+    env = dict(os.environ, MPLBACKEND="Agg")
+    try:
+        proc = subprocess.run([sys.executable, str(script)], capture_output=True, text=True,
+                              cwd=tmp_path, timeout=120, env=env)
+    except subprocess.TimeoutExpired:
+        pytest.fail(f"the examples of docs/{page.name} ran longer than 120 s")
+    assert proc.returncode == 0, (
+        f"the examples of docs/{page.name} failed (script {script}):\n{proc.stderr}")
