@@ -1,4 +1,4 @@
-"""Command-line interface ``scara-cosim``: single runs, the paper's experiments, FP search, reproduction."""
+"""Command-line interface ``scara-cosim``: runs, the paper's experiments, FP search, analysis, reproduction."""
 
 from __future__ import annotations
 
@@ -12,7 +12,7 @@ from pathlib import Path
 
 from .controllers import make_controller
 from .fmu import FmuBuildError, fmu_path
-from .experiments import ALL_CONTROLLERS, experiment, results_as_dicts, run_experiment, write_logs
+from .experiments import ALL_CONTROLLERS, experiment, results_as_dicts, run_experiment
 from .plant import Plant
 from .master import DEFAULT_DT, DEFAULT_ERROR_BOUND, simulate
 
@@ -62,6 +62,22 @@ def _gain(text: str) -> tuple[str, object]:
     if len(parts) not in (1, 2):
         raise argparse.ArgumentTypeError(f"--gain {text!r}: give one value or two (a,b)")
     return name, parts[0] if len(parts) == 1 else tuple(parts)
+
+
+def _keyed_gain(text: str) -> tuple[str, str, object]:
+    key, sep, rest = text.partition(":")
+    if not sep or not key:
+        raise argparse.ArgumentTypeError(f"--gain {text!r} must look like KEY:NAME=VALUE, "
+                                         "e.g. pd:kp=60 or smcd:lp=14.2")
+    name, value = _gain(rest)
+    return key, name, value
+
+
+def _keys(text: str) -> list[str]:
+    keys = [k.strip() for k in text.split(",") if k.strip()]
+    if not keys:
+        raise argparse.ArgumentTypeError(f"--controllers {text!r} names no controller")
+    return keys
 
 
 def _common(p: argparse.ArgumentParser) -> None:
@@ -117,12 +133,38 @@ def build_parser() -> argparse.ArgumentParser:
     rob.add_argument("--quick", action="store_true", help="tenfold shorter runs")
     _common(rob)
 
-    rep = sub.add_parser("reproduce", help="everything: Table 1, FP search, figures, summary")
+    ana = sub.add_parser("analyse", help="sliding surface and linearised closed-loop poles",
+                         description="python-control analysis: SMCD surface roots, "
+                                     "frozen-time poles along the flower, poles against FP.")
+    ana.add_argument("--out", type=Path, required=True, help="output folder")
+    ana.add_argument("--quick", action="store_true",
+                     help="24 points, 6 FP values, tolerance 0.5 (instead of 48, 16, 0.1)")
+    ana.add_argument("--robustness", type=Path, metavar="FILE",
+                     help="robustness.json of a time-domain FP search, joined into the table")
+    ana.add_argument("--controllers", type=_keys, default=None, metavar="LIST",
+                     help="comma-separated keys (default: the study's six)")
+    ana.add_argument("--quiet", action="store_true", help="print nothing")
+
+    rep = sub.add_parser(
+        "reproduce", help="everything: experiments, FP search, analysis, report",
+        description="Experiment 1 and 2, the largest-tolerated-FP search, the probes behind "
+                    "each difference from the paper, the linear analysis, and report.md / "
+                    "report.html (self-contained) with every figure.")
     rep.add_argument("--out", type=Path, required=True, help="output folder")
     rep.add_argument("--quick", action="store_true",
-                     help="13 s / 26 s runs (perturbation at 13 s): end to end in seconds")
+                     help="13 s / 26 s runs (perturbation at 13 s) and a coarser analysis: "
+                          "the whole pipeline in well under a minute")
     rep.add_argument("--tol", type=_positive("--tol"), default=0.5,
                      help="FP search tolerance (default 0.5)")
+    rep.add_argument("--error-bound", type=_positive("--error-bound"), default=0.1,
+                     help="error norm in m a tolerated run stays below (default 0.1)")
+    rep.add_argument("--controllers", type=_keys, default=None, metavar="LIST",
+                     help="comma-separated keys of the study to run (default all: pd, pdg, "
+                          "id, smcd, smcd-task, smcd-designed)")
+    rep.add_argument("--gain", type=_keyed_gain, action="append", default=[],
+                     metavar="KEY:NAME=VALUE",
+                     help="change one controller's gain, e.g. pd:kp=60 or pd:kp=60,30 "
+                          "(repeatable); the row is then no longer the paper's")
     _common(rep)
     return parser
 
@@ -182,17 +224,9 @@ def _cmd_run(parser, args) -> int:
 
 
 def _experiment_outputs(number: int, results, out: Path, quick: bool) -> None:
-    from .figures import plot_errors, plot_tracking
+    from .reproduce import write_experiment_outputs
 
-    exp = experiment(number, quick)
-    write_logs(results, out, f"experiment{number}")
-    fig = (3, 4) if number == 1 else (5, 6)
-    suffix = "" if number == 1 else "_perturbed"
-    what = "without" if number == 1 else "with"
-    plot_tracking(results, out / f"fig{fig[0]}_tracking{suffix}.png",
-                  f"Trajectories {what} perturbation")
-    plot_errors(results, out / f"fig{fig[1]}_errors{suffix}.png",
-                f"Position errors {what} perturbation", t_perturb=exp.t_perturb)
+    write_experiment_outputs(number, results, out, quick)
 
 
 def _cmd_experiment(parser, args) -> int:
@@ -227,26 +261,45 @@ def _cmd_robustness(parser, args) -> int:
     return 0
 
 
-def _cmd_reproduce(parser, args) -> int:
-    from .figures import plot_fp_search
-    from .report import summary_markdown
+def _study(parser, args):
+    from .study import study_specs
+
+    changes: dict[str, dict] = {}
+    for key, name, value in args.gain:
+        changes.setdefault(key, {})[name] = value
+    try:
+        return study_specs(args.controllers, changes)
+    except ValueError as exc:
+        parser.error(str(exc))
+
+
+def _cmd_analyse(parser, args) -> int:
+    from analysis.report import write_analysis
 
     out = _writable_dir(parser, args.out)
-    table1 = run_experiment(1, quick=args.quick, workers=args.workers, fmu=args.fmu,
-                            progress=Progress("experiment 1", args.quiet))
-    _write_json(out / "table1.json", results_as_dicts(table1))
-    _experiment_outputs(1, table1, out, args.quick)
-    exp2 = run_experiment(2, quick=args.quick, workers=args.workers, fmu=args.fmu,
-                          progress=Progress("experiment 2", args.quiet))
-    _write_json(out / "experiment2.json", results_as_dicts(exp2))
-    _experiment_outputs(2, exp2, out, args.quick)
-    searches = _search(args, ALL_CONTROLLERS)
-    _write_json(out / "robustness.json", {n: s.to_dict() for n, s in searches.items()})
-    plot_fp_search(searches, out / "fp_search.png")
-    (out / "summary.md").write_text(summary_markdown(table1, searches, args.quick, exp2),
-                                    encoding="utf-8")
+    rob = None
+    if args.robustness is not None:
+        try:
+            rob = json.loads(args.robustness.read_text(encoding="utf-8"))
+        except (OSError, ValueError) as exc:
+            parser.error(f"--robustness {str(args.robustness)!r} is not a readable JSON "
+                         f"file: {exc}")
+    specs = _study(parser, argparse.Namespace(controllers=args.controllers, gain=[]))
+    data = write_analysis(out, quick=args.quick, controllers=specs, robustness=rob)
     if not args.quiet:
-        print(f"wrote {out}/summary.md, table1.json, robustness.json, figures and CSV logs")
+        print(f"wrote {', '.join(data['files'].values())}")
+    return 0
+
+
+def _cmd_reproduce(parser, args) -> int:
+    from .reproduce import run_reproduction
+    from .robustness import ToleranceCriterion
+
+    out = _writable_dir(parser, args.out)
+    specs = _study(parser, args)
+    run_reproduction(out, quick=args.quick, workers=args.workers, specs=specs, tol=args.tol,
+                     criterion=ToleranceCriterion(args.error_bound), fmu=args.fmu,
+                     progress=lambda label: Progress(label, args.quiet), quiet=args.quiet)
     return 0
 
 
@@ -262,8 +315,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     except FmuBuildError as exc:
         print(f"scara-cosim: {exc}", file=sys.stderr)
         return 2
-    handlers = {"run": _cmd_run, "experiment": _cmd_experiment,
-                "robustness": _cmd_robustness, "reproduce": _cmd_reproduce}
+    handlers = {"run": _cmd_run, "experiment": _cmd_experiment, "robustness": _cmd_robustness,
+                "analyse": _cmd_analyse, "reproduce": _cmd_reproduce}
     return handlers[args.command](parser, args)
 
 

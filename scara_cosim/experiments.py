@@ -142,6 +142,11 @@ class RunTask:
         Divergence bound on the tracking-error norm in m.
     fmu : str or None
         FMU path, resolved once by the parent so that workers never build it.
+    q0 : tuple of 2 floats
+        Initial joint angles (SPEC 4: the arm at rest, stretched along x).
+    overrides : tuple of (name, value) pairs
+        Other plant parameters (e.g. ``(("C21_s2", 0.0954),)``); the controllers keep the
+        nominal model.
     """
 
     controller: str
@@ -152,6 +157,8 @@ class RunTask:
     gains: Mapping[str, object] = dataclasses.field(default_factory=dict)
     error_bound: float = DEFAULT_ERROR_BOUND
     fmu: str | None = None
+    q0: tuple = (0.0, 0.0)
+    overrides: tuple = ()
 
 
 def run_task(task: RunTask) -> RunResult:
@@ -159,8 +166,9 @@ def run_task(task: RunTask) -> RunResult:
     plant = Plant(task.fmu)
     try:
         return simulate(make_controller(task.controller, **dict(task.gains)), task.t_end,
-                        task.dt, fp=task.fp, t_perturb=task.t_perturb,
-                        error_bound=task.error_bound, plant=plant)
+                        task.dt, fp=task.fp, t_perturb=task.t_perturb, q0=task.q0,
+                        error_bound=task.error_bound, plant=plant,
+                        overrides=dict(task.overrides) or None)
     finally:
         plant.close()
 

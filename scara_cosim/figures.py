@@ -20,12 +20,12 @@ LABELS = MappingProxyType({"pd": "PD", "pdg": "PD+G", "id": "Inverse dynamics", 
 _THIN = 10  # plot every 10th sample: 100 Hz is plenty for the flower's slow signals
 
 
-def _label(name: str) -> str:
-    return LABELS.get(name, name)
+def _label(name: str, labels: Mapping[str, str] | None = None) -> str:
+    return (labels or LABELS).get(name, LABELS.get(name, name))
 
 
-def _title(res: RunResult) -> str:
-    text = _label(res.controller)
+def _title(res: RunResult, label: str) -> str:
+    text = label
     if res.fp != 1.0:
         text += f", FP = {res.fp:g}"
     if res.status != "ok":
@@ -34,7 +34,8 @@ def _title(res: RunResult) -> str:
 
 
 def plot_tracking(results: Mapping[str, RunResult], path: str | Path,
-                  title: str = "Trajectory tracking") -> Path:
+                  title: str = "Trajectory tracking",
+                  labels: Mapping[str, str] | None = None) -> Path:
     """Reference flower and end-effector path per controller, one panel each (Fig. 3, 5).
 
     Parameters
@@ -45,17 +46,19 @@ def plot_tracking(results: Mapping[str, RunResult], path: str | Path,
         PNG to write.
     title : str
         Figure title.
+    labels : mapping, optional
+        Result key to panel name; :data:`LABELS` by default.
     """
     n = len(results)
     cols = min(n, 3)
     rows = -(-n // cols)
     fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 4.0 * rows), squeeze=False)
-    for ax, res in zip(axes.flat, results.values()):
+    for ax, (key, res) in zip(axes.flat, results.items()):
         log = res.log
         ax.plot(log.column("xd")[::_THIN], log.column("yd")[::_THIN], "k--", lw=1.0,
                 label="reference")
         ax.plot(log.column("x")[::_THIN], log.column("y")[::_THIN], lw=1.0, label="robot")
-        ax.set_title(_title(res), fontsize=10)
+        ax.set_title(_title(res, _label(key, labels)), fontsize=10)
         ax.set_xlabel("x (m)")
         ax.set_ylabel("y (m)")
         ax.set_aspect("equal", adjustable="datalim")
@@ -69,7 +72,8 @@ def plot_tracking(results: Mapping[str, RunResult], path: str | Path,
 
 
 def plot_errors(results: Mapping[str, RunResult], path: str | Path,
-                title: str = "Position errors", t_perturb: float | None = None) -> Path:
+                title: str = "Position errors", t_perturb: float | None = None,
+                labels: Mapping[str, str] | None = None) -> Path:
     """x and y tracking errors vs time, one row per controller (Fig. 4, 6).
 
     Parameters
@@ -82,15 +86,17 @@ def plot_errors(results: Mapping[str, RunResult], path: str | Path,
         Figure title.
     t_perturb : float, optional
         Marks the perturbation time with a vertical line.
+    labels : mapping, optional
+        Result key to row name; :data:`LABELS` by default.
     """
     n = len(results)
     fig, axes = plt.subplots(n, 2, figsize=(10, 2.2 * n), squeeze=False, sharex=True)
-    for row, res in zip(axes, results.values()):
+    for row, (key, res) in zip(axes, results.items()):
         log = res.log
         for ax, err, axis in ((row[0], log.ex, "x"), (row[1], log.ey, "y")):
             ax.plot(log.t[::_THIN], err[::_THIN], lw=0.8)
             ax.set_ylabel(f"e{axis} (m)")
-            ax.set_title(f"{_title(res)}: {axis} error", fontsize=9)
+            ax.set_title(f"{_title(res, _label(key, labels))}: {axis} error", fontsize=9)
             ax.grid(True, alpha=0.3)
             if t_perturb is not None:
                 ax.axvline(t_perturb, color="r", ls=":", lw=1.0)
@@ -101,14 +107,19 @@ def plot_errors(results: Mapping[str, RunResult], path: str | Path,
     return _save(fig, path)
 
 
-def plot_fp_search(searches: Mapping[str, object], path: str | Path) -> Path:
+def plot_fp_search(searches: Mapping[str, object], path: str | Path,
+                   labels: Mapping[str, str] | None = None,
+                   paper: Mapping[str, float] | None = None) -> Path:
     """Largest tolerated FP per controller beside the paper's and the ceilings (bar chart).
 
-    ``searches`` maps names to :class:`scara_cosim.robustness.FpSearchResult`.
+    ``searches`` maps keys to :class:`scara_cosim.robustness.FpSearchResult`; ``paper``
+    maps keys to the paper's value (each search's own ``paper_fp`` by default).
     """
     names = list(searches)
     ours = [searches[n].fp_tolerated or 0.0 for n in names]
-    paper = [searches[n].paper_fp or 0.0 for n in names]
+    if paper is None:
+        paper = {n: searches[n].paper_fp for n in names}
+    paper = [paper.get(n) or 0.0 for n in names]
     fig, ax = plt.subplots(figsize=(7, 3.5))
     xs = range(len(names))
     ax.bar([x - 0.2 for x in xs], ours, width=0.4, label="ours")
@@ -116,7 +127,8 @@ def plot_fp_search(searches: Mapping[str, object], path: str | Path) -> Path:
     ceiling = next(iter(searches.values())).global_ceiling if names else None
     if ceiling is not None:
         ax.axhline(ceiling, color="k", ls="--", lw=1.0, label=f"global ceiling {ceiling:.2f}")
-    ax.set_xticks(list(xs), [_label(n) for n in names], fontsize=8)
+    ax.set_xticks(list(xs), [_label(n, labels).split(" (")[0] for n in names], fontsize=8,
+                  rotation=15)
     ax.set_ylabel("largest tolerated FP")
     ax.legend(fontsize=8)
     fig.tight_layout()

@@ -1,15 +1,23 @@
-"""The Markdown summary of a reproduction: our Table 1 and FP search beside the paper's values."""
+"""The reproduction report: our results beside the paper's, as report.md and report.html."""
 
 from __future__ import annotations
 
+import datetime
+import math
+import subprocess
 from collections.abc import Mapping
+from pathlib import Path
 
-from .controllers import make_controller
-from .figures import LABELS
+import numpy as np
+
+from .document import Bullets, Figure, Heading, Table, Text, to_html, to_markdown
 from .master import RunResult
-from .paper import PAPER_FP_TOLERATED, paper_row
+from .paper import PAPER_TABLE1
+from .reproduce import Reproduction
 
-__all__ = ["percent_difference", "table1_markdown", "robustness_markdown", "summary_markdown"]
+__all__ = ["percent_difference", "build_report", "write_report"]
+
+TITLE = "scara-cosim: reproduction of the PD / PD+G / ID / SMCD comparison on the SR-800 FMU"
 
 
 def percent_difference(ours: float | None, paper: float | None) -> str:
@@ -19,82 +27,307 @@ def percent_difference(ours: float | None, paper: float | None) -> str:
     return f"{100.0 * (ours - paper) / paper:+.1f} %"
 
 
-def _num(v: float | None) -> str:
-    return "-" if v is None else f"{v:.4g}"
+def _num(v: float | None, digits: int = 4) -> str:
+    return "-" if v is None or (isinstance(v, float) and math.isnan(v)) else f"{v:.{digits}g}"
 
 
-def table1_markdown(results: Mapping[str, RunResult]) -> str:
-    """Table 1 rows: per controller and index, ours, the paper's and the difference."""
-    lines = ["| controller | status | index | axis | ours | paper | difference |",
-             "|---|---|---|---|---|---|---|"]
-    for name, res in results.items():
-        paper = paper_row(name)
+def _pole(p) -> str:
+    re_, im = p
+    return f"{re_:.4g}" if abs(im) < 1e-9 else f"{re_:.4g} ± {abs(im):.4g}j"
+
+
+def _roots(roots) -> str:
+    """Roots with each complex-conjugate pair written once."""
+    return ", ".join(_pole(r) for r in roots if r[1] >= -1e-9)
+
+
+def _fp(v: float | None) -> str:
+    return "none (fails at FP = 1)" if v is None else _num(v)
+
+
+def _commit() -> str:
+    try:
+        out = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
+                             text=True, timeout=5, cwd=Path(__file__).parent)
+        return out.stdout.strip() or "unknown"
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
+
+
+def _metric(res: RunResult | None, index: str, axis: str) -> float | None:
+    if res is None or res.metrics is None:
+        return None
+    return getattr(res.metrics, f"{index}_{axis}")
+
+
+def _max_error_after(res: RunResult) -> float | None:
+    after = res.log.t >= res.t_perturb
+    if not after.any():
+        return None
+    return float(np.hypot(res.log.ex[after], res.log.ey[after]).max())
+
+
+def _figure(rep: Reproduction, key: str, caption: str) -> list:
+    path = rep.files.get(key)
+    return [Figure(Path(path), caption)] if path is not None and Path(path).exists() else []
+
+
+def _intro(rep: Reproduction) -> list:
+    exp1 = next(iter(rep.table1.values()))
+    mode = ("**Quick mode**: every run is ten times shorter (13 s; 26 s with the "
+            "perturbation at 13 s), so the numbers are not comparable with the paper's; "
+            "this mode checks the pipeline." if rep.quick else
+            "Full runs: experiment 1 lasts 130 s, experiment 2 260 s with FP from 130 s.")
+    return [
+        Heading(TITLE, 1),
+        Text(f"Written by `scara-cosim reproduce` on {datetime.date.today().isoformat()} "
+             f"(commit {_commit()}). {mode} Every number here was computed by this run; "
+             "numbers labelled *paper* are the paper's (Table 1 and section 4.2)."),
+        Text(f"Setup (SPEC 3-6): the FMU `ScaraSR800.fmu` stepped by fmpy at dt = "
+             f"{exp1.dt * 1e3:g} ms with zero-order hold; the arm starts at rest at q = (0, 0); "
+             "ISE and ITSE by the trapezoidal rule on the communication points. The run took "
+             f"{rep.wall_time:.1f} s for {rep.steps:,} co-simulation steps "
+             f"({rep.steps / max(rep.wall_time, 1e-9):,.0f} steps/s)."),
+    ]
+
+
+def _table1(rep: Reproduction) -> list:
+    rows = []
+    for spec in rep.specs:
+        res = rep.table1.get(spec.key)
+        paper = PAPER_TABLE1.get(spec.controller) if spec.paper else None
         for index in ("ise", "itse"):
-            for axis in ("x", "y"):
-                ours = getattr(res.metrics, f"{index}_{axis}") if res.metrics else None
-                theirs = paper[index][axis] if paper else None
-                lines.append(f"| {LABELS.get(name, name)} | {res.status} | {index.upper()} | "
-                             f"{axis} | {_num(ours)} | {_num(theirs)} | "
-                             f"{percent_difference(ours, theirs)} |")
-    return "\n".join(lines)
+            cells = [spec.label + ("" if res is None or res.ok else f" ({res.status})"),
+                     index.upper()]
+            for i, axis in enumerate(("x", "y")):
+                ours = _metric(res, index, axis)
+                theirs = paper[index][i] if paper else None
+                cells += [_num(ours), _num(theirs), percent_difference(ours, theirs)]
+            rows.append(tuple(cells))
+    ranked = sorted((s for s in rep.specs if _metric(rep.table1.get(s.key), "ise", "x")),
+                    key=lambda s: _metric(rep.table1[s.key], "ise", "x")
+                    + _metric(rep.table1[s.key], "ise", "y"))
+    paper_rank = sorted(PAPER_TABLE1, key=lambda k: sum(PAPER_TABLE1[k]["ise"]))
+    labels = {s.controller: s.label for s in rep.specs if s.paper}
+    return [
+        Heading("Table 1: tracking without perturbation (experiment 1)"),
+        Table(("controller", "index", "X ours", "X paper", "X diff", "Y ours", "Y paper",
+               "Y diff"), tuple(rows),
+              "Table 1 side by side: ours, the paper's and (ours - paper) / paper. Rows "
+              "marked *not the paper's* are our variants; the paper has no values for them."),
+        Text("Ranking by ISE_x + ISE_y, best first. Ours: "
+             + ", ".join(s.label for s in ranked) + ". The paper's: "
+             + ", ".join(labels.get(k, k) for k in paper_rank) + "."),
+        *_figure(rep, "fig3", "Figure 3 (ours): end-effector paths and the reference flower, "
+                 "experiment 1"),
+        *_figure(rep, "fig4", "Figure 4 (ours): x and y position errors, experiment 1"),
+    ]
 
 
-def robustness_markdown(searches: Mapping[str, object]) -> str:
-    """FP search rows: our largest tolerated FP, its bracket, the paper's, the ceilings."""
-    lines = ["| controller | tolerated FP (ours) | first failing FP | paper | "
-             "trajectory ceiling | global ceiling | monotone | wall time |",
-             "|---|---|---|---|---|---|---|---|"]
-    for name, s in searches.items():
-        lines.append(
-            f"| {LABELS.get(name, name)} | {_num(s.fp_tolerated)} | {_num(s.fp_failed)} | "
-            f"{_num(PAPER_FP_TOLERATED.get(name))} | {s.trajectory_ceiling:.2f} | "
-            f"{s.global_ceiling:.2f} | {'yes' if s.monotone else 'no'} | {s.wall_time:.1f} s |")
-    return "\n".join(lines)
+def _experiment2(rep: Reproduction) -> list:
+    rows = []
+    for spec in rep.specs:
+        res = rep.experiment2.get(spec.key)
+        if res is None:
+            continue
+        rows.append((spec.label, f"{res.fp:g}", res.status, _num(res.t_fail),
+                     _num(_max_error_after(res)), _num(_metric(res, "ise", "x")),
+                     _num(_metric(res, "ise", "y"))))
+    t_p = next(iter(rep.experiment2.values())).t_perturb if rep.experiment2 else 0.0
+    return [
+        Heading("Experiment 2: the paper's FP values on the plant"),
+        Text(f"FP acts on the plant's M12, M21, M22 from t = {t_p:g} s; the controllers keep "
+             "the nominal model. Each controller runs at the FP the paper says it tolerates "
+             "(the variants at the SMCD's)."),
+        Table(("controller", "FP", "status", "t_fail (s)", "max error after the perturbation (m)",
+               "ISE x", "ISE y"), tuple(rows)),
+        *_figure(rep, "fig5", "Figure 5 (ours): paths under the perturbation"),
+        *_figure(rep, "fig6", "Figure 6 (ours): position errors under the perturbation "
+                 "(dotted line: the perturbation time)"),
+    ]
 
 
-def _smcd_condition() -> str:
-    roots = make_controller("smcd").error_dynamics_roots()[0]
-    g = make_controller("smcd").gains()
-    lp, li, ld = g["lp"][0], g["li"][0], g["ld"][0]
-    return (f"The paper's SMCD surface (lp = {lp:g}, li = {li:g}, ld = {ld:g}) gives "
-            f"lp^2 = {lp * lp:g} < 4 ld li = {4 * ld * li:g}: eq. 18's condition fails, the "
-            f"roots {roots[0]:.3g}, {roots[1]:.3g} are complex and lightly damped, so the "
-            "error on the surface rings instead of decaying monotonically.")
+def _linear_rows(rep: Reproduction) -> dict[str, dict]:
+    return {row["controller"]: row for row in rep.analysis.get("fp_table", [])}
 
 
-def summary_markdown(table1: Mapping[str, RunResult], searches: Mapping[str, object] | None,
-                     quick: bool, experiment2: Mapping[str, RunResult] | None = None) -> str:
-    """Whole ``summary.md``."""
-    parts = ["# scara-cosim reproduction summary", ""]
-    if quick:
-        parts += ["**Quick mode**: runs shortened tenfold (13 s; 26 s with the perturbation "
-                  "at 13 s). The numbers are not comparable with the paper's.", ""]
-    parts += ["## Table 1 (experiment 1, no perturbation)", "",
-              "Start at rest at q = (0, 0) (SPEC 4), 1 ms zero-order hold, indexes by the "
-              "trapezoidal rule on the communication points.", "",
-              table1_markdown(table1), ""]
-    ranking = sorted((r for r in table1.values() if r.metrics),
-                     key=lambda r: r.metrics.ise_x + r.metrics.ise_y)
-    parts += ["Ranking by ISE_x + ISE_y (best first): "
-              + ", ".join(LABELS.get(r.controller, r.controller) for r in ranking) + ".", ""]
-    if experiment2:
-        parts += ["## Experiment 2 at the paper's FP values", "",
-                  "| controller | FP | status | t_fail | ISE x | ISE y |", "|---|---|---|---|---|---|"]
-        for name, r in experiment2.items():
-            m = r.metrics
-            parts.append(f"| {LABELS.get(name, name)} | {r.fp:g} | {r.status} | "
-                         f"{_num(r.t_fail)} | {_num(m.ise_x if m else None)} | "
-                         f"{_num(m.ise_y if m else None)} |")
-        parts.append("")
-    if searches:
-        crit = next(iter(searches.values())).criterion
-        tol = next(iter(searches.values())).tol
-        parts += ["## Largest tolerated FP (experiment 2)", "",
-                  f"Tolerated: the run completes, the state stays finite, det M > 0 along the "
-                  f"trajectory, and the error norm stays below {crit.error_bound} m after the "
-                  f"perturbation. Coarse scan then bisection to {tol} in FP on [1, trajectory "
-                  "ceiling].", "", robustness_markdown(searches), ""]
-    parts += ["## Notes", "", "- " + _smcd_condition(),
-              "- Figures: fig3_tracking.png, fig4_errors.png (experiment 1); "
-              "fig5_tracking_perturbed.png, fig6_errors_perturbed.png (experiment 2).", ""]
-    return "\n".join(parts)
+def _linear_text(row: Mapping | None) -> str:
+    if row is None:
+        return "-"
+    if row.get("linear_stable_to_ceiling"):
+        return "stable to the ceiling"
+    return f"{row['linear_limit']:.2f}"
+
+
+def _robustness(rep: Reproduction) -> list:
+    linear = _linear_rows(rep)
+    paper = rep.paper_fp()
+    rows = []
+    any_search = next(iter(rep.searches.values()), None)
+    for spec in rep.specs:
+        s = rep.searches.get(spec.key)
+        if s is None:
+            continue
+        rows.append((spec.label, _fp(s.fp_tolerated), _num(s.fp_failed), _num(paper[spec.key]),
+                     _linear_text(linear.get(spec.key)), f"{s.trajectory_ceiling:.2f}",
+                     f"{s.global_ceiling:.2f}"))
+    crit = any_search.criterion if any_search else None
+    text = ("No FP search was run." if crit is None else
+            f"Tolerated (our stated criterion, SPEC 6): the run completes, the state stays "
+            f"finite, M stays positive definite (the FMU discards a step otherwise), and after "
+            f"the perturbation the tracking error norm stays below {crit.error_bound:g} m. "
+            f"A coarse scan of [1, ceiling along the controller's own trajectory] then "
+            f"bisection to a bracket of {any_search.tol:g} in FP; the FMU state is "
+            "snapshotted at the perturbation time so each candidate simulates only the "
+            "second half.")
+    return [
+        Heading("Robustness: the largest tolerated FP"),
+        Text(text),
+        Table(("controller", "largest tolerated FP (ours)", "first failing FP", "paper",
+               "linearised loop stable up to", "M positive definite along its trajectory up to",
+               "M positive definite for every q2 up to"), tuple(rows)),
+        *_figure(rep, "fp_search", "Largest tolerated FP: ours and the paper's"),
+        *_figure(rep, "analysis_max_real_vs_fp", "Largest real part of the frozen-time poles "
+                 "against FP (linearised loops)"),
+    ]
+
+
+def _surface_row(name: str, d: Mapping) -> tuple:
+    roots = _roots(d["roots"])
+    return (name, f"{d['lp']:.4g}", f"{d['li']:.4g}", f"{d['ld']:.4g}",
+            f"{d['lp'] ** 2:.4g}", f"{4 * d['ld'] * d['li']:.4g}",
+            "met" if d["condition_met"] else "**not met**", roots, f"{d['zeta']:.4g}",
+            f"{d['omega_n']:.4g}")
+
+
+def _analysis(rep: Reproduction) -> list:
+    a = rep.analysis
+    if not a:
+        return []
+    surface = a["surface"]
+    rows = [_surface_row("paper (lp, li, ld printed)", surface["paper"]),
+            _surface_row("designed (zeta = 1.2, same ld and omega_n)",
+                         surface["designed_zeta_1_2"])]
+    labels = rep.labels
+    pole_rows = []
+    for key, d in a["nominal"].items():
+        ld_ = d["least_damped"]
+        pole_rows.append((labels.get(key, key), f"{d['max_real']:.4g}",
+                          f"{_pole(d['slowest']['pole'])} (t = {d['slowest']['t']:.1f} s)",
+                          f"{_pole(ld_['pole'])} (t = {ld_['t']:.1f} s)",
+                          f"{ld_['damping']:.4g}"))
+    n_points = len(a.get("points_t", []))
+    return [
+        Heading("Sliding surface and closed-loop poles"),
+        Text("The SMCD's error on its sliding surface obeys ld e'' + lp e' + li e = 0 (paper "
+             "eq. 18); the paper asks for lp^2 > 4 ld li (distinct real roots)."),
+        Table(("surface", "lp", "li", "ld", "lp^2", "4 ld li", "condition", "roots",
+               "zeta", "omega_n (rad/s)"), tuple(rows)),
+        Text(f"Each closed loop (the FMU through model exchange as a `control.nlsys` block, "
+             f"the co-simulation's own controller objects as the other block, joined by "
+             f"`control.interconnect`) is linearised with `control.linearize` at {n_points} "
+             "points of the flower, with the state on the reference there. These are not "
+             "equilibria: the eigenvalues are frozen-time poles. Coulomb friction is constant "
+             "within a sliding mode and drops out of the linearisation."),
+        Table(("controller", "max Re", "slowest pole", "least damped pole", "its damping"),
+              tuple(pole_rows), "Frozen-time poles with the nominal plant"),
+        *_figure(rep, "analysis_pole_map", "Frozen-time closed-loop poles along the flower"),
+        *_figure(rep, "analysis_pole_migration", "Pole migration as FP grows (controllers "
+                 "nominal)"),
+    ]
+
+
+def _ratio(a: float | None, b: float | None) -> str:
+    return "-" if a is None or b is None or b == 0 else f"{a / b:.3g}"
+
+
+def _change(a: float | None, b: float | None) -> str:
+    """Relative change of a from b, to 3 significant digits however small."""
+    return "-" if a is None or b is None or b == 0 else f"{100.0 * (a - b) / b:+.3g} %"
+
+
+def _differences(rep: Reproduction) -> list:
+    t1, items = rep.table1, []
+    surf = rep.analysis.get("surface", {}).get("paper") if rep.analysis else None
+    if surf is not None and "smcd" in t1:
+        smcd_x = _metric(t1["smcd"], "ise", "x")
+        text = (f"**The SMCD surface condition.** The paper's own gains give lp^2 = "
+                f"{surf['lp'] ** 2:.4g} against 4 ld li = {4 * surf['ld'] * surf['li']:.4g}: "
+                f"the condition fails, the surface roots are {_roots(surf['roots'])} "
+                f"(zeta = {surf['zeta']:.3g}), and the error rings. Our SMCD ISE_x is "
+                f"{_num(smcd_x)}, {_ratio(smcd_x, PAPER_TABLE1['smcd']['ise'][0])} times the "
+                "paper's (Table 1, Figure 3).")
+        if "smcd-designed" in t1:
+            d = t1["smcd-designed"]
+            text += (f" With a surface that meets the condition (row *SMCD, surface with "
+                     f"zeta = 1.2*) ISE_x = {_num(_metric(d, 'ise', 'x'))} and ISE_y = "
+                     f"{_num(_metric(d, 'ise', 'y'))}, "
+                     f"{percent_difference(_metric(d, 'ise', 'x'), PAPER_TABLE1['smcd']['ise'][0])}"
+                     f" and {percent_difference(_metric(d, 'ise', 'y'), PAPER_TABLE1['smcd']['ise'][1])}"
+                     " from the paper's SMCD row: the paper's SMCD numbers fit a surface that "
+                     "meets its condition, not the printed gains.")
+        items.append(text)
+    if "id" in t1:
+        x = _metric(t1["id"], "ise", "x")
+        items.append(f"**The missing inverse-dynamics gains.** The paper gives none; we use "
+                     f"the PD gains (Kp = 40, Kv = 10). Our ID ISE_x = {_num(x)} is "
+                     f"{percent_difference(x, PAPER_TABLE1['id']['ise'][0])} from the paper's "
+                     f"{PAPER_TABLE1['id']['ise'][0]:g}, so the paper's ID used other gains.")
+    for key, (probe, res) in rep.probe_results.items():
+        base = t1.get(probe.baseline)
+        bx, px = _metric(base, "ise", "x"), _metric(res, "ise", "x")
+        by, py = _metric(base, "ise", "y"), _metric(res, "ise", "y")
+        if key == "pd-c21-skew":
+            head = "**The C21 coefficient.** Kept as printed (0.3418)."
+        else:
+            head = "**The unstated initial pose.** We start stretched along x (SPEC 4)."
+        items.append(f"{head} A PD run with the {probe.what} gives ISE = ({_num(px, 6)}, "
+                     f"{_num(py, 6)}) against ({_num(bx, 6)}, {_num(by, 6)}): "
+                     f"{_change(px, bx)} and {_change(py, by)}.")
+    if rep.searches:
+        paper = rep.paper_fp()
+        parts = [f"{s.label}: {_fp(rep.searches[s.key].fp_tolerated)} (paper "
+                 f"{_num(paper[s.key])})" for s in rep.specs
+                 if s.paper and s.key in rep.searches]
+        ceiling = next(iter(rep.searches.values())).global_ceiling
+        e2 = [f"{s.label} at FP {rep.experiment2[s.key].fp:g}: "
+              f"{rep.experiment2[s.key].status}, max error "
+              f"{_num(_max_error_after(rep.experiment2[s.key]), 3)} m"
+              for s in rep.specs if s.paper and s.key in rep.experiment2]
+        items.append("**The tolerance criterion.** The paper does not say what \"tolerated\" "
+                     "means. Under our stated criterion the largest tolerated FP is "
+                     + "; ".join(parts) + f". At the paper's own values: " + "; ".join(e2)
+                     + f". For every q2, M is positive definite only below FP = {ceiling:.2f}.")
+    if "smcd-task" in t1:
+        r = t1["smcd-task"]
+        items.append("**Joint or task space.** The paper says its SMCD acts on the "
+                     "end-effector error, but eq. 14 is written in joint space; we run the "
+                     f"joint form as the SMCD and the task-space form as a variant: ISE = "
+                     f"({_num(_metric(r, 'ise', 'x'))}, {_num(_metric(r, 'ise', 'y'))}), "
+                     f"status {r.status}.")
+    return [Heading("Where we differ from the paper, and why"),
+            Text("One entry per difference, each with the number from this run that shows "
+                 "it. The equations, misprints and our fixes are in docs/model.md."),
+            Bullets(tuple(items))]
+
+
+def _files(rep: Reproduction) -> list:
+    names = sorted({Path(p).name for p in rep.files.values()} | {"report.md", "report.html"})
+    return [Heading("Files"), Text("Written next to this report: " + ", ".join(
+        f"`{n}`" for n in names) + ".")]
+
+
+def build_report(rep: Reproduction) -> list:
+    """The report's blocks, from one reproduction's results."""
+    return (_intro(rep) + _table1(rep) + _experiment2(rep) + _robustness(rep)
+            + _analysis(rep) + _differences(rep) + _files(rep))
+
+
+def write_report(rep: Reproduction) -> dict[str, Path]:
+    """Write ``report.md`` and the self-contained ``report.html``; returns their paths."""
+    blocks = build_report(rep)
+    md = rep.out / "report.md"
+    page = rep.out / "report.html"
+    md.write_text(to_markdown(blocks), encoding="utf-8")
+    page.write_text(to_html(blocks, TITLE), encoding="utf-8")
+    return {"report_md": md, "report_html": page}

@@ -1,0 +1,132 @@
+"""A small document model (headings, text, tables, figures) rendered to Markdown and to HTML."""
+
+from __future__ import annotations
+
+import base64
+import dataclasses
+import html
+import re
+from collections.abc import Sequence
+from pathlib import Path
+
+__all__ = ["Heading", "Text", "Bullets", "Table", "Figure", "to_markdown", "to_html"]
+
+
+@dataclasses.dataclass(frozen=True)
+class Heading:
+    """A section title; level 1 is the document's."""
+
+    text: str
+    level: int = 2
+
+
+@dataclasses.dataclass(frozen=True)
+class Text:
+    """A paragraph; `code` spans and **bold** are kept in both renderings."""
+
+    text: str
+
+
+@dataclasses.dataclass(frozen=True)
+class Bullets:
+    """A bulleted list of paragraphs."""
+
+    items: tuple[str, ...]
+
+
+@dataclasses.dataclass(frozen=True)
+class Table:
+    """A table with a header row; cells are strings."""
+
+    header: tuple[str, ...]
+    rows: tuple[tuple[str, ...], ...]
+    caption: str = ""
+
+
+@dataclasses.dataclass(frozen=True)
+class Figure:
+    """A PNG next to the report, embedded in the HTML."""
+
+    path: Path
+    caption: str
+
+
+Block = Heading | Text | Bullets | Table | Figure
+
+
+def _md_cell(text: str) -> str:
+    return text.replace("|", "\\|").replace("\n", " ")
+
+
+def to_markdown(blocks: Sequence[Block]) -> str:
+    """Markdown with figures as relative links (the PNGs sit beside the report)."""
+    out: list[str] = []
+    for b in blocks:
+        if isinstance(b, Heading):
+            out += ["#" * b.level + " " + b.text, ""]
+        elif isinstance(b, Text):
+            out += [b.text, ""]
+        elif isinstance(b, Bullets):
+            out += [f"- {item}" for item in b.items] + [""]
+        elif isinstance(b, Table):
+            if b.caption:
+                out += [f"*{b.caption}*", ""]
+            out.append("| " + " | ".join(_md_cell(h) for h in b.header) + " |")
+            out.append("|" + "---|" * len(b.header))
+            out += ["| " + " | ".join(_md_cell(c) for c in row) + " |" for row in b.rows]
+            out.append("")
+        elif isinstance(b, Figure):
+            out += [f"![{b.caption}]({b.path.name})", "", f"*{b.caption}*", ""]
+    return "\n".join(out)
+
+
+def _inline(text: str) -> str:
+    """Escape, then turn `code` and **bold** into HTML."""
+    text = html.escape(text)
+    text = re.sub(r"`([^`]+)`", r"<code>\1</code>", text)
+    return re.sub(r"\*\*([^*]+)\*\*", r"<strong>\1</strong>", text)
+
+
+_STYLE = """
+body { font-family: system-ui, sans-serif; max-width: 72rem; margin: 2rem auto; padding: 0 1rem;
+       line-height: 1.45; color: #222; }
+table { border-collapse: collapse; margin: 0.5rem 0 1.2rem; font-size: 0.9rem; }
+th, td { border: 1px solid #bbb; padding: 0.2rem 0.5rem; text-align: right; }
+th { background: #eee; } td:first-child, th:first-child { text-align: left; }
+caption { caption-side: top; font-style: italic; text-align: left; padding-bottom: 0.3rem; }
+figure { margin: 1rem 0 1.6rem; } figure img { max-width: 100%; border: 1px solid #ddd; }
+figcaption { font-style: italic; font-size: 0.9rem; }
+code { background: #f3f3f3; padding: 0 0.2rem; }
+"""
+
+
+def _figure_html(fig: Figure) -> str:
+    data = base64.b64encode(Path(fig.path).read_bytes()).decode("ascii")
+    return (f'<figure><img alt="{html.escape(fig.caption)}" '
+            f'src="data:image/png;base64,{data}"><figcaption>{_inline(fig.caption)}'
+            "</figcaption></figure>")
+
+
+def to_html(blocks: Sequence[Block], title: str) -> str:
+    """One self-contained HTML page: inline style, every figure embedded as base64."""
+    out = ["<!DOCTYPE html>", '<html lang="en">', "<head>", '<meta charset="utf-8">',
+           f"<title>{html.escape(title)}</title>", f"<style>{_STYLE}</style>", "</head>",
+           "<body>"]
+    for b in blocks:
+        if isinstance(b, Heading):
+            out.append(f"<h{b.level}>{_inline(b.text)}</h{b.level}>")
+        elif isinstance(b, Text):
+            out.append(f"<p>{_inline(b.text)}</p>")
+        elif isinstance(b, Bullets):
+            out.append("<ul>" + "".join(f"<li>{_inline(i)}</li>" for i in b.items) + "</ul>")
+        elif isinstance(b, Table):
+            cap = f"<caption>{_inline(b.caption)}</caption>" if b.caption else ""
+            head = "".join(f"<th>{_inline(h)}</th>" for h in b.header)
+            body = "".join("<tr>" + "".join(f"<td>{_inline(c)}</td>" for c in row) + "</tr>"
+                           for row in b.rows)
+            out.append(f"<table>{cap}<thead><tr>{head}</tr></thead><tbody>{body}</tbody>"
+                       "</table>")
+        elif isinstance(b, Figure):
+            out.append(_figure_html(b))
+    out += ["</body>", "</html>", ""]
+    return "\n".join(out)

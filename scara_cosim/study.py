@@ -1,0 +1,137 @@
+"""The reproduction study: the paper's controllers, our named variants, and the probe runs."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Iterable, Mapping
+
+from .controllers import make_controller
+from .experiments import ControllerSpec, RunTask, experiment
+from .kinematics import inverse_kinematics
+from .parameters import nominal_parameters
+from .trajectory import FlowerTrajectory
+
+__all__ = ["DESIGNED_ZETA", "designed_smcd_gains", "study_specs", "Probe", "probes",
+           "apply_gain_changes"]
+
+#: Damping ratio of the variant SMCD surface: > 1, so lp^2 > 4 ld li holds (paper eq. 18).
+DESIGNED_ZETA = 1.2
+
+_PAPER_LABELS = {"pd": "PD", "pdg": "PD+G", "id": "Inverse dynamics", "smcd": "SMCD"}
+
+
+def designed_smcd_gains(zeta: float = DESIGNED_ZETA) -> dict[str, float]:
+    """(lp, li) of an SMCD surface with the paper's ld and natural frequency and damping zeta.
+
+    Uses :func:`analysis.surface.design_surface`; zeta > 1 meets the paper's own condition
+    lp^2 > 4 ld li for distinct real roots.
+    """
+    from analysis.surface import design_surface  # analysis builds on this package
+
+    g = make_controller("smcd").gains()
+    ld, li = g["ld"][0], g["li"][0]
+    lp_d, li_d = design_surface(ld, zeta, math.sqrt(li / ld))
+    return {"lp": float(lp_d), "li": float(li_d)}
+
+
+def study_specs(keys: Iterable[str] | None = None,
+                gain_changes: Mapping[str, Mapping[str, object]] | None = None
+                ) -> tuple[ControllerSpec, ...]:
+    """The controllers of the reproduction, in report order.
+
+    The paper's four with the paper's values, then two variants that are not the paper's:
+    ``smcd-task`` (the SMCD on the Cartesian error) and ``smcd-designed`` (the SMCD with a
+    surface that meets lp^2 > 4 ld li, from :func:`designed_smcd_gains`).
+
+    Parameters
+    ----------
+    keys : iterable of str, optional
+        Keep only these, in this order.
+    gain_changes : mapping, optional
+        Key to gain changes (``{"pd": {"kp": 60}}``); a changed paper controller is no
+        longer labelled as the paper's.
+
+    Raises
+    ------
+    ValueError
+        For an unknown key or a bad gain (the message names it).
+    """
+    specs = [ControllerSpec(k, k, (), _PAPER_LABELS[k], paper=True) for k in _PAPER_LABELS]
+    specs.append(ControllerSpec("smcd-task", "smcd-task", (), "SMCD, task space (not the paper's)"))
+    specs.append(ControllerSpec(
+        "smcd-designed", "smcd", tuple(designed_smcd_gains().items()),
+        f"SMCD, surface with zeta = {DESIGNED_ZETA:g} (not the paper's)"))
+    by_key = {s.key: s for s in specs}
+    chosen = list(by_key) if keys is None else list(keys)
+    unknown = [k for k in chosen if k not in by_key]
+    if unknown:
+        raise ValueError(f"unknown controller key(s) {unknown}; choose from {list(by_key)}")
+    return tuple(apply_gain_changes([by_key[k] for k in chosen], gain_changes or {}))
+
+
+def apply_gain_changes(specs: Iterable[ControllerSpec],
+                       changes: Mapping[str, Mapping[str, object]]) -> list[ControllerSpec]:
+    """Specs with the gain changes of their key applied (and relabelled when changed)."""
+    out = []
+    keys = set()
+    for spec in specs:
+        keys.add(spec.key)
+        change = dict(changes.get(spec.key, {}))
+        if change:
+            text = ", ".join(f"{k}={v}" for k, v in change.items())
+            spec = dataclasses.replace(spec.with_gains(**change),
+                                       label=f"{spec.label.split(' (')[0]} with {text}")
+        out.append(spec)
+    missing = set(changes) - keys
+    if missing:
+        raise ValueError(f"gain changes for {sorted(missing)}, which is not in the study")
+    return out
+
+
+@dataclasses.dataclass(frozen=True)
+class Probe:
+    """One extra run that backs a "where we differ from the paper" entry with a number.
+
+    Attributes
+    ----------
+    key : str
+        Name of the result.
+    baseline : str
+        Key of the experiment-1 result it is compared with.
+    what : str
+        What differs from the baseline run.
+    task : RunTask
+    """
+
+    key: str
+    baseline: str
+    what: str
+    task: RunTask
+
+
+def probes(specs: Iterable[ControllerSpec], quick: bool = False,
+           fmu: str | None = None) -> tuple[Probe, ...]:
+    """Experiment-1 runs of PD that change one thing the paper prints or leaves open.
+
+    Only when the study has PD with the paper's gains: the C21 coefficient at its
+    skew-symmetric value, and the start pose on the trajectory instead of stretched.
+    """
+    pd = next((s for s in specs if s.key == "pd" and s.paper), None)
+    if pd is None:
+        return ()
+    exp = experiment(1, quick)
+    params = nominal_parameters()
+    p0 = FlowerTrajectory().task_space(0.0)[0]
+    q_start = tuple(float(v) for v in inverse_kinematics(p0[0], p0[1], params))
+    base = RunTask("pd", exp.t_end, fmu=fmu)
+    return (
+        Probe("pd-c21-skew", "pd",
+              f"plant C21 coefficient {params.C12_s2:g} (skew-symmetric) instead of the "
+              f"printed {params.C21_s2:g}",
+              dataclasses.replace(base, overrides=(("C21_s2", params.C12_s2),))),
+        Probe("pd-start-on-path", "pd",
+              f"start at rest on the flower, q = ({q_start[0]:.4f}, {q_start[1]:.4f}) rad, "
+              "instead of stretched along x",
+              dataclasses.replace(base, q0=q_start)),
+    )
