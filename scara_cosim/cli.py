@@ -165,6 +165,9 @@ def build_parser() -> argparse.ArgumentParser:
                      metavar="KEY:NAME=VALUE",
                      help="change one controller's gain, e.g. pd:kp=60 or pd:kp=60,30 "
                           "(repeatable); the row is then no longer the paper's")
+    rep.add_argument("--docs", type=Path, metavar="FILE",
+                     help="also write the report's text and tables (no figures) to FILE, "
+                          "e.g. docs/results.md")
     _common(rep)
     return parser
 
@@ -296,10 +299,12 @@ def _cmd_reproduce(parser, args) -> int:
     from .robustness import ToleranceCriterion
 
     out = _writable_dir(parser, args.out)
+    _writable_file(parser, "--docs", args.docs)
     specs = _study(parser, args)
     run_reproduction(out, quick=args.quick, workers=args.workers, specs=specs, tol=args.tol,
                      criterion=ToleranceCriterion(args.error_bound), fmu=args.fmu,
-                     progress=lambda label: Progress(label, args.quiet), quiet=args.quiet)
+                     progress=lambda label: Progress(label, args.quiet), quiet=args.quiet,
+                     docs=args.docs)
     return 0
 
 

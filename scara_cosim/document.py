@@ -58,8 +58,12 @@ def _md_cell(text: str) -> str:
     return text.replace("|", "\\|").replace("\n", " ")
 
 
-def to_markdown(blocks: Sequence[Block]) -> str:
-    """Markdown with figures as relative links (the PNGs sit beside the report)."""
+def to_markdown(blocks: Sequence[Block], figures: bool = True) -> str:
+    """Markdown with figures as relative links (the PNGs sit beside the report).
+
+    With ``figures=False`` each figure becomes a line naming its file instead, for a copy
+    that lives away from the PNGs (docs/results.md).
+    """
     out: list[str] = []
     for b in blocks:
         if isinstance(b, Heading):
@@ -75,8 +79,10 @@ def to_markdown(blocks: Sequence[Block]) -> str:
             out.append("|" + "---|" * len(b.header))
             out += ["| " + " | ".join(_md_cell(c) for c in row) + " |" for row in b.rows]
             out.append("")
-        elif isinstance(b, Figure):
+        elif isinstance(b, Figure) and figures:
             out += [f"![{b.caption}]({b.path.name})", "", f"*{b.caption}*", ""]
+        elif isinstance(b, Figure):
+            out += [f"*Figure: {b.caption} (`{b.path.name}` in the reproduce output).*", ""]
     return "\n".join(out)
 
 

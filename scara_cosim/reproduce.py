@@ -102,7 +102,7 @@ def run_reproduction(out: Path, *, quick: bool = False, workers: int = 2,
                      specs: Sequence[ControllerSpec] | None = None, tol: float = 0.5,
                      criterion: ToleranceCriterion | None = None, fmu: str | None = None,
                      progress: ProgressFactory | None = None,
-                     quiet: bool = False) -> Reproduction:
+                     quiet: bool = False, docs: Path | None = None) -> Reproduction:
     """Run the study and write every result file, figure and the report into ``out``.
 
     Each result file is written as soon as its phase ends, so an interruption keeps what
@@ -128,6 +128,8 @@ def run_reproduction(out: Path, *, quick: bool = False, workers: int = 2,
         ``progress(label)`` returns a ``(done, total)`` callback for that phase.
     quiet : bool
         Print nothing.
+    docs : Path, optional
+        Also write the report's text and tables here (docs/results.md).
 
     Returns
     -------
@@ -183,7 +185,7 @@ def run_reproduction(out: Path, *, quick: bool = False, workers: int = 2,
                  + sum(s.steps_simulated for s in rep.searches.values())
                  + sum(_steps(r) for _, r in rep.probe_results.values()))
     rep.wall_time = time.perf_counter() - wall
-    files.update(write_report(rep))
+    files.update(write_report(rep, docs))
     rep.wall_time = time.perf_counter() - wall
     if not quiet:
         print(f"wrote the report {out / 'report.html'} (and report.md) with "
