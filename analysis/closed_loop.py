@@ -9,14 +9,13 @@ controller blocks call the very controller objects the co-simulation uses
 
 Coulomb friction ``fc sign(qd)`` is constant in a sliding mode, so it adds nothing to a
 Jacobian; the FMU fixes each joint's mode when it is initialised (from the start
-velocities), so a :class:`FmuPlant` is opened at the point it is to be evaluated at, with
-every joint velocity nonzero. At ``qd_i = 0`` (stiction) the plant is not differentiable
+velocities), so a :class:`scara_cosim.plant_me.ModelExchangePlant` is opened at the point
+it is to be evaluated at, with every joint velocity nonzero. At ``qd_i = 0`` (stiction) the plant is not differentiable
 and no linearisation exists.
 """
 
 from __future__ import annotations
 
-import ctypes
 import dataclasses
 import math
 from collections.abc import Sequence
@@ -24,20 +23,15 @@ from pathlib import Path
 
 import control
 import numpy as np
-from fmpy.fmi1 import FMICallException
-from fmpy.fmi2 import FMU2Model
-
 from scara_cosim.controllers import Controller
 from scara_cosim.parameters import PlantParameters, nominal_parameters
-from scara_cosim.plant import unpacked_fmu
+from scara_cosim.plant_me import STATE_NAMES, TORQUE_NAMES, ModelExchangePlant
 from scara_cosim.trajectory import COLUMNS
 
 __all__ = [
     "STATE_NAMES",
     "TORQUE_NAMES",
     "REFERENCE_NAMES",
-    "PlantEvaluationError",
-    "FmuPlant",
     "plant_system",
     "controller_system",
     "closed_loop_system",
@@ -45,144 +39,16 @@ __all__ = [
     "check_plant_jacobian",
 ]
 
-STATE_NAMES = ("q1", "q2", "qd1", "qd2")
-TORQUE_NAMES = ("tau1", "tau2")
 #: External inputs of the closed loop: one reference row.
 REFERENCE_NAMES = tuple(COLUMNS)
-_DERIVATIVE_NAMES = tuple(f"der({n})" for n in STATE_NAMES)
 
 
-class PlantEvaluationError(RuntimeError):
-    """The FMU refused a state or input (e.g. M not positive definite for this FP)."""
-
-
-class FmuPlant:
-    """One model-exchange instance of the SR-800 FMU, opened at a given state.
-
-    The friction mode of each joint is a discrete state the FMU sets at initialisation
-    from the start velocities; a joint started with ``qd_i != 0`` slides the way it moves,
-    and stays in that mode while the instance is only evaluated (no event mode is
-    entered). Evaluate it only near the state it was opened at.
-
-    Parameters
-    ----------
-    x0 : sequence of 4 floats
-        State ``[q1, q2, qd1, qd2]`` to initialise at.
-    params : PlantParameters, optional
-        Plant coefficients, FP included; :func:`nominal_parameters` when omitted.
-        ``t_perturb`` is forced to 0 so that FP acts at every time.
-    fmu : str or Path, optional
-        The FMU file; :func:`scara_cosim.fmu.fmu_path` when omitted.
-    instance_name : str
-        FMI instance name.
-
-    Raises
-    ------
-    PlantEvaluationError
-        If the FMU rejects the parameters or the start state.
-    """
-
-    def __init__(self, x0: Sequence[float], params: PlantParameters | None = None,
-                 fmu: str | Path | None = None, instance_name: str = "analysis") -> None:
-        directory, md = unpacked_fmu(fmu)
-        self._vr = {v.name: v.valueReference for v in md.modelVariables}
-        self.params = nominal_parameters() if params is None else params
-        self._x = np.zeros(4)
-        self._dx = np.zeros(4)
-        self._fmu = FMU2Model(guid=md.guid, unzipDirectory=directory,
-                              modelIdentifier=md.modelExchange.modelIdentifier,
-                              instanceName=instance_name)
-        self._fmu.instantiate(loggingOn=False)
-        self._initialized = False
-        start = self.params.as_start_values()
-        start["t_perturb"] = 0.0
-        start.update(zip(STATE_NAMES, (float(v) for v in x0)))
-        try:
-            self._fmu.setReal([self._vr[k] for k in start], list(start.values()))
-            self._fmu.setupExperiment(startTime=0.0)
-            self._fmu.enterInitializationMode()
-            self._fmu.exitInitializationMode()
-            self._initialized = True
-            # Event iteration settles the friction modes before continuous-time mode.
-            while self._fmu.newDiscreteStates()[0]:
-                pass
-            self._fmu.enterContinuousTimeMode()
-        except FMICallException as exc:
-            self.close()
-            raise PlantEvaluationError(
-                f"FMU rejected x0={list(x0)} with FP={self.params.FP}: {exc}") from None
-        self._vr_tau = [self._vr[n] for n in TORQUE_NAMES]
-        self._vr_known = [self._vr[n] for n in STATE_NAMES + TORQUE_NAMES]
-        self._vr_der = [self._vr[n] for n in _DERIVATIVE_NAMES]
-        self._px = self._x.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
-        self._pdx = self._dx.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
-
-    def _put(self, t: float, x: Sequence[float], tau: Sequence[float]) -> None:
-        self._x[:] = x
-        try:
-            self._fmu.setTime(float(t))
-            self._fmu.setContinuousStates(self._px, 4)
-            self._fmu.setReal(self._vr_tau, [float(tau[0]), float(tau[1])])
-        except FMICallException as exc:
-            raise PlantEvaluationError(
-                f"FMU rejected x={list(x)}, tau={list(tau)} (FP={self.params.FP}): {exc}"
-            ) from None
-
-    def derivatives(self, t: float, x: Sequence[float], tau: Sequence[float]) -> np.ndarray:
-        """State derivative ``[qd1, qd2, qdd1, qdd2]`` at state x and torques tau.
-
-        Raises
-        ------
-        PlantEvaluationError
-            If the FMU rejects the state or the torques.
-        """
-        self._put(t, x, tau)
-        try:
-            self._fmu.getDerivatives(self._pdx, 4)
-        except FMICallException as exc:
-            raise PlantEvaluationError(f"getDerivatives failed at x={list(x)}: {exc}") from None
-        return self._dx.copy()
-
-    def directional_jacobian(self, t: float, x: Sequence[float],
-                             tau: Sequence[float]) -> tuple[np.ndarray, np.ndarray]:
-        """The FMU's analytic Jacobian (A, B) of the derivatives at (x, tau).
-
-        Built column by column from ``fmi2GetDirectionalDerivative``.
-        """
-        self._put(t, x, tau)
-        cols = []
-        for j in range(6):
-            seed = [0.0] * 6
-            seed[j] = 1.0
-            cols.append(self._fmu.getDirectionalDerivative(self._vr_der, self._vr_known, seed))
-        jac = np.array(cols).T
-        return jac[:, :4], jac[:, 4:]
-
-    def close(self) -> None:
-        """Terminate and free the instance; safe to call twice."""
-        if self._fmu is None:
-            return
-        try:
-            if self._initialized:
-                self._fmu.terminate()
-        except FMICallException:
-            pass  # an instance in error state cannot terminate; freeing it still works
-        self._fmu.freeInstance()
-        self._fmu = None
-
-    def __enter__(self) -> "FmuPlant":
-        return self
-
-    def __exit__(self, *exc) -> None:
-        self.close()
-
-
-def plant_system(plant: FmuPlant, name: str = "plant") -> control.NonlinearIOSystem:
+def plant_system(plant: ModelExchangePlant, name: str = "plant") -> control.NonlinearIOSystem:
     """The FMU as a ``control.nlsys`` block: inputs tau1, tau2; states = outputs q, qd.
 
     Parameters
     ----------
-    plant : FmuPlant
+    plant : ModelExchangePlant
         An open model-exchange instance (kept open as long as the block is used).
     name : str
         Block name.
@@ -223,7 +89,7 @@ def controller_system(controller: Controller, name: str | None = None
     return control.nlsys(updfcn, outfcn, states=[f"z{i + 1}" for i in range(n)], **signals)
 
 
-def closed_loop_system(plant: FmuPlant, controller: Controller
+def closed_loop_system(plant: ModelExchangePlant, controller: Controller
                        ) -> control.InterconnectedSystem:
     """Plant and controller joined by signal name; the reference row is the external input.
 
@@ -287,7 +153,7 @@ def check_plant_jacobian(x0: Sequence[float], tau0: Sequence[float],
     """
     if any(v == 0.0 or not math.isfinite(v) for v in x0[2:4]):
         raise ValueError(f"joint velocities {list(x0[2:4])} must be nonzero and finite")
-    with FmuPlant(x0, params, fmu) as plant:
+    with ModelExchangePlant(x0, params, fmu) as plant:
         lin = control.linearize(plant_system(plant), np.asarray(x0, float),
                                 np.asarray(tau0, float), eps=eps)
         a_fmu, b_fmu = plant.directional_jacobian(0.0, x0, tau0)

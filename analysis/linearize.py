@@ -26,9 +26,10 @@ import numpy as np
 from scara_cosim.controllers import Controller, make_controller
 from scara_cosim.fmu import fmu_path
 from scara_cosim.parameters import PlantParameters, nominal_parameters
+from scara_cosim.plant_me import ModelExchangePlant
 from scara_cosim.trajectory import Q1D, Q1D_DOT, Q2D, Q2D_DOT, FlowerTrajectory
 
-from .closed_loop import FmuPlant, closed_loop_system
+from .closed_loop import closed_loop_system
 
 __all__ = [
     "ANALYSED_CONTROLLERS",
@@ -254,7 +255,7 @@ def closed_loop_matrix(controller: Controller, point: LinearisationPoint,
     """
     x0 = np.concatenate((point.plant_state(), controller.initial_state()))
     u0 = np.asarray(point.reference, dtype=float)
-    with FmuPlant(point.plant_state(), plant_params, fmu) as plant:
+    with ModelExchangePlant(point.plant_state(), plant_params, fmu) as plant:
         loop = closed_loop_system(plant, controller)
 
         def jac(h: float) -> np.ndarray:

@@ -80,59 +80,20 @@ def unpacked_fmu(path: str | Path | None = None):
     return _unpack(str(path), path.stat().st_mtime)
 
 
-class Plant:
-    """One instance of the SR-800 co-simulation FMU.
+class _FmuInstance:
+    """What every instance of the FMU shares: extraction, value references, log, life cycle."""
 
-    The master drives the step loop through the raw attributes below; everything else
-    goes through the methods. Value references are looked up by name in the model
-    description.
-
-    Parameters
-    ----------
-    path : str or Path, optional
-        The FMU; :func:`scara_cosim.fmu.fmu_path` when omitted.
-    instance_name : str
-        FMI instance name (appears in the FMU's log lines).
-
-    Attributes
-    ----------
-    vr_in, vr_out : ctypes arrays of fmi2ValueReference
-        References of :data:`INPUT_NAMES` and :data:`OUTPUT_NAMES`.
-    buf_in, buf_out : ctypes arrays of fmi2Real
-        Value buffers of length 2 and 6; ``buf_out[0:4]`` is ``[q1, q2, qd1, qd2]``.
-    set_real, do_step, get_real : callables
-        The FMI functions ``fmi2SetReal``, ``fmi2DoStep``, ``fmi2GetReal`` as ctypes
-        function pointers: they return the fmi2Status as an int and never raise.
-    component : ctypes pointer
-        The fmi2Component to pass as first argument.
-    messages : list of str
-        Log lines the FMU sent, as ``"[STATUS] category: message"``.
-    """
-
-    def __init__(self, path: str | Path | None = None, instance_name: str = "scara") -> None:
+    def __init__(self, path, instance_name: str, fmu_class) -> None:
         directory, md = unpacked_fmu(path)
         self.model_description = md
         self._vrs = {v.name: v.valueReference for v in md.modelVariables}
         self.messages: list[str] = []
         self._callbacks = self._make_callbacks()
-        self._fmu = FMU2Slave(guid=md.guid, unzipDirectory=directory,
+        self._fmu = fmu_class(guid=md.guid, unzipDirectory=directory,
                               modelIdentifier=md.coSimulation.modelIdentifier,
                               instanceName=instance_name)
         self._fmu.instantiate(callbacks=self._callbacks, loggingOn=False)
         self._initialized = False
-        self.vr_in = self._vr_array(INPUT_NAMES)
-        self.vr_out = self._vr_array(OUTPUT_NAMES)
-        self.buf_in = (fmi2Real * len(INPUT_NAMES))()
-        self.buf_out = (fmi2Real * len(OUTPUT_NAMES))()
-        self.component = self._fmu.component
-        raw = getattr(self._fmu, "_functions", {})
-        # fmpy's methods wrap each ctypes call in Python and raise on bad status; the
-        # bare function pointers cost a third as much and hand the status back instead.
-        self.set_real = raw.get("fmi2SetReal", self._fmu.fmi2SetReal)
-        self.do_step = raw.get("fmi2DoStep", self._fmu.fmi2DoStep)
-        self.get_real = raw.get("fmi2GetReal", self._fmu.fmi2GetReal)
-
-    # -- construction helpers ---------------------------------------------------------
 
     def _make_callbacks(self) -> fmi2CallbackFunctions:
         messages = self.messages
@@ -165,6 +126,78 @@ class Plant:
             return self._vrs[name]
         except KeyError:
             raise KeyError(f"the FMU has no variable {name!r}") from None
+
+    def _failure(self, text: str) -> str:
+        tail = "; ".join(self.messages[-3:])
+        return f"{text} ({tail})" if tail else text
+
+    def last_message(self) -> str:
+        """The FMU's latest log line, or "" when it has logged nothing."""
+        return self.messages[-1] if self.messages else ""
+
+    def close(self) -> None:
+        """Terminate (when initialised) and free the instance; safe to call twice."""
+        if self._fmu is None:
+            return
+        try:
+            if self._initialized:
+                self._fmu.terminate()
+        except FMICallException:
+            pass  # an instance in error state cannot terminate; freeing it still works
+        self._fmu.freeInstance()
+        self._fmu = None
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+class Plant(_FmuInstance):
+    """One instance of the SR-800 co-simulation FMU.
+
+    The master drives the step loop through the raw attributes below; everything else
+    goes through the methods. Value references are looked up by name in the model
+    description.
+
+    Parameters
+    ----------
+    path : str or Path, optional
+        The FMU; :func:`scara_cosim.fmu.fmu_path` when omitted.
+    instance_name : str
+        FMI instance name (appears in the FMU's log lines).
+
+    Attributes
+    ----------
+    vr_in, vr_out : ctypes arrays of fmi2ValueReference
+        References of :data:`INPUT_NAMES` and :data:`OUTPUT_NAMES`.
+    buf_in, buf_out : ctypes arrays of fmi2Real
+        Value buffers of length 2 and 6; ``buf_out[0:4]`` is ``[q1, q2, qd1, qd2]``.
+    set_real, do_step, get_real : callables
+        The FMI functions ``fmi2SetReal``, ``fmi2DoStep``, ``fmi2GetReal`` as ctypes
+        function pointers: they return the fmi2Status as an int and never raise.
+    component : ctypes pointer
+        The fmi2Component to pass as first argument.
+    messages : list of str
+        Log lines the FMU sent, as ``"[STATUS] category: message"``.
+    """
+
+    def __init__(self, path: str | Path | None = None, instance_name: str = "scara") -> None:
+        super().__init__(path, instance_name, FMU2Slave)
+        self.vr_in = self._vr_array(INPUT_NAMES)
+        self.vr_out = self._vr_array(OUTPUT_NAMES)
+        self.buf_in = (fmi2Real * len(INPUT_NAMES))()
+        self.buf_out = (fmi2Real * len(OUTPUT_NAMES))()
+        self.component = self._fmu.component
+        raw = getattr(self._fmu, "_functions", {})
+        # fmpy's methods wrap each ctypes call in Python and raise on bad status; the
+        # bare function pointers cost a third as much and hand the status back instead.
+        self.set_real = raw.get("fmi2SetReal", self._fmu.fmi2SetReal)
+        self.do_step = raw.get("fmi2DoStep", self._fmu.fmi2DoStep)
+        self.get_real = raw.get("fmi2GetReal", self._fmu.fmi2GetReal)
+
+    # -- construction helpers ---------------------------------------------------------
 
     def _vr_array(self, names: Sequence[str]):
         return (fmi2ValueReference * len(names))(*(self.value_reference(n) for n in names))
@@ -211,24 +244,6 @@ class Plant:
         self._fmu.reset()
         self._initialized = False
 
-    def close(self) -> None:
-        """Terminate (when initialised) and free the instance; safe to call twice."""
-        if self._fmu is None:
-            return
-        try:
-            if self._initialized:
-                self._fmu.terminate()
-        except FMICallException:
-            pass  # an instance in error state cannot terminate; freeing it still works
-        self._fmu.freeInstance()
-        self._fmu = None
-
-    def __enter__(self) -> "Plant":
-        return self
-
-    def __exit__(self, *exc) -> None:
-        self.close()
-
     # -- values -----------------------------------------------------------------------
 
     def set_values(self, values: Mapping[str, float]) -> None:
@@ -255,14 +270,6 @@ class Plant:
     def last_successful_time(self) -> float:
         """``fmi2GetRealStatus(fmi2LastSuccessfulTime)``: how far a failed step got."""
         return self._fmu.getRealStatus(_LAST_SUCCESSFUL_TIME)
-
-    def _failure(self, text: str) -> str:
-        tail = "; ".join(self.messages[-3:])
-        return f"{text} ({tail})" if tail else text
-
-    def last_message(self) -> str:
-        """The FMU's latest log line, or "" when it has logged nothing."""
-        return self.messages[-1] if self.messages else ""
 
     # -- FMU state ----------------------------------------------------------------------
 

@@ -1,0 +1,33 @@
+"""The ``scara-cosim analyse`` command: its files, and bad input named in the error."""
+
+import json
+
+import pytest
+
+from scara_cosim.cli import main
+
+
+def test_analyse_writes_poles_maps_and_markdown(tmp_path):
+    assert main(["analyse", "--out", str(tmp_path), "--quick", "--controllers", "pd,id",
+                 "--quiet"]) == 0
+    for name in ("poles.json", "pole_map.png", "pole_migration.png", "max_real_vs_fp.png",
+                 "analysis.md"):
+        assert (tmp_path / name).is_file(), name
+    data = json.loads((tmp_path / "poles.json").read_text())
+    assert list(data["nominal"]) == ["pd", "id"]
+    # ID with the exact model: the poles of s^2 + 10 s + 40 (closed form -5 +- sqrt(15) j)
+    least = data["nominal"]["id"]["least_damped"]["pole"]
+    assert least[0] == pytest.approx(-5.0, abs=1e-6)
+    assert abs(least[1]) == pytest.approx(15 ** 0.5, abs=1e-6)
+    assert "## Linear analysis" in (tmp_path / "analysis.md").read_text()
+
+
+@pytest.mark.parametrize("argv,fragment", [
+    (["--controllers", "pd,nope"], "nope"),
+    (["--robustness", "/nonexistent/robustness.json"], "/nonexistent/robustness.json"),
+])
+def test_analyse_bad_input_names_the_value(tmp_path, capsys, argv, fragment):
+    with pytest.raises(SystemExit) as info:
+        main(["analyse", "--out", str(tmp_path), "--quick", *argv])
+    assert info.value.code == 2
+    assert fragment in capsys.readouterr().err
