@@ -80,6 +80,16 @@ def _keys(text: str) -> list[str]:
     return keys
 
 
+def _study_flags(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--controllers", type=_keys, default=None, metavar="LIST",
+                   help="comma-separated keys of the study (default all: pd, pdg, id, smcd, "
+                        "smcd-task, smcd-designed)")
+    p.add_argument("--gain", type=_keyed_gain, action="append", default=[],
+                   metavar="KEY:NAME=VALUE",
+                   help="change one controller's gain, e.g. pd:kp=60 or pd:kp=60,30 "
+                        "(repeatable); the row is then no longer the paper's")
+
+
 def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--quiet", action="store_true", help="no progress bar on stderr")
     p.add_argument("--workers", type=int, default=2,
@@ -122,6 +132,7 @@ def build_parser() -> argparse.ArgumentParser:
                           "value per controller)")
     exp.add_argument("--out", type=Path, required=True, help="output folder")
     exp.add_argument("--quick", action="store_true", help="tenfold shorter runs")
+    _study_flags(exp)
     _common(exp)
 
     rob = sub.add_parser("robustness", help="largest tolerated FP per controller")
@@ -131,6 +142,7 @@ def build_parser() -> argparse.ArgumentParser:
     rob.add_argument("--error-bound", type=_positive("--error-bound"), default=0.1,
                      help="error norm in m a tolerated run stays below (default 0.1)")
     rob.add_argument("--quick", action="store_true", help="tenfold shorter runs")
+    _study_flags(rob)
     _common(rob)
 
     ana = sub.add_parser("analyse", help="sliding surface and linearised closed-loop poles",
@@ -141,8 +153,7 @@ def build_parser() -> argparse.ArgumentParser:
                      help="24 points, 6 FP values, tolerance 0.5 (instead of 48, 16, 0.1)")
     ana.add_argument("--robustness", type=Path, metavar="FILE",
                      help="robustness.json of a time-domain FP search, joined into the table")
-    ana.add_argument("--controllers", type=_keys, default=None, metavar="LIST",
-                     help="comma-separated keys (default: the study's six)")
+    _study_flags(ana)
     ana.add_argument("--quiet", action="store_true", help="print nothing")
 
     rep = sub.add_parser(
@@ -158,13 +169,7 @@ def build_parser() -> argparse.ArgumentParser:
                      help="FP search tolerance (default 0.5)")
     rep.add_argument("--error-bound", type=_positive("--error-bound"), default=0.1,
                      help="error norm in m a tolerated run stays below (default 0.1)")
-    rep.add_argument("--controllers", type=_keys, default=None, metavar="LIST",
-                     help="comma-separated keys of the study to run (default all: pd, pdg, "
-                          "id, smcd, smcd-task, smcd-designed)")
-    rep.add_argument("--gain", type=_keyed_gain, action="append", default=[],
-                     metavar="KEY:NAME=VALUE",
-                     help="change one controller's gain, e.g. pd:kp=60 or pd:kp=60,30 "
-                          "(repeatable); the row is then no longer the paper's")
+    _study_flags(rep)
     rep.add_argument("--docs", type=Path, metavar="FILE",
                      help="also write the report's text and tables (no figures) to FILE, "
                           "e.g. docs/results.md")
@@ -226,19 +231,21 @@ def _cmd_run(parser, args) -> int:
     return 0  # a diverged run is a result (status in the JSON), not a usage error
 
 
-def _experiment_outputs(number: int, results, out: Path, quick: bool) -> None:
+def _experiment_outputs(number: int, results, out: Path, quick: bool, labels) -> None:
     from .reproduce import write_experiment_outputs
 
-    write_experiment_outputs(number, results, out, quick)
+    write_experiment_outputs(number, results, out, quick, labels)
 
 
 def _cmd_experiment(parser, args) -> int:
     out = _writable_dir(parser, args.out)
-    results = run_experiment(args.number, fp=args.fp, quick=args.quick, workers=args.workers,
-                             fmu=args.fmu, progress=Progress(f"experiment {args.number}", args.quiet))
+    specs = _study(parser, args)
+    results = run_experiment(args.number, specs, fp=args.fp, quick=args.quick,
+                             workers=args.workers, fmu=args.fmu,
+                             progress=Progress(f"experiment {args.number}", args.quiet))
     name = "table1.json" if args.number == 1 else "experiment2.json"
     _write_json(out / name, results_as_dicts(results))
-    _experiment_outputs(args.number, results, out, args.quick)
+    _experiment_outputs(args.number, results, out, args.quick, {s.key: s.label for s in specs})
     for n, r in results.items():
         print(f"{n}: {r.status}" + (f" t_fail={r.t_fail:.6g}" if r.t_fail is not None else ""))
     return 0
@@ -256,7 +263,7 @@ def _search(args, controllers):
 
 def _cmd_robustness(parser, args) -> int:
     out = _writable_dir(parser, args.out)
-    searches = _search(args, ALL_CONTROLLERS)
+    searches = _search(args, _study(parser, args))
     _write_json(out / "robustness.json", {n: s.to_dict() for n, s in searches.items()})
     for n, s in searches.items():
         print(f"{n}: tolerated FP {s.fp_tolerated} (first failing {s.fp_failed}); "
@@ -287,7 +294,7 @@ def _cmd_analyse(parser, args) -> int:
         except (OSError, ValueError) as exc:
             parser.error(f"--robustness {str(args.robustness)!r} is not a readable JSON "
                          f"file: {exc}")
-    specs = _study(parser, argparse.Namespace(controllers=args.controllers, gain=[]))
+    specs = _study(parser, args)
     data = write_analysis(out, quick=args.quick, controllers=specs, robustness=rob)
     if not args.quiet:
         print(f"wrote {', '.join(data['files'].values())}")

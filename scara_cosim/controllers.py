@@ -109,9 +109,9 @@ class Controller(abc.ABC):
         """Time derivative of the internal state, a tuple of length n_states."""
         return ()
 
-    @abc.abstractmethod
     def gains(self) -> dict[str, tuple[float, float]]:
-        """The gains, by constructor argument name, for logs and reports."""
+        """The gains, by constructor argument name, for logs and reports (none by default)."""
+        return {}
 
     def __repr__(self) -> str:
         args = ", ".join(f"{k}={v}" for k, v in self.gains().items())

@@ -14,6 +14,7 @@ from .document import Bullets, Figure, Heading, Table, Text, to_html, to_markdow
 from .master import RunResult
 from .paper import PAPER_TABLE1
 from .reproduce import Reproduction
+from .study import PAPER_LABELS
 
 __all__ = ["percent_difference", "build_report", "write_report"]
 
@@ -108,7 +109,7 @@ def _table1(rep: Reproduction) -> list:
                     key=lambda s: _metric(rep.table1[s.key], "ise", "x")
                     + _metric(rep.table1[s.key], "ise", "y"))
     paper_rank = sorted(PAPER_TABLE1, key=lambda k: sum(PAPER_TABLE1[k]["ise"]))
-    labels = {s.controller: s.label for s in rep.specs if s.paper}
+    labels = dict(PAPER_LABELS)
     return [
         Heading("Table 1: tracking without perturbation (experiment 1)"),
         Table(("controller", "index", "X ours", "X paper", "X diff", "Y ours", "Y paper",

@@ -265,7 +265,8 @@ def search_fp(controller: str, *, criterion: ToleranceCriterion | None = None,
             controller=controller, fp_tolerated=lo_fp, fp_failed=hi_fp, tol=tol,
             fp_range=(1.0, hi), trajectory_ceiling=traj_ceiling,
             reference_ceiling=trajectory_ceiling(ref_q2), global_ceiling=global_ceiling(),
-            paper_fp=PAPER_FP_TOLERATED.get(controller), monotone=monotone,
+            # changed gains are no longer the paper's controller
+            paper_fp=None if gains else PAPER_FP_TOLERATED.get(controller), monotone=monotone,
             evaluations=tuple(search.evaluations), wall_time=time.perf_counter() - wall,
             steps_simulated=search.steps + search.snap.k,
             steps_saved=search.snap.k * (len(search.evaluations) - 1), criterion=criterion)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from collections.abc import Iterable, Mapping
+from types import MappingProxyType
 
 from .controllers import make_controller
 from .experiments import ControllerSpec, RunTask, experiment
@@ -12,13 +13,15 @@ from .kinematics import inverse_kinematics
 from .parameters import nominal_parameters
 from .trajectory import FlowerTrajectory
 
-__all__ = ["DESIGNED_ZETA", "designed_smcd_gains", "study_specs", "Probe", "probes",
+__all__ = ["DESIGNED_ZETA", "PAPER_LABELS", "designed_smcd_gains", "study_specs", "Probe", "probes",
            "apply_gain_changes"]
 
 #: Damping ratio of the variant SMCD surface: > 1, so lp^2 > 4 ld li holds (paper eq. 18).
 DESIGNED_ZETA = 1.2
 
-_PAPER_LABELS = {"pd": "PD", "pdg": "PD+G", "id": "Inverse dynamics", "smcd": "SMCD"}
+#: Names of the paper's four controllers in tables and figures.
+PAPER_LABELS = MappingProxyType({"pd": "PD", "pdg": "PD+G", "id": "Inverse dynamics",
+                                 "smcd": "SMCD"})
 
 
 def designed_smcd_gains(zeta: float = DESIGNED_ZETA) -> dict[str, float]:
@@ -57,7 +60,7 @@ def study_specs(keys: Iterable[str] | None = None,
     ValueError
         For an unknown key or a bad gain (the message names it).
     """
-    specs = [ControllerSpec(k, k, (), _PAPER_LABELS[k], paper=True) for k in _PAPER_LABELS]
+    specs = [ControllerSpec(k, k, (), PAPER_LABELS[k], paper=True) for k in PAPER_LABELS]
     specs.append(ControllerSpec("smcd-task", "smcd-task", (), "SMCD, task space (not the paper's)"))
     specs.append(ControllerSpec(
         "smcd-designed", "smcd", tuple(designed_smcd_gains().items()),
