@@ -1,4 +1,4 @@
-"""Shared pytest fixtures: the cached reference solution of the FMU accuracy case."""
+"""Shared pytest fixtures: the cached reference solution of the FMU accuracy case, and the built FMU."""
 
 import pytest
 
