@@ -54,3 +54,13 @@ def test_doc_page_examples_run(page, tmp_path):
         pytest.fail(f"the examples of docs/{page.name} ran longer than 120 s")
     assert proc.returncode == 0, (
         f"the examples of docs/{page.name} failed (script {script}):\n{proc.stderr}")
+
+
+def test_results_page_is_generated_by_reproduce():
+    """docs/results.md is the text of a full `reproduce --docs` run, never typed by hand."""
+    from scara_cosim.report import GENERATED_MARK
+
+    text = (ROOT / "docs" / "results.md").read_text()
+    assert text.startswith(GENERATED_MARK)
+    assert "Full runs: experiment 1 lasts 130 s" in text  # not a quick run
+    assert "| controller | index | X ours | X paper | X diff |" in text
