@@ -64,7 +64,7 @@ def bench_raw_ctypes(path, n, dt, calls="all"):
             tau[0] = 2.0 * math.sin(1.3 * t)
             tau[1] = 1.5 * math.cos(0.7 * t) + 0.3
             set_real(c, tau_vr, 2, tau)
-        do_step(c, t, dt, 1)
+        do_step(c, t, dt, 0)
         if calls == "all":
             get_real(c, out_vr, 6, out)
     elapsed = time.perf_counter() - start

@@ -30,7 +30,7 @@ def floor_us_per_step(plant: Plant, torques: np.ndarray, dt: float = 1e-3) -> fl
         buf_in[0] = t1
         buf_in[1] = t2
         set_real(comp, vr_in, 2, buf_in)
-        do_step(comp, k * dt, dt, 1)
+        do_step(comp, k * dt, dt, 0)  # as the master calls it
     return (time.perf_counter() - t0) / len(tau) * 1e6
 
 

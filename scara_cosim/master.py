@@ -317,7 +317,8 @@ class Master:
             elif xc:
                 for i, d in enumerate(derivative(t, xc, buf_out, r)):
                     xc[i] += dt * d
-            if do_step(comp, t, dt, 1) > FMI_WARNING:
+            # noSetFMUStatePriorToCurrentPoint = false: the FP search restores snapshots
+            if do_step(comp, t, dt, 0) > FMI_WARNING:
                 self._fail_at(k, "fmi2DoStep failed", k + 1, fmu=True)
                 return k + 1
         return k1
