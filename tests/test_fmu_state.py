@@ -64,7 +64,7 @@ def test_serialized_state_restores_in_a_fresh_instance(fmu_files, uninterrupted)
     assert np.array_equal(rest, uninterrupted[SPLIT + 1:])
 
 
-@pytest.mark.parametrize("damage", ["truncated", "bad_magic", "bad_version"])
+@pytest.mark.parametrize("damage", ["truncated", "bad_magic", "bad_version", "bad_state"])
 def test_damaged_serialized_state_is_refused(fmu_files, damage):
     rec = fmu_util.Recorder()
     fmu = fmu_util.instantiate(fmu_files, "cs", START, recorder=rec)
@@ -74,12 +74,17 @@ def test_damaged_serialized_state_is_refused(fmu_files, damage):
         blob = blob[:-8]
     elif damage == "bad_magic":
         blob[0] ^= 0xFF
-    else:
+    elif damage == "bad_version":
         blob[4] = 99
+    else:
+        # the machine state follows magic, version, size and the variable count; 3 is
+        # two states at once, which no instance can be in
+        blob[20:24] = (3).to_bytes(4, "little")
     with pytest.raises(FMICallException) as err:
         fmu.deSerializeFMUstate(bytes(blob))
     assert err.value.status == 3
-    assert "state" in rec.text() and ("bytes" in rec.text() or "not a state" in rec.text())
+    text = rec.text()
+    assert "state" in text and any(w in text for w in ("bytes", "not a state", "damaged"))
     fmu.freeFMUstate(state)
     fmu.freeInstance()
 

@@ -291,6 +291,15 @@ static fmi2Status check_snapshot(const Sr800Instance *c, const char *fn, const v
                   sizeof header);
         return fmi2Error;
     }
+    const unsigned st = (unsigned)header.machine_state;
+    const int modes_ok = header.hybrid.mode[0] >= -1 && header.hybrid.mode[0] <= 1 &&
+                         header.hybrid.mode[1] >= -1 && header.hybrid.mode[1] <= 1;
+    if (st == 0 || (st & (st - 1)) != 0 || st > SR800_ST_ERROR || !modes_ok) {
+        sr800_log(c, fmi2Error, SR800_LOG_ERROR,
+                  "%s: the state is damaged (machine state %u, friction modes %d, %d)", fn, st,
+                  header.hybrid.mode[0], header.hybrid.mode[1]);
+        return fmi2Error;
+    }
     return fmi2OK;
 }
 
