@@ -182,9 +182,17 @@ static Sr800Result locate_switch(const Sr800Model *m, const int mode[2], const d
     return SR800_OK;
 }
 
+/* The indicators at the start of a step: the previous step's end values when they are
+ * still valid (same state, modes and torques), which saves a model evaluation a step. */
+typedef struct {
+    double g[2];
+    int valid;
+} IndicatorCache;
+
 /* Advance from s->time towards target in one RK4 step, stopping at the first switch. */
 static Sr800Result step_towards(const Sr800Model *m, Sr800HybridState *s, const double tau[2],
-                                double target, const Sr800EventSink *sink)
+                                double target, const Sr800EventSink *sink,
+                                IndicatorCache *cache)
 {
     const double h = target - s->time;
     double x1[4];
@@ -194,13 +202,21 @@ static Sr800Result step_towards(const Sr800Model *m, Sr800HybridState *s, const 
     }
     if (!m->smooth) {
         double g0[2], g1[2];
-        res = sr800_indicators(m, s->mode, s->x, tau, g0);
+        if (cache->valid) {
+            g0[0] = cache->g[0];
+            g0[1] = cache->g[1];
+        } else {
+            res = sr800_indicators(m, s->mode, s->x, tau, g0);
+        }
         if (res == SR800_OK) {
             res = sr800_indicators(m, s->mode, x1, tau, g1);
         }
         if (res != SR800_OK) {
             return res;
         }
+        cache->g[0] = g1[0];
+        cache->g[1] = g1[1];
+        cache->valid = 1;
         double theta = h;
         int first = -1;
         for (int i = 0; i < 2; ++i) {
@@ -219,6 +235,7 @@ static Sr800Result step_towards(const Sr800Model *m, Sr800HybridState *s, const 
             }
         }
         if (first >= 0) {
+            cache->valid = 0; /* the step stops short and the modes change */
             if (theta > 0.0) {
                 res = rk4(m, s->mode, s->x, tau, theta, x1);
                 if (res != SR800_OK) {
@@ -256,12 +273,13 @@ static Sr800Result advance_segment(const double *v, Sr800HybridState *s, const d
     const long n = n_real < 1.0 ? 1 : (long)n_real;
     const double h = span / (double)n;
     const Sr800Model m = sr800_model_at(v, s);
+    IndicatorCache cache = {{0.0, 0.0}, 0};
     for (long k = 1; k <= n; ++k) {
         const double target = k == n ? t_end : t0 + (double)k * h;
         int stalls = 0;
         while (s->time < target) {
             const double before = s->time;
-            const Sr800Result res = step_towards(&m, s, tau, target, sink);
+            const Sr800Result res = step_towards(&m, s, tau, target, sink, &cache);
             if (res != SR800_OK) {
                 return res;
             }
