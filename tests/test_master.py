@@ -149,3 +149,17 @@ def test_snapshot_restart_reproduces_a_straight_run():
     assert res.status == "ok"
     np.testing.assert_array_equal(res.log.outputs, straight.log.outputs)
     np.testing.assert_array_equal(res.log.torque, straight.log.torque)
+
+
+def test_fp_300_in_experiment_2_diverges_near_130_s_and_the_sweep_goes_on():
+    """The issue's case: experiment 2's perturbation at 130 s with FP = 300 (run cut at 131 s)."""
+    from scara_cosim.experiments import RunTask, run_tasks
+
+    tasks = [RunTask("pd", 131.0, fp=300.0, t_perturb=130.0),
+             RunTask("pd", 131.0, fp=110.0, t_perturb=130.0)]
+    bad, good = run_tasks(tasks, workers=2)
+    assert bad.status == "diverged"
+    assert 130.0 <= bad.t_fail <= 130.1, bad.t_fail
+    assert "positive definite" in bad.reason
+    assert bad.metrics is not None  # what was computed before the failure is kept
+    assert good.status == "ok" and good.log.t[-1] == pytest.approx(131.0)
