@@ -247,6 +247,47 @@ def _change(a: float | None, b: float | None) -> str:
     return "-" if a is None or b is None or b == 0 else f"{100.0 * (a - b) / b:+.3g} %"
 
 
+def _indexes_against_paper(res: RunResult | None, controller: str) -> str:
+    """"ISE x 0.0585 (-0.1 %), ..." for the four indexes against the paper's row."""
+    paper = PAPER_TABLE1[controller]
+    parts = []
+    for index in ("ise", "itse"):
+        for i, axis in enumerate(("x", "y")):
+            ours = _metric(res, index, axis)
+            parts.append(f"{index.upper()}_{axis} {_num(ours)} "
+                         f"({percent_difference(ours, paper[index][i])})")
+    return ", ".join(parts)
+
+
+def _worst_factor(res: RunResult | None, controller: str) -> float | None:
+    """The largest factor (>= 1) between one of our four indexes and the paper's."""
+    paper = PAPER_TABLE1[controller]
+    factors = []
+    for index in ("ise", "itse"):
+        for i, axis in enumerate(("x", "y")):
+            ours = _metric(res, index, axis)
+            if ours is None or not ours > 0.0:
+                return None
+            ratio = ours / paper[index][i]
+            factors.append(max(ratio, 1.0 / ratio))
+    return max(factors)
+
+
+def _friction_entry(probe, res: RunResult, base: RunResult | None) -> str:
+    sign_f, smooth_f = _worst_factor(base, "pdg"), _worst_factor(res, "pdg")
+    if smooth_f is not None and sign_f is not None and smooth_f < 1.01 < sign_f:
+        verdict = (f"every index within {100 * (smooth_f - 1):.2g} % of the paper's: its PD+G "
+                   "row fits a smooth friction, which the compensation cancels")
+    else:
+        verdict = "smooth friction does not explain the difference in this run"
+    return ("**Friction: sign() with stiction, or the paper's sig().** The paper calls f "
+            "viscous and writes it `sig(qd)`; we use Coulomb friction fc sign(qd) with exact "
+            "stiction (SPEC 1), where PD+G's compensation, sampled at the communication "
+            "points, cannot cancel the plant's friction near rest. Against the paper's PD+G "
+            f"row that gives {_indexes_against_paper(base, 'pdg')}. A PD+G run with "
+            f"{probe.what} gives {_indexes_against_paper(res, 'pdg')}: {verdict}.")
+
+
 def _differences(rep: Reproduction) -> list:
     t1, items = rep.table1, []
     surf = rep.analysis.get("surface", {}).get("paper") if rep.analysis else None
@@ -260,21 +301,27 @@ def _differences(rep: Reproduction) -> list:
                 "paper's (Table 1, Figure 3).")
         if "smcd-designed" in t1:
             d = t1["smcd-designed"]
-            text += (f" With a surface that meets the condition (row *SMCD, surface with "
-                     f"zeta = 1.2*) ISE_x = {_num(_metric(d, 'ise', 'x'))} and ISE_y = "
-                     f"{_num(_metric(d, 'ise', 'y'))}, "
-                     f"{percent_difference(_metric(d, 'ise', 'x'), PAPER_TABLE1['smcd']['ise'][0])}"
-                     f" and {percent_difference(_metric(d, 'ise', 'y'), PAPER_TABLE1['smcd']['ise'][1])}"
-                     " from the paper's SMCD row: the paper's SMCD numbers fit a surface that "
-                     "meets its condition, not the printed gains.")
+            printed_f, designed_f = _worst_factor(t1["smcd"], "smcd"), _worst_factor(d, "smcd")
+            closer = (printed_f is not None and designed_f is not None
+                      and designed_f * 10.0 < printed_f)
+            text += (" With a surface that meets the condition (row \"SMCD, surface with "
+                     f"zeta = 1.2\"): {_indexes_against_paper(d, 'smcd')}. Every index is "
+                     f"then within a factor {_num(designed_f, 3)} of the paper's, against "
+                     f"{_num(printed_f, 3)} with the printed gains"
+                     + (": the paper's SMCD row fits a surface that meets its condition far "
+                        "better than the printed gains." if closer else "."))
         items.append(text)
     if "id" in t1:
         x = _metric(t1["id"], "ise", "x")
+        far = _worst_factor(t1["id"], "id")
         items.append(f"**The missing inverse-dynamics gains.** The paper gives none; we use "
-                     f"the PD gains (Kp = 40, Kv = 10). Our ID ISE_x = {_num(x)} is "
-                     f"{percent_difference(x, PAPER_TABLE1['id']['ise'][0])} from the paper's "
-                     f"{PAPER_TABLE1['id']['ise'][0]:g}, so the paper's ID used other gains.")
+                     f"the PD gains (Kp = 40, Kv = 10): {_indexes_against_paper(t1['id'], 'id')}"
+                     + (", so the paper's ID ran with other gains." if far and far > 1.5
+                        else "."))
     for key, (probe, res) in rep.probe_results.items():
+        if key == "pdg-smooth-friction":
+            items.append(_friction_entry(probe, res, t1.get(probe.baseline)))
+            continue
         base = t1.get(probe.baseline)
         bx, px = _metric(base, "ise", "x"), _metric(res, "ise", "x")
         by, py = _metric(base, "ise", "y"), _metric(res, "ise", "y")

@@ -13,7 +13,7 @@ from .kinematics import inverse_kinematics
 from .parameters import nominal_parameters
 from .trajectory import FlowerTrajectory
 
-__all__ = ["DESIGNED_ZETA", "PAPER_LABELS", "designed_smcd_gains", "study_specs", "Probe", "probes",
+__all__ = ["DESIGNED_ZETA", "PAPER_LABELS", "SMOOTH_FRICTION_EPS", "designed_smcd_gains", "study_specs", "Probe", "probes",
            "apply_gain_changes"]
 
 #: Damping ratio of the variant SMCD surface: > 1, so lp^2 > 4 ld li holds (paper eq. 18).
@@ -113,28 +113,40 @@ class Probe:
     task: RunTask
 
 
+#: Width of the smooth friction fc tanh(qd / eps) of the friction probe, in rad/s.
+SMOOTH_FRICTION_EPS = 1e-3
+
+
 def probes(specs: Iterable[ControllerSpec], quick: bool = False,
            fmu: str | None = None) -> tuple[Probe, ...]:
-    """Experiment-1 runs of PD that change one thing the paper prints or leaves open.
+    """Experiment-1 runs that change one thing the paper prints or leaves open.
 
-    Only when the study has PD with the paper's gains: the C21 coefficient at its
-    skew-symmetric value, and the start pose on the trajectory instead of stretched.
+    With PD as printed in the study: the C21 coefficient at its skew-symmetric value, and
+    the start pose on the trajectory instead of stretched. With PD+G as printed: smooth
+    friction fc tanh(qd/eps) in the plant and in the compensation (the paper writes
+    ``sig(qd)``) instead of fc sign(qd) with stiction.
     """
-    pd = next((s for s in specs if s.key == "pd" and s.paper), None)
-    if pd is None:
-        return ()
+    paper = {s.key for s in specs if s.paper}
     exp = experiment(1, quick)
     params = nominal_parameters()
-    p0 = FlowerTrajectory().task_space(0.0)[0]
-    q_start = tuple(float(v) for v in inverse_kinematics(p0[0], p0[1], params))
-    base = RunTask("pd", exp.t_end, fmu=fmu)
-    return (
-        Probe("pd-c21-skew", "pd",
-              f"plant C21 coefficient {params.C12_s2:g} (skew-symmetric) instead of the "
-              f"printed {params.C21_s2:g}",
-              dataclasses.replace(base, overrides=(("C21_s2", params.C12_s2),))),
-        Probe("pd-start-on-path", "pd",
-              f"start at rest on the flower, q = ({q_start[0]:.4f}, {q_start[1]:.4f}) rad, "
-              "instead of stretched along x",
-              dataclasses.replace(base, q0=q_start)),
-    )
+    out = []
+    if "pd" in paper:
+        p0 = FlowerTrajectory().task_space(0.0)[0]
+        q_start = tuple(float(v) for v in inverse_kinematics(p0[0], p0[1], params))
+        base = RunTask("pd", exp.t_end, fmu=fmu)
+        out.append(Probe("pd-c21-skew", "pd",
+                         f"plant C21 coefficient {params.C12_s2:g} (skew-symmetric) instead "
+                         f"of the printed {params.C21_s2:g}",
+                         dataclasses.replace(base, overrides=(("C21_s2", params.C12_s2),))))
+        out.append(Probe("pd-start-on-path", "pd",
+                         f"start at rest on the flower, q = ({q_start[0]:.4f}, "
+                         f"{q_start[1]:.4f}) rad, instead of stretched along x",
+                         dataclasses.replace(base, q0=q_start)))
+    if "pdg" in paper:
+        smooth = dataclasses.replace(params, friction_eps=SMOOTH_FRICTION_EPS)
+        out.append(Probe("pdg-smooth-friction", "pdg",
+                         f"friction fc tanh(qd / {SMOOTH_FRICTION_EPS:g} rad/s) in the plant "
+                         "and in the compensation instead of fc sign(qd) with stiction",
+                         RunTask("pdg", exp.t_end, fmu=fmu, gains={"params": smooth},
+                                 overrides=(("friction_eps", SMOOTH_FRICTION_EPS),))))
+    return tuple(out)
