@@ -73,6 +73,16 @@ fmi2Status sr800_check_state(Sr800Instance *c, const char *function, unsigned al
     return fmi2Error;
 }
 
+fmi2Status sr800_transition(Sr800Instance *c, const char *function, unsigned allowed,
+                            Sr800MachineState to)
+{
+    if (sr800_check_state(c, function, allowed) != fmi2OK) {
+        return fmi2Error;
+    }
+    c->core.machine_state = to;
+    return fmi2OK;
+}
+
 fmi2Status sr800_check_array(const Sr800Instance *c, const char *function, const char *arg,
                              const void *p, size_t n)
 {
@@ -301,12 +311,8 @@ fmi2Status fmi2SetupExperiment(fmi2Component component, fmi2Boolean toleranceDef
 
 fmi2Status fmi2EnterInitializationMode(fmi2Component component)
 {
-    Sr800Instance *c = component;
-    if (sr800_check_state(c, "fmi2EnterInitializationMode", SR800_ST_INSTANTIATED) != fmi2OK) {
-        return fmi2Error;
-    }
-    c->core.machine_state = SR800_ST_INIT;
-    return fmi2OK;
+    return sr800_transition(component, "fmi2EnterInitializationMode", SR800_ST_INSTANTIATED,
+                            SR800_ST_INIT);
 }
 
 fmi2Status fmi2ExitInitializationMode(fmi2Component component)
@@ -329,12 +335,7 @@ fmi2Status fmi2ExitInitializationMode(fmi2Component component)
 
 fmi2Status fmi2Terminate(fmi2Component component)
 {
-    Sr800Instance *c = component;
-    if (sr800_check_state(c, "fmi2Terminate", SR800_ST_RUNNING) != fmi2OK) {
-        return fmi2Error;
-    }
-    c->core.machine_state = SR800_ST_TERMINATED;
-    return fmi2OK;
+    return sr800_transition(component, "fmi2Terminate", SR800_ST_RUNNING, SR800_ST_TERMINATED);
 }
 
 fmi2Status fmi2Reset(fmi2Component component)

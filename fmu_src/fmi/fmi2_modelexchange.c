@@ -35,11 +35,11 @@ static fmi2Status check_count(Sr800Instance *c, const char *function, const void
 fmi2Status fmi2EnterEventMode(fmi2Component component)
 {
     Sr800Instance *c = component;
-    if (check_me(c, "fmi2EnterEventMode", SR800_ST_EVENT | SR800_ST_CONTINUOUS) != fmi2OK) {
+    if (check_me(c, "fmi2EnterEventMode", SR800_ST_ANY) != fmi2OK) {
         return fmi2Error;
     }
-    c->core.machine_state = SR800_ST_EVENT;
-    return fmi2OK;
+    return sr800_transition(c, "fmi2EnterEventMode", SR800_ST_EVENT | SR800_ST_CONTINUOUS,
+                            SR800_ST_EVENT);
 }
 
 fmi2Status fmi2NewDiscreteStates(fmi2Component component, fmi2EventInfo *info)
@@ -76,11 +76,11 @@ fmi2Status fmi2NewDiscreteStates(fmi2Component component, fmi2EventInfo *info)
 fmi2Status fmi2EnterContinuousTimeMode(fmi2Component component)
 {
     Sr800Instance *c = component;
-    if (check_me(c, "fmi2EnterContinuousTimeMode", SR800_ST_EVENT) != fmi2OK) {
+    if (check_me(c, "fmi2EnterContinuousTimeMode", SR800_ST_ANY) != fmi2OK) {
         return fmi2Error;
     }
-    c->core.machine_state = SR800_ST_CONTINUOUS;
-    return fmi2OK;
+    return sr800_transition(c, "fmi2EnterContinuousTimeMode", SR800_ST_EVENT,
+                            SR800_ST_CONTINUOUS);
 }
 
 fmi2Status fmi2CompletedIntegratorStep(fmi2Component component,

@@ -63,6 +63,10 @@ void sr800_log(const Sr800Instance *c, fmi2Status status, unsigned category, con
 /* fmi2Error with one log line unless `c` is in one of `allowed`. */
 fmi2Status sr800_check_state(Sr800Instance *c, const char *function, unsigned allowed);
 
+/* Move `c` to state `to` when it is in one of `allowed`; else fmi2Error with one log line. */
+fmi2Status sr800_transition(Sr800Instance *c, const char *function, unsigned allowed,
+                            Sr800MachineState to);
+
 /* fmi2Error with one log line when an array argument is NULL but n > 0. */
 fmi2Status sr800_check_array(const Sr800Instance *c, const char *function, const char *arg,
                              const void *p, size_t n);
