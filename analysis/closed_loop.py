@@ -24,7 +24,7 @@ from pathlib import Path
 import control
 import numpy as np
 from scara_cosim.controllers import Controller
-from scara_cosim.parameters import PlantParameters, nominal_parameters
+from scara_cosim.parameters import PlantParameters
 from scara_cosim.plant_me import STATE_NAMES, TORQUE_NAMES, ModelExchangePlant
 from scara_cosim.trajectory import COLUMNS
 

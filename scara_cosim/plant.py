@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import atexit
-import ctypes
 import math
 import shutil
 from collections.abc import Mapping, Sequence

@@ -312,7 +312,6 @@ def _differences(rep: Reproduction) -> list:
                         "better than the printed gains." if closer else "."))
         items.append(text)
     if "id" in t1:
-        x = _metric(t1["id"], "ise", "x")
         far = _worst_factor(t1["id"], "id")
         items.append(f"**The missing inverse-dynamics gains.** The paper gives none; we use "
                      f"the PD gains (Kp = 40, Kv = 10): {_indexes_against_paper(t1['id'], 'id')}"
@@ -344,7 +343,7 @@ def _differences(rep: Reproduction) -> list:
               for s in rep.specs if s.paper and s.key in rep.experiment2]
         items.append("**The tolerance criterion.** The paper does not say what \"tolerated\" "
                      "means. Under our stated criterion the largest tolerated FP is "
-                     + "; ".join(parts) + f". At the paper's own values: " + "; ".join(e2)
+                     + "; ".join(parts) + ". At the paper's own values: " + "; ".join(e2)
                      + f". For every q2, M is positive definite only below FP = {ceiling:.2f}.")
     if "smcd-task" in t1:
         r = t1["smcd-task"]
