@@ -19,10 +19,10 @@ from pathlib import Path
 import numpy as np
 
 from scara_cosim.fmu import fmu_path
+from scara_cosim.paper import PAPER_FP_TOLERATED
 from scara_cosim.parameters import PlantParameters, nominal_parameters
 
 from .linearize import ControllerPoles, LinearisationPoint, controller_poles, linearisation_points
-from .paper_values import paper_fp_tolerated
 
 __all__ = [
     "fp_ceiling_at",
@@ -252,7 +252,7 @@ def time_domain_limits(results: Mapping | None = None) -> dict[str, float | None
 def fp_table(limits: Mapping[str, StabilityLimit],
              time_domain: Mapping[str, float | None] | None = None) -> tuple[FpRow, ...]:
     """Rows joining the linear limits, the time-domain limits (or None) and the paper's."""
-    paper = paper_fp_tolerated()
+    paper = PAPER_FP_TOLERATED
     rows = []
     for name, lim in limits.items():
         rows.append(FpRow(controller=name, linear_limit=lim.fp_limit,

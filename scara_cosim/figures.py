@@ -12,11 +12,11 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402  (the backend must be chosen first)
 
 from .master import RunResult  # noqa: E402
+from .paper import PAPER_LABELS  # noqa: E402
 
 __all__ = ["LABELS", "plot_tracking", "plot_errors", "plot_fp_search"]
 
-LABELS = MappingProxyType({"pd": "PD", "pdg": "PD+G", "id": "Inverse dynamics", "smcd": "SMCD",
-                          "smcd-task": "SMCD (task space)"})
+LABELS = MappingProxyType({**PAPER_LABELS, "smcd-task": "SMCD (task space)"})
 _THIN = 10  # plot every 10th sample: 100 Hz is plenty for the flower's slow signals
 
 
@@ -108,18 +108,15 @@ def plot_errors(results: Mapping[str, RunResult], path: str | Path,
 
 
 def plot_fp_search(searches: Mapping[str, object], path: str | Path,
-                   labels: Mapping[str, str] | None = None,
-                   paper: Mapping[str, float] | None = None) -> Path:
+                   labels: Mapping[str, str] | None = None) -> Path:
     """Largest tolerated FP per controller beside the paper's and the ceilings (bar chart).
 
-    ``searches`` maps keys to :class:`scara_cosim.robustness.FpSearchResult`; ``paper``
-    maps keys to the paper's value (each search's own ``paper_fp`` by default).
+    ``searches`` maps keys to :class:`scara_cosim.robustness.FpSearchResult`; each carries
+    the paper's value (None for a controller the paper does not have as configured).
     """
     names = list(searches)
     ours = [searches[n].fp_tolerated or 0.0 for n in names]
-    if paper is None:
-        paper = {n: searches[n].paper_fp for n in names}
-    paper = [paper.get(n) or 0.0 for n in names]
+    paper = [searches[n].paper_fp or 0.0 for n in names]
     fig, ax = plt.subplots(figsize=(7, 3.5))
     xs = range(len(names))
     ax.bar([x - 0.2 for x in xs], ours, width=0.4, label="ours")

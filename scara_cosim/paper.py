@@ -4,11 +4,15 @@ from __future__ import annotations
 
 from types import MappingProxyType
 
-__all__ = ["PAPER_CONTROLLERS", "PAPER_TABLE1", "PAPER_FP_TOLERATED", "SPEC_FP_CEILING",
-           "paper_row"]
+__all__ = ["PAPER_CONTROLLERS", "PAPER_LABELS", "PAPER_TABLE1", "PAPER_FP_TOLERATED",
+           "SPEC_FP_CEILING", "paper_row"]
 
 #: Controllers the paper reports on, in its column order.
 PAPER_CONTROLLERS = ("pd", "pdg", "id", "smcd")
+
+#: The names the paper gives them, used in our tables and figures.
+PAPER_LABELS = MappingProxyType({"pd": "PD", "pdg": "PD+G", "id": "Inverse dynamics",
+                                 "smcd": "SMCD"})
 
 #: The paper's Table 1: ISE and ITSE of the x and y tracking errors over experiment 1
 #: (130 s, no perturbation). Source: paper.txt, Table 1 (SPEC section 6).

@@ -12,9 +12,8 @@ import numpy as np
 
 from .document import Bullets, Figure, Heading, Table, Text, to_html, to_markdown
 from .master import RunResult
-from .paper import PAPER_TABLE1
+from .paper import PAPER_LABELS, PAPER_TABLE1
 from .reproduce import Reproduction
-from .study import PAPER_LABELS
 
 __all__ = ["percent_difference", "build_report", "write_report"]
 
@@ -162,14 +161,13 @@ def _linear_text(row: Mapping | None) -> str:
 
 def _robustness(rep: Reproduction) -> list:
     linear = _linear_rows(rep)
-    paper = rep.paper_fp()
     rows = []
     any_search = next(iter(rep.searches.values()), None)
     for spec in rep.specs:
         s = rep.searches.get(spec.key)
         if s is None:
             continue
-        rows.append((spec.label, _fp(s.fp_tolerated), _num(s.fp_failed), _num(paper[spec.key]),
+        rows.append((spec.label, _fp(s.fp_tolerated), _num(s.fp_failed), _num(s.paper_fp),
                      _linear_text(linear.get(spec.key)), f"{s.trajectory_ceiling:.2f}",
                      f"{s.global_ceiling:.2f}"))
     crit = any_search.criterion if any_search else None
@@ -332,9 +330,8 @@ def _differences(rep: Reproduction) -> list:
                      f"{_num(py, 6)}) against ({_num(bx, 6)}, {_num(by, 6)}): "
                      f"{_change(px, bx)} and {_change(py, by)}.")
     if rep.searches:
-        paper = rep.paper_fp()
         parts = [f"{s.label}: {_fp(rep.searches[s.key].fp_tolerated)} (paper "
-                 f"{_num(paper[s.key])})" for s in rep.specs
+                 f"{_num(rep.searches[s.key].paper_fp)})" for s in rep.specs
                  if s.paper and s.key in rep.searches]
         ceiling = next(iter(rep.searches.values())).global_ceiling
         e2 = [f"{s.label} at FP {rep.experiment2[s.key].fp:g}: "

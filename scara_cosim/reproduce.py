@@ -13,7 +13,6 @@ from .experiments import (ControllerSpec, experiment, results_as_dicts, run_expe
                           run_tasks, write_logs)
 from .figures import plot_errors, plot_fp_search, plot_tracking
 from .master import RunResult
-from .paper import PAPER_FP_TOLERATED
 from .robustness import FpSearchResult, ToleranceCriterion, search_all
 from .study import Probe, probes, study_specs
 
@@ -65,11 +64,6 @@ class Reproduction:
     @property
     def labels(self) -> dict[str, str]:
         return {s.key: s.label for s in self.specs}
-
-    def paper_fp(self) -> dict[str, float | None]:
-        """The paper's tolerated FP for each key that is the paper's controller as printed."""
-        return {s.key: PAPER_FP_TOLERATED.get(s.controller) if s.paper else None
-                for s in self.specs}
 
 
 def _write_json(path: Path, data) -> Path:
@@ -163,8 +157,7 @@ def run_reproduction(out: Path, *, quick: bool = False, workers: int = 2,
                               progress=bar("FP search"))
     files["robustness"] = _write_json(out / "robustness.json",
                                       {k: s.to_dict() for k, s in rep.searches.items()})
-    files["fp_search"] = plot_fp_search(rep.searches, out / "fp_search.png", labels,
-                                        rep.paper_fp())
+    files["fp_search"] = plot_fp_search(rep.searches, out / "fp_search.png", labels)
 
     probe_list = probes(specs, quick, fmu)
     if probe_list:

@@ -5,23 +5,21 @@ from __future__ import annotations
 import dataclasses
 import math
 from collections.abc import Iterable, Mapping
-from types import MappingProxyType
 
 from .controllers import make_controller
 from .experiments import ControllerSpec, RunTask, experiment
 from .kinematics import inverse_kinematics
+from .paper import PAPER_LABELS
 from .parameters import nominal_parameters
 from .trajectory import FlowerTrajectory
 
-__all__ = ["DESIGNED_ZETA", "PAPER_LABELS", "SMOOTH_FRICTION_EPS", "designed_smcd_gains", "study_specs", "Probe", "probes",
+__all__ = ["DESIGNED_ZETA", "SMOOTH_FRICTION_EPS", "designed_smcd_gains", "study_specs", "Probe", "probes",
            "apply_gain_changes"]
 
 #: Damping ratio of the variant SMCD surface: > 1, so lp^2 > 4 ld li holds (paper eq. 18).
 DESIGNED_ZETA = 1.2
 
-#: Names of the paper's four controllers in tables and figures.
-PAPER_LABELS = MappingProxyType({"pd": "PD", "pdg": "PD+G", "id": "Inverse dynamics",
-                                 "smcd": "SMCD"})
+
 
 
 def designed_smcd_gains(zeta: float = DESIGNED_ZETA) -> dict[str, float]:
