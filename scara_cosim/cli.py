@@ -12,7 +12,8 @@ from pathlib import Path
 
 from .controllers import make_controller
 from .fmu import FmuBuildError, fmu_path
-from .experiments import ALL_CONTROLLERS, experiment, results_as_dicts, run_experiment
+from .experiments import (ALL_CONTROLLERS, experiment, results_as_dicts, run_experiment,
+                          write_json)
 from .plant import Plant
 from .master import DEFAULT_DT, DEFAULT_ERROR_BOUND, simulate
 
@@ -199,10 +200,6 @@ def _writable_file(parser: argparse.ArgumentParser, flag: str, path: Path | None
         parser.error(f"{flag} {str(path)!r} cannot be written: {exc.strerror or exc}")
 
 
-def _write_json(path: Path, data) -> None:
-    path.write_text(json.dumps(data, indent=2, allow_nan=True) + "\n", encoding="utf-8")
-
-
 def _cmd_run(parser, args) -> int:
     if args.t_end < args.dt:
         parser.error(f"--t-end {args.t_end!r} must be >= --dt {args.dt!r}")
@@ -221,7 +218,7 @@ def _cmd_run(parser, args) -> int:
         plant.close()
     data = res.to_dict()
     if args.json:
-        _write_json(args.json, data)
+        write_json(args.json, data)
     if args.csv:
         res.log.to_csv(args.csv)
     ise, itse = data["ise"], data["itse"]
@@ -231,21 +228,18 @@ def _cmd_run(parser, args) -> int:
     return 0  # a diverged run is a result (status in the JSON), not a usage error
 
 
-def _experiment_outputs(number: int, results, out: Path, quick: bool, labels) -> None:
-    from .reproduce import write_experiment_outputs
-
-    write_experiment_outputs(number, results, out, quick, labels)
-
-
 def _cmd_experiment(parser, args) -> int:
+    from .reproduce import write_experiment_outputs  # matplotlib only when drawing
+
     out = _writable_dir(parser, args.out)
     specs = _study(parser, args)
     results = run_experiment(args.number, specs, fp=args.fp, quick=args.quick,
                              workers=args.workers, fmu=args.fmu,
                              progress=Progress(f"experiment {args.number}", args.quiet))
     name = "table1.json" if args.number == 1 else "experiment2.json"
-    _write_json(out / name, results_as_dicts(results))
-    _experiment_outputs(args.number, results, out, args.quick, {s.key: s.label for s in specs})
+    write_json(out / name, results_as_dicts(results))
+    write_experiment_outputs(args.number, results, out, args.quick,
+                             {s.key: s.label for s in specs})
     for n, r in results.items():
         print(f"{n}: {r.status}" + (f" t_fail={r.t_fail:.6g}" if r.t_fail is not None else ""))
     return 0
@@ -264,7 +258,7 @@ def _search(args, controllers):
 def _cmd_robustness(parser, args) -> int:
     out = _writable_dir(parser, args.out)
     searches = _search(args, _study(parser, args))
-    _write_json(out / "robustness.json", {n: s.to_dict() for n, s in searches.items()})
+    write_json(out / "robustness.json", {n: s.to_dict() for n, s in searches.items()})
     for n, s in searches.items():
         print(f"{n}: tolerated FP {s.fp_tolerated} (first failing {s.fp_failed}); "
               f"paper {s.paper_fp}")

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import json
 from collections.abc import Callable, Iterable, Mapping
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
@@ -25,6 +26,7 @@ __all__ = [
     "run_tasks",
     "run_experiment",
     "results_as_dicts",
+    "write_json",
     "write_logs",
 ]
 
@@ -266,6 +268,12 @@ def run_experiment(number: int, controllers: Iterable[str] = ALL_CONTROLLERS, *,
 def results_as_dicts(results: Mapping[str, RunResult]) -> dict[str, dict]:
     """SPEC 7 form of a set of results: controller name to its run-result mapping."""
     return {name: res.to_dict() for name, res in results.items()}
+
+
+def write_json(path: Path, data) -> Path:
+    """Write a result file (numpy scalars become floats) and return its path."""
+    path.write_text(json.dumps(data, indent=2, default=float) + "\n", encoding="utf-8")
+    return path
 
 
 def write_logs(results: Mapping[str, RunResult], folder: Path, prefix: str,

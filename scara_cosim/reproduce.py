@@ -3,14 +3,13 @@
 from __future__ import annotations
 
 import dataclasses
-import json
 import sys
 import time
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 
 from .experiments import (ControllerSpec, experiment, results_as_dicts, run_experiment,
-                          run_tasks, write_logs)
+                          run_tasks, write_json, write_logs)
 from .figures import plot_errors, plot_fp_search, plot_tracking
 from .master import RunResult
 from .robustness import FpSearchResult, ToleranceCriterion, search_all
@@ -64,11 +63,6 @@ class Reproduction:
     @property
     def labels(self) -> dict[str, str]:
         return {s.key: s.label for s in self.specs}
-
-
-def _write_json(path: Path, data) -> Path:
-    path.write_text(json.dumps(data, indent=2, default=float) + "\n", encoding="utf-8")
-    return path
 
 
 def write_experiment_outputs(number: int, results: Mapping[str, RunResult], out: Path,
@@ -141,12 +135,12 @@ def run_reproduction(out: Path, *, quick: bool = False, workers: int = 2,
 
     rep.table1 = run_experiment(1, specs, quick=quick, workers=workers, fmu=fmu,
                                 progress=bar("experiment 1"))
-    files["table1"] = _write_json(out / "table1.json", results_as_dicts(rep.table1))
+    files["table1"] = write_json(out / "table1.json", results_as_dicts(rep.table1))
     files.update(write_experiment_outputs(1, rep.table1, out, quick, labels))
 
     rep.experiment2 = run_experiment(2, specs, quick=quick, workers=workers, fmu=fmu,
                                      progress=bar("experiment 2"))
-    files["experiment2"] = _write_json(out / "experiment2.json",
+    files["experiment2"] = write_json(out / "experiment2.json",
                                        results_as_dicts(rep.experiment2))
     files.update(write_experiment_outputs(2, rep.experiment2, out, quick, labels))
 
@@ -155,7 +149,7 @@ def run_reproduction(out: Path, *, quick: bool = False, workers: int = 2,
                               criterion=criterion or ToleranceCriterion(),
                               t_perturb=exp2.t_perturb, t_end=exp2.t_end,
                               progress=bar("FP search"))
-    files["robustness"] = _write_json(out / "robustness.json",
+    files["robustness"] = write_json(out / "robustness.json",
                                       {k: s.to_dict() for k, s in rep.searches.items()})
     files["fp_search"] = plot_fp_search(rep.searches, out / "fp_search.png", labels)
 
@@ -163,7 +157,7 @@ def run_reproduction(out: Path, *, quick: bool = False, workers: int = 2,
     if probe_list:
         results = run_tasks([p.task for p in probe_list], workers, bar("probes"))
         rep.probe_results = {p.key: (p, r) for p, r in zip(probe_list, results)}
-        files["probes"] = _write_json(out / "probes.json", {
+        files["probes"] = write_json(out / "probes.json", {
             p.key: {"baseline": p.baseline, "what": p.what, **r.to_dict()}
             for p, r in rep.probe_results.values()})
 
