@@ -9,7 +9,8 @@ from pathlib import Path
 
 import numpy as np
 
-from scara_cosim.experiments import as_spec
+from scara_cosim.document import Heading, Table, Text, to_markdown
+from scara_cosim.experiments import as_spec, write_json
 from scara_cosim.fmu import fmu_path
 
 from . import plots
@@ -17,7 +18,7 @@ from .fp_sweep import fp_ceiling, fp_table, linear_stability_limit, sweep_fp, ti
 from .linearize import ANALYSED_CONTROLLERS, controller_poles, linearisation_points
 from .surface import PAPER_SURFACE, analyse_surface, design_surface
 
-__all__ = ["write_analysis", "main_analyse"]
+__all__ = ["write_analysis", "analysis_blocks", "format_pole", "format_roots", "main_analyse"]
 
 #: Point counts, FP grid sizes and bisection tolerances of the two run sizes.
 _SIZES = {False: {"n_points": 48, "n_fp": 16, "tol": 0.1},
@@ -26,16 +27,6 @@ _SIZES = {False: {"n_points": 48, "n_fp": 16, "tol": 0.1},
 
 def _c(z: complex) -> list[float]:
     return [float(z.real), float(z.imag)]
-
-
-def _fmt_pole(z: complex) -> str:
-    if abs(z.imag) < 1e-9:
-        return f"{z.real:.4f}"
-    return f"{z.real:.4f} ± {abs(z.imag):.4f}j"
-
-
-def _fmt_fp(v: float | None, none: str = "—") -> str:
-    return none if v is None else f"{v:.2f}"
 
 
 def _load_robustness(out_dir: Path, robustness) -> Mapping | None:
@@ -119,80 +110,93 @@ def write_analysis(out_dir: str | Path, quick: bool = False,
                      for r in table],
         "settings": {"quick": bool(quick), **size, "eps": 1e-7, "richardson": True},
     }
-    (out / "poles.json").write_text(json.dumps(data, indent=1), encoding="utf-8")
-    files["poles"] = out / "poles.json"
+    files["poles"] = write_json(out / "poles.json", data)
     files["markdown"] = out / "analysis.md"
-    files["markdown"].write_text(_markdown(surface, designed, nominal, table, limits, size,
-                                           len(points)), encoding="utf-8")
+    files["markdown"].write_text(to_markdown(analysis_blocks(data)), encoding="utf-8")
     data["files"] = {k: str(v) for k, v in files.items()}
     return data
 
 
-def _markdown(surface, designed, nominal, table, limits, size, n_points) -> str:
-    lines = [
-        "## Linear analysis: sliding surface and frozen-time poles",
-        "",
-        "### The SMCD sliding surface (paper eq. 18)",
-        "",
-        surface.summary(),
-        "",
-        "The paper's condition for distinct real roots is therefore **not met** by its own "
-        "gains: on the surface the joint error is a nearly undamped oscillation at "
-        f"{surface.omega_n:.2f} rad/s that decays with a {surface.decay_time_constant:.0f} s "
-        "time constant. For comparison, a surface with the same ld and omega_n and zeta = 1.2 "
-        f"(`design_surface`) needs lp = {designed.lp:.3f}, li = {designed.li:.3f}: "
-        + ", ".join(_fmt_pole(r) for r in designed.roots) + ".",
-        "",
-        "### Frozen-time poles on the flower (nominal plant)",
-        "",
-        f"Each loop (the FMU through model exchange, the controller objects of the "
-        f"co-simulation, joined by `control.interconnect`) is linearised with "
-        f"`control.linearize` at {n_points} points of one period of the flower, with the state "
-        "on the reference (integral states 0, so s = 0) and the reference row as input. The "
-        "points are not equilibria: the eigenvalues of A there are *frozen-time* poles. "
-        "Coulomb friction is constant in a sliding mode and drops out of A; samples where a "
-        "reference joint velocity is near 0 (stiction, no linearisation) are shifted.",
-        "",
-        "| controller | max Re | slowest pole (t) | least damped pole | its damping |",
-        "|---|---|---|---|---|",
+def format_pole(p) -> str:
+    """A pole given as [re, im], conjugate pairs written once as a ± bj."""
+    re_, im = p
+    return f"{re_:.4g}" if abs(im) < 1e-9 else f"{re_:.4g} ± {abs(im):.4g}j"
+
+
+def format_roots(roots) -> str:
+    """Roots as [re, im] pairs, each complex-conjugate pair written once."""
+    return ", ".join(format_pole(r) for r in roots if r[1] >= -1e-9)
+
+
+def _surface_row(name: str, d: Mapping) -> tuple:
+    return (name, f"{d['lp']:.4g}", f"{d['li']:.4g}", f"{d['ld']:.4g}", f"{d['lp'] ** 2:.4g}",
+            f"{4 * d['ld'] * d['li']:.4g}", "met" if d["condition_met"] else "**not met**",
+            format_roots(d["roots"]), f"{d['zeta']:.4g}", f"{d['omega_n']:.4g}")
+
+
+def _limit_text(row: Mapping) -> str:
+    if row["linear_stable_to_ceiling"]:
+        return "stable to the ceiling"
+    return f"{row['linear_limit']:.2f} (stable at {row['linear_fp_stable']:.2f})"
+
+
+def analysis_blocks(data: Mapping, labels: Mapping[str, str] | None = None) -> list:
+    """The analysis section (no figures) as document blocks, from poles.json's content.
+
+    ``analysis.md`` and the reproduction report both render these blocks.
+    """
+    labels = labels or {}
+    paper, designed = data["surface"]["paper"], data["surface"]["designed_zeta_1_2"]
+    verdict = "meet" if paper["condition_met"] else "do **not** meet"
+    poles = tuple(
+        (labels.get(k, k), f"{d['max_real']:.4g}",
+         f"{format_pole(d['slowest']['pole'])} (t = {d['slowest']['t']:.1f} s)",
+         f"{format_pole(d['least_damped']['pole'])} (t = {d['least_damped']['t']:.1f} s)",
+         f"{d['least_damped']['damping']:.4g}") for k, d in data["nominal"].items())
+    limits = tuple(
+        (labels.get(r["controller"], r["controller"]), _limit_text(r),
+         "not run" if r["time_domain"] is None else f"{r['time_domain']:.2f}",
+         "—" if r["paper"] is None else f"{r['paper']:g}") for r in data["fp_table"])
+    settings = data["settings"]
+    return [
+        Heading("Linear analysis: sliding surface and frozen-time poles"),
+        Heading("The SMCD sliding surface (paper eq. 18)", 3),
+        Text("On the sliding surface the joint error obeys ld e'' + lp e' + li e = 0; the "
+             f"paper asks for lp^2 > 4 ld li (distinct real roots). The paper's gains {verdict} "
+             f"that condition: on the surface the error oscillates at {paper['omega_n']:.4g} "
+             f"rad/s with damping {paper['zeta']:.3g} and a {paper['decay_time_constant']:.3g} s "
+             "decay. The designed surface keeps ld and omega_n and sets zeta = "
+             f"{designed['zeta']:.3g} (`analysis.surface.design_surface`)."),
+        Table(("surface", "lp", "li", "ld", "lp^2", "4 ld li", "condition", "roots", "zeta",
+               "omega_n (rad/s)"),
+              (_surface_row("paper (lp, li, ld printed)", paper),
+               _surface_row(f"designed (zeta = {designed['zeta']:.3g})", designed))),
+        Heading("Frozen-time poles on the flower (nominal plant)", 3),
+        Text("Each loop (the FMU through model exchange as a `control.nlsys` block, the "
+             "co-simulation's own controller objects as the other block, joined by "
+             f"`control.interconnect`) is linearised with `control.linearize` at "
+             f"{len(data['points_t'])} points of the flower, with the state on the reference "
+             "(integral states 0, so s = 0) and the reference row as input. The points are "
+             "not equilibria: the eigenvalues of A there are frozen-time poles. Coulomb "
+             "friction is constant in a sliding mode and drops out of A; samples where a "
+             "reference joint velocity is near 0 (stiction, no linearisation) are shifted."),
+        Table(("controller", "max Re", "slowest pole (t)", "least damped pole (t)",
+               "its damping"), poles),
+        Text("With the exact model the inverse-dynamics loop has the poles of s^2 + Kv s + Kp, "
+             "and the joint-space SMCD the two surface roots plus the reaching-law pole "
+             "-delta/beta per joint, at every point. The task-space SMCD's error dynamics are "
+             "the same in Cartesian coordinates, but that change of coordinates depends on "
+             "time, so its frozen-time poles in joint coordinates differ."),
+        Heading("Linear stability limit in FP", 3),
+        Text(f"Plant FP set from t = 0, controllers nominal: the smallest FP at which some "
+             f"pole reaches Re >= 0 at some point, by a {settings['n_fp']}-value scan and "
+             f"bisection to a bracket of width <= {settings['tol']} on [1, "
+             f"{data['fp_ceiling']:.2f}] (the ceiling where M stops being positive definite). "
+             "A frozen-time pole in the right half plane is a local, linear statement: the "
+             "time-domain criterion may still tolerate the FP, since the saturating reaching "
+             "law and the moving reference are outside the linearisation."),
+        Table(("controller", "linear limit", "time-domain largest tolerated", "paper"), limits),
     ]
-    for name, cp in nominal.items():
-        ts, ps = cp.slowest
-        tl, pl, zl = cp.least_damped
-        lines.append(f"| {name} | {cp.max_real:.4f} | {_fmt_pole(ps)} (t = {ts:.1f} s) | "
-                     f"{_fmt_pole(pl)} (t = {tl:.1f} s) | {zl:.4f} |")
-    lines += [
-        "",
-        "With the exact model the inverse-dynamics loop has the poles of s^2 + Kv s + Kp "
-        "and the joint-space SMCD the two surface roots plus the reaching-law pole "
-        "-delta/beta per joint, at every point. The task-space SMCD's error dynamics are "
-        "the same in Cartesian coordinates, but that change of coordinates depends on time, "
-        "so its frozen-time poles in joint coordinates differ slightly.",
-        "",
-        "### Linear stability limit in FP",
-        "",
-        f"Plant FP set from t = 0, controllers nominal; smallest FP at which some pole "
-        f"reaches Re >= 0 at some point, by a {size['n_fp']}-value scan and bisection to a "
-        f"bracket of width <= {size['tol']} on [1, {table[0].ceiling:.2f}] (the ceiling where M stops being "
-        "positive definite, SPEC 1).",
-        "",
-        "| controller | linear limit | time-domain largest tolerated | paper |",
-        "|---|---|---|---|",
-    ]
-    for row in table:
-        lin = ("stable to the ceiling" if row.linear_stable_to_ceiling
-               else f"{row.linear_limit:.2f} (stable at {limits[row.controller].fp_stable:.2f})")
-        lines.append(f"| {row.controller} | {lin} | {_fmt_fp(row.time_domain, 'not run')} | "
-                     f"{_fmt_fp(row.paper)} |")
-    lines += [
-        "",
-        "A frozen-time pole in the right half plane is a local, linear statement: the "
-        "time-domain criterion (run completes, error below the bound) may still tolerate "
-        "the FP, since the saturating reaching law s/(|s| + beta) and the moving reference "
-        "are outside the linearisation.",
-        "",
-    ]
-    return "\n".join(lines)
 
 
 def main_analyse(argv: Sequence[str] | None = None) -> int:

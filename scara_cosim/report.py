@@ -31,16 +31,6 @@ def _num(v: float | None, digits: int = 4) -> str:
     return "-" if v is None or (isinstance(v, float) and math.isnan(v)) else f"{v:.{digits}g}"
 
 
-def _pole(p) -> str:
-    re_, im = p
-    return f"{re_:.4g}" if abs(im) < 1e-9 else f"{re_:.4g} ± {abs(im):.4g}j"
-
-
-def _roots(roots) -> str:
-    """Roots with each complex-conjugate pair written once."""
-    return ", ".join(_pole(r) for r in roots if r[1] >= -1e-9)
-
-
 def _fp(v: float | None) -> str:
     return "none (fails at FP = 1)" if v is None else _num(v)
 
@@ -191,45 +181,12 @@ def _robustness(rep: Reproduction) -> list:
     ]
 
 
-def _surface_row(name: str, d: Mapping) -> tuple:
-    roots = _roots(d["roots"])
-    return (name, f"{d['lp']:.4g}", f"{d['li']:.4g}", f"{d['ld']:.4g}",
-            f"{d['lp'] ** 2:.4g}", f"{4 * d['ld'] * d['li']:.4g}",
-            "met" if d["condition_met"] else "**not met**", roots, f"{d['zeta']:.4g}",
-            f"{d['omega_n']:.4g}")
-
-
 def _analysis(rep: Reproduction) -> list:
-    a = rep.analysis
-    if not a:
+    from analysis.report import analysis_blocks  # analysis builds on this package
+
+    if not rep.analysis:
         return []
-    surface = a["surface"]
-    rows = [_surface_row("paper (lp, li, ld printed)", surface["paper"]),
-            _surface_row("designed (zeta = 1.2, same ld and omega_n)",
-                         surface["designed_zeta_1_2"])]
-    labels = rep.labels
-    pole_rows = []
-    for key, d in a["nominal"].items():
-        ld_ = d["least_damped"]
-        pole_rows.append((labels.get(key, key), f"{d['max_real']:.4g}",
-                          f"{_pole(d['slowest']['pole'])} (t = {d['slowest']['t']:.1f} s)",
-                          f"{_pole(ld_['pole'])} (t = {ld_['t']:.1f} s)",
-                          f"{ld_['damping']:.4g}"))
-    n_points = len(a.get("points_t", []))
-    return [
-        Heading("Sliding surface and closed-loop poles"),
-        Text("The SMCD's error on its sliding surface obeys ld e'' + lp e' + li e = 0 (paper "
-             "eq. 18); the paper asks for lp^2 > 4 ld li (distinct real roots)."),
-        Table(("surface", "lp", "li", "ld", "lp^2", "4 ld li", "condition", "roots",
-               "zeta", "omega_n (rad/s)"), tuple(rows)),
-        Text(f"Each closed loop (the FMU through model exchange as a `control.nlsys` block, "
-             f"the co-simulation's own controller objects as the other block, joined by "
-             f"`control.interconnect`) is linearised with `control.linearize` at {n_points} "
-             "points of the flower, with the state on the reference there. These are not "
-             "equilibria: the eigenvalues are frozen-time poles. Coulomb friction is constant "
-             "within a sliding mode and drops out of the linearisation."),
-        Table(("controller", "max Re", "slowest pole", "least damped pole", "its damping"),
-              tuple(pole_rows), "Frozen-time poles with the nominal plant"),
+    return analysis_blocks(rep.analysis, rep.labels) + [
         *_figure(rep, "analysis_pole_map", "Frozen-time closed-loop poles along the flower"),
         *_figure(rep, "analysis_pole_migration", "Pole migration as FP grows (controllers "
                  "nominal)"),
@@ -287,13 +244,15 @@ def _friction_entry(probe, res: RunResult, base: RunResult | None) -> str:
 
 
 def _differences(rep: Reproduction) -> list:
+    from analysis.report import format_roots
+
     t1, items = rep.table1, []
     surf = rep.analysis.get("surface", {}).get("paper") if rep.analysis else None
     if surf is not None and "smcd" in t1:
         smcd_x = _metric(t1["smcd"], "ise", "x")
         text = (f"**The SMCD surface condition.** The paper's own gains give lp^2 = "
                 f"{surf['lp'] ** 2:.4g} against 4 ld li = {4 * surf['ld'] * surf['li']:.4g}: "
-                f"the condition fails, the surface roots are {_roots(surf['roots'])} "
+                f"the condition fails, the surface roots are {format_roots(surf['roots'])} "
                 f"(zeta = {surf['zeta']:.3g}), and the error rings. Our SMCD ISE_x is "
                 f"{_num(smcd_x)}, {_ratio(smcd_x, PAPER_TABLE1['smcd']['ise'][0])} times the "
                 "paper's (Table 1, Figure 3).")
