@@ -138,6 +138,7 @@ class FpRow:
     time_domain: float | None
     paper: float | None
     ceiling: float
+    time_domain_searched: bool = False
 
 
 def _key(controller, key: str | None) -> str:
@@ -238,6 +239,12 @@ def time_domain_limits(results: Mapping | None = None) -> dict[str, float | None
         Controller name to a :class:`scara_cosim.robustness.FpSearchResult` or its
         ``to_dict()`` form (as in ``robustness.json``). The search takes minutes, so it
         is never started from here; without results this returns None.
+
+    Returns
+    -------
+    dict or None
+        Name to the largest tolerated FP; a name whose search tolerated no FP maps to
+        None, a name that was not searched is absent.
     """
     if not results:
         return None
@@ -250,13 +257,19 @@ def time_domain_limits(results: Mapping | None = None) -> dict[str, float | None
 
 
 def fp_table(limits: Mapping[str, StabilityLimit],
-             time_domain: Mapping[str, float | None] | None = None) -> tuple[FpRow, ...]:
-    """Rows joining the linear limits, the time-domain limits (or None) and the paper's."""
-    paper = PAPER_FP_TOLERATED
+             time_domain: Mapping[str, float | None] | None = None,
+             paper: Mapping[str, float | None] | None = None) -> tuple[FpRow, ...]:
+    """Rows joining the linear limits, the time-domain limits (or None) and the paper's.
+
+    ``paper`` maps names to the paper's value (None for a variant); by default the
+    paper's value of a registry name.
+    """
+    paper = PAPER_FP_TOLERATED if paper is None else paper
+    time_domain = time_domain or {}
     rows = []
     for name, lim in limits.items():
         rows.append(FpRow(controller=name, linear_limit=lim.fp_limit,
                           linear_stable_to_ceiling=lim.stable_to_ceiling, linear_tol=lim.tol,
-                          time_domain=None if time_domain is None else time_domain.get(name),
-                          paper=paper.get(name), ceiling=lim.ceiling))
+                          time_domain=time_domain.get(name), paper=paper.get(name),
+                          ceiling=lim.ceiling, time_domain_searched=name in time_domain))
     return tuple(rows)

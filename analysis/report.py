@@ -12,6 +12,7 @@ import numpy as np
 from scara_cosim.document import Heading, Table, Text, to_markdown
 from scara_cosim.experiments import as_spec, write_json
 from scara_cosim.fmu import fmu_path
+from scara_cosim.paper import PAPER_FP_TOLERATED
 
 from . import plots
 from .fp_sweep import fp_ceiling, fp_table, linear_stability_limit, sweep_fp, time_domain_limits
@@ -71,7 +72,8 @@ def write_analysis(out_dir: str | Path, quick: bool = False,
     surface = analyse_surface(**PAPER_SURFACE)
     lp_d, li_d = design_surface(PAPER_SURFACE["ld"], 1.2, surface.omega_n)
     designed = analyse_surface(lp_d, li_d, PAPER_SURFACE["ld"])
-    laws = {spec.key: spec.build() for spec in map(as_spec, controllers)}
+    specs = [as_spec(c) for c in controllers]
+    laws = {spec.key: spec.build() for spec in specs}
     nominal = {k: controller_poles(c, points, fmu=fmu) for k, c in laws.items()}
     ceiling = fp_ceiling()
     fps = np.linspace(1.0, ceiling - 0.01, size["n_fp"])
@@ -79,7 +81,8 @@ def write_analysis(out_dir: str | Path, quick: bool = False,
     limits = {k: linear_stability_limit(c, points, tol=size["tol"], sweep=sweeps[k], fmu=fmu,
                                         key=k) for k, c in laws.items()}
     td = time_domain_limits(_load_robustness(out, robustness))
-    table = fp_table(limits, td)
+    table = fp_table(limits, td, {s.key: PAPER_FP_TOLERATED.get(s.controller) if s.paper
+                                  else None for s in specs})
 
     files = {"pole_map": out / "pole_map.png", "pole_migration": out / "pole_migration.png",
              "max_real_vs_fp": out / "max_real_vs_fp.png"}
@@ -106,7 +109,8 @@ def write_analysis(out_dir: str | Path, quick: bool = False,
         "fp_table": [{"controller": r.controller, "linear_limit": r.linear_limit,
                       "linear_stable_to_ceiling": r.linear_stable_to_ceiling,
                       "linear_tol": r.linear_tol, "linear_fp_stable": limits[r.controller].fp_stable,
-                      "time_domain": r.time_domain, "paper": r.paper, "ceiling": r.ceiling}
+                      "time_domain": r.time_domain, "paper": r.paper, "ceiling": r.ceiling,
+                      "time_domain_searched": r.time_domain_searched}
                      for r in table],
         "settings": {"quick": bool(quick), **size, "eps": 1e-7, "richardson": True},
     }
@@ -140,6 +144,12 @@ def _limit_text(row: Mapping) -> str:
     return f"{row['linear_limit']:.2f} (stable at {row['linear_fp_stable']:.2f})"
 
 
+def _time_domain_text(row: Mapping) -> str:
+    if row["time_domain"] is not None:
+        return f"{row['time_domain']:.2f}"
+    return "none (fails at FP = 1)" if row.get("time_domain_searched") else "not run"
+
+
 def analysis_blocks(data: Mapping, labels: Mapping[str, str] | None = None) -> list:
     """The analysis section (no figures) as document blocks, from poles.json's content.
 
@@ -155,7 +165,7 @@ def analysis_blocks(data: Mapping, labels: Mapping[str, str] | None = None) -> l
          f"{d['least_damped']['damping']:.4g}") for k, d in data["nominal"].items())
     limits = tuple(
         (labels.get(r["controller"], r["controller"]), _limit_text(r),
-         "not run" if r["time_domain"] is None else f"{r['time_domain']:.2f}",
+         _time_domain_text(r),
          "—" if r["paper"] is None else f"{r['paper']:g}") for r in data["fp_table"])
     settings = data["settings"]
     return [

@@ -83,3 +83,16 @@ def test_result_is_frozen_and_serialisable():
         a.lp = 1.0
     d = a.to_dict()
     assert d["roots"][0] == [-2.0, 0.0] and d["condition_met"] is True
+
+
+def test_fp_table_tells_not_run_from_none_tolerated():
+    from analysis.fp_sweep import StabilityLimit, fp_table
+
+    lim = StabilityLimit("x", None, 169.0, 0.1, 169.56, -0.1, 24, True)
+    limits = {"pd": lim, "smcd": lim, "id": lim}
+    rows = {r.controller: r for r in fp_table(limits, {"pd": 167.2, "smcd": None},
+                                              {"pd": 110.0, "smcd": 163.0, "id": None})}
+    assert rows["pd"].time_domain == 167.2 and rows["pd"].time_domain_searched
+    assert rows["smcd"].time_domain is None and rows["smcd"].time_domain_searched
+    assert rows["id"].time_domain is None and not rows["id"].time_domain_searched
+    assert rows["id"].paper is None and rows["smcd"].paper == 163.0
