@@ -13,11 +13,12 @@ from scara_cosim.document import Heading, Table, Text, to_markdown
 from scara_cosim.experiments import as_spec, write_json
 from scara_cosim.fmu import fmu_path
 from scara_cosim.paper import PAPER_FP_TOLERATED
+from scara_cosim.study import study_specs
 
 from . import plots
 from .fp_sweep import fp_ceiling, fp_table, linear_stability_limit, sweep_fp, time_domain_limits
 from .linearize import ANALYSED_CONTROLLERS, controller_poles, linearisation_points
-from .surface import PAPER_SURFACE, analyse_surface, design_surface
+from .surface import analyse_surface, surface_gains
 
 __all__ = ["write_analysis", "analysis_blocks", "format_pole", "format_roots", "main_analyse"]
 
@@ -69,9 +70,9 @@ def write_analysis(out_dir: str | Path, quick: bool = False,
     size = _SIZES[bool(quick)]
     fmu = fmu_path()
     points = linearisation_points(size["n_points"])
-    surface = analyse_surface(**PAPER_SURFACE)
-    lp_d, li_d = design_surface(PAPER_SURFACE["ld"], 1.2, surface.omega_n)
-    designed = analyse_surface(lp_d, li_d, PAPER_SURFACE["ld"])
+    paper_smcd, designed_smcd = (s.build() for s in study_specs(["smcd", "smcd-designed"]))
+    surface = analyse_surface(**surface_gains(paper_smcd))
+    designed = analyse_surface(**surface_gains(designed_smcd))
     specs = [as_spec(c) for c in controllers]
     laws = {spec.key: spec.build() for spec in specs}
     nominal = {k: controller_poles(c, points, fmu=fmu) for k, c in laws.items()}
@@ -91,7 +92,7 @@ def write_analysis(out_dir: str | Path, quick: bool = False,
     plots.plot_max_real_vs_fp(sweeps, limits, files["max_real_vs_fp"])
 
     data = {
-        "surface": {"paper": surface.to_dict(), "designed_zeta_1_2": designed.to_dict()},
+        "surface": {"paper": surface.to_dict(), "designed": designed.to_dict()},
         "points_t": [p.t for p in points],
         "fp_ceiling": ceiling,
         "nominal": {
@@ -156,7 +157,7 @@ def analysis_blocks(data: Mapping, labels: Mapping[str, str] | None = None) -> l
     ``analysis.md`` and the reproduction report both render these blocks.
     """
     labels = labels or {}
-    paper, designed = data["surface"]["paper"], data["surface"]["designed_zeta_1_2"]
+    paper, designed = data["surface"]["paper"], data["surface"]["designed"]
     verdict = "meet" if paper["condition_met"] else "do **not** meet"
     poles = tuple(
         (labels.get(k, k), f"{d['max_real']:.4g}",

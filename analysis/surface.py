@@ -8,10 +8,17 @@ import math
 import control
 import numpy as np
 
-__all__ = ["SurfaceAnalysis", "analyse_surface", "design_surface", "PAPER_SURFACE"]
+__all__ = ["SurfaceAnalysis", "analyse_surface", "design_surface", "surface_gains"]
 
-#: The paper's surface gains (section 4): lp, li, ld.
-PAPER_SURFACE = {"lp": 0.1, "li": 70.0, "ld": 0.5}
+
+def surface_gains(controller, joint: int = 0) -> dict[str, float]:
+    """``{"lp", "li", "ld"}`` of one joint of an SMCD controller object (its ``gains()``).
+
+    The analysis reads the gains from the very controller it analyses, so the paper's
+    values live only in the controller's defaults.
+    """
+    g = controller.gains()
+    return {name: float(g[name][joint]) for name in ("lp", "li", "ld")}
 
 
 @dataclasses.dataclass(frozen=True)

@@ -6,7 +6,10 @@ import math
 import numpy as np
 import pytest
 
-from analysis.surface import PAPER_SURFACE, analyse_surface, design_surface
+from analysis.surface import analyse_surface, design_surface, surface_gains
+from scara_cosim.controllers import make_controller
+
+PAPER_SURFACE = surface_gains(make_controller("smcd"))  # the paper's values, from the law
 from scara_cosim.controllers import SlidingModeDynamic
 
 # Stated tolerance for closed-form comparisons.
