@@ -1,5 +1,7 @@
 """Analytic directional derivatives of the FMU against central finite differences."""
 
+import ctypes
+
 import numpy as np
 import pytest
 
@@ -27,8 +29,8 @@ class _MeProbe:
 
     def put(self, z):
         self.x[:] = z[:4]
-        self.fmu.setContinuousStates(self.x.ctypes.data_as(fmu_util.ctypes.POINTER(
-            fmu_util.ctypes.c_double)), 4)
+        self.fmu.setContinuousStates(self.x.ctypes.data_as(ctypes.POINTER(
+            ctypes.c_double)), 4)
         self.fmu.setReal([self.files.vr["tau1"], self.files.vr["tau2"]], list(z[4:]))
 
     def values(self, z):
