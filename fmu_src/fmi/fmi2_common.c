@@ -73,6 +73,18 @@ fmi2Status sr800_check_state(Sr800Instance *c, const char *function, unsigned al
     return fmi2Error;
 }
 
+fmi2Status sr800_check_interface(Sr800Instance *c, const char *function, fmi2Type type,
+                                 unsigned allowed)
+{
+    if (c != NULL && c->type != type) {
+        sr800_log(c, fmi2Error, SR800_LOG_ERROR, "%s is a %s function; this instance is %s",
+                  function, type == fmi2CoSimulation ? "co-simulation" : "model-exchange",
+                  c->type == fmi2CoSimulation ? "co-simulation" : "model exchange");
+        return fmi2Error;
+    }
+    return sr800_check_state(c, function, allowed);
+}
+
 fmi2Status sr800_transition(Sr800Instance *c, const char *function, unsigned allowed,
                             Sr800MachineState to)
 {

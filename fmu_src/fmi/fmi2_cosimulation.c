@@ -8,12 +8,7 @@
 
 static fmi2Status check_cosim(Sr800Instance *c, const char *function, unsigned allowed)
 {
-    if (c != NULL && c->type != fmi2CoSimulation) {
-        sr800_log(c, fmi2Error, SR800_LOG_ERROR, "%s is a co-simulation function; this instance is %s",
-                  function, c->type == fmi2CoSimulation ? "co-simulation" : "model exchange");
-        return fmi2Error;
-    }
-    return sr800_check_state(c, function, allowed);
+    return sr800_check_interface(c, function, fmi2CoSimulation, allowed);
 }
 
 fmi2Status fmi2DoStep(fmi2Component component, fmi2Real currentCommunicationPoint,

@@ -10,12 +10,7 @@
 
 static fmi2Status check_me(Sr800Instance *c, const char *function, unsigned allowed)
 {
-    if (c != NULL && c->type != fmi2ModelExchange) {
-        sr800_log(c, fmi2Error, SR800_LOG_ERROR, "%s is a model-exchange function; this instance is %s",
-                  function, c->type == fmi2CoSimulation ? "co-simulation" : "model exchange");
-        return fmi2Error;
-    }
-    return sr800_check_state(c, function, allowed);
+    return sr800_check_interface(c, function, fmi2ModelExchange, allowed);
 }
 
 static fmi2Status check_count(Sr800Instance *c, const char *function, const void *p, size_t n,

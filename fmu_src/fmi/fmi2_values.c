@@ -252,6 +252,21 @@ fmi2Status fmi2GetDirectionalDerivative(fmi2Component component,
     return fmi2OK;
 }
 
+/* Copy a core's bytes into *state, allocating the snapshot when *state is NULL. */
+static fmi2Status store_snapshot(Sr800Instance *c, const char *fn, const void *bytes,
+                                 fmi2FMUstate *state)
+{
+    if (*state == NULL) {
+        *state = c->allocate(1, sizeof(Sr800Core));
+        if (*state == NULL) {
+            sr800_log(c, fmi2Error, SR800_LOG_ERROR, "%s: out of memory", fn);
+            return fmi2Error;
+        }
+    }
+    memcpy(*state, bytes, sizeof(Sr800Core));
+    return fmi2OK;
+}
+
 fmi2Status fmi2GetFMUstate(fmi2Component component, fmi2FMUstate *state)
 {
     Sr800Instance *c = component;
@@ -259,15 +274,7 @@ fmi2Status fmi2GetFMUstate(fmi2Component component, fmi2FMUstate *state)
         sr800_check_array(c, "fmi2GetFMUstate", "FMUstate", state, 1) != fmi2OK) {
         return fmi2Error;
     }
-    if (*state == NULL) {
-        *state = c->allocate(1, sizeof(Sr800Core));
-        if (*state == NULL) {
-            sr800_log(c, fmi2Error, SR800_LOG_ERROR, "fmi2GetFMUstate: out of memory");
-            return fmi2Error;
-        }
-    }
-    memcpy(*state, &c->core, sizeof(Sr800Core));
-    return fmi2OK;
+    return store_snapshot(c, "fmi2GetFMUstate", &c->core, state);
 }
 
 /* Is `bytes` a snapshot of this FMU's layout?  Logs why not. */
@@ -369,13 +376,5 @@ fmi2Status fmi2DeSerializeFMUstate(fmi2Component component, const fmi2Byte seria
         check_snapshot(c, fn, serializedState, size) != fmi2OK) {
         return fmi2Error;
     }
-    if (*state == NULL) {
-        *state = c->allocate(1, sizeof(Sr800Core));
-        if (*state == NULL) {
-            sr800_log(c, fmi2Error, SR800_LOG_ERROR, "%s: out of memory", fn);
-            return fmi2Error;
-        }
-    }
-    memcpy(*state, serializedState, sizeof(Sr800Core));
-    return fmi2OK;
+    return store_snapshot(c, fn, serializedState, state);
 }

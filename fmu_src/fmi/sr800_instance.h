@@ -63,6 +63,10 @@ void sr800_log(const Sr800Instance *c, fmi2Status status, unsigned category, con
 /* fmi2Error with one log line unless `c` is in one of `allowed`. */
 fmi2Status sr800_check_state(Sr800Instance *c, const char *function, unsigned allowed);
 
+/* fmi2Error with one log line unless `c` is of interface `type` and in one of `allowed`. */
+fmi2Status sr800_check_interface(Sr800Instance *c, const char *function, fmi2Type type,
+                                 unsigned allowed);
+
 /* Move `c` to state `to` when it is in one of `allowed`; else fmi2Error with one log line. */
 fmi2Status sr800_transition(Sr800Instance *c, const char *function, unsigned allowed,
                             Sr800MachineState to);
