@@ -1,0 +1,3 @@
+"""Reading the paper's numbers: named hypotheses about what its authors ran, fitted to Table 1."""
+
+__all__ = ["runs", "hypotheses", "fit", "choices", "catalogue", "record", "pipeline"]
