@@ -18,13 +18,20 @@ __all__ = ["ROWS", "row_hypotheses", "pd_hypotheses", "pdg_hypotheses", "id_hypo
            "smcd_hypotheses", "surface_notes"]
 
 
+#: Smallest smooth-friction width fitted: fc/eps is the slope of the friction against
+#: qd, and with M ~ 1 kg.m2 RK4 at the FMU's 0.1 ms step stays stable for eps above about
+#: 4e-5 rad/s; twice that keeps a margin.
+EPS_MIN = 1e-4
+
+
 def _printed(controller: str) -> dict[str, float]:
     """The paper's gains of a registry controller, one value per gain (they are diagonal)."""
     return {k: v[0] for k, v in make_controller(controller).gains().items()}
 
 
 def _eps(starts=(1e-3, 3e-2)) -> FreeParameter:
-    return FreeParameter("eps", 1e-5, 3.0, starts)
+    # Below ~1e-4 rad/s the tanh is stiffer than the FMU's internal RK4 step can follow.
+    return FreeParameter("eps", EPS_MIN, 3.0, starts)
 
 
 def _common(row: str, s: Setting, controller: str, gains=()) -> list[Hypothesis]:
@@ -87,9 +94,9 @@ def pd_hypotheses(s: Setting) -> list[Hypothesis]:
         return b.replace(q0=(v["q01"], v["q02"]))
 
     out += [
-        hypothesis(row, "pd-sample-time", "As printed, with the sample time (and the index "
-                   "sums) at a free dt instead of 1 ms.", base,
-                   free=(FreeParameter("dt", 2e-4, 2e-2, (1e-3, 5e-3)),),
+        hypothesis(row, "pd-sample-time", "As printed, with a longer sample time (and index "
+                   "sums) dt, free from 1 ms up; shorter ones tend to the continuous loop.", base,
+                   free=(FreeParameter("dt", 1e-3, 2e-2, (1e-3, 5e-3)),),
                    apply=with_values(fields={"dt": "dt"})),
         hypothesis(row, "pd-start-pose", "As printed, from a free start pose at rest.", base,
                    free=(FreeParameter("q01", -0.6, 0.6, (0.0, 0.1), log=False),

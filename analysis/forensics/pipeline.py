@@ -5,7 +5,7 @@ from __future__ import annotations
 import dataclasses
 import time
 from collections.abc import Callable, Iterable, Sequence
-from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures import ThreadPoolExecutor, as_completed
 from pathlib import Path
 
 from scara_cosim.experiments import experiment, write_json
@@ -16,8 +16,9 @@ from .catalogue import ROWS, row_hypotheses
 from .choices import Setting
 from .fit import Evaluator, FitResult, Mapper, fit_hypothesis, round_significant, serial_map
 from .hypotheses import Hypothesis
-from .record import hypothesis_record, row_summary
-from .runs import INDEXES
+from .record import best_of_row, hypothesis_record, row_summary
+from .runs import INDEXES, RunConfig
+from .thresholds import CRITERIA, judge_criteria, scan_fp, scan_record, scan_tasks
 
 __all__ = ["FitSettings", "FULL", "QUICK", "parse_rows", "run_forensics", "write_forensics"]
 
@@ -65,33 +66,42 @@ def _target(row: str) -> tuple[float, ...]:
 
 def _fit_all(hyps: Sequence[Hypothesis], evaluator: Evaluator, settings: FitSettings,
              concurrency: int, speculative: bool,
-             progress: Callable[[int, int], None] | None) -> list[FitResult]:
+             progress: Callable[[int, int], None] | None,
+             on_fit: Callable[[FitResult], None] | None) -> list[FitResult]:
     def one(h: Hypothesis) -> FitResult:
         return fit_hypothesis(h, _target(h.row), evaluator, n_local=settings.n_local,
                               max_nfev=settings.max_nfev, step=settings.step,
                               tol=settings.tol, good_enough=settings.good_enough,
                               speculative=speculative)
 
-    out: list[FitResult] = []
+    def done(i: int, fit: FitResult) -> None:
+        if on_fit:
+            on_fit(fit)
+        if progress:
+            progress(i + 1, len(hyps))
+
     if concurrency <= 1:
+        out = []
         for i, h in enumerate(hyps):
             out.append(one(h))
-            if progress:
-                progress(i + 1, len(hyps))
+            done(i, out[-1])
         return out
     with ThreadPoolExecutor(max_workers=concurrency) as pool:
-        for i, res in enumerate(pool.map(one, hyps)):
-            out.append(res)
-            if progress:
-                progress(i + 1, len(hyps))
-    return out
+        futures = {pool.submit(one, h): k for k, h in enumerate(hyps)}
+        results: dict[int, FitResult] = {}
+        for i, fut in enumerate(as_completed(futures)):
+            results[futures[fut]] = fut.result()
+            done(i, results[futures[fut]])
+    return [results[k] for k in range(len(hyps))]
 
 
 def run_forensics(rows: Sequence[str] = tuple(ROWS), *, quick: bool = False,
                   mapper: Mapper = serial_map, concurrency: int = 1,
                   speculative: bool = False, fmu: str | None = None,
                   progress: Callable[[str], Callable[[int, int], None] | None] | None = None,
-                  settings: FitSettings | None = None, t_end: float | None = None) -> dict:
+                  settings: FitSettings | None = None, t_end: float | None = None,
+                  thresholds: bool = True,
+                  on_fit: Callable[[FitResult], None] | None = None) -> dict:
     """Fit every hypothesis of ``rows`` and return the forensics.json content.
 
     PD+G runs first when chosen: its smooth-friction fit gives the friction width the
@@ -118,6 +128,11 @@ def run_forensics(rows: Sequence[str] = tuple(ROWS), *, quick: bool = False,
         Default :data:`QUICK` or :data:`FULL`.
     t_end : float, optional
         Run length; experiment 1's (130 s, or 13 s when quick) when omitted.
+    thresholds : bool
+        Also scan the tolerance criteria of experiment 2 (hypothesis 6), with each row's
+        printed run and its best explanation.
+    on_fit : callable, optional
+        Called with each :class:`FitResult` as soon as it is done.
     """
     wall = time.perf_counter()
     rows = parse_rows(rows)
@@ -125,16 +140,23 @@ def run_forensics(rows: Sequence[str] = tuple(ROWS), *, quick: bool = False,
     setting = Setting(t_end=t_end or experiment(1, quick).t_end, fmu=str(fmu or fmu_path()))
     evaluator = Evaluator(mapper)
     records: list[dict] = []
+    fits_by_row: dict[str, list[FitResult]] = {}
     for row in sorted(rows, key=list(ROWS).index):
         hyps = row_hypotheses(row, setting)
         bar = progress(row) if progress else None
-        fits = _fit_all(hyps, evaluator, settings, concurrency, speculative, bar)
+        fits = fits_by_row[row] = _fit_all(hyps, evaluator, settings, concurrency,
+                                           speculative, bar, on_fit)
         records += [hypothesis_record(f) for f in fits]
         if row == "pdg":
             setting = _pdg_friction(setting, fits)
+    scan = None
+    if thresholds:
+        scan = _thresholds(fits_by_row, records, mapper, quick, setting.t_end,
+                           progress("FP criteria") if progress else None)
     return {
         "hypotheses": records,
         "rows": row_summary(records),
+        "thresholds": scan,
         "setting": {"t_end": setting.t_end, "quick": quick, "rows": list(rows),
                     "friction_eps_reused": setting.friction_eps,
                     "friction_eps_source": setting.friction_eps_source,
@@ -151,6 +173,40 @@ def _pdg_friction(setting: Setting, fits: Sequence[FitResult]) -> Setting:
     eps = round_significant(fit.values["eps"], 2)
     return dataclasses.replace(setting, friction_eps=eps,
                                friction_eps_source="the PD+G smooth-friction fit, rounded")
+
+
+def _thresholds(fits_by_row: dict[str, list[FitResult]], records: Sequence[dict],
+                mapper: Mapper, quick: bool, t_end: float,
+                bar: Callable[[int, int], None] | None) -> dict:
+    """Hypothesis 6 on the rows' printed runs and on their best explanations."""
+    from scara_cosim.robustness import ToleranceCriterion
+
+    exp2 = experiment(2, quick)
+    span = exp2.t_end - exp2.t_perturb
+    sets: dict[str, dict[str, RunConfig]] = {"as_printed": {}, "best": {}}
+    chosen: dict[str, str] = {}
+    for row, fits in fits_by_row.items():
+        sets["as_printed"][row] = fits[0].hypothesis.config(fits[0].values)
+        best = best_of_row([r for r in records if r["row"] == row])
+        fit = next((f for f in fits if best and f.hypothesis.name == best["name"]), fits[0])
+        sets["best"][row] = fit.hypothesis.config(fit.values)
+        chosen[row] = fit.hypothesis.name
+    tasks = []
+    for name, configs in sets.items():
+        tasks += scan_tasks({r: c.replace(t_end=exp2.t_end, loop="sampled")
+                             for r, c in configs.items()}, quick=quick,
+                            t_perturb=exp2.t_perturb, t_end=exp2.t_end, prefix=name)
+    results = dict(zip((t.key for t in tasks), mapper(scan_fp, tasks)))
+    if bar:
+        bar(1, 1)
+    bound = ToleranceCriterion().error_bound
+    out = {"t_perturb": exp2.t_perturb, "t_end": exp2.t_end, "best_hypotheses": chosen}
+    for name in sets:
+        scans = {k.split(":", 1)[1]: v for k, v in results.items() if k.startswith(name + ":")}
+        out[name] = {"scans": {r: scan_record(v, CRITERIA[0], bound, span)
+                               for r, v in scans.items()},
+                     **judge_criteria(scans, span=span)}
+    return out
 
 
 def write_forensics(out: Path, data: dict) -> Path:

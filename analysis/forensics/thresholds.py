@@ -31,7 +31,7 @@ from scara_cosim.robustness import global_ceiling
 from .runs import RunConfig
 
 __all__ = ["ScanTask", "FpRun", "Criterion", "CRITERIA", "scan_grid", "scan_fp",
-           "bound_interval", "judge_criteria"]
+           "bound_interval", "judge_criteria", "scan_tasks", "scan_record"]
 
 BIN = 0.1  # s: resolution of the kept error-norm series
 
@@ -214,3 +214,21 @@ def judge_criteria(scans: Mapping[str, Sequence[FpRun]], *, span: float = 130.0,
 
 def _num(x: float) -> float | None:
     return float(x) if math.isfinite(x) else None
+
+
+def scan_tasks(configs: Mapping[str, RunConfig], *, quick: bool = False, t_perturb: float,
+               t_end: float, prefix: str) -> list[ScanTask]:
+    """One scan per row, around that row's paper value (``configs`` maps row to its run)."""
+    return [ScanTask(f"{prefix}:{row}", cfg, scan_grid(PAPER_FP_TOLERATED[row], quick),
+                     t_perturb, t_end) for row, cfg in configs.items()]
+
+
+def scan_record(runs: Sequence[FpRun], default: Criterion, bound: float, span: float) -> dict:
+    """JSON-ready scan: per FP its status and peak error, and the largest FP our criterion takes."""
+    peaks = [default.metric(r, span) for r in runs]
+    passed = [r.fp for r, m in zip(runs, peaks) if m < bound]
+    first_fail = next((r.fp for r, m in zip(runs, peaks) if not m < bound), None)
+    tolerated = max((fp for fp in passed if first_fail is None or fp < first_fail), default=None)
+    return {"fp": [r.fp for r in runs], "status": [r.status for r in runs],
+            "t_fail": [r.t_fail for r in runs], "peak_error": [_num(m) for m in peaks],
+            "largest_tolerated_at_default": tolerated, "default_bound": bound}

@@ -1,0 +1,54 @@
+"""Figure of the forensics: each hypothesis' relative errors against the paper's four indexes, per row."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+from scara_cosim.paper import PAPER_LABELS  # noqa: E402
+
+__all__ = ["plot_residuals"]
+
+_INDEXES = (("ise", "x", "ISE x", "o"), ("ise", "y", "ISE y", "s"),
+            ("itse", "x", "ITSE x", "^"), ("itse", "y", "ITSE y", "v"))
+
+
+def plot_residuals(data: Mapping, path: Path, per_row: int = 12) -> Path:
+    """One panel per row: (ours - paper) / paper of each index, for its best hypotheses.
+
+    Hypotheses are sorted by max |rel error| (best at the top, ``per_row`` of them); the
+    row's chosen explanation is drawn in bold. The x axis is symmetric-log, so a 0.1 %
+    fit and a factor-1000 miss share one scale.
+    """
+    rows = list(data["rows"])
+    fig, axes = plt.subplots(len(rows), 1, figsize=(9.0, 2.4 + 0.32 * per_row * len(rows)),
+                             squeeze=False)
+    for ax, row in zip(axes[:, 0], rows):
+        mine = [h for h in data["hypotheses"] if h["row"] == row
+                and h["max_abs_rel_error"] is not None]
+        mine.sort(key=lambda h: h["max_abs_rel_error"])
+        mine = mine[:per_row][::-1]
+        best = data["rows"][row]["best"]
+        for kind, axis, label, marker in _INDEXES:
+            ax.scatter([h["rel_error"][kind][axis] for h in mine], range(len(mine)),
+                       marker=marker, label=label, s=22)
+        ax.set_yticks(range(len(mine)))
+        ax.set_yticklabels([f"{h['name']} ({h['n_free']})" for h in mine], fontsize=7)
+        for tick, h in zip(ax.get_yticklabels(), mine):
+            if h["name"] == best:
+                tick.set_fontweight("bold")
+        ax.axvline(0.0, color="k", lw=0.8)
+        ax.set_xscale("symlog", linthresh=1e-2)
+        ax.set_title(f"{PAPER_LABELS.get(row, row)}: (ours - paper) / paper "
+                     "(free parameters in brackets)", fontsize=9)
+        ax.grid(True, axis="x", alpha=0.3)
+    axes[0, 0].legend(fontsize=7, ncol=4, loc="lower right")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return Path(path)

@@ -1,0 +1,75 @@
+"""Plain sentences of what the authors most likely ran, written from a forensics result (no numbers typed in)."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+
+from scara_cosim.paper import PAPER_FP_TOLERATED, PAPER_LABELS
+
+__all__ = ["EXPLAINED", "CLOSE", "row_sentence", "threshold_sentence", "format_values"]
+
+#: Max |rel error| up to which a hypothesis is said to explain a row.
+EXPLAINED = 0.05
+#: Up to this it is "the closest", beyond it nothing tried explains the row.
+CLOSE = 0.25
+
+
+def format_values(values: Mapping[str, float]) -> str:
+    """``"kp = 12.3, kv = 4.56"`` with four significant figures."""
+    return ", ".join(f"{k} = {v:.4g}" for k, v in values.items())
+
+
+def _what(record: Mapping) -> str:
+    text = record["description"].rstrip(".")
+    return text[0].lower() + text[1:] if text else record["name"]
+
+
+def _free_part(record: Mapping) -> str:
+    if not record["n_free"]:
+        return "no free parameter"
+    part = f"{record['n_free']} free ({format_values(record['free'])}"
+    if record.get("round_numbers_fit_as_well"):
+        part += f"; the round {format_values(record['round_numbers'])} fits as well"
+    return part + ")"
+
+
+def row_sentence(row: str, data: Mapping) -> str:
+    """One sentence for ``row`` from ``data`` (the forensics.json content).
+
+    The row's best hypothesis is ``data["rows"][row]["best"]``; its error decides the
+    wording: explained (within :data:`EXPLAINED`), closest (within :data:`CLOSE`), or
+    unexplained.
+    """
+    label = PAPER_LABELS.get(row, row)
+    summary = data["rows"].get(row)
+    if not summary or summary["best"] is None:
+        return f"{label}: no hypothesis produced indexes."
+    rec = next(h for h in data["hypotheses"] if h["name"] == summary["best"])
+    err = rec["max_abs_rel_error"]
+    if err <= EXPLAINED:
+        return (f"{label}: the authors most likely ran {_what(rec)} — {_free_part(rec)}, "
+                f"every index within {err:.1%} of the paper's.")
+    if err <= CLOSE:
+        return (f"{label}: the closest hypothesis is {_what(rec)} — {_free_part(rec)}, "
+                f"with indexes up to {err:.1%} from the paper's; the rest is unexplained.")
+    return (f"{label}: no hypothesis tried explains the paper's row; the closest, "
+            f"{_what(rec)} ({_free_part(rec)}), is up to {err:.0%} off.")
+
+
+def threshold_sentence(scan: Mapping | None, which: str = "best") -> str:
+    """One sentence on hypothesis 6 from ``data["thresholds"]`` (None when not scanned)."""
+    if not scan or which not in scan:
+        return "The tolerance criteria were not scanned."
+    part = scan[which]
+    rows = list(part["scans"])
+    values = ", ".join(f"{PAPER_FP_TOLERATED[r]:g}" for r in rows)
+    names = ", ".join(PAPER_LABELS.get(r, r) for r in rows)
+    what = "their best explanations" if which == "best" else "the printed laws"
+    if part["explained_by"]:
+        return (f"With {what} ({names}), the criteria {', '.join(part['explained_by'])} each "
+                f"have one bound under which the paper's {values} all come out (to within 0.5).")
+    loose = part["explained_within_5_percent_by"]
+    tail = (f"; within 5 % only {', '.join(loose)} can" if loose
+            else "; not even within 5 % of each value")
+    return (f"With {what} ({names}), no single criterion scanned (error bounds over a "
+            f"window, or a settling rule) gives the paper's {values} together{tail}.")
