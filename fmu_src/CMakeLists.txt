@@ -13,8 +13,9 @@ endif()
 
 set(MODEL_SOURCES model/sr800_physics.c model/sr800_integrator.c)
 set(MODEL_HEADERS model/sr800_physics.h model/sr800_integrator.h)
-set(FMI_SOURCES fmi/fmi2_common.c fmi/fmi2_values.c fmi/fmi2_cosimulation.c
-    fmi/fmi2_modelexchange.c)
+# Version-neutral instance layer, then the thin FMI 2.0 entry points over it.
+set(FMI_SOURCES fmi/sr800_instance.c fmi/sr800_values.c fmi/sr800_cosimulation.c
+    fmi/sr800_modelexchange.c fmi/fmi2_functions.c)
 set(FMI_HEADERS fmi/fmi2_api.h fmi/sr800_instance.h)
 
 set(GEN_DIR "${CMAKE_BINARY_DIR}/generated")
