@@ -122,6 +122,53 @@ def test_fp_switches_exactly_at_t_perturb(fmu_files):
     assert np.abs(late - ref).max() > 1e3 * np.abs(states - ref).max()
 
 
+def _both_joints_moving(t):
+    # FP scales M12 and M22 only, so it shows while joint 2 slides
+    return 2.5 * math.sin(1.3 * t) + 0.5, 3.0 * math.cos(2.1 * t)
+
+
+def test_fp_and_t_perturb_set_after_initialisation_act_at_t_perturb(fmu_files):
+    """The default t_perturb = 0 is already past at initialisation; FP = 2 and t_perturb =
+    0.7 set afterwards (both tunable) must act from 0.7, not at once."""
+    fp, t_perturb, dt, t_end = 2.0, 0.7, 1e-3, 1.2
+    t = np.arange(round(t_end / dt) + 1) * dt
+    torque = _both_joints_moving
+    fmu = fmu_util.instantiate(fmu_files, "cs", {"q1": 0.3, "q2": -0.5})
+    fmu.setReal([fmu_files.vr["FP"], fmu_files.vr["t_perturb"]], [fp, t_perturb])
+    states = fmu_util.run_cosim(fmu_files, torque, t, fmu=fmu)
+    fmu.freeInstance()
+    _, ref = rp.simulate_reference(torque, t_end, dt, (0.3, -0.5), fp=fp, t_perturb=t_perturb)
+    np.testing.assert_allclose(states, ref, rtol=0, atol=1e-9)
+    # the test can tell: FP acting from 0 is visibly different
+    _, early = rp.simulate_reference(torque, t_end, dt, (0.3, -0.5), fp=fp, t_perturb=0.0)
+    assert np.abs(early - ref).max() > 1e-4
+
+
+def test_moving_t_perturb_later_unperturbs_until_then(fmu_files):
+    """FP = 2 from 0.2; at 0.5 t_perturb moves to 0.8: FP is 1 on [0.5, 0.8), 2 after."""
+    fp, dt, t_move, t_end = 2.0, 1e-3, 0.5, 1.2
+    t = np.arange(round(t_end / dt) + 1) * dt
+    k = round(t_move / dt)
+    torque = _both_joints_moving
+    fmu = fmu_util.instantiate(fmu_files, "cs", {"q1": 0.3, "q2": -0.5, "FP": fp,
+                                                 "t_perturb": 0.2})
+    first = fmu_util.run_cosim(fmu_files, torque, t[:k + 1], fmu=fmu)
+    fmu.setReal([fmu_files.vr["t_perturb"]], [0.8])
+    second = fmu_util.run_cosim(fmu_files, torque, t[k:], fmu=fmu)
+    fmu.freeInstance()
+    # the reference in two legs: FP from 0.2 up to 0.5, then from 0.8 (0.3 into the leg)
+    _, leg1 = rp.simulate_reference(torque, t_move, dt, (0.3, -0.5), fp=fp, t_perturb=0.2)
+    y = leg1[-1]
+
+    def leg2(t_perturb):
+        return rp.simulate_reference(lambda s: torque(s + t_move), t_end - t_move, dt, y[:2],
+                                     y[2:], fp=fp, t_perturb=t_perturb)[1]
+    np.testing.assert_allclose(first, leg1, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(second, leg2(0.8 - t_move), rtol=0, atol=1e-9)
+    # the test can tell: FP kept in force from 0.5 is visibly different
+    assert np.abs(leg2(0.0) - leg2(0.8 - t_move)).max() > 1e-4
+
+
 def test_smooth_friction_option(fmu_files):
     """friction_eps > 0 gives fc tanh(qd/eps) friction, against the reference's smooth plant."""
     eps, dt, t_end = 0.05, 1e-3, 1.0

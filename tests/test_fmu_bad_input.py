@@ -46,10 +46,12 @@ def _assert_one_line(rec, *fragments):
     ("FP", math.nan, "FP = nan is not finite"),
 ])
 def test_bad_values_are_rejected_and_change_nothing(recorded, fmu_files, name, value, fragment):
+    """A rejected value is fmi2Discard (FMI 2.0 allows it for fmi2SetReal): the call did
+    nothing and the instance goes on; fmi2Error would end the instance (docs/fmu.md)."""
     fmu, rec = recorded
     vr = fmu_files.vr[name]
     before = fmu.getReal([vr])
-    assert _status_of(lambda: fmu.setReal([vr], [value])) == ERROR
+    assert _status_of(lambda: fmu.setReal([vr], [value])) == DISCARD
     _assert_one_line(rec, fragment)
     assert fmu.getReal([vr]) == before
     fmu.doStep(currentCommunicationPoint=0.0, communicationStepSize=1e-3)  # still usable
@@ -63,7 +65,7 @@ def test_bad_values_are_rejected_and_change_nothing(recorded, fmu_files, name, v
 def test_bad_parameters_before_initialisation(fmu_files, name, value, fragment):
     rec = fmu_util.Recorder()
     fmu = fmu_util.instantiate(fmu_files, "cs", recorder=rec, initialize=False)
-    assert _status_of(lambda: fmu.setReal([fmu_files.vr[name]], [value])) == ERROR
+    assert _status_of(lambda: fmu.setReal([fmu_files.vr[name]], [value])) == DISCARD
     _assert_one_line(rec, fragment)
     fmu.freeInstance()
 
@@ -103,13 +105,15 @@ def test_null_arguments(recorded):
     _assert_one_line(rec, "fmi2GetReal: argument value is NULL (n = 1)")
 
 
-def test_unknown_value_reference(recorded):
+@pytest.mark.parametrize("call,fragment", [
+    (lambda fmu: fmu.getReal([999]), "fmi2GetReal: unknown value reference 999"),
+    (lambda fmu: fmu.setReal([12345], [1.0]), "fmi2SetReal: unknown value reference 12345"),
+], ids=["get", "set"])
+def test_unknown_value_reference(recorded, call, fragment):
+    # each on a fresh instance: after an fmi2Error the instance is in the error state
     fmu, rec = recorded
-    assert _status_of(lambda: fmu.getReal([999])) == ERROR
-    _assert_one_line(rec, "fmi2GetReal: unknown value reference 999")
-    rec.messages.clear()
-    assert _status_of(lambda: fmu.setReal([12345], [1.0])) == ERROR
-    _assert_one_line(rec, "fmi2SetReal: unknown value reference 12345")
+    assert _status_of(lambda: call(fmu)) == ERROR
+    _assert_one_line(rec, fragment)
 
 
 def test_wrong_guid_is_refused(fmu_files):

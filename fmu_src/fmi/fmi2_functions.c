@@ -14,6 +14,8 @@ typedef struct {
 
 #define C(component) ((Sr800Instance *)(component))
 #define S(status) ((fmi2Status)(status))
+/* Every status goes through sr800_outcome: an error puts the instance in the error state. */
+#define OUT(component, status) S(sr800_outcome(C(component), (status)))
 
 static void emit(const Sr800Instance *base, Sr800Status status, const char *category,
                  const char *message)
@@ -108,7 +110,7 @@ const char *fmi2GetVersion(void) { return fmi2Version; }
 fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, size_t nCategories,
                                const fmi2String categories[])
 {
-    return S(sr800_set_debug_logging(C(c), "fmi2SetDebugLogging", loggingOn != fmi2False,
+    return OUT(c, sr800_set_debug_logging(C(c), "fmi2SetDebugLogging", loggingOn != fmi2False,
                                      nCategories, categories));
 }
 
@@ -118,28 +120,28 @@ fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined,
 {
     (void)toleranceDefined;
     (void)tolerance;
-    return S(sr800_setup_experiment(C(c), "fmi2SetupExperiment", startTime,
+    return OUT(c, sr800_setup_experiment(C(c), "fmi2SetupExperiment", startTime,
                                     stopTimeDefined != fmi2False, stopTime));
 }
 
 fmi2Status fmi2EnterInitializationMode(fmi2Component c)
 {
-    return S(sr800_enter_initialization(C(c), "fmi2EnterInitializationMode"));
+    return OUT(c, sr800_enter_initialization(C(c), "fmi2EnterInitializationMode"));
 }
 
 fmi2Status fmi2ExitInitializationMode(fmi2Component c)
 {
-    return S(sr800_exit_initialization(C(c), "fmi2ExitInitializationMode"));
+    return OUT(c, sr800_exit_initialization(C(c), "fmi2ExitInitializationMode"));
 }
 
 fmi2Status fmi2Terminate(fmi2Component c)
 {
-    return S(sr800_terminate(C(c), "fmi2Terminate"));
+    return OUT(c, sr800_terminate(C(c), "fmi2Terminate"));
 }
 
 fmi2Status fmi2Reset(fmi2Component c)
 {
-    return S(sr800_reset(C(c), "fmi2Reset"));
+    return OUT(c, sr800_reset(C(c), "fmi2Reset"));
 }
 
 /* --- variables --- */
@@ -147,49 +149,49 @@ fmi2Status fmi2Reset(fmi2Component c)
 fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
                        fmi2Real value[])
 {
-    return S(sr800_get_reals(C(c), "fmi2GetReal", vr, nvr, value));
+    return OUT(c, sr800_get_reals(C(c), "fmi2GetReal", vr, nvr, value));
 }
 
 fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
                        const fmi2Real value[])
 {
-    return S(sr800_set_reals(C(c), "fmi2SetReal", vr, nvr, value));
+    return OUT(c, sr800_set_reals(C(c), "fmi2SetReal", vr, nvr, value));
 }
 
 fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
                           fmi2Integer value[])
 {
-    return S(sr800_no_such_variables(C(c), "fmi2GetInteger", vr, nvr, value));
+    return OUT(c, sr800_no_such_variables(C(c), "fmi2GetInteger", 0, vr, nvr, value));
 }
 
 fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
                           fmi2Boolean value[])
 {
-    return S(sr800_no_such_variables(C(c), "fmi2GetBoolean", vr, nvr, value));
+    return OUT(c, sr800_no_such_variables(C(c), "fmi2GetBoolean", 0, vr, nvr, value));
 }
 
 fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
                          fmi2String value[])
 {
-    return S(sr800_no_such_variables(C(c), "fmi2GetString", vr, nvr, value));
+    return OUT(c, sr800_no_such_variables(C(c), "fmi2GetString", 0, vr, nvr, value));
 }
 
 fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
                           const fmi2Integer value[])
 {
-    return S(sr800_no_such_variables(C(c), "fmi2SetInteger", vr, nvr, value));
+    return OUT(c, sr800_no_such_variables(C(c), "fmi2SetInteger", 1, vr, nvr, value));
 }
 
 fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
                           const fmi2Boolean value[])
 {
-    return S(sr800_no_such_variables(C(c), "fmi2SetBoolean", vr, nvr, value));
+    return OUT(c, sr800_no_such_variables(C(c), "fmi2SetBoolean", 1, vr, nvr, value));
 }
 
 fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
                          const fmi2String value[])
 {
-    return S(sr800_no_such_variables(C(c), "fmi2SetString", vr, nvr, value));
+    return OUT(c, sr800_no_such_variables(C(c), "fmi2SetString", 1, vr, nvr, value));
 }
 
 fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference vUnknown_ref[],
@@ -197,7 +199,7 @@ fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReferenc
                                         size_t nKnown, const fmi2Real dvKnown[],
                                         fmi2Real dvUnknown[])
 {
-    return S(sr800_directional_derivative(C(c), "fmi2GetDirectionalDerivative", vUnknown_ref,
+    return OUT(c, sr800_directional_derivative(C(c), "fmi2GetDirectionalDerivative", vUnknown_ref,
                                           nUnknown, vKnown_ref, nKnown, dvKnown, dvUnknown));
 }
 
@@ -205,41 +207,41 @@ fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReferenc
 
 fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *state)
 {
-    return S(sr800_get_snapshot(C(c), "fmi2GetFMUstate", state));
+    return OUT(c, sr800_get_snapshot(C(c), "fmi2GetFMUstate", state));
 }
 
 fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate state)
 {
-    return S(sr800_set_snapshot(C(c), "fmi2SetFMUstate", state));
+    return OUT(c, sr800_set_snapshot(C(c), "fmi2SetFMUstate", state));
 }
 
 fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *state)
 {
-    return S(sr800_free_snapshot(C(c), "fmi2FreeFMUstate", state));
+    return OUT(c, sr800_free_snapshot(C(c), "fmi2FreeFMUstate", state));
 }
 
 fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate state, size_t *size)
 {
-    return S(sr800_serialized_size(C(c), "fmi2SerializedFMUstateSize", state, size));
+    return OUT(c, sr800_serialized_size(C(c), "fmi2SerializedFMUstateSize", state, size));
 }
 
 fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate state,
                                  fmi2Byte serializedState[], size_t size)
 {
-    return S(sr800_serialize(C(c), "fmi2SerializeFMUstate", state, serializedState, size));
+    return OUT(c, sr800_serialize(C(c), "fmi2SerializeFMUstate", state, serializedState, size));
 }
 
 fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedState[],
                                    size_t size, fmi2FMUstate *state)
 {
-    return S(sr800_deserialize(C(c), "fmi2DeSerializeFMUstate", serializedState, size, state));
+    return OUT(c, sr800_deserialize(C(c), "fmi2DeSerializeFMUstate", serializedState, size, state));
 }
 
 /* --- model exchange --- */
 
 fmi2Status fmi2EnterEventMode(fmi2Component c)
 {
-    return S(sr800_enter_event_mode(C(c), "fmi2EnterEventMode"));
+    return OUT(c, sr800_enter_event_mode(C(c), "fmi2EnterEventMode"));
 }
 
 fmi2Status fmi2NewDiscreteStates(fmi2Component c, fmi2EventInfo *info)
@@ -255,12 +257,12 @@ fmi2Status fmi2NewDiscreteStates(fmi2Component c, fmi2EventInfo *info)
         info->nextEventTimeDefined = e.next_event_time_defined ? fmi2True : fmi2False;
         info->nextEventTime = e.next_event_time;
     }
-    return S(status);
+    return OUT(c, status);
 }
 
 fmi2Status fmi2EnterContinuousTimeMode(fmi2Component c)
 {
-    return S(sr800_enter_continuous_time_mode(C(c), "fmi2EnterContinuousTimeMode"));
+    return OUT(c, sr800_enter_continuous_time_mode(C(c), "fmi2EnterContinuousTimeMode"));
 }
 
 fmi2Status fmi2CompletedIntegratorStep(fmi2Component c, fmi2Boolean noSetFMUStatePriorToCurrentPoint,
@@ -276,37 +278,37 @@ fmi2Status fmi2CompletedIntegratorStep(fmi2Component c, fmi2Boolean noSetFMUStat
         *enterEventMode = enter ? fmi2True : fmi2False;
         *terminateSimulation = terminate ? fmi2True : fmi2False;
     }
-    return S(status);
+    return OUT(c, status);
 }
 
 fmi2Status fmi2SetTime(fmi2Component c, fmi2Real time)
 {
-    return S(sr800_set_time(C(c), "fmi2SetTime", time));
+    return OUT(c, sr800_set_time(C(c), "fmi2SetTime", time));
 }
 
 fmi2Status fmi2SetContinuousStates(fmi2Component c, const fmi2Real x[], size_t nx)
 {
-    return S(sr800_set_continuous_states(C(c), "fmi2SetContinuousStates", x, nx));
+    return OUT(c, sr800_set_continuous_states(C(c), "fmi2SetContinuousStates", x, nx));
 }
 
 fmi2Status fmi2GetDerivatives(fmi2Component c, fmi2Real derivatives[], size_t nx)
 {
-    return S(sr800_get_derivatives(C(c), "fmi2GetDerivatives", derivatives, nx));
+    return OUT(c, sr800_get_derivatives(C(c), "fmi2GetDerivatives", derivatives, nx));
 }
 
 fmi2Status fmi2GetEventIndicators(fmi2Component c, fmi2Real indicators[], size_t ni)
 {
-    return S(sr800_get_event_indicators(C(c), "fmi2GetEventIndicators", indicators, ni));
+    return OUT(c, sr800_get_event_indicators(C(c), "fmi2GetEventIndicators", indicators, ni));
 }
 
 fmi2Status fmi2GetContinuousStates(fmi2Component c, fmi2Real x[], size_t nx)
 {
-    return S(sr800_get_continuous_states(C(c), "fmi2GetContinuousStates", x, nx));
+    return OUT(c, sr800_get_continuous_states(C(c), "fmi2GetContinuousStates", x, nx));
 }
 
 fmi2Status fmi2GetNominalsOfContinuousStates(fmi2Component c, fmi2Real x_nominal[], size_t nx)
 {
-    return S(sr800_get_nominals(C(c), "fmi2GetNominalsOfContinuousStates", x_nominal, nx));
+    return OUT(c, sr800_get_nominals(C(c), "fmi2GetNominalsOfContinuousStates", x_nominal, nx));
 }
 
 /* --- co-simulation --- */
@@ -318,7 +320,7 @@ fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference
     (void)vr;
     (void)order;
     (void)value;
-    return S(sr800_input_derivatives(C(c), "fmi2SetRealInputDerivatives", nvr));
+    return OUT(c, sr800_input_derivatives(C(c), "fmi2SetRealInputDerivatives", nvr));
 }
 
 fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReference vr[],
@@ -327,26 +329,26 @@ fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReferenc
     (void)vr;
     (void)order;
     (void)value;
-    return S(sr800_output_derivatives(C(c), "fmi2GetRealOutputDerivatives", nvr));
+    return OUT(c, sr800_output_derivatives(C(c), "fmi2GetRealOutputDerivatives", nvr));
 }
 
 fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint,
                       fmi2Real communicationStepSize, fmi2Boolean noSetFMUStatePriorToCurrentPoint)
 {
     (void)noSetFMUStatePriorToCurrentPoint;
-    return S(sr800_do_step(C(c), "fmi2DoStep", currentCommunicationPoint,
+    return OUT(c, sr800_do_step(C(c), "fmi2DoStep", currentCommunicationPoint,
                            communicationStepSize));
 }
 
 fmi2Status fmi2CancelStep(fmi2Component c)
 {
-    return S(sr800_cancel_step(C(c), "fmi2CancelStep"));
+    return OUT(c, sr800_cancel_step(C(c), "fmi2CancelStep"));
 }
 
 fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind s, fmi2Status *value)
 {
     if (s != fmi2DoStepStatus) {
-        return S(sr800_no_such_status(C(c), "fmi2GetStatus", "a", (int)s));
+        return OUT(c, sr800_no_such_status(C(c), "fmi2GetStatus", "a", (int)s));
     }
     Sr800Status step = SR800_STATUS_OK;
     const Sr800Status status = sr800_step_status(C(c), "fmi2GetStatus",
@@ -354,27 +356,27 @@ fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind s, fmi2Status *va
     if (status == SR800_STATUS_OK) {
         *value = S(step);
     }
-    return S(status);
+    return OUT(c, status);
 }
 
 fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real *value)
 {
     if (s != fmi2LastSuccessfulTime) {
-        return S(sr800_no_such_status(C(c), "fmi2GetRealStatus", "a Real", (int)s));
+        return OUT(c, sr800_no_such_status(C(c), "fmi2GetRealStatus", "a Real", (int)s));
     }
-    return S(sr800_last_successful_time(C(c), "fmi2GetRealStatus", value));
+    return OUT(c, sr800_last_successful_time(C(c), "fmi2GetRealStatus", value));
 }
 
 fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind s, fmi2Integer *value)
 {
     (void)value;
-    return S(sr800_no_such_status(C(c), "fmi2GetIntegerStatus", "an Integer", (int)s));
+    return OUT(c, sr800_no_such_status(C(c), "fmi2GetIntegerStatus", "an Integer", (int)s));
 }
 
 fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s, fmi2Boolean *value)
 {
     if (s != fmi2Terminated) {
-        return S(sr800_no_such_status(C(c), "fmi2GetBooleanStatus", "a Boolean", (int)s));
+        return OUT(c, sr800_no_such_status(C(c), "fmi2GetBooleanStatus", "a Boolean", (int)s));
     }
     int terminated = 0;
     const Sr800Status status = sr800_terminated_status(C(c), "fmi2GetBooleanStatus",
@@ -382,13 +384,13 @@ fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s, fmi2Boo
     if (status == SR800_STATUS_OK) {
         *value = terminated ? fmi2True : fmi2False;
     }
-    return S(status);
+    return OUT(c, status);
 }
 
 fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s, fmi2String *value)
 {
     if (s != fmi2PendingStatus) {
-        return S(sr800_no_such_status(C(c), "fmi2GetStringStatus", "a String", (int)s));
+        return OUT(c, sr800_no_such_status(C(c), "fmi2GetStringStatus", "a String", (int)s));
     }
-    return S(sr800_pending_status(C(c), "fmi2GetStringStatus", value));
+    return OUT(c, sr800_pending_status(C(c), "fmi2GetStringStatus", value));
 }

@@ -30,11 +30,40 @@ Sr800Status sr800_do_step(Sr800Instance *c, const char *fn, double t, double h)
                   s->time);
         return SR800_STATUS_ERROR;
     }
+    const double t_end = t + h;
+    if (!isfinite(t_end)) {
+        sr800_log(c, SR800_STATUS_ERROR, SR800_LOG_ERROR,
+                  "%s: the step from t = %.17g by %g ends at %g, not a finite time", fn, t, h,
+                  t_end);
+        return SR800_STATUS_ERROR;
+    }
+    /* Refusals of a valid step the FMU will not do: nothing is done, the state stays at t
+     * (fmi2LastSuccessfulTime), and the instance is StepFailed as after any discard. */
+    if (!(t_end > t)) {
+        sr800_log(c, SR800_STATUS_DISCARD, SR800_LOG_DISCARD,
+                  "%s: communicationStepSize = %g does not advance the time at t = %.17g "
+                  "(below its resolution); refused", fn, h, t);
+        c->core.machine_state = SR800_ST_STEP_FAILED;
+        return SR800_STATUS_DISCARD;
+    }
+    const double substeps = sr800_substeps_needed(c->core.v, t, t_end);
+    if (!(substeps <= SR800_MAX_SUBSTEPS)) {
+        char from[32], to[32];
+        sr800_format_real(from, t);
+        sr800_format_real(to, t_end);
+        sr800_log(c, SR800_STATUS_DISCARD, SR800_LOG_DISCARD,
+                  "%s: the step from t = %s to %s needs %.*g substeps of at most "
+                  "h_internal = %g s; one call does at most %d (shorten the step or raise "
+                  "h_internal); refused", fn, from, to, substeps < 1e15 ? 15 : 3, substeps,
+                  c->core.v[SR800_VR_h_internal], SR800_MAX_SUBSTEPS);
+        c->core.machine_state = SR800_ST_STEP_FAILED;
+        return SR800_STATUS_DISCARD;
+    }
     /* the master's clock is the one steps must land on */
     s->time = t;
     const double tau[2] = {c->core.v[SR800_VR_tau1], c->core.v[SR800_VR_tau2]};
     Sr800EventSink sink = sr800_event_sink(c);
-    const Sr800Result res = sr800_advance(c->core.v, s, tau, t + h, &sink);
+    const Sr800Result res = sr800_advance(c->core.v, s, tau, t_end, &sink);
     c->core.last_successful_time = s->time;
     if (res != SR800_OK) {
         sr800_log_failure(c, SR800_STATUS_DISCARD, fn, res);
@@ -46,7 +75,7 @@ Sr800Status sr800_do_step(Sr800Instance *c, const char *fn, double t, double h)
 
 Sr800Status sr800_cancel_step(Sr800Instance *c, const char *fn)
 {
-    if (check_cosim(c, fn, SR800_ST_ANY) != SR800_STATUS_OK) {
+    if (check_cosim(c, fn, SR800_ST_NOT_ERROR) != SR800_STATUS_OK) {
         return SR800_STATUS_ERROR;
     }
     sr800_log(c, SR800_STATUS_ERROR, SR800_LOG_ERROR,
@@ -56,7 +85,8 @@ Sr800Status sr800_cancel_step(Sr800Instance *c, const char *fn)
 
 Sr800Status sr800_input_derivatives(Sr800Instance *c, const char *fn, size_t n)
 {
-    if (check_cosim(c, fn, SR800_ST_ANY) != SR800_STATUS_OK) {
+    if (check_cosim(c, fn, SR800_ST_INSTANTIATED | SR800_ST_INIT | SR800_ST_STEP_COMPLETE) !=
+        SR800_STATUS_OK) {
         return SR800_STATUS_ERROR;
     }
     if (n == 0) {

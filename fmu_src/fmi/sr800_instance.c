@@ -3,6 +3,7 @@
 #include <math.h>
 #include <stdarg.h>
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 
 #include "sr800_instance.h"
@@ -22,6 +23,24 @@ const char *sr800_state_name(unsigned state)
     case SR800_ST_TERMINATED: return "Terminated";
     case SR800_ST_ERROR: return "Error";
     default: return "unknown";
+    }
+}
+
+Sr800Status sr800_outcome(Sr800Instance *c, Sr800Status status)
+{
+    if (c != NULL && status >= SR800_STATUS_ERROR) {
+        c->core.machine_state = SR800_ST_ERROR;
+    }
+    return status;
+}
+
+void sr800_format_real(char out[32], double x)
+{
+    for (int digits = 15; digits <= 17; ++digits) {
+        snprintf(out, 32, "%.*g", digits, x);
+        if (strtod(out, NULL) == x) {
+            return;
+        }
     }
 }
 
@@ -55,8 +74,15 @@ Sr800Status sr800_check_state(Sr800Instance *c, const char *fn, unsigned allowed
     if ((unsigned)c->core.machine_state & allowed) {
         return SR800_STATUS_OK;
     }
-    sr800_log(c, SR800_STATUS_ERROR, SR800_LOG_ERROR, "%s must not be called in state %s", fn,
-              sr800_state_name((unsigned)c->core.machine_state));
+    if (c->core.machine_state == SR800_ST_ERROR) {
+        sr800_log(c, SR800_STATUS_ERROR, SR800_LOG_ERROR,
+                  "%s: the instance is in the error state (an earlier call returned an error); "
+                  "only the get functions, restoring an FMU state, reset and free are allowed",
+                  fn);
+    } else {
+        sr800_log(c, SR800_STATUS_ERROR, SR800_LOG_ERROR, "%s must not be called in state %s",
+                  fn, sr800_state_name((unsigned)c->core.machine_state));
+    }
     return SR800_STATUS_ERROR;
 }
 
@@ -143,14 +169,20 @@ void sr800_log_failure(const Sr800Instance *c, Sr800Status status, const char *w
                   "%s: friction modes keep switching at t = %.17g without time advancing",
                   what, s->time);
         break;
+    case SR800_WORK_LIMIT:
+        sr800_log(c, status, category,
+                  "%s: locating friction switches took more than %d RK4 steps in one call "
+                  "(the limit); stopped at t = %.17g", what, SR800_MAX_SWITCH_WORK, s->time);
+        break;
     default:
         break;
     }
 }
 
-static void set_start_values(Sr800Core *core)
+static void set_start_values(Sr800Core *core, Sr800Interface interface)
 {
     memset(core, 0, sizeof *core);
+    core->interface = (int32_t)interface;
     core->magic = SR800_STATE_MAGIC;
     core->version = SR800_STATE_VERSION;
     core->size = sizeof *core;
@@ -172,7 +204,7 @@ void sr800_instance_setup(Sr800Instance *c, Sr800Interface interface, const char
     c->name = name;
     c->logging_on = logging_on;
     c->categories = SR800_LOG_ALL;
-    set_start_values(&c->core);
+    set_start_values(&c->core, interface);
 }
 
 Sr800Status sr800_set_debug_logging(Sr800Instance *c, const char *fn, int logging_on,
@@ -252,6 +284,6 @@ Sr800Status sr800_reset(Sr800Instance *c, const char *fn)
     if (sr800_check_state(c, fn, SR800_ST_ANY) != SR800_STATUS_OK) {
         return SR800_STATUS_ERROR;
     }
-    set_start_values(&c->core);
+    set_start_values(&c->core, c->interface);
     return SR800_STATUS_OK;
 }

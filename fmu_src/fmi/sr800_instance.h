@@ -35,9 +35,14 @@ typedef enum {
 #define SR800_ST_ANY 0xffu
 #define SR800_ST_RUNNING (SR800_ST_STEP_COMPLETE | SR800_ST_STEP_FAILED | SR800_ST_EVENT | \
                           SR800_ST_CONTINUOUS)
+/* Where the functions the FMI 2.0 state tables allow in the error state may be called:
+ * the get functions (for debugging), FMU state functions, reset, logging, free. */
+#define SR800_ST_GETTERS (SR800_ST_INIT | SR800_ST_RUNNING | SR800_ST_TERMINATED | \
+                          SR800_ST_ERROR)
+#define SR800_ST_NOT_ERROR (SR800_ST_ANY & ~(unsigned)SR800_ST_ERROR)
 
 #define SR800_STATE_MAGIC 0x53523853u /* "SR8S" */
-#define SR800_STATE_VERSION 1u
+#define SR800_STATE_VERSION 2u
 
 /* Everything an FMU state snapshot holds; serialised byte for byte behind its header. */
 typedef struct {
@@ -46,6 +51,7 @@ typedef struct {
     uint64_t size;
     uint32_t num_variables;
     int32_t machine_state;
+    int32_t interface;                 /* Sr800Interface the snapshot was taken from */
     double v[SR800_NUM_VARIABLES];     /* parameters, inputs; states live in hybrid.x */
     Sr800HybridState hybrid;
     double last_successful_time;
@@ -87,6 +93,14 @@ typedef struct {
 /* Fill a zeroed instance: start values, state Instantiated. */
 void sr800_instance_setup(Sr800Instance *c, Sr800Interface interface, const char *name,
                           int logging_on);
+
+/* The outcome of a call: an error (or worse) puts the instance in the error state, where
+ * only what SR800_ST_GETTERS and the FMU-state functions allow is accepted.  A version
+ * layer passes the status of every call through this. */
+Sr800Status sr800_outcome(Sr800Instance *c, Sr800Status status);
+
+/* x in the fewest digits (up to 17) that read back as x: "1e-12", not "9.99...e-13". */
+void sr800_format_real(char out[32], double x);
 
 /* Log a formatted message; errors and discards are always passed to the host. */
 void sr800_log(const Sr800Instance *c, Sr800Status status, unsigned category, const char *fmt,
@@ -132,8 +146,8 @@ Sr800Status sr800_get_reals(Sr800Instance *c, const char *fn, const unsigned vr[
 Sr800Status sr800_set_reals(Sr800Instance *c, const char *fn, const unsigned vr[], size_t n,
                             const double value[]);
 /* For the variable types the FMU does not have: any value reference is unknown. */
-Sr800Status sr800_no_such_variables(Sr800Instance *c, const char *fn, const unsigned vr[],
-                                    size_t n, const void *value);
+Sr800Status sr800_no_such_variables(Sr800Instance *c, const char *fn, int setter,
+                                    const unsigned vr[], size_t n, const void *value);
 Sr800Status sr800_directional_derivative(Sr800Instance *c, const char *fn,
                                          const unsigned unknown[], size_t n_unknown,
                                          const unsigned known[], size_t n_known,

@@ -3,10 +3,8 @@
 
 #include "sr800_instance.h"
 
-/* A solver stops on a velocity root only to within its tolerance; closer than this is rest. */
-#define VELOCITY_ROOT_TOLERANCE 1e-9
 #define DERIVATIVE_STATES (SR800_ST_INIT | SR800_ST_EVENT | SR800_ST_CONTINUOUS | \
-                           SR800_ST_TERMINATED)
+                           SR800_ST_TERMINATED | SR800_ST_ERROR)
 
 static Sr800Status check_me(Sr800Instance *c, const char *fn, unsigned allowed)
 {
@@ -46,21 +44,28 @@ Sr800Status sr800_new_discrete_states(Sr800Instance *c, const char *fn, Sr800Eve
     const double tau[2] = {c->core.v[SR800_VR_tau1], c->core.v[SR800_VR_tau2]};
     Sr800EventSink sink = sr800_event_sink(c);
     const int was_perturbed = s->perturbed;
+    const int modes_before[2] = {s->mode[0], s->mode[1]};
     int changed = 0;
-    const Sr800Result res = sr800_handle_state_event(c->core.v, s, tau, VELOCITY_ROOT_TOLERANCE,
-                                                     &changed, &sink);
+    const Sr800Result res = sr800_handle_state_event(c->core.v, s, tau, &changed, &sink);
     if (res != SR800_OK) {
         sr800_log_failure(c, SR800_STATUS_ERROR, fn, res);
         return SR800_STATUS_ERROR;
     }
-    if (s->perturbed && !was_perturbed) {
-        sr800_log(c, SR800_STATUS_OK, SR800_LOG_EVENTS, "t = %.17g: FP = %g in force from now",
-                  s->time, c->core.v[SR800_VR_FP]);
+    if (s->perturbed != was_perturbed) {
+        sr800_log(c, SR800_STATUS_OK, SR800_LOG_EVENTS, "t = %.17g: FP = %g %s (t_perturb = %g)",
+                  s->time, c->core.v[SR800_VR_FP],
+                  s->perturbed ? "in force from now" : "no longer in force",
+                  c->core.v[SR800_VR_t_perturb]);
     }
     info->discrete_states_needed = 0;
     info->terminate = 0;
     info->nominals_changed = 0;
-    info->values_changed = changed;
+    /* The derivatives jump at a friction switch and where FP comes into or out of force:
+     * the flag then asks every importer to restart its solver here, also when no state
+     * value changed (a solver that went on would keep the old mode's solution for the
+     * rest of the step it had already taken past the event). */
+    info->values_changed = changed || s->perturbed != was_perturbed ||
+                           s->mode[0] != modes_before[0] || s->mode[1] != modes_before[1];
     info->next_event_time_defined = !s->perturbed;
     info->next_event_time = s->perturbed ? 0.0 : c->core.v[SR800_VR_t_perturb];
     return SR800_STATUS_OK;
@@ -112,9 +117,11 @@ Sr800Status sr800_set_continuous_states(Sr800Instance *c, const char *fn, const 
     }
     for (size_t i = 0; i < n; ++i) {
         if (!isfinite(x[i])) {
-            sr800_log(c, SR800_STATUS_ERROR, SR800_LOG_ERROR, "%s: %s = %g is not finite; rejected",
-                      fn, sr800_variables[SR800_VR_q1 + i].name, x[i]);
-            return SR800_STATUS_ERROR;
+            /* a solver may try a smaller step: the call changes nothing */
+            sr800_log(c, SR800_STATUS_DISCARD, SR800_LOG_DISCARD,
+                      "%s: %s = %g is not finite; rejected", fn,
+                      sr800_variables[SR800_VR_q1 + i].name, x[i]);
+            return SR800_STATUS_DISCARD;
         }
     }
     for (size_t i = 0; i < n; ++i) {
@@ -148,7 +155,8 @@ Sr800Status sr800_get_event_indicators(Sr800Instance *c, const char *fn, double 
     }
     const Sr800Model m = sr800_model_at(c->core.v, &c->core.hybrid);
     const double tau[2] = {c->core.v[SR800_VR_tau1], c->core.v[SR800_VR_tau2]};
-    const Sr800Result res = sr800_indicators(&m, c->core.hybrid.mode, c->core.hybrid.x, tau, z);
+    const Sr800Result res = sr800_event_indicators(&m, c->core.hybrid.mode, c->core.hybrid.x,
+                                                   tau, z);
     if (res != SR800_OK) {
         sr800_log_failure(c, SR800_STATUS_DISCARD, fn, res);
         return SR800_STATUS_DISCARD;

@@ -4,9 +4,13 @@
 
 #include "sr800_instance.h"
 
-#define VALUE_STATES (SR800_ST_INIT | SR800_ST_RUNNING | SR800_ST_TERMINATED | SR800_ST_ERROR)
-#define SNAPSHOT_STATES (SR800_ST_INSTANTIATED | SR800_ST_INIT | SR800_ST_RUNNING | \
-                         SR800_ST_TERMINATED)
+#define SET_STATES (SR800_ST_INSTANTIATED | SR800_ST_INIT | SR800_ST_STEP_COMPLETE | \
+                    SR800_ST_EVENT | SR800_ST_CONTINUOUS)
+/* the machine states a snapshot of each interface can hold */
+#define CS_STATES (SR800_ST_INSTANTIATED | SR800_ST_INIT | SR800_ST_STEP_COMPLETE | \
+                   SR800_ST_STEP_FAILED | SR800_ST_TERMINATED | SR800_ST_ERROR)
+#define ME_STATES (SR800_ST_INSTANTIATED | SR800_ST_INIT | SR800_ST_EVENT | \
+                   SR800_ST_CONTINUOUS | SR800_ST_TERMINATED | SR800_ST_ERROR)
 
 static Sr800Status check_vr(const Sr800Instance *c, const char *fn, unsigned vr)
 {
@@ -56,7 +60,7 @@ static Sr800Status get_value(Sr800Instance *c, const char *fn, unsigned vr, doub
 Sr800Status sr800_get_reals(Sr800Instance *c, const char *fn, const unsigned vr[], size_t n,
                             double value[])
 {
-    if (sr800_check_state(c, fn, VALUE_STATES) != SR800_STATUS_OK ||
+    if (sr800_check_state(c, fn, SR800_ST_GETTERS) != SR800_STATUS_OK ||
         sr800_check_array(c, fn, "vr", vr, n) != SR800_STATUS_OK ||
         sr800_check_array(c, fn, "value", value, n) != SR800_STATUS_OK) {
         return SR800_STATUS_ERROR;
@@ -100,19 +104,23 @@ static const char *why_not_settable(const Sr800VariableInfo *info, unsigned stat
     }
 }
 
+/* Is x a valid value of `info`?  Else one log line and `refusal` (the caller's status). */
 static Sr800Status check_value(const Sr800Instance *c, const char *fn,
-                               const Sr800VariableInfo *info, double x)
+                               const Sr800VariableInfo *info, double x, Sr800Status refusal)
 {
+    const unsigned category = refusal == SR800_STATUS_DISCARD ? SR800_LOG_DISCARD
+                                                              : SR800_LOG_ERROR;
+    char text[32];
+    sr800_format_real(text, x);
     if (!isfinite(x)) {
-        sr800_log(c, SR800_STATUS_ERROR, SR800_LOG_ERROR, "%s: %s = %g is not finite; rejected",
-                  fn, info->name, x);
-        return SR800_STATUS_ERROR;
+        sr800_log(c, refusal, category, "%s: %s = %s is not finite; rejected", fn, info->name,
+                  text);
+        return refusal;
     }
     if ((info->has_min && !(x >= info->min)) || (info->has_min_exclusive && !(x > info->min))) {
-        sr800_log(c, SR800_STATUS_ERROR, SR800_LOG_ERROR,
-                  "%s: %s = %.17g is out of range: it must be %s %g; rejected", fn, info->name,
-                  x, info->has_min ? ">=" : ">", info->min);
-        return SR800_STATUS_ERROR;
+        sr800_log(c, refusal, category, "%s: %s = %s is out of range: it must be %s %g; rejected",
+                  fn, info->name, text, info->has_min ? ">=" : ">", info->min);
+        return refusal;
     }
     return SR800_STATUS_OK;
 }
@@ -120,9 +128,7 @@ static Sr800Status check_value(const Sr800Instance *c, const char *fn,
 Sr800Status sr800_set_reals(Sr800Instance *c, const char *fn, const unsigned vr[], size_t n,
                             const double value[])
 {
-    const unsigned allowed = SR800_ST_INSTANTIATED | SR800_ST_INIT | SR800_ST_STEP_COMPLETE |
-                             SR800_ST_EVENT | SR800_ST_CONTINUOUS;
-    if (sr800_check_state(c, fn, allowed) != SR800_STATUS_OK ||
+    if (sr800_check_state(c, fn, SET_STATES) != SR800_STATUS_OK ||
         sr800_check_array(c, fn, "vr", vr, n) != SR800_STATUS_OK ||
         sr800_check_array(c, fn, "value", value, n) != SR800_STATUS_OK) {
         return SR800_STATUS_ERROR;
@@ -140,8 +146,11 @@ Sr800Status sr800_set_reals(Sr800Instance *c, const char *fn, const unsigned vr[
                       info->name, vr[i], sr800_state_name((unsigned)c->core.machine_state), why);
             return SR800_STATUS_ERROR;
         }
-        if (check_value(c, fn, info, value[i]) != SR800_STATUS_OK) {
-            return SR800_STATUS_ERROR;
+        /* FMI 2.0 allows fmi2Discard here: the value is refused, the call does nothing and
+         * the instance goes on (fmi2Error would end it) */
+        const Sr800Status valid = check_value(c, fn, info, value[i], SR800_STATUS_DISCARD);
+        if (valid != SR800_STATUS_OK) {
+            return valid;
         }
     }
     for (size_t i = 0; i < n; ++i) {
@@ -153,10 +162,10 @@ Sr800Status sr800_set_reals(Sr800Instance *c, const char *fn, const unsigned vr[
     return SR800_STATUS_OK;
 }
 
-Sr800Status sr800_no_such_variables(Sr800Instance *c, const char *fn, const unsigned vr[],
-                                    size_t n, const void *value)
+Sr800Status sr800_no_such_variables(Sr800Instance *c, const char *fn, int setter,
+                                    const unsigned vr[], size_t n, const void *value)
 {
-    if (sr800_check_state(c, fn, SR800_ST_ANY) != SR800_STATUS_OK ||
+    if (sr800_check_state(c, fn, setter ? SET_STATES : SR800_ST_GETTERS) != SR800_STATUS_OK ||
         sr800_check_array(c, fn, "vr", vr, n) != SR800_STATUS_OK ||
         sr800_check_array(c, fn, "value", value, n) != SR800_STATUS_OK) {
         return SR800_STATUS_ERROR;
@@ -209,7 +218,7 @@ Sr800Status sr800_directional_derivative(Sr800Instance *c, const char *fn,
                                          const unsigned known[], size_t n_known,
                                          const double seed[], double sensitivity[])
 {
-    if (sr800_check_state(c, fn, VALUE_STATES & ~(unsigned)SR800_ST_ERROR) != SR800_STATUS_OK ||
+    if (sr800_check_state(c, fn, SR800_ST_GETTERS) != SR800_STATUS_OK ||
         sr800_check_array(c, fn, "vUnknown_ref", unknown, n_unknown) != SR800_STATUS_OK ||
         sr800_check_array(c, fn, "vKnown_ref", known, n_known) != SR800_STATUS_OK ||
         sr800_check_array(c, fn, "dvKnown", seed, n_known) != SR800_STATUS_OK ||
@@ -228,8 +237,9 @@ Sr800Status sr800_directional_derivative(Sr800Instance *c, const char *fn,
     double jac[4][6];
     const Sr800Result res = sr800_jacobian(&m, c->core.hybrid.mode, c->core.hybrid.x, tau, jac);
     if (res != SR800_OK) {
-        sr800_log_failure(c, SR800_STATUS_DISCARD, fn, res);
-        return SR800_STATUS_DISCARD;
+        /* FMI 2.0 allows no fmi2Discard from this function */
+        sr800_log_failure(c, SR800_STATUS_ERROR, fn, res);
+        return SR800_STATUS_ERROR;
     }
     for (size_t u = 0; u < n_unknown; ++u) {
         double sum = 0.0, d;
@@ -264,11 +274,39 @@ static Sr800Status store_snapshot(Sr800Instance *c, const char *fn, const void *
 
 Sr800Status sr800_get_snapshot(Sr800Instance *c, const char *fn, void **snapshot)
 {
-    if (sr800_check_state(c, fn, SNAPSHOT_STATES) != SR800_STATUS_OK ||
+    if (sr800_check_state(c, fn, SR800_ST_ANY) != SR800_STATUS_OK ||
         sr800_check_array(c, fn, "FMUstate", snapshot, 1) != SR800_STATUS_OK) {
         return SR800_STATUS_ERROR;
     }
     return store_snapshot(c, fn, &c->core, snapshot);
+}
+
+/* Every value a snapshot carries, checked as fmi2SetReal would check it: a restored
+ * state must not bring in what setting the variables could not. */
+static Sr800Status check_snapshot_values(const Sr800Instance *c, const char *fn,
+                                         const Sr800Core *core)
+{
+    for (unsigned vr = 0; vr < SR800_NUM_VARIABLES; ++vr) {
+        const Sr800VariableInfo *info = &sr800_variables[vr];
+        const int settable = info->causality == SR800_INPUT ||
+                             info->causality == SR800_PARAMETER || info->is_state;
+        if (settable && check_value(c, fn, info, core->v[vr], SR800_STATUS_ERROR) != SR800_STATUS_OK) {
+            return SR800_STATUS_ERROR;
+        }
+    }
+    for (int i = 0; i < 4; ++i) {
+        if (check_value(c, fn, &sr800_variables[SR800_VR_q1 + i], core->hybrid.x[i],
+                        SR800_STATUS_ERROR) != SR800_STATUS_OK) {
+            return SR800_STATUS_ERROR;
+        }
+    }
+    if (!isfinite(core->hybrid.time) || !isfinite(core->last_successful_time)) {
+        sr800_log(c, SR800_STATUS_ERROR, SR800_LOG_ERROR,
+                  "%s: the state's time %g (last successful %g) is not finite", fn,
+                  core->hybrid.time, core->last_successful_time);
+        return SR800_STATUS_ERROR;
+    }
+    return SR800_STATUS_OK;
 }
 
 /* Is `bytes` a snapshot of this FMU's layout?  Logs why not. */
@@ -292,21 +330,29 @@ static Sr800Status check_snapshot(const Sr800Instance *c, const char *fn, const 
                   sizeof header);
         return SR800_STATUS_ERROR;
     }
+    if (header.interface != (int32_t)c->interface) {
+        sr800_log(c, SR800_STATUS_ERROR, SR800_LOG_ERROR,
+                  "%s: a %s state cannot be restored into a %s instance", fn,
+                  header.interface == SR800_MODEL_EXCHANGE ? "model-exchange" : "co-simulation",
+                  c->interface == SR800_MODEL_EXCHANGE ? "model-exchange" : "co-simulation");
+        return SR800_STATUS_ERROR;
+    }
     const unsigned st = (unsigned)header.machine_state;
+    const unsigned possible = c->interface == SR800_CO_SIMULATION ? CS_STATES : ME_STATES;
     const int modes_ok = header.hybrid.mode[0] >= -1 && header.hybrid.mode[0] <= 1 &&
                          header.hybrid.mode[1] >= -1 && header.hybrid.mode[1] <= 1;
-    if (st == 0 || (st & (st - 1)) != 0 || st > SR800_ST_ERROR || !modes_ok) {
+    if (st == 0 || (st & (st - 1)) != 0 || !(st & possible) || !modes_ok) {
         sr800_log(c, SR800_STATUS_ERROR, SR800_LOG_ERROR,
                   "%s: the state is damaged (machine state %u, friction modes %d, %d)", fn, st,
                   header.hybrid.mode[0], header.hybrid.mode[1]);
         return SR800_STATUS_ERROR;
     }
-    return SR800_STATUS_OK;
+    return check_snapshot_values(c, fn, &header);
 }
 
 Sr800Status sr800_set_snapshot(Sr800Instance *c, const char *fn, const void *snapshot)
 {
-    if (sr800_check_state(c, fn, SNAPSHOT_STATES) != SR800_STATUS_OK ||
+    if (sr800_check_state(c, fn, SR800_ST_ANY) != SR800_STATUS_OK ||
         sr800_check_array(c, fn, "FMUstate", snapshot, 1) != SR800_STATUS_OK ||
         check_snapshot(c, fn, snapshot, sizeof(Sr800Core)) != SR800_STATUS_OK) {
         return SR800_STATUS_ERROR;

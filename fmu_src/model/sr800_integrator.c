@@ -69,9 +69,7 @@ static Sr800Result settle_modes(const Sr800Model *m, Sr800HybridState *s, const 
 Sr800Result sr800_refresh_modes(const double *v, Sr800HybridState *s, const double tau[2],
                                 const Sr800EventSink *sink)
 {
-    if (!s->perturbed && s->time >= v[SR800_VR_t_perturb]) {
-        s->perturbed = 1;
-    }
+    s->perturbed = s->time >= v[SR800_VR_t_perturb];
     const Sr800Model m = sr800_model_at(v, s);
     if (m.smooth) {
         double M[3];
@@ -147,12 +145,15 @@ static Sr800Result indicator_after(const Sr800Model *m, const int mode[2], const
  * few ulps of the time by the Illinois variant of regula falsi. */
 static Sr800Result locate_switch(const Sr800Model *m, const int mode[2], const double x[4],
                                  const double tau[2], double t, double hi, double g_lo,
-                                 double g_hi, int joint, double *theta)
+                                 double g_hi, int joint, double *theta, long *budget)
 {
     double lo = 0.0, x_trial[4];
     int side = 0;
     const double resolution = 4.0 * 2.220446049250313e-16 * fmax(1.0, fabs(t));
     for (int it = 0; it < MAX_ROOT_ITERATIONS && hi - lo > resolution; ++it) {
+        if (--*budget < 0) {
+            return SR800_WORK_LIMIT;
+        }
         double trial = hi - g_hi * (hi - lo) / (g_hi - g_lo);
         if (!(trial > lo && trial < hi)) {
             trial = 0.5 * (lo + hi);
@@ -189,10 +190,11 @@ typedef struct {
     int valid;
 } IndicatorCache;
 
-/* Advance from s->time towards target in one RK4 step, stopping at the first switch. */
+/* Advance from s->time towards target in one RK4 step, stopping at the first switch;
+ * the work of locating it is taken from *budget (RK4 steps). */
 static Sr800Result step_towards(const Sr800Model *m, Sr800HybridState *s, const double tau[2],
                                 double target, const Sr800EventSink *sink,
-                                IndicatorCache *cache)
+                                IndicatorCache *cache, long *budget)
 {
     const double h = target - s->time;
     double x1[4];
@@ -223,7 +225,8 @@ static Sr800Result step_towards(const Sr800Model *m, Sr800HybridState *s, const 
             if (g1[i] < 0.0) {
                 double th = 0.0;
                 if (g0[i] >= 0.0) {
-                    res = locate_switch(m, s->mode, s->x, tau, s->time, h, g0[i], g1[i], i, &th);
+                    res = locate_switch(m, s->mode, s->x, tau, s->time, h, g0[i], g1[i], i, &th,
+                                        budget);
                     if (res != SR800_OK) {
                         return res;
                     }
@@ -236,6 +239,9 @@ static Sr800Result step_towards(const Sr800Model *m, Sr800HybridState *s, const 
         }
         if (first >= 0) {
             cache->valid = 0; /* the step stops short and the modes change */
+            if (--*budget < 0) {
+                return SR800_WORK_LIMIT;
+            }
             if (theta > 0.0) {
                 res = rk4(m, s->mode, s->x, tau, theta, x1);
                 if (res != SR800_OK) {
@@ -263,14 +269,33 @@ static Sr800Result step_towards(const Sr800Model *m, Sr800HybridState *s, const 
     return SR800_OK;
 }
 
+/* Substeps of one stretch of length span: at least 1, as a double (inf on overflow). */
+static double segment_substeps(double span, double h_max)
+{
+    const double n = ceil(span / h_max * (1.0 - 1e-12));
+    return n < 1.0 ? 1.0 : n;
+}
+
+double sr800_substeps_needed(const double *v, double t0, double t_end)
+{
+    const double t_perturb = v[SR800_VR_t_perturb], h_max = v[SR800_VR_h_internal];
+    if (t0 < t_perturb && t_perturb < t_end) {
+        return segment_substeps(t_perturb - t0, h_max) +
+               segment_substeps(t_end - t_perturb, h_max);
+    }
+    return segment_substeps(t_end - t0, h_max);
+}
+
 /* Integrate one stretch on which FP does not change, on a uniform grid of substeps. */
 static Sr800Result advance_segment(const double *v, Sr800HybridState *s, const double tau[2],
-                                   double t_end, const Sr800EventSink *sink)
+                                   double t_end, const Sr800EventSink *sink, long *budget)
 {
     const double t0 = s->time, span = t_end - t0;
-    const double h_max = v[SR800_VR_h_internal];
-    double n_real = ceil(span / h_max * (1.0 - 1e-12));
-    const long n = n_real < 1.0 ? 1 : (long)n_real;
+    const double n_real = segment_substeps(span, v[SR800_VR_h_internal]);
+    if (!(n_real <= SR800_MAX_SUBSTEPS)) {
+        return SR800_WORK_LIMIT; /* also keeps the conversion below in range */
+    }
+    const long n = (long)n_real;
     const double h = span / (double)n;
     const Sr800Model m = sr800_model_at(v, s);
     IndicatorCache cache = {{0.0, 0.0}, 0};
@@ -279,7 +304,7 @@ static Sr800Result advance_segment(const double *v, Sr800HybridState *s, const d
         int stalls = 0;
         while (s->time < target) {
             const double before = s->time;
-            const Sr800Result res = step_towards(&m, s, tau, target, sink, &cache);
+            const Sr800Result res = step_towards(&m, s, tau, target, sink, &cache, budget);
             if (res != SR800_OK) {
                 return res;
             }
@@ -295,13 +320,17 @@ static Sr800Result advance_segment(const double *v, Sr800HybridState *s, const d
 Sr800Result sr800_advance(const double *v, Sr800HybridState *s, const double tau[2],
                           double t_end, const Sr800EventSink *sink)
 {
+    if (!(sr800_substeps_needed(v, s->time, t_end) <= SR800_MAX_SUBSTEPS)) {
+        return SR800_WORK_LIMIT;
+    }
+    long budget = SR800_MAX_SWITCH_WORK;
     Sr800Result res = sr800_refresh_modes(v, s, tau, sink);
     if (res != SR800_OK) {
         return res;
     }
     const double t_perturb = v[SR800_VR_t_perturb];
     if (!s->perturbed && t_perturb > s->time && t_perturb < t_end) {
-        res = advance_segment(v, s, tau, t_perturb, sink);
+        res = advance_segment(v, s, tau, t_perturb, sink, &budget);
         if (res != SR800_OK) {
             return res;
         }
@@ -312,7 +341,7 @@ Sr800Result sr800_advance(const double *v, Sr800HybridState *s, const double tau
         }
     }
     if (s->time < t_end) {
-        res = advance_segment(v, s, tau, t_end, sink);
+        res = advance_segment(v, s, tau, t_end, sink, &budget);
     }
     if (res == SR800_OK && !s->perturbed && s->time >= t_perturb) {
         res = sr800_refresh_modes(v, s, tau, sink);
@@ -320,37 +349,45 @@ Sr800Result sr800_advance(const double *v, Sr800HybridState *s, const double tau
     return res;
 }
 
+Sr800Result sr800_event_indicators(const Sr800Model *m, const int mode[2], const double x[4],
+                                   const double tau[2], double z[2])
+{
+    const Sr800Result res = sr800_indicators(m, mode, x, tau, z);
+    if (res != SR800_OK || m->smooth) {
+        return res;
+    }
+    for (int i = 0; i < 2; ++i) {
+        z[i] += mode[i] == SR800_STUCK ? SR800_RELEASE_MARGIN : SR800_STOP_MARGIN;
+    }
+    return SR800_OK;
+}
+
 Sr800Result sr800_handle_state_event(const double *v, Sr800HybridState *s, const double tau[2],
-                                     double velocity_tol, int *state_changed,
-                                     const Sr800EventSink *sink)
+                                     int *state_changed, const Sr800EventSink *sink)
 {
     *state_changed = 0;
-    if (!s->perturbed && s->time >= v[SR800_VR_t_perturb]) {
-        s->perturbed = 1;
-    }
+    s->perturbed = s->time >= v[SR800_VR_t_perturb];
     const Sr800Model m = sr800_model_at(v, s);
     if (m.smooth) {
-        return SR800_OK;
-    }
-    double g[2];
-    Sr800Result res = sr800_indicators(&m, s->mode, s->x, tau, g);
-    if (res != SR800_OK) {
-        return res;
+        double M[3];
+        return sr800_inertia(&m, s->x[1], M);
     }
     int decide[2];
     for (int i = 0; i < 2; ++i) {
         const double qd = s->x[2 + i];
         if (s->mode[i] == SR800_STUCK) {
-            /* re-decided at every event, since the torques may have jumped; unless the
+            /* decided again at every event, since the torques may have jumped; unless the
              * importer has set the joint moving, when it slides the way it moves */
             decide[i] = qd == 0.0;
             if (qd != 0.0) {
-                report(sink, s->time, i, s->mode[i], qd > 0.0 ? SR800_SLIDE_POS : SR800_SLIDE_NEG);
-                s->mode[i] = qd > 0.0 ? SR800_SLIDE_POS : SR800_SLIDE_NEG;
+                const int sliding = qd > 0.0 ? SR800_SLIDE_POS : SR800_SLIDE_NEG;
+                report(sink, s->time, i, s->mode[i], sliding);
+                s->mode[i] = sliding;
             }
         } else {
-            /* a solver stops at a root only to within its tolerance */
-            decide[i] = g[i] <= velocity_tol;
+            /* a solver stops where the indicator crossed, past the rest point by up to
+             * SR800_STOP_MARGIN: a velocity not in the sliding direction is rest */
+            decide[i] = (double)s->mode[i] * qd <= 0.0;
             *state_changed |= decide[i] && qd != 0.0;
         }
     }

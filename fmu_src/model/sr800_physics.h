@@ -12,7 +12,8 @@ typedef enum {
     SR800_OK = 0,
     SR800_NOT_POSITIVE_DEFINITE,
     SR800_NOT_FINITE,
-    SR800_EVENT_LIMIT  /* friction switches without time advancing: a Zeno point */
+    SR800_EVENT_LIMIT, /* friction switches without time advancing: a Zeno point */
+    SR800_WORK_LIMIT   /* one call needed more work than its bound (sr800_integrator.h) */
 } Sr800Result;
 
 /* The continuous state x = (q1, q2, qd1, qd2) and what the derivatives need besides. */
