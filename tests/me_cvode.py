@@ -102,7 +102,8 @@ def run_me(files, torque_fn: TorqueFn, t_out: Sequence[float],
     states[0] = fmu.getReal(state_vr)
     time = float(t_out[0])
     for k in range(1, len(t_out)):
-        while time < t_out[k]:
+        # an event at an output point may land an ulp short of it: that counts as there
+        while time < t_out[k] - 1e-12 * max(1.0, abs(t_out[k])):
             target = min(float(t_out[k]), next_event)
             state_event, roots, time = solver.step(time, target)
             set_time(time)

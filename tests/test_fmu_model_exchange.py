@@ -101,3 +101,25 @@ def test_random_torque_programs_match_cosimulation(fmu_files, seed):
                           reinit="always" if seed % 2 else "when_changed")
     _check_clean_crossings(run)
     np.testing.assert_allclose(run.states[:, :2], cs[:, :2], rtol=0, atol=ME_CS_TOL)
+
+
+def test_fp_set_after_initialisation_acts_at_t_perturb(fmu_files):
+    """In model exchange t_perturb is a time event; FP = 2 and t_perturb = 0.7 set in the
+    first event mode (the default t_perturb = 0 already past) act from 0.7."""
+    t_end = 1.2
+
+    def torque(t):
+        return 2.5 * math.sin(1.3 * t) + 0.5, 3.0 * math.cos(2.1 * t)
+    perturbation = {"FP": 2.0, "t_perturb": 0.7}
+    cs = me_cvode.cosim_midpoint(fmu_files, torque, t_end, 1e-4, 10,
+                                 dict(START, **perturbation))
+    grid = np.arange(len(cs)) * 1e-3
+    run = me_cvode.run_me(fmu_files, torque, grid, START, rtol=RTOL,
+                          parameters_after_init=perturbation)
+    _check_clean_crossings(run)
+    assert any(abs(e.time - 0.7) < 1e-12 for e in run.events)
+    np.testing.assert_allclose(run.states[:, :2], cs[:, :2], rtol=0, atol=ME_CS_TOL)
+    # the test can tell: FP from 0 is visibly different
+    early = me_cvode.cosim_midpoint(fmu_files, torque, t_end, 1e-4, 10,
+                                    dict(START, FP=2.0, t_perturb=0.0))
+    assert np.abs(early[:, :2] - cs[:, :2]).max() > 100 * ME_CS_TOL

@@ -169,7 +169,7 @@ Sr800Status sr800_cancel_step(Sr800Instance *c, const char *fn);
 /* Refusals of input and output derivatives (canInterpolateInputs false, order 0). */
 Sr800Status sr800_input_derivatives(Sr800Instance *c, const char *fn, size_t n);
 Sr800Status sr800_output_derivatives(Sr800Instance *c, const char *fn, size_t n);
-/* Status queries: `kind` is the FMI 2.0 status kind number, for the log line. */
+/* Status queries; sr800_no_such_status refuses a kind the FMU has no status of. */
 Sr800Status sr800_step_status(Sr800Instance *c, const char *fn, Sr800Status *value);
 Sr800Status sr800_last_successful_time(Sr800Instance *c, const char *fn, double *value);
 Sr800Status sr800_terminated_status(Sr800Instance *c, const char *fn, int *value);
