@@ -108,21 +108,23 @@ static const char *why_not_settable(const Sr800VariableInfo *info, unsigned stat
 static Sr800Status check_value(const Sr800Instance *c, const char *fn,
                                const Sr800VariableInfo *info, double x, Sr800Status refusal)
 {
+    const int finite = isfinite(x);
+    if (finite && !(info->has_min && !(x >= info->min)) &&
+        !(info->has_min_exclusive && !(x > info->min))) {
+        return SR800_STATUS_OK; /* the per-step path: nothing formatted */
+    }
     const unsigned category = refusal == SR800_STATUS_DISCARD ? SR800_LOG_DISCARD
                                                               : SR800_LOG_ERROR;
     char text[32];
     sr800_format_real(text, x);
-    if (!isfinite(x)) {
+    if (!finite) {
         sr800_log(c, refusal, category, "%s: %s = %s is not finite; rejected", fn, info->name,
                   text);
-        return refusal;
-    }
-    if ((info->has_min && !(x >= info->min)) || (info->has_min_exclusive && !(x > info->min))) {
+    } else {
         sr800_log(c, refusal, category, "%s: %s = %s is out of range: it must be %s %g; rejected",
                   fn, info->name, text, info->has_min ? ">=" : ">", info->min);
-        return refusal;
     }
-    return SR800_STATUS_OK;
+    return refusal;
 }
 
 Sr800Status sr800_set_reals(Sr800Instance *c, const char *fn, const unsigned vr[], size_t n,
