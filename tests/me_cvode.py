@@ -52,6 +52,17 @@ def _event_iteration(fmu):
     return changed, bool(defined), next_time if defined else np.inf
 
 
+def _cvode(fmu, set_time, t_out, rtol):
+    # the step limit is fmpy's own choice for simulate_fmu
+    return CVodeSolver(nx=4, nz=2, get_x=fmu.getContinuousStates,
+                       set_x=fmu.setContinuousStates, get_dx=fmu.getDerivatives,
+                       get_z=fmu.getEventIndicators,
+                       get_nominals=fmu.getNominalsOfContinuousStates, set_time=set_time,
+                       input=_NoInput(), startTime=float(t_out[0]),
+                       maxStep=float(t_out[-1] - t_out[0]) / 50.0, relativeTolerance=rtol,
+                       maxNumSteps=100000)
+
+
 def run_me(files, torque_fn: TorqueFn, t_out: Sequence[float],
            start_values: Mapping[str, float] | None = None, rtol: float = 1e-10,
            reinit: str = "always", parameters_after_init: Mapping[str, float] | None = None,
@@ -91,13 +102,7 @@ def run_me(files, torque_fn: TorqueFn, t_out: Sequence[float],
     changed, defined, next_event = _event_iteration(fmu)
     fmu.enterContinuousTimeMode()
     after_event(float(t_out[0]), (), changed)
-    solver = CVodeSolver(nx=4, nz=2, get_x=fmu.getContinuousStates,
-                         set_x=fmu.setContinuousStates, get_dx=fmu.getDerivatives,
-                         get_z=fmu.getEventIndicators,
-                         get_nominals=fmu.getNominalsOfContinuousStates, set_time=set_time,
-                         input=_NoInput(), startTime=float(t_out[0]),
-                         maxStep=float(t_out[-1] - t_out[0]) / 50.0, relativeTolerance=rtol,
-                         maxNumSteps=100000)
+    solver = _cvode(fmu, set_time, t_out, rtol)
     states = np.empty((len(t_out), 4))
     states[0] = fmu.getReal(state_vr)
     time = float(t_out[0])

@@ -265,7 +265,8 @@ fmi2Status fmi2EnterContinuousTimeMode(fmi2Component c)
     return OUT(c, sr800_enter_continuous_time_mode(C(c), "fmi2EnterContinuousTimeMode"));
 }
 
-fmi2Status fmi2CompletedIntegratorStep(fmi2Component c, fmi2Boolean noSetFMUStatePriorToCurrentPoint,
+fmi2Status fmi2CompletedIntegratorStep(fmi2Component c,
+                                       fmi2Boolean noSetFMUStatePriorToCurrentPoint,
                                        fmi2Boolean *enterEventMode,
                                        fmi2Boolean *terminateSimulation)
 {

@@ -292,7 +292,8 @@ static Sr800Status check_snapshot_values(const Sr800Instance *c, const char *fn,
         const Sr800VariableInfo *info = &sr800_variables[vr];
         const int settable = info->causality == SR800_INPUT ||
                              info->causality == SR800_PARAMETER || info->is_state;
-        if (settable && check_value(c, fn, info, core->v[vr], SR800_STATUS_ERROR) != SR800_STATUS_OK) {
+        if (settable &&
+            check_value(c, fn, info, core->v[vr], SR800_STATUS_ERROR) != SR800_STATUS_OK) {
             return SR800_STATUS_ERROR;
         }
     }
