@@ -11,7 +11,7 @@ import reference_plant as rp
 # The truth for a continuous input is co-simulation at a fine step holding each step's
 # midpoint torque (error O(h^2)): at h = 0.1 ms it differs from h = 0.05 ms by 8e-11 rad
 # on the accuracy case. The stated tolerance of model exchange against it:
-ME_CS_TOL = 1e-5       # rad; measured worst about 5e-9 (accuracy case) and 4e-8 (programs)
+ME_CS_TOL = 1e-5       # rad; measured worst 1.9e-9 (accuracy case), 9.8e-9 (programs)
 RTOL = 1e-10           # CVode's relative tolerance
 FC = (1.0256, 1.7842)  # the default friction levels, N.m
 START = {"q1": 0.3, "q2": -0.5}
