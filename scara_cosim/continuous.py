@@ -181,7 +181,13 @@ class _Loop:
         return g
 
     def event(self, t: float, x: np.ndarray) -> np.ndarray:
-        """The FMU's event iteration at (t, x); returns the state after it."""
+        """The FMU's event iteration at (t, x); returns the state after it.
+
+        The FMU decides the modes with the torques of the state just before the event (a
+        law with friction compensation still pushes the way the joint was moving). Deciding
+        again with the torques after a joint stopped makes the sign(qd) compensation and
+        the stiction decision chase each other (a Zeno sequence of events in the SMCD run).
+        """
         xs = x.tolist()
         tau1, tau2 = self.torque(t, xs, self.ref(t))
         plant_x, _ = self.plant.handle_event(t, xs, tau1, tau2)

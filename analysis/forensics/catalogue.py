@@ -70,7 +70,7 @@ def _common(row: str, s: Setting, controller: str, gains=()) -> list[Hypothesis]
     out.append(hypothesis(
         row, f"{row}-friction-smooth", "As printed, with smooth friction fc tanh(qd/eps) in the "
         "plant" + (" and in the law's model" if compensates else "") + f", eps = "
-        f"{s.friction_eps:.3g} rad/s ({s.friction_eps_source}).",
+        f"{s.friction_eps:.3g} rad/s (the reproduction's friction probe).",
         base.replace(plant=smooth, model=smooth if compensates else {}),
         plant_friction=friction_label("smooth", s.friction_eps),
         compensated_friction="as the plant" if compensates else "none (no model)"))
@@ -225,10 +225,9 @@ def smcd_hypotheses(s: Setting) -> list[Hypothesis]:
     return out
 
 
-#: Hypothesis builders per row, in the order the pipeline runs them (PD+G first: the
-#: other rows reuse its friction width).
+#: Hypothesis builders per row, in the paper's order.
 ROWS: Mapping[str, Callable[[Setting], list[Hypothesis]]] = {
-    "pdg": pdg_hypotheses, "pd": pd_hypotheses, "id": id_hypotheses, "smcd": smcd_hypotheses,
+    "pd": pd_hypotheses, "pdg": pdg_hypotheses, "id": id_hypotheses, "smcd": smcd_hypotheses,
 }
 
 

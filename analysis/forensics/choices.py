@@ -95,16 +95,13 @@ class Setting:
     fmu : str or None
         FMU path for the workers.
     friction_eps : float
-        Width of the smooth friction that the rows other than PD+G try as "the same
-        plant as the PD+G explanation" (the PD+G fit's value when it ran first).
-    friction_eps_source : str
-        Where that width comes from, in words.
+        Width of the smooth friction of the rows' fixed smooth-friction hypothesis (the
+        reproduction's friction probe; the "-fit" hypotheses free it).
     """
 
     t_end: float = 130.0
     fmu: str | None = None
     friction_eps: float = SMOOTH_FRICTION_EPS
-    friction_eps_source: str = "the reproduction's friction probe"
 
     def base(self, controller: str, **fields) -> RunConfig:
         """A run of ``controller`` as printed (sampled at 1 ms, sign friction, q0 = 0)."""

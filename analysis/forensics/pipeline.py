@@ -14,17 +14,13 @@ from scara_cosim.paper import paper_row
 
 from .catalogue import ROWS, row_hypotheses
 from .choices import Setting
-from .fit import Evaluator, FitResult, Mapper, fit_hypothesis, round_significant, serial_map
+from .fit import Evaluator, FitResult, Mapper, fit_hypothesis, serial_map
 from .hypotheses import Hypothesis
 from .record import best_of_row, hypothesis_record, row_summary
 from .runs import INDEXES, RunConfig
 from .thresholds import CRITERIA, judge_criteria, scan_fp, scan_record, scan_tasks
 
 __all__ = ["FitSettings", "FULL", "QUICK", "parse_rows", "run_forensics", "write_forensics"]
-
-#: Name of the hypothesis whose eps the other rows reuse as "the PD+G friction".
-PDG_FRICTION_FIT = "pdg-friction-smooth-fit"
-
 
 @dataclasses.dataclass(frozen=True)
 class FitSettings:
@@ -86,8 +82,11 @@ def _fit_all(hyps: Sequence[Hypothesis], evaluator: Evaluator, settings: FitSett
             out.append(one(h))
             done(i, out[-1])
         return out
+    # The costliest first, so that no long fit is left running alone at the end.
+    order = sorted(range(len(hyps)), key=lambda k: (-hyps[k].n_free,
+                                                    hyps[k].fixed.get("loop") != "continuous"))
     with ThreadPoolExecutor(max_workers=concurrency) as pool:
-        futures = {pool.submit(one, h): k for k, h in enumerate(hyps)}
+        futures = {pool.submit(one, hyps[k]): k for k in order}
         results: dict[int, FitResult] = {}
         for i, fut in enumerate(as_completed(futures)):
             results[futures[fut]] = fut.result()
@@ -103,9 +102,6 @@ def run_forensics(rows: Sequence[str] = tuple(ROWS), *, quick: bool = False,
                   thresholds: bool = True,
                   on_fit: Callable[[FitResult], None] | None = None) -> dict:
     """Fit every hypothesis of ``rows`` and return the forensics.json content.
-
-    PD+G runs first when chosen: its smooth-friction fit gives the friction width the
-    other rows try as "the same plant".
 
     Parameters
     ----------
@@ -123,7 +119,8 @@ def run_forensics(rows: Sequence[str] = tuple(ROWS), *, quick: bool = False,
     fmu : str, optional
         FMU path.
     progress : callable, optional
-        ``progress(label)`` returns a ``(done, total)`` callback for a row.
+        ``progress(label)`` returns a ``(done, total)`` callback for a phase
+        ("hypotheses", then "FP criteria").
     settings : FitSettings, optional
         Default :data:`QUICK` or :data:`FULL`.
     t_end : float, optional
@@ -139,16 +136,11 @@ def run_forensics(rows: Sequence[str] = tuple(ROWS), *, quick: bool = False,
     settings = settings or (QUICK if quick else FULL)
     setting = Setting(t_end=t_end or experiment(1, quick).t_end, fmu=str(fmu or fmu_path()))
     evaluator = Evaluator(mapper)
-    records: list[dict] = []
-    fits_by_row: dict[str, list[FitResult]] = {}
-    for row in sorted(rows, key=list(ROWS).index):
-        hyps = row_hypotheses(row, setting)
-        bar = progress(row) if progress else None
-        fits = fits_by_row[row] = _fit_all(hyps, evaluator, settings, concurrency,
-                                           speculative, bar, on_fit)
-        records += [hypothesis_record(f) for f in fits]
-        if row == "pdg":
-            setting = _pdg_friction(setting, fits)
+    hyps = [h for row in rows for h in row_hypotheses(row, setting)]
+    bar = progress("hypotheses") if progress else None
+    fits = _fit_all(hyps, evaluator, settings, concurrency, speculative, bar, on_fit)
+    records = [hypothesis_record(f) for f in fits]
+    fits_by_row = {row: [f for f in fits if f.hypothesis.row == row] for row in rows}
     scan = None
     if thresholds:
         scan = _thresholds(fits_by_row, records, mapper, quick, setting.t_end,
@@ -158,21 +150,11 @@ def run_forensics(rows: Sequence[str] = tuple(ROWS), *, quick: bool = False,
         "rows": row_summary(records),
         "thresholds": scan,
         "setting": {"t_end": setting.t_end, "quick": quick, "rows": list(rows),
-                    "friction_eps_reused": setting.friction_eps,
-                    "friction_eps_source": setting.friction_eps_source,
+                    "smooth_friction_eps": setting.friction_eps,
                     "fit": dataclasses.asdict(settings)},
         "runs": evaluator.runs, "run_time": evaluator.run_time,
         "wall_time": time.perf_counter() - wall,
     }
-
-
-def _pdg_friction(setting: Setting, fits: Sequence[FitResult]) -> Setting:
-    fit = next((f for f in fits if f.hypothesis.name == PDG_FRICTION_FIT), None)
-    if fit is None or not fit.indexes.ok:
-        return setting
-    eps = round_significant(fit.values["eps"], 2)
-    return dataclasses.replace(setting, friction_eps=eps,
-                               friction_eps_source="the PD+G smooth-friction fit, rounded")
 
 
 def _thresholds(fits_by_row: dict[str, list[FitResult]], records: Sequence[dict],
