@@ -173,3 +173,13 @@ def test_the_report_section_and_its_figure(tmp_path):
         assert table.rows[0][3:7] == tuple(f"{paper[k][a]:.4g}" for k, a in
                                            (("ise", "x"), ("ise", "y"), ("itse", "x"), ("itse", "y")))
         assert any(r[0] == f"**{data['rows'][row]['best']}**" for r in table.rows)
+
+
+def test_the_smcd_law_does_not_change_when_its_five_values_scale_together():
+    """Why the SMCD fits free at most four of lp, li, ld, delta, beta."""
+    g = {k: v[0] for k, v in make_controller("smcd").gains().items()}
+    a = run_indexes(RunConfig("smcd", gains=g, t_end=0.5))
+    b = run_indexes(RunConfig("smcd", gains={k: 3.0 * v for k, v in g.items()}, t_end=0.5))
+    np.testing.assert_allclose(b.values, a.values, rtol=1e-9)
+    c = run_indexes(RunConfig("smcd", gains=dict(g, beta=3.0 * g["beta"]), t_end=0.5))
+    assert abs(c.values[0] / a.values[0] - 1.0) > 1e-6  # beta alone does change it

@@ -212,7 +212,11 @@ def smcd_hypotheses(s: Setting) -> list[Hypothesis]:
     for free, words in ((("lp",), "lp free, li and ld printed"),
                         (("lp", "li"), "lp and li free, ld printed"),
                         (("lp", "li", "ld"), "lp, li and ld free, delta and beta printed"),
-                        (("lp", "li", "ld", "delta", "beta"), "all five values free")):
+                        # Scaling all five values by one factor leaves the law unchanged
+                        # (s scales, s / (|s| + beta) does not): four carry everything.
+                        (("lp", "li", "ld", "delta"), "lp, li, ld and delta free, beta "
+                         "printed (the law does not change when all five values are scaled "
+                         "together, so this is every SMCD)")):
         out.append(hypothesis(
             row, "smcd-free-" + "-".join(free), f"Joint-space SMCD with {words}.",
             s.base("smcd"), free=_smcd_free(free), apply=with_gains({n: n for n in free}),
