@@ -19,10 +19,10 @@ fi
 
 job="${1:-test}"
 shift || true
-"$py" -m scara_cosim.build_fmu --quiet
+"$py" -m scara_cosim.fmi.build --quiet
 case "$job" in
   test) exec "$py" -m pytest "$@" ;;
-  reproduce) exec "$venv/bin/scara-cosim" reproduce "$@" ;;
+  reproduce) exec "$py" -m scara_cosim.app.cli reproduce "$@" ;;
   build-fmu) exit 0 ;;
   bench) for b in benchmarks/*.py; do "$py" "$b" "$@"; done ;;
   *) echo "dev.sh: unknown job '$job' (use test, reproduce, build-fmu or bench)" >&2; exit 2 ;;

@@ -5,11 +5,11 @@ and torques and returns ``fmi2GetDerivatives``; its outputs are its states. The
 controller blocks call the very controller objects the co-simulation uses
 (:meth:`Controller.torque`, :meth:`Controller.state_derivative`). The two are joined by
 ``control.interconnect`` with the 12 reference signals of
-:data:`scara_cosim.trajectory.COLUMNS` as external inputs.
+:data:`scara_cosim.model.trajectory.COLUMNS` as external inputs.
 
 Coulomb friction ``fc sign(qd)`` is constant in a sliding mode, so it adds nothing to a
 Jacobian; the FMU fixes each joint's mode when it is initialised (from the start
-velocities), so a :class:`scara_cosim.plant_me.ModelExchangePlant` is opened at the point
+velocities), so a :class:`scara_cosim.fmi.model_exchange.ModelExchangePlant` is opened at the point
 it is to be evaluated at, with every joint velocity nonzero. At ``qd_i = 0`` (stiction) the plant is not differentiable
 and no linearisation exists.
 """
@@ -23,10 +23,10 @@ from pathlib import Path
 
 import control
 import numpy as np
-from scara_cosim.controllers import Controller
-from scara_cosim.parameters import PlantParameters
-from scara_cosim.plant_me import STATE_NAMES, TORQUE_NAMES, ModelExchangePlant
-from scara_cosim.trajectory import COLUMNS
+from scara_cosim.control.controllers import Controller
+from scara_cosim.model.parameters import PlantParameters
+from scara_cosim.fmi.model_exchange import STATE_NAMES, TORQUE_NAMES, ModelExchangePlant
+from scara_cosim.model.trajectory import COLUMNS
 
 __all__ = [
     "STATE_NAMES",

@@ -2,7 +2,7 @@
 
 The plant is the FMU with FP set (acting from t = 0); every controller keeps its nominal
 model. For each FP the loop is linearised at every point of the flower
-(:mod:`analysis.linearize`); the *linear stability limit* is the smallest FP at which
+(:mod:`analysis.linearisation`); the *linear stability limit* is the smallest FP at which
 some pole reaches Re >= 0 at some point, located by a coarse scan and bisection on
 [1, ceiling], where the ceiling is the smallest FP at which M(q) stops being positive
 definite for some q2 (SPEC 1). Beyond it the plant is not physical, so a loop stable up
@@ -18,11 +18,11 @@ from pathlib import Path
 
 import numpy as np
 
-from scara_cosim.fmu import fmu_path
-from scara_cosim.paper import PAPER_FP_TOLERATED
-from scara_cosim.parameters import PlantParameters, nominal_parameters
+from scara_cosim.fmi.build import fmu_path
+from scara_cosim.study.paper import PAPER_FP_TOLERATED
+from scara_cosim.model.parameters import PlantParameters, nominal_parameters
 
-from .linearize import ControllerPoles, LinearisationPoint, controller_poles, linearisation_points
+from .linearisation import ControllerPoles, LinearisationPoint, controller_poles, linearisation_points
 
 __all__ = [
     "fp_ceiling_at",
@@ -236,7 +236,7 @@ def time_domain_limits(results: Mapping | None = None) -> dict[str, float | None
     Parameters
     ----------
     results : mapping, optional
-        Controller name to a :class:`scara_cosim.robustness.FpSearchResult` or its
+        Controller name to a :class:`scara_cosim.study.robustness.FpSearchResult` or its
         ``to_dict()`` form (as in ``robustness.json``). The search takes minutes, so it
         is never started from here; without results this returns None.
 

@@ -13,7 +13,7 @@ import matplotlib.pyplot as plt  # noqa: E402  (the backend must be chosen first
 import numpy as np  # noqa: E402
 
 from .fp_sweep import FpSweep, StabilityLimit  # noqa: E402
-from .linearize import ControllerPoles  # noqa: E402
+from .linearisation import ControllerPoles  # noqa: E402
 
 __all__ = ["plot_pole_maps", "plot_pole_migration", "plot_max_real_vs_fp"]
 

@@ -15,7 +15,7 @@ import fmi_harness  # noqa: E402  (the C importer lives with the tests)
 from fmpy import extract, read_model_description  # noqa: E402
 from fmpy.fmi2 import FMU2Slave  # noqa: E402
 
-from scara_cosim.fmu import fmu_path  # noqa: E402
+from scara_cosim.fmi.build import fmu_path  # noqa: E402
 
 
 def _instance(path):

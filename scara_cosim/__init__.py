@@ -1,6 +1,6 @@
 """scara-cosim: co-simulation of the Bosch SR-800 SCARA plant FMU with Python controllers."""
 
-from .parameters import PlantParameters, nominal_parameters, plant_variables
+from scara_cosim.model.parameters import PlantParameters, nominal_parameters, plant_variables
 
 __all__ = ["PlantParameters", "nominal_parameters", "plant_variables"]
 __version__ = "0.1.0"

@@ -22,7 +22,7 @@ def accuracy_reference(accuracy_reference_full):
 @pytest.fixture(scope="session")
 def fmu_path():
     """Return the path of the built FMU (built now if missing or stale)."""
-    from scara_cosim.fmu import fmu_path as locate
+    from scara_cosim.fmi.build import fmu_path as locate
 
     return locate()
 

@@ -9,7 +9,7 @@ from collections.abc import Callable, Mapping, Sequence
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from scara_cosim.parameters import nominal_parameters
+from scara_cosim.model.parameters import nominal_parameters
 
 __all__ = [
     "RTOL",

@@ -9,10 +9,10 @@ from scipy.optimize import linear_sum_assignment
 
 from analysis.closed_loop import check_plant_jacobian, controller_system
 from analysis.fp_sweep import fp_ceiling, fp_ceiling_at, linear_stability_limit, sweep_fp
-from analysis.linearize import closed_loop_matrix, controller_poles, linearisation_points
-from scara_cosim.controllers import make_controller
-from scara_cosim.parameters import nominal_parameters
-from scara_cosim.trajectory import Q1D, Q1D_DDOT, Q1D_DOT, Q2D, Q2D_DDOT, Q2D_DOT
+from analysis.linearisation import closed_loop_matrix, controller_poles, linearisation_points
+from scara_cosim.control.controllers import make_controller
+from scara_cosim.model.parameters import nominal_parameters
+from scara_cosim.model.trajectory import Q1D, Q1D_DDOT, Q1D_DOT, Q2D, Q2D_DDOT, Q2D_DOT
 
 # Stated tolerances: poles to 1e-6 (absolute, rad/s); A matrices to 1e-6 relative to
 # max(1, largest entry of the row).

@@ -7,10 +7,10 @@ import numpy as np
 import pytest
 
 from analysis.surface import analyse_surface, design_surface, surface_gains
-from scara_cosim.controllers import make_controller
+from scara_cosim.control.controllers import make_controller
 
 PAPER_SURFACE = surface_gains(make_controller("smcd"))  # the paper's values, from the law
-from scara_cosim.controllers import SlidingModeDynamic
+from scara_cosim.control.controllers import SlidingModeDynamic
 
 # Stated tolerance for closed-form comparisons.
 TOL = 1e-9

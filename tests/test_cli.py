@@ -5,7 +5,7 @@ import os
 
 import pytest
 
-from scara_cosim.cli import main
+from scara_cosim.app.cli import main
 
 __all__ = []
 

@@ -4,7 +4,7 @@ import json
 
 import pytest
 
-from scara_cosim.cli import main
+from scara_cosim.app.cli import main
 
 
 def test_analyse_writes_poles_maps_and_markdown(tmp_path):

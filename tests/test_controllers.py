@@ -1,7 +1,7 @@
 """Tests of the controllers, the numpy plant model and the designed closed-loop error dynamics.
 
 The closed-loop tests integrate the nominal plant, written again below independently of
-``scara_cosim.plant_model`` (sliding friction, sign(0) = 0), with solve_ivp (DOP853,
+``scara_cosim.model.dynamics`` (sliding friction, sign(0) = 0), with solve_ivp (DOP853,
 rtol 1e-10, atol 1e-12) on the flower reference, from a small initial error. With an
 exact model:
 
@@ -31,7 +31,7 @@ from scipy.integrate import solve_ivp
 from scipy.special import lambertw
 
 from scara_cosim import nominal_parameters
-from scara_cosim.controllers import (
+from scara_cosim.control.controllers import (
     CONTROLLERS,
     PD,
     Controller,
@@ -41,8 +41,8 @@ from scara_cosim.controllers import (
     TaskSpaceSlidingMode,
     make_controller,
 )
-from scara_cosim.kinematics import forward_kinematics, inverse_kinematics, jacobian
-from scara_cosim.plant_model import (
+from scara_cosim.model.kinematics import forward_kinematics, inverse_kinematics, jacobian
+from scara_cosim.model.dynamics import (
     NominalModel,
     coriolis_times_qd,
     forward_dynamics,
@@ -50,7 +50,7 @@ from scara_cosim.plant_model import (
     inertia_matrix,
     inverse_dynamics,
 )
-from scara_cosim.trajectory import COLUMN_INDEX, FlowerTrajectory
+from scara_cosim.model.trajectory import COLUMN_INDEX, FlowerTrajectory
 
 P = nominal_parameters()
 FLOWER = FlowerTrajectory()

@@ -58,7 +58,7 @@ def test_doc_page_examples_run(page, tmp_path):
 
 def test_results_page_is_generated_by_reproduce():
     """docs/results.md is the text of a full `reproduce --docs` run, never typed by hand."""
-    from scara_cosim.report import GENERATED_MARK
+    from scara_cosim.app.reproduction_report import GENERATED_MARK
 
     text = (ROOT / "docs" / "results.md").read_text()
     assert text.startswith(GENERATED_MARK)

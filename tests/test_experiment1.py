@@ -2,8 +2,8 @@
 
 import pytest
 
-from scara_cosim.experiments import run_experiment
-from scara_cosim.paper import PAPER_TABLE1
+from scara_cosim.study.experiments import run_experiment
+from scara_cosim.study.paper import PAPER_TABLE1
 
 __all__ = []
 

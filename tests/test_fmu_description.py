@@ -11,7 +11,7 @@ import pytest
 from fmpy.validation import validate_fmu
 
 import fmu_util
-from scara_cosim.parameters import nominal_parameters, plant_variables
+from scara_cosim.model.parameters import nominal_parameters, plant_variables
 
 EXPECTED_UNITS = {
     "tau1": "N.m", "tau2": "N.m", "q1": "rad", "q2": "rad", "qd1": "rad/s", "qd2": "rad/s",

@@ -1,4 +1,4 @@
-"""Tests of scara_cosim.metrics against closed-form integrals and their trapezoid error.
+"""Tests of scara_cosim.sim.metrics against closed-form integrals and their trapezoid error.
 
 Error model. For samples of a smooth g on [0, T] at uniform step h, Euler-Maclaurin gives
 ``T_h - I = h^2/12 (g'(T) - g'(0)) - h^4/720 (g'''(T) - g'''(0)) + ...``. With
@@ -25,7 +25,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from scara_cosim.metrics import TrackingMetrics, tracking_metrics, trapezoid
+from scara_cosim.sim.metrics import TrackingMetrics, tracking_metrics, trapezoid
 
 H = 1e-3
 CASES = [(1.0, 1.0), (0.05, 2.5), (-3.0, 0.4)]

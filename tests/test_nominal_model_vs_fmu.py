@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 import fmu_util
-from scara_cosim.parameters import nominal_parameters
-from scara_cosim.plant_model import NominalModel, forward_dynamics
+from scara_cosim.model.parameters import nominal_parameters
+from scara_cosim.model.dynamics import NominalModel, forward_dynamics
 
 RTOL = 1e-12  # stated: relative, per component (absolute floor 1e-12 rad/s^2 near zero)
 

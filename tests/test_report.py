@@ -5,9 +5,9 @@ import re
 
 import pytest
 
-from scara_cosim.cli import main
-from scara_cosim.document import Figure, Heading, Table, Text, to_html, to_markdown
-from scara_cosim.paper import PAPER_TABLE1
+from scara_cosim.app.cli import main
+from scara_cosim.report.document import Figure, Heading, Table, Text, to_html, to_markdown
+from scara_cosim.study.paper import PAPER_TABLE1
 
 KEYS = ("pd", "pdg", "id", "smcd", "smcd-task", "smcd-designed")
 

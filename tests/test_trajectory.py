@@ -17,13 +17,13 @@ import numpy as np
 import pytest
 
 from scara_cosim import nominal_parameters
-from scara_cosim.kinematics import (
+from scara_cosim.model.kinematics import (
     forward_kinematics,
     inverse_kinematics,
     jacobian,
     jacobian_dot,
 )
-from scara_cosim.trajectory import (
+from scara_cosim.model.trajectory import (
     COLUMN_INDEX,
     COLUMNS,
     Q1D,

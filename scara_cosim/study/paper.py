@@ -28,7 +28,7 @@ PAPER_TABLE1 = MappingProxyType({
 PAPER_FP_TOLERATED = MappingProxyType({"pd": 110.0, "pdg": 90.0, "id": 82.0, "smcd": 163.0})
 
 #: SPEC section 1: M stays positive definite for every q2 only while FP < 169.56 (at
-#: cos q2 = -1). Not the paper's number; :mod:`scara_cosim.robustness` recomputes it.
+#: cos q2 = -1). Not the paper's number; :mod:`scara_cosim.study.robustness` recomputes it.
 SPEC_FP_CEILING = 169.56
 
 

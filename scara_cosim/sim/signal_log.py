@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .trajectory import COLUMNS, Q1D, Q1D_DOT, Q2D, Q2D_DOT, XD, YD
+from scara_cosim.model.trajectory import COLUMNS, Q1D, Q1D_DOT, Q2D, Q2D_DOT, XD, YD
 
 __all__ = ["OUTPUT_COLUMNS", "TORQUE_COLUMNS", "ERROR_COLUMNS", "SignalLog"]
 
@@ -28,7 +28,7 @@ class SignalLog:
     t : ndarray, shape (N,)
         Communication points in s.
     reference : ndarray, shape (N, 12)
-        Reference rows, columns as :data:`scara_cosim.trajectory.COLUMNS`.
+        Reference rows, columns as :data:`scara_cosim.model.trajectory.COLUMNS`.
     outputs : ndarray, shape (N, 6)
         Plant outputs, columns as :data:`OUTPUT_COLUMNS`.
     torque : ndarray, shape (N, 2)

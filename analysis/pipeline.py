@@ -9,15 +9,15 @@ from pathlib import Path
 
 import numpy as np
 
-from scara_cosim.document import Heading, Table, Text, to_markdown
-from scara_cosim.experiments import as_spec, write_json
-from scara_cosim.fmu import fmu_path
-from scara_cosim.paper import PAPER_FP_TOLERATED
-from scara_cosim.study import study_specs
+from scara_cosim.report.document import Heading, Table, Text, to_markdown
+from scara_cosim.study.experiments import as_spec, write_json
+from scara_cosim.fmi.build import fmu_path
+from scara_cosim.study.paper import PAPER_FP_TOLERATED
+from scara_cosim.study.specs import study_specs
 
 from . import plots
 from .fp_sweep import fp_ceiling, fp_table, linear_stability_limit, sweep_fp, time_domain_limits
-from .linearize import ANALYSED_CONTROLLERS, controller_poles, linearisation_points
+from .linearisation import ANALYSED_CONTROLLERS, controller_poles, linearisation_points
 from .surface import analyse_surface, surface_gains
 
 __all__ = ["write_analysis", "analysis_blocks", "format_pole", "format_roots", "main_analyse"]

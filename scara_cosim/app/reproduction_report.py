@@ -10,9 +10,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .document import Bullets, Figure, Heading, Table, Text, to_html, to_markdown
-from .master import RunResult
-from .paper import PAPER_LABELS, PAPER_TABLE1
+from scara_cosim.report.document import Bullets, Figure, Heading, Table, Text, to_html, to_markdown
+from scara_cosim.sim.master import RunResult
+from scara_cosim.study.paper import PAPER_LABELS, PAPER_TABLE1
 from .reproduce import Reproduction
 
 __all__ = ["percent_difference", "build_report", "write_report"]
@@ -182,7 +182,7 @@ def _robustness(rep: Reproduction) -> list:
 
 
 def _analysis(rep: Reproduction) -> list:
-    from analysis.report import analysis_blocks  # analysis builds on this package
+    from analysis.pipeline import analysis_blocks  # analysis builds on this package
 
     if not rep.analysis:
         return []
@@ -244,7 +244,7 @@ def _friction_entry(probe, res: RunResult, base: RunResult | None) -> str:
 
 
 def _differences(rep: Reproduction) -> list:
-    from analysis.report import format_roots
+    from analysis.pipeline import format_roots
 
     t1, items = rep.table1, []
     surf = rep.analysis.get("surface", {}).get("paper") if rep.analysis else None

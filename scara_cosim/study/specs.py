@@ -6,12 +6,12 @@ import dataclasses
 import math
 from collections.abc import Iterable, Mapping
 
-from .controllers import make_controller
+from scara_cosim.control.controllers import make_controller
 from .experiments import ControllerSpec, RunTask, experiment
-from .kinematics import inverse_kinematics
+from scara_cosim.model.kinematics import inverse_kinematics
 from .paper import PAPER_LABELS
-from .parameters import nominal_parameters
-from .trajectory import FlowerTrajectory
+from scara_cosim.model.parameters import nominal_parameters
+from scara_cosim.model.trajectory import FlowerTrajectory
 
 __all__ = ["DESIGNED_ZETA", "SMOOTH_FRICTION_EPS", "designed_smcd_gains", "study_specs", "Probe", "probes",
            "apply_gain_changes"]

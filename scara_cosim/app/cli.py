@@ -10,12 +10,12 @@ import time
 from collections.abc import Sequence
 from pathlib import Path
 
-from .controllers import make_controller
-from .fmu import FmuBuildError, fmu_path
-from .experiments import (ALL_CONTROLLERS, experiment, results_as_dicts, run_experiment,
+from scara_cosim.control.controllers import make_controller
+from scara_cosim.fmi.build import FmuBuildError, fmu_path
+from scara_cosim.study.experiments import (ALL_CONTROLLERS, experiment, results_as_dicts, run_experiment,
                           write_json)
-from .plant import Plant
-from .master import DEFAULT_DT, DEFAULT_ERROR_BOUND, simulate
+from scara_cosim.fmi.co_simulation import Plant
+from scara_cosim.sim.master import DEFAULT_DT, DEFAULT_ERROR_BOUND, simulate
 
 __all__ = ["main", "build_parser", "Progress"]
 
@@ -246,7 +246,7 @@ def _cmd_experiment(parser, args) -> int:
 
 
 def _search(args, controllers):
-    from .robustness import ToleranceCriterion, search_all
+    from scara_cosim.study.robustness import ToleranceCriterion, search_all
 
     exp = experiment(2, args.quick)
     return search_all(controllers, workers=args.workers, tol=args.tol, fmu=args.fmu,
@@ -266,7 +266,7 @@ def _cmd_robustness(parser, args) -> int:
 
 
 def _study(parser, args):
-    from .study import study_specs
+    from scara_cosim.study.specs import study_specs
 
     changes: dict[str, dict] = {}
     for key, name, value in args.gain:
@@ -278,7 +278,7 @@ def _study(parser, args):
 
 
 def _cmd_analyse(parser, args) -> int:
-    from analysis.report import write_analysis
+    from analysis.pipeline import write_analysis
 
     out = _writable_dir(parser, args.out)
     rob = None
@@ -297,7 +297,7 @@ def _cmd_analyse(parser, args) -> int:
 
 def _cmd_reproduce(parser, args) -> int:
     from .reproduce import run_reproduction
-    from .robustness import ToleranceCriterion
+    from scara_cosim.study.robustness import ToleranceCriterion
 
     out = _writable_dir(parser, args.out)
     _writable_file(parser, "--docs", args.docs)

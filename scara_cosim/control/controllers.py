@@ -2,7 +2,7 @@
 
 Every controller is a pure function of ``(t, xc, y, r)``: ``xc`` is its internal state
 (owned and integrated by the caller), ``y = [q1, q2, qd1, qd2]`` the plant outputs and
-``r`` one row of :class:`~scara_cosim.trajectory.ReferenceTable`. The co-simulation master
+``r`` one row of :class:`~scara_cosim.model.trajectory.ReferenceTable`. The co-simulation master
 integrates :meth:`Controller.state_derivative` by forward Euler; python-control wraps the
 same objects as ``nlsys`` blocks. Neither method mutates the controller.
 
@@ -25,9 +25,9 @@ from types import MappingProxyType
 
 import numpy as np
 
-from .parameters import PlantParameters, nominal_parameters
-from .plant_model import NominalModel
-from .trajectory import (
+from scara_cosim.model.parameters import PlantParameters, nominal_parameters
+from scara_cosim.model.dynamics import NominalModel
+from scara_cosim.model.trajectory import (
     Q1D, Q1D_DDOT, Q1D_DOT, Q2D, Q2D_DDOT, Q2D_DOT,
     XD, XD_DDOT, XD_DOT, YD, YD_DDOT, YD_DOT,
 )
@@ -101,7 +101,7 @@ class Controller(abc.ABC):
         y : array_like, shape (4,)
             Plant outputs [q1, q2, qd1, qd2].
         r : array_like, shape (12,)
-            One reference row, columns as :data:`scara_cosim.trajectory.COLUMNS`.
+            One reference row, columns as :data:`scara_cosim.model.trajectory.COLUMNS`.
         """
 
     def state_derivative(self, t: float, xc: Sequence[float], y: Sequence[float],

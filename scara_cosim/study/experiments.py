@@ -8,11 +8,11 @@ from collections.abc import Callable, Iterable, Mapping
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
-from .controllers import CONTROLLERS, make_controller
-from .fmu import fmu_path
-from .master import DEFAULT_DT, DEFAULT_ERROR_BOUND, RunResult, simulate
+from scara_cosim.control.controllers import CONTROLLERS, make_controller
+from scara_cosim.fmi.build import fmu_path
+from scara_cosim.sim.master import DEFAULT_DT, DEFAULT_ERROR_BOUND, RunResult, simulate
 from .paper import PAPER_FP_TOLERATED
-from .plant import Plant
+from scara_cosim.fmi.co_simulation import Plant
 
 __all__ = [
     "ALL_CONTROLLERS",
@@ -239,7 +239,7 @@ def run_experiment(number: int, controllers: Iterable[str] = ALL_CONTROLLERS, *,
     progress : callable, optional
         ``progress(done, total)``.
     fmu : str, optional
-        FMU path; :func:`scara_cosim.fmu.fmu_path` when omitted.
+        FMU path; :func:`scara_cosim.fmi.build.fmu_path` when omitted.
 
     Returns
     -------

@@ -1,14 +1,18 @@
-"""Locate the built ScaraSR800.fmu, building it from fmu_src/ when it is missing or stale."""
+"""Locate the built ScaraSR800.fmu, building it from fmu_src/ when it is missing or stale.
+
+As a command, ``python -m scara_cosim.fmi.build`` builds build/ScaraSR800.fmu.
+"""
 
 from __future__ import annotations
 
+import argparse
 import os
 import shutil
 import subprocess
 import sys
 from pathlib import Path
 
-__all__ = ["FmuBuildError", "repository_root", "fmu_path", "build_fmu", "MODEL_IDENTIFIER"]
+__all__ = ["FmuBuildError", "repository_root", "fmu_path", "build_fmu", "MODEL_IDENTIFIER", "main"]
 
 MODEL_IDENTIFIER = "ScaraSR800"
 ENV_FMU = "SCARA_COSIM_FMU"
@@ -20,7 +24,7 @@ class FmuBuildError(RuntimeError):
 
 def repository_root() -> Path:
     """Return the checkout this package was installed from (editable install)."""
-    return Path(__file__).resolve().parent.parent
+    return Path(__file__).resolve().parents[2]
 
 
 def _default_build_dir() -> Path:
@@ -109,3 +113,22 @@ def fmu_path(build: bool = True) -> Path:
         raise FmuBuildError(f"{fmu} is missing or stale; run './dev.sh build-fmu'")
     print(f"scara-cosim: building {fmu} from fmu_src/ ...", file=sys.stderr)
     return build_fmu(quiet=True)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Command ``python -m scara_cosim.fmi.build``: build the FMU, print its path."""
+    parser = argparse.ArgumentParser(description="Build build/ScaraSR800.fmu from fmu_src/.")
+    parser.add_argument("--build-dir", default=None, help="CMake build folder (default build/)")
+    parser.add_argument("--quiet", action="store_true", help="print only the FMU path")
+    args = parser.parse_args(argv)
+    try:
+        path = build_fmu(args.build_dir, quiet=args.quiet)
+    except FmuBuildError as exc:
+        print(f"scara-cosim: {exc}", file=sys.stderr)
+        return 1
+    print(path)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

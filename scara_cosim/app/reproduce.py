@@ -8,12 +8,12 @@ import time
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 
-from .experiments import (ControllerSpec, experiment, results_as_dicts, run_experiment,
+from scara_cosim.study.experiments import (ControllerSpec, experiment, results_as_dicts, run_experiment,
                           run_tasks, write_json, write_logs)
-from .figures import plot_errors, plot_fp_search, plot_tracking
-from .master import RunResult
-from .robustness import FpSearchResult, ToleranceCriterion, search_all
-from .study import Probe, probes, study_specs
+from scara_cosim.report.figures import plot_errors, plot_fp_search, plot_tracking
+from scara_cosim.sim.master import RunResult
+from scara_cosim.study.robustness import FpSearchResult, ToleranceCriterion, search_all
+from scara_cosim.study.specs import Probe, probes, study_specs
 
 __all__ = ["Reproduction", "write_experiment_outputs", "run_reproduction"]
 
@@ -39,7 +39,7 @@ class Reproduction:
     probe_results : dict
         Probe key to ``(Probe, RunResult)``.
     analysis : dict
-        What :func:`analysis.report.write_analysis` returned (poles.json content).
+        What :func:`analysis.pipeline.write_analysis` returned (poles.json content).
     wall_time : float
         Seconds for the whole reproduction.
     steps : int
@@ -105,7 +105,7 @@ def run_reproduction(out: Path, *, quick: bool = False, workers: int = 2,
     workers : int
         Processes for independent runs.
     specs : sequence of ControllerSpec, optional
-        Default :func:`scara_cosim.study.study_specs`.
+        Default :func:`scara_cosim.study.specs.study_specs`.
     tol : float
         Width of the final FP bracket.
     criterion : ToleranceCriterion, optional
@@ -123,8 +123,8 @@ def run_reproduction(out: Path, *, quick: bool = False, workers: int = 2,
     -------
     Reproduction
     """
-    from analysis.report import write_analysis  # analysis builds on this package
-    from .report import write_report
+    from analysis.pipeline import write_analysis  # analysis builds on this package
+    from .reproduction_report import write_report
 
     wall = time.perf_counter()
     specs = tuple(study_specs() if specs is None else specs)

@@ -23,11 +23,11 @@ from pathlib import Path
 import control
 import numpy as np
 
-from scara_cosim.controllers import Controller, make_controller
-from scara_cosim.fmu import fmu_path
-from scara_cosim.parameters import PlantParameters, nominal_parameters
-from scara_cosim.plant_me import ModelExchangePlant
-from scara_cosim.trajectory import Q1D, Q1D_DOT, Q2D, Q2D_DOT, FlowerTrajectory
+from scara_cosim.control.controllers import Controller, make_controller
+from scara_cosim.fmi.build import fmu_path
+from scara_cosim.model.parameters import PlantParameters, nominal_parameters
+from scara_cosim.fmi.model_exchange import ModelExchangePlant
+from scara_cosim.model.trajectory import Q1D, Q1D_DOT, Q2D, Q2D_DOT, FlowerTrajectory
 
 from .closed_loop import closed_loop_system
 
@@ -239,7 +239,7 @@ def closed_loop_matrix(controller: Controller, point: LinearisationPoint,
     plant_params : PlantParameters, optional
         The plant's coefficients (FP included); nominal when omitted.
     fmu : str or Path, optional
-        The FMU file; resolve it once with :func:`scara_cosim.fmu.fmu_path` when calling
+        The FMU file; resolve it once with :func:`scara_cosim.fmi.build.fmu_path` when calling
         this many times.
     eps : float
         Forward-difference step of ``control.linearize``.

@@ -10,13 +10,13 @@ from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 
-from .controllers import make_controller
+from scara_cosim.control.controllers import make_controller
 from .experiments import as_spec
-from .fmu import fmu_path
-from .master import DEFAULT_DT, Master, RunResult
+from scara_cosim.fmi.build import fmu_path
+from scara_cosim.sim.master import DEFAULT_DT, Master, RunResult
 from .paper import PAPER_FP_TOLERATED, SPEC_FP_CEILING
-from .parameters import PlantParameters, nominal_parameters
-from .plant import Plant
+from scara_cosim.model.parameters import PlantParameters, nominal_parameters
+from scara_cosim.fmi.co_simulation import Plant
 
 __all__ = [
     "ToleranceCriterion",
@@ -304,7 +304,7 @@ def search_all(controllers: Iterable, *, workers: int = 2,
                **kwargs) -> dict[str, FpSearchResult]:
     """:func:`search_fp` for several controllers, on ``workers`` processes.
 
-    ``controllers`` holds registry names or :class:`~scara_cosim.experiments.ControllerSpec`
+    ``controllers`` holds registry names or :class:`~scara_cosim.study.experiments.ControllerSpec`
     objects; results are keyed by name or spec key. Extra keyword arguments go to
     :func:`search_fp`.
     """

@@ -23,7 +23,7 @@ from fmpy.fmi2 import (
 from fmpy.fmi2 import calloc as _fmpy_calloc
 from fmpy.fmi2 import free as _fmpy_free
 
-from .fmu import fmu_path
+from .build import fmu_path
 
 __all__ = [
     "INPUT_NAMES",
@@ -67,7 +67,7 @@ def unpacked_fmu(path: str | Path | None = None):
     Parameters
     ----------
     path : str or Path, optional
-        The FMU; :func:`scara_cosim.fmu.fmu_path` when omitted.
+        The FMU; :func:`scara_cosim.fmi.build.fmu_path` when omitted.
 
     Returns
     -------
@@ -163,7 +163,7 @@ class Plant(_FmuInstance):
     Parameters
     ----------
     path : str or Path, optional
-        The FMU; :func:`scara_cosim.fmu.fmu_path` when omitted.
+        The FMU; :func:`scara_cosim.fmi.build.fmu_path` when omitted.
     instance_name : str
         FMI instance name (appears in the FMU's log lines).
 

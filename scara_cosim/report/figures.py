@@ -11,8 +11,8 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402  (the backend must be chosen first)
 
-from .master import RunResult  # noqa: E402
-from .paper import PAPER_LABELS  # noqa: E402
+from scara_cosim.sim.master import RunResult  # noqa: E402
+from scara_cosim.study.paper import PAPER_LABELS  # noqa: E402
 
 __all__ = ["LABELS", "plot_tracking", "plot_errors", "plot_fp_search"]
 
@@ -111,7 +111,7 @@ def plot_fp_search(searches: Mapping[str, object], path: str | Path,
                    labels: Mapping[str, str] | None = None) -> Path:
     """Largest tolerated FP per controller beside the paper's and the ceilings (bar chart).
 
-    ``searches`` maps keys to :class:`scara_cosim.robustness.FpSearchResult`; each carries
+    ``searches`` maps keys to :class:`scara_cosim.study.robustness.FpSearchResult`; each carries
     the paper's value (None for a controller the paper does not have as configured).
     """
     names = list(searches)

@@ -10,8 +10,8 @@ import numpy as np
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Model
 
-from .parameters import PlantParameters, nominal_parameters
-from .plant import _FmuInstance
+from scara_cosim.model.parameters import PlantParameters, nominal_parameters
+from .co_simulation import _FmuInstance
 
 __all__ = ["STATE_NAMES", "TORQUE_NAMES", "PlantEvaluationError", "ModelExchangePlant"]
 
@@ -40,7 +40,7 @@ class ModelExchangePlant(_FmuInstance):
         Plant coefficients, FP included; :func:`nominal_parameters` when omitted.
         ``t_perturb`` is forced to 0 so that FP acts at every time.
     fmu : str or Path, optional
-        The FMU file; :func:`scara_cosim.fmu.fmu_path` when omitted.
+        The FMU file; :func:`scara_cosim.fmi.build.fmu_path` when omitted.
     instance_name : str
         FMI instance name.
 

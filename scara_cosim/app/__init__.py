@@ -1,0 +1,1 @@
+"""Application layer: the command line and the reproduce pipeline with its report."""

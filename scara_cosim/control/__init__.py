@@ -1,0 +1,1 @@
+"""Control layer: the controller interface, the control laws and their registry."""

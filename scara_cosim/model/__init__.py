@@ -1,0 +1,1 @@
+"""Model layer: plant parameters, kinematics, the nominal dynamics and the reference trajectory."""

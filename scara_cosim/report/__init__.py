@@ -1,0 +1,1 @@
+"""Report layer: the document model and the figures of runs."""
