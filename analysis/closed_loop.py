@@ -23,9 +23,9 @@ from pathlib import Path
 
 import control
 import numpy as np
-from scara_cosim.control.controllers import Controller
-from scara_cosim.model.parameters import PlantParameters
+from scara_cosim.control.base import Controller
 from scara_cosim.fmi.model_exchange import STATE_NAMES, TORQUE_NAMES, ModelExchangePlant
+from scara_cosim.model.parameters import PlantParameters
 from scara_cosim.model.trajectory import COLUMNS
 
 __all__ = [

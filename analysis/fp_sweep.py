@@ -19,10 +19,11 @@ from pathlib import Path
 import numpy as np
 
 from scara_cosim.fmi.build import fmu_path
-from scara_cosim.study.paper import PAPER_FP_TOLERATED
 from scara_cosim.model.parameters import PlantParameters, nominal_parameters
+from scara_cosim.study.paper import PAPER_FP_TOLERATED
 
-from .linearisation import ControllerPoles, LinearisationPoint, controller_poles, linearisation_points
+from .linearisation import (ControllerPoles, LinearisationPoint, controller_poles,
+                            linearisation_points)
 
 __all__ = [
     "fp_ceiling_at",

@@ -23,10 +23,11 @@ from pathlib import Path
 import control
 import numpy as np
 
-from scara_cosim.control.controllers import Controller, make_controller
+from scara_cosim.control.base import Controller
+from scara_cosim.control.registry import make_controller
 from scara_cosim.fmi.build import fmu_path
-from scara_cosim.model.parameters import PlantParameters, nominal_parameters
 from scara_cosim.fmi.model_exchange import ModelExchangePlant
+from scara_cosim.model.parameters import PlantParameters, nominal_parameters
 from scara_cosim.model.trajectory import Q1D, Q1D_DOT, Q2D, Q2D_DOT, FlowerTrajectory
 
 from .closed_loop import closed_loop_system

@@ -9,9 +9,9 @@ from pathlib import Path
 
 import numpy as np
 
+from scara_cosim.fmi.build import fmu_path
 from scara_cosim.report.document import Heading, Table, Text, to_markdown
 from scara_cosim.study.experiments import as_spec, write_json
-from scara_cosim.fmi.build import fmu_path
 from scara_cosim.study.paper import PAPER_FP_TOLERATED
 from scara_cosim.study.specs import study_specs
 
@@ -177,7 +177,7 @@ def analysis_blocks(data: Mapping, labels: Mapping[str, str] | None = None) -> l
              f"that condition: on the surface the error oscillates at {paper['omega_n']:.4g} "
              f"rad/s with damping {paper['zeta']:.3g} and a {paper['decay_time_constant']:.3g} s "
              "decay. The designed surface keeps ld and omega_n and sets zeta = "
-             f"{designed['zeta']:.3g} (`analysis.surface.design_surface`)."),
+             f"{designed['zeta']:.3g} (`scara_cosim.control.surface_design.design_surface`)."),
         Table(("surface", "lp", "li", "ld", "lp^2", "4 ld li", "condition", "roots", "zeta",
                "omega_n (rad/s)"),
               (_surface_row("paper (lp, li, ld printed)", paper),

@@ -7,12 +7,12 @@ import time
 
 import numpy as np
 
-from scara_cosim.control.controllers import make_controller
-from scara_cosim.study.experiments import ALL_CONTROLLERS, run_experiment
+from scara_cosim.control.registry import make_controller
 from scara_cosim.fmi.build import fmu_path
-from scara_cosim.sim.master import Master
-from scara_cosim.study.paper import PAPER_CONTROLLERS
 from scara_cosim.fmi.co_simulation import Plant
+from scara_cosim.sim.master import Master
+from scara_cosim.study.experiments import ALL_CONTROLLERS, run_experiment
+from scara_cosim.study.paper import PAPER_CONTROLLERS
 from scara_cosim.study.robustness import search_all
 
 __all__ = ["floor_us_per_step", "master_us_per_step", "main"]

@@ -10,7 +10,7 @@ from scipy.optimize import linear_sum_assignment
 from analysis.closed_loop import check_plant_jacobian, controller_system
 from analysis.fp_sweep import fp_ceiling, fp_ceiling_at, linear_stability_limit, sweep_fp
 from analysis.linearisation import closed_loop_matrix, controller_poles, linearisation_points
-from scara_cosim.control.controllers import make_controller
+from scara_cosim.control.registry import make_controller
 from scara_cosim.model.parameters import nominal_parameters
 from scara_cosim.model.trajectory import Q1D, Q1D_DDOT, Q1D_DOT, Q2D, Q2D_DDOT, Q2D_DOT
 

@@ -6,11 +6,12 @@ import math
 import numpy as np
 import pytest
 
-from analysis.surface import analyse_surface, design_surface, surface_gains
-from scara_cosim.control.controllers import make_controller
+from analysis.surface import analyse_surface, surface_gains
+from scara_cosim.control.registry import make_controller
+from scara_cosim.control.surface_design import design_surface
 
 PAPER_SURFACE = surface_gains(make_controller("smcd"))  # the paper's values, from the law
-from scara_cosim.control.controllers import SlidingModeDynamic
+from scara_cosim.control.sliding_mode import SlidingModeDynamic
 
 # Stated tolerance for closed-form comparisons.
 TOL = 1e-9

@@ -31,16 +31,10 @@ from scipy.integrate import solve_ivp
 from scipy.special import lambertw
 
 from scara_cosim import nominal_parameters
-from scara_cosim.control.controllers import (
-    CONTROLLERS,
-    PD,
-    Controller,
-    InverseDynamics,
-    PDFrictionCompensation,
-    SlidingModeDynamic,
-    TaskSpaceSlidingMode,
-    make_controller,
-)
+from scara_cosim.control.base import Controller
+from scara_cosim.control.joint_space import InverseDynamics, PD, PDFrictionCompensation
+from scara_cosim.control.registry import CONTROLLERS, make_controller
+from scara_cosim.control.sliding_mode import SlidingModeDynamic, TaskSpaceSlidingMode
 from scara_cosim.model.kinematics import forward_kinematics, inverse_kinematics, jacobian
 from scara_cosim.model.dynamics import (
     NominalModel,

@@ -7,7 +7,9 @@ import pytest
 from fmpy.util import read_csv
 
 import reference_plant as rp
-from scara_cosim.control.controllers import PD, Controller, make_controller
+from scara_cosim.control.base import Controller
+from scara_cosim.control.joint_space import PD
+from scara_cosim.control.registry import make_controller
 from scara_cosim.sim.master import Master, simulate
 from scara_cosim.model.parameters import nominal_parameters
 from scara_cosim.fmi.co_simulation import Plant

@@ -10,12 +10,12 @@ import time
 from collections.abc import Sequence
 from pathlib import Path
 
-from scara_cosim.control.controllers import make_controller
+from scara_cosim.control.registry import make_controller
 from scara_cosim.fmi.build import FmuBuildError, fmu_path
-from scara_cosim.study.experiments import (ALL_CONTROLLERS, experiment, results_as_dicts, run_experiment,
-                          write_json)
 from scara_cosim.fmi.co_simulation import Plant
 from scara_cosim.sim.master import DEFAULT_DT, DEFAULT_ERROR_BOUND, simulate
+from scara_cosim.study.experiments import (ALL_CONTROLLERS, experiment, results_as_dicts,
+                                           run_experiment, write_json)
 
 __all__ = ["main", "build_parser", "Progress"]
 
@@ -229,7 +229,7 @@ def _cmd_run(parser, args) -> int:
 
 
 def _cmd_experiment(parser, args) -> int:
-    from .reproduce import write_experiment_outputs  # matplotlib only when drawing
+    from .experiment_outputs import write_experiment_outputs  # matplotlib only when drawing
 
     out = _writable_dir(parser, args.out)
     specs = _study(parser, args)

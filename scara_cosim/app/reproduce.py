@@ -2,88 +2,89 @@
 
 from __future__ import annotations
 
-import dataclasses
 import sys
 import time
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
-from scara_cosim.study.experiments import (ControllerSpec, experiment, results_as_dicts, run_experiment,
-                          run_tasks, write_json, write_logs)
-from scara_cosim.report.figures import plot_errors, plot_fp_search, plot_tracking
+from analysis.pipeline import write_analysis
+from scara_cosim.report.figures import plot_fp_search
 from scara_cosim.sim.master import RunResult
-from scara_cosim.study.robustness import FpSearchResult, ToleranceCriterion, search_all
-from scara_cosim.study.specs import Probe, probes, study_specs
+from scara_cosim.study.experiments import (ControllerSpec, experiment, results_as_dicts,
+                                           run_experiment, run_tasks, write_json)
+from scara_cosim.study.robustness import ToleranceCriterion, search_all
+from scara_cosim.study.specs import probes, study_specs
 
-__all__ = ["Reproduction", "write_experiment_outputs", "run_reproduction"]
+from .experiment_outputs import write_experiment_outputs
+from .reproduction import Reproduction
+from .reproduction_report import write_report
+
+__all__ = ["run_reproduction"]
 
 ProgressFactory = Callable[[str], Callable[[int, int], None] | None]
 
 
-@dataclasses.dataclass
-class Reproduction:
-    """Everything one ``reproduce`` computed, for the report.
-
-    Attributes
-    ----------
-    out : Path
-        Output folder.
-    quick : bool
-        Tenfold shorter runs.
-    specs : tuple of ControllerSpec
-        The controllers, in report order.
-    table1, experiment2 : dict
-        Key to :class:`RunResult` of experiments 1 and 2.
-    searches : dict
-        Key to :class:`FpSearchResult`.
-    probe_results : dict
-        Probe key to ``(Probe, RunResult)``.
-    analysis : dict
-        What :func:`analysis.pipeline.write_analysis` returned (poles.json content).
-    wall_time : float
-        Seconds for the whole reproduction.
-    steps : int
-        Co-simulation steps simulated (snapshots counted once).
-    files : dict
-        Name to path of every file written.
-    """
-
-    out: Path
-    quick: bool
-    specs: tuple[ControllerSpec, ...]
-    table1: dict[str, RunResult] = dataclasses.field(default_factory=dict)
-    experiment2: dict[str, RunResult] = dataclasses.field(default_factory=dict)
-    searches: dict[str, FpSearchResult] = dataclasses.field(default_factory=dict)
-    probe_results: dict[str, tuple[Probe, RunResult]] = dataclasses.field(default_factory=dict)
-    analysis: dict = dataclasses.field(default_factory=dict)
-    wall_time: float = 0.0
-    steps: int = 0
-    files: dict[str, Path] = dataclasses.field(default_factory=dict)
-
-    @property
-    def labels(self) -> dict[str, str]:
-        return {s.key: s.label for s in self.specs}
-
-
-def write_experiment_outputs(number: int, results: Mapping[str, RunResult], out: Path,
-                             quick: bool, labels: Mapping[str, str] | None = None) -> dict:
-    """CSV logs and the paper-like figures of one experiment; returns name to path."""
-    exp = experiment(number, quick)
-    files = {f"csv_{number}_{k}": p for k, p in
-             zip(results, write_logs(results, out, f"experiment{number}"))}
-    fig = (3, 4) if number == 1 else (5, 6)
-    suffix = "" if number == 1 else "_perturbed"
-    what = "without" if number == 1 else "with"
-    files[f"fig{fig[0]}"] = plot_tracking(results, out / f"fig{fig[0]}_tracking{suffix}.png",
-                                          f"Trajectories {what} perturbation", labels)
-    files[f"fig{fig[1]}"] = plot_errors(results, out / f"fig{fig[1]}_errors{suffix}.png",
-                                        f"Position errors {what} perturbation",
-                                        t_perturb=exp.t_perturb, labels=labels)
-    return files
-
-
 def _steps(result: RunResult) -> int:
     return max(0, len(result.log.t) - 1)
+
+
+def _no_progress(label: str) -> None:
+    return None
+
+
+def _run_experiment(rep: Reproduction, number: int, name: str, workers: int,
+                    fmu: str | None, bar: ProgressFactory) -> dict[str, RunResult]:
+    """Experiment 1 or 2: its results, ``<name>.json``, CSV logs and figures."""
+    results = run_experiment(number, rep.specs, quick=rep.quick, workers=workers, fmu=fmu,
+                             progress=bar(f"experiment {number}"))
+    rep.files[name] = write_json(rep.out / f"{name}.json", results_as_dicts(results))
+    rep.files.update(write_experiment_outputs(number, results, rep.out, rep.quick, rep.labels))
+    return results
+
+
+def _run_fp_search(rep: Reproduction, workers: int, fmu: str | None, bar: ProgressFactory,
+                   tol: float, criterion: ToleranceCriterion) -> None:
+    """The largest tolerated FP per controller: robustness.json and its figure."""
+    exp2 = experiment(2, rep.quick)
+    rep.searches = search_all(rep.specs, workers=workers, tol=tol, fmu=fmu,
+                              criterion=criterion, t_perturb=exp2.t_perturb, t_end=exp2.t_end,
+                              progress=bar("FP search"))
+    rep.files["robustness"] = write_json(rep.out / "robustness.json",
+                                         {k: s.to_dict() for k, s in rep.searches.items()})
+    rep.files["fp_search"] = plot_fp_search(rep.searches, rep.out / "fp_search.png",
+                                            rep.labels)
+
+
+def _run_probes(rep: Reproduction, workers: int, fmu: str | None,
+                bar: ProgressFactory) -> None:
+    """The probe runs behind the "where we differ" entries: probes.json."""
+    probe_list = probes(rep.specs, rep.quick, fmu)
+    if not probe_list:
+        return
+    results = run_tasks([p.task for p in probe_list], workers, bar("probes"))
+    rep.probe_results = {p.key: (p, r) for p, r in zip(probe_list, results)}
+    rep.files["probes"] = write_json(rep.out / "probes.json", {
+        p.key: {"baseline": p.baseline, "what": p.what, **r.to_dict()}
+        for p, r in rep.probe_results.values()})
+
+
+def _run_analysis(rep: Reproduction, bar: ProgressFactory) -> None:
+    """The linear analysis: poles.json, analysis.md and its figures."""
+    tick = bar("analysis")
+    rep.analysis = write_analysis(rep.out, quick=rep.quick, controllers=rep.specs,
+                                  robustness=rep.searches)
+    if tick is not None:
+        tick(1, 1)
+    rep.files.update({f"analysis_{k}": Path(v)
+                      for k, v in rep.analysis.get("files", {}).items()})
+
+
+def _count_steps(rep: Reproduction) -> int:
+    """Co-simulation steps of the whole reproduction, each snapshot counted once."""
+    return (sum(_steps(r) for r in rep.table1.values())
+            + sum(_steps(r) for r in rep.experiment2.values())
+            + sum(s.steps_simulated for s in rep.searches.values())
+            + sum(_steps(r) for _, r in rep.probe_results.values()))
 
 
 def run_reproduction(out: Path, *, quick: bool = False, workers: int = 2,
@@ -123,60 +124,22 @@ def run_reproduction(out: Path, *, quick: bool = False, workers: int = 2,
     -------
     Reproduction
     """
-    from analysis.pipeline import write_analysis  # analysis builds on this package
-    from .reproduction_report import write_report
-
     wall = time.perf_counter()
     specs = tuple(study_specs() if specs is None else specs)
-    labels = {s.key: s.label for s in specs}
-    bar = progress or (lambda label: None)
+    bar = progress or _no_progress
     rep = Reproduction(out=Path(out), quick=quick, specs=specs)
-    files = rep.files
-
-    rep.table1 = run_experiment(1, specs, quick=quick, workers=workers, fmu=fmu,
-                                progress=bar("experiment 1"))
-    files["table1"] = write_json(out / "table1.json", results_as_dicts(rep.table1))
-    files.update(write_experiment_outputs(1, rep.table1, out, quick, labels))
-
-    rep.experiment2 = run_experiment(2, specs, quick=quick, workers=workers, fmu=fmu,
-                                     progress=bar("experiment 2"))
-    files["experiment2"] = write_json(out / "experiment2.json",
-                                       results_as_dicts(rep.experiment2))
-    files.update(write_experiment_outputs(2, rep.experiment2, out, quick, labels))
-
-    exp2 = experiment(2, quick)
-    rep.searches = search_all(specs, workers=workers, tol=tol, fmu=fmu,
-                              criterion=criterion or ToleranceCriterion(),
-                              t_perturb=exp2.t_perturb, t_end=exp2.t_end,
-                              progress=bar("FP search"))
-    files["robustness"] = write_json(out / "robustness.json",
-                                      {k: s.to_dict() for k, s in rep.searches.items()})
-    files["fp_search"] = plot_fp_search(rep.searches, out / "fp_search.png", labels)
-
-    probe_list = probes(specs, quick, fmu)
-    if probe_list:
-        results = run_tasks([p.task for p in probe_list], workers, bar("probes"))
-        rep.probe_results = {p.key: (p, r) for p, r in zip(probe_list, results)}
-        files["probes"] = write_json(out / "probes.json", {
-            p.key: {"baseline": p.baseline, "what": p.what, **r.to_dict()}
-            for p, r in rep.probe_results.values()})
-
-    tick = bar("analysis")
-    rep.analysis = write_analysis(out, quick=quick, controllers=specs, robustness=rep.searches)
-    if tick is not None:
-        tick(1, 1)
-    files.update({f"analysis_{k}": Path(v) for k, v in rep.analysis.get("files", {}).items()})
-
-    rep.steps = (sum(_steps(r) for r in rep.table1.values())
-                 + sum(_steps(r) for r in rep.experiment2.values())
-                 + sum(s.steps_simulated for s in rep.searches.values())
-                 + sum(_steps(r) for _, r in rep.probe_results.values()))
+    rep.table1 = _run_experiment(rep, 1, "table1", workers, fmu, bar)
+    rep.experiment2 = _run_experiment(rep, 2, "experiment2", workers, fmu, bar)
+    _run_fp_search(rep, workers, fmu, bar, tol, criterion or ToleranceCriterion())
+    _run_probes(rep, workers, fmu, bar)
+    _run_analysis(rep, bar)
+    rep.steps = _count_steps(rep)
     rep.wall_time = time.perf_counter() - wall
-    files.update(write_report(rep, docs))
+    rep.files.update(write_report(rep, docs))
     rep.wall_time = time.perf_counter() - wall
     if not quiet:
-        print(f"wrote the report {out / 'report.html'} (and report.md) with "
-              f"{len(files)} files in {out}", file=sys.stderr)
+        print(f"wrote the report {rep.out / 'report.html'} (and report.md) with "
+              f"{len(rep.files)} files in {rep.out}", file=sys.stderr)
         print(f"wall time {rep.wall_time:.1f} s; {rep.steps} co-simulation steps, "
               f"{rep.steps / rep.wall_time:,.0f} steps/s")
     return rep

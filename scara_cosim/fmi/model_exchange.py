@@ -11,6 +11,7 @@ from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Model
 
 from scara_cosim.model.parameters import PlantParameters, nominal_parameters
+
 from .co_simulation import _FmuInstance
 
 __all__ = ["STATE_NAMES", "TORQUE_NAMES", "PlantEvaluationError", "ModelExchangePlant"]

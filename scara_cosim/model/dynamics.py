@@ -17,7 +17,6 @@ import math
 
 import numpy as np
 
-from .kinematics import forward_kinematics, inverse_kinematics, jacobian, jacobian_dot
 from .parameters import PlantParameters
 
 __all__ = [
@@ -28,10 +27,6 @@ __all__ = [
     "forward_dynamics",
     "inverse_dynamics",
     "NominalModel",
-    "forward_kinematics",
-    "jacobian",
-    "jacobian_dot",
-    "inverse_kinematics",
 ]
 
 

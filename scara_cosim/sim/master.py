@@ -11,12 +11,13 @@ from collections.abc import Callable, Mapping, Sequence
 import numpy as np
 from fmpy.fmi1 import FMICallException
 
-from scara_cosim.control.controllers import Controller
-from .metrics import TrackingMetrics, tracking_metrics
-from scara_cosim.model.parameters import PlantParameters, nominal_parameters
+from scara_cosim.control.base import Controller
 from scara_cosim.fmi.co_simulation import FMI_WARNING, Plant
-from .signal_log import SignalLog
+from scara_cosim.model.parameters import PlantParameters, nominal_parameters
 from scara_cosim.model.trajectory import XD, YD, FlowerTrajectory, ReferenceTable
+
+from .metrics import TrackingMetrics, tracking_metrics
+from .signal_log import SignalLog
 
 __all__ = [
     "DEFAULT_DT",

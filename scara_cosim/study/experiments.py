@@ -8,11 +8,12 @@ from collections.abc import Callable, Iterable, Mapping
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
-from scara_cosim.control.controllers import CONTROLLERS, make_controller
+from scara_cosim.control.registry import CONTROLLERS, make_controller
 from scara_cosim.fmi.build import fmu_path
-from scara_cosim.sim.master import DEFAULT_DT, DEFAULT_ERROR_BOUND, RunResult, simulate
-from .paper import PAPER_FP_TOLERATED
 from scara_cosim.fmi.co_simulation import Plant
+from scara_cosim.sim.master import DEFAULT_DT, DEFAULT_ERROR_BOUND, RunResult, simulate
+
+from .paper import PAPER_FP_TOLERATED
 
 __all__ = [
     "ALL_CONTROLLERS",

@@ -10,13 +10,14 @@ from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 
-from scara_cosim.control.controllers import make_controller
-from .experiments import as_spec
+from scara_cosim.control.registry import make_controller
 from scara_cosim.fmi.build import fmu_path
-from scara_cosim.sim.master import DEFAULT_DT, Master, RunResult
-from .paper import PAPER_FP_TOLERATED, SPEC_FP_CEILING
-from scara_cosim.model.parameters import PlantParameters, nominal_parameters
 from scara_cosim.fmi.co_simulation import Plant
+from scara_cosim.model.parameters import PlantParameters, nominal_parameters
+from scara_cosim.sim.master import DEFAULT_DT, Master, RunResult
+
+from .experiments import as_spec
+from .paper import PAPER_FP_TOLERATED, SPEC_FP_CEILING
 
 __all__ = [
     "ToleranceCriterion",

@@ -3,33 +3,32 @@
 from __future__ import annotations
 
 import dataclasses
+import enum
 import math
 from collections.abc import Iterable, Mapping
 
-from scara_cosim.control.controllers import make_controller
-from .experiments import ControllerSpec, RunTask, experiment
+from scara_cosim.control.registry import make_controller
+from scara_cosim.control.surface_design import design_surface
 from scara_cosim.model.kinematics import inverse_kinematics
-from .paper import PAPER_LABELS
 from scara_cosim.model.parameters import nominal_parameters
 from scara_cosim.model.trajectory import FlowerTrajectory
 
-__all__ = ["DESIGNED_ZETA", "SMOOTH_FRICTION_EPS", "designed_smcd_gains", "study_specs", "Probe", "probes",
-           "apply_gain_changes"]
+from .experiments import ControllerSpec, RunTask, experiment
+from .paper import PAPER_LABELS
+
+__all__ = ["DESIGNED_ZETA", "SMOOTH_FRICTION_EPS", "designed_smcd_gains", "study_specs",
+           "Difference", "Probe", "probes", "apply_gain_changes"]
 
 #: Damping ratio of the variant SMCD surface: > 1, so lp^2 > 4 ld li holds (paper eq. 18).
 DESIGNED_ZETA = 1.2
 
 
-
-
 def designed_smcd_gains(zeta: float = DESIGNED_ZETA) -> dict[str, float]:
     """(lp, li) of an SMCD surface with the paper's ld and natural frequency and damping zeta.
 
-    Uses :func:`analysis.surface.design_surface`; zeta > 1 meets the paper's own condition
-    lp^2 > 4 ld li for distinct real roots.
+    Uses :func:`scara_cosim.control.surface_design.design_surface`; zeta > 1 meets the
+    paper's own condition lp^2 > 4 ld li for distinct real roots.
     """
-    from analysis.surface import design_surface  # analysis builds on this package
-
     g = make_controller("smcd").gains()
     ld, li = g["ld"][0], g["li"][0]
     lp_d, li_d = design_surface(ld, zeta, math.sqrt(li / ld))
@@ -90,6 +89,14 @@ def apply_gain_changes(specs: Iterable[ControllerSpec],
     return out
 
 
+class Difference(enum.Enum):
+    """A difference from the paper that a probe run measures."""
+
+    C21_COEFFICIENT = "the printed C21 coefficient"
+    INITIAL_POSE = "the unstated initial pose"
+    FRICTION_LAW = "the friction law"
+
+
 @dataclasses.dataclass(frozen=True)
 class Probe:
     """One extra run that backs a "where we differ from the paper" entry with a number.
@@ -103,12 +110,15 @@ class Probe:
     what : str
         What differs from the baseline run.
     task : RunTask
+    difference : Difference
+        The difference from the paper it measures (the report's entry it backs).
     """
 
     key: str
     baseline: str
     what: str
     task: RunTask
+    difference: Difference
 
 
 #: Width of the smooth friction fc tanh(qd / eps) of the friction probe, in rad/s.
@@ -135,16 +145,18 @@ def probes(specs: Iterable[ControllerSpec], quick: bool = False,
         out.append(Probe("pd-c21-skew", "pd",
                          f"plant C21 coefficient {params.C12_s2:g} (skew-symmetric) instead "
                          f"of the printed {params.C21_s2:g}",
-                         dataclasses.replace(base, overrides=(("C21_s2", params.C12_s2),))))
+                         dataclasses.replace(base, overrides=(("C21_s2", params.C12_s2),)),
+                         Difference.C21_COEFFICIENT))
         out.append(Probe("pd-start-on-path", "pd",
                          f"start at rest on the flower, q = ({q_start[0]:.4f}, "
                          f"{q_start[1]:.4f}) rad, instead of stretched along x",
-                         dataclasses.replace(base, q0=q_start)))
+                         dataclasses.replace(base, q0=q_start), Difference.INITIAL_POSE))
     if "pdg" in paper:
         smooth = dataclasses.replace(params, friction_eps=SMOOTH_FRICTION_EPS)
         out.append(Probe("pdg-smooth-friction", "pdg",
                          f"friction fc tanh(qd / {SMOOTH_FRICTION_EPS:g} rad/s) in the plant "
                          "and in the compensation instead of fc sign(qd) with stiction",
                          RunTask("pdg", exp.t_end, fmu=fmu, gains={"params": smooth},
-                                 overrides=(("friction_eps", SMOOTH_FRICTION_EPS),))))
+                                 overrides=(("friction_eps", SMOOTH_FRICTION_EPS),)),
+                         Difference.FRICTION_LAW))
     return tuple(out)

@@ -1,223 +1,30 @@
-"""The paper's controllers (SPEC section 5) behind one interface, and a registry by name.
-
-Every controller is a pure function of ``(t, xc, y, r)``: ``xc`` is its internal state
-(owned and integrated by the caller), ``y = [q1, q2, qd1, qd2]`` the plant outputs and
-``r`` one row of :class:`~scara_cosim.model.trajectory.ReferenceTable`. The co-simulation master
-integrates :meth:`Controller.state_derivative` by forward Euler; python-control wraps the
-same objects as ``nlsys`` blocks. Neither method mutates the controller.
-
-Errors are ``e = q_d - q`` and ``ed = qd_d - qd``. Gains are diagonal and given as a
-scalar (both axes) or a length-2 sequence. Model-based controllers take a
-:class:`PlantParameters` (default :func:`nominal_parameters`, FP = 1) and apply its FP for
-all time.
-
-``torque`` runs once per 1 ms step over 260 s runs, so it uses float arithmetic on locals
-only; pass rows from :meth:`ReferenceTable.rows_as_lists` for the fastest path.
-"""
+"""The sliding-mode laws with the dynamic model (SMCD, paper eq. 10-16), in joint and task space."""
 
 from __future__ import annotations
 
-import abc
-import inspect
 import math
-from collections.abc import Sequence
-from types import MappingProxyType
 
-import numpy as np
-
-from scara_cosim.model.parameters import PlantParameters, nominal_parameters
 from scara_cosim.model.dynamics import NominalModel
+from scara_cosim.model.parameters import PlantParameters, nominal_parameters
 from scara_cosim.model.trajectory import (
     Q1D, Q1D_DDOT, Q1D_DOT, Q2D, Q2D_DDOT, Q2D_DOT,
     XD, XD_DDOT, XD_DOT, YD, YD_DDOT, YD_DOT,
 )
 
-__all__ = [
-    "Controller",
-    "PD",
-    "PDFrictionCompensation",
-    "InverseDynamics",
-    "SlidingModeDynamic",
-    "TaskSpaceSlidingMode",
-    "CONTROLLERS",
-    "make_controller",
-]
+from .base import Controller, diagonal_gain
 
-
-def _gain(name: str, value: float | Sequence[float], *,
-          positive: bool = True) -> tuple[float, float]:
-    """Validate a diagonal gain; return it as two floats.
-
-    Raises ``ValueError`` naming the gain and the offending value.
-    """
-    if np.ndim(value) == 0:
-        values = (value, value)
-    else:
-        values = tuple(value)
-        if len(values) != 2:
-            raise ValueError(f"gain {name}={value!r} must be a scalar or have 2 entries")
-    out = []
-    for i, v in enumerate(values):
-        try:
-            f = float(v)
-        except (TypeError, ValueError):
-            raise ValueError(f"gain {name}[{i}]={v!r} is not a number") from None
-        if not math.isfinite(f) or (f <= 0.0 if positive else f < 0.0):
-            bound = "> 0" if positive else ">= 0"
-            raise ValueError(f"gain {name}[{i}]={v!r} must be finite and {bound}")
-        out.append(f)
-    return out[0], out[1]
-
-
-class Controller(abc.ABC):
-    """Common interface of all controllers.
-
-    Attributes
-    ----------
-    name : str
-        Registry key (``"pd"``, ``"pdg"``, ...).
-    n_states : int
-        Number of internal continuous states.
-    """
-
-    name: str = ""
-    n_states: int = 0
-
-    def initial_state(self) -> np.ndarray:
-        """Internal state at t = 0, shape (n_states,); zeros for every controller here."""
-        return np.zeros(self.n_states)
-
-    @abc.abstractmethod
-    def torque(self, t: float, xc: Sequence[float], y: Sequence[float],
-               r: Sequence[float]) -> tuple[float, float]:
-        """Joint torques (tau1, tau2) in N.m.
-
-        Parameters
-        ----------
-        t : float
-            Time in s (unused by the laws here, kept for the common signature).
-        xc : array_like, shape (n_states,)
-            Controller state.
-        y : array_like, shape (4,)
-            Plant outputs [q1, q2, qd1, qd2].
-        r : array_like, shape (12,)
-            One reference row, columns as :data:`scara_cosim.model.trajectory.COLUMNS`.
-        """
-
-    def state_derivative(self, t: float, xc: Sequence[float], y: Sequence[float],
-                         r: Sequence[float]) -> tuple[float, ...]:
-        """Time derivative of the internal state, a tuple of length n_states."""
-        return ()
-
-    def gains(self) -> dict[str, tuple[float, float]]:
-        """The gains, by constructor argument name, for logs and reports (none by default)."""
-        return {}
-
-    def __repr__(self) -> str:
-        args = ", ".join(f"{k}={v}" for k, v in self.gains().items())
-        return f"{type(self).__name__}({args})"
-
-
-class PD(Controller):
-    """PD control, paper eq. 21: ``tau = Kv ed + Kp e``.
-
-    Parameters
-    ----------
-    kp, kv : float or sequence of 2 floats
-        Diagonal position and velocity gains (> 0); paper values by default.
-    """
-
-    name = "pd"
-
-    def __init__(self, kp: float | Sequence[float] = (40.0, 40.0),
-                 kv: float | Sequence[float] = (10.0, 10.0)) -> None:
-        self._kp = _gain("kp", kp)
-        self._kv = _gain("kv", kv)
-
-    def gains(self) -> dict[str, tuple[float, float]]:
-        return {"kp": self._kp, "kv": self._kv}
-
-    def torque(self, t, xc, y, r):
-        kp1, kp2 = self._kp
-        kv1, kv2 = self._kv
-        return (kv1 * (r[Q1D_DOT] - y[2]) + kp1 * (r[Q1D] - y[0]),
-                kv2 * (r[Q2D_DOT] - y[3]) + kp2 * (r[Q2D] - y[1]))
-
-
-class PDFrictionCompensation(PD):
-    """PD with friction compensation ("PD+G"), paper eq. 20: ``tau = Kv ed + Kp e + f(qd)``.
-
-    Parameters
-    ----------
-    kp, kv : float or sequence of 2 floats
-        Diagonal gains (> 0); paper values by default.
-    params : PlantParameters, optional
-        Friction model; :func:`nominal_parameters` when omitted.
-    """
-
-    name = "pdg"
-
-    def __init__(self, kp: float | Sequence[float] = (40.0, 20.0),
-                 kv: float | Sequence[float] = (20.0, 14.0),
-                 params: PlantParameters | None = None) -> None:
-        super().__init__(kp, kv)
-        self.params = nominal_parameters() if params is None else params
-        self._model = NominalModel(self.params)
-
-    def torque(self, t, xc, y, r):
-        kp1, kp2 = self._kp
-        kv1, kv2 = self._kv
-        f1, f2 = self._model.friction(y[2], y[3])
-        return (kv1 * (r[Q1D_DOT] - y[2]) + kp1 * (r[Q1D] - y[0]) + f1,
-                kv2 * (r[Q2D_DOT] - y[3]) + kp2 * (r[Q2D] - y[1]) + f2)
-
-
-class InverseDynamics(Controller):
-    """Computed-torque control, paper eq. 19.
-
-    ``tau = M(q) (qdd_d + Kv ed + Kp e) + C(q, qd) qd + f(qd)``; with an exact model the
-    error obeys ``e'' + Kv e' + Kp e = 0`` per joint. The paper gives no gains for this
-    controller: the defaults are the PD gains (Kp = 40, Kv = 10), as SPEC section 5 says.
-
-    Parameters
-    ----------
-    kp, kv : float or sequence of 2 floats
-        Diagonal gains (> 0).
-    params : PlantParameters, optional
-        The controller's model; :func:`nominal_parameters` when omitted.
-    """
-
-    name = "id"
-
-    def __init__(self, kp: float | Sequence[float] = (40.0, 40.0),
-                 kv: float | Sequence[float] = (10.0, 10.0),
-                 params: PlantParameters | None = None) -> None:
-        self._kp = _gain("kp", kp)
-        self._kv = _gain("kv", kv)
-        self.params = nominal_parameters() if params is None else params
-        self._model = NominalModel(self.params)
-
-    def gains(self) -> dict[str, tuple[float, float]]:
-        return {"kp": self._kp, "kv": self._kv}
-
-    def torque(self, t, xc, y, r):
-        kp1, kp2 = self._kp
-        kv1, kv2 = self._kv
-        q2, qd1, qd2 = y[1], y[2], y[3]
-        a1 = r[Q1D_DDOT] + kv1 * (r[Q1D_DOT] - qd1) + kp1 * (r[Q1D] - y[0])
-        a2 = r[Q2D_DDOT] + kv2 * (r[Q2D_DOT] - qd2) + kp2 * (r[Q2D] - q2)
-        return self._model.inverse_dynamics(q2, qd1, qd2, a1, a2)
+__all__ = ["SlidingModeDynamic", "TaskSpaceSlidingMode"]
 
 
 class _SlidingModeGains:
     """Validated surface gains shared by the joint- and task-space sliding-mode laws."""
 
     def __init__(self, lp, li, ld, beta, delta) -> None:
-        self._lp = _gain("lp", lp, positive=False)
-        self._li = _gain("li", li, positive=False)
-        self._ld = _gain("ld", ld)
-        self._beta = _gain("beta", beta)
-        self._delta = _gain("delta", delta)
+        self._lp = diagonal_gain("lp", lp, positive=False)
+        self._li = diagonal_gain("li", li, positive=False)
+        self._ld = diagonal_gain("ld", ld)
+        self._beta = diagonal_gain("beta", beta)
+        self._delta = diagonal_gain("delta", delta)
         # The law divides by ld three times; fold it into the other gains once.
         self._lp_ld = tuple(p / d for p, d in zip(self._lp, self._ld))
         self._li_ld = tuple(i / d for i, d in zip(self._li, self._ld))
@@ -330,8 +137,8 @@ class TaskSpaceSlidingMode(_SlidingModeGains, Controller):
                  params: PlantParameters | None = None,
                  singular_det: float = 5e-2, damping: float = 1e-1) -> None:
         _SlidingModeGains.__init__(self, lp, li, ld, beta, delta)
-        self._det_min = _gain("singular_det", singular_det)[0]
-        self._damping = _gain("damping", damping)[0]
+        self._det_min = diagonal_gain("singular_det", singular_det)[0]
+        self._damping = diagonal_gain("damping", damping)[0]
         self.params = nominal_parameters() if params is None else params
         self._model = NominalModel(self.params)
 
@@ -396,43 +203,3 @@ class TaskSpaceSlidingMode(_SlidingModeGains, Controller):
     def state_derivative(self, t, xc, y, r):
         _, _, _, _, x, yy = self._cartesian(y)
         return r[XD] - x, r[YD] - yy
-
-
-#: Controller classes by registry name (read-only).
-CONTROLLERS = MappingProxyType({
-    cls.name: cls
-    for cls in (PD, PDFrictionCompensation, InverseDynamics, SlidingModeDynamic,
-                TaskSpaceSlidingMode)
-})
-
-
-def make_controller(name: str, **gains) -> Controller:
-    """Build the controller registered as ``name`` with the given keyword gains.
-
-    Parameters
-    ----------
-    name : str
-        A key of :data:`CONTROLLERS`.
-    **gains
-        Constructor arguments (gains, ``params`` for model-based controllers); omitted
-        ones keep the paper's defaults.
-
-    Raises
-    ------
-    ValueError
-        For an unknown name, an argument the controller does not take, or a bad gain;
-        the message names it.
-    """
-    try:
-        cls = CONTROLLERS[name]
-    except KeyError:
-        raise ValueError(
-            f"unknown controller {name!r}; choose one of {sorted(CONTROLLERS)}"
-        ) from None
-    accepted = set(inspect.signature(cls).parameters)
-    unknown = sorted(set(gains) - accepted)
-    if unknown:
-        raise ValueError(
-            f"controller {name!r} takes no argument {unknown[0]!r}; it takes {sorted(accepted)}"
-        )
-    return cls(**gains)

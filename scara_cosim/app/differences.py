@@ -1,0 +1,191 @@
+"""The report's "where we differ from the paper" entries, one function per difference."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from types import MappingProxyType
+
+from analysis.pipeline import format_roots
+from scara_cosim.report.document import Bullets, Heading, Text
+from scara_cosim.sim.master import RunResult
+from scara_cosim.study.paper import PAPER_TABLE1
+from scara_cosim.study.specs import Difference, Probe
+
+from .formatting import fp_text, max_error_after, metric, num, percent_difference
+from .reproduction import Reproduction
+
+__all__ = ["difference_items", "differences_section", "probe_entry"]
+
+
+def _ratio(a: float | None, b: float | None) -> str:
+    return "-" if a is None or b is None or b == 0 else f"{a / b:.3g}"
+
+
+def _change(a: float | None, b: float | None) -> str:
+    """Relative change of a from b, to 3 significant digits however small."""
+    return "-" if a is None or b is None or b == 0 else f"{100.0 * (a - b) / b:+.3g} %"
+
+
+def _indexes_against_paper(res: RunResult | None, controller: str) -> str:
+    """"ISE x 0.0585 (-0.1 %), ..." for the four indexes against the paper's row."""
+    paper = PAPER_TABLE1[controller]
+    parts = []
+    for index in ("ise", "itse"):
+        for i, axis in enumerate(("x", "y")):
+            ours = metric(res, index, axis)
+            parts.append(f"{index.upper()}_{axis} {num(ours)} "
+                         f"({percent_difference(ours, paper[index][i])})")
+    return ", ".join(parts)
+
+
+def _worst_factor(res: RunResult | None, controller: str) -> float | None:
+    """The largest factor (>= 1) between one of our four indexes and the paper's."""
+    paper = PAPER_TABLE1[controller]
+    factors = []
+    for index in ("ise", "itse"):
+        for i, axis in enumerate(("x", "y")):
+            ours = metric(res, index, axis)
+            if ours is None or not ours > 0.0:
+                return None
+            ratio = ours / paper[index][i]
+            factors.append(max(ratio, 1.0 / ratio))
+    return max(factors)
+
+
+def _designed_surface(t1: dict[str, RunResult]) -> str:
+    d = t1["smcd-designed"]
+    printed_f, designed_f = _worst_factor(t1["smcd"], "smcd"), _worst_factor(d, "smcd")
+    closer = printed_f is not None and designed_f is not None and designed_f * 10.0 < printed_f
+    return (" With a surface that meets the condition (row \"SMCD, surface with "
+            f"zeta = 1.2\"): {_indexes_against_paper(d, 'smcd')}. Every index is "
+            f"then within a factor {num(designed_f, 3)} of the paper's, against "
+            f"{num(printed_f, 3)} with the printed gains"
+            + (": the paper's SMCD row fits a surface that meets its condition far "
+               "better than the printed gains." if closer else "."))
+
+
+def _surface_condition(rep: Reproduction) -> str | None:
+    t1 = rep.table1
+    surf = rep.analysis.get("surface", {}).get("paper") if rep.analysis else None
+    if surf is None or "smcd" not in t1:
+        return None
+    smcd_x = metric(t1["smcd"], "ise", "x")
+    text = (f"**The SMCD surface condition.** The paper's own gains give lp^2 = "
+            f"{surf['lp'] ** 2:.4g} against 4 ld li = {4 * surf['ld'] * surf['li']:.4g}: "
+            f"the condition fails, the surface roots are {format_roots(surf['roots'])} "
+            f"(zeta = {surf['zeta']:.3g}), and the error rings. Our SMCD ISE_x is "
+            f"{num(smcd_x)}, {_ratio(smcd_x, PAPER_TABLE1['smcd']['ise'][0])} times the "
+            "paper's (Table 1, Figure 3).")
+    return text + _designed_surface(t1) if "smcd-designed" in t1 else text
+
+
+def _inverse_dynamics_gains(rep: Reproduction) -> str | None:
+    if "id" not in rep.table1:
+        return None
+    res = rep.table1["id"]
+    far = _worst_factor(res, "id")
+    return (f"**The missing inverse-dynamics gains.** The paper gives none; we use "
+            f"the PD gains (Kp = 40, Kv = 10): {_indexes_against_paper(res, 'id')}"
+            + (", so the paper's ID ran with other gains." if far and far > 1.5 else "."))
+
+
+def _plant_change(head: str, probe: Probe, res: RunResult, base: RunResult | None) -> str:
+    bx, px = metric(base, "ise", "x"), metric(res, "ise", "x")
+    by, py = metric(base, "ise", "y"), metric(res, "ise", "y")
+    return (f"{head} A PD run with the {probe.what} gives ISE = ({num(px, 6)}, "
+            f"{num(py, 6)}) against ({num(bx, 6)}, {num(by, 6)}): "
+            f"{_change(px, bx)} and {_change(py, by)}.")
+
+
+def _c21_coefficient(probe: Probe, res: RunResult, base: RunResult | None) -> str:
+    return _plant_change("**The C21 coefficient.** Kept as printed (0.3418).", probe, res, base)
+
+
+def _initial_pose(probe: Probe, res: RunResult, base: RunResult | None) -> str:
+    return _plant_change("**The unstated initial pose.** We start stretched along x (SPEC 4).",
+                         probe, res, base)
+
+
+def _friction_law(probe: Probe, res: RunResult, base: RunResult | None) -> str:
+    sign_f, smooth_f = _worst_factor(base, "pdg"), _worst_factor(res, "pdg")
+    if smooth_f is not None and sign_f is not None and smooth_f < 1.01 < sign_f:
+        verdict = (f"every index within {100 * (smooth_f - 1):.2g} % of the paper's: its PD+G "
+                   "row fits a smooth friction, which the compensation cancels")
+    else:
+        verdict = "smooth friction does not explain the difference in this run"
+    return ("**Friction: sign() with stiction, or the paper's sig().** The paper calls f "
+            "viscous and writes it `sig(qd)`; we use Coulomb friction fc sign(qd) with exact "
+            "stiction (SPEC 1), where PD+G's compensation, sampled at the communication "
+            "points, cannot cancel the plant's friction near rest. Against the paper's PD+G "
+            f"row that gives {_indexes_against_paper(base, 'pdg')}. A PD+G run with "
+            f"{probe.what} gives {_indexes_against_paper(res, 'pdg')}: {verdict}.")
+
+
+ProbeEntry = Callable[[Probe, RunResult, RunResult | None], str]
+
+#: The entry each kind of probe backs, chosen by :attr:`Probe.difference`.
+_PROBE_ENTRIES: MappingProxyType[Difference, ProbeEntry] = MappingProxyType({
+    Difference.C21_COEFFICIENT: _c21_coefficient,
+    Difference.INITIAL_POSE: _initial_pose,
+    Difference.FRICTION_LAW: _friction_law,
+})
+
+
+def probe_entry(probe: Probe, res: RunResult, base: RunResult | None) -> str:
+    """The entry a probe run backs, against its experiment-1 baseline ``base``.
+
+    Raises
+    ------
+    KeyError
+        If no entry is written for the probe's difference.
+    """
+    try:
+        entry = _PROBE_ENTRIES[probe.difference]
+    except KeyError:
+        raise KeyError(f"probe {probe.key!r}: no report entry for {probe.difference!r}") from None
+    return entry(probe, res, base)
+
+
+def _tolerance_criterion(rep: Reproduction) -> str | None:
+    if not rep.searches:
+        return None
+    parts = [f"{s.label}: {fp_text(rep.searches[s.key].fp_tolerated)} (paper "
+             f"{num(rep.searches[s.key].paper_fp)})" for s in rep.specs
+             if s.paper and s.key in rep.searches]
+    ceiling = next(iter(rep.searches.values())).global_ceiling
+    e2 = [f"{s.label} at FP {rep.experiment2[s.key].fp:g}: "
+          f"{rep.experiment2[s.key].status}, max error "
+          f"{num(max_error_after(rep.experiment2[s.key]), 3)} m"
+          for s in rep.specs if s.paper and s.key in rep.experiment2]
+    return ("**The tolerance criterion.** The paper does not say what \"tolerated\" "
+            "means. Under our stated criterion the largest tolerated FP is "
+            + "; ".join(parts) + ". At the paper's own values: " + "; ".join(e2)
+            + f". For every q2, M is positive definite only below FP = {ceiling:.2f}.")
+
+
+def _joint_or_task_space(rep: Reproduction) -> str | None:
+    if "smcd-task" not in rep.table1:
+        return None
+    r = rep.table1["smcd-task"]
+    return ("**Joint or task space.** The paper says its SMCD acts on the "
+            "end-effector error, but eq. 14 is written in joint space; we run the "
+            f"joint form as the SMCD and the task-space form as a variant: ISE = "
+            f"({num(metric(r, 'ise', 'x'))}, {num(metric(r, 'ise', 'y'))}), "
+            f"status {r.status}.")
+
+
+def difference_items(rep: Reproduction) -> tuple[str, ...]:
+    """Every entry this reproduction has the runs for, in the report's order."""
+    items = [_surface_condition(rep), _inverse_dynamics_gains(rep)]
+    items += [probe_entry(probe, res, rep.table1.get(probe.baseline))
+              for probe, res in rep.probe_results.values()]
+    items += [_tolerance_criterion(rep), _joint_or_task_space(rep)]
+    return tuple(item for item in items if item is not None)
+
+
+def differences_section(rep: Reproduction) -> list:
+    """The "where we differ from the paper, and why" section as document blocks."""
+    return [Heading("Where we differ from the paper, and why"),
+            Text("One entry per difference, each with the number from this run that shows "
+                 "it. The equations, misprints and our fixes are in docs/model.md."),
+            Bullets(difference_items(rep))]

@@ -1,0 +1,59 @@
+"""What one ``reproduce`` computed: the record the pipeline fills and the report reads."""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+from scara_cosim.sim.master import RunResult
+from scara_cosim.study.experiments import ControllerSpec
+from scara_cosim.study.robustness import FpSearchResult
+from scara_cosim.study.specs import Probe
+
+__all__ = ["Reproduction"]
+
+
+@dataclasses.dataclass
+class Reproduction:
+    """Everything one ``reproduce`` computed, for the report.
+
+    Attributes
+    ----------
+    out : Path
+        Output folder.
+    quick : bool
+        Tenfold shorter runs.
+    specs : tuple of ControllerSpec
+        The controllers, in report order.
+    table1, experiment2 : dict
+        Key to :class:`RunResult` of experiments 1 and 2.
+    searches : dict
+        Key to :class:`FpSearchResult`.
+    probe_results : dict
+        Probe key to ``(Probe, RunResult)``.
+    analysis : dict
+        What :func:`analysis.pipeline.write_analysis` returned (poles.json content).
+    wall_time : float
+        Seconds for the whole reproduction.
+    steps : int
+        Co-simulation steps simulated (snapshots counted once).
+    files : dict
+        Name to path of every file written.
+    """
+
+    out: Path
+    quick: bool
+    specs: tuple[ControllerSpec, ...]
+    table1: dict[str, RunResult] = dataclasses.field(default_factory=dict)
+    experiment2: dict[str, RunResult] = dataclasses.field(default_factory=dict)
+    searches: dict[str, FpSearchResult] = dataclasses.field(default_factory=dict)
+    probe_results: dict[str, tuple[Probe, RunResult]] = dataclasses.field(default_factory=dict)
+    analysis: dict = dataclasses.field(default_factory=dict)
+    wall_time: float = 0.0
+    steps: int = 0
+    files: dict[str, Path] = dataclasses.field(default_factory=dict)
+
+    @property
+    def labels(self) -> dict[str, str]:
+        """Result key to the label tables and figures show."""
+        return {s.key: s.label for s in self.specs}

@@ -1,0 +1,112 @@
+"""The controller interface every control law implements, and the check of its diagonal gains.
+
+Every controller is a pure function of ``(t, xc, y, r)``: ``xc`` is its internal state
+(owned and integrated by the caller), ``y = [q1, q2, qd1, qd2]`` the plant outputs and
+``r`` one row of :class:`~scara_cosim.model.trajectory.ReferenceTable`. The co-simulation master
+integrates :meth:`Controller.state_derivative` by forward Euler; python-control wraps the
+same objects as ``nlsys`` blocks. Neither method mutates the controller.
+
+Errors are ``e = q_d - q`` and ``ed = qd_d - qd``. Gains are diagonal and given as a
+scalar (both axes) or a length-2 sequence. Model-based controllers take a
+:class:`PlantParameters` (default :func:`nominal_parameters`, FP = 1) and apply its FP for
+all time.
+
+``torque`` runs once per 1 ms step over 260 s runs, so it uses float arithmetic on locals
+only; pass rows from :meth:`ReferenceTable.rows_as_lists` for the fastest path.
+"""
+
+from __future__ import annotations
+
+import abc
+import math
+from collections.abc import Sequence
+
+import numpy as np
+
+__all__ = ["Controller", "diagonal_gain"]
+
+
+def diagonal_gain(name: str, value: float | Sequence[float], *,
+                  positive: bool = True) -> tuple[float, float]:
+    """Validate a diagonal gain given as a scalar (both axes) or a pair; return two floats.
+
+    Parameters
+    ----------
+    name : str
+        The gain's argument name, for the error message.
+    value : float or sequence of 2 floats
+        The gain.
+    positive : bool
+        Require > 0 (True) or only >= 0 (False).
+
+    Raises
+    ------
+    ValueError
+        Naming the gain and the offending value.
+    """
+    if np.ndim(value) == 0:
+        values = (value, value)
+    else:
+        values = tuple(value)
+        if len(values) != 2:
+            raise ValueError(f"gain {name}={value!r} must be a scalar or have 2 entries")
+    out = []
+    for i, v in enumerate(values):
+        try:
+            f = float(v)
+        except (TypeError, ValueError):
+            raise ValueError(f"gain {name}[{i}]={v!r} is not a number") from None
+        if not math.isfinite(f) or (f <= 0.0 if positive else f < 0.0):
+            bound = "> 0" if positive else ">= 0"
+            raise ValueError(f"gain {name}[{i}]={v!r} must be finite and {bound}")
+        out.append(f)
+    return out[0], out[1]
+
+
+class Controller(abc.ABC):
+    """Common interface of all controllers.
+
+    Attributes
+    ----------
+    name : str
+        Registry key (``"pd"``, ``"pdg"``, ...).
+    n_states : int
+        Number of internal continuous states.
+    """
+
+    name: str = ""
+    n_states: int = 0
+
+    def initial_state(self) -> np.ndarray:
+        """Internal state at t = 0, shape (n_states,); zeros for every controller here."""
+        return np.zeros(self.n_states)
+
+    @abc.abstractmethod
+    def torque(self, t: float, xc: Sequence[float], y: Sequence[float],
+               r: Sequence[float]) -> tuple[float, float]:
+        """Joint torques (tau1, tau2) in N.m.
+
+        Parameters
+        ----------
+        t : float
+            Time in s (unused by the laws here, kept for the common signature).
+        xc : array_like, shape (n_states,)
+            Controller state.
+        y : array_like, shape (4,)
+            Plant outputs [q1, q2, qd1, qd2].
+        r : array_like, shape (12,)
+            One reference row, columns as :data:`scara_cosim.model.trajectory.COLUMNS`.
+        """
+
+    def state_derivative(self, t: float, xc: Sequence[float], y: Sequence[float],
+                         r: Sequence[float]) -> tuple[float, ...]:
+        """Time derivative of the internal state, a tuple of length n_states."""
+        return ()
+
+    def gains(self) -> dict[str, tuple[float, float]]:
+        """The gains, by constructor argument name, for logs and reports (none by default)."""
+        return {}
+
+    def __repr__(self) -> str:
+        args = ", ".join(f"{k}={v}" for k, v in self.gains().items())
+        return f"{type(self).__name__}({args})"

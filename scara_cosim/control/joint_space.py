@@ -1,0 +1,104 @@
+"""The paper's joint-space laws, eq. 19-21: PD, PD+G (friction compensation), inverse dynamics."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+from scara_cosim.model.dynamics import NominalModel
+from scara_cosim.model.parameters import PlantParameters, nominal_parameters
+from scara_cosim.model.trajectory import Q1D, Q1D_DDOT, Q1D_DOT, Q2D, Q2D_DDOT, Q2D_DOT
+
+from .base import Controller, diagonal_gain
+
+__all__ = ["PD", "PDFrictionCompensation", "InverseDynamics"]
+
+
+class PD(Controller):
+    """PD control, paper eq. 21: ``tau = Kv ed + Kp e``.
+
+    Parameters
+    ----------
+    kp, kv : float or sequence of 2 floats
+        Diagonal position and velocity gains (> 0); paper values by default.
+    """
+
+    name = "pd"
+
+    def __init__(self, kp: float | Sequence[float] = (40.0, 40.0),
+                 kv: float | Sequence[float] = (10.0, 10.0)) -> None:
+        self._kp = diagonal_gain("kp", kp)
+        self._kv = diagonal_gain("kv", kv)
+
+    def gains(self) -> dict[str, tuple[float, float]]:
+        return {"kp": self._kp, "kv": self._kv}
+
+    def torque(self, t, xc, y, r):
+        kp1, kp2 = self._kp
+        kv1, kv2 = self._kv
+        return (kv1 * (r[Q1D_DOT] - y[2]) + kp1 * (r[Q1D] - y[0]),
+                kv2 * (r[Q2D_DOT] - y[3]) + kp2 * (r[Q2D] - y[1]))
+
+
+class PDFrictionCompensation(PD):
+    """PD with friction compensation ("PD+G"), paper eq. 20: ``tau = Kv ed + Kp e + f(qd)``.
+
+    Parameters
+    ----------
+    kp, kv : float or sequence of 2 floats
+        Diagonal gains (> 0); paper values by default.
+    params : PlantParameters, optional
+        Friction model; :func:`nominal_parameters` when omitted.
+    """
+
+    name = "pdg"
+
+    def __init__(self, kp: float | Sequence[float] = (40.0, 20.0),
+                 kv: float | Sequence[float] = (20.0, 14.0),
+                 params: PlantParameters | None = None) -> None:
+        super().__init__(kp, kv)
+        self.params = nominal_parameters() if params is None else params
+        self._model = NominalModel(self.params)
+
+    def torque(self, t, xc, y, r):
+        kp1, kp2 = self._kp
+        kv1, kv2 = self._kv
+        f1, f2 = self._model.friction(y[2], y[3])
+        return (kv1 * (r[Q1D_DOT] - y[2]) + kp1 * (r[Q1D] - y[0]) + f1,
+                kv2 * (r[Q2D_DOT] - y[3]) + kp2 * (r[Q2D] - y[1]) + f2)
+
+
+class InverseDynamics(Controller):
+    """Computed-torque control, paper eq. 19.
+
+    ``tau = M(q) (qdd_d + Kv ed + Kp e) + C(q, qd) qd + f(qd)``; with an exact model the
+    error obeys ``e'' + Kv e' + Kp e = 0`` per joint. The paper gives no gains for this
+    controller: the defaults are the PD gains (Kp = 40, Kv = 10), as SPEC section 5 says.
+
+    Parameters
+    ----------
+    kp, kv : float or sequence of 2 floats
+        Diagonal gains (> 0).
+    params : PlantParameters, optional
+        The controller's model; :func:`nominal_parameters` when omitted.
+    """
+
+    name = "id"
+
+    def __init__(self, kp: float | Sequence[float] = (40.0, 40.0),
+                 kv: float | Sequence[float] = (10.0, 10.0),
+                 params: PlantParameters | None = None) -> None:
+        self._kp = diagonal_gain("kp", kp)
+        self._kv = diagonal_gain("kv", kv)
+        self.params = nominal_parameters() if params is None else params
+        self._model = NominalModel(self.params)
+
+    def gains(self) -> dict[str, tuple[float, float]]:
+        return {"kp": self._kp, "kv": self._kv}
+
+    def torque(self, t, xc, y, r):
+        kp1, kp2 = self._kp
+        kv1, kv2 = self._kv
+        q2, qd1, qd2 = y[1], y[2], y[3]
+        a1 = r[Q1D_DDOT] + kv1 * (r[Q1D_DOT] - qd1) + kp1 * (r[Q1D] - y[0])
+        a2 = r[Q2D_DDOT] + kv2 * (r[Q2D_DOT] - qd2) + kp2 * (r[Q2D] - q2)
+        return self._model.inverse_dynamics(q2, qd1, qd2, a1, a2)
