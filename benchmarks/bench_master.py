@@ -21,16 +21,16 @@ __all__ = ["floor_us_per_step", "master_us_per_step", "main"]
 def floor_us_per_step(plant: Plant, torques: np.ndarray, dt: float = 1e-3) -> float:
     """µs per step of a loop making the master's FMI calls with precomputed torques."""
     plant.initialize()
-    comp, set_real, do_step, get_real = plant.component, plant.set_real, plant.do_step, plant.get_real
-    vr_in, vr_out, buf_in, buf_out = plant.vr_in, plant.vr_out, plant.buf_in, plant.buf_out
+    read_outputs, write_inputs, do_step = plant.step_calls()
+    u = plant.inputs
     tau = torques.tolist()
     t0 = time.perf_counter()
     for k, (t1, t2) in enumerate(tau):
-        get_real(comp, vr_out, 6, buf_out)
-        buf_in[0] = t1
-        buf_in[1] = t2
-        set_real(comp, vr_in, 2, buf_in)
-        do_step(comp, k * dt, dt, 0)  # as the master calls it
+        read_outputs()
+        u[0] = t1
+        u[1] = t2
+        write_inputs()
+        do_step(k * dt, dt)  # as the master calls it
     return (time.perf_counter() - t0) / len(tau) * 1e6
 
 

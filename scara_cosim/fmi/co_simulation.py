@@ -1,164 +1,61 @@
-"""Plant adapter: the SR-800 FMU behind fmpy, with raw ctypes access for the master's step loop."""
+"""Co-simulation adapter: the SR-800 FMU as the plant of a fixed-step master, without fmpy in sight.
+
+The master sees a small interface: :attr:`Plant.outputs` and :attr:`Plant.inputs` as
+float sequences, the three calls of :meth:`Plant.step_calls` that return an fmi2Status,
+and methods that raise :class:`PlantError` for everything else.
+"""
 
 from __future__ import annotations
 
-import atexit
+import ctypes
+import functools
 import math
-import shutil
-from collections.abc import Mapping, Sequence
-from functools import lru_cache
+from collections.abc import Callable, Mapping, MutableSequence, Sequence
 from pathlib import Path
+from typing import NamedTuple
 
-import fmpy
 from fmpy.fmi1 import FMICallException
-from fmpy.fmi2 import (
-    FMU2Slave,
-    fmi2CallbackAllocateMemoryTYPE,
-    fmi2CallbackFreeMemoryTYPE,
-    fmi2CallbackFunctions,
-    fmi2CallbackLoggerTYPE,
-    fmi2Real,
-    fmi2ValueReference,
-)
-from fmpy.fmi2 import calloc as _fmpy_calloc
-from fmpy.fmi2 import free as _fmpy_free
+from fmpy.fmi2 import FMU2Slave
 
-from .build import fmu_path
+from .instance import FmiStatus, FmuInstance, PlantError
+from .library import LAST_SUCCESSFUL_TIME, step_library
 
 __all__ = [
     "INPUT_NAMES",
     "OUTPUT_NAMES",
-    "FMI_OK",
-    "FMI_WARNING",
-    "FMI_DISCARD",
-    "FMI_ERROR",
-    "PlantError",
+    "StepCalls",
     "Plant",
-    "unpacked_fmu",
 ]
 
 INPUT_NAMES = ("tau1", "tau2")
-#: Output order of :attr:`Plant.buf_out`; the first four are the controller's ``y``.
+#: Order of :attr:`Plant.outputs`; the first four are the controller's ``y``.
 OUTPUT_NAMES = ("q1", "q2", "qd1", "qd2", "x", "y")
 
-FMI_OK, FMI_WARNING, FMI_DISCARD, FMI_ERROR = 0, 1, 2, 3
-_LAST_SUCCESSFUL_TIME = 2  # fmi2StatusKind fmi2LastSuccessfulTime
 
+class StepCalls(NamedTuple):
+    """The three FMI calls of one communication step, bound to one plant instance.
 
-class PlantError(RuntimeError):
-    """An FMI call failed outside the step loop (instantiation, initialisation, bad value)."""
+    Each returns the fmi2Status as an int (see :class:`FmiStatus`) and never raises.
 
-
-def _cleanup(directory: str) -> None:
-    shutil.rmtree(directory, ignore_errors=True)
-
-
-@lru_cache(maxsize=4)
-def _unpack(path: str, mtime: float):
-    # mtime is part of the key so that a rebuilt FMU is extracted again.
-    directory = fmpy.extract(path)
-    atexit.register(_cleanup, directory)
-    return directory, fmpy.read_model_description(path)
-
-
-def unpacked_fmu(path: str | Path | None = None):
-    """Extract the FMU once per process and read its model description.
-
-    Parameters
+    Attributes
     ----------
-    path : str or Path, optional
-        The FMU; :func:`scara_cosim.fmi.build.fmu_path` when omitted.
-
-    Returns
-    -------
-    directory : str
-        Folder the FMU was extracted to (removed at interpreter exit).
-    model_description : fmpy.model_description.ModelDescription
+    read_outputs : callable ``() -> int``
+        ``fmi2GetReal`` of :data:`OUTPUT_NAMES` into :attr:`Plant.outputs`.
+    write_inputs : callable ``() -> int``
+        ``fmi2SetReal`` of :data:`INPUT_NAMES` from :attr:`Plant.inputs`.
+    do_step : callable ``(t, dt) -> int``
+        ``fmi2DoStep`` from t over dt.
     """
-    path = Path(fmu_path() if path is None else path).resolve()
-    return _unpack(str(path), path.stat().st_mtime)
+
+    read_outputs: Callable[[], int]
+    write_inputs: Callable[[], int]
+    do_step: Callable[[float, float], int]
 
 
-class _FmuInstance:
-    """What every instance of the FMU shares: extraction, value references, log, life cycle."""
-
-    def __init__(self, path, instance_name: str, fmu_class) -> None:
-        directory, md = unpacked_fmu(path)
-        self.model_description = md
-        self._vrs = {v.name: v.valueReference for v in md.modelVariables}
-        self.messages: list[str] = []
-        self._callbacks = self._make_callbacks()
-        self._fmu = fmu_class(guid=md.guid, unzipDirectory=directory,
-                              modelIdentifier=md.coSimulation.modelIdentifier,
-                              instanceName=instance_name)
-        self._fmu.instantiate(callbacks=self._callbacks, loggingOn=False)
-        self._initialized = False
-
-    def _make_callbacks(self) -> fmi2CallbackFunctions:
-        messages = self.messages
-        labels = ("OK", "WARNING", "DISCARD", "ERROR", "FATAL", "PENDING")
-
-        def logger(env, instance, status, category, message):
-            label = labels[status] if 0 <= status < len(labels) else str(status)
-            cat = category.decode("utf-8", "replace") if category else ""
-            messages.append(f"[{label}] {cat}: {message.decode('utf-8', 'replace')}")
-
-        cb = fmi2CallbackFunctions()
-        cb.logger = fmi2CallbackLoggerTYPE(logger)
-        cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(_fmpy_calloc)
-        cb.freeMemory = fmi2CallbackFreeMemoryTYPE(_fmpy_free)
-        # No fmpy.logging.addLoggerProxy here: it keeps one process-wide logger, so the
-        # next instance anywhere would call this closure after it is gone. The FMU sends
-        # finished text (with '%' doubled), which needs no formatting.
-        self._logger_ref = logger  # keep the closure alive as long as the FMU
-        return cb
-
-    def value_reference(self, name: str) -> int:
-        """Value reference of the variable ``name``.
-
-        Raises
-        ------
-        KeyError
-            If the model description has no such variable.
-        """
-        try:
-            return self._vrs[name]
-        except KeyError:
-            raise KeyError(f"the FMU has no variable {name!r}") from None
-
-    def _failure(self, text: str) -> str:
-        tail = "; ".join(self.messages[-3:])
-        return f"{text} ({tail})" if tail else text
-
-    def last_message(self) -> str:
-        """The FMU's latest log line, or "" when it has logged nothing."""
-        return self.messages[-1] if self.messages else ""
-
-    def close(self) -> None:
-        """Terminate (when initialised) and free the instance; safe to call twice."""
-        if self._fmu is None:
-            return
-        try:
-            if self._initialized:
-                self._fmu.terminate()
-        except FMICallException:
-            pass  # an instance in error state cannot terminate; freeing it still works
-        self._fmu.freeInstance()
-        self._fmu = None
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc) -> None:
-        self.close()
-
-
-class Plant(_FmuInstance):
+class Plant(FmuInstance):
     """One instance of the SR-800 co-simulation FMU.
 
-    The master drives the step loop through the raw attributes below; everything else
-    goes through the methods. Value references are looked up by name in the model
-    description.
+    Value references are looked up by name in the model description.
 
     Parameters
     ----------
@@ -169,37 +66,45 @@ class Plant(_FmuInstance):
 
     Attributes
     ----------
-    vr_in, vr_out : ctypes arrays of fmi2ValueReference
-        References of :data:`INPUT_NAMES` and :data:`OUTPUT_NAMES`.
-    buf_in, buf_out : ctypes arrays of fmi2Real
-        Value buffers of length 2 and 6; ``buf_out[0:4]`` is ``[q1, q2, qd1, qd2]``.
-    set_real, do_step, get_real : callables
-        The FMI functions ``fmi2SetReal``, ``fmi2DoStep``, ``fmi2GetReal`` as ctypes
-        function pointers: they return the fmi2Status as an int and never raise.
-    component : ctypes pointer
-        The fmi2Component to pass as first argument.
+    outputs : sequence of 6 floats
+        :data:`OUTPUT_NAMES` as of the last ``read_outputs``; ``outputs[0:4]`` is
+        ``[q1, q2, qd1, qd2]``. The same object for the life of the instance, so a loop
+        can keep it (it is a C buffer: indexing it gives floats).
+    inputs : mutable sequence of 2 floats
+        The torques :data:`INPUT_NAMES` the next ``write_inputs`` sends.
     messages : list of str
         Log lines the FMU sent, as ``"[STATUS] category: message"``.
     """
 
     def __init__(self, path: str | Path | None = None, instance_name: str = "scara") -> None:
         super().__init__(path, instance_name, FMU2Slave)
-        self.vr_in = self._vr_array(INPUT_NAMES)
-        self.vr_out = self._vr_array(OUTPUT_NAMES)
-        self.buf_in = (fmi2Real * len(INPUT_NAMES))()
-        self.buf_out = (fmi2Real * len(OUTPUT_NAMES))()
-        self.component = self._fmu.component
-        raw = getattr(self._fmu, "_functions", {})
-        # fmpy's methods wrap each ctypes call in Python and raise on bad status; the
-        # bare function pointers cost a third as much and hand the status back instead.
-        self.set_real = raw.get("fmi2SetReal", self._fmu.fmi2SetReal)
-        self.do_step = raw.get("fmi2DoStep", self._fmu.fmi2DoStep)
-        self.get_real = raw.get("fmi2GetReal", self._fmu.fmi2GetReal)
-
-    # -- construction helpers ---------------------------------------------------------
+        self._lib = step_library(self.library_path)
+        self._component = ctypes.c_void_p(self._fmu.component)
+        self._vr_in = self._vr_array(INPUT_NAMES)
+        self._vr_out = self._vr_array(OUTPUT_NAMES)
+        self.inputs: MutableSequence[float] = (ctypes.c_double * len(INPUT_NAMES))()
+        self.outputs: Sequence[float] = (ctypes.c_double * len(OUTPUT_NAMES))()
 
     def _vr_array(self, names: Sequence[str]):
-        return (fmi2ValueReference * len(names))(*(self.value_reference(n) for n in names))
+        return (ctypes.c_uint * len(names))(*(self.value_reference(n) for n in names))
+
+    def step_calls(self) -> StepCalls:
+        """The step loop's three FMI calls, with every argument but the time bound.
+
+        Raises
+        ------
+        PlantError
+            If the instance is closed.
+        """
+        if self._fmu is None:
+            raise PlantError("the plant instance is closed")
+        lib, comp = self._lib, self._component
+        return StepCalls(
+            read_outputs=functools.partial(lib.get_real, comp, self._vr_out,
+                                           len(OUTPUT_NAMES), self.outputs),
+            write_inputs=functools.partial(lib.set_real, comp, self._vr_in,
+                                           len(INPUT_NAMES), self.inputs),
+            do_step=functools.partial(lib.do_step, comp))
 
     # -- life cycle ---------------------------------------------------------------------
 
@@ -240,8 +145,14 @@ class Plant(_FmuInstance):
 
     def reset(self) -> None:
         """Return the instance to the state just after instantiation (fmi2Reset)."""
-        self._fmu.reset()
+        self._call("fmi2Reset", self._fmu.reset)
         self._initialized = False
+
+    def _call(self, what: str, fn: Callable, *args):
+        try:
+            return fn(*args)
+        except FMICallException:
+            raise PlantError(self._failure(f"{what} failed")) from None
 
     # -- values -----------------------------------------------------------------------
 
@@ -264,30 +175,42 @@ class Plant(_FmuInstance):
 
     def get_values(self, names: Sequence[str]) -> list[float]:
         """Current values of the real variables ``names``."""
-        return self._fmu.getReal([self.value_reference(n) for n in names])
+        vrs = [self.value_reference(n) for n in names]
+        return self._call(f"fmi2GetReal of {list(names)}", self._fmu.getReal, vrs)
 
     def last_successful_time(self) -> float:
-        """``fmi2GetRealStatus(fmi2LastSuccessfulTime)``: how far a failed step got."""
-        return self._fmu.getRealStatus(_LAST_SUCCESSFUL_TIME)
+        """``fmi2GetRealStatus(fmi2LastSuccessfulTime)``: how far a failed step got.
+
+        Raises
+        ------
+        PlantError
+            If the FMU does not answer.
+        """
+        value = ctypes.c_double()
+        status = self._lib.get_real_status(self._component, LAST_SUCCESSFUL_TIME,
+                                           ctypes.byref(value))
+        if status > FmiStatus.WARNING:
+            raise PlantError(self._failure("fmi2GetRealStatus(fmi2LastSuccessfulTime) failed"))
+        return value.value
 
     # -- FMU state ----------------------------------------------------------------------
 
     def get_state(self):
         """Snapshot of the FMU's complete state (fmi2GetFMUstate); free it with free_state."""
-        return self._fmu.getFMUstate()
+        return self._call("fmi2GetFMUstate", self._fmu.getFMUstate)
 
     def set_state(self, state) -> None:
         """Restore a snapshot taken by :meth:`get_state` or :meth:`deserialize`."""
-        self._fmu.setFMUstate(state)
+        self._call("fmi2SetFMUstate", self._fmu.setFMUstate, state)
 
     def free_state(self, state) -> None:
         """Release a snapshot."""
-        self._fmu.freeFMUstate(state)
+        self._call("fmi2FreeFMUstate", self._fmu.freeFMUstate, state)
 
     def serialize(self, state) -> bytes:
         """Serialise a snapshot to bytes (e.g. to send it to another process)."""
-        return self._fmu.serializeFMUstate(state)
+        return self._call("fmi2SerializeFMUstate", self._fmu.serializeFMUstate, state)
 
     def deserialize(self, data: bytes):
         """Turn bytes from :meth:`serialize` back into a snapshot of this FMU."""
-        return self._fmu.deSerializeFMUstate(data)
+        return self._call("fmi2DeSerializeFMUstate", self._fmu.deSerializeFMUstate, data)

@@ -12,7 +12,7 @@ from fmpy.fmi2 import FMU2Model
 
 from scara_cosim.model.parameters import PlantParameters, nominal_parameters
 
-from .co_simulation import _FmuInstance
+from .instance import FmuInstance
 
 __all__ = ["STATE_NAMES", "TORQUE_NAMES", "PlantEvaluationError", "ModelExchangePlant"]
 
@@ -25,7 +25,7 @@ class PlantEvaluationError(RuntimeError):
     """The FMU refused a state or input (e.g. M not positive definite for this FP)."""
 
 
-class ModelExchangePlant(_FmuInstance):
+class ModelExchangePlant(FmuInstance):
     """One model-exchange instance of the SR-800 FMU, opened at a given state.
 
     The friction mode of each joint is a discrete state the FMU sets at initialisation
@@ -112,12 +112,22 @@ class ModelExchangePlant(_FmuInstance):
         """The FMU's analytic Jacobian (A, B) of the derivatives at (x, tau).
 
         Built column by column from ``fmi2GetDirectionalDerivative``.
+
+        Raises
+        ------
+        PlantEvaluationError
+            If the FMU rejects the state, the torques or the call.
         """
         self._put(t, x, tau)
         cols = []
         for j in range(6):
             seed = [0.0] * 6
             seed[j] = 1.0
-            cols.append(self._fmu.getDirectionalDerivative(self._vr_der, self._vr_known, seed))
+            try:
+                cols.append(self._fmu.getDirectionalDerivative(self._vr_der, self._vr_known,
+                                                               seed))
+            except FMICallException as exc:
+                raise PlantEvaluationError(
+                    f"getDirectionalDerivative failed at x={list(x)}: {exc}") from None
         jac = np.array(cols).T
         return jac[:, :4], jac[:, 4:]

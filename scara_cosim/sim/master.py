@@ -2,17 +2,16 @@
 
 from __future__ import annotations
 
-import ctypes
 import dataclasses
 import math
 import time
 from collections.abc import Callable, Mapping, Sequence
 
 import numpy as np
-from fmpy.fmi1 import FMICallException
 
 from scara_cosim.control.base import Controller
-from scara_cosim.fmi.co_simulation import FMI_WARNING, Plant
+from scara_cosim.fmi.co_simulation import OUTPUT_NAMES, Plant
+from scara_cosim.fmi.instance import FmiStatus, PlantError
 from scara_cosim.model.parameters import PlantParameters, nominal_parameters
 from scara_cosim.model.trajectory import XD, YD, FlowerTrajectory, ReferenceTable
 
@@ -34,8 +33,7 @@ DEFAULT_DT = 1e-3
 #: within 0.6 m of the base and the arm reaches 0.8 m, so 1 m means far off the task.
 DEFAULT_ERROR_BOUND = 1.0
 _CHUNK = 4096  # steps between progress reports; the inner loop stays check-free
-_OUT_BYTES = 6 * ctypes.sizeof(ctypes.c_double)
-_TAU_BYTES = 2 * ctypes.sizeof(ctypes.c_double)
+_X, _Y = OUTPUT_NAMES.index("x"), OUTPUT_NAMES.index("y")
 
 
 def step_count(t_end: float, dt: float) -> int:
@@ -140,9 +138,10 @@ class Master:
 
     Per step: read y_k (q, qd, x, y), ``tau_k = controller.torque(t_k, xc, y_k, r_k)``,
     set tau_k, ``doStep(t_k, dt)``, then ``xc += dt * state_derivative(...)`` (forward
-    Euler). The step path makes exactly one GetReal of 6, one SetReal of 2 and one DoStep,
-    and allocates no arrays, lists or dicts: outputs and torques are copied with memmove
-    from the FMU buffers into preallocated logs.
+    Euler). The step path makes exactly one GetReal of 6, one SetReal of 2 and one DoStep
+    (the plant's :meth:`~scara_cosim.fmi.co_simulation.Plant.step_calls`), and allocates
+    no arrays, lists or dicts: outputs and torques are copied from the plant's buffers
+    into rows of preallocated logs.
 
     Parameters
     ----------
@@ -256,11 +255,7 @@ class Master:
         """
         k_stop = self.n if t_stop is None else min(self.n, int(round(t_stop / self.dt)))
         while self._fail is None and self._k < k_stop:
-            k1 = min(k_stop, self._k + _CHUNK)
-            try:
-                self._k = self._steps(self._k, k1)
-            except FMICallException as exc:
-                self._fail_at(self._k, f"FMI call failed: {exc}", self._k + 1, fmu=True)
+            self._k = self._steps(self._k, min(k_stop, self._k + _CHUNK))
             if progress is not None:
                 progress(self._k, self.n)
         if self._fail is None and self._k == self.n:
@@ -272,7 +267,7 @@ class Master:
         if fmu:
             try:
                 t_fail = self.plant.last_successful_time()
-            except FMICallException:
+            except PlantError:
                 pass
             message = self.plant.last_message()
             reason = f"{reason}: {message}" if message else reason
@@ -280,61 +275,57 @@ class Master:
 
     def _steps(self, k0: int, k1: int) -> int:
         """The per-step loop over [k0, k1); returns the next k (k1 unless it failed)."""
-        plant, comp, dt = self.plant, self.plant.component, self.dt
-        set_real, do_step, get_real = plant.set_real, plant.do_step, plant.get_real
-        vr_in, vr_out, buf_in, buf_out = plant.vr_in, plant.vr_out, plant.buf_in, plant.buf_out
-        in_addr, out_addr = ctypes.addressof(buf_in), ctypes.addressof(buf_out)
-        out_base, tau_base = self._out.ctypes.data, self._tau.ctypes.data
-        memmove, isfinite = ctypes.memmove, math.isfinite
+        read_outputs, write_inputs, do_step = self.plant.step_calls()
+        y, u, dt, warning = self.plant.outputs, self.plant.inputs, self.dt, int(FmiStatus.WARNING)
+        out_log, tau_log, isfinite = self._out, self._tau, math.isfinite
         torque, derivative = self.controller.torque, self.controller.state_derivative
         rows, xc, bound2 = self._rows, self._xc, self.error_bound ** 2
-        two_states = len(xc) == 2
+        two_states, ix, iy = len(xc) == 2, _X, _Y
         for k in range(k0, k1):
             t = k * dt
-            if get_real(comp, vr_out, 6, buf_out) > FMI_WARNING:
+            if read_outputs() > warning:
                 self._fail_at(k, "fmi2GetReal failed", k, fmu=True)
                 return k
-            memmove(out_base + k * _OUT_BYTES, out_addr, _OUT_BYTES)
+            out_log[k] = y
             r = rows[k]
-            ex, ey = r[XD] - buf_out[4], r[YD] - buf_out[5]
+            ex, ey = r[XD] - y[ix], r[YD] - y[iy]
             if not ex * ex + ey * ey <= bound2:  # also catches NaN outputs
                 self._fail_at(k, self._output_problem(), k)
                 return k
-            tau1, tau2 = torque(t, xc, buf_out, r)
+            tau1, tau2 = torque(t, xc, y, r)
             if not (isfinite(tau1) and isfinite(tau2)):
                 self._fail_at(k, f"non-finite controller torque ({tau1!r}, {tau2!r}); "
                               "not sent to the FMU", k)
                 return k
-            buf_in[0] = tau1
-            buf_in[1] = tau2
-            memmove(tau_base + k * _TAU_BYTES, in_addr, _TAU_BYTES)
-            if set_real(comp, vr_in, 2, buf_in) > FMI_WARNING:
+            u[0] = tau1
+            u[1] = tau2
+            tau_log[k] = u
+            if write_inputs() > warning:
                 self._fail_at(k, "fmi2SetReal of the torques failed", k, fmu=True)
                 return k
             if two_states:
-                d0, d1 = derivative(t, xc, buf_out, r)
+                d0, d1 = derivative(t, xc, y, r)
                 xc[0] += dt * d0
                 xc[1] += dt * d1
             elif xc:
-                for i, d in enumerate(derivative(t, xc, buf_out, r)):
+                for i, d in enumerate(derivative(t, xc, y, r)):
                     xc[i] += dt * d
-            # noSetFMUStatePriorToCurrentPoint = false: the FP search restores snapshots
-            if do_step(comp, t, dt, 0) > FMI_WARNING:
+            if do_step(t, dt) > warning:
                 self._fail_at(k, "fmi2DoStep failed", k + 1, fmu=True)
                 return k + 1
         return k1
 
     def _output_problem(self) -> str:
-        values = list(self.plant.buf_out)
+        values = list(self.plant.outputs)
         if not all(math.isfinite(v) for v in values):
             return f"non-finite plant outputs {values}"
         return f"tracking error above the bound {self.error_bound} m"
 
     def _final_sample(self) -> None:
         # Log y_n and the torque the controller would hold next, for complete signals.
-        n, plant = self.n, self.plant
-        plant.get_real(plant.component, plant.vr_out, 6, plant.buf_out)
-        y = list(plant.buf_out)
+        n = self.n
+        self.plant.step_calls().read_outputs()
+        y = list(self.plant.outputs)
         self._out[n] = y
         if not all(math.isfinite(v) for v in y):
             self._fail_at(n, f"non-finite plant outputs {y}", n)
