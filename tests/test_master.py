@@ -129,8 +129,8 @@ def test_non_finite_torque_is_never_sent():
     assert res.log.t[-1] < 0.1
 
 
-def test_error_bound_counts_as_divergence():
-    res = simulate(PD(), 0.2, DT, error_bound=0.3)  # the start is 0.447 m off
+def test_divergence_bound_counts_as_divergence():
+    res = simulate(PD(), 0.2, DT, divergence_bound=0.3)  # the start is 0.447 m off
     assert res.status == "diverged" and res.t_fail == 0.0
     assert "bound" in res.reason
 

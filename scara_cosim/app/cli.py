@@ -13,7 +13,7 @@ from pathlib import Path
 from scara_cosim.control.registry import make_controller
 from scara_cosim.fmi.build import FmuBuildError, fmu_path
 from scara_cosim.fmi.co_simulation import Plant
-from scara_cosim.sim.master import DEFAULT_DT, DEFAULT_ERROR_BOUND, simulate
+from scara_cosim.sim.master import DEFAULT_DIVERGENCE_BOUND, DEFAULT_DT, simulate
 from scara_cosim.study.experiments import (ALL_CONTROLLERS, experiment, results_as_dicts,
                                            run_experiment, write_json)
 
@@ -118,8 +118,8 @@ def build_parser() -> argparse.ArgumentParser:
                      help="time in s from which --fp acts (default 0)")
     run.add_argument("--gain", type=_gain, action="append", default=[], metavar="NAME=VALUE",
                      help="controller argument, e.g. kp=40 or kp=40,20 (repeatable)")
-    run.add_argument("--error-bound", type=_positive("--error-bound"),
-                     default=DEFAULT_ERROR_BOUND,
+    run.add_argument("--divergence-bound", type=_positive("--divergence-bound"),
+                     default=DEFAULT_DIVERGENCE_BOUND,
                      help="tracking-error norm in m counted as divergence (default 1)")
     run.add_argument("--json", type=Path, metavar="FILE", help="write the SPEC 7 result here")
     run.add_argument("--csv", type=Path, metavar="FILE", help="write the signal log here")
@@ -140,7 +140,7 @@ def build_parser() -> argparse.ArgumentParser:
     rob.add_argument("--out", type=Path, required=True, help="output folder")
     rob.add_argument("--tol", type=_positive("--tol"), default=0.5,
                      help="bisection tolerance in FP (default 0.5)")
-    rob.add_argument("--error-bound", type=_positive("--error-bound"), default=0.1,
+    rob.add_argument("--tolerated-error", type=_positive("--tolerated-error"), default=0.1,
                      help="error norm in m a tolerated run stays below (default 0.1)")
     rob.add_argument("--quick", action="store_true", help="tenfold shorter runs")
     _study_flags(rob)
@@ -168,7 +168,7 @@ def build_parser() -> argparse.ArgumentParser:
                           "the whole pipeline in well under a minute")
     rep.add_argument("--tol", type=_positive("--tol"), default=0.5,
                      help="FP search tolerance (default 0.5)")
-    rep.add_argument("--error-bound", type=_positive("--error-bound"), default=0.1,
+    rep.add_argument("--tolerated-error", type=_positive("--tolerated-error"), default=0.1,
                      help="error norm in m a tolerated run stays below (default 0.1)")
     _study_flags(rep)
     rep.add_argument("--docs", type=Path, metavar="FILE",
@@ -212,7 +212,7 @@ def _cmd_run(parser, args) -> int:
     plant = Plant(args.fmu)
     try:
         res = simulate(controller, args.t_end, args.dt, fp=args.fp, t_perturb=args.t_perturb,
-                       error_bound=args.error_bound, plant=plant,
+                       divergence_bound=args.divergence_bound, plant=plant,
                        progress=Progress(f"run {args.controller}", args.quiet))
     finally:
         plant.close()
@@ -250,7 +250,7 @@ def _search(args, controllers):
 
     exp = experiment(2, args.quick)
     return search_all(controllers, workers=args.workers, tol=args.tol, fmu=args.fmu,
-                      criterion=ToleranceCriterion(getattr(args, "error_bound", 0.1)),
+                      criterion=ToleranceCriterion(args.tolerated_error),
                       t_perturb=exp.t_perturb, t_end=exp.t_end,
                       progress=Progress("FP search", args.quiet))
 
@@ -303,7 +303,7 @@ def _cmd_reproduce(parser, args) -> int:
     _writable_file(parser, "--docs", args.docs)
     specs = _study(parser, args)
     run_reproduction(out, quick=args.quick, workers=args.workers, specs=specs, tol=args.tol,
-                     criterion=ToleranceCriterion(args.error_bound), fmu=args.fmu,
+                     criterion=ToleranceCriterion(args.tolerated_error), fmu=args.fmu,
                      progress=lambda label: Progress(label, args.quiet), quiet=args.quiet,
                      docs=args.docs)
     return 0

@@ -136,7 +136,7 @@ def _robustness(rep: Reproduction) -> list:
     text = ("No FP search was run." if crit is None else
             f"Tolerated (our stated criterion, SPEC 6): the run completes, the state stays "
             f"finite, M stays positive definite (the FMU discards a step otherwise), and after "
-            f"the perturbation the tracking error norm stays below {crit.error_bound:g} m. "
+            f"the perturbation the tracking error norm stays below {crit.tolerated_error:g} m. "
             f"A coarse scan of [1, ceiling along the controller's own trajectory] then "
             f"bisection to a bracket of {any_search.tol:g} in FP; the FMU state is "
             "snapshotted at the perturbation time so each candidate simulates only the "

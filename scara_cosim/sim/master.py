@@ -20,7 +20,7 @@ from .signal_log import SignalLog
 
 __all__ = [
     "DEFAULT_DT",
-    "DEFAULT_ERROR_BOUND",
+    "DEFAULT_DIVERGENCE_BOUND",
     "RunResult",
     "Snapshot",
     "Master",
@@ -31,7 +31,7 @@ __all__ = [
 DEFAULT_DT = 1e-3
 #: Tracking-error norm (m) beyond which a run counts as lost. The flower's points are
 #: within 0.6 m of the base and the arm reaches 0.8 m, so 1 m means far off the task.
-DEFAULT_ERROR_BOUND = 1.0
+DEFAULT_DIVERGENCE_BOUND = 1.0
 _CHUNK = 4096  # steps between progress reports; the inner loop stays check-free
 _X, _Y = OUTPUT_NAMES.index("x"), OUTPUT_NAMES.index("y")
 
@@ -155,7 +155,7 @@ class Master:
         An instance to reuse (it is re-initialised by :meth:`start`); a new one otherwise.
     reference : ReferenceTable, optional
         Precomputed reference on ``k dt``, k = 0..n; the flower of SPEC 4 otherwise.
-    error_bound : float
+    divergence_bound : float
         Tracking-error norm (m) above which the run is declared diverged.
     params : PlantParameters, optional
         Kinematics for the reference; nominal when omitted.
@@ -163,14 +163,14 @@ class Master:
 
     def __init__(self, controller: Controller, t_end: float, dt: float = DEFAULT_DT, *,
                  plant: Plant | None = None, reference: ReferenceTable | None = None,
-                 error_bound: float = DEFAULT_ERROR_BOUND,
+                 divergence_bound: float = DEFAULT_DIVERGENCE_BOUND,
                  params: PlantParameters | None = None) -> None:
         self.controller = controller
         self.n = step_count(t_end, dt)
         self.t_end, self.dt = float(t_end), float(dt)
-        if not error_bound > 0.0:
-            raise ValueError(f"error_bound={error_bound!r} must be > 0")
-        self.error_bound = float(error_bound)
+        if not divergence_bound > 0.0:
+            raise ValueError(f"divergence_bound={divergence_bound!r} must be > 0")
+        self.divergence_bound = float(divergence_bound)
         params = nominal_parameters() if params is None else params
         t_grid = np.arange(self.n + 1) * self.dt
         if reference is None:
@@ -212,16 +212,16 @@ class Master:
         return snap
 
     def restore(self, snap: Snapshot, fp: float | None = None,
-                t_perturb: float | None = None, error_bound: float | None = None) -> None:
+                t_perturb: float | None = None, divergence_bound: float | None = None) -> None:
         """Go back to ``snap``; optionally change FP, t_perturb and the error bound.
 
-        A tighter ``error_bound`` lets a search stop a candidate as soon as it fails.
+        A tighter ``divergence_bound`` lets a search stop a candidate as soon as it fails.
         """
         self.plant.set_state(snap.fmu_state)
-        if error_bound is not None:
-            if not error_bound > 0.0:
-                raise ValueError(f"error_bound={error_bound!r} must be > 0")
-            self.error_bound = float(error_bound)
+        if divergence_bound is not None:
+            if not divergence_bound > 0.0:
+                raise ValueError(f"divergence_bound={divergence_bound!r} must be > 0")
+            self.divergence_bound = float(divergence_bound)
         self._out[:snap.k] = snap.outputs
         self._tau[:snap.k] = snap.torque
         self._xc = list(snap.xc)
@@ -279,7 +279,7 @@ class Master:
         y, u, dt, warning = self.plant.outputs, self.plant.inputs, self.dt, int(FmiStatus.WARNING)
         out_log, tau_log, isfinite = self._out, self._tau, math.isfinite
         torque, derivative = self.controller.torque, self.controller.state_derivative
-        rows, xc, bound2 = self._rows, self._xc, self.error_bound ** 2
+        rows, xc, bound2 = self._rows, self._xc, self.divergence_bound ** 2
         two_states, ix, iy = len(xc) == 2, _X, _Y
         for k in range(k0, k1):
             t = k * dt
@@ -319,7 +319,7 @@ class Master:
         values = list(self.plant.outputs)
         if not all(math.isfinite(v) for v in values):
             return f"non-finite plant outputs {values}"
-        return f"tracking error above the bound {self.error_bound} m"
+        return f"tracking error above the bound {self.divergence_bound} m"
 
     def _final_sample(self) -> None:
         # Log y_n and the torque the controller would hold next, for complete signals.
@@ -355,7 +355,7 @@ class Master:
 
 def simulate(controller: Controller, t_end: float, dt: float = DEFAULT_DT, *,
              fp: float = 1.0, t_perturb: float = 0.0, q0: Sequence[float] = (0.0, 0.0),
-             error_bound: float = DEFAULT_ERROR_BOUND, plant: Plant | None = None,
+             divergence_bound: float = DEFAULT_DIVERGENCE_BOUND, plant: Plant | None = None,
              reference: ReferenceTable | None = None,
              overrides: Mapping[str, float] | None = None,
              progress: Callable[[int, int], None] | None = None) -> RunResult:
@@ -370,7 +370,7 @@ def simulate(controller: Controller, t_end: float, dt: float = DEFAULT_DT, *,
         Plant inertia factor and the time it starts acting.
     q0 : sequence of 2 floats
         Initial joint angles (SPEC 4: (0, 0)).
-    error_bound : float
+    divergence_bound : float
         Tracking-error norm (m) that counts as divergence.
     plant : Plant, optional
         Instance to reuse; it is left open.
@@ -387,7 +387,7 @@ def simulate(controller: Controller, t_end: float, dt: float = DEFAULT_DT, *,
     """
     wall = time.perf_counter()
     master = Master(controller, t_end, dt, plant=plant, reference=reference,
-                    error_bound=error_bound)
+                    divergence_bound=divergence_bound)
     try:
         master.start(q0=q0, fp=fp, t_perturb=t_perturb, overrides=overrides)
         master.run_until(progress=progress)

@@ -11,7 +11,7 @@ from pathlib import Path
 from scara_cosim.control.registry import CONTROLLERS, make_controller
 from scara_cosim.fmi.build import fmu_path
 from scara_cosim.fmi.co_simulation import Plant
-from scara_cosim.sim.master import DEFAULT_DT, DEFAULT_ERROR_BOUND, RunResult, simulate
+from scara_cosim.sim.master import DEFAULT_DT, DEFAULT_DIVERGENCE_BOUND, RunResult, simulate
 
 from .paper import PAPER_FP_TOLERATED
 
@@ -141,7 +141,7 @@ class RunTask:
         Plant perturbation.
     gains : mapping
         Controller constructor arguments.
-    error_bound : float
+    divergence_bound : float
         Divergence bound on the tracking-error norm in m.
     fmu : str or None
         FMU path, resolved once by the parent so that workers never build it.
@@ -158,7 +158,7 @@ class RunTask:
     fp: float = 1.0
     t_perturb: float = 0.0
     gains: Mapping[str, object] = dataclasses.field(default_factory=dict)
-    error_bound: float = DEFAULT_ERROR_BOUND
+    divergence_bound: float = DEFAULT_DIVERGENCE_BOUND
     fmu: str | None = None
     q0: tuple = (0.0, 0.0)
     overrides: tuple = ()
@@ -170,7 +170,7 @@ def run_task(task: RunTask) -> RunResult:
     try:
         return simulate(make_controller(task.controller, **dict(task.gains)), task.t_end,
                         task.dt, fp=task.fp, t_perturb=task.t_perturb, q0=task.q0,
-                        error_bound=task.error_bound, plant=plant,
+                        divergence_bound=task.divergence_bound, plant=plant,
                         overrides=dict(task.overrides) or None)
     finally:
         plant.close()

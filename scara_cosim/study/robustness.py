@@ -38,19 +38,19 @@ class ToleranceCriterion:
     The run must complete (the FMU discards a step whose state is non-finite or leaves M
     positive definite, and the master stops on non-finite torques), the logged state must
     be finite, det M(q2, FP) > 0 on every logged sample after the perturbation, and the
-    tracking-error norm must stay below ``error_bound`` from the perturbation to the end.
+    tracking-error norm must stay below ``tolerated_error`` from the perturbation to the end.
 
     Attributes
     ----------
-    error_bound : float
+    tolerated_error : float
         Bound on sqrt(ex^2 + ey^2) after the perturbation, in m.
     """
 
-    error_bound: float = 0.1
+    tolerated_error: float = 0.1
 
     def __post_init__(self) -> None:
-        if not self.error_bound > 0.0:
-            raise ValueError(f"error_bound={self.error_bound!r} must be > 0")
+        if not self.tolerated_error > 0.0:
+            raise ValueError(f"tolerated_error={self.tolerated_error!r} must be > 0")
 
     def judge(self, result: RunResult, t_perturb: float,
               params: PlantParameters | None = None) -> tuple[bool, str, float]:
@@ -76,8 +76,8 @@ class ToleranceCriterion:
         q2 = log.outputs[after, 1]
         if q2.size and np.any(_det_inertia(np.cos(q2), result.fp, params) <= 0.0):
             return False, "M(q) not positive definite on the trajectory", max_error
-        if not max_error < self.error_bound:
-            return False, f"error norm {max_error:.4g} m >= {self.error_bound} m", max_error
+        if not max_error < self.tolerated_error:
+            return False, f"error norm {max_error:.4g} m >= {self.tolerated_error} m", max_error
         return True, "", max_error
 
 
@@ -192,7 +192,7 @@ class _Search:
 
     def run(self, fp: float) -> tuple[Evaluation, RunResult]:
         m = self.master
-        m.restore(self.snap, fp=fp, error_bound=self.criterion.error_bound)
+        m.restore(self.snap, fp=fp, divergence_bound=self.criterion.tolerated_error)
         m.run_until()
         res = m.result()
         self.steps += len(res.log) - self.snap.k
