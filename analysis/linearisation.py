@@ -203,26 +203,35 @@ def linearisation_points(n: int = 24, params: PlantParameters | None = None,
     traj = FlowerTrajectory() if trajectory is None else trajectory
     period = flower_period(traj)
     step = period / (40.0 * n) if shift is None else float(shift)
+    n_try = int(0.5 * period / n / step)
     out = []
     for i in range(n):
         t0 = (i + 0.5) * period / n
-        # Try t0, then t0 + step, t0 - step, t0 + 2 step, ... within half an interval.
-        n_try = int(0.5 * period / n / step)
-        best = (-1.0, t0, None)
-        for k in range(2 * n_try + 1):
-            t = t0 + step * ((k + 1) // 2) * (1 if k % 2 else -1)
-            row = traj.reference_row(t, params)
-            speed = min(abs(row[Q1D_DOT]), abs(row[Q2D_DOT]))
-            if speed > best[0]:
-                best = (speed, t, row)
-            if speed >= min_speed:
-                break
-        speed, t, row = best
+        speed, t, row = _fastest_near(traj, params, t0, step, n_try, min_speed)
         if speed < floor:
             raise ValueError(f"no sample near t={t0:.3f} s has both joint speeds >= "
                              f"{floor} rad/s")
         out.append(LinearisationPoint(t=float(t), reference=row))
     return tuple(out)
+
+
+def _fastest_near(traj: FlowerTrajectory, params: PlantParameters, t0: float, step: float,
+                  n_try: int, min_speed: float) -> tuple[float, float, np.ndarray | None]:
+    """(slower joint's speed, t, row) of the first sample with both joints at min_speed.
+
+    Tries t0, then t0 + step, t0 - step, t0 + 2 step, ... up to ``n_try`` steps either
+    way; without such a sample, the one whose slower joint is fastest.
+    """
+    best = (-1.0, t0, None)
+    for k in range(2 * n_try + 1):
+        t = t0 + step * ((k + 1) // 2) * (1 if k % 2 else -1)
+        row = traj.reference_row(t, params)
+        speed = min(abs(row[Q1D_DOT]), abs(row[Q2D_DOT]))
+        if speed > best[0]:
+            best = (speed, t, row)
+        if speed >= min_speed:
+            break
+    return best
 
 
 def closed_loop_matrix(controller: Controller, point: LinearisationPoint,

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import argparse
 import json
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -16,11 +15,13 @@ from scara_cosim.study.paper import PAPER_FP_TOLERATED
 from scara_cosim.study.specs import study_specs
 
 from . import plots
-from .fp_sweep import fp_ceiling, fp_table, linear_stability_limit, sweep_fp, time_domain_limits
-from .linearisation import ANALYSED_CONTROLLERS, controller_poles, linearisation_points
+from .fp_sweep import (FpRow, StabilityLimit, fp_ceiling, fp_table, linear_stability_limit,
+                       sweep_fp, time_domain_limits)
+from .linearisation import (ANALYSED_CONTROLLERS, ControllerPoles, controller_poles,
+                            linearisation_points)
 from .surface import analyse_surface, surface_gains
 
-__all__ = ["write_analysis", "analysis_blocks", "format_pole", "format_roots", "main_analyse"]
+__all__ = ["write_analysis", "analysis_blocks", "format_pole", "format_roots"]
 
 #: Point counts, FP grid sizes and bisection tolerances of the two run sizes.
 _SIZES = {False: {"n_points": 48, "n_fp": 16, "tol": 0.1},
@@ -41,6 +42,36 @@ def _load_robustness(out_dir: Path, robustness) -> Mapping | None:
     # Accept either {name: result} or {"results": {name: result}}.
     data = data.get("results", data) if isinstance(data, dict) else None
     return {k: v for k, v in (data or {}).items() if isinstance(v, dict)} or None
+
+
+def _plot(out: Path, nominal: Mapping, sweeps: Mapping, limits: Mapping) -> dict[str, Path]:
+    files = {"pole_map": out / "pole_map.png", "pole_migration": out / "pole_migration.png",
+             "max_real_vs_fp": out / "max_real_vs_fp.png"}
+    plots.plot_pole_maps(nominal, files["pole_map"])
+    plots.plot_pole_migration(sweeps, files["pole_migration"])
+    plots.plot_max_real_vs_fp(sweeps, limits, files["max_real_vs_fp"])
+    return files
+
+
+def _nominal_entry(cp: ControllerPoles) -> dict:
+    """poles.json's entry of one loop's frozen-time poles on the nominal plant."""
+    return {"fp": cp.fp,
+            "poles": [[_c(z) for z in p.poles] for p in cp.points],
+            "damping": [p.damping.tolist() for p in cp.points],
+            "wn": [p.wn.tolist() for p in cp.points],
+            "max_real": cp.max_real,
+            "slowest": {"t": cp.slowest[0], "pole": _c(cp.slowest[1])},
+            "least_damped": {"t": cp.least_damped[0], "pole": _c(cp.least_damped[1]),
+                             "damping": cp.least_damped[2]}}
+
+
+def _fp_table_entry(r: FpRow, limit: StabilityLimit) -> dict:
+    """poles.json's row of the FP table."""
+    return {"controller": r.controller, "linear_limit": r.linear_limit,
+            "linear_stable_to_ceiling": r.linear_stable_to_ceiling,
+            "linear_tol": r.linear_tol, "linear_fp_stable": limit.fp_stable,
+            "time_domain": r.time_domain, "paper": r.paper, "ceiling": r.ceiling,
+            "time_domain_searched": r.time_domain_searched}
 
 
 def write_analysis(out_dir: str | Path, quick: bool = False,
@@ -85,34 +116,15 @@ def write_analysis(out_dir: str | Path, quick: bool = False,
     table = fp_table(limits, td, {s.key: PAPER_FP_TOLERATED.get(s.controller) if s.paper
                                   else None for s in specs})
 
-    files = {"pole_map": out / "pole_map.png", "pole_migration": out / "pole_migration.png",
-             "max_real_vs_fp": out / "max_real_vs_fp.png"}
-    plots.plot_pole_maps(nominal, files["pole_map"])
-    plots.plot_pole_migration(sweeps, files["pole_migration"])
-    plots.plot_max_real_vs_fp(sweeps, limits, files["max_real_vs_fp"])
-
+    files = _plot(out, nominal, sweeps, limits)
     data = {
         "surface": {"paper": surface.to_dict(), "designed": designed.to_dict()},
         "points_t": [p.t for p in points],
         "fp_ceiling": ceiling,
-        "nominal": {
-            n: {"fp": cp.fp,
-                "poles": [[_c(z) for z in p.poles] for p in cp.points],
-                "damping": [p.damping.tolist() for p in cp.points],
-                "wn": [p.wn.tolist() for p in cp.points],
-                "max_real": cp.max_real,
-                "slowest": {"t": cp.slowest[0], "pole": _c(cp.slowest[1])},
-                "least_damped": {"t": cp.least_damped[0], "pole": _c(cp.least_damped[1]),
-                                 "damping": cp.least_damped[2]}}
-            for n, cp in nominal.items()},
+        "nominal": {n: _nominal_entry(cp) for n, cp in nominal.items()},
         "fp_sweep": {n: {"fp": list(sw.fps), "max_real": sw.max_real.tolist()}
                      for n, sw in sweeps.items()},
-        "fp_table": [{"controller": r.controller, "linear_limit": r.linear_limit,
-                      "linear_stable_to_ceiling": r.linear_stable_to_ceiling,
-                      "linear_tol": r.linear_tol, "linear_fp_stable": limits[r.controller].fp_stable,
-                      "time_domain": r.time_domain, "paper": r.paper, "ceiling": r.ceiling,
-                      "time_domain_searched": r.time_domain_searched}
-                     for r in table],
+        "fp_table": [_fp_table_entry(r, limits[r.controller]) for r in table],
         "settings": {"quick": bool(quick), **size, "eps": 1e-7, "richardson": True},
     }
     files["poles"] = write_json(out / "poles.json", data)
@@ -208,24 +220,3 @@ def analysis_blocks(data: Mapping, labels: Mapping[str, str] | None = None) -> l
              "law and the moving reference are outside the linearisation."),
         Table(("controller", "linear limit", "time-domain largest tolerated", "paper"), limits),
     ]
-
-
-def main_analyse(argv: Sequence[str] | None = None) -> int:
-    """Command-line entry: ``analyse --out DIR [--quick] [--robustness FILE]``.
-
-    Returns the exit status (0).
-    """
-    parser = argparse.ArgumentParser(prog="scara-cosim analyse",
-                                     description="sliding surface and frozen-time pole analysis")
-    parser.add_argument("--out", required=True, help="output folder")
-    parser.add_argument("--quick", action="store_true", help="fewer points and FP values")
-    parser.add_argument("--robustness", help="robustness.json of a time-domain FP search")
-    parser.add_argument("--controllers", nargs="+", default=list(ANALYSED_CONTROLLERS))
-    args = parser.parse_args(argv)
-    rob = None
-    if args.robustness:
-        rob = json.loads(Path(args.robustness).read_text(encoding="utf-8"))
-    data = write_analysis(args.out, quick=args.quick, controllers=args.controllers,
-                          robustness=rob)
-    print(f"wrote {', '.join(data['files'].values())}")
-    return 0

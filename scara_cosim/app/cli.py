@@ -97,13 +97,7 @@ def _common(p: argparse.ArgumentParser) -> None:
                    help="processes for independent runs (default 2)")
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The argument parser of ``scara-cosim`` (all sub-commands)."""
-    parser = argparse.ArgumentParser(
-        prog="scara-cosim",
-        description="Co-simulate the Bosch SR-800 SCARA FMU with the paper's controllers.")
-    sub = parser.add_subparsers(dest="command", required=True)
-
+def _add_run(sub) -> None:
     run = sub.add_parser("run", help="one closed-loop run",
                          description="One closed-loop run from rest at q = (0, 0).")
     run.add_argument("--controller", required=True, choices=ALL_CONTROLLERS,
@@ -125,6 +119,8 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--csv", type=Path, metavar="FILE", help="write the signal log here")
     run.add_argument("--quiet", action="store_true", help="no progress bar on stderr")
 
+
+def _add_experiment(sub) -> None:
     exp = sub.add_parser("experiment", help="experiment 1 or 2 for every controller")
     exp.add_argument("number", type=int, choices=(1, 2), help="1: 130 s nominal; 2: 260 s, "
                      "FP from 130 s")
@@ -136,6 +132,8 @@ def build_parser() -> argparse.ArgumentParser:
     _study_flags(exp)
     _common(exp)
 
+
+def _add_robustness(sub) -> None:
     rob = sub.add_parser("robustness", help="largest tolerated FP per controller")
     rob.add_argument("--out", type=Path, required=True, help="output folder")
     rob.add_argument("--tol", type=_positive("--tol"), default=0.5,
@@ -146,6 +144,8 @@ def build_parser() -> argparse.ArgumentParser:
     _study_flags(rob)
     _common(rob)
 
+
+def _add_analyse(sub) -> None:
     ana = sub.add_parser("analyse", help="sliding surface and linearised closed-loop poles",
                          description="python-control analysis: SMCD surface roots, "
                                      "frozen-time poles along the flower, poles against FP.")
@@ -157,6 +157,8 @@ def build_parser() -> argparse.ArgumentParser:
     _study_flags(ana)
     ana.add_argument("--quiet", action="store_true", help="print nothing")
 
+
+def _add_reproduce(sub) -> None:
     rep = sub.add_parser(
         "reproduce", help="everything: experiments, FP search, analysis, report",
         description="Experiment 1 and 2, the largest-tolerated-FP search, the probes behind "
@@ -175,6 +177,16 @@ def build_parser() -> argparse.ArgumentParser:
                      help="also write the report's text and tables (no figures) to FILE, "
                           "e.g. docs/results.md")
     _common(rep)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of ``scara-cosim`` (all sub-commands)."""
+    parser = argparse.ArgumentParser(
+        prog="scara-cosim",
+        description="Co-simulate the Bosch SR-800 SCARA FMU with the paper's controllers.")
+    sub = parser.add_subparsers(dest="command", required=True)
+    for add in (_add_run, _add_experiment, _add_robustness, _add_analyse, _add_reproduce):
+        add(sub)
     return parser
 
 

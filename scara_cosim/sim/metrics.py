@@ -114,6 +114,17 @@ def tracking_metrics(
         On mismatched shapes, fewer than two samples, a non-increasing time grid or
         non-finite values.
     """
+    t, ex, ey = _checked_samples(t, ex, ey)
+    duration = float(t[-1] - t[0])
+    ax, ay = _axis_indexes(t, ex, duration), _axis_indexes(t, ey, duration)
+    fields = {f"{k}_x": v for k, v in ax.items()} | {f"{k}_y": v for k, v in ay.items()}
+    fields["peak_norm"] = float(np.hypot(ex, ey).max())
+    if tau is not None:
+        fields.update(_torque_indexes(t, tau))
+    return TrackingMetrics(duration=duration, **fields)
+
+
+def _checked_samples(t, ex, ey) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     t = np.asarray(t, dtype=float)
     ex = np.asarray(ex, dtype=float)
     ey = np.asarray(ey, dtype=float)
@@ -126,36 +137,30 @@ def tracking_metrics(
     for name, arr in (("t", t), ("ex", ex), ("ey", ey)):
         if not np.all(np.isfinite(arr)):
             raise ValueError(f"{name} contains non-finite values")
-    duration = float(t[-1] - t[0])
+    return t, ex, ey
 
-    def axis(e: np.ndarray) -> dict[str, float]:
-        e2, ea = e * e, np.abs(e)
-        ise = trapezoid(e2, t)
-        return {
-            "ise": ise,
-            "itse": trapezoid(t * e2, t),
-            "iae": trapezoid(ea, t),
-            "itae": trapezoid(t * ea, t),
-            "peak": float(ea.max()),
-            "rms": math.sqrt(ise / duration),
-        }
 
-    ax, ay = axis(ex), axis(ey)
-    fields = {f"{k}_x": v for k, v in ax.items()} | {f"{k}_y": v for k, v in ay.items()}
-    fields["peak_norm"] = float(np.hypot(ex, ey).max())
-    if tau is not None:
-        tau = np.asarray(tau, dtype=float)
-        if tau.shape != (t.size, 2):
-            raise ValueError(f"tau must have shape ({t.size}, 2), got {tau.shape}")
-        if not np.all(np.isfinite(tau)):
-            raise ValueError("tau contains non-finite values")
-        tv = np.abs(np.diff(tau, axis=0)).sum(axis=0)
-        # Zero-order hold: tau[k] acts on [t[k], t[k+1]), the last sample acts on nothing.
-        effort = np.diff(t) @ (tau[:-1] ** 2)
-        fields.update(
-            effort_1=float(effort[0]),
-            effort_2=float(effort[1]),
-            tv_1=float(tv[0]),
-            tv_2=float(tv[1]),
-        )
-    return TrackingMetrics(duration=duration, **fields)
+def _axis_indexes(t: np.ndarray, e: np.ndarray, duration: float) -> dict[str, float]:
+    e2, ea = e * e, np.abs(e)
+    ise = trapezoid(e2, t)
+    return {
+        "ise": ise,
+        "itse": trapezoid(t * e2, t),
+        "iae": trapezoid(ea, t),
+        "itae": trapezoid(t * ea, t),
+        "peak": float(ea.max()),
+        "rms": math.sqrt(ise / duration),
+    }
+
+
+def _torque_indexes(t: np.ndarray, tau) -> dict[str, float]:
+    tau = np.asarray(tau, dtype=float)
+    if tau.shape != (t.size, 2):
+        raise ValueError(f"tau must have shape ({t.size}, 2), got {tau.shape}")
+    if not np.all(np.isfinite(tau)):
+        raise ValueError("tau contains non-finite values")
+    tv = np.abs(np.diff(tau, axis=0)).sum(axis=0)
+    # Zero-order hold: tau[k] acts on [t[k], t[k+1]), the last sample acts on nothing.
+    effort = np.diff(t) @ (tau[:-1] ** 2)
+    return {"effort_1": float(effort[0]), "effort_2": float(effort[1]),
+            "tv_1": float(tv[0]), "tv_2": float(tv[1])}

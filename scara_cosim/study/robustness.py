@@ -254,18 +254,13 @@ def search_fp(controller: str, *, criterion: ToleranceCriterion | None = None,
         master.run_until(t_perturb)
         search = _Search(master, t_perturb, criterion)
         nominal_ev, nominal = search.run(1.0)
-        after = nominal.log.t >= t_perturb
-        ref_q2 = master.reference.column("q2d")[master.t_grid >= t_perturb]
-        # A controller that fails even at FP = 1 visits no q2 after t_perturb: use the
-        # global ceiling then, which bounds every pose.
-        q2_after = nominal.log.outputs[after, 1]
-        traj_ceiling = trajectory_ceiling(q2_after) if q2_after.size else global_ceiling()
+        traj_ceiling, ref_ceiling = _ceilings(master, nominal, t_perturb)
         hi = traj_ceiling if fp_max is None else float(fp_max)
         lo_fp, hi_fp, monotone = _locate(search, nominal_ev, 1.0, hi, tol, coarse)
         return FpSearchResult(
             controller=controller, fp_tolerated=lo_fp, fp_failed=hi_fp, tol=tol,
             fp_range=(1.0, hi), trajectory_ceiling=traj_ceiling,
-            reference_ceiling=trajectory_ceiling(ref_q2), global_ceiling=global_ceiling(),
+            reference_ceiling=ref_ceiling, global_ceiling=global_ceiling(),
             # changed gains are no longer the paper's controller
             paper_fp=None if gains else PAPER_FP_TOLERATED.get(controller), monotone=monotone,
             evaluations=tuple(search.evaluations), wall_time=time.perf_counter() - wall,
@@ -274,6 +269,16 @@ def search_fp(controller: str, *, criterion: ToleranceCriterion | None = None,
     finally:
         master.free()  # snapshots first: they belong to the plant instance
         master.plant.close()
+
+
+def _ceilings(master: Master, nominal: RunResult, t_perturb: float) -> tuple[float, float]:
+    """Ceilings after t_perturb along the nominal run's q2 and along the reference's q2d."""
+    ref_q2 = master.reference.column("q2d")[master.t_grid >= t_perturb]
+    # A controller that fails even at FP = 1 visits no q2 after t_perturb: use the
+    # global ceiling then, which bounds every pose.
+    q2_after = nominal.log.outputs[nominal.log.t >= t_perturb, 1]
+    traj = trajectory_ceiling(q2_after) if q2_after.size else global_ceiling()
+    return traj, trajectory_ceiling(ref_q2)
 
 
 def _locate(search: _Search, nominal: Evaluation, lo: float, hi: float, tol: float,
