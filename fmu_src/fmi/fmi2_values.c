@@ -197,10 +197,8 @@ static int partial(const Sr800Instance *c, double jac[4][6], fmi2ValueReference 
         return 1;
     }
     if (unknown == SR800_VR_x || unknown == SR800_VR_y) {
-        const double l1 = v[SR800_VR_l1], l2 = v[SR800_VR_l2];
-        const double s1 = sin(x[0]), c1 = cos(x[0]), s12 = sin(x[0] + x[1]);
-        const double c12 = cos(x[0] + x[1]);
-        const double dq[2][2] = {{-(l1 * s1 + l2 * s12), -l2 * s12}, {l1 * c1 + l2 * c12, l2 * c12}};
+        double dq[2][2];
+        sr800_kinematic_jacobian(v, x, dq);
         *d = j < 2 ? dq[unknown == SR800_VR_y][j] : 0.0;
         return 1;
     }

@@ -12,6 +12,17 @@ void sr800_forward_kinematics(const double *v, const double q[2], double *x, dou
     *y = l1 * sin(q[0]) + l2 * sin(q[0] + q[1]);
 }
 
+void sr800_kinematic_jacobian(const double *v, const double q[2], double J[2][2])
+{
+    const double l1 = v[SR800_VR_l1], l2 = v[SR800_VR_l2];
+    const double s1 = sin(q[0]), c1 = cos(q[0]), s12 = sin(q[0] + q[1]);
+    const double c12 = cos(q[0] + q[1]);
+    J[0][0] = -(l1 * s1 + l2 * s12);
+    J[0][1] = -l2 * s12;
+    J[1][0] = l1 * c1 + l2 * c12;
+    J[1][1] = l2 * c12;
+}
+
 Sr800Result sr800_inertia(const Sr800Model *m, double q2, double M[3])
 {
     const double c2 = cos(q2);

@@ -24,6 +24,9 @@ typedef struct {
 
 void sr800_forward_kinematics(const double *v, const double q[2], double *x, double *y);
 
+/* J(q) = d(x, y)/d(q1, q2) of the forward kinematics, J[i][j] = d p_i / d q_j. */
+void sr800_kinematic_jacobian(const double *v, const double q[2], double J[2][2]);
+
 /* M(q2) with the active FP; returns SR800_NOT_POSITIVE_DEFINITE unless M11 > 0 and det M > 0. */
 Sr800Result sr800_inertia(const Sr800Model *m, double q2, double M[3]);
 
