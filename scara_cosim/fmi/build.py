@@ -117,7 +117,8 @@ def fmu_path(build: bool = True) -> Path:
 
 def main(argv: list[str] | None = None) -> int:
     """Command ``python -m scara_cosim.fmi.build``: build the FMU, print its path."""
-    parser = argparse.ArgumentParser(description="Build build/ScaraSR800.fmu from fmu_src/.")
+    parser = argparse.ArgumentParser(prog="python -m scara_cosim.fmi.build",
+                                     description="Build build/ScaraSR800.fmu from fmu_src/.")
     parser.add_argument("--build-dir", default=None, help="CMake build folder (default build/)")
     parser.add_argument("--quiet", action="store_true", help="print only the FMU path")
     args = parser.parse_args(argv)
