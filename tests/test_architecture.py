@@ -46,7 +46,7 @@ def _inject(root, module, code):
 
 
 @pytest.mark.parametrize("module, code, expected", [
-    # The study calling into the analysis, as study.py once did (lazily, in a function).
+    # The study calling into the analysis, as the study specs once did (lazily, in a function).
     ("scara_cosim.study.specs", "from analysis.surface import analyse_surface",
      "scara_cosim.study.specs imports analysis.surface, a higher layer"),
     ("scara_cosim.sim.master", "import scara_cosim.app.cli",
