@@ -1,0 +1,98 @@
+"""docs/result-files.md stays true: every file, JSON key and CSV column reproduce writes is listed, and nothing else."""
+
+import json
+import re
+from pathlib import Path
+
+import pytest
+
+from scara_cosim.cli import main
+
+ROOT = Path(__file__).resolve().parent.parent
+PAGE = ROOT / "docs" / "result-files.md"
+#: The smallest study that still writes every kind of file: PD and PD+G with the paper's
+#: gains run all three probes.
+KEYS = ("pd", "pdg")
+
+
+def _section(name: str) -> list[tuple[list[str], str]]:
+    """Rows of the table between ``<!-- name:begin -->`` and ``<!-- name:end -->``.
+
+    Each row gives the backticked names of its first cell and the text of its second.
+    """
+    text = PAGE.read_text(encoding="utf-8")
+    found = re.search(rf"<!-- {name}:begin -->\n(.*?)<!-- {name}:end -->", text, re.S)
+    assert found, f"docs/result-files.md lost its {name} markers"
+    rows = []
+    for line in found.group(1).splitlines()[2:]:  # skip the header and the rule
+        cells = [c.strip() for c in line.strip().strip("|").split("|")]
+        rows.append((re.findall(r"`([^`]+)`", cells[0]), cells[1]))
+    return rows
+
+
+def _names(name: str) -> list[str]:
+    return [n for names, _ in _section(name) for n in names]
+
+
+def _only_sometimes(name: str) -> set[str]:
+    """Names whose meaning starts with "only when": written only in some runs."""
+    return {n for names, meaning in _section(name) if meaning.startswith("only when")
+            for n in names}
+
+
+@pytest.fixture(scope="module")
+def out(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("result-files")
+    assert main(["reproduce", "--out", str(folder), "--quick", "--quiet",
+                 "--controllers", ",".join(KEYS)]) == 0
+    return folder
+
+
+def _load(out: Path, name: str) -> dict:
+    return json.loads((out / name).read_text(encoding="utf-8"))
+
+
+def test_every_file_written_is_listed_and_every_listed_file_is_written(out):
+    per_key = re.compile(r"^(experiment[12])_(.+)\.csv$")
+    written = set()
+    for path in out.iterdir():
+        m = per_key.match(path.name)
+        written.add(f"{m.group(1)}_<key>.csv" if m and m.group(2) in KEYS else path.name)
+    assert written == set(_names("files"))
+    for n in (1, 2):
+        assert {p.name for p in out.glob(f"experiment{n}_*.csv")} == {
+            f"experiment{n}_{k}.csv" for k in KEYS}
+
+
+def test_run_result_keys_are_the_listed_ones(out):
+    listed = set(_names("run"))
+    entries = [*_load(out, "table1.json").values(), *_load(out, "experiment2.json").values()]
+    extra = set(_names("probes"))
+    entries += [{k: v for k, v in e.items() if k not in extra}
+                for e in _load(out, "probes.json").values()]
+    written = set().union(*(e.keys() for e in entries))
+    assert written <= listed, f"not in docs/result-files.md: {sorted(written - listed)}"
+    assert listed - written <= _only_sometimes("run"), sorted(listed - written)
+
+
+def test_probe_entries_add_the_listed_keys(out):
+    probes = _load(out, "probes.json")
+    assert set(probes) == {"pd-c21-skew", "pd-start-on-path", "pdg-smooth-friction"}
+    run_keys = set(_names("run"))
+    for key, entry in probes.items():
+        assert set(entry) - run_keys == set(_names("probes")), key
+
+
+def test_csv_columns_are_the_listed_ones_in_order(out):
+    for path in sorted(out.glob("experiment*_*.csv")):
+        header = path.read_text(encoding="utf-8").splitlines()[0].split(",")
+        assert header == _names("csv"), path.name
+
+
+def test_robustness_keys_are_the_listed_ones(out):
+    for key, entry in _load(out, "robustness.json").items():
+        assert set(entry) == set(_names("robustness")), key
+
+
+def test_poles_keys_are_the_listed_ones(out):
+    assert set(_load(out, "poles.json")) == set(_names("poles"))
