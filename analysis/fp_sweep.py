@@ -5,7 +5,7 @@ model. For each FP the loop is linearised at every point of the flower
 (:mod:`analysis.linearize`); the *linear stability limit* is the smallest FP at which
 some pole reaches Re >= 0 at some point, located by a coarse scan and bisection on
 [1, ceiling], where the ceiling is the smallest FP at which M(q) stops being positive
-definite for some q2 (SPEC 1). Beyond it the plant is not physical, so a loop stable up
+definite for some q2 (docs/model.md). Beyond it the plant is not physical, so a loop stable up
 to the ceiling is reported as such, not given a number above it.
 """
 
@@ -60,7 +60,7 @@ def fp_ceiling(params: PlantParameters | None = None) -> float:
     The larger root grows with cos q2 for the SR-800 coefficients (M11 and the
     determinant's linear term both grow with it), so the minimum is at an end of
     [-1, 1]; both ends are evaluated rather than assuming which. 169.56 at cos q2 = -1
-    for the nominal coefficients (SPEC 1).
+    for the nominal coefficients (docs/model.md).
     """
     return min(fp_ceiling_at(-1.0, params), fp_ceiling_at(1.0, params))
 
@@ -103,7 +103,7 @@ class StabilityLimit:
     tol : float
         Bracket width of the bisection, in FP.
     ceiling : float
-        Upper end of the search: where M stops being positive definite (SPEC 1).
+        Upper end of the search: where M stops being positive definite (docs/model.md).
     max_real_at_ceiling : float or None
         Largest real part at the top of the range, when it was stable there.
     n_points : int

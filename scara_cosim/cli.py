@@ -121,7 +121,7 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--error-bound", type=_positive("--error-bound"),
                      default=DEFAULT_ERROR_BOUND,
                      help="tracking-error norm in m counted as divergence (default 1)")
-    run.add_argument("--json", type=Path, metavar="FILE", help="write the SPEC 7 result here")
+    run.add_argument("--json", type=Path, metavar="FILE", help="write the run result here")
     run.add_argument("--csv", type=Path, metavar="FILE", help="write the signal log here")
     run.add_argument("--quiet", action="store_true", help="no progress bar on stderr")
 

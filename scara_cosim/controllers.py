@@ -1,4 +1,4 @@
-"""The paper's controllers (SPEC section 5) behind one interface, and a registry by name.
+"""The paper's controllers (docs/model.md) behind one interface, and a registry by name.
 
 Every controller is a pure function of ``(t, xc, y, r)``: ``xc`` is its internal state
 (owned and integrated by the caller), ``y = [q1, q2, qd1, qd2]`` the plant outputs and
@@ -177,7 +177,7 @@ class InverseDynamics(Controller):
 
     ``tau = M(q) (qdd_d + Kv ed + Kp e) + C(q, qd) qd + f(qd)``; with an exact model the
     error obeys ``e'' + Kv e' + Kp e = 0`` per joint. The paper gives no gains for this
-    controller: the defaults are the PD gains (Kp = 40, Kv = 10), as SPEC section 5 says.
+    controller: the defaults are the PD gains (Kp = 40, Kv = 10), our choice (docs/model.md).
 
     Parameters
     ----------
@@ -301,7 +301,7 @@ class TaskSpaceSlidingMode(_SlidingModeGains, Controller):
     joints by ``qdd_c = J^-1 (a_x - Jdot qd)`` and ``tau = M qdd_c + C qd + f``, so with an
     exact model the Cartesian error has the joint-space law's error dynamics.
 
-    J is singular at q2 = 0 or pi, and SPEC section 4 starts the arm at q = (0, 0). Where
+    J is singular at q2 = 0 or pi, and the runs start the arm at q = (0, 0). Where
     ``|det J| < singular_det`` the inverse becomes the damped least-squares
     ``J^T (J J^T + lam^2 I)^-1`` with ``lam^2 = damping^2 (1 - (det J / singular_det)^2)``,
     which is continuous and equals J^-1 at the threshold. Away from singularities (the

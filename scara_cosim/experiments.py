@@ -145,7 +145,7 @@ class RunTask:
     fmu : str or None
         FMU path, resolved once by the parent so that workers never build it.
     q0 : tuple of 2 floats
-        Initial joint angles (SPEC 4: the arm at rest, stretched along x).
+        Initial joint angles (the arm at rest, stretched along x: docs/experiments.md).
     overrides : tuple of (name, value) pairs
         Other plant parameters (e.g. ``(("C21_s2", 0.0954),)``); the controllers keep the
         nominal model.
@@ -266,7 +266,7 @@ def run_experiment(number: int, controllers: Iterable[str] = ALL_CONTROLLERS, *,
 
 
 def results_as_dicts(results: Mapping[str, RunResult]) -> dict[str, dict]:
-    """SPEC 7 form of a set of results: controller name to its run-result mapping."""
+    """table1.json form of results: key to its run-result mapping (docs/result-files.md)."""
     return {name: res.to_dict() for name, res in results.items()}
 
 

@@ -1,4 +1,4 @@
-"""Planar kinematics of the two-link SR-800 arm (SPEC section 1), vectorised with numpy."""
+"""Planar kinematics of the two-link SR-800 arm (docs/model.md), vectorised with numpy."""
 
 from __future__ import annotations
 
@@ -100,7 +100,7 @@ def jacobian_dot(q: np.ndarray, qd: np.ndarray, params: PlantParameters) -> np.n
 
 
 def inverse_kinematics(x: np.ndarray, y: np.ndarray, params: PlantParameters) -> np.ndarray:
-    """Joint angles reaching (x, y) on the elbow branch q2 in [0, pi] (SPEC section 1).
+    """Joint angles reaching (x, y) on the elbow branch q2 in [0, pi] (docs/model.md).
 
     ``q2 = acos((x^2 + y^2 - l1^2 - l2^2) / (2 l1 l2))`` and
     ``q1 = atan2(y, x) - atan2(l2 sin q2, l1 + l2 cos q2)``. q2 is strictly inside

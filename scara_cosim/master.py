@@ -96,7 +96,7 @@ class RunResult:
         return self.status == "ok"
 
     def to_dict(self) -> dict:
-        """SPEC 7 mapping: controller, t_end, dt, status, ise, itse (+ t_fail, extras)."""
+        """Run-result mapping (docs/result-files.md): controller, t_end, dt, status, ise, ..."""
         out = {"controller": self.controller, "t_end": self.t_end, "dt": self.dt,
                "status": self.status, "fp": self.fp, "t_perturb": self.t_perturb}
         if self.t_fail is not None:
@@ -154,7 +154,7 @@ class Master:
     plant : Plant, optional
         An instance to reuse (it is re-initialised by :meth:`start`); a new one otherwise.
     reference : ReferenceTable, optional
-        Precomputed reference on ``k dt``, k = 0..n; the flower of SPEC 4 otherwise.
+        Precomputed reference on ``k dt``, k = 0..n; the paper's flower otherwise.
     error_bound : float
         Tracking-error norm (m) above which the run is declared diverged.
     params : PlantParameters, optional
@@ -196,7 +196,7 @@ class Master:
     def start(self, q0: Sequence[float] = (0.0, 0.0), qd0: Sequence[float] = (0.0, 0.0),
               fp: float = 1.0, t_perturb: float = 0.0,
               overrides: Mapping[str, float] | None = None) -> None:
-        """Initialise the plant at t = 0 (SPEC 4: at rest at q = (0, 0)) and the controller."""
+        """Initialise the plant at t = 0 (default: at rest at q = (0, 0)) and the controller."""
         self.plant.initialize(q0=q0, qd0=qd0, fp=fp, t_perturb=t_perturb, start_time=0.0,
                               overrides=overrides)
         self.fp, self.t_perturb = float(fp), float(t_perturb)
@@ -377,7 +377,7 @@ def simulate(controller: Controller, t_end: float, dt: float = DEFAULT_DT, *,
     fp, t_perturb : float
         Plant inertia factor and the time it starts acting.
     q0 : sequence of 2 floats
-        Initial joint angles (SPEC 4: (0, 0)).
+        Initial joint angles (the experiments' start, docs/experiments.md: (0, 0)).
     error_bound : float
         Tracking-error norm (m) that counts as divergence.
     plant : Plant, optional

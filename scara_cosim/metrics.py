@@ -1,7 +1,7 @@
-"""Tracking-error and control-effort indexes of a run (SPEC section 6), from sampled signals.
+"""Tracking-error and control-effort indexes of a run (docs/experiments.md), from sampled signals.
 
 Error integrals use the trapezoidal rule on the samples at the communication points, which is
-what SPEC 6 asks for ("sampled at the communication points") and is exact for signals
+all a co-simulation master sees of the signals (docs/experiments.md) and is exact for signals
 that are linear between samples. For a smooth integrand g on a uniform step h its error
 is ``h^2/12 (g'(t_end) - g'(t_0)) + O(h^4)``; for the 1 ms step and the flower's slow
 errors it is far below the other differences with the paper. The torque effort is the

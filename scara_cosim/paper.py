@@ -15,7 +15,7 @@ PAPER_LABELS = MappingProxyType({"pd": "PD", "pdg": "PD+G", "id": "Inverse dynam
                                  "smcd": "SMCD"})
 
 #: The paper's Table 1: ISE and ITSE of the x and y tracking errors over experiment 1
-#: (130 s, no perturbation). Source: paper.txt, Table 1 (SPEC section 6).
+#: (130 s, no perturbation). Source: Eng. Proc. 2024, 77, 18, Table 1 (docs/experiments.md).
 PAPER_TABLE1 = MappingProxyType({
     "pd": MappingProxyType({"ise": (0.05944, 0.1115), "itse": (1.913, 2.99)}),
     "pdg": MappingProxyType({"ise": (0.0584, 0.1068), "itse": (0.6313, 0.8451)}),
@@ -27,7 +27,7 @@ PAPER_TABLE1 = MappingProxyType({
 #: (section 4.2), perturbation from t = 130 s of a 260 s run.
 PAPER_FP_TOLERATED = MappingProxyType({"pd": 110.0, "pdg": 90.0, "id": 82.0, "smcd": 163.0})
 
-#: SPEC section 1: M stays positive definite for every q2 only while FP < 169.56 (at
+#: docs/model.md: M stays positive definite for every q2 only while FP < 169.56 (at
 #: cos q2 = -1). Not the paper's number; :mod:`scara_cosim.robustness` recomputes it.
 SPEC_FP_CEILING = 169.56
 

@@ -82,7 +82,7 @@ _PARAMETER_NAMES = (
 
 @dataclasses.dataclass(frozen=True)
 class PlantParameters:
-    """Coefficients of the SR-800 model (SPEC section 1), defaults from the single source.
+    """Coefficients of the SR-800 model (docs/model.md), defaults from the single source.
 
     Use :func:`nominal_parameters` to get the defaults; ``dataclasses.replace`` to vary one.
     """

@@ -211,7 +211,7 @@ class Plant(_FmuInstance):
         Parameters
         ----------
         q0, qd0 : sequence of 2 floats
-            Initial joint angles (rad) and velocities (rad/s); SPEC 4 starts at rest at 0.
+            Initial joint angles (rad) and velocities (rad/s); the experiments start at rest at 0.
         fp, t_perturb : float
             Inertia factor and the time from which it acts.
         start_time : float

@@ -1,4 +1,4 @@
-"""Nominal rigid-body model of the SR-800 (SPEC section 1) in numpy, plus a scalar fast path.
+"""Nominal rigid-body model of the SR-800 (docs/model.md) in numpy, plus a scalar fast path.
 
 The vectorised functions take joint arrays with a last axis of length 2 and broadcast
 over leading axes. :class:`NominalModel` evaluates the same formulas on plain floats for

@@ -73,7 +73,7 @@ def _intro(rep: Reproduction) -> list:
         Text(f"Written by `scara-cosim reproduce` on {datetime.date.today().isoformat()} "
              f"(commit {_commit()}). {mode} Every number here was computed by this run; "
              "numbers labelled *paper* are the paper's (Table 1 and section 4.2)."),
-        Text(f"Setup (SPEC 3-6): the FMU `ScaraSR800.fmu` stepped by fmpy at dt = "
+        Text(f"Setup (docs/experiments.md): the FMU `ScaraSR800.fmu` stepped by fmpy at dt = "
              f"{exp1.dt * 1e3:g} ms with zero-order hold; the arm starts at rest at q = (0, 0); "
              "ISE and ITSE by the trapezoidal rule on the communication points. The run took "
              f"{rep.wall_time:.1f} s for {rep.steps:,} co-simulation steps "
@@ -162,7 +162,7 @@ def _robustness(rep: Reproduction) -> list:
                      f"{s.global_ceiling:.2f}"))
     crit = any_search.criterion if any_search else None
     text = ("No FP search was run." if crit is None else
-            f"Tolerated (our stated criterion, SPEC 6): the run completes, the state stays "
+            f"Tolerated (our criterion, docs/experiments.md): the run completes, the state stays "
             f"finite, M stays positive definite (the FMU discards a step otherwise), and after "
             f"the perturbation the tracking error norm stays below {crit.error_bound:g} m. "
             f"A coarse scan of [1, ceiling along the controller's own trajectory] then "
@@ -237,7 +237,7 @@ def _friction_entry(probe, res: RunResult, base: RunResult | None) -> str:
         verdict = "smooth friction does not explain the difference in this run"
     return ("**Friction: sign() with stiction, or the paper's sig().** The paper calls f "
             "viscous and writes it `sig(qd)`; we use Coulomb friction fc sign(qd) with exact "
-            "stiction (SPEC 1), where PD+G's compensation, sampled at the communication "
+            "stiction (docs/model.md), where PD+G's compensation, sampled at the communication "
             "points, cannot cancel the plant's friction near rest. Against the paper's PD+G "
             f"row that gives {_indexes_against_paper(base, 'pdg')}. A PD+G run with "
             f"{probe.what} gives {_indexes_against_paper(res, 'pdg')}: {verdict}.")
@@ -284,7 +284,7 @@ def _differences(rep: Reproduction) -> list:
         if key == "pd-c21-skew":
             head = "**The C21 coefficient.** Kept as printed (0.3418)."
         else:
-            head = "**The unstated initial pose.** We start stretched along x (SPEC 4)."
+            head = "**The unstated initial pose.** We start stretched along x (docs/experiments.md)."
         items.append(f"{head} A PD run with the {probe.what} gives ISE = ({_num(px, 6)}, "
                      f"{_num(py, 6)}) against ({_num(bx, 6)}, {_num(by, 6)}): "
                      f"{_change(px, bx)} and {_change(py, by)}.")

@@ -109,7 +109,7 @@ def run_reproduction(out: Path, *, quick: bool = False, workers: int = 2,
     tol : float
         Width of the final FP bracket.
     criterion : ToleranceCriterion, optional
-        Default SPEC 6 (error norm below 0.1 m after the perturbation).
+        Default as docs/experiments.md (error norm below 0.1 m after the perturbation).
     fmu : str, optional
         FMU path.
     progress : callable, optional

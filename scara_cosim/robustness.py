@@ -32,7 +32,7 @@ __all__ = [
 
 @dataclasses.dataclass(frozen=True)
 class ToleranceCriterion:
-    """When a controller "tolerates" a perturbation FP (SPEC 6 default).
+    """When a controller "tolerates" a perturbation FP (default of docs/experiments.md).
 
     The run must complete (the FMU discards a step whose state is non-finite or leaves M
     positive definite, and the master stops on non-finite torques), the logged state must
@@ -102,7 +102,7 @@ def fp_roots(cos_q2: np.ndarray, params: PlantParameters | None = None) -> np.nd
 
 
 def global_ceiling(params: PlantParameters | None = None) -> float:
-    """Smallest ceiling over every q2 (SPEC 1 states 169.56, at cos q2 = -1)."""
+    """Smallest ceiling over every q2 (169.56, at cos q2 = -1: docs/model.md)."""
     return float(fp_roots(np.linspace(-1.0, 1.0, 4001), params).min())
 
 
@@ -224,7 +224,7 @@ def search_fp(controller: str, *, criterion: ToleranceCriterion | None = None,
     controller : str
         Registry name.
     criterion : ToleranceCriterion, optional
-        Default: SPEC 6 (error norm below 0.1 m after the perturbation).
+        Default: docs/experiments.md (error norm below 0.1 m after the perturbation).
     tol : float
         Width of the final bracket in FP.
     t_perturb, t_end, dt : float

@@ -1,4 +1,4 @@
-"""The five-petal flower reference (SPEC section 4) and its joint-space references."""
+"""The five-petal flower reference (docs/experiments.md) and its joint-space references."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Independent high-accuracy reference of the SR-800 plant ODE (SPEC section 1) with exact stiction, to test the FMU against."""
+"""Independent high-accuracy reference of the SR-800 plant ODE (docs/model.md) with exact stiction, to test the FMU against."""
 
 from __future__ import annotations
 
@@ -138,7 +138,7 @@ class _Plant:
         self._events: dict[tuple[int, int], tuple[list, list]] = {}
 
     def mass(self, q2: float, fp: float) -> tuple[float, float, float]:
-        """Return (M11, M12, M22); FP scales M12 and M22 only (SPEC, eq. 22)."""
+        """Return (M11, M12, M22); FP scales M12 and M22 only (paper eq. 22)."""
         c, c2 = self.c, math.cos(q2)
         m11 = c["M11_0"] + c["M11_c2"] * c2
         m12 = c["M12_0"] * fp + c["M12_c2"] * c2
@@ -230,7 +230,7 @@ class _Plant:
         return event
 
     def decide(self, y, tau, fp, forced=(0, 0)) -> tuple[int, int]:
-        """Return the one consistent friction mode at state ``y`` (the LCP of SPEC 1).
+        """Return the one consistent friction mode at state ``y`` (the LCP of docs/model.md).
 
         Joints with nonzero velocity slide with the sign of the velocity. A joint at rest
         tries stuck first, then +1, then -1, so ties on the boundary go to stuck; ``forced``
@@ -471,7 +471,7 @@ def simulate_naive_rk4(torque_fn: TorqueFn, t_end: float, dt: float, h: float, q
     """Integrate with fixed-step RK4 and f = fc sign(qd), sign(0) = 0: the naive scheme.
 
     It chatters around zero velocity instead of sticking; it is here to show that its
-    error shrinks only linearly with ``h`` (SPEC section 1).
+    error shrinks only linearly with ``h`` (docs/model.md).
 
     Parameters
     ----------

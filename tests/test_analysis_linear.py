@@ -107,7 +107,7 @@ def test_smcd_poles_are_surface_roots_and_reaching_pole(points, fmu, gains):
         _assert_same_poles(pp.poles, np.array(expected))
 
 
-# --- an independent closed-loop model, written again from SPEC sections 1 and 5 ---------
+# --- an independent closed-loop model, written again from docs/model.md ----------------
 
 def _plant_rhs(x, tau, p, fp):
     q2, w1, w2 = x[1], x[2], x[3]
@@ -133,7 +133,7 @@ def _smcd_loop(x, r, p, fp, lp=0.1, li=70.0, ld=0.5, beta=0.6, delta=1.2):
     s = lp * e + li * x[4:6] + ld * ed
     a = (lp * ed + li * e) / ld + np.array([r[Q1D_DDOT], r[Q2D_DDOT]]) \
         + (delta / ld) * s / (np.abs(s) + beta)
-    # The controller's model: nominal coefficients, FP = 1, as printed in SPEC 1.
+    # The controller's model: nominal coefficients, FP = 1, as printed in docs/model.md.
     c2, s2 = math.cos(x[1]), math.sin(x[1])
     w1, w2 = x[2], x[3]
     m = np.array([[1.7277 + 0.1908 * c2, 0.0918 + 0.0954 * c2], [0.0918 + 0.0954 * c2, 0.9184]])
@@ -189,7 +189,7 @@ def test_perturbed_smcd_matches_independent_model(points, fmu):
 def test_ceiling_in_closed_form():
     p = nominal_parameters()
     ceiling = fp_ceiling(p)
-    assert ceiling == pytest.approx(169.56, abs=0.01)  # SPEC 1
+    assert ceiling == pytest.approx(169.56, abs=0.01)  # docs/model.md
     assert fp_ceiling_at(1.0, p) == pytest.approx(206.99, abs=0.01)
     for fp, sign in ((ceiling * (1 - 1e-6), 1.0), (ceiling * (1 + 1e-6), -1.0)):
         m12 = p.M12_0 * fp - p.M12_c2

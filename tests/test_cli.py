@@ -1,4 +1,4 @@
-"""Tests of the scara-cosim command line: argument validation and the SPEC 7 JSON of a run."""
+"""Tests of the scara-cosim command line: argument validation and the run-result JSON of a run."""
 
 import json
 import os

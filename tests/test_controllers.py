@@ -65,7 +65,7 @@ def _row(**values: float) -> list[float]:
     return row
 
 
-# --- independent plant (SPEC section 1, written from the parameter names) -------------
+# --- independent plant (docs/model.md, written from the parameter names) --------------
 
 def _plant_qdd(q, qd, tau):
     c2, s2 = math.cos(q[1]), math.sin(q[1])
@@ -232,7 +232,7 @@ def test_task_space_damped_inverse_is_continuous_at_its_threshold():
 
 
 def test_task_space_is_finite_at_the_stretched_start():
-    # SPEC 4 starts at q = (0, 0), where J is singular: the damped inverse must hold.
+    # The runs start at q = (0, 0), where J is singular: the damped inverse must hold.
     r = FLOWER.reference_row(0.0, P)
     tau = TaskSpaceSlidingMode().torque(0.0, [0.0, 0.0], [0.0, 0.0, 0.0, 0.0], r)
     assert all(math.isfinite(v) for v in tau)

@@ -7,7 +7,7 @@ from scara_cosim.paper import PAPER_TABLE1
 
 __all__ = []
 
-#: SPEC 4: an independent check of this setup (start at rest at q = (0, 0)) got within 6 %.
+#: From rest at q = (0, 0) (docs/experiments.md) the full run's PD row is within 6 % of the paper's.
 PD_TOLERANCE = 0.08
 
 

@@ -83,7 +83,7 @@ def test_model_description_c_and_python_agree(fmu_files):
         assert c_values[py.name] == py.start, py.name
         if py.name in nominal:
             assert nominal[py.name] == py.start, py.name
-    # the coefficients are those of SPEC section 1
+    # the coefficients are those printed in the paper (docs/model.md)
     spec = {"l1": 0.445, "l2": 0.355, "M11_0": 1.7277, "M11_c2": 0.1908, "M12_0": 0.0918,
             "M12_c2": 0.0954, "M22_0": 0.9184, "C11_0": 31.8192, "C11_s2": 0.0954,
             "C12_s2": 0.0954, "C21_s2": 0.3418, "C22_0": 12.578, "fc1": 1.0256, "fc2": 1.7842,

@@ -165,7 +165,7 @@ def test_reference_is_converged_in_tolerance(monkeypatch):
 
 
 def test_naive_rk4_converges_only_linearly():
-    # SPEC section 1: sign(0) = 0 with a fixed step chatters and is first order at best.
+    # docs/model.md: sign(0) = 0 with a fixed step chatters and is first order at best.
     case = rp.ACCURACY_CASE
     t_end = 2.0
     _, ref = rp.simulate_reference(rp.accuracy_case_torque, t_end, case["dt"], case["q0"])

@@ -30,7 +30,7 @@ def test_quick_mode_writes_every_file(quick_run):
     assert missing == []
     table1 = json.loads((quick_run / "table1.json").read_text())
     assert list(table1) == list(KEYS)
-    for entry in table1.values():  # the SPEC 7 contract
+    for entry in table1.values():  # the run-result format of docs/result-files.md
         assert {"controller", "t_end", "dt", "status", "ise", "itse"} <= set(entry)
         assert set(entry["ise"]) == {"x", "y"} and set(entry["itse"]) == {"x", "y"}
 

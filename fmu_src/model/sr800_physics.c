@@ -1,4 +1,4 @@
-/* SR-800 SCARA physics: the equations of SPEC section 1, in modes for exact stiction. */
+/* SR-800 SCARA physics: the equations of docs/model.md, in modes for exact stiction. */
 #include "sr800_physics.h"
 
 #include <math.h>
