@@ -115,7 +115,7 @@ def _add_run(sub) -> None:
     run.add_argument("--divergence-bound", type=_positive("--divergence-bound"),
                      default=DEFAULT_DIVERGENCE_BOUND,
                      help="tracking-error norm in m counted as divergence (default 1)")
-    run.add_argument("--json", type=Path, metavar="FILE", help="write the SPEC 7 result here")
+    run.add_argument("--json", type=Path, metavar="FILE", help="write the run result here")
     run.add_argument("--csv", type=Path, metavar="FILE", help="write the signal log here")
     run.add_argument("--quiet", action="store_true", help="no progress bar on stderr")
 

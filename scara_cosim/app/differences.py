@@ -102,8 +102,8 @@ def _c21_coefficient(probe: Probe, res: RunResult, base: RunResult | None) -> st
 
 
 def _initial_pose(probe: Probe, res: RunResult, base: RunResult | None) -> str:
-    return _plant_change("**The unstated initial pose.** We start stretched along x (SPEC 4).",
-                         probe, res, base)
+    return _plant_change("**The unstated initial pose.** We start stretched along x "
+                         "(docs/experiments.md).", probe, res, base)
 
 
 def _friction_law(probe: Probe, res: RunResult, base: RunResult | None) -> str:
@@ -115,7 +115,7 @@ def _friction_law(probe: Probe, res: RunResult, base: RunResult | None) -> str:
         verdict = "smooth friction does not explain the difference in this run"
     return ("**Friction: sign() with stiction, or the paper's sig().** The paper calls f "
             "viscous and writes it `sig(qd)`; we use Coulomb friction fc sign(qd) with exact "
-            "stiction (SPEC 1), where PD+G's compensation, sampled at the communication "
+            "stiction (docs/model.md), where PD+G's compensation, sampled at the communication "
             "points, cannot cancel the plant's friction near rest. Against the paper's PD+G "
             f"row that gives {_indexes_against_paper(base, 'pdg')}. A PD+G run with "
             f"{probe.what} gives {_indexes_against_paper(res, 'pdg')}: {verdict}.")

@@ -45,7 +45,7 @@ def _intro(rep: Reproduction) -> list:
         Text(f"Written by `scara-cosim reproduce` on {datetime.date.today().isoformat()} "
              f"(commit {_commit()}). {mode} Every number here was computed by this run; "
              "numbers labelled *paper* are the paper's (Table 1 and section 4.2)."),
-        Text(f"Setup (SPEC 3-6): the FMU `ScaraSR800.fmu` stepped by fmpy at dt = "
+        Text(f"Setup (docs/experiments.md): the FMU `ScaraSR800.fmu` stepped by fmpy at dt = "
              f"{exp1.dt * 1e3:g} ms with zero-order hold; the arm starts at rest at q = (0, 0); "
              "ISE and ITSE by the trapezoidal rule on the communication points. The run took "
              f"{rep.wall_time:.1f} s for {rep.steps:,} co-simulation steps "
@@ -134,7 +134,7 @@ def _robustness(rep: Reproduction) -> list:
                      f"{s.global_ceiling:.2f}"))
     crit = any_search.criterion if any_search else None
     text = ("No FP search was run." if crit is None else
-            f"Tolerated (our stated criterion, SPEC 6): the run completes, the state stays "
+            f"Tolerated (our criterion, docs/experiments.md): the run completes, the state stays "
             f"finite, M stays positive definite (the FMU discards a step otherwise), and after "
             f"the perturbation the tracking error norm stays below {crit.tolerated_error:g} m. "
             f"A coarse scan of [1, ceiling along the controller's own trajectory] then "

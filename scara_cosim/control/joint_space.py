@@ -72,7 +72,7 @@ class InverseDynamics(Controller):
 
     ``tau = M(q) (qdd_d + Kv ed + Kp e) + C(q, qd) qd + f(qd)``; with an exact model the
     error obeys ``e'' + Kv e' + Kp e = 0`` per joint. The paper gives no gains for this
-    controller: the defaults are the PD gains (Kp = 40, Kv = 10), as SPEC section 5 says.
+    controller: the defaults are the PD gains (Kp = 40, Kv = 10), our choice (docs/model.md).
 
     Parameters
     ----------

@@ -108,7 +108,7 @@ class TaskSpaceSlidingMode(_SlidingModeGains, Controller):
     joints by ``qdd_c = J^-1 (a_x - Jdot qd)`` and ``tau = M qdd_c + C qd + f``, so with an
     exact model the Cartesian error has the joint-space law's error dynamics.
 
-    J is singular at q2 = 0 or pi, and SPEC section 4 starts the arm at q = (0, 0). Where
+    J is singular at q2 = 0 or pi, and the runs start the arm at q = (0, 0). Where
     ``|det J| < singular_det`` the inverse becomes the damped least-squares
     ``J^T (J J^T + lam^2 I)^-1`` with ``lam^2 = damping^2 (1 - (det J / singular_det)^2)``,
     which is continuous and equals J^-1 at the threshold. Away from singularities (the
