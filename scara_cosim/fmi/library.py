@@ -9,6 +9,7 @@ functions it needs itself, with the FMI 2.0 signatures.
 from __future__ import annotations
 
 import ctypes
+from collections.abc import Callable
 from functools import lru_cache
 
 __all__ = ["StepLibrary", "step_library", "LAST_SUCCESSFUL_TIME"]
@@ -22,7 +23,7 @@ _status = ctypes.c_int  # fmi2Status
 LAST_SUCCESSFUL_TIME = 2
 
 
-def _bind(lib: ctypes.CDLL, name: str, argtypes: list) -> ctypes._CFuncPtr:
+def _bind(lib: ctypes.CDLL, name: str, argtypes: list) -> Callable[..., int]:
     fn = getattr(lib, name)
     fn.argtypes = argtypes
     fn.restype = _status
