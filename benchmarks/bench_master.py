@@ -7,13 +7,13 @@ import time
 
 import numpy as np
 
-from scara_cosim.controllers import make_controller
-from scara_cosim.experiments import ALL_CONTROLLERS, run_experiment
-from scara_cosim.fmu import fmu_path
-from scara_cosim.master import Master
-from scara_cosim.paper import PAPER_CONTROLLERS
-from scara_cosim.plant import Plant
-from scara_cosim.robustness import search_all
+from scara_cosim.control.registry import make_controller
+from scara_cosim.fmi.build import fmu_path
+from scara_cosim.fmi.co_simulation import Plant
+from scara_cosim.sim.master import Master
+from scara_cosim.study.experiments import ALL_CONTROLLERS, run_experiment
+from scara_cosim.study.paper import PAPER_CONTROLLERS
+from scara_cosim.study.robustness import search_all
 
 __all__ = ["floor_us_per_step", "master_us_per_step", "main"]
 
@@ -21,16 +21,16 @@ __all__ = ["floor_us_per_step", "master_us_per_step", "main"]
 def floor_us_per_step(plant: Plant, torques: np.ndarray, dt: float = 1e-3) -> float:
     """µs per step of a loop making the master's FMI calls with precomputed torques."""
     plant.initialize()
-    comp, set_real, do_step, get_real = plant.component, plant.set_real, plant.do_step, plant.get_real
-    vr_in, vr_out, buf_in, buf_out = plant.vr_in, plant.vr_out, plant.buf_in, plant.buf_out
+    read_outputs, write_inputs, do_step = plant.step_calls()
+    u = plant.inputs
     tau = torques.tolist()
     t0 = time.perf_counter()
     for k, (t1, t2) in enumerate(tau):
-        get_real(comp, vr_out, 6, buf_out)
-        buf_in[0] = t1
-        buf_in[1] = t2
-        set_real(comp, vr_in, 2, buf_in)
-        do_step(comp, k * dt, dt, 0)  # as the master calls it
+        read_outputs()
+        u[0] = t1
+        u[1] = t2
+        write_inputs()
+        do_step(k * dt, dt)  # as the master calls it
     return (time.perf_counter() - t0) / len(tau) * 1e6
 
 

@@ -1,11 +1,11 @@
-"""Tests of the scara-cosim command line: argument validation and the SPEC 7 JSON of a run."""
+"""Tests of the scara-cosim command line: argument validation and the run-result JSON of a run."""
 
 import json
 import os
 
 import pytest
 
-from scara_cosim.cli import main
+from scara_cosim.app.cli import main
 
 __all__ = []
 

@@ -3,11 +3,11 @@
 import numpy as np
 import pytest
 
-from scara_cosim.continuous import scalar_reference, simulate_continuous
-from scara_cosim.controllers import make_controller
-from scara_cosim.master import simulate
-from scara_cosim.parameters import nominal_parameters
-from scara_cosim.trajectory import FlowerTrajectory
+from scara_cosim.sim.continuous import scalar_reference, simulate_continuous
+from scara_cosim.control.registry import make_controller
+from scara_cosim.sim.master import simulate
+from scara_cosim.model.parameters import nominal_parameters
+from scara_cosim.model.trajectory import FlowerTrajectory
 
 HORIZON = 1.0  # s: the start transient from q = (0, 0), where the indexes come from
 
@@ -50,6 +50,10 @@ def test_continuous_loop_keeps_requested_samples():
     res = simulate_continuous(make_controller("pd"), 0.2, t_eval=grid)
     plain = simulate_continuous(make_controller("pd"), 0.2)
     np.testing.assert_array_equal(res.t, grid)
+    # Samples that stop short of the end do not change the indexes either.
+    short = simulate_continuous(make_controller("pd"), 0.2, t_eval=grid[:5])
+    np.testing.assert_array_equal(short.t, grid[:5])
+    assert short.ise == plain.ise
     # Sampling reads the dense output: it does not change the solution.
     assert res.ise == plain.ise and res.itse == plain.itse
     np.testing.assert_array_equal(res.states[0], [0.0, 0.0, 0.0, 0.0])

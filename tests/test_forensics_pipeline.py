@@ -12,9 +12,9 @@ from analysis.forensics.pipeline import QUICK, parse_rows, run_forensics, write_
 from analysis.forensics.runs import RunConfig, RunIndexes, run_indexes
 from analysis.forensics.thresholds import (BIN, Criterion, FpRun, ScanTask, bound_interval,
                                            judge_criteria, scan_fp)
-from scara_cosim.master import simulate
-from scara_cosim.controllers import make_controller
-from scara_cosim.paper import paper_row
+from scara_cosim.sim.master import simulate
+from scara_cosim.control.registry import make_controller
+from scara_cosim.study.paper import paper_row
 
 SCHEMA = {"row", "name", "description", "free", "fixed", "n_free", "ours", "paper",
           "rel_error", "max_abs_rel_error", "condition", "round_numbers"}
@@ -156,7 +156,7 @@ def test_the_row_sentence_follows_the_error(err, words):
 def test_the_report_section_and_its_figure(tmp_path):
     from analysis.forensics.blocks import forensics_blocks
     from analysis.forensics.plots import plot_residuals
-    from scara_cosim.document import Table, to_markdown
+    from scara_cosim.report.document import Table, to_markdown
 
     data = run_forensics(list(ROWS), mapper=_fake_mapper, settings=QUICK, thresholds=False)
     png = plot_residuals(data, tmp_path / "residuals.png")

@@ -5,8 +5,8 @@ from __future__ import annotations
 from collections.abc import Mapping
 from pathlib import Path
 
-from scara_cosim.document import Figure, Heading, Table, Text
-from scara_cosim.paper import PAPER_CONTROLLERS, PAPER_FP_TOLERATED, PAPER_LABELS
+from scara_cosim.report.document import Figure, Heading, Table, Text
+from scara_cosim.study.paper import PAPER_CONTROLLERS, PAPER_FP_TOLERATED, PAPER_LABELS
 
 from .record import N_TARGETS
 from .verdict import format_values, row_sentence, threshold_sentence

@@ -6,8 +6,8 @@ import itertools
 import math
 from collections.abc import Callable, Mapping
 
-from scara_cosim.controllers import make_controller
-from scara_cosim.parameters import nominal_parameters
+from scara_cosim.control.registry import make_controller
+from scara_cosim.model.parameters import nominal_parameters
 
 from .choices import (Setting, c21_skew, friction_label, friction_values, hypothesis,
                       with_gains, with_values)

@@ -5,8 +5,8 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Callable, Mapping, Sequence
 
-from scara_cosim.parameters import nominal_parameters
-from scara_cosim.study import SMOOTH_FRICTION_EPS
+from scara_cosim.model.parameters import nominal_parameters
+from scara_cosim.study.specs import SMOOTH_FRICTION_EPS
 
 from .hypotheses import FreeParameter, Hypothesis
 from .runs import RunConfig

@@ -8,9 +8,9 @@ from collections.abc import Callable, Iterable, Sequence
 from concurrent.futures import ThreadPoolExecutor, as_completed
 from pathlib import Path
 
-from scara_cosim.experiments import experiment, write_json
-from scara_cosim.fmu import fmu_path
-from scara_cosim.paper import paper_row
+from scara_cosim.study.experiments import experiment, write_json
+from scara_cosim.fmi.build import fmu_path
+from scara_cosim.study.paper import paper_row
 
 from .catalogue import ROWS, row_hypotheses
 from .choices import Setting
@@ -161,7 +161,7 @@ def _thresholds(fits_by_row: dict[str, list[FitResult]], records: Sequence[dict]
                 mapper: Mapper, quick: bool, t_end: float,
                 bar: Callable[[int, int], None] | None) -> dict:
     """Hypothesis 6 on the rows' printed runs and on their best explanations."""
-    from scara_cosim.robustness import ToleranceCriterion
+    from scara_cosim.study.robustness import ToleranceCriterion
 
     exp2 = experiment(2, quick)
     span = exp2.t_end - exp2.t_perturb
@@ -181,7 +181,7 @@ def _thresholds(fits_by_row: dict[str, list[FitResult]], records: Sequence[dict]
     results = dict(zip((t.key for t in tasks), mapper(scan_fp, tasks)))
     if bar:
         bar(1, 1)
-    bound = ToleranceCriterion().error_bound
+    bound = ToleranceCriterion().tolerated_error
     out = {"t_perturb": exp2.t_perturb, "t_end": exp2.t_end, "best_hypotheses": chosen}
     for name in sets:
         scans = {k.split(":", 1)[1]: v for k, v in results.items() if k.startswith(name + ":")}

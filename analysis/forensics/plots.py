@@ -10,7 +10,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-from scara_cosim.paper import PAPER_LABELS  # noqa: E402
+from scara_cosim.study.paper import PAPER_LABELS  # noqa: E402
 
 __all__ = ["plot_residuals"]
 

@@ -7,7 +7,7 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
-from scara_cosim.paper import paper_row
+from scara_cosim.study.paper import paper_row
 
 from .fit import FitResult
 from .runs import INDEXES

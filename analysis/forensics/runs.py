@@ -9,11 +9,11 @@ from collections.abc import Mapping
 
 import numpy as np
 
-from scara_cosim.continuous import simulate_continuous
-from scara_cosim.controllers import make_controller
-from scara_cosim.master import DEFAULT_DT, RunResult, simulate
-from scara_cosim.parameters import nominal_parameters
-from scara_cosim.plant import Plant
+from scara_cosim.sim.continuous import simulate_continuous
+from scara_cosim.control.registry import make_controller
+from scara_cosim.sim.master import DEFAULT_DT, RunResult, simulate
+from scara_cosim.model.parameters import nominal_parameters
+from scara_cosim.fmi.co_simulation import Plant
 
 __all__ = ["LOOPS", "RULES", "INDEXES", "RunConfig", "RunIndexes", "run_indexes",
            "rectangle_indexes"]

@@ -23,10 +23,10 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
-from scara_cosim.master import Master
-from scara_cosim.paper import PAPER_FP_TOLERATED
-from scara_cosim.plant import Plant
-from scara_cosim.robustness import global_ceiling
+from scara_cosim.sim.master import Master
+from scara_cosim.study.paper import PAPER_FP_TOLERATED
+from scara_cosim.fmi.co_simulation import Plant
+from scara_cosim.study.robustness import global_ceiling
 
 from .runs import RunConfig
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 
-from scara_cosim.paper import PAPER_FP_TOLERATED, PAPER_LABELS
+from scara_cosim.study.paper import PAPER_FP_TOLERATED, PAPER_LABELS
 
 __all__ = ["EXPLAINED", "CLOSE", "row_sentence", "threshold_sentence", "format_values"]
 

@@ -1,0 +1,205 @@
+"""The sliding-mode laws with the dynamic model (SMCD, paper eq. 10-16), in joint and task space."""
+
+from __future__ import annotations
+
+import math
+
+from scara_cosim.model.dynamics import NominalModel
+from scara_cosim.model.parameters import PlantParameters, nominal_parameters
+from scara_cosim.model.trajectory import (
+    Q1D, Q1D_DDOT, Q1D_DOT, Q2D, Q2D_DDOT, Q2D_DOT,
+    XD, XD_DDOT, XD_DOT, YD, YD_DDOT, YD_DOT,
+)
+
+from .base import Controller, diagonal_gain
+
+__all__ = ["SlidingModeDynamic", "TaskSpaceSlidingMode"]
+
+
+class _SlidingModeGains:
+    """Validated surface gains shared by the joint- and task-space sliding-mode laws."""
+
+    def __init__(self, lp, li, ld, beta, delta) -> None:
+        self._lp = diagonal_gain("lp", lp, positive=False)
+        self._li = diagonal_gain("li", li, positive=False)
+        self._ld = diagonal_gain("ld", ld)
+        self._beta = diagonal_gain("beta", beta)
+        self._delta = diagonal_gain("delta", delta)
+        # The law divides by ld three times; fold it into the other gains once.
+        self._lp_ld = tuple(p / d for p, d in zip(self._lp, self._ld))
+        self._li_ld = tuple(i / d for i, d in zip(self._li, self._ld))
+        self._delta_ld = tuple(k / d for k, d in zip(self._delta, self._ld))
+
+    def gains(self) -> dict[str, tuple[float, float]]:
+        return {"lp": self._lp, "li": self._li, "ld": self._ld,
+                "beta": self._beta, "delta": self._delta}
+
+    def error_dynamics_roots(self) -> tuple[tuple[complex, complex], ...]:
+        """Roots of ``ld r^2 + lp r + li`` per axis: the error's modes on the surface s = 0.
+
+        Eq. 18 wants distinct real roots, ``lp^2 > 4 ld li``. The paper's values
+        (0.1, 70, 0.5) give ``0.01 < 140``: a damping ratio of 0.0085, so the error rings
+        at about 11.8 rad/s and decays with a time constant ``2 ld / lp = 10 s``.
+        """
+        out = []
+        for lp, li, ld in zip(self._lp, self._li, self._ld):
+            disc = complex(lp * lp - 4.0 * ld * li) ** 0.5
+            out.append(((-lp - disc) / (2.0 * ld), (-lp + disc) / (2.0 * ld)))
+        return tuple(out)
+
+
+class SlidingModeDynamic(_SlidingModeGains, Controller):
+    """Sliding-mode control with the dynamic model (SMCD), joint space, paper eq. 10-16.
+
+    ``s = lp e + li z + ld ed`` with ``z = integral of e`` from 0 (the controller state),
+    ``tau = M(q) [(lp ed + li e)/ld + qdd_d + (delta/ld) s/(|s| + beta)] + C qd + f``
+    element-wise. With an exact model ``s' = -delta s / (|s| + beta)``, and on s = 0 the
+    error obeys ``ld e'' + lp e' + li e = 0`` (see :meth:`error_dynamics_roots` for what
+    the paper's gains imply).
+
+    Parameters
+    ----------
+    lp, li : float or sequence of 2 floats
+        Proportional and integral surface gains (>= 0).
+    ld, beta, delta : float or sequence of 2 floats
+        Derivative surface gain, boundary-layer width and switching gain (> 0).
+    params : PlantParameters, optional
+        The controller's model; :func:`nominal_parameters` when omitted.
+    """
+
+    name = "smcd"
+    n_states = 2
+
+    def __init__(self, lp=0.1, li=70.0, ld=0.5, beta=0.6, delta=1.2,
+                 params: PlantParameters | None = None) -> None:
+        _SlidingModeGains.__init__(self, lp, li, ld, beta, delta)
+        self.params = nominal_parameters() if params is None else params
+        self._model = NominalModel(self.params)
+
+    def sliding_surface(self, xc, y, r) -> tuple[float, float]:
+        """Surface value s = (s1, s2) for controller state xc and outputs y."""
+        (lp1, lp2), (li1, li2), (ld1, ld2) = self._lp, self._li, self._ld
+        return (lp1 * (r[Q1D] - y[0]) + li1 * xc[0] + ld1 * (r[Q1D_DOT] - y[2]),
+                lp2 * (r[Q2D] - y[1]) + li2 * xc[1] + ld2 * (r[Q2D_DOT] - y[3]))
+
+    def torque(self, t, xc, y, r):
+        (lp1, lp2), (li1, li2), (ld1, ld2) = self._lp, self._li, self._ld
+        (pd1, pd2), (id1, id2), (kd1, kd2) = self._lp_ld, self._li_ld, self._delta_ld
+        b1, b2 = self._beta
+        q2, qd1, qd2 = y[1], y[2], y[3]
+        e1, e2 = r[Q1D] - y[0], r[Q2D] - q2
+        ed1, ed2 = r[Q1D_DOT] - qd1, r[Q2D_DOT] - qd2
+        s1 = lp1 * e1 + li1 * xc[0] + ld1 * ed1
+        s2 = lp2 * e2 + li2 * xc[1] + ld2 * ed2
+        a1 = pd1 * ed1 + id1 * e1 + r[Q1D_DDOT] + kd1 * s1 / (abs(s1) + b1)
+        a2 = pd2 * ed2 + id2 * e2 + r[Q2D_DDOT] + kd2 * s2 / (abs(s2) + b2)
+        return self._model.inverse_dynamics(q2, qd1, qd2, a1, a2)
+
+    def state_derivative(self, t, xc, y, r):
+        return r[Q1D] - y[0], r[Q2D] - y[1]
+
+
+class TaskSpaceSlidingMode(_SlidingModeGains, Controller):
+    """SMCD on the end-effector error ("smcd-task"), the paper's stated intent.
+
+    With ``ex = p_d - FK(q)``, ``evx = pd_dot - J qd`` and ``z = integral of ex`` (the
+    state), ``s = lp ex + li z + ld evx`` and the Cartesian acceleration command is
+    ``a_x = pd_ddot + (lp evx + li ex)/ld + (delta/ld) s/(|s| + beta)``. It is mapped to
+    joints by ``qdd_c = J^-1 (a_x - Jdot qd)`` and ``tau = M qdd_c + C qd + f``, so with an
+    exact model the Cartesian error has the joint-space law's error dynamics.
+
+    J is singular at q2 = 0 or pi, and the runs start the arm at q = (0, 0). Where
+    ``|det J| < singular_det`` the inverse becomes the damped least-squares
+    ``J^T (J J^T + lam^2 I)^-1`` with ``lam^2 = damping^2 (1 - (det J / singular_det)^2)``,
+    which is continuous and equals J^-1 at the threshold. Away from singularities (the
+    whole flower, where |det J| >= 0.10 m^2) the law is exact. The defaults come from a
+    quick check from q = (0, 0) with the paper's gains: with ``singular_det = damping =
+    1e-2`` the arm whipped back through q2 = 0 and diverged within 0.2 s; with the
+    defaults it ran the 130 s (though with large, lightly damped errors, see
+    :meth:`error_dynamics_roots`).
+
+    Parameters
+    ----------
+    lp, li, ld, beta, delta : float or sequence of 2 floats
+        As :class:`SlidingModeDynamic`, per Cartesian axis (x, y); units now in m.
+    params : PlantParameters, optional
+        The controller's model; :func:`nominal_parameters` when omitted.
+    singular_det : float
+        Threshold on ``|det J| = l1 l2 |sin q2|`` in m^2 below which damping starts.
+    damping : float
+        Damping ``lam`` at the singularity itself, in m.
+    """
+
+    name = "smcd-task"
+    n_states = 2
+
+    def __init__(self, lp=0.1, li=70.0, ld=0.5, beta=0.6, delta=1.2,
+                 params: PlantParameters | None = None,
+                 singular_det: float = 5e-2, damping: float = 1e-1) -> None:
+        _SlidingModeGains.__init__(self, lp, li, ld, beta, delta)
+        self._det_min = diagonal_gain("singular_det", singular_det)[0]
+        self._damping = diagonal_gain("damping", damping)[0]
+        self.params = nominal_parameters() if params is None else params
+        self._model = NominalModel(self.params)
+
+    def gains(self) -> dict[str, tuple[float, float]]:
+        out = super().gains()
+        out["singular_det"] = (self._det_min,) * 2
+        out["damping"] = (self._damping,) * 2
+        return out
+
+    def _cartesian(self, y) -> tuple[float, ...]:
+        l1, l2 = self._model.l1, self._model.l2
+        q1, q12 = y[0], y[0] + y[1]
+        c1, s1, c12, s12 = math.cos(q1), math.sin(q1), math.cos(q12), math.sin(q12)
+        return c1, s1, c12, s12, l1 * c1 + l2 * c12, l1 * s1 + l2 * s12
+
+    def sliding_surface(self, xc, y, r) -> tuple[float, float]:
+        """Cartesian surface value s = (sx, sy)."""
+        c1, s1, c12, s12, x, yy = self._cartesian(y)
+        l2 = self._model.l2
+        vx = -yy * y[2] - l2 * s12 * y[3]
+        vy = x * y[2] + l2 * c12 * y[3]
+        (lpx, lpy), (lix, liy), (ldx, ldy) = self._lp, self._li, self._ld
+        return (lpx * (r[XD] - x) + lix * xc[0] + ldx * (r[XD_DOT] - vx),
+                lpy * (r[YD] - yy) + liy * xc[1] + ldy * (r[YD_DOT] - vy))
+
+    def torque(self, t, xc, y, r):
+        l1, l2 = self._model.l1, self._model.l2
+        c1, s1, c12, s12, x, yy = self._cartesian(y)
+        q2, w1, w2 = y[1], y[2], y[3]
+        w12 = w1 + w2
+        # J = [[j11, j12], [j21, j22]]; its first column is (-y, x) of the FK.
+        j11, j12, j21, j22 = -yy, -l2 * s12, x, l2 * c12
+        ex, ey = r[XD] - x, r[YD] - yy
+        evx = r[XD_DOT] - (j11 * w1 + j12 * w2)
+        evy = r[YD_DOT] - (j21 * w1 + j22 * w2)
+        (lpx, lpy), (lix, liy), (ldx, ldy) = self._lp, self._li, self._ld
+        sx = lpx * ex + lix * xc[0] + ldx * evx
+        sy = lpy * ey + liy * xc[1] + ldy * evy
+        (px, py), (ix, iy), (kx, ky) = self._lp_ld, self._li_ld, self._delta_ld
+        bx, by = self._beta
+        ax = r[XD_DDOT] + px * evx + ix * ex + kx * sx / (abs(sx) + bx)
+        ay = r[YD_DDOT] + py * evy + iy * ey + ky * sy / (abs(sy) + by)
+        # Subtract Jdot qd so that J qdd_c + Jdot qd = a_x.
+        hx = ax + l1 * c1 * w1 * w1 + l2 * c12 * w12 * w12
+        hy = ay + l1 * s1 * w1 * w1 + l2 * s12 * w12 * w12
+        det = j11 * j22 - j12 * j21
+        if abs(det) >= self._det_min:
+            a1 = (j22 * hx - j12 * hy) / det
+            a2 = (j11 * hy - j21 * hx) / det
+        else:
+            lam2 = self._damping ** 2 * (1.0 - (det / self._det_min) ** 2)
+            g11 = j11 * j11 + j12 * j12 + lam2
+            g12 = j11 * j21 + j12 * j22
+            g22 = j21 * j21 + j22 * j22 + lam2
+            gdet = g11 * g22 - g12 * g12
+            u1 = (g22 * hx - g12 * hy) / gdet
+            u2 = (g11 * hy - g12 * hx) / gdet
+            a1 = j11 * u1 + j21 * u2
+            a2 = j12 * u1 + j22 * u2
+        return self._model.inverse_dynamics(q2, w1, w2, a1, a2)
+
+    def state_derivative(self, t, xc, y, r):
+        _, _, _, _, x, yy = self._cartesian(y)
+        return r[XD] - x, r[YD] - yy
