@@ -141,7 +141,8 @@ def test_fit_recovers_a_sliding_surface_gain_from_our_own_run():
     truth = 5.0
     target = run_indexes(RunConfig("smcd", gains={"lp": truth}, t_end=1.0)).values
     hyp = Hypothesis("smcd", "lp", "lp free", (FreeParameter("lp", 1e-3, 1e3, (0.1, 14.2)),),
-                     {}, lambda v: RunConfig("smcd", gains={"lp": v["lp"]}, t_end=1.0))
+                     {}, lambda v: RunConfig("smcd", gains={"lp": v["lp"]}, t_end=1.0),
+                     local_fits=2)  # as the catalogue's SMCD fits: the landscape has two basins
     fit = fit_hypothesis(hyp, target, Evaluator())
     assert fit.values["lp"] == pytest.approx(truth, rel=2e-3)
     assert fit.max_abs_rel_error < 1e-4

@@ -99,6 +99,6 @@ def forensics_blocks(data: Mapping, figure: Path | None = None) -> list:
         out += _row_blocks(row, data)
     out += _threshold_blocks(data.get("thresholds"))
     if figure is not None:
-        out.append(Figure(Path(figure), "Relative errors of each row's best hypotheses "
-                          "(symmetric-log axis; the chosen explanation in bold)"))
+        out.append(Figure(Path(figure), "Residuals log10(ours / paper) of each row's best "
+                          "hypotheses (the chosen explanation in bold)"))
     return out

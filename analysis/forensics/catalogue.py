@@ -74,13 +74,14 @@ def _common(row: str, s: Setting, controller: str, gains=()) -> list[Hypothesis]
         base.replace(plant=smooth, model=smooth if compensates else {}),
         plant_friction=friction_label("smooth", s.friction_eps),
         compensated_friction="as the plant" if compensates else "none (no model)"))
-    out.append(hypothesis(
-        row, f"{row}-friction-smooth-fit", "As printed, with smooth friction fc tanh(qd/eps) "
-        "in the plant" + (" and in the law's model" if compensates else "")
-        + ", eps free.", base, free=(_eps(),),
-        apply=with_values(plant={"friction_eps": "eps"},
-                          model={"friction_eps": "eps"} if compensates else {}),
-        plant_friction="fc tanh(qd / eps), eps free"))
+    if row in ("pd", "pdg"):  # a model-based law cancels smooth friction for any eps
+        out.append(hypothesis(
+            row, f"{row}-friction-smooth-fit", "As printed, with smooth friction fc "
+            "tanh(qd/eps) in the plant" + (" and in the law's model" if compensates else "")
+            + ", eps free.", base, free=(_eps(),),
+            apply=with_values(plant={"friction_eps": "eps"},
+                              model={"friction_eps": "eps"} if compensates else {}),
+            plant_friction="fc tanh(qd / eps), eps free"))
     return out
 
 
@@ -220,12 +221,12 @@ def smcd_hypotheses(s: Setting) -> list[Hypothesis]:
         out.append(hypothesis(
             row, "smcd-free-" + "-".join(free), f"Joint-space SMCD with {words}.",
             s.base("smcd"), free=_smcd_free(free), apply=with_gains({n: n for n in free}),
-            notes=surface_notes))
+            notes=surface_notes, local_fits=2))
     out.append(hypothesis(
         row, "smcd-task-free-lp-li-ld", "Task-space SMCD (the paper's stated intent: the "
         "law on the end-effector error) with lp, li and ld free.", s.base("smcd-task"),
         free=_smcd_free(names, "smcd-task"), apply=with_gains({n: n for n in names}),
-        notes=surface_notes))
+        notes=surface_notes, local_fits=2))
     return out
 
 

@@ -112,7 +112,7 @@ def hypothesis(row: str, name: str, description: str, base: RunConfig,
                free: Sequence[FreeParameter] = (),
                apply: Callable[[RunConfig, Mapping[str, float]], RunConfig] | None = None,
                notes: Callable[[Mapping[str, float]], dict] | None = None,
-               **fixed_words) -> Hypothesis:
+               local_fits: int = 1, **fixed_words) -> Hypothesis:
     """A hypothesis whose runs are ``base`` changed by ``apply(base, values)``.
 
     The record of the fixed choices is derived from ``base`` itself (so it is what ran),
@@ -127,7 +127,7 @@ def hypothesis(row: str, name: str, description: str, base: RunConfig,
     fixed = describe(base)
     fixed.update(fixed_words)
     return Hypothesis(row=row, name=name, description=description, free=tuple(free),
-                      fixed=fixed, configure=configure, notes=notes)
+                      fixed=fixed, configure=configure, notes=notes, local_fits=local_fits)
 
 
 def with_gains(mapping: Mapping[str, str | tuple[str, str]]):

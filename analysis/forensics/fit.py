@@ -190,7 +190,7 @@ class _Problem:
 
 
 def fit_hypothesis(hyp: Hypothesis, target: Sequence[float], evaluator: Evaluator, *,
-                   n_local: int = 2, max_nfev: int = 30, step: float = 1e-3,
+                   n_local: int | None = None, max_nfev: int = 30, step: float = 1e-3,
                    speculative: bool = False, tol: float = 1e-6,
                    good_enough: float = 0.01) -> FitResult:
     """Fit ``hyp`` to ``target`` (ISE_x, ISE_y, ITSE_x, ITSE_y).
@@ -205,8 +205,8 @@ def fit_hypothesis(hyp: Hypothesis, target: Sequence[float], evaluator: Evaluato
     target : sequence of 4 floats
         The paper's indexes.
     evaluator : Evaluator
-    n_local : int
-        Local fits to run.
+    n_local : int, optional
+        Local fits to run at most; the hypothesis' ``local_fits`` when omitted.
     max_nfev : int
         Residual evaluations allowed per local fit.
     step : float
@@ -230,7 +230,7 @@ def fit_hypothesis(hyp: Hypothesis, target: Sequence[float], evaluator: Evaluato
         return _result(prob, {}, start_res[0], np.zeros((4, 0)), ())
     order = np.argsort([float(r @ r) for r in start_res])
     records, best = [], None
-    for k in order[:max(1, n_local)]:
+    for k in order[:max(1, hyp.local_fits if n_local is None else n_local)]:
         u0 = np.clip(np.array(hyp.internal(starts[k])), prob.lower, prob.upper)
         sol = least_squares(prob.fun, u0, jac=prob.jac, bounds=(prob.lower, prob.upper),
                             method="trf", x_scale=1.0, ftol=tol, xtol=tol, gtol=1e-10,

@@ -77,6 +77,8 @@ class Hypothesis:
     notes : callable, optional
         ``notes(values) -> dict`` of derived facts for the record (e.g. whether an SMCD
         surface meets lp^2 > 4 ld li).
+    local_fits : int
+        Local fits to try from the best starts (more for landscapes with several basins).
     """
 
     row: str
@@ -86,6 +88,7 @@ class Hypothesis:
     fixed: Mapping[str, object]
     configure: Callable[[Mapping[str, float]], RunConfig]
     notes: Callable[[Mapping[str, float]], dict] | None = None
+    local_fits: int = 1
 
     def __post_init__(self) -> None:
         names = [p.name for p in self.free]

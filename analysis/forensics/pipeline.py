@@ -20,14 +20,21 @@ from .record import best_of_row, hypothesis_record, row_summary
 from .runs import INDEXES, RunConfig
 from .thresholds import CRITERIA, judge_criteria, scan_fp, scan_record, scan_tasks
 
-__all__ = ["FitSettings", "FULL", "QUICK", "parse_rows", "run_forensics", "write_forensics"]
+__all__ = ["FitSettings", "FULL", "QUICK", "parse_rows", "run_forensics", "write_forensics",
+           "write_forensics_outputs", "RESIDUALS_PNG", "QUICK_T_END"]
+
+#: File name of the residual figure next to forensics.json.
+RESIDUALS_PNG = "forensics_residuals.png"
+#: Run length of ``--quick`` (experiment 2's scan: FP from this time, twice as long):
+#: enough to run every hypothesis and fit, far too short to compare with the paper.
+QUICK_T_END = 2.0
 
 @dataclasses.dataclass(frozen=True)
 class FitSettings:
     """How hard each hypothesis is fitted (see :func:`~analysis.forensics.fit.fit_hypothesis`)."""
 
-    n_local: int = 2
-    max_nfev: int = 20
+    n_local: int | None = None
+    max_nfev: int = 12
     tol: float = 1e-5
     step: float = 1e-3
     good_enough: float = 0.01
@@ -108,7 +115,7 @@ def run_forensics(rows: Sequence[str] = tuple(ROWS), *, quick: bool = False,
     rows : sequence of str
         Rows of Table 1 ("pd", "pdg", "id", "smcd").
     quick : bool
-        Tenfold shorter runs and light fits: checks the pipeline, explains nothing.
+        :data:`QUICK_T_END`-s runs and light fits: checks the pipeline, explains nothing.
     mapper : callable
         The map the runs go through (:func:`serial_map`, or a parallel engine's).
     concurrency : int
@@ -124,7 +131,7 @@ def run_forensics(rows: Sequence[str] = tuple(ROWS), *, quick: bool = False,
     settings : FitSettings, optional
         Default :data:`QUICK` or :data:`FULL`.
     t_end : float, optional
-        Run length; experiment 1's (130 s, or 13 s when quick) when omitted.
+        Run length; experiment 1's (130 s; :data:`QUICK_T_END` when quick) when omitted.
     thresholds : bool
         Also scan the tolerance criteria of experiment 2 (hypothesis 6), with each row's
         printed run and its best explanation.
@@ -134,7 +141,8 @@ def run_forensics(rows: Sequence[str] = tuple(ROWS), *, quick: bool = False,
     wall = time.perf_counter()
     rows = parse_rows(rows)
     settings = settings or (QUICK if quick else FULL)
-    setting = Setting(t_end=t_end or experiment(1, quick).t_end, fmu=str(fmu or fmu_path()))
+    length = QUICK_T_END if quick else experiment(1).t_end
+    setting = Setting(t_end=t_end or length, fmu=str(fmu or fmu_path()))
     evaluator = Evaluator(mapper)
     hyps = [h for row in rows for h in row_hypotheses(row, setting)]
     bar = progress("hypotheses") if progress else None
@@ -163,7 +171,9 @@ def _thresholds(fits_by_row: dict[str, list[FitResult]], records: Sequence[dict]
     """Hypothesis 6 on the rows' printed runs and on their best explanations."""
     from scara_cosim.study.robustness import ToleranceCriterion
 
-    exp2 = experiment(2, quick)
+    exp2 = experiment(2)
+    if quick:
+        exp2 = dataclasses.replace(exp2, t_end=2.0 * QUICK_T_END, t_perturb=QUICK_T_END)
     span = exp2.t_end - exp2.t_perturb
     sets: dict[str, dict[str, RunConfig]] = {"as_printed": {}, "best": {}}
     chosen: dict[str, str] = {}
@@ -196,3 +206,12 @@ def write_forensics(out: Path, data: dict) -> Path:
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     return write_json(out / "forensics.json", data)
+
+
+def write_forensics_outputs(out: Path, data: dict) -> dict[str, Path]:
+    """forensics.json and the residual figure in ``out``; returns name to path."""
+    from .plots import plot_residuals  # matplotlib only when drawing
+
+    files = {"forensics": write_forensics(out, data)}
+    files["forensics_residuals"] = plot_residuals(data, Path(out) / RESIDUALS_PNG)
+    return files

@@ -1,7 +1,8 @@
-"""Figure of the forensics: each hypothesis' relative errors against the paper's four indexes, per row."""
+"""Figure of the forensics: each hypothesis' residuals against the paper's four indexes, per row."""
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from pathlib import Path
 
@@ -19,11 +20,11 @@ _INDEXES = (("ise", "x", "ISE x", "o"), ("ise", "y", "ISE y", "s"),
 
 
 def plot_residuals(data: Mapping, path: Path, per_row: int = 12) -> Path:
-    """One panel per row: (ours - paper) / paper of each index, for its best hypotheses.
+    """One panel per row: log10(ours / paper) of each index, for its best hypotheses.
 
+    That is the fitted residual (over ln 10): 0 is the paper's value, +-1 a factor 10.
     Hypotheses are sorted by max |rel error| (best at the top, ``per_row`` of them); the
-    row's chosen explanation is drawn in bold. The x axis is symmetric-log, so a 0.1 %
-    fit and a factor-1000 miss share one scale.
+    row's chosen explanation is drawn in bold.
     """
     rows = list(data["rows"])
     fig, axes = plt.subplots(len(rows), 1, figsize=(9.0, 2.4 + 0.32 * per_row * len(rows)),
@@ -35,16 +36,15 @@ def plot_residuals(data: Mapping, path: Path, per_row: int = 12) -> Path:
         mine = mine[:per_row][::-1]
         best = data["rows"][row]["best"]
         for kind, axis, label, marker in _INDEXES:
-            ax.scatter([h["rel_error"][kind][axis] for h in mine], range(len(mine)),
-                       marker=marker, label=label, s=22)
+            ax.scatter([math.log10(1.0 + h["rel_error"][kind][axis]) for h in mine],
+                       range(len(mine)), marker=marker, label=label, s=22)
         ax.set_yticks(range(len(mine)))
         ax.set_yticklabels([f"{h['name']} ({h['n_free']})" for h in mine], fontsize=7)
         for tick, h in zip(ax.get_yticklabels(), mine):
             if h["name"] == best:
                 tick.set_fontweight("bold")
         ax.axvline(0.0, color="k", lw=0.8)
-        ax.set_xscale("symlog", linthresh=1e-2)
-        ax.set_title(f"{PAPER_LABELS.get(row, row)}: (ours - paper) / paper "
+        ax.set_title(f"{PAPER_LABELS.get(row, row)}: log10(ours / paper) "
                      "(free parameters in brackets)", fontsize=9)
         ax.grid(True, axis="x", alpha=0.3)
     axes[0, 0].legend(fontsize=7, ncol=4, loc="lower right")

@@ -17,6 +17,8 @@ from scara_cosim.sim.master import DEFAULT_DIVERGENCE_BOUND, DEFAULT_DT, simulat
 from scara_cosim.study.experiments import (ALL_CONTROLLERS, experiment, results_as_dicts,
                                            run_experiment, write_json)
 
+from .forensics_command import add_forensics, cmd_forensics
+
 __all__ = ["main", "build_parser", "Progress"]
 
 
@@ -185,7 +187,8 @@ def build_parser() -> argparse.ArgumentParser:
         prog="scara-cosim",
         description="Co-simulate the Bosch SR-800 SCARA FMU with the paper's controllers.")
     sub = parser.add_subparsers(dest="command", required=True)
-    for add in (_add_run, _add_experiment, _add_robustness, _add_analyse, _add_reproduce):
+    for add in (_add_run, _add_experiment, _add_robustness, _add_analyse, _add_reproduce,
+                add_forensics):
         add(sub)
     return parser
 
@@ -321,6 +324,11 @@ def _cmd_reproduce(parser, args) -> int:
     return 0
 
 
+def _cmd_forensics(parser, args) -> int:
+    _writable_dir(parser, args.out)
+    return cmd_forensics(parser, args, Progress)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point; returns the exit code (2 for bad arguments; 0 also for a diverged run)."""
     parser = build_parser()
@@ -334,7 +342,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"scara-cosim: {exc}", file=sys.stderr)
         return 2
     handlers = {"run": _cmd_run, "experiment": _cmd_experiment, "robustness": _cmd_robustness,
-                "analyse": _cmd_analyse, "reproduce": _cmd_reproduce}
+                "analyse": _cmd_analyse, "reproduce": _cmd_reproduce,
+                "forensics": _cmd_forensics}
     return handlers[args.command](parser, args)
 
 

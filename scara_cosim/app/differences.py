@@ -11,6 +11,8 @@ from scara_cosim.sim.master import RunResult
 from scara_cosim.study.paper import PAPER_TABLE1
 from scara_cosim.study.specs import Difference, Probe
 
+from .forensic_differences import (c21_clause, forensic_clause, loop_entry, space_clause,
+                                   start_pose_clause, surface_clause, threshold_clause)
 from .formatting import fp_text, max_error_after, metric, num, percent_difference
 from .reproduction import Reproduction
 
@@ -76,7 +78,8 @@ def _surface_condition(rep: Reproduction) -> str | None:
             f"(zeta = {surf['zeta']:.3g}), and the error rings. Our SMCD ISE_x is "
             f"{num(smcd_x)}, {_ratio(smcd_x, PAPER_TABLE1['smcd']['ise'][0])} times the "
             "paper's (Table 1, Figure 3).")
-    return text + _designed_surface(t1) if "smcd-designed" in t1 else text
+    text = text + _designed_surface(t1) if "smcd-designed" in t1 else text
+    return text + surface_clause(rep.forensics)
 
 
 def _inverse_dynamics_gains(rep: Reproduction) -> str | None:
@@ -86,7 +89,8 @@ def _inverse_dynamics_gains(rep: Reproduction) -> str | None:
     far = _worst_factor(res, "id")
     return (f"**The missing inverse-dynamics gains.** The paper gives none; we use "
             f"the PD gains (Kp = 40, Kv = 10): {_indexes_against_paper(res, 'id')}"
-            + (", so the paper's ID ran with other gains." if far and far > 1.5 else "."))
+            + (", so the paper's ID ran with other gains." if far and far > 1.5 else ".")
+            + forensic_clause(rep.forensics, "id"))
 
 
 def _plant_change(head: str, probe: Probe, res: RunResult, base: RunResult | None) -> str:
@@ -97,16 +101,20 @@ def _plant_change(head: str, probe: Probe, res: RunResult, base: RunResult | Non
             f"{_change(px, bx)} and {_change(py, by)}.")
 
 
-def _c21_coefficient(probe: Probe, res: RunResult, base: RunResult | None) -> str:
-    return _plant_change("**The C21 coefficient.** Kept as printed (0.3418).", probe, res, base)
+def _c21_coefficient(probe: Probe, res: RunResult, base: RunResult | None,
+                     forensics: dict) -> str:
+    return _plant_change("**The C21 coefficient.** Kept as printed (0.3418).", probe, res,
+                         base) + c21_clause(forensics)
 
 
-def _initial_pose(probe: Probe, res: RunResult, base: RunResult | None) -> str:
+def _initial_pose(probe: Probe, res: RunResult, base: RunResult | None,
+                  forensics: dict) -> str:
     return _plant_change("**The unstated initial pose.** We start stretched along x "
-                         "(docs/experiments.md).", probe, res, base)
+                         "(docs/experiments.md).", probe, res, base) + start_pose_clause(forensics)
 
 
-def _friction_law(probe: Probe, res: RunResult, base: RunResult | None) -> str:
+def _friction_law(probe: Probe, res: RunResult, base: RunResult | None,
+                  forensics: dict) -> str:
     sign_f, smooth_f = _worst_factor(base, "pdg"), _worst_factor(res, "pdg")
     if smooth_f is not None and sign_f is not None and smooth_f < 1.01 < sign_f:
         verdict = (f"every index within {100 * (smooth_f - 1):.2g} % of the paper's: its PD+G "
@@ -118,10 +126,11 @@ def _friction_law(probe: Probe, res: RunResult, base: RunResult | None) -> str:
             "stiction (docs/model.md), where PD+G's compensation, sampled at the communication "
             "points, cannot cancel the plant's friction near rest. Against the paper's PD+G "
             f"row that gives {_indexes_against_paper(base, 'pdg')}. A PD+G run with "
-            f"{probe.what} gives {_indexes_against_paper(res, 'pdg')}: {verdict}.")
+            f"{probe.what} gives {_indexes_against_paper(res, 'pdg')}: {verdict}."
+            + forensic_clause(forensics, "pdg"))
 
 
-ProbeEntry = Callable[[Probe, RunResult, RunResult | None], str]
+ProbeEntry = Callable[[Probe, RunResult, RunResult | None, dict], str]
 
 #: The entry each kind of probe backs, chosen by :attr:`Probe.difference`.
 _PROBE_ENTRIES: MappingProxyType[Difference, ProbeEntry] = MappingProxyType({
@@ -131,8 +140,11 @@ _PROBE_ENTRIES: MappingProxyType[Difference, ProbeEntry] = MappingProxyType({
 })
 
 
-def probe_entry(probe: Probe, res: RunResult, base: RunResult | None) -> str:
+def probe_entry(probe: Probe, res: RunResult, base: RunResult | None,
+                forensics: dict | None = None) -> str:
     """The entry a probe run backs, against its experiment-1 baseline ``base``.
+
+    ``forensics`` (the forensics.json content) adds what the fitted hypotheses say.
 
     Raises
     ------
@@ -143,7 +155,7 @@ def probe_entry(probe: Probe, res: RunResult, base: RunResult | None) -> str:
         entry = _PROBE_ENTRIES[probe.difference]
     except KeyError:
         raise KeyError(f"probe {probe.key!r}: no report entry for {probe.difference!r}") from None
-    return entry(probe, res, base)
+    return entry(probe, res, base, forensics or {})
 
 
 def _tolerance_criterion(rep: Reproduction) -> str | None:
@@ -160,7 +172,8 @@ def _tolerance_criterion(rep: Reproduction) -> str | None:
     return ("**The tolerance criterion.** The paper does not say what \"tolerated\" "
             "means. Under our stated criterion the largest tolerated FP is "
             + "; ".join(parts) + ". At the paper's own values: " + "; ".join(e2)
-            + f". For every q2, M is positive definite only below FP = {ceiling:.2f}.")
+            + f". For every q2, M is positive definite only below FP = {ceiling:.2f}."
+            + threshold_clause(rep.forensics))
 
 
 def _joint_or_task_space(rep: Reproduction) -> str | None:
@@ -171,15 +184,16 @@ def _joint_or_task_space(rep: Reproduction) -> str | None:
             "end-effector error, but eq. 14 is written in joint space; we run the "
             f"joint form as the SMCD and the task-space form as a variant: ISE = "
             f"({num(metric(r, 'ise', 'x'))}, {num(metric(r, 'ise', 'y'))}), "
-            f"status {r.status}.")
+            f"status {r.status}." + space_clause(rep.forensics))
 
 
 def difference_items(rep: Reproduction) -> tuple[str, ...]:
     """Every entry this reproduction has the runs for, in the report's order."""
     items = [_surface_condition(rep), _inverse_dynamics_gains(rep)]
-    items += [probe_entry(probe, res, rep.table1.get(probe.baseline))
+    items += [probe_entry(probe, res, rep.table1.get(probe.baseline), rep.forensics)
               for probe, res in rep.probe_results.values()]
-    items += [_tolerance_criterion(rep), _joint_or_task_space(rep)]
+    items += [_tolerance_criterion(rep), _joint_or_task_space(rep),
+              loop_entry(rep.forensics)]
     return tuple(item for item in items if item is not None)
 
 

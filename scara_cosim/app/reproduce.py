@@ -1,4 +1,4 @@
-"""The whole reproduction: experiments 1 and 2, the FP search, probes, the analysis, the report."""
+"""The whole reproduction: experiments 1 and 2, the FP search, probes, the analysis, the forensics, the report."""
 
 from __future__ import annotations
 
@@ -16,6 +16,7 @@ from scara_cosim.study.robustness import ToleranceCriterion, search_all
 from scara_cosim.study.specs import probes, study_specs
 
 from .experiment_outputs import write_experiment_outputs
+from .forensics_command import forensics_phase
 from .reproduction import Reproduction
 from .reproduction_report import write_report
 
@@ -79,6 +80,14 @@ def _run_analysis(rep: Reproduction, bar: ProgressFactory) -> None:
                       for k, v in rep.analysis.get("files", {}).items()})
 
 
+def _run_forensics(rep: Reproduction, workers: int, fmu: str | None,
+                   bar: ProgressFactory) -> None:
+    """The hypotheses about the paper's numbers: forensics.json and its figure."""
+    rep.forensics, files = forensics_phase(rep.out, quick=rep.quick, workers=workers,
+                                           fmu=fmu, progress=bar)
+    rep.files.update(files)
+
+
 def _count_steps(rep: Reproduction) -> int:
     """Co-simulation steps of the whole reproduction, each snapshot counted once."""
     return (sum(_steps(r) for r in rep.table1.values())
@@ -133,6 +142,7 @@ def run_reproduction(out: Path, *, quick: bool = False, workers: int = 2,
     _run_fp_search(rep, workers, fmu, bar, tol, criterion or ToleranceCriterion())
     _run_probes(rep, workers, fmu, bar)
     _run_analysis(rep, bar)
+    _run_forensics(rep, workers, fmu, bar)
     rep.steps = _count_steps(rep)
     rep.wall_time = time.perf_counter() - wall
     rep.files.update(write_report(rep, docs))

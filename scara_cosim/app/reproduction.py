@@ -33,6 +33,8 @@ class Reproduction:
         Probe key to ``(Probe, RunResult)``.
     analysis : dict
         What :func:`analysis.pipeline.write_analysis` returned (poles.json content).
+    forensics : dict
+        The forensics.json content (:func:`analysis.forensics.pipeline.run_forensics`).
     wall_time : float
         Seconds for the whole reproduction.
     steps : int
@@ -49,6 +51,7 @@ class Reproduction:
     searches: dict[str, FpSearchResult] = dataclasses.field(default_factory=dict)
     probe_results: dict[str, tuple[Probe, RunResult]] = dataclasses.field(default_factory=dict)
     analysis: dict = dataclasses.field(default_factory=dict)
+    forensics: dict = dataclasses.field(default_factory=dict)
     wall_time: float = 0.0
     steps: int = 0
     files: dict[str, Path] = dataclasses.field(default_factory=dict)
