@@ -183,3 +183,28 @@ def test_the_smcd_law_does_not_change_when_its_five_values_scale_together():
     np.testing.assert_allclose(b.values, a.values, rtol=1e-9)
     c = run_indexes(RunConfig("smcd", gains=dict(g, beta=3.0 * g["beta"]), t_end=0.5))
     assert abs(c.values[0] / a.values[0] - 1.0) > 1e-6  # beta alone does change it
+
+
+def test_the_docs_page_lists_every_row_specific_hypothesis():
+    import re
+    from pathlib import Path
+
+    page = (Path(__file__).resolve().parent.parent / "docs" / "forensics.md").read_text()
+    table = re.search(r"<!-- hypotheses:begin -->\n(.*?)<!-- hypotheses:end -->", page, re.S)
+    listed = set(re.findall(r"^\| `([^`]+)`", table.group(1), re.M))
+    common = ("as-printed", "continuous", "rectangle-sums", "c21-skew", "friction-viscous",
+              "friction-none", "friction-smooth")
+    names = {h.name for row in ROWS for h in row_hypotheses(row, Setting())}
+    specific = {n for n in names if n.split("-", 1)[1] not in common}
+    shown = {n if not n.startswith("smcd-swapped-") else "smcd-swapped-..." for n in specific}
+    assert shown == listed
+
+
+def test_a_row_failing_below_its_paper_value_has_no_bound():
+    runs = _runs(lambda fp: fp / 1000.0)
+    runs[0] = FpRun(1.0, "diverged", 0.5, np.array([0.3]))
+    crit = Criterion("peak", 0.0, None, "")
+    lo, hi = bound_interval(runs, 100.0, crit, span=BIN, delta=0.5)
+    assert lo == math.inf and not lo < hi
+    out = judge_criteria({"pd": runs}, span=BIN, paper={"pd": 100.0})
+    assert out["explained_by"] == [] and out["criteria"][0]["rows"]["pd"]["0.5"][0] is None

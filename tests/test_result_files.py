@@ -96,3 +96,11 @@ def test_robustness_keys_are_the_listed_ones(out):
 
 def test_poles_keys_are_the_listed_ones(out):
     assert set(_load(out, "poles.json")) == set(_names("poles"))
+
+
+def test_forensics_keys_are_the_listed_ones(out):
+    data = _load(out, "forensics.json")
+    assert set(data) == set(_names("forensics"))
+    assert {h["row"] for h in data["hypotheses"]} == set(KEYS)  # the paper's rows of the study
+    for h in data["hypotheses"]:
+        assert set(h) == set(_names("hypothesis")), h["name"]

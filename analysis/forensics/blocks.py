@@ -63,8 +63,8 @@ def _threshold_blocks(scan: Mapping | None) -> list:
                              for r in rows), "one bound for all")
 
     def interval(v) -> str:
-        lo, hi = v
-        if lo is not None and hi is not None and lo >= hi:
+        lo, hi = v  # None: infinite (a failed run below the paper's value makes lo so)
+        if lo is None or (hi is not None and lo >= hi):
             return "none"
         return f"({lo:.3g}, {'inf' if hi is None else f'{hi:.3g}'}] m"
 

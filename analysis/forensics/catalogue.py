@@ -40,9 +40,10 @@ def _common(row: str, s: Setting, controller: str, gains=()) -> list[Hypothesis]
     p = nominal_parameters()
     words = {"plant_friction": friction_label("sign"), "compensated_friction": "as the plant"}
     out = [
-        hypothesis(row, f"{row}-as-printed", "The paper's law and values, sampled at 1 ms with "
-                   "zero-order hold, sign() friction with exact stiction, start at rest at "
-                   "q = (0, 0): our reproduction.", base, **words),
+        hypothesis(row, f"{row}-as-printed", "The paper's law and values"
+                   + (" (the PD gains: the paper gives none)" if row == "id" else "")
+                   + ", sampled at 1 ms with zero-order hold, sign() friction with exact "
+                   "stiction, start at rest at q = (0, 0): our reproduction.", base, **words),
         hypothesis(row, f"{row}-continuous", "As printed, but the controller inside the ODE "
                    "(evaluated at every solver stage, as with MATLAB's ode45), on the "
                    "model-exchange FMU with the friction switches located by the solver.",
@@ -57,7 +58,7 @@ def _common(row: str, s: Setting, controller: str, gains=()) -> list[Hypothesis]
                    **words),
     ]
     compensates = row != "pd"
-    for kind, what in (("viscous", "f read as the viscous friction the text calls it"),
+    for kind, what in (("viscous", "f = fc qd (the viscous friction the text calls it)"),
                        ("none", "no Coulomb friction")):
         fr = friction_values(kind)
         out.append(hypothesis(

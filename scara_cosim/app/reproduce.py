@@ -7,6 +7,7 @@ import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
+from analysis.forensics.catalogue import ROWS
 from analysis.pipeline import write_analysis
 from scara_cosim.report.figures import plot_fp_search
 from scara_cosim.sim.master import RunResult
@@ -82,9 +83,12 @@ def _run_analysis(rep: Reproduction, bar: ProgressFactory) -> None:
 
 def _run_forensics(rep: Reproduction, workers: int, fmu: str | None,
                    bar: ProgressFactory) -> None:
-    """The hypotheses about the paper's numbers: forensics.json and its figure."""
-    rep.forensics, files = forensics_phase(rep.out, quick=rep.quick, workers=workers,
-                                           fmu=fmu, progress=bar)
+    """The hypotheses about the paper's rows in the study: forensics.json and its figure."""
+    rows = tuple(s.key for s in rep.specs if s.paper and s.key in ROWS)
+    if not rows:
+        return
+    rep.forensics, files = forensics_phase(rep.out, rows=rows, quick=rep.quick,
+                                           workers=workers, fmu=fmu, progress=bar)
     rep.files.update(files)
 
 
