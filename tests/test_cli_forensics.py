@@ -37,5 +37,8 @@ def test_quick_forensics_of_one_row_writes_its_files(capsys, tmp_path):
     assert {h["row"] for h in data["hypotheses"]} == {"pdg"}
     assert set(data["rows"]) == {"pdg"} and data["setting"]["quick"]
     assert (tmp_path / "forensics_residuals.png").read_bytes()[:4] == b"\x89PNG"
+    for part in ("as_printed", "best"):
+        scans = data["thresholds"][part]["scans"]
+        assert set(scans) == {"pdg"} and scans["pdg"]["fp"][0] == 1.0
     out = capsys.readouterr()
     assert out.out.startswith("PD+G: ")  # the row's sentence

@@ -183,18 +183,23 @@ def _thresholds(fits_by_row: dict[str, list[FitResult]], records: Sequence[dict]
         fit = next((f for f in fits if best and f.hypothesis.name == best["name"]), fits[0])
         sets["best"][row] = fit.hypothesis.config(fit.values)
         chosen[row] = fit.hypothesis.name
-    tasks = []
-    for name, configs in sets.items():
-        tasks += scan_tasks({r: c.replace(t_end=exp2.t_end, loop="sampled")
-                             for r, c in configs.items()}, quick=quick,
-                            t_perturb=exp2.t_perturb, t_end=exp2.t_end, prefix=name)
-    results = dict(zip((t.key for t in tasks), mapper(scan_fp, tasks)))
+    # Experiment 2 is a sampled run whatever the loop of the hypothesis; the sums do not
+    # enter the criteria. A row whose explanation is its printed run is scanned once.
+    unique: dict[tuple[str, RunConfig], None] = {}
+    for configs in sets.values():
+        for row, c in configs.items():
+            unique[(row, c.replace(t_end=exp2.t_end, loop="sampled", rule="trapezoid"))] = None
+    tasks = [t for (row, c) in unique for t in scan_tasks(
+        {row: c}, quick=quick, t_perturb=exp2.t_perturb, t_end=exp2.t_end, prefix=row)]
+    results = dict(zip(unique, mapper(scan_fp, tasks)))
     if bar:
         bar(1, 1)
     bound = ToleranceCriterion().tolerated_error
     out = {"t_perturb": exp2.t_perturb, "t_end": exp2.t_end, "best_hypotheses": chosen}
-    for name in sets:
-        scans = {k.split(":", 1)[1]: v for k, v in results.items() if k.startswith(name + ":")}
+    for name, configs in sets.items():
+        scans = {row: results[(row, c.replace(t_end=exp2.t_end, loop="sampled",
+                                              rule="trapezoid"))]
+                 for row, c in configs.items()}
         out[name] = {"scans": {r: scan_record(v, CRITERIA[0], bound, span)
                                for r, v in scans.items()},
                      **judge_criteria(scans, span=span)}

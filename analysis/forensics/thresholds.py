@@ -83,7 +83,7 @@ class FpRun:
 def scan_grid(paper_fp: float, quick: bool = False) -> tuple[float, ...]:
     """FP values to scan: a coarse grid to the ceiling, plus 0.5 and 5 % either side of the paper's."""
     top = global_ceiling()
-    coarse = np.linspace(1.0, top, 3 if quick else 10)
+    coarse = np.linspace(1.0, top, 3 if quick else 7)
     near = [paper_fp - 0.05 * paper_fp, paper_fp - 0.5, paper_fp + 0.5, paper_fp + 0.05 * paper_fp]
     values = sorted({round(float(v), 6) for v in (*coarse, *near) if 1.0 <= v <= top})
     return tuple(values)
