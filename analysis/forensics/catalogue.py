@@ -136,19 +136,29 @@ def _id_gain_fits(s: Setting, row: str) -> list[Hypothesis]:
     kp = FreeParameter("kp", 0.05, 1e4, (40.0, 2.0, 400.0))
     kv = FreeParameter("kv", 0.05, 1e3, (10.0, 1.0, 40.0))
     shared = with_gains({"kp": "kp", "kv": "kv"})
+    p = nominal_parameters()
+    no_viscous = {"C11_0": 0.0, "C22_0": 0.0}
+    no_coriolis = {"C11_s2": 0.0, "C12_s2": 0.0, "C21_s2": 0.0}
+    smooth = friction_values("smooth", s.friction_eps)
     variants = (
-        ("exact", "the exact model", {}),
-        ("no-friction", "a model without the friction term f(qd)", friction_values("none")),
-        ("no-viscous", "a model without the viscous diagonal of C (31.8192, 12.578)",
-         {"C11_0": 0.0, "C22_0": 0.0}),
+        ("exact", "the exact model", {}, {}),
+        ("no-friction", "a model without the friction term f(qd)", friction_values("none"), {}),
+        ("no-viscous", f"a model without the viscous diagonal of C ({p.C11_0:g}, {p.C22_0:g})",
+         no_viscous, {}),
         ("no-coriolis", "a model without the Coriolis and centrifugal terms of C",
-         {"C11_s2": 0.0, "C12_s2": 0.0, "C21_s2": 0.0}),
+         no_coriolis, {}),
+        ("no-c", "a model without C(q, qd) at all", no_viscous | no_coriolis, {}),
+        # the plant that explains PD+G: smooth friction, which the model cancels
+        ("smooth-no-viscous", f"smooth friction (eps = {s.friction_eps:g} rad/s) in plant "
+         "and model, the model without the viscous diagonal of C", smooth | no_viscous, smooth),
+        ("smooth-no-c", f"smooth friction (eps = {s.friction_eps:g} rad/s) in plant and "
+         "model, the model without C(q, qd) at all", smooth | no_viscous | no_coriolis, smooth),
     )
     out = []
-    for key, words, model in variants:
+    for key, words, model, plant in variants:
         out.append(hypothesis(
             row, f"id-gains-{key}", f"Inverse dynamics with {words}; Kp and Kv free, "
-            "the same on both joints.", s.base("id", model=model), free=(kp, kv),
+            "the same on both joints.", s.base("id", model=model, plant=plant), free=(kp, kv),
             apply=shared, controller_model_words=words))
     per_joint = tuple(FreeParameter(f"{g}{j}", p.lower, p.upper, p.starts)
                       for g, p in (("kp", kp), ("kv", kv)) for j in (1, 2))
@@ -223,6 +233,12 @@ def smcd_hypotheses(s: Setting) -> list[Hypothesis]:
             row, "smcd-free-" + "-".join(free), f"Joint-space SMCD with {words}.",
             s.base("smcd"), free=_smcd_free(free), apply=with_gains({n: n for n in free}),
             notes=surface_notes, local_fits=2))
+    smooth = friction_values("smooth", s.friction_eps)
+    out.append(hypothesis(
+        row, "smcd-smooth-free-lp-li-ld", "Joint-space SMCD with lp, li and ld free, on the "
+        f"plant that explains PD+G: smooth friction (eps = {s.friction_eps:g} rad/s) in plant "
+        "and model.", s.base("smcd", plant=smooth, model=smooth), free=_smcd_free(names),
+        apply=with_gains({n: n for n in names}), notes=surface_notes, local_fits=2))
     out.append(hypothesis(
         row, "smcd-task-free-lp-li-ld", "Task-space SMCD (the paper's stated intent: the "
         "law on the end-effector error) with lp, li and ld free.", s.base("smcd-task"),
