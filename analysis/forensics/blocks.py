@@ -9,7 +9,8 @@ from scara_cosim.report.document import Figure, Heading, Table, Text
 from scara_cosim.study.paper import PAPER_CONTROLLERS, PAPER_FP_TOLERATED, PAPER_LABELS
 
 from .record import N_TARGETS
-from .verdict import format_values, row_sentence, threshold_sentence
+from .verdict import (format_values, friction_sentence, row_sentence, start_pose_sentence,
+                      threshold_sentence)
 
 __all__ = ["TOP", "forensics_blocks"]
 
@@ -97,6 +98,9 @@ def forensics_blocks(data: Mapping, figure: Path | None = None) -> list:
     ]
     for row in (r for r in PAPER_CONTROLLERS if r in data["rows"]):
         out += _row_blocks(row, data)
+    shared = [t for t in (friction_sentence(data), start_pose_sentence(data)) if t]
+    if shared:
+        out += [Heading("One plant, one start", 3), Text(" ".join(shared))]
     out += _threshold_blocks(data.get("thresholds"))
     if figure is not None:
         out.append(Figure(Path(figure), "Residuals log10(ours / paper) of each row's best "

@@ -10,14 +10,14 @@ from pathlib import Path
 
 from scara_cosim.study.experiments import experiment, write_json
 from scara_cosim.fmi.build import fmu_path
-from scara_cosim.study.paper import paper_row
 
 from .catalogue import ROWS, row_hypotheses
 from .choices import Setting
 from .fit import Evaluator, FitResult, Mapper, fit_hypothesis, serial_map
 from .hypotheses import Hypothesis
-from .record import best_of_row, hypothesis_record, row_summary
-from .runs import INDEXES, RunConfig
+from .consistency import friction_table, start_pose_check
+from .record import best_of_row, hypothesis_record, paper_target, row_summary
+from .runs import RunConfig
 from .thresholds import CRITERIA, judge_criteria, scan_fp, scan_record, scan_tasks
 
 __all__ = ["FitSettings", "FULL", "QUICK", "parse_rows", "run_forensics", "write_forensics",
@@ -62,17 +62,12 @@ def parse_rows(text: str | Iterable[str]) -> tuple[str, ...]:
     return tuple(dict.fromkeys(items))
 
 
-def _target(row: str) -> tuple[float, ...]:
-    paper = paper_row(row)
-    return tuple(paper[k][a] for k, a in INDEXES)
-
-
 def _fit_all(hyps: Sequence[Hypothesis], evaluator: Evaluator, settings: FitSettings,
              concurrency: int, speculative: bool,
              progress: Callable[[int, int], None] | None,
              on_fit: Callable[[FitResult], None] | None) -> list[FitResult]:
     def one(h: Hypothesis) -> FitResult:
-        return fit_hypothesis(h, _target(h.row), evaluator, n_local=settings.n_local,
+        return fit_hypothesis(h, paper_target(h.row), evaluator, n_local=settings.n_local,
                               max_nfev=settings.max_nfev, step=settings.step,
                               tol=settings.tol, good_enough=settings.good_enough,
                               speculative=speculative)
@@ -149,6 +144,8 @@ def run_forensics(rows: Sequence[str] = tuple(ROWS), *, quick: bool = False,
     fits = _fit_all(hyps, evaluator, settings, concurrency, speculative, bar, on_fit)
     records = [hypothesis_record(f) for f in fits]
     fits_by_row = {row: [f for f in fits if f.hypothesis.row == row] for row in rows}
+    consistency = {"friction": friction_table(records),
+                   "start_pose": start_pose_check(fits, records, evaluator)}
     scan = None
     if thresholds:
         scan = _thresholds(fits_by_row, records, mapper, quick, setting.t_end,
@@ -157,6 +154,7 @@ def run_forensics(rows: Sequence[str] = tuple(ROWS), *, quick: bool = False,
         "hypotheses": records,
         "rows": row_summary(records),
         "thresholds": scan,
+        "consistency": consistency,
         "setting": {"t_end": setting.t_end, "quick": quick, "rows": list(rows),
                     "smooth_friction_eps": setting.friction_eps,
                     "fit": dataclasses.asdict(settings)},

@@ -12,13 +12,20 @@ from scara_cosim.study.paper import paper_row
 from .fit import FitResult
 from .runs import INDEXES
 
-__all__ = ["N_TARGETS", "AS_WELL", "nested", "hypothesis_record", "best_of_row", "row_summary"]
+__all__ = ["N_TARGETS", "AS_WELL", "paper_target", "nested", "hypothesis_record", "best_of_row",
+           "row_summary"]
 
 #: Numbers each row is fitted to: ISE and ITSE, x and y.
 N_TARGETS = len(INDEXES)
 #: A rounded point "fits as well" when its max |rel error| is within this (absolute) of
 #: the optimum's, or within 10 % of it.
 AS_WELL = 0.005
+
+
+def paper_target(row: str) -> tuple[float, ...]:
+    """The paper's ISE_x, ISE_y, ITSE_x, ITSE_y of ``row`` (the fit's target order)."""
+    paper = paper_row(row)
+    return tuple(paper[k][a] for k, a in INDEXES)
 
 
 def nested(values: Sequence[float]) -> dict:
@@ -47,8 +54,7 @@ def hypothesis_record(fit: FitResult, target: Sequence[float] | None = None) -> 
     """
     hyp = fit.hypothesis
     if target is None:
-        paper = paper_row(hyp.row)
-        target = [paper[k][a] for k, a in INDEXES]
+        target = paper_target(hyp.row)
     ok = fit.indexes.ok
     rel = fit.rel_error if ok else np.full(N_TARGETS, np.nan)
     best_round = min(fit.round_checks, key=lambda c: c.max_abs_rel_error, default=None)
@@ -84,6 +90,15 @@ def hypothesis_record(fit: FitResult, target: Sequence[float] | None = None) -> 
     return record
 
 
+def _near(records: Sequence[Mapping]) -> list[Mapping]:
+    cands = [r for r in records if r["explanation_candidate"]
+             and r["max_abs_rel_error"] is not None]
+    if not cands:
+        return []
+    e = min(r["max_abs_rel_error"] for r in cands)
+    return [r for r in cands if r["max_abs_rel_error"] <= max(2.0 * e, e + 0.01)]
+
+
 def best_of_row(records: Sequence[Mapping]) -> Mapping | None:
     """The explanation of a row: fewest free parameters among the nearly best fits.
 
@@ -92,25 +107,24 @@ def best_of_row(records: Sequence[Mapping]) -> Mapping | None:
     ``max(2 e, e + 0.01)``; of these the one with the fewest free parameters wins (then
     the smaller error). None when no candidate has indexes.
     """
-    cands = [r for r in records if r["explanation_candidate"]
-             and r["max_abs_rel_error"] is not None]
-    if not cands:
-        return None
-    e = min(r["max_abs_rel_error"] for r in cands)
-    near = [r for r in cands if r["max_abs_rel_error"] <= max(2.0 * e, e + 0.01)]
-    return min(near, key=lambda r: (r["n_free"], r["max_abs_rel_error"]))
+    near = _near(records)
+    return min(near, key=lambda r: (r["n_free"], r["max_abs_rel_error"])) if near else None
 
 
 def row_summary(records: Sequence[Mapping]) -> dict:
-    """Per row: the best hypothesis by the rule of :func:`best_of_row` and the ranking."""
+    """Per row: the best hypothesis by the rule of :func:`best_of_row`, those as good (as
+    near the best error, with as few free parameters), and the ranking."""
     rows: dict[str, dict] = {}
     for row in dict.fromkeys(r["row"] for r in records):
         mine = [r for r in records if r["row"] == row]
         best = best_of_row(mine)
         ranked = sorted(mine, key=lambda r: (r["max_abs_rel_error"] is None,
                                              r["max_abs_rel_error"] or 0.0))
+        as_good = [r["name"] for r in _near(mine)
+                   if best and r is not best and r["n_free"] == best["n_free"]]
         rows[row] = {
             "best": best["name"] if best else None,
+            "as_good": as_good,
             "best_max_abs_rel_error": best["max_abs_rel_error"] if best else None,
             "best_n_free": best["n_free"] if best else None,
             "ranking": [{"name": r["name"], "n_free": r["n_free"],

@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 
 from scara_cosim.study.paper import PAPER_FP_TOLERATED, PAPER_LABELS
 
-__all__ = ["EXPLAINED", "CLOSE", "row_sentence", "threshold_sentence", "format_values"]
+__all__ = ["EXPLAINED", "CLOSE", "row_sentence", "threshold_sentence", "format_values",
+           "friction_sentence", "start_pose_sentence"]
 
 #: Max |rel error| up to which a hypothesis is said to explain a row.
 EXPLAINED = 0.05
@@ -46,12 +48,19 @@ def row_sentence(row: str, data: Mapping) -> str:
         return f"{label}: no hypothesis produced indexes."
     rec = next(h for h in data["hypotheses"] if h["name"] == summary["best"])
     err = rec["max_abs_rel_error"]
+    others = summary.get("as_good") or []
+    tail = f" As good: {', '.join(others)}." if others else ""
+    notes = rec.get("notes") or {}
+    if "condition_met" in notes:
+        tail = (f" Its surface {'meets' if notes['condition_met'] else 'does not meet'} the "
+                f"paper's condition lp^2 > 4 ld li ({notes['lp2']:.4g} against "
+                f"{notes['four_ld_li']:.4g}).") + tail
     if err <= EXPLAINED:
         return (f"{label}: the authors most likely ran {_what(rec)} — {_free_part(rec)}, "
-                f"every index within {err:.1%} of the paper's.")
+                f"every index within {err:.1%} of the paper's.{tail}")
     if err <= CLOSE:
         return (f"{label}: the closest hypothesis is {_what(rec)} — {_free_part(rec)}, "
-                f"with indexes up to {err:.1%} from the paper's; the rest is unexplained.")
+                f"with indexes up to {err:.1%} from the paper's; the rest is unexplained.{tail}")
     return (f"{label}: no hypothesis tried explains the paper's row; the closest, "
             f"{_what(rec)} ({_free_part(rec)}), is up to {err:.0%} off.")
 
@@ -73,3 +82,41 @@ def threshold_sentence(scan: Mapping | None, which: str = "best") -> str:
             else "; not even within 5 % of each value")
     return (f"With {what} ({names}), no single criterion scanned (error bounds over a "
             f"window, or a settling rule) gives the paper's {values} together{tail}.")
+
+
+def friction_sentence(data: Mapping) -> str | None:
+    """Which friction law fits every informative row, from ``data["consistency"]``.
+
+    A row informs the choice when one law brings its printed run within :data:`CLOSE`;
+    rows no law brings near (their printed gains are far off) say nothing about it.
+    """
+    table = (data.get("consistency") or {}).get("friction")
+    if not table:
+        return None
+    rows = [r for r in PAPER_LABELS if any(
+        (t["rows"].get(r) or math.inf) <= CLOSE for t in table.values())]
+    if not rows:
+        return None
+    worst = {law: max((t["rows"].get(r) or math.inf) for r in rows) for law, t in table.items()}
+    law = min(worst, key=worst.get)
+    names = " and ".join(PAPER_LABELS[r] for r in rows)
+    rest = "; ".join(f"{k}: {v:.1%}" for k, v in worst.items() if k != law and math.isfinite(v))
+    return (f"One plant ran every row. Of the friction laws, {law} is the one that fits "
+            f"{names} together (worst of them {worst[law]:.1%}; the others: {rest}).")
+
+
+def start_pose_sentence(data: Mapping) -> str | None:
+    """Whether the start pose that fits PD best fits the other rows' explanations too."""
+    check = (data.get("consistency") or {}).get("start_pose")
+    if not check or not check["rows"]:
+        return None
+    q0 = ", ".join(f"{v:.3g}" for v in check["q0"])
+    parts = [f"{PAPER_LABELS[r]} {v['from_zero']:.1%} -> "
+             + ("failed" if v["at_q0"] is None else f"{v['at_q0']:.1%}")
+             for r, v in check["rows"].items()]
+    worse = [r for r, v in check["rows"].items()
+             if v["at_q0"] is None or v["at_q0"] > v["from_zero"]]
+    verdict = ("so the rows do not share it: the start at q = (0, 0) stands" if worse
+               else "so it fits them all")
+    return (f"From the start pose that fits PD best, q0 = ({q0}) rad, the other rows' "
+            f"explanations go (max |rel error|) {'; '.join(parts)}: {verdict}.")
