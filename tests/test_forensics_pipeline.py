@@ -208,3 +208,24 @@ def test_a_row_failing_below_its_paper_value_has_no_bound():
     assert lo == math.inf and not lo < hi
     out = judge_criteria({"pd": runs}, span=BIN, paper={"pd": 100.0})
     assert out["explained_by"] == [] and out["criteria"][0]["rows"]["pd"]["0.5"][0] is None
+
+
+def _rec(name, err):
+    return {"name": name, "row": name.split("-")[0], "max_abs_rel_error": err}
+
+
+def test_the_friction_law_that_fits_every_informative_row():
+    from analysis.forensics.consistency import friction_table
+    from analysis.forensics.verdict import friction_sentence
+
+    records = [_rec("pd-as-printed", 0.06), _rec("pd-friction-smooth", 0.06),
+               _rec("pd-friction-none", 0.74), _rec("pd-friction-viscous", 0.72),
+               _rec("pdg-as-printed", 0.77), _rec("pdg-friction-smooth", 0.001),
+               _rec("pdg-friction-none", 0.0008), _rec("pdg-friction-viscous", 0.18),
+               # a row no law brings near says nothing about the plant
+               _rec("id-as-printed", 0.98), _rec("id-friction-smooth", 0.99),
+               _rec("id-friction-none", 0.99), _rec("id-friction-viscous", 0.99)]
+    table = friction_table(records)
+    assert table["smooth"]["worst"] == 0.99 and table["smooth"]["rows"]["pdg"] == 0.001
+    sentence = friction_sentence({"consistency": {"friction": table}})
+    assert "smooth is the one that fits PD and PD+G together (worst of them 6.0%" in sentence
