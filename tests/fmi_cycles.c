@@ -7,7 +7,7 @@
  * initialises it at q = (0.3, -0.5), steps it (doStep, or explicit Euler through the
  * model-exchange calls with an event iteration), takes an FMU state, steps on, restores
  * it, serializes and deserializes it, restores that copy, checks that both restores
- * give the same states, has one value rejected (so an error is logged), terminates,
+ * give the same states, has one value rejected (so a message is logged), terminates,
  * resets and frees. Every 10th cycle instead fails its initialisation (M(q) not
  * positive definite at q2 = 3.1 with FP = 300), then resets and runs normally.
  * Prints "cycles N ok" and exits 0, or names the failed call and exits 1 (2: usage).
@@ -224,11 +224,13 @@ static int one_cycle(const Api *api, const char *uri, const char *guid, int cycl
     if (rc == 0 && me) rc = event_iteration(api, c, cycle);
     if (rc == 0) rc = advance(api, c, me, cycle, &t, 5);
     if (rc == 0) rc = states_round_trip(api, c, me, cycle, t);
-    if (rc == 0 && api->set_real(c, VR_TAU, 1, &nan_value) != ERROR) {
+    /* refused with fmi2Discard (the instance goes on) or fmi2Error (it must be reset) */
+    const Status rejected = rc == 0 ? api->set_real(c, VR_TAU, 1, &nan_value) : ERROR;
+    if (rc == 0 && rejected == OK) {
         fprintf(stderr, "cycles: cycle %d: tau1 = NaN was not rejected\n", cycle);
         rc = -1;
     }
-    if (rc == 0 && (api->terminate(c) != OK || api->reset(c) != OK)) {
+    if (rc == 0 && ((rejected < ERROR && api->terminate(c) != OK) || api->reset(c) != OK)) {
         fprintf(stderr, "cycles: cycle %d: fmi2Terminate or fmi2Reset failed\n", cycle);
         rc = -1;
     }

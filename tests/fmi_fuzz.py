@@ -9,7 +9,9 @@ against the rules of :mod:`fmi_fuzz_rules` and these invariants:
 
 - every call returns a valid status within ``call_limit`` seconds, and a Discard or
   Error is explained by a log message;
-- a refused call returns fmi2Error; a valid call is accepted;
+- a call in a state that does not allow it, or with bad arguments, is refused with
+  fmi2Error (a refused value may be discarded instead); a valid call is accepted; after
+  any fmi2Error the instance obeys the Error state's rules;
 - after an OK step or restore, the states and outputs are finite, fmi2DoStep(t, h)
   ends at t + h, and a restored state gives back the values it was taken with;
 - a state taken from the other interface, or deserialised from damaged bytes, is refused;
@@ -174,6 +176,8 @@ class Sequence:
                     f"{name} returned {status}, not an fmi2Status of a synchronous call")
         self.expect(elapsed <= self.call_limit,
                     f"{name}({show}) took {elapsed:.3f} s, over the {self.call_limit} s limit")
+        if inst is not None and status == F.ERROR:
+            self.enter_state(inst, ERR)   # FMI 2.0: the run cannot go on with this instance
         if log is not None and status >= F.DISCARD and inst.callbacks.logs:
             new = log[before:]
             self.expect(any(s >= F.DISCARD and text for s, text in new),
@@ -181,28 +185,33 @@ class Sequence:
         return status
 
     def judged(self, inst: Instance, name: str, show: str, problem: str | None, *args,
-               accept=(F.OK,)) -> tuple[int, str]:
+               accept=(F.OK,), refuse=(F.ERROR,)) -> tuple[int, str]:
         """Call and hold the status to the rules; return (status, verdict).
 
-        ``problem`` names what is wrong with the arguments (None: they are valid).
-        Verdict "required" means the call was valid in a state that must accept it.
+        ``problem`` names what is wrong with the arguments (None: they are valid); such a
+        call must return one of ``refuse``. A valid call in a state that must accept it
+        (verdict "required") must return one of ``accept``. Whatever the verdict, a call
+        that returns fmi2Error leaves the instance in the Error state (see :meth:`call`).
         """
         verdict = CHAOS if inst.state == CHAOS else allowed(name, inst.kind, inst.state)
         status = self.call(inst, name, show, *args)
-        if verdict in (CHAOS, "tolerated"):
-            return status, verdict
-        if verdict == "refused" or problem is not None:
+        if verdict == "refused" or (problem is not None and verdict != CHAOS):
             why = problem or f"in state {inst.state}"
             if inst.kind == "cs" and verdict == "refused" and name in ME_ONLY:
                 why = "on a co-simulation instance"
             elif inst.kind == "me" and verdict == "refused" and name in CS_ONLY:
                 why = "on a model-exchange instance"
-            self.expect(status == F.ERROR, f"{name}({show}) {why} must be refused with "
-                                           f"fmi2Error, returned {F.STATUS_NAMES[status]}")
-            return status, "refused"
-        self.expect(status in accept, f"{name}({show}) is valid in state {inst.state}: "
-                                      f"expected {'/'.join(F.STATUS_NAMES[s] for s in accept)}"
-                                      f", returned {F.STATUS_NAMES[status]}")
+            if verdict == "refused":
+                refuse = (F.ERROR,)
+            self.expect(status in refuse, f"{name}({show}) {why} must be refused with "
+                                          f"{'/'.join(F.STATUS_NAMES[s] for s in refuse)}, "
+                                          f"returned {F.STATUS_NAMES[status]}")
+            verdict = "refused"
+        elif verdict == "required":
+            self.expect(status in accept, f"{name}({show}) is valid in state {inst.state}: "
+                                          f"expected "
+                                          f"{'/'.join(F.STATUS_NAMES[s] for s in accept)}, "
+                                          f"returned {F.STATUS_NAMES[status]}")
         return status, verdict
 
     def read_reals(self, inst: Instance, names, why: str):

@@ -12,7 +12,7 @@ from ctypes import byref, c_char_p, c_double, c_int, c_size_t, c_uint
 
 import fmi2_ctypes as F
 from fmi_fuzz import CHAOS, OUTPUT_NAMES, Instance, Sequence
-from fmi_fuzz_rules import CT, ERR, EV, INIT, INST, SC, SF, TERM, settable_in, value_problem
+from fmi_fuzz_rules import CT, EV, INIT, INST, SC, SF, TERM, settable_in, value_problem
 
 __all__ = ["setup_experiment", "enter_initialization", "exit_initialization", "terminate",
            "reset", "set_debug_logging", "set_reals", "get_reals", "other_types",
@@ -57,8 +57,8 @@ def exit_initialization(seq: Sequence, inst: Instance):
     # of the instance: it must then be in the Error state.
     status, verdict = seq.judged(inst, "fmi2ExitInitializationMode", "", None,
                                  accept=(F.OK, F.ERROR))
-    if _required(verdict):
-        seq.enter_state(inst, (SC if inst.kind == "cs" else EV) if status == F.OK else ERR)
+    if status == F.OK and _required(verdict):
+        seq.enter_state(inst, SC if inst.kind == "cs" else EV)
         inst.indicators = None
 
 
@@ -89,17 +89,24 @@ def set_debug_logging(seq: Sequence, inst: Instance):
                problem, 1, len(names), array)
 
 
-def _set_problem(seq: Sequence, inst: Instance, vrs, values) -> str | None:
+def _set_problems(seq: Sequence, inst: Instance, vrs, values):
+    """(what is wrong, allowed refusals): a bad value may be discarded, a bad call not."""
+    wrong, refuse = [], set()
     for vr, value in zip(vrs, values):
         if vr >= len(seq.t.variables):
-            return f"with unknown value reference {vr}"
+            wrong.append(f"with unknown value reference {vr}")
+            refuse.add(F.ERROR)
+            continue
         var = seq.t.variables[vr]
         if inst.state != CHAOS and not settable_in(var, inst.state):
-            return f"of {var.name} ({var.causality}, {var.variability}) in state {inst.state}"
+            wrong.append(f"of {var.name} ({var.causality}, {var.variability}) in {inst.state}")
+            refuse.add(F.ERROR)
         why = value_problem(var, value)
         if why:
-            return f"with {var.name} = {value!r} ({why})"
-    return None
+            # FMI 2.0 lets fmi2SetReal discard a value it refuses (or end the run)
+            wrong.append(f"with {var.name} = {value!r} ({why})")
+            refuse.update((F.DISCARD, F.ERROR))
+    return (wrong[0] if wrong else None), tuple(sorted(refuse)) or (F.ERROR,)
 
 
 def set_reals(seq: Sequence, inst: Instance, names=None, values=None):
@@ -111,16 +118,16 @@ def set_reals(seq: Sequence, inst: Instance, names=None, values=None):
     null = seq.chance(0.04) and not names
     if null:
         which = seq.pick(("vr", "value"))
-        problem = f"with a NULL {which} array (n = {len(vrs)})"
+        problem, refuse = f"with a NULL {which} array (n = {len(vrs)})", (F.ERROR,)
         args = (None if which == "vr" else F.uint_array(vrs), len(vrs),
                 None if which == "value" else F.real_array(values))
     else:
-        problem = _set_problem(seq, inst, vrs, values)
+        problem, refuse = _set_problems(seq, inst, vrs, values)
         args = (F.uint_array(vrs), len(vrs), F.real_array(values))
     shown = ", ".join(f"{seq.t.variables[vr].name if vr < len(seq.t.variables) else vr}="
                       f"{v!r}" for vr, v in zip(vrs, values))
     status, verdict = seq.judged(inst, "fmi2SetReal", shown + (" NULL" if null else ""),
-                                 problem, *args)
+                                 problem, *args, refuse=refuse)
     if status == F.OK and _required(verdict) and problem is None:
         for vr, value in zip(vrs, values):
             inst.values[seq.t.variables[vr].name] = value
@@ -169,7 +176,8 @@ def do_step(seq: Sequence, inst: Instance, h: float | None = None):
         problem = f"with communicationStepSize = {h!r}"
     elif cur != t:
         problem = f"at currentCommunicationPoint = {cur!r} while the FMU is at {t!r}"
-    beyond_stop = cur + h > inst.stop_time
+    # a step the FMU cannot make (work limit, a failing model) is discarded; one it must
+    # not make (beyond the largest double, past a stopTime) may end the run
     accept = (F.OK, F.WARNING, F.DISCARD, F.ERROR)
     status, verdict = seq.judged(inst, "fmi2DoStep", f"t={cur!r}, h={h!r}", problem,
                                  cur, h, int(seq.chance(0.5)), accept=accept)
@@ -179,8 +187,6 @@ def do_step(seq: Sequence, inst: Instance, h: float | None = None):
         _after_good_step(seq, inst, cur, h)
     elif status == F.DISCARD:
         _after_discarded_step(seq, inst, cur, h)
-    elif status == F.ERROR:
-        _after_failed_step(seq, inst, t, beyond_stop)
 
 
 def _last_successful_time(seq: Sequence, inst: Instance, why: str) -> float:
@@ -206,22 +212,6 @@ def _after_discarded_step(seq: Sequence, inst: Instance, t: float, h: float):
                                   f"last successful time {end!r} is outside [t, t + h]")
     seq.read_reals(inst, OUTPUT_NAMES, "after a discarded fmi2DoStep (the last good state)")
     inst.time = end
-
-
-def _after_failed_step(seq: Sequence, inst: Instance, t: float, beyond_stop: bool):
-    """A valid step refused with fmi2Error: find out whether the instance is in Error."""
-    value = c_double()
-    status = seq.call(inst, "fmi2GetRealStatus", "probe", 2, byref(value))
-    if status == F.ERROR:
-        seq.enter_state(inst, ERR)    # GetRealStatus is refused only in the Error state
-        return
-    seq.expect(status == F.OK, f"fmi2GetRealStatus after a refused fmi2DoStep returned "
-                               f"{F.STATUS_NAMES[status]}")
-    seq.expect(value.value == t, f"a refused fmi2DoStep changed the last successful time "
-                                 f"from {t!r} to {value.value!r}")
-    step = c_int()
-    seq.call(inst, "fmi2GetStatus", "fmi2DoStepStatus", 0, byref(step))
-    inst.state = SF if step.value == F.DISCARD else SC
 
 
 _STATUS_KINDS = {"fmi2GetStatus": (0, c_int), "fmi2GetRealStatus": (2, c_double),
@@ -279,13 +269,11 @@ def new_discrete_states(seq: Sequence, inst: Instance, null=None):
     """One fmi2NewDiscreteStates; returns its event info when it was accepted."""
     null = seq.chance(0.05) if null is None else null
     info = F.EventInfo()
+    # a valid event the model cannot resolve is an error (and ends the run)
     status, verdict = seq.judged(inst, "fmi2NewDiscreteStates", "NULL" if null else "",
                                  "with a NULL eventInfo" if null else None,
                                  None if null else byref(info), accept=(F.OK, F.ERROR))
-    if not _required(verdict) or null:
-        return None
-    if status == F.ERROR:
-        seq.enter_state(inst, ERR)    # a valid event the model cannot resolve is an error
+    if not _required(verdict) or null or status != F.OK:
         return None
     inst.next_event = info.nextEventTime if info.nextEventTimeDefined else None
     return info
@@ -323,12 +311,15 @@ def set_continuous_states(seq: Sequence, inst: Instance, x=None):
     if x is None:
         x = [seq.random_value(name) for name in ("q1", "q2", "qd1", "qd2")][:n] + [0.0] * (n - 4)
     null = x is not None and n > 0 and seq.chance(0.03)
-    problem = ("with a NULL array" if null else f"with nx = {n}" if n != 4 else
-               next((f"with {v!r}" for v in x if not math.isfinite(v)), None))
+    problem = ("with a NULL array" if null else f"with nx = {n}" if n != 4 else None)
+    refuse = (F.ERROR,)
+    if problem is None and not all(math.isfinite(v) for v in x):
+        # a solver may retry with other states: FMI 2.0 allows fmi2Discard here
+        problem, refuse = f"with non-finite {list(x)}", (F.DISCARD, F.ERROR)
     array = None if null or n == 0 else F.real_array(x[:n])
     status, verdict = seq.judged(inst, "fmi2SetContinuousStates",
                                  f"{list(x[:n])}{' NULL' if null else ''}", problem,
-                                 array, n)
+                                 array, n, refuse=refuse)
     if status == F.OK and _required(verdict) and problem is None:
         inst.indicators = None
 
@@ -375,7 +366,7 @@ def directional_derivative(seq: Sequence, inst: Instance):
     status, verdict = seq.judged(
         inst, "fmi2GetDirectionalDerivative", f"unknown={unknown}, known={known}", problem,
         F.uint_array(unknown), len(unknown), F.uint_array(known), len(known), seeds,
-        None if null else out, accept=(F.OK, F.DISCARD))
+        None if null else out, accept=(F.OK, F.DISCARD, F.ERROR))
     if status == F.OK and _required(verdict) and problem is None:
         seq.expect(all(math.isfinite(v) for v in out),
                    f"fmi2GetDirectionalDerivative returned OK with {list(out)}")

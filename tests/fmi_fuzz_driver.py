@@ -124,6 +124,12 @@ def continuous_step(seq: Sequence, inst: Instance):
             event_iteration(seq, inst)
 
 
+def _state_round_trip(seq: Sequence, inst: Instance):
+    """Take a state, serialize one, deserialize (maybe damaged) bytes, restore one."""
+    for op in (S.get_state, S.serialize, S.deserialize, S.set_state):
+        op(seq, inst)
+
+
 def _progress_table(foreign):
     set_state = (lambda seq, inst: S.set_state(seq, inst, foreign.snapshots)) if foreign \
         else S.set_state
@@ -132,13 +138,13 @@ def _progress_table(foreign):
     return {
         INST: ((_set_start_values, 35), (C.setup_experiment, 25), (C.enter_initialization, 40)),
         INIT: ((_set_start_values, 25), (_tunable, 10), (C.exit_initialization, 65)),
-        SC: ((_inputs, 25), (_tunable, 10), (C.do_step, 45), (S.get_state, 12),
-             (S.serialize, 8), (deserialize, 6), (set_state, 6)),
+        SC: ((_inputs, 25), (_tunable, 10), (C.do_step, 45), (S.get_state, 10),
+             (S.serialize, 8), (deserialize, 6), (set_state, 6), (_state_round_trip, 8)),
         SF: ((set_state, 40), (C.reset, 20), (C.terminate, 20), (C.step_status, 20)),
         EV: ((event_iteration, 75), (_tunable, 10), (_inputs, 10), (S.get_state, 5),
              (S.serialize, 4), (deserialize, 3), (set_state, 3)),
         CT: ((continuous_step, 70), (_inputs, 15), (_tunable, 10), (S.get_state, 5),
-             (S.serialize, 4), (deserialize, 3), (set_state, 3)),
+             (S.serialize, 4), (deserialize, 3), (set_state, 3), (_state_round_trip, 5)),
         TERM: ((C.reset, 50), (C.get_reals, 20), (set_state, 30)),
         ERR: ((C.reset, 40), (set_state, 40), (C.get_reals, 20)),
         CHAOS: ((C.reset, 60), (C.get_reals, 20), (C.do_step, 20)),
@@ -175,6 +181,7 @@ def _foreign_instance(seq: Sequence, kind: str) -> Instance:
     """An initialised instance of the other interface, with one state and its bytes."""
     other = _instantiate(seq, "me" if kind == "cs" else "cs")
     seq.judged(other, "fmi2SetupExperiment", "0", None, 0, 0.0, 0.0, 0, 0.0)
+    C.set_reals(seq, other, list(MARKERS), list(MARKERS.values()))
     C.enter_initialization(seq, other)
     C.exit_initialization(seq, other)
     S.get_state(seq, other)

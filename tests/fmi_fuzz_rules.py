@@ -7,12 +7,13 @@ silent or an FMU may reasonably differ (the fuzzer then only checks that the cal
 a status and does not crash). In every other state the call must be refused with
 fmi2Error and must change nothing.
 
-After fmi2Error the instance is in the standard's Error state, where only the calls
-listed there are allowed: reading values (for debugging), restoring a stored FMU state
-(fmi2SetFMUstate), fmi2Reset and fmi2FreeInstance. A call refused for a wrong state or
-a bad argument changes nothing (the project's documented rule, which the standard
-permits); a call that fails on a valid request (an initialisation or an event that the
-model cannot resolve) leaves the instance in the Error state.
+After any fmi2Error the instance is in the standard's Error state ("the simulation
+cannot be continued with this FMU instance"), where only the calls listed there are
+allowed: reading values (for debugging), the FMU-state functions, fmi2SetDebugLogging,
+fmi2Reset and fmi2FreeInstance; fmi2SetFMUstate with a state stored before the error,
+or fmi2Reset, leaves it. A value the FMU refuses in fmi2SetReal or
+fmi2SetContinuousStates may instead be discarded (fmi2Discard, which FMI 2.0 allows
+there): the call then sets nothing and the instance goes on.
 """
 
 from __future__ import annotations

@@ -69,10 +69,11 @@ def set_state(seq: Sequence, inst: Instance, foreign=()):
         problem = f"with a state of a {snap.kind} instance into a {inst.kind} instance"
     elif snap.quality.startswith("damaged"):
         problem = f"with a state deserialized from {snap.quality}"
+    may = inst.state in REQUIRED["fmi2SetFMUstate"]
     status, verdict = seq.judged(inst, "fmi2SetFMUstate",
                                  f"{snap.kind} state of t={snap.time!r} ({snap.quality})",
                                  problem, snap.ptr)
-    if problem is not None and status == F.ERROR and inst.state in REQUIRED["fmi2SetFMUstate"]:
+    if problem is not None and status == F.ERROR and may:
         seq.note("refused:foreign state" if snap.kind != inst.kind else "refused:damaged state")
     if status != F.OK or verdict == "refused" or problem is not None:
         return
@@ -165,8 +166,10 @@ def _damage(seq: Sequence, blob: bytes):
 
 def _mutate(seq: Sequence, blob: bytes):
     """(bytes, quality, problem): quality of what a deserialization may produce."""
-    kind = seq.pick(("as is", "as is", "as is", "damaged", "damaged", "truncated", "empty",
-                     "random", "zeros", "flipped", "extended"))
+    kind = seq.pick(("as is", "as is", "as is", "truncated", "empty", "random", "zeros",
+                     "flipped", "extended"))
+    if seq.chance(0.4):
+        kind = "damaged"
     if kind == "damaged":
         damaged = _damage(seq, blob)
         if damaged is not None:
@@ -206,10 +209,11 @@ def deserialize(seq: Sequence, inst: Instance, foreign_blobs=()):
     ptr = c_void_p(target.ptr.value) if reuse else c_void_p()
     buf = ctypes.create_string_buffer(data, max(len(data), 1))
     accept = (F.OK,) if quality == "valid" and source.kind == inst.kind else (F.OK, F.ERROR)
+    may = inst.state in REQUIRED["fmi2DeSerializeFMUstate"]
     status, verdict = seq.judged(inst, "fmi2DeSerializeFMUstate",
                                  f"{len(data)} bytes, {quality}", problem, buf, len(data),
                                  None if null else byref(ptr), accept=accept)
-    if status == F.ERROR and verdict == "required" and (
+    if status == F.ERROR and may and problem is None and (
             quality.startswith("damaged") or source.kind != inst.kind):
         seq.note("refused:foreign state" if source.kind != inst.kind else "refused:damaged state")
     if status != F.OK or verdict == "refused" or problem is not None:

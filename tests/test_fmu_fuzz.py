@@ -15,7 +15,7 @@ import pytest
 
 import fmi_fuzz_run
 
-CI_SEQUENCES = 3000
+CI_SEQUENCES = 5000
 CALL_LIMIT = 1.0     # s: no FMI call may take longer (bounded work per call)
 HANG_LIMIT = 10.0    # s without progress: the child is killed as hung
 

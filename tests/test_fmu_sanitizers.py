@@ -17,9 +17,12 @@ import fmi_fuzz_run
 import sanitized_fmu as san
 
 HERE = Path(__file__).resolve().parent
-# the FMU tests that run the binary (test_fmu_description checks sources and metadata)
+# The FMU tests that run the binary. Not test_fmu_description (sources and metadata), nor
+# test_fmu_limits: its huge, tiny and invalid steps are in the fuzz run below, which is
+# far cheaper than its one child process per case under the sanitizers.
 FMU_TESTS = ("test_fmu_bad_input.py", "test_fmu_state.py", "test_fmu_jacobian.py",
-             "test_fmu_second_importer.py", "test_fmu_accuracy.py")
+             "test_fmu_second_importer.py", "test_fmu_accuracy.py",
+             "test_fmu_error_state.py", "test_fmu_model_exchange.py")
 FUZZ_SEQUENCES = 400
 CYCLES = 300
 
