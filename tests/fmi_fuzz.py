@@ -32,7 +32,8 @@ from ctypes import c_double
 import fmi2_ctypes as F
 from fmi_fuzz_rules import CS_ONLY, ERR, INST, ME_ONLY, allowed
 
-__all__ = ["FuzzFailure", "Target", "Instance", "Sequence", "CHAOS"]
+__all__ = ["FuzzFailure", "Target", "Snapshot", "Instance", "Sequence", "CHAOS", "MARKERS",
+           "STATE_NAMES", "OUTPUT_NAMES"]
 
 CHAOS = "unknown"            # after a restore from randomly altered bytes
 STATE_NAMES = ("q1", "q2", "qd1", "qd2")
@@ -152,7 +153,8 @@ class Sequence:
         if not condition:
             self.fail(message)
 
-    def _record(self, line: str):
+    def record(self, line: str):
+        """Add ``line`` to the trace (and the trace file, for a hang report)."""
         self.trace.append(line)
         if self.trace_fd is not None:
             os.write(self.trace_fd, (line + "\n").encode())
@@ -161,7 +163,7 @@ class Sequence:
         """Make one FMI call; check its status, its duration and its log message."""
         who = (f"#{self.instances.index(inst)} [{inst.state}]" if inst in self.instances
                else "NULL")
-        self._record(f"{who} {name}({show})")
+        self.record(f"{who} {name}({show})")
         self.note("calls")
         log = inst.callbacks.messages if inst is not None else None
         before = len(log) if log is not None else 0

@@ -18,7 +18,7 @@ def _instantiate(seq: Sequence, kind: str) -> Instance:
     callbacks = F.Callbacks(log=seq.chance(0.9))
     code = F.CO_SIMULATION if kind == "cs" else F.MODEL_EXCHANGE
     logging_on = seq.chance(0.3)
-    seq._record(f"fmi2Instantiate({kind}, logging={logging_on}, "
+    seq.record(f"fmi2Instantiate({kind}, logging={logging_on}, "
                 f"logger={'yes' if callbacks.logs else 'NULL'})")
     handle = seq.lib.instantiate(b"fuzz", code, seq.t.guid, seq.t.resources, callbacks,
                                  logging_on)
@@ -39,7 +39,7 @@ def _bad_instantiations(seq: Sequence):
     what = seq.pick(tuple(cases))
     name, code, guid = cases[what]
     callbacks = None if what == "NULL callbacks" else F.Callbacks()
-    seq._record(f"fmi2Instantiate({what})")
+    seq.record(f"fmi2Instantiate({what})")
     handle = seq.lib.instantiate(name, code, guid, seq.t.resources, callbacks)
     if handle:
         seq.lib.fmi2FreeInstance(handle)
@@ -140,13 +140,14 @@ def _progress_table(foreign):
         INIT: ((_set_start_values, 25), (_tunable, 10), (C.exit_initialization, 65)),
         SC: ((_inputs, 25), (_tunable, 10), (C.do_step, 45), (S.get_state, 10),
              (S.serialize, 8), (deserialize, 6), (set_state, 6), (_state_round_trip, 8)),
-        SF: ((set_state, 40), (C.reset, 20), (C.terminate, 20), (C.step_status, 20)),
+        SF: ((set_state, 40), (C.reset, 20), (C.terminate, 20), (C.step_status, 20),
+             (_tunable, 8)),
         EV: ((event_iteration, 75), (_tunable, 10), (_inputs, 10), (S.get_state, 5),
              (S.serialize, 4), (deserialize, 3), (set_state, 3)),
         CT: ((continuous_step, 70), (_inputs, 15), (_tunable, 10), (S.get_state, 5),
              (S.serialize, 4), (deserialize, 3), (set_state, 3), (_state_round_trip, 5)),
-        TERM: ((C.reset, 50), (C.get_reals, 20), (set_state, 30)),
-        ERR: ((C.reset, 40), (set_state, 40), (C.get_reals, 20)),
+        TERM: ((C.reset, 50), (C.get_reals, 20), (set_state, 30), (_tunable, 8)),
+        ERR: ((C.reset, 40), (set_state, 40), (C.get_reals, 20), (_tunable, 8)),
         CHAOS: ((C.reset, 60), (C.get_reals, 20), (C.do_step, 20)),
     }
 
@@ -199,8 +200,10 @@ def run_sequence(seq: Sequence) -> None:
         inst = _instantiate(seq, kind)
         foreign = _foreign_instance(seq, kind) if seq.chance(0.3) else None
         progress, random_ops = _progress_table(foreign), _random_table(foreign)
-        for _ in range(seq.rng.randint(10, 60)):
-            table = progress[inst.state] if seq.chance(0.6) else random_ops
+        # calm sequences get deep into a run, wild ones try every call in every state
+        wild = seq.pick((0.05, 0.15, 0.4))
+        for _ in range(seq.rng.randint(10, 80)):
+            table = random_ops if seq.chance(wild) else progress[inst.state]
             _weighted(seq, table)(seq, inst)
             seq.note("operations")
     finally:

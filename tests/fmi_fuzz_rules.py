@@ -21,8 +21,9 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 
-__all__ = ["STATES", "RUNNING", "REQUIRED", "TOLERATED", "ME_ONLY", "CS_ONLY",
-           "allowed", "settable_in", "value_problem"]
+__all__ = ["INST", "INIT", "SC", "SF", "EV", "CT", "TERM", "ERR", "STATES", "RUNNING",
+           "REQUIRED", "TOLERATED", "ME_ONLY", "CS_ONLY", "allowed", "settable_in",
+           "value_problem"]
 
 INST, INIT, SC, SF, EV, CT, TERM, ERR = "Instantiated", "InitializationMode", \
     "StepComplete", "StepFailed", "EventMode", "ContinuousTimeMode", "Terminated", "Error"

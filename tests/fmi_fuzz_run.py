@@ -101,7 +101,9 @@ class FuzzReport:
 
 def _watch(cmd, env, hang_limit, trace_file, report, lock):
     """Run one child; return the seed after the last one it finished (or None if done)."""
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env,
+    # stderr (sanitizer reports) goes to a file: a full pipe would stall the child
+    err_file = tempfile.TemporaryFile(mode="w+")
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=err_file, env=env,
                             text=True, start_new_session=True)
     sel = selectors.DefaultSelector()
     sel.register(proc.stdout, selectors.EVENT_READ)
@@ -114,7 +116,10 @@ def _watch(cmd, env, hang_limit, trace_file, report, lock):
         line = proc.stdout.readline()
         if not line:
             break
-        event = json.loads(line)
+        try:
+            event = json.loads(line)
+        except json.JSONDecodeError:
+            continue    # not the fuzzer's (a library printing on stdout)
         with lock:
             if "start" in event:
                 current = event["start"]
@@ -127,8 +132,10 @@ def _watch(cmd, env, hang_limit, trace_file, report, lock):
                     report.stats[key] = report.stats.get(key, 0) + n
             elif "end" in event:
                 current = None
-    stderr = proc.stderr.read()
     code = proc.wait()
+    err_file.seek(0)
+    stderr = err_file.read()
+    err_file.close()
     if current is None and code == 0:
         return None
     trace = Path(trace_file).read_text(errors="replace").splitlines()
@@ -141,7 +148,7 @@ def _watch(cmd, env, hang_limit, trace_file, report, lock):
         message += f" ({SANITIZER_EXIT_CODES[code]} report)" if code in SANITIZER_EXIT_CODES else ""
     with lock:
         report.failures.append({"seed": current, "message": message,
-                                "trace": trace + stderr.splitlines()[-30:]})
+                                "trace": trace + stderr.splitlines()[:15]})  # the report's head
     return current + 1 if current is not None else None
 
 

@@ -18,8 +18,8 @@ import subprocess
 import sys
 from pathlib import Path
 
-__all__ = ["SANITIZE_FLAGS", "EXIT_CODES", "SanitizerUnavailable", "build_sanitized_fmu",
-           "runtime_library", "environment"]
+__all__ = ["SANITIZE_FLAGS", "ASAN_EXIT", "UBSAN_EXIT", "EXIT_CODES", "SanitizerUnavailable",
+           "build_sanitized_fmu", "runtime_library", "environment"]
 
 ROOT = Path(__file__).resolve().parent.parent
 BUILD_DIR = ROOT / "build" / "sanitize"
