@@ -99,39 +99,58 @@ class FuzzReport:
         return "\n".join(out)
 
 
+def _lines(fd, hang_limit):
+    """The child's stdout lines; yields None once it says nothing for ``hang_limit`` s."""
+    sel = selectors.DefaultSelector()
+    sel.register(fd, selectors.EVENT_READ)
+    pending = b""
+    while True:
+        # read the raw pipe and split it here: a buffered reader would hold lines that
+        # select() no longer sees, and a live child would look hung
+        if not sel.select(timeout=hang_limit):
+            yield None
+            return
+        chunk = os.read(fd, 1 << 16)
+        if not chunk:
+            return
+        *lines, pending = (pending + chunk).split(b"\n")
+        yield from lines
+
+
+def _record_event(line: bytes, report, lock, current):
+    """Add one JSON event of the child to ``report``; return the seed it is running."""
+    try:
+        event = json.loads(line)
+    except json.JSONDecodeError:
+        return current    # not the fuzzer's (a library printing on stdout)
+    with lock:
+        if "start" in event:
+            report.sequences += 1
+            return event["start"]
+        if "fail" in event:
+            report.failures.append({"seed": event["fail"], "message": event["message"],
+                                    "trace": event["trace"]})
+        elif "done" in event:
+            for key, n in event["stats"].items():
+                report.stats[key] = report.stats.get(key, 0) + n
+        elif "end" in event:
+            return None
+    return current
+
+
 def _watch(cmd, env, hang_limit, trace_file, report, lock):
     """Run one child; return the seed after the last one it finished (or None if done)."""
     # stderr (sanitizer reports) goes to a file: a full pipe would stall the child
     err_file = tempfile.TemporaryFile(mode="w+")
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=err_file, env=env,
-                            text=True, start_new_session=True)
-    sel = selectors.DefaultSelector()
-    sel.register(proc.stdout, selectors.EVENT_READ)
+                            start_new_session=True)
     current, hung = None, False
-    while True:
-        if not sel.select(timeout=hang_limit):
+    for line in _lines(proc.stdout.fileno(), hang_limit):
+        if line is None:
             hung = True
             os.killpg(proc.pid, signal.SIGKILL)
             break
-        line = proc.stdout.readline()
-        if not line:
-            break
-        try:
-            event = json.loads(line)
-        except json.JSONDecodeError:
-            continue    # not the fuzzer's (a library printing on stdout)
-        with lock:
-            if "start" in event:
-                current = event["start"]
-                report.sequences += 1
-            elif "fail" in event:
-                report.failures.append({"seed": event["fail"], "message": event["message"],
-                                        "trace": event["trace"]})
-            elif "done" in event:
-                for key, n in event["stats"].items():
-                    report.stats[key] = report.stats.get(key, 0) + n
-            elif "end" in event:
-                current = None
+        current = _record_event(line, report, lock, current)
     code = proc.wait()
     err_file.seek(0)
     stderr = err_file.read()
