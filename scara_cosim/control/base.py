@@ -69,12 +69,18 @@ class Controller(abc.ABC):
     Attributes
     ----------
     name : str
-        Registry key (``"pd"``, ``"pdg"``, ...).
+        Registry key (``"pd"``, ``"pdg"``, ...). A law of your own sets its own (a
+        subclass inherits its parent's): :func:`~scara_cosim.sim.master.simulate` records
+        it as the result's ``controller``.
+    label : str
+        How tables and figures name a law given by import path; the class name when
+        empty. The registered laws are labelled by the study instead.
     n_states : int
         Number of internal continuous states.
     """
 
     name: str = ""
+    label: str = ""
     n_states: int = 0
 
     def initial_state(self) -> np.ndarray:
