@@ -1,21 +1,14 @@
 """Your own controller by import path: run by every study and the CLI, with clear errors."""
 
-import argparse
-import json
 import multiprocessing
-import os
-import subprocess
 import sys
 import types
-from pathlib import Path
 from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 import pytest
 
 import custom_controller_example as example
-from scara_cosim.app import cli
-from scara_cosim.app.cli import main
 from scara_cosim.control.registry import (ControllerError, controller_label, make_controller,
                                           resolve_controller)
 from scara_cosim.study.experiments import ControllerSpec, as_spec, default_fp, run_experiment
@@ -84,4 +77,52 @@ def test_a_worker_that_cannot_import_the_module_says_so(monkeypatch):
     for text in ("'only_in_the_parent:JointPD'", "No module named 'only_in_the_parent'",
                  "in worker process", "must be importable there too"):
         assert text in message, message
+
+
+def test_a_study_takes_an_import_path_beside_its_own_keys():
+    pd, own, changed = study_specs(["pd", OWN, "custom_controller_example:Unlabelled"],
+                                   {"custom_controller_example:Unlabelled": {"kp": 60.0}})
+    assert (pd.key, pd.paper) == ("pd", True)
+    assert (own.key, own.controller, own.label, own.paper, own.gains) == (
+        OWN, OWN, "Joint PD (test module)", False, ())
+    assert changed.label == "Unlabelled with kp=60.0" and changed.gains == (("kp", 60.0),)
+    assert as_spec(OWN) == own
+    # No paper value: experiment 2 perturbs it as much as the SMCD variants.
+    assert default_fp(OWN) == PAPER_FP_TOLERATED["smcd"] == default_fp("smcd-task")
+    with pytest.raises(ControllerError, match="no attribute 'Nope'"):
+        study_specs(["pd", "custom_controller_example:Nope"])
+    with pytest.raises(ControllerError, match=r"takes no argument 'kq'; it takes \['kp', 'kv'\]"):
+        study_specs([OWN], {OWN: {"kq": 1.0}})
+
+
+def _same_run(a, b):
+    """Bit-for-bit the same run: every logged sample and every index."""
+    assert a.status == b.status and a.t_fail == b.t_fail
+    for name in ("t", "outputs", "torque"):
+        np.testing.assert_array_equal(getattr(a.log, name), getattr(b.log, name))
+    da, db = a.to_dict(), b.to_dict()
+    for key in ("wall_time", "controller"):
+        da.pop(key), db.pop(key)
+    assert da == db
+
+
+def test_own_pd_equals_the_registry_pd_in_experiment_2_on_two_workers():
+    """JointPD is PD's law in another form: same runs exactly, also with changed gains."""
+    specs = ["pd", OWN, ControllerSpec("pd-60", "pd", (("kp", 60.0),), "PD 60"),
+             ControllerSpec("own-60", OWN, (("kp", 60.0),))]
+    runs = run_experiment(2, specs, quick=True, workers=2, fp=40.0)
+    _same_run(runs["pd"], runs[OWN])
+    _same_run(runs["pd-60"], runs["own-60"])
+    assert runs[OWN].controller == OWN  # the path, as given: the run can be redone
+    assert runs[OWN].fp == 40.0 and runs[OWN].t_perturb == 13.0
+    assert runs["own-60"].metrics.ise_x != runs[OWN].metrics.ise_x  # the gain acts
+
+
+def test_own_pd_has_the_registry_pd_fp_search_on_two_workers():
+    found = search_all(["pd", OWN], workers=2, t_perturb=2.0, t_end=4.0, tol=5.0)
+    pd, own = found["pd"], found[OWN]
+    assert own.controller == OWN and own.paper_fp is None and pd.paper_fp == 110.0
+    assert (own.fp_tolerated, own.fp_failed) == (pd.fp_tolerated, pd.fp_failed)
+    assert own.evaluations == pd.evaluations
+    assert own.trajectory_ceiling == pd.trajectory_ceiling
 

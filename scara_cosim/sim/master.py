@@ -58,7 +58,8 @@ class RunResult:
     Attributes
     ----------
     controller : str
-        Registry name of the controller.
+        The controller's ``name`` (the study records the registry name or import path
+        the run was given).
     t_end, dt : float
         Requested length and communication step, in s.
     status : str

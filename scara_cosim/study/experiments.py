@@ -8,7 +8,8 @@ from collections.abc import Callable, Iterable, Mapping
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
-from scara_cosim.control.registry import CONTROLLERS, make_controller
+from scara_cosim.control.registry import (CONTROLLERS, controller_label, is_import_path,
+                                          make_controller)
 from scara_cosim.fmi.build import fmu_path
 from scara_cosim.fmi.co_simulation import Plant
 from scara_cosim.sim.master import DEFAULT_DT, DEFAULT_DIVERGENCE_BOUND, RunResult, simulate
@@ -73,18 +74,20 @@ def experiment(number: int, quick: bool = False) -> Experiment:
 
 @dataclasses.dataclass(frozen=True)
 class ControllerSpec:
-    """A controller of a study: a registry law with its gains, under its own result key.
+    """A controller of a study: a law with its gains, under its own result key.
 
     Attributes
     ----------
     key : str
         Name of the results (``"smcd-designed"``); the registry name for the paper's laws.
     controller : str
-        Registry name of the law (``"smcd"``).
+        Registry name of the law (``"smcd"``) or an import path ``package.module:ClassName``
+        of a law of your own (resolved by :func:`scara_cosim.control.registry.resolve_controller`).
     gains : tuple of (name, value) pairs
-        Constructor arguments; empty for the paper's values.
+        Constructor arguments; empty for the paper's values (or the class's defaults).
     label : str
-        Human-readable name for tables and figures.
+        Human-readable name for tables and figures; when empty, the class's ``label`` or
+        its class name.
     paper : bool
         True when this is one of the paper's controllers with the paper's values (it then
         has a row of the paper's to compare with).
@@ -97,9 +100,10 @@ class ControllerSpec:
     paper: bool = False
 
     def __post_init__(self) -> None:
-        if self.controller not in CONTROLLERS:
-            raise ValueError(f"controller {self.controller!r} is not one of {sorted(CONTROLLERS)}")
-        make_controller(self.controller, **dict(self.gains))  # bad gains fail here, early
+        # A name that does not resolve, or bad gains, fail here, early, in the parent.
+        make_controller(self.controller, **dict(self.gains))
+        if not self.label:
+            object.__setattr__(self, "label", controller_label(self.controller))
 
     def build(self):
         """A fresh controller object."""
@@ -114,15 +118,27 @@ class ControllerSpec:
 
 
 def as_spec(item: str | ControllerSpec) -> ControllerSpec:
-    """A spec for a registry name (the paper's gains) or the spec itself."""
+    """A spec for a registry name (the paper's gains), an import path, or the spec itself.
+
+    An import path ``package.module:ClassName`` is its own key, labelled by its class
+    (:func:`scara_cosim.control.registry.controller_label`), and is not the paper's.
+    """
     if isinstance(item, ControllerSpec):
         return item
+    if is_import_path(item):
+        return ControllerSpec(key=item, controller=item)
     return ControllerSpec(key=item, controller=item, label=item,
                           paper=item in PAPER_FP_TOLERATED)
 
 
 def default_fp(controller: str) -> float:
-    """The paper's tolerated FP for ``controller``; variants of the SMCD use the SMCD's."""
+    """The paper's tolerated FP for ``controller``.
+
+    Variants of the SMCD, and laws given by import path, use the SMCD's (the largest the
+    paper reports), so experiment 2 perturbs them too.
+    """
+    if is_import_path(controller):
+        return PAPER_FP_TOLERATED["smcd"]
     base = controller.split("-")[0]
     return PAPER_FP_TOLERATED.get(controller, PAPER_FP_TOLERATED.get(base, 1.0))
 
@@ -134,7 +150,7 @@ class RunTask:
     Attributes
     ----------
     controller : str
-        Registry name.
+        Registry name or import path (a worker imports the module again).
     t_end, dt : float
         Run length and communication step in s.
     fp, t_perturb : float
@@ -165,15 +181,20 @@ class RunTask:
 
 
 def run_task(task: RunTask) -> RunResult:
-    """Run one task in this process; divergence is a result, not an exception."""
+    """Run one task in this process; divergence is a result, not an exception.
+
+    The result names the controller as the task does (for a registered law its name is
+    the controller's own; an import path is recorded as given, so the run can be redone).
+    """
     plant = Plant(task.fmu)
     try:
-        return simulate(make_controller(task.controller, **dict(task.gains)), task.t_end,
-                        task.dt, fp=task.fp, t_perturb=task.t_perturb, q0=task.q0,
-                        divergence_bound=task.divergence_bound, plant=plant,
-                        overrides=dict(task.overrides) or None)
+        result = simulate(make_controller(task.controller, **dict(task.gains)), task.t_end,
+                          task.dt, fp=task.fp, t_perturb=task.t_perturb, q0=task.q0,
+                          divergence_bound=task.divergence_bound, plant=plant,
+                          overrides=dict(task.overrides) or None)
     finally:
         plant.close()
+    return dataclasses.replace(result, controller=task.controller)
 
 
 def run_tasks(tasks: Iterable[RunTask], workers: int = 2,
@@ -228,7 +249,8 @@ def run_experiment(number: int, controllers: Iterable[str] = ALL_CONTROLLERS, *,
         1 (no perturbation) or 2 (FP from the middle of the run; the controllers keep the
         nominal model).
     controllers : iterable of str or ControllerSpec
-        Registry names (the paper's gains) or specs; results are keyed by spec key.
+        Registry names (the paper's gains), import paths ``package.module:ClassName`` (the
+        class's defaults) or specs; results are keyed by spec key.
     fp : float or mapping, optional
         Experiment 2's FP, one for all or per key; default the paper's values.
     quick : bool
@@ -279,10 +301,12 @@ def write_json(path: Path, data) -> Path:
 
 def write_logs(results: Mapping[str, RunResult], folder: Path, prefix: str,
                every: int = 10) -> list[Path]:
-    """Write each result's signal log as ``folder/<prefix>_<controller>.csv``.
+    """Write each result's signal log as ``folder/<prefix>_<key>.csv``.
 
     ``every`` thins the samples (10 keeps 100 Hz from the 1 kHz runs) to keep files small.
+    The ``:`` of an import-path key becomes ``-`` in the file name (no ``:`` in the file
+    names of some systems).
     """
     folder.mkdir(parents=True, exist_ok=True)
-    return [res.log.to_csv(folder / f"{prefix}_{name}.csv", every=every)
+    return [res.log.to_csv(folder / f"{prefix}_{name.replace(':', '-')}.csv", every=every)
             for name, res in results.items()]

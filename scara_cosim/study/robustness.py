@@ -223,7 +223,8 @@ def search_fp(controller: str, *, criterion: ToleranceCriterion | None = None,
     Parameters
     ----------
     controller : str
-        Registry name.
+        Registry name or import path ``package.module:ClassName`` (resolved by
+        :func:`scara_cosim.control.registry.make_controller`).
     criterion : ToleranceCriterion, optional
         Default: docs/experiments.md (error norm below 0.1 m after the perturbation).
     tol : float
@@ -310,9 +311,10 @@ def search_all(controllers: Iterable, *, workers: int = 2,
                **kwargs) -> dict[str, FpSearchResult]:
     """:func:`search_fp` for several controllers, on ``workers`` processes.
 
-    ``controllers`` holds registry names or :class:`~scara_cosim.study.experiments.ControllerSpec`
-    objects; results are keyed by name or spec key. Extra keyword arguments go to
-    :func:`search_fp`.
+    ``controllers`` holds registry names, import paths ``package.module:ClassName`` or
+    :class:`~scara_cosim.study.experiments.ControllerSpec` objects; results are keyed by
+    name, path or spec key. Each worker process imports a path's module again. Extra
+    keyword arguments go to :func:`search_fp`.
     """
     specs = [as_spec(c) for c in controllers]
     names = [s.key for s in specs]

@@ -7,13 +7,13 @@ import enum
 import math
 from collections.abc import Iterable, Mapping
 
-from scara_cosim.control.registry import make_controller
+from scara_cosim.control.registry import is_import_path, make_controller
 from scara_cosim.control.surface_design import design_surface
 from scara_cosim.model.kinematics import inverse_kinematics
 from scara_cosim.model.parameters import nominal_parameters
 from scara_cosim.model.trajectory import FlowerTrajectory
 
-from .experiments import ControllerSpec, RunTask, experiment
+from .experiments import ControllerSpec, RunTask, as_spec, experiment
 from .paper import PAPER_LABELS
 
 __all__ = ["DESIGNED_ZETA", "SMOOTH_FRICTION_EPS", "designed_smcd_gains", "study_specs",
@@ -42,7 +42,10 @@ def study_specs(keys: Iterable[str] | None = None,
 
     The paper's four with the paper's values, then two variants that are not the paper's:
     ``smcd-task`` (the SMCD on the Cartesian error) and ``smcd-designed`` (the SMCD with a
-    surface that meets lp^2 > 4 ld li, from :func:`designed_smcd_gains`).
+    surface that meets lp^2 > 4 ld li, from :func:`designed_smcd_gains`). A key may also
+    be an import path ``package.module:ClassName``: a law of your own with its class's
+    defaults, labelled by its class, with no paper value (see
+    :func:`~scara_cosim.study.experiments.as_spec`).
 
     Parameters
     ----------
@@ -55,7 +58,9 @@ def study_specs(keys: Iterable[str] | None = None,
     Raises
     ------
     ValueError
-        For an unknown key or a bad gain (the message names it).
+        For an unknown key, an import path that does not resolve or a bad gain (the
+        message names it; a :class:`~scara_cosim.control.registry.ControllerError` for the
+        last two).
     """
     specs = [ControllerSpec(k, k, (), PAPER_LABELS[k], paper=True) for k in PAPER_LABELS]
     specs.append(ControllerSpec("smcd-task", "smcd-task", (), "SMCD, task space (not the paper's)"))
@@ -64,10 +69,12 @@ def study_specs(keys: Iterable[str] | None = None,
         f"SMCD, surface with zeta = {DESIGNED_ZETA:g} (not the paper's)"))
     by_key = {s.key: s for s in specs}
     chosen = list(by_key) if keys is None else list(keys)
-    unknown = [k for k in chosen if k not in by_key]
+    unknown = [k for k in chosen if k not in by_key and not is_import_path(k)]
     if unknown:
-        raise ValueError(f"unknown controller key(s) {unknown}; choose from {list(by_key)}")
-    return tuple(apply_gain_changes([by_key[k] for k in chosen], gain_changes or {}))
+        raise ValueError(f"unknown controller key(s) {unknown}; choose from {list(by_key)} "
+                         "or give an import path 'package.module:ClassName'")
+    return tuple(apply_gain_changes([by_key[k] if k in by_key else as_spec(k) for k in chosen],
+                                    gain_changes or {}))
 
 
 def apply_gain_changes(specs: Iterable[ControllerSpec],
@@ -80,8 +87,9 @@ def apply_gain_changes(specs: Iterable[ControllerSpec],
         change = dict(changes.get(spec.key, {}))
         if change:
             text = ", ".join(f"{k}={v}" for k, v in change.items())
-            spec = dataclasses.replace(spec.with_gains(**change),
-                                       label=f"{spec.label.split(' (')[0]} with {text}")
+            # Drop only our own suffix: a label of your own may hold parentheses.
+            base = spec.label.removesuffix(" (not the paper's)")
+            spec = dataclasses.replace(spec.with_gains(**change), label=f"{base} with {text}")
         out.append(spec)
     missing = set(changes) - keys
     if missing:
