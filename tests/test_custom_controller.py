@@ -1,14 +1,21 @@
 """Your own controller by import path: run by every study and the CLI, with clear errors."""
 
+import argparse
+import json
 import multiprocessing
+import os
+import subprocess
 import sys
 import types
+from pathlib import Path
 from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 import pytest
 
 import custom_controller_example as example
+from scara_cosim.app import cli
+from scara_cosim.app.cli import main
 from scara_cosim.control.registry import (ControllerError, controller_label, make_controller,
                                           resolve_controller)
 from scara_cosim.study.experiments import ControllerSpec, as_spec, default_fp, run_experiment
@@ -19,6 +26,7 @@ from scara_cosim.study.specs import study_specs
 # tests/ is on sys.path under pytest, so the module imports by its bare name here and in
 # the forked workers.
 OWN = "custom_controller_example:JointPD"
+ROOT = Path(__file__).resolve().parent.parent
 
 
 def test_an_import_path_resolves_to_its_class():
@@ -126,3 +134,104 @@ def test_own_pd_has_the_registry_pd_fp_search_on_two_workers():
     assert own.evaluations == pd.evaluations
     assert own.trajectory_ceiling == pd.trajectory_ceiling
 
+
+@pytest.mark.parametrize("text, expected", [
+    ("pd:kp=60", ("pd", "kp", 60.0)),
+    ("pd:kp=60,30", ("pd", "kp", (60.0, 30.0))),
+    ("mypkg.laws:MyLaw:kv=12", ("mypkg.laws:MyLaw", "kv", 12.0)),
+])
+def test_keyed_gain_takes_an_import_path_key(text, expected):
+    assert cli._keyed_gain(text) == expected
+
+
+@pytest.mark.parametrize("text", ["kp=60", "pd:=3", ":kp=3", "pd:kp", "mypkg.laws:MyLaw:kp=x"])
+def test_keyed_gain_rejects_a_malformed_flag(text):
+    with pytest.raises(argparse.ArgumentTypeError, match=repr(text).replace("(", r"\(")):
+        cli._keyed_gain(text)
+
+
+def test_cli_run_and_experiment_take_an_import_path_with_gains(tmp_path, capsys):
+    own, pd = tmp_path / "own.json", tmp_path / "pd.json"
+    for name, path in ((OWN, own), ("pd", pd)):
+        assert main(["run", "--controller", name, "--t-end", "2", "--gain", "kp=60,30",
+                     "--json", str(path), "--quiet"]) == 0
+    a, b = json.loads(own.read_text()), json.loads(pd.read_text())
+    assert (a["controller"], a["ise"], a["itse"]) == (OWN, b["ise"], b["itse"])
+    out = tmp_path / "exp"
+    assert main(["experiment", "1", "--quick", "--out", str(out), "--controllers",
+                 f"pd,{OWN}", "--gain", f"{OWN}:kp=60", "--gain", "pd:kp=60", "--quiet"]) == 0
+    table = json.loads((out / "table1.json").read_text())
+    assert list(table) == ["pd", OWN] and table[OWN]["ise"] == table["pd"]["ise"]
+    assert (out / "experiment1_custom_controller_example-JointPD.csv").is_file()
+
+
+@pytest.mark.parametrize("argv, fragments", [
+    (["run", "--controller", "no_such_module_xyz:Law", "--t-end", "1"],
+     ["'no_such_module_xyz:Law'", "No module named 'no_such_module_xyz'"]),
+    (["run", "--controller", "custom_controller_example:NotAController", "--t-end", "1"],
+     ["not a subclass of scara_cosim.control.base.Controller"]),
+    (["run", "--controller", OWN, "--t-end", "1", "--gain", "lp=3"],
+     ["takes no argument 'lp'", "['kp', 'kv']"]),
+    (["reproduce", "--quick", "--out", "{tmp}", "--controllers",
+      "pd,custom_controller_example:Missing"], ["no attribute 'Missing'"]),
+    (["robustness", "--quick", "--out", "{tmp}", "--controllers", OWN, "--gain", f"{OWN}:kq=1"],
+     ["takes no argument 'kq'", "it takes ['kp', 'kv']"]),
+    (["experiment", "1", "--quick", "--out", "{tmp}", "--controllers", "pd,lqr"],
+     ["unknown controller key(s) ['lqr']", "import path"]),
+])
+def test_cli_exits_2_naming_the_controller(argv, fragments, tmp_path, capsys):
+    argv = [a.replace("{tmp}", str(tmp_path / "out")) for a in argv]
+    with pytest.raises(SystemExit) as info:
+        main(argv)
+    assert info.value.code == 2
+    err = capsys.readouterr().err
+    for text in fragments:
+        assert text in err, err
+
+
+def test_cli_exits_2_when_a_worker_cannot_import(tmp_path, capsys, monkeypatch):
+    """A worker's import error reaches the parent as a ControllerError: usage error, not a crash."""
+    def worker_fails(*args, **kwargs):
+        raise ControllerError("controller 'm:Law': cannot import module 'm' (in worker process 7)")
+
+    monkeypatch.setattr(cli, "run_experiment", worker_fails)
+    with pytest.raises(SystemExit) as info:
+        main(["experiment", "1", "--quick", "--out", str(tmp_path), "--controllers", OWN])
+    assert info.value.code == 2
+    assert "error: controller 'm:Law': cannot import module 'm' (in worker process 7)" in \
+        capsys.readouterr().err
+
+
+def _without(entry, *keys):
+    return {k: v for k, v in entry.items() if k not in keys}
+
+
+def test_reproduce_quick_runs_an_own_controller_from_pythonpath(tmp_path):
+    """The CLI in a fresh process, the module found through PYTHONPATH only (cwd elsewhere)."""
+    own, out = "tests.custom_controller_example:JointPD", tmp_path / "out"
+    env = dict(os.environ, MPLBACKEND="Agg",
+               PYTHONPATH=os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")]))
+    proc = subprocess.run([sys.executable, "-m", "scara_cosim.app.cli", "reproduce", "--quick",
+                           "--out", str(out), "--controllers", f"pd,{own}", "--tol", "20",
+                           "--quiet"], cwd=tmp_path, env=env, capture_output=True, text=True,
+                          timeout=600)
+    assert proc.returncode == 0, proc.stderr
+    table1 = json.loads((out / "table1.json").read_text())
+    assert list(table1) == ["pd", own] and table1[own]["controller"] == own
+    assert _without(table1[own], "controller", "wall_time") == _without(
+        table1["pd"], "controller", "wall_time")
+    found = json.loads((out / "robustness.json").read_text())
+    assert found[own]["paper_fp"] is None and found["pd"]["paper_fp"] == 110.0
+    assert _without(found[own], "controller", "wall_time", "paper_fp") == _without(
+        found["pd"], "controller", "wall_time", "paper_fp")
+    assert json.loads((out / "experiment2.json").read_text())[own]["fp"] == \
+        PAPER_FP_TOLERATED["smcd"]
+    poles = json.loads((out / "poles.json").read_text())
+    assert poles["nominal"][own] == poles["nominal"]["pd"]
+    rows = {r["controller"]: r for r in poles["fp_table"]}
+    assert rows[own]["paper"] is None and rows["pd"]["paper"] == 110.0
+    report = (out / "report.md").read_text()
+    ise = f"{table1[own]['ise']['x']:.4g}"
+    assert f"| Joint PD (test module) | ISE | {ise} | - | - |" in report  # no paper column
+    assert f"Joint PD (test module) = `{own}`" in report
+    assert (out / "experiment1_tests.custom_controller_example-JointPD.csv").is_file()

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import math
 import sys
@@ -10,12 +11,11 @@ import time
 from collections.abc import Sequence
 from pathlib import Path
 
-from scara_cosim.control.registry import make_controller
+from scara_cosim.control.registry import CONTROLLERS, ControllerError, make_controller
 from scara_cosim.fmi.build import FmuBuildError, fmu_path
 from scara_cosim.fmi.co_simulation import Plant
 from scara_cosim.sim.master import DEFAULT_DIVERGENCE_BOUND, DEFAULT_DT, simulate
-from scara_cosim.study.experiments import (ALL_CONTROLLERS, experiment, results_as_dicts,
-                                           run_experiment, write_json)
+from scara_cosim.study.experiments import experiment, results_as_dicts, run_experiment, write_json
 
 __all__ = ["main", "build_parser", "Progress"]
 
@@ -55,6 +55,10 @@ def _gain(text: str) -> tuple[str, object]:
     name, sep, value = text.partition("=")
     if not sep or not name:
         raise argparse.ArgumentTypeError(f"--gain {text!r} must look like NAME=VALUE")
+    return name, _gain_value(text, value)
+
+
+def _gain_value(text: str, value: str) -> object:
     try:
         parts = [float(v) for v in value.split(",")]
     except ValueError:
@@ -62,16 +66,18 @@ def _gain(text: str) -> tuple[str, object]:
             f"--gain {text!r}: {value!r} is not a number or a pair 'a,b'") from None
     if len(parts) not in (1, 2):
         raise argparse.ArgumentTypeError(f"--gain {text!r}: give one value or two (a,b)")
-    return name, parts[0] if len(parts) == 1 else tuple(parts)
+    return parts[0] if len(parts) == 1 else tuple(parts)
 
 
 def _keyed_gain(text: str) -> tuple[str, str, object]:
-    key, sep, rest = text.partition(":")
-    if not sep or not key:
+    # The key may be an import path with its own ':' (mypkg.laws:MyLaw:kp=60): the gain
+    # name is what follows the last ':' before the '='.
+    head, eq, value = text.partition("=")
+    key, sep, name = head.rpartition(":")
+    if not (sep and key and name and eq):
         raise argparse.ArgumentTypeError(f"--gain {text!r} must look like KEY:NAME=VALUE, "
-                                         "e.g. pd:kp=60 or smcd:lp=14.2")
-    name, value = _gain(rest)
-    return key, name, value
+                                         "e.g. pd:kp=60, smcd:lp=14.2 or mypkg.laws:MyLaw:kp=60")
+    return key, name, _gain_value(text, value)
 
 
 def _keys(text: str) -> list[str]:
@@ -84,11 +90,13 @@ def _keys(text: str) -> list[str]:
 def _study_flags(p: argparse.ArgumentParser) -> None:
     p.add_argument("--controllers", type=_keys, default=None, metavar="LIST",
                    help="comma-separated keys of the study (default all: pd, pdg, id, smcd, "
-                        "smcd-task, smcd-designed)")
+                        "smcd-task, smcd-designed) or import paths package.module:ClassName "
+                        "of controllers of your own")
     p.add_argument("--gain", type=_keyed_gain, action="append", default=[],
                    metavar="KEY:NAME=VALUE",
-                   help="change one controller's gain, e.g. pd:kp=60 or pd:kp=60,30 "
-                        "(repeatable); the row is then no longer the paper's")
+                   help="change one controller's gain, e.g. pd:kp=60, pd:kp=60,30 or "
+                        "my_laws:JointPID:ki=5 (repeatable); the row is then no longer the "
+                        "paper's")
 
 
 def _common(p: argparse.ArgumentParser) -> None:
@@ -100,8 +108,9 @@ def _common(p: argparse.ArgumentParser) -> None:
 def _add_run(sub) -> None:
     run = sub.add_parser("run", help="one closed-loop run",
                          description="One closed-loop run from rest at q = (0, 0).")
-    run.add_argument("--controller", required=True, choices=ALL_CONTROLLERS,
-                     help="control law")
+    run.add_argument("--controller", required=True, metavar="NAME",
+                     help=f"control law: {', '.join(CONTROLLERS)}, or an import path "
+                          "package.module:ClassName of a Controller subclass of your own")
     run.add_argument("--t-end", type=_positive("--t-end"), default=130.0,
                      help="run length in s (default 130, experiment 1)")
     run.add_argument("--dt", type=_positive("--dt"), default=DEFAULT_DT,
@@ -228,6 +237,7 @@ def _cmd_run(parser, args) -> int:
                        progress=Progress(f"run {args.controller}", args.quiet))
     finally:
         plant.close()
+    res = dataclasses.replace(res, controller=args.controller)  # an import path as given
     data = res.to_dict()
     if args.json:
         write_json(args.json, data)
@@ -335,7 +345,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     handlers = {"run": _cmd_run, "experiment": _cmd_experiment, "robustness": _cmd_robustness,
                 "analyse": _cmd_analyse, "reproduce": _cmd_reproduce}
-    return handlers[args.command](parser, args)
+    try:
+        return handlers[args.command](parser, args)
+    except ControllerError as exc:
+        # Names are checked before any run starts; this is a worker process that could not
+        # import a controller the parent could.
+        parser.exit(2, f"{parser.prog}: error: {exc}\n")
 
 
 if __name__ == "__main__":

@@ -8,6 +8,7 @@ from collections.abc import Mapping
 from pathlib import Path
 
 from analysis.pipeline import analysis_blocks
+from scara_cosim.control.registry import is_import_path
 from scara_cosim.report.document import Figure, Heading, Table, Text, to_html, to_markdown
 from scara_cosim.study.paper import PAPER_LABELS, PAPER_TABLE1
 
@@ -50,7 +51,18 @@ def _intro(rep: Reproduction) -> list:
              "ISE and ITSE by the trapezoidal rule on the communication points. The run took "
              f"{rep.wall_time:.1f} s for {rep.steps:,} co-simulation steps "
              f"({rep.steps / max(rep.wall_time, 1e-9):,.0f} steps/s)."),
+        *_own_controllers(rep),
     ]
+
+
+def _own_controllers(rep: Reproduction) -> list:
+    """Where the controllers given by import path come from (none in the default study)."""
+    own = [s for s in rep.specs if is_import_path(s.controller)]
+    if not own:
+        return []
+    return [Text("Controllers of your own, given by import path (no paper values; in "
+                 f"experiment 2 at the SMCD's FP): "
+                 + "; ".join(f"{s.label} = `{s.controller}`" for s in own) + ".")]
 
 
 def _table1(rep: Reproduction) -> list:
