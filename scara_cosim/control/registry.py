@@ -113,7 +113,10 @@ def resolve_controller(name: str) -> type[Controller]:
 
 
 def _check_arguments(name: str, cls: type, gains: Mapping[str, object]) -> None:
-    params = inspect.signature(cls).parameters.values()
+    try:
+        params = inspect.signature(cls).parameters.values()
+    except (TypeError, ValueError):  # no signature to read (e.g. a C extension type)
+        return
     if any(p.kind is p.VAR_KEYWORD for p in params):
         return
     accepted = sorted(p.name for p in params
