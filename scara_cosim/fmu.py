@@ -6,12 +6,14 @@ import os
 import shutil
 import subprocess
 import sys
+import zipfile
 from pathlib import Path
 
 __all__ = ["FmuBuildError", "repository_root", "fmu_path", "build_fmu", "MODEL_IDENTIFIER"]
 
 MODEL_IDENTIFIER = "ScaraSR800"
 ENV_FMU = "SCARA_COSIM_FMU"
+MINGW_CC = "x86_64-w64-mingw32-gcc"
 
 
 class FmuBuildError(RuntimeError):
@@ -46,6 +48,12 @@ def _cmake() -> str:
     return found
 
 
+def _platforms(fmu: Path) -> set[str]:
+    with zipfile.ZipFile(fmu) as z:
+        parts = [name.split("/") for name in z.namelist()]
+    return {p[1] for p in parts if len(p) > 2 and p[0] == "binaries"}
+
+
 def build_fmu(build_dir: Path | None = None, quiet: bool = False) -> Path:
     """Configure and build the FMU with CMake; return the path of ``ScaraSR800.fmu``.
 
@@ -54,7 +62,8 @@ def build_fmu(build_dir: Path | None = None, quiet: bool = False) -> Path:
     build_dir : Path, optional
         CMake build folder, default ``<repository>/build``.
     quiet : bool
-        Hide CMake's output unless the build fails.
+        Hide CMake's output unless the build fails.  A missing win64 binary (no MinGW-w64
+        cross compiler) is reported on stderr either way; it does not fail the build.
 
     Raises
     ------
@@ -82,6 +91,9 @@ def build_fmu(build_dir: Path | None = None, quiet: bool = False) -> Path:
     fmu = build_dir / f"{MODEL_IDENTIFIER}.fmu"
     if not fmu.exists():
         raise FmuBuildError(f"the build finished but {fmu} was not written")
+    if "win64" not in _platforms(fmu):
+        print(f"scara-cosim: {fmu} has linux64 binaries only; win64 skipped: no {MINGW_CC} "
+              "found (Debian package gcc-mingw-w64-x86-64) or SR800_WIN64=OFF", file=sys.stderr)
     return fmu
 
 

@@ -55,7 +55,10 @@ typedef struct {
 /* Log a formatted message; errors and discards are always passed to the logger. */
 void sr800_log(const Sr800Instance *c, fmi2Status status, unsigned category, const char *fmt,
                ...)
-#if defined(__GNUC__)
+#if defined(__MINGW32__)
+    /* the win64 build uses MinGW's C99 printf family (__USE_MINGW_ANSI_STDIO), not msvcrt's */
+    __attribute__((format(gnu_printf, 4, 5)))
+#elif defined(__GNUC__)
     __attribute__((format(printf, 4, 5)))
 #endif
     ;
