@@ -2,13 +2,33 @@
 # Sets up the project from the repository alone (virtual environment, built FMU), then runs a job.
 #   ./dev.sh test                 run the test suite
 #   ./dev.sh reproduce --out DIR  rerun the paper's study and write the report
-#   ./dev.sh build-fmu            only build build/ScaraSR800.fmu
+#   ./dev.sh build-fmu            only build build/ScaraSR800.fmu (linux64, and win64 with MinGW-w64)
 #   ./dev.sh bench                run the benchmark scripts
 set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
 cd "$here"
 venv="$here/.venv"
 py="$venv/bin/python"
+
+# System packages of the win64 binaries (MinGW-w64 cross compiler) and of their test (Wine),
+# Debian names. Without them the FMU is built with linux64 binaries only, and the win64
+# tests skip.
+missing=()
+command -v x86_64-w64-mingw32-gcc >/dev/null || missing+=(gcc-mingw-w64-x86-64)
+command -v wine64 >/dev/null || [ -x /usr/lib/wine/wine64 ] || missing+=(wine64)
+if [ ${#missing[@]} -gt 0 ]; then
+  if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null; then
+    echo "dev.sh: installing ${missing[*]} (win64 binaries and their test under Wine)" >&2
+    if ! { apt-get update -qq >/dev/null &&
+           DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends \
+             "${missing[@]}" >/dev/null; }; then
+      echo "dev.sh: installing ${missing[*]} failed: win64 binaries or their tests are skipped" >&2
+    fi
+  else
+    echo "dev.sh: ${missing[*]} not installed (needs root and apt-get): the FMU gets linux64" \
+         "binaries only and the win64 tests skip" >&2
+  fi
+fi
 
 if [ ! -x "$py" ] || ! "$py" -c "import scara_cosim, fmpy, control, pytest" 2>/dev/null; then
   echo "dev.sh: creating the virtual environment in .venv" >&2
