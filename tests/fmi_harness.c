@@ -1,4 +1,4 @@
-/* A second, minimal FMI 2.0 co-simulation importer (dlopen), to check the FMU outside fmpy. */
+/* A second, minimal FMI 2.0 co-simulation importer (dlopen or LoadLibrary), outside fmpy. */
 
 /*
  * Usage:
@@ -9,11 +9,18 @@
  * held over each step) and prints CSV "time,q1,q2,qd1,qd2" on stdout, one row per
  * communication point including t = 0. With --bench N it times N doSteps instead and
  * prints "ns_per_step <value>". Exit status: 0 on success, 1 on an FMU error, 2 on usage.
+ * It builds for POSIX (dlopen) and for Windows (LoadLibrary; cross-compiled with MinGW-w64 and
+ * run under Wine by the tests, which pass -D__USE_MINGW_ANSI_STDIO=1 so that strtod and
+ * printf("%.17g") round as glibc's do).
  */
 
+#if defined(_WIN32)
+#include <windows.h>
+#else
 #define _POSIX_C_SOURCE 200809L
-
 #include <dlfcn.h>
+#endif
+
 #include <math.h>
 #include <stdarg.h>
 #include <stddef.h>
@@ -101,8 +108,51 @@ static void logger(fmi2ComponentEnvironment env, fmi2String instance, fmi2Status
     fputc('\n', stderr);
 }
 
+/* The only platform-specific part: open the library, find a symbol, close it, read a clock. */
+#if defined(_WIN32)
+typedef HMODULE Library;
+
+static Library open_library(const char *path)
+{
+    Library lib = LoadLibraryA(path);
+    if (lib == NULL) fprintf(stderr, "harness: LoadLibrary failed: error %lu\n", GetLastError());
+    return lib;
+}
+
+static void close_library(Library lib) { FreeLibrary(lib); }
+
+static int load_symbol(Library lib, const char *name, void *target, size_t size)
+{
+    FARPROC sym = GetProcAddress(lib, name);
+    if (sym == NULL) {
+        fprintf(stderr, "harness: missing symbol %s: error %lu\n", name, GetLastError());
+        return -1;
+    }
+    memcpy(target, &sym, size);
+    return 0;
+}
+
+static double now_ns(void)
+{
+    LARGE_INTEGER count, frequency;
+    QueryPerformanceCounter(&count);
+    QueryPerformanceFrequency(&frequency);
+    return (double)count.QuadPart * (1e9 / (double)frequency.QuadPart);
+}
+#else
+typedef void *Library;
+
+static Library open_library(const char *path)
+{
+    Library lib = dlopen(path, RTLD_NOW | RTLD_LOCAL);
+    if (lib == NULL) fprintf(stderr, "harness: dlopen failed: %s\n", dlerror());
+    return lib;
+}
+
+static void close_library(Library lib) { dlclose(lib); }
+
 /* ISO C does not convert void* to a function pointer; copying the bytes is the POSIX idiom. */
-static int load_symbol(void *lib, const char *name, void *target, size_t size)
+static int load_symbol(Library lib, const char *name, void *target, size_t size)
 {
     void *sym = dlsym(lib, name);
     if (sym == NULL) {
@@ -113,7 +163,15 @@ static int load_symbol(void *lib, const char *name, void *target, size_t size)
     return 0;
 }
 
-static int load_api(void *lib, Fmi2Api *api)
+static double now_ns(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec * 1e9 + (double)ts.tv_nsec;
+}
+#endif
+
+static int load_api(Library lib, Fmi2Api *api)
 {
     int err = 0;
     err |= load_symbol(lib, "fmi2Instantiate", &api->instantiate, sizeof api->instantiate);
@@ -194,13 +252,6 @@ static int print_row(const Fmi2Api *api, fmi2Component c, const Options *o, doub
     return 0;
 }
 
-static double now_ns(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double)ts.tv_sec * 1e9 + (double)ts.tv_nsec;
-}
-
 static int run(const Fmi2Api *api, fmi2Component c, const Options *o)
 {
     long k, n = o->bench ? o->bench : (long)floor(o->t_end / o->dt + 0.5);
@@ -240,7 +291,7 @@ int main(int argc, char **argv)
 {
     Options o;
     Fmi2Api api;
-    void *lib;
+    Library lib;
     fmi2Component c;
     int rc;
     const fmi2CallbackFunctions callbacks = {logger, calloc, free, NULL, NULL};
@@ -250,20 +301,17 @@ int main(int argc, char **argv)
                         "VR_QD2 Q1 Q2 T_END DT [--set VR VALUE]... [--bench N]\n", argv[0]);
         return 2;
     }
-    lib = dlopen(o.so_path, RTLD_NOW | RTLD_LOCAL);
-    if (lib == NULL) {
-        fprintf(stderr, "harness: dlopen failed: %s\n", dlerror());
-        return 1;
-    }
+    lib = open_library(o.so_path);
+    if (lib == NULL) return 1;
     if (load_api(lib, &api)) {
-        dlclose(lib);
+        close_library(lib);
         return 1;
     }
     c = api.instantiate("harness", fmi2CoSimulation, o.guid, o.resource_uri, &callbacks,
                         fmi2False, fmi2False);
     if (c == NULL) {
         fprintf(stderr, "harness: fmi2Instantiate returned NULL\n");
-        dlclose(lib);
+        close_library(lib);
         return 1;
     }
     rc = run(&api, c, &o) ? 1 : 0;
@@ -271,6 +319,6 @@ int main(int argc, char **argv)
     if (rc == 0 && api.terminate(c) > fmi2Warning) rc = 1;
     api.free_instance(c);
     fflush(stdout);
-    dlclose(lib);
+    close_library(lib);
     return rc;
 }

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import shutil
 import subprocess
@@ -12,7 +13,9 @@ from pathlib import Path
 import numpy as np
 from fmpy import extract, read_model_description
 
-__all__ = ["HarnessError", "compile_harness", "run_harness", "bench_harness"]
+import wine_runner
+
+__all__ = ["HarnessError", "PLATFORMS", "compile_harness", "run_harness", "bench_harness"]
 
 MODEL_IDENTIFIER = "ScaraSR800"
 SOURCE = Path(__file__).with_name("fmi_harness.c")
@@ -20,37 +23,62 @@ CFLAGS = ("-O2", "-std=c99", "-Wall", "-Wextra", "-Werror")
 _OUTPUTS = ("q1", "q2", "qd1", "qd2")
 
 
+@dataclasses.dataclass(frozen=True)
+class _Platform:
+    compilers: tuple[str, ...]
+    flags: tuple[str, ...]
+    exe: str
+    binary: str  # the FMU's binary, relative to the extracted FMU
+
+
+PLATFORMS = {
+    "linux64": _Platform(("cc", "gcc"), ("-ldl", "-lm"), "harness",
+                         f"binaries/linux64/{MODEL_IDENTIFIER}.so"),
+    # run under Wine; MinGW's C99 strtod/printf so the numbers cross the text boundary exactly
+    "win64": _Platform(("x86_64-w64-mingw32-gcc",), ("-D__USE_MINGW_ANSI_STDIO=1",
+                                                      "-static-libgcc"), "harness.exe",
+                       f"binaries/win64/{MODEL_IDENTIFIER}.dll"),
+}
+"""How the harness is built and which FMU binary it loads, per FMI platform folder."""
+
+
 class HarnessError(RuntimeError):
     """The harness could not be built or the FMU failed under it."""
 
 
 @functools.lru_cache(maxsize=None)
-def _compile_cached(source: str, mtime_ns: int) -> Path:
+def _compile_cached(source: str, mtime_ns: int, platform: str) -> Path:
     # Keyed on the source's mtime so an edit during a session recompiles; the directory
     # lives for the whole process, which is the session cache the tests want.
-    cc = shutil.which("cc") or shutil.which("gcc")
+    target = PLATFORMS[platform]
+    cc = next((found for c in target.compilers if (found := shutil.which(c))), None)
     if cc is None:
-        raise HarnessError("no C compiler (cc) on PATH")
-    exe = Path(tempfile.mkdtemp(prefix="fmi_harness_")) / "harness"
-    proc = subprocess.run([cc, *CFLAGS, "-o", str(exe), source, "-ldl", "-lm"],
+        raise HarnessError(f"no C compiler for {platform} ({' or '.join(target.compilers)})")
+    exe = Path(tempfile.mkdtemp(prefix="fmi_harness_")) / target.exe
+    proc = subprocess.run([cc, *CFLAGS, "-o", str(exe), source, *target.flags],
                           capture_output=True, text=True)
     if proc.returncode != 0:
-        raise HarnessError(f"compiling {source} failed:\n{proc.stderr}")
+        raise HarnessError(f"compiling {source} for {platform} failed:\n{proc.stderr}")
     return exe
 
 
-def compile_harness() -> Path:
+def compile_harness(platform: str = "linux64") -> Path:
     """Compile tests/fmi_harness.c once per session and return the executable.
+
+    Parameters
+    ----------
+    platform : str
+        A key of :data:`PLATFORMS`: ``"linux64"`` (the host) or ``"win64"`` (MinGW-w64).
 
     Returns
     -------
     pathlib.Path
     """
-    return _compile_cached(str(SOURCE), SOURCE.stat().st_mtime_ns)
+    return _compile_cached(str(SOURCE), SOURCE.stat().st_mtime_ns, platform)
 
 
 def _command(fmu_dir: Path, t_end: float, dt: float, q0, start_values: Mapping[str, float] | None,
-             bench: int | None) -> list[str]:
+             bench: int | None, platform: str) -> list[str]:
     md = read_model_description(str(fmu_dir))
     if md.coSimulation is None:
         raise HarnessError("the FMU declares no CoSimulation interface")
@@ -60,8 +88,12 @@ def _command(fmu_dir: Path, t_end: float, dt: float, q0, start_values: Mapping[s
     missing = {"tau1", "tau2", *_OUTPUTS} - set(vrs)
     if missing:
         raise HarnessError(f"modelDescription lacks {sorted(missing)}")
-    so = fmu_dir / "binaries" / "linux64" / f"{MODEL_IDENTIFIER}.so"
-    cmd = [str(compile_harness()), str(so), (fmu_dir / "resources").as_uri(), md.guid,
+    binary = fmu_dir / PLATFORMS[platform].binary
+    if not binary.exists():
+        raise HarnessError(f"the FMU has no {PLATFORMS[platform].binary}")
+    if platform == "win64":
+        binary = wine_runner.windows_path(binary)
+    cmd = [str(compile_harness(platform)), str(binary), (fmu_dir / "resources").as_uri(), md.guid,
            *(str(vrs[n]) for n in ("tau1", "tau2", *_OUTPUTS)),
            repr(float(q0[0])), repr(float(q0[1])), repr(float(t_end)), repr(float(dt))]
     for name, value in (start_values or {}).items():
@@ -73,18 +105,21 @@ def _command(fmu_dir: Path, t_end: float, dt: float, q0, start_values: Mapping[s
     return cmd
 
 
-def _run(fmu_path, t_end, dt, q0, start_values, bench, timeout) -> str:
+def _run(fmu_path, t_end, dt, q0, start_values, bench, timeout, platform) -> str:
     with tempfile.TemporaryDirectory(prefix="fmu_") as tmp:
         fmu_dir = Path(extract(str(fmu_path), unzipdir=tmp))
-        cmd = _command(fmu_dir, t_end, dt, q0, start_values, bench)
-        proc = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout)
+        cmd = _command(fmu_dir, t_end, dt, q0, start_values, bench, platform)
+        if platform == "win64":
+            proc = wine_runner.run_windows(cmd[0], cmd[1:], timeout=timeout)
+        else:
+            proc = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout)
     if proc.returncode != 0:
         raise HarnessError(f"harness exited with {proc.returncode}:\n{proc.stderr[-4000:]}")
     return proc.stdout
 
 
 def run_harness(fmu_path, t_end: float, dt: float, q0, start_values: Mapping[str, float] | None = None,
-                timeout: float = 300.0) -> np.ndarray:
+                timeout: float = 300.0, platform: str = "linux64") -> np.ndarray:
     """Run the accuracy-case torques through the FMU with the C importer.
 
     Parameters
@@ -99,6 +134,9 @@ def run_harness(fmu_path, t_end: float, dt: float, q0, start_values: Mapping[str
         Further real start values by variable name (parameters such as ``FP``).
     timeout : float
         Seconds before the harness is killed.
+    platform : str
+        ``"linux64"``: the host harness loads the .so; ``"win64"``: the MinGW-w64 harness
+        loads the DLL under Wine (see tests/wine_runner.py).
 
     Returns
     -------
@@ -110,7 +148,7 @@ def run_harness(fmu_path, t_end: float, dt: float, q0, start_values: Mapping[str
     HarnessError
         If the harness cannot be built, the FMU reports an error, or the output is bad.
     """
-    out = _run(fmu_path, t_end, dt, q0, start_values, None, timeout)
+    out = _run(fmu_path, t_end, dt, q0, start_values, None, timeout, platform)
     lines = out.splitlines()
     if not lines or lines[0] != "time,q1,q2,qd1,qd2":
         raise HarnessError(f"unexpected harness output: {out[:200]!r}")
@@ -121,7 +159,8 @@ def run_harness(fmu_path, t_end: float, dt: float, q0, start_values: Mapping[str
 
 
 def bench_harness(fmu_path, n_steps: int, dt: float = 1e-3, q0=(0.3, -0.5),
-                  start_values: Mapping[str, float] | None = None) -> float:
+                  start_values: Mapping[str, float] | None = None,
+                  platform: str = "linux64") -> float:
     """Return the mean wall time of one fmi2DoStep in ns, timed in C over ``n_steps`` steps.
 
     Parameters
@@ -132,12 +171,14 @@ def bench_harness(fmu_path, n_steps: int, dt: float = 1e-3, q0=(0.3, -0.5),
         Communication step.
     q0 : sequence of float
     start_values : mapping, optional
+    platform : str
+        As in :func:`run_harness`.
 
     Returns
     -------
     float
     """
-    out = _run(fmu_path, n_steps * dt, dt, q0, start_values, n_steps, 600.0)
+    out = _run(fmu_path, n_steps * dt, dt, q0, start_values, n_steps, 600.0, platform)
     for line in out.splitlines():
         if line.startswith("ns_per_step "):
             return float(line.split()[1])

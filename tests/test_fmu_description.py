@@ -11,6 +11,8 @@ import pytest
 from fmpy.validation import validate_fmu
 
 import fmu_util
+import pe_image
+from fmi_functions import FMI2_FUNCTIONS
 from scara_cosim.parameters import nominal_parameters, plant_variables
 
 EXPECTED_UNITS = {
@@ -109,29 +111,46 @@ def test_package_layout_and_declared_sources(fmu_path, fmu_files):
         assert f"sources/{name}" in names, name
 
 
-@pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler")
-def test_sources_rebuild_strictly_without_mutable_globals(fmu_files, tmp_path):
+# How another tool rebuilds the binary from sources/: compiler, its size tool, flags, library.
+REBUILDS = {
+    "linux64": ("cc", "size", ("-fPIC", "-fvisibility=hidden"), ("-lm",), "ScaraSR800.so"),
+    "win64": ("x86_64-w64-mingw32-gcc", "x86_64-w64-mingw32-size",
+              ("-D__USE_MINGW_ANSI_STDIO=1",), ("-static-libgcc",), "ScaraSR800.dll"),
+}
+
+
+def _exported_names(lib: Path, platform: str) -> set[str]:
+    if platform == "win64":
+        return set(pe_image.read_pe(lib).exports)
+    nm = subprocess.run(["nm", "-D", "--defined-only", str(lib)], capture_output=True, text=True)
+    return {line.split()[-1] for line in nm.stdout.splitlines() if line.strip()}
+
+
+@pytest.mark.parametrize("platform", REBUILDS)
+def test_sources_rebuild_strictly_without_mutable_globals(fmu_files, tmp_path, platform):
     """Another tool can rebuild the binary from sources/ alone, with strict warnings; the
     objects have no writable data (no global mutable state) and export only the fmi2 API."""
+    cc, size, cflags, ldflags, lib_name = REBUILDS[platform]
+    if shutil.which(cc) is None or shutil.which(size) is None:
+        pytest.skip(f"no {cc} or {size}")
     src = Path(fmu_files.unzipdir) / "sources"
     objects = []
     for name in _declared_sources(fmu_files, "CoSimulation"):
         obj = tmp_path / (name + ".o")
-        cmd = ["cc", "-std=c99", "-c", "-fPIC", "-O2", "-fvisibility=hidden", "-Wall", "-Wextra",
-               "-Wpedantic", "-Werror", "-I", str(src), "-o", str(obj), str(src / name)]
+        cmd = [cc, "-std=c99", "-c", "-O2", *cflags, "-Wall", "-Wextra", "-Wpedantic",
+               "-Werror", "-I", str(src), "-o", str(obj), str(src / name)]
         proc = subprocess.run(cmd, capture_output=True, text=True)
         assert proc.returncode == 0, proc.stderr
-        sections = subprocess.run(["size", "-A", str(obj)], capture_output=True, text=True).stdout
+        sections = subprocess.run([size, "-A", str(obj)], capture_output=True, text=True).stdout
         for line in sections.splitlines():
             parts = line.split()
-            if parts and parts[0] in (".data", ".bss"):
+            if parts and parts[0].split("$")[0] in (".data", ".bss"):
                 assert int(parts[1]) == 0, f"{name} has writable {parts[0]}: {line}"
         objects.append(str(obj))
-    lib = tmp_path / "ScaraSR800.so"
-    proc = subprocess.run(["cc", "-shared", "-o", str(lib), *objects, "-lm"],
+    lib = tmp_path / lib_name
+    proc = subprocess.run([cc, "-shared", "-o", str(lib), *objects, *ldflags],
                           capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr
-    nm = subprocess.run(["nm", "-D", "--defined-only", str(lib)], capture_output=True, text=True)
-    symbols = {line.split()[-1] for line in nm.stdout.splitlines() if line.strip()}
-    assert symbols and all(s.startswith("fmi2") for s in symbols), sorted(symbols)
-    assert len(symbols) == 44  # every FMI 2.0 function, nothing else
+    symbols = _exported_names(lib, platform)
+    # every FMI 2.0 function, nothing else
+    assert symbols == FMI2_FUNCTIONS, sorted(symbols ^ FMI2_FUNCTIONS)
