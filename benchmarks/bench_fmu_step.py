@@ -12,6 +12,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
 
 import fmi_harness  # noqa: E402  (the C importer lives with the tests)
+import wine_runner  # noqa: E402
 from fmpy import extract, read_model_description  # noqa: E402
 from fmpy.fmi2 import FMU2Slave  # noqa: E402
 
@@ -91,6 +92,12 @@ def main(argv=None):
     print(f"  {'Python raw ctypes, doStep only':46s} {raw_step:8.2f} us/step")
     print(f"  {'Python raw ctypes, setReal+doStep+getReal':46s} {raw_all:8.2f} us/step")
     print(f"  {'Python fmpy wrapper, setReal+doStep+getReal':46s} {wrapper:8.2f} us/step")
+    try:
+        wine_us = fmi_harness.bench_harness(path, args.steps, args.dt, platform="win64") / 1000.0
+    except (fmi_harness.HarnessError, wine_runner.WineError) as exc:
+        print(f"  win64 DLL under Wine: not run ({str(exc).splitlines()[0]})")
+    else:
+        print(f"  {'C harness (LoadLibrary), win64 DLL under Wine':46s} {wine_us:8.2f} us/step")
     return 0
 
 
