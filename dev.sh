@@ -19,11 +19,14 @@ command -v wine64 >/dev/null || [ -x /usr/lib/wine/wine64 ] || missing+=(wine64)
 if [ ${#missing[@]} -gt 0 ]; then
   if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null; then
     echo "dev.sh: installing ${missing[*]} (win64 binaries and their test under Wine)" >&2
-    if ! { apt-get update -qq >/dev/null &&
+    log="$(mktemp)"
+    if ! { apt-get update -qq &&
            DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends \
-             "${missing[@]}" >/dev/null; }; then
+             "${missing[@]}"; } >"$log" 2>&1; then
+      cat "$log" >&2
       echo "dev.sh: installing ${missing[*]} failed: win64 binaries or their tests are skipped" >&2
     fi
+    rm -f "$log"
   else
     echo "dev.sh: ${missing[*]} not installed (needs root and apt-get): the FMU gets linux64" \
          "binaries only and the win64 tests skip" >&2
