@@ -1,4 +1,4 @@
-"""Generate modelDescription.xml and the C variable tables of the FMU from plant_variables.toml."""
+"""Generate the FMUs' modelDescription.xml (FMI 2.0 and 3.0) and C variable tables from plant_variables.toml."""
 
 from __future__ import annotations
 
@@ -27,6 +27,30 @@ DEPENDENCIES = {
     "der(qd1)": ("tau1", "tau2", "q2", "qd1", "qd2"),
     "der(qd2)": ("tau1", "tau2", "q2", "qd1", "qd2"),
 }
+
+
+# FMI 3.0 only: which parameters each derivative and output depends on (FMI 3.0 counts
+# parameters among the knowns of a dependency list, FMI 2.0 does not).
+PARAMETER_DEPENDENCIES = {
+    "x": ("l1", "l2"), "y": ("l1", "l2"),
+    "der(qd1)": ("FP", "M11_0", "M11_c2", "M12_0", "M12_c2", "M22_0", "C11_0", "C11_s2",
+                 "C12_s2", "C21_s2", "C22_0", "fc1", "fc2", "friction_eps"),
+}
+PARAMETER_DEPENDENCIES["der(qd2)"] = PARAMETER_DEPENDENCIES["der(qd1)"]
+
+
+def fmi3_extra_variables() -> list[dict]:
+    """The variables FMI 3.0 needs beyond plant_variables.toml, value references after its own.
+
+    FMI 3.0 requires one independent variable, and an event indicator is a variable there.
+    """
+    extra = [{"name": "time", "causality": "independent", "variability": "continuous",
+              "unit": "s", "description": "Simulation time"}]
+    extra += [{"name": f"z{j}", "causality": "local", "variability": "continuous",
+               "event_indicator": True, "description": f"Event indicator of joint {j}: > 0 between friction mode "
+                              "switches of that joint (see docs/fmu.md)"}
+              for j in range(1, NUMBER_OF_EVENT_INDICATORS + 1)]
+    return extra
 
 
 def load(path: Path) -> tuple[dict, list[dict], str]:
@@ -116,11 +140,91 @@ def model_description(model: dict, variables: list[dict], guid: str, sources: li
     return "\n".join(out)
 
 
+def _fmi3_variable(vr: int, v: dict, vr_of: dict[str, int]) -> str:
+    attrs = [f'name="{v["name"]}"', f'valueReference="{vr}"', f'causality="{v["causality"]}"',
+             f'variability="{v["variability"]}"']
+    initial = initial_of(v) if v["causality"] != "independent" else None
+    if initial is not None:
+        attrs.append(f'initial="{initial}"')
+    attrs.append(f'description={quoteattr(v["description"])}')
+    if "unit" in v:
+        attrs.append(f'unit="{v["unit"]}"')
+    if "start" in v and initial != "calculated":
+        attrs.append(f'start="{float(v["start"])!r}"')
+    if "derivative_of" in v:
+        attrs.append(f'derivative="{vr_of[v["derivative_of"]]}"')
+    if "min" in v:
+        attrs.append(f'min="{float(v["min"])!r}"')
+    elif "min_exclusive" in v:
+        attrs.append(f'min="{float(v["min_exclusive"])!r}"')
+    return f'    <Float64 {" ".join(attrs)}/>'
+
+
+def _fmi3_structure(variables: list[dict], vr_of: dict[str, int]) -> list[str]:
+    def unknown(tag: str, name: str, with_deps: bool = True) -> str:
+        if not with_deps:
+            return f'    <{tag} valueReference="{vr_of[name]}"/>'
+        knowns = DEPENDENCIES[name] + PARAMETER_DEPENDENCIES.get(name, ())
+        deps = " ".join(str(vr_of[d]) for d in sorted(knowns, key=vr_of.get))
+        return f'    <{tag} valueReference="{vr_of[name]}" dependencies="{deps}"/>'
+
+    out = [unknown("Output", v["name"]) for v in variables if v["causality"] == "output"]
+    out += [unknown("ContinuousStateDerivative", v["name"])
+            for v in variables if "derivative_of" in v]
+    # event indicators are not initial unknowns (FMI 3.0: they are for debugging only)
+    out += [unknown("InitialUnknown", v["name"], with_deps=False) for v in variables
+            if v["causality"] in ("output", "local") and not v.get("event_indicator")
+            and initial_of(v) == "calculated"]
+    out += [f'    <EventIndicator valueReference="{vr_of[v["name"]]}"/>'
+            for v in variables if v.get("event_indicator")]
+    return out
+
+
+def model_description_fmi3(model: dict, variables: list[dict], token: str) -> str:
+    """The FMI 3.0 modelDescription.xml: the same variables, value references and structure
+    as the FMI 2.0 one, plus the variables of :func:`fmi3_extra_variables`."""
+    every = variables + fmi3_extra_variables()
+    vr_of = {v["name"]: vr for vr, v in enumerate(every)}
+    caps = ('canGetAndSetFMUState="true" canSerializeFMUState="true" '
+            'providesDirectionalDerivatives="true"')
+    out = [
+        '<?xml version="1.0" encoding="UTF-8"?>',
+        f'<fmiModelDescription fmiVersion="3.0" modelName="{model["name"]}"',
+        f'  instantiationToken="{token}"',
+        f'  description={quoteattr(model["description"])} version="{model["version"]}"',
+        '  generationTool="scara-cosim fmu_src/generate_sources.py" variableNamingConvention="structured">',
+        f'  <ModelExchange modelIdentifier="{model["name"]}" {caps}/>',
+        f'  <CoSimulation modelIdentifier="{model["name"]}" {caps}',
+        '    canHandleVariableCommunicationStepSize="true"/>',
+        '  <UnitDefinitions>',
+    ]
+    out += [f'    <Unit name="{u}"/>' for u in sorted({v["unit"] for v in every if "unit" in v})]
+    out += ['  </UnitDefinitions>', '  <LogCategories>']
+    out += [f'    <Category name="{n}" description={quoteattr(d)}/>' for n, d in LOG_CATEGORIES]
+    out += ['  </LogCategories>',
+            '  <DefaultExperiment startTime="0" stopTime="10" stepSize="0.001"/>',
+            '  <ModelVariables>']
+    out += [_fmi3_variable(vr, v, vr_of) for vr, v in enumerate(every)]
+    out += ['  </ModelVariables>', '  <ModelStructure>']
+    out += _fmi3_structure(every, vr_of)
+    out += ['  </ModelStructure>', '</fmiModelDescription>', '']
+    return "\n".join(out)
+
+
+def build_description(model: dict, sources: list[str]) -> str:
+    """sources/buildDescription.xml of the FMI 3.0 FMU (FMI 3.0 lists sources there)."""
+    files = "".join(f'      <SourceFile name="{s}"/>\n' for s in sources)
+    return ('<?xml version="1.0" encoding="UTF-8"?>\n<fmiBuildDescription fmiVersion="3.0">\n'
+            f'  <BuildConfiguration modelIdentifier="{model["name"]}">\n'
+            f'    <SourceFileSet language="C99">\n{files}    </SourceFileSet>\n'
+            '  </BuildConfiguration>\n</fmiBuildDescription>\n')
+
+
 def c_string(text: str) -> str:
     return '"' + text.replace("\\", "\\\\").replace('"', '\\"') + '"'
 
 
-def c_header(model: dict, variables: list[dict], guid: str) -> str:
+def c_header(model: dict, variables: list[dict], guid: str, fmi3_token: str) -> str:
     lines = [
         "/* Value references and variable tables of the SR-800 FMU. */",
         "/* Generated by fmu_src/generate_sources.py from plant_variables.toml: do not edit. */",
@@ -131,6 +235,13 @@ def c_header(model: dict, variables: list[dict], guid: str) -> str:
         f'#define SR800_GUID "{guid}"',
         f"#define SR800_NUM_VARIABLES {len(variables)}",
         f"#define SR800_NUM_EVENT_INDICATORS {NUMBER_OF_EVENT_INDICATORS}",
+        "",
+        "/* FMI 3.0 only: its instantiation token, and the variables it adds after these (the",
+        "   independent variable, then one per event indicator). */",
+        f'#define SR800_FMI3_INSTANTIATION_TOKEN "{fmi3_token}"',
+        f"#define SR800_FMI3_VR_TIME {len(variables)}",
+        f"#define SR800_FMI3_VR_EVENT_INDICATOR_0 {len(variables) + 1}",
+        f"#define SR800_FMI3_NUM_VARIABLES {len(variables) + len(fmi3_extra_variables())}",
         "",
         "enum sr800_value_reference {",
     ]
@@ -204,6 +315,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("out_dir", type=Path, help="folder for the generated files")
     parser.add_argument("--source", action="append", default=[],
                         help="a C source file name to declare in modelDescription (repeat)")
+    parser.add_argument("--fmi3-source", action="append", default=[],
+                        help="a C source of the FMI 3.0 FMU (repeat); with at least one, also "
+                             "write fmi3/modelDescription.xml and fmi3/buildDescription.xml")
     parser.add_argument("--markdown", action="store_true",
                         help="print the Markdown variable table instead of writing files")
     args = parser.parse_args(argv)
@@ -211,18 +325,25 @@ def main(argv: list[str] | None = None) -> int:
     if args.markdown:
         sys.stdout.write(markdown_table(variables))
         return 0
-    names = [v["name"] for v in variables]
+    names = [v["name"] for v in variables + fmi3_extra_variables()]
     if len(set(names)) != len(names):
-        print(f"duplicate variable names in {args.variables}", file=sys.stderr)
+        print(f"duplicate variable names in {args.variables} (time, z1, z2 are FMI 3.0's)",
+              file=sys.stderr)
         return 1
     guid = "{" + str(uuid.uuid5(uuid.NAMESPACE_URL, "scara-cosim/" + digest)) + "}"
+    token = "{" + str(uuid.uuid5(uuid.NAMESPACE_URL, "scara-cosim/fmi3/" + digest)) + "}"
     args.out_dir.mkdir(parents=True, exist_ok=True)
     sources = sorted(set(args.source) | {"sr800_variables.c"})
     files = {
         "modelDescription.xml": model_description(model, variables, guid, sources),
-        "sr800_variables.h": c_header(model, variables, guid),
+        "sr800_variables.h": c_header(model, variables, guid, token),
         "sr800_variables.c": c_tables(variables),
     }
+    if args.fmi3_source:
+        fmi3_sources = sorted(set(args.fmi3_source) | {"sr800_variables.c"})
+        files["fmi3/modelDescription.xml"] = model_description_fmi3(model, variables, token)
+        files["fmi3/buildDescription.xml"] = build_description(model, fmi3_sources)
+        (args.out_dir / "fmi3").mkdir(exist_ok=True)
     # always written: their time stamps are what tells CMake (and scara_cosim.fmu) the
     # FMU is up to date with this generator and its source
     for name, text in files.items():
