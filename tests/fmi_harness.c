@@ -1,10 +1,12 @@
-/* A second, minimal FMI 2.0 co-simulation importer (dlopen or LoadLibrary), outside fmpy. */
+/* A second, minimal FMI 2.0 / 3.0 co-simulation importer (dlopen or LoadLibrary), not fmpy. */
 
 /*
  * Usage:
  *   harness SO RESOURCE_URI GUID VR_TAU1 VR_TAU2 VR_Q1 VR_Q2 VR_QD1 VR_QD2 Q1 Q2 T_END DT
- *           [--set VR VALUE]... [--bench N]
+ *           [--set VR VALUE]... [--bench N] [--fmi3]
  *
+ * With --fmi3 the library is an FMI 3.0 FMU: GUID is its instantiationToken and RESOURCE_URI
+ * its resource path. The call sequence is each version's own, the numbers the same.
  * Without --bench it runs the accuracy case (tau1 = 2 sin(1.3 t), tau2 = 1.5 cos(0.7 t) + 0.3,
  * held over each step) and prints CSV "time,q1,q2,qd1,qd2" on stdout, one row per
  * communication point including t = 0. With --bench N it times N doSteps instead and
@@ -23,7 +25,9 @@
 
 #include <math.h>
 #include <stdarg.h>
+#include <stdbool.h>
 #include <stddef.h>
+#include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -83,17 +87,68 @@ typedef struct {
     fmi2DoStepTYPE do_step;
 } Fmi2Api;
 
+/* FMI 3.0 types and the functions used, as in fmi3PlatformTypes.h / fmi3FunctionTypes.h. */
+typedef void *fmi3Instance;
+typedef uint32_t fmi3ValueReference;
+typedef enum { fmi3OK, fmi3Warning, fmi3Discard, fmi3Error, fmi3Fatal } fmi3Status;
+
+typedef void (*fmi3LogMessageCallback)(void *, fmi3Status, const char *, const char *);
+typedef void (*fmi3IntermediateUpdateCallback)(void *, double, bool, bool, bool, bool, bool *,
+                                               double *);
+typedef fmi3Instance (*fmi3InstantiateCoSimulationTYPE)(
+    const char *, const char *, const char *, bool, bool, bool, bool,
+    const fmi3ValueReference[], size_t, void *, fmi3LogMessageCallback,
+    fmi3IntermediateUpdateCallback);
+typedef void (*fmi3FreeInstanceTYPE)(fmi3Instance);
+typedef fmi3Status (*fmi3EnterInitializationModeTYPE)(fmi3Instance, bool, double, double, bool,
+                                                      double);
+typedef fmi3Status (*fmi3InstanceTYPE)(fmi3Instance);
+typedef fmi3Status (*fmi3SetFloat64TYPE)(fmi3Instance, const fmi3ValueReference[], size_t,
+                                         const double[], size_t);
+typedef fmi3Status (*fmi3GetFloat64TYPE)(fmi3Instance, const fmi3ValueReference[], size_t,
+                                         double[], size_t);
+typedef fmi3Status (*fmi3DoStepTYPE)(fmi3Instance, double, double, bool, bool *, bool *, bool *,
+                                     double *);
+
+typedef struct {
+    fmi3InstantiateCoSimulationTYPE instantiate;
+    fmi3FreeInstanceTYPE free_instance;
+    fmi3EnterInitializationModeTYPE enter_init;
+    fmi3InstanceTYPE exit_init;
+    fmi3InstanceTYPE terminate;
+    fmi3SetFloat64TYPE set_float64;
+    fmi3GetFloat64TYPE get_float64;
+    fmi3DoStepTYPE do_step;
+} Fmi3Api;
+
+/* One loaded FMU of either version; the fmu_* functions below hide which. */
+typedef struct {
+    int version;
+    Fmi2Api v2;
+    Fmi3Api v3;
+    void *instance;
+} Fmu;
+
 #define MAX_SETS 64
+#define MAX_VRS 4 /* the most value references one call of this harness passes */
 
 typedef struct {
     const char *so_path, *resource_uri, *guid;
-    fmi2ValueReference vr_tau[2], vr_out[4];
+    unsigned int vr_tau[2], vr_out[4];
     double q0[2], t_end, dt;
-    fmi2ValueReference set_vr[MAX_SETS];
+    unsigned int set_vr[MAX_SETS];
     double set_value[MAX_SETS];
     int n_set;
     long bench;
+    int fmi3;
 } Options;
+
+static void logger3(void *env, fmi3Status status, const char *category, const char *message)
+{
+    (void)env;
+    fprintf(stderr, "[harness] %s (status %d): %s\n", category ? category : "", (int)status,
+            message ? message : "");
+}
 
 static void logger(fmi2ComponentEnvironment env, fmi2String instance, fmi2Status status,
                    fmi2String category, fmi2String message, ...)
@@ -171,7 +226,7 @@ static double now_ns(void)
 }
 #endif
 
-static int load_api(Library lib, Fmi2Api *api)
+static int load_api2(Library lib, Fmi2Api *api)
 {
     int err = 0;
     err |= load_symbol(lib, "fmi2Instantiate", &api->instantiate, sizeof api->instantiate);
@@ -189,12 +244,102 @@ static int load_api(Library lib, Fmi2Api *api)
     return err;
 }
 
-static int parse_vr(const char *s, fmi2ValueReference *out)
+static int load_api3(Library lib, Fmi3Api *api)
+{
+    int err = 0;
+    err |= load_symbol(lib, "fmi3InstantiateCoSimulation", &api->instantiate,
+                       sizeof api->instantiate);
+    err |= load_symbol(lib, "fmi3FreeInstance", &api->free_instance, sizeof api->free_instance);
+    err |= load_symbol(lib, "fmi3EnterInitializationMode", &api->enter_init,
+                       sizeof api->enter_init);
+    err |= load_symbol(lib, "fmi3ExitInitializationMode", &api->exit_init,
+                       sizeof api->exit_init);
+    err |= load_symbol(lib, "fmi3Terminate", &api->terminate, sizeof api->terminate);
+    err |= load_symbol(lib, "fmi3SetFloat64", &api->set_float64, sizeof api->set_float64);
+    err |= load_symbol(lib, "fmi3GetFloat64", &api->get_float64, sizeof api->get_float64);
+    err |= load_symbol(lib, "fmi3DoStep", &api->do_step, sizeof api->do_step);
+    return err;
+}
+
+/* Each returns 0 on success; a status above Warning is a failure in both versions. */
+
+static int fmu_instantiate(Fmu *f, const Options *o)
+{
+    static const fmi2CallbackFunctions callbacks = {logger, calloc, free, NULL, NULL};
+    if (f->version == 3)
+        f->instance = f->v3.instantiate("harness", o->guid, o->resource_uri, false, false, false,
+                                        false, NULL, 0, NULL, logger3, NULL);
+    else
+        f->instance = f->v2.instantiate("harness", fmi2CoSimulation, o->guid, o->resource_uri,
+                                        &callbacks, fmi2False, fmi2False);
+    return f->instance == NULL;
+}
+
+static int fmu_set(const Fmu *f, const unsigned int vr[], size_t n, const double value[])
+{
+    fmi3ValueReference vr3[MAX_VRS];
+    size_t i;
+    if (f->version == 2) return f->v2.set_real(f->instance, vr, n, value) > fmi2Warning;
+    for (i = 0; i < n; i++) vr3[i] = vr[i];
+    return f->v3.set_float64(f->instance, vr3, n, value, n) > fmi3Warning;
+}
+
+static int fmu_get(const Fmu *f, const unsigned int vr[], size_t n, double value[])
+{
+    fmi3ValueReference vr3[MAX_VRS];
+    size_t i;
+    if (f->version == 2) return f->v2.get_real(f->instance, vr, n, value) > fmi2Warning;
+    for (i = 0; i < n; i++) vr3[i] = vr[i];
+    return f->v3.get_float64(f->instance, vr3, n, value, n) > fmi3Warning;
+}
+
+/* FMI 2.0 sets start values after setupExperiment (the order fmpy uses), FMI 3.0 before
+ * fmi3EnterInitializationMode, which takes the start time. */
+static int fmu_before_start_values(const Fmu *f)
+{
+    if (f->version == 3) return 0;
+    return f->v2.setup_experiment(f->instance, fmi2False, 0.0, 0.0, fmi2False, 0.0) > fmi2Warning;
+}
+
+static int fmu_initialize(const Fmu *f)
+{
+    if (f->version == 3)
+        return f->v3.enter_init(f->instance, false, 0.0, 0.0, false, 0.0) > fmi3Warning ||
+               f->v3.exit_init(f->instance) > fmi3Warning;
+    return f->v2.enter_init(f->instance) > fmi2Warning ||
+           f->v2.exit_init(f->instance) > fmi2Warning;
+}
+
+static int fmu_do_step(const Fmu *f, double t, double h)
+{
+    bool event = false, terminate = false, early = false;
+    double reached = 0.0;
+    if (f->version == 2) return f->v2.do_step(f->instance, t, h, fmi2True) > fmi2Warning;
+    return f->v3.do_step(f->instance, t, h, true, &event, &terminate, &early, &reached) >
+               fmi3Warning ||
+           event || terminate || early;
+}
+
+static int fmu_terminate(const Fmu *f)
+{
+    return f->version == 3 ? f->v3.terminate(f->instance) > fmi3Warning
+                           : f->v2.terminate(f->instance) > fmi2Warning;
+}
+
+static void fmu_free(const Fmu *f)
+{
+    if (f->version == 3)
+        f->v3.free_instance(f->instance);
+    else
+        f->v2.free_instance(f->instance);
+}
+
+static int parse_vr(const char *s, unsigned int *out)
 {
     char *end;
     unsigned long v = strtoul(s, &end, 10);
     if (*s == '\0' || *end != '\0') return -1;
-    *out = (fmi2ValueReference)v;
+    *out = (unsigned int)v;
     return 0;
 }
 
@@ -230,6 +375,8 @@ static int parse_args(int argc, char **argv, Options *o)
         } else if (strcmp(argv[i], "--bench") == 0 && i + 1 < argc) {
             o->bench = strtol(argv[++i], NULL, 10);
             if (o->bench <= 0) return -1;
+        } else if (strcmp(argv[i], "--fmi3") == 0) {
+            o->fmi3 = 1;
         } else {
             return -1;
         }
@@ -244,44 +391,39 @@ static void accuracy_torque(double t, double tau[2])
     tau[1] = 1.5 * cos(0.7 * t) + 0.3;
 }
 
-static int print_row(const Fmi2Api *api, fmi2Component c, const Options *o, double t)
+static int print_row(const Fmu *f, const Options *o, double t)
 {
     double y[4];
-    if (api->get_real(c, o->vr_out, 4, y) > fmi2Warning) return -1;
+    if (fmu_get(f, o->vr_out, 4, y)) return -1;
     printf("%.17g,%.17g,%.17g,%.17g,%.17g\n", t, y[0], y[1], y[2], y[3]);
     return 0;
 }
 
-static int run(const Fmi2Api *api, fmi2Component c, const Options *o)
+static int run(const Fmu *f, const Options *o)
 {
     long k, n = o->bench ? o->bench : (long)floor(o->t_end / o->dt + 0.5);
     double tau[2], t0 = 0.0;
-    fmi2ValueReference vr_q[2];
     int i;
 
-    vr_q[0] = o->vr_out[0];
-    vr_q[1] = o->vr_out[1];
-    /* The order fmpy uses: start values after setupExperiment, before initialization. */
-    if (api->setup_experiment(c, fmi2False, 0.0, 0.0, fmi2False, 0.0) > fmi2Warning) return -1;
+    if (fmu_before_start_values(f)) return -1;
     for (i = 0; i < o->n_set; i++)
-        if (api->set_real(c, &o->set_vr[i], 1, &o->set_value[i]) > fmi2Warning) return -1;
-    if (api->set_real(c, vr_q, 2, o->q0) > fmi2Warning) return -1;
-    if (api->enter_init(c) > fmi2Warning) return -1;
-    if (api->exit_init(c) > fmi2Warning) return -1;
+        if (fmu_set(f, &o->set_vr[i], 1, &o->set_value[i])) return -1;
+    if (fmu_set(f, o->vr_out, 2, o->q0)) return -1; /* q1, q2 */
+    if (fmu_initialize(f)) return -1;
     if (!o->bench) {
         printf("time,q1,q2,qd1,qd2\n");
-        if (print_row(api, c, o, 0.0)) return -1;
+        if (print_row(f, o, 0.0)) return -1;
     }
     t0 = now_ns();
     for (k = 0; k < n; k++) {
         double t = (double)k * o->dt;
         accuracy_torque(t, tau);
-        if (api->set_real(c, o->vr_tau, 2, tau) > fmi2Warning) return -1;
-        if (api->do_step(c, t, o->dt, fmi2True) > fmi2Warning) {
+        if (fmu_set(f, o->vr_tau, 2, tau)) return -1;
+        if (fmu_do_step(f, t, o->dt)) {
             fprintf(stderr, "harness: doStep failed at t = %.17g\n", t);
             return -1;
         }
-        if (!o->bench && print_row(api, c, o, (double)(k + 1) * o->dt)) return -1;
+        if (!o->bench && print_row(f, o, (double)(k + 1) * o->dt)) return -1;
     }
     if (o->bench) printf("ns_per_step %.3f\n", (now_ns() - t0) / (double)n);
     return 0;
@@ -290,34 +432,33 @@ static int run(const Fmi2Api *api, fmi2Component c, const Options *o)
 int main(int argc, char **argv)
 {
     Options o;
-    Fmi2Api api;
+    Fmu f;
     Library lib;
-    fmi2Component c;
     int rc;
-    const fmi2CallbackFunctions callbacks = {logger, calloc, free, NULL, NULL};
 
     if (parse_args(argc, argv, &o)) {
         fprintf(stderr, "usage: %s SO RESOURCE_URI GUID VR_TAU1 VR_TAU2 VR_Q1 VR_Q2 VR_QD1 "
-                        "VR_QD2 Q1 Q2 T_END DT [--set VR VALUE]... [--bench N]\n", argv[0]);
+                        "VR_QD2 Q1 Q2 T_END DT [--set VR VALUE]... [--bench N] [--fmi3]\n",
+                argv[0]);
         return 2;
     }
+    memset(&f, 0, sizeof f);
+    f.version = o.fmi3 ? 3 : 2;
     lib = open_library(o.so_path);
     if (lib == NULL) return 1;
-    if (load_api(lib, &api)) {
+    if (f.version == 3 ? load_api3(lib, &f.v3) : load_api2(lib, &f.v2)) {
         close_library(lib);
         return 1;
     }
-    c = api.instantiate("harness", fmi2CoSimulation, o.guid, o.resource_uri, &callbacks,
-                        fmi2False, fmi2False);
-    if (c == NULL) {
-        fprintf(stderr, "harness: fmi2Instantiate returned NULL\n");
+    if (fmu_instantiate(&f, &o)) {
+        fprintf(stderr, "harness: instantiating the FMU returned NULL\n");
         close_library(lib);
         return 1;
     }
-    rc = run(&api, c, &o) ? 1 : 0;
-    /* After fmi2Error the standard allows only fmi2FreeInstance (or reset), not terminate. */
-    if (rc == 0 && api.terminate(c) > fmi2Warning) rc = 1;
-    api.free_instance(c);
+    rc = run(&f, &o) ? 1 : 0;
+    /* After an error both standards allow only freeing (or reset), not terminate. */
+    if (rc == 0 && fmu_terminate(&f)) rc = 1;
+    fmu_free(&f);
     fflush(stdout);
     close_library(lib);
     return rc;

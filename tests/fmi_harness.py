@@ -28,18 +28,20 @@ class _Platform:
     compilers: tuple[str, ...]
     flags: tuple[str, ...]
     exe: str
-    binary: str  # the FMU's binary, relative to the extracted FMU
+    binaries: Mapping[str, str]  # the FMU's binary by FMI version, relative to the FMU
 
 
 PLATFORMS = {
     "linux64": _Platform(("cc", "gcc"), ("-ldl", "-lm"), "harness",
-                         f"binaries/linux64/{MODEL_IDENTIFIER}.so"),
+                         {"2.0": f"binaries/linux64/{MODEL_IDENTIFIER}.so",
+                          "3.0": f"binaries/x86_64-linux/{MODEL_IDENTIFIER}.so"}),
     # run under Wine; MinGW's C99 strtod/printf so the numbers cross the text boundary exactly
     "win64": _Platform(("x86_64-w64-mingw32-gcc",), ("-D__USE_MINGW_ANSI_STDIO=1",
                                                       "-static-libgcc"), "harness.exe",
-                       f"binaries/win64/{MODEL_IDENTIFIER}.dll"),
+                       {"2.0": f"binaries/win64/{MODEL_IDENTIFIER}.dll",
+                        "3.0": f"binaries/x86_64-windows/{MODEL_IDENTIFIER}.dll"}),
 }
-"""How the harness is built and which FMU binary it loads, per FMI platform folder."""
+"""How the harness is built and which FMU binary it loads, per platform and FMI version."""
 
 
 class HarnessError(RuntimeError):
@@ -88,14 +90,26 @@ def _command(fmu_dir: Path, t_end: float, dt: float, q0, start_values: Mapping[s
     missing = {"tau1", "tau2", *_OUTPUTS} - set(vrs)
     if missing:
         raise HarnessError(f"modelDescription lacks {sorted(missing)}")
-    binary = fmu_dir / PLATFORMS[platform].binary
+    binaries = PLATFORMS[platform].binaries
+    if md.fmiVersion not in binaries:
+        raise HarnessError(f"the harness does not drive FMI {md.fmiVersion}")
+    binary = fmu_dir / binaries[md.fmiVersion]
     if not binary.exists():
-        raise HarnessError(f"the FMU has no {PLATFORMS[platform].binary}")
+        raise HarnessError(f"the FMU has no {binaries[md.fmiVersion]}")
+    resources = fmu_dir / "resources"
+    if md.fmiVersion == "2.0":
+        resources = resources.as_uri()  # FMI 2.0 takes a URI, FMI 3.0 a path
+    elif platform == "win64":
+        resources = wine_runner.windows_path(resources) + "\\"
+    else:
+        resources = f"{resources}/"
     if platform == "win64":
         binary = wine_runner.windows_path(binary)
-    cmd = [str(compile_harness(platform)), str(binary), (fmu_dir / "resources").as_uri(), md.guid,
+    cmd = [str(compile_harness(platform)), str(binary), str(resources), md.guid,
            *(str(vrs[n]) for n in ("tau1", "tau2", *_OUTPUTS)),
            repr(float(q0[0])), repr(float(q0[1])), repr(float(t_end)), repr(float(dt))]
+    if md.fmiVersion == "3.0":
+        cmd.append("--fmi3")
     for name, value in (start_values or {}).items():
         if name not in vrs:
             raise HarnessError(f"no variable {name!r} in the FMU")
