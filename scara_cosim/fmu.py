@@ -1,4 +1,4 @@
-"""Locate the built ScaraSR800.fmu, building it from fmu_src/ when it is missing or stale."""
+"""Locate the built FMUs (FMI 2.0 and 3.0), building them from fmu_src/ when missing or stale."""
 
 from __future__ import annotations
 
@@ -9,11 +9,15 @@ import sys
 import zipfile
 from pathlib import Path
 
-__all__ = ["FmuBuildError", "repository_root", "fmu_path", "build_fmu", "MODEL_IDENTIFIER"]
+__all__ = ["FmuBuildError", "repository_root", "fmu_path", "built_fmu", "build_fmu",
+           "MODEL_IDENTIFIER", "FMU_FILES"]
 
 MODEL_IDENTIFIER = "ScaraSR800"
 ENV_FMU = "SCARA_COSIM_FMU"
 MINGW_CC = "x86_64-w64-mingw32-gcc"
+#: The file the build writes for each FMI version, and its Windows binary folder.
+FMU_FILES = {2: f"{MODEL_IDENTIFIER}.fmu", 3: f"{MODEL_IDENTIFIER}_fmi3.fmu"}
+_WINDOWS_FOLDERS = {2: "win64", 3: "x86_64-windows"}
 
 
 class FmuBuildError(RuntimeError):
@@ -55,7 +59,9 @@ def _platforms(fmu: Path) -> set[str]:
 
 
 def build_fmu(build_dir: Path | None = None, quiet: bool = False) -> Path:
-    """Configure and build the FMU with CMake; return the path of ``ScaraSR800.fmu``.
+    """Build both FMUs with CMake; return the path of the FMI 2.0 ``ScaraSR800.fmu``.
+
+    The FMI 3.0 ``ScaraSR800_fmi3.fmu`` is written next to it (see :func:`built_fmu`).
 
     Parameters
     ----------
@@ -88,20 +94,48 @@ def build_fmu(build_dir: Path | None = None, quiet: bool = False) -> Path:
                 f"FMU build failed in '{' '.join(cmd)}':\n{proc.stdout}\n{proc.stderr}")
         if not quiet:
             print(proc.stdout, end="")
-    fmu = build_dir / f"{MODEL_IDENTIFIER}.fmu"
-    if not fmu.exists():
-        raise FmuBuildError(f"the build finished but {fmu} was not written")
-    if "win64" not in _platforms(fmu):
-        print(f"scara-cosim: {fmu} has linux64 binaries only; win64 skipped: no {MINGW_CC} "
-              "found (Debian package gcc-mingw-w64-x86-64) or SR800_WIN64=OFF", file=sys.stderr)
-    return fmu
+    for version, name in FMU_FILES.items():
+        fmu = build_dir / name
+        if not fmu.exists():
+            raise FmuBuildError(f"the build finished but {fmu} was not written")
+        if _WINDOWS_FOLDERS[version] not in _platforms(fmu):
+            print(f"scara-cosim: {fmu} has Linux binaries only; Windows skipped: no {MINGW_CC} "
+                  "found (Debian package gcc-mingw-w64-x86-64) or SR800_WIN64=OFF",
+                  file=sys.stderr)
+    return build_dir / FMU_FILES[2]
+
+
+def built_fmu(fmi_version: int = 2, build: bool = True) -> Path:
+    """Return the FMU of FMI version 2 or 3 in ``<repository>/build`` (``$SCARA_COSIM_FMU`` aside).
+
+    Both are rebuilt first when either is missing or older than its sources (``build=True``).
+
+    Raises
+    ------
+    FmuBuildError
+        If ``fmi_version`` is not 2 or 3, the FMU is missing and ``build`` is False, or the
+        build fails.
+    """
+    if fmi_version not in FMU_FILES:
+        raise FmuBuildError(f"fmi_version = {fmi_version!r}: the project builds FMI 2 and 3")
+    fmus = [_default_build_dir() / name for name in FMU_FILES.values()]
+    if all(f.exists() and not _sources_newer_than(f) for f in fmus):
+        return _default_build_dir() / FMU_FILES[fmi_version]
+    if not build:
+        raise FmuBuildError(f"{' or '.join(map(str, fmus))} is missing or stale; "
+                            "run './dev.sh build-fmu'")
+    print(f"scara-cosim: building the FMUs in {_default_build_dir()} from fmu_src/ ...",
+          file=sys.stderr)
+    build_fmu(quiet=True)
+    return _default_build_dir() / FMU_FILES[fmi_version]
 
 
 def fmu_path(build: bool = True) -> Path:
     """Return the path of the FMU to simulate.
 
-    ``$SCARA_COSIM_FMU`` wins when set.  Otherwise ``<repository>/build/ScaraSR800.fmu``,
-    rebuilt first when it is missing or older than its sources (``build=True``).
+    ``$SCARA_COSIM_FMU`` wins when set (an FMI 2.0 or 3.0 FMU of this plant).  Otherwise
+    the FMI 2.0 ``<repository>/build/ScaraSR800.fmu`` (:func:`built_fmu`), rebuilt first
+    when it is missing or older than its sources (``build=True``).
 
     Raises
     ------
@@ -114,10 +148,4 @@ def fmu_path(build: bool = True) -> Path:
         if not path.exists():
             raise FmuBuildError(f"${ENV_FMU} = {env!r} does not exist")
         return path
-    fmu = _default_build_dir() / f"{MODEL_IDENTIFIER}.fmu"
-    if fmu.exists() and not _sources_newer_than(fmu):
-        return fmu
-    if not build:
-        raise FmuBuildError(f"{fmu} is missing or stale; run './dev.sh build-fmu'")
-    print(f"scara-cosim: building {fmu} from fmu_src/ ...", file=sys.stderr)
-    return build_fmu(quiet=True)
+    return built_fmu(2, build)
