@@ -1,4 +1,4 @@
-"""Shared pytest fixtures: the cached reference solution of the FMU accuracy case, and the built FMU."""
+"""Shared pytest fixtures: the cached reference solution of the accuracy case, and the built FMUs."""
 
 import pytest
 
@@ -33,3 +33,28 @@ def fmu_files(fmu_path):
     import fmu_util
 
     return fmu_util.open_fmu(str(fmu_path))
+
+
+@pytest.fixture(scope="session", params=[2, 3], ids=["fmi2", "fmi3"])
+def any_fmu_path(request):
+    """The built FMU of each FMI version in turn, for the tests that must hold for both."""
+    from scara_cosim.fmu import built_fmu
+
+    return built_fmu(request.param)
+
+
+@pytest.fixture(scope="session")
+def any_fmu_files(any_fmu_path):
+    """The extracted FMU of each FMI version in turn (see fmu_util.FmuFiles)."""
+    import fmu_util
+
+    return fmu_util.open_fmu(str(any_fmu_path))
+
+
+@pytest.fixture(scope="session")
+def fmi3_files():
+    """The extracted FMI 3.0 FMU, build/ScaraSR800_fmi3.fmu (see fmu_util.FmuFiles)."""
+    import fmu_util
+    from scara_cosim.fmu import built_fmu
+
+    return fmu_util.open_fmu(str(built_fmu(3)))

@@ -59,7 +59,7 @@ def _child(fmu_path, kind, start_values, initialize, calls, queue):
         elapsed = time.perf_counter() - start
         log = tuple(m[2] for m in rec.messages[seen:])
         queue.put(CallResult(tuple(call), status, value, elapsed, log))
-    fmu.fmi2FreeInstance(fmu.component)
+    fmu_util.free_instance(fmu)
     queue.put(None)
 
 

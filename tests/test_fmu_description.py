@@ -1,4 +1,4 @@
-"""The FMU as a package: standard checkers, one source for every variable, shipped sources."""
+"""Both FMUs as packages: standard checkers, one source for every variable, shipped sources."""
 
 import shutil
 import subprocess
@@ -12,7 +12,7 @@ from fmpy.validation import validate_fmu
 
 import fmu_util
 import pe_image
-from fmi_functions import FMI2_FUNCTIONS
+from fmi_functions import FMI2_FUNCTIONS, FMI3_FUNCTIONS
 from scara_cosim.parameters import nominal_parameters, plant_variables
 
 EXPECTED_UNITS = {
@@ -21,17 +21,22 @@ EXPECTED_UNITS = {
 }
 
 
-def test_fmpy_validate_finds_no_problem(fmu_path):
-    assert validate_fmu(str(fmu_path)) == []
+FUNCTIONS = {2: FMI2_FUNCTIONS, 3: FMI3_FUNCTIONS}
+# The FMI 3.0 FMU's variables beyond plant_variables.toml, with value references after its own.
+FMI3_EXTRA = {"time": "independent", "z1": "local", "z2": "local"}
 
 
-def test_fmu_manipulation_toolbox_check_passes(fmu_path):
+def test_fmpy_validate_finds_no_problem(any_fmu_path):
+    assert validate_fmu(str(any_fmu_path)) == []
+
+
+def test_fmu_manipulation_toolbox_check_passes(any_fmu_path, any_fmu_files):
     fmutool = Path(sys.executable).parent / "fmutool"
-    proc = subprocess.run([str(fmutool), "-input", str(fmu_path), "-check"],
+    proc = subprocess.run([str(fmutool), "-input", str(any_fmu_path), "-check"],
                           capture_output=True, text=True, timeout=120)
     out = proc.stdout + proc.stderr
     assert proc.returncode == 0, out
-    assert "seems to be compliant with FMI-2.0" in out, out
+    assert f"seems to be compliant with FMI-{any_fmu_files.version}.0" in out, out
     assert "No semantic error" in out, out
     assert "ERROR" not in out, out
 
@@ -57,6 +62,29 @@ def test_interface_is_the_spec_table(fmu_files):
     assert v["FP"].variability == "tunable" and v["t_perturb"].variability == "tunable"
 
 
+def test_fmi3_interface_adds_time_and_event_indicators(fmi3_files):
+    md = fmi3_files.md
+    assert md.fmiVersion == "3.0"
+    assert md.coSimulation.modelIdentifier == md.modelExchange.modelIdentifier == "ScaraSR800"
+    # the capability flags as FMI 3.0 spells them (fmpy 0.3 maps them onto FMI 2.0 names
+    # and drops providesDirectionalDerivatives), read from the file itself
+    root = ET.parse(Path(fmi3_files.unzipdir) / "modelDescription.xml").getroot()
+    for kind in ("CoSimulation", "ModelExchange"):
+        flags = root.find(kind).attrib
+        for flag in ("canGetAndSetFMUState", "canSerializeFMUState",
+                     "providesDirectionalDerivatives"):
+            assert flags[flag] == "true", (kind, flag)
+    assert root.find("CoSimulation").get("canHandleVariableCommunicationStepSize") == "true"
+    assert not md.coSimulation.hasEventMode
+    extra = md.modelVariables[len(plant_variables()):]
+    assert {v.name: v.causality for v in extra} == FMI3_EXTRA
+    assert [v.valueReference for v in extra] == [30, 31, 32]
+    assert [e.variable.name for e in md.eventIndicators] == ["z1", "z2"]
+    assert [d.variable.name for d in md.derivatives] == [
+        "der(q1)", "der(q2)", "der(qd1)", "der(qd2)"]
+    assert [d.variable.derivative.name for d in md.derivatives] == ["q1", "q2", "qd1", "qd2"]
+
+
 def _c_start_values(files):
     """Read every variable from a fresh instance in initialization mode (its C start values)."""
     fmu = fmu_util.instantiate(files, "cs", initialize=False)
@@ -69,11 +97,14 @@ def _c_start_values(files):
     return values
 
 
-def test_model_description_c_and_python_agree(fmu_files):
+def test_model_description_c_and_python_agree(any_fmu_files):
     python_vars = plant_variables()
-    md_vars = fmu_files.md.modelVariables
+    md_vars = any_fmu_files.md.modelVariables
+    if any_fmu_files.version == 3:
+        assert [v.name for v in md_vars[len(python_vars):]] == list(FMI3_EXTRA)
+        md_vars = md_vars[:len(python_vars)]
     assert [v.name for v in md_vars] == [v.name for v in python_vars]
-    c_values = _c_start_values(fmu_files)
+    c_values = _c_start_values(any_fmu_files)
     nominal = nominal_parameters().as_start_values()
     for py, md in zip(python_vars, md_vars):
         assert md.valueReference == py.value_reference, py.name
@@ -93,20 +124,32 @@ def test_model_description_c_and_python_agree(fmu_files):
     assert {k: nominal[k] for k in spec} == spec
 
 
-def _declared_sources(files, kind):
+def _declared_sources(files, kind="CoSimulation"):
+    """FMI 2.0 lists the sources per interface in modelDescription.xml, FMI 3.0 in
+    sources/buildDescription.xml."""
+    if files.version == 3:
+        root = ET.parse(Path(files.unzipdir) / "sources" / "buildDescription.xml").getroot()
+        return [f.get("name") for f in root.iter("SourceFile")]
     root = ET.parse(Path(files.unzipdir) / "modelDescription.xml").getroot()
     return [f.get("name") for f in root.find(kind).find("SourceFiles")]
 
 
-def test_package_layout_and_declared_sources(fmu_path, fmu_files):
-    with zipfile.ZipFile(fmu_path) as z:
+LINUX_BINARY = {2: "binaries/linux64/ScaraSR800.so", 3: "binaries/x86_64-linux/ScaraSR800.so"}
+
+
+def test_package_layout_and_declared_sources(any_fmu_path, any_fmu_files):
+    with zipfile.ZipFile(any_fmu_path) as z:
         names = set(z.namelist())
     assert "modelDescription.xml" in names
-    assert "binaries/linux64/ScaraSR800.so" in names
+    assert LINUX_BINARY[any_fmu_files.version] in names
     assert "documentation/index.html" in names
-    declared = _declared_sources(fmu_files, "CoSimulation")
-    assert declared == _declared_sources(fmu_files, "ModelExchange")
+    declared = _declared_sources(any_fmu_files)
+    if any_fmu_files.version == 2:
+        assert declared == _declared_sources(any_fmu_files, "ModelExchange")
     assert declared, "no source files declared"
+    # the same model and instance layer in both, and only the version's own entry points
+    assert f"fmi{any_fmu_files.version}_functions.c" in declared
+    assert not any(n.startswith(f"fmi{5 - any_fmu_files.version}") for n in names), names
     for name in declared:
         assert f"sources/{name}" in names, name
 
@@ -127,15 +170,15 @@ def _exported_names(lib: Path, platform: str) -> set[str]:
 
 
 @pytest.mark.parametrize("platform", REBUILDS)
-def test_sources_rebuild_strictly_without_mutable_globals(fmu_files, tmp_path, platform):
+def test_sources_rebuild_strictly_without_mutable_globals(any_fmu_files, tmp_path, platform):
     """Another tool can rebuild the binary from sources/ alone, with strict warnings; the
-    objects have no writable data (no global mutable state) and export only the fmi2 API."""
+    objects have no writable data (no global mutable state) and export only the FMI API."""
     cc, size, cflags, ldflags, lib_name = REBUILDS[platform]
     if shutil.which(cc) is None or shutil.which(size) is None:
         pytest.skip(f"no {cc} or {size}")
-    src = Path(fmu_files.unzipdir) / "sources"
+    src = Path(any_fmu_files.unzipdir) / "sources"
     objects = []
-    for name in _declared_sources(fmu_files, "CoSimulation"):
+    for name in _declared_sources(any_fmu_files):
         obj = tmp_path / (name + ".o")
         cmd = [cc, "-std=c99", "-c", "-O2", *cflags, "-Wall", "-Wextra", "-Wpedantic",
                "-Werror", "-I", str(src), "-o", str(obj), str(src / name)]
@@ -152,5 +195,6 @@ def test_sources_rebuild_strictly_without_mutable_globals(fmu_files, tmp_path, p
                           capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr
     symbols = _exported_names(lib, platform)
-    # every FMI 2.0 function, nothing else
-    assert symbols == FMI2_FUNCTIONS, sorted(symbols ^ FMI2_FUNCTIONS)
+    expected = FUNCTIONS[any_fmu_files.version]
+    # every function of the FMU's FMI version, nothing else
+    assert symbols == expected, sorted(symbols ^ expected)

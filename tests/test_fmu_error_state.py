@@ -1,4 +1,4 @@
-"""The FMI 2.0 error state: after fmi2Error only debugging gets, state restore, reset and free.
+"""The error state of both FMUs: after an error only debugging gets, state restore, reset, free.
 
 Restored FMU states are validated like set values: every parameter against its bounds,
 the states, and the interface (model exchange or co-simulation) they were taken from.
@@ -33,14 +33,14 @@ def _assert_refused_in_error_state(rec, call):
     assert len(rec.messages) == 1 and IN_ERROR_STATE in rec.messages[0][2], rec.messages
 
 
-def test_failed_exit_initialisation_enters_the_error_state(fmu_files):
+def test_failed_exit_initialisation_enters_the_error_state(any_fmu_files):
     rec = fmu_util.Recorder()
-    fmu = fmu_util.instantiate(fmu_files, "cs", {"q2": 3.1, "FP": 300.0}, recorder=rec,
+    fmu = fmu_util.instantiate(any_fmu_files, "cs", {"q2": 3.1, "FP": 300.0}, recorder=rec,
                                initialize=False)
     fmu.setupExperiment(startTime=0.0)
     fmu.enterInitializationMode()
     assert _status_of(fmu.exitInitializationMode) == ERROR
-    vr_q2 = fmu_files.vr["q2"]
+    vr_q2 = any_fmu_files.vr["q2"]
     _assert_refused_in_error_state(rec, lambda: fmu.setReal([vr_q2], [0.0]))
     _assert_refused_in_error_state(rec, fmu.exitInitializationMode)
     _assert_refused_in_error_state(rec, fmu.terminate)
@@ -53,10 +53,10 @@ def test_failed_exit_initialisation_enters_the_error_state(fmu_files):
     fmu.freeInstance()
 
 
-def test_failed_new_discrete_states_enters_the_error_state(fmu_files):
+def test_failed_new_discrete_states_enters_the_error_state(any_fmu_files):
     """FP = 200 keeps M(q) positive definite at q2 = 0 but not at q2 = 3.1."""
     rec = fmu_util.Recorder()
-    fmu = fmu_util.instantiate(fmu_files, "me", {"FP": 200.0}, recorder=rec)
+    fmu = fmu_util.instantiate(any_fmu_files, "me", {"FP": 200.0}, recorder=rec)
     x = (ctypes.c_double * 4)(0.0, 3.1, 0.0, 0.0)
     fmu.setContinuousStates(x, 4)
     assert _status_of(fmu.newDiscreteStates) == ERROR
@@ -69,18 +69,19 @@ def test_failed_new_discrete_states_enters_the_error_state(fmu_files):
     fmu.freeInstance()
 
 
-def test_after_an_error_a_saved_state_or_reset_recovers(fmu_files):
+def test_after_an_error_a_saved_state_or_reset_recovers(any_fmu_files):
     rec = fmu_util.Recorder()
-    fmu = fmu_util.instantiate(fmu_files, "cs", {"q1": 0.3, "q2": -0.5}, recorder=rec)
+    fmu = fmu_util.instantiate(any_fmu_files, "cs", {"q1": 0.3, "q2": -0.5}, recorder=rec)
     saved = fmu.getFMUstate()
     # a communication point that is not the FMU's time is an error
     assert _status_of(lambda: fmu.doStep(currentCommunicationPoint=5.0,
                                          communicationStepSize=1e-3)) == ERROR
     step = (lambda: fmu.doStep(currentCommunicationPoint=0.0, communicationStepSize=1e-3))
     _assert_refused_in_error_state(rec, step)
-    _assert_refused_in_error_state(rec, lambda: fmu.setReal([fmu_files.vr["tau1"]], [1.0]))
-    _assert_refused_in_error_state(rec, lambda: fmu.getRealStatus(fmi2LastSuccessfulTime))
-    assert fmu.getReal([fmu_files.vr["q1"]]) == [0.3]
+    _assert_refused_in_error_state(rec, lambda: fmu.setReal([any_fmu_files.vr["tau1"]], [1.0]))
+    if any_fmu_files.version == 2:  # FMI 3.0 has no status query
+        _assert_refused_in_error_state(rec, lambda: fmu.getRealStatus(fmi2LastSuccessfulTime))
+    assert fmu.getReal([any_fmu_files.vr["q1"]]) == [0.3]
     fmu.setFMUstate(saved)  # the standard's way back
     step()
     fmu.freeFMUstate(saved)
@@ -89,7 +90,7 @@ def test_after_an_error_a_saved_state_or_reset_recovers(fmu_files):
     fmu.reset()  # back to Instantiated, with the start values
     fmu.setupExperiment(startTime=0.0)
     fmu.enterInitializationMode()
-    assert fmu.getReal([fmu_files.vr["q1"]]) == [0.0]
+    assert fmu.getReal([any_fmu_files.vr["q1"]]) == [0.0]
     fmu.freeInstance()
 
 
@@ -110,9 +111,9 @@ MARKED = {"h_internal": 1.2345e-4, "FP": 1.23456, "l1": 0.4451234, "fc1": 1.0251
     ("qd2", math.inf, "qd2 = inf is not finite"),
 ])
 @pytest.mark.parametrize("route", ["deserialize", "set_state"])
-def test_restored_state_is_validated_like_set_values(fmu_files, name, bad, fragment, route):
+def test_restored_state_is_validated_like_set_values(any_fmu_files, name, bad, fragment, route):
     rec = fmu_util.Recorder()
-    fmu = fmu_util.instantiate(fmu_files, "cs", MARKED, recorder=rec)
+    fmu = fmu_util.instantiate(any_fmu_files, "cs", MARKED, recorder=rec)
     state = fmu.getFMUstate()
     blob = fmu.serializeFMUstate(state)
     mark = struct.pack("<d", MARKED[name])
@@ -130,25 +131,25 @@ def test_restored_state_is_validated_like_set_values(fmu_files, name, bad, fragm
     fmu.freeInstance()
 
 
-def test_model_exchange_state_is_refused_by_a_cosimulation_instance(fmu_files):
-    me = fmu_util.instantiate(fmu_files, "me", {"q1": 0.3}, name="me")
+def test_model_exchange_state_is_refused_by_a_cosimulation_instance(any_fmu_files):
+    me = fmu_util.instantiate(any_fmu_files, "me", {"q1": 0.3}, name="me")
     state = me.getFMUstate()
     blob = me.serializeFMUstate(state)
     me.freeFMUstate(state)
     me.freeInstance()
     rec = fmu_util.Recorder()
-    cs = fmu_util.instantiate(fmu_files, "cs", recorder=rec, name="cs")
+    cs = fmu_util.instantiate(any_fmu_files, "cs", recorder=rec, name="cs")
     assert _status_of(lambda: cs.deSerializeFMUstate(blob)) == ERROR
     assert "model-exchange state" in rec.text() and "co-simulation instance" in rec.text()
     cs.freeInstance()
 
 
-def test_a_valid_snapshot_still_round_trips(fmu_files):
-    fmu = fmu_util.instantiate(fmu_files, "cs", MARKED)
+def test_a_valid_snapshot_still_round_trips(any_fmu_files):
+    fmu = fmu_util.instantiate(any_fmu_files, "cs", MARKED)
     state = fmu.getFMUstate()
     restored = fmu.deSerializeFMUstate(fmu.serializeFMUstate(state))
     fmu.setFMUstate(restored)
-    values = fmu.getReal([fmu_files.vr[n] for n in MARKED])
+    values = fmu.getReal([any_fmu_files.vr[n] for n in MARKED])
     np.testing.assert_array_equal(values, list(MARKED.values()))
     fmu.freeFMUstate(state)
     fmu.freeFMUstate(restored)

@@ -1,4 +1,4 @@
-"""Analytic directional derivatives of the FMU against central finite differences."""
+"""Analytic directional derivatives of both FMUs against central finite differences."""
 
 import ctypes
 
@@ -65,10 +65,10 @@ def _random_points(n, seed=11):
 
 
 @pytest.mark.parametrize("friction_eps", [0.0, 0.2], ids=["sign", "tanh"])
-def test_directional_derivatives_match_central_differences(fmu_files, friction_eps):
+def test_directional_derivatives_match_central_differences(any_fmu_files, friction_eps):
     worst = 0.0
     for z in _random_points(50):
-        probe = _MeProbe(fmu_files, z, {"friction_eps": friction_eps})
+        probe = _MeProbe(any_fmu_files, z, {"friction_eps": friction_eps})
         try:
             analytic = probe.jacobian()
             fd = np.empty_like(analytic)
@@ -86,10 +86,10 @@ def test_directional_derivatives_match_central_differences(fmu_files, friction_e
     assert worst < RTOL
 
 
-def test_stuck_joint_rows_are_zero(fmu_files):
+def test_stuck_joint_rows_are_zero(any_fmu_files):
     """While joint 2 is stuck its acceleration does not move with anything."""
     # |tau2| < fc2 holds joint 2; tau1 = 3 N.m > fc1 moves joint 1
-    probe = _MeProbe(fmu_files, np.array([0.0, 0.4, 0.0, 0.0, 3.0, 0.5]))
+    probe = _MeProbe(any_fmu_files, np.array([0.0, 0.4, 0.0, 0.0, 3.0, 0.5]))
     try:
         jac = probe.jacobian()
         np.testing.assert_array_equal(jac[3], np.zeros(6))

@@ -1,4 +1,4 @@
-"""FMU state snapshots: get/set and serialize/deserialize continue bit-identically."""
+"""FMU state snapshots of both FMUs: get/set and serialize/deserialize continue bit-identically."""
 
 import concurrent.futures
 
@@ -28,8 +28,8 @@ def _continue(files, fmu, k0):
 
 
 @pytest.fixture(scope="module")
-def uninterrupted(fmu_files):
-    return fmu_util.run_cosim(fmu_files, rp.accuracy_case_torque, T, START)
+def uninterrupted(any_fmu_files):
+    return fmu_util.run_cosim(any_fmu_files, rp.accuracy_case_torque, T, START)
 
 
 def _positioned(files):
@@ -38,36 +38,36 @@ def _positioned(files):
     return fmu
 
 
-def test_get_set_state_same_instance_is_bit_identical(fmu_files, uninterrupted):
-    fmu = _positioned(fmu_files)
+def test_get_set_state_same_instance_is_bit_identical(any_fmu_files, uninterrupted):
+    fmu = _positioned(any_fmu_files)
     state = fmu.getFMUstate()
-    first = _continue(fmu_files, fmu, SPLIT)
+    first = _continue(any_fmu_files, fmu, SPLIT)
     fmu.setFMUstate(state)
-    again = _continue(fmu_files, fmu, SPLIT)
+    again = _continue(any_fmu_files, fmu, SPLIT)
     fmu.freeFMUstate(state)
     assert np.array_equal(first, uninterrupted[SPLIT + 1:])
     assert np.array_equal(again, uninterrupted[SPLIT + 1:])
 
 
-def test_serialized_state_restores_in_a_fresh_instance(fmu_files, uninterrupted):
-    fmu = _positioned(fmu_files)
+def test_serialized_state_restores_in_a_fresh_instance(any_fmu_files, uninterrupted):
+    fmu = _positioned(any_fmu_files)
     state = fmu.getFMUstate()
     blob = fmu.serializeFMUstate(state)
     fmu.freeFMUstate(state)
     fmu.terminate()
     fmu.freeInstance()
-    fresh = fmu_util.instantiate(fmu_files, "cs", initialize=False, name="fresh")
+    fresh = fmu_util.instantiate(any_fmu_files, "cs", initialize=False, name="fresh")
     restored = fresh.deSerializeFMUstate(blob)
     fresh.setFMUstate(restored)
     fresh.freeFMUstate(restored)
-    rest = _continue(fmu_files, fresh, SPLIT)
+    rest = _continue(any_fmu_files, fresh, SPLIT)
     assert np.array_equal(rest, uninterrupted[SPLIT + 1:])
 
 
 @pytest.mark.parametrize("damage", ["truncated", "bad_magic", "bad_version", "bad_state"])
-def test_damaged_serialized_state_is_refused(fmu_files, damage):
+def test_damaged_serialized_state_is_refused(any_fmu_files, damage):
     rec = fmu_util.Recorder()
-    fmu = fmu_util.instantiate(fmu_files, "cs", START, recorder=rec)
+    fmu = fmu_util.instantiate(any_fmu_files, "cs", START, recorder=rec)
     state = fmu.getFMUstate()
     blob = bytearray(fmu.serializeFMUstate(state))
     if damage == "truncated":
@@ -95,8 +95,8 @@ def _independent_run(args):
                               T[:1001], start)
 
 
-def test_four_instances_in_threads_equal_serial_runs(fmu_files):
-    jobs = [(fmu_files, {"q1": 0.1 * i, "q2": -0.5 + 0.2 * i}, 1.0 + 0.5 * i) for i in range(4)]
+def test_four_instances_in_threads_equal_serial_runs(any_fmu_files):
+    jobs = [(any_fmu_files, {"q1": 0.1 * i, "q2": -0.5 + 0.2 * i}, 1.0 + 0.5 * i) for i in range(4)]
     serial = [_independent_run(j) for j in jobs]
     with concurrent.futures.ThreadPoolExecutor(max_workers=4) as pool:
         threaded = list(pool.map(_independent_run, jobs))

@@ -1,4 +1,4 @@
-"""The FMU's win64 DLL: only FMI functions exported, only system DLLs imported, linux64's numbers under Wine."""
+"""The Windows DLLs of both FMUs: FMI exports only, system imports only, Linux's numbers under Wine."""
 
 import re
 import shutil
@@ -12,28 +12,30 @@ import fmi_harness
 import pe_image
 import reference_plant as rp
 import wine_runner
-from fmi_functions import FMI2_FUNCTIONS
+from fmi_functions import FMI2_FUNCTIONS, FMI3_FUNCTIONS
 
 MINGW_CC = "x86_64-w64-mingw32-gcc"
 MINGW_OBJDUMP = "x86_64-w64-mingw32-objdump"
-WIN64_DLL = "binaries/win64/ScaraSR800.dll"
+WIN64_DLL = {2: "binaries/win64/ScaraSR800.dll", 3: "binaries/x86_64-windows/ScaraSR800.dll"}
+FUNCTIONS = {2: FMI2_FUNCTIONS, 3: FMI3_FUNCTIONS}
 # Windows' own DLLs (kernel, C runtime): anything else, a MinGW runtime DLL above all, would
 # have to be shipped next to the FMU's DLL.
 SYSTEM_DLL = re.compile(r"(kernel32|msvcrt|ucrtbase|api-ms-win-crt-[a-z-]+-l1-1-0)\.dll",
                         re.IGNORECASE)
-WINE_TOL = 1e-12  # win64 under Wine vs linux64, same harness, rad and rad/s; measured 0
+WINE_TOL = 1e-12  # Windows under Wine vs Linux, same harness, rad and rad/s; measured 0
 # (bit-identical); 3.5e-18 with friction_eps > 0, the one case calling tanh (MinGW's, not glibc's)
 
 
 @pytest.fixture(scope="module")
-def win64_dll(fmu_files):
+def win64_dll(any_fmu_files):
     """Return the DLL of the extracted FMU; skip when no cross compiler could have built it."""
-    dll = Path(fmu_files.unzipdir) / WIN64_DLL
+    folder = WIN64_DLL[any_fmu_files.version]
+    dll = Path(any_fmu_files.unzipdir) / folder
     if not dll.exists():
         if shutil.which(MINGW_CC) is None:
             pytest.skip(f"no {MINGW_CC} (Debian: gcc-mingw-w64-x86-64), so the FMU has no "
-                        f"{WIN64_DLL}; ./dev.sh installs it when run as root")
-        pytest.fail(f"{MINGW_CC} is installed but the FMU has no {WIN64_DLL}: "
+                        f"{folder}; ./dev.sh installs it when run as root")
+        pytest.fail(f"{MINGW_CC} is installed but the FMU has no {folder}: "
                     "rebuild it with ./dev.sh build-fmu")
     return dll
 
@@ -47,11 +49,12 @@ def wine_prefix():
     return prefix
 
 
-def test_dll_exports_exactly_the_fmi2_functions(win64_dll):
+def test_dll_exports_exactly_the_fmi_functions(win64_dll, any_fmu_files):
+    expected = FUNCTIONS[any_fmu_files.version]
     image = pe_image.read_pe(win64_dll)
     assert image.machine == pe_image.MACHINE_AMD64 and image.is_dll
-    assert set(image.exports) == FMI2_FUNCTIONS, sorted(set(image.exports) ^ FMI2_FUNCTIONS)
-    assert len(image.exports) == len(FMI2_FUNCTIONS) and image.unnamed_exports == 0
+    assert set(image.exports) == expected, sorted(set(image.exports) ^ expected)
+    assert len(image.exports) == len(expected) and image.unnamed_exports == 0
 
 
 def test_dll_imports_only_windows_system_dlls(win64_dll):
@@ -86,9 +89,9 @@ CASES = {
 
 
 @pytest.mark.parametrize("start_values", CASES.values(), ids=CASES.keys())
-def test_win64_under_wine_equals_linux64(win64_dll, wine_prefix, fmu_path, start_values):
+def test_win64_under_wine_equals_linux64(win64_dll, wine_prefix, any_fmu_path, start_values):
     case = rp.ACCURACY_CASE
-    args = (fmu_path, case["t_end"], case["dt"], case["q0"], start_values)
+    args = (any_fmu_path, case["t_end"], case["dt"], case["q0"], start_values)
     linux = fmi_harness.run_harness(*args, platform="linux64")
     windows = fmi_harness.run_harness(*args, platform="win64")
     np.testing.assert_array_equal(windows[:, 0], linux[:, 0])
