@@ -9,7 +9,7 @@ set(MODEL_IDENTIFIER ScaraSR800)
 set(VARIABLES_SOURCE "${CMAKE_CURRENT_SOURCE_DIR}/../scara_cosim/plant_variables.toml"
     CACHE FILEPATH "The one source of the FMU's variables")
 set(SR800_WIN64 AUTO CACHE STRING
-    "Cross-compile the Windows binaries with MinGW-w64: AUTO (when x86_64-w64-mingw32-gcc is found), ON, OFF")
+    "Cross-compile the Windows binaries with MinGW-w64: AUTO (when the compiler is found), ON, OFF")
 set_property(CACHE SR800_WIN64 PROPERTY STRINGS AUTO ON OFF)
 # Set only by this file for its own win64 sub-build: build the DLLs from these generated sources.
 set(SR800_GENERATED_DIR "" CACHE PATH "Internal: generated sources of a binary-only build")
@@ -161,9 +161,11 @@ function(sr800_package version fmu_name linux_dir windows_dir model_description)
     DEPENDS sr800_fmi${version} ${WIN64_DLL_${version}} ${GENERATED}
             ${SHIPPED_SOURCES_${version}} ${CMAKE_CURRENT_SOURCE_DIR}/documentation/index.html
     COMMENT "Packaging ${fmu_file}")
-  add_custom_target(fmu${version} ALL DEPENDS ${fmu_file})
 endfunction()
 
 sr800_package(2 ${MODEL_IDENTIFIER}.fmu linux64 win64 ${GEN_DIR}/modelDescription.xml)
 sr800_package(3 ${MODEL_IDENTIFIER}_fmi3.fmu x86_64-linux x86_64-windows
               ${GEN_DIR}/fmi3/modelDescription.xml)
+# One target for both: the cross build, which both need, then runs once, not once per FMU.
+add_custom_target(fmu ALL DEPENDS ${CMAKE_BINARY_DIR}/${MODEL_IDENTIFIER}.fmu
+                                  ${CMAKE_BINARY_DIR}/${MODEL_IDENTIFIER}_fmi3.fmu)
