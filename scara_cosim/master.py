@@ -291,7 +291,7 @@ class Master:
         for k in range(k0, k1):
             t = k * dt
             if get_real(comp, vr_out, 6, buf_out) > FMI_WARNING:
-                self._fail_at(k, "fmi2GetReal failed", k, fmu=True)
+                self._fail_at(k, f"{plant.fmi_names['get']} failed", k, fmu=True)
                 return k
             memmove(out_base + k * _OUT_BYTES, out_addr, _OUT_BYTES)
             r = rows[k]
@@ -308,7 +308,8 @@ class Master:
             buf_in[1] = tau2
             memmove(tau_base + k * _TAU_BYTES, in_addr, _TAU_BYTES)
             if set_real(comp, vr_in, 2, buf_in) > FMI_WARNING:
-                self._fail_at(k, "fmi2SetReal of the torques failed", k, fmu=True)
+                self._fail_at(k, f"{plant.fmi_names['set']} of the torques failed", k,
+                              fmu=True)
                 return k
             if two_states:
                 d0, d1 = derivative(t, xc, buf_out, r)
@@ -319,7 +320,7 @@ class Master:
                     xc[i] += dt * d
             # noSetFMUStatePriorToCurrentPoint = false: the FP search restores snapshots
             if do_step(comp, t, dt, 0) > FMI_WARNING:
-                self._fail_at(k, "fmi2DoStep failed", k + 1, fmu=True)
+                self._fail_at(k, f"{plant.fmi_names['step']} failed", k + 1, fmu=True)
                 return k + 1
         return k1
 

@@ -1,8 +1,9 @@
-"""Plant adapter: the SR-800 FMU behind fmpy, with raw ctypes access for the master's step loop."""
+"""Plant adapter: the SR-800 FMU (FMI 2.0 or 3.0) behind fmpy, raw ctypes calls in the step loop."""
 
 from __future__ import annotations
 
 import atexit
+import ctypes
 import math
 import shutil
 from collections.abc import Mapping, Sequence
@@ -20,8 +21,10 @@ from fmpy.fmi2 import (
     fmi2Real,
     fmi2ValueReference,
 )
+from fmpy.fmi2 import FMU2Model
 from fmpy.fmi2 import calloc as _fmpy_calloc
 from fmpy.fmi2 import free as _fmpy_free
+from fmpy.fmi3 import FMU3Model, FMU3Slave, fmi3Boolean, fmi3Float64
 
 from .fmu import fmu_path
 
@@ -43,6 +46,19 @@ OUTPUT_NAMES = ("q1", "q2", "qd1", "qd2", "x", "y")
 
 FMI_OK, FMI_WARNING, FMI_DISCARD, FMI_ERROR = 0, 1, 2, 3
 _LAST_SUCCESSFUL_TIME = 2  # fmi2StatusKind fmi2LastSuccessfulTime
+_CLASSES = {(2, "cs"): FMU2Slave, (2, "me"): FMU2Model, (3, "cs"): FMU3Slave, (3, "me"): FMU3Model}
+# fmpy's method for each thing the adapter does, by FMI version
+_METHODS = {
+    2: {"set": "setReal", "get": "getReal", "get_state": "getFMUstate",
+        "set_state": "setFMUstate", "free_state": "freeFMUstate",
+        "serialize": "serializeFMUstate", "deserialize": "deSerializeFMUstate",
+        "derivatives": "getDerivatives", "discrete_states": "newDiscreteStates"},
+    3: {"set": "setFloat64", "get": "getFloat64", "get_state": "getFMUState",
+        "set_state": "setFMUState", "free_state": "freeFMUState",
+        "serialize": "serializeFMUState", "deserialize": "deserializeFMUState",
+        "derivatives": "getContinuousStateDerivatives",
+        "discrete_states": "updateDiscreteStates"},
+}
 
 
 class PlantError(RuntimeError):
@@ -80,29 +96,62 @@ def unpacked_fmu(path: str | Path | None = None):
 
 
 class _FmuInstance:
-    """What every instance of the FMU shares: extraction, value references, log, life cycle."""
+    """What every instance of the FMU shares: extraction, value references, log, life cycle.
 
-    def __init__(self, path, instance_name: str, fmu_class) -> None:
+    ``interface`` is ``"cs"`` or ``"me"``; the FMU's FMI version (2.0 or 3.0) is read from
+    its model description, and the calls that differ between versions go through
+    :data:`_METHODS`.
+    """
+
+    def __init__(self, path, instance_name: str, interface: str) -> None:
         directory, md = unpacked_fmu(path)
         self.model_description = md
+        self.fmi_version = int(md.fmiVersion.split(".")[0])
+        if (self.fmi_version, interface) not in _CLASSES:
+            raise PlantError(f"{path}: FMI {md.fmiVersion} is not supported (2.0 or 3.0)")
+        self._methods = _METHODS[self.fmi_version]
         self._vrs = {v.name: v.valueReference for v in md.modelVariables}
         self.messages: list[str] = []
-        self._callbacks = self._make_callbacks()
-        self._fmu = fmu_class(guid=md.guid, unzipDirectory=directory,
-                              modelIdentifier=md.coSimulation.modelIdentifier,
-                              instanceName=instance_name)
-        self._fmu.instantiate(callbacks=self._callbacks, loggingOn=False)
+        self._fmu = _CLASSES[self.fmi_version, interface](
+            guid=md.guid, unzipDirectory=directory,
+            modelIdentifier=md.coSimulation.modelIdentifier, instanceName=instance_name)
+        if self.fmi_version == 3:
+            self._fmu.instantiate(loggingOn=False, logMessage=self._make_logger(3))
+        else:
+            self._callbacks = self._make_callbacks()
+            self._fmu.instantiate(callbacks=self._callbacks, loggingOn=False)
         self._initialized = False
 
-    def _make_callbacks(self) -> fmi2CallbackFunctions:
+    def _call(self, what: str, *args):
+        return getattr(self._fmu, self._methods[what])(*args)
+
+    def _initialise(self, start_time: float) -> None:
+        """Enter and exit initialisation mode at ``start_time`` (start values set before)."""
+        if self.fmi_version == 3:
+            self._fmu.enterInitializationMode(startTime=float(start_time))
+        else:
+            self._fmu.setupExperiment(startTime=float(start_time))
+            self._fmu.enterInitializationMode()
+        self._fmu.exitInitializationMode()
+
+    def _make_logger(self, version: int):
         messages = self.messages
         labels = ("OK", "WARNING", "DISCARD", "ERROR", "FATAL", "PENDING")
 
-        def logger(env, instance, status, category, message):
+        def record(status, category, message):
             label = labels[status] if 0 <= status < len(labels) else str(status)
             cat = category.decode("utf-8", "replace") if category else ""
-            messages.append(f"[{label}] {cat}: {message.decode('utf-8', 'replace')}")
+            text = message.decode("utf-8", "replace") if message else ""
+            if version == 3:  # FMI 3.0 escapes a literal '#' as '##' (#vr# names a variable)
+                text = text.replace("##", "#")
+            messages.append(f"[{label}] {cat}: {text}")
 
+        if version == 3:
+            return lambda env, status, category, message: record(status, category, message)
+        return lambda env, instance, status, category, message: record(status, category, message)
+
+    def _make_callbacks(self) -> fmi2CallbackFunctions:
+        logger = self._make_logger(2)
         cb = fmi2CallbackFunctions()
         cb.logger = fmi2CallbackLoggerTYPE(logger)
         cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(_fmpy_calloc)
@@ -154,7 +203,7 @@ class _FmuInstance:
 
 
 class Plant(_FmuInstance):
-    """One instance of the SR-800 co-simulation FMU.
+    """One instance of the SR-800 co-simulation FMU, FMI 2.0 or 3.0.
 
     The master drives the step loop through the raw attributes below; everything else
     goes through the methods. Value references are looked up by name in the model
@@ -174,27 +223,53 @@ class Plant(_FmuInstance):
     buf_in, buf_out : ctypes arrays of fmi2Real
         Value buffers of length 2 and 6; ``buf_out[0:4]`` is ``[q1, q2, qd1, qd2]``.
     set_real, do_step, get_real : callables
-        The FMI functions ``fmi2SetReal``, ``fmi2DoStep``, ``fmi2GetReal`` as ctypes
-        function pointers: they return the fmi2Status as an int and never raise.
+        ``set_real(component, vr, n, values)``, ``do_step(component, t, h, no_set_prior)``,
+        ``get_real(component, vr, n, values)``: the FMI 2.0 functions ``fmi2SetReal``,
+        ``fmi2DoStep``, ``fmi2GetReal`` as ctypes function pointers, or for an FMI 3.0 FMU
+        the same calls onto ``fmi3SetFloat64``, ``fmi3DoStep``, ``fmi3GetFloat64``. They
+        return the status as an int and never raise.
     component : ctypes pointer
-        The fmi2Component to pass as first argument.
+        The instance to pass as first argument.
+    fmi_names : dict
+        The C names of those three functions (``"set"``, ``"step"``, ``"get"``), for
+        messages.
     messages : list of str
         Log lines the FMU sent, as ``"[STATUS] category: message"``.
     """
 
     def __init__(self, path: str | Path | None = None, instance_name: str = "scara") -> None:
-        super().__init__(path, instance_name, FMU2Slave)
+        super().__init__(path, instance_name, "cs")
         self.vr_in = self._vr_array(INPUT_NAMES)
         self.vr_out = self._vr_array(OUTPUT_NAMES)
         self.buf_in = (fmi2Real * len(INPUT_NAMES))()
         self.buf_out = (fmi2Real * len(OUTPUT_NAMES))()
         self.component = self._fmu.component
+        self.fmi_names = ({"set": "fmi3SetFloat64", "step": "fmi3DoStep", "get": "fmi3GetFloat64"}
+                          if self.fmi_version == 3 else
+                          {"set": "fmi2SetReal", "step": "fmi2DoStep", "get": "fmi2GetReal"})
+        if self.fmi_version == 3:
+            self._bind_fmi3()
+        else:
+            raw = getattr(self._fmu, "_functions", {})
+            # fmpy's methods wrap each ctypes call in Python and raise on bad status; the
+            # bare function pointers cost a third as much and hand the status back instead.
+            self.set_real = raw.get("fmi2SetReal", self._fmu.fmi2SetReal)
+            self.do_step = raw.get("fmi2DoStep", self._fmu.fmi2DoStep)
+            self.get_real = raw.get("fmi2GetReal", self._fmu.fmi2GetReal)
+
+    def _bind_fmi3(self) -> None:
+        """FMI 3.0's calls in the FMI 2.0 shapes the step loop uses: nValues = n, and
+        fmi3DoStep's outputs kept here (its last successful time replaces the status query)."""
         raw = getattr(self._fmu, "_functions", {})
-        # fmpy's methods wrap each ctypes call in Python and raise on bad status; the
-        # bare function pointers cost a third as much and hand the status back instead.
-        self.set_real = raw.get("fmi2SetReal", self._fmu.fmi2SetReal)
-        self.do_step = raw.get("fmi2DoStep", self._fmu.fmi2DoStep)
-        self.get_real = raw.get("fmi2GetReal", self._fmu.fmi2GetReal)
+        set64 = raw.get("fmi3SetFloat64", self._fmu.fmi3SetFloat64)
+        get64 = raw.get("fmi3GetFloat64", self._fmu.fmi3GetFloat64)
+        step = raw.get("fmi3DoStep", self._fmu.fmi3DoStep)
+        self._last_time = fmi3Float64(0.0)
+        outputs = [ctypes.byref(fmi3Boolean()) for _ in range(3)]
+        outputs.append(ctypes.byref(self._last_time))
+        self.set_real = lambda c, vr, n, values: set64(c, vr, n, values, n)
+        self.get_real = lambda c, vr, n, values: get64(c, vr, n, values, n)
+        self.do_step = lambda c, t, h, no_set_prior: step(c, t, h, no_set_prior, *outputs)
 
     # -- construction helpers ---------------------------------------------------------
 
@@ -229,17 +304,15 @@ class Plant(_FmuInstance):
         values = {"q1": q0[0], "q2": q0[1], "qd1": qd0[0], "qd2": qd0[1],
                   "FP": fp, "t_perturb": t_perturb}
         values.update(overrides or {})
+        self.set_values(values)
         try:
-            self._fmu.setupExperiment(startTime=float(start_time))
-            self.set_values(values)
-            self._fmu.enterInitializationMode()
-            self._fmu.exitInitializationMode()
+            self._initialise(start_time)
         except FMICallException as exc:
             raise PlantError(self._failure(f"initialisation failed: {exc}")) from None
         self._initialized = True
 
     def reset(self) -> None:
-        """Return the instance to the state just after instantiation (fmi2Reset)."""
+        """Return the instance to the state just after instantiation (fmi2Reset, fmi3Reset)."""
         self._fmu.reset()
         self._initialized = False
 
@@ -258,36 +331,40 @@ class Plant(_FmuInstance):
             if not math.isfinite(value):
                 raise PlantError(f"{name}={value!r} is not finite")
             try:
-                self._fmu.setReal([self.value_reference(name)], [value])
+                self._call("set", [self.value_reference(name)], [value])
             except FMICallException:
                 raise PlantError(self._failure(f"the FMU rejected {name}={value!r}")) from None
 
     def get_values(self, names: Sequence[str]) -> list[float]:
         """Current values of the real variables ``names``."""
-        return self._fmu.getReal([self.value_reference(n) for n in names])
+        return self._call("get", [self.value_reference(n) for n in names])
 
     def last_successful_time(self) -> float:
-        """``fmi2GetRealStatus(fmi2LastSuccessfulTime)``: how far a failed step got."""
+        """How far a failed step got: ``fmi2GetRealStatus(fmi2LastSuccessfulTime)``, or the
+        time the latest ``fmi3DoStep`` of :attr:`do_step` reported (FMI 3.0 leaves the
+        instance at the step's start after a discard)."""
+        if self.fmi_version == 3:
+            return self._last_time.value
         return self._fmu.getRealStatus(_LAST_SUCCESSFUL_TIME)
 
     # -- FMU state ----------------------------------------------------------------------
 
     def get_state(self):
         """Snapshot of the FMU's complete state (fmi2GetFMUstate); free it with free_state."""
-        return self._fmu.getFMUstate()
+        return self._call("get_state")
 
     def set_state(self, state) -> None:
         """Restore a snapshot taken by :meth:`get_state` or :meth:`deserialize`."""
-        self._fmu.setFMUstate(state)
+        self._call("set_state", state)
 
     def free_state(self, state) -> None:
         """Release a snapshot."""
-        self._fmu.freeFMUstate(state)
+        self._call("free_state", state)
 
     def serialize(self, state) -> bytes:
         """Serialise a snapshot to bytes (e.g. to send it to another process)."""
-        return self._fmu.serializeFMUstate(state)
+        return self._call("serialize", state)
 
     def deserialize(self, data: bytes):
         """Turn bytes from :meth:`serialize` back into a snapshot of this FMU."""
-        return self._fmu.deSerializeFMUstate(data)
+        return self._call("deserialize", data)

@@ -1,4 +1,4 @@
-"""Plant adapter, model-exchange side: the SR-800 FMU evaluated at a state, for linear analysis."""
+"""Plant adapter, model-exchange side: the SR-800 FMU (FMI 2.0 or 3.0) at a state, for analysis."""
 
 from __future__ import annotations
 
@@ -8,7 +8,6 @@ from pathlib import Path
 
 import numpy as np
 from fmpy.fmi1 import FMICallException
-from fmpy.fmi2 import FMU2Model
 
 from .parameters import PlantParameters, nominal_parameters
 from .plant import _FmuInstance
@@ -52,7 +51,7 @@ class ModelExchangePlant(_FmuInstance):
 
     def __init__(self, x0: Sequence[float], params: PlantParameters | None = None,
                  fmu: str | Path | None = None, instance_name: str = "analysis") -> None:
-        super().__init__(fmu, instance_name, FMU2Model)
+        super().__init__(fmu, instance_name, "me")
         self._vr = self._vrs
         self.params = nominal_parameters() if params is None else params
         self._x = np.zeros(4)
@@ -61,13 +60,11 @@ class ModelExchangePlant(_FmuInstance):
         start["t_perturb"] = 0.0
         start.update(zip(STATE_NAMES, (float(v) for v in x0)))
         try:
-            self._fmu.setReal([self._vr[k] for k in start], list(start.values()))
-            self._fmu.setupExperiment(startTime=0.0)
-            self._fmu.enterInitializationMode()
-            self._fmu.exitInitializationMode()
+            self._call("set", [self._vr[k] for k in start], list(start.values()))
+            self._initialise(0.0)
             self._initialized = True
             # Event iteration settles the friction modes before continuous-time mode.
-            while self._fmu.newDiscreteStates()[0]:
+            while self._call("discrete_states")[0]:
                 pass
             self._fmu.enterContinuousTimeMode()
         except FMICallException as exc:
@@ -85,7 +82,7 @@ class ModelExchangePlant(_FmuInstance):
         try:
             self._fmu.setTime(float(t))
             self._fmu.setContinuousStates(self._px, 4)
-            self._fmu.setReal(self._vr_tau, [float(tau[0]), float(tau[1])])
+            self._call("set", self._vr_tau, [float(tau[0]), float(tau[1])])
         except FMICallException as exc:
             raise PlantEvaluationError(
                 f"FMU rejected x={list(x)}, tau={list(tau)} (FP={self.params.FP}): {exc}"
@@ -101,7 +98,7 @@ class ModelExchangePlant(_FmuInstance):
         """
         self._put(t, x, tau)
         try:
-            self._fmu.getDerivatives(self._pdx, 4)
+            self._call("derivatives", self._pdx, 4)
         except FMICallException as exc:
             raise PlantEvaluationError(f"getDerivatives failed at x={list(x)}: {exc}") from None
         return self._dx.copy()
@@ -110,7 +107,7 @@ class ModelExchangePlant(_FmuInstance):
                              tau: Sequence[float]) -> tuple[np.ndarray, np.ndarray]:
         """The FMU's analytic Jacobian (A, B) of the derivatives at (x, tau).
 
-        Built column by column from ``fmi2GetDirectionalDerivative``.
+        Built column by column from ``fmi2GetDirectionalDerivative`` (or FMI 3.0's).
         """
         self._put(t, x, tau)
         cols = []
