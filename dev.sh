@@ -2,7 +2,7 @@
 # Sets up the project from the repository alone (virtual environment, built FMU), then runs a job.
 #   ./dev.sh test                 run the test suite
 #   ./dev.sh reproduce --out DIR  rerun the paper's study and write the report
-#   ./dev.sh build-fmu            only build build/ScaraSR800.fmu (linux64, and win64 with MinGW-w64)
+#   ./dev.sh build-fmu            only build the FMUs (build/ScaraSR800.fmu, ScaraSR800_fmi3.fmu)
 #   ./dev.sh bench                run the benchmark scripts
 set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"

@@ -1,4 +1,4 @@
-"""Generate the FMUs' modelDescription.xml (FMI 2.0 and 3.0) and C variable tables from plant_variables.toml."""
+"""Generate both FMUs' modelDescription.xml (FMI 2.0, 3.0) and C variable tables from the TOML."""
 
 from __future__ import annotations
 
@@ -47,7 +47,8 @@ def fmi3_extra_variables() -> list[dict]:
     extra = [{"name": "time", "causality": "independent", "variability": "continuous",
               "unit": "s", "description": "Simulation time"}]
     extra += [{"name": f"z{j}", "causality": "local", "variability": "continuous",
-               "event_indicator": True, "description": f"Event indicator of joint {j}: > 0 between friction mode "
+               "event_indicator": True,
+               "description": f"Event indicator of joint {j}: > 0 between friction mode "
                               "switches of that joint (see docs/fmu.md)"}
               for j in range(1, NUMBER_OF_EVENT_INDICATORS + 1)]
     return extra
@@ -192,7 +193,8 @@ def model_description_fmi3(model: dict, variables: list[dict], token: str) -> st
         f'<fmiModelDescription fmiVersion="3.0" modelName="{model["name"]}"',
         f'  instantiationToken="{token}"',
         f'  description={quoteattr(model["description"])} version="{model["version"]}"',
-        '  generationTool="scara-cosim fmu_src/generate_sources.py" variableNamingConvention="structured">',
+        '  generationTool="scara-cosim fmu_src/generate_sources.py"',
+        '  variableNamingConvention="structured">',
         f'  <ModelExchange modelIdentifier="{model["name"]}" {caps}/>',
         f'  <CoSimulation modelIdentifier="{model["name"]}" {caps}',
         '    canHandleVariableCommunicationStepSize="true"/>',

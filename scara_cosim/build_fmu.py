@@ -1,4 +1,4 @@
-"""Command ``python -m scara_cosim.build_fmu``: build build/ScaraSR800.fmu and ScaraSR800_fmi3.fmu."""
+"""Command ``python -m scara_cosim.build_fmu``: build both FMUs (FMI 2.0 and 3.0) into build/."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Shared pytest fixtures: the cached reference solution of the accuracy case, and the built FMUs."""
+"""Shared pytest fixtures: the cached reference solution of the accuracy case, the built FMUs."""
 
 import pytest
 

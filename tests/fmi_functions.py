@@ -1,4 +1,4 @@
-"""The C functions each FMI version requires an FMU's binary to export, as the standard lists them."""
+"""The C functions each FMI version has an FMU's binary export, as the standard lists them."""
 
 __all__ = ["FMI2_FUNCTIONS", "FMI3_FUNCTIONS"]
 

@@ -76,7 +76,8 @@ def test_wrong_call_order(any_fmu_files):
     status = _status_of(lambda: fmu.doStep(currentCommunicationPoint=0.0,
                                            communicationStepSize=1e-3))
     assert status == ERROR
-    _assert_one_line(rec, f"{any_fmu_files.fn('fmi2DoStep')} must not be called in state Instantiated")
+    _assert_one_line(rec, f"{any_fmu_files.fn('fmi2DoStep')} must not be called in state "
+                          "Instantiated")
     fmu.freeInstance()
 
 

@@ -1,4 +1,4 @@
-"""The Windows DLLs of both FMUs: FMI exports only, system imports only, Linux's numbers under Wine."""
+"""The Windows DLLs of both FMUs: FMI exports only, system imports only, Linux's numbers in Wine."""
 
 import re
 import shutil

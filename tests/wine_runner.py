@@ -63,7 +63,7 @@ def _run_to_files(cmd: list[str], env: dict[str, str], timeout: float):
 
 @functools.lru_cache(maxsize=None)
 def prepare_prefix(prefix: Path | None = None) -> tuple[Path, float]:
-    """Create the Wine prefix once (wineboot), return it and the seconds that took (0 if it existed).
+    """Create the Wine prefix once (wineboot); return it and the seconds that took (0: it existed).
 
     Parameters
     ----------
