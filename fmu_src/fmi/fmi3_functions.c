@@ -40,8 +40,6 @@ static void emit(const Sr800Instance *base, Sr800Status status, const char *cate
     c->logger(c->environment, S(status), category, escaped);
 }
 
-static void *allocate(size_t count, size_t size) { return calloc(count, size); }
-
 /* A stand-in for the instance that could not be made, to log why through the host's logger. */
 static Fmi3Instance probe(const char *name, fmi3InstanceEnvironment environment,
                           fmi3LogMessageCallback logger)
@@ -85,7 +83,7 @@ static fmi3Instance instantiate(const char *fn, Sr800Interface interface, fmi3St
     c->logger = logger;
     c->environment = environment;
     c->base.emit = emit;
-    c->base.allocate = allocate;
+    c->base.allocate = calloc; /* FMI 3.0 has no memory callbacks: the C library's */
     c->base.release = free;
     sr800_instance_setup(&c->base, interface, copy, loggingOn != fmi3False);
     return c;
