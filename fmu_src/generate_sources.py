@@ -346,7 +346,7 @@ def main(argv: list[str] | None = None) -> int:
         files["fmi3/modelDescription.xml"] = model_description_fmi3(model, variables, token)
         files["fmi3/buildDescription.xml"] = build_description(model, fmi3_sources)
         (args.out_dir / "fmi3").mkdir(exist_ok=True)
-    # always written: their time stamps are what tells CMake (and scara_cosim.fmu) the
+    # always written: their time stamps are what tells CMake (and scara_cosim.fmi.build) the
     # FMU is up to date with this generator and its source
     for name, text in files.items():
         (args.out_dir / name).write_text(text, encoding="utf-8")

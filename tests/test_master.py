@@ -7,11 +7,13 @@ import pytest
 from fmpy.util import read_csv
 
 import reference_plant as rp
-from scara_cosim.controllers import PD, Controller, make_controller
-from scara_cosim.master import Master, simulate
-from scara_cosim.parameters import nominal_parameters
-from scara_cosim.plant import Plant
-from scara_cosim.trajectory import FlowerTrajectory
+from scara_cosim.control.base import Controller
+from scara_cosim.control.joint_space import PD
+from scara_cosim.control.registry import make_controller
+from scara_cosim.sim.master import Master, simulate
+from scara_cosim.model.parameters import nominal_parameters
+from scara_cosim.fmi.co_simulation import Plant
+from scara_cosim.model.trajectory import FlowerTrajectory
 
 __all__ = []
 
@@ -127,8 +129,8 @@ def test_non_finite_torque_is_never_sent():
     assert res.log.t[-1] < 0.1
 
 
-def test_error_bound_counts_as_divergence():
-    res = simulate(PD(), 0.2, DT, error_bound=0.3)  # the start is 0.447 m off
+def test_divergence_bound_counts_as_divergence():
+    res = simulate(PD(), 0.2, DT, divergence_bound=0.3)  # the start is 0.447 m off
     assert res.status == "diverged" and res.t_fail == 0.0
     assert "bound" in res.reason
 
@@ -153,7 +155,7 @@ def test_snapshot_restart_reproduces_a_straight_run():
 
 def test_fp_300_in_experiment_2_diverges_near_130_s_and_the_sweep_goes_on():
     """The issue's case: experiment 2's perturbation at 130 s with FP = 300 (run cut at 131 s)."""
-    from scara_cosim.experiments import RunTask, run_tasks
+    from scara_cosim.study.experiments import RunTask, run_tasks
 
     tasks = [RunTask("pd", 131.0, fp=300.0, t_perturb=130.0),
              RunTask("pd", 131.0, fp=110.0, t_perturb=130.0)]

@@ -5,12 +5,12 @@ import json
 import numpy as np
 import pytest
 
-from scara_cosim.cli import main
-from scara_cosim.controllers import PD
-from scara_cosim.fmu import ENV_FMU, built_fmu
-from scara_cosim.master import simulate
-from scara_cosim.plant import Plant
-from scara_cosim.plant_me import ModelExchangePlant
+from scara_cosim.app.cli import main
+from scara_cosim.control.joint_space import PD
+from scara_cosim.fmi.build import ENV_FMU, built_fmu
+from scara_cosim.fmi.co_simulation import Plant
+from scara_cosim.fmi.model_exchange import ModelExchangePlant
+from scara_cosim.sim.master import simulate
 
 VERSION_TOL = 1e-15  # same C model and instance layer behind both; measured 0
 DT = 1e-3
@@ -50,13 +50,13 @@ def test_snapshots_on_fmi3_round_trip():
         state = plant.get_state()
         blob = plant.serialize(state)
         plant.set_values({"tau1": 2.0})
-        plant.do_step(plant.component, 0.0, DT, 0)
+        plant.step_calls().do_step(0.0, DT)
         moved = plant.get_values(["q1", "qd1"])
         restored = plant.deserialize(blob)
         plant.set_state(restored)
         assert plant.get_values(["q1", "qd1", "tau1"]) == [0.3, 0.0, 0.0]
         plant.set_values({"tau1": 2.0})
-        plant.do_step(plant.component, 0.0, DT, 0)
+        plant.step_calls().do_step(0.0, DT)
         assert plant.get_values(["q1", "qd1"]) == moved and moved[1] > 0
         plant.free_state(state)
         plant.free_state(restored)

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from scara_cosim.cli import main
+from scara_cosim.app.cli import main
 
 ROOT = Path(__file__).resolve().parent.parent
 PAGE = ROOT / "docs" / "result-files.md"

@@ -10,7 +10,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from scara_cosim.fmu import repository_root
+from scara_cosim.fmi.build import repository_root
 
 __all__ = ["WineError", "wine_loader", "prepare_prefix", "run_windows", "windows_path"]
 

@@ -9,8 +9,9 @@ from pathlib import Path
 import numpy as np
 from fmpy.fmi1 import FMICallException
 
-from .parameters import PlantParameters, nominal_parameters
-from .plant import _FmuInstance
+from scara_cosim.model.parameters import PlantParameters, nominal_parameters
+
+from .instance import FmuInstance
 
 __all__ = ["STATE_NAMES", "TORQUE_NAMES", "PlantEvaluationError", "ModelExchangePlant"]
 
@@ -23,7 +24,7 @@ class PlantEvaluationError(RuntimeError):
     """The FMU refused a state or input (e.g. M not positive definite for this FP)."""
 
 
-class ModelExchangePlant(_FmuInstance):
+class ModelExchangePlant(FmuInstance):
     """One model-exchange instance of the SR-800 FMU, opened at a given state.
 
     The friction mode of each joint is a discrete state the FMU sets at initialisation
@@ -39,7 +40,7 @@ class ModelExchangePlant(_FmuInstance):
         Plant coefficients, FP included; :func:`nominal_parameters` when omitted.
         ``t_perturb`` is forced to 0 so that FP acts at every time.
     fmu : str or Path, optional
-        The FMU file; :func:`scara_cosim.fmu.fmu_path` when omitted.
+        The FMU file; :func:`scara_cosim.fmi.build.fmu_path` when omitted.
     instance_name : str
         FMI instance name.
 
@@ -60,11 +61,11 @@ class ModelExchangePlant(_FmuInstance):
         start["t_perturb"] = 0.0
         start.update(zip(STATE_NAMES, (float(v) for v in x0)))
         try:
-            self._call("set", [self._vr[k] for k in start], list(start.values()))
+            self._fmi("set", [self._vr[k] for k in start], list(start.values()))
             self._initialise(0.0)
             self._initialized = True
             # Event iteration settles the friction modes before continuous-time mode.
-            while self._call("discrete_states")[0]:
+            while self._fmi("discrete_states")[0]:
                 pass
             self._fmu.enterContinuousTimeMode()
         except FMICallException as exc:
@@ -82,7 +83,7 @@ class ModelExchangePlant(_FmuInstance):
         try:
             self._fmu.setTime(float(t))
             self._fmu.setContinuousStates(self._px, 4)
-            self._call("set", self._vr_tau, [float(tau[0]), float(tau[1])])
+            self._fmi("set", self._vr_tau, [float(tau[0]), float(tau[1])])
         except FMICallException as exc:
             raise PlantEvaluationError(
                 f"FMU rejected x={list(x)}, tau={list(tau)} (FP={self.params.FP}): {exc}"
@@ -98,7 +99,7 @@ class ModelExchangePlant(_FmuInstance):
         """
         self._put(t, x, tau)
         try:
-            self._call("derivatives", self._pdx, 4)
+            self._fmi("derivatives", self._pdx, 4)
         except FMICallException as exc:
             raise PlantEvaluationError(f"getDerivatives failed at x={list(x)}: {exc}") from None
         return self._dx.copy()
@@ -108,12 +109,22 @@ class ModelExchangePlant(_FmuInstance):
         """The FMU's analytic Jacobian (A, B) of the derivatives at (x, tau).
 
         Built column by column from ``fmi2GetDirectionalDerivative`` (or FMI 3.0's).
+
+        Raises
+        ------
+        PlantEvaluationError
+            If the FMU rejects the state, the torques or the call.
         """
         self._put(t, x, tau)
         cols = []
         for j in range(6):
             seed = [0.0] * 6
             seed[j] = 1.0
-            cols.append(self._fmu.getDirectionalDerivative(self._vr_der, self._vr_known, seed))
+            try:
+                cols.append(self._fmu.getDirectionalDerivative(self._vr_der, self._vr_known,
+                                                               seed))
+            except FMICallException as exc:
+                raise PlantEvaluationError(
+                    f"getDirectionalDerivative failed at x={list(x)}: {exc}") from None
         jac = np.array(cols).T
         return jac[:, :4], jac[:, 4:]

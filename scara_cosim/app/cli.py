@@ -10,12 +10,12 @@ import time
 from collections.abc import Sequence
 from pathlib import Path
 
-from .controllers import make_controller
-from .fmu import FmuBuildError, fmu_path
-from .experiments import (ALL_CONTROLLERS, experiment, results_as_dicts, run_experiment,
-                          write_json)
-from .plant import Plant
-from .master import DEFAULT_DT, DEFAULT_ERROR_BOUND, simulate
+from scara_cosim.control.registry import make_controller
+from scara_cosim.fmi.build import FmuBuildError, fmu_path
+from scara_cosim.fmi.co_simulation import Plant
+from scara_cosim.sim.master import DEFAULT_DIVERGENCE_BOUND, DEFAULT_DT, simulate
+from scara_cosim.study.experiments import (ALL_CONTROLLERS, experiment, results_as_dicts,
+                                           run_experiment, write_json)
 
 __all__ = ["main", "build_parser", "Progress"]
 
@@ -97,13 +97,7 @@ def _common(p: argparse.ArgumentParser) -> None:
                    help="processes for independent runs (default 2)")
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The argument parser of ``scara-cosim`` (all sub-commands)."""
-    parser = argparse.ArgumentParser(
-        prog="scara-cosim",
-        description="Co-simulate the Bosch SR-800 SCARA FMU with the paper's controllers.")
-    sub = parser.add_subparsers(dest="command", required=True)
-
+def _add_run(sub) -> None:
     run = sub.add_parser("run", help="one closed-loop run",
                          description="One closed-loop run from rest at q = (0, 0).")
     run.add_argument("--controller", required=True, choices=ALL_CONTROLLERS,
@@ -118,13 +112,15 @@ def build_parser() -> argparse.ArgumentParser:
                      help="time in s from which --fp acts (default 0)")
     run.add_argument("--gain", type=_gain, action="append", default=[], metavar="NAME=VALUE",
                      help="controller argument, e.g. kp=40 or kp=40,20 (repeatable)")
-    run.add_argument("--error-bound", type=_positive("--error-bound"),
-                     default=DEFAULT_ERROR_BOUND,
+    run.add_argument("--divergence-bound", type=_positive("--divergence-bound"),
+                     default=DEFAULT_DIVERGENCE_BOUND,
                      help="tracking-error norm in m counted as divergence (default 1)")
     run.add_argument("--json", type=Path, metavar="FILE", help="write the run result here")
     run.add_argument("--csv", type=Path, metavar="FILE", help="write the signal log here")
     run.add_argument("--quiet", action="store_true", help="no progress bar on stderr")
 
+
+def _add_experiment(sub) -> None:
     exp = sub.add_parser("experiment", help="experiment 1 or 2 for every controller")
     exp.add_argument("number", type=int, choices=(1, 2), help="1: 130 s nominal; 2: 260 s, "
                      "FP from 130 s")
@@ -136,16 +132,20 @@ def build_parser() -> argparse.ArgumentParser:
     _study_flags(exp)
     _common(exp)
 
+
+def _add_robustness(sub) -> None:
     rob = sub.add_parser("robustness", help="largest tolerated FP per controller")
     rob.add_argument("--out", type=Path, required=True, help="output folder")
     rob.add_argument("--tol", type=_positive("--tol"), default=0.5,
                      help="bisection tolerance in FP (default 0.5)")
-    rob.add_argument("--error-bound", type=_positive("--error-bound"), default=0.1,
+    rob.add_argument("--tolerated-error", type=_positive("--tolerated-error"), default=0.1,
                      help="error norm in m a tolerated run stays below (default 0.1)")
     rob.add_argument("--quick", action="store_true", help="tenfold shorter runs")
     _study_flags(rob)
     _common(rob)
 
+
+def _add_analyse(sub) -> None:
     ana = sub.add_parser("analyse", help="sliding surface and linearised closed-loop poles",
                          description="python-control analysis: SMCD surface roots, "
                                      "frozen-time poles along the flower, poles against FP.")
@@ -157,6 +157,8 @@ def build_parser() -> argparse.ArgumentParser:
     _study_flags(ana)
     ana.add_argument("--quiet", action="store_true", help="print nothing")
 
+
+def _add_reproduce(sub) -> None:
     rep = sub.add_parser(
         "reproduce", help="everything: experiments, FP search, analysis, report",
         description="Experiment 1 and 2, the largest-tolerated-FP search, the probes behind "
@@ -168,13 +170,23 @@ def build_parser() -> argparse.ArgumentParser:
                           "the whole pipeline in well under a minute")
     rep.add_argument("--tol", type=_positive("--tol"), default=0.5,
                      help="FP search tolerance (default 0.5)")
-    rep.add_argument("--error-bound", type=_positive("--error-bound"), default=0.1,
+    rep.add_argument("--tolerated-error", type=_positive("--tolerated-error"), default=0.1,
                      help="error norm in m a tolerated run stays below (default 0.1)")
     _study_flags(rep)
     rep.add_argument("--docs", type=Path, metavar="FILE",
                      help="also write the report's text and tables (no figures) to FILE, "
                           "e.g. docs/results.md")
     _common(rep)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of ``scara-cosim`` (all sub-commands)."""
+    parser = argparse.ArgumentParser(
+        prog="scara-cosim",
+        description="Co-simulate the Bosch SR-800 SCARA FMU with the paper's controllers.")
+    sub = parser.add_subparsers(dest="command", required=True)
+    for add in (_add_run, _add_experiment, _add_robustness, _add_analyse, _add_reproduce):
+        add(sub)
     return parser
 
 
@@ -212,7 +224,7 @@ def _cmd_run(parser, args) -> int:
     plant = Plant(args.fmu)
     try:
         res = simulate(controller, args.t_end, args.dt, fp=args.fp, t_perturb=args.t_perturb,
-                       error_bound=args.error_bound, plant=plant,
+                       divergence_bound=args.divergence_bound, plant=plant,
                        progress=Progress(f"run {args.controller}", args.quiet))
     finally:
         plant.close()
@@ -229,7 +241,7 @@ def _cmd_run(parser, args) -> int:
 
 
 def _cmd_experiment(parser, args) -> int:
-    from .reproduce import write_experiment_outputs  # matplotlib only when drawing
+    from .experiment_outputs import write_experiment_outputs  # matplotlib only when drawing
 
     out = _writable_dir(parser, args.out)
     specs = _study(parser, args)
@@ -246,11 +258,11 @@ def _cmd_experiment(parser, args) -> int:
 
 
 def _search(args, controllers):
-    from .robustness import ToleranceCriterion, search_all
+    from scara_cosim.study.robustness import ToleranceCriterion, search_all
 
     exp = experiment(2, args.quick)
     return search_all(controllers, workers=args.workers, tol=args.tol, fmu=args.fmu,
-                      criterion=ToleranceCriterion(getattr(args, "error_bound", 0.1)),
+                      criterion=ToleranceCriterion(args.tolerated_error),
                       t_perturb=exp.t_perturb, t_end=exp.t_end,
                       progress=Progress("FP search", args.quiet))
 
@@ -266,7 +278,7 @@ def _cmd_robustness(parser, args) -> int:
 
 
 def _study(parser, args):
-    from .study import study_specs
+    from scara_cosim.study.specs import study_specs
 
     changes: dict[str, dict] = {}
     for key, name, value in args.gain:
@@ -278,7 +290,7 @@ def _study(parser, args):
 
 
 def _cmd_analyse(parser, args) -> int:
-    from analysis.report import write_analysis
+    from analysis.pipeline import write_analysis
 
     out = _writable_dir(parser, args.out)
     rob = None
@@ -297,13 +309,13 @@ def _cmd_analyse(parser, args) -> int:
 
 def _cmd_reproduce(parser, args) -> int:
     from .reproduce import run_reproduction
-    from .robustness import ToleranceCriterion
+    from scara_cosim.study.robustness import ToleranceCriterion
 
     out = _writable_dir(parser, args.out)
     _writable_file(parser, "--docs", args.docs)
     specs = _study(parser, args)
     run_reproduction(out, quick=args.quick, workers=args.workers, specs=specs, tol=args.tol,
-                     criterion=ToleranceCriterion(args.error_bound), fmu=args.fmu,
+                     criterion=ToleranceCriterion(args.tolerated_error), fmu=args.fmu,
                      progress=lambda label: Progress(label, args.quiet), quiet=args.quiet,
                      docs=args.docs)
     return 0

@@ -1,7 +1,12 @@
-"""Locate the built FMUs (FMI 2.0 and 3.0), building them from fmu_src/ when missing or stale."""
+"""Locate the built FMUs (FMI 2.0 and 3.0), building them from fmu_src/ when missing or stale.
+
+As a command, ``python -m scara_cosim.fmi.build`` builds build/ScaraSR800.fmu and
+build/ScaraSR800_fmi3.fmu.
+"""
 
 from __future__ import annotations
 
+import argparse
 import os
 import shutil
 import subprocess
@@ -10,7 +15,7 @@ import zipfile
 from pathlib import Path
 
 __all__ = ["FmuBuildError", "repository_root", "fmu_path", "built_fmu", "build_fmu",
-           "MODEL_IDENTIFIER", "FMU_FILES"]
+           "MODEL_IDENTIFIER", "FMU_FILES", "main"]
 
 MODEL_IDENTIFIER = "ScaraSR800"
 ENV_FMU = "SCARA_COSIM_FMU"
@@ -26,7 +31,7 @@ class FmuBuildError(RuntimeError):
 
 def repository_root() -> Path:
     """Return the checkout this package was installed from (editable install)."""
-    return Path(__file__).resolve().parent.parent
+    return Path(__file__).resolve().parents[2]
 
 
 def _default_build_dir() -> Path:
@@ -149,3 +154,26 @@ def fmu_path(build: bool = True) -> Path:
             raise FmuBuildError(f"${ENV_FMU} = {env!r} does not exist")
         return path
     return built_fmu(2, build)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Command ``python -m scara_cosim.fmi.build``: build both FMUs, print their paths."""
+    parser = argparse.ArgumentParser(
+        prog="python -m scara_cosim.fmi.build",
+        description="Build build/ScaraSR800.fmu (FMI 2.0) and build/ScaraSR800_fmi3.fmu "
+                    "(FMI 3.0) from fmu_src/.")
+    parser.add_argument("--build-dir", default=None, help="CMake build folder (default build/)")
+    parser.add_argument("--quiet", action="store_true", help="print only the FMU paths")
+    args = parser.parse_args(argv)
+    try:
+        path = build_fmu(args.build_dir, quiet=args.quiet)
+    except FmuBuildError as exc:
+        print(f"scara-cosim: {exc}", file=sys.stderr)
+        return 1
+    print(path)
+    print(path.with_name(FMU_FILES[3]))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -8,11 +8,12 @@ from collections.abc import Callable, Iterable, Mapping
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
-from .controllers import CONTROLLERS, make_controller
-from .fmu import fmu_path
-from .master import DEFAULT_DT, DEFAULT_ERROR_BOUND, RunResult, simulate
+from scara_cosim.control.registry import CONTROLLERS, make_controller
+from scara_cosim.fmi.build import fmu_path
+from scara_cosim.fmi.co_simulation import Plant
+from scara_cosim.sim.master import DEFAULT_DT, DEFAULT_DIVERGENCE_BOUND, RunResult, simulate
+
 from .paper import PAPER_FP_TOLERATED
-from .plant import Plant
 
 __all__ = [
     "ALL_CONTROLLERS",
@@ -140,7 +141,7 @@ class RunTask:
         Plant perturbation.
     gains : mapping
         Controller constructor arguments.
-    error_bound : float
+    divergence_bound : float
         Divergence bound on the tracking-error norm in m.
     fmu : str or None
         FMU path, resolved once by the parent so that workers never build it.
@@ -157,7 +158,7 @@ class RunTask:
     fp: float = 1.0
     t_perturb: float = 0.0
     gains: Mapping[str, object] = dataclasses.field(default_factory=dict)
-    error_bound: float = DEFAULT_ERROR_BOUND
+    divergence_bound: float = DEFAULT_DIVERGENCE_BOUND
     fmu: str | None = None
     q0: tuple = (0.0, 0.0)
     overrides: tuple = ()
@@ -169,7 +170,7 @@ def run_task(task: RunTask) -> RunResult:
     try:
         return simulate(make_controller(task.controller, **dict(task.gains)), task.t_end,
                         task.dt, fp=task.fp, t_perturb=task.t_perturb, q0=task.q0,
-                        error_bound=task.error_bound, plant=plant,
+                        divergence_bound=task.divergence_bound, plant=plant,
                         overrides=dict(task.overrides) or None)
     finally:
         plant.close()
@@ -239,7 +240,7 @@ def run_experiment(number: int, controllers: Iterable[str] = ALL_CONTROLLERS, *,
     progress : callable, optional
         ``progress(done, total)``.
     fmu : str, optional
-        FMU path; :func:`scara_cosim.fmu.fmu_path` when omitted.
+        FMU path; :func:`scara_cosim.fmi.build.fmu_path` when omitted.
 
     Returns
     -------

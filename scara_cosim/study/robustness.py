@@ -10,13 +10,14 @@ from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 
-from .controllers import make_controller
+from scara_cosim.control.registry import make_controller
+from scara_cosim.fmi.build import fmu_path
+from scara_cosim.fmi.co_simulation import Plant
+from scara_cosim.model.parameters import PlantParameters, nominal_parameters
+from scara_cosim.sim.master import DEFAULT_DT, Master, RunResult
+
 from .experiments import as_spec
-from .fmu import fmu_path
-from .master import DEFAULT_DT, Master, RunResult
 from .paper import PAPER_FP_TOLERATED, SPEC_FP_CEILING
-from .parameters import PlantParameters, nominal_parameters
-from .plant import Plant
 
 __all__ = [
     "ToleranceCriterion",
@@ -37,19 +38,19 @@ class ToleranceCriterion:
     The run must complete (the FMU discards a step whose state is non-finite or leaves M
     positive definite, and the master stops on non-finite torques), the logged state must
     be finite, det M(q2, FP) > 0 on every logged sample after the perturbation, and the
-    tracking-error norm must stay below ``error_bound`` from the perturbation to the end.
+    tracking-error norm must stay below ``tolerated_error`` from the perturbation to the end.
 
     Attributes
     ----------
-    error_bound : float
+    tolerated_error : float
         Bound on sqrt(ex^2 + ey^2) after the perturbation, in m.
     """
 
-    error_bound: float = 0.1
+    tolerated_error: float = 0.1
 
     def __post_init__(self) -> None:
-        if not self.error_bound > 0.0:
-            raise ValueError(f"error_bound={self.error_bound!r} must be > 0")
+        if not self.tolerated_error > 0.0:
+            raise ValueError(f"tolerated_error={self.tolerated_error!r} must be > 0")
 
     def judge(self, result: RunResult, t_perturb: float,
               params: PlantParameters | None = None) -> tuple[bool, str, float]:
@@ -75,8 +76,8 @@ class ToleranceCriterion:
         q2 = log.outputs[after, 1]
         if q2.size and np.any(_det_inertia(np.cos(q2), result.fp, params) <= 0.0):
             return False, "M(q) not positive definite on the trajectory", max_error
-        if not max_error < self.error_bound:
-            return False, f"error norm {max_error:.4g} m >= {self.error_bound} m", max_error
+        if not max_error < self.tolerated_error:
+            return False, f"error norm {max_error:.4g} m >= {self.tolerated_error} m", max_error
         return True, "", max_error
 
 
@@ -191,7 +192,7 @@ class _Search:
 
     def run(self, fp: float) -> tuple[Evaluation, RunResult]:
         m = self.master
-        m.restore(self.snap, fp=fp, error_bound=self.criterion.error_bound)
+        m.restore(self.snap, fp=fp, divergence_bound=self.criterion.tolerated_error)
         m.run_until()
         res = m.result()
         self.steps += len(res.log) - self.snap.k
@@ -253,18 +254,13 @@ def search_fp(controller: str, *, criterion: ToleranceCriterion | None = None,
         master.run_until(t_perturb)
         search = _Search(master, t_perturb, criterion)
         nominal_ev, nominal = search.run(1.0)
-        after = nominal.log.t >= t_perturb
-        ref_q2 = master.reference.column("q2d")[master.t_grid >= t_perturb]
-        # A controller that fails even at FP = 1 visits no q2 after t_perturb: use the
-        # global ceiling then, which bounds every pose.
-        q2_after = nominal.log.outputs[after, 1]
-        traj_ceiling = trajectory_ceiling(q2_after) if q2_after.size else global_ceiling()
+        traj_ceiling, ref_ceiling = _ceilings(master, nominal, t_perturb)
         hi = traj_ceiling if fp_max is None else float(fp_max)
         lo_fp, hi_fp, monotone = _locate(search, nominal_ev, 1.0, hi, tol, coarse)
         return FpSearchResult(
             controller=controller, fp_tolerated=lo_fp, fp_failed=hi_fp, tol=tol,
             fp_range=(1.0, hi), trajectory_ceiling=traj_ceiling,
-            reference_ceiling=trajectory_ceiling(ref_q2), global_ceiling=global_ceiling(),
+            reference_ceiling=ref_ceiling, global_ceiling=global_ceiling(),
             # changed gains are no longer the paper's controller
             paper_fp=None if gains else PAPER_FP_TOLERATED.get(controller), monotone=monotone,
             evaluations=tuple(search.evaluations), wall_time=time.perf_counter() - wall,
@@ -273,6 +269,16 @@ def search_fp(controller: str, *, criterion: ToleranceCriterion | None = None,
     finally:
         master.free()  # snapshots first: they belong to the plant instance
         master.plant.close()
+
+
+def _ceilings(master: Master, nominal: RunResult, t_perturb: float) -> tuple[float, float]:
+    """Ceilings after t_perturb along the nominal run's q2 and along the reference's q2d."""
+    ref_q2 = master.reference.column("q2d")[master.t_grid >= t_perturb]
+    # A controller that fails even at FP = 1 visits no q2 after t_perturb: use the
+    # global ceiling then, which bounds every pose.
+    q2_after = nominal.log.outputs[nominal.log.t >= t_perturb, 1]
+    traj = trajectory_ceiling(q2_after) if q2_after.size else global_ceiling()
+    return traj, trajectory_ceiling(ref_q2)
 
 
 def _locate(search: _Search, nominal: Evaluation, lo: float, hi: float, tol: float,
@@ -304,7 +310,7 @@ def search_all(controllers: Iterable, *, workers: int = 2,
                **kwargs) -> dict[str, FpSearchResult]:
     """:func:`search_fp` for several controllers, on ``workers`` processes.
 
-    ``controllers`` holds registry names or :class:`~scara_cosim.experiments.ControllerSpec`
+    ``controllers`` holds registry names or :class:`~scara_cosim.study.experiments.ControllerSpec`
     objects; results are keyed by name or spec key. Extra keyword arguments go to
     :func:`search_fp`.
     """

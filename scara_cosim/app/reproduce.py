@@ -1,0 +1,145 @@
+"""The whole reproduction: experiments 1 and 2, the FP search, probes, the analysis, the report."""
+
+from __future__ import annotations
+
+import sys
+import time
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+from analysis.pipeline import write_analysis
+from scara_cosim.report.figures import plot_fp_search
+from scara_cosim.sim.master import RunResult
+from scara_cosim.study.experiments import (ControllerSpec, experiment, results_as_dicts,
+                                           run_experiment, run_tasks, write_json)
+from scara_cosim.study.robustness import ToleranceCriterion, search_all
+from scara_cosim.study.specs import probes, study_specs
+
+from .experiment_outputs import write_experiment_outputs
+from .reproduction import Reproduction
+from .reproduction_report import write_report
+
+__all__ = ["run_reproduction"]
+
+ProgressFactory = Callable[[str], Callable[[int, int], None] | None]
+
+
+def _steps(result: RunResult) -> int:
+    return max(0, len(result.log.t) - 1)
+
+
+def _no_progress(label: str) -> None:
+    return None
+
+
+def _run_experiment(rep: Reproduction, number: int, name: str, workers: int,
+                    fmu: str | None, bar: ProgressFactory) -> dict[str, RunResult]:
+    """Experiment 1 or 2: its results, ``<name>.json``, CSV logs and figures."""
+    results = run_experiment(number, rep.specs, quick=rep.quick, workers=workers, fmu=fmu,
+                             progress=bar(f"experiment {number}"))
+    rep.files[name] = write_json(rep.out / f"{name}.json", results_as_dicts(results))
+    rep.files.update(write_experiment_outputs(number, results, rep.out, rep.quick, rep.labels))
+    return results
+
+
+def _run_fp_search(rep: Reproduction, workers: int, fmu: str | None, bar: ProgressFactory,
+                   tol: float, criterion: ToleranceCriterion) -> None:
+    """The largest tolerated FP per controller: robustness.json and its figure."""
+    exp2 = experiment(2, rep.quick)
+    rep.searches = search_all(rep.specs, workers=workers, tol=tol, fmu=fmu,
+                              criterion=criterion, t_perturb=exp2.t_perturb, t_end=exp2.t_end,
+                              progress=bar("FP search"))
+    rep.files["robustness"] = write_json(rep.out / "robustness.json",
+                                         {k: s.to_dict() for k, s in rep.searches.items()})
+    rep.files["fp_search"] = plot_fp_search(rep.searches, rep.out / "fp_search.png",
+                                            rep.labels)
+
+
+def _run_probes(rep: Reproduction, workers: int, fmu: str | None,
+                bar: ProgressFactory) -> None:
+    """The probe runs behind the "where we differ" entries: probes.json."""
+    probe_list = probes(rep.specs, rep.quick, fmu)
+    if not probe_list:
+        return
+    results = run_tasks([p.task for p in probe_list], workers, bar("probes"))
+    rep.probe_results = {p.key: (p, r) for p, r in zip(probe_list, results)}
+    rep.files["probes"] = write_json(rep.out / "probes.json", {
+        p.key: {"baseline": p.baseline, "what": p.what, **r.to_dict()}
+        for p, r in rep.probe_results.values()})
+
+
+def _run_analysis(rep: Reproduction, bar: ProgressFactory) -> None:
+    """The linear analysis: poles.json, analysis.md and its figures."""
+    tick = bar("analysis")
+    rep.analysis = write_analysis(rep.out, quick=rep.quick, controllers=rep.specs,
+                                  robustness=rep.searches)
+    if tick is not None:
+        tick(1, 1)
+    rep.files.update({f"analysis_{k}": Path(v)
+                      for k, v in rep.analysis.get("files", {}).items()})
+
+
+def _count_steps(rep: Reproduction) -> int:
+    """Co-simulation steps of the whole reproduction, each snapshot counted once."""
+    return (sum(_steps(r) for r in rep.table1.values())
+            + sum(_steps(r) for r in rep.experiment2.values())
+            + sum(s.steps_simulated for s in rep.searches.values())
+            + sum(_steps(r) for _, r in rep.probe_results.values()))
+
+
+def run_reproduction(out: Path, *, quick: bool = False, workers: int = 2,
+                     specs: Sequence[ControllerSpec] | None = None, tol: float = 0.5,
+                     criterion: ToleranceCriterion | None = None, fmu: str | None = None,
+                     progress: ProgressFactory | None = None,
+                     quiet: bool = False, docs: Path | None = None) -> Reproduction:
+    """Run the study and write every result file, figure and the report into ``out``.
+
+    Each result file is written as soon as its phase ends, so an interruption keeps what
+    was computed. Independent runs use ``workers`` processes.
+
+    Parameters
+    ----------
+    out : Path
+        Output folder (must exist and be writable).
+    quick : bool
+        13 s / 26 s runs (perturbation at 13 s) and a coarser analysis.
+    workers : int
+        Processes for independent runs.
+    specs : sequence of ControllerSpec, optional
+        Default :func:`scara_cosim.study.specs.study_specs`.
+    tol : float
+        Width of the final FP bracket.
+    criterion : ToleranceCriterion, optional
+        Default as docs/experiments.md (error norm below 0.1 m after the perturbation).
+    fmu : str, optional
+        FMU path.
+    progress : callable, optional
+        ``progress(label)`` returns a ``(done, total)`` callback for that phase.
+    quiet : bool
+        Print nothing.
+    docs : Path, optional
+        Also write the report's text and tables here (docs/results.md).
+
+    Returns
+    -------
+    Reproduction
+    """
+    wall = time.perf_counter()
+    specs = tuple(study_specs() if specs is None else specs)
+    bar = progress or _no_progress
+    rep = Reproduction(out=Path(out), quick=quick, specs=specs)
+    rep.table1 = _run_experiment(rep, 1, "table1", workers, fmu, bar)
+    rep.experiment2 = _run_experiment(rep, 2, "experiment2", workers, fmu, bar)
+    _run_fp_search(rep, workers, fmu, bar, tol, criterion or ToleranceCriterion())
+    _run_probes(rep, workers, fmu, bar)
+    _run_analysis(rep, bar)
+    rep.steps = _count_steps(rep)
+    rep.wall_time = time.perf_counter() - wall
+    rep.files.update(write_report(rep, docs))
+    rep.wall_time = time.perf_counter() - wall
+    if not quiet:
+        print(f"wrote the report {rep.out / 'report.html'} (and report.md) with "
+              f"{len(rep.files)} files in {rep.out}", file=sys.stderr)
+        print(f"wall time {rep.wall_time:.1f} s; {rep.steps} co-simulation steps, "
+              f"{rep.steps / rep.wall_time:,.0f} steps/s")
+    return rep
