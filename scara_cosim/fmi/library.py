@@ -2,8 +2,8 @@
 
 fmpy's methods wrap every call in Python and raise on a bad status; the step loop wants
 the bare C calls, which cost a third as much and hand the status back. fmpy keeps its
-own function pointers only in private attributes, so the adapter binds the four
-functions it needs itself, with the FMI 2.0 signatures.
+own function pointers only in private attributes, so the adapter binds the functions it
+needs itself, with the FMI 2.0 or the FMI 3.0 signatures.
 """
 
 from __future__ import annotations
@@ -12,7 +12,7 @@ import ctypes
 from collections.abc import Callable
 from functools import lru_cache
 
-__all__ = ["StepLibrary", "step_library", "LAST_SUCCESSFUL_TIME"]
+__all__ = ["StepLibrary", "Fmi3StepLibrary", "step_library", "LAST_SUCCESSFUL_TIME"]
 
 _component = ctypes.c_void_p
 _vr_array = ctypes.POINTER(ctypes.c_uint)  # const fmi2ValueReference[]
@@ -63,7 +63,53 @@ class StepLibrary:
                                      [_component, ctypes.c_int, _real_array])
 
 
+class Fmi3StepLibrary:
+    """``fmi3SetFloat64``, ``fmi3GetFloat64`` and ``fmi3DoStep`` of one library, in the
+    shapes of :class:`StepLibrary`.
+
+    ``set_real(c, vr, n, values)`` and ``get_real(c, vr, n, values)`` pass nValues = n
+    (every variable is a scalar). FMI 3.0 has no status query: ``fmi3DoStep`` returns
+    the last successful time through a pointer, so :meth:`step_function` makes the doStep
+    of one instance together with where that time lands.
+
+    Parameters
+    ----------
+    path : str
+        The FMU's shared library (``binaries/x86_64-linux/``).
+    """
+
+    def __init__(self, path: str) -> None:
+        self.path = path
+        lib = ctypes.CDLL(path)
+        self._lib = lib  # loaded for the life of the process, as in StepLibrary
+        sized = [_component, ctypes.POINTER(ctypes.c_uint32), ctypes.c_size_t, _real_array,
+                 ctypes.c_size_t]
+        set_float64 = _bind(lib, "fmi3SetFloat64", sized)
+        get_float64 = _bind(lib, "fmi3GetFloat64", sized)
+        self.set_real = lambda c, vr, n, values: set_float64(c, vr, n, values, n)
+        self.get_real = lambda c, vr, n, values: get_float64(c, vr, n, values, n)
+        flag = ctypes.POINTER(ctypes.c_bool)
+        self._do_step = _bind(lib, "fmi3DoStep",
+                              [_component, ctypes.c_double, ctypes.c_double, ctypes.c_bool,
+                               flag, flag, flag, _real_array])
+
+    def step_function(self, component) -> tuple[Callable[[float, float], int], ctypes.c_double]:
+        """``do_step(t, h)`` of ``component`` (noSetFMUStatePriorToCurrentPoint = false), and
+        the c_double in which each call leaves the last successful time."""
+        flags = [ctypes.c_bool() for _ in range(3)]  # eventHandlingNeeded, terminate, early
+        last = ctypes.c_double(0.0)
+        outputs = (*(ctypes.byref(f) for f in flags), ctypes.byref(last))
+        do_step = self._do_step
+
+        def step(t: float, h: float) -> int:
+            return do_step(component, t, h, False, *outputs)
+
+        step.outputs = (flags, last)  # keeps the buffers alive with the function
+        return step, last
+
+
 @lru_cache(maxsize=4)
-def step_library(path: str) -> StepLibrary:
-    """The :class:`StepLibrary` of ``path``, loaded once per process."""
-    return StepLibrary(path)
+def step_library(path: str, fmi_version: int = 2) -> StepLibrary | Fmi3StepLibrary:
+    """The :class:`StepLibrary` (FMI 2.0) or :class:`Fmi3StepLibrary` of ``path``, loaded
+    once per process."""
+    return Fmi3StepLibrary(path) if fmi_version == 3 else StepLibrary(path)

@@ -277,6 +277,7 @@ class Master:
     def _steps(self, k0: int, k1: int) -> int:
         """The per-step loop over [k0, k1); returns the next k (k1 unless it failed)."""
         read_outputs, write_inputs, do_step = self.plant.step_calls()
+        names = self.plant.fmi_names  # the C functions, for failure reasons
         y, u, dt, warning = self.plant.outputs, self.plant.inputs, self.dt, int(FmiStatus.WARNING)
         out_log, tau_log, isfinite = self._out, self._tau, math.isfinite
         torque, derivative = self.controller.torque, self.controller.state_derivative
@@ -285,7 +286,7 @@ class Master:
         for k in range(k0, k1):
             t = k * dt
             if read_outputs() > warning:
-                self._fail_at(k, "fmi2GetReal failed", k, fmu=True)
+                self._fail_at(k, f"{names['get']} failed", k, fmu=True)
                 return k
             out_log[k] = y
             r = rows[k]
@@ -302,7 +303,7 @@ class Master:
             u[1] = tau2
             tau_log[k] = u
             if write_inputs() > warning:
-                self._fail_at(k, "fmi2SetReal of the torques failed", k, fmu=True)
+                self._fail_at(k, f"{names['set']} of the torques failed", k, fmu=True)
                 return k
             if two_states:
                 d0, d1 = derivative(t, xc, y, r)
@@ -312,7 +313,7 @@ class Master:
                 for i, d in enumerate(derivative(t, xc, y, r)):
                     xc[i] += dt * d
             if do_step(t, dt) > warning:
-                self._fail_at(k, "fmi2DoStep failed", k + 1, fmu=True)
+                self._fail_at(k, f"{names['step']} failed", k + 1, fmu=True)
                 return k + 1
         return k1
 
