@@ -2,13 +2,37 @@
 # Sets up the project from the repository alone (virtual environment, built FMU), then runs a job.
 #   ./dev.sh test                 run the test suite
 #   ./dev.sh reproduce --out DIR  rerun the paper's study and write the report
-#   ./dev.sh build-fmu            only build build/ScaraSR800.fmu
+#   ./dev.sh build-fmu            only build the FMUs (build/ScaraSR800.fmu, ScaraSR800_fmi3.fmu)
 #   ./dev.sh bench                run the benchmark scripts
 set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
 cd "$here"
 venv="$here/.venv"
 py="$venv/bin/python"
+
+# System packages, Debian names: the win64 binaries (MinGW-w64 cross compiler) and their
+# test (Wine), and valgrind for the FMU's memory test. Without them the FMU is built with
+# linux64 binaries only, and the win64 tests or the valgrind test skip.
+missing=()
+command -v x86_64-w64-mingw32-gcc >/dev/null || missing+=(gcc-mingw-w64-x86-64)
+command -v wine64 >/dev/null || [ -x /usr/lib/wine/wine64 ] || missing+=(wine64)
+command -v valgrind >/dev/null || missing+=(valgrind)
+if [ ${#missing[@]} -gt 0 ]; then
+  if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null; then
+    echo "dev.sh: installing ${missing[*]} (win64 binaries, their test under Wine, valgrind)" >&2
+    log="$(mktemp)"
+    if ! { apt-get update -qq &&
+           DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends \
+             "${missing[@]}"; } >"$log" 2>&1; then
+      cat "$log" >&2
+      echo "dev.sh: installing ${missing[*]} failed: the tests that need them are skipped" >&2
+    fi
+    rm -f "$log"
+  else
+    echo "dev.sh: ${missing[*]} not installed (needs root and apt-get): the FMU gets linux64" \
+         "binaries only, and the win64 or valgrind tests skip" >&2
+  fi
+fi
 
 # libcosimpy (the test extra's second importer) has wheels for Linux x86_64 and Windows only
 deps_check='import platform, scara_cosim, fmpy, control, pytest
@@ -23,21 +47,10 @@ fi
 
 job="${1:-test}"
 shift || true
-# The memory test runs the FMU under valgrind; CI machines are Debian and run this as root.
-if [ "$job" = test ] && ! command -v valgrind >/dev/null 2>&1; then
-  if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then
-    echo "dev.sh: installing valgrind from Debian" >&2
-    { apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq valgrind; } \
-      >/dev/null || echo "dev.sh: could not install valgrind; its test will be skipped" >&2
-  else
-    echo "dev.sh: valgrind is missing and cannot be installed here (needs root and apt-get);" \
-         "its test will be skipped" >&2
-  fi
-fi
-"$py" -m scara_cosim.build_fmu --quiet
+"$py" -m scara_cosim.fmi.build --quiet
 case "$job" in
   test) exec "$py" -m pytest "$@" ;;
-  reproduce) exec "$venv/bin/scara-cosim" reproduce "$@" ;;
+  reproduce) exec "$py" -m scara_cosim.app.cli reproduce "$@" ;;
   build-fmu) exit 0 ;;
   bench) for b in benchmarks/*.py; do "$py" "$b" "$@"; done ;;
   *) echo "dev.sh: unknown job '$job' (use test, reproduce, build-fmu or bench)" >&2; exit 2 ;;

@@ -63,7 +63,7 @@ class Target:
     guid : str
     resources : str
         ``file://`` URI of the extracted FMU's resources folder.
-    variables : sequence of scara_cosim.parameters.Variable
+    variables : sequence of scara_cosim.model.parameters.Variable
         In value-reference order (bounds and causality come from here).
     n_indicators : int
         numberOfEventIndicators of the model description.

@@ -114,7 +114,7 @@ def allowed(function: str, kind: str, state: str) -> str:
 
 
 def settable_in(variable, state: str) -> bool:
-    """May ``variable`` (a :class:`scara_cosim.parameters.Variable`) be set in ``state``?
+    """May ``variable`` (a :class:`scara_cosim.model.parameters.Variable`) be set in ``state``?
 
     FMI 2.0: inputs before initialisation ends and whenever the inputs can change
     (between steps, in event and continuous-time mode); tunable parameters before

@@ -36,7 +36,7 @@ SANITIZER_EXIT_CODES = {86: "AddressSanitizer", 87: "UndefinedBehaviorSanitizer"
 def load_target(fmu_dir):
     """A :class:`fmi_fuzz.Target` for an extracted FMU folder."""
     from fmi_fuzz import Target
-    from scara_cosim.parameters import plant_variables
+    from scara_cosim.model.parameters import plant_variables
 
     fmu_dir = Path(fmu_dir)
     root = ET.parse(fmu_dir / "modelDescription.xml").getroot()
@@ -227,7 +227,7 @@ def run_fuzz(fmu_dir, n_sequences: int, first_seed: int = 0, workers: int = 2,
 
 def _default_fmu_dir() -> str:
     from fmpy import extract
-    from scara_cosim.fmu import fmu_path
+    from scara_cosim.fmi.build import fmu_path
 
     return extract(str(fmu_path()))
 

@@ -59,7 +59,8 @@ def build_sanitized_fmu(build_dir: Path = BUILD_DIR) -> Path:
     cmake = _cmake()
     steps = [[cmake, "-S", str(ROOT / "fmu_src"), "-B", str(build_dir),
               "-DCMAKE_BUILD_TYPE=Debug", f"-DCMAKE_C_COMPILER={_compiler()}",
-              f"-DCMAKE_C_FLAGS={SANITIZE_FLAGS}", f"-DPython3_EXECUTABLE={sys.executable}"],
+              f"-DCMAKE_C_FLAGS={SANITIZE_FLAGS}", "-DSR800_WIN64=OFF",
+              f"-DPython3_EXECUTABLE={sys.executable}"],
              [cmake, "--build", str(build_dir), "--parallel", "2"]]
     for cmd in steps:
         proc = subprocess.run(cmd, capture_output=True, text=True)

@@ -1,7 +1,7 @@
 """Tests of the controllers, the numpy plant model and the designed closed-loop error dynamics.
 
 The closed-loop tests integrate the nominal plant, written again below independently of
-``scara_cosim.plant_model`` (sliding friction, sign(0) = 0), with solve_ivp (DOP853,
+``scara_cosim.model.dynamics`` (sliding friction, sign(0) = 0), with solve_ivp (DOP853,
 rtol 1e-10, atol 1e-12) on the flower reference, from a small initial error. With an
 exact model:
 
@@ -31,18 +31,12 @@ from scipy.integrate import solve_ivp
 from scipy.special import lambertw
 
 from scara_cosim import nominal_parameters
-from scara_cosim.controllers import (
-    CONTROLLERS,
-    PD,
-    Controller,
-    InverseDynamics,
-    PDFrictionCompensation,
-    SlidingModeDynamic,
-    TaskSpaceSlidingMode,
-    make_controller,
-)
-from scara_cosim.kinematics import forward_kinematics, inverse_kinematics, jacobian
-from scara_cosim.plant_model import (
+from scara_cosim.control.base import Controller
+from scara_cosim.control.joint_space import InverseDynamics, PD, PDFrictionCompensation
+from scara_cosim.control.registry import CONTROLLERS, make_controller
+from scara_cosim.control.sliding_mode import SlidingModeDynamic, TaskSpaceSlidingMode
+from scara_cosim.model.kinematics import forward_kinematics, inverse_kinematics, jacobian
+from scara_cosim.model.dynamics import (
     NominalModel,
     coriolis_times_qd,
     forward_dynamics,
@@ -50,7 +44,7 @@ from scara_cosim.plant_model import (
     inertia_matrix,
     inverse_dynamics,
 )
-from scara_cosim.trajectory import COLUMN_INDEX, FlowerTrajectory
+from scara_cosim.model.trajectory import COLUMN_INDEX, FlowerTrajectory
 
 P = nominal_parameters()
 FLOWER = FlowerTrajectory()
@@ -65,7 +59,7 @@ def _row(**values: float) -> list[float]:
     return row
 
 
-# --- independent plant (SPEC section 1, written from the parameter names) -------------
+# --- independent plant (docs/model.md, written from the parameter names) --------------
 
 def _plant_qdd(q, qd, tau):
     c2, s2 = math.cos(q[1]), math.sin(q[1])
@@ -232,7 +226,7 @@ def test_task_space_damped_inverse_is_continuous_at_its_threshold():
 
 
 def test_task_space_is_finite_at_the_stretched_start():
-    # SPEC 4 starts at q = (0, 0), where J is singular: the damped inverse must hold.
+    # The runs start at q = (0, 0), where J is singular: the damped inverse must hold.
     r = FLOWER.reference_row(0.0, P)
     tau = TaskSpaceSlidingMode().torque(0.0, [0.0, 0.0], [0.0, 0.0, 0.0, 0.0], r)
     assert all(math.isfinite(v) for v in tau)

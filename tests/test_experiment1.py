@@ -2,12 +2,12 @@
 
 import pytest
 
-from scara_cosim.experiments import run_experiment
-from scara_cosim.paper import PAPER_TABLE1
+from scara_cosim.study.experiments import run_experiment
+from scara_cosim.study.paper import PAPER_TABLE1
 
 __all__ = []
 
-#: SPEC 4: an independent check of this setup (start at rest at q = (0, 0)) got within 6 %.
+#: From rest at q = (0, 0) (docs/experiments.md) the full run's PD row is within 6 % of the paper's.
 PD_TOLERANCE = 0.08
 
 

@@ -57,8 +57,9 @@ def test_fmu_tests_pass_under_sanitizers(sanitized):
     fmu, _ = sanitized
     env = san.environment()
     env["SCARA_COSIM_FMU"] = str(fmu)
+    # "not fmi3": the FMI 3.0 cases of these tests load the normal FMI 3.0 FMU, not this one
     cmd = [sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", "-m", "not slow",
-           *(str(HERE / name) for name in FMU_TESTS)]
+           "-k", "not fmi3", *(str(HERE / name) for name in FMU_TESTS)]
     proc = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=900,
                           cwd=HERE.parent)
     assert proc.returncode == 0, _explain(proc)

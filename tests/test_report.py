@@ -5,9 +5,9 @@ import re
 
 import pytest
 
-from scara_cosim.cli import main
-from scara_cosim.document import Figure, Heading, Table, Text, to_html, to_markdown
-from scara_cosim.paper import PAPER_TABLE1
+from scara_cosim.app.cli import main
+from scara_cosim.report.document import Figure, Heading, Table, Text, to_html, to_markdown
+from scara_cosim.study.paper import PAPER_TABLE1
 
 KEYS = ("pd", "pdg", "id", "smcd", "smcd-task", "smcd-designed")
 
@@ -30,7 +30,7 @@ def test_quick_mode_writes_every_file(quick_run):
     assert missing == []
     table1 = json.loads((quick_run / "table1.json").read_text())
     assert list(table1) == list(KEYS)
-    for entry in table1.values():  # the SPEC 7 contract
+    for entry in table1.values():  # the run-result format of docs/result-files.md
         assert {"controller", "t_end", "dt", "status", "ise", "itse"} <= set(entry)
         assert set(entry["ise"]) == {"x", "y"} and set(entry["itse"]) == {"x", "y"}
 

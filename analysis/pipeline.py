@@ -1,0 +1,222 @@
+"""Run the whole pole analysis and write poles.json, the figures and a Markdown section."""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+import numpy as np
+
+from scara_cosim.fmi.build import fmu_path
+from scara_cosim.report.document import Heading, Table, Text, to_markdown
+from scara_cosim.study.experiments import as_spec, write_json
+from scara_cosim.study.paper import PAPER_FP_TOLERATED
+from scara_cosim.study.specs import study_specs
+
+from . import plots
+from .fp_sweep import (FpRow, StabilityLimit, fp_ceiling, fp_table, linear_stability_limit,
+                       sweep_fp, time_domain_limits)
+from .linearisation import (ANALYSED_CONTROLLERS, ControllerPoles, controller_poles,
+                            linearisation_points)
+from .surface import analyse_surface, surface_gains
+
+__all__ = ["write_analysis", "analysis_blocks", "format_pole", "format_roots"]
+
+#: Point counts, FP grid sizes and bisection tolerances of the two run sizes.
+_SIZES = {False: {"n_points": 48, "n_fp": 16, "tol": 0.1},
+          True: {"n_points": 24, "n_fp": 6, "tol": 0.5}}
+
+
+def _c(z: complex) -> list[float]:
+    return [float(z.real), float(z.imag)]
+
+
+def _load_robustness(out_dir: Path, robustness) -> Mapping | None:
+    if robustness is not None:
+        return robustness
+    path = out_dir / "robustness.json"
+    if not path.exists():
+        return None
+    data = json.loads(path.read_text(encoding="utf-8"))
+    # Accept either {name: result} or {"results": {name: result}}.
+    data = data.get("results", data) if isinstance(data, dict) else None
+    return {k: v for k, v in (data or {}).items() if isinstance(v, dict)} or None
+
+
+def _plot(out: Path, nominal: Mapping, sweeps: Mapping, limits: Mapping) -> dict[str, Path]:
+    files = {"pole_map": out / "pole_map.png", "pole_migration": out / "pole_migration.png",
+             "max_real_vs_fp": out / "max_real_vs_fp.png"}
+    plots.plot_pole_maps(nominal, files["pole_map"])
+    plots.plot_pole_migration(sweeps, files["pole_migration"])
+    plots.plot_max_real_vs_fp(sweeps, limits, files["max_real_vs_fp"])
+    return files
+
+
+def _nominal_entry(cp: ControllerPoles) -> dict:
+    """poles.json's entry of one loop's frozen-time poles on the nominal plant."""
+    return {"fp": cp.fp,
+            "poles": [[_c(z) for z in p.poles] for p in cp.points],
+            "damping": [p.damping.tolist() for p in cp.points],
+            "wn": [p.wn.tolist() for p in cp.points],
+            "max_real": cp.max_real,
+            "slowest": {"t": cp.slowest[0], "pole": _c(cp.slowest[1])},
+            "least_damped": {"t": cp.least_damped[0], "pole": _c(cp.least_damped[1]),
+                             "damping": cp.least_damped[2]}}
+
+
+def _fp_table_entry(r: FpRow, limit: StabilityLimit) -> dict:
+    """poles.json's row of the FP table."""
+    return {"controller": r.controller, "linear_limit": r.linear_limit,
+            "linear_stable_to_ceiling": r.linear_stable_to_ceiling,
+            "linear_tol": r.linear_tol, "linear_fp_stable": limit.fp_stable,
+            "time_domain": r.time_domain, "paper": r.paper, "ceiling": r.ceiling,
+            "time_domain_searched": r.time_domain_searched}
+
+
+def write_analysis(out_dir: str | Path, quick: bool = False,
+                   controllers: Sequence = ANALYSED_CONTROLLERS,
+                   robustness: Mapping | None = None) -> dict:
+    """Compute the surface, nominal poles and FP sweep; write poles.json, PNGs, analysis.md.
+
+    Parameters
+    ----------
+    out_dir : str or Path
+        Output folder (created).
+    quick : bool
+        24 points, 6 FP values and tolerance 0.5 instead of 48 points, 16 values, 0.1.
+    controllers : sequence of str or ControllerSpec
+        Registry names (the paper's gains) or specs of variants; results by name or key.
+    robustness : mapping, optional
+        Time-domain FP search results by controller (``FpSearchResult`` or its dict);
+        when omitted, ``out_dir/robustness.json`` is read if it exists.
+
+    Returns
+    -------
+    dict
+        The content of poles.json, plus ``"files"``: the paths written.
+    """
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    size = _SIZES[bool(quick)]
+    fmu = fmu_path()
+    points = linearisation_points(size["n_points"])
+    paper_smcd, designed_smcd = (s.build() for s in study_specs(["smcd", "smcd-designed"]))
+    surface = analyse_surface(**surface_gains(paper_smcd))
+    designed = analyse_surface(**surface_gains(designed_smcd))
+    specs = [as_spec(c) for c in controllers]
+    laws = {spec.key: spec.build() for spec in specs}
+    nominal = {k: controller_poles(c, points, fmu=fmu) for k, c in laws.items()}
+    ceiling = fp_ceiling()
+    fps = np.linspace(1.0, ceiling - 0.01, size["n_fp"])
+    sweeps = {k: sweep_fp(c, fps, points, fmu=fmu, key=k) for k, c in laws.items()}
+    limits = {k: linear_stability_limit(c, points, tol=size["tol"], sweep=sweeps[k], fmu=fmu,
+                                        key=k) for k, c in laws.items()}
+    td = time_domain_limits(_load_robustness(out, robustness))
+    table = fp_table(limits, td, {s.key: PAPER_FP_TOLERATED.get(s.controller) if s.paper
+                                  else None for s in specs})
+
+    files = _plot(out, nominal, sweeps, limits)
+    data = {
+        "surface": {"paper": surface.to_dict(), "designed": designed.to_dict()},
+        "points_t": [p.t for p in points],
+        "fp_ceiling": ceiling,
+        "nominal": {n: _nominal_entry(cp) for n, cp in nominal.items()},
+        "fp_sweep": {n: {"fp": list(sw.fps), "max_real": sw.max_real.tolist()}
+                     for n, sw in sweeps.items()},
+        "fp_table": [_fp_table_entry(r, limits[r.controller]) for r in table],
+        "settings": {"quick": bool(quick), **size, "eps": 1e-7, "richardson": True},
+    }
+    files["poles"] = write_json(out / "poles.json", data)
+    files["markdown"] = out / "analysis.md"
+    files["markdown"].write_text(to_markdown(analysis_blocks(data)), encoding="utf-8")
+    data["files"] = {k: str(v) for k, v in files.items()}
+    return data
+
+
+def format_pole(p) -> str:
+    """A pole given as [re, im], conjugate pairs written once as a ± bj."""
+    re_, im = p
+    return f"{re_:.4g}" if abs(im) < 1e-9 else f"{re_:.4g} ± {abs(im):.4g}j"
+
+
+def format_roots(roots) -> str:
+    """Roots as [re, im] pairs, each complex-conjugate pair written once."""
+    return ", ".join(format_pole(r) for r in roots if r[1] >= -1e-9)
+
+
+def _surface_row(name: str, d: Mapping) -> tuple:
+    return (name, f"{d['lp']:.4g}", f"{d['li']:.4g}", f"{d['ld']:.4g}", f"{d['lp'] ** 2:.4g}",
+            f"{4 * d['ld'] * d['li']:.4g}", "met" if d["condition_met"] else "**not met**",
+            format_roots(d["roots"]), f"{d['zeta']:.4g}", f"{d['omega_n']:.4g}")
+
+
+def _limit_text(row: Mapping) -> str:
+    if row["linear_stable_to_ceiling"]:
+        return "stable to the ceiling"
+    return f"{row['linear_limit']:.2f} (stable at {row['linear_fp_stable']:.2f})"
+
+
+def _time_domain_text(row: Mapping) -> str:
+    if row["time_domain"] is not None:
+        return f"{row['time_domain']:.2f}"
+    return "none (fails at FP = 1)" if row.get("time_domain_searched") else "not run"
+
+
+def analysis_blocks(data: Mapping, labels: Mapping[str, str] | None = None) -> list:
+    """The analysis section (no figures) as document blocks, from poles.json's content.
+
+    ``analysis.md`` and the reproduction report both render these blocks.
+    """
+    labels = labels or {}
+    paper, designed = data["surface"]["paper"], data["surface"]["designed"]
+    verdict = "meet" if paper["condition_met"] else "do **not** meet"
+    poles = tuple(
+        (labels.get(k, k), f"{d['max_real']:.4g}",
+         f"{format_pole(d['slowest']['pole'])} (t = {d['slowest']['t']:.1f} s)",
+         f"{format_pole(d['least_damped']['pole'])} (t = {d['least_damped']['t']:.1f} s)",
+         f"{d['least_damped']['damping']:.4g}") for k, d in data["nominal"].items())
+    limits = tuple(
+        (labels.get(r["controller"], r["controller"]), _limit_text(r),
+         _time_domain_text(r),
+         "—" if r["paper"] is None else f"{r['paper']:g}") for r in data["fp_table"])
+    settings = data["settings"]
+    return [
+        Heading("Linear analysis: sliding surface and frozen-time poles"),
+        Heading("The SMCD sliding surface (paper eq. 18)", 3),
+        Text("On the sliding surface the joint error obeys ld e'' + lp e' + li e = 0; the "
+             f"paper asks for lp^2 > 4 ld li (distinct real roots). The paper's gains {verdict} "
+             f"that condition: on the surface the error oscillates at {paper['omega_n']:.4g} "
+             f"rad/s with damping {paper['zeta']:.3g} and a {paper['decay_time_constant']:.3g} s "
+             "decay. The designed surface keeps ld and omega_n and sets zeta = "
+             f"{designed['zeta']:.3g} (`scara_cosim.control.surface_design.design_surface`)."),
+        Table(("surface", "lp", "li", "ld", "lp^2", "4 ld li", "condition", "roots", "zeta",
+               "omega_n (rad/s)"),
+              (_surface_row("paper (lp, li, ld printed)", paper),
+               _surface_row(f"designed (zeta = {designed['zeta']:.3g})", designed))),
+        Heading("Frozen-time poles on the flower (nominal plant)", 3),
+        Text("Each loop (the FMU through model exchange as a `control.nlsys` block, the "
+             "co-simulation's own controller objects as the other block, joined by "
+             f"`control.interconnect`) is linearised with `control.linearize` at "
+             f"{len(data['points_t'])} points of the flower, with the state on the reference "
+             "(integral states 0, so s = 0) and the reference row as input. The points are "
+             "not equilibria: the eigenvalues of A there are frozen-time poles. Coulomb "
+             "friction is constant in a sliding mode and drops out of A; samples where a "
+             "reference joint velocity is near 0 (stiction, no linearisation) are shifted."),
+        Table(("controller", "max Re", "slowest pole (t)", "least damped pole (t)",
+               "its damping"), poles),
+        Text("With the exact model the inverse-dynamics loop has the poles of s^2 + Kv s + Kp, "
+             "and the joint-space SMCD the two surface roots plus the reaching-law pole "
+             "-delta/beta per joint, at every point. The task-space SMCD's error dynamics are "
+             "the same in Cartesian coordinates, but that change of coordinates depends on "
+             "time, so its frozen-time poles in joint coordinates differ."),
+        Heading("Linear stability limit in FP", 3),
+        Text(f"Plant FP set from t = 0, controllers nominal: the smallest FP at which some "
+             f"pole reaches Re >= 0 at some point, by a {settings['n_fp']}-value scan and "
+             f"bisection to a bracket of width <= {settings['tol']} on [1, "
+             f"{data['fp_ceiling']:.2f}] (the ceiling where M stops being positive definite). "
+             "A frozen-time pole in the right half plane is a local, linear statement: the "
+             "time-domain criterion may still tolerate the FP, since the saturating reaching "
+             "law and the moving reference are outside the linearisation."),
+        Table(("controller", "linear limit", "time-domain largest tolerated", "paper"), limits),
+    ]

@@ -1,0 +1,357 @@
+"""Command-line interface ``scara-cosim``: runs, the paper's experiments, FP search, analysis, reproduction."""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import math
+import sys
+import time
+from collections.abc import Sequence
+from pathlib import Path
+
+from scara_cosim.control.registry import CONTROLLERS, ControllerError, make_controller
+from scara_cosim.fmi.build import FmuBuildError, fmu_path
+from scara_cosim.fmi.co_simulation import Plant
+from scara_cosim.sim.master import DEFAULT_DIVERGENCE_BOUND, DEFAULT_DT, simulate
+from scara_cosim.study.experiments import experiment, results_as_dicts, run_experiment, write_json
+
+__all__ = ["main", "build_parser", "Progress"]
+
+
+class Progress:
+    """A one-line progress bar on stderr (``\\r``-rewritten); silent when ``quiet``."""
+
+    def __init__(self, label: str, quiet: bool = False, width: int = 30) -> None:
+        self.label, self.quiet, self.width = label, quiet, width
+        self._start = time.perf_counter()
+
+    def __call__(self, done: int, total: int) -> None:
+        if self.quiet or total <= 0:
+            return
+        filled = int(self.width * done / total)
+        bar = "#" * filled + "-" * (self.width - filled)
+        elapsed = time.perf_counter() - self._start
+        sys.stderr.write(f"\r{self.label} [{bar}] {done}/{total} {elapsed:5.1f} s")
+        if done >= total:
+            sys.stderr.write("\n")
+        sys.stderr.flush()
+
+
+def _positive(name: str):
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{name} {text!r} is not a number") from None
+        if not (math.isfinite(value) and value > 0.0):
+            raise argparse.ArgumentTypeError(f"{name} {text!r} must be a finite number > 0")
+        return value
+    return parse
+
+
+def _gain(text: str) -> tuple[str, object]:
+    name, sep, value = text.partition("=")
+    if not sep or not name:
+        raise argparse.ArgumentTypeError(f"--gain {text!r} must look like NAME=VALUE")
+    return name, _gain_value(text, value)
+
+
+def _gain_value(text: str, value: str) -> object:
+    try:
+        parts = [float(v) for v in value.split(",")]
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"--gain {text!r}: {value!r} is not a number or a pair 'a,b'") from None
+    if len(parts) not in (1, 2):
+        raise argparse.ArgumentTypeError(f"--gain {text!r}: give one value or two (a,b)")
+    return parts[0] if len(parts) == 1 else tuple(parts)
+
+
+def _keyed_gain(text: str) -> tuple[str, str, object]:
+    # The key may be an import path with its own ':' (mypkg.laws:MyLaw:kp=60): the gain
+    # name is what follows the last ':' before the '='.
+    head, eq, value = text.partition("=")
+    key, sep, name = head.rpartition(":")
+    if not (sep and key and name and eq):
+        raise argparse.ArgumentTypeError(f"--gain {text!r} must look like KEY:NAME=VALUE, "
+                                         "e.g. pd:kp=60, smcd:lp=14.2 or mypkg.laws:MyLaw:kp=60")
+    return key, name, _gain_value(text, value)
+
+
+def _keys(text: str) -> list[str]:
+    keys = [k.strip() for k in text.split(",") if k.strip()]
+    if not keys:
+        raise argparse.ArgumentTypeError(f"--controllers {text!r} names no controller")
+    return keys
+
+
+def _study_flags(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--controllers", type=_keys, default=None, metavar="LIST",
+                   help="comma-separated keys of the study (default all: pd, pdg, id, smcd, "
+                        "smcd-task, smcd-designed) or import paths package.module:ClassName "
+                        "of controllers of your own")
+    p.add_argument("--gain", type=_keyed_gain, action="append", default=[],
+                   metavar="KEY:NAME=VALUE",
+                   help="change one controller's gain, e.g. pd:kp=60, pd:kp=60,30 or "
+                        "my_laws:JointPID:ki=5 (repeatable); the row is then no longer the "
+                        "paper's")
+
+
+def _common(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--quiet", action="store_true", help="no progress bar on stderr")
+    p.add_argument("--workers", type=int, default=2,
+                   help="processes for independent runs (default 2)")
+
+
+def _add_run(sub) -> None:
+    run = sub.add_parser("run", help="one closed-loop run",
+                         description="One closed-loop run from rest at q = (0, 0).")
+    run.add_argument("--controller", required=True, metavar="NAME",
+                     help=f"control law: {', '.join(CONTROLLERS)}, or an import path "
+                          "package.module:ClassName of a Controller subclass of your own")
+    run.add_argument("--t-end", type=_positive("--t-end"), default=130.0,
+                     help="run length in s (default 130, experiment 1)")
+    run.add_argument("--dt", type=_positive("--dt"), default=DEFAULT_DT,
+                     help="communication step in s (default 0.001)")
+    run.add_argument("--fp", type=_positive("--fp"), default=1.0,
+                     help="inertia perturbation factor on the plant (default 1)")
+    run.add_argument("--t-perturb", type=float, default=0.0,
+                     help="time in s from which --fp acts (default 0)")
+    run.add_argument("--gain", type=_gain, action="append", default=[], metavar="NAME=VALUE",
+                     help="controller argument, e.g. kp=40 or kp=40,20 (repeatable)")
+    run.add_argument("--divergence-bound", type=_positive("--divergence-bound"),
+                     default=DEFAULT_DIVERGENCE_BOUND,
+                     help="tracking-error norm in m counted as divergence (default 1)")
+    run.add_argument("--json", type=Path, metavar="FILE", help="write the run result here")
+    run.add_argument("--csv", type=Path, metavar="FILE", help="write the signal log here")
+    run.add_argument("--quiet", action="store_true", help="no progress bar on stderr")
+
+
+def _add_experiment(sub) -> None:
+    exp = sub.add_parser("experiment", help="experiment 1 or 2 for every controller")
+    exp.add_argument("number", type=int, choices=(1, 2), help="1: 130 s nominal; 2: 260 s, "
+                     "FP from 130 s")
+    exp.add_argument("--fp", type=_positive("--fp"), default=None,
+                     help="experiment 2's FP for all controllers (default: the paper's "
+                          "value per controller)")
+    exp.add_argument("--out", type=Path, required=True, help="output folder")
+    exp.add_argument("--quick", action="store_true", help="tenfold shorter runs")
+    _study_flags(exp)
+    _common(exp)
+
+
+def _add_robustness(sub) -> None:
+    rob = sub.add_parser("robustness", help="largest tolerated FP per controller")
+    rob.add_argument("--out", type=Path, required=True, help="output folder")
+    rob.add_argument("--tol", type=_positive("--tol"), default=0.5,
+                     help="bisection tolerance in FP (default 0.5)")
+    rob.add_argument("--tolerated-error", type=_positive("--tolerated-error"), default=0.1,
+                     help="error norm in m a tolerated run stays below (default 0.1)")
+    rob.add_argument("--quick", action="store_true", help="tenfold shorter runs")
+    _study_flags(rob)
+    _common(rob)
+
+
+def _add_analyse(sub) -> None:
+    ana = sub.add_parser("analyse", help="sliding surface and linearised closed-loop poles",
+                         description="python-control analysis: SMCD surface roots, "
+                                     "frozen-time poles along the flower, poles against FP.")
+    ana.add_argument("--out", type=Path, required=True, help="output folder")
+    ana.add_argument("--quick", action="store_true",
+                     help="24 points, 6 FP values, tolerance 0.5 (instead of 48, 16, 0.1)")
+    ana.add_argument("--robustness", type=Path, metavar="FILE",
+                     help="robustness.json of a time-domain FP search, joined into the table")
+    _study_flags(ana)
+    ana.add_argument("--quiet", action="store_true", help="print nothing")
+
+
+def _add_reproduce(sub) -> None:
+    rep = sub.add_parser(
+        "reproduce", help="everything: experiments, FP search, analysis, report",
+        description="Experiment 1 and 2, the largest-tolerated-FP search, the probes behind "
+                    "each difference from the paper, the linear analysis, and report.md / "
+                    "report.html (self-contained) with every figure.")
+    rep.add_argument("--out", type=Path, required=True, help="output folder")
+    rep.add_argument("--quick", action="store_true",
+                     help="13 s / 26 s runs (perturbation at 13 s) and a coarser analysis: "
+                          "the whole pipeline in well under a minute")
+    rep.add_argument("--tol", type=_positive("--tol"), default=0.5,
+                     help="FP search tolerance (default 0.5)")
+    rep.add_argument("--tolerated-error", type=_positive("--tolerated-error"), default=0.1,
+                     help="error norm in m a tolerated run stays below (default 0.1)")
+    _study_flags(rep)
+    rep.add_argument("--docs", type=Path, metavar="FILE",
+                     help="also write the report's text and tables (no figures) to FILE, "
+                          "e.g. docs/results.md")
+    _common(rep)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of ``scara-cosim`` (all sub-commands)."""
+    parser = argparse.ArgumentParser(
+        prog="scara-cosim",
+        description="Co-simulate the Bosch SR-800 SCARA FMU with the paper's controllers.")
+    sub = parser.add_subparsers(dest="command", required=True)
+    for add in (_add_run, _add_experiment, _add_robustness, _add_analyse, _add_reproduce):
+        add(sub)
+    return parser
+
+
+def _writable_dir(parser: argparse.ArgumentParser, path: Path) -> Path:
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+        probe = path / ".scara-cosim-write-test"
+        probe.write_text("")
+        probe.unlink()
+    except OSError as exc:
+        parser.error(f"--out {str(path)!r} is not a writable folder: {exc.strerror or exc}")
+    return path
+
+
+def _writable_file(parser: argparse.ArgumentParser, flag: str, path: Path | None) -> None:
+    if path is None:
+        return
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        with open(path, "a"):
+            pass
+    except OSError as exc:
+        parser.error(f"{flag} {str(path)!r} cannot be written: {exc.strerror or exc}")
+
+
+def _cmd_run(parser, args) -> int:
+    if args.t_end < args.dt:
+        parser.error(f"--t-end {args.t_end!r} must be >= --dt {args.dt!r}")
+    _writable_file(parser, "--json", args.json)
+    _writable_file(parser, "--csv", args.csv)
+    try:
+        controller = make_controller(args.controller, **dict(args.gain))
+    except ValueError as exc:
+        parser.error(str(exc))
+    plant = Plant(args.fmu)
+    try:
+        res = simulate(controller, args.t_end, args.dt, fp=args.fp, t_perturb=args.t_perturb,
+                       divergence_bound=args.divergence_bound, plant=plant,
+                       progress=Progress(f"run {args.controller}", args.quiet))
+    finally:
+        plant.close()
+    res = dataclasses.replace(res, controller=args.controller)  # an import path as given
+    data = res.to_dict()
+    if args.json:
+        write_json(args.json, data)
+    if args.csv:
+        res.log.to_csv(args.csv)
+    ise, itse = data["ise"], data["itse"]
+    print(f"{res.controller}: {res.status}"
+          + (f" at t={res.t_fail:.6g} s ({res.reason})" if res.t_fail is not None else "")
+          + f"; ISE x={ise['x']} y={ise['y']}; ITSE x={itse['x']} y={itse['y']}")
+    return 0  # a diverged run is a result (status in the JSON), not a usage error
+
+
+def _cmd_experiment(parser, args) -> int:
+    from .experiment_outputs import write_experiment_outputs  # matplotlib only when drawing
+
+    out = _writable_dir(parser, args.out)
+    specs = _study(parser, args)
+    results = run_experiment(args.number, specs, fp=args.fp, quick=args.quick,
+                             workers=args.workers, fmu=args.fmu,
+                             progress=Progress(f"experiment {args.number}", args.quiet))
+    name = "table1.json" if args.number == 1 else "experiment2.json"
+    write_json(out / name, results_as_dicts(results))
+    write_experiment_outputs(args.number, results, out, args.quick,
+                             {s.key: s.label for s in specs})
+    for n, r in results.items():
+        print(f"{n}: {r.status}" + (f" t_fail={r.t_fail:.6g}" if r.t_fail is not None else ""))
+    return 0
+
+
+def _search(args, controllers):
+    from scara_cosim.study.robustness import ToleranceCriterion, search_all
+
+    exp = experiment(2, args.quick)
+    return search_all(controllers, workers=args.workers, tol=args.tol, fmu=args.fmu,
+                      criterion=ToleranceCriterion(args.tolerated_error),
+                      t_perturb=exp.t_perturb, t_end=exp.t_end,
+                      progress=Progress("FP search", args.quiet))
+
+
+def _cmd_robustness(parser, args) -> int:
+    out = _writable_dir(parser, args.out)
+    searches = _search(args, _study(parser, args))
+    write_json(out / "robustness.json", {n: s.to_dict() for n, s in searches.items()})
+    for n, s in searches.items():
+        print(f"{n}: tolerated FP {s.fp_tolerated} (first failing {s.fp_failed}); "
+              f"paper {s.paper_fp}")
+    return 0
+
+
+def _study(parser, args):
+    from scara_cosim.study.specs import study_specs
+
+    changes: dict[str, dict] = {}
+    for key, name, value in args.gain:
+        changes.setdefault(key, {})[name] = value
+    try:
+        return study_specs(args.controllers, changes)
+    except ValueError as exc:
+        parser.error(str(exc))
+
+
+def _cmd_analyse(parser, args) -> int:
+    from analysis.pipeline import write_analysis
+
+    out = _writable_dir(parser, args.out)
+    rob = None
+    if args.robustness is not None:
+        try:
+            rob = json.loads(args.robustness.read_text(encoding="utf-8"))
+        except (OSError, ValueError) as exc:
+            parser.error(f"--robustness {str(args.robustness)!r} is not a readable JSON "
+                         f"file: {exc}")
+    specs = _study(parser, args)
+    data = write_analysis(out, quick=args.quick, controllers=specs, robustness=rob)
+    if not args.quiet:
+        print(f"wrote {', '.join(data['files'].values())}")
+    return 0
+
+
+def _cmd_reproduce(parser, args) -> int:
+    from .reproduce import run_reproduction
+    from scara_cosim.study.robustness import ToleranceCriterion
+
+    out = _writable_dir(parser, args.out)
+    _writable_file(parser, "--docs", args.docs)
+    specs = _study(parser, args)
+    run_reproduction(out, quick=args.quick, workers=args.workers, specs=specs, tol=args.tol,
+                     criterion=ToleranceCriterion(args.tolerated_error), fmu=args.fmu,
+                     progress=lambda label: Progress(label, args.quiet), quiet=args.quiet,
+                     docs=args.docs)
+    return 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point; returns the exit code (2 for bad arguments; 0 also for a diverged run)."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if getattr(args, "workers", 1) < 1:
+        parser.error(f"--workers {args.workers!r} must be >= 1")
+    try:
+        # Resolve (and if needed build) the FMU once, not once per worker or phase.
+        args.fmu = str(fmu_path())
+    except FmuBuildError as exc:
+        print(f"scara-cosim: {exc}", file=sys.stderr)
+        return 2
+    handlers = {"run": _cmd_run, "experiment": _cmd_experiment, "robustness": _cmd_robustness,
+                "analyse": _cmd_analyse, "reproduce": _cmd_reproduce}
+    try:
+        return handlers[args.command](parser, args)
+    except ControllerError as exc:
+        # Names are checked before any run starts; this is a worker process that could not
+        # import a controller the parent could.
+        parser.exit(2, f"{parser.prog}: error: {exc}\n")
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,179 @@
+"""Locate the built FMUs (FMI 2.0 and 3.0), building them from fmu_src/ when missing or stale.
+
+As a command, ``python -m scara_cosim.fmi.build`` builds build/ScaraSR800.fmu and
+build/ScaraSR800_fmi3.fmu.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import shutil
+import subprocess
+import sys
+import zipfile
+from pathlib import Path
+
+__all__ = ["FmuBuildError", "repository_root", "fmu_path", "built_fmu", "build_fmu",
+           "MODEL_IDENTIFIER", "FMU_FILES", "main"]
+
+MODEL_IDENTIFIER = "ScaraSR800"
+ENV_FMU = "SCARA_COSIM_FMU"
+MINGW_CC = "x86_64-w64-mingw32-gcc"
+#: The file the build writes for each FMI version, and its Windows binary folder.
+FMU_FILES = {2: f"{MODEL_IDENTIFIER}.fmu", 3: f"{MODEL_IDENTIFIER}_fmi3.fmu"}
+_WINDOWS_FOLDERS = {2: "win64", 3: "x86_64-windows"}
+
+
+class FmuBuildError(RuntimeError):
+    """The FMU could not be found or built."""
+
+
+def repository_root() -> Path:
+    """Return the checkout this package was installed from (editable install)."""
+    return Path(__file__).resolve().parents[2]
+
+
+def _default_build_dir() -> Path:
+    return repository_root() / "build"
+
+
+def _sources_newer_than(target: Path) -> bool:
+    root = repository_root()
+    stamp = target.stat().st_mtime
+    sources = [root / "scara_cosim" / "plant_variables.toml"]
+    sources += [p for p in (root / "fmu_src").rglob("*") if p.is_file()]
+    return any(p.stat().st_mtime > stamp for p in sources)
+
+
+def _cmake() -> str:
+    # Prefer the CMake installed into this environment from PyPI, then the system's.
+    local = Path(sys.executable).parent / "cmake"
+    if local.exists():
+        return str(local)
+    found = shutil.which("cmake")
+    if found is None:
+        raise FmuBuildError("cannot build the FMU: no 'cmake' found (pip install cmake)")
+    return found
+
+
+def _platforms(fmu: Path) -> set[str]:
+    with zipfile.ZipFile(fmu) as z:
+        parts = [name.split("/") for name in z.namelist()]
+    return {p[1] for p in parts if len(p) > 2 and p[0] == "binaries"}
+
+
+def build_fmu(build_dir: Path | None = None, quiet: bool = False) -> Path:
+    """Build both FMUs with CMake; return the path of the FMI 2.0 ``ScaraSR800.fmu``.
+
+    The FMI 3.0 ``ScaraSR800_fmi3.fmu`` is written next to it (see :func:`built_fmu`).
+
+    Parameters
+    ----------
+    build_dir : Path, optional
+        CMake build folder, default ``<repository>/build``.
+    quiet : bool
+        Hide CMake's output unless the build fails.  A missing win64 binary (no MinGW-w64
+        cross compiler) is reported on stderr either way; it does not fail the build.
+
+    Raises
+    ------
+    FmuBuildError
+        If ``fmu_src/`` is missing or CMake fails; the message carries CMake's output.
+    """
+    root = repository_root()
+    src = root / "fmu_src"
+    if not (src / "CMakeLists.txt").exists():
+        raise FmuBuildError(f"cannot build the FMU: {src / 'CMakeLists.txt'} not found")
+    build_dir = Path(build_dir or _default_build_dir())
+    cmake = _cmake()
+    steps = [
+        [cmake, "-S", str(src), "-B", str(build_dir), "-DCMAKE_BUILD_TYPE=Release",
+         f"-DPython3_EXECUTABLE={sys.executable}"],
+        [cmake, "--build", str(build_dir), "--parallel", "2"],
+    ]
+    for cmd in steps:
+        proc = subprocess.run(cmd, capture_output=True, text=True)
+        if proc.returncode != 0:
+            raise FmuBuildError(
+                f"FMU build failed in '{' '.join(cmd)}':\n{proc.stdout}\n{proc.stderr}")
+        if not quiet:
+            print(proc.stdout, end="")
+    for version, name in FMU_FILES.items():
+        fmu = build_dir / name
+        if not fmu.exists():
+            raise FmuBuildError(f"the build finished but {fmu} was not written")
+        if _WINDOWS_FOLDERS[version] not in _platforms(fmu):
+            print(f"scara-cosim: {fmu} has Linux binaries only; Windows skipped: no {MINGW_CC} "
+                  "found (Debian package gcc-mingw-w64-x86-64) or SR800_WIN64=OFF",
+                  file=sys.stderr)
+    return build_dir / FMU_FILES[2]
+
+
+def built_fmu(fmi_version: int = 2, build: bool = True) -> Path:
+    """Return the FMU of FMI version 2 or 3 in ``<repository>/build`` (``$SCARA_COSIM_FMU`` aside).
+
+    Both are rebuilt first when either is missing or older than its sources (``build=True``).
+
+    Raises
+    ------
+    FmuBuildError
+        If ``fmi_version`` is not 2 or 3, the FMU is missing and ``build`` is False, or the
+        build fails.
+    """
+    if fmi_version not in FMU_FILES:
+        raise FmuBuildError(f"fmi_version = {fmi_version!r}: the project builds FMI 2 and 3")
+    fmus = [_default_build_dir() / name for name in FMU_FILES.values()]
+    if all(f.exists() and not _sources_newer_than(f) for f in fmus):
+        return _default_build_dir() / FMU_FILES[fmi_version]
+    if not build:
+        raise FmuBuildError(f"{' or '.join(map(str, fmus))} is missing or stale; "
+                            "run './dev.sh build-fmu'")
+    print(f"scara-cosim: building the FMUs in {_default_build_dir()} from fmu_src/ ...",
+          file=sys.stderr)
+    build_fmu(quiet=True)
+    return _default_build_dir() / FMU_FILES[fmi_version]
+
+
+def fmu_path(build: bool = True) -> Path:
+    """Return the path of the FMU to simulate.
+
+    ``$SCARA_COSIM_FMU`` wins when set (an FMI 2.0 or 3.0 FMU of this plant).  Otherwise
+    the FMI 2.0 ``<repository>/build/ScaraSR800.fmu`` (:func:`built_fmu`), rebuilt first
+    when it is missing or older than its sources (``build=True``).
+
+    Raises
+    ------
+    FmuBuildError
+        If the FMU is missing and ``build`` is False, or the build fails.
+    """
+    env = os.environ.get(ENV_FMU)
+    if env:
+        path = Path(env)
+        if not path.exists():
+            raise FmuBuildError(f"${ENV_FMU} = {env!r} does not exist")
+        return path
+    return built_fmu(2, build)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Command ``python -m scara_cosim.fmi.build``: build both FMUs, print their paths."""
+    parser = argparse.ArgumentParser(
+        prog="python -m scara_cosim.fmi.build",
+        description="Build build/ScaraSR800.fmu (FMI 2.0) and build/ScaraSR800_fmi3.fmu "
+                    "(FMI 3.0) from fmu_src/.")
+    parser.add_argument("--build-dir", default=None, help="CMake build folder (default build/)")
+    parser.add_argument("--quiet", action="store_true", help="print only the FMU paths")
+    args = parser.parse_args(argv)
+    try:
+        path = build_fmu(args.build_dir, quiet=args.quiet)
+    except FmuBuildError as exc:
+        print(f"scara-cosim: {exc}", file=sys.stderr)
+        return 1
+    print(path)
+    print(path.with_name(FMU_FILES[3]))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
