@@ -5,29 +5,28 @@ model. For each FP the loop is linearised at every point of the flower
 (:mod:`analysis.linearisation`); the *linear stability limit* is the smallest FP at which
 some pole reaches Re >= 0 at some point, located by a coarse scan and bisection on
 [1, ceiling], where the ceiling is the smallest FP at which M(q) stops being positive
-definite for some q2 (docs/model.md). Beyond it the plant is not physical, so a loop stable up
-to the ceiling is reported as such, not given a number above it.
+definite for some q2 (:func:`scara_cosim.model.dynamics.fp_ceiling`, docs/model.md).
+Beyond it the plant is not physical, so a loop stable up to the ceiling is reported as
+such, not given a number above it.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import math
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
 
 from scara_cosim.fmi.build import fmu_path
-from scara_cosim.model.parameters import PlantParameters, nominal_parameters
+from scara_cosim.model.dynamics import fp_ceiling
+from scara_cosim.model.parameters import nominal_parameters
 from scara_cosim.study.paper import PAPER_FP_TOLERATED
 
 from .linearisation import (ControllerPoles, LinearisationPoint, controller_poles,
                             linearisation_points)
 
 __all__ = [
-    "fp_ceiling_at",
-    "fp_ceiling",
     "FpSweep",
     "StabilityLimit",
     "FpRow",
@@ -36,34 +35,6 @@ __all__ = [
     "time_domain_limits",
     "fp_table",
 ]
-
-
-def fp_ceiling_at(cos_q2: float, params: PlantParameters | None = None) -> float:
-    """Largest FP at which M is still positive definite for the given cos q2 (closed form).
-
-    With ``a = (M11_0 + M11_c2 c) M22_0``, ``b = M12_0``, ``d = M12_c2 c``,
-    ``det M = a FP - (b FP + d)^2``; it is positive between the roots of
-    ``b^2 FP^2 - (a - 2 b d) FP + d^2 = 0`` and this returns the larger root.
-    M11 > 0 and M22 > 0 hold for every FP > 0 with the nominal coefficients, so the
-    determinant decides.
-    """
-    p = nominal_parameters() if params is None else params
-    c = float(cos_q2)
-    a = (p.M11_0 + p.M11_c2 * c) * p.M22_0
-    b, d = p.M12_0, p.M12_c2 * c
-    lin = a - 2.0 * b * d
-    return (lin + math.sqrt(lin * lin - 4.0 * b * b * d * d)) / (2.0 * b * b)
-
-
-def fp_ceiling(params: PlantParameters | None = None) -> float:
-    """The ceiling over every elbow angle, ``min(fp_ceiling_at(-1), fp_ceiling_at(+1))``.
-
-    The larger root grows with cos q2 for the SR-800 coefficients (M11 and the
-    determinant's linear term both grow with it), so the minimum is at an end of
-    [-1, 1]; both ends are evaluated rather than assuming which. 169.56 at cos q2 = -1
-    for the nominal coefficients (docs/model.md).
-    """
-    return min(fp_ceiling_at(-1.0, params), fp_ceiling_at(1.0, params))
 
 
 @dataclasses.dataclass(frozen=True)

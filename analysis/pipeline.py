@@ -9,14 +9,15 @@ from pathlib import Path
 import numpy as np
 
 from scara_cosim.fmi.build import fmu_path
+from scara_cosim.model.dynamics import fp_ceiling
 from scara_cosim.report.document import Heading, Table, Text, to_markdown
 from scara_cosim.study.experiments import as_spec, write_json
 from scara_cosim.study.paper import PAPER_FP_TOLERATED
 from scara_cosim.study.specs import study_specs
 
 from . import plots
-from .fp_sweep import (FpRow, StabilityLimit, fp_ceiling, fp_table, linear_stability_limit,
-                       sweep_fp, time_domain_limits)
+from .fp_sweep import (FpRow, StabilityLimit, fp_table, linear_stability_limit, sweep_fp,
+                       time_domain_limits)
 from .linearisation import (ANALYSED_CONTROLLERS, ControllerPoles, controller_poles,
                             linearisation_points)
 from .surface import analyse_surface, surface_gains

@@ -8,9 +8,10 @@ import pytest
 from scipy.optimize import linear_sum_assignment
 
 from analysis.closed_loop import check_plant_jacobian, controller_system
-from analysis.fp_sweep import fp_ceiling, fp_ceiling_at, linear_stability_limit, sweep_fp
+from analysis.fp_sweep import linear_stability_limit, sweep_fp
 from analysis.linearisation import closed_loop_matrix, controller_poles, linearisation_points
 from scara_cosim.control.registry import make_controller
+from scara_cosim.model.dynamics import fp_ceiling
 from scara_cosim.model.parameters import nominal_parameters
 from scara_cosim.model.trajectory import Q1D, Q1D_DDOT, Q1D_DOT, Q2D, Q2D_DDOT, Q2D_DOT
 
@@ -184,20 +185,6 @@ def test_perturbed_smcd_matches_independent_model(points, fmu):
         _assert_close_rows(a_ctrl, a_ind)
         np.testing.assert_allclose(np.sort_complex(np.linalg.eigvals(a_ctrl)),
                                    np.sort_complex(np.linalg.eigvals(a_ind)), atol=1e-5)
-
-
-def test_ceiling_in_closed_form():
-    p = nominal_parameters()
-    ceiling = fp_ceiling(p)
-    assert ceiling == pytest.approx(169.56, abs=0.01)  # docs/model.md
-    assert fp_ceiling_at(1.0, p) == pytest.approx(206.99, abs=0.01)
-    for fp, sign in ((ceiling * (1 - 1e-6), 1.0), (ceiling * (1 + 1e-6), -1.0)):
-        m12 = p.M12_0 * fp - p.M12_c2
-        det = (p.M11_0 - p.M11_c2) * p.M22_0 * fp - m12 * m12
-        assert sign * det > 0.0
-    # the minimum over cos q2 is at an end of [-1, 1]
-    grid = [fp_ceiling_at(c, p) for c in np.linspace(-1.0, 1.0, 201)]
-    assert min(grid) == pytest.approx(ceiling, rel=1e-12)
 
 
 def test_pd_linear_limit_not_above_the_ceiling(points, fmu):

@@ -17,10 +17,13 @@ import math
 
 import numpy as np
 
-from .parameters import PlantParameters
+from .parameters import PlantParameters, nominal_parameters
 
 __all__ = [
     "inertia_matrix",
+    "inertia_determinant",
+    "fp_ceiling_at",
+    "fp_ceiling",
     "coriolis_matrix",
     "coriolis_times_qd",
     "friction",
@@ -60,6 +63,72 @@ def inertia_matrix(q2: np.ndarray, params: PlantParameters, fp: float | None = N
     m12 = params.M12_0 * fp + params.M12_c2 * c2
     m22 = np.full_like(c2, params.M22_0 * fp)
     return np.stack((np.stack((m11, m12), axis=-1), np.stack((m12, m22), axis=-1)), axis=-2)
+
+
+def inertia_determinant(q2: np.ndarray, params: PlantParameters,
+                        fp: float | None = None) -> np.ndarray:
+    """det M(q2) with the perturbation factor; M is positive definite exactly where it is > 0.
+
+    ``M22 = FP M22_0 > 0`` for every FP > 0, so the determinant decides.
+
+    Parameters
+    ----------
+    q2 : array_like
+        Elbow angle(s) in rad.
+    params : PlantParameters
+        Model coefficients.
+    fp : float, optional
+        Perturbation factor; ``params.FP`` when omitted.
+
+    Returns
+    -------
+    ndarray, shape of q2
+        ``M11 M22 - M12^2`` in kg^2.m^4.
+    """
+    fp = params.FP if fp is None else float(fp)
+    c2 = np.cos(np.asarray(q2, dtype=float))
+    m12 = params.M12_0 * fp + params.M12_c2 * c2
+    return (params.M11_0 + params.M11_c2 * c2) * params.M22_0 * fp - m12 * m12
+
+
+def fp_ceiling_at(cos_q2: np.ndarray, params: PlantParameters | None = None) -> np.ndarray:
+    """Largest FP at which M is still positive definite, per cos q2, in closed form.
+
+    With ``a = (M11_0 + M11_c2 c) M22_0``, ``b = M12_0`` and ``d = M12_c2 c``,
+    ``det M = a FP - (b FP + d)^2``: positive strictly between the roots of
+    ``b^2 FP^2 - (a - 2 b d) FP + d^2 = 0``, and this is the larger root. NaN where the
+    discriminant is negative (no FP makes M positive definite at that pose).
+
+    Parameters
+    ----------
+    cos_q2 : array_like
+        cos q2, in [-1, 1].
+    params : PlantParameters, optional
+        Model coefficients; the nominal ones when omitted (their FP is not used).
+
+    Returns
+    -------
+    ndarray, shape of cos_q2
+    """
+    p = nominal_parameters() if params is None else params
+    c = np.asarray(cos_q2, dtype=float)
+    a = (p.M11_0 + p.M11_c2 * c) * p.M22_0
+    b, d = p.M12_0, p.M12_c2 * c
+    lin = a - 2.0 * b * d
+    with np.errstate(invalid="ignore"):
+        disc = np.sqrt(lin * lin - 4.0 * b * b * d * d)
+    return (lin + disc) / (2.0 * b * b)
+
+
+def fp_ceiling(params: PlantParameters | None = None) -> float:
+    """Largest FP at which M stays positive definite for every q2 (docs/model.md).
+
+    det M is concave in c = cos q2 (its c^2 coefficient is ``-M12_c2^2``), so at any FP
+    its minimum over c in [-1, 1] lies at an end: M is positive definite for every q2
+    exactly when it is at c = -1 and c = +1, and the ceiling is the smaller of
+    :func:`fp_ceiling_at` at the two ends. Exact, no sampling of q2.
+    """
+    return float(np.min(fp_ceiling_at(np.array([-1.0, 1.0]), params)))
 
 
 def coriolis_matrix(q: np.ndarray, qd: np.ndarray, params: PlantParameters) -> np.ndarray:

@@ -5,7 +5,7 @@ from __future__ import annotations
 from types import MappingProxyType
 
 __all__ = ["PAPER_CONTROLLERS", "PAPER_LABELS", "PAPER_TABLE1", "PAPER_FP_TOLERATED",
-           "SPEC_FP_CEILING", "paper_row"]
+           "paper_row"]
 
 #: Controllers the paper reports on, in its column order.
 PAPER_CONTROLLERS = ("pd", "pdg", "id", "smcd")
@@ -26,10 +26,6 @@ PAPER_TABLE1 = MappingProxyType({
 #: The paper's largest tolerated inertia perturbation factor FP per controller
 #: (section 4.2), perturbation from t = 130 s of a 260 s run.
 PAPER_FP_TOLERATED = MappingProxyType({"pd": 110.0, "pdg": 90.0, "id": 82.0, "smcd": 163.0})
-
-#: docs/model.md: M stays positive definite for every q2 only while FP < 169.56 (at
-#: cos q2 = -1). Not the paper's number; :mod:`scara_cosim.study.robustness` recomputes it.
-SPEC_FP_CEILING = 169.56
 
 
 def paper_row(controller: str) -> dict | None:

@@ -13,18 +13,17 @@ import numpy as np
 from scara_cosim.control.registry import make_controller
 from scara_cosim.fmi.build import fmu_path
 from scara_cosim.fmi.co_simulation import Plant
+from scara_cosim.model.dynamics import fp_ceiling, fp_ceiling_at, inertia_determinant
 from scara_cosim.model.parameters import PlantParameters, nominal_parameters
 from scara_cosim.sim.master import DEFAULT_DT, Master, RunResult
 
 from .experiments import as_spec
-from .paper import PAPER_FP_TOLERATED, SPEC_FP_CEILING
+from .paper import PAPER_FP_TOLERATED
 
 __all__ = [
     "ToleranceCriterion",
     "Evaluation",
     "FpSearchResult",
-    "fp_roots",
-    "global_ceiling",
     "trajectory_ceiling",
     "search_fp",
     "search_all",
@@ -74,42 +73,17 @@ class ToleranceCriterion:
             return False, "non-finite state or torque", max_error
         params = nominal_parameters() if params is None else params
         q2 = log.outputs[after, 1]
-        if q2.size and np.any(_det_inertia(np.cos(q2), result.fp, params) <= 0.0):
+        if q2.size and np.any(inertia_determinant(q2, params, result.fp) <= 0.0):
             return False, "M(q) not positive definite on the trajectory", max_error
         if not max_error < self.tolerated_error:
             return False, f"error norm {max_error:.4g} m >= {self.tolerated_error} m", max_error
         return True, "", max_error
 
 
-def _det_inertia(c2: np.ndarray, fp: float, p: PlantParameters) -> np.ndarray:
-    m12 = p.M12_0 * fp + p.M12_c2 * c2
-    return (p.M11_0 + p.M11_c2 * c2) * p.M22_0 * fp - m12 * m12
-
-
-def fp_roots(cos_q2: np.ndarray, params: PlantParameters | None = None) -> np.ndarray:
-    """Largest FP with det M(q2, FP) = 0, in closed form, for each cos q2.
-
-    det M = a FP - (b FP + d)^2 with ``a = (M11_0 + M11_c2 c) M22_0``, ``b = M12_0``,
-    ``d = M12_c2 c``: the quadratic ``b^2 FP^2 - (a - 2 b d) FP + d^2 = 0``. det M > 0
-    strictly between its roots, so the larger root is the ceiling at that pose.
-    """
-    p = nominal_parameters() if params is None else params
-    c = np.asarray(cos_q2, dtype=float)
-    a = (p.M11_0 + p.M11_c2 * c) * p.M22_0
-    b, d = p.M12_0, p.M12_c2 * c
-    lin = a - 2.0 * b * d
-    disc = np.sqrt(np.maximum(lin * lin - 4.0 * b * b * d * d, 0.0))
-    return (lin + disc) / (2.0 * b * b)
-
-
-def global_ceiling(params: PlantParameters | None = None) -> float:
-    """Smallest ceiling over every q2 (169.56, at cos q2 = -1: docs/model.md)."""
-    return float(fp_roots(np.linspace(-1.0, 1.0, 4001), params).min())
-
-
 def trajectory_ceiling(q2: np.ndarray, params: PlantParameters | None = None) -> float:
-    """Ceiling along visited elbow angles: min over samples of :func:`fp_roots`."""
-    return float(fp_roots(np.cos(np.asarray(q2, dtype=float)), params).min())
+    """Ceiling along visited elbow angles: the smallest
+    :func:`~scara_cosim.model.dynamics.fp_ceiling_at` over the samples."""
+    return float(fp_ceiling_at(np.cos(np.asarray(q2, dtype=float)), params).min())
 
 
 @dataclasses.dataclass(frozen=True)
@@ -145,7 +119,7 @@ class FpSearchResult:
     reference_ceiling : float
         Ceiling along the reference's q2d after the perturbation time.
     global_ceiling : float
-        Ceiling over all q2.
+        Ceiling over all q2 (:func:`scara_cosim.model.dynamics.fp_ceiling`).
     paper_fp : float or None
         The paper's value.
     monotone : bool
@@ -177,7 +151,6 @@ class FpSearchResult:
         """JSON-ready mapping (robustness.json entry)."""
         out = dataclasses.asdict(self)
         out["evaluations"] = [dataclasses.asdict(e) for e in self.evaluations]
-        out["spec_ceiling"] = SPEC_FP_CEILING
         return out
 
 
@@ -260,7 +233,7 @@ def search_fp(controller: str, *, criterion: ToleranceCriterion | None = None,
         return FpSearchResult(
             controller=controller, fp_tolerated=lo_fp, fp_failed=hi_fp, tol=tol,
             fp_range=(1.0, hi), trajectory_ceiling=traj_ceiling,
-            reference_ceiling=ref_ceiling, global_ceiling=global_ceiling(),
+            reference_ceiling=ref_ceiling, global_ceiling=fp_ceiling(),
             # changed gains are no longer the paper's controller
             paper_fp=None if gains else PAPER_FP_TOLERATED.get(controller), monotone=monotone,
             evaluations=tuple(search.evaluations), wall_time=time.perf_counter() - wall,
@@ -277,7 +250,7 @@ def _ceilings(master: Master, nominal: RunResult, t_perturb: float) -> tuple[flo
     # A controller that fails even at FP = 1 visits no q2 after t_perturb: use the
     # global ceiling then, which bounds every pose.
     q2_after = nominal.log.outputs[nominal.log.t >= t_perturb, 1]
-    traj = trajectory_ceiling(q2_after) if q2_after.size else global_ceiling()
+    traj = trajectory_ceiling(q2_after) if q2_after.size else fp_ceiling()
     return traj, trajectory_ceiling(ref_q2)
 
 
