@@ -73,6 +73,8 @@ def test_model_description_c_and_python_agree(fmu_files):
     assert [v.name for v in md_vars] == [v.name for v in python_vars]
     c_values = _c_start_values(fmu_files)
     nominal = nominal_parameters().as_start_values()
+    # every FMU parameter, and nothing else, is a field of PlantParameters, in FMU order
+    assert list(nominal) == [v.name for v in md_vars if v.causality == "parameter"]
     for py, md in zip(python_vars, md_vars):
         assert md.valueReference == py.value_reference, py.name
         assert md.causality == py.causality and md.variability == py.variability, py.name
@@ -81,7 +83,7 @@ def test_model_description_c_and_python_agree(fmu_files):
             continue
         assert float(md.start) == py.start, py.name
         assert c_values[py.name] == py.start, py.name
-        if py.name in nominal:
+        if py.causality == "parameter":
             assert nominal[py.name] == py.start, py.name
     # the coefficients are those printed in the paper (docs/model.md)
     spec = {"l1": 0.445, "l2": 0.355, "M11_0": 1.7277, "M11_c2": 0.1908, "M12_0": 0.0918,

@@ -72,50 +72,42 @@ def plant_variables() -> tuple[Variable, ...]:
     return tuple(out)
 
 
-_PARAMETER_NAMES = (
-    "FP", "t_perturb", "l1", "l2",
-    "M11_0", "M11_c2", "M12_0", "M12_c2", "M22_0",
-    "C11_0", "C11_s2", "C12_s2", "C21_s2", "C22_0",
-    "fc1", "fc2", "friction_eps", "h_internal",
-)
+def _parameter_variables() -> tuple[Variable, ...]:
+    return tuple(v for v in plant_variables() if v.causality == "parameter")
 
 
-@dataclasses.dataclass(frozen=True)
-class PlantParameters:
-    """Coefficients of the SR-800 model (docs/model.md), defaults from the single source.
+def _as_start_values(self) -> dict[str, float]:
+    """Return the parameters as an FMU ``start_values`` mapping."""
+    return dataclasses.asdict(self)
 
-    Use :func:`nominal_parameters` to get the defaults; ``dataclasses.replace`` to vary one.
+
+def _parameters_class() -> type:
+    """A frozen dataclass with one float field per FMU parameter of the source file.
+
+    The field names, their order and the docstring come from ``plant_variables.toml``,
+    so a parameter added there is a field here without a second list to keep in step.
     """
+    variables = _parameter_variables()
+    lines = [f"{v.name} : float\n    {v.description}"
+             + ("." if v.unit == "1" else f", in {v.unit}.") for v in variables]
+    doc = ("Coefficients of the SR-800 model (docs/model.md), one field per FMU parameter.\n\n"
+           "The fields are the parameters of ``plant_variables.toml``, in its order. Use\n"
+           ":func:`nominal_parameters` to get the defaults; ``dataclasses.replace`` to vary "
+           "one.\n\nAttributes\n----------\n" + "\n".join(lines) + "\n")
+    cls = dataclasses.make_dataclass(
+        "PlantParameters", [(v.name, float) for v in variables], frozen=True,
+        namespace={"__doc__": doc, "as_start_values": _as_start_values})
+    cls.__module__ = __name__  # pickled by reference, e.g. into worker processes
+    return cls
 
-    FP: float
-    t_perturb: float
-    l1: float
-    l2: float
-    M11_0: float
-    M11_c2: float
-    M12_0: float
-    M12_c2: float
-    M22_0: float
-    C11_0: float
-    C11_s2: float
-    C12_s2: float
-    C21_s2: float
-    C22_0: float
-    fc1: float
-    fc2: float
-    friction_eps: float
-    h_internal: float
 
-    def as_start_values(self) -> dict[str, float]:
-        """Return the parameters as an FMU ``start_values`` mapping."""
-        return dataclasses.asdict(self)
+PlantParameters = _parameters_class()
 
 
 @lru_cache(maxsize=1)
 def nominal_parameters() -> PlantParameters:
     """Return the nominal plant parameters (FP = 1) from ``plant_variables.toml``."""
-    starts = {v.name: v.start for v in plant_variables() if v.causality == "parameter"}
-    missing = set(_PARAMETER_NAMES) - set(starts)
+    missing = [v.name for v in _parameter_variables() if v.start is None]
     if missing:
-        raise KeyError(f"{_SOURCE} lacks parameters {sorted(missing)}")
-    return PlantParameters(**{name: float(starts[name]) for name in _PARAMETER_NAMES})
+        raise KeyError(f"{_SOURCE} gives no start value for parameters {missing}")
+    return PlantParameters(**{v.name: float(v.start) for v in _parameter_variables()})
