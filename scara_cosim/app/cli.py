@@ -14,8 +14,10 @@ from scara_cosim.control.registry import make_controller
 from scara_cosim.fmi.build import FmuBuildError, fmu_path
 from scara_cosim.fmi.co_simulation import Plant
 from scara_cosim.sim.master import DEFAULT_DIVERGENCE_BOUND, DEFAULT_DT, simulate
-from scara_cosim.study.experiments import (ALL_CONTROLLERS, experiment, results_as_dicts,
-                                           run_experiment, write_json)
+from scara_cosim.study.experiments import (ALL_CONTROLLERS, QUICK_SCALE, TOLERATED_ERROR,
+                                           experiment, results_as_dicts, run_experiment,
+                                           write_json)
+from scara_cosim.study.robustness import FP_SEARCH_TOL
 
 __all__ = ["main", "build_parser", "Progress"]
 
@@ -91,6 +93,16 @@ def _study_flags(p: argparse.ArgumentParser) -> None:
                         "(repeatable); the row is then no longer the paper's")
 
 
+_QUICK_HELP = f"runs {round(1 / QUICK_SCALE)} times shorter"
+
+
+def _tolerated_error_flag(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--tolerated-error", type=_positive("--tolerated-error"),
+                   default=TOLERATED_ERROR,
+                   help="error norm in m a tolerated run stays below "
+                        f"(default {TOLERATED_ERROR:g})")
+
+
 def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--quiet", action="store_true", help="no progress bar on stderr")
     p.add_argument("--workers", type=int, default=2,
@@ -102,10 +114,10 @@ def _add_run(sub) -> None:
                          description="One closed-loop run from rest at q = (0, 0).")
     run.add_argument("--controller", required=True, choices=ALL_CONTROLLERS,
                      help="control law")
-    run.add_argument("--t-end", type=_positive("--t-end"), default=130.0,
-                     help="run length in s (default 130, experiment 1)")
+    run.add_argument("--t-end", type=_positive("--t-end"), default=experiment(1).t_end,
+                     help=f"run length in s (default {experiment(1).t_end:g}, experiment 1)")
     run.add_argument("--dt", type=_positive("--dt"), default=DEFAULT_DT,
-                     help="communication step in s (default 0.001)")
+                     help=f"communication step in s (default {DEFAULT_DT:g})")
     run.add_argument("--fp", type=_positive("--fp"), default=1.0,
                      help="inertia perturbation factor on the plant (default 1)")
     run.add_argument("--t-perturb", type=float, default=0.0,
@@ -114,7 +126,8 @@ def _add_run(sub) -> None:
                      help="controller argument, e.g. kp=40 or kp=40,20 (repeatable)")
     run.add_argument("--divergence-bound", type=_positive("--divergence-bound"),
                      default=DEFAULT_DIVERGENCE_BOUND,
-                     help="tracking-error norm in m counted as divergence (default 1)")
+                     help="tracking-error norm in m counted as divergence (default "
+                          f"{DEFAULT_DIVERGENCE_BOUND:g})")
     run.add_argument("--json", type=Path, metavar="FILE", help="write the run result here")
     run.add_argument("--csv", type=Path, metavar="FILE", help="write the signal log here")
     run.add_argument("--quiet", action="store_true", help="no progress bar on stderr")
@@ -122,13 +135,14 @@ def _add_run(sub) -> None:
 
 def _add_experiment(sub) -> None:
     exp = sub.add_parser("experiment", help="experiment 1 or 2 for every controller")
-    exp.add_argument("number", type=int, choices=(1, 2), help="1: 130 s nominal; 2: 260 s, "
-                     "FP from 130 s")
+    one, two = experiment(1), experiment(2)
+    exp.add_argument("number", type=int, choices=(1, 2), help=f"1: {one.t_end:g} s nominal; "
+                     f"2: {two.t_end:g} s, FP from {two.t_perturb:g} s")
     exp.add_argument("--fp", type=_positive("--fp"), default=None,
                      help="experiment 2's FP for all controllers (default: the paper's "
                           "value per controller)")
     exp.add_argument("--out", type=Path, required=True, help="output folder")
-    exp.add_argument("--quick", action="store_true", help="tenfold shorter runs")
+    exp.add_argument("--quick", action="store_true", help=_QUICK_HELP)
     _study_flags(exp)
     _common(exp)
 
@@ -136,11 +150,10 @@ def _add_experiment(sub) -> None:
 def _add_robustness(sub) -> None:
     rob = sub.add_parser("robustness", help="largest tolerated FP per controller")
     rob.add_argument("--out", type=Path, required=True, help="output folder")
-    rob.add_argument("--tol", type=_positive("--tol"), default=0.5,
-                     help="bisection tolerance in FP (default 0.5)")
-    rob.add_argument("--tolerated-error", type=_positive("--tolerated-error"), default=0.1,
-                     help="error norm in m a tolerated run stays below (default 0.1)")
-    rob.add_argument("--quick", action="store_true", help="tenfold shorter runs")
+    rob.add_argument("--tol", type=_positive("--tol"), default=FP_SEARCH_TOL,
+                     help=f"bisection tolerance in FP (default {FP_SEARCH_TOL:g})")
+    _tolerated_error_flag(rob)
+    rob.add_argument("--quick", action="store_true", help=_QUICK_HELP)
     _study_flags(rob)
     _common(rob)
 
@@ -165,13 +178,14 @@ def _add_reproduce(sub) -> None:
                     "each difference from the paper, the linear analysis, and report.md / "
                     "report.html (self-contained) with every figure.")
     rep.add_argument("--out", type=Path, required=True, help="output folder")
+    one, two = experiment(1, quick=True), experiment(2, quick=True)
     rep.add_argument("--quick", action="store_true",
-                     help="13 s / 26 s runs (perturbation at 13 s) and a coarser analysis: "
-                          "the whole pipeline in well under a minute")
-    rep.add_argument("--tol", type=_positive("--tol"), default=0.5,
-                     help="FP search tolerance (default 0.5)")
-    rep.add_argument("--tolerated-error", type=_positive("--tolerated-error"), default=0.1,
-                     help="error norm in m a tolerated run stays below (default 0.1)")
+                     help=f"{one.t_end:g} s / {two.t_end:g} s runs (perturbation at "
+                          f"{two.t_perturb:g} s) and a coarser analysis: the whole pipeline "
+                          "in a few minutes")
+    rep.add_argument("--tol", type=_positive("--tol"), default=FP_SEARCH_TOL,
+                     help=f"FP search tolerance (default {FP_SEARCH_TOL:g})")
+    _tolerated_error_flag(rep)
     _study_flags(rep)
     rep.add_argument("--docs", type=Path, metavar="FILE",
                      help="also write the report's text and tables (no figures) to FILE, "

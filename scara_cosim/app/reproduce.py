@@ -12,7 +12,7 @@ from scara_cosim.report.figures import plot_fp_search
 from scara_cosim.sim.master import RunResult
 from scara_cosim.study.experiments import (ControllerSpec, experiment, results_as_dicts,
                                            run_experiment, run_tasks, write_json)
-from scara_cosim.study.robustness import ToleranceCriterion, search_all
+from scara_cosim.study.robustness import FP_SEARCH_TOL, ToleranceCriterion, search_all
 from scara_cosim.study.specs import probes, study_specs
 
 from .experiment_outputs import write_experiment_outputs
@@ -88,7 +88,7 @@ def _count_steps(rep: Reproduction) -> int:
 
 
 def run_reproduction(out: Path, *, quick: bool = False, workers: int = 2,
-                     specs: Sequence[ControllerSpec] | None = None, tol: float = 0.5,
+                     specs: Sequence[ControllerSpec] | None = None, tol: float = FP_SEARCH_TOL,
                      criterion: ToleranceCriterion | None = None, fmu: str | None = None,
                      progress: ProgressFactory | None = None,
                      quiet: bool = False, docs: Path | None = None) -> Reproduction:
@@ -102,7 +102,8 @@ def run_reproduction(out: Path, *, quick: bool = False, workers: int = 2,
     out : Path
         Output folder (must exist and be writable).
     quick : bool
-        13 s / 26 s runs (perturbation at 13 s) and a coarser analysis.
+        Tenfold shorter runs (:func:`scara_cosim.study.experiments.experiment`) and a
+        coarser analysis.
     workers : int
         Processes for independent runs.
     specs : sequence of ControllerSpec, optional
@@ -110,7 +111,8 @@ def run_reproduction(out: Path, *, quick: bool = False, workers: int = 2,
     tol : float
         Width of the final FP bracket.
     criterion : ToleranceCriterion, optional
-        Default as docs/experiments.md (error norm below 0.1 m after the perturbation).
+        Default as docs/experiments.md (error norm below
+        :data:`~scara_cosim.study.experiments.TOLERATED_ERROR` after the perturbation).
     fmu : str, optional
         FMU path.
     progress : callable, optional

@@ -9,6 +9,7 @@ from pathlib import Path
 
 from analysis.pipeline import analysis_blocks
 from scara_cosim.report.document import Figure, Heading, Table, Text, to_html, to_markdown
+from scara_cosim.study.experiments import QUICK_SCALE, experiment
 from scara_cosim.study.paper import PAPER_LABELS, PAPER_TABLE1
 
 from .differences import differences_section
@@ -34,12 +35,21 @@ def _figure(rep: Reproduction, key: str, caption: str) -> list:
     return [Figure(Path(path), caption)] if path is not None and Path(path).exists() else []
 
 
+def _mode(quick: bool) -> str:
+    """What the runs' lengths were, from the experiments' definition."""
+    one, two = experiment(1, quick), experiment(2, quick)
+    if quick:
+        return (f"**Quick mode**: every run is {round(1 / QUICK_SCALE)} times shorter "
+                f"({one.t_end:g} s; "
+                f"{two.t_end:g} s with the perturbation at {two.t_perturb:g} s), so the "
+                "numbers are not comparable with the paper's; this mode checks the pipeline.")
+    return (f"Full runs: experiment 1 lasts {one.t_end:g} s, experiment 2 {two.t_end:g} s "
+            f"with FP from {two.t_perturb:g} s.")
+
+
 def _intro(rep: Reproduction) -> list:
     exp1 = next(iter(rep.table1.values()))
-    mode = ("**Quick mode**: every run is ten times shorter (13 s; 26 s with the "
-            "perturbation at 13 s), so the numbers are not comparable with the paper's; "
-            "this mode checks the pipeline." if rep.quick else
-            "Full runs: experiment 1 lasts 130 s, experiment 2 260 s with FP from 130 s.")
+    mode = _mode(rep.quick)
     return [
         Heading(TITLE, 1),
         Text(f"Written by `scara-cosim reproduce` on {datetime.date.today().isoformat()} "

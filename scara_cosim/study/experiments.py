@@ -1,4 +1,4 @@
-"""The paper's experiments 1 (130 s, nominal) and 2 (260 s, FP on the plant from 130 s) per controller."""
+"""The paper's experiments 1 (nominal) and 2 (FP on the plant from mid-run): lengths and runs."""
 
 from __future__ import annotations
 
@@ -7,6 +7,7 @@ import json
 from collections.abc import Callable, Iterable, Mapping
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
+from types import MappingProxyType
 
 from scara_cosim.control.registry import CONTROLLERS, make_controller
 from scara_cosim.fmi.build import fmu_path
@@ -17,6 +18,9 @@ from .paper import PAPER_FP_TOLERATED
 
 __all__ = [
     "ALL_CONTROLLERS",
+    "EXPERIMENTS",
+    "QUICK_SCALE",
+    "TOLERATED_ERROR",
     "ControllerSpec",
     "as_spec",
     "Experiment",
@@ -33,7 +37,8 @@ __all__ = [
 
 #: Every registered controller, the paper's four first, then the variants.
 ALL_CONTROLLERS = tuple(CONTROLLERS)
-QUICK_SCALE = 0.1  # --quick: 13 s and 26 s runs, perturbation at 13 s
+#: Length factor of ``--quick`` runs (pipeline checks, not comparable with the paper).
+QUICK_SCALE = 0.1
 
 
 @dataclasses.dataclass(frozen=True)
@@ -55,20 +60,31 @@ class Experiment:
     t_perturb: float | None
 
 
+#: The paper's experiments at full length (docs/experiments.md): 1 runs 130 s without
+#: perturbation, 2 runs 260 s with FP acting on the plant from 130 s. Everything that
+#: names these lengths (the FP search, the command line, the report) reads them here.
+EXPERIMENTS = MappingProxyType({1: Experiment(1, 130.0, None), 2: Experiment(2, 260.0, 130.0)})
+
+#: Our default bound in m on the tracking-error norm after the perturbation for a run to
+#: count as tolerated (docs/experiments.md); the paper states no criterion.
+TOLERATED_ERROR = 0.1
+
+
 def experiment(number: int, quick: bool = False) -> Experiment:
-    """The paper's experiment ``number`` (1 or 2), shortened tenfold when ``quick``.
+    """The paper's experiment ``number`` (:data:`EXPERIMENTS`); :data:`QUICK_SCALE` as long if quick.
 
     Raises
     ------
     ValueError
         For a number other than 1 or 2.
     """
+    try:
+        full = EXPERIMENTS[number]
+    except (KeyError, TypeError):
+        raise ValueError(f"experiment {number!r} does not exist; choose 1 or 2") from None
     scale = QUICK_SCALE if quick else 1.0
-    if number == 1:
-        return Experiment(1, 130.0 * scale, None)
-    if number == 2:
-        return Experiment(2, 260.0 * scale, 130.0 * scale)
-    raise ValueError(f"experiment {number!r} does not exist; choose 1 or 2")
+    return Experiment(full.number, full.t_end * scale,
+                      None if full.t_perturb is None else full.t_perturb * scale)
 
 
 @dataclasses.dataclass(frozen=True)

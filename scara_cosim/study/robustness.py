@@ -17,10 +17,11 @@ from scara_cosim.model.dynamics import fp_ceiling, fp_ceiling_at, inertia_determ
 from scara_cosim.model.parameters import PlantParameters, nominal_parameters
 from scara_cosim.sim.master import DEFAULT_DT, Master, RunResult
 
-from .experiments import as_spec
+from .experiments import EXPERIMENTS, TOLERATED_ERROR, as_spec
 from .paper import PAPER_FP_TOLERATED
 
 __all__ = [
+    "FP_SEARCH_TOL",
     "ToleranceCriterion",
     "Evaluation",
     "FpSearchResult",
@@ -28,6 +29,10 @@ __all__ = [
     "search_fp",
     "search_all",
 ]
+
+
+#: Default width in FP of the final bracket of the search.
+FP_SEARCH_TOL = 0.5
 
 
 @dataclasses.dataclass(frozen=True)
@@ -42,10 +47,11 @@ class ToleranceCriterion:
     Attributes
     ----------
     tolerated_error : float
-        Bound on sqrt(ex^2 + ey^2) after the perturbation, in m.
+        Bound on sqrt(ex^2 + ey^2) after the perturbation, in m; default
+        :data:`~scara_cosim.study.experiments.TOLERATED_ERROR`.
     """
 
-    tolerated_error: float = 0.1
+    tolerated_error: float = TOLERATED_ERROR
 
     def __post_init__(self) -> None:
         if not self.tolerated_error > 0.0:
@@ -185,8 +191,9 @@ def _bracket(grid_results: list[Evaluation]) -> tuple[int | None, bool]:
 
 
 def search_fp(controller: str, *, criterion: ToleranceCriterion | None = None,
-              tol: float = 0.5, t_perturb: float = 130.0, t_end: float = 260.0,
-              dt: float = DEFAULT_DT, fp_max: float | None = None, coarse: int = 8,
+              tol: float = FP_SEARCH_TOL, t_perturb: float = EXPERIMENTS[2].t_perturb,
+              t_end: float = EXPERIMENTS[2].t_end, dt: float = DEFAULT_DT,
+              fp_max: float | None = None, coarse: int = 8,
               gains: Mapping[str, object] | None = None, fmu: str | None = None) -> FpSearchResult:
     """Largest tolerated FP on [1, fp_max] by a coarse scan then bisection to ``tol``.
 
@@ -198,11 +205,12 @@ def search_fp(controller: str, *, criterion: ToleranceCriterion | None = None,
     controller : str
         Registry name.
     criterion : ToleranceCriterion, optional
-        Default: docs/experiments.md (error norm below 0.1 m after the perturbation).
+        Default: docs/experiments.md (error norm below
+        :data:`~scara_cosim.study.experiments.TOLERATED_ERROR` after the perturbation).
     tol : float
         Width of the final bracket in FP.
     t_perturb, t_end, dt : float
-        Experiment 2's timing.
+        Experiment 2's timing (:data:`~scara_cosim.study.experiments.EXPERIMENTS`).
     fp_max : float, optional
         Upper end; default the ceiling along the controller's nominal trajectory.
     coarse : int
