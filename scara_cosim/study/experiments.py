@@ -71,7 +71,9 @@ TOLERATED_ERROR = 0.1
 
 
 def experiment(number: int, quick: bool = False) -> Experiment:
-    """The paper's experiment ``number`` (:data:`EXPERIMENTS`); :data:`QUICK_SCALE` as long if quick.
+    """The paper's experiment ``number`` (:data:`EXPERIMENTS`), shortened if ``quick``.
+
+    A quick experiment lasts :data:`QUICK_SCALE` times as long, perturbation time included.
 
     Raises
     ------
