@@ -6,6 +6,8 @@ from collections.abc import Callable
 from types import MappingProxyType
 
 from analysis.pipeline import format_roots
+from scara_cosim.control.joint_space import PAPER_PD_GAINS
+from scara_cosim.model.parameters import nominal_parameters
 from scara_cosim.report.document import Bullets, Heading, Text
 from scara_cosim.sim.master import RunResult
 from scara_cosim.study.paper import PAPER_TABLE1
@@ -15,6 +17,11 @@ from .formatting import fp_text, max_error_after, metric, num, percent_differenc
 from .reproduction import Reproduction
 
 __all__ = ["difference_items", "differences_section", "probe_entry"]
+
+
+def _gain_text(pair: tuple[float, float]) -> str:
+    """A diagonal gain as one number when both axes share it, else as the pair."""
+    return f"{pair[0]:g}" if pair[0] == pair[1] else f"({pair[0]:g}, {pair[1]:g})"
 
 
 def _ratio(a: float | None, b: float | None) -> str:
@@ -52,12 +59,12 @@ def _worst_factor(res: RunResult | None, controller: str) -> float | None:
     return max(factors)
 
 
-def _designed_surface(t1: dict[str, RunResult]) -> str:
+def _designed_surface(t1: dict[str, RunResult], label: str) -> str:
     d = t1["smcd-designed"]
     printed_f, designed_f = _worst_factor(t1["smcd"], "smcd"), _worst_factor(d, "smcd")
     closer = printed_f is not None and designed_f is not None and designed_f * 10.0 < printed_f
-    return (" With a surface that meets the condition (row \"SMCD, surface with "
-            f"zeta = 1.2\"): {_indexes_against_paper(d, 'smcd')}. Every index is "
+    return (f" With a surface that meets the condition (row \"{label.split(' (')[0]}\"): "
+            f"{_indexes_against_paper(d, 'smcd')}. Every index is "
             f"then within a factor {num(designed_f, 3)} of the paper's, against "
             f"{num(printed_f, 3)} with the printed gains"
             + (": the paper's SMCD row fits a surface that meets its condition far "
@@ -76,7 +83,9 @@ def _surface_condition(rep: Reproduction) -> str | None:
             f"(zeta = {surf['zeta']:.3g}), and the error rings. Our SMCD ISE_x is "
             f"{num(smcd_x)}, {_ratio(smcd_x, PAPER_TABLE1['smcd']['ise'][0])} times the "
             "paper's (Table 1, Figure 3).")
-    return text + _designed_surface(t1) if "smcd-designed" in t1 else text
+    if "smcd-designed" not in t1:
+        return text
+    return text + _designed_surface(t1, rep.labels.get("smcd-designed", "smcd-designed"))
 
 
 def _inverse_dynamics_gains(rep: Reproduction) -> str | None:
@@ -84,8 +93,11 @@ def _inverse_dynamics_gains(rep: Reproduction) -> str | None:
         return None
     res = rep.table1["id"]
     far = _worst_factor(res, "id")
-    return (f"**The missing inverse-dynamics gains.** The paper gives none; we use "
-            f"the PD gains (Kp = 40, Kv = 10): {_indexes_against_paper(res, 'id')}"
+    gains = next(s for s in rep.specs if s.key == "id").build().gains()
+    which = "the PD gains" if gains == dict(PAPER_PD_GAINS) else "the gains"
+    return (f"**The missing inverse-dynamics gains.** The paper gives none; we use {which} "
+            f"(Kp = {_gain_text(gains['kp'])}, Kv = {_gain_text(gains['kv'])}): "
+            f"{_indexes_against_paper(res, 'id')}"
             + (", so the paper's ID ran with other gains." if far and far > 1.5 else "."))
 
 
@@ -98,7 +110,9 @@ def _plant_change(head: str, probe: Probe, res: RunResult, base: RunResult | Non
 
 
 def _c21_coefficient(probe: Probe, res: RunResult, base: RunResult | None) -> str:
-    return _plant_change("**The C21 coefficient.** Kept as printed (0.3418).", probe, res, base)
+    printed = nominal_parameters().C21_s2
+    return _plant_change(f"**The C21 coefficient.** Kept as printed ({printed:g}).", probe, res,
+                         base)
 
 
 def _initial_pose(probe: Probe, res: RunResult, base: RunResult | None) -> str:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
+from types import MappingProxyType
 
 from scara_cosim.model.dynamics import NominalModel
 from scara_cosim.model.parameters import PlantParameters, nominal_parameters
@@ -10,7 +11,14 @@ from scara_cosim.model.trajectory import Q1D, Q1D_DDOT, Q1D_DOT, Q2D, Q2D_DDOT, 
 
 from .base import Controller, diagonal_gain
 
-__all__ = ["PD", "PDFrictionCompensation", "InverseDynamics"]
+__all__ = ["PAPER_PD_GAINS", "PAPER_PDG_GAINS", "PD", "PDFrictionCompensation",
+           "InverseDynamics"]
+
+#: The paper's PD gains (eq. 21); also the inverse-dynamics defaults, as the paper gives
+#: none for that law (our choice, docs/model.md).
+PAPER_PD_GAINS = MappingProxyType({"kp": (40.0, 40.0), "kv": (10.0, 10.0)})
+#: The paper's PD+G gains (eq. 20).
+PAPER_PDG_GAINS = MappingProxyType({"kp": (40.0, 20.0), "kv": (20.0, 14.0)})
 
 
 class PD(Controller):
@@ -24,8 +32,8 @@ class PD(Controller):
 
     name = "pd"
 
-    def __init__(self, kp: float | Sequence[float] = (40.0, 40.0),
-                 kv: float | Sequence[float] = (10.0, 10.0)) -> None:
+    def __init__(self, kp: float | Sequence[float] = PAPER_PD_GAINS["kp"],
+                 kv: float | Sequence[float] = PAPER_PD_GAINS["kv"]) -> None:
         self._kp = diagonal_gain("kp", kp)
         self._kv = diagonal_gain("kv", kv)
 
@@ -52,8 +60,8 @@ class PDFrictionCompensation(PD):
 
     name = "pdg"
 
-    def __init__(self, kp: float | Sequence[float] = (40.0, 20.0),
-                 kv: float | Sequence[float] = (20.0, 14.0),
+    def __init__(self, kp: float | Sequence[float] = PAPER_PDG_GAINS["kp"],
+                 kv: float | Sequence[float] = PAPER_PDG_GAINS["kv"],
                  params: PlantParameters | None = None) -> None:
         super().__init__(kp, kv)
         self.params = nominal_parameters() if params is None else params
@@ -72,7 +80,8 @@ class InverseDynamics(Controller):
 
     ``tau = M(q) (qdd_d + Kv ed + Kp e) + C(q, qd) qd + f(qd)``; with an exact model the
     error obeys ``e'' + Kv e' + Kp e = 0`` per joint. The paper gives no gains for this
-    controller: the defaults are the PD gains (Kp = 40, Kv = 10), our choice (docs/model.md).
+    controller: the defaults are the PD gains, :data:`PAPER_PD_GAINS`, our choice
+    (docs/model.md).
 
     Parameters
     ----------
@@ -84,8 +93,8 @@ class InverseDynamics(Controller):
 
     name = "id"
 
-    def __init__(self, kp: float | Sequence[float] = (40.0, 40.0),
-                 kv: float | Sequence[float] = (10.0, 10.0),
+    def __init__(self, kp: float | Sequence[float] = PAPER_PD_GAINS["kp"],
+                 kv: float | Sequence[float] = PAPER_PD_GAINS["kv"],
                  params: PlantParameters | None = None) -> None:
         self._kp = diagonal_gain("kp", kp)
         self._kv = diagonal_gain("kv", kv)

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from pathlib import Path
-from types import MappingProxyType
 
 import matplotlib
 
@@ -12,16 +11,18 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402  (the backend must be chosen first)
 
 from scara_cosim.sim.master import RunResult  # noqa: E402
-from scara_cosim.study.paper import PAPER_LABELS  # noqa: E402
+from scara_cosim.study.specs import study_labels  # noqa: E402
 
-__all__ = ["LABELS", "plot_tracking", "plot_errors", "plot_fp_search"]
+__all__ = ["plot_tracking", "plot_errors", "plot_fp_search"]
 
-LABELS = MappingProxyType({**PAPER_LABELS, "smcd-task": "SMCD (task space)"})
 _THIN = 10  # plot every 10th sample: 100 Hz is plenty for the flower's slow signals
 
 
 def _label(name: str, labels: Mapping[str, str] | None = None) -> str:
-    return (labels or LABELS).get(name, LABELS.get(name, name))
+    """``labels[name]``, else the study's label of that key, else the key itself."""
+    if labels and name in labels:
+        return labels[name]
+    return study_labels().get(name, name)
 
 
 def _title(res: RunResult, label: str) -> str:
@@ -47,7 +48,7 @@ def plot_tracking(results: Mapping[str, RunResult], path: str | Path,
     title : str
         Figure title.
     labels : mapping, optional
-        Result key to panel name; :data:`LABELS` by default.
+        Result key to panel name; the study's labels by default.
     """
     n = len(results)
     cols = min(n, 3)
@@ -87,7 +88,7 @@ def plot_errors(results: Mapping[str, RunResult], path: str | Path,
     t_perturb : float, optional
         Marks the perturbation time with a vertical line.
     labels : mapping, optional
-        Result key to row name; :data:`LABELS` by default.
+        Result key to row name; the study's labels by default.
     """
     n = len(results)
     fig, axes = plt.subplots(n, 2, figsize=(10, 2.2 * n), squeeze=False, sharex=True)

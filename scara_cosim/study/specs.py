@@ -17,7 +17,7 @@ from .experiments import ControllerSpec, RunTask, experiment
 from .paper import PAPER_LABELS
 
 __all__ = ["DESIGNED_ZETA", "SMOOTH_FRICTION_EPS", "designed_smcd_gains", "study_specs",
-           "Difference", "Probe", "probes", "apply_gain_changes"]
+           "study_labels", "Difference", "Probe", "probes", "apply_gain_changes"]
 
 #: Damping ratio of the variant SMCD surface: > 1, so lp^2 > 4 ld li holds (paper eq. 18).
 DESIGNED_ZETA = 1.2
@@ -68,6 +68,11 @@ def study_specs(keys: Iterable[str] | None = None,
     if unknown:
         raise ValueError(f"unknown controller key(s) {unknown}; choose from {list(by_key)}")
     return tuple(apply_gain_changes([by_key[k] for k in chosen], gain_changes or {}))
+
+
+def study_labels() -> dict[str, str]:
+    """Key to label of every controller of the study, as tables and figures name them."""
+    return {spec.key: spec.label for spec in study_specs()}
 
 
 def apply_gain_changes(specs: Iterable[ControllerSpec],
