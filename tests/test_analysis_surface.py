@@ -9,9 +9,10 @@ import pytest
 from analysis.surface import analyse_surface, surface_gains
 from scara_cosim.control.registry import make_controller
 from scara_cosim.control.surface_design import design_surface
+from scara_cosim.study.specs import study_specs
 
 PAPER_SURFACE = surface_gains(make_controller("smcd"))  # the paper's values, from the law
-from scara_cosim.control.sliding_mode import SlidingModeDynamic
+DESIGNED_SURFACE = surface_gains(study_specs(["smcd-designed"])[0].build())
 
 # Stated tolerance for closed-form comparisons.
 TOL = 1e-9
@@ -32,27 +33,42 @@ def test_hand_checked_case():
     assert a.decay_time_constant == pytest.approx(1.0, abs=TOL)
 
 
+def _numpy_roots(g):
+    """Independent truth: the eigenvalues of the companion matrix of ld r^2 + lp r + li."""
+    roots = np.roots([g["ld"], g["lp"], g["li"]])
+    return sorted(roots, key=lambda z: (z.real, z.imag))
+
+
+def _distinct_and_real(roots) -> bool:
+    scale = max(abs(r) for r in roots)
+    return bool(all(abs(r.imag) < 1e-9 * scale for r in roots)
+                and abs(roots[0] - roots[1]) > 1e-6 * scale)
+
+
+@pytest.mark.parametrize("gains", [PAPER_SURFACE, DESIGNED_SURFACE,
+                                   {"lp": 3.0, "li": 2.0, "ld": 1.0},
+                                   {"lp": 2.0, "li": 30.0, "ld": 0.8}],
+                         ids=["paper", "designed", "real", "complex"])
+def test_condition_verdict_against_numpy_roots(gains):
+    a = analyse_surface(**gains)
+    roots = _numpy_roots(gains)
+    assert a.condition_met == _distinct_and_real(roots)
+    np.testing.assert_allclose(a.roots, roots, rtol=TOL, atol=TOL)
+    slowest = min(abs(r.real) for r in roots)
+    assert a.decay_time_constant == pytest.approx(1.0 / slowest, rel=TOL)
+    assert ("MEETS" if a.condition_met else "FAILS") in a.summary()
+
+
 def test_paper_values_fail_the_condition():
+    """The paper's gains (read from the law) give a complex pair: the condition fails."""
     a = analyse_surface(**PAPER_SURFACE)
-    assert not a.condition_met
-    assert 0.1 ** 2 < 4 * 0.5 * 70  # 0.01 < 140
-    assert a.discriminant == pytest.approx(0.01 - 140.0, abs=TOL)
-    assert a.zeta == pytest.approx(0.1 / (2 * math.sqrt(35.0)), abs=TOL)  # 0.00845
-    assert a.zeta == pytest.approx(0.0085, abs=1e-4)
-    assert a.omega_n == pytest.approx(math.sqrt(140.0), abs=TOL)  # 11.83 rad/s
-    for r in a.roots:
-        assert r.real == pytest.approx(-0.1, abs=TOL)
-        assert abs(r.imag) == pytest.approx(math.sqrt(140.0 - 0.01) / 1.0, abs=1e-9)
-    assert a.decay_time_constant == pytest.approx(10.0, abs=1e-9)
-    assert "FAILS" in a.summary()
-
-
-def test_agrees_with_the_controllers_own_roots():
-    ctrl = SlidingModeDynamic()
-    a = analyse_surface(**PAPER_SURFACE)
-    for axis_roots in ctrl.error_dynamics_roots():
-        np.testing.assert_allclose(sorted(axis_roots, key=lambda z: (z.real, z.imag)),
-                                   a.roots, atol=TOL)
+    roots = _numpy_roots(PAPER_SURFACE)
+    assert not _distinct_and_real(roots) and not a.condition_met
+    # for a complex pair |r| is the natural frequency and -Re r / |r| the damping ratio
+    assert a.omega_n == pytest.approx(abs(roots[0]), rel=TOL)
+    assert a.zeta == pytest.approx(-roots[0].real / abs(roots[0]), rel=TOL)
+    np.testing.assert_allclose(a.pole_damping, [-r.real / abs(r) for r in roots], rtol=TOL)
+    assert a.discriminant < 0.0
 
 
 @pytest.mark.parametrize("zeta, omega_n, ld", [(1.2, 11.83, 0.5), (3.0, 2.0, 1.0), (1.001, 50.0, 0.1)])

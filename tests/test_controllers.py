@@ -243,14 +243,6 @@ def test_registry_and_interface():
     assert SlidingModeDynamic.n_states == 2 and PD.n_states == 0
 
 
-def test_paper_smcd_gains_violate_their_own_root_condition():
-    (r1, r2), _ = SlidingModeDynamic().error_dynamics_roots()
-    assert 0.1**2 < 4 * 0.5 * 70
-    np.testing.assert_allclose([r1.real, abs(r1.imag)], [-0.1, math.sqrt(140 - 0.01)], rtol=1e-12)
-    (r1, r2), _ = SlidingModeDynamic(lp=20.0).error_dynamics_roots()
-    assert r1.imag == 0 and r2.imag == 0 and r1.real < r2.real < 0
-
-
 @pytest.mark.parametrize(
     ("name", "gains", "match"),
     [

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from types import MappingProxyType
 
 from scara_cosim.model.dynamics import NominalModel
 from scara_cosim.model.parameters import PlantParameters, nominal_parameters
@@ -13,7 +14,12 @@ from scara_cosim.model.trajectory import (
 
 from .base import Controller, diagonal_gain
 
-__all__ = ["SlidingModeDynamic", "TaskSpaceSlidingMode"]
+__all__ = ["PAPER_SMCD_GAINS", "SlidingModeDynamic", "TaskSpaceSlidingMode"]
+
+#: The paper's SMCD values (eq. 10-16): the defaults of both sliding-mode laws.
+PAPER_SMCD_GAINS = MappingProxyType({"lp": 0.1, "li": 70.0, "ld": 0.5, "beta": 0.6,
+                                     "delta": 1.2})
+_PAPER = PAPER_SMCD_GAINS
 
 
 class _SlidingModeGains:
@@ -34,18 +40,6 @@ class _SlidingModeGains:
         return {"lp": self._lp, "li": self._li, "ld": self._ld,
                 "beta": self._beta, "delta": self._delta}
 
-    def error_dynamics_roots(self) -> tuple[tuple[complex, complex], ...]:
-        """Roots of ``ld r^2 + lp r + li`` per axis: the error's modes on the surface s = 0.
-
-        Eq. 18 wants distinct real roots, ``lp^2 > 4 ld li``. The paper's values
-        (0.1, 70, 0.5) give ``0.01 < 140``: a damping ratio of 0.0085, so the error rings
-        at about 11.8 rad/s and decays with a time constant ``2 ld / lp = 10 s``.
-        """
-        out = []
-        for lp, li, ld in zip(self._lp, self._li, self._ld):
-            disc = complex(lp * lp - 4.0 * ld * li) ** 0.5
-            out.append(((-lp - disc) / (2.0 * ld), (-lp + disc) / (2.0 * ld)))
-        return tuple(out)
 
 
 class SlidingModeDynamic(_SlidingModeGains, Controller):
@@ -54,8 +48,9 @@ class SlidingModeDynamic(_SlidingModeGains, Controller):
     ``s = lp e + li z + ld ed`` with ``z = integral of e`` from 0 (the controller state),
     ``tau = M(q) [(lp ed + li e)/ld + qdd_d + (delta/ld) s/(|s| + beta)] + C qd + f``
     element-wise. With an exact model ``s' = -delta s / (|s| + beta)``, and on s = 0 the
-    error obeys ``ld e'' + lp e' + li e = 0`` (see :meth:`error_dynamics_roots` for what
-    the paper's gains imply).
+    error obeys ``ld e'' + lp e' + li e = 0`` (eq. 18, which asks for distinct real roots,
+    ``lp^2 > 4 ld li``; :func:`analysis.surface.analyse_surface` computes its roots and
+    what the paper's gains imply).
 
     Parameters
     ----------
@@ -63,6 +58,7 @@ class SlidingModeDynamic(_SlidingModeGains, Controller):
         Proportional and integral surface gains (>= 0).
     ld, beta, delta : float or sequence of 2 floats
         Derivative surface gain, boundary-layer width and switching gain (> 0).
+        All five default to the paper's values, :data:`PAPER_SMCD_GAINS`.
     params : PlantParameters, optional
         The controller's model; :func:`nominal_parameters` when omitted.
     """
@@ -70,8 +66,8 @@ class SlidingModeDynamic(_SlidingModeGains, Controller):
     name = "smcd"
     n_states = 2
 
-    def __init__(self, lp=0.1, li=70.0, ld=0.5, beta=0.6, delta=1.2,
-                 params: PlantParameters | None = None) -> None:
+    def __init__(self, lp=_PAPER["lp"], li=_PAPER["li"], ld=_PAPER["ld"], beta=_PAPER["beta"],
+                 delta=_PAPER["delta"], params: PlantParameters | None = None) -> None:
         _SlidingModeGains.__init__(self, lp, li, ld, beta, delta)
         self.params = nominal_parameters() if params is None else params
         self._model = NominalModel(self.params)
@@ -115,8 +111,8 @@ class TaskSpaceSlidingMode(_SlidingModeGains, Controller):
     whole flower, where |det J| >= 0.10 m^2) the law is exact. The defaults come from a
     quick check from q = (0, 0) with the paper's gains: with ``singular_det = damping =
     1e-2`` the arm whipped back through q2 = 0 and diverged within 0.2 s; with the
-    defaults it ran the 130 s (though with large, lightly damped errors, see
-    :meth:`error_dynamics_roots`).
+    defaults it ran experiment 1 (though with large, lightly damped errors: the paper's
+    surface has complex roots, see :func:`analysis.surface.analyse_surface`).
 
     Parameters
     ----------
@@ -133,8 +129,8 @@ class TaskSpaceSlidingMode(_SlidingModeGains, Controller):
     name = "smcd-task"
     n_states = 2
 
-    def __init__(self, lp=0.1, li=70.0, ld=0.5, beta=0.6, delta=1.2,
-                 params: PlantParameters | None = None,
+    def __init__(self, lp=_PAPER["lp"], li=_PAPER["li"], ld=_PAPER["ld"], beta=_PAPER["beta"],
+                 delta=_PAPER["delta"], params: PlantParameters | None = None,
                  singular_det: float = 5e-2, damping: float = 1e-1) -> None:
         _SlidingModeGains.__init__(self, lp, li, ld, beta, delta)
         self._det_min = diagonal_gain("singular_det", singular_det)[0]
