@@ -28,6 +28,8 @@ from scara_cosim.fmi.model_exchange import STATE_NAMES, TORQUE_NAMES, ModelExcha
 from scara_cosim.model.parameters import PlantParameters
 from scara_cosim.model.trajectory import COLUMNS
 
+from .settings import DIFFERENCE_STEP
+
 __all__ = [
     "STATE_NAMES",
     "TORQUE_NAMES",
@@ -129,7 +131,8 @@ class JacobianCheck:
 
 
 def check_plant_jacobian(x0: Sequence[float], tau0: Sequence[float],
-                         params: PlantParameters | None = None, eps: float = 1e-7,
+                         params: PlantParameters | None = None,
+                         eps: float = DIFFERENCE_STEP,
                          fmu: str | Path | None = None) -> JacobianCheck:
     """Compare ``control.linearize`` of the plant block with the FMU's analytic Jacobian.
 

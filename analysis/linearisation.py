@@ -31,6 +31,7 @@ from scara_cosim.model.parameters import PlantParameters, nominal_parameters
 from scara_cosim.model.trajectory import Q1D, Q1D_DOT, Q2D, Q2D_DOT, FlowerTrajectory
 
 from .closed_loop import closed_loop_system
+from .settings import DIFFERENCE_STEP, RICHARDSON
 
 __all__ = [
     "ANALYSED_CONTROLLERS",
@@ -125,11 +126,17 @@ class ControllerPoles:
     fp : float
         Inertia factor of the plant (the controller keeps its own, nominal model).
     points : tuple of PointPoles
+    eps : float
+        Forward-difference step the A matrices were computed with.
+    richardson : bool
+        Whether they combine the steps eps and eps/2 (see :func:`closed_loop_matrix`).
     """
 
     controller: str
     fp: float
     points: tuple[PointPoles, ...]
+    eps: float = DIFFERENCE_STEP
+    richardson: bool = RICHARDSON
 
     @property
     def max_real(self) -> float:
@@ -236,8 +243,8 @@ def _fastest_near(traj: FlowerTrajectory, params: PlantParameters, t0: float, st
 
 def closed_loop_matrix(controller: Controller, point: LinearisationPoint,
                        plant_params: PlantParameters | None = None, *,
-                       fmu: str | Path | None = None, eps: float = 1e-7,
-                       richardson: bool = True) -> np.ndarray:
+                       fmu: str | Path | None = None, eps: float = DIFFERENCE_STEP,
+                       richardson: bool = RICHARDSON) -> np.ndarray:
     """A matrix of ``control.linearize`` of the interconnected loop at one point.
 
     Parameters
@@ -257,7 +264,8 @@ def closed_loop_matrix(controller: Controller, point: LinearisationPoint,
         Combine the steps ``eps`` and ``eps/2`` as ``2 A(eps/2) - A(eps)``. The reaching
         law ``s/(|s| + beta)`` has a kink in its curvature at s = 0, where every point
         sits, so a plain forward difference is off by ``li eps / beta`` relative (1e-4 at
-        eps = 1e-6); the extrapolation removes that first-order error.
+        eps = 1e-6); the extrapolation removes that first-order error. The defaults are
+        :mod:`analysis.settings`.
 
     Returns
     -------
@@ -290,8 +298,8 @@ def point_poles(a_matrix: np.ndarray, t: float) -> PointPoles:
 def controller_poles(controller: Controller | str,
                      points: Sequence[LinearisationPoint] | None = None,
                      plant_params: PlantParameters | None = None, *,
-                     fmu: str | Path | None = None, eps: float = 1e-7,
-                     richardson: bool = True) -> ControllerPoles:
+                     fmu: str | Path | None = None, eps: float = DIFFERENCE_STEP,
+                     richardson: bool = RICHARDSON) -> ControllerPoles:
     """Frozen-time poles of one loop at every point.
 
     Parameters
@@ -311,7 +319,8 @@ def controller_poles(controller: Controller | str,
     params = nominal_parameters() if plant_params is None else plant_params
     res = tuple(point_poles(closed_loop_matrix(ctrl, p, params, fmu=fmu, eps=eps,
                                                richardson=richardson), p.t) for p in pts)
-    return ControllerPoles(controller=ctrl.name, fp=float(params.FP), points=res)
+    return ControllerPoles(controller=ctrl.name, fp=float(params.FP), points=res,
+                           eps=float(eps), richardson=bool(richardson))
 
 
 def nominal_poles(controllers: Sequence[str] = ANALYSED_CONTROLLERS,

@@ -20,14 +20,10 @@ from .fp_sweep import (FpRow, StabilityLimit, fp_table, linear_stability_limit, 
                        time_domain_limits)
 from .linearisation import (ANALYSED_CONTROLLERS, ControllerPoles, controller_poles,
                             linearisation_points)
+from .settings import ANALYSIS_SIZES
 from .surface import analyse_surface, surface_gains
 
 __all__ = ["write_analysis", "analysis_blocks", "format_pole", "format_roots"]
-
-#: Point counts, FP grid sizes and bisection tolerances of the two run sizes.
-_SIZES = {False: {"n_points": 48, "n_fp": 16, "tol": 0.1},
-          True: {"n_points": 24, "n_fp": 6, "tol": 0.5}}
-
 
 def _c(z: complex) -> list[float]:
     return [float(z.real), float(z.imag)]
@@ -52,6 +48,15 @@ def _plot(out: Path, nominal: Mapping, sweeps: Mapping, limits: Mapping) -> dict
     plots.plot_pole_migration(sweeps, files["pole_migration"])
     plots.plot_max_real_vs_fp(sweeps, limits, files["max_real_vs_fp"])
     return files
+
+
+def _differencing(results: Sequence[ControllerPoles]) -> dict:
+    """The finite-difference settings the poles were computed with, read from the poles."""
+    used = {(cp.eps, cp.richardson) for cp in results}
+    if len(used) != 1:
+        raise ValueError(f"the poles mix finite-difference settings {sorted(used)}")
+    eps, richardson = used.pop()
+    return {"eps": eps, "richardson": richardson}
 
 
 def _nominal_entry(cp: ControllerPoles) -> dict:
@@ -85,7 +90,8 @@ def write_analysis(out_dir: str | Path, quick: bool = False,
     out_dir : str or Path
         Output folder (created).
     quick : bool
-        24 points, 6 FP values and tolerance 0.5 instead of 48 points, 16 values, 0.1.
+        The quick sizes of :data:`analysis.settings.ANALYSIS_SIZES` (fewer points, FP
+        values, a wider bisection bracket).
     controllers : sequence of str or ControllerSpec
         Registry names (the paper's gains) or specs of variants; results by name or key.
     robustness : mapping, optional
@@ -99,7 +105,7 @@ def write_analysis(out_dir: str | Path, quick: bool = False,
     """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    size = _SIZES[bool(quick)]
+    size = dict(ANALYSIS_SIZES[bool(quick)])
     fmu = fmu_path()
     points = linearisation_points(size["n_points"])
     paper_smcd, designed_smcd = (s.build() for s in study_specs(["smcd", "smcd-designed"]))
@@ -126,7 +132,9 @@ def write_analysis(out_dir: str | Path, quick: bool = False,
         "fp_sweep": {n: {"fp": list(sw.fps), "max_real": sw.max_real.tolist()}
                      for n, sw in sweeps.items()},
         "fp_table": [_fp_table_entry(r, limits[r.controller]) for r in table],
-        "settings": {"quick": bool(quick), **size, "eps": 1e-7, "richardson": True},
+        "settings": {"quick": bool(quick), **size,
+                     **_differencing([*nominal.values(), *(cp for sw in sweeps.values()
+                                                           for cp in sw.poles)])},
     }
     files["poles"] = write_json(out / "poles.json", data)
     files["markdown"] = out / "analysis.md"

@@ -10,6 +10,7 @@ from scipy.optimize import linear_sum_assignment
 from analysis.closed_loop import check_plant_jacobian, controller_system
 from analysis.fp_sweep import linear_stability_limit, sweep_fp
 from analysis.linearisation import closed_loop_matrix, controller_poles, linearisation_points
+from analysis.settings import DIFFERENCE_STEP, RICHARDSON
 from scara_cosim.control.registry import make_controller
 from scara_cosim.model.dynamics import fp_ceiling
 from scara_cosim.model.parameters import nominal_parameters
@@ -161,6 +162,17 @@ def _assert_close_rows(a, b):
     scale = np.maximum(1.0, np.abs(b).max(axis=1, keepdims=True))
     worst = (np.abs(a - b) / scale).max()
     assert worst < A_TOL, f"worst scaled difference {worst:.2e}"
+
+
+def test_poles_record_their_differencing_and_the_analysis_refuses_a_mix(points, fmu):
+    from analysis.pipeline import _differencing
+
+    plain = controller_poles("id", points[:2], fmu=fmu, eps=4e-7, richardson=False)
+    default = controller_poles("id", points[:2], fmu=fmu)
+    assert (plain.eps, plain.richardson) == (4e-7, False)
+    assert _differencing([default, default]) == {"eps": DIFFERENCE_STEP, "richardson": RICHARDSON}
+    with pytest.raises(ValueError, match="mix finite-difference settings"):
+        _differencing([default, plain])
 
 
 def test_pd_linearisation_matches_independent_model(points, fmu):

@@ -4,6 +4,7 @@ import json
 
 import pytest
 
+from analysis.settings import ANALYSIS_SIZES, DIFFERENCE_STEP, RICHARDSON
 from scara_cosim.app.cli import main
 
 
@@ -20,6 +21,10 @@ def test_analyse_writes_poles_maps_and_markdown(tmp_path):
     assert least[0] == pytest.approx(-5.0, abs=1e-6)
     assert abs(least[1]) == pytest.approx(15 ** 0.5, abs=1e-6)
     assert "## Linear analysis" in (tmp_path / "analysis.md").read_text()
+    # the settings are those the poles were computed with
+    assert data["settings"] == {"quick": True, **ANALYSIS_SIZES[True], "eps": DIFFERENCE_STEP,
+                                "richardson": RICHARDSON}
+    assert len(data["points_t"]) == ANALYSIS_SIZES[True]["n_points"]
 
 
 @pytest.mark.parametrize("argv,fragment", [

@@ -10,6 +10,7 @@ import time
 from collections.abc import Sequence
 from pathlib import Path
 
+from analysis.settings import ANALYSIS_SIZES
 from scara_cosim.control.registry import make_controller
 from scara_cosim.fmi.build import FmuBuildError, fmu_path
 from scara_cosim.fmi.co_simulation import Plant
@@ -163,8 +164,11 @@ def _add_analyse(sub) -> None:
                          description="python-control analysis: SMCD surface roots, "
                                      "frozen-time poles along the flower, poles against FP.")
     ana.add_argument("--out", type=Path, required=True, help="output folder")
+    quick, full = ANALYSIS_SIZES[True], ANALYSIS_SIZES[False]
     ana.add_argument("--quick", action="store_true",
-                     help="24 points, 6 FP values, tolerance 0.5 (instead of 48, 16, 0.1)")
+                     help=f"{quick['n_points']} points, {quick['n_fp']} FP values, tolerance "
+                          f"{quick['tol']:g} (instead of {full['n_points']}, {full['n_fp']}, "
+                          f"{full['tol']:g})")
     ana.add_argument("--robustness", type=Path, metavar="FILE",
                      help="robustness.json of a time-domain FP search, joined into the table")
     _study_flags(ana)

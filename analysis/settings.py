@@ -1,0 +1,22 @@
+"""The analysis's fixed settings: the full and quick run sizes and the finite-difference step."""
+
+from __future__ import annotations
+
+from types import MappingProxyType
+
+__all__ = ["ANALYSIS_SIZES", "DIFFERENCE_STEP", "RICHARDSON"]
+
+#: Linearisation points, FP grid values and bisection tolerance in FP of the full (False)
+#: and the quick (True) analysis.
+ANALYSIS_SIZES = MappingProxyType({
+    False: MappingProxyType({"n_points": 48, "n_fp": 16, "tol": 0.1}),
+    True: MappingProxyType({"n_points": 24, "n_fp": 6, "tol": 0.5}),
+})
+
+#: Forward-difference step of ``control.linearize``.
+DIFFERENCE_STEP = 1e-7
+
+#: Whether the Jacobian combines the steps h and h/2 as ``2 A(h/2) - A(h)``: the reaching
+#: law's curvature jumps at s = 0, where every linearisation point sits, so a plain forward
+#: difference is off by ``li h / beta`` relative; the extrapolation removes that error.
+RICHARDSON = True
