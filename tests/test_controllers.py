@@ -144,7 +144,7 @@ def test_forward_dynamics_against_hand_written_solve():
         np.testing.assert_allclose(back, tau, rtol=0, atol=1e-11)
 
 
-def test_smooth_friction_option():
+def test_model_smooth_friction_is_tanh():
     params = dataclasses.replace(P, friction_eps=0.01)
     qd = np.array([[0.005, -0.02]])
     expected = [[1.0256 * math.tanh(0.5), 1.7842 * math.tanh(-2.0)]]

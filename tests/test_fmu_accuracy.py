@@ -10,7 +10,12 @@ import fmu_util
 import reference_plant as rp
 
 # Stated tolerances (measured values in the comments, on this machine):
-CS_TOL = 1e-6          # co-simulation vs reference, rad; measured about 4e-15
+# Co-simulation vs reference, rad and rad/s; measured 3.7e-15 and 2.7e-16. The reference
+# agrees with itself at rtol 1e-13 to the last bit here, so it supports this bound. An
+# event located late, which the old bound of 1e-6 let pass, fails it: with each stick or
+# slip switch taken at the end of the substep that detects it the error is 1.9e-9 rad
+# (3.9e-8 rad/s), with switch times bisected only to 1e-5 s it is 1.7e-10 (3.1e-9).
+CS_TOL = 1e-12
 ME_TOL = 1e-7          # model exchange under CVODE at rtol 1e-10, rad; measured about 8e-9
 GRID_TOL = 1e-10       # different communication grids, same held torque, rad
 
@@ -20,19 +25,13 @@ def _start(case):
             "qd1": case["qd0"][0], "qd2": case["qd0"][1]}
 
 
-def test_accuracy_case_sticks_and_slips(accuracy_reference_full):
-    kinds = {(e.joint, e.kind) for e in accuracy_reference_full.events}
-    # both joints leave rest and come back to it: stiction really matters in this case
-    assert {(0, "slip"), (0, "stick"), (1, "slip"), (1, "stick")} <= kinds
-
-
 def test_cosimulation_matches_reference(fmu_files, accuracy_reference):
     t, ref = accuracy_reference
     case = rp.ACCURACY_CASE
     states = fmu_util.run_cosim(fmu_files, rp.accuracy_case_torque, t, _start(case))
-    err = np.abs(states[:, :2] - ref[:, :2]).max()
-    assert err < CS_TOL, err
-    np.testing.assert_allclose(states[:, 2:], ref[:, 2:], rtol=0, atol=1e-6)
+    # both joints leave rest and come back to it (tests/test_reference_plant.py checks the
+    # reference's events), so every switch of the FMU's event location is exercised
+    np.testing.assert_allclose(states, ref, rtol=0, atol=CS_TOL)
 
 
 def _zoh_input(t, torque_fn):
@@ -169,7 +168,7 @@ def test_moving_t_perturb_later_unperturbs_until_then(fmu_files):
     assert np.abs(leg2(0.0) - leg2(0.8 - t_move)).max() > 1e-4
 
 
-def test_smooth_friction_option(fmu_files):
+def test_fmu_smooth_friction_matches_reference(fmu_files):
     """friction_eps > 0 gives fc tanh(qd/eps) friction, against the reference's smooth plant."""
     eps, dt, t_end = 0.05, 1e-3, 1.0
     t = np.arange(round(t_end / dt) + 1) * dt
