@@ -14,7 +14,7 @@ from analysis.settings import DIFFERENCE_STEP, RICHARDSON
 from scara_cosim.control.registry import make_controller
 from scara_cosim.model.dynamics import fp_ceiling
 from scara_cosim.model.parameters import nominal_parameters
-from scara_cosim.model.trajectory import Q1D, Q1D_DDOT, Q1D_DOT, Q2D, Q2D_DDOT, Q2D_DOT
+from scara_cosim.model.trajectory import Q1D_DOT, Q2D_DOT
 
 # Stated tolerances: poles to 1e-6 (absolute, rad/s); A matrices to 1e-6 relative to
 # max(1, largest entry of the row).
@@ -109,7 +109,7 @@ def test_smcd_poles_are_surface_roots_and_reaching_pole(points, fmu, gains):
         _assert_same_poles(pp.poles, np.array(expected))
 
 
-# --- an independent closed-loop model, written again from docs/model.md ----------------
+# --- an independent plant, written again from docs/model.md -------------------------
 
 def _plant_rhs(x, tau, p, fp):
     q2, w1, w2 = x[1], x[2], x[3]
@@ -123,26 +123,16 @@ def _plant_rhs(x, tau, p, fp):
     return np.array([w1, w2, qdd[0], qdd[1]])
 
 
-def _pd_loop(x, r, p, fp, kp=(40.0, 40.0), kv=(10.0, 10.0)):
-    e = np.array([r[Q1D] - x[0], r[Q2D] - x[1]])
-    ed = np.array([r[Q1D_DOT] - x[2], r[Q2D_DOT] - x[3]])
-    return _plant_rhs(x, np.array(kv) * ed + np.array(kp) * e, p, fp)
+def _loop(ctrl, x, r, p, fp):
+    """The closed loop on the independent plant with the controller object itself.
 
-
-def _smcd_loop(x, r, p, fp, lp=0.1, li=70.0, ld=0.5, beta=0.6, delta=1.2):
-    e = np.array([r[Q1D] - x[0], r[Q2D] - x[1]])
-    ed = np.array([r[Q1D_DOT] - x[2], r[Q2D_DOT] - x[3]])
-    s = lp * e + li * x[4:6] + ld * ed
-    a = (lp * ed + li * e) / ld + np.array([r[Q1D_DDOT], r[Q2D_DDOT]]) \
-        + (delta / ld) * s / (np.abs(s) + beta)
-    # The controller's model: nominal coefficients, FP = 1, as printed in docs/model.md.
-    c2, s2 = math.cos(x[1]), math.sin(x[1])
-    w1, w2 = x[2], x[3]
-    m = np.array([[1.7277 + 0.1908 * c2, 0.0918 + 0.0954 * c2], [0.0918 + 0.0954 * c2, 0.9184]])
-    c = np.array([[31.8192 - 0.0954 * s2 * w2, -0.0954 * s2 * (w1 + w2)],
-                  [0.3418 * s2 * w1, 12.578]])
-    tau = m @ a + c @ np.array([w1, w2]) + np.array([1.0256 * np.sign(w1), 1.7842 * np.sign(w2)])
-    return np.concatenate((_plant_rhs(x[:4], tau, p, fp), e))
+    The laws are checked on their own (tests/test_controllers.py); what the FMU's loop is
+    compared with here is the plant and the interconnection, not a second copy of a law.
+    """
+    n = ctrl.n_states
+    tau = ctrl.torque(0.0, x[4:4 + n], x[:4], r)
+    xc_rate = np.asarray(ctrl.state_derivative(0.0, x[4:4 + n], x[:4], r), dtype=float)
+    return np.concatenate((_plant_rhs(x[:4], tau, p, fp), xc_rate))
 
 
 def _central_jacobian(fun, x0, h):
@@ -181,7 +171,7 @@ def test_pd_linearisation_matches_independent_model(points, fmu):
     for pt in points[::4]:
         a_ctrl = closed_loop_matrix(ctrl, pt, fmu=fmu)
         x0 = pt.plant_state()
-        a_ind = _central_jacobian(lambda x: _pd_loop(x, pt.reference, p, 1.0), x0, 1e-6)
+        a_ind = _central_jacobian(lambda x: _loop(ctrl, x, pt.reference, p, 1.0), x0, 1e-6)
         _assert_close_rows(a_ctrl, a_ind)
 
 
@@ -193,20 +183,27 @@ def test_perturbed_smcd_matches_independent_model(points, fmu):
     for pt in points[::6]:
         a_ctrl = closed_loop_matrix(ctrl, pt, dataclasses.replace(p, FP=fp), fmu=fmu)
         x0 = np.concatenate((pt.plant_state(), np.zeros(2)))
-        a_ind = _central_jacobian(lambda x: _smcd_loop(x, pt.reference, p, fp), x0, 1e-6)
+        a_ind = _central_jacobian(lambda x: _loop(ctrl, x, pt.reference, p, fp), x0, 1e-6)
         _assert_close_rows(a_ctrl, a_ind)
         np.testing.assert_allclose(np.sort_complex(np.linalg.eigvals(a_ctrl)),
                                    np.sort_complex(np.linalg.eigvals(a_ind)), atol=1e-5)
 
 
-def test_pd_linear_limit_not_above_the_ceiling(points, fmu):
+def test_pd_limit_verdict_agrees_with_the_independent_model(points, fmu):
+    """PD is stable up to the ceiling: the largest real part at the top of the scan, from
+    the FMU's loop, is that of the loop on the independent plant there, and negative."""
     lim = linear_stability_limit("pd", points, tol=0.1, fmu=fmu)
-    assert lim.ceiling == pytest.approx(fp_ceiling())
-    assert lim.fp_limit is None or lim.fp_limit <= lim.ceiling
+    assert lim.ceiling == fp_ceiling()
     # The scan reaches up to the ceiling: the verdict covers the whole physical range.
     assert lim.fp_stable is not None and lim.ceiling - lim.fp_stable < 0.1
-    if lim.fp_limit is None:
-        assert lim.max_real_at_ceiling < 0.0
+    p, top, pd = nominal_parameters(), lim.fp_stable, make_controller("pd")
+    independent = max(
+        np.linalg.eigvals(_central_jacobian(lambda x: _loop(pd, x, pt.reference, p, top),
+                                            pt.plant_state(), 1e-6)).real.max()
+        for pt in points)
+    print(f"PD at FP {top:.2f}: max Re {lim.max_real_at_ceiling!r} (independent {independent!r})")
+    assert independent < 0.0 and lim.stable_to_ceiling and lim.fp_limit is None
+    assert lim.max_real_at_ceiling == pytest.approx(independent, abs=POLE_TOL)
 
 
 def test_smcd_limit_bracket_is_consistent(points, fmu):

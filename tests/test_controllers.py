@@ -174,46 +174,68 @@ def test_pdg_adds_friction_of_measured_velocity():
     np.testing.assert_allclose(tau, (6.0 + P.fc1, 0.8 - P.fc2), rtol=0, atol=1e-13)
 
 
-def test_model_based_torques_match_numpy_model():
-    q, qd = np.array(Y[:2]), np.array(Y[2:])
-    r = FLOWER.reference_row(17.0, P)
-    e, ed = r[0:2] - q, r[2:4] - qd
-    ident = InverseDynamics(kp=(40, 30), kv=(10, 9))
-    expected = inverse_dynamics(q, qd, r[4:6] + np.array([10, 9]) * ed + np.array([40, 30]) * e, P)
-    np.testing.assert_allclose(ident.torque(0.0, (), Y, r), expected, rtol=1e-13)
+def _surface_rate(ctrl: Controller, t: float, xc, y, h: float = 1e-5) -> np.ndarray:
+    """ds/dt of the controller's own surface along the closed loop with the independent plant.
 
+    A central difference of ``ctrl.sliding_surface`` along the flow: the state moves by
+    (qd, qdd) with qdd from the independent plant under the controller's torque, the
+    integral state by ``state_derivative``, the reference with time. No formula of the law.
+    """
+    r = FLOWER.reference_row(t, P)
+    qdd = _plant_qdd(y[:2], y[2:], ctrl.torque(t, xc, y, r))
+    y_rate = np.array([y[2], y[3], qdd[0], qdd[1]])
+    xc_rate = np.array(ctrl.state_derivative(t, xc, y, r))
+    y, xc = np.asarray(y, float), np.asarray(xc, float)
+
+    def surface(k: float) -> np.ndarray:
+        return np.array(ctrl.sliding_surface(xc + k * h * xc_rate, y + k * h * y_rate,
+                                             FLOWER.reference_row(t + k * h, P)))
+    return (surface(1.0) - surface(-1.0)) / (2.0 * h)
+
+
+def _reaching_law(ctrl: Controller, s: np.ndarray) -> np.ndarray:
+    g = ctrl.gains()
+    return -np.array(g["delta"]) * s / (np.abs(s) + np.array(g["beta"]))
+
+
+def test_inverse_dynamics_torque_gives_its_error_dynamics():
+    """With the exact model (the independent plant) e'' + Kv e' + Kp e = 0 at any state."""
+    kp, kv = np.array([40.0, 30.0]), np.array([10.0, 9.0])
+    r = FLOWER.reference_row(17.0, P)
+    e, ed = r[0:2] - np.array(Y[:2]), r[2:4] - np.array(Y[2:])
+    qdd = _plant_qdd(Y[:2], Y[2:], InverseDynamics(kp=kp, kv=kv).torque(17.0, (), Y, r))
+    edd = r[4:6] - np.array(qdd)
+    np.testing.assert_allclose(edd + kv * ed + kp * e, 0.0, rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize(("ctrl", "y"), [
+    (SlidingModeDynamic(), Y),
+    (SlidingModeDynamic(lp=(0.3, 2.0), li=(50.0, 10.0), ld=(0.5, 0.8), beta=(0.6, 0.2),
+                        delta=(1.2, 3.0)), Y),
+    (TaskSpaceSlidingMode(lp=(0.2, 0.1), li=(50, 70)), [0.1, 0.9, 0.3, -0.4]),  # |det J| 0.12
+], ids=["smcd", "smcd-per-joint", "smcd-task"])
+def test_sliding_mode_torque_gives_the_reaching_law(ctrl, y):
+    """With the exact model s' = -delta s / (|s| + beta) at any state, s far from 0 too."""
+    xc = np.array([0.01, -0.02])
+    r = FLOWER.reference_row(17.0, P)
+    s = np.array(ctrl.sliding_surface(xc, y, r))
+    assert np.all(np.abs(s) > 0.05)  # the reaching law is far from linear here
+    np.testing.assert_allclose(_surface_rate(ctrl, 17.0, xc, y), _reaching_law(ctrl, s),
+                               rtol=1e-9, atol=0)  # measured 6e-12 to 1.6e-11
+
+
+def test_sliding_mode_state_is_the_error_integral():
     smc = SlidingModeDynamic()
     xc = np.array([0.01, -0.02])
-    s = 0.1 * e + 70 * xc + 0.5 * ed
-    a = (0.1 * ed + 70 * e) / 0.5 + r[4:6] + (1.2 / 0.5) * s / (np.abs(s) + 0.6)
-    np.testing.assert_allclose(smc.torque(0.0, xc, Y, r), inverse_dynamics(q, qd, a, P), rtol=1e-13)
-    np.testing.assert_allclose(smc.sliding_surface(xc, Y, r), s, rtol=1e-13)
-    np.testing.assert_allclose(smc.state_derivative(0.0, xc, Y, r), e, rtol=1e-15)
+    r = FLOWER.reference_row(17.0, P)
+    np.testing.assert_allclose(smc.state_derivative(0.0, xc, Y, r), r[0:2] - np.array(Y[:2]),
+                               rtol=1e-15)
+    task = TaskSpaceSlidingMode()
+    np.testing.assert_allclose(task.state_derivative(0.0, xc, Y, r),
+                               r[6:8] - forward_kinematics(np.array(Y[:2]), P), rtol=1e-14)
     # Pure functions: same answer twice, the state array untouched.
     assert smc.torque(0.0, xc, Y, r) == smc.torque(0.0, xc, Y, r)
     np.testing.assert_array_equal(xc, [0.01, -0.02])
-
-
-def test_task_space_torque_matches_numpy_model():
-    ctrl = TaskSpaceSlidingMode(lp=(0.2, 0.1), li=(50, 70))
-    y = [0.1, 0.9, 0.3, -0.4]  # |det J| = 0.124 m^2: the exact-inverse branch
-    q, qd = np.array(y[:2]), np.array(y[2:])
-    r = FLOWER.reference_row(40.0, P)
-    xc = np.array([1e-3, -2e-3])
-    jac = jacobian(q, P)
-    ex = r[6:8] - forward_kinematics(q, P)
-    ev = r[8:10] - jac @ qd
-    lp, li = np.array([0.2, 0.1]), np.array([50.0, 70.0])
-    s = lp * ex + li * xc + 0.5 * ev
-    ax = r[10:12] + (lp * ev + li * ex) / 0.5 + (1.2 / 0.5) * s / (np.abs(s) + 0.6)
-    l1, l2, q12, w12 = P.l1, P.l2, q.sum(), qd.sum()
-    jdot_qd = -np.array([l1 * math.cos(q[0]) * qd[0] ** 2 + l2 * math.cos(q12) * w12**2,
-                         l1 * math.sin(q[0]) * qd[0] ** 2 + l2 * math.sin(q12) * w12**2])
-    qdd = np.linalg.solve(jac, ax - jdot_qd)
-    np.testing.assert_allclose(ctrl.torque(0.0, xc, y, r), inverse_dynamics(q, qd, qdd, P),
-                               rtol=1e-12)
-    np.testing.assert_allclose(ctrl.sliding_surface(xc, y, r), s, rtol=1e-12)
-    np.testing.assert_allclose(ctrl.state_derivative(0.0, xc, y, r), ex, rtol=1e-14)
 
 
 def test_task_space_damped_inverse_is_continuous_at_its_threshold():

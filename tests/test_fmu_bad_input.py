@@ -117,12 +117,19 @@ def test_unknown_value_reference(recorded, call, fragment):
 
 
 def test_wrong_guid_is_refused(fmu_files):
-    from fmpy.fmi2 import FMU2Slave
+    """fmi2Instantiate itself (not fmpy's generic exception): NULL and one line naming both GUIDs."""
+    from fmpy.fmi2 import FMU2Slave, fmi2CoSimulation
 
-    fmu = FMU2Slave(guid="{not-this-fmu}", unzipDirectory=fmu_files.unzipdir,
+    rec = fmu_util.Recorder()
+    fmu = FMU2Slave(guid=fmu_files.md.guid, unzipDirectory=fmu_files.unzipdir,
                     modelIdentifier="ScaraSR800", instanceName="x")
-    with pytest.raises(Exception):
-        fmu.instantiate()
+    resources = (Path(fmu_files.unzipdir) / "resources").as_uri().encode()
+    component = fmu.fmi2Instantiate(b"x", fmi2CoSimulation, b"{not-this-fmu}", resources,
+                                    ctypes.byref(rec.callbacks), False, False)
+    fmu.freeLibrary()
+    assert component is None
+    _assert_one_line(rec, "GUID '{not-this-fmu}' does not match this FMU's "
+                     f"'{fmu_files.md.guid}'")
 
 
 def test_inertia_not_positive_definite_discards_at_the_switch(fmu_files):
