@@ -1,5 +1,6 @@
 """The documentation stays true: generated tables are current and code examples run."""
 
+import json
 import os
 import re
 import subprocess
@@ -56,11 +57,52 @@ def test_doc_page_examples_run(page, tmp_path):
         f"the examples of docs/{page.name} failed (script {script}):\n{proc.stderr}")
 
 
-def test_results_page_is_generated_by_reproduce():
-    """docs/results.md is the text of a full `reproduce --docs` run, never typed by hand."""
-    from scara_cosim.app.reproduction_report import GENERATED_MARK
+def _stored_results():
+    return json.loads((ROOT / "docs" / "results.json").read_text(encoding="utf-8"))
 
-    text = (ROOT / "docs" / "results.md").read_text()
-    assert text.startswith(GENERATED_MARK)
-    assert "Full runs: experiment 1 lasts 130 s" in text  # not a quick run
-    assert "| controller | index | X ours | X paper | X diff |" in text
+
+def test_results_page_is_what_the_generator_writes_from_the_stored_run():
+    """docs/results.md, regenerated from the data the same `reproduce --docs` run stored
+    beside it (docs/results.json), is the page: no hand edit, no stale wording or label."""
+    from scara_cosim.app.reproduction_report import docs_page
+
+    page = (ROOT / "docs" / "results.md").read_text(encoding="utf-8").splitlines()
+    regenerated = docs_page(_stored_results()).splitlines()
+    for i, (ours, stored) in enumerate(zip(page, regenerated)):
+        assert ours == stored, f"docs/results.md line {i + 1} is not what the generator writes"
+    assert len(page) == len(regenerated)
+
+
+def test_stored_run_is_of_todays_study():
+    """What the code fixes cheaply (lengths, criterion, gains, labels, ceiling, surface) is
+    what the stored full run used; else the page must be regenerated."""
+    from analysis.settings import ANALYSIS_SIZES, DIFFERENCE_STEP, RICHARDSON
+    from analysis.surface import analyse_surface, surface_gains
+    from scara_cosim.model.dynamics import fp_ceiling
+    from scara_cosim.study.experiments import EXPERIMENTS, TOLERATED_ERROR
+    from scara_cosim.study.paper import PAPER_FP_TOLERATED
+    from scara_cosim.study.robustness import FP_SEARCH_TOL
+    from scara_cosim.study.specs import study_specs
+
+    data = _stored_results()
+    assert data["quick"] is False
+    specs = study_specs()
+    assert [s["key"] for s in data["specs"]] == [s.key for s in specs]
+    for stored, spec in zip(data["specs"], specs):
+        assert stored["label"] == spec.label and stored["paper"] == spec.paper
+        assert stored["gains"] == {k: list(v) for k, v in spec.build().gains().items()}
+    assert {r["t_end"] for r in data["table1"].values()} == {EXPERIMENTS[1].t_end}
+    assert {(r["t_end"], r["t_perturb"]) for r in data["experiment2"].values()} == {
+        (EXPERIMENTS[2].t_end, EXPERIMENTS[2].t_perturb)}
+    for key, search in data["searches"].items():
+        assert search["tolerated_error"] == TOLERATED_ERROR and search["tol"] == FP_SEARCH_TOL
+        assert search["global_ceiling"] == fp_ceiling()
+        assert search["paper_fp"] == PAPER_FP_TOLERATED.get(key)
+    analysis = data["analysis"]
+    assert analysis["fp_ceiling"] == fp_ceiling()
+    assert analysis["settings"] == {"quick": False, **ANALYSIS_SIZES[False],
+                                    "eps": DIFFERENCE_STEP, "richardson": RICHARDSON}
+    paper_smcd, designed = (s.build() for s in study_specs(["smcd", "smcd-designed"]))
+    assert analysis["surface"] == {
+        "paper": json.loads(json.dumps(analyse_surface(**surface_gains(paper_smcd)).to_dict())),
+        "designed": json.loads(json.dumps(analyse_surface(**surface_gains(designed)).to_dict()))}

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 
 import numpy as np
 
@@ -28,11 +29,11 @@ def fp_text(v: float | None) -> str:
     return "none (fails at FP = 1)" if v is None else num(v)
 
 
-def metric(res: RunResult | None, index: str, axis: str) -> float | None:
-    """``res.metrics.<index>_<axis>`` (e.g. "ise", "x"); None without a result or metrics."""
-    if res is None or res.metrics is None:
+def metric(run: Mapping | None, index: str, axis: str) -> float | None:
+    """``run[index][axis]`` of a run's report data (e.g. "ise", "x"); None without one."""
+    if run is None:
         return None
-    return getattr(res.metrics, f"{index}_{axis}")
+    return run[index][axis]
 
 
 def max_error_after(res: RunResult) -> float | None:

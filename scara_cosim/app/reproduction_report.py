@@ -2,110 +2,107 @@
 
 from __future__ import annotations
 
-import datetime
-import subprocess
+import json
 from collections.abc import Mapping
 from pathlib import Path
 
 from analysis.pipeline import analysis_blocks
 from scara_cosim.report.document import Figure, Heading, Table, Text, to_html, to_markdown
-from scara_cosim.study.experiments import QUICK_SCALE, experiment
+from scara_cosim.study.experiments import QUICK_SCALE
 from scara_cosim.study.paper import PAPER_LABELS, PAPER_TABLE1
 
 from .differences import differences_section
-from .formatting import fp_text, max_error_after, metric, num, percent_difference
+from .formatting import fp_text, metric, num, percent_difference
+from .report_data import report_data
 from .reproduction import Reproduction
 
-__all__ = ["TITLE", "GENERATED_MARK", "build_report", "write_report"]
+__all__ = ["TITLE", "GENERATED_MARK", "build_report", "docs_page", "write_report"]
 
 TITLE = "scara-cosim: reproduction of the PD / PD+G / ID / SMCD comparison on the SR-800 FMU"
 
 
-def _commit() -> str:
-    try:
-        out = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
-                             text=True, timeout=5, cwd=Path(__file__).parent)
-        return out.stdout.strip() or "unknown"
-    except (OSError, subprocess.SubprocessError):
-        return "unknown"
+def _figure(data: Mapping, folder: Path, key: str, caption: str) -> list:
+    name = data["figures"].get(key)
+    return [Figure(folder / name, caption)] if name is not None else []
 
 
-def _figure(rep: Reproduction, key: str, caption: str) -> list:
-    path = rep.files.get(key)
-    return [Figure(Path(path), caption)] if path is not None and Path(path).exists() else []
-
-
-def _mode(quick: bool) -> str:
-    """What the runs' lengths were, from the experiments' definition."""
-    one, two = experiment(1, quick), experiment(2, quick)
-    if quick:
+def _mode(data: Mapping) -> str:
+    """What the runs' lengths were, from the runs themselves."""
+    one = next(iter(data["table1"].values()))
+    two = next(iter(data["experiment2"].values()))
+    if data["quick"]:
         return (f"**Quick mode**: every run is {round(1 / QUICK_SCALE)} times shorter "
-                f"({one.t_end:g} s; "
-                f"{two.t_end:g} s with the perturbation at {two.t_perturb:g} s), so the "
-                "numbers are not comparable with the paper's; this mode checks the pipeline.")
-    return (f"Full runs: experiment 1 lasts {one.t_end:g} s, experiment 2 {two.t_end:g} s "
-            f"with FP from {two.t_perturb:g} s.")
+                f"({one['t_end']:g} s; {two['t_end']:g} s with the perturbation at "
+                f"{two['t_perturb']:g} s), so the numbers are not comparable with the "
+                "paper's; this mode checks the pipeline.")
+    return (f"Full runs: experiment 1 lasts {one['t_end']:g} s, experiment 2 "
+            f"{two['t_end']:g} s with FP from {two['t_perturb']:g} s.")
 
 
-def _intro(rep: Reproduction) -> list:
-    exp1 = next(iter(rep.table1.values()))
-    mode = _mode(rep.quick)
+def _intro(data: Mapping) -> list:
+    exp1 = next(iter(data["table1"].values()))
+    wall, steps = data["wall_time"], data["steps"]
     return [
         Heading(TITLE, 1),
-        Text(f"Written by `scara-cosim reproduce` on {datetime.date.today().isoformat()} "
-             f"(commit {_commit()}). {mode} Every number here was computed by this run; "
-             "numbers labelled *paper* are the paper's (Table 1 and section 4.2)."),
+        Text(f"Written by `scara-cosim reproduce` on {data['date']} "
+             f"(commit {data['commit']}). {_mode(data)} Every number here was computed by "
+             "this run; numbers labelled *paper* are the paper's (Table 1 and section 4.2)."),
         Text(f"Setup (docs/experiments.md): the FMU `ScaraSR800.fmu` stepped by fmpy at dt = "
-             f"{exp1.dt * 1e3:g} ms with zero-order hold; the arm starts at rest at q = (0, 0); "
+             f"{exp1['dt'] * 1e3:g} ms with zero-order hold; the arm starts at rest at q = (0, 0); "
              "ISE and ITSE by the trapezoidal rule on the communication points. The run took "
-             f"{rep.wall_time:.1f} s for {rep.steps:,} co-simulation steps "
-             f"({rep.steps / max(rep.wall_time, 1e-9):,.0f} steps/s)."),
+             f"{wall:.1f} s for {steps:,} co-simulation steps "
+             f"({steps / max(wall, 1e-9):,.0f} steps/s)."),
     ]
 
 
-def _table1(rep: Reproduction) -> list:
+def _table1_rows(data: Mapping) -> tuple:
     rows = []
-    for spec in rep.specs:
-        res = rep.table1.get(spec.key)
-        paper = PAPER_TABLE1.get(spec.controller) if spec.paper else None
+    for spec in data["specs"]:
+        res = data["table1"].get(spec["key"])
+        paper = PAPER_TABLE1.get(spec["controller"]) if spec["paper"] else None
         for index in ("ise", "itse"):
-            cells = [spec.label + ("" if res is None or res.ok else f" ({res.status})"),
-                     index.upper()]
+            ok = res is None or res["status"] == "ok"
+            cells = [spec["label"] + ("" if ok else f" ({res['status']})"), index.upper()]
             for i, axis in enumerate(("x", "y")):
                 ours = metric(res, index, axis)
                 theirs = paper[index][i] if paper else None
                 cells += [num(ours), num(theirs), percent_difference(ours, theirs)]
             rows.append(tuple(cells))
-    ranked = sorted((s for s in rep.specs if metric(rep.table1.get(s.key), "ise", "x")),
-                    key=lambda s: metric(rep.table1[s.key], "ise", "x")
-                    + metric(rep.table1[s.key], "ise", "y"))
+    return tuple(rows)
+
+
+def _table1(data: Mapping, folder: Path) -> list:
+    t1 = data["table1"]
+    ranked = sorted((s for s in data["specs"] if metric(t1.get(s["key"]), "ise", "x")),
+                    key=lambda s: metric(t1[s["key"]], "ise", "x")
+                    + metric(t1[s["key"]], "ise", "y"))
     paper_rank = sorted(PAPER_TABLE1, key=lambda k: sum(PAPER_TABLE1[k]["ise"]))
-    labels = dict(PAPER_LABELS)
     return [
         Heading("Table 1: tracking without perturbation (experiment 1)"),
         Table(("controller", "index", "X ours", "X paper", "X diff", "Y ours", "Y paper",
-               "Y diff"), tuple(rows),
+               "Y diff"), _table1_rows(data),
               "Table 1 side by side: ours, the paper's and (ours - paper) / paper. Rows "
               "marked \"not the paper's\" are our variants; the paper has no values for them."),
         Text("Ranking by ISE_x + ISE_y, best first. Ours: "
-             + ", ".join(s.label for s in ranked) + ". The paper's: "
-             + ", ".join(labels.get(k, k) for k in paper_rank) + "."),
-        *_figure(rep, "fig3", "Figure 3 (ours): end-effector paths and the reference flower, "
-                 "experiment 1"),
-        *_figure(rep, "fig4", "Figure 4 (ours): x and y position errors, experiment 1"),
+             + ", ".join(s["label"] for s in ranked) + ". The paper's: "
+             + ", ".join(PAPER_LABELS.get(k, k) for k in paper_rank) + "."),
+        *_figure(data, folder, "fig3", "Figure 3 (ours): end-effector paths and the reference "
+                 "flower, experiment 1"),
+        *_figure(data, folder, "fig4", "Figure 4 (ours): x and y position errors, experiment 1"),
     ]
 
 
-def _experiment2(rep: Reproduction) -> list:
+def _experiment2(data: Mapping, folder: Path) -> list:
     rows = []
-    for spec in rep.specs:
-        res = rep.experiment2.get(spec.key)
+    for spec in data["specs"]:
+        res = data["experiment2"].get(spec["key"])
         if res is None:
             continue
-        rows.append((spec.label, f"{res.fp:g}", res.status, num(res.t_fail),
-                     num(max_error_after(res)), num(metric(res, "ise", "x")),
+        rows.append((spec["label"], f"{res['fp']:g}", res["status"], num(res["t_fail"]),
+                     num(res["max_error_after"]), num(metric(res, "ise", "x")),
                      num(metric(res, "ise", "y"))))
-    t_p = next(iter(rep.experiment2.values())).t_perturb if rep.experiment2 else 0.0
+    runs = data["experiment2"]
+    t_p = next(iter(runs.values()))["t_perturb"] if runs else 0.0
     return [
         Heading("Experiment 2: the paper's FP values on the plant"),
         Text(f"FP acts on the plant's M12, M21, M22 from t = {t_p:g} s; the controllers keep "
@@ -113,14 +110,10 @@ def _experiment2(rep: Reproduction) -> list:
              "(the variants at the SMCD's)."),
         Table(("controller", "FP", "status", "t_fail (s)", "max error after the perturbation (m)",
                "ISE x", "ISE y"), tuple(rows)),
-        *_figure(rep, "fig5", "Figure 5 (ours): paths under the perturbation"),
-        *_figure(rep, "fig6", "Figure 6 (ours): position errors under the perturbation "
+        *_figure(data, folder, "fig5", "Figure 5 (ours): paths under the perturbation"),
+        *_figure(data, folder, "fig6", "Figure 6 (ours): position errors under the perturbation "
                  "(dotted line: the perturbation time)"),
     ]
-
-
-def _linear_rows(rep: Reproduction) -> dict[str, dict]:
-    return {row["controller"]: row for row in rep.analysis.get("fp_table", [])}
 
 
 def _linear_text(row: Mapping | None) -> str:
@@ -131,77 +124,93 @@ def _linear_text(row: Mapping | None) -> str:
     return f"{row['linear_limit']:.2f}"
 
 
-def _robustness(rep: Reproduction) -> list:
-    linear = _linear_rows(rep)
+def _robustness(data: Mapping, folder: Path) -> list:
+    linear = {row["controller"]: row for row in data["analysis"].get("fp_table", [])}
     rows = []
-    any_search = next(iter(rep.searches.values()), None)
-    for spec in rep.specs:
-        s = rep.searches.get(spec.key)
+    for spec in data["specs"]:
+        s = data["searches"].get(spec["key"])
         if s is None:
             continue
-        rows.append((spec.label, fp_text(s.fp_tolerated), num(s.fp_failed), num(s.paper_fp),
-                     _linear_text(linear.get(spec.key)), f"{s.trajectory_ceiling:.2f}",
-                     f"{s.global_ceiling:.2f}"))
-    crit = any_search.criterion if any_search else None
-    text = ("No FP search was run." if crit is None else
+        rows.append((spec["label"], fp_text(s["fp_tolerated"]), num(s["fp_failed"]),
+                     num(s["paper_fp"]), _linear_text(linear.get(spec["key"])),
+                     f"{s['trajectory_ceiling']:.2f}", f"{s['global_ceiling']:.2f}"))
+    any_search = next(iter(data["searches"].values()), None)
+    text = ("No FP search was run." if any_search is None else
             f"Tolerated (our criterion, docs/experiments.md): the run completes, the state stays "
             f"finite, M stays positive definite (the FMU discards a step otherwise), and after "
-            f"the perturbation the tracking error norm stays below {crit.tolerated_error:g} m. "
-            f"A coarse scan of [1, ceiling along the controller's own trajectory] then "
-            f"bisection to a bracket of {any_search.tol:g} in FP; the FMU state is "
-            "snapshotted at the perturbation time so each candidate simulates only the "
-            "second half.")
+            f"the perturbation the tracking error norm stays below "
+            f"{any_search['tolerated_error']:g} m. A coarse scan of [1, ceiling along the "
+            f"controller's own trajectory] then bisection to a bracket of {any_search['tol']:g} "
+            "in FP; the FMU state is snapshotted at the perturbation time so each candidate "
+            "simulates only the second half.")
     return [
         Heading("Robustness: the largest tolerated FP"),
         Text(text),
         Table(("controller", "largest tolerated FP (ours)", "first failing FP", "paper",
                "linearised loop stable up to", "M positive definite along its trajectory up to",
                "M positive definite for every q2 up to"), tuple(rows)),
-        *_figure(rep, "fp_search", "Largest tolerated FP: ours and the paper's"),
-        *_figure(rep, "analysis_max_real_vs_fp", "Largest real part of the frozen-time poles "
-                 "against FP (linearised loops)"),
+        *_figure(data, folder, "fp_search", "Largest tolerated FP: ours and the paper's"),
+        *_figure(data, folder, "analysis_max_real_vs_fp", "Largest real part of the "
+                 "frozen-time poles against FP (linearised loops)"),
     ]
 
 
-def _analysis(rep: Reproduction) -> list:
-    if not rep.analysis:
+def _analysis(data: Mapping, folder: Path) -> list:
+    if not data["analysis"]:
         return []
-    return analysis_blocks(rep.analysis, rep.labels) + [
-        *_figure(rep, "analysis_pole_map", "Frozen-time closed-loop poles along the flower"),
-        *_figure(rep, "analysis_pole_migration", "Pole migration as FP grows (controllers "
-                 "nominal)"),
+    labels = {s["key"]: s["label"] for s in data["specs"]}
+    return analysis_blocks(data["analysis"], labels) + [
+        *_figure(data, folder, "analysis_pole_map", "Frozen-time closed-loop poles along the "
+                 "flower"),
+        *_figure(data, folder, "analysis_pole_migration", "Pole migration as FP grows "
+                 "(controllers nominal)"),
     ]
 
 
-def _files(rep: Reproduction) -> list:
-    names = sorted({Path(p).name for p in rep.files.values()} | {"report.md", "report.html"})
+def _files(data: Mapping) -> list:
+    names = sorted(set(data["files"]) | {"report.md", "report.html"})
     return [Heading("Files"), Text("Written next to this report: " + ", ".join(
         f"`{n}`" for n in names) + ".")]
 
 
-def build_report(rep: Reproduction) -> list:
-    """The report's blocks, from one reproduction's results."""
-    return (_intro(rep) + _table1(rep) + _experiment2(rep) + _robustness(rep)
-            + _analysis(rep) + differences_section(rep) + _files(rep))
+def build_report(data: Mapping, folder: Path | None = None) -> list:
+    """The report's blocks from :func:`~.report_data.report_data`'s data.
+
+    ``folder`` holds the figures (the reproduction's output folder); the figures are
+    named there, and embedded only by :func:`~scara_cosim.report.document.to_html`.
+    """
+    folder = Path(".") if folder is None else Path(folder)
+    return (_intro(data) + _table1(data, folder) + _experiment2(data, folder)
+            + _robustness(data, folder) + _analysis(data, folder) + differences_section(data)
+            + _files(data))
 
 
 GENERATED_MARK = "<!-- generated by `scara-cosim reproduce --docs`; do not edit by hand -->"
+
+
+def docs_page(data: Mapping) -> str:
+    """The docs copy of the report (docs/results.md): its text and tables, no figures."""
+    return GENERATED_MARK + "\n\n" + to_markdown(build_report(data), figures=False)
 
 
 def write_report(rep: Reproduction, docs: Path | None = None) -> dict[str, Path]:
     """Write ``report.md`` and the self-contained ``report.html``; returns their paths.
 
     ``docs``, when given, also gets the report's text and tables without the figures
-    (the project's docs/results.md).
+    (the project's docs/results.md), and the data they were rendered from beside it
+    (``docs`` with the suffix ``.json``), from which the page can be regenerated.
     """
-    blocks = build_report(rep)
+    data = report_data(rep)
+    blocks = build_report(data, rep.out)
     md = rep.out / "report.md"
     page = rep.out / "report.html"
     md.write_text(to_markdown(blocks), encoding="utf-8")
     page.write_text(to_html(blocks, TITLE), encoding="utf-8")
     files = {"report_md": md, "report_html": page}
     if docs is not None:
-        Path(docs).write_text(GENERATED_MARK + "\n\n" + to_markdown(blocks, figures=False),
-                              encoding="utf-8")
-        files["docs"] = Path(docs)
+        docs = Path(docs)
+        docs.write_text(docs_page(data), encoding="utf-8")
+        stored = docs.with_suffix(".json")
+        stored.write_text(json.dumps(data, indent=1, default=float) + "\n", encoding="utf-8")
+        files.update(docs=docs, docs_data=stored)
     return files

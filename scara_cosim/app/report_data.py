@@ -1,0 +1,85 @@
+"""What the reproduction report shows, as JSON data taken from one reproduction (kept beside docs/results.md)."""
+
+from __future__ import annotations
+
+import datetime
+import subprocess
+from collections.abc import Mapping
+from pathlib import Path
+
+from scara_cosim.sim.master import RunResult
+from scara_cosim.study.robustness import FpSearchResult
+
+from .formatting import max_error_after
+from .reproduction import Reproduction
+
+__all__ = ["REPORT_FIGURES", "report_data"]
+
+#: The figures the report shows, by their key in :attr:`Reproduction.files`.
+REPORT_FIGURES = ("fig3", "fig4", "fig5", "fig6", "fp_search", "analysis_max_real_vs_fp",
+                  "analysis_pole_map", "analysis_pole_migration")
+
+
+def _commit() -> str:
+    try:
+        out = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
+                             text=True, timeout=5, cwd=Path(__file__).parent)
+        return out.stdout.strip() or "unknown"
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
+
+
+def _run(res: RunResult) -> dict:
+    """The numbers of one run the report shows."""
+    d = res.to_dict()
+    return {"status": d["status"], "t_end": d["t_end"], "dt": d["dt"], "fp": d["fp"],
+            "t_perturb": d["t_perturb"], "t_fail": d.get("t_fail"), "ise": d["ise"],
+            "itse": d["itse"],
+            "max_error_after": max_error_after(res)}
+
+
+def _search(s: FpSearchResult) -> dict:
+    return {"fp_tolerated": s.fp_tolerated, "fp_failed": s.fp_failed, "paper_fp": s.paper_fp,
+            "trajectory_ceiling": s.trajectory_ceiling, "global_ceiling": s.global_ceiling,
+            "tol": s.tol, "tolerated_error": s.criterion.tolerated_error}
+
+
+def _analysis(data: Mapping) -> dict:
+    """poles.json's content without the poles of every point (the report shows summaries)."""
+    if not data:
+        return {}
+    nominal = {k: {n: d[n] for n in ("max_real", "slowest", "least_damped")}
+               for k, d in data["nominal"].items()}
+    return {**{k: data[k] for k in ("surface", "points_t", "fp_ceiling", "fp_table",
+                                    "settings")}, "nominal": nominal}
+
+
+def _gains(spec) -> dict:
+    return {name: list(value) for name, value in spec.build().gains().items()}
+
+
+def report_data(rep: Reproduction) -> dict:
+    """Everything the report states, from one reproduction, as JSON-ready data.
+
+    The report is rendered from this alone (:func:`~.reproduction_report.build_report`),
+    so the same data stored beside docs/results.md regenerates that page exactly.
+    """
+    return {
+        "commit": _commit(),
+        "date": datetime.date.today().isoformat(),
+        "quick": rep.quick,
+        "wall_time": rep.wall_time,
+        "steps": rep.steps,
+        "specs": [{"key": s.key, "controller": s.controller, "label": s.label,
+                   "paper": s.paper, "gains": _gains(s)} for s in rep.specs],
+        "table1": {k: _run(r) for k, r in rep.table1.items()},
+        "experiment2": {k: _run(r) for k, r in rep.experiment2.items()},
+        "searches": {k: _search(s) for k, s in rep.searches.items()},
+        "probes": [{"key": p.key, "baseline": p.baseline, "what": p.what,
+                    "difference": p.difference.name, "run": _run(r)}
+                   for p, r in rep.probe_results.values()],
+        "analysis": _analysis(rep.analysis),
+        "figures": {k: Path(rep.files[k]).name for k in REPORT_FIGURES
+                    if k in rep.files and Path(rep.files[k]).exists()},
+        "files": sorted({Path(p).name for p in rep.files.values()}),
+    }
