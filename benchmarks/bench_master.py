@@ -11,9 +11,9 @@ from scara_cosim.control.registry import make_controller
 from scara_cosim.fmi.build import fmu_path
 from scara_cosim.fmi.co_simulation import Plant
 from scara_cosim.sim.master import Master
-from scara_cosim.study.experiments import ALL_CONTROLLERS, run_experiment
+from scara_cosim.study.experiments import ALL_CONTROLLERS, EXPERIMENTS, run_experiment
 from scara_cosim.study.paper import PAPER_CONTROLLERS
-from scara_cosim.study.robustness import search_all
+from scara_cosim.study.robustness import FP_SEARCH_TOL, search_all
 
 __all__ = ["floor_us_per_step", "master_us_per_step", "main"]
 
@@ -67,7 +67,8 @@ def main(argv=None) -> None:
 
     t0 = time.perf_counter()
     run_experiment(1, ALL_CONTROLLERS, workers=2, fmu=path)
-    print(f"experiment 1, {len(ALL_CONTROLLERS)} controllers x 130 s, 2 workers: "
+    print(f"experiment 1, {len(ALL_CONTROLLERS)} controllers x {EXPERIMENTS[1].t_end:g} s, "
+          "2 workers: "
           f"{time.perf_counter() - t0:.1f} s wall")
     t0 = time.perf_counter()
     run_experiment(1, PAPER_CONTROLLERS, workers=2, fmu=path)
@@ -77,11 +78,11 @@ def main(argv=None) -> None:
     wall = time.perf_counter() - t0
     saved = sum(s.steps_saved for s in searches.values())
     run = sum(s.steps_simulated for s in searches.values())
-    print(f"FP search (tol 0.5), 4 controllers, 2 workers: {wall:.1f} s wall")
+    print(f"FP search (tol {FP_SEARCH_TOL:g}), 4 controllers, 2 workers: {wall:.1f} s wall")
     for n, s in searches.items():
         print(f"  {n:5s} FP {s.fp_tolerated} in {len(s.evaluations)} candidates, "
               f"{s.wall_time:.1f} s, snapshot saved {s.steps_saved} steps")
-    print(f"snapshot at 130 s: {run} steps simulated, {saved} saved "
+    print(f"snapshot at {EXPERIMENTS[2].t_perturb:g} s: {run} steps simulated, {saved} saved "
           f"({saved / (run + saved):.0%} of a search without it)")
 
 
