@@ -54,8 +54,18 @@ def _analysis(data: Mapping) -> dict:
                                     "settings")}, "nominal": nominal}
 
 
+def _plain(value):
+    """A gain as JSON: a pair as a list, a number as a float, anything else as its text."""
+    if isinstance(value, (tuple, list)):
+        return [_plain(v) for v in value]
+    if isinstance(value, (int, float)) and not isinstance(value, bool):
+        return float(value)
+    return str(value)
+
+
 def _gains(spec) -> dict:
-    return {name: list(value) for name, value in spec.build().gains().items()}
+    """The gains of the spec's controller (a law of your own may report none)."""
+    return {name: _plain(value) for name, value in spec.build().gains().items()}
 
 
 def report_data(rep: Reproduction) -> dict:

@@ -7,6 +7,7 @@ from collections.abc import Mapping
 from pathlib import Path
 
 from analysis.pipeline import analysis_blocks
+from scara_cosim.control.registry import is_import_path
 from scara_cosim.report.document import Figure, Heading, Table, Text, to_html, to_markdown
 from scara_cosim.study.experiments import QUICK_SCALE
 from scara_cosim.study.paper import PAPER_LABELS, PAPER_TABLE1
@@ -52,7 +53,18 @@ def _intro(data: Mapping) -> list:
              "ISE and ITSE by the trapezoidal rule on the communication points. The run took "
              f"{wall:.1f} s for {steps:,} co-simulation steps "
              f"({steps / max(wall, 1e-9):,.0f} steps/s)."),
+        *_own_controllers(data),
     ]
+
+
+def _own_controllers(data: Mapping) -> list:
+    """Where the controllers given by import path come from (none in the default study)."""
+    own = [s for s in data["specs"] if is_import_path(s["controller"])]
+    if not own:
+        return []
+    return [Text("Controllers of your own, given by import path (no paper values; in "
+                 f"experiment 2 at the SMCD's FP): "
+                 + "; ".join(f"{s['label']} = `{s['controller']}`" for s in own) + ".")]
 
 
 def _table1_rows(data: Mapping) -> tuple:

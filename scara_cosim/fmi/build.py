@@ -1,6 +1,7 @@
-"""Locate the built ScaraSR800.fmu, building it from fmu_src/ when it is missing or stale.
+"""Locate the built FMUs (FMI 2.0 and 3.0), building them from fmu_src/ when missing or stale.
 
-As a command, ``python -m scara_cosim.fmi.build`` builds build/ScaraSR800.fmu.
+As a command, ``python -m scara_cosim.fmi.build`` builds build/ScaraSR800.fmu and
+build/ScaraSR800_fmi3.fmu.
 """
 
 from __future__ import annotations
@@ -10,12 +11,18 @@ import os
 import shutil
 import subprocess
 import sys
+import zipfile
 from pathlib import Path
 
-__all__ = ["FmuBuildError", "repository_root", "fmu_path", "build_fmu", "MODEL_IDENTIFIER", "main"]
+__all__ = ["FmuBuildError", "repository_root", "fmu_path", "built_fmu", "build_fmu",
+           "MODEL_IDENTIFIER", "FMU_FILES", "main"]
 
 MODEL_IDENTIFIER = "ScaraSR800"
 ENV_FMU = "SCARA_COSIM_FMU"
+MINGW_CC = "x86_64-w64-mingw32-gcc"
+#: The file the build writes for each FMI version, and its Windows binary folder.
+FMU_FILES = {2: f"{MODEL_IDENTIFIER}.fmu", 3: f"{MODEL_IDENTIFIER}_fmi3.fmu"}
+_WINDOWS_FOLDERS = {2: "win64", 3: "x86_64-windows"}
 
 
 class FmuBuildError(RuntimeError):
@@ -50,15 +57,24 @@ def _cmake() -> str:
     return found
 
 
+def _platforms(fmu: Path) -> set[str]:
+    with zipfile.ZipFile(fmu) as z:
+        parts = [name.split("/") for name in z.namelist()]
+    return {p[1] for p in parts if len(p) > 2 and p[0] == "binaries"}
+
+
 def build_fmu(build_dir: Path | None = None, quiet: bool = False) -> Path:
-    """Configure and build the FMU with CMake; return the path of ``ScaraSR800.fmu``.
+    """Build both FMUs with CMake; return the path of the FMI 2.0 ``ScaraSR800.fmu``.
+
+    The FMI 3.0 ``ScaraSR800_fmi3.fmu`` is written next to it (see :func:`built_fmu`).
 
     Parameters
     ----------
     build_dir : Path, optional
         CMake build folder, default ``<repository>/build``.
     quiet : bool
-        Hide CMake's output unless the build fails.
+        Hide CMake's output unless the build fails.  A missing win64 binary (no MinGW-w64
+        cross compiler) is reported on stderr either way; it does not fail the build.
 
     Raises
     ------
@@ -83,17 +99,48 @@ def build_fmu(build_dir: Path | None = None, quiet: bool = False) -> Path:
                 f"FMU build failed in '{' '.join(cmd)}':\n{proc.stdout}\n{proc.stderr}")
         if not quiet:
             print(proc.stdout, end="")
-    fmu = build_dir / f"{MODEL_IDENTIFIER}.fmu"
-    if not fmu.exists():
-        raise FmuBuildError(f"the build finished but {fmu} was not written")
-    return fmu
+    for version, name in FMU_FILES.items():
+        fmu = build_dir / name
+        if not fmu.exists():
+            raise FmuBuildError(f"the build finished but {fmu} was not written")
+        if _WINDOWS_FOLDERS[version] not in _platforms(fmu):
+            print(f"scara-cosim: {fmu} has Linux binaries only; Windows skipped: no {MINGW_CC} "
+                  "found (Debian package gcc-mingw-w64-x86-64) or SR800_WIN64=OFF",
+                  file=sys.stderr)
+    return build_dir / FMU_FILES[2]
+
+
+def built_fmu(fmi_version: int = 2, build: bool = True) -> Path:
+    """Return the FMU of FMI version 2 or 3 in ``<repository>/build`` (``$SCARA_COSIM_FMU`` aside).
+
+    Both are rebuilt first when either is missing or older than its sources (``build=True``).
+
+    Raises
+    ------
+    FmuBuildError
+        If ``fmi_version`` is not 2 or 3, the FMU is missing and ``build`` is False, or the
+        build fails.
+    """
+    if fmi_version not in FMU_FILES:
+        raise FmuBuildError(f"fmi_version = {fmi_version!r}: the project builds FMI 2 and 3")
+    fmus = [_default_build_dir() / name for name in FMU_FILES.values()]
+    if all(f.exists() and not _sources_newer_than(f) for f in fmus):
+        return _default_build_dir() / FMU_FILES[fmi_version]
+    if not build:
+        raise FmuBuildError(f"{' or '.join(map(str, fmus))} is missing or stale; "
+                            "run './dev.sh build-fmu'")
+    print(f"scara-cosim: building the FMUs in {_default_build_dir()} from fmu_src/ ...",
+          file=sys.stderr)
+    build_fmu(quiet=True)
+    return _default_build_dir() / FMU_FILES[fmi_version]
 
 
 def fmu_path(build: bool = True) -> Path:
     """Return the path of the FMU to simulate.
 
-    ``$SCARA_COSIM_FMU`` wins when set.  Otherwise ``<repository>/build/ScaraSR800.fmu``,
-    rebuilt first when it is missing or older than its sources (``build=True``).
+    ``$SCARA_COSIM_FMU`` wins when set (an FMI 2.0 or 3.0 FMU of this plant).  Otherwise
+    the FMI 2.0 ``<repository>/build/ScaraSR800.fmu`` (:func:`built_fmu`), rebuilt first
+    when it is missing or older than its sources (``build=True``).
 
     Raises
     ------
@@ -106,21 +153,17 @@ def fmu_path(build: bool = True) -> Path:
         if not path.exists():
             raise FmuBuildError(f"${ENV_FMU} = {env!r} does not exist")
         return path
-    fmu = _default_build_dir() / f"{MODEL_IDENTIFIER}.fmu"
-    if fmu.exists() and not _sources_newer_than(fmu):
-        return fmu
-    if not build:
-        raise FmuBuildError(f"{fmu} is missing or stale; run './dev.sh build-fmu'")
-    print(f"scara-cosim: building {fmu} from fmu_src/ ...", file=sys.stderr)
-    return build_fmu(quiet=True)
+    return built_fmu(2, build)
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Command ``python -m scara_cosim.fmi.build``: build the FMU, print its path."""
-    parser = argparse.ArgumentParser(prog="python -m scara_cosim.fmi.build",
-                                     description="Build build/ScaraSR800.fmu from fmu_src/.")
+    """Command ``python -m scara_cosim.fmi.build``: build both FMUs, print their paths."""
+    parser = argparse.ArgumentParser(
+        prog="python -m scara_cosim.fmi.build",
+        description="Build build/ScaraSR800.fmu (FMI 2.0) and build/ScaraSR800_fmi3.fmu "
+                    "(FMI 3.0) from fmu_src/.")
     parser.add_argument("--build-dir", default=None, help="CMake build folder (default build/)")
-    parser.add_argument("--quiet", action="store_true", help="print only the FMU path")
+    parser.add_argument("--quiet", action="store_true", help="print only the FMU paths")
     args = parser.parse_args(argv)
     try:
         path = build_fmu(args.build_dir, quiet=args.quiet)
@@ -128,6 +171,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"scara-cosim: {exc}", file=sys.stderr)
         return 1
     print(path)
+    print(path.with_name(FMU_FILES[3]))
     return 0
 
 

@@ -1,8 +1,9 @@
 """Co-simulation adapter: the SR-800 FMU as the plant of a fixed-step master, without fmpy in sight.
 
 The master sees a small interface: :attr:`Plant.outputs` and :attr:`Plant.inputs` as
-float sequences, the three calls of :meth:`Plant.step_calls` that return an fmi2Status,
-and methods that raise :class:`PlantError` for everything else.
+float sequences, the three calls of :meth:`Plant.step_calls` that return a status, and
+methods that raise :class:`PlantError` for everything else. The FMU may be of FMI 2.0 or
+3.0; the interface is the same.
 """
 
 from __future__ import annotations
@@ -15,7 +16,6 @@ from pathlib import Path
 from typing import NamedTuple
 
 from fmpy.fmi1 import FMICallException
-from fmpy.fmi2 import FMU2Slave
 
 from .instance import FmiStatus, FmuInstance, PlantError
 from .library import LAST_SUCCESSFUL_TIME, step_library
@@ -35,16 +35,16 @@ OUTPUT_NAMES = ("q1", "q2", "qd1", "qd2", "x", "y")
 class StepCalls(NamedTuple):
     """The three FMI calls of one communication step, bound to one plant instance.
 
-    Each returns the fmi2Status as an int (see :class:`FmiStatus`) and never raises.
+    Each returns the status as an int (see :class:`FmiStatus`) and never raises.
 
     Attributes
     ----------
     read_outputs : callable ``() -> int``
-        ``fmi2GetReal`` of :data:`OUTPUT_NAMES` into :attr:`Plant.outputs`.
+        ``fmi2GetReal`` (``fmi3GetFloat64``) of :data:`OUTPUT_NAMES` into :attr:`Plant.outputs`.
     write_inputs : callable ``() -> int``
-        ``fmi2SetReal`` of :data:`INPUT_NAMES` from :attr:`Plant.inputs`.
+        ``fmi2SetReal`` (``fmi3SetFloat64``) of :data:`INPUT_NAMES` from :attr:`Plant.inputs`.
     do_step : callable ``(t, dt) -> int``
-        ``fmi2DoStep`` from t over dt.
+        ``fmi2DoStep`` (``fmi3DoStep``) from t over dt.
     """
 
     read_outputs: Callable[[], int]
@@ -53,7 +53,7 @@ class StepCalls(NamedTuple):
 
 
 class Plant(FmuInstance):
-    """One instance of the SR-800 co-simulation FMU.
+    """One instance of the SR-800 co-simulation FMU, FMI 2.0 or 3.0.
 
     Value references are looked up by name in the model description.
 
@@ -74,12 +74,20 @@ class Plant(FmuInstance):
         The torques :data:`INPUT_NAMES` the next ``write_inputs`` sends.
     messages : list of str
         Log lines the FMU sent, as ``"[STATUS] category: message"``.
+    fmi_names : dict
+        The C functions of the step calls (``"get"``, ``"set"``, ``"step"``), for messages.
     """
 
     def __init__(self, path: str | Path | None = None, instance_name: str = "scara") -> None:
-        super().__init__(path, instance_name, FMU2Slave)
-        self._lib = step_library(self.library_path)
+        super().__init__(path, instance_name, "cs")
+        self._lib = step_library(self.library_path, self.fmi_version)
         self._component = ctypes.c_void_p(self._fmu.component)
+        self.fmi_names = {what: self.c_name(what) for what in ("get", "set", "step")}
+        if self.fmi_version == 3:
+            # FMI 3.0's doStep reports the last successful time itself (no status query)
+            self._do_step, self._last_time = self._lib.step_function(self._component)
+        else:
+            self._do_step = functools.partial(self._lib.do_step, self._component)
         self._vr_in = self._vr_array(INPUT_NAMES)
         self._vr_out = self._vr_array(OUTPUT_NAMES)
         self.inputs: MutableSequence[float] = (ctypes.c_double * len(INPUT_NAMES))()
@@ -104,7 +112,7 @@ class Plant(FmuInstance):
                                            len(OUTPUT_NAMES), self.outputs),
             write_inputs=functools.partial(lib.set_real, comp, self._vr_in,
                                            len(INPUT_NAMES), self.inputs),
-            do_step=functools.partial(lib.do_step, comp))
+            do_step=self._do_step)
 
     # -- life cycle ---------------------------------------------------------------------
 
@@ -134,18 +142,16 @@ class Plant(FmuInstance):
         values = {"q1": q0[0], "q2": q0[1], "qd1": qd0[0], "qd2": qd0[1],
                   "FP": fp, "t_perturb": t_perturb}
         values.update(overrides or {})
+        self.set_values(values)
         try:
-            self._fmu.setupExperiment(startTime=float(start_time))
-            self.set_values(values)
-            self._fmu.enterInitializationMode()
-            self._fmu.exitInitializationMode()
+            self._initialise(start_time)
         except FMICallException as exc:
             raise PlantError(self._failure(f"initialisation failed: {exc}")) from None
         self._initialized = True
 
     def reset(self) -> None:
-        """Return the instance to the state just after instantiation (fmi2Reset)."""
-        self._call("fmi2Reset", self._fmu.reset)
+        """Return the instance to the state just after instantiation (fmi2Reset, fmi3Reset)."""
+        self._call(self.c_name("reset"), self._fmu.reset)
         self._initialized = False
 
     def _call(self, what: str, fn: Callable, *args):
@@ -169,23 +175,26 @@ class Plant(FmuInstance):
             if not math.isfinite(value):
                 raise PlantError(f"{name}={value!r} is not finite")
             try:
-                self._fmu.setReal([self.value_reference(name)], [value])
+                self._fmi("set", [self.value_reference(name)], [value])
             except FMICallException:
                 raise PlantError(self._failure(f"the FMU rejected {name}={value!r}")) from None
 
     def get_values(self, names: Sequence[str]) -> list[float]:
         """Current values of the real variables ``names``."""
         vrs = [self.value_reference(n) for n in names]
-        return self._call(f"fmi2GetReal of {list(names)}", self._fmu.getReal, vrs)
+        return self._call(f"{self.c_name('get')} of {list(names)}", self._fmi, "get", vrs)
 
     def last_successful_time(self) -> float:
-        """``fmi2GetRealStatus(fmi2LastSuccessfulTime)``: how far a failed step got.
+        """How far a failed step got: ``fmi2GetRealStatus(fmi2LastSuccessfulTime)``, or the
+        time the latest ``fmi3DoStep`` reported (FMI 3.0 leaves a discarded step at its start).
 
         Raises
         ------
         PlantError
             If the FMU does not answer.
         """
+        if self.fmi_version == 3:
+            return self._last_time.value
         value = ctypes.c_double()
         status = self._lib.get_real_status(self._component, LAST_SUCCESSFUL_TIME,
                                            ctypes.byref(value))
@@ -197,20 +206,23 @@ class Plant(FmuInstance):
 
     def get_state(self):
         """Snapshot of the FMU's complete state (fmi2GetFMUstate); free it with free_state."""
-        return self._call("fmi2GetFMUstate", self._fmu.getFMUstate)
+        return self._state_call("get_state")
 
     def set_state(self, state) -> None:
         """Restore a snapshot taken by :meth:`get_state` or :meth:`deserialize`."""
-        self._call("fmi2SetFMUstate", self._fmu.setFMUstate, state)
+        self._state_call("set_state", state)
 
     def free_state(self, state) -> None:
         """Release a snapshot."""
-        self._call("fmi2FreeFMUstate", self._fmu.freeFMUstate, state)
+        self._state_call("free_state", state)
 
     def serialize(self, state) -> bytes:
         """Serialise a snapshot to bytes (e.g. to send it to another process)."""
-        return self._call("fmi2SerializeFMUstate", self._fmu.serializeFMUstate, state)
+        return self._state_call("serialize", state)
 
     def deserialize(self, data: bytes):
         """Turn bytes from :meth:`serialize` back into a snapshot of this FMU."""
-        return self._call("fmi2DeSerializeFMUstate", self._fmu.deSerializeFMUstate, data)
+        return self._state_call("deserialize", data)
+
+    def _state_call(self, what: str, *args):
+        return self._call(self.c_name(what), self._fmi, what, *args)
