@@ -14,8 +14,8 @@ from fmpy.fmi2 import fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE
 from fmpy.fmi2 import fmi2LastSuccessfulTime
 from fmpy.fmi3 import FMU3Model, FMU3Slave, fmi3Boolean, fmi3Float64
 
-__all__ = ["FmuFiles", "open_fmu", "Recorder", "Fmi3AsFmi2", "instantiate", "free_instance",
-           "run_cosim", "STATE_NAMES"]
+__all__ = ["FmuFiles", "open_fmu", "Recorder", "Fmi3AsFmi2", "expect_no_instance", "instantiate",
+           "free_instance", "run_cosim", "STATE_NAMES"]
 
 STATE_NAMES = ("q1", "q2", "qd1", "qd2")
 # The FMI 3.0 function that does what an FMI 2.0 one does, where the name is not just
@@ -162,6 +162,21 @@ class Fmi3AsFmi2:
 
     def deSerializeFMUstate(self, data):
         return self._fmu.deserializeFMUState(data)
+
+
+def expect_no_instance(instantiate: Callable[[], object]) -> None:
+    """Call fmpy's ``instantiate``, which must fail as fmpy reports a NULL instance.
+
+    fmpy raises its own bare ``Exception("Failed to instantiate ...")`` then; any other
+    error (a typo in the test, a crash in the wrapper) propagates, so this is no catch-all.
+    """
+    try:
+        instantiate()
+    except Exception as exc:
+        if type(exc) is not Exception or not str(exc).startswith("Failed to instantiate"):
+            raise
+        return
+    raise AssertionError("the FMU returned an instance")
 
 
 def instantiate(files: FmuFiles, kind: str = "cs", start_values: Mapping[str, float] | None = None,

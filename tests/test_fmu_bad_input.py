@@ -120,14 +120,22 @@ def test_unknown_value_reference(recorded, any_fmu_files, call, function, fragme
 
 
 def test_wrong_guid_is_refused(any_fmu_files):
+    """Another GUID (FMI 3.0: instantiation token) gives no instance, and the FMU says why in
+    one line naming both."""
     from fmpy.fmi2 import FMU2Slave
     from fmpy.fmi3 import FMU3Slave
 
-    cls = FMU2Slave if any_fmu_files.version == 2 else FMU3Slave
-    fmu = cls(guid="{not-this-fmu}", unzipDirectory=any_fmu_files.unzipdir,
-              modelIdentifier="ScaraSR800", instanceName="x")
-    with pytest.raises(Exception, match="Failed to instantiate"):
-        fmu.instantiate()
+    rec = fmu_util.Recorder()
+    fmu = (FMU2Slave if any_fmu_files.version == 2 else FMU3Slave)(
+        guid="{not-this-fmu}", unzipDirectory=any_fmu_files.unzipdir,
+        modelIdentifier="ScaraSR800", instanceName="x")
+    if any_fmu_files.version == 2:
+        fmu_util.expect_no_instance(lambda: fmu.instantiate(callbacks=rec.callbacks))
+    else:
+        fmu_util.expect_no_instance(lambda: fmu.instantiate(logMessage=rec.log_message))
+    fmu.freeLibrary()
+    _assert_one_line(rec, "'{not-this-fmu}' does not match this FMU's "
+                     f"'{any_fmu_files.md.guid}'")
 
 
 def test_inertia_not_positive_definite_discards_at_the_switch(any_fmu_files):

@@ -176,8 +176,8 @@ def test_cosimulation_options_the_fmu_lacks_refuse_instantiation(fmi3_files, key
     rec = fmu_util.Recorder()
     fmu = FMU3Slave(guid=fmi3_files.md.guid, unzipDirectory=fmi3_files.unzipdir,
                     modelIdentifier="ScaraSR800", instanceName="x")
-    with pytest.raises(Exception, match="Failed to instantiate"):
-        fmu.instantiate(logMessage=rec.log_message, **keyword)
+    fmu_util.expect_no_instance(lambda: fmu.instantiate(logMessage=rec.log_message, **keyword))
+    fmu.freeLibrary()
     assert len(rec.messages) == 1 and fragment in rec.messages[0][2], rec.messages
 
 
