@@ -10,7 +10,7 @@ cd "$here"
 venv="$here/.venv"
 py="$venv/bin/python"
 
-if [ ! -x "$py" ] || ! "$py" -c "import scara_cosim, fmpy, control, pytest" 2>/dev/null; then
+if [ ! -x "$py" ] || ! "$py" -c "import scara_cosim, fmpy, control, pytest, distributed, pyarrow, pandas" 2>/dev/null; then
   echo "dev.sh: creating the virtual environment in .venv" >&2
   python3 -m venv "$venv"
   "$py" -m pip install --quiet --upgrade pip

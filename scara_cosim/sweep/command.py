@@ -1,0 +1,87 @@
+"""The ``scara-cosim sweep run`` command: arguments, checks before any run, exit codes."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+__all__ = ["add_sweep_parser", "sweep_command", "main"]
+
+
+def _count(flag: str):
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{flag} {text!r} is not an integer") from None
+        if value < 1:
+            raise argparse.ArgumentTypeError(f"{flag} {text!r} must be >= 1")
+        return value
+    return parse
+
+
+def add_sweep_parser(sub) -> argparse.ArgumentParser:
+    """Add ``sweep run`` to the sub-command set ``sub``; returns the ``run`` parser."""
+    sweep = sub.add_parser("sweep", help="Monte Carlo and grid sweeps on Dask",
+                           description="Studies of many runs: a TOML spec (docs/sweep.md), "
+                                       "run on a local Dask cluster or an existing one.")
+    actions = sweep.add_subparsers(dest="sweep_command", required=True)
+    run = actions.add_parser("run", help="run a sweep spec",
+                             description="Run every run of SPEC that DIR does not hold yet; "
+                                         "write DIR/runs/ (Parquet), DIR/sweep.json, "
+                                         "DIR/summary.json and DIR/report.html.")
+    run.add_argument("spec", type=Path, metavar="SPEC.toml", help="the sweep spec")
+    run.add_argument("--out", type=Path, required=True, metavar="DIR", help="output folder")
+    run.add_argument("--workers", type=_count("--workers"), default=2, metavar="N",
+                     help="worker processes of the local cluster (default 2)")
+    run.add_argument("--scheduler", metavar="ADDRESS",
+                     help="an existing Dask scheduler, e.g. tcp://host:8786, instead of a "
+                          "local cluster")
+    run.add_argument("--resume", action="store_true",
+                     help="continue the sweep in DIR: skip stored runs, refuse a changed spec")
+    run.add_argument("--quiet", action="store_true", help="no progress on stderr")
+    run.add_argument("--chunk-size", type=_count("--chunk-size"), default=None, metavar="N",
+                     help="runs per Dask task (default: about 2 s of work per task)")
+    run.set_defaults(sweep_parser=run)
+    return run
+
+
+def sweep_command(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
+    """Run ``sweep run``; bad specs, folders and schedulers exit 2 before any run starts."""
+    from .engine import EngineError
+    from .runner import run_sweep
+    from .spec import SpecError, load_spec
+    from .store import StoreError
+
+    parser = getattr(args, "sweep_parser", parser)
+    try:
+        spec = load_spec(args.spec)
+    except SpecError as exc:
+        parser.error(str(exc))
+    if args.out.exists() and not args.out.is_dir():
+        parser.error(f"--out {str(args.out)!r} is not a folder")
+    try:
+        outcome = run_sweep(spec, args.out, workers=args.workers, scheduler=args.scheduler,
+                            resume=args.resume, quiet=args.quiet, chunk=args.chunk_size,
+                            fmu=getattr(args, "fmu", None))
+    except (StoreError, EngineError) as exc:
+        parser.error(str(exc))
+    for c in outcome.summary["controllers"]:
+        lo, hi = c["wilson95"]
+        med = c["ise"].get("median")
+        print(f"{c['key']}: P(success) {c['p_success']:.3g} [{lo:.3g}, {hi:.3g}] over "
+              f"{c['runs']} runs; median ISE {'-' if med is None else f'{med:.4g}'}")
+    print(f"{outcome.ran} runs now, {outcome.skipped} already stored; wrote "
+          f"{args.out / 'report.html'} in {outcome.wall_time:.1f} s", file=sys.stderr)
+    return 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """``python -m scara_cosim.sweep run ...``: the same command outside the main CLI."""
+    parser = argparse.ArgumentParser(prog="scara-cosim")
+    sub = parser.add_subparsers(dest="command", required=True)
+    add_sweep_parser(sub)
+    args = parser.parse_args(argv)
+    return sweep_command(parser, args)

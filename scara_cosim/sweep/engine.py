@@ -1,0 +1,148 @@
+"""Dask execution: an embedded LocalCluster or an existing scheduler, chunked tasks, streamed results."""
+
+from __future__ import annotations
+
+import contextlib
+import hashlib
+import logging
+import math
+import uuid
+from collections.abc import Callable, Iterable, Iterator, Sequence
+from pathlib import Path
+
+from distributed import Client, LocalCluster, as_completed
+
+from .execute import PlantPlugin, plugin_name
+
+__all__ = ["EngineError", "Engine", "chunk_size", "STEP_COST", "split"]
+
+#: Seconds per co-simulation step of one run (measured: 1 s for 130,000 steps), used
+#: only to size chunks.
+STEP_COST = 8e-6
+#: A chunk should take about this long: far above the scheduler's cost per task
+#: (milliseconds), short enough that a lost worker costs little work.
+TARGET_CHUNK_SECONDS = 2.0
+#: Chunks per worker thread at least, so the load evens out at the end of a sweep.
+CHUNKS_PER_THREAD = 4
+_CONNECT_TIMEOUT = "20s"
+
+
+class EngineError(RuntimeError):
+    """The cluster could not be reached or a task failed for good; the message says which."""
+
+
+def chunk_size(n_runs: int, run_seconds: float, threads: int) -> int:
+    """Runs per task: about :data:`TARGET_CHUNK_SECONDS` of work, but at least
+    :data:`CHUNKS_PER_THREAD` tasks per worker thread when there are enough runs."""
+    by_time = max(1, int(TARGET_CHUNK_SECONDS / max(run_seconds, 1e-9)))
+    by_balance = max(1, math.ceil(n_runs / (CHUNKS_PER_THREAD * max(threads, 1))))
+    return min(by_time, by_balance)
+
+
+def split(items: Sequence, size: int) -> list[tuple]:
+    """Consecutive chunks of ``size`` items (the last may be shorter)."""
+    return [tuple(items[i:i + size]) for i in range(0, len(items), size)]
+
+
+class Engine:
+    """A connection to Dask for one batch of work; use it as a context manager.
+
+    Without ``scheduler`` it starts a :class:`distributed.LocalCluster` of ``workers``
+    single-threaded worker processes on 127.0.0.1 (its HTTP endpoints bound there on a
+    free port); with ``scheduler`` (``tcp://host:8786``) it connects to a running cluster
+    and leaves it running. Workers that die are restarted by their nanny and Dask runs
+    their tasks again elsewhere.
+
+    Parameters
+    ----------
+    workers : int
+        Worker processes of the embedded cluster.
+    scheduler : str, optional
+        Address of an existing scheduler.
+    """
+
+    def __init__(self, workers: int = 2, scheduler: str | None = None) -> None:
+        if workers < 1:
+            raise ValueError(f"workers={workers!r} must be >= 1")
+        self.workers, self.scheduler = int(workers), scheduler
+        self.client: Client | None = None
+        self._stack = contextlib.ExitStack()
+
+    def __enter__(self) -> Engine:
+        try:
+            if self.scheduler:
+                self.client = self._stack.enter_context(
+                    Client(self.scheduler, timeout=_CONNECT_TIMEOUT))
+                self.client.wait_for_workers(1, timeout=60)
+            else:
+                cluster = self._stack.enter_context(LocalCluster(
+                    n_workers=self.workers, threads_per_worker=1, processes=True,
+                    host="127.0.0.1", dashboard_address="127.0.0.1:0",
+                    silence_logs=logging.ERROR))
+                self.client = self._stack.enter_context(Client(cluster))
+        except (OSError, TimeoutError) as exc:
+            self._stack.close()
+            where = self.scheduler or "a local cluster"
+            raise EngineError(f"cannot start or reach the Dask scheduler ({where}): {exc}") \
+                from None
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self._stack.close()
+        self.client = None
+
+    def threads(self) -> int:
+        """Worker threads in the cluster now."""
+        info = self.client.scheduler_info(n_workers=-1)["workers"]
+        return sum(w.get("nthreads", 1) for w in info.values()) or 1
+
+    def register_fmu(self, fmu: str | Path) -> str:
+        """Send the FMU to every worker (present and future) once; returns the plugin name."""
+        data = Path(fmu).read_bytes()
+        digest = hashlib.sha256(data).hexdigest()
+        name = plugin_name(digest)
+        self.client.register_plugin(PlantPlugin(data, digest), name=name)
+        return name
+
+    def stream(self, func: Callable, chunks: Iterable[tuple], *args,
+               retries: int = 2) -> Iterator[tuple[int, object]]:
+        """Submit ``func(chunk, *args)`` per chunk and yield ``(index, result)`` as each ends.
+
+        Results come in completion order. A worker that dies mid-task makes Dask run the
+        task again (its result is yielded once); a task that raises is retried
+        ``retries`` times, then the remaining tasks are cancelled and EngineError raised.
+        """
+        token = uuid.uuid4().hex[:12]
+        futures = {}
+        for i, chunk in enumerate(chunks):
+            fut = self.client.submit(func, chunk, *args, pure=False,
+                                     retries=retries, key=f"scara-cosim-{token}-{i:06d}")
+            futures[fut.key] = (i, fut)
+        pending = as_completed([f for _, f in futures.values()], with_results=True,
+                               raise_errors=False)
+        try:
+            for fut, result in pending:
+                index, _ = futures.pop(fut.key)
+                if fut.status == "error":
+                    raise EngineError(f"task {index} failed after {retries} retries: "
+                                      f"{type(result).__name__}: {result}")
+                yield index, result
+        finally:
+            if futures:
+                self.client.cancel([f for _, f in futures.values()])
+
+    def map(self, func: Callable, items: Sequence,
+            progress: Callable[[int, int], None] | None = None) -> list:
+        """``[func(item) for item in items]`` on the cluster, one task each, in order."""
+        out: list = [None] * len(items)
+        done = 0
+        for index, result in self.stream(_call_each, [(i,) for i in items], func):
+            out[index] = result[0]
+            done += 1
+            if progress is not None:
+                progress(done, len(items))
+        return out
+
+
+def _call_each(chunk: tuple, func: Callable) -> list:
+    return [func(item) for item in chunk]

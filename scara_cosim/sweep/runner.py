@@ -1,0 +1,190 @@
+"""One sweep end to end: check the folder, run what is missing on Dask, then summary and report."""
+
+from __future__ import annotations
+
+import dataclasses
+import datetime
+import hashlib
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import TextIO
+
+from . import _core
+from .engine import STEP_COST, Engine, EngineError, chunk_size, split
+from .execute import RunSetup, WorkerContext, run_chunk, run_point
+from .plan import plan_runs
+from .progress import RunProgress
+from .report import write_sweep_report
+from .spec import SweepSpec, load_spec
+from .store import MANIFEST, RunStore, StoreError, open_manifest, read_runs, write_json_atomic
+from .summary import summarize
+
+__all__ = ["SweepOutcome", "fmu_identity", "run_sweep", "write_outputs", "rerun", "SPEC_COPY"]
+
+SPEC_COPY = "spec.toml"  # the spec's text, kept beside sweep.json for rerun()
+
+
+@dataclasses.dataclass(frozen=True)
+class SweepOutcome:
+    """What :func:`run_sweep` did.
+
+    Attributes
+    ----------
+    out : Path
+    runs : int
+        Runs in the sweep.
+    ran, skipped : int
+        Runs computed now, and runs already stored (``--resume``).
+    wall_time : float
+        Seconds of this call.
+    summary : dict
+        The content of ``summary.json``.
+    files : dict
+        Name to path of the files written.
+    """
+
+    out: Path
+    runs: int
+    ran: int
+    skipped: int
+    wall_time: float
+    summary: dict
+    files: dict
+
+
+def fmu_identity(fmu: str | Path) -> dict:
+    """GUID (changes with the model) and SHA-256 (changes with the build) of an FMU."""
+    path = Path(fmu)
+    _, md = _core.unpacked_fmu(path)
+    return {"guid": md.guid, "sha256": hashlib.sha256(path.read_bytes()).hexdigest(),
+            "file": path.name}
+
+
+def _now() -> str:
+    return datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")
+
+
+def _execute(spec: SweepSpec, todo: list, store: RunStore, fmu: Path, *, workers: int,
+             scheduler: str | None, quiet: bool, chunk: int | None,
+             on_chunk: Callable[[list], None] | None, stream: TextIO | None) -> dict:
+    setup = RunSetup.from_spec(spec)
+    with Engine(workers, scheduler) as engine:
+        plugin = engine.register_fmu(fmu)
+        threads = engine.threads()
+        steps = sum(spec.t_end / p.dt for p in todo) / len(todo)
+        size = chunk or chunk_size(len(todo), steps * STEP_COST, threads)
+        bar = RunProgress(f"sweep {spec.name!r}", len(todo), quiet=quiet, stream=stream)
+        try:
+            for _, rows in engine.stream(run_chunk, split(todo, size), setup, plugin):
+                store.write(rows)
+                bar.update(len(rows), sum(r["status"] != "ok" for r in rows))
+                if on_chunk is not None:
+                    on_chunk(rows)
+        finally:
+            bar.close()
+        return {"threads": threads, "chunk_size": size,
+                "scheduler": scheduler or f"LocalCluster({workers} workers)"}
+
+
+def run_sweep(spec: SweepSpec, out: str | Path, *, workers: int = 2,
+              scheduler: str | None = None, resume: bool = False, quiet: bool = False,
+              chunk: int | None = None, fmu: str | Path | None = None,
+              on_chunk: Callable[[list], None] | None = None,
+              stream: TextIO | None = None) -> SweepOutcome:
+    """Run a sweep into ``out``: ``runs/``, ``sweep.json``, ``summary.json``, ``report.html``.
+
+    Parameters
+    ----------
+    spec : SweepSpec
+    out : path
+        Output folder.
+    workers : int
+        Worker processes of the embedded LocalCluster (ignored with ``scheduler``).
+    scheduler : str, optional
+        Address of an existing Dask scheduler.
+    resume : bool
+        Continue the sweep in ``out``: stored run_ids are skipped; a changed spec is
+        refused.
+    quiet : bool
+        No progress on stderr.
+    chunk : int, optional
+        Runs per task; sized from the run length and the worker count by default.
+    fmu : path, optional
+        The FMU; :func:`scara_cosim.fmu.fmu_path` by default.
+    on_chunk : callable, optional
+        Called with each chunk's rows after they are stored.
+    stream : text stream, optional
+        Where progress goes (stderr).
+
+    Raises
+    ------
+    StoreError
+        If ``out`` holds another sweep, or (``resume``) the spec or the model changed.
+    EngineError
+        If the cluster cannot be reached or a task fails for good.
+    """
+    wall = time.perf_counter()
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    fmu = Path(_core.fmu_path() if fmu is None else fmu)
+    manifest = open_manifest(out, spec, fmu_identity(fmu), resume)
+    store = RunStore(out, spec)
+    plan = plan_runs(spec)
+    planned = {p.run_id for p in plan}
+    stored = store.run_ids()
+    if stored - planned:
+        raise StoreError(f"{store.runs} holds {len(stored - planned)} run(s) of another spec")
+    todo = [p for p in plan if p.run_id not in stored]
+    manifest["created"] = manifest.get("created") or _now()
+    if spec.source:
+        (out / SPEC_COPY).write_text(spec.source, encoding="utf-8")
+    write_json_atomic(out / MANIFEST, manifest)
+    session = {"started": _now(), "runs": len(todo)}
+    if todo:
+        session.update(_execute(spec, todo, store, fmu, workers=workers, scheduler=scheduler,
+                                quiet=quiet, chunk=chunk, on_chunk=on_chunk, stream=stream))
+    final = store.run_ids()
+    if final != planned:
+        raise EngineError(f"{len(planned - final)} run(s) missing after the sweep")
+    session.update(finished=_now(), wall_time=time.perf_counter() - wall)
+    manifest.update(status="complete", updated=_now(), last_session=session)
+    write_json_atomic(out / MANIFEST, manifest)
+    summary, files = write_outputs(out, spec)
+    return SweepOutcome(out=out, runs=len(plan), ran=len(todo), skipped=len(plan) - len(todo),
+                        wall_time=time.perf_counter() - wall, summary=summary, files=files)
+
+
+def write_outputs(out: Path, spec: SweepSpec) -> tuple[dict, dict]:
+    """``summary.json``, the figures and ``report.html`` from the stored table."""
+    summary = summarize(read_runs(out), spec)
+    files = {"summary": _core.write_json(Path(out) / "summary.json", summary)}
+    files.update(write_sweep_report(out, summary, spec.canonical()))
+    return summary, files
+
+
+def rerun(out: str | Path, run_id: str, fmu: str | Path | None = None) -> dict:
+    """Run one stored row again in this process (noise and saturation included).
+
+    Returns the new row, to compare with the stored one.
+
+    Raises
+    ------
+    KeyError
+        If the sweep in ``out`` has no run ``run_id``.
+    """
+    import json
+
+    out = Path(out)
+    data = json.loads((out / MANIFEST).read_text(encoding="utf-8"))
+    spec = load_spec(out / SPEC_COPY) if (out / SPEC_COPY).exists() else None
+    if spec is None or spec.hash() != data["spec_hash"]:
+        raise StoreError(f"{out / SPEC_COPY} is missing or not the spec of {out / MANIFEST}")
+    points = {p.run_id: p for p in plan_runs(spec)}
+    if run_id not in points:
+        raise KeyError(f"the sweep in {out} has no run {run_id!r}")
+    context = WorkerContext(_core.fmu_path() if fmu is None else fmu)
+    try:
+        return run_point(RunSetup.from_spec(spec), points[run_id], context)
+    finally:
+        context.close()

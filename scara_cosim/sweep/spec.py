@@ -1,0 +1,432 @@
+"""The sweep specification: a TOML study file parsed, checked before any run, and hashed."""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import itertools
+import json
+import math
+import tomllib
+from collections.abc import Mapping
+from functools import lru_cache
+from pathlib import Path
+
+from . import _core
+from .sampling import DISTRIBUTIONS, factor_bounds
+
+__all__ = ["SpecError", "Uncertain", "SweepSpec", "parse_spec", "load_spec", "ENGINE_VERSION",
+           "TOP_KEYS", "parameter_variables", "study_labels"]
+
+#: Part of every spec hash: bump it when a run's definition changes, so that --resume
+#: refuses to mix rows computed under two definitions.
+ENGINE_VERSION = 1
+
+TOP_KEYS = ("name", "controllers", "samples", "seed", "t_end", "dt", "error_bound", "gains",
+            "perturbation", "uncertain", "noise", "limits", "grid", "success")
+_REQUIRED = ("name", "controllers", "samples", "seed")
+_TABLE_KEYS = {"perturbation": ("fp", "t_perturb"), "noise": ("q", "qd"), "limits": ("tau",),
+               "success": ("max_error", "after"), "grid": ("dt", "gains")}
+
+
+class SpecError(ValueError):
+    """A spec that cannot run; the message names the offending key or value."""
+
+
+@lru_cache(maxsize=1)
+def parameter_variables() -> dict:
+    """FMU parameters by name (``causality == "parameter"``), in value-reference order."""
+    return {v.name: v for v in _core.plant_variables() if v.causality == "parameter"}
+
+
+@lru_cache(maxsize=1)
+def _study() -> dict:
+    return {s.key: s for s in _core.study_specs()}
+
+
+def study_labels() -> dict[str, str]:
+    """Study key to label, for tables and figures."""
+    return {k: s.label for k, s in _study().items()}
+
+
+@dataclasses.dataclass(frozen=True)
+class Uncertain:
+    """One uncertain plant parameter: its distribution of factors of the nominal value."""
+
+    name: str
+    distribution: str
+    params: tuple[tuple[str, object], ...]
+    nominal: float
+
+    def param_dict(self) -> dict:
+        """The distribution's parameters as a dict."""
+        return {k: (list(v) if isinstance(v, tuple) else v) for k, v in self.params}
+
+
+@dataclasses.dataclass(frozen=True)
+class SweepSpec:
+    """A validated sweep (see docs/sweep.md for the file format).
+
+    Attributes
+    ----------
+    name : str
+    controllers : tuple of str
+        Study keys, in run order.
+    samples, seed : int
+    t_end : float
+    dts : tuple of float
+        Communication steps; more than one when ``dt_gridded``.
+    dt_gridded : bool
+        True when ``[grid] dt`` gave the steps (dt is then a column of the results).
+    error_bound : float
+        Tracking-error norm (m) at which the master stops a run as diverged.
+    perturbation : tuple (fp, t_perturb) or None
+    uncertain : tuple of Uncertain
+    noise : tuple (std_q, std_qd) or None
+    limits : tuple (tau1_max, tau2_max) or None
+    gains : tuple of (key, ((name, value), ...))
+        Fixed gain changes per controller key.
+    gain_grid : tuple of (key, ((name, (value, ...)), ...))
+        Gridded gains per controller key.
+    max_error, after : float
+        Success: the run completes and its error norm stays below ``max_error`` from
+        ``after`` to the end.
+    source : str
+        The TOML text it was parsed from (not part of the hash).
+    """
+
+    name: str
+    controllers: tuple[str, ...]
+    samples: int
+    seed: int
+    t_end: float
+    dts: tuple[float, ...]
+    dt_gridded: bool
+    error_bound: float
+    perturbation: tuple[float, float] | None
+    uncertain: tuple[Uncertain, ...]
+    noise: tuple[float, float] | None
+    limits: tuple[float, float] | None
+    gains: tuple
+    gain_grid: tuple
+    max_error: float
+    after: float
+    source: str = dataclasses.field(default="", compare=False, repr=False)
+
+    def controller_spec(self, key: str):
+        """The study's ControllerSpec of ``key`` with this spec's fixed gain changes."""
+        changes = dict(dict(self.gains).get(key, ()))
+        spec = _study()[key]
+        return spec.with_gains(**changes) if changes else spec
+
+    def grid_of(self, key: str) -> list[dict]:
+        """The grid points of controller ``key``: dicts with "dt" and gridded gains."""
+        names_values = dict(self.gain_grid).get(key, ())
+        names = [n for n, _ in names_values]
+        combos = itertools.product(self.dts, *(vals for _, vals in names_values))
+        return [{"dt": c[0], **dict(zip(names, c[1:]))} for c in combos]
+
+    def canonical(self) -> dict:
+        """The spec with every default filled in, as plain JSON data (hashed, and kept)."""
+        data = dataclasses.asdict(self)
+        del data["source"]
+        data["uncertain"] = [{"name": u.name, "distribution": u.distribution,
+                              "nominal": u.nominal, **u.param_dict()} for u in self.uncertain]
+        data["gains"] = {k: dict(v) for k, v in self.gains}
+        data["gain_grid"] = {k: {n: list(vals) for n, vals in v} for k, v in self.gain_grid}
+        data["engine_version"] = ENGINE_VERSION
+        return json.loads(json.dumps(data))
+
+    def hash(self) -> str:
+        """SHA-256 of :meth:`canonical`: equal for specs that define the same runs."""
+        text = json.dumps(self.canonical(), sort_keys=True, separators=(",", ":"))
+        return hashlib.sha256(text.encode("utf-8")).hexdigest()
+
+    @property
+    def n_runs(self) -> int:
+        """Number of runs: samples times grid points, summed over controllers."""
+        return sum(len(self.grid_of(k)) for k in self.controllers) * self.samples
+
+
+# -- checking values ---------------------------------------------------------------------
+
+def _unknown(table: Mapping, accepted, where: str) -> None:
+    for key in table:
+        if key not in accepted:
+            raise SpecError(f"unknown key {key!r} in {where}; accepted: "
+                            f"{', '.join(sorted(accepted))}")
+
+
+def _number(value, where: str, *, low: float | None = None, low_open: bool = False,
+            high: float | None = None) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise SpecError(f"{where} = {value!r} is not a number")
+    value = float(value)
+    if not math.isfinite(value):
+        raise SpecError(f"{where} = {value!r} is not finite")
+    if low is not None and (value <= low if low_open else value < low):
+        raise SpecError(f"{where} = {value!r} must be {'>' if low_open else '>='} {low:g}")
+    if high is not None and not value < high:
+        raise SpecError(f"{where} = {value!r} must be < {high:g}")
+    return value
+
+
+def _integer(value, where: str, low: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise SpecError(f"{where} = {value!r} is not an integer")
+    if value < low:
+        raise SpecError(f"{where} = {value!r} must be >= {low}")
+    return value
+
+
+def _table(data: Mapping, key: str) -> dict:
+    value = data.get(key, {})
+    if not isinstance(value, dict):
+        raise SpecError(f"{key} must be a table ([{key}]), not {value!r}")
+    return value
+
+
+def _pair(value, where: str) -> tuple[float, float]:
+    if isinstance(value, list):
+        if len(value) != 2:
+            raise SpecError(f"{where} = {value!r} must be one number or two")
+        return (_number(value[0], f"{where}[0]", low=0.0, low_open=True),
+                _number(value[1], f"{where}[1]", low=0.0, low_open=True))
+    v = _number(value, where, low=0.0, low_open=True)
+    return v, v
+
+
+def _gain_value(value, where: str):
+    """A gain as TOML gives it: a number or a list of two numbers (checked by the law)."""
+    if isinstance(value, list):
+        if len(value) != 2:
+            raise SpecError(f"{where} = {value!r} must be one number or two")
+        return tuple(_number(v, f"{where}[{i}]") for i, v in enumerate(value))
+    return _number(value, where)
+
+
+# -- sections ----------------------------------------------------------------------------
+
+def _controllers(data: Mapping) -> tuple[str, ...]:
+    keys = data["controllers"]
+    if not isinstance(keys, list) or not keys or not all(isinstance(k, str) for k in keys):
+        raise SpecError(f"controllers = {keys!r} must be a non-empty list of study keys")
+    accepted = list(_study())
+    for k in keys:
+        if k not in accepted:
+            raise SpecError(f"unknown controller {k!r} in controllers; accepted: "
+                            f"{', '.join(accepted)}")
+    if len(set(keys)) != len(keys):
+        raise SpecError(f"controllers = {keys!r} lists a key twice")
+    return tuple(keys)
+
+
+def _check_gains(key: str, gains: Mapping, where: str) -> None:
+    spec = _study()[key]
+    try:
+        spec.with_gains(**gains)
+    except (TypeError, ValueError) as exc:
+        raise SpecError(f"{where}: {exc}") from None
+
+
+def _fixed_gains(data: Mapping, controllers) -> tuple:
+    table = _table(data, "gains")
+    _unknown(table, controllers, "[gains] (controller keys of this spec)")
+    out = []
+    for key, gains in table.items():
+        if not isinstance(gains, dict):
+            raise SpecError(f"gains.{key} must be a table of gains, not {gains!r}")
+        values = {n: _gain_value(v, f"gains.{key}.{n}") for n, v in gains.items()}
+        _check_gains(key, values, f"[gains.{key}]")
+        out.append((key, tuple(values.items())))
+    return tuple(out)
+
+
+def _gain_grid(grid: Mapping, controllers, fixed: tuple) -> tuple:
+    table = grid.get("gains", {})
+    if not isinstance(table, dict):
+        raise SpecError(f"grid.gains must be a table, not {table!r}")
+    _unknown(table, controllers, "[grid.gains] (controller keys of this spec)")
+    fixed = {k: dict(v) for k, v in fixed}
+    out = []
+    for key, gains in table.items():
+        if not isinstance(gains, dict) or not gains:
+            raise SpecError(f"grid.gains.{key} must be a table of gain lists, not {gains!r}")
+        entries = []
+        for name, values in gains.items():
+            where = f"grid.gains.{key}.{name}"
+            if name in fixed.get(key, {}):
+                raise SpecError(f"{where} is also fixed in [gains.{key}]; give it once")
+            if not isinstance(values, list) or not values:
+                raise SpecError(f"{where} = {values!r} must be a non-empty list of values")
+            vals = tuple(_gain_value(v, f"{where}[{i}]") for i, v in enumerate(values))
+            for v in vals:
+                _check_gains(key, {**fixed.get(key, {}), name: v}, where)
+            entries.append((name, vals))
+        out.append((key, tuple(entries)))
+    return tuple(out)
+
+
+def _timing(data: Mapping, grid: Mapping) -> tuple[float, tuple[float, ...], bool]:
+    t_end = _number(data.get("t_end", 130.0), "t_end", low=0.0, low_open=True)
+    if "dt" in grid and "dt" in data:
+        raise SpecError("dt is given at the top level and in [grid]; give one of them")
+    if "dt" in grid:
+        if not isinstance(grid["dt"], list) or not grid["dt"]:
+            raise SpecError(f"grid.dt = {grid['dt']!r} must be a non-empty list of steps")
+        dts = tuple(_number(v, f"grid.dt[{i}]", low=0.0, low_open=True)
+                    for i, v in enumerate(grid["dt"]))
+        if len(set(dts)) != len(dts):
+            raise SpecError(f"grid.dt = {list(dts)!r} lists a step twice")
+    else:
+        dts = (_number(data.get("dt", _core.DEFAULT_DT), "dt", low=0.0, low_open=True),)
+    for dt in dts:
+        steps = t_end / dt
+        if dt > t_end or abs(steps - round(steps)) > 1e-9 * steps:
+            raise SpecError(f"dt = {dt!r} does not divide t_end = {t_end!r} into whole steps")
+    return t_end, dts, "dt" in grid
+
+
+def _perturbation(data: Mapping, t_end: float) -> tuple[float, float] | None:
+    table = _table(data, "perturbation")
+    if not table:
+        return None
+    _unknown(table, _TABLE_KEYS["perturbation"], "[perturbation]")
+    for key in ("fp", "t_perturb"):
+        if key not in table:
+            raise SpecError(f"[perturbation] needs {key}")
+    return (_number(table["fp"], "perturbation.fp", low=0.0, low_open=True),
+            _number(table["t_perturb"], "perturbation.t_perturb", low=0.0, high=t_end))
+
+
+def _one_uncertain(name: str, entry, perturbed: bool) -> Uncertain:
+    where = f"[uncertain.{name}]"
+    params = parameter_variables()
+    if name not in params:
+        raise SpecError(f"unknown FMU parameter {name!r} in [uncertain]; accepted: "
+                        f"{', '.join(params)}")
+    if not isinstance(entry, dict):
+        raise SpecError(f"{where} must be a table with a distribution, not {entry!r}")
+    if name == "FP" and perturbed:
+        raise SpecError("FP is both uncertain and set by [perturbation]; give it once")
+    var = params[name]
+    if not var.start:
+        raise SpecError(f"{where}: the nominal value of {name} is {var.start!r}, so factors "
+                        "of it cannot vary it")
+    dist = entry.get("distribution")
+    if dist not in DISTRIBUTIONS:
+        raise SpecError(f"unknown distribution {dist!r} in {where}; accepted: "
+                        f"{', '.join(DISTRIBUTIONS)}")
+    required, optional = DISTRIBUTIONS[dist]
+    _unknown(entry, ("distribution", *required, *optional), f"{where} ({dist})")
+    for key in required:
+        if key not in entry:
+            raise SpecError(f"{where} ({dist}) needs {key}")
+    values = _distribution_params(dist, entry, where)
+    _check_bounds(var, dist, values, where)
+    return Uncertain(name, dist, tuple(values.items()), float(var.start))
+
+
+def _distribution_params(dist: str, entry: Mapping, where: str) -> dict:
+    if dist == "choice":
+        vals = entry["values"]
+        if not isinstance(vals, list) or not vals:
+            raise SpecError(f"{where}: values = {vals!r} must be a non-empty list of factors")
+        return {"values": tuple(_number(v, f"{where} values[{i}]") for i, v in enumerate(vals))}
+    out = {k: _number(entry[k], f"{where} {k}") for k in entry if k != "distribution"}
+    if dist == "uniform" and not out["low"] < out["high"]:
+        raise SpecError(f"{where}: low = {out['low']!r} must be < high = {out['high']!r}")
+    for key in ("std", "sigma"):
+        if key in out and not out[key] > 0.0:
+            raise SpecError(f"{where}: {key} = {out[key]!r} must be > 0")
+    if dist == "lognormal":
+        out.setdefault("mu", 0.0)
+    return out
+
+
+def _check_bounds(var, dist: str, values: Mapping, where: str) -> None:
+    """Refuse a bounded distribution that reaches values the FMU rejects (min, min_exclusive)."""
+    lo, hi = factor_bounds(dist, values)
+    if not (math.isfinite(lo) and math.isfinite(hi)):
+        return  # unbounded: a rare draw out of range becomes a "rejected" row
+    smallest = min(lo * var.start, hi * var.start)
+    if var.min is not None and smallest < var.min:
+        raise SpecError(f"{where}: {var.name} would reach {smallest:g}, below its minimum "
+                        f"{var.min:g}")
+    if var.min_exclusive is not None and smallest <= var.min_exclusive:
+        raise SpecError(f"{where}: {var.name} would reach {smallest:g}, it must stay above "
+                        f"{var.min_exclusive:g}")
+
+
+def _noise_limits(data: Mapping):
+    noise = _table(data, "noise")
+    _unknown(noise, _TABLE_KEYS["noise"], "[noise]")
+    std = tuple(_number(noise.get(k, 0.0), f"noise.{k}", low=0.0) for k in ("q", "qd"))
+    limits = _table(data, "limits")
+    _unknown(limits, _TABLE_KEYS["limits"], "[limits]")
+    if limits and "tau" not in limits:
+        raise SpecError("[limits] needs tau = [tau1_max, tau2_max] (N.m)")
+    tau = _pair(limits["tau"], "limits.tau") if limits else None
+    return (std if any(std) else None), tau
+
+
+def _success(data: Mapping, t_end: float, perturbation) -> tuple[float, float]:
+    table = _table(data, "success")
+    _unknown(table, _TABLE_KEYS["success"], "[success]")
+    max_error = _number(table.get("max_error", 0.1), "success.max_error", low=0.0,
+                        low_open=True)
+    default_after = perturbation[1] if perturbation else 0.5 * t_end
+    after = _number(table.get("after", default_after), "success.after", low=0.0, high=t_end)
+    return max_error, after
+
+
+def parse_spec(text: str, source: str = "spec") -> SweepSpec:
+    """Parse and check a spec given as TOML text; nothing runs.
+
+    Raises
+    ------
+    SpecError
+        For a TOML syntax error, an unknown key, parameter or distribution (the message
+        names it and the accepted ones), or a bad value.
+    """
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise SpecError(f"{source} is not valid TOML: {exc}") from None
+    _unknown(data, TOP_KEYS, "the top level")
+    for key in _REQUIRED:
+        if key not in data:
+            raise SpecError(f"the spec needs {key} (required: {', '.join(_REQUIRED)})")
+    if not isinstance(data["name"], str) or not data["name"].strip():
+        raise SpecError(f"name = {data['name']!r} must be a non-empty string")
+    controllers = _controllers(data)
+    grid = _table(data, "grid")
+    _unknown(grid, _TABLE_KEYS["grid"], "[grid]")
+    t_end, dts, gridded = _timing(data, grid)
+    perturbation = _perturbation(data, t_end)
+    uncertain = _table(data, "uncertain")
+    noise, limits = _noise_limits(data)
+    fixed = _fixed_gains(data, controllers)
+    max_error, after = _success(data, t_end, perturbation)
+    return SweepSpec(
+        name=data["name"].strip(), controllers=controllers,
+        samples=_integer(data["samples"], "samples", 1), seed=_integer(data["seed"], "seed", 0),
+        t_end=t_end, dts=dts, dt_gridded=gridded,
+        error_bound=_number(data.get("error_bound", _core.DEFAULT_ERROR_BOUND), "error_bound",
+                            low=0.0, low_open=True),
+        perturbation=perturbation,
+        uncertain=tuple(_one_uncertain(n, e, perturbation is not None)
+                        for n, e in uncertain.items()),
+        noise=noise, limits=limits, gains=fixed,
+        gain_grid=_gain_grid(grid, controllers, fixed), max_error=max_error, after=after,
+        source=text)
+
+
+def load_spec(path: str | Path) -> SweepSpec:
+    """Read and check the spec file ``path`` (see :func:`parse_spec`)."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise SpecError(f"cannot read the spec {str(path)!r}: {exc.strerror or exc}") from None
+    return parse_spec(text, str(path))
