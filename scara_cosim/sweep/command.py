@@ -42,6 +42,8 @@ def add_sweep_parser(sub) -> argparse.ArgumentParser:
     run.add_argument("--resume", action="store_true",
                      help="continue the sweep in DIR: skip stored runs, refuse a changed spec")
     run.add_argument("--quiet", action="store_true", help="no progress on stderr")
+    run.add_argument("--quick", action="store_true",
+                     help="the spec's small variant: its [quick] values replace the top level's")
     run.add_argument("--chunk-size", type=_count("--chunk-size"), default=None, metavar="N",
                      help="runs per Dask task (default: about 2 s of work per task)")
     run.set_defaults(sweep_parser=run)
@@ -57,7 +59,7 @@ def sweep_command(parser: argparse.ArgumentParser, args: argparse.Namespace) -> 
 
     parser = getattr(args, "sweep_parser", parser)
     try:
-        spec = load_spec(args.spec)
+        spec = load_spec(args.spec, args.quick)
     except SpecError as exc:
         parser.error(str(exc))
     if args.out.exists() and not args.out.is_dir():

@@ -10,11 +10,12 @@ import uuid
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from pathlib import Path
 
+import dask
 from distributed import Client, LocalCluster, as_completed
 
 from .execute import PlantPlugin, plugin_name
 
-__all__ = ["EngineError", "Engine", "chunk_size", "STEP_COST", "split"]
+__all__ = ["EngineError", "Engine", "chunk_size", "STEP_COST", "split", "LOCAL_WORKER_CONFIG"]
 
 #: Seconds per co-simulation step of one run (measured: 1 s for 130,000 steps), used
 #: only to size chunks.
@@ -25,6 +26,10 @@ TARGET_CHUNK_SECONDS = 2.0
 #: Chunks per worker thread at least, so the load evens out at the end of a sweep.
 CHUNKS_PER_THREAD = 4
 _CONNECT_TIMEOUT = "20s"
+#: Settings of the embedded cluster's workers. Dask's statistical profiler samples the
+#: running task's stack every 10 ms; over a Python co-simulation loop that costs a few
+#: per cent of every run, for a dashboard view we do not serve.
+LOCAL_WORKER_CONFIG = {"distributed.worker.profile.enabled": False}
 
 
 class EngineError(RuntimeError):
@@ -75,10 +80,11 @@ class Engine:
                     Client(self.scheduler, timeout=_CONNECT_TIMEOUT))
                 self.client.wait_for_workers(1, timeout=60)
             else:
-                cluster = self._stack.enter_context(LocalCluster(
-                    n_workers=self.workers, threads_per_worker=1, processes=True,
-                    host="127.0.0.1", dashboard_address="127.0.0.1:0",
-                    silence_logs=logging.ERROR))
+                with dask.config.set(LOCAL_WORKER_CONFIG):  # the nannies pass it on
+                    cluster = self._stack.enter_context(LocalCluster(
+                        n_workers=self.workers, threads_per_worker=1, processes=True,
+                        host="127.0.0.1", dashboard_address="127.0.0.1:0",
+                        silence_logs=logging.ERROR))
                 self.client = self._stack.enter_context(Client(cluster))
         except (OSError, TimeoutError) as exc:
             self._stack.close()

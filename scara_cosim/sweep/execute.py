@@ -215,9 +215,9 @@ class PlantPlugin(WorkerPlugin):
             self.context.close()
 
 
-def worker_context(name: str) -> WorkerContext:
-    """The WorkerContext of plugin ``name`` on the Dask worker running this task."""
-    plugin = get_worker().plugins.get(name)
+def worker_context(name: str, worker=None) -> WorkerContext:
+    """The WorkerContext of plugin ``name`` on ``worker`` (default: the one running this task)."""
+    plugin = (get_worker() if worker is None else worker).plugins.get(name)
     if plugin is None or plugin.context is None:
         raise RuntimeError(f"worker plugin {name!r} is not set up on this worker")
     return plugin.context

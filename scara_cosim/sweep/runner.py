@@ -91,7 +91,7 @@ def run_sweep(spec: SweepSpec, out: str | Path, *, workers: int = 2,
               scheduler: str | None = None, resume: bool = False, quiet: bool = False,
               chunk: int | None = None, fmu: str | Path | None = None,
               on_chunk: Callable[[list], None] | None = None,
-              stream: TextIO | None = None) -> SweepOutcome:
+              stream: TextIO | None = None, outputs: bool = True) -> SweepOutcome:
     """Run a sweep into ``out``: ``runs/``, ``sweep.json``, ``summary.json``, ``report.html``.
 
     Parameters
@@ -116,6 +116,9 @@ def run_sweep(spec: SweepSpec, out: str | Path, *, workers: int = 2,
         Called with each chunk's rows after they are stored.
     stream : text stream, optional
         Where progress goes (stderr).
+    outputs : bool
+        Write ``summary.json`` and ``report.html`` (False: only the table and the
+        manifest; :func:`write_outputs` makes them later).
 
     Raises
     ------
@@ -150,7 +153,7 @@ def run_sweep(spec: SweepSpec, out: str | Path, *, workers: int = 2,
     session.update(finished=_now(), wall_time=time.perf_counter() - wall)
     manifest.update(status="complete", updated=_now(), last_session=session)
     write_json_atomic(out / MANIFEST, manifest)
-    summary, files = write_outputs(out, spec)
+    summary, files = write_outputs(out, spec) if outputs else ({}, {})
     return SweepOutcome(out=out, runs=len(plan), ran=len(todo), skipped=len(plan) - len(todo),
                         wall_time=time.perf_counter() - wall, summary=summary, files=files)
 
@@ -177,7 +180,8 @@ def rerun(out: str | Path, run_id: str, fmu: str | Path | None = None) -> dict:
 
     out = Path(out)
     data = json.loads((out / MANIFEST).read_text(encoding="utf-8"))
-    spec = load_spec(out / SPEC_COPY) if (out / SPEC_COPY).exists() else None
+    quick = bool(data["spec"].get("quick"))
+    spec = load_spec(out / SPEC_COPY, quick) if (out / SPEC_COPY).exists() else None
     if spec is None or spec.hash() != data["spec_hash"]:
         raise StoreError(f"{out / SPEC_COPY} is missing or not the spec of {out / MANIFEST}")
     points = {p.run_id: p for p in plan_runs(spec)}

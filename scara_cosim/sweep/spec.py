@@ -23,10 +23,11 @@ __all__ = ["SpecError", "Uncertain", "SweepSpec", "parse_spec", "load_spec", "EN
 ENGINE_VERSION = 1
 
 TOP_KEYS = ("name", "controllers", "samples", "seed", "t_end", "dt", "error_bound", "gains",
-            "perturbation", "uncertain", "noise", "limits", "grid", "success")
+            "perturbation", "uncertain", "noise", "limits", "grid", "success", "quick")
 _REQUIRED = ("name", "controllers", "samples", "seed")
 _TABLE_KEYS = {"perturbation": ("fp", "t_perturb"), "noise": ("q", "qd"), "limits": ("tau",),
-               "success": ("max_error", "after"), "grid": ("dt", "gains")}
+               "success": ("max_error", "after"), "grid": ("dt", "gains"),
+               "quick": ("samples", "t_end")}
 
 
 class SpecError(ValueError):
@@ -91,6 +92,8 @@ class SweepSpec:
     max_error, after : float
         Success: the run completes and its error norm stays below ``max_error`` from
         ``after`` to the end.
+    quick : bool
+        True when the ``[quick]`` table's values replaced the top-level ones.
     source : str
         The TOML text it was parsed from (not part of the hash).
     """
@@ -111,6 +114,7 @@ class SweepSpec:
     gain_grid: tuple
     max_error: float
     after: float
+    quick: bool = False
     source: str = dataclasses.field(default="", compare=False, repr=False)
 
     def controller_spec(self, key: str):
@@ -380,8 +384,20 @@ def _success(data: Mapping, t_end: float, perturbation) -> tuple[float, float]:
     return max_error, after
 
 
-def parse_spec(text: str, source: str = "spec") -> SweepSpec:
+def _apply_quick(data: dict, quick: bool) -> None:
+    """Check ``[quick]`` and, for the quick variant, let its values replace the top level's."""
+    table = _table(data, "quick")
+    _unknown(table, _TABLE_KEYS["quick"], "[quick]")
+    del data["quick"]
+    if quick:
+        data.update(table)
+
+
+def parse_spec(text: str, source: str = "spec", quick: bool = False) -> SweepSpec:
     """Parse and check a spec given as TOML text; nothing runs.
+
+    With ``quick``, the values of the optional ``[quick]`` table (``samples``, ``t_end``)
+    replace the top-level ones: a small variant of the same study.
 
     Raises
     ------
@@ -394,6 +410,8 @@ def parse_spec(text: str, source: str = "spec") -> SweepSpec:
     except tomllib.TOMLDecodeError as exc:
         raise SpecError(f"{source} is not valid TOML: {exc}") from None
     _unknown(data, TOP_KEYS, "the top level")
+    if "quick" in data:
+        _apply_quick(data, quick)
     for key in _REQUIRED:
         if key not in data:
             raise SpecError(f"the spec needs {key} (required: {', '.join(_REQUIRED)})")
@@ -419,14 +437,14 @@ def parse_spec(text: str, source: str = "spec") -> SweepSpec:
                         for n, e in uncertain.items()),
         noise=noise, limits=limits, gains=fixed,
         gain_grid=_gain_grid(grid, controllers, fixed), max_error=max_error, after=after,
-        source=text)
+        quick=quick, source=text)
 
 
-def load_spec(path: str | Path) -> SweepSpec:
+def load_spec(path: str | Path, quick: bool = False) -> SweepSpec:
     """Read and check the spec file ``path`` (see :func:`parse_spec`)."""
     path = Path(path)
     try:
         text = path.read_text(encoding="utf-8")
     except OSError as exc:
         raise SpecError(f"cannot read the spec {str(path)!r}: {exc.strerror or exc}") from None
-    return parse_spec(text, str(path))
+    return parse_spec(text, str(path), quick)

@@ -1,0 +1,227 @@
+"""Sweeps on real Dask clusters: 1 and 2 local workers, an external cluster losing a worker, SIGKILL and resume."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pandas as pd
+import pytest
+
+from scara_cosim.sweep import command
+from scara_cosim.sweep.execute import RunSetup, WorkerContext, run_point
+from scara_cosim.sweep.plan import columns, plan_runs
+from scara_cosim.sweep.runner import run_sweep
+from scara_cosim.sweep.spec import parse_spec
+from scara_cosim.sweep.store import read_runs
+from scara_cosim.sweep.summary import wilson_interval
+
+SPEC = """
+name = "engine test"
+controllers = ["pd", "id"]
+samples = 10
+seed = 3
+t_end = 3.0
+[uncertain.fc1]
+distribution = "uniform"
+low = 0.8
+high = 1.2
+[uncertain.M22_0]
+distribution = "uniform"
+low = 0.8
+high = 1.2
+[noise]
+q = 1e-4
+qd = 1e-3
+[limits]
+tau = [15.0, 8.0]
+[grid]
+dt = [0.001, 0.002]
+[success]
+max_error = 0.1265
+after = 1.5
+"""
+N_RUNS = 2 * 2 * 10
+CONTRACT = ("run_id", "controller", "sample", "dt", "fc1", "M22_0", "status", "ise_x",
+            "ise_y", "itse_x", "itse_y", "max_error", "t_fail", "wall_time")
+
+
+def _table(out):
+    return read_runs(out).drop(columns="wall_time")
+
+
+@pytest.fixture(scope="module")
+def spec():
+    return parse_spec(SPEC)
+
+
+@pytest.fixture(scope="module")
+def serial(spec, fmu_path):
+    """The rows computed in a plain loop in this process: the table every cluster must give."""
+    setup, context = RunSetup.from_spec(spec), WorkerContext(fmu_path)
+    try:
+        rows = [run_point(setup, p, context) for p in plan_runs(spec)]
+    finally:
+        context.close()
+    frame = pd.DataFrame(rows, columns=list(columns(spec))).drop(columns="wall_time")
+    return frame.astype({c: float for c in frame.columns
+                         if c not in ("run_id", "controller", "status", "reason", "sample")})
+
+
+@pytest.fixture(scope="module")
+def two_workers(spec, tmp_path_factory):
+    out = tmp_path_factory.mktemp("two") / "sweep"
+    outcome = run_sweep(spec, out, workers=2, quiet=True)
+    return out, outcome
+
+
+def test_local_cluster_of_two_workers(two_workers, serial):
+    out, outcome = two_workers
+    assert (outcome.runs, outcome.ran, outcome.skipped) == (N_RUNS, N_RUNS, 0)
+    raw = pd.read_parquet(out / "runs")
+    assert set(CONTRACT) <= set(raw.columns) and len(raw) == N_RUNS
+    assert raw["run_id"].is_unique
+    pd.testing.assert_frame_equal(_table(out), serial, check_exact=True)
+    assert set(serial["status"]) >= {"ok", "off-track"}  # the criterion separates runs
+
+
+def test_summary_and_report_follow_the_table(two_workers, spec):
+    out, _ = two_workers
+    manifest = json.loads((out / "sweep.json").read_text())
+    assert manifest["status"] == "complete" and manifest["spec_hash"] == spec.hash()
+    summary = json.loads((out / "summary.json").read_text())
+    table = read_runs(out)
+    for entry in summary["controllers"]:
+        rows = table[table["controller"] == entry["key"]]
+        k = int((rows["status"] == "ok").sum())
+        assert (entry["runs"], entry["successes"]) == (len(rows), k)
+        assert entry["wilson95"] == list(wilson_interval(k, len(rows)))
+        assert set(entry["sensitivity"]) == {"dt", "fc1", "M22_0"}
+    page = (out / "report.html").read_text()
+    assert page.count("data:image/png;base64,") == 2 and 'src="http' not in page
+
+
+def test_one_worker_gives_the_same_rows(spec, serial, tmp_path):
+    run_sweep(spec, tmp_path / "one", workers=1, quiet=True, chunk=7, outputs=False)
+    pd.testing.assert_frame_equal(_table(tmp_path / "one"), serial, check_exact=True)
+
+
+def test_folder_of_a_sweep_is_protected(two_workers, tmp_path, capsys):
+    out, _ = two_workers
+    spec_file = tmp_path / "spec.toml"
+    spec_file.write_text(SPEC)
+    with pytest.raises(SystemExit) as info:
+        command.main(["sweep", "run", str(spec_file), "--out", str(out)])
+    assert info.value.code == 2 and "--resume" in capsys.readouterr().err
+    spec_file.write_text(SPEC.replace("samples = 10", "samples = 11"))
+    with pytest.raises(SystemExit) as info:
+        command.main(["sweep", "run", str(spec_file), "--out", str(out), "--resume"])
+    err = capsys.readouterr().err
+    assert info.value.code == 2 and "the spec changed" in err and "samples" in err
+
+
+def test_resume_of_a_complete_sweep_runs_nothing(two_workers, spec, serial):
+    out, _ = two_workers
+    outcome = run_sweep(spec, out, resume=True, quiet=True, outputs=False)
+    assert (outcome.ran, outcome.skipped) == (0, N_RUNS)
+    pd.testing.assert_frame_equal(_table(out), serial, check_exact=True)
+
+
+# -- processes of our own: cleaned up whatever happens --------------------------------------
+
+def _start(args, **kw):
+    return subprocess.Popen(args, start_new_session=True, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL, **kw)
+
+
+def _stop(proc):
+    """End a process and its children (its own session); escalate to SIGKILL."""
+    for sig, wait in ((signal.SIGTERM, 10), (signal.SIGKILL, 5)):
+        try:
+            os.killpg(proc.pid, sig)
+        except ProcessLookupError:
+            return
+        try:
+            proc.wait(wait)
+            time.sleep(0.2)
+        except subprocess.TimeoutExpired:
+            continue
+        try:
+            os.killpg(proc.pid, 0)
+        except ProcessLookupError:
+            return
+
+
+@pytest.fixture
+def dask_cluster(tmp_path):
+    """``dask scheduler`` and two ``dask worker`` processes on 127.0.0.1 (free ports)."""
+    from distributed import Client
+
+    info = tmp_path / "scheduler.json"
+    dask = [sys.executable, "-m", "dask"]
+    procs = [_start(dask + ["scheduler", "--host", "127.0.0.1", "--port", "0",
+                            "--dashboard-address", "127.0.0.1:0", "--scheduler-file",
+                            str(info)])]
+    try:
+        deadline = time.monotonic() + 60
+        while not info.exists() and time.monotonic() < deadline:
+            time.sleep(0.1)
+        for i in range(2):
+            procs.append(_start(dask + ["worker", "--scheduler-file", str(info), "--host",
+                                        "127.0.0.1", "--nthreads", "1", "--no-dashboard",
+                                        "--local-directory", str(tmp_path / f"w{i}"),
+                                        "--death-timeout", "60"]))
+        with Client(scheduler_file=str(info), timeout="30s") as client:
+            client.wait_for_workers(2, timeout=60)
+            yield client
+    finally:
+        for proc in reversed(procs):
+            _stop(proc)
+
+
+def test_external_cluster_loses_a_worker(dask_cluster, spec, serial, tmp_path):
+    client = dask_cluster
+    before = client.run(os.getpid)
+    killed = {}
+
+    def kill_a_busy_worker(rows):
+        if killed:
+            return
+        busy = {w: keys for w, keys in client.processing().items() if keys}
+        assert busy, "no worker had a task in flight"
+        worker = max(busy, key=lambda w: len(busy[w]))
+        killed["pid"], killed["tasks"] = before[worker], len(busy[worker])
+        os.kill(killed["pid"], signal.SIGKILL)
+
+    outcome = run_sweep(spec, tmp_path / "ext", scheduler=client.scheduler.address, chunk=1,
+                        quiet=True, on_chunk=kill_a_busy_worker, outputs=False)
+    assert killed["tasks"] >= 1 and outcome.ran == N_RUNS
+    pd.testing.assert_frame_equal(_table(tmp_path / "ext"), serial, check_exact=True)
+    client.wait_for_workers(2, timeout=60)  # the nanny started a replacement
+    after = set(client.run(os.getpid).values())
+    assert killed["pid"] not in after and len(after) == 2
+
+
+def test_sigkill_then_resume_gives_the_uninterrupted_table(spec, serial, tmp_path):
+    spec_file, out = tmp_path / "spec.toml", tmp_path / "killed"
+    spec_file.write_text(SPEC)
+    proc = _start([sys.executable, "-m", "scara_cosim.sweep", "sweep", "run", str(spec_file),
+                   "--out", str(out), "--workers", "2", "--chunk-size", "1", "--quiet"])
+    try:
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline and proc.poll() is None:
+            if (out / "runs").is_dir() and any((out / "runs").glob("part-*.parquet")):
+                os.kill(proc.pid, signal.SIGKILL)
+                break
+            time.sleep(0.002)
+        proc.wait(30)
+        assert proc.returncode == -signal.SIGKILL
+    finally:
+        _stop(proc)
+    stored = len(pd.read_parquet(out / "runs"))
+    assert 0 < stored < N_RUNS
+    outcome = run_sweep(spec, out, workers=2, resume=True, quiet=True, outputs=False)
+    assert (outcome.skipped, outcome.ran) == (stored, N_RUNS - stored)
+    pd.testing.assert_frame_equal(_table(out), serial, check_exact=True)

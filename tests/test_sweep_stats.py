@@ -1,0 +1,171 @@
+"""Sweep statistics against independent truth, noise and saturation, run rows and progress lines."""
+
+import io
+import math
+
+import numpy as np
+import pytest
+from scipy import optimize, stats
+
+from scara_cosim.controllers import make_controller
+from scara_cosim.master import simulate
+from scara_cosim.parameters import nominal_parameters
+from scara_cosim.plant import Plant, PlantError
+from scara_cosim.sweep.execute import RunSetup, WorkerContext, run_point
+from scara_cosim.sweep.measurement import MeasuredController
+from scara_cosim.sweep.plan import plan_runs
+from scara_cosim.sweep.progress import RunProgress
+from scara_cosim.sweep.spec import parse_spec
+from scara_cosim.sweep.summary import ecdf, rank_correlation, wilson_interval
+from scara_cosim.trajectory import FlowerTrajectory
+
+
+def _score_bounds(k, n, z):
+    """Wilson's bounds as the roots of the score statistic (independent of the closed form)."""
+    p_hat = k / n
+
+    def g(p):
+        return (p_hat - p) ** 2 - z * z * p * (1 - p) / n
+
+    tiny = 1e-12  # g vanishes at p_hat itself when k is 0 or n: bracket beside it
+    lo = 0.0 if k == 0 else optimize.brentq(g, tiny, p_hat - tiny)
+    hi = 1.0 if k == n else optimize.brentq(g, p_hat + tiny, 1.0 - tiny)
+    return lo, hi
+
+
+@pytest.mark.parametrize("k, n", [(0, 10), (1, 10), (5, 10), (10, 10), (37, 200), (199, 200)])
+def test_wilson_interval_is_the_score_test_inversion(k, n):
+    z = stats.norm.ppf(0.975)
+    np.testing.assert_allclose(wilson_interval(k, n), _score_bounds(k, n, z), atol=1e-12)
+
+
+def test_wilson_known_value_and_bad_input():
+    # k = 0: the upper bound is z^2 / (n + z^2)
+    z2 = stats.norm.ppf(0.975) ** 2
+    np.testing.assert_allclose(wilson_interval(0, 10)[1], z2 / (10 + z2), rtol=1e-14)
+    for args in ((3, 2), (-1, 5), (0, 0)):
+        with pytest.raises(ValueError):
+            wilson_interval(*args)
+
+
+def test_ecdf_counts_missing_runs_as_infinite():
+    x, p = ecdf([3.0, 1.0, None, 2.0, math.nan], total=5)
+    np.testing.assert_array_equal(x, [1.0, 2.0, 3.0])
+    np.testing.assert_allclose(p, [0.2, 0.4, 0.6])
+    with pytest.raises(ValueError):
+        ecdf([1.0, 2.0], total=1)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_rank_correlation_matches_scipy(seed):
+    rng = np.random.default_rng(seed)
+    x = rng.normal(size=50)
+    y = np.round(x + rng.normal(size=50), 1)  # ties
+    ok = (y > 0).astype(float)                # a 0/1 outcome, as success is
+    for other in (y, ok):
+        np.testing.assert_allclose(rank_correlation(x, other),
+                                   stats.spearmanr(x, other).statistic, rtol=1e-12)
+    assert rank_correlation(x, np.ones(50)) is None
+
+
+def test_noise_and_saturation_reach_the_law_and_the_plant():
+    law = make_controller("pd")
+    noise = [[1e-3 * (k + 1), -2e-3, 3e-3, -4e-3] for k in range(11)]
+    wrapped = MeasuredController(law, 0.01, noise, limits=(0.5, 100.0))
+    ref = FlowerTrajectory().joint_references(np.arange(11) * 0.01,
+                                              nominal_parameters()).rows_as_lists()
+    y = [0.1, 0.2, 0.3, 0.4]
+    for k in (0, 3, 10):
+        measured = [y[i] + noise[k][i] for i in range(4)]
+        tau1, tau2 = law.torque(k * 0.01, (), measured, ref[k])
+        assert wrapped.torque(k * 0.01, (), y, ref[k]) == (max(-0.5, min(0.5, tau1)), tau2)
+    assert abs(law.torque(0.0, (), y, ref[0])[0]) > 0.5  # the limit did act
+
+
+def test_saturated_run_never_exceeds_the_limits():
+    limits = (6.0, 3.0)
+    res = simulate(MeasuredController(make_controller("pd"), 1e-3, None, limits), 1.0)
+    assert np.abs(res.log.torque).max(axis=0).tolist() == list(limits)  # PD saturates early
+
+
+SPEC = """
+name = "rows"
+controllers = ["pd"]
+samples = 3
+seed = 5
+t_end = 1.0
+[uncertain.fc1]
+distribution = "uniform"
+low = 0.5
+high = 1.5
+[uncertain.M22_0]
+distribution = "normal"
+mean = 1.0
+std = 3.0
+[success]
+max_error = 0.5
+after = 0.5
+"""
+
+
+def test_rows_on_a_reused_plant_equal_fresh_runs(fmu_path):
+    spec = parse_spec(SPEC)
+    setup = RunSetup.from_spec(spec)
+    context = WorkerContext(fmu_path)
+    try:
+        rows = [run_point(setup, p, context) for p in plan_runs(spec)]
+    finally:
+        context.close()
+    assert [r["status"] for r in rows] == ["ok", "ok", "rejected"]  # this seed's draws
+    for point, row in zip(plan_runs(spec), rows):
+        plant = Plant(fmu_path)
+        try:
+            fresh = simulate(make_controller("pd"), 1.0, overrides=dict(point.plant),
+                             plant=plant)
+        except PlantError as exc:  # M22_0 < 0: M(q) is not positive definite at t = 0
+            assert row["status"] == "rejected" and row["reason"] == str(exc)
+            continue
+        finally:
+            plant.close()
+        assert row["status"] in (fresh.status, "off-track")
+        if fresh.metrics is not None:
+            assert (row["ise_x"], row["itse_y"]) == (fresh.metrics.ise_x, fresh.metrics.itse_y)
+        if fresh.status != "ok":
+            assert row["t_fail"] == fresh.t_fail and row["reason"] == fresh.reason
+
+
+def test_rejected_value_is_a_row(fmu_path):
+    spec = parse_spec(SPEC.replace("M22_0", "h_internal"))
+    setup = RunSetup.from_spec(spec)
+    context = WorkerContext(fmu_path)
+    try:
+        rows = [run_point(setup, p, context) for p in plan_runs(spec)]
+    finally:
+        context.close()
+    bad = [r for r in rows if r["h_internal"] <= 0.0]
+    assert bad, "the seed should draw a non-positive h_internal"
+    assert all(r["status"] == "rejected" and "h_internal" in r["reason"] for r in bad)
+
+
+def test_progress_plain_lines_when_not_a_terminal():
+    out = io.StringIO()
+    bar = RunProgress("sweep x", 4, stream=out, interval=0.0)
+    for _ in range(4):
+        bar.update(1, failed=1)
+    text = out.getvalue()
+    assert "\r" not in text and text.count("\n") == 4
+    assert "sweep x: 4/4 runs (100 %), 4 failed" in text.splitlines()[-1]
+    assert "runs/s" in text and "ETA" in text
+
+
+def test_progress_terminal_rewrites_one_line_and_quiet_is_silent():
+    out = io.StringIO()
+    bar = RunProgress("s", 2, stream=out, tty=True, refresh=0.0)
+    bar.update(1)
+    bar.update(1)
+    assert out.getvalue().count("\r") == 2 and out.getvalue().endswith("\n")
+    quiet = io.StringIO()
+    bar = RunProgress("s", 2, stream=quiet, quiet=True)
+    bar.update(2)
+    bar.close()
+    assert quiet.getvalue() == ""
