@@ -10,8 +10,9 @@ import time
 from pathlib import Path
 
 from scara_cosim.fmu import fmu_path
-from scara_cosim.sweep.engine import STEP_COST, Engine, chunk_size, split
-from scara_cosim.sweep.execute import RunSetup, WorkerContext, run_chunk, run_point
+from scara_cosim.engine.cluster import STEP_COST, Engine, chunk_size, split
+from scara_cosim.engine.worker import WorkerContext
+from scara_cosim.sweep.execute import RunSetup, run_chunk, run_point
 from scara_cosim.sweep.plan import plan_runs
 from scara_cosim.sweep.spec import parse_spec
 from scara_cosim.sweep.store import RunStore
@@ -73,7 +74,7 @@ def engine_run(spec, fmu: str, folder: Path, workers: int) -> dict:
 
 
 def _warm(plugin: str, t_end: float, dt: float, dask_worker=None) -> None:
-    from scara_cosim.sweep.execute import worker_context
+    from scara_cosim.engine.worker import worker_context
 
     context = worker_context(plugin, dask_worker)
     context.plant()

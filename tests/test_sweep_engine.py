@@ -11,7 +11,8 @@ import pandas as pd
 import pytest
 
 from scara_cosim.sweep import command
-from scara_cosim.sweep.execute import RunSetup, WorkerContext, run_point
+from scara_cosim.engine.worker import WorkerContext
+from scara_cosim.sweep.execute import RunSetup, run_point
 from scara_cosim.sweep.plan import columns, plan_runs
 from scara_cosim.sweep.runner import run_sweep
 from scara_cosim.sweep.spec import parse_spec

@@ -11,10 +11,11 @@ from scara_cosim.controllers import make_controller
 from scara_cosim.master import simulate
 from scara_cosim.parameters import nominal_parameters
 from scara_cosim.plant import Plant, PlantError
-from scara_cosim.sweep.execute import RunSetup, WorkerContext, run_point
+from scara_cosim.engine.worker import WorkerContext
+from scara_cosim.sweep.execute import RunSetup, run_point
 from scara_cosim.sweep.measurement import MeasuredController
 from scara_cosim.sweep.plan import plan_runs
-from scara_cosim.sweep.progress import RunProgress
+from scara_cosim.engine.progress import RunProgress
 from scara_cosim.sweep.spec import parse_spec
 from scara_cosim.sweep.summary import ecdf, rank_correlation, wilson_interval
 from scara_cosim.trajectory import FlowerTrajectory

@@ -6,11 +6,11 @@ The names below load on first use, so that a Dask worker, which needs only the r
 
 from importlib import import_module
 
-__all__ = ["Engine", "EngineError", "SpecError", "StoreError", "SweepOutcome", "SweepSpec",
+__all__ = ["SpecError", "StoreError", "SweepOutcome", "SweepSpec",
            "ecdf", "load_spec", "parse_spec", "rank_correlation", "read_runs", "rerun",
            "run_sweep", "wilson_interval"]
 
-_HOME = {"Engine": "engine", "EngineError": "engine", "SweepOutcome": "runner",
+_HOME = {"SweepOutcome": "runner",
          "rerun": "runner", "run_sweep": "runner", "SpecError": "spec", "SweepSpec": "spec",
          "load_spec": "spec", "parse_spec": "spec", "StoreError": "store",
          "read_runs": "store", "ecdf": "summary", "rank_correlation": "summary",

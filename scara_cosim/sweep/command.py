@@ -52,7 +52,7 @@ def add_sweep_parser(sub) -> argparse.ArgumentParser:
 
 def sweep_command(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
     """Run ``sweep run``; bad specs, folders and schedulers exit 2 before any run starts."""
-    from .engine import EngineError
+    from ..engine.cluster import EngineError
     from .runner import run_sweep
     from .spec import SpecError, load_spec
     from .store import StoreError

@@ -11,10 +11,8 @@ from pathlib import Path
 from typing import TextIO
 
 from . import _core
-from .engine import STEP_COST, Engine, EngineError, chunk_size, split
-from .execute import RunSetup, WorkerContext, run_chunk, run_point
+from .execute import RunSetup, run_chunk, run_point
 from .plan import plan_runs
-from .progress import RunProgress
 from .report import write_sweep_report
 from .spec import SweepSpec, load_spec
 from .store import MANIFEST, RunStore, StoreError, open_manifest, read_runs, write_json_atomic
@@ -69,14 +67,14 @@ def _execute(spec: SweepSpec, todo: list, store: RunStore, fmu: Path, *, workers
              scheduler: str | None, quiet: bool, chunk: int | None,
              on_chunk: Callable[[list], None] | None, stream: TextIO | None) -> dict:
     setup = RunSetup.from_spec(spec)
-    with Engine(workers, scheduler) as engine:
+    with _core.Engine(workers, scheduler) as engine:
         plugin = engine.register_fmu(fmu)
         threads = engine.threads()
         steps = sum(spec.t_end / p.dt for p in todo) / len(todo)
-        size = chunk or chunk_size(len(todo), steps * STEP_COST, threads)
-        bar = RunProgress(f"sweep {spec.name!r}", len(todo), quiet=quiet, stream=stream)
+        size = chunk or _core.chunk_size(len(todo), steps * _core.STEP_COST, threads)
+        bar = _core.RunProgress(f"sweep {spec.name!r}", len(todo), quiet=quiet, stream=stream)
         try:
-            for _, rows in engine.stream(run_chunk, split(todo, size), setup, plugin):
+            for _, rows in engine.stream(run_chunk, _core.split(todo, size), setup, plugin):
                 store.write(rows)
                 bar.update(len(rows), sum(r["status"] != "ok" for r in rows))
                 if on_chunk is not None:
@@ -85,6 +83,16 @@ def _execute(spec: SweepSpec, todo: list, store: RunStore, fmu: Path, *, workers
             bar.close()
         return {"threads": threads, "chunk_size": size,
                 "scheduler": scheduler or f"LocalCluster({workers} workers)"}
+
+
+def _todo(spec: SweepSpec, store: RunStore) -> tuple[list, list]:
+    """Every planned run, and those the store does not hold yet."""
+    plan = plan_runs(spec)
+    stored = store.run_ids()
+    unknown = stored - {p.run_id for p in plan}
+    if unknown:
+        raise StoreError(f"{store.runs} holds {len(unknown)} run(s) of another spec")
+    return plan, [p for p in plan if p.run_id not in stored]
 
 
 def run_sweep(spec: SweepSpec, out: str | Path, *, workers: int = 2,
@@ -133,12 +141,8 @@ def run_sweep(spec: SweepSpec, out: str | Path, *, workers: int = 2,
     fmu = Path(_core.fmu_path() if fmu is None else fmu)
     manifest = open_manifest(out, spec, fmu_identity(fmu), resume)
     store = RunStore(out, spec)
-    plan = plan_runs(spec)
+    plan, todo = _todo(spec, store)
     planned = {p.run_id for p in plan}
-    stored = store.run_ids()
-    if stored - planned:
-        raise StoreError(f"{store.runs} holds {len(stored - planned)} run(s) of another spec")
-    todo = [p for p in plan if p.run_id not in stored]
     manifest["created"] = manifest.get("created") or _now()
     if spec.source:
         (out / SPEC_COPY).write_text(spec.source, encoding="utf-8")
@@ -149,7 +153,7 @@ def run_sweep(spec: SweepSpec, out: str | Path, *, workers: int = 2,
                                 quiet=quiet, chunk=chunk, on_chunk=on_chunk, stream=stream))
     final = store.run_ids()
     if final != planned:
-        raise EngineError(f"{len(planned - final)} run(s) missing after the sweep")
+        raise _core.EngineError(f"{len(planned - final)} run(s) missing after the sweep")
     session.update(finished=_now(), wall_time=time.perf_counter() - wall)
     manifest.update(status="complete", updated=_now(), last_session=session)
     write_json_atomic(out / MANIFEST, manifest)
@@ -187,7 +191,7 @@ def rerun(out: str | Path, run_id: str, fmu: str | Path | None = None) -> dict:
     points = {p.run_id: p for p in plan_runs(spec)}
     if run_id not in points:
         raise KeyError(f"the sweep in {out} has no run {run_id!r}")
-    context = WorkerContext(_core.fmu_path() if fmu is None else fmu)
+    context = _core.WorkerContext(_core.fmu_path() if fmu is None else fmu)
     try:
         return run_point(RunSetup.from_spec(spec), points[run_id], context)
     finally:

@@ -13,7 +13,7 @@ from pathlib import Path
 import dask
 from distributed import Client, LocalCluster, as_completed
 
-from .execute import PlantPlugin, plugin_name
+from .worker import PlantPlugin, plugin_name
 
 __all__ = ["EngineError", "Engine", "chunk_size", "STEP_COST", "split", "LOCAL_WORKER_CONFIG"]
 
@@ -137,12 +137,15 @@ class Engine:
             if futures:
                 self.client.cancel([f for _, f in futures.values()])
 
-    def map(self, func: Callable, items: Sequence,
+    def map(self, func: Callable, items: Sequence, *args,
             progress: Callable[[int, int], None] | None = None) -> list:
-        """``[func(item) for item in items]`` on the cluster, one task each, in order."""
+        """``[func(item, *args) for item in items]`` on the cluster, one task each, in order.
+
+        ``progress(done, total)`` is called as each result arrives.
+        """
         out: list = [None] * len(items)
         done = 0
-        for index, result in self.stream(_call_each, [(i,) for i in items], func):
+        for index, result in self.stream(_call_each, [(i,) for i in items], func, *args):
             out[index] = result[0]
             done += 1
             if progress is not None:
@@ -150,5 +153,5 @@ class Engine:
         return out
 
 
-def _call_each(chunk: tuple, func: Callable) -> list:
-    return [func(item) for item in chunk]
+def _call_each(chunk: tuple, func: Callable, *args) -> list:
+    return [func(item, *args) for item in chunk]
