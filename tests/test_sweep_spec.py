@@ -75,9 +75,9 @@ BAD = [
     ("choice text", BASE + '[uncertain.fc1]\ndistribution = "choice"\nvalues = [1.0, "a"]\n',
      ["values[1]", "'a'"]),
     ("below the FMU minimum", BASE + UNIFORM.replace("0.8", "-0.5"),
-     ["fc1 would reach", "below its minimum 0"]),
+     ["[uncertain.fc1]: the distribution reaches fc1=-0.5128", "below its minimum 0"]),
     ("at the FMU bound", BASE + UNIFORM.replace("fc1", "l1").replace("0.8", "0.0"),
-     ["l1 would reach 0", "must stay above 0"]),
+     ["reaches l1=0", "must stay above 0"]),
     ("nominal zero", BASE + UNIFORM.replace("fc1", "t_perturb"),
      ["nominal value of t_perturb is 0.0"]),
     ("FP twice", BASE + "[perturbation]\nfp = 20.0\nt_perturb = 1.0\n"

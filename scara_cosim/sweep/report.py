@@ -8,7 +8,7 @@ from pathlib import Path
 from . import _core
 from .figures import plot_ise_ecdf, plot_success
 
-__all__ = ["sweep_blocks", "write_sweep_report", "setup_text"]
+__all__ = ["sweep_blocks", "write_sweep_report", "setup_text", "verdict_text"]
 
 
 def _num(v, digits: int = 4) -> str:
@@ -114,6 +114,36 @@ def _group_table(summary: Mapping):
                          "median ISE"), rows, "Success per grid point.")]
 
 
+def _strongest(c: Mapping, what: str):
+    ranked = [(abs(v[what]), q, v[what]) for q, v in c["sensitivity"].items()
+              if v.get(what) is not None]
+    return max(ranked)[1:] if ranked else None
+
+
+def verdict_text(summary: Mapping) -> str:
+    """Controllers ranked by success probability, then median ISE, and what drives each."""
+    rows = [c for c in summary["controllers"] if c["runs"]]
+    ranked = sorted(rows, key=lambda c: (-c["p_success"],
+                                         c["ise"].get("median") or float("inf")))
+    parts = ["Ranked by the probability of success, then by the median ISE: " + "; ".join(
+        f"{c['label']} (P = {c['p_success']:.2f}, 95 % [{c['wilson95'][0]:.2f}, "
+        f"{c['wilson95'][1]:.2f}], median ISE {_num(c['ise'].get('median'), 3)})"
+        for c in ranked) + "."]
+    drivers = []
+    for c in ranked:
+        ise, ok = _strongest(c, "ise"), _strongest(c, "success")
+        text = []
+        if ok is not None:
+            text.append(f"success depends most on `{ok[0]}` (rho = {ok[1]:+.2f})")
+        if ise is not None:
+            text.append(f"ISE on `{ise[0]}` (rho = {ise[1]:+.2f})")
+        if text:
+            drivers.append(f"{c['label']}: " + ", ".join(text))
+    if drivers:
+        parts.append("Strongest rank correlations: " + "; ".join(drivers) + ".")
+    return " ".join(parts)
+
+
 def sweep_blocks(summary: Mapping, spec: Mapping, figures: Mapping[str, Path],
                  level: int = 2) -> list:
     """The report's blocks; ``level`` is the heading level of its sections."""
@@ -123,7 +153,8 @@ def sweep_blocks(summary: Mapping, spec: Mapping, figures: Mapping[str, Path],
         if k in figures and Path(figures[k]).exists()]
     return [
         _core.Heading("Setup", level), _core.Text(setup_text(spec)),
-        _core.Heading("Success and ISE", level), _success_table(summary), *fig,
+        _core.Heading("Success and ISE", level), _core.Text(verdict_text(summary)),
+        _success_table(summary), *fig,
         *([_core.Heading("Sensitivity", level)] if _sensitivity_table(summary) else []),
         *_sensitivity_table(summary), *_group_table(summary),
         _core.Heading("Worst runs", level), _worst_table(summary),

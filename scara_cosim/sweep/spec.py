@@ -16,7 +16,7 @@ from . import _core
 from .sampling import DISTRIBUTIONS, factor_bounds
 
 __all__ = ["SpecError", "Uncertain", "SweepSpec", "parse_spec", "load_spec", "ENGINE_VERSION",
-           "TOP_KEYS", "parameter_variables", "study_labels"]
+           "TOP_KEYS", "parameter_variables", "study_labels", "check_parameter"]
 
 #: Part of every spec hash: bump it when a run's definition changes, so that --resume
 #: refuses to mix rows computed under two definitions.
@@ -348,18 +348,39 @@ def _distribution_params(dist: str, entry: Mapping, where: str) -> dict:
     return out
 
 
+def check_parameter(name: str, value: float) -> float:
+    """An absolute value for FMU parameter ``name``, checked as the FMU would check it.
+
+    Raises
+    ------
+    SpecError
+        For a name that is not an FMU parameter (the message lists the accepted ones), a
+        non-finite value, or one below the parameter's bound.
+    """
+    params = parameter_variables()
+    if name not in params:
+        raise SpecError(f"unknown FMU parameter {name!r}; accepted: {', '.join(params)}")
+    value = float(value)
+    var = params[name]
+    if not math.isfinite(value):
+        raise SpecError(f"{name}={value!r} is not finite")
+    if var.min is not None and value < var.min:
+        raise SpecError(f"{name}={value:g} is below its minimum {var.min:g}")
+    if var.min_exclusive is not None and value <= var.min_exclusive:
+        raise SpecError(f"{name}={value:g}: it must stay above {var.min_exclusive:g}")
+    return value
+
+
 def _check_bounds(var, dist: str, values: Mapping, where: str) -> None:
     """Refuse a bounded distribution that reaches values the FMU rejects (min, min_exclusive)."""
     lo, hi = factor_bounds(dist, values)
     if not (math.isfinite(lo) and math.isfinite(hi)):
         return  # unbounded: a rare draw out of range becomes a "rejected" row
     smallest = min(lo * var.start, hi * var.start)
-    if var.min is not None and smallest < var.min:
-        raise SpecError(f"{where}: {var.name} would reach {smallest:g}, below its minimum "
-                        f"{var.min:g}")
-    if var.min_exclusive is not None and smallest <= var.min_exclusive:
-        raise SpecError(f"{where}: {var.name} would reach {smallest:g}, it must stay above "
-                        f"{var.min_exclusive:g}")
+    try:
+        check_parameter(var.name, smallest)
+    except SpecError as exc:
+        raise SpecError(f"{where}: the distribution reaches {exc}") from None
 
 
 def _noise_limits(data: Mapping):
