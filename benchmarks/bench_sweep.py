@@ -100,14 +100,21 @@ def _estimate(run_s: float, per_task: float) -> str:
     size = chunk_size(runs, run_s, workers)
     tasks = math.ceil(runs / size)
     compute = math.ceil(tasks / workers) * size * run_s
-    sched = tasks * per_task
+    busy = tasks * per_task / compute  # fraction of the time the scheduler is handing out
+    verdict = ("so the scheduler keeps up" if busy < 0.5 else
+               f"close to its limit: --chunk-size {math.ceil(size * busy / 0.1)} would bring "
+               "it to 10 %")
     return (f"estimate, 10,000 runs of {run_s:.3g} s over {workers} single-thread workers: "
-            f"{size} run(s) per task, {tasks} tasks; about {compute:.0f} s of wall time for the "
-            f"runs, while the scheduler spends {sched:.1f} s in all ({per_task * 1e3:.2f} ms "
-            f"per task, measured here) handing out tasks, which overlaps the runs: "
-            f"{100 * sched / compute:.1f} % of the scheduler's time, so it is not the "
-            "bottleneck; each worker waits for one round trip per task "
-            f"({100 * per_task / (size * run_s):.2f} % of a task).")
+            f"{size} run(s) per task, {tasks} tasks, about {compute:.0f} s of wall time for the "
+            f"runs; at {per_task * 1e3:.2f} ms per task (measured here) the scheduler is busy "
+            f"{100 * busy:.0f} % of that time, {verdict}; each worker loses one round trip per "
+            f"task ({100 * per_task / (size * run_s):.2f} % of a task)")
+
+
+def _best(measure, repeat: int):
+    """The fastest of ``repeat`` measurements: on a shared machine, the least disturbed."""
+    return min((measure() for _ in range(repeat)), key=lambda r: r if isinstance(r, float)
+               else r["runs"])
 
 
 def main(argv=None) -> None:
@@ -116,17 +123,21 @@ def main(argv=None) -> None:
     ap.add_argument("--runs", type=int, default=40, help="runs per measurement (default 40)")
     ap.add_argument("--t-end", type=float, default=13.0, help="length of a run in s (13)")
     ap.add_argument("--tasks", type=int, default=2000, help="no-op tasks for the task cost")
+    ap.add_argument("--repeat", type=int, default=3, help="keep the fastest of N (default 3)")
     args = ap.parse_args(argv)
     fmu = str(fmu_path())
     spec = bench_spec(args.runs, args.t_end)
     tmp = Path(tempfile.mkdtemp(prefix="bench-sweep-"))
+    count = iter(range(10**6))
     try:
-        loop = plain_loop(spec, fmu, tmp / "loop")
+        loop = _best(lambda: plain_loop(spec, fmu, tmp / f"loop{next(count)}"), args.repeat)
         print(f"plain loop: {args.runs} runs of {args.t_end:g} s in {loop:.2f} s, "
-              f"{args.runs / loop:.2f} runs/s ({loop / args.runs:.3f} s per run)")
+              f"{args.runs / loop:.2f} runs/s ({loop / args.runs:.3f} s per run); fastest of "
+              f"{args.repeat}")
         rates = {}
         for workers in (1, 2):
-            r = engine_run(spec, fmu, tmp / f"w{workers}", workers)
+            r = _best(lambda: engine_run(spec, fmu, tmp / f"w{next(count)}", workers),
+                      args.repeat)
             rates[workers] = args.runs / r["runs"]
             print(f"engine, {workers} worker(s): {rates[workers]:.2f} runs/s "
                   f"({r['runs']:.2f} s for the runs, chunks of {r['chunk']}; cluster start "
@@ -135,7 +146,7 @@ def main(argv=None) -> None:
                 print(f"engine overhead against the plain loop, 1 worker: "
                       f"{100 * (r['runs'] - loop) / loop:+.1f} % (goal < 5 %)")
         print(f"speed-up 2 workers / 1 worker: {rates[2] / rates[1]:.2f} (goal >= 1.8)")
-        per_task = task_cost(2, args.tasks)
+        per_task = _best(lambda: task_cost(2, args.tasks), args.repeat)
         print(f"scheduler round trip per task (2 workers, {args.tasks} no-op tasks): "
               f"{per_task * 1e3:.2f} ms")
         print(_estimate(130.0 / 1e-3 * STEP_COST, per_task))
