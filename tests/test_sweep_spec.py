@@ -100,7 +100,7 @@ BAD = [
     ("success key", BASE + "[success]\nbound = 0.1\n", ["unknown key 'bound' in [success]",
                                                        "accepted: after, max_error"]),
     ("success after end", BASE + "[success]\nafter = 5.0\n", ["success.after = 5.0"]),
-    ("error bound", BASE + "error_bound = 0\n", ["error_bound = 0", "> 0"]),
+    ("divergence bound", BASE + "divergence_bound = 0\n", ["divergence_bound = 0", "> 0"]),
     ("not toml", BASE + "[noise\n", ["is not valid TOML"]),
     ("quick key", BASE + "[quick]\nseed = 1\n", ["unknown key 'seed' in [quick]",
                                                   "accepted: samples, t_end"]),

@@ -23,7 +23,7 @@ class RunSetup:
     """
 
     t_end: float
-    error_bound: float
+    divergence_bound: float
     perturbation: tuple[float, float] | None
     noise: tuple[float, float] | None
     limits: tuple[float, float] | None
@@ -37,7 +37,7 @@ class RunSetup:
 
     @classmethod
     def from_spec(cls, spec: SweepSpec) -> RunSetup:
-        return cls(t_end=spec.t_end, error_bound=spec.error_bound,
+        return cls(t_end=spec.t_end, divergence_bound=spec.divergence_bound,
                    perturbation=spec.perturbation, noise=spec.noise, limits=spec.limits,
                    seed=spec.seed, max_error=spec.max_error, after=spec.after,
                    controllers=tuple((k, spec.controller_spec(k)) for k in spec.controllers),
@@ -99,7 +99,7 @@ def run_point(setup: RunSetup, point: RunPoint, context: _core.WorkerContext) ->
            **_quantities(setup, point)}
     try:
         res = _core.simulate(controller, setup.t_end, point.dt, fp=fp, t_perturb=t_perturb,
-                             error_bound=setup.error_bound, plant=context.plant(),
+                             error_bound=setup.divergence_bound, plant=context.plant(),
                              reference=context.reference(setup.t_end, point.dt),
                              overrides=plant_values or None)
     except _core.PlantError as exc:

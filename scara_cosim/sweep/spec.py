@@ -22,7 +22,7 @@ __all__ = ["SpecError", "Uncertain", "SweepSpec", "parse_spec", "load_spec", "EN
 #: refuses to mix rows computed under two definitions.
 ENGINE_VERSION = 1
 
-TOP_KEYS = ("name", "controllers", "samples", "seed", "t_end", "dt", "error_bound", "gains",
+TOP_KEYS = ("name", "controllers", "samples", "seed", "t_end", "dt", "divergence_bound", "gains",
             "perturbation", "uncertain", "noise", "limits", "grid", "success", "quick")
 _REQUIRED = ("name", "controllers", "samples", "seed")
 _TABLE_KEYS = {"perturbation": ("fp", "t_perturb"), "noise": ("q", "qd"), "limits": ("tau",),
@@ -79,7 +79,7 @@ class SweepSpec:
         Communication steps; more than one when ``dt_gridded``.
     dt_gridded : bool
         True when ``[grid] dt`` gave the steps (dt is then a column of the results).
-    error_bound : float
+    divergence_bound : float
         Tracking-error norm (m) at which the master stops a run as diverged.
     perturbation : tuple (fp, t_perturb) or None
     uncertain : tuple of Uncertain
@@ -105,7 +105,7 @@ class SweepSpec:
     t_end: float
     dts: tuple[float, ...]
     dt_gridded: bool
-    error_bound: float
+    divergence_bound: float
     perturbation: tuple[float, float] | None
     uncertain: tuple[Uncertain, ...]
     noise: tuple[float, float] | None
@@ -451,8 +451,8 @@ def parse_spec(text: str, source: str = "spec", quick: bool = False) -> SweepSpe
         name=data["name"].strip(), controllers=controllers,
         samples=_integer(data["samples"], "samples", 1), seed=_integer(data["seed"], "seed", 0),
         t_end=t_end, dts=dts, dt_gridded=gridded,
-        error_bound=_number(data.get("error_bound", _core.DEFAULT_ERROR_BOUND), "error_bound",
-                            low=0.0, low_open=True),
+        divergence_bound=_number(data.get("divergence_bound", _core.DEFAULT_ERROR_BOUND),
+                                 "divergence_bound", low=0.0, low_open=True),
         perturbation=perturbation,
         uncertain=tuple(_one_uncertain(n, e, perturbation is not None)
                         for n, e in uncertain.items()),
