@@ -9,7 +9,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from scara_cosim.fmu import fmu_path
+from scara_cosim.fmi.build import fmu_path
 from scara_cosim.engine.cluster import STEP_COST, Engine, chunk_size, split
 from scara_cosim.engine.worker import WorkerContext
 from scara_cosim.sweep.execute import RunSetup, run_chunk, run_point

@@ -10,8 +10,9 @@ import time
 import pandas as pd
 import pytest
 
-from scara_cosim.sweep import command
+from scara_cosim.app.cli import main
 from scara_cosim.engine.worker import WorkerContext
+from scara_cosim.report.sweep import write_sweep_report
 from scara_cosim.sweep.execute import RunSetup, run_point
 from scara_cosim.sweep.plan import columns, plan_runs
 from scara_cosim.sweep.runner import run_sweep
@@ -75,6 +76,7 @@ def serial(spec, fmu_path):
 def two_workers(spec, tmp_path_factory):
     out = tmp_path_factory.mktemp("two") / "sweep"
     outcome = run_sweep(spec, out, workers=2, quiet=True)
+    write_sweep_report(out, outcome.summary, spec.canonical())
     return out, outcome
 
 
@@ -114,11 +116,11 @@ def test_folder_of_a_sweep_is_protected(two_workers, tmp_path, capsys):
     spec_file = tmp_path / "spec.toml"
     spec_file.write_text(SPEC)
     with pytest.raises(SystemExit) as info:
-        command.main(["sweep", "run", str(spec_file), "--out", str(out)])
+        main(["sweep", "run", str(spec_file), "--out", str(out)])
     assert info.value.code == 2 and "--resume" in capsys.readouterr().err
     spec_file.write_text(SPEC.replace("samples = 10", "samples = 11"))
     with pytest.raises(SystemExit) as info:
-        command.main(["sweep", "run", str(spec_file), "--out", str(out), "--resume"])
+        main(["sweep", "run", str(spec_file), "--out", str(out), "--resume"])
     err = capsys.readouterr().err
     assert info.value.code == 2 and "the spec changed" in err and "samples" in err
 
@@ -208,7 +210,7 @@ def test_external_cluster_loses_a_worker(dask_cluster, spec, serial, tmp_path):
 def test_sigkill_then_resume_gives_the_uninterrupted_table(spec, serial, tmp_path):
     spec_file, out = tmp_path / "spec.toml", tmp_path / "killed"
     spec_file.write_text(SPEC)
-    proc = _start([sys.executable, "-m", "scara_cosim.sweep", "sweep", "run", str(spec_file),
+    proc = _start([sys.executable, "-m", "scara_cosim.app.cli", "sweep", "run", str(spec_file),
                    "--out", str(out), "--workers", "2", "--chunk-size", "1", "--quiet"])
     try:
         deadline = time.monotonic() + 120

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from scara_cosim.sweep import command
+from scara_cosim.app.cli import main
 from scara_cosim.sweep.plan import columns, plan_runs
 from scara_cosim.sweep.sampling import draw_factor, noise_table
 from scara_cosim.sweep.spec import SpecError, parse_spec
@@ -100,7 +100,7 @@ BAD = [
     ("success key", BASE + "[success]\nbound = 0.1\n", ["unknown key 'bound' in [success]",
                                                        "accepted: after, max_error"]),
     ("success after end", BASE + "[success]\nafter = 5.0\n", ["success.after = 5.0"]),
-    ("divergence bound", BASE + "divergence_bound = 0\n", ["divergence_bound = 0", "> 0"]),
+    ("error bound", BASE + "divergence_bound = 0\n", ["divergence_bound = 0", "> 0"]),
     ("not toml", BASE + "[noise\n", ["is not valid TOML"]),
     ("quick key", BASE + "[quick]\nseed = 1\n", ["unknown key 'seed' in [quick]",
                                                   "accepted: samples, t_end"]),
@@ -123,7 +123,7 @@ def test_cli_exits_2_before_any_run(case, tmp_path, capsys):
     spec.write_text(text)
     out = tmp_path / "out"
     with pytest.raises(SystemExit) as info:
-        command.main(["sweep", "run", str(spec), "--out", str(out)])
+        main(["sweep", "run", str(spec), "--out", str(out)])
     assert info.value.code == 2
     err = capsys.readouterr().err
     for fragment in fragments:
@@ -133,7 +133,7 @@ def test_cli_exits_2_before_any_run(case, tmp_path, capsys):
 
 def test_cli_missing_spec_file(tmp_path, capsys):
     with pytest.raises(SystemExit) as info:
-        command.main(["sweep", "run", str(tmp_path / "none.toml"), "--out", str(tmp_path)])
+        main(["sweep", "run", str(tmp_path / "none.toml"), "--out", str(tmp_path)])
     assert info.value.code == 2
     assert "none.toml" in capsys.readouterr().err
 

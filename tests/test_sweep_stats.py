@@ -1,16 +1,18 @@
 """Sweep statistics against independent truth, noise and saturation, run rows and progress lines."""
 
 import io
+import json
 import math
 
 import numpy as np
 import pytest
 from scipy import optimize, stats
 
-from scara_cosim.controllers import make_controller
-from scara_cosim.master import simulate
-from scara_cosim.parameters import nominal_parameters
-from scara_cosim.plant import Plant, PlantError
+from scara_cosim.control.registry import make_controller
+from scara_cosim.fmi.co_simulation import Plant
+from scara_cosim.fmi.instance import PlantError
+from scara_cosim.model.parameters import nominal_parameters
+from scara_cosim.sim.master import simulate
 from scara_cosim.engine.worker import WorkerContext
 from scara_cosim.sweep.execute import RunSetup, run_point
 from scara_cosim.sweep.measurement import MeasuredController
@@ -18,7 +20,7 @@ from scara_cosim.sweep.plan import plan_runs
 from scara_cosim.engine.progress import RunProgress
 from scara_cosim.sweep.spec import parse_spec
 from scara_cosim.sweep.summary import ecdf, rank_correlation, wilson_interval
-from scara_cosim.trajectory import FlowerTrajectory
+from scara_cosim.model.trajectory import FlowerTrajectory
 
 
 def _score_bounds(k, n, z):
@@ -170,3 +172,68 @@ def test_progress_terminal_rewrites_one_line_and_quiet_is_silent():
     bar.update(2)
     bar.close()
     assert quiet.getvalue() == ""
+
+
+RERUN = """
+name = "rerun"
+controllers = ["pd", "id"]
+samples = 2
+seed = 9
+t_end = 1.5
+[uncertain.fc1]
+distribution = "uniform"
+low = 0.7
+high = 1.3
+[uncertain.M22_0]
+distribution = "normal"
+mean = 1.0
+std = 0.1
+[grid]
+dt = [0.001, 0.0015]
+[grid.gains.pd]
+kp = [30.0, [50.0, 25.0]]
+"""
+
+
+def test_a_row_reruns_alone_with_scara_cosim_run(fmu_path, tmp_path, capsys):
+    from scara_cosim.app.cli import main
+
+    spec = parse_spec(RERUN)
+    setup, context = RunSetup.from_spec(spec), WorkerContext(fmu_path)
+    try:
+        points = plan_runs(spec)
+        rows = [run_point(setup, p, context) for p in points]
+    finally:
+        context.close()
+    for point, row in list(zip(points, rows))[::3]:
+        argv = ["run", "--controller", point.controller, "--t-end", "1.5", "--dt",
+                repr(point.dt), "--quiet", "--json", str(tmp_path / "row.json")]
+        for name, value in point.plant:
+            argv += ["--plant", f"{name}={value!r}"]
+        for name, value in point.gains:
+            argv += ["--gain", f"{name}=" + (",".join(map(repr, value))
+                                             if isinstance(value, tuple) else repr(value))]
+        assert main(argv) == 0
+        data = json.loads((tmp_path / "row.json").read_text())
+        assert (data["ise"]["x"], data["ise"]["y"]) == (row["ise_x"], row["ise_y"])
+        assert (data["itse"]["x"], data["itse"]["y"]) == (row["itse_x"], row["itse_y"])
+
+
+@pytest.mark.parametrize("value, fragments", [
+    ("fc3=1.0", ["--plant fc3=1.0", "unknown FMU parameter 'fc3'", "accepted:", "fc1"]),
+    ("q1=0.5", ["unknown FMU parameter 'q1'"]),
+    ("fc1=-1", ["--plant fc1=-1.0", "below its minimum 0"]),
+    ("l1=0", ["--plant l1=0.0", "must stay above 0"]),
+    ("fc1=nan", ["fc1=nan is not finite"]),
+    ("fc1", ["--plant 'fc1' must look like NAME=NUMBER"]),
+    ("fc1=abc", ["--plant 'fc1=abc' must look like NAME=NUMBER"]),
+])
+def test_bad_plant_values_are_refused(value, fragments, capsys):
+    from scara_cosim.app.cli import main
+
+    with pytest.raises(SystemExit) as info:
+        main(["run", "--controller", "pd", "--t-end", "0.01", "--plant", value])
+    assert info.value.code == 2
+    err = capsys.readouterr().err
+    for fragment in fragments:
+        assert fragment in err, err

@@ -14,6 +14,7 @@ from scara_cosim.control.registry import make_controller
 from scara_cosim.fmi.build import FmuBuildError, fmu_path
 from scara_cosim.fmi.co_simulation import Plant
 from scara_cosim.sim.master import DEFAULT_DIVERGENCE_BOUND, DEFAULT_DT, simulate
+from .sweep_command import add_sweep_parser, sweep_command
 from scara_cosim.study.experiments import (ALL_CONTROLLERS, experiment, results_as_dicts,
                                            run_experiment, write_json)
 
@@ -63,6 +64,33 @@ def _gain(text: str) -> tuple[str, object]:
     if len(parts) not in (1, 2):
         raise argparse.ArgumentTypeError(f"--gain {text!r}: give one value or two (a,b)")
     return name, parts[0] if len(parts) == 1 else tuple(parts)
+
+
+def _assignment(flag: str):
+    def parse(text: str) -> tuple[str, float]:
+        name, sep, value = text.partition("=")
+        try:
+            number = float(value)
+        except ValueError:
+            number = None
+        if not sep or not name or number is None:
+            raise argparse.ArgumentTypeError(f"{flag} {text!r} must look like NAME=NUMBER")
+        return name.strip(), number
+    return parse
+
+
+def _plant_values(parser, args) -> tuple[float, float, dict]:
+    """FP, t_perturb and the other FMU parameters of ``run --plant``, each checked."""
+    from scara_cosim.sweep.spec import SpecError, check_parameter
+
+    values = {}
+    for name, value in args.plant:
+        try:
+            values[name] = check_parameter(name, value)
+        except SpecError as exc:
+            parser.error(f"--plant {name}={value!r}: {exc}")
+    fp, t_perturb = values.pop("FP", args.fp), values.pop("t_perturb", args.t_perturb)
+    return fp, t_perturb, values
 
 
 def _keyed_gain(text: str) -> tuple[str, str, object]:
@@ -115,6 +143,10 @@ def _add_run(sub) -> None:
     run.add_argument("--divergence-bound", type=_positive("--divergence-bound"),
                      default=DEFAULT_DIVERGENCE_BOUND,
                      help="tracking-error norm in m counted as divergence (default 1)")
+    run.add_argument("--plant", type=_assignment("--plant"), action="append", default=[],
+                     metavar="NAME=VALUE",
+                     help="an FMU parameter of the plant by its FMU name, absolute value, e.g. "
+                          "fc1=1.1 (repeatable); the controller keeps the nominal model")
     run.add_argument("--json", type=Path, metavar="FILE", help="write the run result here")
     run.add_argument("--csv", type=Path, metavar="FILE", help="write the signal log here")
     run.add_argument("--quiet", action="store_true", help="no progress bar on stderr")
@@ -185,7 +217,8 @@ def build_parser() -> argparse.ArgumentParser:
         prog="scara-cosim",
         description="Co-simulate the Bosch SR-800 SCARA FMU with the paper's controllers.")
     sub = parser.add_subparsers(dest="command", required=True)
-    for add in (_add_run, _add_experiment, _add_robustness, _add_analyse, _add_reproduce):
+    for add in (_add_run, _add_experiment, _add_robustness, _add_analyse, _add_reproduce,
+                add_sweep_parser):
         add(sub)
     return parser
 
@@ -221,10 +254,12 @@ def _cmd_run(parser, args) -> int:
         controller = make_controller(args.controller, **dict(args.gain))
     except ValueError as exc:
         parser.error(str(exc))
+    fp, t_perturb, overrides = _plant_values(parser, args)
     plant = Plant(args.fmu)
     try:
-        res = simulate(controller, args.t_end, args.dt, fp=args.fp, t_perturb=args.t_perturb,
+        res = simulate(controller, args.t_end, args.dt, fp=fp, t_perturb=t_perturb,
                        divergence_bound=args.divergence_bound, plant=plant,
+                       overrides=overrides or None,
                        progress=Progress(f"run {args.controller}", args.quiet))
     finally:
         plant.close()
@@ -334,7 +369,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"scara-cosim: {exc}", file=sys.stderr)
         return 2
     handlers = {"run": _cmd_run, "experiment": _cmd_experiment, "robustness": _cmd_robustness,
-                "analyse": _cmd_analyse, "reproduce": _cmd_reproduce}
+                "analyse": _cmd_analyse, "reproduce": _cmd_reproduce, "sweep": sweep_command}
     return handlers[args.command](parser, args)
 
 

@@ -9,9 +9,9 @@ from pathlib import Path
 import numpy as np
 from distributed import WorkerPlugin, get_worker
 
-from ..parameters import nominal_parameters
-from ..plant import Plant
-from ..trajectory import FlowerTrajectory, ReferenceTable
+from ..fmi.co_simulation import Plant
+from ..model.parameters import nominal_parameters
+from ..model.trajectory import FlowerTrajectory, ReferenceTable
 
 __all__ = ["WorkerContext", "PlantPlugin", "plugin_name", "worker_context"]
 

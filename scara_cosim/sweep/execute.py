@@ -99,7 +99,7 @@ def run_point(setup: RunSetup, point: RunPoint, context: _core.WorkerContext) ->
            **_quantities(setup, point)}
     try:
         res = _core.simulate(controller, setup.t_end, point.dt, fp=fp, t_perturb=t_perturb,
-                             error_bound=setup.divergence_bound, plant=context.plant(),
+                             divergence_bound=setup.divergence_bound, plant=context.plant(),
                              reference=context.reference(setup.t_end, point.dt),
                              overrides=plant_values or None)
     except _core.PlantError as exc:

@@ -13,7 +13,6 @@ from typing import TextIO
 from . import _core
 from .execute import RunSetup, run_chunk, run_point
 from .plan import plan_runs
-from .report import write_sweep_report
 from .spec import SweepSpec, load_spec
 from .store import MANIFEST, RunStore, StoreError, open_manifest, read_runs, write_json_atomic
 from .summary import summarize
@@ -100,7 +99,10 @@ def run_sweep(spec: SweepSpec, out: str | Path, *, workers: int = 2,
               chunk: int | None = None, fmu: str | Path | None = None,
               on_chunk: Callable[[list], None] | None = None,
               stream: TextIO | None = None, outputs: bool = True) -> SweepOutcome:
-    """Run a sweep into ``out``: ``runs/``, ``sweep.json``, ``summary.json``, ``report.html``.
+    """Run a sweep into ``out``: ``runs/``, ``sweep.json``, ``spec.toml``, ``summary.json``.
+
+    ``scara_cosim.report.sweep.write_sweep_report`` then draws ``report.html``; the
+    command ``scara-cosim sweep run`` does both.
 
     Parameters
     ----------
@@ -125,8 +127,8 @@ def run_sweep(spec: SweepSpec, out: str | Path, *, workers: int = 2,
     stream : text stream, optional
         Where progress goes (stderr).
     outputs : bool
-        Write ``summary.json`` and ``report.html`` (False: only the table and the
-        manifest; :func:`write_outputs` makes them later).
+        Write ``summary.json`` (False: only the table and the manifest;
+        :func:`write_outputs` makes it later).
 
     Raises
     ------
@@ -163,11 +165,9 @@ def run_sweep(spec: SweepSpec, out: str | Path, *, workers: int = 2,
 
 
 def write_outputs(out: Path, spec: SweepSpec) -> tuple[dict, dict]:
-    """``summary.json``, the figures and ``report.html`` from the stored table."""
+    """``summary.json`` from the stored table (the report layer draws ``report.html``)."""
     summary = summarize(read_runs(out), spec)
-    files = {"summary": _core.write_json(Path(out) / "summary.json", summary)}
-    files.update(write_sweep_report(out, summary, spec.canonical()))
-    return summary, files
+    return summary, {"summary": _core.write_json(Path(out) / "summary.json", summary)}
 
 
 def rerun(out: str | Path, run_id: str, fmu: str | Path | None = None) -> dict:

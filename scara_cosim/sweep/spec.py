@@ -451,7 +451,7 @@ def parse_spec(text: str, source: str = "spec", quick: bool = False) -> SweepSpe
         name=data["name"].strip(), controllers=controllers,
         samples=_integer(data["samples"], "samples", 1), seed=_integer(data["seed"], "seed", 0),
         t_end=t_end, dts=dts, dt_gridded=gridded,
-        divergence_bound=_number(data.get("divergence_bound", _core.DEFAULT_ERROR_BOUND),
+        divergence_bound=_number(data.get("divergence_bound", _core.DEFAULT_DIVERGENCE_BOUND),
                                  "divergence_bound", low=0.0, low_open=True),
         perturbation=perturbation,
         uncertain=tuple(_one_uncertain(n, e, perturbation is not None)

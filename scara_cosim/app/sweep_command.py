@@ -1,4 +1,4 @@
-"""The ``scara-cosim sweep run`` command: arguments, checks before any run, exit codes."""
+"""The ``scara-cosim sweep run`` command: arguments, checks before any run, exit codes, the report."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-__all__ = ["add_sweep_parser", "sweep_command", "main"]
+__all__ = ["add_sweep_parser", "sweep_command"]
 
 
 def _count(flag: str):
@@ -52,10 +52,11 @@ def add_sweep_parser(sub) -> argparse.ArgumentParser:
 
 def sweep_command(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
     """Run ``sweep run``; bad specs, folders and schedulers exit 2 before any run starts."""
-    from ..engine.cluster import EngineError
-    from .runner import run_sweep
-    from .spec import SpecError, load_spec
-    from .store import StoreError
+    from scara_cosim.engine.cluster import EngineError
+    from scara_cosim.report.sweep import write_sweep_report
+    from scara_cosim.sweep.runner import run_sweep
+    from scara_cosim.sweep.spec import SpecError, load_spec
+    from scara_cosim.sweep.store import StoreError
 
     parser = getattr(args, "sweep_parser", parser)
     try:
@@ -70,6 +71,7 @@ def sweep_command(parser: argparse.ArgumentParser, args: argparse.Namespace) -> 
                             fmu=getattr(args, "fmu", None))
     except (StoreError, EngineError) as exc:
         parser.error(str(exc))
+    write_sweep_report(args.out, outcome.summary, spec.canonical())
     for c in outcome.summary["controllers"]:
         lo, hi = c["wilson95"]
         med = c["ise"].get("median")
@@ -78,12 +80,3 @@ def sweep_command(parser: argparse.ArgumentParser, args: argparse.Namespace) -> 
     print(f"{outcome.ran} runs now, {outcome.skipped} already stored; wrote "
           f"{args.out / 'report.html'} in {outcome.wall_time:.1f} s", file=sys.stderr)
     return 0
-
-
-def main(argv: Sequence[str] | None = None) -> int:
-    """``python -m scara_cosim.sweep run ...``: the same command outside the main CLI."""
-    parser = argparse.ArgumentParser(prog="scara-cosim")
-    sub = parser.add_subparsers(dest="command", required=True)
-    add_sweep_parser(sub)
-    args = parser.parse_args(argv)
-    return sweep_command(parser, args)

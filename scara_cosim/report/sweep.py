@@ -5,8 +5,8 @@ from __future__ import annotations
 from collections.abc import Mapping
 from pathlib import Path
 
-from . import _core
-from .figures import plot_ise_ecdf, plot_success
+from .document import Figure, Heading, Table, Text, to_html
+from .sweep_figures import plot_ise_ecdf, plot_success
 
 __all__ = ["sweep_blocks", "write_sweep_report", "setup_text", "verdict_text"]
 
@@ -64,7 +64,7 @@ def _success_table(summary: Mapping):
                      f"[{_num(lo, 3)}, {_num(hi, 3)}]",
                      *(str(counts.get(s, 0)) for s in ("off-track", "diverged", "rejected")),
                      _num(c["ise"].get("median")), _num(c["ise"].get("p90"))))
-    return _core.Table(("controller", "runs", "P(success)", "95 % Wilson interval",
+    return Table(("controller", "runs", "P(success)", "95 % Wilson interval",
                         "off-track", "diverged", "rejected", "median ISE", "90 % ISE"),
                        tuple(rows), "Success per controller; ISE = ISE_x + ISE_y (m^2 s) of "
                        "the runs that reached t_end.")
@@ -82,7 +82,7 @@ def _sensitivity_table(summary: Mapping):
             s = c["sensitivity"].get(q, {})
             cells.append(f"{_num(s.get('success'), 2)} / {_num(s.get('ise'), 2)}")
         rows.append((c["label"], *cells))
-    return [_core.Table(("controller", *quantities), tuple(rows),
+    return [Table(("controller", *quantities), tuple(rows),
                         "Sensitivity: Spearman rank correlation of each quantity with success "
                         "/ with ISE (completed runs). '-': undefined (a constant).")]
 
@@ -95,7 +95,7 @@ def _worst_table(summary: Mapping):
                                if w.get(q) is not None)
             rows.append((c["label"], w["run_id"], str(w["sample"]), w["status"],
                          _num(w["t_fail"]), _num(w["max_error"]), _num(w["ise"]), values))
-    return _core.Table(("controller", "run_id", "sample", "status", "t_fail (s)",
+    return Table(("controller", "run_id", "sample", "status", "t_fail (s)",
                         "max error (m)", "ISE", "values"), tuple(rows),
                        "Worst runs per controller: early stops first, then the largest error.")
 
@@ -110,7 +110,7 @@ def _group_table(summary: Mapping):
                   _num(g["p_success"], 3),
                   f"[{_num(g['wilson95'][0], 3)}, {_num(g['wilson95'][1], 3)}]",
                   _num(g["ise_median"])) for g in groups)
-    return [_core.Table(("controller", *cols, "runs", "P(success)", "95 % interval",
+    return [Table(("controller", *cols, "runs", "P(success)", "95 % interval",
                          "median ISE"), rows, "Success per grid point.")]
 
 
@@ -147,18 +147,18 @@ def verdict_text(summary: Mapping) -> str:
 def sweep_blocks(summary: Mapping, spec: Mapping, figures: Mapping[str, Path],
                  level: int = 2) -> list:
     """The report's blocks; ``level`` is the heading level of its sections."""
-    fig = [_core.Figure(Path(figures[k]), cap) for k, cap in (
+    fig = [Figure(Path(figures[k]), cap) for k, cap in (
         ("success", "Success probability per controller with its 95 % Wilson interval"),
         ("ecdf", "ECDF of ISE per controller"))
         if k in figures and Path(figures[k]).exists()]
     return [
-        _core.Heading("Setup", level), _core.Text(setup_text(spec)),
-        _core.Heading("Success and ISE", level), _core.Text(verdict_text(summary)),
+        Heading("Setup", level), Text(setup_text(spec)),
+        Heading("Success and ISE", level), Text(verdict_text(summary)),
         _success_table(summary), *fig,
-        *([_core.Heading("Sensitivity", level)] if _sensitivity_table(summary) else []),
+        *([Heading("Sensitivity", level)] if _sensitivity_table(summary) else []),
         *_sensitivity_table(summary), *_group_table(summary),
-        _core.Heading("Worst runs", level), _worst_table(summary),
-        _core.Text("The full table is `runs/` (Parquet): `pandas.read_parquet(DIR / \"runs\")`. "
+        Heading("Worst runs", level), _worst_table(summary),
+        Text("The full table is `runs/` (Parquet): `pandas.read_parquet(DIR / \"runs\")`. "
                    "A row reruns alone with `scara-cosim run --controller KEY --t-end T --dt "
                    "DT --plant NAME=VALUE ...` with the values of its columns (noise and "
                    "saturation: `scara_cosim.sweep.rerun`)."),
@@ -171,11 +171,11 @@ def write_sweep_report(out: Path, summary: Mapping, spec: Mapping) -> dict[str, 
     files = {"success": plot_success(summary, out / "success.png"),
              "ecdf": plot_ise_ecdf(summary, out / "ise_ecdf.png")}
     title = f"scara-cosim sweep: {summary['name']}"
-    blocks = [_core.Heading(title, 1),
-              _core.Text(f"{summary['runs']} runs, spec hash `{summary['spec_hash'][:12]}`. "
+    blocks = [Heading(title, 1),
+              Text(f"{summary['runs']} runs, spec hash `{summary['spec_hash'][:12]}`. "
                          "Every number here was computed from this sweep's table.")]
     blocks += sweep_blocks(summary, spec, files)
     page = out / "report.html"
-    page.write_text(_core.to_html(blocks, title), encoding="utf-8")
+    page.write_text(to_html(blocks, title), encoding="utf-8")
     files["report"] = page
     return files
