@@ -51,6 +51,24 @@ def test_wilson_known_value_and_bad_input():
             wilson_interval(*args)
 
 
+@pytest.mark.parametrize("n", [3, 6, 10, 27, 35])
+def test_wilson_interval_reaches_0_and_1_exactly_at_the_ends(n):
+    """At k = 0 and k = n the bounds are 0 and 1 exactly (the interval contains p_hat);
+    rounding once put them 1e-17 inside, which broke the error bars of the figure."""
+    assert wilson_interval(0, n)[0] == 0.0
+    assert wilson_interval(n, n)[1] == 1.0
+    assert wilson_interval(0, n)[0] <= 0.0 <= wilson_interval(0, n)[1]
+
+
+def test_success_figure_draws_certain_success_and_failure(tmp_path):
+    from scara_cosim.report.sweep_figures import plot_success
+
+    rows = [{"label": key, "runs": n, "p_success": k / n, "wilson95": list(wilson_interval(k, n))}
+            for key, k, n in (("all", 6, 6), ("none", 0, 6), ("some", 2, 7))]
+    path = plot_success({"name": "ends", "controllers": rows}, tmp_path / "s.png")
+    assert path.stat().st_size > 0
+
+
 def test_ecdf_counts_missing_runs_as_infinite():
     x, p = ecdf([3.0, 1.0, None, 2.0, math.nan], total=5)
     np.testing.assert_array_equal(x, [1.0, 2.0, 3.0])

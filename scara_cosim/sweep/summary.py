@@ -42,7 +42,10 @@ def wilson_interval(successes: int, n: int, confidence: float = 0.95) -> tuple[f
     z2n = z * z / n
     centre = (p + 0.5 * z2n) / (1.0 + z2n)
     half = z * math.sqrt(p * (1.0 - p) / n + z2n / (4.0 * n)) / (1.0 + z2n)
-    return max(0.0, centre - half), min(1.0, centre + half)
+    # The bounds are exactly 0 at k = 0 and 1 at k = n; rounding may leave them 1e-17 off.
+    lo = 0.0 if successes == 0 else max(0.0, centre - half)
+    hi = 1.0 if successes == n else min(1.0, centre + half)
+    return lo, hi
 
 
 def ecdf(values: Sequence[float], total: int | None = None) -> tuple[np.ndarray, np.ndarray]:
