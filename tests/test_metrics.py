@@ -139,3 +139,38 @@ def test_trapezoid_matches_numpy():
     t = np.array([0.0, 0.1, 0.5, 2.0])
     g = np.array([1.0, -2.0, 3.0, 0.5])
     np.testing.assert_allclose(trapezoid(g, t), np.trapezoid(g, t), rtol=1e-15)
+
+
+_THREADS_SCRIPT = """
+import numpy as np
+from scara_cosim.sim.metrics import tracking_metrics
+t = np.arange(260001) * 1e-3
+ex, ey = 0.01 * np.sin(0.3 * t) * np.exp(-t / 90), 0.02 * np.cos(0.7 * t)
+tau = np.column_stack([np.sin(t), 3.0 * np.cos(2.0 * t)])
+print(repr(tracking_metrics(t, ex, ey, tau)))
+"""
+
+
+def test_indexes_do_not_depend_on_the_blas_thread_count():
+    """A worker of a Dask cluster runs BLAS on one thread, a plain process on all cores:
+    the indexes of one run must be the same numbers in both (a multi-threaded BLAS dot
+    once summed them in another order, so the last bits changed with the thread count)."""
+    import os
+    import subprocess
+    import sys
+
+    out = {}
+    for threads in ("1", "2"):
+        env = {**os.environ, "OPENBLAS_NUM_THREADS": threads, "OMP_NUM_THREADS": threads}
+        out[threads] = subprocess.run([sys.executable, "-c", _THREADS_SCRIPT], env=env,
+                                      capture_output=True, text=True, check=True).stdout
+    assert out["1"] == out["2"]
+
+
+def test_trapezoid_of_a_long_run_is_the_correctly_rounded_sum_within_rounding():
+    import math
+
+    t = np.arange(130001) * 1e-3
+    g = np.exp(-t / 40.0) * (1.0 + 0.5 * np.sin(t))
+    exact_sum = math.fsum((np.diff(t) * 0.5 * (g[1:] + g[:-1])).tolist())
+    np.testing.assert_allclose(trapezoid(g, t), exact_sum, rtol=1e-14)

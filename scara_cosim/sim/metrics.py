@@ -19,10 +19,14 @@ __all__ = ["TrackingMetrics", "tracking_metrics", "trapezoid"]
 
 
 def trapezoid(g: np.ndarray, t: np.ndarray) -> float:
-    """Trapezoidal integral of samples g over the (possibly non-uniform) grid t."""
+    """Trapezoidal integral of samples g over the (possibly non-uniform) grid t.
+
+    Summed by numpy's pairwise sum, not a BLAS dot: a multi-threaded BLAS splits a long
+    dot by thread, so its last bits would depend on the machine's thread count.
+    """
     g = np.asarray(g, dtype=float)
     dt = np.diff(t)
-    return float(np.dot(dt, 0.5 * (g[1:] + g[:-1])))
+    return float(np.sum(dt * (0.5 * (g[1:] + g[:-1]))))
 
 
 @dataclasses.dataclass(frozen=True)
@@ -161,6 +165,6 @@ def _torque_indexes(t: np.ndarray, tau) -> dict[str, float]:
         raise ValueError("tau contains non-finite values")
     tv = np.abs(np.diff(tau, axis=0)).sum(axis=0)
     # Zero-order hold: tau[k] acts on [t[k], t[k+1]), the last sample acts on nothing.
-    effort = np.diff(t) @ (tau[:-1] ** 2)
+    effort = np.sum(np.diff(t)[:, None] * tau[:-1] ** 2, axis=0)  # no BLAS: see trapezoid
     return {"effort_1": float(effort[0]), "effort_2": float(effort[1]),
             "tv_1": float(tv[0]), "tv_2": float(tv[1])}
