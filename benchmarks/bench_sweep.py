@@ -61,12 +61,12 @@ def engine_run(spec, fmu: str, folder: Path, workers: int) -> dict:
     store = RunStore(folder, spec)
     t0 = time.perf_counter()
     with Engine(workers) as engine:
-        plugin = engine.register_fmu(fmu)
+        handle = engine.register_fmu(fmu)
         # warm every worker (FMU extraction, imports, first reference) outside the timing
-        engine.client.run(_warm, plugin, spec.t_end, spec.dts[0])
+        engine.client.run(_warm, handle.plugin, spec.t_end, spec.dts[0])
         t1 = time.perf_counter()
         size = chunk_size(len(points), spec.t_end / spec.dts[0] * STEP_COST, engine.threads())
-        for _, rows in engine.stream(run_chunk, split(points, size), setup, plugin):
+        for _, rows in engine.stream(run_chunk, split(points, size), setup, handle):
             store.write(rows)
         t2 = time.perf_counter()
     t3 = time.perf_counter()

@@ -94,3 +94,59 @@ def test_run_json_diverged_has_t_fail(tmp_path):
     data = json.loads(out.read_text())
     assert data["status"] == "diverged"
     assert 0.5 <= data["t_fail"] <= 0.7
+
+
+def test_progress_in_a_log_is_plain_lines(tmp_path, capsys):
+    """stderr that is no terminal (CI logs) gets whole lines, not carriage returns that
+    pile up into one long line."""
+    assert main(["experiment", "1", "--quick", "--controllers", "pd,pdg", "--workers", "1",
+                 "--out", str(tmp_path)]) == 0
+    err = capsys.readouterr().err
+    assert "\r" not in err
+    lines = [line for line in err.splitlines() if line.startswith("experiment 1: ")]
+    assert lines and lines[-1].startswith("experiment 1: 2/2 runs (100 %)")
+    assert "runs/s" in lines[-1] and "ETA" in lines[-1]
+
+
+def _free_port():
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@pytest.mark.parametrize("command", [
+    ["experiment", "1", "--quick", "--controllers", "pd"],
+    ["robustness", "--quick", "--controllers", "pd"],
+    ["reproduce", "--quick", "--controllers", "pd"],
+])
+def test_a_scheduler_that_cannot_be_reached_is_named_before_any_run(command, tmp_path, capsys):
+    address = f"tcp://127.0.0.1:{_free_port()}"
+    out = tmp_path / "out"
+    assert main(command + ["--out", str(out), "--scheduler", address, "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert f"cannot reach the Dask scheduler at {address}" in err, err
+    assert not any(p.suffix == ".json" for p in out.iterdir())
+
+
+def test_sweep_with_an_unreachable_scheduler_leaves_no_sweep(tmp_path, capsys):
+    address = f"127.0.0.1:{_free_port()}"
+    spec = os.path.join(os.path.dirname(__file__), "..", "studies", "uncertainty.toml")
+    _fails(["sweep", "run", spec, "--quick", "--out", str(tmp_path / "s"), "--scheduler",
+            address], capsys, f"cannot reach the Dask scheduler at {address}")
+    assert not (tmp_path / "s" / "sweep.json").exists()  # a retry needs no --resume
+
+
+@pytest.mark.parametrize("flag, value, fragment", [
+    ("--workers", "0", "--workers '0' must be >= 1"),
+    ("--workers", "two", "--workers 'two' is not an integer"),
+    ("--scheduler", "head-node", "'head-node' must look like tcp://HOST:PORT"),
+])
+def test_bad_engine_flags(flag, value, fragment, tmp_path, capsys):
+    argv = ["experiment", "1", "--quick", "--out", str(tmp_path), flag, value]
+    if flag == "--scheduler":
+        assert main(argv) == 2
+        assert fragment in capsys.readouterr().err
+    else:
+        _fails(argv, capsys, fragment)

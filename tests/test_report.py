@@ -24,7 +24,9 @@ def test_quick_mode_writes_every_file(quick_run):
                 "poles.json", "analysis.md", "report.md", "report.html",
                 "fig3_tracking.png", "fig4_errors.png", "fig5_tracking_perturbed.png",
                 "fig6_errors_perturbed.png", "fp_search.png", "pole_map.png",
-                "pole_migration.png", "max_real_vs_fp.png"]
+                "pole_migration.png", "max_real_vs_fp.png", "uncertainty_success.png",
+                "uncertainty_ise_ecdf.png", "uncertainty/summary.json", "uncertainty/sweep.json",
+                "uncertainty/spec.toml"]
     expected += [f"experiment{n}_{k}.csv" for n in (1, 2) for k in KEYS]
     missing = [name for name in expected if not (quick_run / name).is_file()]
     assert missing == []
@@ -83,6 +85,28 @@ def test_a_changed_gain_changes_the_report(quick_run, tmp_path):
     row = next(line for line in (out / "report.md").read_text().splitlines()
                if line.startswith("| PD with kp=60.0 | ISE |"))
     assert row.split("|")[4].strip() == "-"  # no longer compared with the paper's row
+    # the uncertainty study runs the same controller with the same changed gain
+    manifest = json.loads((out / "uncertainty" / "sweep.json").read_text())
+    assert manifest["spec"]["controllers"] == ["pd"]
+    assert manifest["spec"]["gains"] == {"pd": {"kp": 60.0}}
+    summary = json.loads((out / "uncertainty" / "summary.json").read_text())
+    assert [c["label"] for c in summary["controllers"]] == ["PD with kp=60.0"]
+    assert not (out / "uncertainty" / "spec.toml").exists()  # no longer the file's spec
+
+
+def test_the_uncertainty_section_shows_this_runs_sweep(quick_run):
+    summary = json.loads((quick_run / "uncertainty" / "summary.json").read_text())
+    page = (quick_run / "report.md").read_text()
+    assert "## Beyond the paper: when more than FP is unknown" in page
+    assert [c["key"] for c in summary["controllers"]] == ["pd", "pdg", "id", "smcd",
+                                                         "smcd-designed"]
+    lines = page.splitlines()
+    for c in summary["controllers"]:
+        row = next(line for line in lines if line.startswith(f"| {c['label']} | {c['runs']} |"))
+        assert row.split("|")[3].strip() == f"{c['p_success']:.3g}"
+    best = max(summary["controllers"], key=lambda c: c["p_success"])
+    verdict = next(line for line in lines if line.startswith("Ranked by the probability"))
+    assert f"{best['label']} (P = {best['p_success']:.2f}" in verdict
 
 
 def test_document_renderers_escape_and_embed(tmp_path):

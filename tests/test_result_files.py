@@ -96,3 +96,38 @@ def test_robustness_keys_are_the_listed_ones(out):
 
 def test_poles_keys_are_the_listed_ones(out):
     assert set(_load(out, "poles.json")) == set(_names("poles"))
+
+
+def _listed_and_sometimes(section: str) -> tuple[set[str], set[str]]:
+    """Listed names without placeholders (``<parameter>``), and those written only sometimes."""
+    listed = {n for n in _names(section) if not n.startswith("<")}
+    return listed, _only_sometimes(section) & listed
+
+
+def _check(written: set[str], section: str) -> None:
+    listed, sometimes = _listed_and_sometimes(section)
+    assert written <= listed, f"not in docs/result-files.md ({section}): {sorted(written - listed)}"
+    assert listed - written <= sometimes, sorted(listed - written - sometimes)
+
+
+def test_the_uncertainty_sweep_folder_is_the_listed_one(out):
+    folder = out / "uncertainty"
+    _check({p.name for p in folder.iterdir()}, "sweep-files")
+    assert all(p.suffix == ".parquet" for p in (folder / "runs").iterdir())
+
+
+def test_sweep_columns_manifest_and_summary_keys_are_the_listed_ones(out):
+    import pandas as pd
+
+    folder = out / "uncertainty"
+    manifest = _load(folder, "sweep.json")
+    parameters = {u["name"] for u in manifest["spec"]["uncertain"]}
+    columns = list(pd.read_parquet(folder / "runs").columns)
+    assert set(columns) == set(manifest["columns"])
+    _check(set(columns) - parameters, "sweep-columns")
+    _check(set(manifest), "sweep-manifest")
+    summary = _load(folder, "summary.json")
+    _check(set(summary), "sweep-summary")
+    assert [c["key"] for c in summary["controllers"]] == [k for k in KEYS]
+    for entry in summary["controllers"]:
+        _check(set(entry), "sweep-controller")

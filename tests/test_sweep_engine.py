@@ -1,5 +1,6 @@
-"""Sweeps on real Dask clusters: 1 and 2 local workers, an external cluster losing a worker, SIGKILL and resume."""
+"""The engine on real Dask clusters: sweeps on 1 and 2 local workers, the study's runs and searches, an external cluster losing a worker, SIGKILL and resume."""
 
+import dataclasses
 import json
 import os
 import signal
@@ -7,12 +8,16 @@ import subprocess
 import sys
 import time
 
+import numpy as np
 import pandas as pd
 import pytest
 
 from scara_cosim.app.cli import main
+from scara_cosim.engine.cluster import Engine
 from scara_cosim.engine.worker import WorkerContext
 from scara_cosim.report.sweep import write_sweep_report
+from scara_cosim.study.experiments import RunTask, run_tasks
+from scara_cosim.study.robustness import search_all
 from scara_cosim.sweep.execute import RunSetup, run_point
 from scara_cosim.sweep.plan import columns, plan_runs
 from scara_cosim.sweep.runner import run_sweep
@@ -73,9 +78,16 @@ def serial(spec, fmu_path):
 
 
 @pytest.fixture(scope="module")
-def two_workers(spec, tmp_path_factory):
+def engine():
+    """One LocalCluster of 2 workers for the module: starting one costs seconds."""
+    with Engine(2) as running:
+        yield running
+
+
+@pytest.fixture(scope="module")
+def two_workers(spec, engine, tmp_path_factory):
     out = tmp_path_factory.mktemp("two") / "sweep"
-    outcome = run_sweep(spec, out, workers=2, quiet=True)
+    outcome = run_sweep(spec, out, engine=engine, quiet=True)
     write_sweep_report(out, outcome.summary, spec.canonical())
     return out, outcome
 
@@ -125,11 +137,48 @@ def test_folder_of_a_sweep_is_protected(two_workers, tmp_path, capsys):
     assert info.value.code == 2 and "the spec changed" in err and "samples" in err
 
 
-def test_resume_of_a_complete_sweep_runs_nothing(two_workers, spec, serial):
+def test_resume_of_a_complete_sweep_runs_nothing(two_workers, spec, serial, engine):
     out, _ = two_workers
-    outcome = run_sweep(spec, out, resume=True, quiet=True, outputs=False)
+    outcome = run_sweep(spec, out, resume=True, quiet=True, outputs=False, engine=engine)
     assert (outcome.ran, outcome.skipped) == (0, N_RUNS)
     pd.testing.assert_frame_equal(_table(out), serial, check_exact=True)
+
+
+# -- the study's batches on the same engine ------------------------------------------------
+
+def _same_run(a, b):
+    assert (a.status, a.t_fail, a.reason) == (b.status, b.t_fail, b.reason)
+    np.testing.assert_array_equal(a.log.outputs, b.log.outputs)
+    np.testing.assert_array_equal(a.log.torque, b.log.torque)
+    assert a.metrics == b.metrics
+
+
+def test_study_runs_on_the_cluster_are_the_in_process_runs(engine):
+    """Experiments and probes on Dask workers (their FMU copy, a reused plant) give the
+    numbers of a fresh plant in this process, bit for bit, in the order of the tasks."""
+    tasks = [RunTask("id", 2.0, fp=30.0, t_perturb=1.0),
+             RunTask("pd", 2.0, overrides=(("fc1", 0.0),)),
+             RunTask("smcd", 1.5, dt=0.002), RunTask("pd", 1.0, fp=300.0, t_perturb=0.5)]
+    here = run_tasks(tasks, workers=1)
+    there = run_tasks(tasks, engine=engine)
+    assert [r.controller for r in there] == ["id", "pd", "smcd", "pd"]
+    assert there[3].status == "diverged"
+    for a, b in zip(here, there):
+        _same_run(a, b)
+
+
+def test_fp_searches_on_the_cluster_are_the_in_process_searches(engine):
+    kwargs = {"t_perturb": 2.0, "t_end": 3.0, "tol": 10.0, "coarse": 3}
+    done = []
+    here = search_all(["pd", "id"], workers=1, **kwargs)
+    there = search_all(["pd", "id"], engine=engine, progress=lambda d, n: done.append((d, n)),
+                       **kwargs)
+    assert list(there) == ["pd", "id"] and done == [(1, 2), (2, 2)]
+    assert here["pd"].fp_failed is not None  # a bisection ran, not only the scan
+    for key in here:
+        np.testing.assert_equal([dataclasses.astuple(e) for e in there[key].evaluations],
+                                [dataclasses.astuple(e) for e in here[key].evaluations])
+        assert there[key].fp_tolerated == here[key].fp_tolerated
 
 
 # -- processes of our own: cleaned up whatever happens --------------------------------------
@@ -207,7 +256,7 @@ def test_external_cluster_loses_a_worker(dask_cluster, spec, serial, tmp_path):
     assert killed["pid"] not in after and len(after) == 2
 
 
-def test_sigkill_then_resume_gives_the_uninterrupted_table(spec, serial, tmp_path):
+def test_sigkill_then_resume_gives_the_uninterrupted_table(spec, serial, engine, tmp_path):
     spec_file, out = tmp_path / "spec.toml", tmp_path / "killed"
     spec_file.write_text(SPEC)
     proc = _start([sys.executable, "-m", "scara_cosim.app.cli", "sweep", "run", str(spec_file),
@@ -225,6 +274,6 @@ def test_sigkill_then_resume_gives_the_uninterrupted_table(spec, serial, tmp_pat
         _stop(proc)
     stored = len(pd.read_parquet(out / "runs"))
     assert 0 < stored < N_RUNS
-    outcome = run_sweep(spec, out, workers=2, resume=True, quiet=True, outputs=False)
+    outcome = run_sweep(spec, out, resume=True, quiet=True, outputs=False, engine=engine)
     assert (outcome.skipped, outcome.ran) == (stored, N_RUNS - stored)
     pd.testing.assert_frame_equal(_table(out), serial, check_exact=True)

@@ -6,38 +6,26 @@ import argparse
 import json
 import math
 import sys
-import time
 from collections.abc import Sequence
 from pathlib import Path
 
 from scara_cosim.control.registry import make_controller
+from scara_cosim.engine.cluster import EngineError
+from scara_cosim.engine.progress import RunProgress
 from scara_cosim.fmi.build import FmuBuildError, fmu_path
 from scara_cosim.fmi.co_simulation import Plant
 from scara_cosim.sim.master import DEFAULT_DIVERGENCE_BOUND, DEFAULT_DT, simulate
-from .sweep_command import add_sweep_parser, sweep_command
 from scara_cosim.study.experiments import (ALL_CONTROLLERS, experiment, results_as_dicts,
                                            run_experiment, write_json)
 
-__all__ = ["main", "build_parser", "Progress"]
+from .sweep_command import add_engine_flags, add_sweep_parser, sweep_command
+
+__all__ = ["main", "build_parser"]
 
 
-class Progress:
-    """A one-line progress bar on stderr (``\\r``-rewritten); silent when ``quiet``."""
-
-    def __init__(self, label: str, quiet: bool = False, width: int = 30) -> None:
-        self.label, self.quiet, self.width = label, quiet, width
-        self._start = time.perf_counter()
-
-    def __call__(self, done: int, total: int) -> None:
-        if self.quiet or total <= 0:
-            return
-        filled = int(self.width * done / total)
-        bar = "#" * filled + "-" * (self.width - filled)
-        elapsed = time.perf_counter() - self._start
-        sys.stderr.write(f"\r{self.label} [{bar}] {done}/{total} {elapsed:5.1f} s")
-        if done >= total:
-            sys.stderr.write("\n")
-        sys.stderr.flush()
+def _progress(args: argparse.Namespace, label: str, unit: str = "runs") -> RunProgress:
+    """The one progress line of every command (plain lines when stderr is no terminal)."""
+    return RunProgress(label, quiet=args.quiet, unit=unit, failures=False)
 
 
 def _positive(name: str):
@@ -120,9 +108,8 @@ def _study_flags(p: argparse.ArgumentParser) -> None:
 
 
 def _common(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--quiet", action="store_true", help="no progress bar on stderr")
-    p.add_argument("--workers", type=int, default=2,
-                   help="processes for independent runs (default 2)")
+    p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
+    add_engine_flags(p, "; 1 runs everything in this process")
 
 
 def _add_run(sub) -> None:
@@ -149,7 +136,7 @@ def _add_run(sub) -> None:
                           "fc1=1.1 (repeatable); the controller keeps the nominal model")
     run.add_argument("--json", type=Path, metavar="FILE", help="write the run result here")
     run.add_argument("--csv", type=Path, metavar="FILE", help="write the signal log here")
-    run.add_argument("--quiet", action="store_true", help="no progress bar on stderr")
+    run.add_argument("--quiet", action="store_true", help="no progress line on stderr")
 
 
 def _add_experiment(sub) -> None:
@@ -260,7 +247,7 @@ def _cmd_run(parser, args) -> int:
         res = simulate(controller, args.t_end, args.dt, fp=fp, t_perturb=t_perturb,
                        divergence_bound=args.divergence_bound, plant=plant,
                        overrides=overrides or None,
-                       progress=Progress(f"run {args.controller}", args.quiet))
+                       progress=_progress(args, f"run {args.controller}", "steps"))
     finally:
         plant.close()
     data = res.to_dict()
@@ -281,8 +268,8 @@ def _cmd_experiment(parser, args) -> int:
     out = _writable_dir(parser, args.out)
     specs = _study(parser, args)
     results = run_experiment(args.number, specs, fp=args.fp, quick=args.quick,
-                             workers=args.workers, fmu=args.fmu,
-                             progress=Progress(f"experiment {args.number}", args.quiet))
+                             workers=args.workers, scheduler=args.scheduler, fmu=args.fmu,
+                             progress=_progress(args, f"experiment {args.number}"))
     name = "table1.json" if args.number == 1 else "experiment2.json"
     write_json(out / name, results_as_dicts(results))
     write_experiment_outputs(args.number, results, out, args.quick,
@@ -296,10 +283,11 @@ def _search(args, controllers):
     from scara_cosim.study.robustness import ToleranceCriterion, search_all
 
     exp = experiment(2, args.quick)
-    return search_all(controllers, workers=args.workers, tol=args.tol, fmu=args.fmu,
+    return search_all(controllers, workers=args.workers, scheduler=args.scheduler,
+                      tol=args.tol, fmu=args.fmu,
                       criterion=ToleranceCriterion(args.tolerated_error),
                       t_perturb=exp.t_perturb, t_end=exp.t_end,
-                      progress=Progress("FP search", args.quiet))
+                      progress=_progress(args, "FP search", "searches"))
 
 
 def _cmd_robustness(parser, args) -> int:
@@ -349,10 +337,11 @@ def _cmd_reproduce(parser, args) -> int:
     out = _writable_dir(parser, args.out)
     _writable_file(parser, "--docs", args.docs)
     specs = _study(parser, args)
-    run_reproduction(out, quick=args.quick, workers=args.workers, specs=specs, tol=args.tol,
+    run_reproduction(out, quick=args.quick, workers=args.workers, scheduler=args.scheduler,
+                     specs=specs, tol=args.tol,
                      criterion=ToleranceCriterion(args.tolerated_error), fmu=args.fmu,
-                     progress=lambda label: Progress(label, args.quiet), quiet=args.quiet,
-                     docs=args.docs)
+                     progress=lambda label, unit="runs": _progress(args, label, unit),
+                     quiet=args.quiet, docs=args.docs)
     return 0
 
 
@@ -360,8 +349,6 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Entry point; returns the exit code (2 for bad arguments; 0 also for a diverged run)."""
     parser = build_parser()
     args = parser.parse_args(argv)
-    if getattr(args, "workers", 1) < 1:
-        parser.error(f"--workers {args.workers!r} must be >= 1")
     try:
         # Resolve (and if needed build) the FMU once, not once per worker or phase.
         args.fmu = str(fmu_path())
@@ -370,7 +357,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     handlers = {"run": _cmd_run, "experiment": _cmd_experiment, "robustness": _cmd_robustness,
                 "analyse": _cmd_analyse, "reproduce": _cmd_reproduce, "sweep": sweep_command}
-    return handlers[args.command](parser, args)
+    try:
+        return handlers[args.command](parser, args)
+    except EngineError as exc:  # no cluster at --scheduler, or a task that failed for good
+        print(f"scara-cosim: {exc}", file=sys.stderr)
+        return 2
 
 
 if __name__ == "__main__":

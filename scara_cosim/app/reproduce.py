@@ -1,4 +1,4 @@
-"""The whole reproduction: experiments 1 and 2, the FP search, probes, the analysis, the report."""
+"""The whole reproduction: experiments 1 and 2, the FP search, probes, the uncertainty study, the analysis, the report."""
 
 from __future__ import annotations
 
@@ -8,6 +8,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from analysis.pipeline import write_analysis
+from scara_cosim.engine.cluster import Engine
 from scara_cosim.report.figures import plot_fp_search
 from scara_cosim.sim.master import RunResult
 from scara_cosim.study.experiments import (ControllerSpec, experiment, results_as_dicts,
@@ -18,59 +19,70 @@ from scara_cosim.study.specs import probes, study_specs
 from .experiment_outputs import write_experiment_outputs
 from .reproduction import Reproduction
 from .reproduction_report import write_report
+from .uncertainty import run_uncertainty
 
 __all__ = ["run_reproduction"]
 
-ProgressFactory = Callable[[str], Callable[[int, int], None] | None]
+#: ``progress(label, unit)`` returns a ``(done, total)`` callback for one phase, or None.
+ProgressFactory = Callable[..., Callable[[int, int], None] | None]
 
 
 def _steps(result: RunResult) -> int:
     return max(0, len(result.log.t) - 1)
 
 
-def _no_progress(label: str) -> None:
+def _no_progress(label: str, unit: str = "runs") -> None:
     return None
 
 
-def _run_experiment(rep: Reproduction, number: int, name: str, workers: int,
+def _run_experiment(rep: Reproduction, number: int, name: str, engine: Engine,
                     fmu: str | None, bar: ProgressFactory) -> dict[str, RunResult]:
     """Experiment 1 or 2: its results, ``<name>.json``, CSV logs and figures."""
-    results = run_experiment(number, rep.specs, quick=rep.quick, workers=workers, fmu=fmu,
+    results = run_experiment(number, rep.specs, quick=rep.quick, engine=engine, fmu=fmu,
                              progress=bar(f"experiment {number}"))
     rep.files[name] = write_json(rep.out / f"{name}.json", results_as_dicts(results))
     rep.files.update(write_experiment_outputs(number, results, rep.out, rep.quick, rep.labels))
     return results
 
 
-def _run_fp_search(rep: Reproduction, workers: int, fmu: str | None, bar: ProgressFactory,
+def _run_fp_search(rep: Reproduction, engine: Engine, fmu: str | None, bar: ProgressFactory,
                    tol: float, criterion: ToleranceCriterion) -> None:
     """The largest tolerated FP per controller: robustness.json and its figure."""
     exp2 = experiment(2, rep.quick)
-    rep.searches = search_all(rep.specs, workers=workers, tol=tol, fmu=fmu,
+    rep.searches = search_all(rep.specs, engine=engine, tol=tol, fmu=fmu,
                               criterion=criterion, t_perturb=exp2.t_perturb, t_end=exp2.t_end,
-                              progress=bar("FP search"))
+                              progress=bar("FP search", "searches"))
     rep.files["robustness"] = write_json(rep.out / "robustness.json",
                                          {k: s.to_dict() for k, s in rep.searches.items()})
     rep.files["fp_search"] = plot_fp_search(rep.searches, rep.out / "fp_search.png",
                                             rep.labels)
 
 
-def _run_probes(rep: Reproduction, workers: int, fmu: str | None,
+def _run_probes(rep: Reproduction, engine: Engine, fmu: str | None,
                 bar: ProgressFactory) -> None:
     """The probe runs behind the "where we differ" entries: probes.json."""
     probe_list = probes(rep.specs, rep.quick, fmu)
     if not probe_list:
         return
-    results = run_tasks([p.task for p in probe_list], workers, bar("probes"))
+    results = run_tasks([p.task for p in probe_list], progress=bar("probes"), engine=engine)
     rep.probe_results = {p.key: (p, r) for p, r in zip(probe_list, results)}
     rep.files["probes"] = write_json(rep.out / "probes.json", {
         p.key: {"baseline": p.baseline, "what": p.what, **r.to_dict()}
         for p, r in rep.probe_results.values()})
 
 
+def _run_uncertainty(rep: Reproduction, engine: Engine, fmu: str | None,
+                     quiet: bool) -> None:
+    """The shipped uncertainty sweep: uncertainty/ and its two figures."""
+    rep.uncertainty = run_uncertainty(rep.out, rep.specs, rep.quick, engine, quiet=quiet,
+                                      fmu=fmu)
+    if rep.uncertainty is not None:
+        rep.files.update(rep.uncertainty.files)
+
+
 def _run_analysis(rep: Reproduction, bar: ProgressFactory) -> None:
     """The linear analysis: poles.json, analysis.md and its figures."""
-    tick = bar("analysis")
+    tick = bar("analysis", "parts")
     rep.analysis = write_analysis(rep.out, quick=rep.quick, controllers=rep.specs,
                                   robustness=rep.searches)
     if tick is not None:
@@ -84,18 +96,21 @@ def _count_steps(rep: Reproduction) -> int:
     return (sum(_steps(r) for r in rep.table1.values())
             + sum(_steps(r) for r in rep.experiment2.values())
             + sum(s.steps_simulated for s in rep.searches.values())
-            + sum(_steps(r) for _, r in rep.probe_results.values()))
+            + sum(_steps(r) for _, r in rep.probe_results.values())
+            + (rep.uncertainty.steps if rep.uncertainty is not None else 0))
 
 
 def run_reproduction(out: Path, *, quick: bool = False, workers: int = 2,
-                     specs: Sequence[ControllerSpec] | None = None, tol: float = 0.5,
+                     scheduler: str | None = None, specs: Sequence[ControllerSpec] | None = None, tol: float = 0.5,
                      criterion: ToleranceCriterion | None = None, fmu: str | None = None,
                      progress: ProgressFactory | None = None,
                      quiet: bool = False, docs: Path | None = None) -> Reproduction:
     """Run the study and write every result file, figure and the report into ``out``.
 
     Each result file is written as soon as its phase ends, so an interruption keeps what
-    was computed. Independent runs use ``workers`` processes.
+    was computed. Independent runs go to one engine shared by every phase: a local Dask
+    cluster of ``workers`` processes (this process alone for 1), or the cluster at
+    ``scheduler``.
 
     Parameters
     ----------
@@ -104,7 +119,9 @@ def run_reproduction(out: Path, *, quick: bool = False, workers: int = 2,
     quick : bool
         13 s / 26 s runs (perturbation at 13 s) and a coarser analysis.
     workers : int
-        Processes for independent runs.
+        Worker processes of the local cluster.
+    scheduler : str, optional
+        Address of a running Dask scheduler to use instead.
     specs : sequence of ControllerSpec, optional
         Default :func:`scara_cosim.study.specs.study_specs`.
     tol : float
@@ -114,7 +131,7 @@ def run_reproduction(out: Path, *, quick: bool = False, workers: int = 2,
     fmu : str, optional
         FMU path.
     progress : callable, optional
-        ``progress(label)`` returns a ``(done, total)`` callback for that phase.
+        ``progress(label, unit)`` returns a ``(done, total)`` callback for that phase.
     quiet : bool
         Print nothing.
     docs : Path, optional
@@ -128,10 +145,13 @@ def run_reproduction(out: Path, *, quick: bool = False, workers: int = 2,
     specs = tuple(study_specs() if specs is None else specs)
     bar = progress or _no_progress
     rep = Reproduction(out=Path(out), quick=quick, specs=specs)
-    rep.table1 = _run_experiment(rep, 1, "table1", workers, fmu, bar)
-    rep.experiment2 = _run_experiment(rep, 2, "experiment2", workers, fmu, bar)
-    _run_fp_search(rep, workers, fmu, bar, tol, criterion or ToleranceCriterion())
-    _run_probes(rep, workers, fmu, bar)
+    with Engine.for_batch(workers, scheduler) as engine:
+        rep.table1 = _run_experiment(rep, 1, "table1", engine, fmu, bar)
+        rep.experiment2 = _run_experiment(rep, 2, "experiment2", engine, fmu, bar)
+        _run_fp_search(rep, engine, fmu, bar, tol, criterion or ToleranceCriterion())
+        _run_probes(rep, engine, fmu, bar)
+        # the sweep draws its own progress line (runs and failures), shown when asked for
+        _run_uncertainty(rep, engine, fmu, quiet or progress is None)
     _run_analysis(rep, bar)
     rep.steps = _count_steps(rep)
     rep.wall_time = time.perf_counter() - wall

@@ -10,6 +10,8 @@ from scara_cosim.study.experiments import ControllerSpec
 from scara_cosim.study.robustness import FpSearchResult
 from scara_cosim.study.specs import Probe
 
+from .uncertainty import UncertaintyStudy
+
 __all__ = ["Reproduction"]
 
 
@@ -31,6 +33,8 @@ class Reproduction:
         Key to :class:`FpSearchResult`.
     probe_results : dict
         Probe key to ``(Probe, RunResult)``.
+    uncertainty : UncertaintyStudy or None
+        The uncertainty sweep (None when none of its controllers ran).
     analysis : dict
         What :func:`analysis.pipeline.write_analysis` returned (poles.json content).
     wall_time : float
@@ -48,6 +52,7 @@ class Reproduction:
     experiment2: dict[str, RunResult] = dataclasses.field(default_factory=dict)
     searches: dict[str, FpSearchResult] = dataclasses.field(default_factory=dict)
     probe_results: dict[str, tuple[Probe, RunResult]] = dataclasses.field(default_factory=dict)
+    uncertainty: UncertaintyStudy | None = None
     analysis: dict = dataclasses.field(default_factory=dict)
     wall_time: float = 0.0
     steps: int = 0

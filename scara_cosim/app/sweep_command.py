@@ -7,7 +7,7 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-__all__ = ["add_sweep_parser", "sweep_command"]
+__all__ = ["add_engine_flags", "add_sweep_parser", "sweep_command"]
 
 
 def _count(flag: str):
@@ -22,6 +22,18 @@ def _count(flag: str):
     return parse
 
 
+def add_engine_flags(p: argparse.ArgumentParser, one: str = "") -> None:
+    """``--workers`` and ``--scheduler``: where the runs of a command execute.
+
+    ``one`` tells what ``--workers 1`` does when it differs from a cluster of one.
+    """
+    p.add_argument("--workers", type=_count("--workers"), default=2, metavar="N",
+                   help=f"worker processes of the local Dask cluster (default 2{one})")
+    p.add_argument("--scheduler", metavar="ADDRESS",
+                   help="an existing Dask scheduler, e.g. tcp://host:8786, instead of a "
+                        "local cluster")
+
+
 def add_sweep_parser(sub) -> argparse.ArgumentParser:
     """Add ``sweep run`` to the sub-command set ``sub``; returns the ``run`` parser."""
     sweep = sub.add_parser("sweep", help="Monte Carlo and grid sweeps on Dask",
@@ -34,11 +46,7 @@ def add_sweep_parser(sub) -> argparse.ArgumentParser:
                                          "DIR/summary.json and DIR/report.html.")
     run.add_argument("spec", type=Path, metavar="SPEC.toml", help="the sweep spec")
     run.add_argument("--out", type=Path, required=True, metavar="DIR", help="output folder")
-    run.add_argument("--workers", type=_count("--workers"), default=2, metavar="N",
-                     help="worker processes of the local cluster (default 2)")
-    run.add_argument("--scheduler", metavar="ADDRESS",
-                     help="an existing Dask scheduler, e.g. tcp://host:8786, instead of a "
-                          "local cluster")
+    add_engine_flags(run)
     run.add_argument("--resume", action="store_true",
                      help="continue the sweep in DIR: skip stored runs, refuse a changed spec")
     run.add_argument("--quiet", action="store_true", help="no progress on stderr")

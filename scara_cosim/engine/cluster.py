@@ -6,6 +6,7 @@ import contextlib
 import hashlib
 import logging
 import math
+import socket
 import uuid
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from pathlib import Path
@@ -13,9 +14,10 @@ from pathlib import Path
 import dask
 from distributed import Client, LocalCluster, as_completed
 
-from .worker import PlantPlugin, plugin_name
+from .worker import FmuHere, FmuOnWorkers, PlantPlugin, WorkerContext, plugin_name
 
-__all__ = ["EngineError", "Engine", "chunk_size", "STEP_COST", "split", "LOCAL_WORKER_CONFIG"]
+__all__ = ["EngineError", "Engine", "engine_for", "chunk_size", "STEP_COST", "split",
+           "LOCAL_WORKER_CONFIG"]
 
 #: Seconds per co-simulation step of one run (measured: 1 s for 130,000 steps), used
 #: only to size chunks.
@@ -36,6 +38,33 @@ class EngineError(RuntimeError):
     """The cluster could not be reached or a task failed for good; the message says which."""
 
 
+def _probe(address: str) -> None:
+    """Fail fast on a ``tcp://`` scheduler address that refuses connections.
+
+    Dask's client retries a refused connection until its timeout; a plain socket says at
+    once that nothing listens there. Other protocols are left to Dask.
+
+    Raises
+    ------
+    EngineError
+        If the address is malformed or nothing accepts a connection on it.
+    """
+    scheme, sep, rest = address.partition("://")
+    if sep and scheme != "tcp":
+        return
+    host, _, port = (rest if sep else address).rpartition(":")
+    try:
+        number = int(port)
+    except ValueError:
+        raise EngineError(f"scheduler address {address!r} must look like tcp://HOST:PORT") \
+            from None
+    try:
+        socket.create_connection((host.strip("[]") or "127.0.0.1", number), timeout=10).close()
+    except OSError as exc:
+        raise EngineError(f"cannot reach the Dask scheduler at {address}: "
+                          f"{exc.strerror or exc}") from None
+
+
 def chunk_size(n_runs: int, run_seconds: float, threads: int) -> int:
     """Runs per task: about :data:`TARGET_CHUNK_SECONDS` of work, but at least
     :data:`CHUNKS_PER_THREAD` tasks per worker thread when there are enough runs."""
@@ -50,13 +79,14 @@ def split(items: Sequence, size: int) -> list[tuple]:
 
 
 class Engine:
-    """A connection to Dask for one batch of work; use it as a context manager.
+    """Where a batch of runs executes; use it as a context manager.
 
     Without ``scheduler`` it starts a :class:`distributed.LocalCluster` of ``workers``
     single-threaded worker processes on 127.0.0.1 (its HTTP endpoints bound there on a
     free port); with ``scheduler`` (``tcp://host:8786``) it connects to a running cluster
     and leaves it running. Workers that die are restarted by their nanny and Dask runs
-    their tasks again elsewhere.
+    their tasks again elsewhere. With ``in_process`` there is no Dask at all: the same
+    calls run the tasks one after the other in this process (see :meth:`for_batch`).
 
     Parameters
     ----------
@@ -64,16 +94,44 @@ class Engine:
         Worker processes of the embedded cluster.
     scheduler : str, optional
         Address of an existing scheduler.
+    in_process : bool
+        Run every task here, in order (no cluster; ``workers`` and ``scheduler`` unused).
     """
 
-    def __init__(self, workers: int = 2, scheduler: str | None = None) -> None:
+    def __init__(self, workers: int = 2, scheduler: str | None = None, *,
+                 in_process: bool = False) -> None:
         if workers < 1:
             raise ValueError(f"workers={workers!r} must be >= 1")
-        self.workers, self.scheduler = int(workers), scheduler
+        if in_process and scheduler:
+            raise ValueError(f"scheduler={scheduler!r} and in_process exclude each other")
+        self.workers, self.scheduler, self.in_process = int(workers), scheduler, in_process
         self.client: Client | None = None
+        self._fmus: dict[str, FmuOnWorkers | FmuHere] = {}
         self._stack = contextlib.ExitStack()
 
+    @classmethod
+    def for_batch(cls, workers: int = 2, scheduler: str | None = None,
+                  tasks: int | None = None) -> Engine:
+        """The engine the study commands use: Dask unless there is nothing to share.
+
+        A scheduler address always means that cluster. Otherwise one worker, or a batch
+        of a single task, runs in this process (no cluster to start); more start a
+        LocalCluster of ``workers`` processes.
+        """
+        alone = workers <= 1 or (tasks is not None and tasks <= 1)
+        return cls(workers, scheduler, in_process=alone and not scheduler)
+
+    def describe(self) -> str:
+        """Where the work runs, for logs and manifests."""
+        if self.in_process:
+            return "this process"
+        return self.scheduler or f"LocalCluster({self.workers} workers)"
+
     def __enter__(self) -> Engine:
+        if self.in_process:
+            return self
+        if self.scheduler:
+            _probe(self.scheduler)
         try:
             if self.scheduler:
                 self.client = self._stack.enter_context(
@@ -86,38 +144,62 @@ class Engine:
                         host="127.0.0.1", dashboard_address="127.0.0.1:0",
                         silence_logs=logging.ERROR))
                 self.client = self._stack.enter_context(Client(cluster))
-        except (OSError, TimeoutError) as exc:
+        except (OSError, TimeoutError, RuntimeError) as exc:
+            # RuntimeError: a worker process that failed to start, e.g. from a script
+            # without the ``if __name__ == "__main__":`` guard that process spawning needs
             self._stack.close()
-            where = self.scheduler or "a local cluster"
-            raise EngineError(f"cannot start or reach the Dask scheduler ({where}): {exc}") \
-                from None
+            raise EngineError(f"cannot start or reach the Dask scheduler "
+                              f"({self.describe()}): {exc}") from None
         return self
 
     def __exit__(self, *exc) -> None:
         self._stack.close()
+        self._fmus.clear()
         self.client = None
 
     def threads(self) -> int:
-        """Worker threads in the cluster now."""
+        """Worker threads in the cluster now (1 in process)."""
+        if self.in_process:
+            return 1
         info = self.client.scheduler_info(n_workers=-1)["workers"]
         return sum(w.get("nthreads", 1) for w in info.values()) or 1
 
-    def register_fmu(self, fmu: str | Path) -> str:
-        """Send the FMU to every worker (present and future) once; returns the plugin name."""
-        data = Path(fmu).read_bytes()
-        digest = hashlib.sha256(data).hexdigest()
-        name = plugin_name(digest)
-        self.client.register_plugin(PlantPlugin(data, digest), name=name)
-        return name
+    def register_fmu(self, fmu: str | Path) -> FmuOnWorkers | FmuHere:
+        """Make the FMU available where tasks run, once per engine; returns its handle.
+
+        On Dask the FMU's bytes go to every worker, present and future, which writes its
+        own copy (a worker never needs this machine's file system); in process the
+        handle holds a :class:`WorkerContext` on ``fmu`` itself. Tasks get the handle as
+        an argument and call ``handle.context()``.
+        """
+        key = str(Path(fmu).resolve())
+        if key in self._fmus:
+            return self._fmus[key]
+        if self.in_process:
+            context = WorkerContext(fmu)
+            self._stack.callback(context.close)
+            handle: FmuOnWorkers | FmuHere = FmuHere(context)
+        else:
+            data = Path(fmu).read_bytes()
+            digest = hashlib.sha256(data).hexdigest()
+            self.client.register_plugin(PlantPlugin(data, digest), name=plugin_name(digest))
+            handle = FmuOnWorkers(plugin_name(digest))
+        self._fmus[key] = handle
+        return handle
 
     def stream(self, func: Callable, chunks: Iterable[tuple], *args,
                retries: int = 2) -> Iterator[tuple[int, object]]:
         """Submit ``func(chunk, *args)`` per chunk and yield ``(index, result)`` as each ends.
 
-        Results come in completion order. A worker that dies mid-task makes Dask run the
-        task again (its result is yielded once); a task that raises is retried
-        ``retries`` times, then the remaining tasks are cancelled and EngineError raised.
+        Results come in completion order (in process: in order, as each is computed). A
+        worker that dies mid-task makes Dask run the task again (its result is yielded
+        once); a task that raises is retried ``retries`` times, then the remaining tasks
+        are cancelled and EngineError raised.
         """
+        if self.in_process:
+            for index, chunk in enumerate(chunks):
+                yield index, func(chunk, *args)
+            return
         token = uuid.uuid4().hex[:12]
         futures = {}
         for i, chunk in enumerate(chunks):
@@ -151,6 +233,17 @@ class Engine:
             if progress is not None:
                 progress(done, len(items))
         return out
+
+
+@contextlib.contextmanager
+def engine_for(engine: Engine | None, workers: int = 2, scheduler: str | None = None,
+               tasks: int | None = None) -> Iterator[Engine]:
+    """``engine`` itself (left open for its owner), or a new :meth:`Engine.for_batch`."""
+    if engine is not None:
+        yield engine
+        return
+    with Engine.for_batch(workers, scheduler, tasks) as own:
+        yield own
 
 
 def _call_each(chunk: tuple, func: Callable, *args) -> list:

@@ -1,4 +1,4 @@
-"""Progress of a batch of runs on stderr: a rewritten bar on a terminal, plain timed lines in logs."""
+"""Progress of a batch on stderr: a rewritten line on a terminal, plain timed lines in logs."""
 
 from __future__ import annotations
 
@@ -20,19 +20,21 @@ def format_duration(seconds: float) -> str:
 
 
 class RunProgress:
-    """Runs done, failures so far, runs/s and ETA.
+    """Items done (runs, searches, steps), failures so far, rate and ETA.
 
     On a terminal the line is rewritten in place (at most every ``refresh`` s); when the
     stream is not a terminal (CI logs, files) a plain line is written every ``interval``
     seconds, so logs get a readable line each few seconds instead of one long line of
-    carriage returns. The last update always writes a final line.
+    carriage returns. The last update always writes a final line. Every command's
+    progress goes through this class.
 
     Parameters
     ----------
     label : str
         What runs (``"sweep friction and payload"``).
     total : int
-        Runs expected in this session (those a resume skips are not counted).
+        Items expected (runs a resume skips are not counted); the ``(done, total)``
+        callback form sets it.
     quiet : bool
         Write nothing.
     stream : text stream, optional
@@ -41,18 +43,27 @@ class RunProgress:
         Seconds between plain lines.
     tty : bool, optional
         Force terminal or plain mode; default ``stream.isatty()``.
+    refresh : float
+        Seconds between rewrites on a terminal.
+    unit : str
+        What is counted, plural (``"runs"``, ``"steps"``).
+    failures : bool
+        Show the failure count (callers of the callback form do not count failures).
     """
 
-    def __init__(self, label: str, total: int, *, quiet: bool = False,
+    def __init__(self, label: str, total: int = 0, *, quiet: bool = False,
                  stream: TextIO | None = None, interval: float = 5.0,
-                 tty: bool | None = None, refresh: float = 0.2) -> None:
+                 tty: bool | None = None, refresh: float = 0.2, unit: str = "runs",
+                 failures: bool = True) -> None:
         self.label, self.total, self.quiet = label, int(total), quiet
+        self.unit, self.failures = unit, failures
         self.stream = sys.stderr if stream is None else stream
         self.tty = self._isatty() if tty is None else tty
         self.interval = interval if not self.tty else refresh
         self.done = self.failed = 0
         self._start = time.perf_counter()
         self._last = -float("inf")
+        self._width = 0
         self._closed = False
 
     def _isatty(self) -> bool:
@@ -67,11 +78,22 @@ class RunProgress:
         rate = self.done / elapsed if elapsed > 0 else 0.0
         pct = 100.0 * self.done / self.total if self.total else 100.0
         eta = format_duration((self.total - self.done) / rate) if rate > 0 else "-"
-        return (f"{self.label}: {self.done}/{self.total} runs ({pct:.0f} %), {self.failed} "
-                f"failed, {rate:.3g} runs/s, elapsed {format_duration(elapsed)}, ETA {eta}")
+        failed = f", {self.failed} failed" if self.failures else ""
+        return (f"{self.label}: {self.done}/{self.total} {self.unit} ({pct:.0f} %){failed}, "
+                f"{rate:.3g} {self.unit}/s, elapsed {format_duration(elapsed)}, ETA {eta}")
+
+    def _write(self, final: bool) -> None:
+        text = self.line()
+        if self.tty:
+            # pad over the end of a longer previous line
+            self.stream.write("\r" + text.ljust(self._width) + ("\n" if final else ""))
+            self._width = len(text)
+        else:
+            self.stream.write(text + "\n")
+        self.stream.flush()
 
     def update(self, done: int = 0, failed: int = 0) -> None:
-        """Count ``done`` more runs, ``failed`` of them failures, and maybe write a line."""
+        """Count ``done`` more items, ``failed`` of them failures, and maybe write a line."""
         self.done += done
         self.failed += failed
         if self.quiet or self._closed:
@@ -81,11 +103,7 @@ class RunProgress:
         if not final and now - self._last < self.interval:
             return
         self._last = now
-        if self.tty:
-            self.stream.write("\r" + self.line() + ("\n" if final else ""))
-        else:
-            self.stream.write(self.line() + "\n")
-        self.stream.flush()
+        self._write(final)
         self._closed = final
 
     def __call__(self, done: int, total: int) -> None:
@@ -96,6 +114,5 @@ class RunProgress:
     def close(self) -> None:
         """Write the final line if the last update did not (an interrupted batch)."""
         if not (self.quiet or self._closed):
-            self.stream.write(("\r" if self.tty else "") + self.line() + "\n")
-            self.stream.flush()
+            self._write(True)
             self._closed = True

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import threading
 from pathlib import Path
@@ -13,7 +14,8 @@ from ..fmi.co_simulation import Plant
 from ..model.parameters import nominal_parameters
 from ..model.trajectory import FlowerTrajectory, ReferenceTable
 
-__all__ = ["WorkerContext", "PlantPlugin", "plugin_name", "worker_context"]
+__all__ = ["WorkerContext", "PlantPlugin", "plugin_name", "worker_context", "FmuOnWorkers",
+           "FmuHere"]
 
 _REFERENCE_CACHE = 2  # a chunk is contiguous in plan order, so mostly one dt at a time
 
@@ -126,3 +128,28 @@ def worker_context(name: str, worker=None) -> WorkerContext:
     if plugin is None or plugin.context is None:
         raise RuntimeError(f"worker plugin {name!r} is not set up on this worker")
     return plugin.context
+
+
+@dataclasses.dataclass(frozen=True)
+class FmuOnWorkers:
+    """Handle to the FMU a :class:`PlantPlugin` keeps on every Dask worker (picklable).
+
+    A task receives it as an argument and calls :meth:`context` on the worker it runs on.
+    """
+
+    plugin: str
+
+    def context(self) -> WorkerContext:
+        """The running worker's context (its FMU copy, plants and references)."""
+        return worker_context(self.plugin)
+
+
+class FmuHere:
+    """The same handle for work run in this process: the context is held directly."""
+
+    def __init__(self, context: WorkerContext) -> None:
+        self._context = context
+
+    def context(self) -> WorkerContext:
+        """This process's context."""
+        return self._context

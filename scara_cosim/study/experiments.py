@@ -5,10 +5,10 @@ from __future__ import annotations
 import dataclasses
 import json
 from collections.abc import Callable, Iterable, Mapping
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 from scara_cosim.control.registry import CONTROLLERS, make_controller
+from scara_cosim.engine.cluster import Engine, engine_for
 from scara_cosim.fmi.build import fmu_path
 from scara_cosim.fmi.co_simulation import Plant
 from scara_cosim.sim.master import DEFAULT_DT, DEFAULT_DIVERGENCE_BOUND, RunResult, simulate
@@ -25,6 +25,7 @@ __all__ = [
     "default_fp",
     "run_task",
     "run_tasks",
+    "task_fmu",
     "run_experiment",
     "results_as_dicts",
     "write_json",
@@ -144,7 +145,8 @@ class RunTask:
     divergence_bound : float
         Divergence bound on the tracking-error norm in m.
     fmu : str or None
-        FMU path, resolved once by the parent so that workers never build it.
+        FMU path, resolved once by the parent so that workers never build it; the engine
+        sends the workers a copy of it (:func:`run_tasks`).
     q0 : tuple of 2 floats
         Initial joint angles (the arm at rest, stretched along x: docs/experiments.md).
     overrides : tuple of (name, value) pairs
@@ -164,29 +166,62 @@ class RunTask:
     overrides: tuple = ()
 
 
-def run_task(task: RunTask) -> RunResult:
-    """Run one task in this process; divergence is a result, not an exception."""
-    plant = Plant(task.fmu)
+def run_task(task: RunTask, plant: Plant | None = None) -> RunResult:
+    """Run one task in this process; divergence is a result, not an exception.
+
+    ``plant`` is an instance to reuse (it is re-initialised and left open); by default
+    one is made on ``task.fmu`` and closed after the run.
+    """
+    own = plant is None
+    plant = Plant(task.fmu) if own else plant
     try:
         return simulate(make_controller(task.controller, **dict(task.gains)), task.t_end,
                         task.dt, fp=task.fp, t_perturb=task.t_perturb, q0=task.q0,
                         divergence_bound=task.divergence_bound, plant=plant,
                         overrides=dict(task.overrides) or None)
     finally:
-        plant.close()
+        if own:
+            plant.close()
+
+
+def _run_on_worker(task: RunTask, fmu) -> RunResult:
+    """The engine's task: one run on the worker's plant, made from its own FMU copy."""
+    return run_task(task, fmu.context().plant())
+
+
+def task_fmu(fmus: Iterable[str | None]) -> str:
+    """The one FMU of a batch of tasks (None entries: the project's default FMU).
+
+    Raises
+    ------
+    ValueError
+        If the tasks name more than one FMU.
+    """
+    named = {str(f) for f in fmus if f is not None}
+    if len(named) > 1:
+        raise ValueError(f"one batch runs one FMU, these tasks name {sorted(named)}")
+    return named.pop() if named else str(fmu_path())
 
 
 def run_tasks(tasks: Iterable[RunTask], workers: int = 2,
-              progress: Callable[[int, int], None] | None = None) -> list[RunResult]:
-    """Run independent tasks, on ``workers`` processes when more than one.
+              progress: Callable[[int, int], None] | None = None, *,
+              engine: Engine | None = None, scheduler: str | None = None) -> list[RunResult]:
+    """Run independent tasks on the engine (docs/sweep.md: the engine).
 
     Parameters
     ----------
     tasks : iterable of RunTask
+        They share one FMU (their ``fmu``, or the project's); the workers run their own
+        copy of it, and each reuses its plant instance from run to run.
     workers : int
-        Process count; 1 runs everything here.
+        Processes of the local cluster; 1 runs everything in this process.
     progress : callable, optional
-        ``progress(done, total)`` after each finished run.
+        ``progress(done, total)`` as each run ends.
+    engine : Engine, optional
+        An open engine to use (and leave open); ``workers`` and ``scheduler`` are then
+        unused.
+    scheduler : str, optional
+        Address of a running Dask scheduler to send the runs to.
 
     Returns
     -------
@@ -194,32 +229,18 @@ def run_tasks(tasks: Iterable[RunTask], workers: int = 2,
         In the order of ``tasks``.
     """
     tasks = list(tasks)
-    if any(t.fmu is None for t in tasks):
-        path = str(fmu_path())
-        tasks = [dataclasses.replace(t, fmu=t.fmu or path) for t in tasks]
-    total = len(tasks)
-    if workers <= 1 or total <= 1:
-        out = []
-        for i, task in enumerate(tasks):
-            out.append(run_task(task))
-            if progress is not None:
-                progress(i + 1, total)
-        return out
-    with ProcessPoolExecutor(max_workers=min(workers, total)) as pool:
-        futures = [pool.submit(run_task, t) for t in tasks]
-        out = []
-        for i, fut in enumerate(futures):
-            out.append(fut.result())
-            if progress is not None:
-                progress(i + 1, total)
-        return out
+    fmu = task_fmu(t.fmu for t in tasks)
+    with engine_for(engine, workers, scheduler, len(tasks)) as running:
+        return running.map(_run_on_worker, tasks, running.register_fmu(fmu),
+                           progress=progress)
 
 
 def run_experiment(number: int, controllers: Iterable[str] = ALL_CONTROLLERS, *,
                    fp: float | Mapping[str, float] | None = None, quick: bool = False,
                    dt: float = DEFAULT_DT, workers: int = 2,
                    progress: Callable[[int, int], None] | None = None,
-                   fmu: str | None = None) -> dict[str, RunResult]:
+                   fmu: str | None = None, engine: Engine | None = None,
+                   scheduler: str | None = None) -> dict[str, RunResult]:
     """Run experiment 1 or 2 for each controller.
 
     Parameters
@@ -241,6 +262,8 @@ def run_experiment(number: int, controllers: Iterable[str] = ALL_CONTROLLERS, *,
         ``progress(done, total)``.
     fmu : str, optional
         FMU path; :func:`scara_cosim.fmi.build.fmu_path` when omitted.
+    engine, scheduler
+        As :func:`run_tasks`.
 
     Returns
     -------
@@ -263,7 +286,8 @@ def run_experiment(number: int, controllers: Iterable[str] = ALL_CONTROLLERS, *,
             value = float(fp)
         tasks.append(RunTask(spec.controller, exp.t_end, dt, fp=value, t_perturb=exp.t_perturb,
                              gains=gains, fmu=fmu))
-    return dict(zip([s.key for s in specs], run_tasks(tasks, workers, progress)))
+    results = run_tasks(tasks, workers, progress, engine=engine, scheduler=scheduler)
+    return dict(zip([s.key for s in specs], results))
 
 
 def results_as_dicts(results: Mapping[str, RunResult]) -> dict[str, dict]:

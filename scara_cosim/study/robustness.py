@@ -6,17 +6,16 @@ import dataclasses
 import math
 import time
 from collections.abc import Callable, Iterable, Mapping
-from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 
 from scara_cosim.control.registry import make_controller
-from scara_cosim.fmi.build import fmu_path
+from scara_cosim.engine.cluster import Engine, engine_for
 from scara_cosim.fmi.co_simulation import Plant
 from scara_cosim.model.parameters import PlantParameters, nominal_parameters
 from scara_cosim.sim.master import DEFAULT_DT, Master, RunResult
 
-from .experiments import as_spec
+from .experiments import as_spec, task_fmu
 from .paper import PAPER_FP_TOLERATED, SPEC_FP_CEILING
 
 __all__ = [
@@ -300,36 +299,29 @@ def _locate(search: _Search, nominal: Evaluation, lo: float, hi: float, tol: flo
     return a, b, monotone
 
 
-def _search_task(args: tuple) -> FpSearchResult:
-    name, kwargs = args
-    return search_fp(name, **kwargs)
+def _search_on_worker(job: tuple, fmu) -> FpSearchResult:
+    """The engine's task: one controller's search on a plant of the worker's FMU copy."""
+    name, kwargs = job
+    return search_fp(name, **kwargs, fmu=fmu.context().fmu)
 
 
 def search_all(controllers: Iterable, *, workers: int = 2,
                progress: Callable[[int, int], None] | None = None,
+               engine: Engine | None = None, scheduler: str | None = None,
                **kwargs) -> dict[str, FpSearchResult]:
-    """:func:`search_fp` for several controllers, on ``workers`` processes.
+    """:func:`search_fp` for several controllers, one engine task each.
 
     ``controllers`` holds registry names or :class:`~scara_cosim.study.experiments.ControllerSpec`
-    objects; results are keyed by name or spec key. Extra keyword arguments go to
-    :func:`search_fp`.
+    objects; results are keyed by name or spec key. ``workers``, ``engine`` and
+    ``scheduler`` choose where the searches run, as for
+    :func:`~scara_cosim.study.experiments.run_tasks`; ``progress(done, total)`` is called
+    as each search ends. Extra keyword arguments go to :func:`search_fp` (its ``fmu`` is
+    the FMU the workers receive a copy of).
     """
     specs = [as_spec(c) for c in controllers]
-    names = [s.key for s in specs]
-    if kwargs.get("fmu") is None:
-        kwargs["fmu"] = str(fmu_path())
+    fmu = task_fmu([kwargs.pop("fmu", None)])
     jobs = [(s.controller, {**kwargs, "gains": dict(s.gains)}) for s in specs]
-    out: dict[str, FpSearchResult] = {}
-    if workers <= 1 or len(names) <= 1:
-        results = map(_search_task, jobs)
-        for i, (n, r) in enumerate(zip(names, results)):
-            out[n] = r
-            if progress is not None:
-                progress(i + 1, len(names))
-        return out
-    with ProcessPoolExecutor(max_workers=min(workers, len(names))) as pool:
-        for i, (n, r) in enumerate(zip(names, pool.map(_search_task, jobs))):
-            out[n] = r
-            if progress is not None:
-                progress(i + 1, len(names))
-    return out
+    with engine_for(engine, workers, scheduler, len(jobs)) as running:
+        results = running.map(_search_on_worker, jobs, running.register_fmu(fmu),
+                              progress=progress)
+    return dict(zip([s.key for s in specs], results))

@@ -6,20 +6,20 @@ from ..control.base import Controller
 from ..control.registry import make_controller
 from ..engine.cluster import STEP_COST, Engine, EngineError, chunk_size, split
 from ..engine.progress import RunProgress
-from ..engine.worker import WorkerContext, worker_context
+from ..engine.worker import WorkerContext
 from ..study.experiments import ControllerSpec, write_json
 from ..fmi.build import fmu_path
 from ..sim.master import DEFAULT_DIVERGENCE_BOUND, DEFAULT_DT, RunResult, simulate
 from ..model.parameters import Variable, nominal_parameters, plant_variables
 from ..fmi.co_simulation import Plant
 from ..fmi.instance import PlantError, unpacked_fmu
-from ..study.specs import study_specs
+from ..study.specs import apply_gain_changes, study_specs
 from ..model.trajectory import FlowerTrajectory, ReferenceTable
 
 __all__ = [
     "STEP_COST", "Engine", "EngineError", "RunProgress", "WorkerContext", "chunk_size",
-    "split", "worker_context", "Controller", "ControllerSpec", "DEFAULT_DT", "DEFAULT_DIVERGENCE_BOUND",
+    "split", "Controller", "ControllerSpec", "DEFAULT_DT", "DEFAULT_DIVERGENCE_BOUND",
     "FlowerTrajectory", "Plant", "PlantError", "ReferenceTable", "RunResult",
     "Variable", "fmu_path", "make_controller", "plant_variables",
-    "nominal_parameters", "simulate", "study_specs", "unpacked_fmu", "write_json",
+    "nominal_parameters", "simulate", "study_specs", "apply_gain_changes", "unpacked_fmu", "write_json",
 ]

@@ -115,7 +115,10 @@ def run_point(setup: RunSetup, point: RunPoint, context: _core.WorkerContext) ->
     return row
 
 
-def run_chunk(points: tuple[RunPoint, ...], setup: RunSetup, plugin: str) -> list[dict]:
-    """The Dask task: run consecutive points on the worker's plant, return their rows."""
-    context = _core.worker_context(plugin)
+def run_chunk(points: tuple[RunPoint, ...], setup: RunSetup, fmu) -> list[dict]:
+    """The Dask task: run consecutive points on the worker's plant, return their rows.
+
+    ``fmu`` is the engine's handle of the FMU (``Engine.register_fmu``).
+    """
+    context = fmu.context()
     return [run_point(setup, p, context) for p in points]

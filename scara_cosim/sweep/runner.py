@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import datetime
 import hashlib
@@ -62,26 +63,24 @@ def _now() -> str:
     return datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")
 
 
-def _execute(spec: SweepSpec, todo: list, store: RunStore, fmu: Path, *, workers: int,
-             scheduler: str | None, quiet: bool, chunk: int | None,
+def _execute(spec: SweepSpec, todo: list, store: RunStore, fmu: Path, *,
+             engine: _core.Engine, quiet: bool, chunk: int | None,
              on_chunk: Callable[[list], None] | None, stream: TextIO | None) -> dict:
     setup = RunSetup.from_spec(spec)
-    with _core.Engine(workers, scheduler) as engine:
-        plugin = engine.register_fmu(fmu)
-        threads = engine.threads()
-        steps = sum(spec.t_end / p.dt for p in todo) / len(todo)
-        size = chunk or _core.chunk_size(len(todo), steps * _core.STEP_COST, threads)
-        bar = _core.RunProgress(f"sweep {spec.name!r}", len(todo), quiet=quiet, stream=stream)
-        try:
-            for _, rows in engine.stream(run_chunk, _core.split(todo, size), setup, plugin):
-                store.write(rows)
-                bar.update(len(rows), sum(r["status"] != "ok" for r in rows))
-                if on_chunk is not None:
-                    on_chunk(rows)
-        finally:
-            bar.close()
-        return {"threads": threads, "chunk_size": size,
-                "scheduler": scheduler or f"LocalCluster({workers} workers)"}
+    handle = engine.register_fmu(fmu)
+    threads = engine.threads()
+    steps = sum(spec.t_end / p.dt for p in todo) / len(todo)
+    size = chunk or _core.chunk_size(len(todo), steps * _core.STEP_COST, threads)
+    bar = _core.RunProgress(f"sweep {spec.name!r}", len(todo), quiet=quiet, stream=stream)
+    try:
+        for _, rows in engine.stream(run_chunk, _core.split(todo, size), setup, handle):
+            store.write(rows)
+            bar.update(len(rows), sum(r["status"] != "ok" for r in rows))
+            if on_chunk is not None:
+                on_chunk(rows)
+    finally:
+        bar.close()
+    return {"threads": threads, "chunk_size": size, "scheduler": engine.describe()}
 
 
 def _todo(spec: SweepSpec, store: RunStore) -> tuple[list, list]:
@@ -98,7 +97,8 @@ def run_sweep(spec: SweepSpec, out: str | Path, *, workers: int = 2,
               scheduler: str | None = None, resume: bool = False, quiet: bool = False,
               chunk: int | None = None, fmu: str | Path | None = None,
               on_chunk: Callable[[list], None] | None = None,
-              stream: TextIO | None = None, outputs: bool = True) -> SweepOutcome:
+              stream: TextIO | None = None, outputs: bool = True,
+              engine: _core.Engine | None = None) -> SweepOutcome:
     """Run a sweep into ``out``: ``runs/``, ``sweep.json``, ``spec.toml``, ``summary.json``.
 
     ``scara_cosim.report.sweep.write_sweep_report`` then draws ``report.html``; the
@@ -121,7 +121,7 @@ def run_sweep(spec: SweepSpec, out: str | Path, *, workers: int = 2,
     chunk : int, optional
         Runs per task; sized from the run length and the worker count by default.
     fmu : path, optional
-        The FMU; :func:`scara_cosim.fmu.fmu_path` by default.
+        The FMU; :func:`scara_cosim.fmi.build.fmu_path` by default.
     on_chunk : callable, optional
         Called with each chunk's rows after they are stored.
     stream : text stream, optional
@@ -129,6 +129,9 @@ def run_sweep(spec: SweepSpec, out: str | Path, *, workers: int = 2,
     outputs : bool
         Write ``summary.json`` (False: only the table and the manifest;
         :func:`write_outputs` makes it later).
+    engine : Engine, optional
+        An open engine to run on (``workers`` and ``scheduler`` are then unused; the
+        engine stays open); by default the sweep opens its own.
 
     Raises
     ------
@@ -145,14 +148,20 @@ def run_sweep(spec: SweepSpec, out: str | Path, *, workers: int = 2,
     store = RunStore(out, spec)
     plan, todo = _todo(spec, store)
     planned = {p.run_id for p in plan}
-    manifest["created"] = manifest.get("created") or _now()
-    if spec.source:
-        (out / SPEC_COPY).write_text(spec.source, encoding="utf-8")
-    write_json_atomic(out / MANIFEST, manifest)
-    session = {"started": _now(), "runs": len(todo)}
-    if todo:
-        session.update(_execute(spec, todo, store, fmu, workers=workers, scheduler=scheduler,
-                                quiet=quiet, chunk=chunk, on_chunk=on_chunk, stream=stream))
+    with contextlib.ExitStack() as stack:
+        # reach the cluster before writing anything: a scheduler that cannot be reached
+        # leaves no sweep behind that would then need --resume
+        running = engine
+        if todo and running is None:
+            running = stack.enter_context(_core.Engine(workers, scheduler))
+        manifest["created"] = manifest.get("created") or _now()
+        if spec.source:
+            (out / SPEC_COPY).write_text(spec.source, encoding="utf-8")
+        write_json_atomic(out / MANIFEST, manifest)
+        session = {"started": _now(), "runs": len(todo)}
+        if todo:
+            session.update(_execute(spec, todo, store, fmu, engine=running, quiet=quiet,
+                                    chunk=chunk, on_chunk=on_chunk, stream=stream))
     final = store.run_ids()
     if final != planned:
         raise _core.EngineError(f"{len(planned - final)} run(s) missing after the sweep")

@@ -16,7 +16,7 @@ from . import _core
 from .sampling import DISTRIBUTIONS, factor_bounds
 
 __all__ = ["SpecError", "Uncertain", "SweepSpec", "parse_spec", "load_spec", "ENGINE_VERSION",
-           "TOP_KEYS", "parameter_variables", "study_labels", "check_parameter"]
+           "TOP_KEYS", "parameter_variables", "check_parameter"]
 
 #: Part of every spec hash: bump it when a run's definition changes, so that --resume
 #: refuses to mix rows computed under two definitions.
@@ -43,11 +43,6 @@ def parameter_variables() -> dict:
 @lru_cache(maxsize=1)
 def _study() -> dict:
     return {s.key: s for s in _core.study_specs()}
-
-
-def study_labels() -> dict[str, str]:
-    """Study key to label, for tables and figures."""
-    return {k: s.label for k, s in _study().items()}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -118,10 +113,10 @@ class SweepSpec:
     source: str = dataclasses.field(default="", compare=False, repr=False)
 
     def controller_spec(self, key: str):
-        """The study's ControllerSpec of ``key`` with this spec's fixed gain changes."""
+        """The study's ControllerSpec of ``key`` with this spec's fixed gain changes
+        (labelled with them, as ``--gain`` labels a changed controller)."""
         changes = dict(dict(self.gains).get(key, ()))
-        spec = _study()[key]
-        return spec.with_gains(**changes) if changes else spec
+        return _core.apply_gain_changes([_study()[key]], {key: changes} if changes else {})[0]
 
     def grid_of(self, key: str) -> list[dict]:
         """The grid points of controller ``key``: dicts with "dt" and gridded gains."""

@@ -10,7 +10,7 @@ import pandas as pd
 from scipy import stats
 
 from .plan import quantity_columns
-from .spec import SweepSpec, study_labels
+from .spec import SweepSpec
 from .store import grid_columns
 
 __all__ = ["wilson_interval", "ecdf", "rank_correlation", "summarize", "COMPLETED",
@@ -157,7 +157,7 @@ def summarize(frame: pd.DataFrame, spec: SweepSpec) -> dict:
     """
     frame = frame.assign(ise=frame["ise_x"] + frame["ise_y"])
     quantities = list(quantity_columns(spec))
-    labels = study_labels()
+    labels = {k: spec.controller_spec(k).label for k in spec.controllers}
     return {
         "name": spec.name, "spec_hash": spec.hash(), "runs": len(frame),
         "success": {"max_error": spec.max_error, "after": spec.after},

@@ -1,0 +1,120 @@
+"""The reproduction's study beyond the paper: the shipped uncertainty sweep, run on the shared engine."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import shutil
+from collections.abc import Sequence
+from pathlib import Path
+
+from scara_cosim.engine.cluster import Engine
+from scara_cosim.report.sweep_figures import plot_ise_ecdf, plot_success
+from scara_cosim.study.experiments import ControllerSpec
+from scara_cosim.sweep.runner import SPEC_COPY, run_sweep
+from scara_cosim.sweep.spec import SweepSpec, load_spec
+from scara_cosim.sweep.store import MANIFEST, read_runs
+
+__all__ = ["UNCERTAINTY_SPEC", "UNCERTAINTY_DIR", "UncertaintyStudy", "uncertainty_spec",
+           "run_uncertainty"]
+
+#: The shipped spec (docs/sweep.md): +-20 % on the inertia and friction coefficients,
+#: sensor noise and saturation, for the paper's four controllers and the designed SMCD.
+UNCERTAINTY_SPEC = Path(__file__).resolve().parents[2] / "studies" / "uncertainty.toml"
+#: Sub-folder of the reproduction's output that holds the sweep (docs/result-files.md).
+UNCERTAINTY_DIR = "uncertainty"
+
+
+@dataclasses.dataclass(frozen=True)
+class UncertaintyStudy:
+    """What the uncertainty phase computed, for the report.
+
+    Attributes
+    ----------
+    summary : dict
+        ``uncertainty/summary.json``.
+    spec : dict
+        The canonical spec that ran (``SweepSpec.canonical``).
+    steps : int
+        Co-simulation steps of all its runs.
+    wall_time : float
+        Seconds the phase took.
+    files : dict
+        Name to path of what it wrote.
+    """
+
+    summary: dict
+    spec: dict
+    steps: int
+    wall_time: float
+    files: dict
+
+
+def uncertainty_spec(specs: Sequence[ControllerSpec], quick: bool,
+                     path: Path = UNCERTAINTY_SPEC) -> SweepSpec | None:
+    """The shipped spec restricted to the reproduction's controllers and their gains.
+
+    Only the spec's controllers that the reproduction runs are kept; gains the
+    reproduction changed (``--gain``) are the sweep's fixed gains of that key. None when
+    no controller of the spec is left. A spec changed this way no longer matches the
+    file's text, so it keeps none (the sweep then writes no ``spec.toml``).
+    """
+    spec = load_spec(path, quick)
+    chosen = {s.key: s for s in specs}
+    keys = tuple(k for k in spec.controllers if k in chosen)
+    if not keys:
+        return None
+    fixed = {k: dict(v) for k, v in spec.gains if k in keys}
+    changed = False
+    for key in keys:
+        base = dict(spec.controller_spec(key).gains)
+        for name, value in chosen[key].gains:
+            if base.get(name) != value:
+                fixed.setdefault(key, {})[name] = value
+                changed = True
+    if keys == spec.controllers and not changed:
+        return spec
+    gains = tuple((k, tuple(fixed[k].items())) for k in keys if k in fixed)
+    return dataclasses.replace(spec, controllers=keys, gains=gains, source="")
+
+
+def _clear(folder: Path) -> None:
+    """Remove the sweep an earlier ``reproduce`` left in ``folder`` (it is recomputed)."""
+    if not (folder / MANIFEST).exists():
+        return
+    shutil.rmtree(folder / "runs", ignore_errors=True)
+    for name in (MANIFEST, SPEC_COPY, "summary.json"):
+        (folder / name).unlink(missing_ok=True)
+
+
+def _steps(out: Path, spec: SweepSpec) -> int:
+    """Steps simulated: each run's logged length over its step (0 for a rejected run)."""
+    frame = read_runs(out)
+    dts = frame["dt"] if "dt" in frame else [spec.dts[0]] * len(frame)
+    total = 0
+    for t_fail, dt in zip(frame["t_fail"], dts):
+        t = spec.t_end if t_fail is None or not math.isfinite(t_fail) else t_fail
+        total += int(round(t / dt))
+    return total
+
+
+def run_uncertainty(out: Path, specs: Sequence[ControllerSpec], quick: bool,
+                    engine: Engine, quiet: bool = False,
+                    fmu: str | None = None) -> UncertaintyStudy | None:
+    """Run the uncertainty sweep into ``out/uncertainty`` and draw its two figures.
+
+    The summary labels a controller as the reproduction does (a changed gain is named).
+    None when no controller of the spec is among ``specs``.
+    """
+    spec = uncertainty_spec(specs, quick)
+    if spec is None:
+        return None
+    folder = Path(out) / UNCERTAINTY_DIR
+    _clear(folder)
+    outcome = run_sweep(spec, folder, engine=engine, quiet=quiet, fmu=fmu)
+    summary = outcome.summary
+    files = {"uncertainty": folder,
+             "uncertainty_success": plot_success(summary, Path(out) / "uncertainty_success.png"),
+             "uncertainty_ecdf": plot_ise_ecdf(summary, Path(out) / "uncertainty_ise_ecdf.png")}
+    return UncertaintyStudy(summary=summary, spec=spec.canonical(), steps=_steps(folder, spec),
+                            wall_time=outcome.wall_time, files=files)
