@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import concurrent.futures
 import sys
 import time
 from collections.abc import Callable, Sequence
@@ -19,7 +20,7 @@ from scara_cosim.study.specs import probes, study_specs
 from .experiment_outputs import write_experiment_outputs
 from .reproduction import Reproduction
 from .reproduction_report import write_report
-from .uncertainty import run_uncertainty
+from .uncertainty import draw_uncertainty, run_uncertainty
 
 __all__ = ["run_reproduction"]
 
@@ -71,13 +72,28 @@ def _run_probes(rep: Reproduction, engine: Engine, fmu: str | None,
         for p, r in rep.probe_results.values()})
 
 
-def _run_uncertainty(rep: Reproduction, engine: Engine, fmu: str | None,
-                     quiet: bool) -> None:
-    """The shipped uncertainty sweep: uncertainty/ and its two figures."""
-    rep.uncertainty = run_uncertainty(rep.out, rep.specs, rep.quick, engine, quiet=quiet,
-                                      fmu=fmu)
+def _uncertainty_beside_analysis(rep: Reproduction, engine: Engine, fmu: str | None,
+                                 quiet: bool, bar: ProgressFactory) -> None:
+    """The shipped uncertainty sweep on the cluster while this process runs the analysis.
+
+    The analysis keeps one core of this process busy and the cluster's workers would
+    wait for it: the sweep's runs fill them meanwhile. In process (one worker) the two
+    run one after the other, as they would share one interpreter. Figures are drawn
+    here on the main thread once both are done (pyplot is not thread-safe).
+    """
+    if engine.in_process:
+        rep.uncertainty = run_uncertainty(rep.out, rep.specs, rep.quick, engine,
+                                          quiet=quiet, fmu=fmu)
+        _run_analysis(rep, bar)
+    else:
+        with concurrent.futures.ThreadPoolExecutor(1, "uncertainty") as side:
+            sweep = side.submit(run_uncertainty, rep.out, rep.specs, rep.quick, engine,
+                                quiet=quiet, fmu=fmu)
+            _run_analysis(rep, bar)
+            rep.uncertainty = sweep.result()
     if rep.uncertainty is not None:
         rep.files.update(rep.uncertainty.files)
+        rep.files.update(draw_uncertainty(rep.uncertainty, rep.out))
 
 
 def _run_analysis(rep: Reproduction, bar: ProgressFactory) -> None:
@@ -151,8 +167,7 @@ def run_reproduction(out: Path, *, quick: bool = False, workers: int = 2,
         _run_fp_search(rep, engine, fmu, bar, tol, criterion or ToleranceCriterion())
         _run_probes(rep, engine, fmu, bar)
         # the sweep draws its own progress line (runs and failures), shown when asked for
-        _run_uncertainty(rep, engine, fmu, quiet or progress is None)
-    _run_analysis(rep, bar)
+        _uncertainty_beside_analysis(rep, engine, fmu, quiet or progress is None, bar)
     rep.steps = _count_steps(rep)
     rep.wall_time = time.perf_counter() - wall
     rep.files.update(write_report(rep, docs))

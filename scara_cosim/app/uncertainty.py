@@ -14,9 +14,10 @@ from scara_cosim.study.experiments import ControllerSpec
 from scara_cosim.sweep.runner import SPEC_COPY, run_sweep
 from scara_cosim.sweep.spec import SweepSpec, load_spec
 from scara_cosim.sweep.store import MANIFEST, read_runs
+from scara_cosim.sweep.summary import COMPLETED
 
 __all__ = ["UNCERTAINTY_SPEC", "UNCERTAINTY_DIR", "UncertaintyStudy", "uncertainty_spec",
-           "run_uncertainty"]
+           "run_uncertainty", "draw_uncertainty"]
 
 #: The shipped spec (docs/sweep.md): +-20 % on the inertia and friction coefficients,
 #: sensor noise and saturation, for the paper's four controllers and the designed SMCD.
@@ -88,20 +89,23 @@ def _clear(folder: Path) -> None:
 
 
 def _steps(out: Path, spec: SweepSpec) -> int:
-    """Steps simulated: each run's logged length over its step (0 for a rejected run)."""
+    """Steps simulated: a completed run's whole length, a diverged run's up to its stop."""
     frame = read_runs(out)
     dts = frame["dt"] if "dt" in frame else [spec.dts[0]] * len(frame)
     total = 0
-    for t_fail, dt in zip(frame["t_fail"], dts):
-        t = spec.t_end if t_fail is None or not math.isfinite(t_fail) else t_fail
-        total += int(round(t / dt))
+    for status, t_fail, dt in zip(frame["status"], frame["t_fail"], dts):
+        if status in COMPLETED:  # an off-track run's t_fail is when it left the bound
+            total += int(round(spec.t_end / dt))
+        elif status == "diverged" and math.isfinite(t_fail):
+            total += int(round(t_fail / dt))
     return total
 
 
 def run_uncertainty(out: Path, specs: Sequence[ControllerSpec], quick: bool,
                     engine: Engine, quiet: bool = False,
                     fmu: str | None = None) -> UncertaintyStudy | None:
-    """Run the uncertainty sweep into ``out/uncertainty`` and draw its two figures.
+    """Run the uncertainty sweep into ``out/uncertainty`` (no figures: see
+    :func:`draw_uncertainty`, which must run on the main thread).
 
     The summary labels a controller as the reproduction does (a changed gain is named).
     None when no controller of the spec is among ``specs``.
@@ -112,9 +116,14 @@ def run_uncertainty(out: Path, specs: Sequence[ControllerSpec], quick: bool,
     folder = Path(out) / UNCERTAINTY_DIR
     _clear(folder)
     outcome = run_sweep(spec, folder, engine=engine, quiet=quiet, fmu=fmu)
-    summary = outcome.summary
-    files = {"uncertainty": folder,
-             "uncertainty_success": plot_success(summary, Path(out) / "uncertainty_success.png"),
-             "uncertainty_ecdf": plot_ise_ecdf(summary, Path(out) / "uncertainty_ise_ecdf.png")}
-    return UncertaintyStudy(summary=summary, spec=spec.canonical(), steps=_steps(folder, spec),
-                            wall_time=outcome.wall_time, files=files)
+    return UncertaintyStudy(summary=outcome.summary, spec=spec.canonical(),
+                            steps=_steps(folder, spec), wall_time=outcome.wall_time,
+                            files={"uncertainty": folder})
+
+
+def draw_uncertainty(study: UncertaintyStudy, out: Path) -> dict[str, Path]:
+    """The study's two figures in ``out``; returns name to path."""
+    return {"uncertainty_success": plot_success(study.summary,
+                                                Path(out) / "uncertainty_success.png"),
+            "uncertainty_ecdf": plot_ise_ecdf(study.summary,
+                                              Path(out) / "uncertainty_ise_ecdf.png")}
