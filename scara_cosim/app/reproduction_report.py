@@ -160,11 +160,11 @@ def _uncertainty(rep: Reproduction) -> list:
         return []
     figures = {k: rep.files[f"uncertainty_{k}"] for k in ("success", "ecdf")
                if f"uncertainty_{k}" in rep.files}
-    variant = " (its small `[quick]` variant)" if u.spec.get("quick") else ""
+    variant = "; here its small `[quick]` variant" if u.spec.get("quick") else ""
     return [
         Heading("Beyond the paper: when more than FP is unknown"),
         Text("The paper's robustness study moves one number, FP. This section runs the "
-             f"shipped sweep `studies/uncertainty.toml`{variant} (docs/sweep.md): "
+             f"shipped sweep `studies/uncertainty.toml` (docs/sweep.md{variant}): "
              f"{u.summary['runs']} runs in {u.wall_time:.1f} s, each plant drawn at random "
              "and shared by every controller, the controllers keeping the nominal model. "
              "The table of every run is `uncertainty/runs/` (Parquet), its statistics "
