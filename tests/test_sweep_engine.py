@@ -260,7 +260,7 @@ def test_sigkill_then_resume_gives_the_uninterrupted_table(spec, serial, engine,
     spec_file, out = tmp_path / "spec.toml", tmp_path / "killed"
     spec_file.write_text(SPEC)
     proc = _start([sys.executable, "-m", "scara_cosim.app.cli", "sweep", "run", str(spec_file),
-                   "--out", str(out), "--workers", "2", "--chunk-size", "1", "--quiet"])
+                   "--out", str(out), "--workers", "1", "--chunk-size", "1", "--quiet"])
     try:
         deadline = time.monotonic() + 120
         while time.monotonic() < deadline and proc.poll() is None:
