@@ -7,12 +7,13 @@ import dataclasses
 import json
 import math
 import sys
-import time
 from collections.abc import Sequence
 from pathlib import Path
 
 from analysis.settings import ANALYSIS_SIZES
 from scara_cosim.control.registry import CONTROLLERS, ControllerError, make_controller
+from scara_cosim.engine.cluster import EngineError
+from scara_cosim.engine.progress import RunProgress
 from scara_cosim.fmi.build import FmuBuildError, fmu_path
 from scara_cosim.fmi.co_simulation import Plant
 from scara_cosim.sim.master import DEFAULT_DIVERGENCE_BOUND, DEFAULT_DT, simulate
@@ -20,26 +21,14 @@ from scara_cosim.study.experiments import (QUICK_SCALE, TOLERATED_ERROR, experim
                                            results_as_dicts, run_experiment, write_json)
 from scara_cosim.study.robustness import FP_SEARCH_TOL
 
-__all__ = ["main", "build_parser", "Progress"]
+from .sweep_command import add_engine_flags, add_sweep_parser, sweep_command
+
+__all__ = ["main", "build_parser"]
 
 
-class Progress:
-    """A one-line progress bar on stderr (``\\r``-rewritten); silent when ``quiet``."""
-
-    def __init__(self, label: str, quiet: bool = False, width: int = 30) -> None:
-        self.label, self.quiet, self.width = label, quiet, width
-        self._start = time.perf_counter()
-
-    def __call__(self, done: int, total: int) -> None:
-        if self.quiet or total <= 0:
-            return
-        filled = int(self.width * done / total)
-        bar = "#" * filled + "-" * (self.width - filled)
-        elapsed = time.perf_counter() - self._start
-        sys.stderr.write(f"\r{self.label} [{bar}] {done}/{total} {elapsed:5.1f} s")
-        if done >= total:
-            sys.stderr.write("\n")
-        sys.stderr.flush()
+def _progress(args: argparse.Namespace, label: str, unit: str = "runs") -> RunProgress:
+    """The one progress line of every command (plain lines when stderr is no terminal)."""
+    return RunProgress(label, quiet=args.quiet, unit=unit, failures=False)
 
 
 def _positive(name: str):
@@ -70,6 +59,33 @@ def _gain_value(text: str, value: str) -> object:
     if len(parts) not in (1, 2):
         raise argparse.ArgumentTypeError(f"--gain {text!r}: give one value or two (a,b)")
     return parts[0] if len(parts) == 1 else tuple(parts)
+
+
+def _assignment(flag: str):
+    def parse(text: str) -> tuple[str, float]:
+        name, sep, value = text.partition("=")
+        try:
+            number = float(value)
+        except ValueError:
+            number = None
+        if not sep or not name or number is None:
+            raise argparse.ArgumentTypeError(f"{flag} {text!r} must look like NAME=NUMBER")
+        return name.strip(), number
+    return parse
+
+
+def _plant_values(parser, args) -> tuple[float, float, dict]:
+    """FP, t_perturb and the other FMU parameters of ``run --plant``, each checked."""
+    from scara_cosim.sweep.spec import SpecError, check_parameter
+
+    values = {}
+    for name, value in args.plant:
+        try:
+            values[name] = check_parameter(name, value)
+        except SpecError as exc:
+            parser.error(f"--plant {name}={value!r}: {exc}")
+    fp, t_perturb = values.pop("FP", args.fp), values.pop("t_perturb", args.t_perturb)
+    return fp, t_perturb, values
 
 
 def _keyed_gain(text: str) -> tuple[str, str, object]:
@@ -113,9 +129,8 @@ def _tolerated_error_flag(p: argparse.ArgumentParser) -> None:
 
 
 def _common(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--quiet", action="store_true", help="no progress bar on stderr")
-    p.add_argument("--workers", type=int, default=2,
-                   help="processes for independent runs (default 2)")
+    p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
+    add_engine_flags(p, "; 1 runs everything in this process")
 
 
 def _add_run(sub) -> None:
@@ -138,9 +153,13 @@ def _add_run(sub) -> None:
                      default=DEFAULT_DIVERGENCE_BOUND,
                      help="tracking-error norm in m counted as divergence (default "
                           f"{DEFAULT_DIVERGENCE_BOUND:g})")
+    run.add_argument("--plant", type=_assignment("--plant"), action="append", default=[],
+                     metavar="NAME=VALUE",
+                     help="an FMU parameter of the plant by its FMU name, absolute value, e.g. "
+                          "fc1=1.1 (repeatable); the controller keeps the nominal model")
     run.add_argument("--json", type=Path, metavar="FILE", help="write the run result here")
     run.add_argument("--csv", type=Path, metavar="FILE", help="write the signal log here")
-    run.add_argument("--quiet", action="store_true", help="no progress bar on stderr")
+    run.add_argument("--quiet", action="store_true", help="no progress line on stderr")
 
 
 def _add_experiment(sub) -> None:
@@ -212,7 +231,8 @@ def build_parser() -> argparse.ArgumentParser:
         prog="scara-cosim",
         description="Co-simulate the Bosch SR-800 SCARA FMU with the paper's controllers.")
     sub = parser.add_subparsers(dest="command", required=True)
-    for add in (_add_run, _add_experiment, _add_robustness, _add_analyse, _add_reproduce):
+    for add in (_add_run, _add_experiment, _add_robustness, _add_analyse, _add_reproduce,
+                add_sweep_parser):
         add(sub)
     return parser
 
@@ -248,11 +268,13 @@ def _cmd_run(parser, args) -> int:
         controller = make_controller(args.controller, **dict(args.gain))
     except ValueError as exc:
         parser.error(str(exc))
+    fp, t_perturb, overrides = _plant_values(parser, args)
     plant = Plant(args.fmu)
     try:
-        res = simulate(controller, args.t_end, args.dt, fp=args.fp, t_perturb=args.t_perturb,
+        res = simulate(controller, args.t_end, args.dt, fp=fp, t_perturb=t_perturb,
                        divergence_bound=args.divergence_bound, plant=plant,
-                       progress=Progress(f"run {args.controller}", args.quiet))
+                       overrides=overrides or None,
+                       progress=_progress(args, f"run {args.controller}", "steps"))
     finally:
         plant.close()
     res = dataclasses.replace(res, controller=args.controller)  # an import path as given
@@ -274,8 +296,8 @@ def _cmd_experiment(parser, args) -> int:
     out = _writable_dir(parser, args.out)
     specs = _study(parser, args)
     results = run_experiment(args.number, specs, fp=args.fp, quick=args.quick,
-                             workers=args.workers, fmu=args.fmu,
-                             progress=Progress(f"experiment {args.number}", args.quiet))
+                             workers=args.workers, scheduler=args.scheduler, fmu=args.fmu,
+                             progress=_progress(args, f"experiment {args.number}"))
     name = "table1.json" if args.number == 1 else "experiment2.json"
     write_json(out / name, results_as_dicts(results))
     write_experiment_outputs(args.number, results, out, args.quick,
@@ -289,10 +311,11 @@ def _search(args, controllers):
     from scara_cosim.study.robustness import ToleranceCriterion, search_all
 
     exp = experiment(2, args.quick)
-    return search_all(controllers, workers=args.workers, tol=args.tol, fmu=args.fmu,
+    return search_all(controllers, workers=args.workers, scheduler=args.scheduler,
+                      tol=args.tol, fmu=args.fmu,
                       criterion=ToleranceCriterion(args.tolerated_error),
                       t_perturb=exp.t_perturb, t_end=exp.t_end,
-                      progress=Progress("FP search", args.quiet))
+                      progress=_progress(args, "FP search", "searches"))
 
 
 def _cmd_robustness(parser, args) -> int:
@@ -342,10 +365,11 @@ def _cmd_reproduce(parser, args) -> int:
     out = _writable_dir(parser, args.out)
     _writable_file(parser, "--docs", args.docs)
     specs = _study(parser, args)
-    run_reproduction(out, quick=args.quick, workers=args.workers, specs=specs, tol=args.tol,
+    run_reproduction(out, quick=args.quick, workers=args.workers, scheduler=args.scheduler,
+                     specs=specs, tol=args.tol,
                      criterion=ToleranceCriterion(args.tolerated_error), fmu=args.fmu,
-                     progress=lambda label: Progress(label, args.quiet), quiet=args.quiet,
-                     docs=args.docs)
+                     progress=lambda label, unit="runs": _progress(args, label, unit),
+                     quiet=args.quiet, docs=args.docs)
     return 0
 
 
@@ -353,8 +377,6 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Entry point; returns the exit code (2 for bad arguments; 0 also for a diverged run)."""
     parser = build_parser()
     args = parser.parse_args(argv)
-    if getattr(args, "workers", 1) < 1:
-        parser.error(f"--workers {args.workers!r} must be >= 1")
     try:
         # Resolve (and if needed build) the FMU once, not once per worker or phase.
         args.fmu = str(fmu_path())
@@ -362,13 +384,16 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"scara-cosim: {exc}", file=sys.stderr)
         return 2
     handlers = {"run": _cmd_run, "experiment": _cmd_experiment, "robustness": _cmd_robustness,
-                "analyse": _cmd_analyse, "reproduce": _cmd_reproduce}
+                "analyse": _cmd_analyse, "reproduce": _cmd_reproduce, "sweep": sweep_command}
     try:
         return handlers[args.command](parser, args)
     except ControllerError as exc:
         # Names are checked before any run starts; this is a worker process that could not
         # import a controller the parent could.
         parser.exit(2, f"{parser.prog}: error: {exc}\n")
+    except EngineError as exc:  # no cluster at --scheduler, or a task that failed for good
+        print(f"scara-cosim: {exc}", file=sys.stderr)
+        return 2
 
 
 if __name__ == "__main__":

@@ -54,6 +54,16 @@ def _analysis(data: Mapping) -> dict:
                                     "settings")}, "nominal": nominal}
 
 
+def _uncertainty(rep: Reproduction) -> dict | None:
+    """The uncertainty sweep's summary, spec, time and figure names (None: not run)."""
+    u = rep.uncertainty
+    if u is None:
+        return None
+    return {"summary": _plain(u.summary), "spec": _plain(u.spec), "wall_time": u.wall_time,
+            "figures": {k: Path(rep.files[f"uncertainty_{k}"]).name for k in ("success", "ecdf")
+                        if f"uncertainty_{k}" in rep.files}}
+
+
 def _plain(value):
     """A gain as JSON: a pair as a list, a number as a float, anything else as its text."""
     if isinstance(value, (tuple, list)):
@@ -89,6 +99,7 @@ def report_data(rep: Reproduction) -> dict:
                     "difference": p.difference.name, "run": _run(r)}
                    for p, r in rep.probe_results.values()],
         "analysis": _analysis(rep.analysis),
+        "uncertainty": _uncertainty(rep),
         "figures": {k: Path(rep.files[k]).name for k in REPORT_FIGURES
                     if k in rep.files and Path(rep.files[k]).exists()},
         "files": sorted({Path(p).name for p in rep.files.values()}),

@@ -10,6 +10,7 @@ from analysis.pipeline import analysis_blocks
 from scara_cosim.control.registry import is_import_path
 from scara_cosim.report.document import Figure, Heading, Table, Text, to_html, to_markdown
 from scara_cosim.study.experiments import QUICK_SCALE
+from scara_cosim.report.sweep import sweep_blocks
 from scara_cosim.study.paper import PAPER_LABELS, PAPER_TABLE1
 
 from .differences import differences_section
@@ -167,6 +168,24 @@ def _robustness(data: Mapping, folder: Path) -> list:
     ]
 
 
+def _uncertainty(data: Mapping, folder: Path) -> list:
+    u = data.get("uncertainty")
+    if not u:
+        return []
+    figures = {k: folder / name for k, name in u["figures"].items()}
+    variant = "; here its small `[quick]` variant" if u["spec"].get("quick") else ""
+    return [
+        Heading("Beyond the paper: when more than FP is unknown"),
+        Text("The paper's robustness study moves one number, FP. This section runs the "
+             f"shipped sweep `studies/uncertainty.toml` (docs/sweep.md{variant}): "
+             f"{u['summary']['runs']} runs in {u['wall_time']:.1f} s, each plant drawn at random "
+             "and shared by every controller, the controllers keeping the nominal model. "
+             "The table of every run is `uncertainty/runs/` (Parquet), its statistics "
+             "`uncertainty/summary.json`."),
+        *sweep_blocks(u["summary"], u["spec"], figures, level=3),
+    ]
+
+
 def _analysis(data: Mapping, folder: Path) -> list:
     if not data["analysis"]:
         return []
@@ -193,7 +212,8 @@ def build_report(data: Mapping, folder: Path | None = None) -> list:
     """
     folder = Path(".") if folder is None else Path(folder)
     return (_intro(data) + _table1(data, folder) + _experiment2(data, folder)
-            + _robustness(data, folder) + _analysis(data, folder) + differences_section(data)
+            + _robustness(data, folder) + _uncertainty(data, folder)
+            + _analysis(data, folder) + differences_section(data)
             + _files(data))
 
 
