@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import datetime
+import json
 import subprocess
 from collections.abc import Mapping
 from pathlib import Path
@@ -59,7 +60,9 @@ def _uncertainty(rep: Reproduction) -> dict | None:
     u = rep.uncertainty
     if u is None:
         return None
-    return {"summary": _plain(u.summary), "spec": _plain(u.spec), "wall_time": u.wall_time,
+    # a JSON round trip: the stored data must render the same as the live one
+    as_json = json.loads(json.dumps({"summary": u.summary, "spec": u.spec}, default=float))
+    return {**as_json, "wall_time": u.wall_time,
             "figures": {k: Path(rep.files[f"uncertainty_{k}"]).name for k in ("success", "ecdf")
                         if f"uncertainty_{k}" in rep.files}}
 
