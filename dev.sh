@@ -2,7 +2,7 @@
 # Sets up the project from the repository alone (virtual environment, built FMU), then runs a job.
 #   ./dev.sh test                 run the test suite
 #   ./dev.sh reproduce --out DIR  rerun the paper's study and write the report
-#   ./dev.sh build-fmu            only build build/ScaraSR800.fmu
+#   ./dev.sh build-fmu            only build the FMUs (build/ScaraSR800.fmu, ScaraSR800_fmi3.fmu)
 #   ./dev.sh bench                run the benchmark scripts
 set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
@@ -10,7 +10,35 @@ cd "$here"
 venv="$here/.venv"
 py="$venv/bin/python"
 
-if [ ! -x "$py" ] || ! "$py" -c "import scara_cosim, fmpy, control, pytest" 2>/dev/null; then
+# System packages, Debian names: the win64 binaries (MinGW-w64 cross compiler) and their
+# test (Wine), and valgrind for the FMU's memory test. Without them the FMU is built with
+# linux64 binaries only, and the win64 tests or the valgrind test skip.
+missing=()
+command -v x86_64-w64-mingw32-gcc >/dev/null || missing+=(gcc-mingw-w64-x86-64)
+command -v wine64 >/dev/null || [ -x /usr/lib/wine/wine64 ] || missing+=(wine64)
+command -v valgrind >/dev/null || missing+=(valgrind)
+if [ ${#missing[@]} -gt 0 ]; then
+  if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null; then
+    echo "dev.sh: installing ${missing[*]} (win64 binaries, their test under Wine, valgrind)" >&2
+    log="$(mktemp)"
+    if ! { apt-get update -qq &&
+           DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends \
+             "${missing[@]}"; } >"$log" 2>&1; then
+      cat "$log" >&2
+      echo "dev.sh: installing ${missing[*]} failed: the tests that need them are skipped" >&2
+    fi
+    rm -f "$log"
+  else
+    echo "dev.sh: ${missing[*]} not installed (needs root and apt-get): the FMU gets linux64" \
+         "binaries only, and the win64 or valgrind tests skip" >&2
+  fi
+fi
+
+# libcosimpy (the test extra's second importer) has wheels for Linux x86_64 and Windows only
+deps_check='import platform, scara_cosim, fmpy, control, pytest, distributed, pyarrow, pandas
+if (platform.system(), platform.machine()) in {("Linux", "x86_64"), ("Windows", "AMD64")}:
+    import libcosimpy'
+if [ ! -x "$py" ] || ! "$py" -c "$deps_check" 2>/dev/null; then
   echo "dev.sh: creating the virtual environment in .venv" >&2
   python3 -m venv "$venv"
   "$py" -m pip install --quiet --upgrade pip

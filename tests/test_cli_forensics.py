@@ -42,3 +42,13 @@ def test_quick_forensics_of_one_row_writes_its_files(capsys, tmp_path):
         assert set(scans) == {"pdg"} and scans["pdg"]["fp"][0] == 1.0
     out = capsys.readouterr()
     assert out.out.startswith("PD+G: ")  # the row's sentence
+
+
+def test_two_workers_on_the_engine_give_the_same_forensics_as_one(tmp_path):
+    """The runs go to a local Dask cluster; every number is as in this process."""
+    one, two = tmp_path / "one", tmp_path / "two"
+    for folder, workers in ((one, "1"), (two, "2")):
+        assert main(["forensics", "--out", str(folder), "--quick", "--rows", "pdg",
+                     "--workers", workers, "--quiet"]) == 0
+    a, b = (json.loads((f / "forensics.json").read_text()) for f in (one, two))
+    assert a["hypotheses"] == b["hypotheses"] and a["thresholds"] == b["thresholds"]

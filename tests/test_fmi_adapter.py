@@ -8,7 +8,7 @@ from fmpy.fmi2 import FMU2Slave
 
 from scara_cosim.control.joint_space import PD
 from scara_cosim.fmi.co_simulation import Plant
-from scara_cosim.fmi.instance import FmiStatus, PlantError
+from scara_cosim.fmi.instance import FmiStatus, FmuInstance, PlantError
 from scara_cosim.model.parameters import nominal_parameters
 from scara_cosim.sim.master import simulate
 
@@ -48,7 +48,9 @@ def test_failed_step_is_logged_at_its_step_without_fmpys_private_functions(monke
     if not hasattr(FMU2Slave, "_call"):
         pytest.skip("this fmpy has no FMU2Slave._call to simulate an older fmpy with")
     normal = _diverging_run()
-    monkeypatch.setattr(sys.modules[Plant.__module__], "FMU2Slave", FMU2SlaveWithoutFunctions)
+    # the adapter picks fmpy's class by FMI version and interface from this table
+    monkeypatch.setitem(sys.modules[FmuInstance.__module__]._CLASSES, (2, "cs"),
+                        FMU2SlaveWithoutFunctions)
     plant = Plant()
     try:
         assert not hasattr(plant._fmu, "_functions")

@@ -8,7 +8,7 @@ from collections.abc import Callable, Iterable, Sequence
 from concurrent.futures import ThreadPoolExecutor, as_completed
 from pathlib import Path
 
-from scara_cosim.study.experiments import experiment, write_json
+from scara_cosim.study.experiments import TOLERATED_ERROR, experiment, write_json
 from scara_cosim.fmi.build import fmu_path
 
 from .catalogue import ROWS, row_hypotheses
@@ -167,8 +167,6 @@ def _thresholds(fits_by_row: dict[str, list[FitResult]], records: Sequence[dict]
                 mapper: Mapper, quick: bool, t_end: float,
                 bar: Callable[[int, int], None] | None) -> dict:
     """Hypothesis 6 on the rows' printed runs and on their best explanations."""
-    from scara_cosim.study.robustness import ToleranceCriterion
-
     exp2 = experiment(2)
     if quick:
         exp2 = dataclasses.replace(exp2, t_end=2.0 * QUICK_T_END, t_perturb=QUICK_T_END)
@@ -192,7 +190,7 @@ def _thresholds(fits_by_row: dict[str, list[FitResult]], records: Sequence[dict]
     results = dict(zip(unique, mapper(scan_fp, tasks)))
     if bar:
         bar(1, 1)
-    bound = ToleranceCriterion().tolerated_error
+    bound = TOLERATED_ERROR
     out = {"t_perturb": exp2.t_perturb, "t_end": exp2.t_end, "best_hypotheses": chosen}
     for name, configs in sets.items():
         scans = {row: results[(row, c.replace(t_end=exp2.t_end, loop="sampled",

@@ -140,13 +140,15 @@ def rectangle_indexes(result: RunResult) -> tuple[float, float, float, float]:
     return (float(dt @ ex2), float(dt @ ey2), float(dt @ (t * ex2)), float(dt @ (t * ey2)))
 
 
-def _sampled(config: RunConfig) -> RunIndexes:
-    plant = Plant(config.fmu)
+def _sampled(config: RunConfig, plant: Plant | None) -> RunIndexes:
+    own = plant is None
+    plant = Plant(config.fmu) if own else plant
     try:
         res = simulate(config.build_controller(), config.t_end, config.dt, q0=config.q0,
                        plant=plant, overrides=dict(config.plant) or None)
     finally:
-        plant.close()
+        if own:
+            plant.close()
     if not res.ok or res.metrics is None:
         return RunIndexes("diverged", (math.nan,) * 4, f"t={res.t_fail}: {res.reason}")
     m = res.metrics
@@ -164,11 +166,13 @@ def _continuous(config: RunConfig) -> RunIndexes:
     return RunIndexes("ok", (*res.ise, *res.itse))
 
 
-def run_indexes(config: RunConfig) -> RunIndexes:
+def run_indexes(config: RunConfig, plant: Plant | None = None) -> RunIndexes:
     """Run ``config`` in this process and return its indexes; never raises on divergence.
 
-    A bad configuration (unknown controller or gain) still raises ``ValueError``.
+    ``plant`` is a co-simulation instance to reuse for a sampled run (re-initialised and
+    left open); a continuous run opens its own model-exchange instance. A bad
+    configuration (unknown controller or gain) still raises ``ValueError``.
     """
     wall = time.perf_counter()
-    out = _continuous(config) if config.loop == "continuous" else _sampled(config)
+    out = _continuous(config) if config.loop == "continuous" else _sampled(config, plant)
     return dataclasses.replace(out, wall_time=time.perf_counter() - wall)

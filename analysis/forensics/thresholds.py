@@ -26,7 +26,7 @@ import numpy as np
 from scara_cosim.sim.master import Master
 from scara_cosim.study.paper import PAPER_FP_TOLERATED
 from scara_cosim.fmi.co_simulation import Plant
-from scara_cosim.study.robustness import global_ceiling
+from scara_cosim.model.dynamics import fp_ceiling
 
 from .runs import RunConfig
 
@@ -82,7 +82,7 @@ class FpRun:
 
 def scan_grid(paper_fp: float, quick: bool = False) -> tuple[float, ...]:
     """FP values to scan: a coarse grid to the ceiling, plus 0.5 and 5 % either side of the paper's."""
-    top = global_ceiling()
+    top = fp_ceiling()
     coarse = np.linspace(1.0, top, 3 if quick else 7)
     near = [paper_fp - 0.05 * paper_fp, paper_fp - 0.5, paper_fp + 0.5, paper_fp + 0.05 * paper_fp]
     values = sorted({round(float(v), 6) for v in (*coarse, *near) if 1.0 <= v <= top})
@@ -96,10 +96,14 @@ def _bins(t: np.ndarray, norm: np.ndarray, t0: float) -> np.ndarray:
     return out
 
 
-def scan_fp(task: ScanTask) -> list[FpRun]:
-    """Run ``task`` in this process: experiment 2's second half at every FP."""
+def scan_fp(task: ScanTask, plant: Plant | None = None) -> list[FpRun]:
+    """Run ``task`` in this process: experiment 2's second half at every FP.
+
+    ``plant`` is an instance to reuse (left open); one is made and closed otherwise.
+    """
     cfg = task.config
-    plant = Plant(cfg.fmu)
+    own = plant is None
+    plant = Plant(cfg.fmu) if own else plant
     master = Master(cfg.build_controller(), task.t_end, cfg.dt, plant=plant)
     out = []
     try:
@@ -115,8 +119,9 @@ def scan_fp(task: ScanTask) -> list[FpRun]:
             out.append(FpRun(float(fp), res.status, res.t_fail,
                              _bins(res.log.t[after], res.log.error_norm[after], task.t_perturb)))
     finally:
-        master.free()
-        plant.close()
+        master.free()  # its snapshot; the plant is not the master's own
+        if own:
+            plant.close()
     return out
 
 

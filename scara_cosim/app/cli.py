@@ -3,42 +3,33 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import math
 import sys
-import time
 from collections.abc import Sequence
 from pathlib import Path
 
-from scara_cosim.control.registry import make_controller
+from analysis.settings import ANALYSIS_SIZES
+from scara_cosim.control.registry import CONTROLLERS, ControllerError, make_controller
+from scara_cosim.engine.cluster import EngineError
+from scara_cosim.engine.progress import RunProgress
 from scara_cosim.fmi.build import FmuBuildError, fmu_path
 from scara_cosim.fmi.co_simulation import Plant
 from scara_cosim.sim.master import DEFAULT_DIVERGENCE_BOUND, DEFAULT_DT, simulate
-from scara_cosim.study.experiments import (ALL_CONTROLLERS, experiment, results_as_dicts,
-                                           run_experiment, write_json)
+from scara_cosim.study.experiments import (QUICK_SCALE, TOLERATED_ERROR, experiment,
+                                           results_as_dicts, run_experiment, write_json)
+from scara_cosim.study.robustness import FP_SEARCH_TOL
 
 from .forensics_command import add_forensics, cmd_forensics
+from .sweep_command import add_engine_flags, add_sweep_parser, sweep_command
 
-__all__ = ["main", "build_parser", "Progress"]
+__all__ = ["main", "build_parser"]
 
 
-class Progress:
-    """A one-line progress bar on stderr (``\\r``-rewritten); silent when ``quiet``."""
-
-    def __init__(self, label: str, quiet: bool = False, width: int = 30) -> None:
-        self.label, self.quiet, self.width = label, quiet, width
-        self._start = time.perf_counter()
-
-    def __call__(self, done: int, total: int) -> None:
-        if self.quiet or total <= 0:
-            return
-        filled = int(self.width * done / total)
-        bar = "#" * filled + "-" * (self.width - filled)
-        elapsed = time.perf_counter() - self._start
-        sys.stderr.write(f"\r{self.label} [{bar}] {done}/{total} {elapsed:5.1f} s")
-        if done >= total:
-            sys.stderr.write("\n")
-        sys.stderr.flush()
+def _progress(args: argparse.Namespace, label: str, unit: str = "runs") -> RunProgress:
+    """The one progress line of every command (plain lines when stderr is no terminal)."""
+    return RunProgress(label, quiet=args.quiet, unit=unit, failures=False)
 
 
 def _positive(name: str):
@@ -57,6 +48,10 @@ def _gain(text: str) -> tuple[str, object]:
     name, sep, value = text.partition("=")
     if not sep or not name:
         raise argparse.ArgumentTypeError(f"--gain {text!r} must look like NAME=VALUE")
+    return name, _gain_value(text, value)
+
+
+def _gain_value(text: str, value: str) -> object:
     try:
         parts = [float(v) for v in value.split(",")]
     except ValueError:
@@ -64,16 +59,45 @@ def _gain(text: str) -> tuple[str, object]:
             f"--gain {text!r}: {value!r} is not a number or a pair 'a,b'") from None
     if len(parts) not in (1, 2):
         raise argparse.ArgumentTypeError(f"--gain {text!r}: give one value or two (a,b)")
-    return name, parts[0] if len(parts) == 1 else tuple(parts)
+    return parts[0] if len(parts) == 1 else tuple(parts)
+
+
+def _assignment(flag: str):
+    def parse(text: str) -> tuple[str, float]:
+        name, sep, value = text.partition("=")
+        try:
+            number = float(value)
+        except ValueError:
+            number = None
+        if not sep or not name or number is None:
+            raise argparse.ArgumentTypeError(f"{flag} {text!r} must look like NAME=NUMBER")
+        return name.strip(), number
+    return parse
+
+
+def _plant_values(parser, args) -> tuple[float, float, dict]:
+    """FP, t_perturb and the other FMU parameters of ``run --plant``, each checked."""
+    from scara_cosim.sweep.spec import SpecError, check_parameter
+
+    values = {}
+    for name, value in args.plant:
+        try:
+            values[name] = check_parameter(name, value)
+        except SpecError as exc:
+            parser.error(f"--plant {name}={value!r}: {exc}")
+    fp, t_perturb = values.pop("FP", args.fp), values.pop("t_perturb", args.t_perturb)
+    return fp, t_perturb, values
 
 
 def _keyed_gain(text: str) -> tuple[str, str, object]:
-    key, sep, rest = text.partition(":")
-    if not sep or not key:
+    # The key may be an import path with its own ':' (mypkg.laws:MyLaw:kp=60): the gain
+    # name is what follows the last ':' before the '='.
+    head, eq, value = text.partition("=")
+    key, sep, name = head.rpartition(":")
+    if not (sep and key and name and eq):
         raise argparse.ArgumentTypeError(f"--gain {text!r} must look like KEY:NAME=VALUE, "
-                                         "e.g. pd:kp=60 or smcd:lp=14.2")
-    name, value = _gain(rest)
-    return key, name, value
+                                         "e.g. pd:kp=60, smcd:lp=14.2 or mypkg.laws:MyLaw:kp=60")
+    return key, name, _gain_value(text, value)
 
 
 def _keys(text: str) -> list[str]:
@@ -86,28 +110,40 @@ def _keys(text: str) -> list[str]:
 def _study_flags(p: argparse.ArgumentParser) -> None:
     p.add_argument("--controllers", type=_keys, default=None, metavar="LIST",
                    help="comma-separated keys of the study (default all: pd, pdg, id, smcd, "
-                        "smcd-task, smcd-designed)")
+                        "smcd-task, smcd-designed) or import paths package.module:ClassName "
+                        "of controllers of your own")
     p.add_argument("--gain", type=_keyed_gain, action="append", default=[],
                    metavar="KEY:NAME=VALUE",
-                   help="change one controller's gain, e.g. pd:kp=60 or pd:kp=60,30 "
-                        "(repeatable); the row is then no longer the paper's")
+                   help="change one controller's gain, e.g. pd:kp=60, pd:kp=60,30 or "
+                        "my_laws:JointPID:ki=5 (repeatable); the row is then no longer the "
+                        "paper's")
+
+
+_QUICK_HELP = f"runs {round(1 / QUICK_SCALE)} times shorter"
+
+
+def _tolerated_error_flag(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--tolerated-error", type=_positive("--tolerated-error"),
+                   default=TOLERATED_ERROR,
+                   help="error norm in m a tolerated run stays below "
+                        f"(default {TOLERATED_ERROR:g})")
 
 
 def _common(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--quiet", action="store_true", help="no progress bar on stderr")
-    p.add_argument("--workers", type=int, default=2,
-                   help="processes for independent runs (default 2)")
+    p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
+    add_engine_flags(p, "; 1 runs everything in this process")
 
 
 def _add_run(sub) -> None:
     run = sub.add_parser("run", help="one closed-loop run",
                          description="One closed-loop run from rest at q = (0, 0).")
-    run.add_argument("--controller", required=True, choices=ALL_CONTROLLERS,
-                     help="control law")
-    run.add_argument("--t-end", type=_positive("--t-end"), default=130.0,
-                     help="run length in s (default 130, experiment 1)")
+    run.add_argument("--controller", required=True, metavar="NAME",
+                     help=f"control law: {', '.join(CONTROLLERS)}, or an import path "
+                          "package.module:ClassName of a Controller subclass of your own")
+    run.add_argument("--t-end", type=_positive("--t-end"), default=experiment(1).t_end,
+                     help=f"run length in s (default {experiment(1).t_end:g}, experiment 1)")
     run.add_argument("--dt", type=_positive("--dt"), default=DEFAULT_DT,
-                     help="communication step in s (default 0.001)")
+                     help=f"communication step in s (default {DEFAULT_DT:g})")
     run.add_argument("--fp", type=_positive("--fp"), default=1.0,
                      help="inertia perturbation factor on the plant (default 1)")
     run.add_argument("--t-perturb", type=float, default=0.0,
@@ -116,21 +152,27 @@ def _add_run(sub) -> None:
                      help="controller argument, e.g. kp=40 or kp=40,20 (repeatable)")
     run.add_argument("--divergence-bound", type=_positive("--divergence-bound"),
                      default=DEFAULT_DIVERGENCE_BOUND,
-                     help="tracking-error norm in m counted as divergence (default 1)")
+                     help="tracking-error norm in m counted as divergence (default "
+                          f"{DEFAULT_DIVERGENCE_BOUND:g})")
+    run.add_argument("--plant", type=_assignment("--plant"), action="append", default=[],
+                     metavar="NAME=VALUE",
+                     help="an FMU parameter of the plant by its FMU name, absolute value, e.g. "
+                          "fc1=1.1 (repeatable); the controller keeps the nominal model")
     run.add_argument("--json", type=Path, metavar="FILE", help="write the run result here")
     run.add_argument("--csv", type=Path, metavar="FILE", help="write the signal log here")
-    run.add_argument("--quiet", action="store_true", help="no progress bar on stderr")
+    run.add_argument("--quiet", action="store_true", help="no progress line on stderr")
 
 
 def _add_experiment(sub) -> None:
     exp = sub.add_parser("experiment", help="experiment 1 or 2 for every controller")
-    exp.add_argument("number", type=int, choices=(1, 2), help="1: 130 s nominal; 2: 260 s, "
-                     "FP from 130 s")
+    one, two = experiment(1), experiment(2)
+    exp.add_argument("number", type=int, choices=(1, 2), help=f"1: {one.t_end:g} s nominal; "
+                     f"2: {two.t_end:g} s, FP from {two.t_perturb:g} s")
     exp.add_argument("--fp", type=_positive("--fp"), default=None,
                      help="experiment 2's FP for all controllers (default: the paper's "
                           "value per controller)")
     exp.add_argument("--out", type=Path, required=True, help="output folder")
-    exp.add_argument("--quick", action="store_true", help="tenfold shorter runs")
+    exp.add_argument("--quick", action="store_true", help=_QUICK_HELP)
     _study_flags(exp)
     _common(exp)
 
@@ -138,11 +180,10 @@ def _add_experiment(sub) -> None:
 def _add_robustness(sub) -> None:
     rob = sub.add_parser("robustness", help="largest tolerated FP per controller")
     rob.add_argument("--out", type=Path, required=True, help="output folder")
-    rob.add_argument("--tol", type=_positive("--tol"), default=0.5,
-                     help="bisection tolerance in FP (default 0.5)")
-    rob.add_argument("--tolerated-error", type=_positive("--tolerated-error"), default=0.1,
-                     help="error norm in m a tolerated run stays below (default 0.1)")
-    rob.add_argument("--quick", action="store_true", help="tenfold shorter runs")
+    rob.add_argument("--tol", type=_positive("--tol"), default=FP_SEARCH_TOL,
+                     help=f"bisection tolerance in FP (default {FP_SEARCH_TOL:g})")
+    _tolerated_error_flag(rob)
+    rob.add_argument("--quick", action="store_true", help=_QUICK_HELP)
     _study_flags(rob)
     _common(rob)
 
@@ -152,8 +193,11 @@ def _add_analyse(sub) -> None:
                          description="python-control analysis: SMCD surface roots, "
                                      "frozen-time poles along the flower, poles against FP.")
     ana.add_argument("--out", type=Path, required=True, help="output folder")
+    quick, full = ANALYSIS_SIZES[True], ANALYSIS_SIZES[False]
     ana.add_argument("--quick", action="store_true",
-                     help="24 points, 6 FP values, tolerance 0.5 (instead of 48, 16, 0.1)")
+                     help=f"{quick['n_points']} points, {quick['n_fp']} FP values, tolerance "
+                          f"{quick['tol']:g} (instead of {full['n_points']}, {full['n_fp']}, "
+                          f"{full['tol']:g})")
     ana.add_argument("--robustness", type=Path, metavar="FILE",
                      help="robustness.json of a time-domain FP search, joined into the table")
     _study_flags(ana)
@@ -167,13 +211,14 @@ def _add_reproduce(sub) -> None:
                     "each difference from the paper, the linear analysis, and report.md / "
                     "report.html (self-contained) with every figure.")
     rep.add_argument("--out", type=Path, required=True, help="output folder")
+    one, two = experiment(1, quick=True), experiment(2, quick=True)
     rep.add_argument("--quick", action="store_true",
-                     help="13 s / 26 s runs (perturbation at 13 s) and a coarser analysis: "
-                          "the whole pipeline in well under a minute")
-    rep.add_argument("--tol", type=_positive("--tol"), default=0.5,
-                     help="FP search tolerance (default 0.5)")
-    rep.add_argument("--tolerated-error", type=_positive("--tolerated-error"), default=0.1,
-                     help="error norm in m a tolerated run stays below (default 0.1)")
+                     help=f"{one.t_end:g} s / {two.t_end:g} s runs (perturbation at "
+                          f"{two.t_perturb:g} s) and a coarser analysis: the whole pipeline "
+                          "in a few minutes")
+    rep.add_argument("--tol", type=_positive("--tol"), default=FP_SEARCH_TOL,
+                     help=f"FP search tolerance (default {FP_SEARCH_TOL:g})")
+    _tolerated_error_flag(rep)
     _study_flags(rep)
     rep.add_argument("--docs", type=Path, metavar="FILE",
                      help="also write the report's text and tables (no figures) to FILE, "
@@ -188,7 +233,7 @@ def build_parser() -> argparse.ArgumentParser:
         description="Co-simulate the Bosch SR-800 SCARA FMU with the paper's controllers.")
     sub = parser.add_subparsers(dest="command", required=True)
     for add in (_add_run, _add_experiment, _add_robustness, _add_analyse, _add_reproduce,
-                add_forensics):
+                add_sweep_parser, add_forensics):
         add(sub)
     return parser
 
@@ -224,13 +269,16 @@ def _cmd_run(parser, args) -> int:
         controller = make_controller(args.controller, **dict(args.gain))
     except ValueError as exc:
         parser.error(str(exc))
+    fp, t_perturb, overrides = _plant_values(parser, args)
     plant = Plant(args.fmu)
     try:
-        res = simulate(controller, args.t_end, args.dt, fp=args.fp, t_perturb=args.t_perturb,
+        res = simulate(controller, args.t_end, args.dt, fp=fp, t_perturb=t_perturb,
                        divergence_bound=args.divergence_bound, plant=plant,
-                       progress=Progress(f"run {args.controller}", args.quiet))
+                       overrides=overrides or None,
+                       progress=_progress(args, f"run {args.controller}", "steps"))
     finally:
         plant.close()
+    res = dataclasses.replace(res, controller=args.controller)  # an import path as given
     data = res.to_dict()
     if args.json:
         write_json(args.json, data)
@@ -249,8 +297,8 @@ def _cmd_experiment(parser, args) -> int:
     out = _writable_dir(parser, args.out)
     specs = _study(parser, args)
     results = run_experiment(args.number, specs, fp=args.fp, quick=args.quick,
-                             workers=args.workers, fmu=args.fmu,
-                             progress=Progress(f"experiment {args.number}", args.quiet))
+                             workers=args.workers, scheduler=args.scheduler, fmu=args.fmu,
+                             progress=_progress(args, f"experiment {args.number}"))
     name = "table1.json" if args.number == 1 else "experiment2.json"
     write_json(out / name, results_as_dicts(results))
     write_experiment_outputs(args.number, results, out, args.quick,
@@ -264,10 +312,11 @@ def _search(args, controllers):
     from scara_cosim.study.robustness import ToleranceCriterion, search_all
 
     exp = experiment(2, args.quick)
-    return search_all(controllers, workers=args.workers, tol=args.tol, fmu=args.fmu,
+    return search_all(controllers, workers=args.workers, scheduler=args.scheduler,
+                      tol=args.tol, fmu=args.fmu,
                       criterion=ToleranceCriterion(args.tolerated_error),
                       t_perturb=exp.t_perturb, t_end=exp.t_end,
-                      progress=Progress("FP search", args.quiet))
+                      progress=_progress(args, "FP search", "searches"))
 
 
 def _cmd_robustness(parser, args) -> int:
@@ -317,24 +366,23 @@ def _cmd_reproduce(parser, args) -> int:
     out = _writable_dir(parser, args.out)
     _writable_file(parser, "--docs", args.docs)
     specs = _study(parser, args)
-    run_reproduction(out, quick=args.quick, workers=args.workers, specs=specs, tol=args.tol,
+    run_reproduction(out, quick=args.quick, workers=args.workers, scheduler=args.scheduler,
+                     specs=specs, tol=args.tol,
                      criterion=ToleranceCriterion(args.tolerated_error), fmu=args.fmu,
-                     progress=lambda label: Progress(label, args.quiet), quiet=args.quiet,
-                     docs=args.docs)
+                     progress=lambda label, unit="runs": _progress(args, label, unit),
+                     quiet=args.quiet, docs=args.docs)
     return 0
 
 
 def _cmd_forensics(parser, args) -> int:
     _writable_dir(parser, args.out)
-    return cmd_forensics(parser, args, Progress)
+    return cmd_forensics(parser, args, lambda label, unit="runs": _progress(args, label, unit))
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point; returns the exit code (2 for bad arguments; 0 also for a diverged run)."""
     parser = build_parser()
     args = parser.parse_args(argv)
-    if getattr(args, "workers", 1) < 1:
-        parser.error(f"--workers {args.workers!r} must be >= 1")
     try:
         # Resolve (and if needed build) the FMU once, not once per worker or phase.
         args.fmu = str(fmu_path())
@@ -342,9 +390,17 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"scara-cosim: {exc}", file=sys.stderr)
         return 2
     handlers = {"run": _cmd_run, "experiment": _cmd_experiment, "robustness": _cmd_robustness,
-                "analyse": _cmd_analyse, "reproduce": _cmd_reproduce,
+                "analyse": _cmd_analyse, "reproduce": _cmd_reproduce, "sweep": sweep_command,
                 "forensics": _cmd_forensics}
-    return handlers[args.command](parser, args)
+    try:
+        return handlers[args.command](parser, args)
+    except ControllerError as exc:
+        # Names are checked before any run starts; this is a worker process that could not
+        # import a controller the parent could.
+        parser.exit(2, f"{parser.prog}: error: {exc}\n")
+    except EngineError as exc:  # no cluster at --scheduler, or a task that failed for good
+        print(f"scara-cosim: {exc}", file=sys.stderr)
+        return 2
 
 
 if __name__ == "__main__":

@@ -3,19 +3,21 @@
 from __future__ import annotations
 
 import argparse
-import contextlib
 import sys
-from collections.abc import Callable, Iterator
-from concurrent.futures import ProcessPoolExecutor
+from collections.abc import Callable
 from pathlib import Path
 
 from analysis.forensics.catalogue import ROWS
-from analysis.forensics.fit import Mapper, serial_map
+from analysis.forensics.engine_map import engine_concurrency, engine_mapper
 from analysis.forensics.pipeline import (QUICK_T_END, parse_rows, run_forensics,
                                          write_forensics_outputs)
 from analysis.forensics.verdict import row_sentence
+from scara_cosim.engine.cluster import Engine
+from scara_cosim.fmi.build import fmu_path
 
-__all__ = ["add_forensics", "cmd_forensics", "parallel_map", "forensics_phase"]
+from .sweep_command import add_engine_flags
+
+__all__ = ["add_forensics", "cmd_forensics", "forensics_phase"]
 
 
 def _rows(text: str) -> tuple[str, ...]:
@@ -39,41 +41,31 @@ def add_forensics(sub) -> None:
                         "explains nothing")
     p.add_argument("--rows", type=_rows, default=tuple(ROWS), metavar="LIST",
                    help=f"comma-separated rows of Table 1 (default all: {','.join(ROWS)})")
-    p.add_argument("--workers", type=int, default=2,
-                   help="processes for independent runs (default 2)")
-    p.add_argument("--quiet", action="store_true", help="no progress on stderr")
+    p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
+    add_engine_flags(p, "; 1 runs everything in this process")
 
 
-@contextlib.contextmanager
-def parallel_map(workers: int) -> Iterator[Mapper]:
-    """A map over ``workers`` processes (this process alone for 1), kept open for a phase."""
-    if workers <= 1:
-        yield serial_map
-        return
-    with ProcessPoolExecutor(max_workers=workers) as pool:
-        yield lambda fn, items: list(pool.map(fn, items))
-
-
-def forensics_phase(out: Path, *, rows=tuple(ROWS), quick: bool = False, workers: int = 2,
+def forensics_phase(out: Path, engine: Engine, *, rows=tuple(ROWS), quick: bool = False,
                     fmu: str | None = None,
-                    progress: Callable[[str], Callable[[int, int], None] | None] | None = None
+                    progress: Callable[..., Callable[[int, int], None] | None] | None = None
                     ) -> tuple[dict, dict[str, Path]]:
-    """Run the forensics on ``workers`` processes and write its files into ``out``.
+    """Run the forensics on ``engine`` and write its files into ``out``.
 
     Returns the forensics.json content and the files written (name to path).
     """
-    with parallel_map(workers) as mapper:
-        # Fits advance one residual at a time: a few per worker keep every worker busy.
-        data = run_forensics(rows, quick=quick, mapper=mapper, concurrency=2 * workers,
-                             fmu=fmu, progress=progress)
+    fmu = str(fmu or fmu_path())
+    data = run_forensics(rows, quick=quick, mapper=engine_mapper(engine, fmu),
+                         concurrency=engine_concurrency(engine), fmu=fmu,
+                         progress=(lambda label: progress(f"forensics {label}", "parts"))
+                         if progress else None)
     return data, write_forensics_outputs(out, data)
 
 
-def cmd_forensics(parser: argparse.ArgumentParser, args, progress_bar) -> int:
-    """Handler: ``progress_bar(label, quiet)`` makes the progress callbacks."""
-    data, files = forensics_phase(args.out, rows=args.rows, quick=args.quick,
-                                  workers=args.workers, fmu=args.fmu,
-                                  progress=lambda label: progress_bar(label, args.quiet))
+def cmd_forensics(parser: argparse.ArgumentParser, args, progress) -> int:
+    """Handler: ``progress(label, unit)`` makes the progress callbacks."""
+    with Engine.for_batch(args.workers, args.scheduler) as engine:
+        data, files = forensics_phase(args.out, engine, rows=args.rows, quick=args.quick,
+                                      fmu=args.fmu, progress=progress)
     if not args.quiet:
         for row in args.rows:
             print(row_sentence(row, data))

@@ -1,0 +1,50 @@
+"""The forensics' map on the study's Dask engine: each run on a worker, with that worker's FMU copy and plant."""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+from scara_cosim.engine.cluster import Engine
+
+from .fit import Mapper
+from .runs import RunConfig
+from .thresholds import ScanTask
+
+__all__ = ["engine_mapper", "engine_concurrency"]
+
+
+def _here(item, fmu: str):
+    """``item`` (a RunConfig or a ScanTask) pointed at the FMU file of this process."""
+    if isinstance(item, ScanTask):
+        return dataclasses.replace(item, config=item.config.replace(fmu=fmu))
+    if isinstance(item, RunConfig):
+        return item.replace(fmu=fmu)
+    raise TypeError(f"the forensics maps RunConfig or ScanTask items, not {type(item).__name__}")
+
+
+def _on_worker(item, handle, function: Callable):
+    context = handle.context()
+    return function(_here(item, context.fmu), plant=context.plant())
+
+
+def engine_mapper(engine: Engine, fmu: str | Path) -> Mapper:
+    """A :data:`~analysis.forensics.fit.Mapper` that runs every item on ``engine``.
+
+    The FMU goes to the workers once (:meth:`Engine.register_fmu`); each run uses the
+    worker's copy and its reusable co-simulation plant, so ``function`` must accept a
+    ``plant`` keyword (as :func:`~analysis.forensics.runs.run_indexes` and
+    :func:`~analysis.forensics.thresholds.scan_fp` do).
+    """
+    handle = engine.register_fmu(fmu)
+
+    def mapper(function: Callable, items: Sequence) -> list:
+        return engine.map(_on_worker, list(items), handle, function)
+
+    return mapper
+
+
+def engine_concurrency(engine: Engine) -> int:
+    """Hypotheses to fit at once: two per worker thread keep every worker busy."""
+    return 1 if engine.in_process else 2 * engine.threads()
