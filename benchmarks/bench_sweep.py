@@ -4,9 +4,12 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import shutil
+import statistics
 import tempfile
 import time
+import uuid
 from pathlib import Path
 
 from scara_cosim.fmi.build import fmu_path
@@ -74,6 +77,8 @@ def engine_run(spec, fmu: str, folder: Path, workers: int) -> dict:
 
 
 def _warm(plugin: str, t_end: float, dt: float, dask_worker=None) -> None:
+    # the task's modules too: the plain loop's process has them imported already
+    import scara_cosim.sweep.execute  # noqa: F401
     from scara_cosim.engine.worker import worker_context
 
     context = worker_context(plugin, dask_worker)
@@ -111,10 +116,57 @@ def _estimate(run_s: float, per_task: float) -> str:
             f"task ({100 * per_task / (size * run_s):.2f} % of a task)")
 
 
+def _cpu_seconds() -> tuple[float, float] | None:
+    """(busy CPU seconds of the whole machine, CPU seconds of this process and its
+    reaped children), or None where /proc/stat is missing."""
+    try:
+        ticks = [int(v) for v in Path("/proc/stat").read_text().split("\n", 1)[0].split()[1:9]]
+    except (OSError, ValueError):
+        return None
+    hz = os.sysconf("SC_CLK_TCK")
+    t = os.times()
+    # everything but idle and iowait: user, nice, system, irq, softirq, steal
+    return ((sum(ticks) - ticks[3] - ticks[4]) / hz,
+            t.user + t.system + t.children_user + t.children_system)
+
+
+def _gauged(measure):
+    """``measure()`` and the share of the machine's CPUs other processes used meanwhile."""
+    before, t0 = _cpu_seconds(), time.perf_counter()
+    result = measure()
+    after, wall = _cpu_seconds(), time.perf_counter() - t0
+    if before is None or after is None:
+        return result, None
+    foreign = (after[0] - before[0]) - (after[1] - before[1])
+    return result, max(0.0, foreign) / (wall * (os.cpu_count() or 1))
+
+
 def _best(measure, repeat: int):
-    """The fastest of ``repeat`` measurements: on a shared machine, the least disturbed."""
-    return min((measure() for _ in range(repeat)), key=lambda r: r if isinstance(r, float)
-               else r["runs"])
+    """The fastest of ``repeat`` measurements (on a shared machine, the least disturbed),
+    with the share of the CPUs that other processes used during it."""
+    runs = [_gauged(measure) for _ in range(repeat)]
+    return min(runs, key=lambda r: r[0] if isinstance(r[0], float) else r[0]["runs"])
+
+
+def _paired(spec, fmu: str, tmp: Path, repeat: int):
+    """The plain loop and the 1-worker engine measured alternately, so that a change in
+    the machine's load hits both: the fastest of each, and each pair's overhead."""
+    pairs = [(_gauged(lambda: plain_loop(spec, fmu, tmp / f"loop-{uuid.uuid4().hex}")),
+              _gauged(lambda: engine_run(spec, fmu, tmp / f"w1-{uuid.uuid4().hex}", 1)))
+             for _ in range(repeat)]
+    overheads = [(e[0]["runs"] - p[0]) / p[0] for p, e in pairs]
+    return (min((p for p, _ in pairs), key=lambda m: m[0]),
+            min((e for _, e in pairs), key=lambda m: m[0]["runs"]), overheads)
+
+
+def _print_engine(workers: int, rate: float, r: dict, share) -> None:
+    print(f"engine, {workers} worker(s): {rate:.2f} runs/s ({r['runs']:.2f} s for the runs, "
+          f"chunks of {r['chunk']}; cluster start {r['startup']:.2f} s, stop "
+          f"{r['shutdown']:.2f} s{_load(share)})")
+
+
+def _load(share) -> str:
+    return "" if share is None else f"; other processes used {100 * share:.0f} % of the CPUs"
 
 
 def main(argv=None) -> None:
@@ -123,32 +175,31 @@ def main(argv=None) -> None:
     ap.add_argument("--runs", type=int, default=40, help="runs per measurement (default 40)")
     ap.add_argument("--t-end", type=float, default=13.0, help="length of a run in s (13)")
     ap.add_argument("--tasks", type=int, default=2000, help="no-op tasks for the task cost")
-    ap.add_argument("--repeat", type=int, default=3, help="keep the fastest of N (default 3)")
+    ap.add_argument("--repeat", type=int, default=5,
+                    help="measurements of each kind, the fastest kept (default 5)")
     args = ap.parse_args(argv)
     fmu = str(fmu_path())
     spec = bench_spec(args.runs, args.t_end)
     tmp = Path(tempfile.mkdtemp(prefix="bench-sweep-"))
-    count = iter(range(10**6))
     try:
-        loop = _best(lambda: plain_loop(spec, fmu, tmp / f"loop{next(count)}"), args.repeat)
-        print(f"plain loop: {args.runs} runs of {args.t_end:g} s in {loop:.2f} s, "
-              f"{args.runs / loop:.2f} runs/s ({loop / args.runs:.3f} s per run); fastest of "
-              f"{args.repeat}")
-        rates = {}
-        for workers in (1, 2):
-            r = _best(lambda: engine_run(spec, fmu, tmp / f"w{next(count)}", workers),
-                      args.repeat)
-            rates[workers] = args.runs / r["runs"]
-            print(f"engine, {workers} worker(s): {rates[workers]:.2f} runs/s "
-                  f"({r['runs']:.2f} s for the runs, chunks of {r['chunk']}; cluster start "
-                  f"{r['startup']:.2f} s, stop {r['shutdown']:.2f} s)")
-            if workers == 1:
-                print(f"engine overhead against the plain loop, 1 worker: "
-                      f"{100 * (r['runs'] - loop) / loop:+.1f} % (goal < 5 %)")
+        loop, r1, overheads = _paired(spec, fmu, tmp, args.repeat)
+        print(f"plain loop: {args.runs} runs of {args.t_end:g} s in {loop[0]:.2f} s, "
+              f"{args.runs / loop[0]:.2f} runs/s ({loop[0] / args.runs:.3f} s per run); "
+              f"fastest of {args.repeat}{_load(loop[1])}")
+        rates = {1: args.runs / r1[0]["runs"]}
+        _print_engine(1, rates[1], *r1)
+        print(f"engine overhead against the plain loop, 1 worker: median "
+              f"{100 * statistics.median(overheads):+.1f} % of {args.repeat} alternated pairs "
+              f"({', '.join(f'{100 * o:+.1f}' for o in overheads)} %), fastest against "
+              f"fastest {100 * (r1[0]['runs'] - loop[0]) / loop[0]:+.1f} % (goal < 5 %)")
+        r2 = _best(lambda: engine_run(spec, fmu, tmp / f"w2-{uuid.uuid4().hex}", 2),
+                   args.repeat)
+        rates[2] = args.runs / r2[0]["runs"]
+        _print_engine(2, rates[2], *r2)
         print(f"speed-up 2 workers / 1 worker: {rates[2] / rates[1]:.2f} (goal >= 1.8)")
-        per_task = _best(lambda: task_cost(2, args.tasks), args.repeat)
+        per_task, share = _best(lambda: task_cost(2, args.tasks), args.repeat)
         print(f"scheduler round trip per task (2 workers, {args.tasks} no-op tasks): "
-              f"{per_task * 1e3:.2f} ms")
+              f"{per_task * 1e3:.2f} ms{_load(share)}")
         print(_estimate(130.0 / 1e-3 * STEP_COST, per_task))
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
