@@ -1,4 +1,4 @@
-"""The test suite itself: every test has a name of its own, and no test accepts any exception."""
+"""The test suite itself: every test has a name of its own, no test accepts any exception, none leaves a link loop."""
 
 import ast
 from collections import defaultdict
@@ -40,12 +40,31 @@ def catch_all_raises(folder: Path) -> list[str]:
     return found
 
 
+def links_out_to_an_ancestor(root: Path) -> list[str]:
+    """Links under ``root`` (``.git`` and ``.venv`` aside) that point at ``root`` or a folder
+    above it: a walk that follows links, as setuptools' package discovery does for
+    ``pip install -e .``, never ends there."""
+    root = root.resolve()
+    found = []
+    for path in root.rglob("*"):
+        if path.is_symlink() and path.relative_to(root).parts[0] not in (".git", ".venv"):
+            target = path.resolve()
+            if target.is_dir() and (target == root or target in root.parents):
+                found.append(str(path.relative_to(root)))
+    return found
+
+
 def test_no_two_tests_share_a_name():
     assert duplicate_test_names(TESTS) == {}
 
 
 def test_no_test_accepts_any_exception():
     assert catch_all_raises(TESTS) == []
+
+
+def test_the_suite_leaves_no_link_loop_in_the_repository():
+    # the win64 tests' Wine prefix used to live in build/wine, with its drive Z: -> /
+    assert links_out_to_an_ancestor(TESTS.parent) == []
 
 
 def test_the_checks_find_what_they_look_for(tmp_path):
@@ -56,3 +75,7 @@ def test_the_checks_find_what_they_look_for(tmp_path):
                                         "def test_y():\n    pass\n")
     assert duplicate_test_names(tmp_path) == {"test_x": ["test_a.py", "test_a.py"]}
     assert catch_all_raises(tmp_path) == ["test_a.py:8"]
+    (tmp_path / "build").mkdir()
+    (tmp_path / "build" / "z:").symlink_to("/")
+    (tmp_path / "build" / "ok").symlink_to(tmp_path / "test_a.py")
+    assert links_out_to_an_ancestor(tmp_path) == [str(Path("build") / "z:")]

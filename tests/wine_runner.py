@@ -1,4 +1,4 @@
-"""Runs Windows test programs under Wine, in a Wine prefix of the project's own under build/wine."""
+"""Runs Windows test programs under Wine, in a Wine prefix of the project's own in the user's cache."""
 
 from __future__ import annotations
 
@@ -10,13 +10,24 @@ import tempfile
 import time
 from pathlib import Path
 
-from scara_cosim.fmi.build import repository_root
-
-__all__ = ["WineError", "wine_loader", "prepare_prefix", "run_windows", "windows_path"]
+__all__ = [
+    "WineError", "default_prefix", "wine_loader", "prepare_prefix", "run_windows", "windows_path",
+]
 
 # Debian's wine64 package puts its loader outside PATH; other installs name it wine64 or wine.
 _LOADERS = ("wine64", "/usr/lib/wine/wine64", "wine")
 PREFIX_TIMEOUT = 300.0
+
+
+def default_prefix() -> Path:
+    """``$XDG_CACHE_HOME/scara-cosim/wine`` (``~/.cache/...`` by default).
+
+    Never inside the repository: a prefix's drive Z: is a link to ``/``, and setuptools'
+    package discovery follows links, so ``pip install -e .`` would walk the file system
+    through it without end.
+    """
+    cache = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+    return Path(cache) / "scara-cosim" / "wine"
 
 
 class WineError(RuntimeError):
@@ -68,7 +79,7 @@ def prepare_prefix(prefix: Path | None = None) -> tuple[Path, float]:
     Parameters
     ----------
     prefix : Path, optional
-        Default ``<repository>/build/wine``.
+        Default :func:`default_prefix`.
 
     Raises
     ------
@@ -78,7 +89,7 @@ def prepare_prefix(prefix: Path | None = None) -> tuple[Path, float]:
     loader = wine_loader()
     if loader is None:
         raise WineError("no Wine loader (wine64) installed")
-    prefix = Path(prefix or repository_root() / "build" / "wine")
+    prefix = Path(prefix or default_prefix())
     if (prefix / "system.reg").exists():
         return prefix, 0.0
     prefix.parent.mkdir(parents=True, exist_ok=True)
