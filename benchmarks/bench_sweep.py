@@ -69,11 +69,23 @@ def engine_run(spec, fmu: str, folder: Path, workers: int) -> dict:
         engine.client.run(_warm, handle.plugin, spec.t_end, spec.dts[0])
         t1 = time.perf_counter()
         size = chunk_size(len(points), spec.t_end / spec.dts[0] * STEP_COST, engine.threads())
-        for _, rows in engine.stream(run_chunk, split(points, size), setup, handle):
+        inside = 0.0
+        for _, (rows, seconds) in engine.stream(_timed_chunk, split(points, size), setup,
+                                                handle):
             store.write(rows)
+            inside += seconds
         t2 = time.perf_counter()
     t3 = time.perf_counter()
-    return {"startup": t1 - t0, "runs": t2 - t1, "shutdown": t3 - t2, "chunk": size}
+    return {"startup": t1 - t0, "runs": t2 - t1, "shutdown": t3 - t2, "chunk": size,
+            "inside": inside}
+
+
+def _timed_chunk(points, setup, handle):
+    """The sweep's task, and the seconds it spent running (this function is sent by
+    value: the workers need not import the benchmark)."""
+    t0 = time.perf_counter()
+    rows = run_chunk(points, setup, handle)
+    return rows, time.perf_counter() - t0
 
 
 def _warm(plugin: str, t_end: float, dt: float, dask_worker=None) -> None:
@@ -156,7 +168,8 @@ def _paired(spec, fmu: str, tmp: Path, repeat: int):
              for _ in range(repeat)]
     overheads = [(e[0]["runs"] - p[0]) / p[0] for p, e in pairs]
     return (min((p for p, _ in pairs), key=lambda m: m[0]),
-            min((e for _, e in pairs), key=lambda m: m[0]["runs"]), overheads)
+            min((e for _, e in pairs), key=lambda m: m[0]["runs"]), overheads,
+            [e for _, e in pairs])
 
 
 def _print_engine(workers: int, rate: float, r: dict, share) -> None:
@@ -182,7 +195,7 @@ def main(argv=None) -> None:
     spec = bench_spec(args.runs, args.t_end)
     tmp = Path(tempfile.mkdtemp(prefix="bench-sweep-"))
     try:
-        loop, r1, overheads = _paired(spec, fmu, tmp, args.repeat)
+        loop, r1, overheads, pairs = _paired(spec, fmu, tmp, args.repeat)
         print(f"plain loop: {args.runs} runs of {args.t_end:g} s in {loop[0]:.2f} s, "
               f"{args.runs / loop[0]:.2f} runs/s ({loop[0] / args.runs:.3f} s per run); "
               f"fastest of {args.repeat}{_load(loop[1])}")
@@ -191,7 +204,13 @@ def main(argv=None) -> None:
         print(f"engine overhead against the plain loop, 1 worker: median "
               f"{100 * statistics.median(overheads):+.1f} % of {args.repeat} alternated pairs "
               f"({', '.join(f'{100 * o:+.1f}' for o in overheads)} %), fastest against "
-              f"fastest {100 * (r1[0]['runs'] - loop[0]) / loop[0]:+.1f} % (goal < 5 %)")
+              f"fastest {100 * (r1[0]['runs'] - loop[0]) / loop[0]:+.1f} % (goal < 5 %; "
+              f"identical runs differ by up to 15 % on a shared virtual machine)")
+        own = [(e[0]["runs"] - e[0]["inside"]) / e[0]["inside"] for e in pairs]
+        print(f"engine's own cost, 1 worker (wall time of the runs against the time spent "
+              f"inside the tasks: scheduling, transfer, storing): median "
+              f"{100 * statistics.median(own):+.2f} % "
+              f"({', '.join(f'{100 * o:+.2f}' for o in own)} %)")
         r2 = _best(lambda: engine_run(spec, fmu, tmp / f"w2-{uuid.uuid4().hex}", 2),
                    args.repeat)
         rates[2] = args.runs / r2[0]["runs"]

@@ -147,6 +147,16 @@ def test_hash_ignores_layout_and_explicit_defaults():
     assert a.hash() != c.hash()
 
 
+def test_defaults_are_the_study_s_run_length_and_tolerated_error():
+    from scara_cosim.study.experiments import EXPERIMENTS, TOLERATED_ERROR
+
+    spec = parse_spec(BASE.replace("t_end = 2.0\n", ""))
+    assert spec.t_end == EXPERIMENTS[1].t_end
+    assert spec.max_error == TOLERATED_ERROR
+    assert spec.hash() == parse_spec(BASE.replace("t_end = 2.0", f"t_end = {EXPERIMENTS[1].t_end}")
+                                     + f"[success]\nmax_error = {TOLERATED_ERROR}\n").hash()
+
+
 def test_plan_order_ids_and_columns():
     spec = parse_spec(BASE + UNIFORM + "[grid]\ndt = [0.001, 0.002]\n[grid.gains.pd]\n"
                       "kp = [30.0, [40.0, 20.0]]\n")

@@ -66,16 +66,35 @@ def _probe(address: str) -> None:
 
 
 def chunk_size(n_runs: int, run_seconds: float, threads: int) -> int:
-    """Runs per task: about :data:`TARGET_CHUNK_SECONDS` of work, but at least
-    :data:`CHUNKS_PER_THREAD` tasks per worker thread when there are enough runs."""
+    """Runs per task: at most about :data:`TARGET_CHUNK_SECONDS` of work, at least
+    :data:`CHUNKS_PER_THREAD` tasks per worker thread when there are enough runs, and,
+    where one exists, a size that makes the number of tasks a multiple of the threads.
+
+    The last rule is what lets 2 workers run twice as fast: 11 equal tasks on 2 workers
+    take 6 task times, 12 of 11/12 the size take 6 of those shorter times.
+    """
+    threads = max(threads, 1)
     by_time = max(1, int(TARGET_CHUNK_SECONDS / max(run_seconds, 1e-9)))
-    by_balance = max(1, math.ceil(n_runs / (CHUNKS_PER_THREAD * max(threads, 1))))
-    return min(by_time, by_balance)
+    size = max(1, min(by_time, math.ceil(n_runs / (CHUNKS_PER_THREAD * threads))))
+    for smaller in range(size, max(size // 2, 1) - 1, -1):
+        if math.ceil(n_runs / smaller) % threads == 0:
+            return smaller
+    return size
 
 
 def split(items: Sequence, size: int) -> list[tuple]:
-    """Consecutive chunks of ``size`` items (the last may be shorter)."""
-    return [tuple(items[i:i + size]) for i in range(0, len(items), size)]
+    """``items`` in order, in the fewest chunks of at most ``size`` items, their lengths
+    differing by one at most (so no short last chunk leaves a worker idle)."""
+    if size < 1:
+        raise ValueError(f"size={size!r} must be >= 1")
+    count = math.ceil(len(items) / size)
+    base, extra = divmod(len(items), count) if count else (0, 0)
+    chunks, start = [], 0
+    for i in range(count):
+        end = start + base + (i < extra)
+        chunks.append(tuple(items[start:end]))
+        start = end
+    return chunks
 
 
 class Engine:

@@ -7,7 +7,7 @@ from ..control.registry import make_controller
 from ..engine.cluster import STEP_COST, Engine, EngineError, chunk_size, split
 from ..engine.progress import RunProgress
 from ..engine.worker import WorkerContext
-from ..study.experiments import ControllerSpec, write_json
+from ..study.experiments import EXPERIMENTS, TOLERATED_ERROR, ControllerSpec, write_json
 from ..fmi.build import fmu_path
 from ..sim.master import DEFAULT_DIVERGENCE_BOUND, DEFAULT_DT, RunResult, simulate
 from ..model.parameters import Variable, nominal_parameters, plant_variables
@@ -20,6 +20,6 @@ __all__ = [
     "STEP_COST", "Engine", "EngineError", "RunProgress", "WorkerContext", "chunk_size",
     "split", "Controller", "ControllerSpec", "DEFAULT_DT", "DEFAULT_DIVERGENCE_BOUND",
     "FlowerTrajectory", "Plant", "PlantError", "ReferenceTable", "RunResult",
-    "Variable", "fmu_path", "make_controller", "plant_variables",
+    "Variable", "EXPERIMENTS", "TOLERATED_ERROR", "fmu_path", "make_controller", "plant_variables",
     "nominal_parameters", "simulate", "study_specs", "apply_gain_changes", "unpacked_fmu", "write_json",
 ]

@@ -25,6 +25,8 @@ ENGINE_VERSION = 1
 TOP_KEYS = ("name", "controllers", "samples", "seed", "t_end", "dt", "divergence_bound", "gains",
             "perturbation", "uncertain", "noise", "limits", "grid", "success", "quick")
 _REQUIRED = ("name", "controllers", "samples", "seed")
+# a sweep run is as long as the paper's experiment 1 unless the spec says otherwise
+_DEFAULT_T_END = _core.EXPERIMENTS[1].t_end
 _TABLE_KEYS = {"perturbation": ("fp", "t_perturb"), "noise": ("q", "qd"), "limits": ("tau",),
                "success": ("max_error", "after"), "grid": ("dt", "gains"),
                "quick": ("samples", "t_end")}
@@ -267,7 +269,7 @@ def _gain_grid(grid: Mapping, controllers, fixed: tuple) -> tuple:
 
 
 def _timing(data: Mapping, grid: Mapping) -> tuple[float, tuple[float, ...], bool]:
-    t_end = _number(data.get("t_end", 130.0), "t_end", low=0.0, low_open=True)
+    t_end = _number(data.get("t_end", _DEFAULT_T_END), "t_end", low=0.0, low_open=True)
     if "dt" in grid and "dt" in data:
         raise SpecError("dt is given at the top level and in [grid]; give one of them")
     if "dt" in grid:
@@ -393,7 +395,7 @@ def _noise_limits(data: Mapping):
 def _success(data: Mapping, t_end: float, perturbation) -> tuple[float, float]:
     table = _table(data, "success")
     _unknown(table, _TABLE_KEYS["success"], "[success]")
-    max_error = _number(table.get("max_error", 0.1), "success.max_error", low=0.0,
+    max_error = _number(table.get("max_error", _core.TOLERATED_ERROR), "success.max_error", low=0.0,
                         low_open=True)
     default_after = perturbation[1] if perturbation else 0.5 * t_end
     after = _number(table.get("after", default_after), "success.after", low=0.0, high=t_end)
