@@ -143,7 +143,7 @@ def _data_with_best(err, n_free=1):
     return data
 
 
-@pytest.mark.parametrize("err, words", [(0.01, "most likely ran"), (0.1, "closest hypothesis"),
+@pytest.mark.parametrize("err, words", [(0.01, "most likely ran"), (0.1, "best explanation found"),
                                         (2.0, "no hypothesis tried explains")])
 def test_the_row_sentence_follows_the_error(err, words):
     from analysis.forensics.verdict import row_sentence
@@ -229,3 +229,31 @@ def test_the_friction_law_that_fits_every_informative_row():
     assert table["smooth"]["worst"] == 0.99 and table["smooth"]["rows"]["pdg"] == 0.001
     sentence = friction_sentence({"consistency": {"friction": table}})
     assert "smooth is the one that fits PD and PD+G together (worst of them 6.0%" in sentence
+
+
+@pytest.mark.parametrize("kind, eps", [("sign", None), ("smooth", 1e-3), ("smooth", 0.2),
+                                       ("viscous", None), ("none", None)])
+def test_the_friction_law_is_read_back_from_the_plant_values(kind, eps):
+    from analysis.forensics.choices import friction_law_of, friction_values
+
+    assert friction_law_of(friction_values(kind, eps)) == kind
+
+
+def _cand(name, err, n_free, law):
+    return {"name": name, "row": "pdg", "max_abs_rel_error": err, "n_free": n_free,
+            "explanation_candidate": True, "plant_friction_law": law}
+
+
+def test_among_equal_explanations_the_one_plant_s_friction_wins():
+    from analysis.forensics.record import best_of_row, row_summary
+
+    records = [_cand("pdg-friction-none", 0.0008, 0, "none"),
+               _cand("pdg-friction-smooth", 0.0009, 0, "smooth"),
+               _cand("pdg-friction-smooth-fit", 0.0007, 1, "smooth"),
+               _cand("pdg-as-printed", 0.77, 0, "sign")]
+    assert best_of_row(records)["name"] == "pdg-friction-none"
+    assert best_of_row(records, "smooth")["name"] == "pdg-friction-smooth"
+    # fewer free parameters still come first, and the band is not widened
+    assert best_of_row(records, "sign")["name"] == "pdg-friction-none"
+    summary = row_summary(records, "smooth")["pdg"]
+    assert summary["best"] == "pdg-friction-smooth" and summary["as_good"] == ["pdg-friction-none"]

@@ -93,7 +93,8 @@ def forensics_blocks(data: Mapping, figure: Path | None = None) -> list:
              "number of the fit's Jacobian (large: the data cannot pin the values down) and "
              "whether the values rounded to one or two significant figures fit as well. The "
              "explanation of a row is the hypothesis with the fewest free parameters among "
-             "those within twice the best error (or 1 % of it); a fit with "
+             "those within twice the best error (or 1 % of it), and of those one on the "
+             "plant whose friction law fits every informative row; a fit with "
              f"{N_TARGETS} free parameters, as many as numbers, is shown but never chosen."),
     ]
     for row in (r for r in PAPER_CONTROLLERS if r in data["rows"]):

@@ -11,7 +11,7 @@ from scara_cosim.study.specs import SMOOTH_FRICTION_EPS
 from .hypotheses import FreeParameter, Hypothesis
 from .runs import RunConfig
 
-__all__ = ["FRICTIONS", "friction_values", "friction_label", "c21_skew", "describe",
+__all__ = ["FRICTIONS", "friction_values", "friction_law_of", "friction_label", "c21_skew", "describe",
            "Setting", "hypothesis", "with_gains", "with_values"]
 
 #: Friction laws a run can use, in the plant or in what a controller compensates.
@@ -44,6 +44,16 @@ def friction_values(kind: str, eps: float | None = None) -> dict[str, float]:
     if kind == "none":
         return {"fc1": 0.0, "fc2": 0.0, "friction_eps": 1.0}
     raise ValueError(f"friction {kind!r} is not one of {FRICTIONS}")
+
+
+def friction_law_of(plant: Mapping[str, float]) -> str:
+    """Which of :data:`FRICTIONS` a run's plant changes (``RunConfig.plant``) amount to:
+    the inverse of :func:`friction_values`, whatever eps a smooth law has."""
+    p = nominal_parameters()
+    if plant.get("fc1", p.fc1) == 0.0 and plant.get("fc2", p.fc2) == 0.0:
+        viscous = plant.get("C11_0", p.C11_0) != p.C11_0 or plant.get("C22_0", p.C22_0) != p.C22_0
+        return "viscous" if viscous else "none"
+    return "smooth" if plant.get("friction_eps", p.friction_eps) > 0.0 else "sign"
 
 
 def friction_label(kind: str, eps: float | None = None) -> str:

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 
+import math
+
 import numpy as np
 from scara_cosim.study.paper import PAPER_CONTROLLERS
 
@@ -11,10 +13,15 @@ from .choices import FRICTIONS
 from .fit import Evaluator, FitResult, log_residuals
 from .record import best_of_row, paper_target
 
-__all__ = ["friction_table", "start_pose_check", "START_POSE_FIT"]
+__all__ = ["friction_table", "consistent_friction", "start_pose_check", "START_POSE_FIT",
+           "INFORMATIVE"]
 
 #: The hypothesis whose fitted start pose the other rows are run from.
 START_POSE_FIT = "pd-start-pose"
+#: A row informs the choice of the friction law when one law brings its printed run
+#: within this max |rel error|; rows no law brings near (their printed gains are far
+#: off) say nothing about the plant.
+INFORMATIVE = 0.25
 
 
 def _err(rec: Mapping | None) -> float | None:
@@ -40,11 +47,28 @@ def friction_table(records: Sequence[Mapping]) -> dict:
     return out
 
 
+def consistent_friction(table: Mapping | None) -> dict | None:
+    """The friction law that fits every informative row of :func:`friction_table` best.
+
+    Returns ``{"law", "rows" (the informative rows), "worst" (per law, the largest max
+    |rel error| over those rows)}``, or None when no row is informative.
+    """
+    if not table:
+        return None
+    rows = [r for r in PAPER_CONTROLLERS if any(
+        (t["rows"].get(r) or math.inf) <= INFORMATIVE for t in table.values())]
+    if not rows:
+        return None
+    worst = {law: max((t["rows"].get(r) or math.inf) for r in rows) for law, t in table.items()}
+    return {"law": min(worst, key=worst.get), "rows": rows, "worst": worst}
+
+
 def start_pose_check(fits: Sequence[FitResult], records: Sequence[Mapping],
-                     evaluator: Evaluator) -> dict | None:
+                     evaluator: Evaluator, friction: str | None = None) -> dict | None:
     """Each other row's explanation run again from the start pose that fits PD best.
 
-    The free values stay those fitted from q = (0, 0). Returns ``{"q0": [...], "rows":
+    The free values stay those fitted from q = (0, 0); ``friction`` is passed to
+    :func:`~analysis.forensics.record.best_of_row`. Returns ``{"q0": [...], "rows":
     {row: {"hypothesis", "at_q0", "from_zero"}}}`` (max |rel errors|), or None when the
     PD start-pose fit is not among ``fits``.
     """
@@ -54,7 +78,8 @@ def start_pose_check(fits: Sequence[FitResult], records: Sequence[Mapping],
     q0 = (pose.values["q01"], pose.values["q02"])
     runs = []
     for row in PAPER_CONTROLLERS:
-        best = best_of_row([r for r in records if r["row"] == row]) if row != "pd" else None
+        best = (best_of_row([r for r in records if r["row"] == row], friction)
+                if row != "pd" else None)
         fit = next((f for f in fits if best and f.hypothesis.name == best["name"]), None)
         if fit is not None:
             runs.append((row, fit, fit.hypothesis.config(fit.values).replace(q0=q0)))

@@ -15,7 +15,7 @@ from .catalogue import ROWS, row_hypotheses
 from .choices import Setting
 from .fit import Evaluator, FitResult, Mapper, fit_hypothesis, serial_map
 from .hypotheses import Hypothesis
-from .consistency import friction_table, start_pose_check
+from .consistency import consistent_friction, friction_table, start_pose_check
 from .record import best_of_row, hypothesis_record, paper_target, row_summary
 from .runs import RunConfig
 from .thresholds import CRITERIA, judge_criteria, scan_fp, scan_record, scan_tasks
@@ -144,15 +144,17 @@ def run_forensics(rows: Sequence[str] = tuple(ROWS), *, quick: bool = False,
     fits = _fit_all(hyps, evaluator, settings, concurrency, speculative, bar, on_fit)
     records = [hypothesis_record(f) for f in fits]
     fits_by_row = {row: [f for f in fits if f.hypothesis.row == row] for row in rows}
-    consistency = {"friction": friction_table(records),
-                   "start_pose": start_pose_check(fits, records, evaluator)}
+    table = friction_table(records)
+    law = (consistent_friction(table) or {}).get("law")
+    consistency = {"friction": table, "friction_law": law,
+                   "start_pose": start_pose_check(fits, records, evaluator, law)}
     scan = None
     if thresholds:
-        scan = _thresholds(fits_by_row, records, mapper, quick, setting.t_end,
+        scan = _thresholds(fits_by_row, records, mapper, quick, setting.t_end, law,
                            progress("FP criteria") if progress else None)
     return {
         "hypotheses": records,
-        "rows": row_summary(records),
+        "rows": row_summary(records, law),
         "thresholds": scan,
         "consistency": consistency,
         "setting": {"t_end": setting.t_end, "quick": quick, "rows": list(rows),
@@ -164,7 +166,7 @@ def run_forensics(rows: Sequence[str] = tuple(ROWS), *, quick: bool = False,
 
 
 def _thresholds(fits_by_row: dict[str, list[FitResult]], records: Sequence[dict],
-                mapper: Mapper, quick: bool, t_end: float,
+                mapper: Mapper, quick: bool, t_end: float, friction: str | None,
                 bar: Callable[[int, int], None] | None) -> dict:
     """Hypothesis 6 on the rows' printed runs and on their best explanations."""
     exp2 = experiment(2)
@@ -175,7 +177,7 @@ def _thresholds(fits_by_row: dict[str, list[FitResult]], records: Sequence[dict]
     chosen: dict[str, str] = {}
     for row, fits in fits_by_row.items():
         sets["as_printed"][row] = fits[0].hypothesis.config(fits[0].values)
-        best = best_of_row([r for r in records if r["row"] == row])
+        best = best_of_row([r for r in records if r["row"] == row], friction)
         fit = next((f for f in fits if best and f.hypothesis.name == best["name"]), fits[0])
         sets["best"][row] = fit.hypothesis.config(fit.values)
         chosen[row] = fit.hypothesis.name

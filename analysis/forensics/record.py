@@ -9,6 +9,7 @@ import numpy as np
 
 from scara_cosim.study.paper import paper_row
 
+from .choices import friction_law_of
 from .fit import FitResult
 from .runs import INDEXES
 
@@ -86,6 +87,7 @@ def hypothesis_record(fit: FitResult, target: Sequence[float] | None = None) -> 
         "notes": hyp.notes(fit.values) if hyp.notes else {},
         "evaluations": fit.evaluations,
         "explanation_candidate": hyp.n_free < N_TARGETS,
+        "plant_friction_law": friction_law_of(dict(hyp.config(fit.values).plant)),
     }
     return record
 
@@ -99,25 +101,33 @@ def _near(records: Sequence[Mapping]) -> list[Mapping]:
     return [r for r in cands if r["max_abs_rel_error"] <= max(2.0 * e, e + 0.01)]
 
 
-def best_of_row(records: Sequence[Mapping]) -> Mapping | None:
+def best_of_row(records: Sequence[Mapping], friction: str | None = None) -> Mapping | None:
     """The explanation of a row: fewest free parameters among the nearly best fits.
 
     Only hypotheses with fewer free parameters than targets compete. With ``e`` the
     smallest max |rel error| among them, the nearly best are those within
-    ``max(2 e, e + 0.01)``; of these the one with the fewest free parameters wins (then
-    the smaller error). None when no candidate has indexes.
+    ``max(2 e, e + 0.01)``; of these the one with the fewest free parameters wins, then
+    one whose plant has the friction law ``friction`` (the one plant that ran every row:
+    see :func:`~analysis.forensics.consistency.consistent_friction`), then the smaller
+    error. None when no candidate has indexes.
     """
     near = _near(records)
-    return min(near, key=lambda r: (r["n_free"], r["max_abs_rel_error"])) if near else None
+    return min(near, key=lambda r: (r["n_free"], _other_law(r, friction),
+                                    r["max_abs_rel_error"])) if near else None
 
 
-def row_summary(records: Sequence[Mapping]) -> dict:
-    """Per row: the best hypothesis by the rule of :func:`best_of_row`, those as good (as
-    near the best error, with as few free parameters), and the ranking."""
+def _other_law(record: Mapping, friction: str | None) -> bool:
+    return friction is not None and record.get("plant_friction_law") != friction
+
+
+def row_summary(records: Sequence[Mapping], friction: str | None = None) -> dict:
+    """Per row: the best hypothesis by the rule of :func:`best_of_row` (``friction`` as
+    there), those as good (as near the best error, with as few free parameters), and the
+    ranking."""
     rows: dict[str, dict] = {}
     for row in dict.fromkeys(r["row"] for r in records):
         mine = [r for r in records if r["row"] == row]
-        best = best_of_row(mine)
+        best = best_of_row(mine, friction)
         ranked = sorted(mine, key=lambda r: (r["max_abs_rel_error"] is None,
                                              r["max_abs_rel_error"] or 0.0))
         as_good = [r["name"] for r in _near(mine)

@@ -7,13 +7,16 @@ from collections.abc import Mapping
 
 from scara_cosim.study.paper import PAPER_FP_TOLERATED, PAPER_LABELS
 
+from .consistency import INFORMATIVE, consistent_friction
+
 __all__ = ["EXPLAINED", "CLOSE", "row_sentence", "threshold_sentence", "format_values",
            "friction_sentence", "start_pose_sentence"]
 
 #: Max |rel error| up to which a hypothesis is said to explain a row.
 EXPLAINED = 0.05
-#: Up to this it is "the closest", beyond it nothing tried explains the row.
-CLOSE = 0.25
+#: Up to this it is the best explanation found, beyond it nothing tried explains the row
+#: (the same bound makes a row informative about the plant's friction).
+CLOSE = INFORMATIVE
 
 
 def format_values(values: Mapping[str, float]) -> str:
@@ -39,7 +42,7 @@ def row_sentence(row: str, data: Mapping) -> str:
     """One sentence for ``row`` from ``data`` (the forensics.json content).
 
     The row's best hypothesis is ``data["rows"][row]["best"]``; its error decides the
-    wording: explained (within :data:`EXPLAINED`), closest (within :data:`CLOSE`), or
+    wording: explained (within :data:`EXPLAINED`), best found (within :data:`CLOSE`), or
     unexplained.
     """
     label = PAPER_LABELS.get(row, row)
@@ -59,7 +62,7 @@ def row_sentence(row: str, data: Mapping) -> str:
         return (f"{label}: the authors most likely ran {_what(rec)} — {_free_part(rec)}, "
                 f"every index within {err:.1%} of the paper's.{tail}")
     if err <= CLOSE:
-        return (f"{label}: the closest hypothesis is {_what(rec)} — {_free_part(rec)}, "
+        return (f"{label}: the best explanation found is {_what(rec)} — {_free_part(rec)}, "
                 f"with indexes up to {err:.1%} from the paper's; the rest is unexplained.{tail}")
     return (f"{label}: no hypothesis tried explains the paper's row; the closest, "
             f"{_what(rec)} ({_free_part(rec)}), is up to {err:.0%} off.")
@@ -85,24 +88,17 @@ def threshold_sentence(scan: Mapping | None, which: str = "best") -> str:
 
 
 def friction_sentence(data: Mapping) -> str | None:
-    """Which friction law fits every informative row, from ``data["consistency"]``.
-
-    A row informs the choice when one law brings its printed run within :data:`CLOSE`;
-    rows no law brings near (their printed gains are far off) say nothing about it.
-    """
-    table = (data.get("consistency") or {}).get("friction")
-    if not table:
+    """Which friction law fits every informative row, from ``data["consistency"]`` (see
+    :func:`~analysis.forensics.consistency.consistent_friction`)."""
+    found = consistent_friction((data.get("consistency") or {}).get("friction"))
+    if found is None:
         return None
-    rows = [r for r in PAPER_LABELS if any(
-        (t["rows"].get(r) or math.inf) <= CLOSE for t in table.values())]
-    if not rows:
-        return None
-    worst = {law: max((t["rows"].get(r) or math.inf) for r in rows) for law, t in table.items()}
-    law = min(worst, key=worst.get)
-    names = " and ".join(PAPER_LABELS[r] for r in rows)
+    law, worst = found["law"], found["worst"]
+    names = " and ".join(PAPER_LABELS[r] for r in found["rows"])
     rest = "; ".join(f"{k}: {v:.1%}" for k, v in worst.items() if k != law and math.isfinite(v))
     return (f"One plant ran every row. Of the friction laws, {law} is the one that fits "
-            f"{names} together (worst of them {worst[law]:.1%}; the others: {rest}).")
+            f"{names} together (worst of them {worst[law]:.1%}; the others: {rest}); among "
+            f"equally good explanations of a row, one on this plant is chosen.")
 
 
 def start_pose_sentence(data: Mapping) -> str | None:

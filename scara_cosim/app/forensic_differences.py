@@ -29,17 +29,9 @@ def forensic_clause(data: Mapping, row: str) -> str:
 
 
 def surface_clause(data: Mapping) -> str:
-    """Whether the SMCD's best explanation meets the paper's surface condition."""
-    if not data or "smcd" not in data.get("rows", {}):
-        return ""
-    best = _record(data, data["rows"]["smcd"]["best"] or "")
-    notes = best.get("notes", {}) if best else {}
-    if "condition_met" not in notes:
-        return forensic_clause(data, "smcd")
-    verdict = "meets" if notes["condition_met"] else "does not meet"
-    return (forensic_clause(data, "smcd") + f" That surface (lp = {notes['lp']:.4g}, li = "
-            f"{notes['li']:.4g}, ld = {notes['ld']:.4g}) {verdict} lp^2 > 4 ld li "
-            f"({notes['lp2']:.4g} against {notes['four_ld_li']:.4g}).")
+    """The SMCD row's forensics sentence, which says whether its best explanation meets
+    the paper's surface condition (when its surface is known)."""
+    return forensic_clause(data, "smcd")
 
 
 def start_pose_clause(data: Mapping) -> str:
