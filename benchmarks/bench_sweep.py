@@ -162,10 +162,21 @@ def _best(measure, repeat: int):
 
 def _paired(spec, fmu: str, tmp: Path, repeat: int):
     """The plain loop and the 1-worker engine measured alternately, so that a change in
-    the machine's load hits both: the fastest of each, and each pair's overhead."""
-    pairs = [(_gauged(lambda: plain_loop(spec, fmu, tmp / f"loop-{uuid.uuid4().hex}")),
-              _gauged(lambda: engine_run(spec, fmu, tmp / f"w1-{uuid.uuid4().hex}", 1)))
-             for _ in range(repeat)]
+    the machine's load hits both, and in turns first (the order alone moved the pairs by
+    10 % on this machine): the fastest of each, each pair's overhead, the engine runs."""
+    def loop():
+        return _gauged(lambda: plain_loop(spec, fmu, tmp / f"loop-{uuid.uuid4().hex}"))
+
+    def engine():
+        return _gauged(lambda: engine_run(spec, fmu, tmp / f"w1-{uuid.uuid4().hex}", 1))
+
+    pairs = []
+    for i in range(repeat):
+        if i % 2:
+            e = engine()
+            pairs.append((loop(), e))
+        else:
+            pairs.append((loop(), engine()))
     overheads = [(e[0]["runs"] - p[0]) / p[0] for p, e in pairs]
     return (min((p for p, _ in pairs), key=lambda m: m[0]),
             min((e for _, e in pairs), key=lambda m: m[0]["runs"]), overheads,
@@ -202,7 +213,7 @@ def main(argv=None) -> None:
         rates = {1: args.runs / r1[0]["runs"]}
         _print_engine(1, rates[1], *r1)
         print(f"engine overhead against the plain loop, 1 worker: median "
-              f"{100 * statistics.median(overheads):+.1f} % of {args.repeat} alternated pairs "
+              f"{100 * statistics.median(overheads):+.1f} % of {args.repeat} pairs, each first in turn "
               f"({', '.join(f'{100 * o:+.1f}' for o in overheads)} %), fastest against "
               f"fastest {100 * (r1[0]['runs'] - loop[0]) / loop[0]:+.1f} % (goal < 5 %; "
               f"identical runs differ by up to 15 % on a shared virtual machine)")
