@@ -11,8 +11,8 @@ from scara_cosim.study.specs import SMOOTH_FRICTION_EPS
 from .hypotheses import FreeParameter, Hypothesis
 from .runs import RunConfig
 
-__all__ = ["FRICTIONS", "friction_values", "friction_law_of", "friction_label", "c21_skew", "describe",
-           "Setting", "hypothesis", "with_gains", "with_values"]
+__all__ = ["FRICTIONS", "friction_values", "friction_law_of", "friction_label", "c21_skew",
+           "describe", "Setting", "hypothesis", "with_gains", "with_values"]
 
 #: Friction laws a run can use, in the plant or in what a controller compensates.
 FRICTIONS = ("sign", "smooth", "viscous", "none")
