@@ -90,3 +90,41 @@ def test_a_closed_plant_refuses_step_calls():
     plant.close()
     with pytest.raises(PlantError, match="closed"):
         plant.step_calls()
+
+
+def test_plants_opened_from_many_threads_leave_the_working_directory_alone(monkeypatch):
+    # fmpy changes the working directory while it loads a library and restores what it
+    # saw; unguarded, concurrent loads leave the process in an FMU's temporary folder.
+    # A slower library load (10 ms, the GIL released) makes the overlap certain.
+    import os
+    import threading
+    import time
+
+    import fmpy.fmi1
+
+    real_load = fmpy.fmi1.cdll.LoadLibrary
+
+    def slow_load(path):
+        time.sleep(0.01)
+        return real_load(path)
+
+    monkeypatch.setattr(fmpy.fmi1.cdll, "LoadLibrary", slow_load)
+    before = os.getcwd()
+    errors = []
+
+    def open_and_close():
+        try:
+            for _ in range(5):
+                Plant().close()
+        except Exception as exc:  # reported below, a thread cannot fail the test itself
+            errors.append(exc)
+
+    threads = [threading.Thread(target=open_and_close) for _ in range(6)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    try:
+        assert errors == [] and os.getcwd() == before
+    finally:
+        os.chdir(before)

@@ -255,3 +255,28 @@ def test_bad_plant_values_are_refused(value, fragments, capsys):
     err = capsys.readouterr().err
     for fragment in fragments:
         assert fragment in err, err
+
+
+def test_the_store_keeps_writing_where_it_was_opened(fmu_path, tmp_path, monkeypatch):
+    # fmpy moves the working directory while another thread loads an FMU: a store
+    # opened on a relative folder must not follow it
+    import pandas as pd
+    from pathlib import Path
+
+    from scara_cosim.sweep.store import RunStore
+
+    spec = parse_spec(SPEC)
+    context = WorkerContext(fmu_path)
+    try:
+        rows = [run_point(RunSetup.from_spec(spec), p, context) for p in plan_runs(spec)]
+    finally:
+        context.close()
+    (tmp_path / "a").mkdir()
+    (tmp_path / "b").mkdir()
+    monkeypatch.chdir(tmp_path / "a")
+    store = RunStore(Path("sweep"), spec)
+    monkeypatch.chdir(tmp_path / "b")
+    store.write(rows)
+    assert store.run_ids() == {r["run_id"] for r in rows}
+    assert len(pd.read_parquet(tmp_path / "a" / "sweep" / "runs")) == len(rows)
+    assert not (tmp_path / "b" / "sweep").exists()

@@ -239,6 +239,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _writable_dir(parser: argparse.ArgumentParser, path: Path) -> Path:
+    """``path`` made absolute (fmpy moves the working directory while it loads an FMU,
+    and results are written while other threads load), created and probed."""
+    path = path.absolute()
     try:
         path.mkdir(parents=True, exist_ok=True)
         probe = path / ".scara-cosim-write-test"
@@ -375,7 +378,7 @@ def _cmd_reproduce(parser, args) -> int:
 
 
 def _cmd_forensics(parser, args) -> int:
-    _writable_dir(parser, args.out)
+    args.out = _writable_dir(parser, args.out)
     return cmd_forensics(parser, args, lambda label, unit="runs": _progress(args, label, unit))
 
 

@@ -175,7 +175,10 @@ def run_reproduction(out: Path, *, quick: bool = False, workers: int = 2,
     wall = time.perf_counter()
     specs = tuple(study_specs() if specs is None else specs)
     bar = progress or _no_progress
-    rep = Reproduction(out=Path(out), quick=quick, specs=specs)
+    # absolute paths: fmpy moves the working directory for a moment whenever a thread of
+    # this process loads an FMU, and the uncertainty sweep writes beside the analysis
+    rep = Reproduction(out=Path(out).absolute(), quick=quick, specs=specs)
+    docs = None if docs is None else Path(docs).absolute()
     with Engine.for_batch(workers, scheduler) as engine:
         rep.table1 = _run_experiment(rep, 1, "table1", engine, fmu, bar)
         rep.experiment2 = _run_experiment(rep, 2, "experiment2", engine, fmu, bar)

@@ -6,6 +6,7 @@ import atexit
 import enum
 import os
 import shutil
+import threading
 from functools import lru_cache
 from pathlib import Path
 
@@ -67,6 +68,11 @@ _METHODS = {
 }
 # Where each version keeps the binary for this platform (FMI 3.0 names it arch-os).
 _PLATFORM_FOLDERS = {2: fmpy.platform, 3: fmpy.platform_tuple}
+# fmpy changes the process's working directory while it loads an FMU's library and then
+# changes it back to what it saw before. Two threads loading at once can leave the
+# process in an FMU's temporary folder, so loads take turns. (Paths written while a load
+# is under way must be absolute anyway: the CLI and the writers resolve them.)
+_LOADING = threading.Lock()
 
 
 def _cleanup(directory: str) -> None:
@@ -143,9 +149,10 @@ class FmuInstance:
         self.library_path = os.path.join(directory, "binaries",
                                          _PLATFORM_FOLDERS[self.fmi_version],
                                          identifier + fmpy.sharedLibraryExtension)
-        self._fmu = _CLASSES[self.fmi_version, interface](
-            guid=md.guid, unzipDirectory=directory, modelIdentifier=identifier,
-            instanceName=instance_name)
+        with _LOADING:
+            self._fmu = _CLASSES[self.fmi_version, interface](
+                guid=md.guid, unzipDirectory=directory, modelIdentifier=identifier,
+                instanceName=instance_name)
         if self.fmi_version == 3:
             self._fmu.instantiate(loggingOn=False, logMessage=self._make_logger(3))
         else:

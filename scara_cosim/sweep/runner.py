@@ -141,9 +141,9 @@ def run_sweep(spec: SweepSpec, out: str | Path, *, workers: int = 2,
         If the cluster cannot be reached or a task fails for good.
     """
     wall = time.perf_counter()
-    out = Path(out)
+    out = Path(out).absolute()  # see RunStore: the working directory can move
     out.mkdir(parents=True, exist_ok=True)
-    fmu = Path(_core.fmu_path() if fmu is None else fmu)
+    fmu = Path(_core.fmu_path() if fmu is None else fmu).absolute()
     manifest = open_manifest(out, spec, fmu_identity(fmu), resume)
     store = RunStore(out, spec)
     plan, todo = _todo(spec, store)

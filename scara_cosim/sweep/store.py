@@ -72,7 +72,9 @@ class RunStore:
     """
 
     def __init__(self, out: Path, spec: SweepSpec) -> None:
-        self.out = Path(out)
+        # absolute: fmpy moves the working directory for a moment whenever a thread of
+        # this process loads an FMU, and the store writes while others run
+        self.out = Path(out).absolute()
         self.runs = self.out / "runs"
         self.schema = schema(spec)
         self.runs.mkdir(parents=True, exist_ok=True)
