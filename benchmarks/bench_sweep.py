@@ -20,7 +20,7 @@ from scara_cosim.sweep.plan import plan_runs
 from scara_cosim.sweep.spec import parse_spec
 from scara_cosim.sweep.store import RunStore
 
-__all__ = ["bench_spec", "plain_loop", "engine_run", "task_cost", "main"]
+__all__ = ["bench_spec", "plain_loop", "engine_run", "interleaved", "task_cost", "main"]
 
 SPEC = """
 name = "bench"
@@ -96,6 +96,32 @@ def _warm(plugin: str, t_end: float, dt: float, dask_worker=None) -> None:
     context = worker_context(plugin, dask_worker)
     context.plant()
     context.reference(t_end, dt)
+
+
+def interleaved(spec, fmu: str, rounds: int) -> tuple[list[float], list[float]]:
+    """Seconds per round for the same runs in this process and as one task on a 1-worker
+    engine, back to back and in turns first, so that the machine's drifts in speed hit
+    both alike (nothing is stored on either side)."""
+    setup, points = RunSetup.from_spec(spec), tuple(plan_runs(spec))
+    context = WorkerContext(fmu)
+    local, remote = [], []
+    try:
+        context.plant()
+        context.reference(spec.t_end, spec.dts[0])
+        with Engine(1) as engine:
+            handle = engine.register_fmu(fmu)
+            engine.client.run(_warm, handle.plugin, spec.t_end, spec.dts[0])
+            for i in range(rounds):
+                for here in ((True, False) if i % 2 == 0 else (False, True)):
+                    t0 = time.perf_counter()
+                    if here:
+                        [run_point(setup, p, context) for p in points]
+                    else:
+                        list(engine.stream(run_chunk, [points], setup, handle))
+                    (local if here else remote).append(time.perf_counter() - t0)
+    finally:
+        context.close()
+    return local, remote
 
 
 def _nothing(chunk):
@@ -201,6 +227,10 @@ def main(argv=None) -> None:
     ap.add_argument("--tasks", type=int, default=2000, help="no-op tasks for the task cost")
     ap.add_argument("--repeat", type=int, default=5,
                     help="measurements of each kind, the fastest kept (default 5)")
+    ap.add_argument("--rounds", type=int, default=20,
+                    help="rounds of the interleaved overhead measurement (default 20)")
+    ap.add_argument("--interleaved-runs", type=int, default=20,
+                    help="runs per round of the interleaved measurement (default 20)")
     args = ap.parse_args(argv)
     fmu = str(fmu_path())
     spec = bench_spec(args.runs, args.t_end)
@@ -222,6 +252,13 @@ def main(argv=None) -> None:
               f"inside the tasks: scheduling, transfer, storing): median "
               f"{100 * statistics.median(own):+.2f} % "
               f"({', '.join(f'{100 * o:+.2f}' for o in own)} %)")
+        local, remote = interleaved(bench_spec(args.interleaved_runs, args.t_end), fmu,
+                                    args.rounds)
+        ratios = [r / h - 1.0 for h, r in zip(local, remote)]
+        print(f"engine overhead, interleaved: {args.rounds} rounds of {args.interleaved_runs} "
+              f"runs here and as one task on 1 worker, back to back: total "
+              f"{100 * (sum(remote) / sum(local) - 1.0):+.1f} %, median of the rounds "
+              f"{100 * statistics.median(ratios):+.1f} % (goal < 5 %)")
         r2 = _best(lambda: engine_run(spec, fmu, tmp / f"w2-{uuid.uuid4().hex}", 2),
                    args.repeat)
         rates[2] = args.runs / r2[0]["runs"]
