@@ -179,17 +179,21 @@ def _gauged(measure):
     return result, max(0.0, foreign) / (wall * (os.cpu_count() or 1))
 
 
+def _fastest(measurements: list) -> tuple:
+    """The least disturbed of ``(result, share)`` measurements: the shortest run time."""
+    return min(measurements, key=lambda r: r[0] if isinstance(r[0], float) else r[0]["runs"])
+
+
 def _best(measure, repeat: int):
     """The fastest of ``repeat`` measurements (on a shared machine, the least disturbed),
     with the share of the CPUs that other processes used during it."""
-    runs = [_gauged(measure) for _ in range(repeat)]
-    return min(runs, key=lambda r: r[0] if isinstance(r[0], float) else r[0]["runs"])
+    return _fastest([_gauged(measure) for _ in range(repeat)])
 
 
-def _paired(spec, fmu: str, tmp: Path, repeat: int):
+def _paired(spec, fmu: str, tmp: Path, repeat: int) -> list[tuple]:
     """The plain loop and the 1-worker engine measured alternately, so that a change in
     the machine's load hits both, and in turns first (the order alone moved the pairs by
-    10 % on this machine): the fastest of each, each pair's overhead, the engine runs."""
+    10 % on this machine): one ``(loop, engine)`` pair of measurements per repeat."""
     def loop():
         return _gauged(lambda: plain_loop(spec, fmu, tmp / f"loop-{uuid.uuid4().hex}"))
 
@@ -198,15 +202,10 @@ def _paired(spec, fmu: str, tmp: Path, repeat: int):
 
     pairs = []
     for i in range(repeat):
-        if i % 2:
-            e = engine()
-            pairs.append((loop(), e))
-        else:
-            pairs.append((loop(), engine()))
-    overheads = [(e[0]["runs"] - p[0]) / p[0] for p, e in pairs]
-    return (min((p for p, _ in pairs), key=lambda m: m[0]),
-            min((e for _, e in pairs), key=lambda m: m[0]["runs"]), overheads,
-            [e for _, e in pairs])
+        first, second = (loop, engine) if i % 2 == 0 else (engine, loop)
+        a, b = first(), second()
+        pairs.append((a, b) if first is loop else (b, a))
+    return pairs
 
 
 def _print_engine(workers: int, rate: float, r: dict, share) -> None:
@@ -236,7 +235,9 @@ def main(argv=None) -> None:
     spec = bench_spec(args.runs, args.t_end)
     tmp = Path(tempfile.mkdtemp(prefix="bench-sweep-"))
     try:
-        loop, r1, overheads, pairs = _paired(spec, fmu, tmp, args.repeat)
+        pairs = _paired(spec, fmu, tmp, args.repeat)
+        loop, r1 = _fastest([p for p, _ in pairs]), _fastest([e for _, e in pairs])
+        overheads = [(e[0]["runs"] - p[0]) / p[0] for p, e in pairs]
         print(f"plain loop: {args.runs} runs of {args.t_end:g} s in {loop[0]:.2f} s, "
               f"{args.runs / loop[0]:.2f} runs/s ({loop[0] / args.runs:.3f} s per run); "
               f"fastest of {args.repeat}{_load(loop[1])}")
@@ -247,7 +248,7 @@ def main(argv=None) -> None:
               f"({', '.join(f'{100 * o:+.1f}' for o in overheads)} %), fastest against "
               f"fastest {100 * (r1[0]['runs'] - loop[0]) / loop[0]:+.1f} % (goal < 5 %; "
               f"identical runs differ by up to 15 % on a shared virtual machine)")
-        own = [(e[0]["runs"] - e[0]["inside"]) / e[0]["inside"] for e in pairs]
+        own = [(e[0]["runs"] - e[0]["inside"]) / e[0]["inside"] for _, e in pairs]
         print(f"engine's own cost, 1 worker (wall time of the runs against the time spent "
               f"inside the tasks: scheduling, transfer, storing): median "
               f"{100 * statistics.median(own):+.2f} % "

@@ -71,7 +71,6 @@ def sweep_command(parser: argparse.ArgumentParser, args: argparse.Namespace) -> 
         spec = load_spec(args.spec, args.quick)
     except SpecError as exc:
         parser.error(str(exc))
-    args.out = args.out.absolute()  # the store writes while threads load FMUs
     if args.out.exists() and not args.out.is_dir():
         parser.error(f"--out {str(args.out)!r} is not a folder")
     try:
