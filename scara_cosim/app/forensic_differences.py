@@ -45,13 +45,20 @@ def start_pose_clause(data: Mapping) -> str:
             + ("fits as well" if fit["round_numbers_fit_as_well"] else "fits worse") + ").")
 
 
-def c21_clause(data: Mapping) -> str:
-    """Per row: max |rel error| with C21 as printed and at its skew-symmetric value."""
+def _against_printed(data: Mapping, variant: str, words: str) -> list[str]:
+    """Per row holding both runs, ``words`` filled with the row's label and the max |rel
+    error| of its as-printed and its ``<row>-<variant>`` hypotheses."""
     parts = []
     for row in PAPER_CONTROLLERS:
-        a, b = _record(data or {}, f"{row}-as-printed"), _record(data or {}, f"{row}-c21-skew")
+        a, b = _record(data or {}, f"{row}-as-printed"), _record(data or {}, f"{row}-{variant}")
         if a and b:
-            parts.append(f"{PAPER_LABELS[row]} {_err(a)} -> {_err(b)}")
+            parts.append(words.format(label=PAPER_LABELS[row], printed=_err(a), variant=_err(b)))
+    return parts
+
+
+def c21_clause(data: Mapping) -> str:
+    """Per row: max |rel error| with C21 as printed and at its skew-symmetric value."""
+    parts = _against_printed(data, "c21-skew", "{label} {printed} -> {variant}")
     if not parts:
         return ""
     return (" Forensics, max |rel error| against the paper with C21 as printed -> "
@@ -68,11 +75,7 @@ def threshold_clause(data: Mapping) -> str:
 
 def loop_entry(data: Mapping) -> str | None:
     """The entry on sampled against continuous control, or None without the runs."""
-    parts = []
-    for row in PAPER_CONTROLLERS:
-        a, b = _record(data or {}, f"{row}-as-printed"), _record(data or {}, f"{row}-continuous")
-        if a and b:
-            parts.append(f"{PAPER_LABELS[row]} {_err(a)} sampled, {_err(b)} continuous")
+    parts = _against_printed(data, "continuous", "{label} {printed} sampled, {variant} continuous")
     if not parts:
         return None
     return ("**Sampled or continuous control.** We hold each torque over the 1 ms step; the "
