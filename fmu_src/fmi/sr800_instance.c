@@ -164,11 +164,21 @@ void sr800_log_failure(const Sr800Instance *c, Sr800Status status, const char *w
                   "%s: the state became non-finite after t = %.9g (last q = (%g, %g), qd = (%g, %g),"
                   " FP in force = %g)", what, s->time, s->x[0], s->x[1], s->x[2], s->x[3], fp);
         break;
-    case SR800_EVENT_LIMIT:
+    case SR800_EVENT_LIMIT: {
+        /* a guard the decision rule should never reach: say what it decided on */
+        const Sr800Model m = sr800_model_at(c->core.v, s);
+        const double tau[2] = {c->core.v[SR800_VR_tau1], c->core.v[SR800_VR_tau2]};
+        double hold[2] = {NAN, NAN}, qdd[2] = {NAN, NAN}, unused[2];
+        sr800_holding_torques(&m, s->mode, s->x, tau, hold);
+        sr800_accelerations(&m, s->mode, s->x, tau, qdd, unused);
         sr800_log(c, status, category,
-                  "%s: friction modes keep switching at t = %.17g without time advancing",
-                  what, s->time);
+                  "%s: friction modes keep switching at t = %.17g without time advancing "
+                  "(modes %d, %d; holding torques %.17g, %.17g N.m; accelerations %.17g, "
+                  "%.17g rad/s2; fc %.17g, %.17g N.m)", what, s->time, s->mode[0], s->mode[1],
+                  hold[0], hold[1], qdd[0], qdd[1], c->core.v[SR800_VR_fc1],
+                  c->core.v[SR800_VR_fc2]);
         break;
+    }
     case SR800_WORK_LIMIT:
         sr800_log(c, status, category,
                   "%s: locating friction switches took more than %d RK4 steps in one call "

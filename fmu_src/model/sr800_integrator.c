@@ -38,7 +38,11 @@ static Sr800Result decide_and_report(const Sr800Model *m, Sr800HybridState *s,
     return res;
 }
 
-/* Switch every joint whose indicator says its mode no longer holds, until none does. */
+/* Give the joints at rest their modes, together.  The joints marked in `decide` have come
+ * to rest or lost their hold: a sliding one has its velocity set to exactly 0.  Then every
+ * joint at rest (those and the stuck ones) is decided in one decision, after which no
+ * switching function is negative; the rounds after the first are a guard for a plant whose
+ * M is not positive definite, which is reported instead (SR800_NOT_POSITIVE_DEFINITE). */
 static Sr800Result settle_modes(const Sr800Model *m, Sr800HybridState *s, const double tau[2],
                                 int decide[2], const Sr800EventSink *sink)
 {
@@ -47,6 +51,7 @@ static Sr800Result settle_modes(const Sr800Model *m, Sr800HybridState *s, const 
             if (decide[i] && s->mode[i] != SR800_STUCK) {
                 s->x[2 + i] = 0.0; /* the velocity reached zero: make it exact */
             }
+            decide[i] = s->x[2 + i] == 0.0;
         }
         Sr800Result res = decide_and_report(m, s, tau, decide, sink);
         if (res != SR800_OK) {

@@ -200,27 +200,49 @@ Sr800Result sr800_indicators(const Sr800Model *m, const int mode[2], const doubl
     return SR800_OK;
 }
 
-/* How far a candidate mode set is from consistent (0 when it is). */
-static Sr800Result violation(const Sr800Model *m, const int decide[2], const double x[4],
-                             const double tau[2], const int mode[2], double *amount)
+Sr800Result sr800_holding_torques(const Sr800Model *m, const int mode[2], const double x[4],
+                                  const double tau[2], double hold[2])
 {
-    double qdd[2], hold[2];
-    const Sr800Result res = sr800_accelerations(m, mode, x, tau, qdd, hold);
+    for (int i = 0; i < 2; ++i) {
+        int held[2] = {mode[0], mode[1]};
+        double qdd[2], h[2];
+        held[i] = SR800_STUCK;
+        const Sr800Result res = sr800_accelerations(m, held, x, tau, qdd, h);
+        if (res != SR800_OK) {
+            return res;
+        }
+        hold[i] = h[i];
+    }
+    return SR800_OK;
+}
+
+/* How far a candidate mode set is from consistent: 0 when it is, and how much its sliding
+ * joints miss their condition otherwise; *holds is 0 when a stuck joint's holding torque
+ * is outside +-fc (the candidate is then never taken). */
+static Sr800Result violation(const Sr800Model *m, const int decide[2], const double x[4],
+                             const double tau[2], const int mode[2], double *amount, int *holds)
+{
+    double hold[2];
+    const Sr800Result res = sr800_holding_torques(m, mode, x, tau, hold);
     if (res != SR800_OK) {
         return res;
     }
     *amount = 0.0;
+    *holds = 1;
     for (int i = 0; i < 2; ++i) {
+        const double fc = coulomb_level(m, i);
         if (!decide[i]) {
             continue;
         }
         if (mode[i] == SR800_STUCK) {
-            const double excess = fabs(hold[i]) - coulomb_level(m, i);
-            *amount += excess > 0.0 ? excess : 0.0;
+            /* the very test of sr800_indicators, so the decision is never contradicted */
+            *holds &= fc - fabs(hold[i]) >= 0.0;
         } else {
-            /* sliding away from rest needs an acceleration in the sliding direction */
-            const double a = (double)mode[i] * qdd[i];
-            *amount += a > 0.0 ? 0.0 : -a + 1e-300;
+            /* released from rest, the joint accelerates the way it slides exactly when
+             * the torque it would need to be held exceeds fc that way: a difference of
+             * two doubles, whose sign floating point gets right */
+            const double excess = (double)mode[i] * hold[i] - fc;
+            *amount += excess > 0.0 ? 0.0 : -excess + 1e-300;
         }
     }
     return SR800_OK;
@@ -242,19 +264,23 @@ Sr800Result sr800_decide_modes(const Sr800Model *m, const int decide[2], const d
             }
             int trial[2] = {decide[0] ? options[a] : mode[0], decide[1] ? options[b] : mode[1]};
             double amount;
-            const Sr800Result res = violation(m, decide, x, tau, trial, &amount);
+            int holds;
+            const Sr800Result res = violation(m, decide, x, tau, trial, &amount, &holds);
             if (res != SR800_OK) {
                 return res;
             }
-            if (amount < best_violation) {
+            if (holds && amount == 0.0) {
+                mode[0] = trial[0];
+                mode[1] = trial[1];
+                return SR800_OK;
+            }
+            /* a rounding tie with no exactly consistent set: never a stuck joint its own
+             * indicator rejects, so the releases that come closest; all decided joints
+             * released always qualifies */
+            if (holds && amount < best_violation) {
                 best_violation = amount;
                 best[0] = trial[0];
                 best[1] = trial[1];
-            }
-            if (amount == 0.0) {
-                mode[0] = best[0];
-                mode[1] = best[1];
-                return SR800_OK;
             }
         }
     }

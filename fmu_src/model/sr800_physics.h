@@ -49,10 +49,19 @@ Sr800Result sr800_jacobian(const Sr800Model *m, const int mode[2], const double 
 Sr800Result sr800_indicators(const Sr800Model *m, const int mode[2], const double x[4],
                              const double tau[2], double g[2]);
 
-/* Choose the consistent mode of every joint marked in `decide` (whose velocity must be 0):
- * stuck if the holding torque is within +-fc, else sliding the way the net torque pushes.
- * Joints not marked keep their mode.  With M^-1 positive definite exactly one choice fits;
- * on a numerical tie the one with the smallest violation is taken. */
+/* For each joint, the torque that holds it at rest with the other joint in its mode: the
+ * quantity of every stick/slip decision (a held joint stays while it is within +-fc). */
+Sr800Result sr800_holding_torques(const Sr800Model *m, const int mode[2], const double x[4],
+                                  const double tau[2], double hold[2]);
+
+/* Choose the modes of the joints marked in `decide` (whose velocities must be 0) together,
+ * as the one consistent set (docs/model.md, "Stick and slip"): a stuck joint's holding
+ * torque within [-fc, fc], the same test as its switching function, so the decision is never
+ * contradicted at the instant it is made; a released joint slides the way its holding torque
+ * exceeds fc. Candidates are tried stuck first, then +, then -, joint 1 before joint 2, and
+ * the first consistent one is taken; a torque exactly at +-fc holds. Joints not marked keep
+ * their mode.  When rounding leaves no candidate exactly consistent, the one whose stuck
+ * joints all hold and whose releases miss their condition least is taken. */
 Sr800Result sr800_decide_modes(const Sr800Model *m, const int decide[2], const double x[4],
                                const double tau[2], int mode[2]);
 
