@@ -10,11 +10,15 @@ import socket
 import uuid
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-import dask
-from distributed import Client, LocalCluster, as_completed
+from .worker import FmuHere, FmuOnWorkers, WorkerContext, plugin_name
 
-from .worker import FmuHere, FmuOnWorkers, PlantPlugin, WorkerContext, plugin_name
+if TYPE_CHECKING:
+    from distributed import Client
+
+# dask and distributed (about 0.5 s to import) load only when a cluster is started or
+# reached: a single run, or a batch run in this process, never needs them.
 
 __all__ = ["EngineError", "Engine", "engine_for", "chunk_size", "STEP_COST", "split",
            "LOCAL_WORKER_CONFIG"]
@@ -151,6 +155,9 @@ class Engine:
             return self
         if self.scheduler:
             _probe(self.scheduler)
+        import dask
+        from distributed import Client, LocalCluster
+
         try:
             if self.scheduler:
                 self.client = self._stack.enter_context(
@@ -201,6 +208,8 @@ class Engine:
         else:
             data = Path(fmu).read_bytes()
             digest = hashlib.sha256(data).hexdigest()
+            from .plugin import PlantPlugin
+
             self.client.register_plugin(PlantPlugin(data, digest), name=plugin_name(digest))
             handle = FmuOnWorkers(plugin_name(digest))
         self._fmus[key] = handle
@@ -219,6 +228,8 @@ class Engine:
             for index, chunk in enumerate(chunks):
                 yield index, func(chunk, *args)
             return
+        from distributed import as_completed
+
         token = uuid.uuid4().hex[:12]
         futures = {}
         for i, chunk in enumerate(chunks):

@@ -1,14 +1,18 @@
-"""What each Dask worker keeps between tasks: the FMU extracted once, plant instances, reference tables."""
+"""What each Dask worker keeps between tasks: the FMU extracted once, plant instances, reference tables.
+
+Dask itself is imported only where a worker's plugin is reached (:mod:`.plugin`,
+:func:`worker_context`), so that work run in this process never loads distributed.
+"""
 
 from __future__ import annotations
 
 import dataclasses
 import functools
 import threading
+from importlib import import_module
 from pathlib import Path
 
 import numpy as np
-from distributed import WorkerPlugin, get_worker
 
 from ..fmi.co_simulation import Plant
 from ..model.parameters import nominal_parameters
@@ -95,36 +99,13 @@ def plugin_name(digest: str) -> str:
     return f"scara-cosim-fmu-{digest[:16]}"
 
 
-class PlantPlugin(WorkerPlugin):
-    """Dask worker plugin: writes the FMU into the worker's folder once, keeps a WorkerContext.
-
-    It is sent to every worker, also to one that joins or is restarted later, so a worker
-    never needs the client's file system. Registered as idempotent under a name made from
-    the FMU's digest, so batches that share an FMU share the extraction.
-    """
-
-    idempotent = True
-
-    def __init__(self, fmu_bytes: bytes, digest: str) -> None:
-        self.fmu_bytes, self.digest = fmu_bytes, digest
-        self.name = plugin_name(digest)
-        self.context: WorkerContext | None = None
-
-    def setup(self, worker) -> None:
-        folder = Path(worker.local_directory) / "scara-cosim"
-        folder.mkdir(parents=True, exist_ok=True)
-        path = folder / f"{self.digest[:16]}.fmu"
-        path.write_bytes(self.fmu_bytes)
-        self.context = WorkerContext(path)
-
-    def teardown(self, worker) -> None:
-        if self.context is not None:
-            self.context.close()
-
-
 def worker_context(name: str, worker=None) -> WorkerContext:
     """The WorkerContext of plugin ``name`` on ``worker`` (default: the one running this task)."""
-    plugin = (get_worker() if worker is None else worker).plugins.get(name)
+    if worker is None:
+        from distributed import get_worker
+
+        worker = get_worker()
+    plugin = worker.plugins.get(name)
     if plugin is None or plugin.context is None:
         raise RuntimeError(f"worker plugin {name!r} is not set up on this worker")
     return plugin.context
@@ -153,3 +134,11 @@ class FmuHere:
     def context(self) -> WorkerContext:
         """This process's context."""
         return self._context
+
+
+def __getattr__(name: str):
+    # PlantPlugin subclasses distributed's WorkerPlugin, so it lives in .plugin and loads
+    # on first use; it stays importable from here.
+    if name == "PlantPlugin":
+        return import_module(".plugin", __package__).PlantPlugin
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
