@@ -11,6 +11,7 @@ from pathlib import Path
 from scara_cosim.study.experiments import TOLERATED_ERROR, experiment, write_json
 from scara_cosim.fmi.build import fmu_path
 
+from ..settings import FORENSICS_QUICK_T_END as QUICK_T_END
 from .catalogue import ROWS, row_hypotheses
 from .choices import Setting
 from .fit import Evaluator, FitResult, Mapper, fit_hypothesis, serial_map
@@ -25,9 +26,6 @@ __all__ = ["FitSettings", "FULL", "QUICK", "parse_rows", "run_forensics", "write
 
 #: File name of the residual figure next to forensics.json.
 RESIDUALS_PNG = "forensics_residuals.png"
-#: Run length of ``--quick`` (experiment 2's scan: FP from this time, twice as long):
-#: enough to run every hypothesis and fit, far too short to compare with the paper.
-QUICK_T_END = 2.0
 
 @dataclasses.dataclass(frozen=True)
 class FitSettings:

@@ -10,15 +10,16 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
+# Only what the parsers and main() name is imported here; each handler imports what it
+# runs, so that one sub-command never pays for another's libraries (Dask, scipy,
+# python-control, matplotlib, pandas: tests/test_startup.py checks that `run` and
+# `--help` load none of them).
 from analysis.settings import ANALYSIS_SIZES
-from scara_cosim.control.registry import CONTROLLERS, ControllerError, make_controller
+from scara_cosim.control.registry import CONTROLLERS, ControllerError
 from scara_cosim.engine.cluster import EngineError
-from scara_cosim.engine.progress import RunProgress
 from scara_cosim.fmi.build import FmuBuildError, fmu_path
-from scara_cosim.fmi.co_simulation import Plant
-from scara_cosim.sim.master import DEFAULT_DIVERGENCE_BOUND, DEFAULT_DT, simulate
-from scara_cosim.study.experiments import (QUICK_SCALE, TOLERATED_ERROR, experiment,
-                                           results_as_dicts, run_experiment, write_json)
+from scara_cosim.sim.master import DEFAULT_DIVERGENCE_BOUND, DEFAULT_DT
+from scara_cosim.study.experiments import QUICK_SCALE, TOLERATED_ERROR, experiment
 from scara_cosim.study.robustness import FP_SEARCH_TOL
 
 from .forensics_command import add_forensics, cmd_forensics
@@ -27,8 +28,10 @@ from .sweep_command import add_engine_flags, add_sweep_parser, sweep_command
 __all__ = ["main", "build_parser"]
 
 
-def _progress(args: argparse.Namespace, label: str, unit: str = "runs") -> RunProgress:
+def _progress(args: argparse.Namespace, label: str, unit: str = "runs"):
     """The one progress line of every command (plain lines when stderr is no terminal)."""
+    from scara_cosim.engine.progress import RunProgress
+
     return RunProgress(label, quiet=args.quiet, unit=unit, failures=False)
 
 
@@ -77,6 +80,8 @@ def _assignment(flag: str):
 
 def _plant_values(parser, args) -> tuple[float, float, dict]:
     """FP, t_perturb and the other FMU parameters of ``run --plant``, each checked."""
+    if not args.plant:  # the sweep's spec module (and what it builds on) only to check them
+        return args.fp, args.t_perturb, {}
     from scara_cosim.sweep.spec import SpecError, check_parameter
 
     values = {}
@@ -264,6 +269,11 @@ def _writable_file(parser: argparse.ArgumentParser, flag: str, path: Path | None
 
 
 def _cmd_run(parser, args) -> int:
+    from scara_cosim.control.registry import make_controller
+    from scara_cosim.fmi.co_simulation import Plant
+    from scara_cosim.sim.master import simulate
+    from scara_cosim.study.experiments import write_json
+
     if args.t_end < args.dt:
         parser.error(f"--t-end {args.t_end!r} must be >= --dt {args.dt!r}")
     _writable_file(parser, "--json", args.json)
@@ -295,6 +305,8 @@ def _cmd_run(parser, args) -> int:
 
 
 def _cmd_experiment(parser, args) -> int:
+    from scara_cosim.study.experiments import results_as_dicts, run_experiment, write_json
+
     from .experiment_outputs import write_experiment_outputs  # matplotlib only when drawing
 
     out = _writable_dir(parser, args.out)
@@ -323,6 +335,8 @@ def _search(args, controllers):
 
 
 def _cmd_robustness(parser, args) -> int:
+    from scara_cosim.study.experiments import write_json
+
     out = _writable_dir(parser, args.out)
     searches = _search(args, _study(parser, args))
     write_json(out / "robustness.json", {n: s.to_dict() for n, s in searches.items()})

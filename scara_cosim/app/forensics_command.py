@@ -4,23 +4,29 @@ from __future__ import annotations
 
 import argparse
 import sys
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-from analysis.forensics.catalogue import ROWS
-from analysis.forensics.engine_map import engine_concurrency, engine_mapper
-from analysis.forensics.pipeline import (QUICK_T_END, parse_rows, run_forensics,
-                                         write_forensics_outputs)
-from analysis.forensics.verdict import row_sentence
-from scara_cosim.engine.cluster import Engine
+from analysis.settings import FORENSICS_QUICK_T_END
 from scara_cosim.fmi.build import fmu_path
+from scara_cosim.study.paper import PAPER_CONTROLLERS
 
 from .sweep_command import add_engine_flags
+
+if TYPE_CHECKING:
+    from scara_cosim.engine.cluster import Engine
+
+# The forensics (scipy's optimiser, the continuous loop's solve_ivp) load in the handler:
+# the parser names the rows by the paper's controllers, which are the rows of its Table 1
+# (tests/test_startup.py checks they are the forensics' rows).
 
 __all__ = ["add_forensics", "cmd_forensics", "forensics_phase"]
 
 
 def _rows(text: str) -> tuple[str, ...]:
+    from analysis.forensics.pipeline import parse_rows
+
     try:
         return parse_rows(text)
     except ValueError as exc:
@@ -37,22 +43,26 @@ def add_forensics(sub) -> None:
                     "experiment 2. Writes DIR/forensics.json and a figure of the residuals.")
     p.add_argument("--out", type=Path, required=True, help="output folder")
     p.add_argument("--quick", action="store_true",
-                   help=f"{QUICK_T_END:g} s runs and light fits: checks the pipeline, "
-                        "explains nothing")
-    p.add_argument("--rows", type=_rows, default=tuple(ROWS), metavar="LIST",
-                   help=f"comma-separated rows of Table 1 (default all: {','.join(ROWS)})")
+                   help=f"{FORENSICS_QUICK_T_END:g} s runs and light fits: checks the "
+                        "pipeline, explains nothing")
+    p.add_argument("--rows", type=_rows, default=PAPER_CONTROLLERS, metavar="LIST",
+                   help="comma-separated rows of Table 1 (default all: "
+                        f"{','.join(PAPER_CONTROLLERS)})")
     p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
     add_engine_flags(p, "; 1 runs everything in this process")
 
 
-def forensics_phase(out: Path, engine: Engine, *, rows=tuple(ROWS), quick: bool = False,
-                    fmu: str | None = None,
+def forensics_phase(out: Path, engine: Engine, *, rows: Sequence[str] = PAPER_CONTROLLERS,
+                    quick: bool = False, fmu: str | None = None,
                     progress: Callable[..., Callable[[int, int], None] | None] | None = None
                     ) -> tuple[dict, dict[str, Path]]:
     """Run the forensics on ``engine`` and write its files into ``out``.
 
     Returns the forensics.json content and the files written (name to path).
     """
+    from analysis.forensics.engine_map import engine_concurrency, engine_mapper
+    from analysis.forensics.pipeline import run_forensics, write_forensics_outputs
+
     fmu = str(fmu or fmu_path())
     data = run_forensics(rows, quick=quick, mapper=engine_mapper(engine, fmu),
                          concurrency=engine_concurrency(engine), fmu=fmu,
@@ -63,6 +73,9 @@ def forensics_phase(out: Path, engine: Engine, *, rows=tuple(ROWS), quick: bool 
 
 def cmd_forensics(parser: argparse.ArgumentParser, args, progress) -> int:
     """Handler: ``progress(label, unit)`` makes the progress callbacks."""
+    from analysis.forensics.verdict import row_sentence
+    from scara_cosim.engine.cluster import Engine
+
     with Engine.for_batch(args.workers, args.scheduler) as engine:
         data, files = forensics_phase(args.out, engine, rows=args.rows, quick=args.quick,
                                       fmu=args.fmu, progress=progress)
