@@ -25,6 +25,7 @@ import control
 import numpy as np
 from scara_cosim.control.base import Controller
 from scara_cosim.fmi.model_exchange import STATE_NAMES, TORQUE_NAMES, ModelExchangePlant
+from scara_cosim.fmi.plant_pool import model_exchange_plant
 from scara_cosim.model.parameters import PlantParameters
 from scara_cosim.model.trajectory import COLUMNS
 
@@ -156,7 +157,7 @@ def check_plant_jacobian(x0: Sequence[float], tau0: Sequence[float],
     """
     if any(v == 0.0 or not math.isfinite(v) for v in x0[2:4]):
         raise ValueError(f"joint velocities {list(x0[2:4])} must be nonzero and finite")
-    with ModelExchangePlant(x0, params, fmu) as plant:
+    with model_exchange_plant(x0, params, fmu) as plant:
         lin = control.linearize(plant_system(plant), np.asarray(x0, float),
                                 np.asarray(tau0, float), eps=eps)
         a_fmu, b_fmu = plant.directional_jacobian(0.0, x0, tau0)

@@ -26,7 +26,7 @@ import numpy as np
 from scara_cosim.control.base import Controller
 from scara_cosim.control.registry import make_controller
 from scara_cosim.fmi.build import fmu_path
-from scara_cosim.fmi.model_exchange import ModelExchangePlant
+from scara_cosim.fmi.plant_pool import model_exchange_plant
 from scara_cosim.model.parameters import PlantParameters, nominal_parameters
 from scara_cosim.model.trajectory import Q1D, Q1D_DOT, Q2D, Q2D_DOT, FlowerTrajectory
 
@@ -273,7 +273,9 @@ def closed_loop_matrix(controller: Controller, point: LinearisationPoint,
     """
     x0 = np.concatenate((point.plant_state(), controller.initial_state()))
     u0 = np.asarray(point.reference, dtype=float)
-    with ModelExchangePlant(point.plant_state(), plant_params, fmu) as plant:
+    # A reused instance, reset and opened at the point: a new one per point would
+    # load the FMU's library again every time, for the same numbers.
+    with model_exchange_plant(point.plant_state(), plant_params, fmu) as plant:
         loop = closed_loop_system(plant, controller)
 
         def jac(h: float) -> np.ndarray:

@@ -51,6 +51,11 @@ class HybridPlant(ModelExchangePlant):
         self._vr_tau_c = (ctypes.c_uint * 2)(*self._vr_tau)
         self.events = 0
 
+    def restart(self, x0: Sequence[float], params: PlantParameters | None = None) -> None:
+        """Reset and open again at x0 (:meth:`ModelExchangePlant.restart`); events from 0."""
+        super().restart(x0, params)
+        self.events = 0
+
     def _put_fast(self, t: float, x: Sequence[float], tau1: float, tau2: float) -> None:
         fmu = self._fmu
         self._x[0], self._x[1], self._x[2], self._x[3] = x[0], x[1], x[2], x[3]

@@ -54,9 +54,22 @@ class ModelExchangePlant(FmuInstance):
                  fmu: str | Path | None = None, instance_name: str = "analysis") -> None:
         super().__init__(fmu, instance_name, "me")
         self._vr = self._vrs
-        self.params = nominal_parameters() if params is None else params
         self._x = np.zeros(4)
         self._dx = np.zeros(4)
+        self._vr_tau = [self._vr[n] for n in TORQUE_NAMES]
+        self._vr_known = [self._vr[n] for n in STATE_NAMES + TORQUE_NAMES]
+        self._vr_der = [self._vr[n] for n in _DERIVATIVE_NAMES]
+        self._px = self._x.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
+        self._pdx = self._dx.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
+        try:
+            self._start(x0, params)
+        except PlantEvaluationError:
+            self.close()
+            raise
+
+    def _start(self, x0: Sequence[float], params: PlantParameters | None) -> None:
+        """Set the start values and initialise at x0; the instance is fresh or just reset."""
+        self.params = nominal_parameters() if params is None else params
         start = self.params.as_start_values()
         start["t_perturb"] = 0.0
         start.update(zip(STATE_NAMES, (float(v) for v in x0)))
@@ -69,14 +82,29 @@ class ModelExchangePlant(FmuInstance):
                 pass
             self._fmu.enterContinuousTimeMode()
         except FMICallException as exc:
-            self.close()
             raise PlantEvaluationError(
                 f"FMU rejected x0={list(x0)} with FP={self.params.FP}: {exc}") from None
-        self._vr_tau = [self._vr[n] for n in TORQUE_NAMES]
-        self._vr_known = [self._vr[n] for n in STATE_NAMES + TORQUE_NAMES]
-        self._vr_der = [self._vr[n] for n in _DERIVATIVE_NAMES]
-        self._px = self._x.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
-        self._pdx = self._dx.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
+
+    def restart(self, x0: Sequence[float], params: PlantParameters | None = None) -> None:
+        """Reset the instance and open it again at x0, as a new one would be.
+
+        The FMU's reset restores every variable's start value and the instance's whole
+        state, so the results are those of a fresh instance (without loading the library
+        again). The log starts empty, too.
+
+        Raises
+        ------
+        PlantEvaluationError
+            If the FMU refuses the reset, the parameters or the start state; the
+            instance is then in no known state and should be closed.
+        """
+        self.messages.clear()  # in place: the FMU's logger appends to this very list
+        self._initialized = False
+        try:
+            self._fmi("reset")
+        except FMICallException as exc:
+            raise PlantEvaluationError(f"FMU refused the reset: {exc}") from None
+        self._start(x0, params)
 
     def _put(self, t: float, x: Sequence[float], tau: Sequence[float]) -> None:
         self._x[:] = x
