@@ -15,6 +15,8 @@ from scara_cosim.sim.master import DEFAULT_DT, RunResult, simulate
 from scara_cosim.model.parameters import nominal_parameters
 from scara_cosim.fmi.co_simulation import Plant
 
+from .reference import run_reference
+
 __all__ = ["LOOPS", "RULES", "INDEXES", "RunConfig", "RunIndexes", "run_indexes",
            "rectangle_indexes"]
 
@@ -145,7 +147,8 @@ def _sampled(config: RunConfig, plant: Plant | None) -> RunIndexes:
     plant = Plant(config.fmu) if own else plant
     try:
         res = simulate(config.build_controller(), config.t_end, config.dt, q0=config.q0,
-                       plant=plant, overrides=dict(config.plant) or None)
+                       plant=plant, reference=run_reference(config.t_end, config.dt),
+                       overrides=dict(config.plant) or None)
     finally:
         if own:
             plant.close()

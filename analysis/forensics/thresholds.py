@@ -28,6 +28,7 @@ from scara_cosim.study.paper import PAPER_FP_TOLERATED
 from scara_cosim.fmi.co_simulation import Plant
 from scara_cosim.model.dynamics import fp_ceiling
 
+from .reference import run_reference
 from .runs import RunConfig
 
 __all__ = ["ScanTask", "FpRun", "Criterion", "CRITERIA", "scan_grid", "scan_fp",
@@ -104,7 +105,8 @@ def scan_fp(task: ScanTask, plant: Plant | None = None) -> list[FpRun]:
     cfg = task.config
     own = plant is None
     plant = Plant(cfg.fmu) if own else plant
-    master = Master(cfg.build_controller(), task.t_end, cfg.dt, plant=plant)
+    master = Master(cfg.build_controller(), task.t_end, cfg.dt, plant=plant,
+                    reference=run_reference(task.t_end, cfg.dt))
     out = []
     try:
         master.start(q0=cfg.q0, fp=1.0, t_perturb=task.t_perturb,
