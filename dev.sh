@@ -35,7 +35,7 @@ if [ ${#missing[@]} -gt 0 ]; then
 fi
 
 # libcosimpy (the test extra's second importer) has wheels for Linux x86_64 and Windows only
-deps_check='import platform, scara_cosim, fmpy, control, pytest, distributed, pyarrow, pandas
+deps_check='import platform, scara_cosim, fmpy, control, pytest, distributed, pyarrow, pandas, numba
 if (platform.system(), platform.machine()) in {("Linux", "x86_64"), ("Windows", "AMD64")}:
     import libcosimpy'
 if [ ! -x "$py" ] || ! "$py" -c "$deps_check" 2>/dev/null; then

@@ -1,10 +1,13 @@
 """Controllers of a user's own, imported by path (custom_controller_example:JointPD) in tests."""
 
+import math
+
 from scara_cosim.control.base import Controller, diagonal_gain
 from scara_cosim.model.trajectory import Q1D, Q1D_DOT, Q2D, Q2D_DOT
 
 __all__ = ["JointPD", "Unlabelled", "NeedsGain", "Incomplete", "NotAController",
-           "BrokenConstructor", "not_a_class"]
+           "BrokenConstructor", "not_a_class", "CompiledPID", "NaNAfterAQuarter",
+           "pid_law", "nan_after_a_quarter_law"]
 
 _POSITION = (Q1D, Q2D)
 _VELOCITY = (Q1D_DOT, Q2D_DOT)
@@ -66,3 +69,47 @@ class BrokenConstructor(JointPD):
 
 def not_a_class():
     """A function where a class is expected."""
+
+
+def pid_law(t, xc, y, r, p, dxc):
+    """PID per joint, p = (kp1, kp2, kv1, kv2, ki1, ki2); its state is the integral of e."""
+    e1, e2 = r[Q1D] - y[0], r[Q2D] - y[1]
+    dxc[0] = e1
+    dxc[1] = e2
+    return (p[2] * (r[Q1D_DOT] - y[2]) + p[0] * e1 + p[4] * xc[0],
+            p[3] * (r[Q2D_DOT] - y[3]) + p[1] * e2 + p[5] * xc[1])
+
+
+class CompiledPID(Controller):
+    """A user's law with a state, given as a pure function: it runs in the compiled loop."""
+
+    name = "compiled-pid"
+    n_states = 2
+    law = staticmethod(pid_law)
+
+    def __init__(self, kp=(40.0, 40.0), kv=(10.0, 10.0), ki=(5.0, 5.0)):
+        self._gains = {"kp": diagonal_gain("kp", kp), "kv": diagonal_gain("kv", kv),
+                       "ki": diagonal_gain("ki", ki)}
+
+    def gains(self):
+        return dict(self._gains)
+
+    def law_parameters(self):
+        return (*self._gains["kp"], *self._gains["kv"], *self._gains["ki"])
+
+
+def nan_after_a_quarter_law(t, xc, y, r, p, dxc):
+    """A P law on joint 1 whose torque turns NaN after 0.25 s."""
+    if t > 0.25:
+        return math.nan, 0.0
+    return p[0] * (r[Q1D] - y[0]), 0.0
+
+
+class NaNAfterAQuarter(Controller):
+    """A compiled law that fails: the run must stop at its first non-finite torque."""
+
+    name = "nan-after-a-quarter"
+    law = staticmethod(nan_after_a_quarter_law)
+
+    def law_parameters(self):
+        return (40.0,)

@@ -13,17 +13,24 @@ all time.
 
 ``torque`` runs once per 1 ms step over 260 s runs, so it uses float arithmetic on locals
 only; pass rows from :meth:`ReferenceTable.rows_as_lists` for the fastest path.
+
+A controller may instead give its law as a pure function (:attr:`Controller.law`, with
+its parameter vector from :meth:`Controller.law_parameters`): then ``torque`` and
+``state_derivative`` evaluate that function, and the compiled loop
+(:mod:`scara_cosim.sim.compiled`) runs the same function compiled with numba
+(docs/api.md, "Your own controller, compiled").
 """
 
 from __future__ import annotations
 
 import abc
+import dataclasses
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 
-__all__ = ["Controller", "diagonal_gain"]
+__all__ = ["Controller", "CompiledLaw", "defines_law", "diagonal_gain"]
 
 
 def diagonal_gain(name: str, value: float | Sequence[float], *,
@@ -63,8 +70,38 @@ def diagonal_gain(name: str, value: float | Sequence[float], *,
     return out[0], out[1]
 
 
+@dataclasses.dataclass(frozen=True)
+class CompiledLaw:
+    """What the compiled loop runs for one controller.
+
+    Attributes
+    ----------
+    law : callable
+        ``law(t, xc, y, r, p, dxc) -> (tau1, tau2)`` (:attr:`Controller.law`).
+    parameters : tuple of float
+        Its ``p``.
+    noise : array of shape (n, 4) or None
+        Offsets added to (q1, q2, qd1, qd2) before the law sees them; row
+        ``int(t * noise_rate + 0.5)`` at time t.
+    noise_rate : float
+        1 / dt of the noise rows.
+    limits : (float, float) or None
+        Torque saturation in N.m.
+    """
+
+    law: Callable
+    parameters: tuple[float, ...]
+    noise: object = None
+    noise_rate: float = 0.0
+    limits: tuple[float, float] | None = None
+
+
 class Controller(abc.ABC):
     """Common interface of all controllers.
+
+    A law is given either by overriding :meth:`torque` (and :meth:`state_derivative`
+    when it has a state), or as a pure function in :attr:`law` with its parameters from
+    :meth:`law_parameters`; only the second runs in the compiled loop.
 
     Attributes
     ----------
@@ -77,17 +114,38 @@ class Controller(abc.ABC):
         empty. The registered laws are labelled by the study instead.
     n_states : int
         Number of internal continuous states.
+    law : callable or None
+        ``law(t, xc, y, r, p, dxc) -> (tau1, tau2)``, a pure function in numba's nopython
+        subset (set it with ``staticmethod``): it returns the torques and writes the state
+        derivative into ``dxc``. None for a law given by :meth:`torque`.
     """
 
     name: str = ""
     label: str = ""
     n_states: int = 0
+    law: Callable | None = None
 
     def initial_state(self) -> np.ndarray:
         """Internal state at t = 0, shape (n_states,); zeros for every controller here."""
         return np.zeros(self.n_states)
 
-    @abc.abstractmethod
+    def law_parameters(self) -> tuple[float, ...]:
+        """The parameter vector ``p`` of :attr:`law` (gains, model coefficients)."""
+        return ()
+
+    def compiled_law(self) -> CompiledLaw | None:
+        """The law the compiled loop runs for this controller, or None when it has none."""
+        if self.law is None:
+            return None
+        return CompiledLaw(self.law, tuple(float(v) for v in self.law_parameters()))
+
+    def _parameters(self) -> tuple[float, ...]:
+        # built on first use and kept: a controller does not change after construction
+        p = self.__dict__.get("_law_p")
+        if p is None:
+            p = self.__dict__["_law_p"] = tuple(float(v) for v in self.law_parameters())
+        return p
+
     def torque(self, t: float, xc: Sequence[float], y: Sequence[float],
                r: Sequence[float]) -> tuple[float, float]:
         """Joint torques (tau1, tau2) in N.m.
@@ -103,11 +161,18 @@ class Controller(abc.ABC):
         r : array_like, shape (12,)
             One reference row, columns as :data:`scara_cosim.model.trajectory.COLUMNS`.
         """
+        if self.law is None:
+            raise NotImplementedError(f"{type(self).__name__} defines neither torque() nor a law")
+        return self.law(t, xc, y, r, self._parameters(), [0.0] * self.n_states)
 
     def state_derivative(self, t: float, xc: Sequence[float], y: Sequence[float],
                          r: Sequence[float]) -> tuple[float, ...]:
         """Time derivative of the internal state, a tuple of length n_states."""
-        return ()
+        if self.law is None or not self.n_states:
+            return ()
+        dxc = [0.0] * self.n_states
+        self.law(t, xc, y, r, self._parameters(), dxc)
+        return tuple(dxc)
 
     def gains(self) -> dict[str, tuple[float, float]]:
         """The gains, by constructor argument name, for logs and reports (none by default)."""
@@ -116,3 +181,8 @@ class Controller(abc.ABC):
     def __repr__(self) -> str:
         args = ", ".join(f"{k}={v}" for k, v in self.gains().items())
         return f"{type(self).__name__}({args})"
+
+
+def defines_law(cls: type) -> bool:
+    """Whether a Controller subclass gives a law: :attr:`Controller.law` or its own torque()."""
+    return cls.law is not None or cls.torque is not Controller.torque

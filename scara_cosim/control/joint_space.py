@@ -5,11 +5,11 @@ from __future__ import annotations
 from collections.abc import Sequence
 from types import MappingProxyType
 
-from scara_cosim.model.dynamics import NominalModel
+from scara_cosim.model.dynamics import model_coefficients
 from scara_cosim.model.parameters import PlantParameters, nominal_parameters
-from scara_cosim.model.trajectory import Q1D, Q1D_DDOT, Q1D_DOT, Q2D, Q2D_DDOT, Q2D_DOT
 
 from .base import Controller, diagonal_gain
+from .laws import id_law, pd_law, pdg_law
 
 __all__ = ["PAPER_PD_GAINS", "PAPER_PDG_GAINS", "PD", "PDFrictionCompensation",
            "InverseDynamics"]
@@ -31,6 +31,7 @@ class PD(Controller):
     """
 
     name = "pd"
+    law = staticmethod(pd_law)
 
     def __init__(self, kp: float | Sequence[float] = PAPER_PD_GAINS["kp"],
                  kv: float | Sequence[float] = PAPER_PD_GAINS["kv"]) -> None:
@@ -40,11 +41,8 @@ class PD(Controller):
     def gains(self) -> dict[str, tuple[float, float]]:
         return {"kp": self._kp, "kv": self._kv}
 
-    def torque(self, t, xc, y, r):
-        kp1, kp2 = self._kp
-        kv1, kv2 = self._kv
-        return (kv1 * (r[Q1D_DOT] - y[2]) + kp1 * (r[Q1D] - y[0]),
-                kv2 * (r[Q2D_DOT] - y[3]) + kp2 * (r[Q2D] - y[1]))
+    def law_parameters(self) -> tuple[float, ...]:
+        return (*self._kp, *self._kv)
 
 
 class PDFrictionCompensation(PD):
@@ -59,20 +57,16 @@ class PDFrictionCompensation(PD):
     """
 
     name = "pdg"
+    law = staticmethod(pdg_law)
 
     def __init__(self, kp: float | Sequence[float] = PAPER_PDG_GAINS["kp"],
                  kv: float | Sequence[float] = PAPER_PDG_GAINS["kv"],
                  params: PlantParameters | None = None) -> None:
         super().__init__(kp, kv)
         self.params = nominal_parameters() if params is None else params
-        self._model = NominalModel(self.params)
 
-    def torque(self, t, xc, y, r):
-        kp1, kp2 = self._kp
-        kv1, kv2 = self._kv
-        f1, f2 = self._model.friction(y[2], y[3])
-        return (kv1 * (r[Q1D_DOT] - y[2]) + kp1 * (r[Q1D] - y[0]) + f1,
-                kv2 * (r[Q2D_DOT] - y[3]) + kp2 * (r[Q2D] - y[1]) + f2)
+    def law_parameters(self) -> tuple[float, ...]:
+        return (*self._kp, *self._kv, *model_coefficients(self.params))
 
 
 class InverseDynamics(Controller):
@@ -92,6 +86,7 @@ class InverseDynamics(Controller):
     """
 
     name = "id"
+    law = staticmethod(id_law)
 
     def __init__(self, kp: float | Sequence[float] = PAPER_PD_GAINS["kp"],
                  kv: float | Sequence[float] = PAPER_PD_GAINS["kv"],
@@ -99,15 +94,9 @@ class InverseDynamics(Controller):
         self._kp = diagonal_gain("kp", kp)
         self._kv = diagonal_gain("kv", kv)
         self.params = nominal_parameters() if params is None else params
-        self._model = NominalModel(self.params)
 
     def gains(self) -> dict[str, tuple[float, float]]:
         return {"kp": self._kp, "kv": self._kv}
 
-    def torque(self, t, xc, y, r):
-        kp1, kp2 = self._kp
-        kv1, kv2 = self._kv
-        q2, qd1, qd2 = y[1], y[2], y[3]
-        a1 = r[Q1D_DDOT] + kv1 * (r[Q1D_DOT] - qd1) + kp1 * (r[Q1D] - y[0])
-        a2 = r[Q2D_DDOT] + kv2 * (r[Q2D_DOT] - qd2) + kp2 * (r[Q2D] - q2)
-        return self._model.inverse_dynamics(q2, qd1, qd2, a1, a2)
+    def law_parameters(self) -> tuple[float, ...]:
+        return (*self._kp, *self._kv, *model_coefficients(self.params))

@@ -9,7 +9,7 @@ import os
 from collections.abc import Mapping
 from types import MappingProxyType
 
-from .base import Controller
+from .base import Controller, defines_law
 from .joint_space import PD, InverseDynamics, PDFrictionCompensation
 from .sliding_mode import SlidingModeDynamic, TaskSpaceSlidingMode
 
@@ -70,7 +70,8 @@ def _import(path: str) -> object:
 def _defined(namespace: object) -> list[str]:
     """Names of the concrete Controller subclasses in a module or class, for a hint."""
     return sorted(n for n, v in vars(namespace).items() if isinstance(v, type)
-                  and issubclass(v, Controller) and not inspect.isabstract(v))
+                  and issubclass(v, Controller) and not inspect.isabstract(v)
+                  and defines_law(v))
 
 
 def resolve_controller(name: str) -> type[Controller]:
@@ -109,6 +110,9 @@ def resolve_controller(name: str) -> type[Controller]:
     if inspect.isabstract(obj):
         raise ControllerError(f"controller {name!r} is abstract: it does not implement "
                               f"{', '.join(sorted(obj.__abstractmethods__))}")
+    if not defines_law(obj):
+        raise ControllerError(f"controller {name!r} is abstract: it does not implement "
+                              "torque and sets no law")
     return obj
 
 

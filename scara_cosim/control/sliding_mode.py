@@ -5,14 +5,12 @@ from __future__ import annotations
 import math
 from types import MappingProxyType
 
-from scara_cosim.model.dynamics import NominalModel
+from scara_cosim.model.dynamics import model_coefficients
 from scara_cosim.model.parameters import PlantParameters, nominal_parameters
-from scara_cosim.model.trajectory import (
-    Q1D, Q1D_DDOT, Q1D_DOT, Q2D, Q2D_DDOT, Q2D_DOT,
-    XD, XD_DDOT, XD_DOT, YD, YD_DDOT, YD_DOT,
-)
+from scara_cosim.model.trajectory import Q1D, Q1D_DOT, Q2D, Q2D_DOT, XD, XD_DOT, YD, YD_DOT
 
 from .base import Controller, diagonal_gain
+from .laws import smcd_law, smcd_task_law
 
 __all__ = ["PAPER_SMCD_GAINS", "SlidingModeDynamic", "TaskSpaceSlidingMode"]
 
@@ -40,6 +38,11 @@ class _SlidingModeGains:
         return {"lp": self._lp, "li": self._li, "ld": self._ld,
                 "beta": self._beta, "delta": self._delta}
 
+    def _surface_parameters(self) -> tuple[float, ...]:
+        """The laws' first 14 parameters (laws.SMCD_MODEL): the gains, pairwise."""
+        return (*self._lp, *self._li, *self._ld, *self._lp_ld, *self._li_ld,
+                *self._delta_ld, *self._beta)
+
 
 
 class SlidingModeDynamic(_SlidingModeGains, Controller):
@@ -65,34 +68,21 @@ class SlidingModeDynamic(_SlidingModeGains, Controller):
 
     name = "smcd"
     n_states = 2
+    law = staticmethod(smcd_law)
 
     def __init__(self, lp=_PAPER["lp"], li=_PAPER["li"], ld=_PAPER["ld"], beta=_PAPER["beta"],
                  delta=_PAPER["delta"], params: PlantParameters | None = None) -> None:
         _SlidingModeGains.__init__(self, lp, li, ld, beta, delta)
         self.params = nominal_parameters() if params is None else params
-        self._model = NominalModel(self.params)
+
+    def law_parameters(self) -> tuple[float, ...]:
+        return (*self._surface_parameters(), *model_coefficients(self.params))
 
     def sliding_surface(self, xc, y, r) -> tuple[float, float]:
         """Surface value s = (s1, s2) for controller state xc and outputs y."""
         (lp1, lp2), (li1, li2), (ld1, ld2) = self._lp, self._li, self._ld
         return (lp1 * (r[Q1D] - y[0]) + li1 * xc[0] + ld1 * (r[Q1D_DOT] - y[2]),
                 lp2 * (r[Q2D] - y[1]) + li2 * xc[1] + ld2 * (r[Q2D_DOT] - y[3]))
-
-    def torque(self, t, xc, y, r):
-        (lp1, lp2), (li1, li2), (ld1, ld2) = self._lp, self._li, self._ld
-        (pd1, pd2), (id1, id2), (kd1, kd2) = self._lp_ld, self._li_ld, self._delta_ld
-        b1, b2 = self._beta
-        q2, qd1, qd2 = y[1], y[2], y[3]
-        e1, e2 = r[Q1D] - y[0], r[Q2D] - q2
-        ed1, ed2 = r[Q1D_DOT] - qd1, r[Q2D_DOT] - qd2
-        s1 = lp1 * e1 + li1 * xc[0] + ld1 * ed1
-        s2 = lp2 * e2 + li2 * xc[1] + ld2 * ed2
-        a1 = pd1 * ed1 + id1 * e1 + r[Q1D_DDOT] + kd1 * s1 / (abs(s1) + b1)
-        a2 = pd2 * ed2 + id2 * e2 + r[Q2D_DDOT] + kd2 * s2 / (abs(s2) + b2)
-        return self._model.inverse_dynamics(q2, qd1, qd2, a1, a2)
-
-    def state_derivative(self, t, xc, y, r):
-        return r[Q1D] - y[0], r[Q2D] - y[1]
 
 
 class TaskSpaceSlidingMode(_SlidingModeGains, Controller):
@@ -128,6 +118,7 @@ class TaskSpaceSlidingMode(_SlidingModeGains, Controller):
 
     name = "smcd-task"
     n_states = 2
+    law = staticmethod(smcd_task_law)
 
     def __init__(self, lp=_PAPER["lp"], li=_PAPER["li"], ld=_PAPER["ld"], beta=_PAPER["beta"],
                  delta=_PAPER["delta"], params: PlantParameters | None = None,
@@ -136,7 +127,6 @@ class TaskSpaceSlidingMode(_SlidingModeGains, Controller):
         self._det_min = diagonal_gain("singular_det", singular_det)[0]
         self._damping = diagonal_gain("damping", damping)[0]
         self.params = nominal_parameters() if params is None else params
-        self._model = NominalModel(self.params)
 
     def gains(self) -> dict[str, tuple[float, float]]:
         out = super().gains()
@@ -144,58 +134,19 @@ class TaskSpaceSlidingMode(_SlidingModeGains, Controller):
         out["damping"] = (self._damping,) * 2
         return out
 
-    def _cartesian(self, y) -> tuple[float, ...]:
-        l1, l2 = self._model.l1, self._model.l2
-        q1, q12 = y[0], y[0] + y[1]
-        c1, s1, c12, s12 = math.cos(q1), math.sin(q1), math.cos(q12), math.sin(q12)
-        return c1, s1, c12, s12, l1 * c1 + l2 * c12, l1 * s1 + l2 * s12
+    def law_parameters(self) -> tuple[float, ...]:
+        return (*self._surface_parameters(), self._det_min, self._damping ** 2,
+                *model_coefficients(self.params))
 
     def sliding_surface(self, xc, y, r) -> tuple[float, float]:
         """Cartesian surface value s = (sx, sy)."""
-        c1, s1, c12, s12, x, yy = self._cartesian(y)
-        l2 = self._model.l2
+        l1, l2 = float(self.params.l1), float(self.params.l2)
+        q12 = y[0] + y[1]
+        c12, s12 = math.cos(q12), math.sin(q12)
+        x = l1 * math.cos(y[0]) + l2 * c12
+        yy = l1 * math.sin(y[0]) + l2 * s12
         vx = -yy * y[2] - l2 * s12 * y[3]
         vy = x * y[2] + l2 * c12 * y[3]
         (lpx, lpy), (lix, liy), (ldx, ldy) = self._lp, self._li, self._ld
         return (lpx * (r[XD] - x) + lix * xc[0] + ldx * (r[XD_DOT] - vx),
                 lpy * (r[YD] - yy) + liy * xc[1] + ldy * (r[YD_DOT] - vy))
-
-    def torque(self, t, xc, y, r):
-        l1, l2 = self._model.l1, self._model.l2
-        c1, s1, c12, s12, x, yy = self._cartesian(y)
-        q2, w1, w2 = y[1], y[2], y[3]
-        w12 = w1 + w2
-        # J = [[j11, j12], [j21, j22]]; its first column is (-y, x) of the FK.
-        j11, j12, j21, j22 = -yy, -l2 * s12, x, l2 * c12
-        ex, ey = r[XD] - x, r[YD] - yy
-        evx = r[XD_DOT] - (j11 * w1 + j12 * w2)
-        evy = r[YD_DOT] - (j21 * w1 + j22 * w2)
-        (lpx, lpy), (lix, liy), (ldx, ldy) = self._lp, self._li, self._ld
-        sx = lpx * ex + lix * xc[0] + ldx * evx
-        sy = lpy * ey + liy * xc[1] + ldy * evy
-        (px, py), (ix, iy), (kx, ky) = self._lp_ld, self._li_ld, self._delta_ld
-        bx, by = self._beta
-        ax = r[XD_DDOT] + px * evx + ix * ex + kx * sx / (abs(sx) + bx)
-        ay = r[YD_DDOT] + py * evy + iy * ey + ky * sy / (abs(sy) + by)
-        # Subtract Jdot qd so that J qdd_c + Jdot qd = a_x.
-        hx = ax + l1 * c1 * w1 * w1 + l2 * c12 * w12 * w12
-        hy = ay + l1 * s1 * w1 * w1 + l2 * s12 * w12 * w12
-        det = j11 * j22 - j12 * j21
-        if abs(det) >= self._det_min:
-            a1 = (j22 * hx - j12 * hy) / det
-            a2 = (j11 * hy - j21 * hx) / det
-        else:
-            lam2 = self._damping ** 2 * (1.0 - (det / self._det_min) ** 2)
-            g11 = j11 * j11 + j12 * j12 + lam2
-            g12 = j11 * j21 + j12 * j22
-            g22 = j21 * j21 + j22 * j22 + lam2
-            gdet = g11 * g22 - g12 * g12
-            u1 = (g22 * hx - g12 * hy) / gdet
-            u2 = (g11 * hy - g12 * hx) / gdet
-            a1 = j11 * u1 + j21 * u2
-            a2 = j12 * u1 + j22 * u2
-        return self._model.inverse_dynamics(q2, w1, w2, a1, a2)
-
-    def state_derivative(self, t, xc, y, r):
-        _, _, _, _, x, yy = self._cartesian(y)
-        return r[XD] - x, r[YD] - yy

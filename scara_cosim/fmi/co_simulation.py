@@ -18,12 +18,13 @@ from typing import NamedTuple
 from fmpy.fmi1 import FMICallException
 
 from .instance import FmiStatus, FmuInstance, PlantError
-from .library import LAST_SUCCESSFUL_TIME, step_library
+from .library import LAST_SUCCESSFUL_TIME, RawStepFunctions, raw_step_functions, step_library
 
 __all__ = [
     "INPUT_NAMES",
     "OUTPUT_NAMES",
     "StepCalls",
+    "CompiledBinding",
     "Plant",
 ]
 
@@ -50,6 +51,29 @@ class StepCalls(NamedTuple):
     read_outputs: Callable[[], int]
     write_inputs: Callable[[], int]
     do_step: Callable[[float, float], int]
+
+
+class CompiledBinding(NamedTuple):
+    """One plant instance as a compiled loop calls it: C functions and raw addresses.
+
+    Attributes
+    ----------
+    functions : RawStepFunctions
+    component : int
+        The fmi2Component / fmi3Instance.
+    vr_in, vr_out : tuple of int
+        Value references of :data:`INPUT_NAMES` and :data:`OUTPUT_NAMES`.
+    step_outputs : tuple of 4 int
+        FMI 3.0 only (zeros for 2.0): where ``fmi3DoStep`` writes eventHandlingNeeded,
+        terminateSimulation, earlyReturn and lastSuccessfulTime, the plant's own buffers,
+        so that :meth:`Plant.last_successful_time` reads what the compiled loop's step left.
+    """
+
+    functions: RawStepFunctions
+    component: int
+    vr_in: tuple[int, ...]
+    vr_out: tuple[int, ...]
+    step_outputs: tuple[int, int, int, int]
 
 
 class Plant(FmuInstance):
@@ -113,6 +137,24 @@ class Plant(FmuInstance):
             write_inputs=functools.partial(lib.set_real, comp, self._vr_in,
                                            len(INPUT_NAMES), self.inputs),
             do_step=self._do_step)
+
+    def compiled_binding(self) -> CompiledBinding:
+        """The step loop's C functions and addresses, for the compiled loop.
+
+        Raises
+        ------
+        PlantError
+            If the instance is closed.
+        """
+        if self._fmu is None:
+            raise PlantError("the plant instance is closed")
+        outputs = (0, 0, 0, 0)
+        if self.fmi_version == 3:
+            flags, last = self._do_step.outputs
+            outputs = (*(ctypes.addressof(f) for f in flags), ctypes.addressof(last))
+        return CompiledBinding(raw_step_functions(self.library_path, self.fmi_version),
+                               int(self._component.value), tuple(self._vr_in),
+                               tuple(self._vr_out), outputs)
 
     # -- life cycle ---------------------------------------------------------------------
 

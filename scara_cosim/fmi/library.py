@@ -11,8 +11,10 @@ from __future__ import annotations
 import ctypes
 from collections.abc import Callable
 from functools import lru_cache
+from typing import NamedTuple
 
-__all__ = ["StepLibrary", "Fmi3StepLibrary", "step_library", "LAST_SUCCESSFUL_TIME"]
+__all__ = ["StepLibrary", "Fmi3StepLibrary", "step_library", "LAST_SUCCESSFUL_TIME",
+           "RawStepFunctions", "raw_step_functions"]
 
 _component = ctypes.c_void_p
 _vr_array = ctypes.POINTER(ctypes.c_uint)  # const fmi2ValueReference[]
@@ -113,3 +115,36 @@ def step_library(path: str, fmi_version: int = 2) -> StepLibrary | Fmi3StepLibra
     """The :class:`StepLibrary` (FMI 2.0) or :class:`Fmi3StepLibrary` of ``path``, loaded
     once per process."""
     return Fmi3StepLibrary(path) if fmi_version == 3 else StepLibrary(path)
+
+
+class RawStepFunctions(NamedTuple):
+    """The step loop's C functions with every pointer as ``void *``, for compiled callers.
+
+    numba calls ctypes function objects from nopython code; with ``void *`` arguments it
+    passes the addresses of its own arrays. The FMI 2.0 shapes are ``get(c, vr, n,
+    values)``, ``set(c, vr, n, values)``, ``step(c, t, h, no_set_prior)``; FMI 3.0 adds
+    nValues to get and set and doStep's four output pointers.
+    """
+
+    fmi_version: int
+    get: Callable[..., int]
+    set: Callable[..., int]
+    step: Callable[..., int]
+
+
+@lru_cache(maxsize=4)
+def raw_step_functions(path: str, fmi_version: int = 2) -> RawStepFunctions:
+    """:class:`RawStepFunctions` of the library ``path`` (loaded once per process)."""
+    lib = step_library(path, fmi_version)._lib
+    void, size, status = ctypes.c_void_p, ctypes.c_size_t, ctypes.c_int
+    if fmi_version == 3:
+        values = ctypes.CFUNCTYPE(status, void, void, size, void, size)
+        step = ctypes.CFUNCTYPE(status, void, ctypes.c_double, ctypes.c_double, ctypes.c_bool,
+                                void, void, void, void)
+        names = ("fmi3GetFloat64", "fmi3SetFloat64", "fmi3DoStep")
+    else:
+        values = ctypes.CFUNCTYPE(status, void, void, size, void)
+        step = ctypes.CFUNCTYPE(status, void, ctypes.c_double, ctypes.c_double, ctypes.c_int)
+        names = ("fmi2GetReal", "fmi2SetReal", "fmi2DoStep")
+    return RawStepFunctions(fmi_version, values((names[0], lib)), values((names[1], lib)),
+                            step((names[2], lib)))

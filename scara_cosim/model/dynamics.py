@@ -29,6 +29,15 @@ __all__ = [
     "friction",
     "forward_dynamics",
     "inverse_dynamics",
+    "MODEL_COEFFICIENTS",
+    "N_MODEL_COEFFICIENTS",
+    "SCALAR_FUNCTIONS",
+    "model_coefficients",
+    "model_friction",
+    "model_inertia",
+    "model_bias",
+    "model_inverse_dynamics",
+    "model_forward_dynamics",
     "NominalModel",
 ]
 
@@ -261,11 +270,80 @@ def inverse_dynamics(
     )
 
 
+#: The nominal model's coefficients in the order of :func:`model_coefficients` (FP applied
+#: to M12_0 and M22): the layout the per-step functions below read from offset ``o``.
+MODEL_COEFFICIENTS = ("l1", "l2", "m11_0", "m11_c2", "m12_0", "m12_c2", "m22", "c11_0",
+                      "c11_s2", "c12_s2", "c21_s2", "c22_0", "fc1", "fc2", "eps")
+N_MODEL_COEFFICIENTS = len(MODEL_COEFFICIENTS)
+
+
+def model_coefficients(params: PlantParameters) -> tuple[float, ...]:
+    """The coefficients of ``params`` as :data:`MODEL_COEFFICIENTS` (plain floats)."""
+    fp = float(params.FP)
+    return (float(params.l1), float(params.l2), float(params.M11_0), float(params.M11_c2),
+            float(params.M12_0) * fp, float(params.M12_c2), float(params.M22_0) * fp,
+            float(params.C11_0), float(params.C11_s2), float(params.C12_s2),
+            float(params.C21_s2), float(params.C22_0), float(params.fc1), float(params.fc2),
+            float(params.friction_eps))
+
+
+# The per-step model on a flat coefficient vector c (a tuple in Python, a float64 array in
+# the compiled loop) from offset o: one source for both, so it uses only what numba's
+# nopython mode compiles to the same IEEE operations (no ** on floats: CPython's pow and
+# numba's x*x differ in the last bit).
+
+def model_friction(c, o, qd1, qd2):
+    """Friction torques (f1, f2) at velocities (qd1, qd2), as :func:`friction`."""
+    eps, fc1, fc2 = c[o + 14], c[o + 12], c[o + 13]
+    if eps > 0.0:
+        return fc1 * math.tanh(qd1 / eps), fc2 * math.tanh(qd2 / eps)
+    f1 = fc1 if qd1 > 0.0 else (-fc1 if qd1 < 0.0 else 0.0)
+    f2 = fc2 if qd2 > 0.0 else (-fc2 if qd2 < 0.0 else 0.0)
+    return f1, f2
+
+
+def model_inertia(c, o, q2):
+    """Entries (M11, M12, M22) of the symmetric inertia matrix at elbow angle q2."""
+    c2 = math.cos(q2)
+    return c[o + 2] + c[o + 3] * c2, c[o + 4] + c[o + 5] * c2, c[o + 6]
+
+
+def model_bias(c, o, q2, qd1, qd2):
+    """Velocity-dependent torques ``C(q, qd) qd + f(qd)``."""
+    s2 = math.sin(q2)
+    f1, f2 = model_friction(c, o, qd1, qd2)
+    h1 = (c[o + 7] - c[o + 8] * s2 * qd2) * qd1 - c[o + 9] * s2 * (qd1 + qd2) * qd2
+    h2 = c[o + 10] * s2 * qd1 * qd1 + c[o + 11] * qd2
+    return h1 + f1, h2 + f2
+
+
+def model_inverse_dynamics(c, o, q2, qd1, qd2, a1, a2):
+    """Torques ``M(q) a + C(q, qd) qd + f(qd)`` for a joint acceleration a = (a1, a2)."""
+    m11, m12, m22 = model_inertia(c, o, q2)
+    h1, h2 = model_bias(c, o, q2, qd1, qd2)
+    return m11 * a1 + m12 * a2 + h1, m12 * a1 + m22 * a2 + h2
+
+
+def model_forward_dynamics(c, o, q2, qd1, qd2, tau1, tau2):
+    """Joint accelerations ``M^-1 (tau - C qd - f)`` of the sliding model."""
+    m11, m12, m22 = model_inertia(c, o, q2)
+    h1, h2 = model_bias(c, o, q2, qd1, qd2)
+    b1, b2 = tau1 - h1, tau2 - h2
+    det = m11 * m22 - m12 * m12
+    return (m22 * b1 - m12 * b2) / det, (m11 * b2 - m12 * b1) / det
+
+
+#: The per-step functions, which the compiled loop registers with numba.
+SCALAR_FUNCTIONS = (model_friction, model_inertia, model_bias, model_inverse_dynamics,
+                    model_forward_dynamics)
+
+
 class NominalModel:
     """The same model on plain Python floats, for per-step controller evaluation.
 
     Every method takes and returns floats (tuples of two for vectors) and allocates no
-    numpy arrays, so that a model-based control law costs a few microseconds.
+    numpy arrays; each is the per-step function of the same name on
+    :attr:`coefficients`.
 
     Parameters
     ----------
@@ -273,65 +351,32 @@ class NominalModel:
         Model coefficients; ``params.FP`` is applied to M12, M21, M22 for all time.
     """
 
-    __slots__ = (
-        "l1", "l2", "m11_0", "m11_c2", "m12_0", "m12_c2", "m22",
-        "c11_0", "c11_s2", "c12_s2", "c21_s2", "c22_0", "fc1", "fc2", "eps",
-    )
+    __slots__ = ("coefficients", "l1", "l2")
 
     def __init__(self, params: PlantParameters) -> None:
-        fp = float(params.FP)
-        self.l1 = float(params.l1)
-        self.l2 = float(params.l2)
-        self.m11_0 = float(params.M11_0)
-        self.m11_c2 = float(params.M11_c2)
-        self.m12_0 = float(params.M12_0) * fp
-        self.m12_c2 = float(params.M12_c2)
-        self.m22 = float(params.M22_0) * fp
-        self.c11_0 = float(params.C11_0)
-        self.c11_s2 = float(params.C11_s2)
-        self.c12_s2 = float(params.C12_s2)
-        self.c21_s2 = float(params.C21_s2)
-        self.c22_0 = float(params.C22_0)
-        self.fc1 = float(params.fc1)
-        self.fc2 = float(params.fc2)
-        self.eps = float(params.friction_eps)
+        self.coefficients = model_coefficients(params)
+        self.l1, self.l2 = self.coefficients[0], self.coefficients[1]
 
     def friction(self, qd1: float, qd2: float) -> tuple[float, float]:
         """Friction torques (f1, f2) at velocities (qd1, qd2), as :func:`friction`."""
-        eps = self.eps
-        if eps > 0.0:
-            return self.fc1 * math.tanh(qd1 / eps), self.fc2 * math.tanh(qd2 / eps)
-        f1 = self.fc1 if qd1 > 0.0 else (-self.fc1 if qd1 < 0.0 else 0.0)
-        f2 = self.fc2 if qd2 > 0.0 else (-self.fc2 if qd2 < 0.0 else 0.0)
-        return f1, f2
+        return model_friction(self.coefficients, 0, qd1, qd2)
 
     def inertia(self, q2: float) -> tuple[float, float, float]:
         """Entries (M11, M12, M22) of the symmetric inertia matrix at elbow angle q2."""
-        c2 = math.cos(q2)
-        return self.m11_0 + self.m11_c2 * c2, self.m12_0 + self.m12_c2 * c2, self.m22
+        return model_inertia(self.coefficients, 0, q2)
 
     def bias(self, q2: float, qd1: float, qd2: float) -> tuple[float, float]:
         """Velocity-dependent torques ``C(q, qd) qd + f(qd)``."""
-        s2 = math.sin(q2)
-        f1, f2 = self.friction(qd1, qd2)
-        h1 = (self.c11_0 - self.c11_s2 * s2 * qd2) * qd1 - self.c12_s2 * s2 * (qd1 + qd2) * qd2
-        h2 = self.c21_s2 * s2 * qd1 * qd1 + self.c22_0 * qd2
-        return h1 + f1, h2 + f2
+        return model_bias(self.coefficients, 0, q2, qd1, qd2)
 
     def inverse_dynamics(
         self, q2: float, qd1: float, qd2: float, a1: float, a2: float
     ) -> tuple[float, float]:
         """Torques ``M(q) a + C(q, qd) qd + f(qd)`` for a joint acceleration a = (a1, a2)."""
-        m11, m12, m22 = self.inertia(q2)
-        h1, h2 = self.bias(q2, qd1, qd2)
-        return m11 * a1 + m12 * a2 + h1, m12 * a1 + m22 * a2 + h2
+        return model_inverse_dynamics(self.coefficients, 0, q2, qd1, qd2, a1, a2)
 
     def forward_dynamics(
         self, q2: float, qd1: float, qd2: float, tau1: float, tau2: float
     ) -> tuple[float, float]:
         """Joint accelerations ``M^-1 (tau - C qd - f)`` of the sliding model."""
-        m11, m12, m22 = self.inertia(q2)
-        h1, h2 = self.bias(q2, qd1, qd2)
-        b1, b2 = tau1 - h1, tau2 - h2
-        det = m11 * m22 - m12 * m12
-        return (m22 * b1 - m12 * b2) / det, (m11 * b2 - m12 * b1) / det
+        return model_forward_dynamics(self.coefficients, 0, q2, qd1, qd2, tau1, tau2)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import sys
 import time
 from collections.abc import Callable, Mapping, Sequence
 
@@ -19,6 +20,8 @@ from .metrics import TrackingMetrics, tracking_metrics
 from .signal_log import SignalLog
 
 __all__ = [
+    "LOOPS",
+    "AUTO_COMPILED_STEPS",
     "DEFAULT_DT",
     "DEFAULT_DIVERGENCE_BOUND",
     "RunResult",
@@ -33,6 +36,13 @@ DEFAULT_DT = 1e-3
 #: within 0.6 m of the base and the arm reaches 0.8 m, so 1 m means far off the task.
 DEFAULT_DIVERGENCE_BOUND = 1.0
 _CHUNK = 4096  # steps between progress reports; the inner loop stays check-free
+#: How a run's steps are made: "python" (this module's loop), "compiled" (numba,
+#: :mod:`scara_cosim.sim.compiled`) or "auto" (compiled when the controller has a compiled
+#: law and loading numba pays: see :data:`AUTO_COMPILED_STEPS`).
+LOOPS = ("auto", "compiled", "python")
+#: Under "auto", runs of fewer steps stay in Python unless numba is loaded already: loading
+#: it costs about a second, what the Python loop needs for some 10,000 steps.
+AUTO_COMPILED_STEPS = 10_000
 _X, _Y = OUTPUT_NAMES.index("x"), OUTPUT_NAMES.index("y")
 
 
@@ -76,6 +86,8 @@ class RunResult:
         Plant perturbation of the run.
     wall_time : float
         Seconds the run took.
+    loop : str
+        Which loop made the steps: "compiled" or "python".
     """
 
     controller: str
@@ -89,6 +101,7 @@ class RunResult:
     fp: float = 1.0
     t_perturb: float = 0.0
     wall_time: float = 0.0
+    loop: str = "python"
 
     @property
     def ok(self) -> bool:
@@ -108,6 +121,7 @@ class RunResult:
             out["ise"] = {"x": None, "y": None}
             out["itse"] = {"x": None, "y": None}
         out["wall_time"] = self.wall_time
+        out["loop"] = self.loop
         return out
 
 
@@ -160,12 +174,17 @@ class Master:
         Tracking-error norm (m) above which the run is declared diverged.
     params : PlantParameters, optional
         Kinematics for the reference; nominal when omitted.
+    loop : str
+        One of :data:`LOOPS`. "compiled" refuses a controller without a compiled law
+        (ValueError); :attr:`loop` says which loop runs.
     """
 
     def __init__(self, controller: Controller, t_end: float, dt: float = DEFAULT_DT, *,
                  plant: Plant | None = None, reference: ReferenceTable | None = None,
                  divergence_bound: float = DEFAULT_DIVERGENCE_BOUND,
-                 params: PlantParameters | None = None) -> None:
+                 params: PlantParameters | None = None, loop: str = "auto") -> None:
+        if loop not in LOOPS:
+            raise ValueError(f"loop={loop!r} is not one of {', '.join(LOOPS)}")
         self.controller = controller
         self.n = step_count(t_end, dt)
         self.t_end, self.dt = float(t_end), float(dt)
@@ -191,6 +210,26 @@ class Master:
         self._fail: tuple[float, str, int] | None = None
         self.fp, self.t_perturb = 1.0, 0.0
         self._snapshots: list[Snapshot] = []
+        self._compiled = self._compiled_loop(loop)
+        self.loop = "python" if self._compiled is None else "compiled"
+
+    def _compiled_loop(self, loop: str):
+        """The run's compiled loop, or None for the Python one."""
+        law = self.controller.compiled_law()
+        if loop == "python" or (law is None and loop == "auto"):
+            return None
+        if law is None:
+            raise ValueError(f"loop='compiled': controller {self.controller.name!r} "
+                             f"({type(self.controller).__name__}) has no compiled law "
+                             "(docs/api.md, 'Your own controller, compiled')")
+        if loop == "auto" and self.n < AUTO_COMPILED_STEPS and "numba" not in sys.modules:
+            return None
+        from . import compiled  # numba loads only for runs that use it
+
+        return compiled.CompiledLoop(self.plant.compiled_binding(), law, self.dt,
+                                     self.divergence_bound,
+                                     np.ascontiguousarray(self.reference.rows, dtype=float),
+                                     self._out, self._tau)
 
     # -- set-up -----------------------------------------------------------------------
 
@@ -223,6 +262,8 @@ class Master:
             if not divergence_bound > 0.0:
                 raise ValueError(f"divergence_bound={divergence_bound!r} must be > 0")
             self.divergence_bound = float(divergence_bound)
+            if self._compiled is not None:
+                self._compiled.bound2 = self.divergence_bound ** 2
         self._out[:snap.k] = snap.outputs
         self._tau[:snap.k] = snap.torque
         self._xc = list(snap.xc)
@@ -275,7 +316,35 @@ class Master:
         self._fail = (t_fail, reason, n_logged)
 
     def _steps(self, k0: int, k1: int) -> int:
-        """The per-step loop over [k0, k1); returns the next k (k1 unless it failed)."""
+        """The steps [k0, k1) in the run's loop; returns the next k (k1 unless it failed)."""
+        if self._compiled is None:
+            return self._python_steps(k0, k1)
+        k, code = self._compiled.run(k0, k1, self._xc)
+        self.plant.outputs[:] = self._compiled.y.tolist()
+        if code:
+            self._compiled_failure(k, code)
+        return k
+
+    def _compiled_failure(self, k: int, code: int) -> None:
+        """The same failure as the Python loop reports for the compiled loop's ``code``."""
+        from . import compiled as c
+
+        names = self.plant.fmi_names
+        if code == c.GET_FAILED:
+            self._fail_at(k, f"{names['get']} failed", k, fmu=True)
+        elif code == c.OFF_BOUND:
+            self._fail_at(k, self._output_problem(), k)
+        elif code == c.NON_FINITE_TORQUE:
+            tau1, tau2 = (float(v) for v in self._compiled.fail)
+            self._fail_at(k, f"non-finite controller torque ({tau1!r}, {tau2!r}); "
+                          "not sent to the FMU", k)
+        elif code == c.SET_FAILED:
+            self._fail_at(k, f"{names['set']} of the torques failed", k, fmu=True)
+        else:
+            self._fail_at(k - 1, f"{names['step']} failed", k, fmu=True)
+
+    def _python_steps(self, k0: int, k1: int) -> int:
+        """The per-step loop over [k0, k1) in Python."""
         read_outputs, write_inputs, do_step = self.plant.step_calls()
         names = self.plant.fmi_names  # the C functions, for failure reasons
         y, u, dt, warning = self.plant.outputs, self.plant.inputs, self.dt, int(FmiStatus.WARNING)
@@ -352,7 +421,7 @@ class Master:
         return RunResult(controller=self.controller.name, t_end=self.t_end, dt=self.dt,
                          status=status, t_fail=t_fail, reason=reason, log=log,
                          metrics=metrics, fp=self.fp, t_perturb=self.t_perturb,
-                         wall_time=wall_time)
+                         wall_time=wall_time, loop=self.loop)
 
 
 def simulate(controller: Controller, t_end: float, dt: float = DEFAULT_DT, *,
@@ -360,7 +429,8 @@ def simulate(controller: Controller, t_end: float, dt: float = DEFAULT_DT, *,
              divergence_bound: float = DEFAULT_DIVERGENCE_BOUND, plant: Plant | None = None,
              reference: ReferenceTable | None = None,
              overrides: Mapping[str, float] | None = None,
-             progress: Callable[[int, int], None] | None = None) -> RunResult:
+             progress: Callable[[int, int], None] | None = None,
+             loop: str = "auto") -> RunResult:
     """Run one closed loop from rest at ``q0`` over [0, t_end]; never raises on divergence.
 
     Parameters
@@ -382,6 +452,8 @@ def simulate(controller: Controller, t_end: float, dt: float = DEFAULT_DT, *,
         Other plant parameter start values.
     progress : callable, optional
         ``progress(k, n)`` called every few thousand steps.
+    loop : str
+        One of :data:`LOOPS`; the result's ``loop`` says which ran.
 
     Returns
     -------
@@ -389,7 +461,7 @@ def simulate(controller: Controller, t_end: float, dt: float = DEFAULT_DT, *,
     """
     wall = time.perf_counter()
     master = Master(controller, t_end, dt, plant=plant, reference=reference,
-                    divergence_bound=divergence_bound)
+                    divergence_bound=divergence_bound, loop=loop)
     try:
         master.start(q0=q0, fp=fp, t_perturb=t_perturb, overrides=overrides)
         master.run_until(progress=progress)

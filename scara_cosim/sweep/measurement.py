@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Sequence
 
 from . import _core
@@ -38,6 +39,14 @@ class MeasuredController(_core.Controller):
 
     def initial_state(self):
         return self.inner.initial_state()
+
+    def compiled_law(self):
+        """The inner law, with this noise and these limits applied by the compiled loop."""
+        inner = self.inner.compiled_law()
+        if inner is None:
+            return None
+        return dataclasses.replace(inner, noise=self._noise, noise_rate=self._inv_dt,
+                                   limits=(self._lim1, self._lim2))
 
     def gains(self):
         return self.inner.gains()
