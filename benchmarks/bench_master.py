@@ -1,11 +1,12 @@
-"""Benchmark of the co-simulation master: µs per step per controller vs a bare FMI floor loop, and wall times."""
+"""Benchmark of the co-simulation loops: µs per step per law, compiled and in Python, beside the FMU's own doStep in C."""
 
 from __future__ import annotations
 
 import argparse
+import statistics
+import sys
 import time
-
-import numpy as np
+from pathlib import Path
 
 from scara_cosim.control.registry import make_controller
 from scara_cosim.fmi.build import fmu_path
@@ -15,55 +16,71 @@ from scara_cosim.study.experiments import ALL_CONTROLLERS, EXPERIMENTS, run_expe
 from scara_cosim.study.paper import PAPER_CONTROLLERS
 from scara_cosim.study.robustness import FP_SEARCH_TOL, search_all
 
-__all__ = ["floor_us_per_step", "master_us_per_step", "main"]
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+from fmi_harness import bench_harness  # noqa: E402  (the C importer of the FMU tests)
+
+__all__ = ["harness_us_per_step", "master_us_per_step", "per_step_table", "main"]
 
 
-def floor_us_per_step(plant: Plant, torques: np.ndarray, dt: float = 1e-3) -> float:
-    """µs per step of a loop making the master's FMI calls with precomputed torques."""
-    plant.initialize()
-    read_outputs, write_inputs, do_step = plant.step_calls()
-    u = plant.inputs
-    tau = torques.tolist()
-    t0 = time.perf_counter()
-    for k, (t1, t2) in enumerate(tau):
-        read_outputs()
-        u[0] = t1
-        u[1] = t2
-        write_inputs()
-        do_step(k * dt, dt)  # as the master calls it
-    return (time.perf_counter() - t0) / len(tau) * 1e6
+def harness_us_per_step(path: str, n_steps: int) -> float:
+    """µs of one doStep timed in C by the second importer (tests/fmi_harness.c): the floor."""
+    return bench_harness(path, n_steps) / 1e3
 
 
-def master_us_per_step(name: str, plant: Plant, t_end: float) -> tuple[float, np.ndarray]:
-    """µs per step of the master's loop (reference precomputed, as in a run) and its torques."""
-    master = Master(make_controller(name), t_end, plant=plant)
+def master_us_per_step(name: str, plant: Plant, t_end: float, loop: str) -> float:
+    """µs per step of the master's loop ``loop`` (reference precomputed, as in a run)."""
+    master = Master(make_controller(name), t_end, plant=plant, loop=loop)
     try:
         master.start()
         t0 = time.perf_counter()
         master.run_until()
         elapsed = time.perf_counter() - t0
-        res = master.result()
+        n = len(master.result().log) - 1
     finally:
         master.free()
-    return elapsed / (len(res.log) - 1) * 1e6, res.log.torque[:-1]
+    return elapsed / n * 1e6
+
+
+def per_step_table(path: str, t_end: float, rounds: int) -> dict[str, list[float]]:
+    """Rounds of the floor, then every law compiled and in Python, interleaved."""
+    plant = Plant(path)
+    times: dict[str, list[float]] = {}
+    n = int(round(t_end / 1e-3))
+    for name in ALL_CONTROLLERS:  # load numba and every compiled law before timing
+        master_us_per_step(name, plant, 0.01, "compiled")
+    for _ in range(rounds):
+        times.setdefault("floor", []).append(harness_us_per_step(path, n))
+        for name in ALL_CONTROLLERS:
+            for loop in ("compiled", "python"):
+                times.setdefault(f"{name} {loop}", []).append(
+                    master_us_per_step(name, plant, t_end, loop))
+    plant.close()
+    return times
 
 
 def main(argv=None) -> None:
     """Print the benchmark table."""
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--t-end", type=float, default=20.0, help="length of the per-step runs")
+    ap.add_argument("--rounds", type=int, default=3, help="interleaved rounds (min, median)")
+    ap.add_argument("--studies", action="store_true",
+                    help="also time experiment 1 and the FP search on 2 workers")
     args = ap.parse_args(argv)
     path = str(fmu_path())
-    plant = Plant(path)
-    print(f"per-step cost over {args.t_end:g} s runs ({int(args.t_end / 1e-3)} steps, 1 ms):")
-    floor = None
+    times = per_step_table(path, args.t_end, args.rounds)
+    floor = min(times["floor"])
+    print(f"per-step cost over {args.t_end:g} s runs ({int(args.t_end / 1e-3)} steps of 1 ms), "
+          f"{args.rounds} interleaved rounds, min / median in µs:")
+    print(f"  {'doStep in C (harness)':28s} {floor:6.2f} / {statistics.median(times['floor']):6.2f}")
     for name in ALL_CONTROLLERS:
-        loop, torques = min(master_us_per_step(name, plant, args.t_end) for _ in range(2))
-        if floor is None:
-            floor = min(floor_us_per_step(plant, torques) for _ in range(3))
-            print(f"  floor (FMI calls only, precomputed torques): {floor:6.2f} µs/step")
-        print(f"  {name:10s} master loop {loop:6.2f} µs/step  ({loop / floor:4.2f} x floor)")
-    plant.close()
+        cells = []
+        for loop in ("compiled", "python"):
+            t = times[f"{name} {loop}"]
+            cells.append(f"{loop} {min(t):6.2f} / {statistics.median(t):6.2f} "
+                         f"({min(t) / floor:4.2f} x floor)")
+        print(f"  {name:28s} " + "   ".join(cells))
+    if not args.studies:
+        return
 
     t0 = time.perf_counter()
     run_experiment(1, ALL_CONTROLLERS, workers=2, fmu=path)

@@ -111,3 +111,85 @@ def test_the_equality_sees_a_planted_one_ulp_change(plant, monkeypatch):
     python, fast = both_loops(make_controller("smcd"), 2.0, plant=plant)
     with pytest.raises(AssertionError):
         assert_same_run(python, fast)
+
+
+SWEEP = """
+name = "compiled against python"
+controllers = ["pd", "pdg", "id", "smcd", "smcd-task", "smcd-designed"]
+samples = 3
+seed = 17
+t_end = 3.0
+[noise]
+q = 1e-4
+qd = 1e-3
+[limits]
+tau = [15.0, 8.0]
+[success]
+max_error = 0.05
+after = 1.5
+[uncertain.fc1]
+distribution = "uniform"
+low = 0.8
+high = 1.2
+[uncertain.M22_0]
+distribution = "uniform"
+low = 0.8
+high = 1.2
+"""
+
+
+def test_a_sweep_with_noise_saturation_and_an_uncertain_plant_is_bit_identical(plant):
+    from scara_cosim.engine.worker import WorkerContext
+    from scara_cosim.sweep.execute import RunSetup, run_point
+    from scara_cosim.sweep.plan import plan_runs
+    from scara_cosim.sweep.spec import parse_spec
+
+    spec = parse_spec(SWEEP)
+    context = WorkerContext(built_fmu(plant.fmi_version))
+    rows = {}
+    try:
+        for loop in ("python", "compiled"):
+            setup = RunSetup.from_spec(spec, loop)
+            rows[loop] = [run_point(setup, p, context) for p in plan_runs(spec)]
+    finally:
+        context.close()
+    assert {r["loop"] for r in rows["compiled"]} == {"compiled"}
+    assert {r["status"] for r in rows["python"]} >= {"ok"}
+    for a, b in zip(rows["python"], rows["compiled"]):
+        for key in a:
+            if key not in ("wall_time", "loop"):
+                assert a[key] == b[key] or (a[key] != a[key] and b[key] != b[key]), key
+
+
+@pytest.mark.parametrize("name", LAWS)
+def test_the_fp_search_finds_the_same_tolerated_fp(name, plant):
+    from scara_cosim.study.experiments import experiment
+    from scara_cosim.study.robustness import search_fp
+
+    if plant.fmi_version == 3 and name not in ("pd", "smcd"):
+        pytest.skip("FMI 3.0: two laws suffice, the loop is the same code")
+    exp = experiment(2, quick=True)
+    fmu = built_fmu(plant.fmi_version)
+    found = {loop: search_fp(name, t_end=exp.t_end, t_perturb=exp.t_perturb, fmu=fmu,
+                             loop=loop) for loop in ("python", "compiled")}
+    python, fast = found["python"], found["compiled"]
+    assert (python.loop, fast.loop) == ("python", "compiled")
+    assert (python.fp_tolerated, python.fp_failed) == (fast.fp_tolerated, fast.fp_failed)
+    assert python.evaluations == fast.evaluations
+
+
+@pytest.mark.parametrize("name", ["pd", "pdg", "id", "smcd"])
+def test_a_forensic_run_and_fp_scan_are_bit_identical(name, plant):
+    from analysis.forensics.runs import RunConfig, run_indexes
+    from analysis.forensics.thresholds import ScanTask, scan_fp
+
+    config = RunConfig(name, plant=(("fc1", 0.0),), t_end=13.0, rule="rectangle",
+                       fmu=str(built_fmu(plant.fmi_version)))
+    runs = {s: run_indexes(config, plant=plant, stepper=s) for s in ("python", "compiled")}
+    assert runs["python"].status == "ok"
+    assert runs["python"].values == runs["compiled"].values
+    task = ScanTask("t", config, (1.0, 4.0, 40.0), t_perturb=2.0, t_end=4.0)
+    scans = {s: scan_fp(task, plant=plant, stepper=s) for s in ("python", "compiled")}
+    for a, b in zip(scans["python"], scans["compiled"]):
+        assert (a.fp, a.status, a.t_fail) == (b.fp, b.status, b.t_fail)
+        assert np.array_equal(a.bins, b.bins)

@@ -109,7 +109,7 @@ def _same_run(a, b):
     for name in ("t", "outputs", "torque"):
         np.testing.assert_array_equal(getattr(a.log, name), getattr(b.log, name))
     da, db = a.to_dict(), b.to_dict()
-    for key in ("wall_time", "controller"):
+    for key in ("wall_time", "controller", "loop"):
         da.pop(key), db.pop(key)
     assert da == db
 
@@ -194,7 +194,8 @@ def test_cli_exits_2_when_a_worker_cannot_import(tmp_path, capsys, monkeypatch):
     def worker_fails(*args, **kwargs):
         raise ControllerError("controller 'm:Law': cannot import module 'm' (in worker process 7)")
 
-    monkeypatch.setattr(cli, "run_experiment", worker_fails)
+    # the handler imports it when it runs (tests/test_startup.py), so patch it at home
+    monkeypatch.setattr("scara_cosim.study.experiments.run_experiment", worker_fails)
     with pytest.raises(SystemExit) as info:
         main(["experiment", "1", "--quick", "--out", str(tmp_path), "--controllers", OWN])
     assert info.value.code == 2
@@ -218,12 +219,12 @@ def test_reproduce_quick_runs_an_own_controller_from_pythonpath(tmp_path):
     assert proc.returncode == 0, proc.stderr
     table1 = json.loads((out / "table1.json").read_text())
     assert list(table1) == ["pd", own] and table1[own]["controller"] == own
-    assert _without(table1[own], "controller", "wall_time") == _without(
-        table1["pd"], "controller", "wall_time")
+    assert _without(table1[own], "controller", "wall_time", "loop") == _without(
+        table1["pd"], "controller", "wall_time", "loop")
     found = json.loads((out / "robustness.json").read_text())
     assert found[own]["paper_fp"] is None and found["pd"]["paper_fp"] == 110.0
-    assert _without(found[own], "controller", "wall_time", "paper_fp") == _without(
-        found["pd"], "controller", "wall_time", "paper_fp")
+    assert _without(found[own], "controller", "wall_time", "paper_fp", "loop") == _without(
+        found["pd"], "controller", "wall_time", "paper_fp", "loop")
     assert json.loads((out / "experiment2.json").read_text())[own]["fp"] == \
         PAPER_FP_TOLERATED["smcd"]
     poles = json.loads((out / "poles.json").read_text())

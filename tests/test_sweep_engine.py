@@ -52,11 +52,12 @@ after = 1.5
 """
 N_RUNS = 2 * 2 * 10
 CONTRACT = ("run_id", "controller", "sample", "dt", "fc1", "M22_0", "status", "ise_x",
-            "ise_y", "itse_x", "itse_y", "max_error", "t_fail", "wall_time")
+            "ise_y", "itse_x", "itse_y", "max_error", "t_fail", "wall_time", "loop")
 
 
 def _table(out):
-    return read_runs(out).drop(columns="wall_time")
+    # which loop ran may differ (auto), never the numbers: tests/test_compiled_loop.py
+    return read_runs(out).drop(columns=["wall_time", "loop"])
 
 
 @pytest.fixture(scope="module")
@@ -72,7 +73,7 @@ def serial(spec, fmu_path):
         rows = [run_point(setup, p, context) for p in plan_runs(spec)]
     finally:
         context.close()
-    frame = pd.DataFrame(rows, columns=list(columns(spec))).drop(columns="wall_time")
+    frame = pd.DataFrame(rows, columns=list(columns(spec))).drop(columns=["wall_time", "loop"])
     return frame.astype({c: float for c in frame.columns
                          if c not in ("run_id", "controller", "status", "reason", "sample")})
 

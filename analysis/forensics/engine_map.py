@@ -24,23 +24,24 @@ def _here(item, fmu: str):
     raise TypeError(f"the forensics maps RunConfig or ScanTask items, not {type(item).__name__}")
 
 
-def _on_worker(item, handle, function: Callable):
+def _on_worker(item, handle, function: Callable, stepper: str):
     context = handle.context()
-    return function(_here(item, context.fmu), plant=context.plant())
+    return function(_here(item, context.fmu), plant=context.plant(), stepper=stepper)
 
 
-def engine_mapper(engine: Engine, fmu: str | Path) -> Mapper:
+def engine_mapper(engine: Engine, fmu: str | Path, stepper: str = "auto") -> Mapper:
     """A :data:`~analysis.forensics.fit.Mapper` that runs every item on ``engine``.
 
     The FMU goes to the workers once (:meth:`Engine.register_fmu`); each run uses the
     worker's copy and its reusable co-simulation plant, so ``function`` must accept a
-    ``plant`` keyword (as :func:`~analysis.forensics.runs.run_indexes` and
-    :func:`~analysis.forensics.thresholds.scan_fp` do).
+    ``plant`` and a ``stepper`` keyword (as :func:`~analysis.forensics.runs.run_indexes`
+    and :func:`~analysis.forensics.thresholds.scan_fp` do): ``stepper`` is the
+    co-simulation loop (:data:`scara_cosim.sim.master.LOOPS`).
     """
     handle = engine.register_fmu(fmu)
 
     def mapper(function: Callable, items: Sequence) -> list:
-        return engine.map(_on_worker, list(items), handle, function)
+        return engine.map(_on_worker, list(items), handle, function, stepper)
 
     return mapper
 

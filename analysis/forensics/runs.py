@@ -142,13 +142,13 @@ def rectangle_indexes(result: RunResult) -> tuple[float, float, float, float]:
     return (float(dt @ ex2), float(dt @ ey2), float(dt @ (t * ex2)), float(dt @ (t * ey2)))
 
 
-def _sampled(config: RunConfig, plant: Plant | None) -> RunIndexes:
+def _sampled(config: RunConfig, plant: Plant | None, stepper: str) -> RunIndexes:
     own = plant is None
     plant = Plant(config.fmu) if own else plant
     try:
         res = simulate(config.build_controller(), config.t_end, config.dt, q0=config.q0,
                        plant=plant, reference=run_reference(config.t_end, config.dt),
-                       overrides=dict(config.plant) or None)
+                       overrides=dict(config.plant) or None, loop=stepper)
     finally:
         if own:
             plant.close()
@@ -169,13 +169,17 @@ def _continuous(config: RunConfig) -> RunIndexes:
     return RunIndexes("ok", (*res.ise, *res.itse))
 
 
-def run_indexes(config: RunConfig, plant: Plant | None = None) -> RunIndexes:
+def run_indexes(config: RunConfig, plant: Plant | None = None,
+                stepper: str = "auto") -> RunIndexes:
     """Run ``config`` in this process and return its indexes; never raises on divergence.
 
     ``plant`` is a co-simulation instance to reuse for a sampled run (re-initialised and
-    left open); a continuous run opens its own model-exchange instance. A bad
-    configuration (unknown controller or gain) still raises ``ValueError``.
+    left open); a continuous run opens its own model-exchange instance. ``stepper`` is the
+    co-simulation loop of a sampled run (:data:`scara_cosim.sim.master.LOOPS`; the
+    config's own ``loop`` says sampled or continuous). A bad configuration (unknown
+    controller or gain) still raises ``ValueError``.
     """
     wall = time.perf_counter()
-    out = _continuous(config) if config.loop == "continuous" else _sampled(config, plant)
+    out = (_continuous(config) if config.loop == "continuous"
+           else _sampled(config, plant, stepper))
     return dataclasses.replace(out, wall_time=time.perf_counter() - wall)

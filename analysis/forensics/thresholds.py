@@ -97,16 +97,17 @@ def _bins(t: np.ndarray, norm: np.ndarray, t0: float) -> np.ndarray:
     return out
 
 
-def scan_fp(task: ScanTask, plant: Plant | None = None) -> list[FpRun]:
+def scan_fp(task: ScanTask, plant: Plant | None = None, stepper: str = "auto") -> list[FpRun]:
     """Run ``task`` in this process: experiment 2's second half at every FP.
 
     ``plant`` is an instance to reuse (left open); one is made and closed otherwise.
+    ``stepper`` is the co-simulation loop (:data:`scara_cosim.sim.master.LOOPS`).
     """
     cfg = task.config
     own = plant is None
     plant = Plant(cfg.fmu) if own else plant
     master = Master(cfg.build_controller(), task.t_end, cfg.dt, plant=plant,
-                    reference=run_reference(task.t_end, cfg.dt))
+                    reference=run_reference(task.t_end, cfg.dt), loop=stepper)
     out = []
     try:
         master.start(q0=cfg.q0, fp=1.0, t_perturb=task.t_perturb,

@@ -23,7 +23,8 @@ from scara_cosim.study.experiments import QUICK_SCALE, TOLERATED_ERROR, experime
 from scara_cosim.study.robustness import FP_SEARCH_TOL
 
 from .forensics_command import add_forensics, cmd_forensics
-from .sweep_command import add_engine_flags, add_sweep_parser, sweep_command
+from .sweep_command import (add_engine_flags, add_loop_flag, add_sweep_parser,
+                            refuse_uncompiled, sweep_command)
 
 __all__ = ["main", "build_parser"]
 
@@ -166,6 +167,7 @@ def _add_run(sub) -> None:
     run.add_argument("--json", type=Path, metavar="FILE", help="write the run result here")
     run.add_argument("--csv", type=Path, metavar="FILE", help="write the signal log here")
     run.add_argument("--quiet", action="store_true", help="no progress line on stderr")
+    add_loop_flag(run)
 
 
 def _add_experiment(sub) -> None:
@@ -282,12 +284,13 @@ def _cmd_run(parser, args) -> int:
         controller = make_controller(args.controller, **dict(args.gain))
     except ValueError as exc:
         parser.error(str(exc))
+    refuse_uncompiled(parser, args.loop, [(args.controller, controller)])
     fp, t_perturb, overrides = _plant_values(parser, args)
     plant = Plant(args.fmu)
     try:
         res = simulate(controller, args.t_end, args.dt, fp=fp, t_perturb=t_perturb,
                        divergence_bound=args.divergence_bound, plant=plant,
-                       overrides=overrides or None,
+                       overrides=overrides or None, loop=args.loop,
                        progress=_progress(args, f"run {args.controller}", "steps"))
     finally:
         plant.close()
@@ -313,7 +316,8 @@ def _cmd_experiment(parser, args) -> int:
     specs = _study(parser, args)
     results = run_experiment(args.number, specs, fp=args.fp, quick=args.quick,
                              workers=args.workers, scheduler=args.scheduler, fmu=args.fmu,
-                             progress=_progress(args, f"experiment {args.number}"))
+                             progress=_progress(args, f"experiment {args.number}"),
+                             loop=args.loop)
     name = "table1.json" if args.number == 1 else "experiment2.json"
     write_json(out / name, results_as_dicts(results))
     write_experiment_outputs(args.number, results, out, args.quick,
@@ -330,7 +334,7 @@ def _search(args, controllers):
     return search_all(controllers, workers=args.workers, scheduler=args.scheduler,
                       tol=args.tol, fmu=args.fmu,
                       criterion=ToleranceCriterion(args.tolerated_error),
-                      t_perturb=exp.t_perturb, t_end=exp.t_end,
+                      t_perturb=exp.t_perturb, t_end=exp.t_end, loop=args.loop,
                       progress=_progress(args, "FP search", "searches"))
 
 
@@ -353,9 +357,11 @@ def _study(parser, args):
     for key, name, value in args.gain:
         changes.setdefault(key, {})[name] = value
     try:
-        return study_specs(args.controllers, changes)
+        specs = study_specs(args.controllers, changes)
     except ValueError as exc:
         parser.error(str(exc))
+    refuse_uncompiled(parser, getattr(args, "loop", "auto"), ((s.key, s.build()) for s in specs))
+    return specs
 
 
 def _cmd_analyse(parser, args) -> int:
@@ -387,7 +393,7 @@ def _cmd_reproduce(parser, args) -> int:
                      specs=specs, tol=args.tol,
                      criterion=ToleranceCriterion(args.tolerated_error), fmu=args.fmu,
                      progress=lambda label, unit="runs": _progress(args, label, unit),
-                     quiet=args.quiet, docs=args.docs)
+                     quiet=args.quiet, docs=args.docs, loop=args.loop)
     return 0
 
 

@@ -54,17 +54,18 @@ def add_forensics(sub) -> None:
 
 def forensics_phase(out: Path, engine: Engine, *, rows: Sequence[str] = PAPER_CONTROLLERS,
                     quick: bool = False, fmu: str | None = None,
-                    progress: Callable[..., Callable[[int, int], None] | None] | None = None
-                    ) -> tuple[dict, dict[str, Path]]:
+                    progress: Callable[..., Callable[[int, int], None] | None] | None = None,
+                    loop: str = "auto") -> tuple[dict, dict[str, Path]]:
     """Run the forensics on ``engine`` and write its files into ``out``.
 
+    ``loop`` is the co-simulation loop of every sampled run (scara_cosim.sim.master.LOOPS).
     Returns the forensics.json content and the files written (name to path).
     """
     from analysis.forensics.engine_map import engine_concurrency, engine_mapper
     from analysis.forensics.pipeline import run_forensics, write_forensics_outputs
 
     fmu = str(fmu or fmu_path())
-    data = run_forensics(rows, quick=quick, mapper=engine_mapper(engine, fmu),
+    data = run_forensics(rows, quick=quick, mapper=engine_mapper(engine, fmu, loop),
                          concurrency=engine_concurrency(engine), fmu=fmu,
                          progress=(lambda label: progress(f"forensics {label}", "parts"))
                          if progress else None)
@@ -78,7 +79,7 @@ def cmd_forensics(parser: argparse.ArgumentParser, args, progress) -> int:
 
     with Engine.for_batch(args.workers, args.scheduler) as engine:
         data, files = forensics_phase(args.out, engine, rows=args.rows, quick=args.quick,
-                                      fmu=args.fmu, progress=progress)
+                                      fmu=args.fmu, progress=progress, loop=args.loop)
     if not args.quiet:
         for row in args.rows:
             print(row_sentence(row, data))

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import concurrent.futures
+import dataclasses
 import sys
 import time
 from collections.abc import Callable, Sequence
@@ -42,7 +43,7 @@ def _run_experiment(rep: Reproduction, number: int, name: str, engine: Engine,
                     fmu: str | None, bar: ProgressFactory) -> dict[str, RunResult]:
     """Experiment 1 or 2: its results, ``<name>.json``, CSV logs and figures."""
     results = run_experiment(number, rep.specs, quick=rep.quick, engine=engine, fmu=fmu,
-                             progress=bar(f"experiment {number}"))
+                             progress=bar(f"experiment {number}"), loop=rep.loop)
     rep.files[name] = write_json(rep.out / f"{name}.json", results_as_dicts(results))
     rep.files.update(write_experiment_outputs(number, results, rep.out, rep.quick, rep.labels))
     return results
@@ -54,7 +55,7 @@ def _run_fp_search(rep: Reproduction, engine: Engine, fmu: str | None, bar: Prog
     exp2 = experiment(2, rep.quick)
     rep.searches = search_all(rep.specs, engine=engine, tol=tol, fmu=fmu,
                               criterion=criterion, t_perturb=exp2.t_perturb, t_end=exp2.t_end,
-                              progress=bar("FP search", "searches"))
+                              progress=bar("FP search", "searches"), loop=rep.loop)
     rep.files["robustness"] = write_json(rep.out / "robustness.json",
                                          {k: s.to_dict() for k, s in rep.searches.items()})
     rep.files["fp_search"] = plot_fp_search(rep.searches, rep.out / "fp_search.png",
@@ -67,7 +68,8 @@ def _run_probes(rep: Reproduction, engine: Engine, fmu: str | None,
     probe_list = probes(rep.specs, rep.quick, fmu)
     if not probe_list:
         return
-    results = run_tasks([p.task for p in probe_list], progress=bar("probes"), engine=engine)
+    tasks = [dataclasses.replace(p.task, loop=rep.loop) for p in probe_list]
+    results = run_tasks(tasks, progress=bar("probes"), engine=engine)
     rep.probe_results = {p.key: (p, r) for p, r in zip(probe_list, results)}
     rep.files["probes"] = write_json(rep.out / "probes.json", {
         p.key: {"baseline": p.baseline, "what": p.what, **r.to_dict()}
@@ -85,12 +87,12 @@ def _uncertainty_beside_analysis(rep: Reproduction, engine: Engine, fmu: str | N
     """
     if engine.in_process:
         rep.uncertainty = run_uncertainty(rep.out, rep.specs, rep.quick, engine,
-                                          quiet=quiet, fmu=fmu)
+                                          quiet=quiet, fmu=fmu, loop=rep.loop)
         _run_analysis(rep, bar)
     else:
         with concurrent.futures.ThreadPoolExecutor(1, "uncertainty") as side:
             sweep = side.submit(run_uncertainty, rep.out, rep.specs, rep.quick, engine,
-                                quiet=quiet, fmu=fmu)
+                                quiet=quiet, fmu=fmu, loop=rep.loop)
             _run_analysis(rep, bar)
             rep.uncertainty = sweep.result()
     if rep.uncertainty is not None:
@@ -116,7 +118,7 @@ def _run_forensics(rep: Reproduction, engine: Engine, fmu: str | None,
     if not rows:
         return
     rep.forensics, files = forensics_phase(rep.out, engine, rows=rows, quick=rep.quick,
-                                           fmu=fmu, progress=bar)
+                                           fmu=fmu, progress=bar, loop=rep.loop)
     rep.files.update(files)
 
 
@@ -133,7 +135,8 @@ def run_reproduction(out: Path, *, quick: bool = False, workers: int = 2,
                      scheduler: str | None = None, specs: Sequence[ControllerSpec] | None = None, tol: float = FP_SEARCH_TOL,
                      criterion: ToleranceCriterion | None = None, fmu: str | None = None,
                      progress: ProgressFactory | None = None,
-                     quiet: bool = False, docs: Path | None = None) -> Reproduction:
+                     quiet: bool = False, docs: Path | None = None,
+                     loop: str = "auto") -> Reproduction:
     """Run the study and write every result file, figure and the report into ``out``.
 
     Each result file is written as soon as its phase ends, so an interruption keeps what
@@ -167,6 +170,8 @@ def run_reproduction(out: Path, *, quick: bool = False, workers: int = 2,
         Print nothing.
     docs : Path, optional
         Also write the report's text and tables here (docs/results.md).
+    loop : str
+        Which loop makes the steps of every run (:data:`scara_cosim.sim.master.LOOPS`).
 
     Returns
     -------
@@ -177,7 +182,7 @@ def run_reproduction(out: Path, *, quick: bool = False, workers: int = 2,
     bar = progress or _no_progress
     # absolute paths: fmpy moves the working directory for a moment whenever a thread of
     # this process loads an FMU, and the uncertainty sweep writes beside the analysis
-    rep = Reproduction(out=Path(out).absolute(), quick=quick, specs=specs)
+    rep = Reproduction(out=Path(out).absolute(), quick=quick, specs=specs, loop=loop)
     docs = None if docs is None else Path(docs).absolute()
     with Engine.for_batch(workers, scheduler) as engine:
         rep.table1 = _run_experiment(rep, 1, "table1", engine, fmu, bar)

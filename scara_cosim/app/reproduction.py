@@ -27,6 +27,8 @@ class Reproduction:
         Tenfold shorter runs.
     specs : tuple of ControllerSpec
         The controllers, in report order.
+    loop : str
+        Which loop every run of the study asked for (scara_cosim.sim.master.LOOPS).
     table1, experiment2 : dict
         Key to :class:`RunResult` of experiments 1 and 2.
     searches : dict
@@ -50,6 +52,7 @@ class Reproduction:
     out: Path
     quick: bool
     specs: tuple[ControllerSpec, ...]
+    loop: str = "auto"
     table1: dict[str, RunResult] = dataclasses.field(default_factory=dict)
     experiment2: dict[str, RunResult] = dataclasses.field(default_factory=dict)
     searches: dict[str, FpSearchResult] = dataclasses.field(default_factory=dict)

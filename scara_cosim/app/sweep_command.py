@@ -7,7 +7,12 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-__all__ = ["add_engine_flags", "add_sweep_parser", "sweep_command"]
+__all__ = ["add_engine_flags", "add_loop_flag", "add_sweep_parser", "refuse_uncompiled",
+           "sweep_command"]
+
+#: The choices of --loop, as scara_cosim.sim.master.LOOPS (a test checks they agree; the
+#: master is not imported here, so that --help stays light).
+LOOP_CHOICES = ("auto", "compiled", "python")
 
 
 def _count(flag: str):
@@ -32,6 +37,27 @@ def add_engine_flags(p: argparse.ArgumentParser, one: str = "") -> None:
     p.add_argument("--scheduler", metavar="ADDRESS",
                    help="an existing Dask scheduler, e.g. tcp://host:8786, instead of a "
                         "local cluster")
+    add_loop_flag(p)
+
+
+def add_loop_flag(p: argparse.ArgumentParser) -> None:
+    """``--loop``: which loop makes a run's steps (docs/cli.md)."""
+    p.add_argument("--loop", choices=LOOP_CHOICES, default="auto",
+                   help="compiled: numba's loop (controllers with a compiled law; the others "
+                        "are refused); python: the Python loop; auto (default): compiled "
+                        "where the controller has a compiled law and the run is long enough "
+                        "to repay loading numba")
+
+
+def refuse_uncompiled(parser: argparse.ArgumentParser, loop: str, controllers) -> None:
+    """Exit 2 before any run when ``--loop compiled`` meets a law without a compiled form."""
+    if loop != "compiled":
+        return
+    for key, controller in controllers:
+        if controller.compiled_law() is None:
+            parser.error(f"--loop compiled: controller {key!r} ({type(controller).__name__}) "
+                         "has no compiled law; use --loop auto or python, or give it one "
+                         "(docs/api.md, 'Your own controller, compiled')")
 
 
 def add_sweep_parser(sub) -> argparse.ArgumentParser:
@@ -73,10 +99,12 @@ def sweep_command(parser: argparse.ArgumentParser, args: argparse.Namespace) -> 
         parser.error(str(exc))
     if args.out.exists() and not args.out.is_dir():
         parser.error(f"--out {str(args.out)!r} is not a folder")
+    refuse_uncompiled(parser, args.loop,
+                      ((k, spec.controller_spec(k).build()) for k in spec.controllers))
     try:
         outcome = run_sweep(spec, args.out, workers=args.workers, scheduler=args.scheduler,
                             resume=args.resume, quiet=args.quiet, chunk=args.chunk_size,
-                            fmu=getattr(args, "fmu", None))
+                            fmu=getattr(args, "fmu", None), loop=args.loop)
     except (StoreError, EngineError) as exc:
         parser.error(str(exc))
     write_sweep_report(args.out, outcome.summary, spec.canonical())

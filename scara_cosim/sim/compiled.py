@@ -39,8 +39,10 @@ for _helper in (*dynamics.SCALAR_FUNCTIONS, *laws.HELPERS):
     register_jitable(_helper)
 
 _VEC = types.float64[::1]
-#: What a compiled law is: law(t, xc, y, r, p, dxc) -> (tau1, tau2), on float64 arrays.
-LAW_SIGNATURE = types.UniTuple(types.float64, 2)(types.float64, _VEC, _VEC, _VEC, _VEC, _VEC)
+_ROW = types.Array(types.float64, 1, "C", readonly=True)  # a row of a shared reference
+#: What a compiled law is: law(t, xc, y, r, p, dxc) -> (tau1, tau2), on float64 arrays
+#: (r read-only).
+LAW_SIGNATURE = types.UniTuple(types.float64, 2)(types.float64, _VEC, _VEC, _ROW, _VEC, _VEC)
 _LAW_TYPE = types.FunctionType(LAW_SIGNATURE)
 _compiled_laws: dict = {}
 
@@ -146,10 +148,11 @@ def _loop_for(functions):
     found = _loops.get(version)
     if found is None:
         i64, f64, mat = types.int64, types.float64, types.float64[:, ::1]
+        table = types.Array(types.float64, 2, "C", readonly=True)  # shared, read-only ok
         c_types = tuple(numba.typeof(f) for f in functions[1:])
         signature = types.UniTuple(i64, 2)(
             *c_types, i64, types.uint32[::1], i64, i64, f64, _LAW_TYPE, _VEC, _VEC, _VEC,
-            _VEC, _VEC, _VEC, mat, f64, _VEC, f64, mat, mat, mat, _VEC, types.int64[::1])
+            _VEC, _VEC, _VEC, table, f64, _VEC, f64, table, mat, mat, _VEC, types.int64[::1])
         found = _loops[version] = numba.njit(signature, cache=True)(_LOOP_SOURCES[version])
     return found
 

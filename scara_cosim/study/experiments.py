@@ -186,6 +186,8 @@ class RunTask:
     overrides : tuple of (name, value) pairs
         Other plant parameters (e.g. ``(("C21_s2", 0.0954),)``); the controllers keep the
         nominal model.
+    loop : str
+        Which loop makes the steps (:data:`scara_cosim.sim.master.LOOPS`).
     """
 
     controller: str
@@ -198,6 +200,7 @@ class RunTask:
     fmu: str | None = None
     q0: tuple = (0.0, 0.0)
     overrides: tuple = ()
+    loop: str = "auto"
 
 
 def run_task(task: RunTask, plant: Plant | None = None) -> RunResult:
@@ -214,7 +217,7 @@ def run_task(task: RunTask, plant: Plant | None = None) -> RunResult:
         result = simulate(make_controller(task.controller, **dict(task.gains)), task.t_end,
                           task.dt, fp=task.fp, t_perturb=task.t_perturb, q0=task.q0,
                           divergence_bound=task.divergence_bound, plant=plant,
-                          overrides=dict(task.overrides) or None)
+                          overrides=dict(task.overrides) or None, loop=task.loop)
     finally:
         if own:
             plant.close()
@@ -277,7 +280,7 @@ def run_experiment(number: int, controllers: Iterable[str] = ALL_CONTROLLERS, *,
                    dt: float = DEFAULT_DT, workers: int = 2,
                    progress: Callable[[int, int], None] | None = None,
                    fmu: str | None = None, engine: Engine | None = None,
-                   scheduler: str | None = None) -> dict[str, RunResult]:
+                   scheduler: str | None = None, loop: str = "auto") -> dict[str, RunResult]:
     """Run experiment 1 or 2 for each controller.
 
     Parameters
@@ -302,6 +305,8 @@ def run_experiment(number: int, controllers: Iterable[str] = ALL_CONTROLLERS, *,
         FMU path; :func:`scara_cosim.fmi.build.fmu_path` when omitted.
     engine, scheduler
         As :func:`run_tasks`.
+    loop : str
+        Which loop makes the steps (:data:`scara_cosim.sim.master.LOOPS`).
 
     Returns
     -------
@@ -314,7 +319,8 @@ def run_experiment(number: int, controllers: Iterable[str] = ALL_CONTROLLERS, *,
     for spec in specs:
         gains = dict(spec.gains)
         if exp.t_perturb is None:
-            tasks.append(RunTask(spec.controller, exp.t_end, dt, gains=gains, fmu=fmu))
+            tasks.append(RunTask(spec.controller, exp.t_end, dt, gains=gains, fmu=fmu,
+                                 loop=loop))
             continue
         if fp is None:
             value = default_fp(spec.controller)
@@ -323,7 +329,7 @@ def run_experiment(number: int, controllers: Iterable[str] = ALL_CONTROLLERS, *,
         else:
             value = float(fp)
         tasks.append(RunTask(spec.controller, exp.t_end, dt, fp=value, t_perturb=exp.t_perturb,
-                             gains=gains, fmu=fmu))
+                             gains=gains, fmu=fmu, loop=loop))
     results = run_tasks(tasks, workers, progress, engine=engine, scheduler=scheduler)
     return dict(zip([s.key for s in specs], results))
 

@@ -134,6 +134,8 @@ class FpSearchResult:
     steps_simulated, steps_saved : int
         Steps run, and steps the snapshot at the perturbation time saved.
     criterion : ToleranceCriterion
+    loop : str
+        Which loop made the steps: "compiled" or "python".
     """
 
     controller: str
@@ -151,6 +153,7 @@ class FpSearchResult:
     steps_simulated: int
     steps_saved: int
     criterion: ToleranceCriterion
+    loop: str = "python"
 
     def to_dict(self) -> dict:
         """JSON-ready mapping (robustness.json entry)."""
@@ -193,7 +196,8 @@ def search_fp(controller: str, *, criterion: ToleranceCriterion | None = None,
               tol: float = FP_SEARCH_TOL, t_perturb: float = EXPERIMENTS[2].t_perturb,
               t_end: float = EXPERIMENTS[2].t_end, dt: float = DEFAULT_DT,
               fp_max: float | None = None, coarse: int = 8,
-              gains: Mapping[str, object] | None = None, fmu: str | None = None) -> FpSearchResult:
+              gains: Mapping[str, object] | None = None, fmu: str | None = None,
+              loop: str = "auto") -> FpSearchResult:
     """Largest tolerated FP on [1, fp_max] by a coarse scan then bisection to ``tol``.
 
     [0, t_perturb] is simulated once; each candidate restores the FMU state, the
@@ -219,6 +223,8 @@ def search_fp(controller: str, *, criterion: ToleranceCriterion | None = None,
         Controller arguments.
     fmu : str, optional
         FMU path.
+    loop : str
+        Which loop makes the steps (:data:`scara_cosim.sim.master.LOOPS`).
 
     Returns
     -------
@@ -229,7 +235,7 @@ def search_fp(controller: str, *, criterion: ToleranceCriterion | None = None,
     criterion = ToleranceCriterion() if criterion is None else criterion
     wall = time.perf_counter()
     master = Master(make_controller(controller, **dict(gains or {})), t_end, dt,
-                    plant=Plant(fmu))
+                    plant=Plant(fmu), loop=loop)
     try:
         master.start(fp=1.0, t_perturb=t_perturb)
         master.run_until(t_perturb)
@@ -246,7 +252,8 @@ def search_fp(controller: str, *, criterion: ToleranceCriterion | None = None,
             paper_fp=None if gains else PAPER_FP_TOLERATED.get(controller), monotone=monotone,
             evaluations=tuple(search.evaluations), wall_time=time.perf_counter() - wall,
             steps_simulated=search.steps + search.snap.k,
-            steps_saved=search.snap.k * (len(search.evaluations) - 1), criterion=criterion)
+            steps_saved=search.snap.k * (len(search.evaluations) - 1), criterion=criterion,
+            loop=master.loop)
     finally:
         master.free()  # snapshots first: they belong to the plant instance
         master.plant.close()

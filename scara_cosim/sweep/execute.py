@@ -34,10 +34,11 @@ class RunSetup:
     gain_columns: tuple  # (gain name, column names) pairs
     dt_gridded: bool
     uncertain: tuple[str, ...]
+    loop: str = "auto"  # which loop makes the steps (scara_cosim.sim.master.LOOPS)
 
     @classmethod
-    def from_spec(cls, spec: SweepSpec) -> RunSetup:
-        return cls(t_end=spec.t_end, divergence_bound=spec.divergence_bound,
+    def from_spec(cls, spec: SweepSpec, loop: str = "auto") -> RunSetup:
+        return cls(loop=loop, t_end=spec.t_end, divergence_bound=spec.divergence_bound,
                    perturbation=spec.perturbation, noise=spec.noise, limits=spec.limits,
                    seed=spec.seed, max_error=spec.max_error, after=spec.after,
                    controllers=tuple((k, spec.controller_spec(k)) for k in spec.controllers),
@@ -101,17 +102,17 @@ def run_point(setup: RunSetup, point: RunPoint, context: _core.WorkerContext) ->
         res = _core.simulate(controller, setup.t_end, point.dt, fp=fp, t_perturb=t_perturb,
                              divergence_bound=setup.divergence_bound, plant=context.plant(),
                              reference=context.reference(setup.t_end, point.dt),
-                             overrides=plant_values or None)
+                             overrides=plant_values or None, loop=setup.loop)
     except _core.PlantError as exc:
         row.update(status="rejected", reason=str(exc), ise_x=None, ise_y=None, itse_x=None,
-                   itse_y=None, max_error=None, t_fail=0.0, wall_time=0.0)
+                   itse_y=None, max_error=None, t_fail=0.0, wall_time=0.0, loop=None)
         return row
     status, reason, max_error, t_fail = _judge(setup, res)
     m = res.metrics
     row.update(status=status, reason=reason,
                ise_x=None if m is None else m.ise_x, ise_y=None if m is None else m.ise_y,
                itse_x=None if m is None else m.itse_x, itse_y=None if m is None else m.itse_y,
-               max_error=max_error, t_fail=t_fail, wall_time=res.wall_time)
+               max_error=max_error, t_fail=t_fail, wall_time=res.wall_time, loop=res.loop)
     return row
 
 

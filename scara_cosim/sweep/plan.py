@@ -14,7 +14,7 @@ __all__ = ["RunPoint", "run_id", "plan_runs", "quantity_columns", "gain_columns"
 
 #: Result columns after the quantities, in the order of the Parquet files.
 RESULT_COLUMNS = ("status", "reason", "ise_x", "ise_y", "itse_x", "itse_y", "max_error",
-                  "t_fail", "wall_time")
+                  "t_fail", "wall_time", "loop")
 
 
 @dataclasses.dataclass(frozen=True)

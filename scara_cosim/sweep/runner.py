@@ -65,8 +65,9 @@ def _now() -> str:
 
 def _execute(spec: SweepSpec, todo: list, store: RunStore, fmu: Path, *,
              engine: _core.Engine, quiet: bool, chunk: int | None,
-             on_chunk: Callable[[list], None] | None, stream: TextIO | None) -> dict:
-    setup = RunSetup.from_spec(spec)
+             on_chunk: Callable[[list], None] | None, stream: TextIO | None,
+             loop: str) -> dict:
+    setup = RunSetup.from_spec(spec, loop)
     handle = engine.register_fmu(fmu)
     threads = engine.threads()
     steps = sum(spec.t_end / p.dt for p in todo) / len(todo)
@@ -98,7 +99,7 @@ def run_sweep(spec: SweepSpec, out: str | Path, *, workers: int = 2,
               chunk: int | None = None, fmu: str | Path | None = None,
               on_chunk: Callable[[list], None] | None = None,
               stream: TextIO | None = None, outputs: bool = True,
-              engine: _core.Engine | None = None) -> SweepOutcome:
+              engine: _core.Engine | None = None, loop: str = "auto") -> SweepOutcome:
     """Run a sweep into ``out``: ``runs/``, ``sweep.json``, ``spec.toml``, ``summary.json``.
 
     ``scara_cosim.report.sweep.write_sweep_report`` then draws ``report.html``; the
@@ -132,6 +133,9 @@ def run_sweep(spec: SweepSpec, out: str | Path, *, workers: int = 2,
     engine : Engine, optional
         An open engine to run on (``workers`` and ``scheduler`` are then unused; the
         engine stays open); by default the sweep opens its own.
+    loop : str
+        Which loop makes the steps (:data:`scara_cosim.sim.master.LOOPS`); each row's
+        ``loop`` says which ran.
 
     Raises
     ------
@@ -161,7 +165,8 @@ def run_sweep(spec: SweepSpec, out: str | Path, *, workers: int = 2,
         session = {"started": _now(), "runs": len(todo)}
         if todo:
             session.update(_execute(spec, todo, store, fmu, engine=running, quiet=quiet,
-                                    chunk=chunk, on_chunk=on_chunk, stream=stream))
+                                    chunk=chunk, on_chunk=on_chunk, stream=stream,
+                                    loop=loop))
     final = store.run_ids()
     if final != planned:
         raise _core.EngineError(f"{len(planned - final)} run(s) missing after the sweep")
@@ -179,7 +184,8 @@ def write_outputs(out: Path, spec: SweepSpec) -> tuple[dict, dict]:
     return summary, {"summary": _core.write_json(Path(out) / "summary.json", summary)}
 
 
-def rerun(out: str | Path, run_id: str, fmu: str | Path | None = None) -> dict:
+def rerun(out: str | Path, run_id: str, fmu: str | Path | None = None,
+          loop: str = "auto") -> dict:
     """Run one stored row again in this process (noise and saturation included).
 
     Returns the new row, to compare with the stored one.
@@ -202,6 +208,6 @@ def rerun(out: str | Path, run_id: str, fmu: str | Path | None = None) -> dict:
         raise KeyError(f"the sweep in {out} has no run {run_id!r}")
     context = _core.WorkerContext(_core.fmu_path() if fmu is None else fmu)
     try:
-        return run_point(RunSetup.from_spec(spec), points[run_id], context)
+        return run_point(RunSetup.from_spec(spec, loop), points[run_id], context)
     finally:
         context.close()

@@ -20,7 +20,7 @@ __all__ = ["StoreError", "RunStore", "schema", "read_runs", "write_json_atomic",
 
 MANIFEST = "sweep.json"
 _PART = re.compile(r"^part-(\d+)\.parquet$")
-_STRINGS = ("run_id", "controller", "status", "reason")
+_STRINGS = ("run_id", "controller", "status", "reason", "loop")
 
 
 class StoreError(RuntimeError):
@@ -32,7 +32,7 @@ def schema(spec: SweepSpec) -> pa.Schema:
     fields = []
     for name in columns(spec):
         if name in _STRINGS:
-            fields.append(pa.field(name, pa.string(), nullable=name == "reason"))
+            fields.append(pa.field(name, pa.string(), nullable=name in ("reason", "loop")))
         elif name == "sample":
             fields.append(pa.field(name, pa.int64(), nullable=False))
         else:
