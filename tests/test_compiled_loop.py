@@ -193,3 +193,10 @@ def test_a_forensic_run_and_fp_scan_are_bit_identical(name, plant):
     for a, b in zip(scans["python"], scans["compiled"]):
         assert (a.fp, a.status, a.t_fail) == (b.fp, b.status, b.t_fail)
         assert np.array_equal(a.bins, b.bins)
+
+
+def test_the_cli_offers_the_master_s_loops():
+    from scara_cosim.app.sweep_command import LOOP_CHOICES
+    from scara_cosim.sim.master import LOOPS
+
+    assert LOOP_CHOICES == LOOPS

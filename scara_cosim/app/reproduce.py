@@ -131,6 +131,20 @@ def _count_steps(rep: Reproduction) -> int:
             + (rep.uncertainty.steps if rep.uncertainty is not None else 0))
 
 
+def _load_compiled_loop(loop: str, fmu: str | None, quiet: bool) -> float:
+    """Load (or on a fresh install compile) numba's loop and laws once, up front: seconds."""
+    if loop == "python":
+        return 0.0
+    from scara_cosim.sim.compiled import warm_up
+
+    seconds, compiled_anew = warm_up(fmu)
+    if not quiet:
+        how = (f"compiled {compiled_anew} functions (numba's cache beside the sources was "
+               "empty or stale; later runs load them)") if compiled_anew else "loaded from numba's cache"
+        print(f"compiled loop: {how} in {seconds:.1f} s", file=sys.stderr)
+    return seconds
+
+
 def run_reproduction(out: Path, *, quick: bool = False, workers: int = 2,
                      scheduler: str | None = None, specs: Sequence[ControllerSpec] | None = None, tol: float = FP_SEARCH_TOL,
                      criterion: ToleranceCriterion | None = None, fmu: str | None = None,
@@ -184,6 +198,7 @@ def run_reproduction(out: Path, *, quick: bool = False, workers: int = 2,
     # this process loads an FMU, and the uncertainty sweep writes beside the analysis
     rep = Reproduction(out=Path(out).absolute(), quick=quick, specs=specs, loop=loop)
     docs = None if docs is None else Path(docs).absolute()
+    numba_time = _load_compiled_loop(loop, fmu, quiet)
     with Engine.for_batch(workers, scheduler) as engine:
         rep.table1 = _run_experiment(rep, 1, "table1", engine, fmu, bar)
         rep.experiment2 = _run_experiment(rep, 2, "experiment2", engine, fmu, bar)
@@ -201,4 +216,7 @@ def run_reproduction(out: Path, *, quick: bool = False, workers: int = 2,
               f"{len(rep.files)} files in {rep.out}", file=sys.stderr)
         print(f"wall time {rep.wall_time:.1f} s; {rep.steps} co-simulation steps, "
               f"{rep.steps / rep.wall_time:,.0f} steps/s")
+        if numba_time:
+            print(f"loading the compiled loop in this process: {numba_time:.1f} s "
+                  f"({numba_time / rep.wall_time:.1%} of the wall time)")
     return rep

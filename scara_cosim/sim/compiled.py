@@ -202,11 +202,18 @@ class CompiledLoop:
         return int(k), int(code)
 
 
-def warm_up(fmi_version: int = 2) -> float:
-    """Load (or compile) the loop and every built-in law; the seconds it took."""
+def warm_up(fmu) -> tuple[float, int]:
+    """Load the loop for ``fmu``'s FMI version and every built-in law, compiling what the
+    cache does not hold; (seconds it took, how many functions were compiled anew)."""
     from scara_cosim.control.registry import CONTROLLERS
+    from scara_cosim.fmi.co_simulation import Plant
 
     start = time.perf_counter()
-    for cls in CONTROLLERS.values():
-        compile_law(cls.law)
-    return time.perf_counter() - start
+    plant = Plant(fmu)
+    try:
+        dispatchers = [_loop_for(plant.compiled_binding().functions)]
+    finally:
+        plant.close()
+    dispatchers += [compile_law(cls.law) for cls in CONTROLLERS.values()]
+    compiled_anew = sum(sum(d.stats.cache_misses.values()) for d in dispatchers)
+    return time.perf_counter() - start, compiled_anew

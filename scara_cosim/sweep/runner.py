@@ -134,8 +134,7 @@ def run_sweep(spec: SweepSpec, out: str | Path, *, workers: int = 2,
         An open engine to run on (``workers`` and ``scheduler`` are then unused; the
         engine stays open); by default the sweep opens its own.
     loop : str
-        Which loop makes the steps (:data:`scara_cosim.sim.master.LOOPS`); each row's
-        ``loop`` says which ran.
+        Which loop makes the steps (scara_cosim.sim.master.LOOPS; each row says).
 
     Raises
     ------
@@ -165,8 +164,7 @@ def run_sweep(spec: SweepSpec, out: str | Path, *, workers: int = 2,
         session = {"started": _now(), "runs": len(todo)}
         if todo:
             session.update(_execute(spec, todo, store, fmu, engine=running, quiet=quiet,
-                                    chunk=chunk, on_chunk=on_chunk, stream=stream,
-                                    loop=loop))
+                                    chunk=chunk, on_chunk=on_chunk, stream=stream, loop=loop))
     final = store.run_ids()
     if final != planned:
         raise _core.EngineError(f"{len(planned - final)} run(s) missing after the sweep")
