@@ -15,7 +15,7 @@ ROOT = Path(__file__).resolve().parent.parent
 #: imports when they came in with the CLI module).
 NOT_FOR_A_RUN = ("dask", "distributed", "pandas", "pyarrow", "matplotlib", "scipy.integrate",
                  "scipy.optimize", "control", "analysis.forensics", "analysis.pipeline",
-                 "scara_cosim.report", "scara_cosim.sweep.store")
+                 "scara_cosim.report", "scara_cosim.sweep.store", "numba")
 
 # A fresh interpreter per case: this test process has long imported all of them.
 _WRAPPER = """
