@@ -1,5 +1,6 @@
 """Controllers of a user's own, imported by path (custom_controller_example:JointPD) in tests."""
 
+import decimal
 import math
 
 from scara_cosim.control.base import Controller, diagonal_gain
@@ -7,7 +8,7 @@ from scara_cosim.model.trajectory import Q1D, Q1D_DOT, Q2D, Q2D_DOT
 
 __all__ = ["JointPD", "Unlabelled", "NeedsGain", "Incomplete", "NotAController",
            "BrokenConstructor", "not_a_class", "CompiledPID", "NaNAfterAQuarter",
-           "pid_law", "nan_after_a_quarter_law"]
+           "pid_law", "nan_after_a_quarter_law", "NotCompilable", "ReadsPastItsParameters"]
 
 _POSITION = (Q1D, Q2D)
 _VELOCITY = (Q1D_DOT, Q2D_DOT)
@@ -113,3 +114,31 @@ class NaNAfterAQuarter(Controller):
 
     def law_parameters(self):
         return (40.0,)
+
+
+def _uses_decimal(t, xc, y, r, p, dxc):
+    return float(decimal.Decimal(p[0])), 0.0  # plain Python: numba cannot type it
+
+
+class NotCompilable(Controller):
+    """Offers a law numba cannot compile: auto runs it in Python, compiled refuses it."""
+
+    name = "not-compilable"
+    law = staticmethod(_uses_decimal)
+
+    def law_parameters(self):
+        return (1.0,)
+
+
+def _reads_past_p(t, xc, y, r, p, dxc):
+    return p[3], 0.0
+
+
+class ReadsPastItsParameters(Controller):
+    """Its law indexes p beyond its end: an IndexError, in either loop."""
+
+    name = "reads-past-p"
+    law = staticmethod(_reads_past_p)
+
+    def law_parameters(self):
+        return (1.0,)

@@ -6,7 +6,8 @@ import numba
 import numpy as np
 import pytest
 
-from custom_controller_example import CompiledPID, JointPD, NaNAfterAQuarter
+from custom_controller_example import (CompiledPID, JointPD, NaNAfterAQuarter, NotCompilable,
+                                       ReadsPastItsParameters)
 from scara_cosim.control.registry import CONTROLLERS, make_controller
 from scara_cosim.fmi.build import built_fmu
 from scara_cosim.fmi.co_simulation import Plant
@@ -200,3 +201,17 @@ def test_the_cli_offers_the_master_s_loops():
     from scara_cosim.sim.master import LOOPS
 
     assert LOOP_CHOICES == LOOPS
+
+
+def test_a_law_numba_cannot_compile_runs_in_python_under_auto(plant):
+    with pytest.warns(RuntimeWarning, match="numba cannot compile the law .*_uses_decimal"):
+        res = simulate(NotCompilable(), 10.0, plant=plant, loop="auto")
+    assert res.loop == "python" and res.ok
+    with pytest.raises(compiled.LawCompileError, match="_uses_decimal"):
+        Master(NotCompilable(), 1.0, plant=plant, loop="compiled")
+
+
+@pytest.mark.parametrize("loop", ["python", "compiled"])
+def test_a_law_reading_past_its_parameters_raises_index_error(loop, plant):
+    with pytest.raises(IndexError):
+        simulate(ReadsPastItsParameters(), 0.1, plant=plant, loop=loop)

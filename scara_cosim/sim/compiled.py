@@ -28,7 +28,7 @@ from scara_cosim.control import laws
 from scara_cosim.model import dynamics
 from scara_cosim.model.trajectory import XD, YD
 
-__all__ = ["LAW_SIGNATURE", "OK", "GET_FAILED", "OFF_BOUND", "NON_FINITE_TORQUE",
+__all__ = ["LAW_SIGNATURE", "LawCompileError", "OK", "GET_FAILED", "OFF_BOUND", "NON_FINITE_TORQUE",
            "SET_FAILED", "STEP_FAILED", "compile_law", "CompiledLoop", "warm_up"]
 
 OK, GET_FAILED, OFF_BOUND, NON_FINITE_TORQUE, SET_FAILED, STEP_FAILED = range(6)
@@ -47,17 +47,32 @@ _LAW_TYPE = types.FunctionType(LAW_SIGNATURE)
 _compiled_laws: dict = {}
 
 
+class LawCompileError(ValueError):
+    """numba could not compile a controller's law for :data:`LAW_SIGNATURE`."""
+
+
 def compile_law(law):
     """The numba dispatcher of a law, compiled for :data:`LAW_SIGNATURE` (once per process).
 
+    A law from outside :mod:`scara_cosim.control.laws` is compiled with bounds checks, so
+    that a wrong index into ``p`` or ``xc`` raises IndexError instead of reading memory.
+
     Raises
     ------
-    numba.core.errors.NumbaError
-        If the function is not in numba's nopython subset or has another signature.
+    LawCompileError
+        If the function is not in numba's nopython subset or has another signature; the
+        message names the function and carries numba's.
     """
     found = _compiled_laws.get(law)
     if found is None:
-        found = _compiled_laws[law] = numba.njit(LAW_SIGNATURE, cache=True)(law)
+        own = getattr(law, "__module__", None) == laws.__name__
+        try:
+            found = numba.njit(LAW_SIGNATURE, cache=True, boundscheck=not own)(law)
+        except Exception as exc:  # numba's errors have no common base it guarantees
+            name = f"{getattr(law, '__module__', '?')}.{getattr(law, '__qualname__', law)}"
+            raise LawCompileError(f"numba cannot compile the law {name}: "
+                                  f"{type(exc).__name__}: {exc}") from None
+        _compiled_laws[law] = found
     return found
 
 

@@ -6,6 +6,7 @@ import dataclasses
 import math
 import sys
 import time
+import warnings
 from collections.abc import Callable, Mapping, Sequence
 
 import numpy as np
@@ -226,10 +227,17 @@ class Master:
             return None
         from . import compiled  # numba loads only for runs that use it
 
-        return compiled.CompiledLoop(self.plant.compiled_binding(), law, self.dt,
-                                     self.divergence_bound,
-                                     np.ascontiguousarray(self.reference.rows, dtype=float),
-                                     self._out, self._tau)
+        try:
+            return compiled.CompiledLoop(self.plant.compiled_binding(), law, self.dt,
+                                         self.divergence_bound,
+                                         np.ascontiguousarray(self.reference.rows, dtype=float),
+                                         self._out, self._tau)
+        except compiled.LawCompileError as exc:
+            if loop == "compiled":
+                raise
+            warnings.warn(f"{exc}; controller {self.controller.name!r} runs in the Python "
+                          "loop", RuntimeWarning, stacklevel=3)
+            return None
 
     # -- set-up -----------------------------------------------------------------------
 
