@@ -215,3 +215,13 @@ def test_a_law_numba_cannot_compile_runs_in_python_under_auto(plant):
 def test_a_law_reading_past_its_parameters_raises_index_error(loop, plant):
     with pytest.raises(IndexError):
         simulate(ReadsPastItsParameters(), 0.1, plant=plant, loop=loop)
+
+
+def test_run_exits_2_on_a_law_numba_cannot_compile(capsys, monkeypatch):
+    from scara_cosim.app.cli import main
+
+    with pytest.raises(SystemExit) as info:
+        main(["run", "--controller", "custom_controller_example:NotCompilable", "--t-end", "1",
+              "--loop", "compiled", "--quiet"])
+    assert info.value.code == 2
+    assert "numba cannot compile the law" in capsys.readouterr().err

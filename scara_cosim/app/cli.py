@@ -292,6 +292,8 @@ def _cmd_run(parser, args) -> int:
                        divergence_bound=args.divergence_bound, plant=plant,
                        overrides=overrides or None, loop=args.loop,
                        progress=_progress(args, f"run {args.controller}", "steps"))
+    except ValueError as exc:  # e.g. --loop compiled with a law numba cannot compile
+        parser.error(str(exc))
     finally:
         plant.close()
     res = dataclasses.replace(res, controller=args.controller)  # an import path as given
