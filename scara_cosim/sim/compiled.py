@@ -17,6 +17,7 @@ after an install or an edit compiles (:func:`warm_up` says how long it took).
 from __future__ import annotations
 
 import math
+import re
 import time
 
 import numba
@@ -70,8 +71,11 @@ def compile_law(law):
             found = numba.njit(LAW_SIGNATURE, cache=True, boundscheck=not own)(law)
         except Exception as exc:  # numba's errors have no common base it guarantees
             name = f"{getattr(law, '__module__', '?')}.{getattr(law, '__qualname__', law)}"
+            # numba's message is long and coloured: its plain first lines say what failed
+            lines = [ln for ln in re.sub(r"\x1b\[[0-9;]*m", "", str(exc)).splitlines()
+                     if ln.strip()]
             raise LawCompileError(f"numba cannot compile the law {name}: "
-                                  f"{type(exc).__name__}: {exc}") from None
+                                  f"{type(exc).__name__}: {' '.join(lines[:4])}") from None
         _compiled_laws[law] = found
     return found
 
