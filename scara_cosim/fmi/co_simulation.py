@@ -120,16 +120,16 @@ class Plant(FmuInstance):
     def _vr_array(self, names: Sequence[str]):
         return (ctypes.c_uint * len(names))(*(self.value_reference(n) for n in names))
 
+    def _check_open(self) -> None:
+        if self._fmu is None:
+            raise PlantError("the plant instance is closed")
+
     def step_calls(self) -> StepCalls:
         """The step loop's three FMI calls, with every argument but the time bound.
 
-        Raises
-        ------
-        PlantError
-            If the instance is closed.
+        Raises PlantError if the instance is closed.
         """
-        if self._fmu is None:
-            raise PlantError("the plant instance is closed")
+        self._check_open()
         lib, comp = self._lib, self._component
         return StepCalls(
             read_outputs=functools.partial(lib.get_real, comp, self._vr_out,
@@ -141,13 +141,9 @@ class Plant(FmuInstance):
     def compiled_binding(self) -> CompiledBinding:
         """The step loop's C functions and addresses, for the compiled loop.
 
-        Raises
-        ------
-        PlantError
-            If the instance is closed.
+        Raises PlantError if the instance is closed.
         """
-        if self._fmu is None:
-            raise PlantError("the plant instance is closed")
+        self._check_open()
         outputs = (0, 0, 0, 0)
         if self.fmi_version == 3:
             flags, last = self._do_step.outputs
