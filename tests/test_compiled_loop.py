@@ -225,3 +225,19 @@ def test_run_exits_2_on_a_law_numba_cannot_compile(capsys, monkeypatch):
               "--loop", "compiled", "--quiet"])
     assert info.value.code == 2
     assert "numba cannot compile the law" in capsys.readouterr().err
+
+
+def test_an_edit_of_what_the_laws_call_clears_numba_s_cache(tmp_path):
+    """numba keys a cache on the function's own file: the stamp covers the rest."""
+    folder = tmp_path / "__pycache__"
+    folder.mkdir()
+    source = tmp_path / "helpers.py"
+    source.write_text("x = 1\n")
+    cached = folder / "laws.pd_law-32.py311.nbi"
+    cached.write_text("")
+    stamp = tmp_path / "stamp"
+    assert compiled.clear_stale_cache((str(source),), stamp) and not cached.exists()
+    cached.write_text("")
+    assert not compiled.clear_stale_cache((str(source),), stamp) and cached.exists()
+    source.write_text("x = 2\n")
+    assert compiled.clear_stale_cache((str(source),), stamp) and not cached.exists()

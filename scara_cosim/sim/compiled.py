@@ -16,9 +16,11 @@ after an install or an edit compiles (:func:`warm_up` says how long it took).
 
 from __future__ import annotations
 
+import hashlib
 import math
 import re
 import time
+from pathlib import Path
 
 import numba
 import numpy as np
@@ -26,10 +28,10 @@ from numba import types
 from numba.extending import register_jitable
 
 from scara_cosim.control import laws
-from scara_cosim.model import dynamics
+from scara_cosim.model import dynamics, trajectory
 from scara_cosim.model.trajectory import XD, YD
 
-__all__ = ["LAW_SIGNATURE", "LawCompileError", "OK", "GET_FAILED", "OFF_BOUND", "NON_FINITE_TORQUE",
+__all__ = ["LAW_SIGNATURE", "LawCompileError", "clear_stale_cache", "OK", "GET_FAILED", "OFF_BOUND", "NON_FINITE_TORQUE",
            "SET_FAILED", "STEP_FAILED", "compile_law", "CompiledLoop", "warm_up"]
 
 OK, GET_FAILED, OFF_BOUND, NON_FINITE_TORQUE, SET_FAILED, STEP_FAILED = range(6)
@@ -38,6 +40,37 @@ _X, _Y = 4, 5  # x and y among the plant outputs (co_simulation.OUTPUT_NAMES)
 
 for _helper in (*dynamics.SCALAR_FUNCTIONS, *laws.HELPERS):
     register_jitable(_helper)
+
+#: The sources compiled code of this module depends on. numba keys a function's cache on
+#: its own file only, so an edit of the per-step model (dynamics.py) or of the column
+#: constants would otherwise leave the laws' cached code stale.
+_DEPENDENCIES = (__file__, laws.__file__, dynamics.__file__, trajectory.__file__)
+_STAMP = "compiled-dependencies.sha256"
+
+
+def clear_stale_cache(sources=_DEPENDENCIES, stamp: Path | None = None) -> bool:
+    """Delete numba's cache beside ``sources`` when any of them changed since it was
+    written (``stamp`` records their hash); True when it did."""
+    digest = hashlib.sha256(b"".join(Path(f).read_bytes() for f in sources)).hexdigest()
+    folders = {Path(f).parent / "__pycache__" for f in sources}
+    stamp = Path(__file__).parent / "__pycache__" / _STAMP if stamp is None else stamp
+    try:
+        if stamp.read_text() == digest:
+            return False
+    except OSError:
+        pass
+    for folder in folders:
+        for cached in (*folder.glob("*.nbi"), *folder.glob("*.nbc")):
+            cached.unlink(missing_ok=True)
+    try:
+        stamp.parent.mkdir(exist_ok=True)
+        stamp.write_text(digest)
+    except OSError:  # a read-only install: numba then caches elsewhere, as it says
+        pass
+    return True
+
+
+clear_stale_cache()
 
 _VEC = types.float64[::1]
 _ROW = types.Array(types.float64, 1, "C", readonly=True)  # a row of a shared reference
