@@ -139,12 +139,15 @@ class Controller(abc.ABC):
             return None
         return CompiledLaw(self.law, tuple(float(v) for v in self.law_parameters()))
 
-    def _parameters(self) -> tuple[float, ...]:
-        # built on first use and kept: a controller does not change after construction
-        p = self.__dict__.get("_law_p")
-        if p is None:
-            p = self.__dict__["_law_p"] = tuple(float(v) for v in self.law_parameters())
-        return p
+    def _parameters(self) -> tuple[tuple[float, ...], list[float]]:
+        # built on first use and kept: a controller does not change after construction.
+        # The scratch list takes the derivative torque() does not need; sharing it between
+        # threads is harmless, as nothing reads it.
+        found = self.__dict__.get("_law_p")
+        if found is None:
+            found = self.__dict__["_law_p"] = (
+                tuple(float(v) for v in self.law_parameters()), [0.0] * self.n_states)
+        return found
 
     def torque(self, t: float, xc: Sequence[float], y: Sequence[float],
                r: Sequence[float]) -> tuple[float, float]:
@@ -163,7 +166,8 @@ class Controller(abc.ABC):
         """
         if self.law is None:
             raise NotImplementedError(f"{type(self).__name__} defines neither torque() nor a law")
-        return self.law(t, xc, y, r, self._parameters(), [0.0] * self.n_states)
+        p, scratch = self._parameters()
+        return self.law(t, xc, y, r, p, scratch)
 
     def state_derivative(self, t: float, xc: Sequence[float], y: Sequence[float],
                          r: Sequence[float]) -> tuple[float, ...]:
@@ -171,7 +175,7 @@ class Controller(abc.ABC):
         if self.law is None or not self.n_states:
             return ()
         dxc = [0.0] * self.n_states
-        self.law(t, xc, y, r, self._parameters(), dxc)
+        self.law(t, xc, y, r, self._parameters()[0], dxc)
         return tuple(dxc)
 
     def gains(self) -> dict[str, tuple[float, float]]:
