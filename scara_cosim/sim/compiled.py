@@ -28,15 +28,19 @@ from numba import types
 from numba.extending import register_jitable
 
 from scara_cosim.control import laws
+from scara_cosim.fmi.co_simulation import INPUT_NAMES, OUTPUT_NAMES
+from scara_cosim.fmi.instance import FmiStatus
 from scara_cosim.model import dynamics, trajectory
 from scara_cosim.model.trajectory import XD, YD
 
-__all__ = ["LAW_SIGNATURE", "LawCompileError", "clear_stale_cache", "OK", "GET_FAILED", "OFF_BOUND", "NON_FINITE_TORQUE",
-           "SET_FAILED", "STEP_FAILED", "compile_law", "CompiledLoop", "warm_up"]
+__all__ = ["LAW_SIGNATURE", "LawCompileError", "clear_stale_cache", "OK", "GET_FAILED",
+           "OFF_BOUND", "NON_FINITE_TORQUE", "SET_FAILED", "STEP_FAILED", "compile_law",
+           "CompiledLoop", "warm_up"]
 
 OK, GET_FAILED, OFF_BOUND, NON_FINITE_TORQUE, SET_FAILED, STEP_FAILED = range(6)
-_WARNING = 1  # fmi2Warning / fmi3Warning: a status above it fails the run
-_X, _Y = 4, 5  # x and y among the plant outputs (co_simulation.OUTPUT_NAMES)
+_WARNING = int(FmiStatus.WARNING)  # a status above it fails the run
+_X, _Y = OUTPUT_NAMES.index("x"), OUTPUT_NAMES.index("y")
+_N_IN, _N_OUT = len(INPUT_NAMES), len(OUTPUT_NAMES)
 
 for _helper in (*dynamics.SCALAR_FUNCTIONS, *laws.HELPERS):
     register_jitable(_helper)
@@ -117,7 +121,7 @@ def compile_law(law):
 def _control(k, t, y, rows, law, p, xc, dxc, ym, noise, noise_rate, limits, bound2,
              out_log, tau_log, u, fail):
     """Everything between reading the outputs and setting the torques; a failure code."""
-    for i in range(6):
+    for i in range(_N_OUT):
         out_log[k, i] = y[i]
     r = rows[k]
     ex, ey = r[XD] - y[_X], r[YD] - y[_Y]
@@ -152,16 +156,17 @@ def _advance_state(xc, dxc, dt):
 
 def _loop_fmi2(get, set_, step, comp, vr, k0, k1, dt, law, p, xc, dxc, y, ym, u, noise,
                noise_rate, limits, bound2, rows, out_log, tau_log, fail, step_outputs):
-    vr_in, vr_out, yp, up = vr[0:2].ctypes.data, vr[2:8].ctypes.data, y.ctypes.data, u.ctypes.data
+    vr_in, vr_out = vr[:_N_IN].ctypes.data, vr[_N_IN:].ctypes.data
+    yp, up = y.ctypes.data, u.ctypes.data
     for k in range(k0, k1):
         t = k * dt
-        if get(comp, vr_out, 6, yp) > _WARNING:
+        if get(comp, vr_out, _N_OUT, yp) > _WARNING:
             return k, GET_FAILED
         code = _control(k, t, y, rows, law, p, xc, dxc, ym, noise, noise_rate, limits,
                         bound2, out_log, tau_log, u, fail)
         if code != OK:
             return k, code
-        if set_(comp, vr_in, 2, up) > _WARNING:
+        if set_(comp, vr_in, _N_IN, up) > _WARNING:
             return k, SET_FAILED
         _advance_state(xc, dxc, dt)
         if step(comp, t, dt, 0) > _WARNING:
@@ -171,18 +176,19 @@ def _loop_fmi2(get, set_, step, comp, vr, k0, k1, dt, law, p, xc, dxc, y, ym, u,
 
 def _loop_fmi3(get, set_, step, comp, vr, k0, k1, dt, law, p, xc, dxc, y, ym, u, noise,
                noise_rate, limits, bound2, rows, out_log, tau_log, fail, step_outputs):
-    vr_in, vr_out, yp, up = vr[0:2].ctypes.data, vr[2:8].ctypes.data, y.ctypes.data, u.ctypes.data
+    vr_in, vr_out = vr[:_N_IN].ctypes.data, vr[_N_IN:].ctypes.data
+    yp, up = y.ctypes.data, u.ctypes.data
     event, terminate, early, last = step_outputs[0], step_outputs[1], step_outputs[2], \
         step_outputs[3]
     for k in range(k0, k1):
         t = k * dt
-        if get(comp, vr_out, 6, yp, 6) > _WARNING:
+        if get(comp, vr_out, _N_OUT, yp, _N_OUT) > _WARNING:
             return k, GET_FAILED
         code = _control(k, t, y, rows, law, p, xc, dxc, ym, noise, noise_rate, limits,
                         bound2, out_log, tau_log, u, fail)
         if code != OK:
             return k, code
-        if set_(comp, vr_in, 2, up, 2) > _WARNING:
+        if set_(comp, vr_in, _N_IN, up, _N_IN) > _WARNING:
             return k, SET_FAILED
         _advance_state(xc, dxc, dt)
         if step(comp, t, dt, False, event, terminate, early, last) > _WARNING:
@@ -239,7 +245,7 @@ class CompiledLoop:
         self.limits = np.array(compiled.limits if compiled.limits is not None
                                else (math.inf, math.inf), dtype=np.float64)
         self.rows, self.out_log, self.tau_log = rows, out_log, tau_log
-        self.y, self.ym, self.u = np.zeros(6), np.zeros(4), np.zeros(2)
+        self.y, self.ym, self.u = np.zeros(_N_OUT), np.zeros(4), np.zeros(_N_IN)
         self.fail = np.zeros(2)
         self._step_outputs = np.array(binding.step_outputs, dtype=np.int64)
 
