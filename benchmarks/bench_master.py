@@ -1,4 +1,4 @@
-"""Benchmark of the co-simulation loops: µs per step per law, compiled and in Python, beside the FMU's own doStep in C."""
+"""Benchmark of the co-simulation loops: µs per step per law, compiled and in Python, beside the FMU's own doStep timed in C along the same run."""
 
 from __future__ import annotations
 
@@ -8,7 +8,6 @@ import sys
 import time
 from pathlib import Path
 
-import numba
 import numpy as np
 
 from scara_cosim.control.registry import make_controller
@@ -22,37 +21,15 @@ from scara_cosim.study.robustness import FP_SEARCH_TOL, search_all
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 from fmi_harness import bench_harness  # noqa: E402  (the C importer of the FMU tests)
 
-__all__ = ["harness_us_per_step", "replay_us_per_step", "master_us_per_step",
-           "per_step_table", "main"]
+__all__ = ["harness_us_per_step", "master_us_per_step", "per_step_table", "main"]
 
 
-def harness_us_per_step(path: str, n_steps: int) -> float:
-    """µs of one doStep timed in C by the second importer (tests/fmi_harness.c): the floor."""
-    return bench_harness(path, n_steps) / 1e3
-
-
-@numba.njit
-def _replay(get, set_, step, comp, vr, torques, dt, y, u):
-    """The FMI calls of a run alone, with its torques given: get, set, doStep per step."""
-    vr_in, vr_out, yp, up = vr[0:2].ctypes.data, vr[2:8].ctypes.data, y.ctypes.data, u.ctypes.data
-    for k in range(torques.shape[0]):
-        get(comp, vr_out, 6, yp)
-        u[0] = torques[k, 0]
-        u[1] = torques[k, 1]
-        set_(comp, vr_in, 2, up)
-        step(comp, k * dt, dt, 0)
-
-
-def replay_us_per_step(plant: Plant, torques: np.ndarray, dt: float = 1e-3) -> float:
-    """µs per step of the FMU calls alone along a run (FMI 2.0): the law's own floor."""
-    b = plant.compiled_binding()
-    f = b.functions
-    vr = np.array((*b.vr_in, *b.vr_out), dtype=np.uint32)
-    plant.initialize()
-    y, u = np.zeros(6), np.zeros(2)
-    t0 = time.perf_counter()
-    _replay(f.get, f.set, f.step, b.component, vr, torques, dt, y, u)
-    return (time.perf_counter() - t0) / len(torques) * 1e6
+def harness_us_per_step(path: str, n_steps: int, torques=None) -> float:
+    """µs of one setReal + doStep timed in C by the second importer (tests/fmi_harness.c):
+    the floor. With ``torques``, along that run from its start (q = 0), else the harness's
+    own accuracy case."""
+    q0 = (0.3, -0.5) if torques is None else (0.0, 0.0)
+    return bench_harness(path, n_steps, q0=q0, torques=torques) / 1e3
 
 
 def master_us_per_step(name: str, plant: Plant, t_end: float, loop: str) -> float:
@@ -78,13 +55,11 @@ def per_step_table(path: str, t_end: float, rounds: int) -> dict[str, list[float
     for name in ALL_CONTROLLERS:  # load numba and every compiled law before timing
         res = simulate(make_controller(name), t_end, plant=plant, loop="compiled")
         torques[name] = np.ascontiguousarray(res.log.torque[:-1])
-    _replay_warm = replay_us_per_step(plant, torques["pd"][:10])
-    del _replay_warm
     for _ in range(rounds):
         times.setdefault("floor", []).append(harness_us_per_step(path, n))
         for name in ALL_CONTROLLERS:
-            times.setdefault(f"{name} replay", []).append(
-                replay_us_per_step(plant, torques[name]))
+            times.setdefault(f"{name} harness", []).append(
+                harness_us_per_step(path, n, torques[name]))
             for loop in ("compiled", "python"):
                 times.setdefault(f"{name} {loop}", []).append(
                     master_us_per_step(name, plant, t_end, loop))
@@ -105,15 +80,17 @@ def main(argv=None) -> None:
     floor = min(times["floor"])
     print(f"per-step cost over {args.t_end:g} s runs ({int(args.t_end / 1e-3)} steps of 1 ms), "
           f"{args.rounds} interleaved rounds, min / median in µs:")
-    print(f"  {'doStep in C (harness)':28s} {floor:6.2f} / {statistics.median(times['floor']):6.2f}")
-    print("  per law: the FMU calls alone along its run (replay), then the loops; x: over "
-          "the harness's doStep")
+    print(f"  setReal + doStep in C (harness, its accuracy case): {floor:5.2f} / "
+          f"{statistics.median(times['floor']):5.2f}")
+    print("  per law: the harness holding that law's torques along its run (its floor), then "
+          "the loops; x: over that floor")
     for name in ALL_CONTROLLERS:
+        own = min(times[f"{name} harness"])
         cells = []
-        for loop in ("replay", "compiled", "python"):
+        for loop in ("harness", "compiled", "python"):
             t = times[f"{name} {loop}"]
             cells.append(f"{loop} {min(t):5.2f} / {statistics.median(t):5.2f} "
-                         f"({min(t) / floor:4.2f} x)")
+                         f"({min(t) / own:4.2f} x)")
         print(f"  {name:14s} " + "   ".join(cells))
     if not args.studies:
         return

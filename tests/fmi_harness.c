@@ -3,14 +3,16 @@
 /*
  * Usage:
  *   harness SO RESOURCE_URI GUID VR_TAU1 VR_TAU2 VR_Q1 VR_Q2 VR_QD1 VR_QD2 Q1 Q2 T_END DT
- *           [--set VR VALUE]... [--bench N] [--fmi3]
+ *           [--set VR VALUE]... [--bench N] [--torques FILE] [--fmi3]
  *
  * With --fmi3 the library is an FMI 3.0 FMU: GUID is its instantiationToken and RESOURCE_URI
  * its resource path. The call sequence is each version's own, the numbers the same.
  * Without --bench it runs the accuracy case (tau1 = 2 sin(1.3 t), tau2 = 1.5 cos(0.7 t) + 0.3,
  * held over each step) and prints CSV "time,q1,q2,qd1,qd2" on stdout, one row per
  * communication point including t = 0. With --bench N it times N doSteps instead and
- * prints "ns_per_step <value>". Exit status: 0 on success, 1 on an FMU error, 2 on usage.
+ * prints "ns_per_step <value>". With --torques FILE (two numbers a line, one line a step)
+ * the steps hold those torques instead of the accuracy case's, as many as the file has
+ * lines (a benchmark then times the FMU along a run of a real controller). Exit status: 0 on success, 1 on an FMU error, 2 on usage.
  * It builds for POSIX (dlopen) and for Windows (LoadLibrary; cross-compiled with MinGW-w64 and
  * run under Wine by the tests, which pass -D__USE_MINGW_ANSI_STDIO=1 so that strtod and
  * printf("%.17g") round as glibc's do).
@@ -141,6 +143,8 @@ typedef struct {
     int n_set;
     long bench;
     int fmi3;
+    double *torques; /* --torques: two a step, or NULL */
+    long n_torques;
 } Options;
 
 static void logger3(void *env, fmi3Status status, const char *category, const char *message)
@@ -350,6 +354,32 @@ static int parse_real(const char *s, double *out)
     return (*s == '\0' || *end != '\0') ? -1 : 0;
 }
 
+/* Read FILE's torque pairs into o->torques (grown as needed); -1 on a bad file. */
+static int read_torques(const char *path, Options *o)
+{
+    FILE *in = fopen(path, "r");
+    long capacity = 0;
+    double pair[2];
+    if (in == NULL) return -1;
+    while (fscanf(in, "%lf %lf", &pair[0], &pair[1]) == 2) {
+        if (o->n_torques == capacity) {
+            double *grown;
+            capacity = capacity ? 2 * capacity : 1024;
+            grown = realloc(o->torques, (size_t)capacity * 2 * sizeof *grown);
+            if (grown == NULL) {
+                fclose(in);
+                return -1;
+            }
+            o->torques = grown;
+        }
+        o->torques[2 * o->n_torques] = pair[0];
+        o->torques[2 * o->n_torques + 1] = pair[1];
+        o->n_torques++;
+    }
+    fclose(in);
+    return o->n_torques > 0 ? 0 : -1;
+}
+
 static int parse_args(int argc, char **argv, Options *o)
 {
     int i;
@@ -377,6 +407,8 @@ static int parse_args(int argc, char **argv, Options *o)
             if (o->bench <= 0) return -1;
         } else if (strcmp(argv[i], "--fmi3") == 0) {
             o->fmi3 = 1;
+        } else if (strcmp(argv[i], "--torques") == 0 && i + 1 < argc) {
+            if (read_torques(argv[++i], o)) return -1;
         } else {
             return -1;
         }
@@ -402,6 +434,7 @@ static int print_row(const Fmu *f, const Options *o, double t)
 static int run(const Fmu *f, const Options *o)
 {
     long k, n = o->bench ? o->bench : (long)floor(o->t_end / o->dt + 0.5);
+    if (o->torques != NULL && n > o->n_torques) n = o->n_torques;
     double tau[2], t0 = 0.0;
     int i;
 
@@ -417,7 +450,12 @@ static int run(const Fmu *f, const Options *o)
     t0 = now_ns();
     for (k = 0; k < n; k++) {
         double t = (double)k * o->dt;
-        accuracy_torque(t, tau);
+        if (o->torques != NULL) {
+            tau[0] = o->torques[2 * k];
+            tau[1] = o->torques[2 * k + 1];
+        } else {
+            accuracy_torque(t, tau);
+        }
         if (fmu_set(f, o->vr_tau, 2, tau)) return -1;
         if (fmu_do_step(f, t, o->dt)) {
             fprintf(stderr, "harness: doStep failed at t = %.17g\n", t);
@@ -438,7 +476,8 @@ int main(int argc, char **argv)
 
     if (parse_args(argc, argv, &o)) {
         fprintf(stderr, "usage: %s SO RESOURCE_URI GUID VR_TAU1 VR_TAU2 VR_Q1 VR_Q2 VR_QD1 "
-                        "VR_QD2 Q1 Q2 T_END DT [--set VR VALUE]... [--bench N] [--fmi3]\n",
+                        "VR_QD2 Q1 Q2 T_END DT [--set VR VALUE]... [--bench N] [--torques FILE] "
+                        "[--fmi3]\n",
                 argv[0]);
         return 2;
     }
@@ -461,5 +500,6 @@ int main(int argc, char **argv)
     fmu_free(&f);
     fflush(stdout);
     close_library(lib);
+    free(o.torques);
     return rc;
 }

@@ -80,7 +80,7 @@ def compile_harness(platform: str = "linux64") -> Path:
 
 
 def _command(fmu_dir: Path, t_end: float, dt: float, q0, start_values: Mapping[str, float] | None,
-             bench: int | None, platform: str) -> list[str]:
+             bench: int | None, platform: str, torques: str | None = None) -> list[str]:
     md = read_model_description(str(fmu_dir))
     if md.coSimulation is None:
         raise HarnessError("the FMU declares no CoSimulation interface")
@@ -116,13 +116,20 @@ def _command(fmu_dir: Path, t_end: float, dt: float, q0, start_values: Mapping[s
         cmd += ["--set", str(vrs[name]), repr(float(value))]
     if bench is not None:
         cmd += ["--bench", str(int(bench))]
+    if torques is not None:
+        cmd += ["--torques", torques]
     return cmd
 
 
-def _run(fmu_path, t_end, dt, q0, start_values, bench, timeout, platform) -> str:
+def _run(fmu_path, t_end, dt, q0, start_values, bench, timeout, platform,
+         torques=None) -> str:
     with tempfile.TemporaryDirectory(prefix="fmu_") as tmp:
         fmu_dir = Path(extract(str(fmu_path), unzipdir=tmp))
-        cmd = _command(fmu_dir, t_end, dt, q0, start_values, bench, platform)
+        table = None
+        if torques is not None:
+            table = str(Path(tmp) / "torques.txt")
+            np.savetxt(table, np.asarray(torques, dtype=float), fmt="%.17g")
+        cmd = _command(fmu_dir, t_end, dt, q0, start_values, bench, platform, table)
         if platform == "win64":
             proc = wine_runner.run_windows(cmd[0], cmd[1:], timeout=timeout)
         else:
@@ -133,7 +140,7 @@ def _run(fmu_path, t_end, dt, q0, start_values, bench, timeout, platform) -> str
 
 
 def run_harness(fmu_path, t_end: float, dt: float, q0, start_values: Mapping[str, float] | None = None,
-                timeout: float = 300.0, platform: str = "linux64") -> np.ndarray:
+                timeout: float = 300.0, platform: str = "linux64", torques=None) -> np.ndarray:
     """Run the accuracy-case torques through the FMU with the C importer.
 
     Parameters
@@ -151,6 +158,8 @@ def run_harness(fmu_path, t_end: float, dt: float, q0, start_values: Mapping[str
     platform : str
         ``"linux64"``: the host harness loads the .so; ``"win64"``: the MinGW-w64 harness
         loads the DLL under Wine (see tests/wine_runner.py).
+    torques : array of shape (round(t_end / dt), 2), optional
+        Torques to hold step by step instead of the accuracy case's.
 
     Returns
     -------
@@ -162,7 +171,7 @@ def run_harness(fmu_path, t_end: float, dt: float, q0, start_values: Mapping[str
     HarnessError
         If the harness cannot be built, the FMU reports an error, or the output is bad.
     """
-    out = _run(fmu_path, t_end, dt, q0, start_values, None, timeout, platform)
+    out = _run(fmu_path, t_end, dt, q0, start_values, None, timeout, platform, torques)
     lines = out.splitlines()
     if not lines or lines[0] != "time,q1,q2,qd1,qd2":
         raise HarnessError(f"unexpected harness output: {out[:200]!r}")
@@ -174,7 +183,7 @@ def run_harness(fmu_path, t_end: float, dt: float, q0, start_values: Mapping[str
 
 def bench_harness(fmu_path, n_steps: int, dt: float = 1e-3, q0=(0.3, -0.5),
                   start_values: Mapping[str, float] | None = None,
-                  platform: str = "linux64") -> float:
+                  platform: str = "linux64", torques=None) -> float:
     """Return the mean wall time of one fmi2DoStep in ns, timed in C over ``n_steps`` steps.
 
     Parameters
@@ -187,12 +196,15 @@ def bench_harness(fmu_path, n_steps: int, dt: float = 1e-3, q0=(0.3, -0.5),
     start_values : mapping, optional
     platform : str
         As in :func:`run_harness`.
+    torques : array of shape (n, 2), optional
+        Torques to hold step by step instead of the accuracy case's (at most n steps).
 
     Returns
     -------
     float
     """
-    out = _run(fmu_path, n_steps * dt, dt, q0, start_values, n_steps, 600.0, platform)
+    out = _run(fmu_path, n_steps * dt, dt, q0, start_values, n_steps, 600.0, platform,
+               torques)
     for line in out.splitlines():
         if line.startswith("ns_per_step "):
             return float(line.split()[1])

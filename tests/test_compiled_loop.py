@@ -241,3 +241,18 @@ def test_an_edit_of_what_the_laws_call_clears_numba_s_cache(tmp_path):
     assert not compiled.clear_stale_cache((str(source),), stamp) and cached.exists()
     source.write_text("x = 2\n")
     assert compiled.clear_stale_cache((str(source),), stamp) and not cached.exists()
+
+
+def test_the_c_importer_replaying_the_torques_retraces_the_compiled_run():
+    """The second importer (tests/fmi_harness.c), fed the run's torques, lands on every
+    logged state bit for bit: the compiled loop drives the FMU as any importer would."""
+    from fmi_harness import run_harness
+
+    fmu = built_fmu(2)
+    plant = Plant(fmu)
+    try:
+        res = simulate(make_controller("smcd"), 3.0, plant=plant, loop="compiled")
+    finally:
+        plant.close()
+    states = run_harness(fmu, 3.0, 1e-3, (0.0, 0.0), torques=res.log.torque[:-1])
+    assert np.array_equal(states[:, 1:], res.log.outputs[:, :4])
