@@ -38,22 +38,24 @@ static Sr800Result decide_and_report(const Sr800Model *m, Sr800HybridState *s,
     return res;
 }
 
-/* Give the joints at rest their modes, together.  The joints marked in `decide` have come
- * to rest or lost their hold: a sliding one has its velocity set to exactly 0.  Then every
- * joint at rest (those and the stuck ones) is decided in one decision, after which no
- * switching function is negative; the rounds after the first are a guard for a plant whose
- * M is not positive definite, which is reported instead (SR800_NOT_POSITIVE_DEFINITE). */
+/* Give the joints at rest their modes, together.  The sliding joints marked in `stopped`
+ * have come to rest: their velocity is set to exactly 0.  Then every joint at rest (those
+ * and the stuck ones) is decided in one decision, after which no switching function is
+ * negative; the rounds after the first are a guard for a plant whose M is not positive
+ * definite, which is reported instead (SR800_NOT_POSITIVE_DEFINITE). */
 static Sr800Result settle_modes(const Sr800Model *m, Sr800HybridState *s, const double tau[2],
-                                int decide[2], const Sr800EventSink *sink)
+                                const int stopped[2], const Sr800EventSink *sink)
 {
+    int stop[2] = {stopped[0], stopped[1]};
     for (int round = 0; round < MAX_SWITCHES_AT_ONE_TIME; ++round) {
+        int at_rest[2];
         for (int i = 0; i < 2; ++i) {
-            if (decide[i] && s->mode[i] != SR800_STUCK) {
+            if (stop[i] && s->mode[i] != SR800_STUCK) {
                 s->x[2 + i] = 0.0; /* the velocity reached zero: make it exact */
             }
-            decide[i] = s->x[2 + i] == 0.0;
+            at_rest[i] = s->x[2 + i] == 0.0;
         }
-        Sr800Result res = decide_and_report(m, s, tau, decide, sink);
+        Sr800Result res = decide_and_report(m, s, tau, at_rest, sink);
         if (res != SR800_OK) {
             return res;
         }
@@ -62,13 +64,24 @@ static Sr800Result settle_modes(const Sr800Model *m, Sr800HybridState *s, const 
         if (res != SR800_OK) {
             return res;
         }
-        decide[0] = g[0] < 0.0;
-        decide[1] = g[1] < 0.0;
-        if (!decide[0] && !decide[1]) {
+        stop[0] = g[0] < 0.0;
+        stop[1] = g[1] < 0.0;
+        if (!stop[0] && !stop[1]) {
             return SR800_OK;
         }
     }
     return SR800_EVENT_LIMIT;
+}
+
+/* A joint that moves slides the way it moves, whatever mode it had. */
+static void slide_if_moving(Sr800HybridState *s, int i, const Sr800EventSink *sink)
+{
+    const double qd = s->x[2 + i];
+    if (qd != 0.0) {
+        const int sliding = qd > 0.0 ? SR800_SLIDE_POS : SR800_SLIDE_NEG;
+        report(sink, s->time, i, s->mode[i], sliding);
+        s->mode[i] = sliding;
+    }
 }
 
 Sr800Result sr800_refresh_modes(const double *v, Sr800HybridState *s, const double tau[2],
@@ -80,18 +93,10 @@ Sr800Result sr800_refresh_modes(const double *v, Sr800HybridState *s, const doub
         double M[3];
         return sr800_inertia(&m, s->x[1], M);
     }
-    int decide[2];
-    for (int i = 0; i < 2; ++i) {
-        const double qd = s->x[2 + i];
-        decide[i] = qd == 0.0;
-        if (qd != 0.0) {
-            /* a moving joint slides the way it moves, whatever mode it had */
-            const int sliding = qd > 0.0 ? SR800_SLIDE_POS : SR800_SLIDE_NEG;
-            report(sink, s->time, i, s->mode[i], sliding);
-            s->mode[i] = sliding;
-        }
-    }
-    return settle_modes(&m, s, tau, decide, sink);
+    slide_if_moving(s, 0, sink);
+    slide_if_moving(s, 1, sink);
+    const int none_stopped[2] = {0, 0};
+    return settle_modes(&m, s, tau, none_stopped, sink);
 }
 
 static int all_finite(const double x[4])
@@ -263,8 +268,8 @@ static Sr800Result step_towards(const Sr800Model *m, Sr800HybridState *s, const 
             if (res != SR800_OK) {
                 return res;
             }
-            int decide[2] = {g[0] <= 0.0 || first == 0, g[1] <= 0.0 || first == 1};
-            return settle_modes(m, s, tau, decide, sink);
+            const int stopped[2] = {g[0] <= 0.0 || first == 0, g[1] <= 0.0 || first == 1};
+            return settle_modes(m, s, tau, stopped, sink);
         }
     }
     for (int i = 0; i < 4; ++i) {
@@ -377,24 +382,19 @@ Sr800Result sr800_handle_state_event(const double *v, Sr800HybridState *s, const
         double M[3];
         return sr800_inertia(&m, s->x[1], M);
     }
-    int decide[2];
+    int stopped[2] = {0, 0};
     for (int i = 0; i < 2; ++i) {
         const double qd = s->x[2 + i];
         if (s->mode[i] == SR800_STUCK) {
             /* decided again at every event, since the torques may have jumped; unless the
              * importer has set the joint moving, when it slides the way it moves */
-            decide[i] = qd == 0.0;
-            if (qd != 0.0) {
-                const int sliding = qd > 0.0 ? SR800_SLIDE_POS : SR800_SLIDE_NEG;
-                report(sink, s->time, i, s->mode[i], sliding);
-                s->mode[i] = sliding;
-            }
+            slide_if_moving(s, i, sink);
         } else {
             /* a solver stops where the indicator crossed, past the rest point by up to
              * SR800_STOP_MARGIN: a velocity not in the sliding direction is rest */
-            decide[i] = (double)s->mode[i] * qd <= 0.0;
-            *state_changed |= decide[i] && qd != 0.0;
+            stopped[i] = (double)s->mode[i] * qd <= 0.0;
+            *state_changed |= stopped[i] && qd != 0.0;
         }
     }
-    return settle_modes(&m, s, tau, decide, sink);
+    return settle_modes(&m, s, tau, stopped, sink);
 }
