@@ -5,6 +5,8 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Sequence
 
+import numpy as np
+
 from . import _core
 
 __all__ = ["MeasuredController"]
@@ -23,7 +25,7 @@ class MeasuredController(_core.Controller):
         The control law.
     dt : float
         Communication step; row k of ``noise`` is used at t = k dt.
-    noise : list of [n1, n2, n3, n4] rows, optional
+    noise : array of shape (n, 4), optional
         Offsets of (q1, q2, qd1, qd2) per communication point.
     limits : (float, float), optional
         Torque limits in N.m.
@@ -34,7 +36,9 @@ class MeasuredController(_core.Controller):
         self.inner = inner
         self.name, self.n_states = inner.name, inner.n_states
         self._inv_dt = 1.0 / dt
-        self._noise = noise
+        self._noise = None if noise is None else np.asarray(noise, dtype=float)
+        # the Python loop indexes rows of plain floats (numpy scalars are slower there)
+        self._noise_rows = None
         self._lim1, self._lim2 = limits if limits is not None else (float("inf"),) * 2
 
     def initial_state(self):
@@ -54,7 +58,9 @@ class MeasuredController(_core.Controller):
     def _measured(self, t: float, y: Sequence[float]) -> Sequence[float]:
         if self._noise is None:
             return y
-        n = self._noise[int(t * self._inv_dt + 0.5)]
+        if self._noise_rows is None:
+            self._noise_rows = self._noise.tolist()
+        n = self._noise_rows[int(t * self._inv_dt + 0.5)]
         return (y[0] + n[0], y[1] + n[1], y[2] + n[2], y[3] + n[3])
 
     def torque(self, t, xc, y, r):

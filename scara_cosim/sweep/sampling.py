@@ -87,7 +87,7 @@ def factor_bounds(distribution: str, params: Mapping[str, object]) -> tuple[floa
 
 
 def noise_table(seed: int, sample: int, n_rows: int, std_q: float,
-                std_qd: float) -> list[list[float]]:
+                std_qd: float) -> np.ndarray:
     """Measurement noise of one run: ``n_rows`` rows of (q1, q2, qd1, qd2) offsets.
 
     White Gaussian noise, independent per step and per signal, with standard deviations
@@ -96,4 +96,4 @@ def noise_table(seed: int, sample: int, n_rows: int, std_q: float,
     """
     z = generator(seed, sample, NOISE_STREAM).standard_normal((n_rows, 4))
     z *= np.array([std_q, std_q, std_qd, std_qd])
-    return z.tolist()
+    return z
