@@ -137,7 +137,7 @@ class Controller(abc.ABC):
         """The law the compiled loop runs for this controller, or None when it has none."""
         if self.law is None:
             return None
-        return CompiledLaw(self.law, tuple(float(v) for v in self.law_parameters()))
+        return CompiledLaw(self.law, self._parameters()[0])
 
     def _parameters(self) -> tuple[tuple[float, ...], list[float]]:
         # built on first use and kept: a controller does not change after construction.
