@@ -224,19 +224,18 @@ class CompiledLoop:
         The plant instance's C functions and addresses.
     compiled : scara_cosim.control.base.CompiledLaw
         The controller's law, parameters, noise and limits.
-    dt, divergence_bound : float
+    dt : float
     rows, out_log, tau_log : ndarray
         The reference table (rows k = 0..n) and the master's logs, written in place.
     """
 
-    def __init__(self, binding, compiled, dt: float, divergence_bound: float, rows,
-                 out_log, tau_log) -> None:
+    def __init__(self, binding, compiled, dt: float, rows, out_log, tau_log) -> None:
         f = binding.functions
         self._loop = _loop_for(f)
         self._law = compile_law(compiled.law)
         self._c = (f.get, f.set, f.step, binding.component,
                    np.array((*binding.vr_in, *binding.vr_out), dtype=np.uint32))
-        self.dt, self.bound2 = float(dt), float(divergence_bound) ** 2
+        self.dt = float(dt)
         self.p = np.array(compiled.parameters, dtype=np.float64)
         noise = compiled.noise
         self.noise = (np.zeros((0, 4)) if noise is None
@@ -249,12 +248,15 @@ class CompiledLoop:
         self.fail = np.zeros(2)
         self._step_outputs = np.array(binding.step_outputs, dtype=np.int64)
 
-    def run(self, k0: int, k1: int, xc: list[float]) -> tuple[int, int]:
-        """Steps k0..k1-1 from controller state ``xc`` (updated in place); (next k, code)."""
+    def run(self, k0: int, k1: int, xc: list[float],
+            divergence_bound: float) -> tuple[int, int]:
+        """Steps k0..k1-1 from controller state ``xc`` (updated in place), the run failing
+        at a tracking-error norm above ``divergence_bound``; (next k, code). ``y`` holds
+        the last outputs read."""
         state = np.array(xc, dtype=np.float64)
         k, code = self._loop(*self._c, k0, k1, self.dt, self._law, self.p, state,
                              np.zeros(len(xc)), self.y, self.ym, self.u, self.noise,
-                             self.noise_rate, self.limits, self.bound2, self.rows,
+                             self.noise_rate, self.limits, divergence_bound ** 2, self.rows,
                              self.out_log, self.tau_log, self.fail, self._step_outputs)
         xc[:] = state.tolist()
         return int(k), int(code)

@@ -229,7 +229,6 @@ class Master:
 
         try:
             return compiled.CompiledLoop(self.plant.compiled_binding(), law, self.dt,
-                                         self.divergence_bound,
                                          np.ascontiguousarray(self.reference.rows, dtype=float),
                                          self._out, self._tau)
         except compiled.LawCompileError as exc:
@@ -270,8 +269,6 @@ class Master:
             if not divergence_bound > 0.0:
                 raise ValueError(f"divergence_bound={divergence_bound!r} must be > 0")
             self.divergence_bound = float(divergence_bound)
-            if self._compiled is not None:
-                self._compiled.bound2 = self.divergence_bound ** 2
         self._out[:snap.k] = snap.outputs
         self._tau[:snap.k] = snap.torque
         self._xc = list(snap.xc)
@@ -327,8 +324,7 @@ class Master:
         """The steps [k0, k1) in the run's loop; returns the next k (k1 unless it failed)."""
         if self._compiled is None:
             return self._python_steps(k0, k1)
-        k, code = self._compiled.run(k0, k1, self._xc)
-        self.plant.outputs[:] = self._compiled.y.tolist()
+        k, code = self._compiled.run(k0, k1, self._xc, self.divergence_bound)
         if code:
             self._compiled_failure(k, code)
         return k
@@ -341,6 +337,8 @@ class Master:
         if code == c.GET_FAILED:
             self._fail_at(k, f"{names['get']} failed", k, fmu=True)
         elif code == c.OFF_BOUND:
+            # the message names the outputs the plant's buffer holds in the Python loop
+            self.plant.outputs[:] = self._compiled.y.tolist()
             self._fail_at(k, self._output_problem(), k)
         elif code == c.NON_FINITE_TORQUE:
             tau1, tau2 = (float(v) for v in self._compiled.fail)
