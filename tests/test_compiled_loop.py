@@ -196,13 +196,6 @@ def test_a_forensic_run_and_fp_scan_are_bit_identical(name, plant):
         assert np.array_equal(a.bins, b.bins)
 
 
-def test_the_cli_offers_the_master_s_loops():
-    from scara_cosim.app.sweep_command import LOOP_CHOICES
-    from scara_cosim.sim.master import LOOPS
-
-    assert LOOP_CHOICES == LOOPS
-
-
 def test_a_law_numba_cannot_compile_runs_in_python_under_auto(plant):
     with pytest.warns(RuntimeWarning, match="numba cannot compile the law .*_uses_decimal"):
         res = simulate(NotCompilable(), 10.0, plant=plant, loop="auto")

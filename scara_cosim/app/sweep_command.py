@@ -7,12 +7,10 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
+from scara_cosim.sim.master import LOOPS  # the CLI's parsers import the master anyway
+
 __all__ = ["add_engine_flags", "add_loop_flag", "add_sweep_parser", "refuse_uncompiled",
            "sweep_command"]
-
-#: The choices of --loop, as scara_cosim.sim.master.LOOPS (a test checks they agree; the
-#: master is not imported here, so that --help stays light).
-LOOP_CHOICES = ("auto", "compiled", "python")
 
 
 def _count(flag: str):
@@ -42,7 +40,7 @@ def add_engine_flags(p: argparse.ArgumentParser, one: str = "") -> None:
 
 def add_loop_flag(p: argparse.ArgumentParser) -> None:
     """``--loop``: which loop makes a run's steps (docs/cli.md)."""
-    p.add_argument("--loop", choices=LOOP_CHOICES, default="auto",
+    p.add_argument("--loop", choices=LOOPS, default="auto",
                    help="compiled: numba's loop (controllers with a compiled law; the others "
                         "are refused); python: the Python loop; auto (default): compiled "
                         "where the controller has a compiled law and the run is long enough "
