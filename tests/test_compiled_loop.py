@@ -1,5 +1,6 @@
 """The compiled closed loop against the Python master: bit for bit, failures included."""
 
+import json
 import types
 
 import numba
@@ -8,6 +9,7 @@ import pytest
 
 from custom_controller_example import (CompiledPID, JointPD, NaNAfterAQuarter, NotCompilable,
                                        ReadsPastItsParameters)
+from test_sweep_engine import SPEC as ENGINE_SPEC
 from scara_cosim.control.registry import CONTROLLERS, make_controller
 from scara_cosim.fmi.build import built_fmu
 from scara_cosim.fmi.co_simulation import Plant
@@ -114,29 +116,8 @@ def test_the_equality_sees_a_planted_one_ulp_change(plant, monkeypatch):
         assert_same_run(python, fast)
 
 
-SWEEP = """
-name = "compiled against python"
-controllers = ["pd", "pdg", "id", "smcd", "smcd-task", "smcd-designed"]
-samples = 3
-seed = 17
-t_end = 3.0
-[noise]
-q = 1e-4
-qd = 1e-3
-[limits]
-tau = [15.0, 8.0]
-[success]
-max_error = 0.05
-after = 1.5
-[uncertain.fc1]
-distribution = "uniform"
-low = 0.8
-high = 1.2
-[uncertain.M22_0]
-distribution = "uniform"
-low = 0.8
-high = 1.2
-"""
+# the engine tests' sweep (noise, saturation, an uncertain plant, a dt grid) on every law
+SWEEP = ENGINE_SPEC.replace('controllers = ["pd", "id"]', f"controllers = {json.dumps(LAWS)}")
 
 
 def test_a_sweep_with_noise_saturation_and_an_uncertain_plant_is_bit_identical(plant):
@@ -146,6 +127,7 @@ def test_a_sweep_with_noise_saturation_and_an_uncertain_plant_is_bit_identical(p
     from scara_cosim.sweep.spec import parse_spec
 
     spec = parse_spec(SWEEP)
+    assert spec.controllers == LAWS
     context = WorkerContext(built_fmu(plant.fmi_version))
     rows = {}
     try:
