@@ -72,7 +72,7 @@ def smcd_law(t, xc, y, r, p, dxc):
 def _task_acceleration(p, hx, hy, j11, j12, j21, j22):
     """Joint acceleration J^-1 h, damped least squares near the singularity."""
     det = j11 * j22 - j12 * j21
-    det_min, damping2 = p[14], p[15]
+    det_min, damping2 = p[SMCD_MODEL], p[SMCD_MODEL + 1]  # after the surface gains
     if abs(det) >= det_min:
         return (j22 * hx - j12 * hy) / det, (j11 * hy - j21 * hx) / det
     ratio = det / det_min
