@@ -131,18 +131,14 @@ def _count_steps(rep: Reproduction) -> int:
             + (rep.uncertainty.steps if rep.uncertainty is not None else 0))
 
 
-def _load_compiled_loop(loop: str, fmu: str | None, quiet: bool) -> float:
-    """Load (or on a fresh install compile) numba's loop and laws once, up front: seconds."""
+def _load_compiled_loop(loop: str, fmu: str | None) -> tuple[float, int]:
+    """Load (or on a fresh install compile) numba's loop and laws once, up front:
+    (seconds, functions compiled anew)."""
     if loop == "python":
-        return 0.0
+        return 0.0, 0
     from scara_cosim.sim.compiled import warm_up
 
-    seconds, compiled_anew = warm_up(fmu)
-    if not quiet:
-        how = (f"compiled {compiled_anew} functions (numba's cache beside the sources was "
-               "empty or stale; later runs load them)") if compiled_anew else "loaded from numba's cache"
-        print(f"compiled loop: {how} in {seconds:.1f} s", file=sys.stderr)
-    return seconds
+    return warm_up(fmu)
 
 
 def run_reproduction(out: Path, *, quick: bool = False, workers: int = 2,
@@ -198,7 +194,7 @@ def run_reproduction(out: Path, *, quick: bool = False, workers: int = 2,
     # this process loads an FMU, and the uncertainty sweep writes beside the analysis
     rep = Reproduction(out=Path(out).absolute(), quick=quick, specs=specs, loop=loop)
     docs = None if docs is None else Path(docs).absolute()
-    numba_time = _load_compiled_loop(loop, fmu, quiet)
+    numba_time, compiled_anew = _load_compiled_loop(loop, fmu)
     with Engine.for_batch(workers, scheduler) as engine:
         rep.table1 = _run_experiment(rep, 1, "table1", engine, fmu, bar)
         rep.experiment2 = _run_experiment(rep, 2, "experiment2", engine, fmu, bar)
@@ -217,6 +213,9 @@ def run_reproduction(out: Path, *, quick: bool = False, workers: int = 2,
         print(f"wall time {rep.wall_time:.1f} s; {rep.steps} co-simulation steps, "
               f"{rep.steps / rep.wall_time:,.0f} steps/s")
         if numba_time:
-            print(f"loading the compiled loop in this process: {numba_time:.1f} s "
+            how = (f"compiling {compiled_anew} functions (numba's cache beside the sources "
+                   "was empty or stale; later runs load them)" if compiled_anew
+                   else "loading it from numba's cache")
+            print(f"the compiled loop: {how} took {numba_time:.1f} s in this process "
                   f"({numba_time / rep.wall_time:.1%} of the wall time)")
     return rep
