@@ -4,8 +4,11 @@ The plant block is the FMU itself: its update function sets the FMU's continuous
 and torques and returns ``fmi2GetDerivatives``; its outputs are its states. The
 controller blocks call the very controller objects the co-simulation uses
 (:meth:`Controller.torque`, :meth:`Controller.state_derivative`). The two are joined by
-``control.interconnect`` with the 12 reference signals of
-:data:`scara_cosim.model.trajectory.COLUMNS` as external inputs.
+``control.interconnect``. The loop is linearised at frozen time, so the reference row (the
+12 signals of :data:`scara_cosim.model.trajectory.COLUMNS`) is the controller block's
+parameter ``reference``, not an input: ``control.linearize`` then differences the states
+alone (A is all the analysis reads), not 12 inputs besides, which would triple its cost
+for the same A.
 
 Coulomb friction ``fc sign(qd)`` is constant in a sliding mode, so it adds nothing to a
 Jacobian; the FMU fixes each joint's mode when it is initialised (from the start
@@ -35,6 +38,7 @@ __all__ = [
     "STATE_NAMES",
     "TORQUE_NAMES",
     "REFERENCE_NAMES",
+    "REFERENCE_PARAMETER",
     "plant_system",
     "controller_system",
     "closed_loop_system",
@@ -44,6 +48,8 @@ __all__ = [
 
 #: External inputs of the closed loop: one reference row.
 REFERENCE_NAMES = tuple(COLUMNS)
+#: The controller block's parameter that holds the (frozen) reference row.
+REFERENCE_PARAMETER = "reference"
 
 
 def plant_system(plant: ModelExchangePlant, name: str = "plant") -> control.NonlinearIOSystem:
@@ -70,22 +76,25 @@ def controller_system(controller: Controller, name: str | None = None
                       ) -> control.NonlinearIOSystem:
     """A controller object as a ``control.nlsys`` block.
 
-    Inputs are the plant outputs ``q1, q2, qd1, qd2`` then the 12 reference signals;
-    outputs ``tau1, tau2``; states the controller's internal states (the integral of the
-    error for the sliding-mode laws). The block calls ``controller`` itself, so it is
-    exactly the law the co-simulation runs.
+    Inputs are the plant outputs ``q1, q2, qd1, qd2``; the reference row (the 12 signals
+    of :data:`REFERENCE_NAMES`) is the parameter :data:`REFERENCE_PARAMETER`, zeros
+    unless given; outputs ``tau1, tau2``; states the controller's internal states (the
+    integral of the error for the sliding-mode laws). The block calls ``controller``
+    itself, so it is exactly the law the co-simulation runs.
     """
     n = controller.n_states
     name = name or f"ctrl_{controller.name}".replace("-", "_")
 
     def updfcn(t, x, u, params):
-        return np.array(controller.state_derivative(t, x, u[:4], u[4:]), dtype=float)
+        return np.array(controller.state_derivative(t, x, u, params[REFERENCE_PARAMETER]),
+                        dtype=float)
 
     def outfcn(t, x, u, params):
-        return np.array(controller.torque(t, x, u[:4], u[4:]), dtype=float)
+        return np.array(controller.torque(t, x, u, params[REFERENCE_PARAMETER]),
+                        dtype=float)
 
-    signals = {"inputs": list(STATE_NAMES + REFERENCE_NAMES), "outputs": list(TORQUE_NAMES),
-               "name": name}
+    signals = {"inputs": list(STATE_NAMES), "outputs": list(TORQUE_NAMES), "name": name,
+               "params": {REFERENCE_PARAMETER: np.zeros(len(REFERENCE_NAMES))}}
     if n == 0:
         # A static law: python-control wants no update function and no states at all.
         return control.nlsys(None, outfcn, **signals)
@@ -94,15 +103,15 @@ def controller_system(controller: Controller, name: str | None = None
 
 def closed_loop_system(plant: ModelExchangePlant, controller: Controller
                        ) -> control.InterconnectedSystem:
-    """Plant and controller joined by signal name; the reference row is the external input.
+    """Plant and controller joined by signal name, with no external input.
 
     States are the plant's ``q1, q2, qd1, qd2`` followed by the controller's; outputs
-    are the plant states and the torques.
+    are the plant states and the torques. The reference row is the parameter
+    :data:`REFERENCE_PARAMETER` (``params=`` of ``control.linearize`` and the like).
     """
     ctrl = controller_system(controller)
     return control.interconnect(
-        [plant_system(plant), ctrl],
-        inplist=list(REFERENCE_NAMES), inputs=list(REFERENCE_NAMES),
+        [plant_system(plant), ctrl], inputs=0,
         outlist=list(STATE_NAMES + TORQUE_NAMES), outputs=list(STATE_NAMES + TORQUE_NAMES),
         name=f"loop_{ctrl.name}")
 

@@ -30,7 +30,7 @@ from scara_cosim.fmi.plant_pool import model_exchange_plant
 from scara_cosim.model.parameters import PlantParameters, nominal_parameters
 from scara_cosim.model.trajectory import Q1D, Q1D_DOT, Q2D, Q2D_DOT, FlowerTrajectory
 
-from .closed_loop import closed_loop_system
+from .closed_loop import REFERENCE_PARAMETER, closed_loop_system
 from .settings import DIFFERENCE_STEP, RICHARDSON
 
 __all__ = [
@@ -272,14 +272,15 @@ def closed_loop_matrix(controller: Controller, point: LinearisationPoint,
     ndarray, shape (4 + n_states, 4 + n_states)
     """
     x0 = np.concatenate((point.plant_state(), controller.initial_state()))
-    u0 = np.asarray(point.reference, dtype=float)
+    frozen = {REFERENCE_PARAMETER: np.asarray(point.reference, dtype=float)}
     # A reused instance, reset and opened at the point: a new one per point would
     # load the FMU's library again every time, for the same numbers.
     with model_exchange_plant(point.plant_state(), plant_params, fmu) as plant:
         loop = closed_loop_system(plant, controller)
 
         def jac(h: float) -> np.ndarray:
-            return np.asarray(control.linearize(loop, x0, u0, t=point.t, eps=h).A)
+            return np.asarray(control.linearize(loop, x0, None, t=point.t, eps=h,
+                                                params=frozen).A)
 
         if not richardson:
             return jac(eps)

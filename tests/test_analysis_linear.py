@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from scipy.optimize import linear_sum_assignment
 
-from analysis.closed_loop import check_plant_jacobian, controller_system
+from analysis.closed_loop import REFERENCE_PARAMETER, check_plant_jacobian, controller_system
 from analysis.fp_sweep import linear_stability_limit, sweep_fp
 from analysis.linearisation import closed_loop_matrix, controller_poles, linearisation_points
 from analysis.settings import DIFFERENCE_STEP, RICHARDSON
@@ -69,12 +69,44 @@ def test_controller_block_calls_the_same_object():
 
     ctrl.torque = spy  # an instance attribute: seen only if the block calls this object
     block = controller_system(ctrl)
-    u = np.arange(16, dtype=float) * 0.01
-    out = block.output(0.5, np.array([0.1, -0.2]), u)
+    y = np.arange(4, dtype=float) * 0.01
+    frozen = {REFERENCE_PARAMETER: np.arange(4, 16, dtype=float) * 0.01}
+    out = block.output(0.5, np.array([0.1, -0.2]), y, params=frozen)
     assert calls == [0.5]
-    np.testing.assert_array_equal(out, original(0.5, [0.1, -0.2], u[:4], u[4:]))
-    np.testing.assert_array_equal(block.dynamics(0.5, np.zeros(2), u),
-                                  ctrl.state_derivative(0.5, np.zeros(2), u[:4], u[4:]))
+    np.testing.assert_array_equal(out, original(0.5, [0.1, -0.2], y,
+                                                frozen[REFERENCE_PARAMETER]))
+    np.testing.assert_array_equal(block.dynamics(0.5, np.zeros(2), y, params=frozen),
+                                  ctrl.state_derivative(0.5, np.zeros(2), y,
+                                                        frozen[REFERENCE_PARAMETER]))
+
+
+def test_frozen_loop_linearises_states_alone_to_the_same_a_as_reference_inputs(points, fmu):
+    """The reference as a parameter gives, bit for bit, the A of a loop that takes it as
+    12 inputs (the inputs add B, C, D columns, never a column of A)."""
+    import control
+    from analysis.closed_loop import REFERENCE_NAMES, STATE_NAMES, TORQUE_NAMES, plant_system
+    from scara_cosim.fmi.plant_pool import model_exchange_plant
+
+    ctrl = make_controller("smcd")
+    point = points[5]
+
+    def outfcn(t, x, u, params):
+        return np.array(ctrl.torque(t, x, u[:4], u[4:]), dtype=float)
+
+    def updfcn(t, x, u, params):
+        return np.array(ctrl.state_derivative(t, x, u[:4], u[4:]), dtype=float)
+
+    with model_exchange_plant(point.plant_state(), None, fmu) as plant:
+        fed = control.nlsys(updfcn, outfcn, inputs=list(STATE_NAMES + REFERENCE_NAMES),
+                            outputs=list(TORQUE_NAMES), states=["z1", "z2"], name="c")
+        loop = control.interconnect(
+            [plant_system(plant), fed], inplist=list(REFERENCE_NAMES),
+            inputs=list(REFERENCE_NAMES), outlist=list(STATE_NAMES), outputs=list(STATE_NAMES))
+        x0 = np.concatenate((point.plant_state(), ctrl.initial_state()))
+        a_inputs = control.linearize(loop, x0, point.reference, t=point.t,
+                                     eps=DIFFERENCE_STEP).A
+    a_frozen = closed_loop_matrix(ctrl, point, fmu=fmu, richardson=False)
+    assert np.array_equal(a_frozen, a_inputs)
 
 
 def test_inverse_dynamics_poles_are_the_design_roots(points, fmu):
