@@ -11,17 +11,17 @@ import numpy as np
 from scara_cosim.fmi.build import fmu_path
 from scara_cosim.model.dynamics import fp_ceiling
 from scara_cosim.report.document import Heading, Table, Text, to_markdown
+from scara_cosim.report.drawing import Drawer
 from scara_cosim.study.experiments import as_spec, write_json
 from scara_cosim.study.paper import PAPER_FP_TOLERATED
 from scara_cosim.study.specs import study_specs
 
 from . import plots
-from .fp_sweep import (FpRow, StabilityLimit, fp_table, linear_stability_limit, sweep_fp,
-                       time_domain_limits)
-from .linearisation import (ANALYSED_CONTROLLERS, ControllerPoles, controller_poles,
-                            linearisation_points)
+from .fp_sweep import FpRow, StabilityLimit, fp_table, time_domain_limits
+from .linearisation import ANALYSED_CONTROLLERS, ControllerPoles, linearisation_points
 from .settings import ANALYSIS_SIZES
 from .surface import analyse_surface, surface_gains
+from .tasks import Mapper, analyse_loops, in_place
 
 __all__ = ["write_analysis", "analysis_blocks", "format_pole", "format_roots"]
 
@@ -41,12 +41,13 @@ def _load_robustness(out_dir: Path, robustness) -> Mapping | None:
     return {k: v for k, v in (data or {}).items() if isinstance(v, dict)} or None
 
 
-def _plot(out: Path, nominal: Mapping, sweeps: Mapping, limits: Mapping) -> dict[str, Path]:
+def _plot(out: Path, nominal: Mapping, sweeps: Mapping, limits: Mapping,
+          drawer: Drawer) -> dict[str, Path]:
     files = {"pole_map": out / "pole_map.png", "pole_migration": out / "pole_migration.png",
              "max_real_vs_fp": out / "max_real_vs_fp.png"}
-    plots.plot_pole_maps(nominal, files["pole_map"])
-    plots.plot_pole_migration(sweeps, files["pole_migration"])
-    plots.plot_max_real_vs_fp(sweeps, limits, files["max_real_vs_fp"])
+    drawer.submit(plots.plot_pole_maps, nominal, files["pole_map"])
+    drawer.submit(plots.plot_pole_migration, sweeps, files["pole_migration"])
+    drawer.submit(plots.plot_max_real_vs_fp, sweeps, limits, files["max_real_vs_fp"])
     return files
 
 
@@ -82,7 +83,8 @@ def _fp_table_entry(r: FpRow, limit: StabilityLimit) -> dict:
 
 def write_analysis(out_dir: str | Path, quick: bool = False,
                    controllers: Sequence = ANALYSED_CONTROLLERS,
-                   robustness: Mapping | None = None) -> dict:
+                   robustness: Mapping | None = None, *, fmu: str | Path | None = None,
+                   mapper: Mapper | None = None, drawer: Drawer | None = None) -> dict:
     """Compute the surface, nominal poles and FP sweep; write poles.json, PNGs, analysis.md.
 
     Parameters
@@ -97,33 +99,39 @@ def write_analysis(out_dir: str | Path, quick: bool = False,
     robustness : mapping, optional
         Time-domain FP search results by controller (``FpSearchResult`` or its dict);
         when omitted, ``out_dir/robustness.json`` is read if it exists.
+    fmu : str or Path, optional
+        The FMU file (:func:`scara_cosim.fmi.build.fmu_path` when omitted).
+    mapper : Mapper, optional
+        Where the loops' tasks run (:mod:`analysis.tasks`); here, in order, when omitted.
+        The results do not depend on it.
+    drawer : Drawer, optional
+        Draws the figures (:class:`scara_cosim.report.drawing.Drawer`); here, before
+        returning, when omitted.
 
     Returns
     -------
     dict
-        The content of poles.json, plus ``"files"``: the paths written.
+        The content of poles.json, plus ``"files"``: the paths written (the figures'
+        once ``drawer`` has drawn them).
     """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     size = dict(ANALYSIS_SIZES[bool(quick)])
-    fmu = fmu_path()
+    fmu = str(fmu_path() if fmu is None else fmu)
     points = linearisation_points(size["n_points"])
     paper_smcd, designed_smcd = (s.build() for s in study_specs(["smcd", "smcd-designed"]))
     surface = analyse_surface(**surface_gains(paper_smcd))
     designed = analyse_surface(**surface_gains(designed_smcd))
     specs = [as_spec(c) for c in controllers]
-    laws = {spec.key: spec.build() for spec in specs}
-    nominal = {k: controller_poles(c, points, fmu=fmu) for k, c in laws.items()}
     ceiling = fp_ceiling()
     fps = np.linspace(1.0, ceiling - 0.01, size["n_fp"])
-    sweeps = {k: sweep_fp(c, fps, points, fmu=fmu, key=k) for k, c in laws.items()}
-    limits = {k: linear_stability_limit(c, points, tol=size["tol"], sweep=sweeps[k], fmu=fmu,
-                                        key=k) for k, c in laws.items()}
+    loops = analyse_loops(specs, points, fps, size["tol"], mapper or in_place(fmu))
+    nominal, sweeps, limits = loops.nominal, loops.sweeps, loops.limits
     td = time_domain_limits(_load_robustness(out, robustness))
     table = fp_table(limits, td, {s.key: PAPER_FP_TOLERATED.get(s.controller) if s.paper
                                   else None for s in specs})
 
-    files = _plot(out, nominal, sweeps, limits)
+    files = _plot(out, nominal, sweeps, limits, drawer or Drawer(background=False))
     data = {
         "surface": {"paper": surface.to_dict(), "designed": designed.to_dict()},
         "points_t": [p.t for p in points],

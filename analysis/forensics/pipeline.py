@@ -10,6 +10,7 @@ from pathlib import Path
 
 from scara_cosim.study.experiments import TOLERATED_ERROR, experiment, write_json
 from scara_cosim.fmi.build import fmu_path
+from scara_cosim.report.drawing import Drawer
 
 from ..settings import FORENSICS_QUICK_T_END as QUICK_T_END
 from .catalogue import ROWS, row_hypotheses
@@ -209,10 +210,16 @@ def write_forensics(out: Path, data: dict) -> Path:
     return write_json(out / "forensics.json", data)
 
 
-def write_forensics_outputs(out: Path, data: dict) -> dict[str, Path]:
-    """forensics.json and the residual figure in ``out``; returns name to path."""
+def write_forensics_outputs(out: Path, data: dict,
+                            drawer: Drawer | None = None) -> dict[str, Path]:
+    """forensics.json and the residual figure in ``out``; returns name to path.
+
+    The figure is drawn by ``drawer`` (here, before returning, when omitted).
+    """
     from .plots import plot_residuals  # matplotlib only when drawing
 
-    files = {"forensics": write_forensics(out, data)}
-    files["forensics_residuals"] = plot_residuals(data, Path(out) / RESIDUALS_PNG)
+    files = {"forensics": write_forensics(out, data),
+             "forensics_residuals": Path(out) / RESIDUALS_PNG}
+    (drawer or Drawer(background=False)).submit(plot_residuals, data,
+                                                files["forensics_residuals"])
     return files

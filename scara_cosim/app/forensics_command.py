@@ -16,6 +16,7 @@ from .sweep_command import add_engine_flags
 
 if TYPE_CHECKING:
     from scara_cosim.engine.cluster import Engine
+    from scara_cosim.report.drawing import Drawer
 
 # The forensics (scipy's optimiser, the continuous loop's solve_ivp) load in the handler:
 # the parser names the rows by the paper's controllers, which are the rows of its Table 1
@@ -55,11 +56,13 @@ def add_forensics(sub) -> None:
 def forensics_phase(out: Path, engine: Engine, *, rows: Sequence[str] = PAPER_CONTROLLERS,
                     quick: bool = False, fmu: str | None = None,
                     progress: Callable[..., Callable[[int, int], None] | None] | None = None,
-                    loop: str = "auto") -> tuple[dict, dict[str, Path]]:
+                    loop: str = "auto", drawer: Drawer | None = None
+                    ) -> tuple[dict, dict[str, Path]]:
     """Run the forensics on ``engine`` and write its files into ``out``.
 
-    ``loop`` is the co-simulation loop of every sampled run (scara_cosim.sim.master.LOOPS).
-    Returns the forensics.json content and the files written (name to path).
+    ``loop`` is the co-simulation loop of every sampled run (scara_cosim.sim.master.LOOPS);
+    ``drawer`` draws the figure (here, before returning, when omitted). Returns the
+    forensics.json content and the files written (name to path).
     """
     from analysis.forensics.engine_map import engine_concurrency, engine_mapper
     from analysis.forensics.pipeline import run_forensics, write_forensics_outputs
@@ -69,7 +72,7 @@ def forensics_phase(out: Path, engine: Engine, *, rows: Sequence[str] = PAPER_CO
                          concurrency=engine_concurrency(engine), fmu=fmu,
                          progress=(lambda label: progress(f"forensics {label}", "parts"))
                          if progress else None)
-    return data, write_forensics_outputs(out, data)
+    return data, write_forensics_outputs(out, data, drawer)
 
 
 def cmd_forensics(parser: argparse.ArgumentParser, args, progress) -> int:

@@ -11,7 +11,10 @@ from pathlib import Path
 
 from analysis.forensics.catalogue import ROWS
 from analysis.pipeline import write_analysis
+from analysis.tasks import engine_mapper
 from scara_cosim.engine.cluster import Engine
+from scara_cosim.fmi.build import fmu_path
+from scara_cosim.report.drawing import Drawer
 from scara_cosim.report.figures import plot_fp_search
 from scara_cosim.sim.master import RunResult
 from scara_cosim.study.experiments import (ControllerSpec, experiment, results_as_dicts,
@@ -40,17 +43,18 @@ def _no_progress(label: str, unit: str = "runs") -> None:
 
 
 def _run_experiment(rep: Reproduction, number: int, name: str, engine: Engine,
-                    fmu: str | None, bar: ProgressFactory) -> dict[str, RunResult]:
+                    fmu: str, bar: ProgressFactory, drawer: Drawer) -> dict[str, RunResult]:
     """Experiment 1 or 2: its results, ``<name>.json``, CSV logs and figures."""
     results = run_experiment(number, rep.specs, quick=rep.quick, engine=engine, fmu=fmu,
                              progress=bar(f"experiment {number}"), loop=rep.loop)
     rep.files[name] = write_json(rep.out / f"{name}.json", results_as_dicts(results))
-    rep.files.update(write_experiment_outputs(number, results, rep.out, rep.quick, rep.labels))
+    rep.files.update(write_experiment_outputs(number, results, rep.out, rep.quick, rep.labels,
+                                              drawer))
     return results
 
 
-def _run_fp_search(rep: Reproduction, engine: Engine, fmu: str | None, bar: ProgressFactory,
-                   tol: float, criterion: ToleranceCriterion) -> None:
+def _run_fp_search(rep: Reproduction, engine: Engine, fmu: str, bar: ProgressFactory,
+                   tol: float, criterion: ToleranceCriterion, drawer: Drawer) -> None:
     """The largest tolerated FP per controller: robustness.json and its figure."""
     exp2 = experiment(2, rep.quick)
     rep.searches = search_all(rep.specs, engine=engine, tol=tol, fmu=fmu,
@@ -58,11 +62,11 @@ def _run_fp_search(rep: Reproduction, engine: Engine, fmu: str | None, bar: Prog
                               progress=bar("FP search", "searches"), loop=rep.loop)
     rep.files["robustness"] = write_json(rep.out / "robustness.json",
                                          {k: s.to_dict() for k, s in rep.searches.items()})
-    rep.files["fp_search"] = plot_fp_search(rep.searches, rep.out / "fp_search.png",
-                                            rep.labels)
+    rep.files["fp_search"] = rep.out / "fp_search.png"
+    drawer.submit(plot_fp_search, rep.searches, rep.files["fp_search"], rep.labels)
 
 
-def _run_probes(rep: Reproduction, engine: Engine, fmu: str | None,
+def _run_probes(rep: Reproduction, engine: Engine, fmu: str,
                 bar: ProgressFactory) -> None:
     """The probe runs behind the "where we differ" entries: probes.json."""
     probe_list = probes(rep.specs, rep.quick, fmu)
@@ -76,49 +80,52 @@ def _run_probes(rep: Reproduction, engine: Engine, fmu: str | None,
         for p, r in rep.probe_results.values()})
 
 
-def _uncertainty_beside_analysis(rep: Reproduction, engine: Engine, fmu: str | None,
-                                 quiet: bool, bar: ProgressFactory) -> None:
-    """The shipped uncertainty sweep on the cluster while this process runs the analysis.
+def _uncertainty_beside_analysis(rep: Reproduction, engine: Engine, fmu: str,
+                                 quiet: bool, bar: ProgressFactory, drawer: Drawer) -> None:
+    """The shipped uncertainty sweep and the linear analysis, both on the cluster at once.
 
-    The analysis keeps one core of this process busy and the cluster's workers would
-    wait for it: the sweep's runs fill them meanwhile. In process (one worker) the two
-    run one after the other, as they would share one interpreter. Figures are drawn
-    here on the main thread once both are done (pyplot is not thread-safe).
+    Each waits on its own tasks (the sweep on a thread of its own), so the workers take
+    the tasks of both as they come and none waits for the other's last ones. In process
+    (one worker) the two run one after the other.
     """
     if engine.in_process:
         rep.uncertainty = run_uncertainty(rep.out, rep.specs, rep.quick, engine,
                                           quiet=quiet, fmu=fmu, loop=rep.loop)
-        _run_analysis(rep, bar)
+        _run_analysis(rep, engine, fmu, bar, drawer)
     else:
         with concurrent.futures.ThreadPoolExecutor(1, "uncertainty") as side:
             sweep = side.submit(run_uncertainty, rep.out, rep.specs, rep.quick, engine,
                                 quiet=quiet, fmu=fmu, loop=rep.loop)
-            _run_analysis(rep, bar)
+            _run_analysis(rep, engine, fmu, bar, drawer)
             rep.uncertainty = sweep.result()
     if rep.uncertainty is not None:
         rep.files.update(rep.uncertainty.files)
-        rep.files.update(draw_uncertainty(rep.uncertainty, rep.out))
+        rep.files.update(draw_uncertainty(rep.uncertainty, rep.out, drawer))
 
 
-def _run_analysis(rep: Reproduction, bar: ProgressFactory) -> None:
-    """The linear analysis: poles.json, analysis.md and its figures."""
+def _run_analysis(rep: Reproduction, engine: Engine, fmu: str, bar: ProgressFactory,
+                  drawer: Drawer) -> None:
+    """The linear analysis, its loops as tasks on the engine: poles.json, analysis.md and
+    its figures."""
     tick = bar("analysis", "parts")
     rep.analysis = write_analysis(rep.out, quick=rep.quick, controllers=rep.specs,
-                                  robustness=rep.searches)
+                                  robustness=rep.searches, fmu=fmu,
+                                  mapper=engine_mapper(engine, fmu), drawer=drawer)
     if tick is not None:
         tick(1, 1)
     rep.files.update({f"analysis_{k}": Path(v)
                       for k, v in rep.analysis.get("files", {}).items()})
 
 
-def _run_forensics(rep: Reproduction, engine: Engine, fmu: str | None,
-                   bar: ProgressFactory) -> None:
+def _run_forensics(rep: Reproduction, engine: Engine, fmu: str,
+                   bar: ProgressFactory, drawer: Drawer) -> None:
     """The hypotheses about the paper's rows in the study: forensics.json and its figure."""
     rows = tuple(s.key for s in rep.specs if s.paper and s.key in ROWS)
     if not rows:
         return
     rep.forensics, files = forensics_phase(rep.out, engine, rows=rows, quick=rep.quick,
-                                           fmu=fmu, progress=bar, loop=rep.loop)
+                                           fmu=fmu, progress=bar, loop=rep.loop,
+                                           drawer=drawer)
     rep.files.update(files)
 
 
@@ -131,7 +138,7 @@ def _count_steps(rep: Reproduction) -> int:
             + (rep.uncertainty.steps if rep.uncertainty is not None else 0))
 
 
-def _load_compiled_loop(loop: str, fmu: str | None) -> tuple[float, int]:
+def _load_compiled_loop(loop: str, fmu: str) -> tuple[float, int]:
     """Load (or on a fresh install compile) numba's loop and laws once, up front:
     (seconds, functions compiled anew)."""
     if loop == "python":
@@ -194,15 +201,17 @@ def run_reproduction(out: Path, *, quick: bool = False, workers: int = 2,
     # this process loads an FMU, and the uncertainty sweep writes beside the analysis
     rep = Reproduction(out=Path(out).absolute(), quick=quick, specs=specs, loop=loop)
     docs = None if docs is None else Path(docs).absolute()
+    fmu = str(fmu_path() if fmu is None else fmu)
     numba_time, compiled_anew = _load_compiled_loop(loop, fmu)
-    with Engine.for_batch(workers, scheduler) as engine:
-        rep.table1 = _run_experiment(rep, 1, "table1", engine, fmu, bar)
-        rep.experiment2 = _run_experiment(rep, 2, "experiment2", engine, fmu, bar)
-        _run_fp_search(rep, engine, fmu, bar, tol, criterion or ToleranceCriterion())
+    with Engine.for_batch(workers, scheduler) as engine, \
+            Drawer(background=not engine.in_process) as drawer:
+        rep.table1 = _run_experiment(rep, 1, "table1", engine, fmu, bar, drawer)
+        rep.experiment2 = _run_experiment(rep, 2, "experiment2", engine, fmu, bar, drawer)
+        _run_fp_search(rep, engine, fmu, bar, tol, criterion or ToleranceCriterion(), drawer)
         _run_probes(rep, engine, fmu, bar)
         # the sweep draws its own progress line (runs and failures), shown when asked for
-        _uncertainty_beside_analysis(rep, engine, fmu, quiet or progress is None, bar)
-        _run_forensics(rep, engine, fmu, bar)
+        _uncertainty_beside_analysis(rep, engine, fmu, quiet or progress is None, bar, drawer)
+        _run_forensics(rep, engine, fmu, bar, drawer)
     rep.steps = _count_steps(rep)
     rep.wall_time = time.perf_counter() - wall
     rep.files.update(write_report(rep, docs))

@@ -9,6 +9,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from scara_cosim.engine.cluster import Engine
+from scara_cosim.report.drawing import Drawer
 from scara_cosim.report.sweep_figures import plot_ise_ecdf, plot_success
 from scara_cosim.study.experiments import ControllerSpec
 from scara_cosim.sweep.runner import SPEC_COPY, run_sweep
@@ -105,7 +106,7 @@ def run_uncertainty(out: Path, specs: Sequence[ControllerSpec], quick: bool,
                     engine: Engine, quiet: bool = False,
                     fmu: str | None = None, loop: str = "auto") -> UncertaintyStudy | None:
     """Run the uncertainty sweep into ``out/uncertainty`` (no figures: see
-    :func:`draw_uncertainty`, which must run on the main thread).
+    :func:`draw_uncertainty`).
 
     The summary labels a controller as the reproduction does (a changed gain is named).
     None when no controller of the spec is among ``specs``.
@@ -121,9 +122,10 @@ def run_uncertainty(out: Path, specs: Sequence[ControllerSpec], quick: bool,
                             files={"uncertainty": folder})
 
 
-def draw_uncertainty(study: UncertaintyStudy, out: Path) -> dict[str, Path]:
-    """The study's two figures in ``out``; returns name to path."""
-    return {"uncertainty_success": plot_success(study.summary,
-                                                Path(out) / "uncertainty_success.png"),
-            "uncertainty_ecdf": plot_ise_ecdf(study.summary,
-                                              Path(out) / "uncertainty_ise_ecdf.png")}
+def draw_uncertainty(study: UncertaintyStudy, out: Path, drawer: Drawer) -> dict[str, Path]:
+    """The study's two figures in ``out``, drawn by ``drawer``; returns name to path."""
+    files = {"uncertainty_success": Path(out) / "uncertainty_success.png",
+             "uncertainty_ecdf": Path(out) / "uncertainty_ise_ecdf.png"}
+    drawer.submit(plot_success, study.summary, files["uncertainty_success"])
+    drawer.submit(plot_ise_ecdf, study.summary, files["uncertainty_ecdf"])
+    return files
