@@ -23,8 +23,8 @@ from scara_cosim.study.experiments import QUICK_SCALE, TOLERATED_ERROR, experime
 from scara_cosim.study.robustness import FP_SEARCH_TOL
 
 from .forensics_command import add_forensics, cmd_forensics
-from .sweep_command import (add_engine_flags, add_loop_flag, add_sweep_parser,
-                            refuse_uncompiled, sweep_command)
+from .sweep_command import (add_cluster_flags, add_engine_flags, add_loop_flag,
+                            add_sweep_parser, refuse_uncompiled, sweep_command)
 
 __all__ = ["main", "build_parser"]
 
@@ -208,6 +208,7 @@ def _add_analyse(sub) -> None:
     ana.add_argument("--robustness", type=Path, metavar="FILE",
                      help="robustness.json of a time-domain FP search, joined into the table")
     _study_flags(ana)
+    add_cluster_flags(ana, "; 1 analyses every loop in this process")
     ana.add_argument("--quiet", action="store_true", help="print nothing")
 
 
@@ -368,6 +369,8 @@ def _study(parser, args):
 
 def _cmd_analyse(parser, args) -> int:
     from analysis.pipeline import write_analysis
+    from analysis.tasks import engine_mapper
+    from scara_cosim.engine.cluster import Engine
 
     out = _writable_dir(parser, args.out)
     rob = None
@@ -378,7 +381,9 @@ def _cmd_analyse(parser, args) -> int:
             parser.error(f"--robustness {str(args.robustness)!r} is not a readable JSON "
                          f"file: {exc}")
     specs = _study(parser, args)
-    data = write_analysis(out, quick=args.quick, controllers=specs, robustness=rob)
+    with Engine.for_batch(args.workers, args.scheduler) as engine:
+        data = write_analysis(out, quick=args.quick, controllers=specs, robustness=rob,
+                              fmu=args.fmu, mapper=engine_mapper(engine, args.fmu))
     if not args.quiet:
         print(f"wrote {', '.join(data['files'].values())}")
     return 0

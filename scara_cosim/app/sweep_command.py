@@ -9,8 +9,8 @@ from pathlib import Path
 
 from scara_cosim.sim.master import LOOPS  # the CLI's parsers import the master anyway
 
-__all__ = ["add_engine_flags", "add_loop_flag", "add_sweep_parser", "refuse_uncompiled",
-           "sweep_command"]
+__all__ = ["add_engine_flags", "add_cluster_flags", "add_loop_flag", "add_sweep_parser",
+           "refuse_uncompiled", "sweep_command"]
 
 
 def _count(flag: str):
@@ -26,16 +26,22 @@ def _count(flag: str):
 
 
 def add_engine_flags(p: argparse.ArgumentParser, one: str = "") -> None:
-    """``--workers`` and ``--scheduler``: where the runs of a command execute.
+    """``--workers``, ``--scheduler`` and ``--loop``: where and how the runs of a command
+    execute.
 
     ``one`` tells what ``--workers 1`` does when it differs from a cluster of one.
     """
+    add_cluster_flags(p, one)
+    add_loop_flag(p)
+
+
+def add_cluster_flags(p: argparse.ArgumentParser, one: str = "") -> None:
+    """``--workers`` and ``--scheduler``: where the tasks of a command execute."""
     p.add_argument("--workers", type=_count("--workers"), default=2, metavar="N",
                    help=f"worker processes of the local Dask cluster (default 2{one})")
     p.add_argument("--scheduler", metavar="ADDRESS",
                    help="an existing Dask scheduler, e.g. tcp://host:8786, instead of a "
                         "local cluster")
-    add_loop_flag(p)
 
 
 def add_loop_flag(p: argparse.ArgumentParser) -> None:
