@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import matplotlib
 
@@ -12,8 +13,10 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402  (the backend must be chosen first)
 import numpy as np  # noqa: E402
 
-from .fp_sweep import FpSweep, StabilityLimit  # noqa: E402
-from .linearisation import ControllerPoles  # noqa: E402
+if TYPE_CHECKING:
+    # types only: the drawing process need not load python-control to draw them
+    from .fp_sweep import FpSweep, StabilityLimit
+    from .linearisation import ControllerPoles
 
 __all__ = ["plot_pole_maps", "plot_pole_migration", "plot_max_real_vs_fp"]
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import sys
 import time
@@ -200,8 +201,6 @@ class Master:
             raise ValueError(f"reference has {len(reference)} rows, the run needs {self.n + 1}")
         self.reference = reference
         self.t_grid = t_grid
-        # Python floats: numpy scalars would make each control law several times slower.
-        self._rows = reference.rows_as_lists()
         self._own_plant = plant is None
         self.plant = Plant() if plant is None else plant
         self._out = np.zeros((self.n + 1, 6))
@@ -237,6 +236,12 @@ class Master:
             warnings.warn(f"{exc}; controller {self.controller.name!r} runs in the Python "
                           "loop", RuntimeWarning, stacklevel=3)
             return None
+
+    @functools.cached_property
+    def _rows(self) -> list[list[float]]:
+        """The reference as lists of Python floats, for the Python loop alone: numpy
+        scalars would make each control law several times slower."""
+        return self.reference.rows_as_lists()
 
     # -- set-up -----------------------------------------------------------------------
 
@@ -407,7 +412,7 @@ class Master:
         if not all(math.isfinite(v) for v in y):
             self._fail_at(n, f"non-finite plant outputs {y}", n)
             return
-        tau = self.controller.torque(n * self.dt, self._xc, y, self._rows[n])
+        tau = self.controller.torque(n * self.dt, self._xc, y, self.reference.rows[n].tolist())
         self._tau[n] = tau if all(math.isfinite(v) for v in tau) else self._tau[n - 1]
 
     def result(self, wall_time: float = 0.0) -> RunResult:
