@@ -20,7 +20,6 @@ import math
 from collections.abc import Sequence
 from pathlib import Path
 
-import control
 import numpy as np
 
 from scara_cosim.control.base import Controller
@@ -30,8 +29,11 @@ from scara_cosim.fmi.plant_pool import model_exchange_plant
 from scara_cosim.model.parameters import PlantParameters, nominal_parameters
 from scara_cosim.model.trajectory import Q1D, Q1D_DOT, Q2D, Q2D_DOT, FlowerTrajectory
 
-from .closed_loop import REFERENCE_PARAMETER, closed_loop_system
 from .settings import DIFFERENCE_STEP, RICHARDSON
+
+# python-control (2.6 s to import, pyplot and scipy.signal with it) loads in the functions
+# that call it: the result types here travel to the process that draws the figures, and
+# unpickling them there must not load it.
 
 __all__ = [
     "ANALYSED_CONTROLLERS",
@@ -271,6 +273,10 @@ def closed_loop_matrix(controller: Controller, point: LinearisationPoint,
     -------
     ndarray, shape (4 + n_states, 4 + n_states)
     """
+    import control
+
+    from .closed_loop import REFERENCE_PARAMETER, closed_loop_system
+
     x0 = np.concatenate((point.plant_state(), controller.initial_state()))
     frozen = {REFERENCE_PARAMETER: np.asarray(point.reference, dtype=float)}
     # A reused instance, reset and opened at the point: a new one per point would
@@ -289,6 +295,8 @@ def closed_loop_matrix(controller: Controller, point: LinearisationPoint,
 
 def point_poles(a_matrix: np.ndarray, t: float) -> PointPoles:
     """Poles, damping ratios and natural frequencies of one A matrix via ``control.damp``."""
+    import control
+
     sys = control.ss(a_matrix, np.zeros((a_matrix.shape[0], 1)),
                      np.zeros((1, a_matrix.shape[0])), 0.0)
     wn, damping, poles = control.damp(sys, doprint=False)
