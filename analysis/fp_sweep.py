@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from scara_cosim.fmi.build import fmu_path
+from scara_cosim.fmi.build import resolve_fmu
 from scara_cosim.model.dynamics import fp_ceiling
 from scara_cosim.model.parameters import nominal_parameters
 from scara_cosim.study.paper import PAPER_FP_TOLERATED
@@ -144,7 +144,7 @@ def sweep_fp(controller, fps: Sequence[float] | None = None,
         Name of the result; the registry name (or the controller's name) when omitted.
     """
     pts = linearisation_points() if points is None else tuple(points)
-    fmu = fmu_path() if fmu is None else fmu
+    fmu = resolve_fmu(fmu)
     if fps is None:
         fps = np.linspace(1.0, fp_ceiling() - 0.01, 12)
     fps = tuple(float(f) for f in fps)
@@ -179,7 +179,7 @@ def linear_stability_limit(controller,
     if not tol > 0.0:
         raise ValueError(f"tol={tol!r} must be > 0")
     pts = linearisation_points() if points is None else tuple(points)
-    fmu = fmu_path() if fmu is None else fmu
+    fmu = resolve_fmu(fmu)
     ceiling = fp_ceiling()
     name = _key(controller, key)
     scan = sweep_fp(controller, points=pts, fmu=fmu, key=name) if sweep is None else sweep

@@ -24,7 +24,7 @@ import numpy as np
 
 from scara_cosim.control.base import Controller
 from scara_cosim.control.registry import make_controller
-from scara_cosim.fmi.build import fmu_path
+from scara_cosim.fmi.build import resolve_fmu
 from scara_cosim.fmi.plant_pool import model_exchange_plant
 from scara_cosim.model.parameters import PlantParameters, nominal_parameters
 from scara_cosim.model.trajectory import Q1D, Q1D_DOT, Q2D, Q2D_DOT, FlowerTrajectory
@@ -326,7 +326,7 @@ def controller_poles(controller: Controller | str,
     """
     ctrl = make_controller(controller) if isinstance(controller, str) else controller
     pts = linearisation_points() if points is None else tuple(points)
-    fmu = fmu_path() if fmu is None else fmu
+    fmu = resolve_fmu(fmu)
     params = nominal_parameters() if plant_params is None else plant_params
     res = tuple(point_poles(closed_loop_matrix(ctrl, p, params, fmu=fmu, eps=eps,
                                                richardson=richardson), p.t) for p in pts)
@@ -339,5 +339,5 @@ def nominal_poles(controllers: Sequence[str] = ANALYSED_CONTROLLERS,
                   fmu: str | Path | None = None) -> dict[str, ControllerPoles]:
     """:func:`controller_poles` of each named controller with the nominal plant."""
     pts = linearisation_points() if points is None else tuple(points)
-    fmu = fmu_path() if fmu is None else fmu
+    fmu = resolve_fmu(fmu)
     return {name: controller_poles(name, pts, fmu=fmu) for name in controllers}

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from scara_cosim.fmi.build import fmu_path
+from scara_cosim.fmi.build import resolve_fmu
 from scara_cosim.model.dynamics import fp_ceiling
 from scara_cosim.report.document import Heading, Table, Text, to_markdown
 from scara_cosim.report.drawing import Drawer
@@ -117,7 +117,7 @@ def write_analysis(out_dir: str | Path, quick: bool = False,
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     size = dict(ANALYSIS_SIZES[bool(quick)])
-    fmu = str(fmu_path() if fmu is None else fmu)
+    fmu = str(resolve_fmu(fmu))
     points = linearisation_points(size["n_points"])
     paper_smcd, designed_smcd = (s.build() for s in study_specs(["smcd", "smcd-designed"]))
     surface = analyse_surface(**surface_gains(paper_smcd))

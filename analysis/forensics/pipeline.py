@@ -9,7 +9,7 @@ from concurrent.futures import ThreadPoolExecutor, as_completed
 from pathlib import Path
 
 from scara_cosim.study.experiments import TOLERATED_ERROR, experiment, write_json
-from scara_cosim.fmi.build import fmu_path
+from scara_cosim.fmi.build import resolve_fmu
 from scara_cosim.report.drawing import Drawer
 
 from ..settings import FORENSICS_QUICK_T_END as QUICK_T_END
@@ -136,7 +136,7 @@ def run_forensics(rows: Sequence[str] = tuple(ROWS), *, quick: bool = False,
     rows = parse_rows(rows)
     settings = settings or (QUICK if quick else FULL)
     length = QUICK_T_END if quick else experiment(1).t_end
-    setting = Setting(t_end=t_end or length, fmu=str(fmu or fmu_path()))
+    setting = Setting(t_end=t_end or length, fmu=str(resolve_fmu(fmu)))
     evaluator = Evaluator(mapper)
     hyps = [h for row in rows for h in row_hypotheses(row, setting)]
     bar = progress("hypotheses") if progress else None

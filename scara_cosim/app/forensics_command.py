@@ -9,7 +9,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from analysis.settings import FORENSICS_QUICK_T_END
-from scara_cosim.fmi.build import fmu_path
+from scara_cosim.fmi.build import resolve_fmu
 from scara_cosim.study.paper import PAPER_CONTROLLERS
 
 from .sweep_command import add_engine_flags
@@ -67,7 +67,7 @@ def forensics_phase(out: Path, engine: Engine, *, rows: Sequence[str] = PAPER_CO
     from analysis.forensics.engine_map import engine_concurrency, engine_mapper
     from analysis.forensics.pipeline import run_forensics, write_forensics_outputs
 
-    fmu = str(fmu or fmu_path())
+    fmu = str(resolve_fmu(fmu))
     data = run_forensics(rows, quick=quick, mapper=engine_mapper(engine, fmu, loop),
                          concurrency=engine_concurrency(engine), fmu=fmu,
                          progress=(lambda label: progress(f"forensics {label}", "parts"))

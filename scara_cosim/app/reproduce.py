@@ -13,7 +13,7 @@ from analysis.forensics.catalogue import ROWS
 from analysis.pipeline import write_analysis
 from analysis.tasks import engine_mapper
 from scara_cosim.engine.cluster import Engine
-from scara_cosim.fmi.build import fmu_path
+from scara_cosim.fmi.build import resolve_fmu
 from scara_cosim.report.drawing import Drawer
 from scara_cosim.report.figures import plot_fp_search
 from scara_cosim.sim.master import RunResult
@@ -201,7 +201,7 @@ def run_reproduction(out: Path, *, quick: bool = False, workers: int = 2,
     # this process loads an FMU, and the uncertainty sweep writes beside the analysis
     rep = Reproduction(out=Path(out).absolute(), quick=quick, specs=specs, loop=loop)
     docs = None if docs is None else Path(docs).absolute()
-    fmu = str(fmu_path() if fmu is None else fmu)
+    fmu = str(resolve_fmu(fmu))
     numba_time, compiled_anew = _load_compiled_loop(loop, fmu)
     with Engine.for_batch(workers, scheduler) as engine, \
             Drawer(background=not engine.in_process) as drawer:

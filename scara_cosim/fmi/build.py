@@ -14,7 +14,7 @@ import sys
 import zipfile
 from pathlib import Path
 
-__all__ = ["FmuBuildError", "repository_root", "fmu_path", "built_fmu", "build_fmu",
+__all__ = ["FmuBuildError", "repository_root", "fmu_path", "resolve_fmu", "built_fmu", "build_fmu",
            "MODEL_IDENTIFIER", "FMU_FILES", "main"]
 
 MODEL_IDENTIFIER = "ScaraSR800"
@@ -154,6 +154,15 @@ def fmu_path(build: bool = True) -> Path:
             raise FmuBuildError(f"${ENV_FMU} = {env!r} does not exist")
         return path
     return built_fmu(2, build)
+
+
+def resolve_fmu(fmu: str | Path | None) -> Path:
+    """``fmu`` itself, or :func:`fmu_path` when it is None: the one place the default applies.
+
+    The CLI resolves the FMU once, at the top, and passes it down; a library call that
+    leaves it out gets the default here, in the adapter, and nowhere else.
+    """
+    return fmu_path() if fmu is None else Path(fmu)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -24,7 +24,7 @@ from fmpy.fmi2 import (
 )
 from fmpy.fmi3 import FMU3Model, FMU3Slave
 
-from .build import fmu_path
+from .build import resolve_fmu
 
 __all__ = ["FmiStatus", "PlantError", "FmuInstance", "unpacked_fmu"]
 
@@ -101,7 +101,7 @@ def unpacked_fmu(path: str | Path | None = None):
         Folder the FMU was extracted to (removed at interpreter exit).
     model_description : fmpy.model_description.ModelDescription
     """
-    path = Path(fmu_path() if path is None else path).resolve()
+    path = resolve_fmu(path).resolve()
     return _unpack(str(path), path.stat().st_mtime)
 
 

@@ -10,7 +10,7 @@ from pathlib import Path
 
 from scara_cosim.model.parameters import PlantParameters
 
-from .build import fmu_path
+from .build import resolve_fmu
 from .model_exchange import ModelExchangePlant
 
 __all__ = ["IDLE_PER_FMU", "model_exchange_plant", "close_idle_plants"]
@@ -26,7 +26,7 @@ _WATCHED: set[str] = set()  # paths whose idle instances are closed at exit
 
 
 def _key(fmu: str | Path | None) -> tuple[str, float]:
-    path = Path(fmu_path() if fmu is None else fmu).resolve()
+    path = resolve_fmu(fmu).resolve()
     return str(path), path.stat().st_mtime
 
 

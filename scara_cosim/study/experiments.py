@@ -11,7 +11,7 @@ from types import MappingProxyType
 from scara_cosim.control.registry import (CONTROLLERS, controller_label, is_import_path,
                                           make_controller)
 from scara_cosim.engine.cluster import Engine, engine_for
-from scara_cosim.fmi.build import fmu_path
+from scara_cosim.fmi.build import resolve_fmu
 from scara_cosim.fmi.co_simulation import Plant
 from scara_cosim.sim.master import DEFAULT_DT, DEFAULT_DIVERGENCE_BOUND, RunResult, simulate
 
@@ -240,7 +240,7 @@ def task_fmu(fmus: Iterable[str | None]) -> str:
     named = {str(f) for f in fmus if f is not None}
     if len(named) > 1:
         raise ValueError(f"one batch runs one FMU, these tasks name {sorted(named)}")
-    return named.pop() if named else str(fmu_path())
+    return named.pop() if named else str(resolve_fmu(None))
 
 
 def run_tasks(tasks: Iterable[RunTask], workers: int = 2,

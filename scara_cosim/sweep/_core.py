@@ -8,7 +8,7 @@ from ..engine.cluster import STEP_COST, Engine, EngineError, chunk_size, split
 from ..engine.progress import RunProgress
 from ..engine.worker import WorkerContext
 from ..study.experiments import EXPERIMENTS, TOLERATED_ERROR, ControllerSpec, write_json
-from ..fmi.build import fmu_path
+from ..fmi.build import resolve_fmu
 from ..sim.master import DEFAULT_DIVERGENCE_BOUND, DEFAULT_DT, RunResult, simulate
 from ..model.parameters import Variable, nominal_parameters, plant_variables
 from ..fmi.co_simulation import Plant
@@ -20,6 +20,7 @@ __all__ = [
     "STEP_COST", "Engine", "EngineError", "RunProgress", "WorkerContext", "chunk_size",
     "split", "Controller", "ControllerSpec", "DEFAULT_DT", "DEFAULT_DIVERGENCE_BOUND",
     "FlowerTrajectory", "Plant", "PlantError", "ReferenceTable", "RunResult",
-    "Variable", "EXPERIMENTS", "TOLERATED_ERROR", "fmu_path", "make_controller", "plant_variables",
-    "nominal_parameters", "simulate", "study_specs", "apply_gain_changes", "unpacked_fmu", "write_json",
+    "Variable", "EXPERIMENTS", "TOLERATED_ERROR", "resolve_fmu", "make_controller",
+    "plant_variables", "nominal_parameters", "simulate", "study_specs", "apply_gain_changes",
+    "unpacked_fmu", "write_json",
 ]

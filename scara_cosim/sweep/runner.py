@@ -146,7 +146,7 @@ def run_sweep(spec: SweepSpec, out: str | Path, *, workers: int = 2,
     wall = time.perf_counter()
     out = Path(out).absolute()  # see RunStore: the working directory can move
     out.mkdir(parents=True, exist_ok=True)
-    fmu = Path(_core.fmu_path() if fmu is None else fmu).absolute()
+    fmu = _core.resolve_fmu(fmu).absolute()
     manifest = open_manifest(out, spec, fmu_identity(fmu), resume)
     store = RunStore(out, spec)
     plan, todo = _todo(spec, store)
@@ -204,7 +204,7 @@ def rerun(out: str | Path, run_id: str, fmu: str | Path | None = None,
     points = {p.run_id: p for p in plan_runs(spec)}
     if run_id not in points:
         raise KeyError(f"the sweep in {out} has no run {run_id!r}")
-    context = _core.WorkerContext(_core.fmu_path() if fmu is None else fmu)
+    context = _core.WorkerContext(_core.resolve_fmu(fmu))
     try:
         return run_point(RunSetup.from_spec(spec, loop), points[run_id], context)
     finally:
