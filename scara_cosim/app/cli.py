@@ -18,6 +18,7 @@ from analysis.settings import ANALYSIS_SIZES
 from scara_cosim.control.registry import CONTROLLERS, ControllerError
 from scara_cosim.engine.cluster import EngineError
 from scara_cosim.fmi.build import FmuBuildError, fmu_path
+from scara_cosim.fmi.instance import PlantError  # the master loads the adapter anyway
 from scara_cosim.sim.master import DEFAULT_DIVERGENCE_BOUND, DEFAULT_DT
 from scara_cosim.study.experiments import QUICK_SCALE, TOLERATED_ERROR, experiment
 from scara_cosim.study.robustness import FP_SEARCH_TOL
@@ -410,7 +411,8 @@ def _cmd_forensics(parser, args) -> int:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point; returns the exit code (2 for bad arguments; 0 also for a diverged run)."""
+    """Entry point; returns the exit code (2 for bad arguments, 1 for a plant that fails
+    outside a run's own steps, e.g. at initialisation; 0 also for a diverged run)."""
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
@@ -431,6 +433,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except EngineError as exc:  # no cluster at --scheduler, or a task that failed for good
         print(f"scara-cosim: {exc}", file=sys.stderr)
         return 2
+    except PlantError as exc:  # e.g. an FP at which M is not positive definite at t = 0
+        print(f"scara-cosim: the plant failed: {exc}", file=sys.stderr)
+        return 1
 
 
 if __name__ == "__main__":
