@@ -1,0 +1,88 @@
+"""docs/api.md's signatures and list of subpackages are the code's (a planted mismatch fails)."""
+
+from pathlib import Path
+
+import pytest
+
+import scara_cosim
+
+from docs_check import (check_api_signatures, check_api_subpackages, documented_calls,
+                        documented_signatures, page_namespace)
+
+API = Path(__file__).resolve().parent.parent / "docs" / "api.md"
+
+
+@pytest.fixture(scope="module")
+def page():
+    return API.read_text(encoding="utf-8")
+
+
+@pytest.fixture(scope="module")
+def namespace(page):
+    return page_namespace(page)
+
+
+def _planted(page, old, new):
+    assert page.count(old) == 1, f"docs/api.md no longer has {old!r} once"
+    return page.replace(old, new)
+
+
+def test_api_page_documents_signatures():
+    """The checker sees the page's signatures (one that stopped matching the pattern would
+    go unchecked)."""
+    names = [name for name, _ in documented_signatures(API.read_text(encoding="utf-8"))]
+    for name in ("simulate", "run_experiment", "search_fp", "search_all", "run_tasks",
+                 "Engine", "Engine.for_batch", "engine.map", "engine.stream",
+                 "controller_poles", "scara_cosim.study.experiments.write_logs",
+                 "scara_cosim.sim.metrics.tracking_metrics", "make_controller"):
+        assert name in names
+    assert ("built_fmu", "3") in documented_calls(API.read_text(encoding="utf-8"))
+
+
+def test_api_signatures_are_the_codes(page, namespace):
+    assert check_api_signatures(page, namespace) == []
+
+
+def test_api_subpackages_are_the_packages(page):
+    assert check_api_subpackages(page, scara_cosim) == []
+
+
+@pytest.mark.parametrize("old, new, expected", [
+    # a parameter dropped
+    ("scheduler=None, loop=\"auto\")`\nreturns", "scheduler=None)`\nreturns",
+     "`run_experiment(number, controllers=ALL_CONTROLLERS, *, fp=None, quick=False, dt=1e-3, "
+     "workers=2, progress=None, fmu=None, engine=None, scheduler=None)` in docs/api.md, but the "
+     "code has `run_experiment(number, controllers=('pd', 'pdg', 'id', 'smcd', 'smcd-task'), *, "
+     "fp=None, quick=False, dt=0.001, workers=2, progress=None, fmu=None, engine=None, "
+     "scheduler=None, loop='auto')`: 10 parameters documented, 11 in the code"),
+    # keyword-only documented as positional
+    ("`search_all(controllers, *, workers=2,", "`search_all(controllers, workers=2,",
+     "is positional or keyword in the doc, keyword-only in the code"),
+    # a wrong default
+    ("q0=(0, 0),", "q0=(0, 1),", "q0 defaults to (0, 1) ((0, 1)) in the doc, (0.0, 0.0) in the code"),
+    # a renamed parameter
+    ("`register_fmu(fmu)`", "`register_fmu(path)`", "parameter 'path' is 'fmu' in the code"),
+    # a default by name that is not the code's
+    ("controllers=ALL_CONTROLLERS", "controllers=PAPER_CONTROLLERS", "controllers defaults to"),
+    # a missing default
+    ("`ToleranceCriterion(tolerated_error=0.1)`", "`ToleranceCriterion(tolerated_error)`",
+     "tolerated_error has no default in the doc"),
+    # a method's extra keyword dropped
+    ("*args, retries=2)`", "*args)`", "3 parameters documented, 4 in the code"),
+    # a function that does not exist
+    ("`scara_cosim.sim.metrics.tracking_metrics(", "`scara_cosim.sim.metrics.track_metrics(",
+     "`scara_cosim.sim.metrics.track_metrics(t, ex, ey, tau=None)` in docs/api.md names nothing"),
+    # a call the signature refuses
+    ("`built_fmu(3)`", "`built_fmu(3, 4, 5)`", "`built_fmu(3, 4, 5)` in docs/api.md is not a valid call"),
+])
+def test_planted_signature_mismatch_fails(page, namespace, old, new, expected):
+    problems = check_api_signatures(_planted(page, old, new), namespace)
+    assert len(problems) == 1 and expected in problems[0], problems
+
+
+def test_planted_subpackage_mismatch_fails(page):
+    wrong = _planted(page, "`sim`, `engine`, `study`, `sweep`,", "`sim`, `study`, `plots`,")
+    assert check_api_subpackages(wrong, scara_cosim) == [
+        "docs/api.md lists `plots`, which is no subpackage of scara_cosim",
+        "docs/api.md does not list the subpackage `engine` of scara_cosim",
+        "docs/api.md does not list the subpackage `sweep` of scara_cosim"]
