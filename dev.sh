@@ -11,15 +11,17 @@ venv="$here/.venv"
 py="$venv/bin/python"
 
 # System packages, Debian names: the win64 binaries (MinGW-w64 cross compiler) and their
-# test (Wine), and valgrind for the FMU's memory test. Without them the FMU is built with
-# linux64 binaries only, and the win64 tests or the valgrind test skip.
+# test (Wine), valgrind for the FMU's memory test, and chromium for the report's browser
+# test (Playwright drives it; no `playwright install` download). Without them the FMU is
+# built with linux64 binaries only, and the win64, valgrind or browser tests skip.
 missing=()
 command -v x86_64-w64-mingw32-gcc >/dev/null || missing+=(gcc-mingw-w64-x86-64)
 command -v wine64 >/dev/null || [ -x /usr/lib/wine/wine64 ] || missing+=(wine64)
 command -v valgrind >/dev/null || missing+=(valgrind)
+command -v chromium >/dev/null || missing+=(chromium)
 if [ ${#missing[@]} -gt 0 ]; then
   if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null; then
-    echo "dev.sh: installing ${missing[*]} (win64 binaries, their test under Wine, valgrind)" >&2
+    echo "dev.sh: installing ${missing[*]} (cross compiler, Wine, valgrind, chromium)" >&2
     log="$(mktemp)"
     if ! { apt-get update -qq &&
            DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends \
@@ -30,12 +32,13 @@ if [ ${#missing[@]} -gt 0 ]; then
     rm -f "$log"
   else
     echo "dev.sh: ${missing[*]} not installed (needs root and apt-get): the FMU gets linux64" \
-         "binaries only, and the win64 or valgrind tests skip" >&2
+         "binaries only, and the win64, valgrind or browser tests skip" >&2
   fi
 fi
 
 # libcosimpy (the test extra's second importer) has wheels for Linux x86_64 and Windows only
 deps_check='import platform, scara_cosim, fmpy, control, pytest, distributed, pyarrow, pandas, numba
+import playwright
 if (platform.system(), platform.machine()) in {("Linux", "x86_64"), ("Windows", "AMD64")}:
     import libcosimpy'
 if [ ! -x "$py" ] || ! "$py" -c "$deps_check" 2>/dev/null; then

@@ -95,15 +95,22 @@ def _inline(text: str) -> str:
 
 _STYLE = """
 body { font-family: system-ui, sans-serif; max-width: 72rem; margin: 2rem auto; padding: 0 1rem;
-       line-height: 1.45; color: #222; }
-table { border-collapse: collapse; margin: 0.5rem 0 1.2rem; font-size: 0.9rem; }
+       line-height: 1.45; color: #222; overflow-wrap: anywhere; }
+table { border-collapse: collapse; margin: 0.5rem 0 1.2rem; font-size: 0.9rem; max-width: 100%; }
 th, td { border: 1px solid #bbb; padding: 0.2rem 0.5rem; text-align: right; }
 th { background: #eee; } td:first-child, th:first-child { text-align: left; }
 caption { caption-side: top; font-style: italic; text-align: left; padding-bottom: 0.3rem; }
-figure { margin: 1rem 0 1.6rem; } figure img { max-width: 100%; border: 1px solid #ddd; }
+figure { margin: 1rem 0 1.6rem; }
+figure img { max-width: 100%; height: auto; border: 1px solid #ddd; box-sizing: border-box; }
 figcaption { font-style: italic; font-size: 0.9rem; }
 code { background: #f3f3f3; padding: 0 0.2rem; }
+nav.toc { border: 1px solid #ddd; background: #fafafa; padding: 0.4rem 1rem; margin: 1rem 0; }
+nav.toc ul { list-style: none; padding-left: 0; margin: 0.3rem 0; }
+nav.toc li.toc-3 { padding-left: 1.5rem; } nav.toc li.toc-4 { padding-left: 3rem; }
 """
+# overflow-wrap: anywhere (inherited by every cell; not break-word) also lowers a cell's
+# min-content width, so a table with a long unbroken cell or file name shrinks to the page
+# instead of widening it; a word breaks only where it would not fit otherwise.
 
 
 def _figure_html(fig: Figure) -> str:
@@ -113,14 +120,61 @@ def _figure_html(fig: Figure) -> str:
             "</figcaption></figure>")
 
 
+def _slug(text: str) -> str:
+    """An anchor id from a heading's text: its words, lower case, joined by hyphens."""
+    plain = re.sub(r"[`*']", "", text).lower()
+    return re.sub(r"[^a-z0-9]+", "-", plain).strip("-") or "section"
+
+
+def _heading_ids(blocks: Sequence[Block]) -> dict[int, str]:
+    """A unique id for each heading, keyed by its index in ``blocks``.
+
+    Repeated titles (a controller's name under two sections) get -2, -3, ... so every
+    table-of-contents link lands on its own heading.
+    """
+    ids: dict[int, str] = {}
+    taken: set[str] = set()
+    for i, b in enumerate(blocks):
+        if isinstance(b, Heading):
+            base = candidate = _slug(b.text)
+            n = 1
+            while candidate in taken:
+                n += 1
+                candidate = f"{base}-{n}"
+            taken.add(candidate)
+            ids[i] = candidate
+    return ids
+
+
+def _toc_html(blocks: Sequence[Block], ids: dict[int, str]) -> str:
+    """The table of contents: a link to every section heading (the title's h1 excluded)."""
+    items = [f'<li class="toc-{min(blocks[i].level, 4)}"><a href="#{ident}">'
+             f"{_inline(blocks[i].text)}</a></li>"
+             for i, ident in ids.items() if blocks[i].level > 1]
+    if not items:
+        return ""
+    return '<nav class="toc"><strong>Contents</strong><ul>' + "".join(items) + "</ul></nav>"
+
+
 def to_html(blocks: Sequence[Block], title: str) -> str:
-    """One self-contained HTML page: inline style, every figure embedded as base64."""
+    """One self-contained HTML page: inline style, every figure embedded as base64.
+
+    Every heading has an id, and a table of contents linking to them follows the title
+    (or opens the page when there is no level-1 heading first).
+    """
     out = ["<!DOCTYPE html>", '<html lang="en">', "<head>", '<meta charset="utf-8">',
+           '<meta name="viewport" content="width=device-width, initial-scale=1">',
            f"<title>{html.escape(title)}</title>", f"<style>{_STYLE}</style>", "</head>",
            "<body>"]
-    for b in blocks:
+    ids = _heading_ids(blocks)
+    toc = _toc_html(blocks, ids)
+    if toc and not (blocks and isinstance(blocks[0], Heading) and blocks[0].level == 1):
+        out.append(toc)
+    for i, b in enumerate(blocks):
         if isinstance(b, Heading):
-            out.append(f"<h{b.level}>{_inline(b.text)}</h{b.level}>")
+            out.append(f'<h{b.level} id="{ids[i]}">{_inline(b.text)}</h{b.level}>')
+            if i == 0 and b.level == 1 and toc:
+                out.append(toc)
         elif isinstance(b, Text):
             out.append(f"<p>{_inline(b.text)}</p>")
         elif isinstance(b, Bullets):

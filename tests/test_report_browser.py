@@ -1,0 +1,170 @@
+"""A quick reproduce's report.html in Chromium via Playwright: figures, widths, contents."""
+
+import os
+import re
+import shutil
+
+import pytest
+
+from scara_cosim.app.cli import main
+from scara_cosim.report.document import Figure, Heading, Table, Text, to_html
+
+VIEWPORT = {"width": 1280, "height": 800}
+
+# Everything the page must satisfy, measured by the browser's own layout; one string per
+# problem so a failure names the figure, table or link at fault.
+_CHECKS_JS = """() => {
+  const problems = [];
+  const doc = document.documentElement, limit = doc.clientWidth;
+  document.querySelectorAll('img').forEach((img, i) => {
+    if (!img.complete || img.naturalWidth === 0 || img.naturalHeight === 0)
+      problems.push(`figure ${i + 1} (${img.alt}) did not load`);
+  });
+  document.querySelectorAll('table, figure, img').forEach((el, i) => {
+    const r = el.getBoundingClientRect();
+    if (r.width > limit || r.left < 0 || r.right > limit + 0.5)
+      problems.push(`${el.tagName.toLowerCase()} #${i + 1} spans ${Math.round(r.left)}..` +
+                    `${Math.round(r.right)} px, beyond the ${limit} px viewport`);
+  });
+  if (doc.scrollWidth > limit)
+    problems.push(`the page scrolls horizontally (${doc.scrollWidth} > ${limit} px)`);
+  const links = [...document.querySelectorAll('nav.toc a')];
+  if (links.length === 0) problems.push('no table of contents');
+  const listed = new Set();
+  for (const a of links) {
+    const id = decodeURIComponent(a.getAttribute('href').replace(/^#/, ''));
+    const target = document.getElementById(id);
+    if (!target || !/^H[1-4]$/.test(target.tagName)) {
+      problems.push(`contents link "${a.textContent}" -> #${id} is not a heading`);
+      continue;
+    }
+    a.click();  // a fragment link: the browser navigates to it at once
+    if (document.querySelector(':target') !== target)
+      problems.push(`contents link "${a.textContent}" does not land on its heading`);
+    listed.add(target);
+  }
+  document.querySelectorAll('h2, h3').forEach(h => {
+    if (!listed.has(h)) problems.push(`heading "${h.textContent}" is not in the contents`);
+  });
+  return problems;
+}"""
+
+
+@pytest.fixture(scope="module")
+def chromium_path():
+    """Debian's chromium; the tests skip (before the reproduce run) when it or Playwright lacks."""
+    pytest.importorskip("playwright.sync_api",
+                        reason="playwright not installed (the test extra: pip install -e .[test])")
+    path = shutil.which("chromium") or shutil.which("chromium-browser")
+    if path is None:
+        pytest.skip("no chromium executable (Debian package `chromium`; ./dev.sh installs it)")
+    return path
+
+
+@pytest.fixture(scope="module")
+def browser(chromium_path):
+    from playwright.sync_api import sync_playwright
+
+    pw = sync_playwright().start()
+    try:
+        # Chromium's sandbox refuses to start as root, as in CI containers
+        args = ["--no-sandbox"] if os.geteuid() == 0 else []
+        launched = pw.chromium.launch(executable_path=chromium_path, args=args)
+        yield launched
+        launched.close()
+    finally:
+        pw.stop()
+
+
+@pytest.fixture(scope="module")
+def quick_report(chromium_path, tmp_path_factory):
+    """report.html of a quick reproduce (about 40 s; tests/test_report.py runs its own)."""
+    out = tmp_path_factory.mktemp("reproduce-browser")
+    assert main(["reproduce", "--out", str(out), "--quick", "--quiet"]) == 0
+    return out / "report.html"
+
+
+def _problems(browser, page_path):
+    page = browser.new_page(viewport=VIEWPORT)
+    try:
+        page.goto(page_path.resolve().as_uri(), wait_until="load")
+        return page.evaluate(_CHECKS_JS)
+    finally:
+        page.close()
+
+
+def test_the_report_fits_a_1280_px_window_with_every_figure_and_a_working_contents(
+        browser, quick_report):
+    page = quick_report.read_text(encoding="utf-8")
+    assert page.count("<img ") >= 10 and page.count("<table>") >= 10  # the checks see a lot
+    assert _problems(browser, quick_report) == []
+
+
+def _break_first_figure(page):
+    return re.sub(r'src="data:image/png;base64,[^"]+"', 'src="data:image/png;base64,AAAA"',
+                  page, count=1)
+
+
+def _widen_first_table(page):
+    return page.replace("<table>", '<table style="min-width: 1500px">', 1)
+
+
+def _misdirect_first_contents_link(page):
+    return page.replace('<a href="#', '<a href="#nowhere-', 1)
+
+
+def _drop_first_heading_id(page):
+    return re.sub(r'<h2 id="[^"]+">', "<h2>", page, count=1)
+
+
+@pytest.mark.parametrize("plant, expected", [
+    (_break_first_figure, [r"^figure 1 .* did not load$"]),
+    (_widen_first_table, [r"^table #\d+ spans .* beyond the 1280 px viewport$",
+                          r"^the page scrolls horizontally"]),
+    (_misdirect_first_contents_link, [r"-> #nowhere-.* is not a heading$"]),
+    (_drop_first_heading_id, [r"^heading .* is not in the contents$"]),
+], ids=["broken-figure", "wide-table", "toc-link-to-nowhere", "heading-without-anchor"])
+def test_a_planted_defect_is_caught(browser, quick_report, tmp_path, plant, expected):
+    copy = tmp_path / "report.html"
+    copy.write_text(plant(quick_report.read_text(encoding="utf-8")), encoding="utf-8")
+    assert copy.read_text(encoding="utf-8") != quick_report.read_text(encoding="utf-8")
+    problems = _problems(browser, copy)
+    for pattern in expected:
+        assert any(re.search(pattern, p) for p in problems), (pattern, problems)
+
+
+def test_headings_get_unique_ids_and_the_contents_follows_the_title():
+    blocks = [Heading("Report", 1), Heading("PD"), Text("a"), Heading("Sweep: `pd` **x**", 3),
+              Heading("PD"), Heading("PD 2"), Table(("a",), (("1",),))]
+    page = to_html(blocks, "t")
+    ids = re.findall(r'<h\d id="([^"]+)">', page)
+    assert ids == ["report", "pd", "sweep-pd-x", "pd-2", "pd-2-2"]
+    nav = re.search(r'<nav class="toc">.*?</nav>', page).group(0)
+    assert re.findall(r'href="#([^"]+)"', nav) == ids[1:]  # the title is not listed
+    assert page.index("</h1>") < page.index("<nav") < page.index('<h2 id="pd">')
+
+
+def test_a_page_without_a_title_opens_with_its_contents_and_none_without_sections():
+    page = to_html([Heading("Only"), Text("x")], "t")
+    assert page.index("<body>") < page.index("<nav") < page.index('<h2 id="only">')
+    assert "<nav" not in to_html([Heading("Title", 1), Text("x")], "t")
+
+
+def test_a_long_unbroken_cell_and_a_wide_figure_still_fit(browser, tmp_path):
+    # the style's doing, not the report's luck: content wider than the window is shrunk
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(30, 2), dpi=100)  # 3000 px wide
+    ax.plot([0, 1], [0, 1])
+    fig.savefig(tmp_path / "wide.png")
+    plt.close(fig)
+    long_cell = "`" + "x" * 400 + "`"
+    blocks = [Heading("T", 1), Heading("Wide things"), Text("y" * 400),
+              Table(("name", "value"), ((long_cell, "1"), ("b", "z" * 300))),
+              Figure(tmp_path / "wide.png", "wide")]
+    page = tmp_path / "wide.html"
+    page.write_text(to_html(blocks, "t"), encoding="utf-8")
+    assert _problems(browser, page) == []
