@@ -2,13 +2,15 @@
 
 import decimal
 import math
+import os
 
 from scara_cosim.control.base import Controller, diagonal_gain
 from scara_cosim.model.trajectory import Q1D, Q1D_DOT, Q2D, Q2D_DOT
 
 __all__ = ["JointPD", "Unlabelled", "NeedsGain", "Incomplete", "NotAController",
            "BrokenConstructor", "not_a_class", "CompiledPID", "NaNAfterAQuarter",
-           "pid_law", "nan_after_a_quarter_law", "NotCompilable", "ReadsPastItsParameters"]
+           "pid_law", "nan_after_a_quarter_law", "NotCompilable", "ReadsPastItsParameters",
+           "RaisesAtHalfASecond"]
 
 _POSITION = (Q1D, Q2D)
 _VELOCITY = (Q1D_DOT, Q2D_DOT)
@@ -142,3 +144,18 @@ class ReadsPastItsParameters(Controller):
 
     def law_parameters(self):
         return (1.0,)
+
+
+class RaisesAtHalfASecond(JointPD):
+    """JointPD whose torque raises from t = 0.5 s on: a bug in a user's controller."""
+
+    name = "raises-at-half-a-second"
+
+    def torque(self, t, xc, y, r):
+        if t >= 0.5:
+            log = os.environ.get("RAISES_LOG")  # where a test counts the raises
+            if log:
+                with open(log, "a", encoding="utf-8") as f:
+                    f.write(f"{t}\n")
+            raise ZeroDivisionError("gain schedule divided by zero\nsecond line never shown")
+        return super().torque(t, xc, y, r)

@@ -1,7 +1,10 @@
 """CLI failures end in one line on stderr and a non-zero exit, never a traceback."""
 
+import json
 import subprocess
 import sys
+
+import numpy as np
 
 from scara_cosim.app.cli import main
 
@@ -20,3 +23,50 @@ def test_from_the_shell_it_is_the_same_line_without_a_traceback():
                            "pd", "--fp", "1e9", "--t-end", "1"], capture_output=True, text=True)
     assert done.returncode == 1
     assert "Traceback" not in done.stderr and len(done.stderr.strip().splitlines()) == 1
+
+
+RAISER = "custom_controller_example:RaisesAtHalfASecond"
+
+
+def test_a_controller_that_raises_ends_its_run_as_error_with_the_first_line_and_time():
+    from custom_controller_example import JointPD, RaisesAtHalfASecond
+    from scara_cosim.sim.master import simulate
+
+    res = simulate(RaisesAtHalfASecond(), 1.0, loop="python")
+    plain = simulate(JointPD(), 1.0, loop="python")
+    assert (res.status, res.t_fail) == ("error", 0.5)
+    assert res.reason == "the controller raised ZeroDivisionError: gain schedule divided by zero"
+    n = len(res.log.t)
+    assert n == 500  # samples before t = 0.5 s; the one whose torque raised is not logged
+    assert np.array_equal(res.log.torque, plain.log.torque[:n])
+
+
+def test_run_of_a_raising_controller_is_one_line_on_stderr_and_exit_1(capsys):
+    code = main(["run", "--controller", RAISER, "--t-end", "1", "--quiet"])
+    out, err = capsys.readouterr()
+    assert code == 1 and "error at t=0.5 s" in out
+    assert err.strip().splitlines() == [
+        f"scara-cosim: run {RAISER}: the controller raised ZeroDivisionError: gain schedule "
+        "divided by zero at t=0.5 s"]
+
+
+def test_a_raising_controller_ends_its_own_run_not_the_experiment(tmp_path, capsys,
+                                                                   monkeypatch):
+    """On two Dask workers: PD's run finishes and is written beside the error; the
+    deterministic exception is raised once, not retried."""
+    raises = tmp_path / "raises.log"
+    monkeypatch.setenv("RAISES_LOG", str(raises))  # the workers inherit it
+    out = tmp_path / "out"
+    out.mkdir()
+    code = main(["experiment", "1", "--quick", "--controllers", f"pd,{RAISER}", "--workers",
+                 "2", "--loop", "python", "--out", str(out), "--quiet"])
+    err = capsys.readouterr().err
+    assert code == 1 and "Traceback" not in err
+    assert [line for line in err.splitlines() if line.startswith("scara-cosim:")] == [
+        f"scara-cosim: {RAISER}: the controller raised ZeroDivisionError: gain schedule "
+        "divided by zero at t=0.5 s"]
+    table = json.loads((out / "table1.json").read_text())
+    assert table["pd"]["status"] == "ok" and table[RAISER]["status"] == "error"
+    assert table[RAISER]["t_fail"] == 0.5
+    assert (out / "experiment1_pd.csv").exists() and (out / "fig4_errors.png").exists()
+    assert raises.read_text().splitlines() == ["0.5"]

@@ -186,10 +186,12 @@ def test_a_law_numba_cannot_compile_runs_in_python_under_auto(plant):
         Master(NotCompilable(), 1.0, plant=plant, loop="compiled")
 
 
-@pytest.mark.parametrize("loop", ["python", "compiled"])
-def test_a_law_reading_past_its_parameters_raises_index_error(loop, plant):
-    with pytest.raises(IndexError):
-        simulate(ReadsPastItsParameters(), 0.1, plant=plant, loop=loop)
+def test_a_law_reading_past_its_parameters_ends_its_run_as_error_in_both_loops(plant):
+    runs = {loop: simulate(ReadsPastItsParameters(), 0.1, plant=plant, loop=loop)
+            for loop in ("python", "compiled")}
+    for res in runs.values():
+        assert (res.status, res.t_fail, len(res.log.t)) == ("error", 0.0, 0)
+        assert res.reason.startswith("the controller raised IndexError"), res.reason
 
 
 def test_run_exits_2_on_a_law_numba_cannot_compile(capsys, monkeypatch):

@@ -304,10 +304,15 @@ def _cmd_run(parser, args) -> int:
         write_json(args.json, data)
     if args.csv:
         res.log.to_csv(args.csv)
-    ise, itse = data["ise"], data["itse"]
+    blank = {"x": None, "y": None}  # no indexes when fewer than two samples were logged
+    ise, itse = data.get("ise", blank), data.get("itse", blank)
     print(f"{res.controller}: {res.status}"
           + (f" at t={res.t_fail:.6g} s ({res.reason})" if res.t_fail is not None else "")
           + f"; ISE x={ise['x']} y={ise['y']}; ITSE x={itse['x']} y={itse['y']}")
+    if res.status == "error":  # the controller's own code failed: a failure, not a result
+        print(f"scara-cosim: run {res.controller}: {res.reason} at t={res.t_fail:.6g} s",
+              file=sys.stderr)
+        return 1
     return 0  # a diverged run is a result (status in the JSON), not a usage error
 
 
@@ -328,7 +333,15 @@ def _cmd_experiment(parser, args) -> int:
                              {s.key: s.label for s in specs})
     for n, r in results.items():
         print(f"{n}: {r.status}" + (f" t_fail={r.t_fail:.6g}" if r.t_fail is not None else ""))
-    return 0
+    return _report_errors(results)
+
+
+def _report_errors(results) -> int:
+    """1 and one line on stderr per run whose controller raised (all were written); else 0."""
+    failed = {n: r for n, r in results.items() if r.status == "error"}
+    for n, r in failed.items():
+        print(f"scara-cosim: {n}: {r.reason} at t={r.t_fail:.6g} s", file=sys.stderr)
+    return 1 if failed else 0
 
 
 def _search(args, controllers):

@@ -97,7 +97,7 @@ def _steps(out: Path, spec: SweepSpec) -> int:
     for status, t_fail, dt in zip(frame["status"], frame["t_fail"], dts):
         if status in COMPLETED:  # an off-track run's t_fail is when it left the bound
             total += int(round(spec.t_end / dt))
-        elif status == "diverged" and math.isfinite(t_fail):
+        elif status in ("diverged", "error") and math.isfinite(t_fail):
             total += int(round(t_fail / dt))
     return total
 

@@ -56,18 +56,21 @@ def setup_text(spec: Mapping) -> str:
 
 
 def _success_table(summary: Mapping):
+    failures = ["off-track", "diverged", "rejected"]
+    if any(c["status_counts"].get("error") for c in summary["controllers"]):
+        failures.append("error")  # a controller's own code raised: shown only when it did
     rows = []
     for c in summary["controllers"]:
         counts = c["status_counts"]
         lo, hi = c["wilson95"]
         rows.append((c["label"], str(c["runs"]), _num(c["p_success"], 3),
                      f"[{_num(lo, 3)}, {_num(hi, 3)}]",
-                     *(str(counts.get(s, 0)) for s in ("off-track", "diverged", "rejected")),
+                     *(str(counts.get(s, 0)) for s in failures),
                      _num(c["ise"].get("median")), _num(c["ise"].get("p90"))))
     return Table(("controller", "runs", "P(success)", "95 % Wilson interval",
-                        "off-track", "diverged", "rejected", "median ISE", "90 % ISE"),
-                       tuple(rows), "Success per controller; ISE = ISE_x + ISE_y (m^2 s) of "
-                       "the runs that reached t_end.")
+                  *failures, "median ISE", "90 % ISE"),
+                 tuple(rows), "Success per controller; ISE = ISE_x + ISE_y (m^2 s) of "
+                 "the runs that reached t_end.")
 
 
 def _sensitivity_table(summary: Mapping):

@@ -160,6 +160,7 @@ def _loop_fmi2(get, set_, step, comp, vr, k0, k1, dt, law, p, xc, dxc, y, ym, u,
     yp, up = y.ctypes.data, u.ctypes.data
     for k in range(k0, k1):
         t = k * dt
+        fail[2] = k  # the step a law's exception (numba's bound check) leaves the loop at
         if get(comp, vr_out, _N_OUT, yp) > _WARNING:
             return k, GET_FAILED
         code = _control(k, t, y, rows, law, p, xc, dxc, ym, noise, noise_rate, limits,
@@ -182,6 +183,7 @@ def _loop_fmi3(get, set_, step, comp, vr, k0, k1, dt, law, p, xc, dxc, y, ym, u,
         step_outputs[3]
     for k in range(k0, k1):
         t = k * dt
+        fail[2] = k  # the step a law's exception (numba's bound check) leaves the loop at
         if get(comp, vr_out, _N_OUT, yp, _N_OUT) > _WARNING:
             return k, GET_FAILED
         code = _control(k, t, y, rows, law, p, xc, dxc, ym, noise, noise_rate, limits,
@@ -245,7 +247,7 @@ class CompiledLoop:
                                else (math.inf, math.inf), dtype=np.float64)
         self.rows, self.out_log, self.tau_log = rows, out_log, tau_log
         self.y, self.ym, self.u = np.zeros(_N_OUT), np.zeros(4), np.zeros(_N_IN)
-        self.fail = np.zeros(2)
+        self.fail = np.zeros(3)  # a non-finite torque pair, then the step now running
         self._step_outputs = np.array(binding.step_outputs, dtype=np.int64)
 
     def run(self, k0: int, k1: int, xc: list[float],

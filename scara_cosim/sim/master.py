@@ -21,17 +21,8 @@ from scara_cosim.model.trajectory import XD, YD, FlowerTrajectory, ReferenceTabl
 from .metrics import TrackingMetrics, tracking_metrics
 from .signal_log import SignalLog
 
-__all__ = [
-    "LOOPS",
-    "AUTO_COMPILED_STEPS",
-    "DEFAULT_DT",
-    "DEFAULT_DIVERGENCE_BOUND",
-    "RunResult",
-    "Snapshot",
-    "Master",
-    "simulate",
-    "step_count",
-]
+__all__ = ["LOOPS", "AUTO_COMPILED_STEPS", "DEFAULT_DT", "DEFAULT_DIVERGENCE_BOUND",
+           "RunResult", "Snapshot", "Master", "simulate", "step_count"]
 
 DEFAULT_DT = 1e-3
 #: Tracking-error norm (m) beyond which a run counts as lost. The flower's points are
@@ -75,7 +66,8 @@ class RunResult:
     t_end, dt : float
         Requested length and communication step, in s.
     status : str
-        "ok" or "diverged".
+        "ok", "diverged" (the plant or the loop stopped it), or "error" (the
+        controller's own code raised; ``reason`` names the exception).
     t_fail : float or None
         Time the run failed (the FMU's last successful time for a failed step).
     reason : str
@@ -207,7 +199,7 @@ class Master:
         self._tau = np.zeros((self.n + 1, 2))
         self._xc = [float(v) for v in controller.initial_state()]
         self._k = 0
-        self._fail: tuple[float, str, int] | None = None
+        self._fail: tuple[float, str, int, str] | None = None  # t, reason, logged, status
         self.fp, self.t_perturb = 1.0, 0.0
         self._snapshots: list[Snapshot] = []
         self._compiled = self._compiled_loop(loop)
@@ -239,8 +231,7 @@ class Master:
 
     @functools.cached_property
     def _rows(self) -> list[list[float]]:
-        """The reference as lists of Python floats, for the Python loop alone: numpy
-        scalars would make each control law several times slower."""
+        """The reference as Python floats (numpy scalars slow a law down several times)."""
         return self.reference.rows_as_lists()
 
     # -- set-up -----------------------------------------------------------------------
@@ -314,7 +305,8 @@ class Master:
             self._final_sample()
         return self._fail is None
 
-    def _fail_at(self, k: int, reason: str, n_logged: int, fmu: bool = False) -> None:
+    def _fail_at(self, k: int, reason: str, n_logged: int, fmu: bool = False,
+                 status: str = "diverged") -> None:
         t_fail = k * self.dt
         if fmu:
             try:
@@ -323,13 +315,28 @@ class Master:
                 pass
             message = self.plant.last_message()
             reason = f"{reason}: {message}" if message else reason
-        self._fail = (t_fail, reason, n_logged)
+        self._fail = (t_fail, reason, n_logged, status)
+
+    def _controller_raised(self, k: int, exc: Exception) -> int:
+        """The run ends at step k (returned) as "error", the exception's first line its
+        reason."""
+        text = (str(exc).strip().splitlines() or [""])[0]
+        self._fail_at(k, f"the controller raised {type(exc).__name__}"
+                      + (f": {text}" if text else ""), k, status="error")
+        return k
 
     def _steps(self, k0: int, k1: int) -> int:
         """The steps [k0, k1) in the run's loop; returns the next k (k1 unless it failed)."""
         if self._compiled is None:
-            return self._python_steps(k0, k1)
-        k, code = self._compiled.run(k0, k1, self._xc, self.divergence_bound)
+            try:
+                return self._python_steps(k0, k1)
+            except _ControllerRaised as raised:
+                self._controller_raised(raised.k, raised.error)
+                return raised.k
+        try:
+            k, code = self._compiled.run(k0, k1, self._xc, self.divergence_bound)
+        except Exception as exc:  # a law's IndexError from numba's bound check
+            return self._controller_raised(int(self._compiled.fail[2]), exc)
         if code:
             self._compiled_failure(k, code)
         return k
@@ -346,7 +353,7 @@ class Master:
             self.plant.outputs[:] = self._compiled.y.tolist()
             self._fail_at(k, self._output_problem(), k)
         elif code == c.NON_FINITE_TORQUE:
-            tau1, tau2 = (float(v) for v in self._compiled.fail)
+            tau1, tau2 = (float(v) for v in self._compiled.fail[:2])
             self._fail_at(k, f"non-finite controller torque ({tau1!r}, {tau2!r}); "
                           "not sent to the FMU", k)
         elif code == c.SET_FAILED:
@@ -363,38 +370,42 @@ class Master:
         torque, derivative = self.controller.torque, self.controller.state_derivative
         rows, xc, bound2 = self._rows, self._xc, self.divergence_bound ** 2
         two_states, ix, iy = len(xc) == 2, _X, _Y
-        for k in range(k0, k1):
-            t = k * dt
-            if read_outputs() > warning:
-                self._fail_at(k, f"{names['get']} failed", k, fmu=True)
-                return k
-            out_log[k] = y
-            r = rows[k]
-            ex, ey = r[XD] - y[ix], r[YD] - y[iy]
-            if not ex * ex + ey * ey <= bound2:  # also catches NaN outputs
-                self._fail_at(k, self._output_problem(), k)
-                return k
-            tau1, tau2 = torque(t, xc, y, r)
-            if not (isfinite(tau1) and isfinite(tau2)):
-                self._fail_at(k, f"non-finite controller torque ({tau1!r}, {tau2!r}); "
-                              "not sent to the FMU", k)
-                return k
-            u[0] = tau1
-            u[1] = tau2
-            tau_log[k] = u
-            if write_inputs() > warning:
-                self._fail_at(k, f"{names['set']} of the torques failed", k, fmu=True)
-                return k
-            if two_states:
-                d0, d1 = derivative(t, xc, y, r)
-                xc[0] += dt * d0
-                xc[1] += dt * d1
-            elif xc:
-                for i, d in enumerate(derivative(t, xc, y, r)):
-                    xc[i] += dt * d
-            if do_step(t, dt) > warning:
-                self._fail_at(k, f"{names['step']} failed", k + 1, fmu=True)
-                return k + 1
+        k = k0
+        try:
+            for k in range(k0, k1):
+                t = k * dt
+                if read_outputs() > warning:
+                    self._fail_at(k, f"{names['get']} failed", k, fmu=True)
+                    return k
+                out_log[k] = y
+                r = rows[k]
+                ex, ey = r[XD] - y[ix], r[YD] - y[iy]
+                if not ex * ex + ey * ey <= bound2:  # also catches NaN outputs
+                    self._fail_at(k, self._output_problem(), k)
+                    return k
+                tau1, tau2 = torque(t, xc, y, r)
+                if not (isfinite(tau1) and isfinite(tau2)):
+                    self._fail_at(k, f"non-finite controller torque ({tau1!r}, {tau2!r}); "
+                                  "not sent to the FMU", k)
+                    return k
+                u[0] = tau1
+                u[1] = tau2
+                tau_log[k] = u
+                if write_inputs() > warning:
+                    self._fail_at(k, f"{names['set']} of the torques failed", k, fmu=True)
+                    return k
+                if two_states:
+                    d0, d1 = derivative(t, xc, y, r)
+                    xc[0] += dt * d0
+                    xc[1] += dt * d1
+                elif xc:
+                    for i, d in enumerate(derivative(t, xc, y, r)):
+                        xc[i] += dt * d
+                if do_step(t, dt) > warning:
+                    self._fail_at(k, f"{names['step']} failed", k + 1, fmu=True)
+                    return k + 1
+        except Exception as exc:  # the controller's code: the FMI calls return a status
+            return self._controller_raised(k, exc)
         return k1
 
     def _output_problem(self) -> str:
@@ -412,7 +423,11 @@ class Master:
         if not all(math.isfinite(v) for v in y):
             self._fail_at(n, f"non-finite plant outputs {y}", n)
             return
-        tau = self.controller.torque(n * self.dt, self._xc, y, self.reference.rows[n].tolist())
+        try:
+            tau = self.controller.torque(n * self.dt, self._xc, y, self.reference.rows[n].tolist())
+        except Exception as exc:
+            self._controller_raised(n, exc)
+            return
         self._tau[n] = tau if all(math.isfinite(v) for v in tau) else self._tau[n - 1]
 
     def result(self, wall_time: float = 0.0) -> RunResult:
@@ -421,8 +436,7 @@ class Master:
             n_logged = self._k + 1 if self._k == self.n else self._k
             status, t_fail, reason = "ok", None, ""
         else:
-            t_fail, reason, n_logged = self._fail
-            status = "diverged"
+            t_fail, reason, n_logged, status = self._fail
         n_logged = max(0, min(n_logged, self.n + 1))
         log = SignalLog.from_arrays(self.t_grid[:n_logged], self.reference.rows[:n_logged],
                                     self._out[:n_logged].copy(), self._tau[:n_logged].copy())

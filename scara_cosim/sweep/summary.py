@@ -92,7 +92,8 @@ def _clean(value):
 def _worst(rows: pd.DataFrame, quantities: Sequence[str]) -> list[dict]:
     """Failures that stopped early first (earliest), then off-track (largest error), then
     completed runs by ISE."""
-    rank = rows["status"].map({"rejected": 0, "diverged": 0, "off-track": 1}).fillna(2)
+    rank = rows["status"].map({"rejected": 0, "diverged": 0, "error": 0,
+                               "off-track": 1}).fillna(2)
     key = np.where(rank == 0, rows["t_fail"].fillna(0.0),
                    np.where(rank == 1, -rows["max_error"].fillna(0.0), -rows["ise"]))
     order = np.lexsort((key, rank.to_numpy()))[:WORST_RUNS]
