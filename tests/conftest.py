@@ -58,3 +58,14 @@ def fmi3_files():
     from scara_cosim.fmi.build import built_fmu
 
     return fmu_util.open_fmu(str(built_fmu(3)))
+
+
+@pytest.fixture(scope="session")
+def quick_reproduction(tmp_path_factory):
+    """The output folder of one quick ``reproduce`` (about 40 s), shared by every test that
+    only reads it (the report's files, the report in a browser)."""
+    from scara_cosim.app.cli import main
+
+    out = tmp_path_factory.mktemp("reproduce")
+    assert main(["reproduce", "--out", str(out), "--quick", "--quiet"]) == 0
+    return out

@@ -13,10 +13,8 @@ KEYS = ("pd", "pdg", "id", "smcd", "smcd-task", "smcd-designed")
 
 
 @pytest.fixture(scope="module")
-def quick_run(tmp_path_factory):
-    out = tmp_path_factory.mktemp("reproduce")
-    assert main(["reproduce", "--out", str(out), "--quick", "--quiet"]) == 0
-    return out
+def quick_run(quick_reproduction):
+    return quick_reproduction
 
 
 def test_quick_mode_writes_every_file(quick_run):

@@ -6,7 +6,6 @@ import shutil
 
 import pytest
 
-from scara_cosim.app.cli import main
 from scara_cosim.report.document import Figure, Heading, Table, Text, to_html
 
 VIEWPORT = {"width": 1280, "height": 800}
@@ -77,11 +76,9 @@ def browser(chromium_path):
 
 
 @pytest.fixture(scope="module")
-def quick_report(chromium_path, tmp_path_factory):
-    """report.html of a quick reproduce (about 40 s; tests/test_report.py runs its own)."""
-    out = tmp_path_factory.mktemp("reproduce-browser")
-    assert main(["reproduce", "--out", str(out), "--quick", "--quiet"]) == 0
-    return out / "report.html"
+def quick_report(chromium_path, quick_reproduction):
+    """report.html of the session's quick reproduce (asked for once chromium is found)."""
+    return quick_reproduction / "report.html"
 
 
 def _problems(browser, page_path):
