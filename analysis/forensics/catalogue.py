@@ -8,6 +8,7 @@ from collections.abc import Callable, Mapping
 
 from scara_cosim.control.registry import make_controller
 from scara_cosim.model.parameters import nominal_parameters
+from scara_cosim.sim.master import DEFAULT_DT
 
 from .choices import (Setting, c21_skew, friction_label, friction_values, hypothesis,
                       with_gains, with_values)
@@ -22,6 +23,8 @@ __all__ = ["ROWS", "row_hypotheses", "pd_hypotheses", "pdg_hypotheses", "id_hypo
 #: qd, and with M ~ 1 kg.m2 RK4 at the FMU's 0.1 ms step stays stable for eps above about
 #: 4e-5 rad/s; twice that keeps a margin.
 EPS_MIN = 1e-4
+#: The printed sample time in the hypotheses' words (the runs sample at DEFAULT_DT).
+_DT_WORDS = f"{DEFAULT_DT * 1e3:g} ms"
 
 
 def _printed(controller: str) -> dict[str, float]:
@@ -42,14 +45,14 @@ def _common(row: str, s: Setting, controller: str, gains=()) -> list[Hypothesis]
     out = [
         hypothesis(row, f"{row}-as-printed", "The paper's law and values"
                    + (" (the PD gains: the paper gives none)" if row == "id" else "")
-                   + ", sampled at 1 ms with zero-order hold, sign() friction with exact "
+                   + f", sampled at {_DT_WORDS} with zero-order hold, sign() friction with exact "
                    "stiction, start at rest at q = (0, 0): our reproduction.", base, **words),
         hypothesis(row, f"{row}-continuous", "As printed, but the controller inside the ODE "
                    "(evaluated at every solver stage, as with MATLAB's ode45), on the "
                    "model-exchange FMU with the friction switches located by the solver.",
                    base.replace(loop="continuous"), **words),
         hypothesis(row, f"{row}-rectangle-sums", "As printed, with ISE and ITSE as left "
-                   "rectangle sums of the 1 ms samples instead of the trapezoidal rule.",
+                   f"rectangle sums of the {_DT_WORDS} samples instead of the trapezoidal rule.",
                    base.replace(rule="rectangle"), **words),
         hypothesis(row, f"{row}-c21-skew", f"As printed, with C21 = {p.C12_s2:g} sin(q2) qd1 "
                    "(skew-symmetric Mdot - 2C) in the plant and in any model the law uses, "
@@ -97,8 +100,8 @@ def pd_hypotheses(s: Setting) -> list[Hypothesis]:
 
     out += [
         hypothesis(row, "pd-sample-time", "As printed, with a longer sample time (and index "
-                   "sums) dt, free from 1 ms up; shorter ones tend to the continuous loop.", base,
-                   free=(FreeParameter("dt", 1e-3, 2e-2, (1e-3, 5e-3)),),
+                   f"sums) dt, free from {_DT_WORDS} up; shorter ones tend to the continuous loop.",
+                   base, free=(FreeParameter("dt", DEFAULT_DT, 2e-2, (DEFAULT_DT, 5e-3)),),
                    apply=with_values(fields={"dt": "dt"})),
         hypothesis(row, "pd-start-pose", "As printed, from a free start pose at rest.", base,
                    free=(FreeParameter("q01", -0.6, 0.6, (0.0, 0.1), log=False),

@@ -6,6 +6,7 @@ import dataclasses
 from collections.abc import Callable, Mapping, Sequence
 
 from scara_cosim.model.parameters import nominal_parameters
+from scara_cosim.study.experiments import EXPERIMENTS
 from scara_cosim.study.specs import SMOOTH_FRICTION_EPS
 
 from .hypotheses import FreeParameter, Hypothesis
@@ -101,7 +102,7 @@ class Setting:
     Attributes
     ----------
     t_end : float
-        Run length (130 s as in the paper; shorter for ``--quick``).
+        Run length (experiment 1's as in the paper; shorter for ``--quick``).
     fmu : str or None
         FMU path for the workers.
     friction_eps : float
@@ -109,7 +110,7 @@ class Setting:
         reproduction's friction probe; the "-fit" hypotheses free it).
     """
 
-    t_end: float = 130.0
+    t_end: float = EXPERIMENTS[1].t_end
     fmu: str | None = None
     friction_eps: float = SMOOTH_FRICTION_EPS
 

@@ -14,6 +14,7 @@ from scara_cosim.control.registry import make_controller
 from scara_cosim.sim.master import DEFAULT_DT, RunResult, simulate
 from scara_cosim.model.parameters import nominal_parameters
 from scara_cosim.fmi.co_simulation import Plant
+from scara_cosim.study.experiments import EXPERIMENTS
 
 from .reference import run_reference
 
@@ -69,7 +70,7 @@ class RunConfig:
     plant: tuple = ()
     q0: tuple = (0.0, 0.0)
     dt: float = DEFAULT_DT
-    t_end: float = 130.0
+    t_end: float = EXPERIMENTS[1].t_end
     loop: str = "sampled"
     rule: str = "trapezoid"
     fmu: str | None = None

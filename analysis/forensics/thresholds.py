@@ -24,6 +24,7 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 
 from scara_cosim.sim.master import Master
+from scara_cosim.study.experiments import EXPERIMENTS
 from scara_cosim.study.paper import PAPER_FP_TOLERATED
 from scara_cosim.fmi.co_simulation import Plant
 from scara_cosim.model.dynamics import fp_ceiling
@@ -35,6 +36,8 @@ __all__ = ["ScanTask", "FpRun", "Criterion", "CRITERIA", "scan_grid", "scan_fp",
            "bound_interval", "judge_criteria", "scan_tasks", "scan_record"]
 
 BIN = 0.1  # s: resolution of the kept error-norm series
+#: Experiment 2's time after the perturbation, the window every criterion ends in.
+_SPAN = EXPERIMENTS[2].t_end - EXPERIMENTS[2].t_perturb
 
 
 @dataclasses.dataclass(frozen=True)
@@ -56,8 +59,8 @@ class ScanTask:
     key: str
     config: RunConfig
     fps: tuple[float, ...]
-    t_perturb: float = 130.0
-    t_end: float = 260.0
+    t_perturb: float = EXPERIMENTS[2].t_perturb
+    t_end: float = EXPERIMENTS[2].t_end
 
 
 @dataclasses.dataclass(frozen=True)
@@ -186,7 +189,7 @@ def bound_interval(runs: Sequence[FpRun], paper_fp: float, crit: Criterion, span
     return lower, upper
 
 
-def judge_criteria(scans: Mapping[str, Sequence[FpRun]], *, span: float = 130.0,
+def judge_criteria(scans: Mapping[str, Sequence[FpRun]], *, span: float = _SPAN,
                    paper: Mapping[str, float] = PAPER_FP_TOLERATED) -> dict:
     """For every criterion: which bounds give each paper value, and whether one gives all.
 

@@ -1,0 +1,52 @@
+"""Every fact once (issue 18.2): what one module defines, the others read instead of writing again."""
+
+import ast
+from pathlib import Path
+
+from scara_cosim.sim.master import DEFAULT_DT
+from scara_cosim.study.experiments import EXPERIMENTS
+
+__all__ = []
+
+ROOT = Path(__file__).resolve().parent.parent
+SOURCES = ("scara_cosim", "analysis")
+
+
+def _modules(*packages):
+    for package in packages:
+        yield from sorted((ROOT / package).rglob("*.py"))
+
+
+def _number_literals(path, values):
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    return [(path.relative_to(ROOT).as_posix(), n.lineno, n.value) for n in ast.walk(tree)
+            if isinstance(n, ast.Constant) and type(n.value) is float and n.value in values]
+
+
+def _strings(path):
+    """The string literals of a module that the program uses (docstrings left out)."""
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    docstrings = {id(n.value) for n in ast.walk(tree)
+                  if isinstance(n, ast.Expr) and isinstance(n.value, ast.Constant)}
+    return [n.value for n in ast.walk(tree) if isinstance(n, ast.Constant)
+            and isinstance(n.value, str) and id(n) not in docstrings]
+
+
+def test_experiment_lengths_are_written_only_in_the_experiments_module():
+    lengths = {v for e in EXPERIMENTS.values() for v in (e.t_end, e.t_perturb) if v}
+    home = ROOT / "scara_cosim" / "study" / "experiments.py"
+    found = [hit for path in _modules(*SOURCES) if path != home
+             for hit in _number_literals(path, lengths)]
+    assert found == []
+
+
+def test_the_forensics_hypotheses_name_the_sample_time_they_run_at():
+    from analysis.forensics.catalogue import row_hypotheses
+    from analysis.forensics.choices import Setting
+
+    printed = f"{DEFAULT_DT * 1e3:g} ms"
+    words = [h.description for h in row_hypotheses("pd", Setting())]
+    assert any(printed in w for w in words)
+    for path in _modules("analysis/forensics"):
+        assert not [s for s in _strings(path) if printed in s], path
+
