@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from scara_cosim.control.base import Controller
-from scara_cosim.control.registry import make_controller
+from scara_cosim.control.registry import CONTROLLERS, make_controller
 from scara_cosim.fmi.build import resolve_fmu
 from scara_cosim.fmi.plant_pool import model_exchange_plant
 from scara_cosim.model.parameters import PlantParameters, nominal_parameters
@@ -48,8 +48,9 @@ __all__ = [
     "nominal_poles",
 ]
 
-#: Controllers analysed by default: the paper's four and the task-space SMCD variant.
-ANALYSED_CONTROLLERS = ("pd", "pdg", "id", "smcd", "smcd-task")
+#: Controllers analysed by default: every registered one, in the registry's order (the
+#: paper's four, then the variants), so that a controller added there is analysed too.
+ANALYSED_CONTROLLERS = tuple(CONTROLLERS)
 
 
 @dataclasses.dataclass(frozen=True)

@@ -50,3 +50,13 @@ def test_the_forensics_hypotheses_name_the_sample_time_they_run_at():
     for path in _modules("analysis/forensics"):
         assert not [s for s in _strings(path) if printed in s], path
 
+
+def test_the_analysed_controllers_are_the_registrys():
+    from analysis.linearisation import ANALYSED_CONTROLLERS
+    from scara_cosim.control.registry import CONTROLLERS
+
+    assert ANALYSED_CONTROLLERS == tuple(CONTROLLERS)
+    tree = ast.parse((ROOT / "analysis" / "linearisation.py").read_text(encoding="utf-8"))
+    keys = [n for n in ast.walk(tree) if isinstance(n, ast.Tuple)
+            and {getattr(e, "value", None) for e in n.elts} >= set(CONTROLLERS)]
+    assert keys == [], "the registry's keys are written out again"
