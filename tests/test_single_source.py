@@ -60,3 +60,22 @@ def test_the_analysed_controllers_are_the_registrys():
     keys = [n for n in ast.walk(tree) if isinstance(n, ast.Tuple)
             and {getattr(e, "value", None) for e in n.elts} >= set(CONTROLLERS)]
     assert keys == [], "the registry's keys are written out again"
+
+
+def _controllers_helps(parser):
+    import argparse
+
+    for action in parser._actions:
+        if "--controllers" in action.option_strings:
+            yield action.help
+        if isinstance(action, argparse._SubParsersAction):
+            for sub in action.choices.values():
+                yield from _controllers_helps(sub)
+
+
+def test_the_command_line_lists_the_studys_keys(monkeypatch):
+    from scara_cosim.app import cli
+
+    monkeypatch.setattr(cli, "study_labels", lambda: {"law-a": "A", "law-b": "B"})
+    helps = list(_controllers_helps(cli.build_parser()))
+    assert helps and all("law-a, law-b" in h for h in helps)

@@ -22,6 +22,7 @@ from scara_cosim.fmi.instance import PlantError  # the master loads the adapter 
 from scara_cosim.sim.master import DEFAULT_DIVERGENCE_BOUND, DEFAULT_DT
 from scara_cosim.study.experiments import QUICK_SCALE, TOLERATED_ERROR, experiment
 from scara_cosim.study.robustness import FP_SEARCH_TOL
+from scara_cosim.study.specs import study_labels, study_specs
 
 from .forensics_command import add_forensics, cmd_forensics
 from .sweep_command import (add_cluster_flags, add_engine_flags, add_loop_flag,
@@ -116,9 +117,9 @@ def _keys(text: str) -> list[str]:
 
 def _study_flags(p: argparse.ArgumentParser) -> None:
     p.add_argument("--controllers", type=_keys, default=None, metavar="LIST",
-                   help="comma-separated keys of the study (default all: pd, pdg, id, smcd, "
-                        "smcd-task, smcd-designed) or import paths package.module:ClassName "
-                        "of controllers of your own")
+                   help=f"comma-separated keys of the study (default all: "
+                        f"{', '.join(study_labels())}) or import paths "
+                        "package.module:ClassName of controllers of your own")
     p.add_argument("--gain", type=_keyed_gain, action="append", default=[],
                    metavar="KEY:NAME=VALUE",
                    help="change one controller's gain, e.g. pd:kp=60, pd:kp=60,30 or "
@@ -368,8 +369,6 @@ def _cmd_robustness(parser, args) -> int:
 
 
 def _study(parser, args):
-    from scara_cosim.study.specs import study_specs
-
     changes: dict[str, dict] = {}
     for key, name, value in args.gain:
         changes.setdefault(key, {})[name] = value
