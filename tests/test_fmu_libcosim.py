@@ -7,7 +7,6 @@ manipulator), so both importers must give the same numbers.
 """
 
 import platform
-import sys
 
 import numpy as np
 import pytest
@@ -17,7 +16,7 @@ import reference_plant as rp
 
 # libcosimpy ships wheels for these platforms only (see the test extra in pyproject.toml)
 _WHEELS = {("Linux", "x86_64"), ("Windows", "AMD64")}
-if (platform.system(), platform.machine()) not in _WHEELS or sys.version_info < (3, 11):
+if (platform.system(), platform.machine()) not in _WHEELS:
     pytest.skip("libcosimpy has no wheel for this platform", allow_module_level=True)
 
 from libcosimpy.CosimExecution import CosimExecution  # noqa: E402

@@ -79,3 +79,27 @@ def test_the_command_line_lists_the_studys_keys(monkeypatch):
     monkeypatch.setattr(cli, "study_labels", lambda: {"law-a": "A", "law-b": "B"})
     helps = list(_controllers_helps(cli.build_parser()))
     assert helps and all("law-a, law-b" in h for h in helps)
+
+
+#: Standard-library modules newer than some Python 3, with the version that brought them.
+_STDLIB_SINCE = {"tomllib": (3, 11)}
+
+
+def test_requires_python_admits_no_interpreter_the_code_cannot_import_on():
+    import re
+    import tomllib
+
+    project = tomllib.loads((ROOT / "pyproject.toml").read_text(encoding="utf-8"))["project"]
+    floor = tuple(int(v) for v in
+                  re.fullmatch(r">=(\d+)\.(\d+)", project["requires-python"]).groups())
+    needed = [(since, path.relative_to(ROOT).as_posix())
+              for path in _modules(*SOURCES)
+              for n in ast.walk(ast.parse(path.read_text(encoding="utf-8")))
+              if isinstance(n, (ast.Import, ast.ImportFrom))
+              for name in ([a.name for a in n.names] if isinstance(n, ast.Import)
+                           else [n.module or ""])
+              if (since := _STDLIB_SINCE.get(name.split(".")[0])) and since > floor]
+    assert needed == []
+    # the requirement says it once: no dependency repeats the floor in a marker
+    extras = [d for ds in project.get("optional-dependencies", {}).values() for d in ds]
+    assert not [d for d in [*project["dependencies"], *extras] if "python_version" in d]
