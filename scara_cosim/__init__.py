@@ -3,4 +3,5 @@
 from scara_cosim.model.parameters import PlantParameters, nominal_parameters, plant_variables
 
 __all__ = ["PlantParameters", "nominal_parameters", "plant_variables"]
+#: The package's version; pyproject.toml reads it from here (setuptools' dynamic attr).
 __version__ = "0.1.0"

@@ -103,3 +103,15 @@ def test_requires_python_admits_no_interpreter_the_code_cannot_import_on():
     # the requirement says it once: no dependency repeats the floor in a marker
     extras = [d for ds in project.get("optional-dependencies", {}).values() for d in ds]
     assert not [d for d in [*project["dependencies"], *extras] if "python_version" in d]
+
+
+def test_the_version_is_written_only_in_the_package():
+    import tomllib
+
+    import scara_cosim
+
+    config = tomllib.loads((ROOT / "pyproject.toml").read_text(encoding="utf-8"))
+    assert "version" not in config["project"] and "version" in config["project"]["dynamic"]
+    assert config["tool"]["setuptools"]["dynamic"]["version"] == {
+        "attr": "scara_cosim.__version__"}
+    assert isinstance(scara_cosim.__version__, str) and scara_cosim.__version__
