@@ -5,6 +5,7 @@ import subprocess
 import sys
 
 import numpy as np
+import pytest
 
 from scara_cosim.app.cli import main
 
@@ -70,3 +71,29 @@ def test_a_raising_controller_ends_its_own_run_not_the_experiment(tmp_path, caps
     assert table[RAISER]["t_fail"] == 0.5
     assert (out / "experiment1_pd.csv").exists() and (out / "fig4_errors.png").exists()
     assert raises.read_text().splitlines() == ["0.5"]
+
+
+@pytest.mark.parametrize("argv", [
+    ["run", "--controller", "pd", "--t-end", "0.01", "--json", "{blocked}/a.json"],
+    ["experiment", "1", "--quick", "--controllers", "pd", "--out", "{blocked}"],
+    ["robustness", "--quick", "--controllers", "pd", "--out", "{blocked}"],
+    ["analyse", "--quick", "--controllers", "pd", "--out", "{blocked}"],
+    ["reproduce", "--quick", "--out", "{blocked}"],
+    ["forensics", "--quick", "--rows", "pd", "--out", "{blocked}"],
+    ["sweep", "run", "studies/uncertainty.toml", "--quick", "--out", "{blocked}"],
+], ids=lambda argv: " ".join(argv[:2]))
+def test_an_unwritable_output_stops_every_command_before_it_runs(argv, tmp_path, capsys,
+                                                                  monkeypatch):
+    """A path below a plain file cannot be created, even as root."""
+    from pathlib import Path
+
+    monkeypatch.chdir(Path(__file__).resolve().parent.parent)  # studies/ for the sweep
+    plain = tmp_path / "a-file"
+    plain.write_text("")
+    argv = [a.replace("{blocked}", str(plain / "x")) for a in argv]
+    with pytest.raises(SystemExit) as exit_info:
+        main(argv)
+    err = capsys.readouterr().err
+    assert exit_info.value.code == 2 and "Traceback" not in err
+    assert err.strip().splitlines()[-1].endswith(
+        ("is not a writable folder: Not a directory", "cannot be written: Not a directory"))

@@ -9,6 +9,8 @@ from pathlib import Path
 
 from scara_cosim.sim.master import LOOPS  # the CLI's parsers import the master anyway
 
+from .arguments import writable_dir
+
 __all__ = ["add_engine_flags", "add_cluster_flags", "add_loop_flag", "add_sweep_parser",
            "refuse_uncompiled", "sweep_command"]
 
@@ -101,8 +103,7 @@ def sweep_command(parser: argparse.ArgumentParser, args: argparse.Namespace) -> 
         spec = load_spec(args.spec, args.quick)
     except SpecError as exc:
         parser.error(str(exc))
-    if args.out.exists() and not args.out.is_dir():
-        parser.error(f"--out {str(args.out)!r} is not a folder")
+    args.out = writable_dir(parser, args.out)
     refuse_uncompiled(parser, args.loop,
                       ((k, spec.controller_spec(k).build()) for k in spec.controllers))
     try:
