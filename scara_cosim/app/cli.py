@@ -24,6 +24,7 @@ from scara_cosim.study.experiments import QUICK_SCALE, TOLERATED_ERROR, experime
 from scara_cosim.study.robustness import FP_SEARCH_TOL
 from scara_cosim.study.specs import study_labels, study_specs
 
+from .arguments import writable_dir, writable_file
 from .forensics_command import add_forensics, cmd_forensics
 from .sweep_command import (add_cluster_flags, add_engine_flags, add_loop_flag,
                             add_sweep_parser, refuse_uncompiled, sweep_command)
@@ -248,31 +249,6 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _writable_dir(parser: argparse.ArgumentParser, path: Path) -> Path:
-    """``path`` made absolute (fmpy moves the working directory while it loads an FMU,
-    and results are written while other threads load), created and probed."""
-    path = path.absolute()
-    try:
-        path.mkdir(parents=True, exist_ok=True)
-        probe = path / ".scara-cosim-write-test"
-        probe.write_text("")
-        probe.unlink()
-    except OSError as exc:
-        parser.error(f"--out {str(path)!r} is not a writable folder: {exc.strerror or exc}")
-    return path
-
-
-def _writable_file(parser: argparse.ArgumentParser, flag: str, path: Path | None) -> None:
-    if path is None:
-        return
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        with open(path, "a"):
-            pass
-    except OSError as exc:
-        parser.error(f"{flag} {str(path)!r} cannot be written: {exc.strerror or exc}")
-
-
 def _cmd_run(parser, args) -> int:
     from scara_cosim.control.registry import make_controller
     from scara_cosim.fmi.co_simulation import Plant
@@ -281,8 +257,8 @@ def _cmd_run(parser, args) -> int:
 
     if args.t_end < args.dt:
         parser.error(f"--t-end {args.t_end!r} must be >= --dt {args.dt!r}")
-    _writable_file(parser, "--json", args.json)
-    _writable_file(parser, "--csv", args.csv)
+    writable_file(parser, "--json", args.json)
+    writable_file(parser, "--csv", args.csv)
     try:
         controller = make_controller(args.controller, **dict(args.gain))
     except ValueError as exc:
@@ -322,7 +298,7 @@ def _cmd_experiment(parser, args) -> int:
 
     from .experiment_outputs import write_experiment_outputs  # matplotlib only when drawing
 
-    out = _writable_dir(parser, args.out)
+    out = writable_dir(parser, args.out)
     specs = _study(parser, args)
     results = run_experiment(args.number, specs, fp=args.fp, quick=args.quick,
                              workers=args.workers, scheduler=args.scheduler, fmu=args.fmu,
@@ -359,7 +335,7 @@ def _search(args, controllers):
 def _cmd_robustness(parser, args) -> int:
     from scara_cosim.study.experiments import write_json
 
-    out = _writable_dir(parser, args.out)
+    out = writable_dir(parser, args.out)
     searches = _search(args, _study(parser, args))
     write_json(out / "robustness.json", {n: s.to_dict() for n, s in searches.items()})
     for n, s in searches.items():
@@ -385,7 +361,7 @@ def _cmd_analyse(parser, args) -> int:
     from analysis.tasks import engine_mapper
     from scara_cosim.engine.cluster import Engine
 
-    out = _writable_dir(parser, args.out)
+    out = writable_dir(parser, args.out)
     rob = None
     if args.robustness is not None:
         try:
@@ -406,8 +382,8 @@ def _cmd_reproduce(parser, args) -> int:
     from .reproduce import run_reproduction
     from scara_cosim.study.robustness import ToleranceCriterion
 
-    out = _writable_dir(parser, args.out)
-    _writable_file(parser, "--docs", args.docs)
+    out = writable_dir(parser, args.out)
+    writable_file(parser, "--docs", args.docs)
     specs = _study(parser, args)
     run_reproduction(out, quick=args.quick, workers=args.workers, scheduler=args.scheduler,
                      specs=specs, tol=args.tol,
@@ -418,7 +394,7 @@ def _cmd_reproduce(parser, args) -> int:
 
 
 def _cmd_forensics(parser, args) -> int:
-    args.out = _writable_dir(parser, args.out)
+    args.out = writable_dir(parser, args.out)
     return cmd_forensics(parser, args, lambda label, unit="runs": _progress(args, label, unit))
 
 
