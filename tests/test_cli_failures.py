@@ -97,3 +97,13 @@ def test_an_unwritable_output_stops_every_command_before_it_runs(argv, tmp_path,
     assert exit_info.value.code == 2 and "Traceback" not in err
     assert err.strip().splitlines()[-1].endswith(
         ("is not a writable folder: Not a directory", "cannot be written: Not a directory"))
+
+
+def test_a_discarded_first_step_is_a_diverged_result_not_a_failure(capsys):
+    # FP = 1e9 from t = 0.5 ms: the plant initialises, then refuses the first step
+    code = main(["run", "--controller", "pd", "--fp", "1e9", "--t-perturb", "0.0005",
+                 "--t-end", "1", "--quiet"])
+    out, err = capsys.readouterr()
+    assert code == 0 and err == ""
+    assert out.startswith("pd: diverged at t=0.0005 s (fmi2DoStep failed: [DISCARD]")
+    assert "ISE x=None y=None" in out
