@@ -115,3 +115,22 @@ def test_the_version_is_written_only_in_the_package():
     assert config["tool"]["setuptools"]["dynamic"]["version"] == {
         "attr": "scara_cosim.__version__"}
     assert isinstance(scara_cosim.__version__, str) and scara_cosim.__version__
+
+
+def _splits_on(path, separator):
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    return [n.lineno for n in ast.walk(tree) if isinstance(n, ast.Call)
+            and isinstance(n.func, ast.Attribute) and n.func.attr == "split"
+            and n.args and isinstance(n.args[0], ast.Constant) and n.args[0].value == separator]
+
+
+def test_labels_are_shortened_by_one_function():
+    from scara_cosim.study.specs import short_label, study_labels
+
+    assert short_label(study_labels()["smcd-task"]) == "SMCD, task space"
+    assert short_label("PD") == "PD"
+    home = ROOT / "scara_cosim" / "study" / "specs.py"
+    assert len(_splits_on(home, " (")) == 1
+    found = [(path.relative_to(ROOT).as_posix(), line) for path in _modules(*SOURCES)
+             if path != home for line in _splits_on(path, " (")]
+    assert found == []

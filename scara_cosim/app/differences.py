@@ -10,7 +10,7 @@ from scara_cosim.control.joint_space import PAPER_PD_GAINS
 from scara_cosim.model.parameters import nominal_parameters
 from scara_cosim.report.document import Bullets, Heading, Text
 from scara_cosim.study.paper import PAPER_TABLE1
-from scara_cosim.study.specs import Difference
+from scara_cosim.study.specs import Difference, short_label
 
 from .forensic_differences import (c21_clause, forensic_clause, loop_entry, space_clause,
                                    start_pose_clause, surface_clause, threshold_clause)
@@ -70,7 +70,7 @@ def _designed_surface(data: Mapping) -> str:
     d = t1["smcd-designed"]
     printed_f, designed_f = _worst_factor(t1["smcd"], "smcd"), _worst_factor(d, "smcd")
     closer = printed_f is not None and designed_f is not None and designed_f * 10.0 < printed_f
-    row = _spec(data, "smcd-designed")["label"].split(" (")[0]
+    row = short_label(_spec(data, "smcd-designed")["label"])
     return (f" With a surface that meets the condition (row \"{row}\"): "
             f"{_indexes_against_paper(d, 'smcd')}. Every index is "
             f"then within a factor {num(designed_f, 3)} of the paper's, against "

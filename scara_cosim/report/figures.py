@@ -11,7 +11,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402  (the backend must be chosen first)
 
 from scara_cosim.sim.master import RunResult  # noqa: E402
-from scara_cosim.study.specs import study_labels  # noqa: E402
+from scara_cosim.study.specs import short_label, study_labels  # noqa: E402
 
 __all__ = ["plot_tracking", "plot_errors", "plot_fp_search"]
 
@@ -125,7 +125,7 @@ def plot_fp_search(searches: Mapping[str, object], path: str | Path,
     ceiling = next(iter(searches.values())).global_ceiling if names else None
     if ceiling is not None:
         ax.axhline(ceiling, color="k", ls="--", lw=1.0, label=f"global ceiling {ceiling:.2f}")
-    ax.set_xticks(list(xs), [_label(n, labels).split(" (")[0] for n in names], fontsize=8,
+    ax.set_xticks(list(xs), [short_label(_label(n, labels)) for n in names], fontsize=8,
                   rotation=15)
     ax.set_ylabel("largest tolerated FP")
     ax.legend(fontsize=8)

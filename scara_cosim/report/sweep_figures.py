@@ -10,11 +10,9 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402  (the backend must be chosen first)
 
+from scara_cosim.study.specs import short_label  # noqa: E402
+
 __all__ = ["plot_success", "plot_ise_ecdf"]
-
-
-def _short(label: str) -> str:
-    return label.split(" (")[0]
 
 
 def plot_success(summary: Mapping, path: str | Path) -> Path:
@@ -27,7 +25,7 @@ def plot_success(summary: Mapping, path: str | Path) -> Path:
     hi = [c["wilson95"][1] - c["p_success"] for c in rows]
     ax.bar(list(xs), p, width=0.6, color="tab:blue", alpha=0.8)
     ax.errorbar(list(xs), p, yerr=[lo, hi], fmt="none", ecolor="k", capsize=4, lw=1.0)
-    ax.set_xticks(list(xs), [_short(c["label"]) for c in rows], fontsize=8, rotation=15)
+    ax.set_xticks(list(xs), [short_label(c["label"]) for c in rows], fontsize=8, rotation=15)
     ax.set_ylim(0.0, 1.05)
     ax.set_ylabel("P(success)")
     ax.set_title(f"{summary['name']}: success with 95 % Wilson intervals", fontsize=10)
@@ -42,7 +40,7 @@ def plot_ise_ecdf(summary: Mapping, path: str | Path) -> Path:
     for c in summary["controllers"]:
         e = c.get("ecdf") or {}
         if e.get("ise"):
-            ax.step(e["ise"], e["p"], where="post", lw=1.2, label=_short(c["label"]))
+            ax.step(e["ise"], e["p"], where="post", lw=1.2, label=short_label(c["label"]))
     ax.set_xscale("log")
     ax.set_ylim(0.0, 1.02)
     ax.set_xlabel("ISE_x + ISE_y (m^2 s)")

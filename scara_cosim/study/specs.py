@@ -17,7 +17,7 @@ from .experiments import ControllerSpec, RunTask, as_spec, experiment
 from .paper import PAPER_LABELS
 
 __all__ = ["DESIGNED_ZETA", "SMOOTH_FRICTION_EPS", "designed_smcd_gains", "study_specs",
-           "study_labels", "Difference", "Probe", "probes", "apply_gain_changes"]
+           "study_labels", "short_label", "Difference", "Probe", "probes", "apply_gain_changes"]
 
 #: Damping ratio of the variant SMCD surface: > 1, so lp^2 > 4 ld li holds (paper eq. 18).
 DESIGNED_ZETA = 1.2
@@ -80,6 +80,15 @@ def study_specs(keys: Iterable[str] | None = None,
 def study_labels() -> dict[str, str]:
     """Key to label of every controller of the study, as tables and figures name them."""
     return {spec.key: spec.label for spec in study_specs()}
+
+
+def short_label(label: str) -> str:
+    """A label without its parenthesised remark, for axes and prose.
+
+    ``"SMCD, task space (not the paper's)"`` becomes ``"SMCD, task space"``; a label
+    without one is returned as it is.
+    """
+    return label.split(" (")[0]
 
 
 def apply_gain_changes(specs: Iterable[ControllerSpec],
