@@ -236,3 +236,14 @@ def test_reproduce_quick_runs_an_own_controller_from_pythonpath(tmp_path):
     assert f"| Joint PD (test module) | ISE | {ise} | - | - |" in report  # no paper column
     assert f"Joint PD (test module) = `{own}`" in report
     assert (out / "experiment1_tests.custom_controller_example-JointPD.csv").is_file()
+
+
+def test_the_control_package_is_its_own_face():
+    """A user imports the interface from the package, as the docs' examples do."""
+    import scara_cosim.control as face
+    from scara_cosim.control import base, registry
+
+    assert face.__all__ == [*base.__all__, *registry.__all__]
+    assert all(getattr(face, name) is getattr(base if name in base.__all__ else registry, name)
+               for name in face.__all__)
+    from scara_cosim.control import Controller, make_controller  # noqa: F401
