@@ -1,4 +1,4 @@
-"""Experiment 1 reproduction: the PD row of Table 1 within 8 %, and the ranking of the controllers."""
+"""Experiment 1 reproduction: the PD row of Table 1 within 6 %, and the ranking of the controllers."""
 
 import pytest
 
@@ -7,8 +7,9 @@ from scara_cosim.study.paper import PAPER_TABLE1
 
 __all__ = []
 
-#: From rest at q = (0, 0) (docs/experiments.md) the full run's PD row is within 6 % of the paper's.
-PD_TOLERANCE = 0.08
+#: From rest at q = (0, 0) (docs/experiments.md) the full run's PD row is within 6 % of the
+#: paper's (ISE x is the farthest, -5.9 %): the tolerance the test states is the one it uses.
+PD_TOLERANCE = 0.06
 
 
 @pytest.fixture(scope="module")
@@ -16,7 +17,7 @@ def table1():
     return run_experiment(1, ("pd", "pdg", "id", "smcd"), workers=2)
 
 
-def test_pd_row_within_8_percent(table1):
+def test_pd_row_within_6_percent(table1):
     res = table1["pd"]
     assert res.status == "ok"
     m = res.metrics
