@@ -66,3 +66,9 @@ def test_the_worker_plugin_is_still_importable_from_the_worker_module():
     from scara_cosim.engine import plugin, worker
 
     assert worker.PlantPlugin is plugin.PlantPlugin
+
+
+def test_run_checks_its_plant_values_without_the_sweep_package(tmp_path, fmu_path):
+    """The check of ``--plant NAME=VALUE`` is the plant model's, not the sweep spec's."""
+    argv = ["run", "--controller", "pd", "--t-end", "0.01", "--quiet", "--plant", "fc1=1.0"]
+    assert not any(m.startswith("scara_cosim.sweep") for m in _modules_after(argv, tmp_path))

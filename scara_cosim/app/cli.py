@@ -84,15 +84,15 @@ def _assignment(flag: str):
 
 def _plant_values(parser, args) -> tuple[float, float, dict]:
     """FP, t_perturb and the other FMU parameters of ``run --plant``, each checked."""
-    if not args.plant:  # the sweep's spec module (and what it builds on) only to check them
+    if not args.plant:
         return args.fp, args.t_perturb, {}
-    from scara_cosim.sweep.spec import SpecError, check_parameter
+    from scara_cosim.model.parameters import ParameterError, check_parameter
 
     values = {}
     for name, value in args.plant:
         try:
             values[name] = check_parameter(name, value)
-        except SpecError as exc:
+        except ParameterError as exc:
             parser.error(f"--plant {name}={value!r}: {exc}")
     fp, t_perturb = values.pop("FP", args.fp), values.pop("t_perturb", args.t_perturb)
     return fp, t_perturb, values

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import math
 import tomllib
 from functools import lru_cache
 from importlib import resources
@@ -10,7 +11,10 @@ from importlib import resources
 __all__ = [
     "Variable",
     "PlantParameters",
+    "ParameterError",
     "plant_variables",
+    "parameter_variables",
+    "check_parameter",
     "nominal_parameters",
     "model_info",
 ]
@@ -74,6 +78,38 @@ def plant_variables() -> tuple[Variable, ...]:
 
 def _parameter_variables() -> tuple[Variable, ...]:
     return tuple(v for v in plant_variables() if v.causality == "parameter")
+
+
+class ParameterError(ValueError):
+    """A value the FMU would refuse for one of its parameters; the message names it."""
+
+
+def parameter_variables() -> dict[str, Variable]:
+    """FMU parameters by name (``causality == "parameter"``), in value-reference order."""
+    return {v.name: v for v in _parameter_variables()}
+
+
+def check_parameter(name: str, value: float) -> float:
+    """An absolute value for FMU parameter ``name``, checked as the FMU would check it.
+
+    Raises
+    ------
+    ParameterError
+        For a name that is not an FMU parameter (the message lists the accepted ones), a
+        non-finite value, or one below the parameter's bound.
+    """
+    params = parameter_variables()
+    if name not in params:
+        raise ParameterError(f"unknown FMU parameter {name!r}; accepted: {', '.join(params)}")
+    value = float(value)
+    var = params[name]
+    if not math.isfinite(value):
+        raise ParameterError(f"{name}={value!r} is not finite")
+    if var.min is not None and value < var.min:
+        raise ParameterError(f"{name}={value:g} is below its minimum {var.min:g}")
+    if var.min_exclusive is not None and value <= var.min_exclusive:
+        raise ParameterError(f"{name}={value:g}: it must stay above {var.min_exclusive:g}")
+    return value
 
 
 def _as_start_values(self) -> dict[str, float]:

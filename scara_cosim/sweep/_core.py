@@ -10,7 +10,8 @@ from ..engine.worker import WorkerContext
 from ..study.experiments import EXPERIMENTS, TOLERATED_ERROR, ControllerSpec, write_json
 from ..fmi.build import resolve_fmu
 from ..sim.master import DEFAULT_DIVERGENCE_BOUND, DEFAULT_DT, RunResult, simulate
-from ..model.parameters import Variable, nominal_parameters, plant_variables
+from ..model.parameters import (ParameterError, Variable, check_parameter, nominal_parameters,
+                                parameter_variables, plant_variables)
 from ..fmi.co_simulation import Plant
 from ..fmi.instance import PlantError, unpacked_fmu
 from ..study.specs import apply_gain_changes, study_specs
@@ -21,6 +22,7 @@ __all__ = [
     "split", "Controller", "ControllerSpec", "DEFAULT_DT", "DEFAULT_DIVERGENCE_BOUND",
     "FlowerTrajectory", "Plant", "PlantError", "ReferenceTable", "RunResult",
     "Variable", "EXPERIMENTS", "TOLERATED_ERROR", "resolve_fmu", "make_controller",
-    "plant_variables", "nominal_parameters", "simulate", "study_specs", "apply_gain_changes",
+    "plant_variables", "parameter_variables", "check_parameter", "ParameterError",
+    "nominal_parameters", "simulate", "study_specs", "apply_gain_changes",
     "unpacked_fmu", "write_json",
 ]

@@ -16,7 +16,7 @@ from . import _core
 from .sampling import DISTRIBUTIONS, factor_bounds
 
 __all__ = ["SpecError", "Uncertain", "SweepSpec", "parse_spec", "load_spec", "ENGINE_VERSION",
-           "TOP_KEYS", "parameter_variables", "check_parameter"]
+           "TOP_KEYS"]
 
 #: Part of every spec hash: bump it when a run's definition changes, so that --resume
 #: refuses to mix rows computed under two definitions.
@@ -37,11 +37,6 @@ class SpecError(ValueError):
 
 
 @lru_cache(maxsize=1)
-def parameter_variables() -> dict:
-    """FMU parameters by name (``causality == "parameter"``), in value-reference order."""
-    return {v.name: v for v in _core.plant_variables() if v.causality == "parameter"}
-
-
 @lru_cache(maxsize=1)
 def _study() -> dict:
     return {s.key: s for s in _core.study_specs()}
@@ -302,7 +297,7 @@ def _perturbation(data: Mapping, t_end: float) -> tuple[float, float] | None:
 
 def _one_uncertain(name: str, entry, perturbed: bool) -> Uncertain:
     where = f"[uncertain.{name}]"
-    params = parameter_variables()
+    params = _core.parameter_variables()
     if name not in params:
         raise SpecError(f"unknown FMU parameter {name!r} in [uncertain]; accepted: "
                         f"{', '.join(params)}")
@@ -345,29 +340,6 @@ def _distribution_params(dist: str, entry: Mapping, where: str) -> dict:
     return out
 
 
-def check_parameter(name: str, value: float) -> float:
-    """An absolute value for FMU parameter ``name``, checked as the FMU would check it.
-
-    Raises
-    ------
-    SpecError
-        For a name that is not an FMU parameter (the message lists the accepted ones), a
-        non-finite value, or one below the parameter's bound.
-    """
-    params = parameter_variables()
-    if name not in params:
-        raise SpecError(f"unknown FMU parameter {name!r}; accepted: {', '.join(params)}")
-    value = float(value)
-    var = params[name]
-    if not math.isfinite(value):
-        raise SpecError(f"{name}={value!r} is not finite")
-    if var.min is not None and value < var.min:
-        raise SpecError(f"{name}={value:g} is below its minimum {var.min:g}")
-    if var.min_exclusive is not None and value <= var.min_exclusive:
-        raise SpecError(f"{name}={value:g}: it must stay above {var.min_exclusive:g}")
-    return value
-
-
 def _check_bounds(var, dist: str, values: Mapping, where: str) -> None:
     """Refuse a bounded distribution that reaches values the FMU rejects (min, min_exclusive)."""
     lo, hi = factor_bounds(dist, values)
@@ -375,8 +347,8 @@ def _check_bounds(var, dist: str, values: Mapping, where: str) -> None:
         return  # unbounded: a rare draw out of range becomes a "rejected" row
     smallest = min(lo * var.start, hi * var.start)
     try:
-        check_parameter(var.name, smallest)
-    except SpecError as exc:
+        _core.check_parameter(var.name, smallest)
+    except _core.ParameterError as exc:
         raise SpecError(f"{where}: the distribution reaches {exc}") from None
 
 
