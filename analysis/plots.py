@@ -13,6 +13,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402  (the backend must be chosen first)
 import numpy as np  # noqa: E402
 
+from scara_cosim.report.figure_file import save_figure  # noqa: E402
+
 if TYPE_CHECKING:
     # types only: the drawing process need not load python-control to draw them
     from .fp_sweep import FpSweep, StabilityLimit
@@ -27,9 +29,9 @@ def _grid(n: int) -> tuple[int, int]:
 
 
 def _save(fig, path: str | Path | None):
+    # without a path the caller keeps the open figure (to show or change it)
     if path is not None:
-        fig.savefig(path, dpi=120, bbox_inches="tight")
-        plt.close(fig)
+        save_figure(fig, path)
     return fig
 
 

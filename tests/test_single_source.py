@@ -134,3 +134,22 @@ def test_labels_are_shortened_by_one_function():
     found = [(path.relative_to(ROOT).as_posix(), line) for path in _modules(*SOURCES)
              if path != home for line in _splits_on(path, " (")]
     assert found == []
+
+
+def test_figures_are_written_by_one_function(tmp_path):
+    import matplotlib.pyplot as plt
+    from PIL import Image
+
+    from scara_cosim.report.figure_file import FIGURE_DPI, save_figure
+
+    calls = [(path.relative_to(ROOT).as_posix(), n.lineno) for path in _modules(*SOURCES)
+             for n in ast.walk(ast.parse(path.read_text(encoding="utf-8")))
+             if isinstance(n, ast.Attribute) and n.attr == "savefig"]
+    assert [path for path, _ in calls] == ["scara_cosim/report/figure_file.py"]
+    fig, ax = plt.subplots(figsize=(2.0, 1.0))
+    ax.plot([0.0, 1.0])
+    written = save_figure(fig, tmp_path / "f.png")
+    assert not plt.fignum_exists(fig.number)
+    dpi = Image.open(written).info["dpi"]
+    assert round(dpi[0]) == FIGURE_DPI
+

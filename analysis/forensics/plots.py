@@ -11,6 +11,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
+from scara_cosim.report.figure_file import save_figure  # noqa: E402
 from scara_cosim.study.paper import PAPER_LABELS  # noqa: E402
 
 __all__ = ["plot_residuals"]
@@ -49,6 +50,4 @@ def plot_residuals(data: Mapping, path: Path, per_row: int = 12) -> Path:
         ax.grid(True, axis="x", alpha=0.3)
     axes[0, 0].legend(fontsize=7, ncol=4, loc="lower right")
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return Path(path)
+    return save_figure(fig, path)

@@ -13,6 +13,8 @@ import matplotlib.pyplot as plt  # noqa: E402  (the backend must be chosen first
 from scara_cosim.sim.master import RunResult  # noqa: E402
 from scara_cosim.study.specs import short_label, study_labels  # noqa: E402
 
+from .figure_file import save_figure  # noqa: E402
+
 __all__ = ["plot_tracking", "plot_errors", "plot_fp_search"]
 
 _THIN = 10  # plot every 10th sample: 100 Hz is plenty for the flower's slow signals
@@ -69,7 +71,7 @@ def plot_tracking(results: Mapping[str, RunResult], path: str | Path,
     axes.flat[0].legend(fontsize=8)
     fig.suptitle(title)
     fig.tight_layout()
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def plot_errors(results: Mapping[str, RunResult], path: str | Path,
@@ -105,7 +107,7 @@ def plot_errors(results: Mapping[str, RunResult], path: str | Path,
         ax.set_xlabel("t (s)")
     fig.suptitle(title)
     fig.tight_layout()
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def plot_fp_search(searches: Mapping[str, object], path: str | Path,
@@ -130,11 +132,4 @@ def plot_fp_search(searches: Mapping[str, object], path: str | Path,
     ax.set_ylabel("largest tolerated FP")
     ax.legend(fontsize=8)
     fig.tight_layout()
-    return _save(fig, path)
-
-
-def _save(fig, path: str | Path) -> Path:
-    path = Path(path)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path)

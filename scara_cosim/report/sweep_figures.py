@@ -12,6 +12,8 @@ import matplotlib.pyplot as plt  # noqa: E402  (the backend must be chosen first
 
 from scara_cosim.study.specs import short_label  # noqa: E402
 
+from .figure_file import save_figure  # noqa: E402
+
 __all__ = ["plot_success", "plot_ise_ecdf"]
 
 
@@ -31,7 +33,7 @@ def plot_success(summary: Mapping, path: str | Path) -> Path:
     ax.set_title(f"{summary['name']}: success with 95 % Wilson intervals", fontsize=10)
     ax.grid(True, axis="y", alpha=0.3)
     fig.tight_layout()
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def plot_ise_ecdf(summary: Mapping, path: str | Path) -> Path:
@@ -51,11 +53,4 @@ def plot_ise_ecdf(summary: Mapping, path: str | Path) -> Path:
     if ax.get_legend_handles_labels()[0]:
         ax.legend(fontsize=8)
     fig.tight_layout()
-    return _save(fig, path)
-
-
-def _save(fig, path: str | Path) -> Path:
-    path = Path(path)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path)
