@@ -153,3 +153,15 @@ def test_figures_are_written_by_one_function(tmp_path):
     dpi = Image.open(written).info["dpi"]
     assert round(dpi[0]) == FIGURE_DPI
 
+
+def test_the_plant_variables_file_names_modules_and_files_that_exist():
+    import importlib.util
+    import re
+
+    text = (ROOT / "scara_cosim" / "plant_variables.toml").read_text(encoding="utf-8")
+    comments = "\n".join(line.partition("#")[2] for line in text.splitlines() if "#" in line)
+    modules = re.findall(r"\b(?:scara_cosim|analysis)(?:\.\w+)+", comments)
+    files = re.findall(r"[\w/]+\.(?:py|md|c|h)\b", comments)
+    assert modules and files
+    assert [m for m in modules if importlib.util.find_spec(m) is None] == []
+    assert [f for f in files if not (ROOT / f).exists()] == []
