@@ -1,11 +1,14 @@
-"""Checks every sub-command makes of its output paths before any run starts."""
+"""The arguments the sub-commands share (where and how runs go) and their checks before a run."""
 
 from __future__ import annotations
 
 import argparse
 from pathlib import Path
 
-__all__ = ["writable_dir", "writable_file"]
+from scara_cosim.sim.master import LOOPS  # the CLI's parsers import the master anyway
+
+__all__ = ["count", "add_engine_flags", "add_cluster_flags", "add_loop_flag",
+           "refuse_uncompiled", "writable_dir", "writable_file"]
 
 
 def writable_dir(parser: argparse.ArgumentParser, path: Path, flag: str = "--out") -> Path:
@@ -36,3 +39,55 @@ def writable_file(parser: argparse.ArgumentParser, flag: str, path: Path | None)
             pass
     except OSError as exc:
         parser.error(f"{flag} {str(path)!r} cannot be written: {exc.strerror or exc}")
+
+
+def count(flag: str):
+    """An argparse type: an integer >= 1, the error naming ``flag``."""
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{flag} {text!r} is not an integer") from None
+        if value < 1:
+            raise argparse.ArgumentTypeError(f"{flag} {text!r} must be >= 1")
+        return value
+    return parse
+
+
+def add_engine_flags(p: argparse.ArgumentParser, one: str = "") -> None:
+    """``--workers``, ``--scheduler`` and ``--loop``: where and how the runs of a command
+    execute.
+
+    ``one`` tells what ``--workers 1`` does when it differs from a cluster of one.
+    """
+    add_cluster_flags(p, one)
+    add_loop_flag(p)
+
+
+def add_cluster_flags(p: argparse.ArgumentParser, one: str = "") -> None:
+    """``--workers`` and ``--scheduler``: where the tasks of a command execute."""
+    p.add_argument("--workers", type=count("--workers"), default=2, metavar="N",
+                   help=f"worker processes of the local Dask cluster (default 2{one})")
+    p.add_argument("--scheduler", metavar="ADDRESS",
+                   help="an existing Dask scheduler, e.g. tcp://host:8786, instead of a "
+                        "local cluster")
+
+
+def add_loop_flag(p: argparse.ArgumentParser) -> None:
+    """``--loop``: which loop makes a run's steps (docs/cli.md)."""
+    p.add_argument("--loop", choices=LOOPS, default="auto",
+                   help="compiled: numba's loop (controllers with a compiled law; the others "
+                        "are refused); python: the Python loop; auto (default): compiled "
+                        "where the controller has a compiled law and the run is long enough "
+                        "to repay loading numba")
+
+
+def refuse_uncompiled(parser: argparse.ArgumentParser, loop: str, controllers) -> None:
+    """Exit 2 before any run when ``--loop compiled`` meets a law without a compiled form."""
+    if loop != "compiled":
+        return
+    for key, controller in controllers:
+        if controller.compiled_law() is None:
+            parser.error(f"--loop compiled: controller {key!r} ({type(controller).__name__}) "
+                         "has no compiled law; use --loop auto or python, or give it one "
+                         "(docs/api.md, 'Your own controller, compiled')")

@@ -24,10 +24,10 @@ from scara_cosim.study.experiments import QUICK_SCALE, TOLERATED_ERROR, experime
 from scara_cosim.study.robustness import FP_SEARCH_TOL
 from scara_cosim.study.specs import study_labels, study_specs
 
-from .arguments import writable_dir, writable_file
+from .arguments import (add_cluster_flags, add_engine_flags, add_loop_flag, refuse_uncompiled,
+                        writable_dir, writable_file)
 from .forensics_command import add_forensics, cmd_forensics
-from .sweep_command import (add_cluster_flags, add_engine_flags, add_loop_flag,
-                            add_sweep_parser, refuse_uncompiled, sweep_command)
+from .sweep_command import add_sweep_parser, sweep_command
 
 __all__ = ["main", "build_parser"]
 

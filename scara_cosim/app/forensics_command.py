@@ -12,7 +12,7 @@ from analysis.settings import FORENSICS_QUICK_T_END
 from scara_cosim.fmi.build import resolve_fmu
 from scara_cosim.study.paper import PAPER_CONTROLLERS
 
-from .sweep_command import add_engine_flags
+from .arguments import add_engine_flags
 
 if TYPE_CHECKING:
     from scara_cosim.engine.cluster import Engine

@@ -7,63 +7,9 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from scara_cosim.sim.master import LOOPS  # the CLI's parsers import the master anyway
+from .arguments import add_engine_flags, count, refuse_uncompiled, writable_dir
 
-from .arguments import writable_dir
-
-__all__ = ["add_engine_flags", "add_cluster_flags", "add_loop_flag", "add_sweep_parser",
-           "refuse_uncompiled", "sweep_command"]
-
-
-def _count(flag: str):
-    def parse(text: str) -> int:
-        try:
-            value = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{flag} {text!r} is not an integer") from None
-        if value < 1:
-            raise argparse.ArgumentTypeError(f"{flag} {text!r} must be >= 1")
-        return value
-    return parse
-
-
-def add_engine_flags(p: argparse.ArgumentParser, one: str = "") -> None:
-    """``--workers``, ``--scheduler`` and ``--loop``: where and how the runs of a command
-    execute.
-
-    ``one`` tells what ``--workers 1`` does when it differs from a cluster of one.
-    """
-    add_cluster_flags(p, one)
-    add_loop_flag(p)
-
-
-def add_cluster_flags(p: argparse.ArgumentParser, one: str = "") -> None:
-    """``--workers`` and ``--scheduler``: where the tasks of a command execute."""
-    p.add_argument("--workers", type=_count("--workers"), default=2, metavar="N",
-                   help=f"worker processes of the local Dask cluster (default 2{one})")
-    p.add_argument("--scheduler", metavar="ADDRESS",
-                   help="an existing Dask scheduler, e.g. tcp://host:8786, instead of a "
-                        "local cluster")
-
-
-def add_loop_flag(p: argparse.ArgumentParser) -> None:
-    """``--loop``: which loop makes a run's steps (docs/cli.md)."""
-    p.add_argument("--loop", choices=LOOPS, default="auto",
-                   help="compiled: numba's loop (controllers with a compiled law; the others "
-                        "are refused); python: the Python loop; auto (default): compiled "
-                        "where the controller has a compiled law and the run is long enough "
-                        "to repay loading numba")
-
-
-def refuse_uncompiled(parser: argparse.ArgumentParser, loop: str, controllers) -> None:
-    """Exit 2 before any run when ``--loop compiled`` meets a law without a compiled form."""
-    if loop != "compiled":
-        return
-    for key, controller in controllers:
-        if controller.compiled_law() is None:
-            parser.error(f"--loop compiled: controller {key!r} ({type(controller).__name__}) "
-                         "has no compiled law; use --loop auto or python, or give it one "
-                         "(docs/api.md, 'Your own controller, compiled')")
+__all__ = ["add_sweep_parser", "sweep_command"]
 
 
 def add_sweep_parser(sub) -> argparse.ArgumentParser:
@@ -84,7 +30,7 @@ def add_sweep_parser(sub) -> argparse.ArgumentParser:
     run.add_argument("--quiet", action="store_true", help="no progress on stderr")
     run.add_argument("--quick", action="store_true",
                      help="the spec's small variant: its [quick] values replace the top level's")
-    run.add_argument("--chunk-size", type=_count("--chunk-size"), default=None, metavar="N",
+    run.add_argument("--chunk-size", type=count("--chunk-size"), default=None, metavar="N",
                      help="runs per Dask task (default: about 2 s of work per task)")
     run.set_defaults(sweep_parser=run)
     return run
