@@ -3,11 +3,12 @@
 from __future__ import annotations
 
 import argparse
+import math
 from pathlib import Path
 
 from scara_cosim.sim.master import LOOPS  # the CLI's parsers import the master anyway
 
-__all__ = ["count", "add_engine_flags", "add_cluster_flags", "add_loop_flag",
+__all__ = ["count", "positive", "add_engine_flags", "add_cluster_flags", "add_loop_flag",
            "refuse_uncompiled", "writable_dir", "writable_file"]
 
 
@@ -41,17 +42,29 @@ def writable_file(parser: argparse.ArgumentParser, flag: str, path: Path | None)
         parser.error(f"{flag} {str(path)!r} cannot be written: {exc.strerror or exc}")
 
 
-def count(flag: str):
-    """An argparse type: an integer >= 1, the error naming ``flag``."""
-    def parse(text: str) -> int:
+def _checked(flag: str, convert, kind: str, ok, need: str):
+    """An argparse type: ``convert(text)`` must succeed (else "is not ``kind``") and
+    satisfy ``ok`` (else "must be ``need``"), each error naming ``flag``."""
+    def parse(text: str):
         try:
-            value = int(text)
+            value = convert(text)
         except ValueError:
-            raise argparse.ArgumentTypeError(f"{flag} {text!r} is not an integer") from None
-        if value < 1:
-            raise argparse.ArgumentTypeError(f"{flag} {text!r} must be >= 1")
+            raise argparse.ArgumentTypeError(f"{flag} {text!r} is not {kind}") from None
+        if not ok(value):
+            raise argparse.ArgumentTypeError(f"{flag} {text!r} must be {need}")
         return value
     return parse
+
+
+def count(flag: str):
+    """An argparse type: an integer >= 1."""
+    return _checked(flag, int, "an integer", lambda v: v >= 1, ">= 1")
+
+
+def positive(flag: str):
+    """An argparse type: a finite number > 0."""
+    return _checked(flag, float, "a number", lambda v: math.isfinite(v) and v > 0.0,
+                    "a finite number > 0")
 
 
 def add_engine_flags(p: argparse.ArgumentParser, one: str = "") -> None:

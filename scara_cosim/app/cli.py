@@ -5,7 +5,6 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
-import math
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -24,8 +23,8 @@ from scara_cosim.study.experiments import QUICK_SCALE, TOLERATED_ERROR, experime
 from scara_cosim.study.robustness import FP_SEARCH_TOL
 from scara_cosim.study.specs import study_labels, study_specs
 
-from .arguments import (add_cluster_flags, add_engine_flags, add_loop_flag, refuse_uncompiled,
-                        writable_dir, writable_file)
+from .arguments import (add_cluster_flags, add_engine_flags, add_loop_flag, positive,
+                        refuse_uncompiled, writable_dir, writable_file)
 from .forensics_command import add_forensics, cmd_forensics
 from .sweep_command import add_sweep_parser, sweep_command
 
@@ -37,18 +36,6 @@ def _progress(args: argparse.Namespace, label: str, unit: str = "runs"):
     from scara_cosim.engine.progress import RunProgress
 
     return RunProgress(label, quiet=args.quiet, unit=unit, failures=False)
-
-
-def _positive(name: str):
-    def parse(text: str) -> float:
-        try:
-            value = float(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{name} {text!r} is not a number") from None
-        if not (math.isfinite(value) and value > 0.0):
-            raise argparse.ArgumentTypeError(f"{name} {text!r} must be a finite number > 0")
-        return value
-    return parse
 
 
 def _gain(text: str) -> tuple[str, object]:
@@ -132,7 +119,7 @@ _QUICK_HELP = f"runs {round(1 / QUICK_SCALE)} times shorter"
 
 
 def _tolerated_error_flag(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--tolerated-error", type=_positive("--tolerated-error"),
+    p.add_argument("--tolerated-error", type=positive("--tolerated-error"),
                    default=TOLERATED_ERROR,
                    help="error norm in m a tolerated run stays below "
                         f"(default {TOLERATED_ERROR:g})")
@@ -149,17 +136,17 @@ def _add_run(sub) -> None:
     run.add_argument("--controller", required=True, metavar="NAME",
                      help=f"control law: {', '.join(CONTROLLERS)}, or an import path "
                           "package.module:ClassName of a Controller subclass of your own")
-    run.add_argument("--t-end", type=_positive("--t-end"), default=experiment(1).t_end,
+    run.add_argument("--t-end", type=positive("--t-end"), default=experiment(1).t_end,
                      help=f"run length in s (default {experiment(1).t_end:g}, experiment 1)")
-    run.add_argument("--dt", type=_positive("--dt"), default=DEFAULT_DT,
+    run.add_argument("--dt", type=positive("--dt"), default=DEFAULT_DT,
                      help=f"communication step in s (default {DEFAULT_DT:g})")
-    run.add_argument("--fp", type=_positive("--fp"), default=1.0,
+    run.add_argument("--fp", type=positive("--fp"), default=1.0,
                      help="inertia perturbation factor on the plant (default 1)")
     run.add_argument("--t-perturb", type=float, default=0.0,
                      help="time in s from which --fp acts (default 0)")
     run.add_argument("--gain", type=_gain, action="append", default=[], metavar="NAME=VALUE",
                      help="controller argument, e.g. kp=40 or kp=40,20 (repeatable)")
-    run.add_argument("--divergence-bound", type=_positive("--divergence-bound"),
+    run.add_argument("--divergence-bound", type=positive("--divergence-bound"),
                      default=DEFAULT_DIVERGENCE_BOUND,
                      help="tracking-error norm in m counted as divergence (default "
                           f"{DEFAULT_DIVERGENCE_BOUND:g})")
@@ -178,7 +165,7 @@ def _add_experiment(sub) -> None:
     one, two = experiment(1), experiment(2)
     exp.add_argument("number", type=int, choices=(1, 2), help=f"1: {one.t_end:g} s nominal; "
                      f"2: {two.t_end:g} s, FP from {two.t_perturb:g} s")
-    exp.add_argument("--fp", type=_positive("--fp"), default=None,
+    exp.add_argument("--fp", type=positive("--fp"), default=None,
                      help="experiment 2's FP for all controllers (default: the paper's "
                           "value per controller)")
     exp.add_argument("--out", type=Path, required=True, help="output folder")
@@ -190,7 +177,7 @@ def _add_experiment(sub) -> None:
 def _add_robustness(sub) -> None:
     rob = sub.add_parser("robustness", help="largest tolerated FP per controller")
     rob.add_argument("--out", type=Path, required=True, help="output folder")
-    rob.add_argument("--tol", type=_positive("--tol"), default=FP_SEARCH_TOL,
+    rob.add_argument("--tol", type=positive("--tol"), default=FP_SEARCH_TOL,
                      help=f"bisection tolerance in FP (default {FP_SEARCH_TOL:g})")
     _tolerated_error_flag(rob)
     rob.add_argument("--quick", action="store_true", help=_QUICK_HELP)
@@ -227,7 +214,7 @@ def _add_reproduce(sub) -> None:
                      help=f"{one.t_end:g} s / {two.t_end:g} s runs (perturbation at "
                           f"{two.t_perturb:g} s) and a coarser analysis: the whole pipeline "
                           "in a few minutes")
-    rep.add_argument("--tol", type=_positive("--tol"), default=FP_SEARCH_TOL,
+    rep.add_argument("--tol", type=positive("--tol"), default=FP_SEARCH_TOL,
                      help=f"FP search tolerance (default {FP_SEARCH_TOL:g})")
     _tolerated_error_flag(rep)
     _study_flags(rep)
