@@ -328,11 +328,7 @@ class Master:
     def _steps(self, k0: int, k1: int) -> int:
         """The steps [k0, k1) in the run's loop; returns the next k (k1 unless it failed)."""
         if self._compiled is None:
-            try:
-                return self._python_steps(k0, k1)
-            except _ControllerRaised as raised:
-                self._controller_raised(raised.k, raised.error)
-                return raised.k
+            return self._python_steps(k0, k1)
         try:
             k, code = self._compiled.run(k0, k1, self._xc, self.divergence_bound)
         except Exception as exc:  # a law's IndexError from numba's bound check
