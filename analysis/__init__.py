@@ -1,3 +1,6 @@
-"""Linear analysis of the SR-800 closed loops: sliding surface, frozen-time poles, FP sweep."""
+"""The analysis beside the time domain: sliding surface, linearised loops, poles against FP, settings; the forensics below."""
 
-__all__ = ["surface", "closed_loop", "linearisation", "fp_sweep", "tasks", "plots", "pipeline"]
+from scara_cosim.faces import lazy_face
+
+# The face: every name in the __all__ of this package's modules, loaded on first use.
+__getattr__, __dir__ = lazy_face(__name__)

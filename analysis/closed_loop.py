@@ -26,11 +26,10 @@ from pathlib import Path
 
 import control
 import numpy as np
-from scara_cosim.control.base import Controller
-from scara_cosim.fmi.model_exchange import STATE_NAMES, TORQUE_NAMES, ModelExchangePlant
-from scara_cosim.fmi.plant_pool import model_exchange_plant
-from scara_cosim.model.parameters import PlantParameters
-from scara_cosim.model.trajectory import COLUMNS
+
+from scara_cosim.control import Controller
+from scara_cosim.fmi import STATE_NAMES, TORQUE_NAMES, ModelExchangePlant, model_exchange_plant
+from scara_cosim.model import COLUMNS, PlantParameters
 
 from .settings import DIFFERENCE_STEP
 

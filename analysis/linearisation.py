@@ -22,12 +22,10 @@ from pathlib import Path
 
 import numpy as np
 
-from scara_cosim.control.base import Controller
-from scara_cosim.control.registry import CONTROLLERS, make_controller
-from scara_cosim.fmi.build import resolve_fmu
-from scara_cosim.fmi.plant_pool import model_exchange_plant
-from scara_cosim.model.parameters import PlantParameters, nominal_parameters
-from scara_cosim.model.trajectory import Q1D, Q1D_DOT, Q2D, Q2D_DOT, FlowerTrajectory
+from scara_cosim.control import CONTROLLERS, Controller, make_controller
+from scara_cosim.fmi import model_exchange_plant, resolve_fmu
+from scara_cosim.model import (Q1D, Q1D_DOT, Q2D, Q2D_DOT, FlowerTrajectory, PlantParameters,
+                               nominal_parameters)
 
 from .settings import DIFFERENCE_STEP, RICHARDSON
 

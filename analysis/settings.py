@@ -2,16 +2,22 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from types import MappingProxyType
 
-__all__ = ["ANALYSIS_SIZES", "DIFFERENCE_STEP", "RICHARDSON", "FORENSICS_QUICK_T_END"]
+__all__ = ["FULL_SIZES", "QUICK_SIZES", "analysis_sizes", "DIFFERENCE_STEP", "RICHARDSON",
+           "FORENSICS_QUICK_T_END"]
 
-#: Linearisation points, FP grid values and bisection tolerance in FP of the full (False)
-#: and the quick (True) analysis.
-ANALYSIS_SIZES = MappingProxyType({
-    False: MappingProxyType({"n_points": 48, "n_fp": 16, "tol": 0.1}),
-    True: MappingProxyType({"n_points": 24, "n_fp": 6, "tol": 0.5}),
-})
+#: Linearisation points, FP grid values and bisection tolerance in FP of the full analysis.
+FULL_SIZES = MappingProxyType({"n_points": 48, "n_fp": 16, "tol": 0.1})
+#: The same of the quick analysis (``--quick``).
+QUICK_SIZES = MappingProxyType({"n_points": 24, "n_fp": 6, "tol": 0.5})
+
+
+def analysis_sizes(quick: bool) -> Mapping[str, float]:
+    """The sizes of the quick or the full analysis."""
+    return QUICK_SIZES if quick else FULL_SIZES
+
 
 #: Forward-difference step of ``control.linearize``.
 DIFFERENCE_STEP = 1e-7
@@ -24,5 +30,5 @@ RICHARDSON = True
 #: Run length of ``forensics --quick`` (experiment 2's scan: FP from this time, twice as
 #: long): enough to run every hypothesis and fit, far too short to compare with the paper.
 #: Kept here, beside the other sizes, so that the command line can name it without
-#: importing the forensics; :data:`analysis.forensics.pipeline.QUICK_T_END` is this value.
+#: importing the forensics; :data:`analysis.forensics.fit_all.QUICK_T_END` is this value.
 FORENSICS_QUICK_T_END = 2.0

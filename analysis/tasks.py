@@ -5,11 +5,11 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Callable, Sequence
 
-from scara_cosim.engine.cluster import Engine
-from scara_cosim.model.parameters import nominal_parameters
-from scara_cosim.study.experiments import ControllerSpec
+from scara_cosim.engine import Engine
+from scara_cosim.model import nominal_parameters
+from scara_cosim.study import ControllerSpec
 
-from .fp_sweep import FpSweep, StabilityLimit, linear_stability_limit
+from .fp_stability import FpSweep, StabilityLimit, linear_stability_limit
 from .linearisation import ControllerPoles, LinearisationPoint, controller_poles
 
 __all__ = ["Mapper", "in_place", "engine_mapper", "PolesAt", "LimitSearch", "poles_at", "limit_of",
@@ -54,7 +54,7 @@ def poles_at(task: PolesAt, fmu: str) -> ControllerPoles:
 
 
 def limit_of(task: LimitSearch, fmu: str) -> StabilityLimit:
-    """The task's limit (:func:`~analysis.fp_sweep.linear_stability_limit`)."""
+    """The task's limit (:func:`~analysis.fp_stability.linear_stability_limit`)."""
     return linear_stability_limit(task.spec.build(), task.points, tol=task.tol,
                                   sweep=task.sweep, fmu=fmu, key=task.sweep.controller)
 

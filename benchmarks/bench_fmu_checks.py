@@ -21,7 +21,7 @@ import fmi_fuzz_run  # noqa: E402
 import sanitized_fmu  # noqa: E402
 from fmpy import extract  # noqa: E402
 
-from scara_cosim.fmi.build import fmu_path  # noqa: E402
+from scara_cosim.fmi import fmu_path  # noqa: E402
 
 
 def _fuzz(label, folder, n, first, env, call_limit):

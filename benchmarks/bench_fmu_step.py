@@ -16,7 +16,7 @@ import wine_runner  # noqa: E402
 from fmpy import extract, read_model_description  # noqa: E402
 from fmpy.fmi2 import FMU2Slave  # noqa: E402
 
-from scara_cosim.fmi.build import fmu_path  # noqa: E402
+from scara_cosim.fmi import fmu_path  # noqa: E402
 
 
 def _instance(path):

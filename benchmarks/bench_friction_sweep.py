@@ -9,10 +9,8 @@ from pathlib import Path
 
 import pandas as pd
 
-from scara_cosim.fmi.build import fmu_path, repository_root
-from scara_cosim.sweep.runner import run_sweep
-from scara_cosim.sweep.spec import load_spec
-from scara_cosim.sweep.store import read_runs
+from scara_cosim.fmi import fmu_path, repository_root
+from scara_cosim.sweep import load_spec, read_runs, run_sweep
 
 __all__ = ["SPEC", "fmu_refusals", "main"]
 

@@ -10,13 +10,11 @@ from pathlib import Path
 
 import numpy as np
 
-from scara_cosim.control.registry import make_controller
-from scara_cosim.fmi.build import fmu_path
-from scara_cosim.fmi.co_simulation import Plant
-from scara_cosim.sim.master import Master, simulate
-from scara_cosim.study.experiments import ALL_CONTROLLERS, EXPERIMENTS, run_experiment
-from scara_cosim.study.paper import PAPER_CONTROLLERS
-from scara_cosim.study.robustness import FP_SEARCH_TOL, search_all
+from scara_cosim.control import make_controller
+from scara_cosim.fmi import Plant, fmu_path
+from scara_cosim.sim import Master, simulate
+from scara_cosim.study import (ALL_CONTROLLERS, EXPERIMENTS, FP_SEARCH_TOL, PAPER_CONTROLLERS,
+                               run_experiment, search_all)
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 from fmi_harness import bench_harness  # noqa: E402  (the C importer of the FMU tests)

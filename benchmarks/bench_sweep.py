@@ -12,13 +12,9 @@ import time
 import uuid
 from pathlib import Path
 
-from scara_cosim.fmi.build import fmu_path
-from scara_cosim.engine.cluster import STEP_COST, Engine, chunk_size, split
-from scara_cosim.engine.worker import WorkerContext
-from scara_cosim.sweep.execute import RunSetup, run_chunk, run_point
-from scara_cosim.sweep.plan import plan_runs
-from scara_cosim.sweep.spec import parse_spec
-from scara_cosim.sweep.store import RunStore
+from scara_cosim.engine import STEP_COST, Engine, WorkerContext, chunk_size, split
+from scara_cosim.fmi import fmu_path
+from scara_cosim.sweep import RunStore, SweepSetup, parse_spec, plan_runs, run_chunk, run_point
 
 __all__ = ["bench_spec", "plain_loop", "engine_run", "interleaved", "task_cost", "main"]
 
@@ -46,7 +42,7 @@ def bench_spec(samples: int, t_end: float):
 
 def plain_loop(spec, fmu: str, folder: Path) -> float:
     """Seconds for the runs one after the other in this process, stored like the engine."""
-    setup, context = RunSetup.from_spec(spec), WorkerContext(fmu)
+    setup, context = SweepSetup.from_spec(spec), WorkerContext(fmu)
     store = RunStore(folder, spec)
     try:
         context.plant()
@@ -60,7 +56,7 @@ def plain_loop(spec, fmu: str, folder: Path) -> float:
 
 def engine_run(spec, fmu: str, folder: Path, workers: int) -> dict:
     """Seconds to start a LocalCluster, run and store every run (streamed), and stop it."""
-    setup, points = RunSetup.from_spec(spec), plan_runs(spec)
+    setup, points = SweepSetup.from_spec(spec), plan_runs(spec)
     store = RunStore(folder, spec)
     t0 = time.perf_counter()
     with Engine(workers) as engine:
@@ -91,7 +87,7 @@ def _timed_chunk(points, setup, handle):
 def _warm(plugin: str, t_end: float, dt: float, dask_worker=None) -> None:
     # the task's modules too: the plain loop's process has them imported already
     import scara_cosim.sweep.execute  # noqa: F401
-    from scara_cosim.engine.worker import worker_context
+    from scara_cosim.engine import worker_context
 
     context = worker_context(plugin, dask_worker)
     context.plant()
@@ -102,7 +98,7 @@ def interleaved(spec, fmu: str, rounds: int) -> tuple[list[float], list[float]]:
     """Seconds per round for the same runs in this process and as one task on a 1-worker
     engine, back to back and in turns first, so that the machine's drifts in speed hit
     both alike (nothing is stored on either side)."""
-    setup, points = RunSetup.from_spec(spec), tuple(plan_runs(spec))
+    setup, points = SweepSetup.from_spec(spec), tuple(plan_runs(spec))
     context = WorkerContext(fmu)
     local, remote = [], []
     try:

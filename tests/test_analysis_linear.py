@@ -8,7 +8,7 @@ import pytest
 from scipy.optimize import linear_sum_assignment
 
 from analysis.closed_loop import REFERENCE_PARAMETER, check_plant_jacobian, controller_system
-from analysis.fp_sweep import linear_stability_limit, sweep_fp
+from analysis.fp_stability import linear_stability_limit, sweep_fp
 from analysis.linearisation import closed_loop_matrix, controller_poles, linearisation_points
 from analysis.settings import DIFFERENCE_STEP, RICHARDSON
 from scara_cosim.control.registry import make_controller
@@ -84,6 +84,7 @@ def test_frozen_loop_linearises_states_alone_to_the_same_a_as_reference_inputs(p
     """The reference as a parameter gives, bit for bit, the A of a loop that takes it as
     12 inputs (the inputs add B, C, D columns, never a column of A)."""
     import control
+
     from analysis.closed_loop import REFERENCE_NAMES, STATE_NAMES, TORQUE_NAMES, plant_system
     from scara_cosim.fmi.plant_pool import model_exchange_plant
 
@@ -187,7 +188,7 @@ def _assert_close_rows(a, b):
 
 
 def test_poles_record_their_differencing_and_the_analysis_refuses_a_mix(points, fmu):
-    from analysis.pipeline import _differencing
+    from analysis.pole_analysis import _differencing
 
     plain = controller_poles("id", points[:2], fmu=fmu, eps=4e-7, richardson=False)
     default = controller_poles("id", points[:2], fmu=fmu)

@@ -106,7 +106,7 @@ def test_result_is_frozen_and_serialisable():
 
 
 def test_fp_table_tells_not_run_from_none_tolerated():
-    from analysis.fp_sweep import StabilityLimit, fp_table
+    from analysis.fp_stability import StabilityLimit, fp_table
 
     lim = StabilityLimit("x", None, 169.0, 0.1, 169.56, -0.1, 24, True)
     limits = {"pd": lim, "smcd": lim, "id": lim}

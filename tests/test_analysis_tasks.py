@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from analysis.fp_sweep import linear_stability_limit, sweep_fp
+from analysis.fp_stability import linear_stability_limit, sweep_fp
 from analysis.linearisation import controller_poles, linearisation_points
 from analysis.tasks import analyse_loops, engine_mapper, in_place
 from scara_cosim.engine.cluster import Engine

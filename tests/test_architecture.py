@@ -3,9 +3,8 @@
 import ast
 import shutil
 
-import pytest
-
 import import_graph as ig
+import pytest
 
 MODULES = ig.project_modules()
 EDGES = ig.import_graph(MODULES)
@@ -15,6 +14,24 @@ MAX_MODULE_LINES = 500
 
 def test_every_import_points_down_the_layers():
     assert ig.violations(EDGES, MODULES) == []
+
+
+def test_other_packages_are_imported_through_their_faces():
+    assert ig.face_violations(EDGES, MODULES) == []
+
+
+def test_every_exemption_from_the_faces_is_still_needed():
+    """An exemption whose import is gone would excuse the next one silently."""
+    pairs = {(e.source, e.target) for e in EDGES}
+    assert [pair for pair in ig.PAST_THE_FACE if pair not in pairs] == []
+
+
+def test_an_import_past_a_face_fails_the_contract(tmp_path):
+    root = _copy(tmp_path)
+    _inject(root, "analysis.surface", "from scara_cosim.sim.master import simulate")
+    modules = ig.project_modules(root)
+    found = ig.face_violations(ig.import_graph(modules), modules)
+    assert len(found) == 1 and "past the face of scara_cosim.sim" in found[0], found
 
 
 def test_the_module_graph_has_no_cycle():
@@ -29,7 +46,7 @@ def test_only_the_fmi_adapter_imports_fmpy():
 
 def test_the_graph_sees_imports_inside_functions():
     """analyse runs the analysis from inside a CLI handler: that edge must be in the graph."""
-    assert ig.Import("scara_cosim.app.cli", "analysis.pipeline", 0) in {
+    assert ig.Import("scara_cosim.app.cli", "analysis", 0) in {
         ig.Import(e.source, e.target, 0) for e in EDGES}
 
 

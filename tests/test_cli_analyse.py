@@ -4,7 +4,7 @@ import json
 
 import pytest
 
-from analysis.settings import ANALYSIS_SIZES, DIFFERENCE_STEP, RICHARDSON
+from analysis.settings import DIFFERENCE_STEP, QUICK_SIZES, RICHARDSON
 from scara_cosim.app.cli import main
 
 
@@ -22,9 +22,9 @@ def test_analyse_writes_poles_maps_and_markdown(tmp_path):
     assert abs(least[1]) == pytest.approx(15 ** 0.5, abs=1e-6)
     assert "## Linear analysis" in (tmp_path / "analysis.md").read_text()
     # the settings are those the poles were computed with
-    assert data["settings"] == {"quick": True, **ANALYSIS_SIZES[True], "eps": DIFFERENCE_STEP,
+    assert data["settings"] == {"quick": True, **QUICK_SIZES, "eps": DIFFERENCE_STEP,
                                 "richardson": RICHARDSON}
-    assert len(data["points_t"]) == ANALYSIS_SIZES[True]["n_points"]
+    assert len(data["points_t"]) == QUICK_SIZES["n_points"]
 
 
 @pytest.mark.parametrize("argv,fragment", [

@@ -6,10 +6,10 @@ import types
 import numba
 import numpy as np
 import pytest
-
 from custom_controller_example import (CompiledPID, JointPD, NaNAfterAQuarter, NotCompilable,
                                        ReadsPastItsParameters)
 from test_sweep_engine import SPEC as ENGINE_SPEC
+
 from scara_cosim.control.registry import CONTROLLERS, make_controller
 from scara_cosim.fmi.build import built_fmu
 from scara_cosim.fmi.co_simulation import Plant
@@ -122,7 +122,7 @@ SWEEP = ENGINE_SPEC.replace('controllers = ["pd", "id"]', f"controllers = {json.
 
 def test_a_sweep_with_noise_saturation_and_an_uncertain_plant_is_bit_identical(plant):
     from scara_cosim.engine.worker import WorkerContext
-    from scara_cosim.sweep.execute import RunSetup, run_point
+    from scara_cosim.sweep.execute import SweepSetup, run_point
     from scara_cosim.sweep.plan import plan_runs
     from scara_cosim.sweep.spec import parse_spec
 
@@ -132,7 +132,7 @@ def test_a_sweep_with_noise_saturation_and_an_uncertain_plant_is_bit_identical(p
     rows = {}
     try:
         for loop in ("python", "compiled"):
-            setup = RunSetup.from_spec(spec, loop)
+            setup = SweepSetup.from_spec(spec, loop)
             rows[loop] = [run_point(setup, p, context) for p in plan_runs(spec)]
     finally:
         context.close()
@@ -163,15 +163,15 @@ def test_the_fp_search_finds_the_same_tolerated_fp(name, plant):
 
 @pytest.mark.parametrize("name", ["pd", "pdg", "id", "smcd"])
 def test_a_forensic_run_and_fp_scan_are_bit_identical(name, plant):
-    from analysis.forensics.runs import RunConfig, run_indexes
-    from analysis.forensics.thresholds import ScanTask, scan_fp
+    from analysis.forensics.runs import ForensicRun, run_indexes
+    from analysis.forensics.thresholds import FpScan, scan_fp
 
-    config = RunConfig(name, plant=(("fc1", 0.0),), t_end=13.0, rule="rectangle",
+    config = ForensicRun(name, plant=(("fc1", 0.0),), t_end=13.0, rule="rectangle",
                        fmu=str(built_fmu(plant.fmi_version)))
     runs = {s: run_indexes(config, plant=plant, stepper=s) for s in ("python", "compiled")}
     assert runs["python"].status == "ok"
     assert runs["python"].values == runs["compiled"].values
-    task = ScanTask("t", config, (1.0, 4.0, 40.0), t_perturb=2.0, t_end=4.0)
+    task = FpScan("t", config, (1.0, 4.0, 40.0), t_perturb=2.0, t_end=4.0)
     scans = {s: scan_fp(task, plant=plant, stepper=s) for s in ("python", "compiled")}
     for a, b in zip(scans["python"], scans["compiled"]):
         assert (a.fp, a.status, a.t_fail) == (b.fp, b.status, b.t_fail)

@@ -18,7 +18,7 @@ from scara_cosim.app import cli
 from scara_cosim.app.cli import main
 from scara_cosim.control.registry import (ControllerError, controller_label, make_controller,
                                           resolve_controller)
-from scara_cosim.study.experiments import ControllerSpec, as_spec, default_fp, run_experiment
+from scara_cosim.study import ControllerSpec, as_spec, default_fp, run_experiment
 from scara_cosim.study.paper import PAPER_FP_TOLERATED
 from scara_cosim.study.robustness import search_all
 from scara_cosim.study.specs import study_specs
@@ -194,8 +194,8 @@ def test_cli_exits_2_when_a_worker_cannot_import(tmp_path, capsys, monkeypatch):
     def worker_fails(*args, **kwargs):
         raise ControllerError("controller 'm:Law': cannot import module 'm' (in worker process 7)")
 
-    # the handler imports it when it runs (tests/test_startup.py), so patch it at home
-    monkeypatch.setattr("scara_cosim.study.experiments.run_experiment", worker_fails)
+    # the handler imports it from the study's face when it runs (tests/test_startup.py)
+    monkeypatch.setattr("scara_cosim.study.run_experiment", worker_fails)
     with pytest.raises(SystemExit) as info:
         main(["experiment", "1", "--quick", "--out", str(tmp_path), "--controllers", OWN])
     assert info.value.code == 2
@@ -239,11 +239,11 @@ def test_reproduce_quick_runs_an_own_controller_from_pythonpath(tmp_path):
 
 
 def test_the_control_package_is_its_own_face():
-    """A user imports the interface from the package, as the docs' examples do."""
-    import scara_cosim.control as face
-    from scara_cosim.control import base, registry
+    """A user imports the interface from the package, as the docs' examples do
+    (tests/test_faces.py checks every face as a whole)."""
+    from scara_cosim.control import Controller, ControllerError, make_controller
+    from scara_cosim.control.base import Controller as home_class
+    from scara_cosim.control.registry import ControllerError as home_error
+    from scara_cosim.control.registry import make_controller as home_factory
 
-    assert face.__all__ == [*base.__all__, *registry.__all__]
-    assert all(getattr(face, name) is getattr(base if name in base.__all__ else registry, name)
-               for name in face.__all__)
-    from scara_cosim.control import Controller, make_controller  # noqa: F401
+    assert (Controller, ControllerError, make_controller) == (home_class, home_error, home_factory)

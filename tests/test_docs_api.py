@@ -33,8 +33,8 @@ def test_api_page_documents_signatures():
     names = [name for name, _ in documented_signatures(API.read_text(encoding="utf-8"))]
     for name in ("simulate", "run_experiment", "search_fp", "search_all", "run_tasks",
                  "Engine", "Engine.for_batch", "engine.map", "engine.stream",
-                 "controller_poles", "scara_cosim.study.experiments.write_logs",
-                 "scara_cosim.sim.metrics.tracking_metrics", "make_controller"):
+                 "controller_poles", "scara_cosim.study.write_logs",
+                 "scara_cosim.sim.tracking_metrics", "make_controller"):
         assert name in names
     assert ("built_fmu", "3") in documented_calls(API.read_text(encoding="utf-8"))
 
@@ -70,8 +70,8 @@ def test_api_subpackages_are_the_packages(page):
     # a method's extra keyword dropped
     ("*args, retries=2)`", "*args)`", "3 parameters documented, 4 in the code"),
     # a function that does not exist
-    ("`scara_cosim.sim.metrics.tracking_metrics(", "`scara_cosim.sim.metrics.track_metrics(",
-     "`scara_cosim.sim.metrics.track_metrics(t, ex, ey, tau=None)` in docs/api.md names nothing"),
+    ("`scara_cosim.sim.tracking_metrics(", "`scara_cosim.sim.track_metrics(",
+     "`scara_cosim.sim.track_metrics(t, ex, ey, tau=None)` in docs/api.md names nothing"),
     # a call the signature refuses
     ("`built_fmu(3)`", "`built_fmu(3, 4, 5)`", "`built_fmu(3, 4, 5)` in docs/api.md is not a valid call"),
 ])
@@ -86,3 +86,39 @@ def test_planted_subpackage_mismatch_fails(page):
         "docs/api.md lists `plots`, which is no subpackage of scara_cosim",
         "docs/api.md does not list the subpackage `engine` of scara_cosim",
         "docs/api.md does not list the subpackage `sweep` of scara_cosim"]
+
+
+def _example_imports(text: str) -> list[str]:
+    """The project modules the page's ```python blocks import from."""
+    import ast
+    import re
+
+    found = []
+    for block in re.findall(r"```python\n(.*?)```", text, re.S):
+        for node in ast.walk(ast.parse(block)):
+            names = ([node.module] if isinstance(node, ast.ImportFrom) and node.level == 0
+                     else [a.name for a in node.names] if isinstance(node, ast.Import) else [])
+            found += [n for n in names if n and n.split(".")[0] in ("scara_cosim", "analysis")]
+    return found
+
+
+def _past_the_face(text: str) -> list[str]:
+    import importlib
+
+    return [m for m in _example_imports(text)
+            if not hasattr(importlib.import_module(m), "__path__")]
+
+
+DOC_PAGES = sorted((API.parent).glob("*.md")) + [API.parent.parent / "README.md"]
+
+
+@pytest.mark.parametrize("page_path", DOC_PAGES, ids=lambda p: p.name)
+def test_the_docs_examples_import_the_packages_faces(page_path):
+    """A user's code names ``from scara_cosim.sim import simulate``, never a module inside."""
+    assert _past_the_face(page_path.read_text(encoding="utf-8")) == []
+
+
+def test_an_example_importing_past_a_face_is_found(page):
+    planted = _planted(page, "from scara_cosim.fmi import built_fmu, fmu_path",
+                       "from scara_cosim.fmi.build import built_fmu, fmu_path")
+    assert _past_the_face(planted) == ["scara_cosim.fmi.build"]

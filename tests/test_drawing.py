@@ -9,7 +9,7 @@ import pytest
 
 from scara_cosim.report.drawing import Drawer
 from scara_cosim.report.figures import plot_errors
-from scara_cosim.study.experiments import RunTask, run_task
+from scara_cosim.study.experiments import ExperimentRun, run_task
 
 
 def _line(path, values, pid_file=None, pause=0.0):
@@ -41,7 +41,7 @@ def _kills_its_process(path, parent: int):
 
 @pytest.fixture(scope="module")
 def results(fmu_path):
-    return {k: run_task(RunTask(k, 0.5, fmu=str(fmu_path))) for k in ("pd", "smcd")}
+    return {k: run_task(ExperimentRun(k, 0.5, fmu=str(fmu_path))) for k in ("pd", "smcd")}
 
 
 def test_the_drawing_process_writes_the_bytes_drawn_in_place(tmp_path, results):

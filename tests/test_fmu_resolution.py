@@ -5,9 +5,10 @@ import shutil
 
 import pytest
 
-from scara_cosim.app.reproduce import run_reproduction
-from scara_cosim.fmi.build import ENV_FMU, FmuBuildError, resolve_fmu
+from scara_cosim.app.orchestration import run_reproduction
+from scara_cosim.fmi.build import ENV_FMU, FmuBuildError
 from scara_cosim.fmi.build import fmu_path as default_fmu
+from scara_cosim.fmi.build import resolve_fmu
 from scara_cosim.study.specs import study_specs
 
 

@@ -9,7 +9,7 @@ from analysis.forensics.fit import (PENALTY, Evaluator, fit_hypothesis, log_resi
                                     round_significant)
 from analysis.forensics.hypotheses import FreeParameter, Hypothesis
 from analysis.forensics.record import hypothesis_record
-from analysis.forensics.runs import RunConfig, RunIndexes, run_indexes
+from analysis.forensics.runs import ForensicRun, RunIndexes, run_indexes
 
 
 def _gain_hypothesis(starts=((40.0, 10.0),), row="id", controller="id", t_end=1.0,
@@ -17,13 +17,13 @@ def _gain_hypothesis(starts=((40.0, 10.0),), row="id", controller="id", t_end=1.
     kp = FreeParameter("kp", *bounds, tuple(s[0] for s in starts))
     kv = FreeParameter("kv", *bounds, tuple(s[1] for s in starts))
     return Hypothesis(row=row, name="test", description="kp, kv free", free=(kp, kv),
-                      fixed={}, configure=lambda v: RunConfig(
+                      fixed={}, configure=lambda v: ForensicRun(
                           controller, gains={"kp": v["kp"], "kv": v["kv"]}, t_end=t_end))
 
 
 def _fake(law):
     """A run function computing four 'indexes' from the gains, for tests of the fit alone."""
-    def run(config: RunConfig) -> RunIndexes:
+    def run(config: ForensicRun) -> RunIndexes:
         g = dict(config.gains)
         return RunIndexes("ok", tuple(float(v) for v in law(g["kp"], g["kv"])))
     return run
@@ -109,7 +109,7 @@ def test_several_starts_escape_a_bad_basin():
 def test_a_hypothesis_without_free_parameters_is_one_run():
     runs = []
     hyp = Hypothesis("pd", "fixed", "nothing free", (), {},
-                     lambda v: RunConfig("pd", t_end=1.0))
+                     lambda v: ForensicRun("pd", t_end=1.0))
     fit = fit_hypothesis(hyp, (1.0, 1.0, 1.0, 1.0),
                          Evaluator(run=lambda c: runs.append(c) or RunIndexes("ok", (1, 2, 3, 4))))
     assert len(runs) == 1 and fit.condition is None and fit.singular_values == ()
@@ -130,7 +130,7 @@ def test_round_significant(value, figures, expected):
 def test_fit_recovers_inverse_dynamics_gains_from_indexes_of_our_own_runs():
     """A synthetic target: indexes of a real 1 s run at chosen gains, fitted back."""
     truth = {"kp": 25.0, "kv": 7.0}
-    target = run_indexes(RunConfig("id", gains=truth, t_end=1.0)).values
+    target = run_indexes(ForensicRun("id", gains=truth, t_end=1.0)).values
     fit = fit_hypothesis(_gain_hypothesis(), target, Evaluator())
     np.testing.assert_allclose([fit.values["kp"], fit.values["kv"]], [25.0, 7.0], rtol=2e-3)
     assert fit.max_abs_rel_error < 1e-4
@@ -139,9 +139,9 @@ def test_fit_recovers_inverse_dynamics_gains_from_indexes_of_our_own_runs():
 
 def test_fit_recovers_a_sliding_surface_gain_from_our_own_run():
     truth = 5.0
-    target = run_indexes(RunConfig("smcd", gains={"lp": truth}, t_end=1.0)).values
+    target = run_indexes(ForensicRun("smcd", gains={"lp": truth}, t_end=1.0)).values
     hyp = Hypothesis("smcd", "lp", "lp free", (FreeParameter("lp", 1e-3, 1e3, (0.1, 14.2)),),
-                     {}, lambda v: RunConfig("smcd", gains={"lp": v["lp"]}, t_end=1.0),
+                     {}, lambda v: ForensicRun("smcd", gains={"lp": v["lp"]}, t_end=1.0),
                      local_fits=2)  # as the catalogue's SMCD fits: the landscape has two basins
     fit = fit_hypothesis(hyp, target, Evaluator())
     assert fit.values["lp"] == pytest.approx(truth, rel=2e-3)

@@ -8,12 +8,12 @@ import pytest
 
 from analysis.forensics.catalogue import ROWS, row_hypotheses
 from analysis.forensics.choices import Setting
-from analysis.forensics.pipeline import QUICK, parse_rows, run_forensics, write_forensics
-from analysis.forensics.runs import RunConfig, RunIndexes, run_indexes
-from analysis.forensics.thresholds import (BIN, Criterion, FpRun, ScanTask, bound_interval,
+from analysis.forensics.fit_all import QUICK, parse_rows, run_forensics, write_forensics
+from analysis.forensics.runs import ForensicRun, RunIndexes, run_indexes
+from analysis.forensics.thresholds import (BIN, Criterion, FpScan, PerturbedRun, bound_interval,
                                            judge_criteria, scan_fp)
-from scara_cosim.sim.master import simulate
 from scara_cosim.control.registry import make_controller
+from scara_cosim.sim.master import simulate
 from scara_cosim.study.paper import paper_row
 
 SCHEMA = {"row", "name", "description", "free", "fixed", "n_free", "ours", "paper",
@@ -87,21 +87,21 @@ def test_every_hypothesis_builds_a_valid_run():
         for hyp in row_hypotheses(row, Setting(t_end=1.0)):
             for start in hyp.start_points():
                 cfg = hyp.config(start)
-                assert isinstance(cfg, RunConfig) and cfg.t_end == 1.0
+                assert isinstance(cfg, ForensicRun) and cfg.t_end == 1.0
                 cfg.build_controller()  # bad gains or model fields would raise here
 
 
 def test_a_short_real_pipeline_reports_the_runs_it_made():
     data = run_forensics(["pdg"], settings=QUICK, t_end=0.3, thresholds=False)
     recs = {h["name"]: h for h in data["hypotheses"]}
-    printed = run_indexes(RunConfig("pdg", t_end=0.3))
+    printed = run_indexes(ForensicRun("pdg", t_end=0.3))
     assert recs["pdg-as-printed"]["ours"] == printed.as_nested()
     assert all(h["status"] == "ok" for h in recs.values())
     assert data["runs"] >= len(recs)
 
 
 def _runs(metric_of_fp):
-    return [FpRun(fp, "ok", None, np.array([metric_of_fp(fp)])) for fp in
+    return [PerturbedRun(fp, "ok", None, np.array([metric_of_fp(fp)])) for fp in
             (1.0, 50.0, 99.5, 100.5, 150.0)]
 
 
@@ -124,8 +124,8 @@ def test_one_criterion_explains_all_rows_only_when_their_intervals_meet():
 
 
 def test_scan_keeps_the_error_of_the_second_half():
-    cfg = RunConfig("pd", t_end=2.0)
-    runs = scan_fp(ScanTask("t", cfg, (1.0, 40.0), t_perturb=1.0, t_end=2.0))
+    cfg = ForensicRun("pd", t_end=2.0)
+    runs = scan_fp(FpScan("t", cfg, (1.0, 40.0), t_perturb=1.0, t_end=2.0))
     plain = simulate(make_controller("pd"), 2.0).log
     after = plain.t >= 1.0
     # FP = 1 is the unperturbed run: same peak error after t = 1 s.
@@ -155,7 +155,7 @@ def test_the_row_sentence_follows_the_error(err, words):
 
 def test_the_report_section_and_its_figure(tmp_path):
     from analysis.forensics.blocks import forensics_blocks
-    from analysis.forensics.plots import plot_residuals
+    from analysis.forensics.residual_figure import plot_residuals
     from scara_cosim.report.document import Table, to_markdown
 
     data = run_forensics(list(ROWS), mapper=_fake_mapper, settings=QUICK, thresholds=False)
@@ -178,10 +178,10 @@ def test_the_report_section_and_its_figure(tmp_path):
 def test_the_smcd_law_does_not_change_when_its_five_values_scale_together():
     """Why the SMCD fits free at most four of lp, li, ld, delta, beta."""
     g = {k: v[0] for k, v in make_controller("smcd").gains().items()}
-    a = run_indexes(RunConfig("smcd", gains=g, t_end=0.5))
-    b = run_indexes(RunConfig("smcd", gains={k: 3.0 * v for k, v in g.items()}, t_end=0.5))
+    a = run_indexes(ForensicRun("smcd", gains=g, t_end=0.5))
+    b = run_indexes(ForensicRun("smcd", gains={k: 3.0 * v for k, v in g.items()}, t_end=0.5))
     np.testing.assert_allclose(b.values, a.values, rtol=1e-9)
-    c = run_indexes(RunConfig("smcd", gains=dict(g, beta=3.0 * g["beta"]), t_end=0.5))
+    c = run_indexes(ForensicRun("smcd", gains=dict(g, beta=3.0 * g["beta"]), t_end=0.5))
     assert abs(c.values[0] / a.values[0] - 1.0) > 1e-6  # beta alone does change it
 
 
@@ -202,7 +202,7 @@ def test_the_docs_page_lists_every_row_specific_hypothesis():
 
 def test_a_row_failing_below_its_paper_value_has_no_bound():
     runs = _runs(lambda fp: fp / 1000.0)
-    runs[0] = FpRun(1.0, "diverged", 0.5, np.array([0.3]))
+    runs[0] = PerturbedRun(1.0, "diverged", 0.5, np.array([0.3]))
     crit = Criterion("peak", 0.0, None, "")
     lo, hi = bound_interval(runs, 100.0, crit, span=BIN, delta=0.5)
     assert lo == math.inf and not lo < hi

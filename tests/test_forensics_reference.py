@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 from analysis.forensics import reference as forensic_reference
-from analysis.forensics.runs import RunConfig, run_indexes
-from analysis.forensics.thresholds import ScanTask, scan_fp
+from analysis.forensics.runs import ForensicRun, run_indexes
+from analysis.forensics.thresholds import FpScan, scan_fp
 from scara_cosim.model import trajectory
 from scara_cosim.model.parameters import nominal_parameters
 from scara_cosim.sim.master import simulate
@@ -29,17 +29,17 @@ def reference_builds(monkeypatch):
 
 def test_forensic_runs_build_each_reference_once(reference_builds, fmu_path):
     fmu = str(fmu_path)
-    configs = [RunConfig("pd", t_end=0.5, fmu=fmu), RunConfig("smcd", t_end=0.5, fmu=fmu),
-               RunConfig("pd", t_end=0.5, dt=2e-3, fmu=fmu),
-               RunConfig("pdg", t_end=0.5, fmu=fmu)]
+    configs = [ForensicRun("pd", t_end=0.5, fmu=fmu), ForensicRun("smcd", t_end=0.5, fmu=fmu),
+               ForensicRun("pd", t_end=0.5, dt=2e-3, fmu=fmu),
+               ForensicRun("pdg", t_end=0.5, fmu=fmu)]
     for cfg in configs:
         assert run_indexes(cfg).ok
-    scan_fp(ScanTask("t", configs[0], (1.0, 2.0), t_perturb=0.25, t_end=0.5))
+    scan_fp(FpScan("t", configs[0], (1.0, 2.0), t_perturb=0.25, t_end=0.5))
     assert sorted(reference_builds) == [251, 501]
 
 
 def test_a_shared_reference_gives_the_masters_own_results(fmu_path):
-    cfg = RunConfig("smcd", t_end=0.5, fmu=str(fmu_path))
+    cfg = ForensicRun("smcd", t_end=0.5, fmu=str(fmu_path))
     got = run_indexes(cfg)
     own = simulate(cfg.build_controller(), cfg.t_end, cfg.dt).metrics
     assert got.values == (own.ise_x, own.ise_y, own.itse_x, own.itse_y)

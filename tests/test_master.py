@@ -4,16 +4,16 @@ import math
 
 import numpy as np
 import pytest
+import reference_plant as rp
 from fmpy.util import read_csv
 
-import reference_plant as rp
 from scara_cosim.control.base import Controller
 from scara_cosim.control.joint_space import PD
 from scara_cosim.control.registry import make_controller
-from scara_cosim.sim.master import Master, simulate
-from scara_cosim.model.parameters import nominal_parameters
 from scara_cosim.fmi.co_simulation import Plant
+from scara_cosim.model.parameters import nominal_parameters
 from scara_cosim.model.trajectory import FlowerTrajectory
+from scara_cosim.sim.master import Master, simulate
 
 __all__ = []
 
@@ -155,10 +155,10 @@ def test_snapshot_restart_reproduces_a_straight_run():
 
 def test_fp_300_in_experiment_2_diverges_near_130_s_and_the_sweep_goes_on():
     """The issue's case: experiment 2's perturbation at 130 s with FP = 300 (run cut at 131 s)."""
-    from scara_cosim.study.experiments import RunTask, run_tasks
+    from scara_cosim.study.experiments import ExperimentRun, run_tasks
 
-    tasks = [RunTask("pd", 131.0, fp=300.0, t_perturb=130.0),
-             RunTask("pd", 131.0, fp=110.0, t_perturb=130.0)]
+    tasks = [ExperimentRun("pd", 131.0, fp=300.0, t_perturb=130.0),
+             ExperimentRun("pd", 131.0, fp=110.0, t_perturb=130.0)]
     bad, good = run_tasks(tasks, workers=2)
     assert bad.status == "diverged"
     assert 130.0 <= bad.t_fail <= 130.1, bad.t_fail

@@ -14,7 +14,7 @@ ROOT = Path(__file__).resolve().parent.parent
 #: Libraries and project packages a single run never uses (together about 1.5 s of
 #: imports when they came in with the CLI module).
 NOT_FOR_A_RUN = ("dask", "distributed", "pandas", "pyarrow", "matplotlib", "scipy.integrate",
-                 "scipy.optimize", "control", "analysis.forensics", "analysis.pipeline",
+                 "scipy.optimize", "control", "analysis.forensics", "analysis.pole_analysis",
                  "scara_cosim.report", "scara_cosim.sweep.store", "numba")
 
 # A fresh interpreter per case: this test process has long imported all of them.
@@ -62,10 +62,16 @@ def test_the_forensics_parser_names_the_forensics_rows():
     assert tuple(ROWS) == PAPER_CONTROLLERS
 
 
-def test_the_worker_plugin_is_still_importable_from_the_worker_module():
-    from scara_cosim.engine import plugin, worker
-
-    assert worker.PlantPlugin is plugin.PlantPlugin
+def test_the_engine_face_loads_the_worker_plugin_only_when_named():
+    """PlantPlugin subclasses distributed's WorkerPlugin: a worker's context must not load it."""
+    done = subprocess.run([sys.executable, "-c",
+                           "import sys; from scara_cosim.engine import WorkerContext; "
+                           "print('distributed' in sys.modules); "
+                           "from scara_cosim.engine import PlantPlugin; "
+                           "from scara_cosim.engine.plugin import PlantPlugin as home; "
+                           "print(PlantPlugin is home)"],
+                          cwd=ROOT, capture_output=True, text=True, timeout=60)
+    assert done.stdout.split() == ["False", "True"], done.stderr
 
 
 def test_run_checks_its_plant_values_without_the_sweep_package(tmp_path, fmu_path):

@@ -16,9 +16,9 @@ from scara_cosim.app.cli import main
 from scara_cosim.engine.cluster import Engine
 from scara_cosim.engine.worker import WorkerContext
 from scara_cosim.report.sweep import write_sweep_report
-from scara_cosim.study.experiments import RunTask, run_tasks
+from scara_cosim.study.experiments import ExperimentRun, run_tasks
 from scara_cosim.study.robustness import search_all
-from scara_cosim.sweep.execute import RunSetup, run_point
+from scara_cosim.sweep.execute import SweepSetup, run_point
 from scara_cosim.sweep.plan import columns, plan_runs
 from scara_cosim.sweep.runner import run_sweep
 from scara_cosim.sweep.spec import parse_spec
@@ -68,7 +68,7 @@ def spec():
 @pytest.fixture(scope="module")
 def serial(spec, fmu_path):
     """The rows computed in a plain loop in this process: the table every cluster must give."""
-    setup, context = RunSetup.from_spec(spec), WorkerContext(fmu_path)
+    setup, context = SweepSetup.from_spec(spec), WorkerContext(fmu_path)
     try:
         rows = [run_point(setup, p, context) for p in plan_runs(spec)]
     finally:
@@ -157,9 +157,9 @@ def _same_run(a, b):
 def test_study_runs_on_the_cluster_are_the_in_process_runs(engine):
     """Experiments and probes on Dask workers (their FMU copy, a reused plant) give the
     numbers of a fresh plant in this process, bit for bit, in the order of the tasks."""
-    tasks = [RunTask("id", 2.0, fp=30.0, t_perturb=1.0),
-             RunTask("pd", 2.0, overrides=(("fc1", 0.0),)),
-             RunTask("smcd", 1.5, dt=0.002), RunTask("pd", 1.0, fp=300.0, t_perturb=0.5)]
+    tasks = [ExperimentRun("id", 2.0, fp=30.0, t_perturb=1.0),
+             ExperimentRun("pd", 2.0, overrides=(("fc1", 0.0),)),
+             ExperimentRun("smcd", 1.5, dt=0.002), ExperimentRun("pd", 1.0, fp=300.0, t_perturb=0.5)]
     here = run_tasks(tasks, workers=1)
     there = run_tasks(tasks, engine=engine)
     assert [r.controller for r in there] == ["id", "pd", "smcd", "pd"]

@@ -9,18 +9,18 @@ import pytest
 from scipy import optimize, stats
 
 from scara_cosim.control.registry import make_controller
+from scara_cosim.engine.progress import RunProgress
+from scara_cosim.engine.worker import WorkerContext
 from scara_cosim.fmi.co_simulation import Plant
 from scara_cosim.fmi.instance import PlantError
 from scara_cosim.model.parameters import nominal_parameters
+from scara_cosim.model.trajectory import FlowerTrajectory
 from scara_cosim.sim.master import simulate
-from scara_cosim.engine.worker import WorkerContext
-from scara_cosim.sweep.execute import RunSetup, run_point
+from scara_cosim.sweep.execute import SweepSetup, run_point
 from scara_cosim.sweep.measurement import MeasuredController
 from scara_cosim.sweep.plan import plan_runs
-from scara_cosim.engine.progress import RunProgress
 from scara_cosim.sweep.spec import parse_spec
 from scara_cosim.sweep.summary import ecdf, rank_correlation, wilson_interval
-from scara_cosim.model.trajectory import FlowerTrajectory
 
 
 def _score_bounds(k, n, z):
@@ -131,7 +131,7 @@ after = 0.5
 
 def test_rows_on_a_reused_plant_equal_fresh_runs(fmu_path):
     spec = parse_spec(SPEC)
-    setup = RunSetup.from_spec(spec)
+    setup = SweepSetup.from_spec(spec)
     context = WorkerContext(fmu_path)
     try:
         rows = [run_point(setup, p, context) for p in plan_runs(spec)]
@@ -157,7 +157,7 @@ def test_rows_on_a_reused_plant_equal_fresh_runs(fmu_path):
 
 def test_rejected_value_is_a_row(fmu_path):
     spec = parse_spec(SPEC.replace("M22_0", "h_internal"))
-    setup = RunSetup.from_spec(spec)
+    setup = SweepSetup.from_spec(spec)
     context = WorkerContext(fmu_path)
     try:
         rows = [run_point(setup, p, context) for p in plan_runs(spec)]
@@ -217,7 +217,7 @@ def test_a_row_reruns_alone_with_scara_cosim_run(fmu_path, tmp_path, capsys):
     from scara_cosim.app.cli import main
 
     spec = parse_spec(RERUN)
-    setup, context = RunSetup.from_spec(spec), WorkerContext(fmu_path)
+    setup, context = SweepSetup.from_spec(spec), WorkerContext(fmu_path)
     try:
         points = plan_runs(spec)
         rows = [run_point(setup, p, context) for p in points]
@@ -260,15 +260,16 @@ def test_bad_plant_values_are_refused(value, fragments, capsys):
 def test_the_store_keeps_writing_where_it_was_opened(fmu_path, tmp_path, monkeypatch):
     # fmpy moves the working directory while another thread loads an FMU: a store
     # opened on a relative folder must not follow it
-    import pandas as pd
     from pathlib import Path
+
+    import pandas as pd
 
     from scara_cosim.sweep.store import RunStore
 
     spec = parse_spec(SPEC)
     context = WorkerContext(fmu_path)
     try:
-        rows = [run_point(RunSetup.from_spec(spec), p, context) for p in plan_runs(spec)]
+        rows = [run_point(SweepSetup.from_spec(spec), p, context) for p in plan_runs(spec)]
     finally:
         context.close()
     (tmp_path / "a").mkdir()

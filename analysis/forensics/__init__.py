@@ -1,4 +1,6 @@
 """Reading the paper's numbers: named hypotheses about what its authors ran, fitted to Table 1."""
 
-__all__ = ["runs", "hypotheses", "choices", "catalogue", "fit", "record", "consistency",
-           "thresholds", "verdict", "blocks", "plots", "engine_map", "pipeline"]
+from scara_cosim.faces import lazy_face
+
+# The face: every name in the __all__ of this package's modules, loaded on first use.
+__getattr__, __dir__ = lazy_face(__name__)

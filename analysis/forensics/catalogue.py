@@ -6,14 +6,14 @@ import itertools
 import math
 from collections.abc import Callable, Mapping
 
-from scara_cosim.control.registry import make_controller
-from scara_cosim.model.parameters import nominal_parameters
-from scara_cosim.sim.master import DEFAULT_DT
+from scara_cosim.control import make_controller
+from scara_cosim.model import nominal_parameters
+from scara_cosim.sim import DEFAULT_DT
 
-from .choices import (Setting, c21_skew, friction_label, friction_values, hypothesis,
-                      with_gains, with_values)
+from .choices import (Setting, c21_skew, friction_label, friction_values, hypothesis, with_gains,
+                      with_values)
 from .hypotheses import FreeParameter, Hypothesis
-from .runs import RunConfig
+from .runs import ForensicRun
 
 __all__ = ["ROWS", "row_hypotheses", "pd_hypotheses", "pdg_hypotheses", "id_hypotheses",
            "smcd_hypotheses", "surface_notes"]
@@ -95,7 +95,7 @@ def pd_hypotheses(s: Setting) -> list[Hypothesis]:
     base = s.base("pd")
     out = _common(row, s, "pd")
 
-    def start(b: RunConfig, v: Mapping[str, float]) -> RunConfig:
+    def start(b: ForensicRun, v: Mapping[str, float]) -> ForensicRun:
         return b.replace(q0=(v["q01"], v["q02"]))
 
     out += [

@@ -5,12 +5,11 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Callable, Mapping, Sequence
 
-from scara_cosim.model.parameters import nominal_parameters
-from scara_cosim.study.experiments import EXPERIMENTS
-from scara_cosim.study.specs import SMOOTH_FRICTION_EPS
+from scara_cosim.model import nominal_parameters
+from scara_cosim.study import EXPERIMENTS, SMOOTH_FRICTION_EPS
 
 from .hypotheses import FreeParameter, Hypothesis
-from .runs import RunConfig
+from .runs import ForensicRun
 
 __all__ = ["FRICTIONS", "friction_values", "friction_law_of", "friction_label", "c21_skew",
            "describe", "Setting", "hypothesis", "with_gains", "with_values"]
@@ -48,7 +47,7 @@ def friction_values(kind: str, eps: float | None = None) -> dict[str, float]:
 
 
 def friction_law_of(plant: Mapping[str, float]) -> str:
-    """Which of :data:`FRICTIONS` a run's plant changes (``RunConfig.plant``) amount to:
+    """Which of :data:`FRICTIONS` a run's plant changes (``ForensicRun.plant``) amount to:
     the inverse of :func:`friction_values`, whatever eps a smooth law has."""
     p = nominal_parameters()
     if plant.get("fc1", p.fc1) == 0.0 and plant.get("fc2", p.fc2) == 0.0:
@@ -80,7 +79,7 @@ def _plain(value):
     return value
 
 
-def describe(config: RunConfig) -> dict:
+def describe(config: ForensicRun) -> dict:
     """The fixed part of a configuration, in JSON-ready form, for the record."""
     out = {"controller": config.controller, "loop": config.loop, "t_end": config.t_end,
            "q0": list(config.q0)}
@@ -114,14 +113,14 @@ class Setting:
     fmu: str | None = None
     friction_eps: float = SMOOTH_FRICTION_EPS
 
-    def base(self, controller: str, **fields) -> RunConfig:
+    def base(self, controller: str, **fields) -> ForensicRun:
         """A run of ``controller`` as printed (sampled at 1 ms, sign friction, q0 = 0)."""
-        return RunConfig(controller, t_end=self.t_end, fmu=self.fmu, **fields)
+        return ForensicRun(controller, t_end=self.t_end, fmu=self.fmu, **fields)
 
 
-def hypothesis(row: str, name: str, description: str, base: RunConfig,
+def hypothesis(row: str, name: str, description: str, base: ForensicRun,
                free: Sequence[FreeParameter] = (),
-               apply: Callable[[RunConfig, Mapping[str, float]], RunConfig] | None = None,
+               apply: Callable[[ForensicRun, Mapping[str, float]], ForensicRun] | None = None,
                notes: Callable[[Mapping[str, float]], dict] | None = None,
                local_fits: int = 1, **fixed_words) -> Hypothesis:
     """A hypothesis whose runs are ``base`` changed by ``apply(base, values)``.
@@ -132,7 +131,7 @@ def hypothesis(row: str, name: str, description: str, base: RunConfig,
     if free and apply is None:
         raise ValueError(f"hypothesis {name!r} has free parameters but no way to apply them")
 
-    def configure(values: Mapping[str, float]) -> RunConfig:
+    def configure(values: Mapping[str, float]) -> ForensicRun:
         return apply(base, values) if free else base
 
     fixed = describe(base)
@@ -147,7 +146,7 @@ def with_gains(mapping: Mapping[str, str | tuple[str, str]]):
     ``{"kp": "kp"}`` sets gain kp to the free value kp (both joints);
     ``{"kp": ("kp1", "kp2")}`` sets it per joint.
     """
-    def apply(base: RunConfig, values: Mapping[str, float]) -> RunConfig:
+    def apply(base: ForensicRun, values: Mapping[str, float]) -> ForensicRun:
         gains = dict(base.gains)
         for gain, source in mapping.items():
             if isinstance(source, tuple):
@@ -167,7 +166,7 @@ def with_values(plant: Mapping[str, str] = (), model: Mapping[str, str] = (),
     """
     plant, model, fields = dict(plant), dict(model), dict(fields)
 
-    def apply(base: RunConfig, values: Mapping[str, float]) -> RunConfig:
+    def apply(base: ForensicRun, values: Mapping[str, float]) -> ForensicRun:
         p = dict(base.plant) | {k: float(values[v]) for k, v in plant.items()}
         m = dict(base.model) | {k: float(values[v]) for k, v in model.items()}
         f = {k: float(values[v]) for k, v in fields.items()}

@@ -6,7 +6,8 @@ import math
 from collections.abc import Mapping, Sequence
 
 import numpy as np
-from scara_cosim.study.paper import PAPER_CONTROLLERS
+
+from scara_cosim.study import PAPER_CONTROLLERS
 
 from .choices import FRICTIONS
 from .fit import Evaluator, FitResult, log_residuals

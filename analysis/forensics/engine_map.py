@@ -6,22 +6,22 @@ import dataclasses
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
-from scara_cosim.engine.cluster import Engine
+from scara_cosim.engine import Engine
 
 from .fit import Mapper
-from .runs import RunConfig
-from .thresholds import ScanTask
+from .runs import ForensicRun
+from .thresholds import FpScan
 
 __all__ = ["engine_mapper", "engine_concurrency"]
 
 
 def _here(item, fmu: str):
-    """``item`` (a RunConfig or a ScanTask) pointed at the FMU file of this process."""
-    if isinstance(item, ScanTask):
+    """``item`` (a ForensicRun or a FpScan) pointed at the FMU file of this process."""
+    if isinstance(item, FpScan):
         return dataclasses.replace(item, config=item.config.replace(fmu=fmu))
-    if isinstance(item, RunConfig):
+    if isinstance(item, ForensicRun):
         return item.replace(fmu=fmu)
-    raise TypeError(f"the forensics maps RunConfig or ScanTask items, not {type(item).__name__}")
+    raise TypeError(f"the forensics maps ForensicRun or FpScan items, not {type(item).__name__}")
 
 
 def _on_worker(item, handle, function: Callable, stepper: str):

@@ -16,13 +16,13 @@ from __future__ import annotations
 import dataclasses
 import math
 import threading
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 from scipy.optimize import least_squares
 
 from .hypotheses import Hypothesis
-from .runs import RunConfig, RunIndexes, run_indexes
+from .runs import ForensicRun, RunIndexes, run_indexes
 
 __all__ = ["Mapper", "serial_map", "Evaluator", "PENALTY", "log_residuals", "RoundCheck",
            "FitResult", "fit_hypothesis", "round_significant"]
@@ -57,14 +57,14 @@ class Evaluator:
     """
 
     def __init__(self, mapper: Mapper = serial_map,
-                 run: Callable[[RunConfig], RunIndexes] = run_indexes) -> None:
+                 run: Callable[[ForensicRun], RunIndexes] = run_indexes) -> None:
         self.mapper, self.run = mapper, run
-        self._cache: dict[RunConfig, RunIndexes] = {}
+        self._cache: dict[ForensicRun, RunIndexes] = {}
         self._lock = threading.Lock()
         self.runs = 0
         self.run_time = 0.0
 
-    def __call__(self, configs: Sequence[RunConfig]) -> list[RunIndexes]:
+    def __call__(self, configs: Sequence[ForensicRun]) -> list[RunIndexes]:
         """Indexes of every configuration, in order (one batch through the map)."""
         with self._lock:
             todo = list(dict.fromkeys(c for c in configs if c not in self._cache))

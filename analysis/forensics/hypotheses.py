@@ -7,7 +7,7 @@ import math
 from collections.abc import Callable, Mapping, Sequence
 from types import MappingProxyType
 
-from .runs import RunConfig
+from .runs import ForensicRun
 
 __all__ = ["FreeParameter", "Hypothesis"]
 
@@ -73,7 +73,7 @@ class Hypothesis:
     fixed : mapping
         The modelling choices held fixed, for the record (JSON-ready values).
     configure : callable
-        ``configure(values) -> RunConfig`` for a mapping of free-parameter values.
+        ``configure(values) -> ForensicRun`` for a mapping of free-parameter values.
     notes : callable, optional
         ``notes(values) -> dict`` of derived facts for the record (e.g. whether an SMCD
         surface meets lp^2 > 4 ld li).
@@ -86,7 +86,7 @@ class Hypothesis:
     description: str
     free: tuple[FreeParameter, ...]
     fixed: Mapping[str, object]
-    configure: Callable[[Mapping[str, float]], RunConfig]
+    configure: Callable[[Mapping[str, float]], ForensicRun]
     notes: Callable[[Mapping[str, float]], dict] | None = None
     local_fits: int = 1
 
@@ -113,7 +113,7 @@ class Hypothesis:
         return [{p.name: p.starts[min(i, len(p.starts) - 1)] for p in self.free}
                 for i in range(n)]
 
-    def config(self, values: Mapping[str, float]) -> RunConfig:
+    def config(self, values: Mapping[str, float]) -> ForensicRun:
         """The run for the free values ``values`` (every free parameter must be given)."""
         missing = [p.name for p in self.free if p.name not in values]
         if missing:

@@ -6,9 +6,8 @@ import functools
 
 import numpy as np
 
-from scara_cosim.model.parameters import PlantParameters, nominal_parameters
-from scara_cosim.model.trajectory import FlowerTrajectory, ReferenceTable
-from scara_cosim.sim.master import step_count
+from scara_cosim.model import FlowerTrajectory, PlantParameters, ReferenceTable, nominal_parameters
+from scara_cosim.sim import step_count
 
 __all__ = ["SharedReference", "run_reference", "clear_references"]
 

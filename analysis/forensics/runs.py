@@ -9,16 +9,15 @@ from collections.abc import Mapping
 
 import numpy as np
 
-from scara_cosim.sim.continuous import simulate_continuous
-from scara_cosim.control.registry import make_controller
-from scara_cosim.sim.master import DEFAULT_DT, RunResult, simulate
-from scara_cosim.model.parameters import nominal_parameters
-from scara_cosim.fmi.co_simulation import Plant
-from scara_cosim.study.experiments import EXPERIMENTS
+from scara_cosim.control import make_controller
+from scara_cosim.fmi import Plant
+from scara_cosim.model import nominal_parameters
+from scara_cosim.sim import DEFAULT_DT, RunResult, simulate, simulate_continuous
+from scara_cosim.study import EXPERIMENTS
 
 from .reference import run_reference
 
-__all__ = ["LOOPS", "RULES", "INDEXES", "RunConfig", "RunIndexes", "run_indexes",
+__all__ = ["LOOPS", "RULES", "INDEXES", "ForensicRun", "RunIndexes", "run_indexes",
            "rectangle_indexes"]
 
 #: How the controller meets the plant: held over each step (the co-simulation), or
@@ -36,7 +35,7 @@ def _pairs(value: Mapping | tuple) -> tuple:
 
 
 @dataclasses.dataclass(frozen=True)
-class RunConfig:
+class ForensicRun:
     """Everything that defines one run of experiment 1 for the forensics (hashable, picklable).
 
     Attributes
@@ -89,7 +88,7 @@ class RunConfig:
         if not (math.isfinite(self.t_end) and self.t_end >= self.dt):
             raise ValueError(f"t_end={self.t_end!r} must be finite and >= dt")
 
-    def replace(self, **changes) -> RunConfig:
+    def replace(self, **changes) -> ForensicRun:
         """This configuration with some fields changed."""
         return dataclasses.replace(self, **changes)
 
@@ -143,7 +142,7 @@ def rectangle_indexes(result: RunResult) -> tuple[float, float, float, float]:
     return (float(dt @ ex2), float(dt @ ey2), float(dt @ (t * ex2)), float(dt @ (t * ey2)))
 
 
-def _sampled(config: RunConfig, plant: Plant | None, stepper: str) -> RunIndexes:
+def _sampled(config: ForensicRun, plant: Plant | None, stepper: str) -> RunIndexes:
     own = plant is None
     plant = Plant(config.fmu) if own else plant
     try:
@@ -161,7 +160,7 @@ def _sampled(config: RunConfig, plant: Plant | None, stepper: str) -> RunIndexes
     return RunIndexes("ok", (m.ise_x, m.ise_y, m.itse_x, m.itse_y))
 
 
-def _continuous(config: RunConfig) -> RunIndexes:
+def _continuous(config: ForensicRun) -> RunIndexes:
     params = dataclasses.replace(nominal_parameters(), **dict(config.plant))
     res = simulate_continuous(config.build_controller(), config.t_end, q0=config.q0,
                               plant_params=params, fmu=config.fmu)
@@ -170,7 +169,7 @@ def _continuous(config: RunConfig) -> RunIndexes:
     return RunIndexes("ok", (*res.ise, *res.itse))
 
 
-def run_indexes(config: RunConfig, plant: Plant | None = None,
+def run_indexes(config: ForensicRun, plant: Plant | None = None,
                 stepper: str = "auto") -> RunIndexes:
     """Run ``config`` in this process and return its indexes; never raises on divergence.
 

@@ -23,16 +23,15 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
-from scara_cosim.sim.master import Master
-from scara_cosim.study.experiments import EXPERIMENTS
-from scara_cosim.study.paper import PAPER_FP_TOLERATED
-from scara_cosim.fmi.co_simulation import Plant
-from scara_cosim.model.dynamics import fp_ceiling
+from scara_cosim.fmi import Plant
+from scara_cosim.model import fp_ceiling
+from scara_cosim.sim import Master
+from scara_cosim.study import EXPERIMENTS, PAPER_FP_TOLERATED
 
 from .reference import run_reference
-from .runs import RunConfig
+from .runs import ForensicRun
 
-__all__ = ["ScanTask", "FpRun", "Criterion", "CRITERIA", "scan_grid", "scan_fp",
+__all__ = ["FpScan", "PerturbedRun", "Criterion", "CRITERIA", "scan_grid", "scan_fp",
            "bound_interval", "judge_criteria", "scan_tasks", "scan_record"]
 
 BIN = 0.1  # s: resolution of the kept error-norm series
@@ -41,14 +40,14 @@ _SPAN = EXPERIMENTS[2].t_end - EXPERIMENTS[2].t_perturb
 
 
 @dataclasses.dataclass(frozen=True)
-class ScanTask:
+class FpScan:
     """One controller's FP scan (picklable).
 
     Attributes
     ----------
     key : str
         Name of the scan (row and hypothesis).
-    config : RunConfig
+    config : ForensicRun
         The controller, plant and start of experiment 1's hypothesis.
     fps : tuple of float
         Candidate FP values, increasing.
@@ -57,14 +56,14 @@ class ScanTask:
     """
 
     key: str
-    config: RunConfig
+    config: ForensicRun
     fps: tuple[float, ...]
     t_perturb: float = EXPERIMENTS[2].t_perturb
     t_end: float = EXPERIMENTS[2].t_end
 
 
 @dataclasses.dataclass(frozen=True)
-class FpRun:
+class PerturbedRun:
     """The second half of experiment 2 at one FP.
 
     Attributes
@@ -100,7 +99,7 @@ def _bins(t: np.ndarray, norm: np.ndarray, t0: float) -> np.ndarray:
     return out
 
 
-def scan_fp(task: ScanTask, plant: Plant | None = None, stepper: str = "auto") -> list[FpRun]:
+def scan_fp(task: FpScan, plant: Plant | None = None, stepper: str = "auto") -> list[PerturbedRun]:
     """Run ``task`` in this process: experiment 2's second half at every FP.
 
     ``plant`` is an instance to reuse (left open); one is made and closed otherwise.
@@ -122,7 +121,7 @@ def scan_fp(task: ScanTask, plant: Plant | None = None, stepper: str = "auto") -
             master.run_until()
             res = master.result()
             after = res.log.t >= task.t_perturb
-            out.append(FpRun(float(fp), res.status, res.t_fail,
+            out.append(PerturbedRun(float(fp), res.status, res.t_fail,
                              _bins(res.log.t[after], res.log.error_norm[after], task.t_perturb)))
     finally:
         master.free()  # its snapshot; the plant is not the master's own
@@ -149,7 +148,7 @@ class Criterion:
     end: float | None
     words: str
 
-    def metric(self, run: FpRun, span: float) -> float:
+    def metric(self, run: PerturbedRun, span: float) -> float:
         """Largest error norm in the window; inf when the run failed before its end."""
         if run.status != "ok":
             return math.inf
@@ -174,7 +173,7 @@ def _criteria() -> tuple[Criterion, ...]:
 CRITERIA = _criteria()
 
 
-def bound_interval(runs: Sequence[FpRun], paper_fp: float, crit: Criterion, span: float,
+def bound_interval(runs: Sequence[PerturbedRun], paper_fp: float, crit: Criterion, span: float,
                    delta: float) -> tuple[float, float]:
     """(L, U): bounds b in (L, U] make the largest tolerated FP lie in [FP - delta, FP + delta].
 
@@ -189,7 +188,7 @@ def bound_interval(runs: Sequence[FpRun], paper_fp: float, crit: Criterion, span
     return lower, upper
 
 
-def judge_criteria(scans: Mapping[str, Sequence[FpRun]], *, span: float = _SPAN,
+def judge_criteria(scans: Mapping[str, Sequence[PerturbedRun]], *, span: float = _SPAN,
                    paper: Mapping[str, float] = PAPER_FP_TOLERATED) -> dict:
     """For every criterion: which bounds give each paper value, and whether one gives all.
 
@@ -227,14 +226,14 @@ def _num(x: float) -> float | None:
     return float(x) if math.isfinite(x) else None
 
 
-def scan_tasks(configs: Mapping[str, RunConfig], *, quick: bool = False, t_perturb: float,
-               t_end: float, prefix: str) -> list[ScanTask]:
+def scan_tasks(configs: Mapping[str, ForensicRun], *, quick: bool = False, t_perturb: float,
+               t_end: float, prefix: str) -> list[FpScan]:
     """One scan per row, around that row's paper value (``configs`` maps row to its run)."""
-    return [ScanTask(f"{prefix}:{row}", cfg, scan_grid(PAPER_FP_TOLERATED[row], quick),
+    return [FpScan(f"{prefix}:{row}", cfg, scan_grid(PAPER_FP_TOLERATED[row], quick),
                      t_perturb, t_end) for row, cfg in configs.items()]
 
 
-def scan_record(runs: Sequence[FpRun], default: Criterion, bound: float, span: float) -> dict:
+def scan_record(runs: Sequence[PerturbedRun], default: Criterion, bound: float, span: float) -> dict:
     """JSON-ready scan: per FP its status and peak error, and the largest FP our criterion takes."""
     peaks = [default.metric(r, span) for r in runs]
     passed = [r.fp for r, m in zip(runs, peaks) if m < bound]

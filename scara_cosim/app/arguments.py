@@ -6,7 +6,7 @@ import argparse
 import math
 from pathlib import Path
 
-from scara_cosim.sim.master import LOOPS  # the CLI's parsers import the master anyway
+from scara_cosim.sim import LOOPS  # the CLI's parsers import the master anyway
 
 __all__ = ["count", "positive", "add_engine_flags", "add_cluster_flags", "add_loop_flag",
            "refuse_uncompiled", "writable_dir", "writable_file"]

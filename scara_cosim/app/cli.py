@@ -13,27 +13,26 @@ from pathlib import Path
 # runs, so that one sub-command never pays for another's libraries (Dask, scipy,
 # python-control, matplotlib, pandas: tests/test_startup.py checks that `run` and
 # `--help` load none of them).
-from analysis.settings import ANALYSIS_SIZES
-from scara_cosim.control.registry import CONTROLLERS, ControllerError
-from scara_cosim.engine.cluster import EngineError
-from scara_cosim.fmi.build import FmuBuildError, fmu_path
-from scara_cosim.fmi.instance import PlantError  # the master loads the adapter anyway
-from scara_cosim.sim.master import DEFAULT_DIVERGENCE_BOUND, DEFAULT_DT
-from scara_cosim.study.experiments import QUICK_SCALE, TOLERATED_ERROR, experiment
-from scara_cosim.study.robustness import FP_SEARCH_TOL
-from scara_cosim.study.specs import study_labels, study_specs
+from analysis import FULL_SIZES, QUICK_SIZES
+from scara_cosim.control import CONTROLLERS, ControllerError
+from scara_cosim.engine import EngineError
+from scara_cosim.fmi import PlantError  # the master loads the adapter anyway
+from scara_cosim.fmi import FmuBuildError, fmu_path
+from scara_cosim.sim import DEFAULT_DIVERGENCE_BOUND, DEFAULT_DT
+from scara_cosim.study import (FP_SEARCH_TOL, QUICK_SCALE, TOLERATED_ERROR, experiment,
+                               study_labels, study_specs)
 
 from .arguments import (add_cluster_flags, add_engine_flags, add_loop_flag, positive,
                         refuse_uncompiled, writable_dir, writable_file)
 from .forensics_command import add_forensics, cmd_forensics
-from .sweep_command import add_sweep_parser, sweep_command
+from .sweep_command import add_sweep_parser, run_sweep_command
 
 __all__ = ["main", "build_parser"]
 
 
 def _progress(args: argparse.Namespace, label: str, unit: str = "runs"):
     """The one progress line of every command (plain lines when stderr is no terminal)."""
-    from scara_cosim.engine.progress import RunProgress
+    from scara_cosim.engine import RunProgress
 
     return RunProgress(label, quiet=args.quiet, unit=unit, failures=False)
 
@@ -73,7 +72,7 @@ def _plant_values(parser, args) -> tuple[float, float, dict]:
     """FP, t_perturb and the other FMU parameters of ``run --plant``, each checked."""
     if not args.plant:
         return args.fp, args.t_perturb, {}
-    from scara_cosim.model.parameters import ParameterError, check_parameter
+    from scara_cosim.model import ParameterError, check_parameter
 
     values = {}
     for name, value in args.plant:
@@ -190,7 +189,7 @@ def _add_analyse(sub) -> None:
                          description="python-control analysis: SMCD surface roots, "
                                      "frozen-time poles along the flower, poles against FP.")
     ana.add_argument("--out", type=Path, required=True, help="output folder")
-    quick, full = ANALYSIS_SIZES[True], ANALYSIS_SIZES[False]
+    quick, full = QUICK_SIZES, FULL_SIZES
     ana.add_argument("--quick", action="store_true",
                      help=f"{quick['n_points']} points, {quick['n_fp']} FP values, tolerance "
                           f"{quick['tol']:g} (instead of {full['n_points']}, {full['n_fp']}, "
@@ -237,10 +236,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _cmd_run(parser, args) -> int:
-    from scara_cosim.control.registry import make_controller
-    from scara_cosim.fmi.co_simulation import Plant
-    from scara_cosim.sim.master import simulate
-    from scara_cosim.study.experiments import write_json
+    from scara_cosim.control import make_controller
+    from scara_cosim.fmi import Plant
+    from scara_cosim.sim import simulate, write_json
 
     if args.t_end < args.dt:
         parser.error(f"--t-end {args.t_end!r} must be >= --dt {args.dt!r}")
@@ -281,7 +279,8 @@ def _cmd_run(parser, args) -> int:
 
 
 def _cmd_experiment(parser, args) -> int:
-    from scara_cosim.study.experiments import results_as_dicts, run_experiment, write_json
+    from scara_cosim.sim import write_json
+    from scara_cosim.study import results_as_dicts, run_experiment
 
     from .experiment_outputs import write_experiment_outputs  # matplotlib only when drawing
 
@@ -309,7 +308,7 @@ def _report_errors(results) -> int:
 
 
 def _search(args, controllers):
-    from scara_cosim.study.robustness import ToleranceCriterion, search_all
+    from scara_cosim.study import ToleranceCriterion, search_all
 
     exp = experiment(2, args.quick)
     return search_all(controllers, workers=args.workers, scheduler=args.scheduler,
@@ -320,7 +319,7 @@ def _search(args, controllers):
 
 
 def _cmd_robustness(parser, args) -> int:
-    from scara_cosim.study.experiments import write_json
+    from scara_cosim.sim import write_json
 
     out = writable_dir(parser, args.out)
     searches = _search(args, _study(parser, args))
@@ -344,9 +343,8 @@ def _study(parser, args):
 
 
 def _cmd_analyse(parser, args) -> int:
-    from analysis.pipeline import write_analysis
-    from analysis.tasks import engine_mapper
-    from scara_cosim.engine.cluster import Engine
+    from analysis import engine_mapper, write_analysis
+    from scara_cosim.engine import Engine
 
     out = writable_dir(parser, args.out)
     rob = None
@@ -366,8 +364,9 @@ def _cmd_analyse(parser, args) -> int:
 
 
 def _cmd_reproduce(parser, args) -> int:
-    from .reproduce import run_reproduction
-    from scara_cosim.study.robustness import ToleranceCriterion
+    from scara_cosim.study import ToleranceCriterion
+
+    from .orchestration import run_reproduction
 
     out = writable_dir(parser, args.out)
     writable_file(parser, "--docs", args.docs)
@@ -397,7 +396,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"scara-cosim: {exc}", file=sys.stderr)
         return 2
     handlers = {"run": _cmd_run, "experiment": _cmd_experiment, "robustness": _cmd_robustness,
-                "analyse": _cmd_analyse, "reproduce": _cmd_reproduce, "sweep": sweep_command,
+                "analyse": _cmd_analyse, "reproduce": _cmd_reproduce, "sweep": run_sweep_command,
                 "forensics": _cmd_forensics}
     try:
         return handlers[args.command](parser, args)

@@ -5,12 +5,11 @@ from __future__ import annotations
 from collections.abc import Callable, Mapping
 from types import MappingProxyType
 
-from analysis.pipeline import format_roots
-from scara_cosim.control.joint_space import PAPER_PD_GAINS
-from scara_cosim.model.parameters import nominal_parameters
-from scara_cosim.report.document import Bullets, Heading, Text
-from scara_cosim.study.paper import PAPER_TABLE1
-from scara_cosim.study.specs import Difference, short_label
+from analysis import format_roots
+from scara_cosim.control import PAPER_PD_GAINS
+from scara_cosim.model import nominal_parameters
+from scara_cosim.report import Bullets, Heading, Text
+from scara_cosim.study import PAPER_TABLE1, Difference, short_label
 
 from .forensic_differences import (c21_clause, forensic_clause, loop_entry, space_clause,
                                    start_pose_clause, surface_clause, threshold_clause)

@@ -5,10 +5,9 @@ from __future__ import annotations
 from collections.abc import Mapping
 from pathlib import Path
 
-from scara_cosim.report.drawing import Drawer
-from scara_cosim.report.figures import plot_errors, plot_tracking
-from scara_cosim.sim.master import RunResult
-from scara_cosim.study.experiments import experiment, write_logs
+from scara_cosim.report import Drawer, plot_errors, plot_tracking
+from scara_cosim.sim import RunResult
+from scara_cosim.study import experiment, write_logs
 
 __all__ = ["write_experiment_outputs"]
 

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 
-from analysis.forensics.verdict import format_values, row_sentence, threshold_sentence
-from scara_cosim.study.paper import PAPER_CONTROLLERS, PAPER_LABELS
+from analysis.forensics import format_values, row_sentence, threshold_sentence
+from scara_cosim.study import PAPER_CONTROLLERS, PAPER_LABELS
 
 __all__ = ["forensic_clause", "surface_clause", "start_pose_clause", "c21_clause",
            "threshold_clause", "loop_entry", "space_clause"]

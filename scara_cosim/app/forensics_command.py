@@ -8,15 +8,15 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from analysis.settings import FORENSICS_QUICK_T_END
-from scara_cosim.fmi.build import resolve_fmu
-from scara_cosim.study.paper import PAPER_CONTROLLERS
+from analysis import FORENSICS_QUICK_T_END
+from scara_cosim.fmi import resolve_fmu
+from scara_cosim.study import PAPER_CONTROLLERS
 
 from .arguments import add_engine_flags
 
 if TYPE_CHECKING:
-    from scara_cosim.engine.cluster import Engine
-    from scara_cosim.report.drawing import Drawer
+    from scara_cosim.engine import Engine
+    from scara_cosim.report import Drawer
 
 # The forensics (scipy's optimiser, the continuous loop's solve_ivp) load in the handler:
 # the parser names the rows by the paper's controllers, which are the rows of its Table 1
@@ -26,7 +26,7 @@ __all__ = ["add_forensics", "cmd_forensics", "forensics_phase"]
 
 
 def _rows(text: str) -> tuple[str, ...]:
-    from analysis.forensics.pipeline import parse_rows
+    from analysis.forensics import parse_rows
 
     try:
         return parse_rows(text)
@@ -64,8 +64,8 @@ def forensics_phase(out: Path, engine: Engine, *, rows: Sequence[str] = PAPER_CO
     ``drawer`` draws the figure (here, before returning, when omitted). Returns the
     forensics.json content and the files written (name to path).
     """
-    from analysis.forensics.engine_map import engine_concurrency, engine_mapper
-    from analysis.forensics.pipeline import run_forensics, write_forensics_outputs
+    from analysis.forensics import (engine_concurrency, engine_mapper, run_forensics,
+                                    write_forensics_outputs)
 
     fmu = str(resolve_fmu(fmu))
     data = run_forensics(rows, quick=quick, mapper=engine_mapper(engine, fmu, loop),
@@ -77,8 +77,8 @@ def forensics_phase(out: Path, engine: Engine, *, rows: Sequence[str] = PAPER_CO
 
 def cmd_forensics(parser: argparse.ArgumentParser, args, progress) -> int:
     """Handler: ``progress(label, unit)`` makes the progress callbacks."""
-    from analysis.forensics.verdict import row_sentence
-    from scara_cosim.engine.cluster import Engine
+    from analysis.forensics import row_sentence
+    from scara_cosim.engine import Engine
 
     with Engine.for_batch(args.workers, args.scheduler) as engine:
         data, files = forensics_phase(args.out, engine, rows=args.rows, quick=args.quick,

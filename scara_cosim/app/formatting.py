@@ -7,7 +7,7 @@ from collections.abc import Mapping
 
 import numpy as np
 
-from scara_cosim.sim.master import RunResult
+from scara_cosim.sim import RunResult
 
 __all__ = ["percent_difference", "num", "fp_text", "metric", "max_error_after"]
 

@@ -8,15 +8,15 @@ import subprocess
 from collections.abc import Mapping
 from pathlib import Path
 
-from scara_cosim.sim.master import RunResult
-from scara_cosim.study.robustness import FpSearchResult
+from scara_cosim.sim import RunResult
+from scara_cosim.study import FpSearchResult
 
 from .formatting import max_error_after
-from .reproduction import Reproduction
+from .results import StudyResults
 
-__all__ = ["REPORT_FIGURES", "report_data"]
+__all__ = ["REPORT_FIGURES", "collect_report_data"]
 
-#: The figures the report shows, by their key in :attr:`Reproduction.files`.
+#: The figures the report shows, by their key in :attr:`StudyResults.files`.
 REPORT_FIGURES = ("fig3", "fig4", "fig5", "fig6", "fp_search", "analysis_max_real_vs_fp",
                   "analysis_pole_map", "analysis_pole_migration", "forensics_residuals")
 #: What of a hypothesis the report does not show (forensics.json keeps it all).
@@ -57,7 +57,7 @@ def _analysis(data: Mapping) -> dict:
                                     "settings")}, "nominal": nominal}
 
 
-def _uncertainty(rep: Reproduction) -> dict | None:
+def _uncertainty(rep: StudyResults) -> dict | None:
     """The uncertainty sweep's summary, spec, time and figure names (None: not run)."""
     u = rep.uncertainty
     if u is None:
@@ -92,7 +92,7 @@ def _gains(spec) -> dict:
     return {name: _plain(value) for name, value in spec.build().gains().items()}
 
 
-def report_data(rep: Reproduction) -> dict:
+def collect_report_data(rep: StudyResults) -> dict:
     """Everything the report states, from one reproduction, as JSON-ready data.
 
     The report is rendered from this alone (:func:`~.reproduction_report.build_report`),

@@ -4,12 +4,11 @@ from __future__ import annotations
 
 import argparse
 import sys
-from collections.abc import Sequence
 from pathlib import Path
 
 from .arguments import add_engine_flags, count, refuse_uncompiled, writable_dir
 
-__all__ = ["add_sweep_parser", "sweep_command"]
+__all__ = ["add_sweep_parser", "run_sweep_command"]
 
 
 def add_sweep_parser(sub) -> argparse.ArgumentParser:
@@ -36,13 +35,11 @@ def add_sweep_parser(sub) -> argparse.ArgumentParser:
     return run
 
 
-def sweep_command(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
+def run_sweep_command(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
     """Run ``sweep run``; bad specs, folders and schedulers exit 2 before any run starts."""
-    from scara_cosim.engine.cluster import EngineError
-    from scara_cosim.report.sweep import write_sweep_report
-    from scara_cosim.sweep.runner import run_sweep
-    from scara_cosim.sweep.spec import SpecError, load_spec
-    from scara_cosim.sweep.store import StoreError
+    from scara_cosim.engine import EngineError
+    from scara_cosim.report import write_sweep_report
+    from scara_cosim.sweep import SpecError, StoreError, load_spec, run_sweep
 
     parser = getattr(args, "sweep_parser", parser)
     try:

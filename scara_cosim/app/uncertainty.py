@@ -8,14 +8,11 @@ import shutil
 from collections.abc import Sequence
 from pathlib import Path
 
-from scara_cosim.engine.cluster import Engine
-from scara_cosim.report.drawing import Drawer
-from scara_cosim.report.sweep_figures import plot_ise_ecdf, plot_success
-from scara_cosim.study.experiments import ControllerSpec
-from scara_cosim.sweep.runner import SPEC_COPY, run_sweep
-from scara_cosim.sweep.spec import SweepSpec, load_spec
-from scara_cosim.sweep.store import MANIFEST, read_runs
-from scara_cosim.sweep.summary import COMPLETED
+from scara_cosim.engine import Engine
+from scara_cosim.report import Drawer, plot_ise_ecdf, plot_success
+from scara_cosim.study import ControllerSpec
+from scara_cosim.sweep import (COMPLETED, MANIFEST, SPEC_COPY, SweepSpec, load_spec, read_runs,
+                               run_sweep)
 
 __all__ = ["UNCERTAINTY_SPEC", "UNCERTAINTY_DIR", "UncertaintyStudy", "uncertainty_spec",
            "run_uncertainty", "draw_uncertainty"]

@@ -1,8 +1,6 @@
 """Control layer: the controller interface, the control laws and their registry."""
 
-from .base import *  # noqa: F401,F403  (the face: every public name of the two modules)
-from .base import __all__ as _base_names
-from .registry import *  # noqa: F401,F403
-from .registry import __all__ as _registry_names
+from ..faces import lazy_face
 
-__all__ = [*_base_names, *_registry_names]
+# The face: every name in the __all__ of this package's modules, loaded on first use.
+__getattr__, __dir__ = lazy_face(__name__)

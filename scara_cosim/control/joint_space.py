@@ -5,8 +5,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from types import MappingProxyType
 
-from scara_cosim.model.dynamics import model_coefficients
-from scara_cosim.model.parameters import PlantParameters, nominal_parameters
+from scara_cosim.model import PlantParameters, model_coefficients, nominal_parameters
 
 from .base import Controller, diagonal_gain
 from .laws import id_law, pd_law, pdg_law

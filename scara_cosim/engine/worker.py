@@ -9,16 +9,14 @@ from __future__ import annotations
 import dataclasses
 import functools
 import threading
-from importlib import import_module
 from pathlib import Path
 
 import numpy as np
 
-from ..fmi.co_simulation import Plant
-from ..model.parameters import nominal_parameters
-from ..model.trajectory import FlowerTrajectory, ReferenceTable
+from ..fmi import Plant
+from ..model import FlowerTrajectory, ReferenceTable, nominal_parameters
 
-__all__ = ["WorkerContext", "PlantPlugin", "plugin_name", "worker_context", "FmuOnWorkers",
+__all__ = ["WorkerContext", "plugin_name", "worker_context", "FmuOnWorkers",
            "FmuHere"]
 
 _REFERENCE_CACHE = 2  # a chunk is contiguous in plan order, so mostly one dt at a time
@@ -134,11 +132,3 @@ class FmuHere:
     def context(self) -> WorkerContext:
         """This process's context."""
         return self._context
-
-
-def __getattr__(name: str):
-    # PlantPlugin subclasses distributed's WorkerPlugin, so it lives in .plugin and loads
-    # on first use; it stays importable from here.
-    if name == "PlantPlugin":
-        return import_module(".plugin", __package__).PlantPlugin
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

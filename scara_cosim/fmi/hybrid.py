@@ -9,7 +9,8 @@ from pathlib import Path
 import numpy as np
 from fmpy.fmi1 import FMICallException
 
-from scara_cosim.model.parameters import PlantParameters
+from scara_cosim.model import PlantParameters
+
 from .model_exchange import ModelExchangePlant, PlantEvaluationError
 
 __all__ = ["N_INDICATORS", "HybridPlant"]

@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 from fmpy.fmi1 import FMICallException
 
-from scara_cosim.model.parameters import PlantParameters, nominal_parameters
+from scara_cosim.model import PlantParameters, nominal_parameters
 
 from .instance import FmuInstance
 

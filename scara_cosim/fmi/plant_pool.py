@@ -8,7 +8,7 @@ import threading
 from collections.abc import Iterator, Sequence
 from pathlib import Path
 
-from scara_cosim.model.parameters import PlantParameters
+from scara_cosim.model import PlantParameters
 
 from .build import resolve_fmu
 from .model_exchange import ModelExchangePlant

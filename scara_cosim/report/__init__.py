@@ -1,3 +1,6 @@
 """Report layer: the document model and the figures of runs."""
 
-__all__: list[str] = []
+from ..faces import lazy_face
+
+# The face: every name in the __all__ of this package's modules, loaded on first use.
+__getattr__, __dir__ = lazy_face(__name__)

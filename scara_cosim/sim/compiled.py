@@ -28,10 +28,8 @@ from numba import types
 from numba.extending import register_jitable
 
 from scara_cosim.control import laws
-from scara_cosim.fmi.co_simulation import INPUT_NAMES, OUTPUT_NAMES
-from scara_cosim.fmi.instance import FmiStatus
-from scara_cosim.model import dynamics, trajectory
-from scara_cosim.model.trajectory import XD, YD
+from scara_cosim.fmi import INPUT_NAMES, OUTPUT_NAMES, FmiStatus
+from scara_cosim.model import XD, YD, dynamics, trajectory
 
 __all__ = ["LAW_SIGNATURE", "LawCompileError", "clear_stale_cache", "OK", "GET_FAILED",
            "OFF_BOUND", "NON_FINITE_TORQUE", "SET_FAILED", "STEP_FAILED", "compile_law",
@@ -267,8 +265,8 @@ class CompiledLoop:
 def warm_up(fmu) -> tuple[float, int]:
     """Load the loop for ``fmu``'s FMI version and every built-in law, compiling what the
     cache does not hold; (seconds it took, how many functions were compiled anew)."""
-    from scara_cosim.control.registry import CONTROLLERS
-    from scara_cosim.fmi.co_simulation import Plant
+    from scara_cosim.control import CONTROLLERS
+    from scara_cosim.fmi import Plant
 
     start = time.perf_counter()
     plant = Plant(fmu)

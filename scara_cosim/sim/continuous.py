@@ -25,11 +25,9 @@ from collections.abc import Callable, Sequence
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from scara_cosim.control.base import Controller
-from scara_cosim.model.parameters import PlantParameters, nominal_parameters
-from scara_cosim.fmi.hybrid import N_INDICATORS, HybridPlant
-from scara_cosim.fmi.model_exchange import PlantEvaluationError
-from scara_cosim.model.trajectory import XD, YD, FlowerTrajectory
+from scara_cosim.control import Controller
+from scara_cosim.fmi import N_INDICATORS, HybridPlant, PlantEvaluationError
+from scara_cosim.model import XD, YD, FlowerTrajectory, PlantParameters, nominal_parameters
 
 __all__ = ["ContinuousResult", "scalar_reference", "simulate_continuous"]
 

@@ -12,11 +12,10 @@ from collections.abc import Callable, Mapping, Sequence
 
 import numpy as np
 
-from scara_cosim.control.base import Controller
-from scara_cosim.fmi.co_simulation import OUTPUT_NAMES, Plant
-from scara_cosim.fmi.instance import FmiStatus, PlantError
-from scara_cosim.model.parameters import PlantParameters, nominal_parameters
-from scara_cosim.model.trajectory import XD, YD, FlowerTrajectory, ReferenceTable
+from scara_cosim.control import Controller
+from scara_cosim.fmi import OUTPUT_NAMES, FmiStatus, Plant, PlantError
+from scara_cosim.model import (XD, YD, FlowerTrajectory, PlantParameters, ReferenceTable,
+                               nominal_parameters)
 
 from .metrics import TrackingMetrics, tracking_metrics
 from .signal_log import SignalLog

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from scara_cosim.model.trajectory import COLUMNS, Q1D, Q1D_DOT, Q2D, Q2D_DOT, XD, YD
+from scara_cosim.model import COLUMNS, Q1D, Q1D_DOT, Q2D, Q2D_DOT, XD, YD
 
 __all__ = ["OUTPUT_COLUMNS", "TORQUE_COLUMNS", "ERROR_COLUMNS", "SignalLog"]
 

@@ -3,29 +3,25 @@
 from __future__ import annotations
 
 import dataclasses
-import json
 from collections.abc import Callable, Iterable, Mapping
 from pathlib import Path
 from types import MappingProxyType
 
-from scara_cosim.control.registry import (CONTROLLERS, controller_label, is_import_path,
-                                          make_controller)
-from scara_cosim.engine.cluster import Engine, engine_for
-from scara_cosim.fmi.build import resolve_fmu
-from scara_cosim.fmi.co_simulation import Plant
-from scara_cosim.sim.master import DEFAULT_DT, DEFAULT_DIVERGENCE_BOUND, RunResult, simulate
+from scara_cosim.control import CONTROLLERS, is_import_path, make_controller
+from scara_cosim.engine import Engine, engine_for
+from scara_cosim.fmi import Plant, resolve_fmu
+from scara_cosim.sim import DEFAULT_DIVERGENCE_BOUND, DEFAULT_DT, RunResult, simulate
 
 from .paper import PAPER_FP_TOLERATED
+from .specs import as_spec
 
 __all__ = [
     "ALL_CONTROLLERS",
     "EXPERIMENTS",
     "QUICK_SCALE",
     "TOLERATED_ERROR",
-    "ControllerSpec",
-    "as_spec",
     "Experiment",
-    "RunTask",
+    "ExperimentRun",
     "experiment",
     "default_fp",
     "run_task",
@@ -33,7 +29,6 @@ __all__ = [
     "task_fmu",
     "run_experiment",
     "results_as_dicts",
-    "write_json",
     "write_logs",
 ]
 
@@ -91,65 +86,6 @@ def experiment(number: int, quick: bool = False) -> Experiment:
                       None if full.t_perturb is None else full.t_perturb * scale)
 
 
-@dataclasses.dataclass(frozen=True)
-class ControllerSpec:
-    """A controller of a study: a law with its gains, under its own result key.
-
-    Attributes
-    ----------
-    key : str
-        Name of the results (``"smcd-designed"``); the registry name for the paper's laws.
-    controller : str
-        Registry name of the law (``"smcd"``) or an import path ``package.module:ClassName``
-        of a law of your own (resolved by :func:`scara_cosim.control.registry.resolve_controller`).
-    gains : tuple of (name, value) pairs
-        Constructor arguments; empty for the paper's values (or the class's defaults).
-    label : str
-        Human-readable name for tables and figures; when empty, the class's ``label`` or
-        its class name.
-    paper : bool
-        True when this is one of the paper's controllers with the paper's values (it then
-        has a row of the paper's to compare with).
-    """
-
-    key: str
-    controller: str
-    gains: tuple = ()
-    label: str = ""
-    paper: bool = False
-
-    def __post_init__(self) -> None:
-        # A name that does not resolve, or bad gains, fail here, early, in the parent.
-        make_controller(self.controller, **dict(self.gains))
-        if not self.label:
-            object.__setattr__(self, "label", controller_label(self.controller))
-
-    def build(self):
-        """A fresh controller object."""
-        return make_controller(self.controller, **dict(self.gains))
-
-    def with_gains(self, **changes) -> ControllerSpec:
-        """This spec with some gains replaced (no longer the paper's when any is given)."""
-        gains = dict(self.gains)
-        gains.update(changes)
-        return dataclasses.replace(self, gains=tuple(gains.items()),
-                                   paper=self.paper and not changes)
-
-
-def as_spec(item: str | ControllerSpec) -> ControllerSpec:
-    """A spec for a registry name (the paper's gains), an import path, or the spec itself.
-
-    An import path ``package.module:ClassName`` is its own key, labelled by its class
-    (:func:`scara_cosim.control.registry.controller_label`), and is not the paper's.
-    """
-    if isinstance(item, ControllerSpec):
-        return item
-    if is_import_path(item):
-        return ControllerSpec(key=item, controller=item)
-    return ControllerSpec(key=item, controller=item, label=item,
-                          paper=item in PAPER_FP_TOLERATED)
-
-
 def default_fp(controller: str) -> float:
     """The paper's tolerated FP for ``controller``.
 
@@ -163,7 +99,7 @@ def default_fp(controller: str) -> float:
 
 
 @dataclasses.dataclass(frozen=True)
-class RunTask:
+class ExperimentRun:
     """Everything a worker process needs for one run (picklable).
 
     Attributes
@@ -203,7 +139,7 @@ class RunTask:
     loop: str = "auto"
 
 
-def run_task(task: RunTask, plant: Plant | None = None) -> RunResult:
+def run_task(task: ExperimentRun, plant: Plant | None = None) -> RunResult:
     """Run one task in this process; divergence is a result, not an exception.
 
     ``plant`` is an instance to reuse (it is re-initialised and left open); by default
@@ -224,7 +160,7 @@ def run_task(task: RunTask, plant: Plant | None = None) -> RunResult:
     return dataclasses.replace(result, controller=task.controller)
 
 
-def _run_on_worker(task: RunTask, fmu) -> RunResult:
+def _run_on_worker(task: ExperimentRun, fmu) -> RunResult:
     """The engine's task: one run on the worker's plant, made from its own FMU copy."""
     return run_task(task, fmu.context().plant())
 
@@ -243,14 +179,14 @@ def task_fmu(fmus: Iterable[str | None]) -> str:
     return named.pop() if named else str(resolve_fmu(None))
 
 
-def run_tasks(tasks: Iterable[RunTask], workers: int = 2,
+def run_tasks(tasks: Iterable[ExperimentRun], workers: int = 2,
               progress: Callable[[int, int], None] | None = None, *,
               engine: Engine | None = None, scheduler: str | None = None) -> list[RunResult]:
     """Run independent tasks on the engine (docs/sweep.md: the engine).
 
     Parameters
     ----------
-    tasks : iterable of RunTask
+    tasks : iterable of ExperimentRun
         They share one FMU (their ``fmu``, or the project's); the workers run their own
         copy of it, and each reuses its plant instance from run to run.
     workers : int
@@ -319,7 +255,7 @@ def run_experiment(number: int, controllers: Iterable[str] = ALL_CONTROLLERS, *,
     for spec in specs:
         gains = dict(spec.gains)
         if exp.t_perturb is None:
-            tasks.append(RunTask(spec.controller, exp.t_end, dt, gains=gains, fmu=fmu,
+            tasks.append(ExperimentRun(spec.controller, exp.t_end, dt, gains=gains, fmu=fmu,
                                  loop=loop))
             continue
         if fp is None:
@@ -328,7 +264,7 @@ def run_experiment(number: int, controllers: Iterable[str] = ALL_CONTROLLERS, *,
             value = fp.get(spec.key, default_fp(spec.controller))
         else:
             value = float(fp)
-        tasks.append(RunTask(spec.controller, exp.t_end, dt, fp=value, t_perturb=exp.t_perturb,
+        tasks.append(ExperimentRun(spec.controller, exp.t_end, dt, fp=value, t_perturb=exp.t_perturb,
                              gains=gains, fmu=fmu, loop=loop))
     results = run_tasks(tasks, workers, progress, engine=engine, scheduler=scheduler)
     return dict(zip([s.key for s in specs], results))
@@ -337,12 +273,6 @@ def run_experiment(number: int, controllers: Iterable[str] = ALL_CONTROLLERS, *,
 def results_as_dicts(results: Mapping[str, RunResult]) -> dict[str, dict]:
     """table1.json form of results: key to its run-result mapping (docs/result-files.md)."""
     return {name: res.to_dict() for name, res in results.items()}
-
-
-def write_json(path: Path, data) -> Path:
-    """Write a result file (numpy scalars become floats) and return its path."""
-    path.write_text(json.dumps(data, indent=2, default=float) + "\n", encoding="utf-8")
-    return path
 
 
 def write_logs(results: Mapping[str, RunResult], folder: Path, prefix: str,

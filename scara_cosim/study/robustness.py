@@ -9,14 +9,15 @@ from collections.abc import Callable, Iterable, Mapping
 
 import numpy as np
 
-from scara_cosim.control.registry import make_controller
-from scara_cosim.engine.cluster import Engine, engine_for
-from scara_cosim.fmi.co_simulation import Plant
-from scara_cosim.model.dynamics import fp_ceiling, fp_ceiling_at, inertia_determinant
-from scara_cosim.model.parameters import PlantParameters, nominal_parameters
-from scara_cosim.sim.master import DEFAULT_DT, Master, RunResult
+from scara_cosim.control import make_controller
+from scara_cosim.engine import Engine, engine_for
+from scara_cosim.fmi import Plant
+from scara_cosim.model import (PlantParameters, fp_ceiling, fp_ceiling_at, inertia_determinant,
+                               nominal_parameters)
+from scara_cosim.sim import DEFAULT_DT, Master, RunResult
 
-from .experiments import EXPERIMENTS, TOLERATED_ERROR, as_spec, task_fmu
+from .experiments import EXPERIMENTS, TOLERATED_ERROR, task_fmu
+from .specs import as_spec
 from .paper import PAPER_FP_TOLERATED
 
 __all__ = [
@@ -301,7 +302,7 @@ def search_all(controllers: Iterable, *, workers: int = 2,
     """:func:`search_fp` for several controllers, one engine task each.
 
     ``controllers`` holds registry names, import paths ``package.module:ClassName`` or
-    :class:`~scara_cosim.study.experiments.ControllerSpec` objects; results are keyed by
+    :class:`~scara_cosim.study.specs.ControllerSpec` objects; results are keyed by
     name, path or spec key. Each worker process imports a path's module again. Extra
     keyword arguments go to :func:`search_fp` (its ``fmu`` is the FMU the
     workers receive a copy of). ``workers``, ``engine`` and ``scheduler`` choose where the

@@ -1,23 +1,77 @@
-"""The reproduction study: the paper's controllers, our named variants, and the probe runs."""
+"""The study's controllers: a law with its gains under a key, the paper's four and our named variants."""
 
 from __future__ import annotations
 
 import dataclasses
-import enum
 import math
 from collections.abc import Iterable, Mapping
 
-from scara_cosim.control.registry import is_import_path, make_controller
-from scara_cosim.control.surface_design import design_surface
-from scara_cosim.model.kinematics import inverse_kinematics
-from scara_cosim.model.parameters import nominal_parameters
-from scara_cosim.model.trajectory import FlowerTrajectory
+from scara_cosim.control import controller_label, design_surface, is_import_path, make_controller
 
-from .experiments import ControllerSpec, RunTask, as_spec, experiment
-from .paper import PAPER_LABELS
+from .paper import PAPER_FP_TOLERATED, PAPER_LABELS
 
-__all__ = ["DESIGNED_ZETA", "SMOOTH_FRICTION_EPS", "designed_smcd_gains", "study_specs",
-           "study_labels", "short_label", "Difference", "Probe", "probes", "apply_gain_changes"]
+__all__ = ["ControllerSpec", "as_spec", "DESIGNED_ZETA", "designed_smcd_gains", "study_specs",
+           "study_labels", "short_label", "apply_gain_changes"]
+
+
+@dataclasses.dataclass(frozen=True)
+class ControllerSpec:
+    """A controller of a study: a law with its gains, under its own result key.
+
+    Attributes
+    ----------
+    key : str
+        Name of the results (``"smcd-designed"``); the registry name for the paper's laws.
+    controller : str
+        Registry name of the law (``"smcd"``) or an import path ``package.module:ClassName``
+        of a law of your own (resolved by :func:`scara_cosim.control.registry.resolve_controller`).
+    gains : tuple of (name, value) pairs
+        Constructor arguments; empty for the paper's values (or the class's defaults).
+    label : str
+        Human-readable name for tables and figures; when empty, the class's ``label`` or
+        its class name.
+    paper : bool
+        True when this is one of the paper's controllers with the paper's values (it then
+        has a row of the paper's to compare with).
+    """
+
+    key: str
+    controller: str
+    gains: tuple = ()
+    label: str = ""
+    paper: bool = False
+
+    def __post_init__(self) -> None:
+        # A name that does not resolve, or bad gains, fail here, early, in the parent.
+        make_controller(self.controller, **dict(self.gains))
+        if not self.label:
+            object.__setattr__(self, "label", controller_label(self.controller))
+
+    def build(self):
+        """A fresh controller object."""
+        return make_controller(self.controller, **dict(self.gains))
+
+    def with_gains(self, **changes) -> ControllerSpec:
+        """This spec with some gains replaced (no longer the paper's when any is given)."""
+        gains = dict(self.gains)
+        gains.update(changes)
+        return dataclasses.replace(self, gains=tuple(gains.items()),
+                                   paper=self.paper and not changes)
+
+
+def as_spec(item: str | ControllerSpec) -> ControllerSpec:
+    """A spec for a registry name (the paper's gains), an import path, or the spec itself.
+
+    An import path ``package.module:ClassName`` is its own key, labelled by its class
+    (:func:`scara_cosim.control.registry.controller_label`), and is not the paper's.
+    """
+    if isinstance(item, ControllerSpec):
+        return item
+    if is_import_path(item):
+        return ControllerSpec(key=item, controller=item)
+    return ControllerSpec(key=item, controller=item, label=item,
+                          paper=item in PAPER_FP_TOLERATED)
+
 
 #: Damping ratio of the variant SMCD surface: > 1, so lp^2 > 4 ld li holds (paper eq. 18).
 DESIGNED_ZETA = 1.2
@@ -109,76 +163,3 @@ def apply_gain_changes(specs: Iterable[ControllerSpec],
     if missing:
         raise ValueError(f"gain changes for {sorted(missing)}, which is not in the study")
     return out
-
-
-class Difference(enum.Enum):
-    """A difference from the paper that a probe run measures."""
-
-    C21_COEFFICIENT = "the printed C21 coefficient"
-    INITIAL_POSE = "the unstated initial pose"
-    FRICTION_LAW = "the friction law"
-
-
-@dataclasses.dataclass(frozen=True)
-class Probe:
-    """One extra run that backs a "where we differ from the paper" entry with a number.
-
-    Attributes
-    ----------
-    key : str
-        Name of the result.
-    baseline : str
-        Key of the experiment-1 result it is compared with.
-    what : str
-        What differs from the baseline run.
-    task : RunTask
-    difference : Difference
-        The difference from the paper it measures (the report's entry it backs).
-    """
-
-    key: str
-    baseline: str
-    what: str
-    task: RunTask
-    difference: Difference
-
-
-#: Width of the smooth friction fc tanh(qd / eps) of the friction probe, in rad/s.
-SMOOTH_FRICTION_EPS = 1e-3
-
-
-def probes(specs: Iterable[ControllerSpec], quick: bool = False,
-           fmu: str | None = None) -> tuple[Probe, ...]:
-    """Experiment-1 runs that change one thing the paper prints or leaves open.
-
-    With PD as printed in the study: the C21 coefficient at its skew-symmetric value, and
-    the start pose on the trajectory instead of stretched. With PD+G as printed: smooth
-    friction fc tanh(qd/eps) in the plant and in the compensation (the paper writes
-    ``sig(qd)``) instead of fc sign(qd) with stiction.
-    """
-    paper = {s.key for s in specs if s.paper}
-    exp = experiment(1, quick)
-    params = nominal_parameters()
-    out = []
-    if "pd" in paper:
-        p0 = FlowerTrajectory().task_space(0.0)[0]
-        q_start = tuple(float(v) for v in inverse_kinematics(p0[0], p0[1], params))
-        base = RunTask("pd", exp.t_end, fmu=fmu)
-        out.append(Probe("pd-c21-skew", "pd",
-                         f"plant C21 coefficient {params.C12_s2:g} (skew-symmetric) instead "
-                         f"of the printed {params.C21_s2:g}",
-                         dataclasses.replace(base, overrides=(("C21_s2", params.C12_s2),)),
-                         Difference.C21_COEFFICIENT))
-        out.append(Probe("pd-start-on-path", "pd",
-                         f"start at rest on the flower, q = ({q_start[0]:.4f}, "
-                         f"{q_start[1]:.4f}) rad, instead of stretched along x",
-                         dataclasses.replace(base, q0=q_start), Difference.INITIAL_POSE))
-    if "pdg" in paper:
-        smooth = dataclasses.replace(params, friction_eps=SMOOTH_FRICTION_EPS)
-        out.append(Probe("pdg-smooth-friction", "pdg",
-                         f"friction fc tanh(qd / {SMOOTH_FRICTION_EPS:g} rad/s) in the plant "
-                         "and in the compensation instead of fc sign(qd) with stiction",
-                         RunTask("pdg", exp.t_end, fmu=fmu, gains={"params": smooth},
-                                 overrides=(("friction_eps", SMOOTH_FRICTION_EPS),)),
-                         Difference.FRICTION_LAW))
-    return tuple(out)

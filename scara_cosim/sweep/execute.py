@@ -6,17 +6,19 @@ import dataclasses
 
 import numpy as np
 
-from . import _core
+from ..engine import WorkerContext
+from ..fmi import PlantError
+from ..sim import simulate
 from .measurement import MeasuredController
-from .plan import RunPoint, gain_columns
+from .plan import SweepRun, gain_columns
 from .sampling import noise_table
 from .spec import SweepSpec
 
-__all__ = ["RunSetup", "run_point", "run_chunk", "law"]
+__all__ = ["SweepSetup", "run_point", "run_chunk", "law"]
 
 
 @dataclasses.dataclass(frozen=True)
-class RunSetup:
+class SweepSetup:
     """What every run of a sweep shares, resolved on the client (picklable, small).
 
     Built by :meth:`from_spec`; workers never parse the spec or build the study.
@@ -37,7 +39,7 @@ class RunSetup:
     loop: str = "auto"  # which loop makes the steps (scara_cosim.sim.master.LOOPS)
 
     @classmethod
-    def from_spec(cls, spec: SweepSpec, loop: str = "auto") -> RunSetup:
+    def from_spec(cls, spec: SweepSpec, loop: str = "auto") -> SweepSetup:
         return cls(loop=loop, t_end=spec.t_end, divergence_bound=spec.divergence_bound,
                    perturbation=spec.perturbation, noise=spec.noise, limits=spec.limits,
                    seed=spec.seed, max_error=spec.max_error, after=spec.after,
@@ -46,7 +48,7 @@ class RunSetup:
                    dt_gridded=spec.dt_gridded, uncertain=tuple(u.name for u in spec.uncertain))
 
 
-def _quantities(setup: RunSetup, point: RunPoint) -> dict:
+def _quantities(setup: SweepSetup, point: SweepRun) -> dict:
     row = {"dt": point.dt} if setup.dt_gridded else {}
     gains = dict(point.gains)
     for name, cols in setup.gain_columns:
@@ -61,7 +63,7 @@ def _quantities(setup: RunSetup, point: RunPoint) -> dict:
     return row
 
 
-def _judge(setup: RunSetup, res) -> tuple[str, str, float | None, float | None]:
+def _judge(setup: SweepSetup, res) -> tuple[str, str, float | None, float | None]:
     """Status, reason, max error after ``setup.after`` and t_fail of a finished run."""
     log = res.log
     window = log.t >= setup.after
@@ -76,7 +78,7 @@ def _judge(setup: RunSetup, res) -> tuple[str, str, float | None, float | None]:
     return "ok", "", max_error, None
 
 
-def law(context: _core.WorkerContext, spec, gains: tuple):
+def law(context: WorkerContext, spec, gains: tuple):
     """The controller of ``spec`` with ``gains``, kept in ``context``: laws are stateless."""
     key = ("sweep-law", spec, gains)
     found = context.cache.get(key)
@@ -86,7 +88,7 @@ def law(context: _core.WorkerContext, spec, gains: tuple):
     return found
 
 
-def run_point(setup: RunSetup, point: RunPoint, context: _core.WorkerContext) -> dict:
+def run_point(setup: SweepSetup, point: SweepRun, context: WorkerContext) -> dict:
     """Run one point on this thread's plant and return its result row."""
     controller = law(context, dict(setup.controllers)[point.controller], point.gains)
     if setup.noise is not None or setup.limits is not None:
@@ -99,11 +101,11 @@ def run_point(setup: RunSetup, point: RunPoint, context: _core.WorkerContext) ->
     row = {"run_id": point.run_id, "controller": point.controller, "sample": point.sample,
            **_quantities(setup, point)}
     try:
-        res = _core.simulate(controller, setup.t_end, point.dt, fp=fp, t_perturb=t_perturb,
+        res = simulate(controller, setup.t_end, point.dt, fp=fp, t_perturb=t_perturb,
                              divergence_bound=setup.divergence_bound, plant=context.plant(),
                              reference=context.reference(setup.t_end, point.dt),
                              overrides=plant_values or None, loop=setup.loop)
-    except _core.PlantError as exc:
+    except PlantError as exc:
         row.update(status="rejected", reason=str(exc), ise_x=None, ise_y=None, itse_x=None,
                    itse_y=None, max_error=None, t_fail=0.0, wall_time=0.0, loop=None)
         return row
@@ -116,7 +118,7 @@ def run_point(setup: RunSetup, point: RunPoint, context: _core.WorkerContext) ->
     return row
 
 
-def run_chunk(points: tuple[RunPoint, ...], setup: RunSetup, fmu) -> list[dict]:
+def run_chunk(points: tuple[SweepRun, ...], setup: SweepSetup, fmu) -> list[dict]:
     """The Dask task: run consecutive points on the worker's plant, return their rows.
 
     ``fmu`` is the engine's handle of the FMU (``Engine.register_fmu``).

@@ -7,12 +7,12 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from . import _core
+from ..control import Controller
 
 __all__ = ["MeasuredController"]
 
 
-class MeasuredController(_core.Controller):
+class MeasuredController(Controller):
     """A controller that sees noisy measurements and whose torques saturate.
 
     The plant and the tracking metrics see the true signals: only the control law reads

@@ -9,7 +9,7 @@ import json
 from .sampling import draw_factor
 from .spec import SweepSpec
 
-__all__ = ["RunPoint", "run_id", "plan_runs", "quantity_columns", "gain_columns",
+__all__ = ["SweepRun", "run_id", "plan_runs", "quantity_columns", "gain_columns",
            "RESULT_COLUMNS", "columns"]
 
 #: Result columns after the quantities, in the order of the Parquet files.
@@ -18,7 +18,7 @@ RESULT_COLUMNS = ("status", "reason", "ise_x", "ise_y", "itse_x", "itse_y", "max
 
 
 @dataclasses.dataclass(frozen=True)
-class RunPoint:
+class SweepRun:
     """One run of a sweep.
 
     Attributes
@@ -62,7 +62,7 @@ def _plant_values(spec: SweepSpec, sample: int) -> tuple:
                  for u in spec.uncertain)
 
 
-def plan_runs(spec: SweepSpec) -> list[RunPoint]:
+def plan_runs(spec: SweepSpec) -> list[SweepRun]:
     """Every run, in the table's order: controller, then grid point, then sample."""
     h = spec.hash()
     plants = [_plant_values(spec, s) for s in range(spec.samples)]
@@ -72,7 +72,7 @@ def plan_runs(spec: SweepSpec) -> list[RunPoint]:
             coords = {k: (list(v) if isinstance(v, tuple) else v) for k, v in point.items()}
             gains = tuple((k, v) for k, v in point.items() if k != "dt")
             for sample in range(spec.samples):
-                out.append(RunPoint(run_id(h, key, coords, sample), key, sample,
+                out.append(SweepRun(run_id(h, key, coords, sample), key, sample,
                                     point["dt"], gains, plants[sample]))
     return out
 

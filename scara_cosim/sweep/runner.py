@@ -11,11 +11,13 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import TextIO
 
-from . import _core
-from .execute import RunSetup, run_chunk, run_point
+from ..engine import STEP_COST, Engine, EngineError, RunProgress, WorkerContext, chunk_size, split
+from ..fmi import resolve_fmu, unpacked_fmu
+from ..sim import write_json
+from .execute import SweepSetup, run_chunk, run_point
 from .plan import plan_runs
 from .spec import SweepSpec, load_spec
-from .store import MANIFEST, RunStore, StoreError, open_manifest, read_runs, write_json_atomic
+from .store import MANIFEST, RunStore, StoreError, open_manifest, read_runs
 from .summary import summarize
 
 __all__ = ["SweepOutcome", "fmu_identity", "run_sweep", "write_outputs", "rerun", "SPEC_COPY"]
@@ -54,7 +56,7 @@ class SweepOutcome:
 def fmu_identity(fmu: str | Path) -> dict:
     """GUID (changes with the model) and SHA-256 (changes with the build) of an FMU."""
     path = Path(fmu)
-    _, md = _core.unpacked_fmu(path)
+    _, md = unpacked_fmu(path)
     return {"guid": md.guid, "sha256": hashlib.sha256(path.read_bytes()).hexdigest(),
             "file": path.name}
 
@@ -64,17 +66,17 @@ def _now() -> str:
 
 
 def _execute(spec: SweepSpec, todo: list, store: RunStore, fmu: Path, *,
-             engine: _core.Engine, quiet: bool, chunk: int | None,
+             engine: Engine, quiet: bool, chunk: int | None,
              on_chunk: Callable[[list], None] | None, stream: TextIO | None,
              loop: str) -> dict:
-    setup = RunSetup.from_spec(spec, loop)
+    setup = SweepSetup.from_spec(spec, loop)
     handle = engine.register_fmu(fmu)
     threads = engine.threads()
     steps = sum(spec.t_end / p.dt for p in todo) / len(todo)
-    size = chunk or _core.chunk_size(len(todo), steps * _core.STEP_COST, threads)
-    bar = _core.RunProgress(f"sweep {spec.name!r}", len(todo), quiet=quiet, stream=stream)
+    size = chunk or chunk_size(len(todo), steps * STEP_COST, threads)
+    bar = RunProgress(f"sweep {spec.name!r}", len(todo), quiet=quiet, stream=stream)
     try:
-        for _, rows in engine.stream(run_chunk, _core.split(todo, size), setup, handle):
+        for _, rows in engine.stream(run_chunk, split(todo, size), setup, handle):
             store.write(rows)
             bar.update(len(rows), sum(r["status"] != "ok" for r in rows))
             if on_chunk is not None:
@@ -99,7 +101,7 @@ def run_sweep(spec: SweepSpec, out: str | Path, *, workers: int = 2,
               chunk: int | None = None, fmu: str | Path | None = None,
               on_chunk: Callable[[list], None] | None = None,
               stream: TextIO | None = None, outputs: bool = True,
-              engine: _core.Engine | None = None, loop: str = "auto") -> SweepOutcome:
+              engine: Engine | None = None, loop: str = "auto") -> SweepOutcome:
     """Run a sweep into ``out``: ``runs/``, ``sweep.json``, ``spec.toml``, ``summary.json``.
 
     ``scara_cosim.report.sweep.write_sweep_report`` then draws ``report.html``; the
@@ -146,7 +148,7 @@ def run_sweep(spec: SweepSpec, out: str | Path, *, workers: int = 2,
     wall = time.perf_counter()
     out = Path(out).absolute()  # see RunStore: the working directory can move
     out.mkdir(parents=True, exist_ok=True)
-    fmu = _core.resolve_fmu(fmu).absolute()
+    fmu = resolve_fmu(fmu).absolute()
     manifest = open_manifest(out, spec, fmu_identity(fmu), resume)
     store = RunStore(out, spec)
     plan, todo = _todo(spec, store)
@@ -156,21 +158,21 @@ def run_sweep(spec: SweepSpec, out: str | Path, *, workers: int = 2,
         # leaves no sweep behind that would then need --resume
         running = engine
         if todo and running is None:
-            running = stack.enter_context(_core.Engine(workers, scheduler))
+            running = stack.enter_context(Engine(workers, scheduler))
         manifest["created"] = manifest.get("created") or _now()
         if spec.source:
             (out / SPEC_COPY).write_text(spec.source, encoding="utf-8")
-        write_json_atomic(out / MANIFEST, manifest)
+        write_json(out / MANIFEST, manifest)
         session = {"started": _now(), "runs": len(todo)}
         if todo:
             session.update(_execute(spec, todo, store, fmu, engine=running, quiet=quiet,
                                     chunk=chunk, on_chunk=on_chunk, stream=stream, loop=loop))
     final = store.run_ids()
     if final != planned:
-        raise _core.EngineError(f"{len(planned - final)} run(s) missing after the sweep")
+        raise EngineError(f"{len(planned - final)} run(s) missing after the sweep")
     session.update(finished=_now(), wall_time=time.perf_counter() - wall)
     manifest.update(status="complete", updated=_now(), last_session=session)
-    write_json_atomic(out / MANIFEST, manifest)
+    write_json(out / MANIFEST, manifest)
     summary, files = write_outputs(out, spec) if outputs else ({}, {})
     return SweepOutcome(out=out, runs=len(plan), ran=len(todo), skipped=len(plan) - len(todo),
                         wall_time=time.perf_counter() - wall, summary=summary, files=files)
@@ -179,7 +181,7 @@ def run_sweep(spec: SweepSpec, out: str | Path, *, workers: int = 2,
 def write_outputs(out: Path, spec: SweepSpec) -> tuple[dict, dict]:
     """``summary.json`` from the stored table (the report layer draws ``report.html``)."""
     summary = summarize(read_runs(out), spec)
-    return summary, {"summary": _core.write_json(Path(out) / "summary.json", summary)}
+    return summary, {"summary": write_json(Path(out) / "summary.json", summary)}
 
 
 def rerun(out: str | Path, run_id: str, fmu: str | Path | None = None,
@@ -204,8 +206,8 @@ def rerun(out: str | Path, run_id: str, fmu: str | Path | None = None,
     points = {p.run_id: p for p in plan_runs(spec)}
     if run_id not in points:
         raise KeyError(f"the sweep in {out} has no run {run_id!r}")
-    context = _core.WorkerContext(_core.resolve_fmu(fmu))
+    context = WorkerContext(resolve_fmu(fmu))
     try:
-        return run_point(RunSetup.from_spec(spec, loop), points[run_id], context)
+        return run_point(SweepSetup.from_spec(spec, loop), points[run_id], context)
     finally:
         context.close()

@@ -12,7 +12,9 @@ from collections.abc import Mapping
 from functools import lru_cache
 from pathlib import Path
 
-from . import _core
+from ..model import ParameterError, check_parameter, parameter_variables
+from ..sim import DEFAULT_DIVERGENCE_BOUND, DEFAULT_DT
+from ..study import EXPERIMENTS, TOLERATED_ERROR, apply_gain_changes, study_specs
 from .sampling import DISTRIBUTIONS, factor_bounds
 
 __all__ = ["SpecError", "Uncertain", "SweepSpec", "parse_spec", "load_spec", "ENGINE_VERSION",
@@ -26,7 +28,7 @@ TOP_KEYS = ("name", "controllers", "samples", "seed", "t_end", "dt", "divergence
             "perturbation", "uncertain", "noise", "limits", "grid", "success", "quick")
 _REQUIRED = ("name", "controllers", "samples", "seed")
 # a sweep run is as long as the paper's experiment 1 unless the spec says otherwise
-_DEFAULT_T_END = _core.EXPERIMENTS[1].t_end
+_DEFAULT_T_END = EXPERIMENTS[1].t_end
 _TABLE_KEYS = {"perturbation": ("fp", "t_perturb"), "noise": ("q", "qd"), "limits": ("tau",),
                "success": ("max_error", "after"), "grid": ("dt", "gains"),
                "quick": ("samples", "t_end")}
@@ -39,7 +41,7 @@ class SpecError(ValueError):
 @lru_cache(maxsize=1)
 @lru_cache(maxsize=1)
 def _study() -> dict:
-    return {s.key: s for s in _core.study_specs()}
+    return {s.key: s for s in study_specs()}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -113,7 +115,7 @@ class SweepSpec:
         """The study's ControllerSpec of ``key`` with this spec's fixed gain changes
         (labelled with them, as ``--gain`` labels a changed controller)."""
         changes = dict(dict(self.gains).get(key, ()))
-        return _core.apply_gain_changes([_study()[key]], {key: changes} if changes else {})[0]
+        return apply_gain_changes([_study()[key]], {key: changes} if changes else {})[0]
 
     def grid_of(self, key: str) -> list[dict]:
         """The grid points of controller ``key``: dicts with "dt" and gridded gains."""
@@ -275,7 +277,7 @@ def _timing(data: Mapping, grid: Mapping) -> tuple[float, tuple[float, ...], boo
         if len(set(dts)) != len(dts):
             raise SpecError(f"grid.dt = {list(dts)!r} lists a step twice")
     else:
-        dts = (_number(data.get("dt", _core.DEFAULT_DT), "dt", low=0.0, low_open=True),)
+        dts = (_number(data.get("dt", DEFAULT_DT), "dt", low=0.0, low_open=True),)
     for dt in dts:
         steps = t_end / dt
         if dt > t_end or abs(steps - round(steps)) > 1e-9 * steps:
@@ -297,7 +299,7 @@ def _perturbation(data: Mapping, t_end: float) -> tuple[float, float] | None:
 
 def _one_uncertain(name: str, entry, perturbed: bool) -> Uncertain:
     where = f"[uncertain.{name}]"
-    params = _core.parameter_variables()
+    params = parameter_variables()
     if name not in params:
         raise SpecError(f"unknown FMU parameter {name!r} in [uncertain]; accepted: "
                         f"{', '.join(params)}")
@@ -347,8 +349,8 @@ def _check_bounds(var, dist: str, values: Mapping, where: str) -> None:
         return  # unbounded: a rare draw out of range becomes a "rejected" row
     smallest = min(lo * var.start, hi * var.start)
     try:
-        _core.check_parameter(var.name, smallest)
-    except _core.ParameterError as exc:
+        check_parameter(var.name, smallest)
+    except ParameterError as exc:
         raise SpecError(f"{where}: the distribution reaches {exc}") from None
 
 
@@ -367,7 +369,7 @@ def _noise_limits(data: Mapping):
 def _success(data: Mapping, t_end: float, perturbation) -> tuple[float, float]:
     table = _table(data, "success")
     _unknown(table, _TABLE_KEYS["success"], "[success]")
-    max_error = _number(table.get("max_error", _core.TOLERATED_ERROR), "success.max_error", low=0.0,
+    max_error = _number(table.get("max_error", TOLERATED_ERROR), "success.max_error", low=0.0,
                         low_open=True)
     default_after = perturbation[1] if perturbation else 0.5 * t_end
     after = _number(table.get("after", default_after), "success.after", low=0.0, high=t_end)
@@ -420,7 +422,7 @@ def parse_spec(text: str, source: str = "spec", quick: bool = False) -> SweepSpe
         name=data["name"].strip(), controllers=controllers,
         samples=_integer(data["samples"], "samples", 1), seed=_integer(data["seed"], "seed", 0),
         t_end=t_end, dts=dts, dt_gridded=gridded,
-        divergence_bound=_number(data.get("divergence_bound", _core.DEFAULT_DIVERGENCE_BOUND),
+        divergence_bound=_number(data.get("divergence_bound", DEFAULT_DIVERGENCE_BOUND),
                                  "divergence_bound", low=0.0, low_open=True),
         perturbation=perturbation,
         uncertain=tuple(_one_uncertain(n, e, perturbation is not None)

@@ -15,7 +15,7 @@ import pyarrow.parquet as pq
 from .plan import columns, gain_columns
 from .spec import SweepSpec
 
-__all__ = ["StoreError", "RunStore", "schema", "read_runs", "write_json_atomic", "MANIFEST",
+__all__ = ["StoreError", "RunStore", "schema", "read_runs", "MANIFEST",
            "grid_columns", "open_manifest"]
 
 MANIFEST = "sweep.json"
@@ -38,14 +38,6 @@ def schema(spec: SweepSpec) -> pa.Schema:
         else:
             fields.append(pa.field(name, pa.float64()))
     return pa.schema(fields)
-
-
-def write_json_atomic(path: Path, data) -> Path:
-    """Write JSON to ``path`` by writing a hidden neighbour first, then renaming it."""
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text(json.dumps(data, indent=2, default=float) + "\n", encoding="utf-8")
-    os.replace(tmp, path)
-    return path
 
 
 def _fsync_dir(folder: Path) -> None:

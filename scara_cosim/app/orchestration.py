@@ -9,23 +9,20 @@ import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
-from analysis.forensics.catalogue import ROWS
-from analysis.pipeline import write_analysis
-from analysis.tasks import engine_mapper
-from scara_cosim.engine.cluster import Engine
-from scara_cosim.fmi.build import resolve_fmu
-from scara_cosim.report.drawing import Drawer
-from scara_cosim.report.figures import plot_fp_search
-from scara_cosim.sim.master import RunResult
-from scara_cosim.study.experiments import (ControllerSpec, experiment, results_as_dicts,
-                                           run_experiment, run_tasks, write_json)
-from scara_cosim.study.robustness import FP_SEARCH_TOL, ToleranceCriterion, search_all
-from scara_cosim.study.specs import probes, study_specs
+from analysis.forensics import ROWS
+from analysis import engine_mapper, write_analysis
+from scara_cosim.engine import Engine
+from scara_cosim.fmi import resolve_fmu
+from scara_cosim.report import Drawer, plot_fp_search
+from scara_cosim.sim import RunResult, write_json
+from scara_cosim.study import (ControllerSpec, FP_SEARCH_TOL, ToleranceCriterion, experiment,
+                               probes, results_as_dicts, run_experiment, run_tasks, search_all,
+                               study_specs)
 
 from .experiment_outputs import write_experiment_outputs
 from .forensics_command import forensics_phase
-from .reproduction import Reproduction
-from .reproduction_report import write_report
+from .results import StudyResults
+from .report_page import write_report
 from .uncertainty import draw_uncertainty, run_uncertainty
 
 __all__ = ["run_reproduction"]
@@ -42,7 +39,7 @@ def _no_progress(label: str, unit: str = "runs") -> None:
     return None
 
 
-def _run_experiment(rep: Reproduction, number: int, name: str, engine: Engine,
+def _run_experiment(rep: StudyResults, number: int, name: str, engine: Engine,
                     fmu: str, bar: ProgressFactory, drawer: Drawer) -> dict[str, RunResult]:
     """Experiment 1 or 2: its results, ``<name>.json``, CSV logs and figures."""
     results = run_experiment(number, rep.specs, quick=rep.quick, engine=engine, fmu=fmu,
@@ -53,7 +50,7 @@ def _run_experiment(rep: Reproduction, number: int, name: str, engine: Engine,
     return results
 
 
-def _run_fp_search(rep: Reproduction, engine: Engine, fmu: str, bar: ProgressFactory,
+def _run_fp_search(rep: StudyResults, engine: Engine, fmu: str, bar: ProgressFactory,
                    tol: float, criterion: ToleranceCriterion, drawer: Drawer) -> None:
     """The largest tolerated FP per controller: robustness.json and its figure."""
     exp2 = experiment(2, rep.quick)
@@ -66,7 +63,7 @@ def _run_fp_search(rep: Reproduction, engine: Engine, fmu: str, bar: ProgressFac
     drawer.submit(plot_fp_search, rep.searches, rep.files["fp_search"], rep.labels)
 
 
-def _run_probes(rep: Reproduction, engine: Engine, fmu: str,
+def _run_probes(rep: StudyResults, engine: Engine, fmu: str,
                 bar: ProgressFactory) -> None:
     """The probe runs behind the "where we differ" entries: probes.json."""
     probe_list = probes(rep.specs, rep.quick, fmu)
@@ -80,7 +77,7 @@ def _run_probes(rep: Reproduction, engine: Engine, fmu: str,
         for p, r in rep.probe_results.values()})
 
 
-def _uncertainty_beside_analysis(rep: Reproduction, engine: Engine, fmu: str,
+def _uncertainty_beside_analysis(rep: StudyResults, engine: Engine, fmu: str,
                                  quiet: bool, bar: ProgressFactory, drawer: Drawer) -> None:
     """The shipped uncertainty sweep and the linear analysis, both on the cluster at once.
 
@@ -103,7 +100,7 @@ def _uncertainty_beside_analysis(rep: Reproduction, engine: Engine, fmu: str,
         rep.files.update(draw_uncertainty(rep.uncertainty, rep.out, drawer))
 
 
-def _run_analysis(rep: Reproduction, engine: Engine, fmu: str, bar: ProgressFactory,
+def _run_analysis(rep: StudyResults, engine: Engine, fmu: str, bar: ProgressFactory,
                   drawer: Drawer) -> None:
     """The linear analysis, its loops as tasks on the engine: poles.json, analysis.md and
     its figures."""
@@ -117,7 +114,7 @@ def _run_analysis(rep: Reproduction, engine: Engine, fmu: str, bar: ProgressFact
                       for k, v in rep.analysis.get("files", {}).items()})
 
 
-def _run_forensics(rep: Reproduction, engine: Engine, fmu: str,
+def _run_forensics(rep: StudyResults, engine: Engine, fmu: str,
                    bar: ProgressFactory, drawer: Drawer) -> None:
     """The hypotheses about the paper's rows in the study: forensics.json and its figure."""
     rows = tuple(s.key for s in rep.specs if s.paper and s.key in ROWS)
@@ -129,7 +126,7 @@ def _run_forensics(rep: Reproduction, engine: Engine, fmu: str,
     rep.files.update(files)
 
 
-def _count_steps(rep: Reproduction) -> int:
+def _count_steps(rep: StudyResults) -> int:
     """Co-simulation steps of the whole reproduction, each snapshot counted once."""
     return (sum(_steps(r) for r in rep.table1.values())
             + sum(_steps(r) for r in rep.experiment2.values())
@@ -143,7 +140,7 @@ def _load_compiled_loop(loop: str, fmu: str) -> tuple[float, int]:
     (seconds, functions compiled anew)."""
     if loop == "python":
         return 0.0, 0
-    from scara_cosim.sim.compiled import warm_up
+    from scara_cosim.sim import warm_up
 
     return warm_up(fmu)
 
@@ -153,7 +150,7 @@ def run_reproduction(out: Path, *, quick: bool = False, workers: int = 2,
                      criterion: ToleranceCriterion | None = None, fmu: str | None = None,
                      progress: ProgressFactory | None = None,
                      quiet: bool = False, docs: Path | None = None,
-                     loop: str = "auto") -> Reproduction:
+                     loop: str = "auto") -> StudyResults:
     """Run the study and write every result file, figure and the report into ``out``.
 
     Each result file is written as soon as its phase ends, so an interruption keeps what
@@ -192,14 +189,14 @@ def run_reproduction(out: Path, *, quick: bool = False, workers: int = 2,
 
     Returns
     -------
-    Reproduction
+    StudyResults
     """
     wall = time.perf_counter()
     specs = tuple(study_specs() if specs is None else specs)
     bar = progress or _no_progress
     # absolute paths: fmpy moves the working directory for a moment whenever a thread of
     # this process loads an FMU, and the uncertainty sweep writes beside the analysis
-    rep = Reproduction(out=Path(out).absolute(), quick=quick, specs=specs, loop=loop)
+    rep = StudyResults(out=Path(out).absolute(), quick=quick, specs=specs, loop=loop)
     docs = None if docs is None else Path(docs).absolute()
     fmu = str(resolve_fmu(fmu))
     numba_time, compiled_anew = _load_compiled_loop(loop, fmu)

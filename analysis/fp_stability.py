@@ -18,10 +18,9 @@ from pathlib import Path
 
 import numpy as np
 
-from scara_cosim.fmi.build import resolve_fmu
-from scara_cosim.model.dynamics import fp_ceiling
-from scara_cosim.model.parameters import nominal_parameters
-from scara_cosim.study.paper import PAPER_FP_TOLERATED
+from scara_cosim.fmi import resolve_fmu
+from scara_cosim.model import fp_ceiling, nominal_parameters
+from scara_cosim.study import PAPER_FP_TOLERATED
 
 from .linearisation import (ControllerPoles, LinearisationPoint, controller_poles,
                             linearisation_points)

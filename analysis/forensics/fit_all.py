@@ -8,9 +8,10 @@ from collections.abc import Callable, Iterable, Sequence
 from concurrent.futures import ThreadPoolExecutor, as_completed
 from pathlib import Path
 
-from scara_cosim.study.experiments import TOLERATED_ERROR, experiment, write_json
-from scara_cosim.fmi.build import resolve_fmu
-from scara_cosim.report.drawing import Drawer
+from scara_cosim.sim import write_json
+from scara_cosim.study import TOLERATED_ERROR, experiment
+from scara_cosim.fmi import resolve_fmu
+from scara_cosim.report import Drawer
 
 from ..settings import FORENSICS_QUICK_T_END as QUICK_T_END
 from .catalogue import ROWS, row_hypotheses
@@ -19,7 +20,7 @@ from .fit import Evaluator, FitResult, Mapper, fit_hypothesis, serial_map
 from .hypotheses import Hypothesis
 from .consistency import consistent_friction, friction_table, start_pose_check
 from .record import best_of_row, hypothesis_record, paper_target, row_summary
-from .runs import RunConfig
+from .runs import ForensicRun
 from .thresholds import CRITERIA, judge_criteria, scan_fp, scan_record, scan_tasks
 
 __all__ = ["FitSettings", "FULL", "QUICK", "parse_rows", "run_forensics", "write_forensics",
@@ -172,7 +173,7 @@ def _thresholds(fits_by_row: dict[str, list[FitResult]], records: Sequence[dict]
     if quick:
         exp2 = dataclasses.replace(exp2, t_end=2.0 * QUICK_T_END, t_perturb=QUICK_T_END)
     span = exp2.t_end - exp2.t_perturb
-    sets: dict[str, dict[str, RunConfig]] = {"as_printed": {}, "best": {}}
+    sets: dict[str, dict[str, ForensicRun]] = {"as_printed": {}, "best": {}}
     chosen: dict[str, str] = {}
     for row, fits in fits_by_row.items():
         sets["as_printed"][row] = fits[0].hypothesis.config(fits[0].values)
@@ -182,7 +183,7 @@ def _thresholds(fits_by_row: dict[str, list[FitResult]], records: Sequence[dict]
         chosen[row] = fit.hypothesis.name
     # Experiment 2 is a sampled run whatever the loop of the hypothesis; the sums do not
     # enter the criteria. A row whose explanation is its printed run is scanned once.
-    unique: dict[tuple[str, RunConfig], None] = {}
+    unique: dict[tuple[str, ForensicRun], None] = {}
     for configs in sets.values():
         for row, c in configs.items():
             unique[(row, c.replace(t_end=exp2.t_end, loop="sampled", rule="trapezoid"))] = None
@@ -216,7 +217,7 @@ def write_forensics_outputs(out: Path, data: dict,
 
     The figure is drawn by ``drawer`` (here, before returning, when omitted).
     """
-    from .plots import plot_residuals  # matplotlib only when drawing
+    from .residual_figure import plot_residuals  # matplotlib only when drawing
 
     files = {"forensics": write_forensics(out, data),
              "forensics_residuals": Path(out) / RESIDUALS_PNG}

@@ -2,22 +2,20 @@
 
 from __future__ import annotations
 
-import json
 from collections.abc import Mapping
 from pathlib import Path
 
-from analysis.forensics.blocks import forensics_blocks
-from analysis.pipeline import analysis_blocks
-from scara_cosim.control.registry import is_import_path
-from scara_cosim.report.document import Figure, Heading, Table, Text, to_html, to_markdown
-from scara_cosim.study.experiments import QUICK_SCALE
-from scara_cosim.report.sweep import sweep_blocks
-from scara_cosim.study.paper import PAPER_LABELS, PAPER_TABLE1
+from analysis.forensics import forensics_blocks
+from analysis import analysis_blocks
+from scara_cosim.control import is_import_path
+from scara_cosim.sim import write_json
+from scara_cosim.report import Figure, Heading, Table, Text, sweep_blocks, to_html, to_markdown
+from scara_cosim.study import PAPER_LABELS, PAPER_TABLE1, QUICK_SCALE
 
 from .differences import differences_section
 from .formatting import fp_text, metric, num, percent_difference
-from .report_data import report_data
-from .reproduction import Reproduction
+from .report_data import collect_report_data
+from .results import StudyResults
 
 __all__ = ["TITLE", "GENERATED_MARK", "build_report", "docs_page", "write_report"]
 
@@ -75,7 +73,7 @@ def _own_controllers(data: Mapping) -> list:
     if not own:
         return []
     return [Text("Controllers of your own, given by import path (no paper values; in "
-                 f"experiment 2 at the SMCD's FP): "
+                 "experiment 2 at the SMCD's FP): "
                  + "; ".join(f"{s['label']} = `{s['controller']}`" for s in own) + ".")]
 
 
@@ -223,7 +221,7 @@ def _files(data: Mapping) -> list:
 
 
 def build_report(data: Mapping, folder: Path | None = None) -> list:
-    """The report's blocks from :func:`~.report_data.report_data`'s data.
+    """The report's blocks from :func:`~.report_data.collect_report_data`'s data.
 
     ``folder`` holds the figures (the reproduction's output folder); the figures are
     named there, and embedded only by :func:`~scara_cosim.report.document.to_html`.
@@ -243,14 +241,14 @@ def docs_page(data: Mapping) -> str:
     return GENERATED_MARK + "\n\n" + to_markdown(build_report(data), figures=False)
 
 
-def write_report(rep: Reproduction, docs: Path | None = None) -> dict[str, Path]:
+def write_report(rep: StudyResults, docs: Path | None = None) -> dict[str, Path]:
     """Write ``report.md`` and the self-contained ``report.html``; returns their paths.
 
     ``docs``, when given, also gets the report's text and tables without the figures
     (the project's docs/results.md), and the data they were rendered from beside it
     (``docs`` with the suffix ``.json``), from which the page can be regenerated.
     """
-    data = report_data(rep)
+    data = collect_report_data(rep)
     blocks = build_report(data, rep.out)
     md = rep.out / "report.md"
     page = rep.out / "report.html"
@@ -260,7 +258,6 @@ def write_report(rep: Reproduction, docs: Path | None = None) -> dict[str, Path]
     if docs is not None:
         docs = Path(docs)
         docs.write_text(docs_page(data), encoding="utf-8")
-        stored = docs.with_suffix(".json")
-        stored.write_text(json.dumps(data, indent=1, default=float) + "\n", encoding="utf-8")
+        stored = write_json(docs.with_suffix(".json"), data)
         files.update(docs=docs, docs_data=stored)
     return files

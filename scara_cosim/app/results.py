@@ -5,18 +5,16 @@ from __future__ import annotations
 import dataclasses
 from pathlib import Path
 
-from scara_cosim.sim.master import RunResult
-from scara_cosim.study.experiments import ControllerSpec
-from scara_cosim.study.robustness import FpSearchResult
-from scara_cosim.study.specs import Probe
+from scara_cosim.sim import RunResult
+from scara_cosim.study import ControllerSpec, FpSearchResult, Probe
 
 from .uncertainty import UncertaintyStudy
 
-__all__ = ["Reproduction"]
+__all__ = ["StudyResults"]
 
 
 @dataclasses.dataclass
-class Reproduction:
+class StudyResults:
     """Everything one ``reproduce`` computed, for the report.
 
     Attributes
@@ -38,9 +36,9 @@ class Reproduction:
     uncertainty : UncertaintyStudy or None
         The uncertainty sweep (None when none of its controllers ran).
     analysis : dict
-        What :func:`analysis.pipeline.write_analysis` returned (poles.json content).
+        What :func:`analysis.pole_analysis.write_analysis` returned (poles.json content).
     forensics : dict
-        The forensics.json content (:func:`analysis.forensics.pipeline.run_forensics`).
+        The forensics.json content (:func:`analysis.forensics.fit_all.run_forensics`).
     wall_time : float
         Seconds for the whole reproduction.
     steps : int

@@ -13,11 +13,11 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402  (the backend must be chosen first)
 import numpy as np  # noqa: E402
 
-from scara_cosim.report.figure_file import save_figure  # noqa: E402
+from scara_cosim.report import save_figure  # noqa: E402
 
 if TYPE_CHECKING:
     # types only: the drawing process need not load python-control to draw them
-    from .fp_sweep import FpSweep, StabilityLimit
+    from .fp_stability import FpSweep, StabilityLimit
     from .linearisation import ControllerPoles
 
 __all__ = ["plot_pole_maps", "plot_pole_migration", "plot_max_real_vs_fp"]

@@ -8,18 +8,16 @@ from pathlib import Path
 
 import numpy as np
 
-from scara_cosim.fmi.build import resolve_fmu
-from scara_cosim.model.dynamics import fp_ceiling
-from scara_cosim.report.document import Heading, Table, Text, to_markdown
-from scara_cosim.report.drawing import Drawer
-from scara_cosim.study.experiments import as_spec, write_json
-from scara_cosim.study.paper import PAPER_FP_TOLERATED
-from scara_cosim.study.specs import study_specs
+from scara_cosim.fmi import resolve_fmu
+from scara_cosim.model import fp_ceiling
+from scara_cosim.report import Drawer, Heading, Table, Text, to_markdown
+from scara_cosim.sim import write_json
+from scara_cosim.study import PAPER_FP_TOLERATED, as_spec, study_specs
 
-from . import plots
-from .fp_sweep import FpRow, StabilityLimit, fp_table, time_domain_limits
+from . import pole_figures
+from .fp_stability import FpRow, StabilityLimit, fp_table, time_domain_limits
 from .linearisation import ANALYSED_CONTROLLERS, ControllerPoles, linearisation_points
-from .settings import ANALYSIS_SIZES
+from .settings import analysis_sizes
 from .surface import analyse_surface, surface_gains
 from .tasks import Mapper, analyse_loops, in_place
 
@@ -45,9 +43,9 @@ def _plot(out: Path, nominal: Mapping, sweeps: Mapping, limits: Mapping,
           drawer: Drawer) -> dict[str, Path]:
     files = {"pole_map": out / "pole_map.png", "pole_migration": out / "pole_migration.png",
              "max_real_vs_fp": out / "max_real_vs_fp.png"}
-    drawer.submit(plots.plot_pole_maps, nominal, files["pole_map"])
-    drawer.submit(plots.plot_pole_migration, sweeps, files["pole_migration"])
-    drawer.submit(plots.plot_max_real_vs_fp, sweeps, limits, files["max_real_vs_fp"])
+    drawer.submit(pole_figures.plot_pole_maps, nominal, files["pole_map"])
+    drawer.submit(pole_figures.plot_pole_migration, sweeps, files["pole_migration"])
+    drawer.submit(pole_figures.plot_max_real_vs_fp, sweeps, limits, files["max_real_vs_fp"])
     return files
 
 
@@ -92,7 +90,7 @@ def write_analysis(out_dir: str | Path, quick: bool = False,
     out_dir : str or Path
         Output folder (created).
     quick : bool
-        The quick sizes of :data:`analysis.settings.ANALYSIS_SIZES` (fewer points, FP
+        The quick sizes of :data:`analysis.settings.QUICK_SIZES` (fewer points, FP
         values, a wider bisection bracket).
     controllers : sequence of str or ControllerSpec
         Registry names (the paper's gains) or specs of variants; results by name or key.
@@ -116,7 +114,7 @@ def write_analysis(out_dir: str | Path, quick: bool = False,
     """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    size = dict(ANALYSIS_SIZES[bool(quick)])
+    size = dict(analysis_sizes(quick))
     fmu = str(resolve_fmu(fmu))
     points = linearisation_points(size["n_points"])
     paper_smcd, designed_smcd = (s.build() for s in study_specs(["smcd", "smcd-designed"]))
@@ -206,7 +204,7 @@ def analysis_blocks(data: Mapping, labels: Mapping[str, str] | None = None) -> l
              f"that condition: on the surface the error oscillates at {paper['omega_n']:.4g} "
              f"rad/s with damping {paper['zeta']:.3g} and a {paper['decay_time_constant']:.3g} s "
              "decay. The designed surface keeps ld and omega_n and sets zeta = "
-             f"{designed['zeta']:.3g} (`scara_cosim.control.surface_design.design_surface`)."),
+             f"{designed['zeta']:.3g} (`scara_cosim.control.design_surface`)."),
         Table(("surface", "lp", "li", "ld", "lp^2", "4 ld li", "condition", "roots", "zeta",
                "omega_n (rad/s)"),
               (_surface_row("paper (lp, li, ld printed)", paper),

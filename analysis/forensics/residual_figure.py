@@ -11,8 +11,8 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-from scara_cosim.report.figure_file import save_figure  # noqa: E402
-from scara_cosim.study.paper import PAPER_LABELS  # noqa: E402
+from scara_cosim.report import save_figure  # noqa: E402
+from scara_cosim.study import PAPER_LABELS  # noqa: E402
 
 __all__ = ["plot_residuals"]
 
