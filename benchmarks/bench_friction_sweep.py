@@ -1,4 +1,4 @@
-"""The stick/slip study at full size: 10,002 runs of studies/friction_modes.toml, counting the FMU's refusals."""
+"""The stick/slip study at full size: 10,002 runs of scara_cosim/studies/friction_modes.toml, counting the FMU's refusals."""
 
 from __future__ import annotations
 
@@ -9,14 +9,14 @@ from pathlib import Path
 
 import pandas as pd
 
-from scara_cosim.fmi.build import fmu_path, repository_root
+from scara_cosim.fmi.build import fmu_path
 from scara_cosim.sweep.runner import run_sweep
-from scara_cosim.sweep.spec import load_spec
+from scara_cosim.sweep.spec import STUDIES_DIR, load_spec
 from scara_cosim.sweep.store import read_runs
 
 __all__ = ["SPEC", "fmu_refusals", "main"]
 
-SPEC = repository_root() / "studies" / "friction_modes.toml"
+SPEC = STUDIES_DIR / "friction_modes.toml"
 
 
 def fmu_refusals(runs: pd.DataFrame) -> pd.DataFrame:

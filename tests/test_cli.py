@@ -6,6 +6,7 @@ import os
 import pytest
 
 from scara_cosim.app.cli import main
+from scara_cosim.sweep.spec import STUDIES_DIR
 
 __all__ = []
 
@@ -132,7 +133,7 @@ def test_a_scheduler_that_cannot_be_reached_is_named_before_any_run(command, tmp
 
 def test_sweep_with_an_unreachable_scheduler_leaves_no_sweep(tmp_path, capsys):
     address = f"127.0.0.1:{_free_port()}"
-    spec = os.path.join(os.path.dirname(__file__), "..", "studies", "uncertainty.toml")
+    spec = str(STUDIES_DIR / "uncertainty.toml")
     _fails(["sweep", "run", spec, "--quick", "--out", str(tmp_path / "s"), "--scheduler",
             address], capsys, f"cannot reach the Dask scheduler at {address}")
     assert not (tmp_path / "s" / "sweep.json").exists()  # a retry needs no --resume

@@ -80,14 +80,14 @@ def test_a_raising_controller_ends_its_own_run_not_the_experiment(tmp_path, caps
     ["analyse", "--quick", "--controllers", "pd", "--out", "{blocked}"],
     ["reproduce", "--quick", "--out", "{blocked}"],
     ["forensics", "--quick", "--rows", "pd", "--out", "{blocked}"],
-    ["sweep", "run", "studies/uncertainty.toml", "--quick", "--out", "{blocked}"],
+    ["sweep", "run", "scara_cosim/studies/uncertainty.toml", "--quick", "--out", "{blocked}"],
 ], ids=lambda argv: " ".join(argv[:2]))
 def test_an_unwritable_output_stops_every_command_before_it_runs(argv, tmp_path, capsys,
                                                                   monkeypatch):
     """A path below a plain file cannot be created, even as root."""
     from pathlib import Path
 
-    monkeypatch.chdir(Path(__file__).resolve().parent.parent)  # studies/ for the sweep
+    monkeypatch.chdir(Path(__file__).resolve().parent.parent)  # scara_cosim/studies/ for the sweep
     plain = tmp_path / "a-file"
     plain.write_text("")
     argv = [a.replace("{blocked}", str(plain / "x")) for a in argv]

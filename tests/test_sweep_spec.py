@@ -218,10 +218,9 @@ def test_quick_variant_replaces_its_values():
 
 
 def test_shipped_uncertainty_study_is_valid():
-    from pathlib import Path
+    from scara_cosim.sweep.spec import STUDIES_DIR, load_spec
 
-    path = Path(__file__).resolve().parent.parent / "studies" / "uncertainty.toml"
-    from scara_cosim.sweep.spec import load_spec
+    path = STUDIES_DIR / "uncertainty.toml"
 
     spec, quick = load_spec(path), load_spec(path, quick=True)
     assert spec.controllers == ("pd", "pdg", "id", "smcd", "smcd-designed")

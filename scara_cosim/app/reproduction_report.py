@@ -188,7 +188,7 @@ def _uncertainty(data: Mapping, folder: Path) -> list:
     return [
         Heading("Beyond the paper: when more than FP is unknown"),
         Text("The paper's robustness study moves one number, FP. This section runs the "
-             f"shipped sweep `studies/uncertainty.toml` (docs/sweep.md{variant}): "
+             f"shipped sweep `scara_cosim/studies/uncertainty.toml` (docs/sweep.md{variant}): "
              f"{u['summary']['runs']} runs in {u['wall_time']:.1f} s, each plant drawn at random "
              "and shared by every controller, the controllers keeping the nominal model. "
              "The table of every run is `uncertainty/runs/` (Parquet), its statistics "

@@ -13,7 +13,7 @@ from scara_cosim.report.drawing import Drawer
 from scara_cosim.report.sweep_figures import plot_ise_ecdf, plot_success
 from scara_cosim.study.experiments import ControllerSpec
 from scara_cosim.sweep.runner import SPEC_COPY, run_sweep
-from scara_cosim.sweep.spec import SweepSpec, load_spec
+from scara_cosim.sweep.spec import STUDIES_DIR, SweepSpec, load_spec
 from scara_cosim.sweep.store import MANIFEST, read_runs
 from scara_cosim.sweep.summary import COMPLETED
 
@@ -22,7 +22,7 @@ __all__ = ["UNCERTAINTY_SPEC", "UNCERTAINTY_DIR", "UncertaintyStudy", "uncertain
 
 #: The shipped spec (docs/sweep.md): +-20 % on the inertia and friction coefficients,
 #: sensor noise and saturation, for the paper's four controllers and the designed SMCD.
-UNCERTAINTY_SPEC = Path(__file__).resolve().parents[2] / "studies" / "uncertainty.toml"
+UNCERTAINTY_SPEC = STUDIES_DIR / "uncertainty.toml"
 #: Sub-folder of the reproduction's output that holds the sweep (docs/result-files.md).
 UNCERTAINTY_DIR = "uncertainty"
 

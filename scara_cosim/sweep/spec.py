@@ -16,7 +16,11 @@ from . import _core
 from .sampling import DISTRIBUTIONS, factor_bounds
 
 __all__ = ["SpecError", "Uncertain", "SweepSpec", "parse_spec", "load_spec", "ENGINE_VERSION",
-           "TOP_KEYS"]
+           "TOP_KEYS", "STUDIES_DIR"]
+
+#: The study specs shipped with the package (package data, so installed from a wheel too):
+#: uncertainty.toml (the reproduction's) and friction_modes.toml (the stick/slip check).
+STUDIES_DIR = Path(__file__).resolve().parents[1] / "studies"
 
 #: Part of every spec hash: bump it when a run's definition changes, so that --resume
 #: refuses to mix rows computed under two definitions.
