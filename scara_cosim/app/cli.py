@@ -1,4 +1,4 @@
-"""Command-line interface ``scara-cosim``: runs, the paper's experiments, FP search, analysis, reproduction."""
+"""Command-line interface ``scara-cosim``: runs, the paper's experiments, FP search, analysis, reproduction, the FMU in use."""
 
 from __future__ import annotations
 
@@ -16,7 +16,7 @@ from pathlib import Path
 from analysis.settings import ANALYSIS_SIZES
 from scara_cosim.control.registry import CONTROLLERS, ControllerError
 from scara_cosim.engine.cluster import EngineError
-from scara_cosim.fmi.build import FmuBuildError, fmu_path
+from scara_cosim.fmi.build import FMU_FILES, FmuBuildError, fmu_path
 from scara_cosim.fmi.instance import PlantError  # the master loads the adapter anyway
 from scara_cosim.sim.master import DEFAULT_DIVERGENCE_BOUND, DEFAULT_DT
 from scara_cosim.study.experiments import QUICK_SCALE, TOLERATED_ERROR, experiment
@@ -224,6 +224,16 @@ def _add_reproduce(sub) -> None:
     _common(rep)
 
 
+def _add_fmu_path(sub) -> None:
+    fmu = sub.add_parser(
+        "fmu-path", help="print where the FMU in use is",
+        description="Print the path of the FMU the other commands simulate: $SCARA_COSIM_FMU "
+                    "when set, else the FMU installed with the package, or in a checkout "
+                    "build/'s (built first when missing or stale).")
+    fmu.add_argument("--fmi", type=int, choices=tuple(FMU_FILES), default=2,
+                     help="FMI version of the default FMU (default 2)")
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``scara-cosim`` (all sub-commands)."""
     parser = argparse.ArgumentParser(
@@ -231,7 +241,7 @@ def build_parser() -> argparse.ArgumentParser:
         description="Co-simulate the Bosch SR-800 SCARA FMU with the paper's controllers.")
     sub = parser.add_subparsers(dest="command", required=True)
     for add in (_add_run, _add_experiment, _add_robustness, _add_analyse, _add_reproduce,
-                add_sweep_parser, add_forensics):
+                add_sweep_parser, add_forensics, _add_fmu_path):
         add(sub)
     return parser
 
@@ -385,20 +395,26 @@ def _cmd_forensics(parser, args) -> int:
     return cmd_forensics(parser, args, lambda label, unit="runs": _progress(args, label, unit))
 
 
+def _cmd_fmu_path(parser, args) -> int:
+    print(args.fmu)  # main resolved it, of the version --fmi asks for
+    return 0
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point; returns the exit code (2 for bad arguments, 1 for a plant that fails
     outside a run's own steps, e.g. at initialisation; 0 also for a diverged run)."""
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
-        # Resolve (and if needed build) the FMU once, not once per worker or phase.
-        args.fmu = str(fmu_path())
+        # Resolve (and if needed build) the FMU once, not once per worker or phase; only
+        # fmu-path may ask for the FMI 3.0 one.
+        args.fmu = str(fmu_path(fmi_version=getattr(args, "fmi", 2)))
     except FmuBuildError as exc:
         print(f"scara-cosim: {exc}", file=sys.stderr)
         return 2
     handlers = {"run": _cmd_run, "experiment": _cmd_experiment, "robustness": _cmd_robustness,
                 "analyse": _cmd_analyse, "reproduce": _cmd_reproduce, "sweep": sweep_command,
-                "forensics": _cmd_forensics}
+                "forensics": _cmd_forensics, "fmu-path": _cmd_fmu_path}
     try:
         return handlers[args.command](parser, args)
     except ControllerError as exc:

@@ -1,7 +1,9 @@
-"""Locate the built FMUs (FMI 2.0 and 3.0), building them from fmu_src/ when missing or stale.
+"""Locate the FMUs (FMI 2.0 and 3.0): shipped in the package, or built from fmu_src/ in a checkout.
 
-As a command, ``python -m scara_cosim.fmi.build`` builds build/ScaraSR800.fmu and
-build/ScaraSR800_fmi3.fmu.
+Installed from a wheel, the FMUs are package data (``scara_cosim/fmus/``, built by
+setup.py's build hook with :func:`build_fmu`). In a checkout (editable install) they are
+``build/ScaraSR800.fmu`` and ``build/ScaraSR800_fmi3.fmu``, rebuilt when missing or stale;
+as a command, ``python -m scara_cosim.fmi.build`` builds them.
 """
 
 from __future__ import annotations
@@ -15,7 +17,7 @@ import zipfile
 from pathlib import Path
 
 __all__ = ["FmuBuildError", "repository_root", "fmu_path", "resolve_fmu", "built_fmu", "build_fmu",
-           "MODEL_IDENTIFIER", "FMU_FILES", "main"]
+           "MODEL_IDENTIFIER", "FMU_FILES", "PACKAGED_FMUS", "main"]
 
 MODEL_IDENTIFIER = "ScaraSR800"
 ENV_FMU = "SCARA_COSIM_FMU"
@@ -23,6 +25,8 @@ MINGW_CC = "x86_64-w64-mingw32-gcc"
 #: The file the build writes for each FMI version, and its Windows binary folder.
 FMU_FILES = {2: f"{MODEL_IDENTIFIER}.fmu", 3: f"{MODEL_IDENTIFIER}_fmi3.fmu"}
 _WINDOWS_FOLDERS = {2: "win64", 3: "x86_64-windows"}
+#: Where a wheel carries the FMUs (setup.py writes them there; the checkout has none).
+PACKAGED_FMUS = Path(__file__).resolve().parents[1] / "fmus"
 
 
 class FmuBuildError(RuntimeError):
@@ -36,6 +40,12 @@ def repository_root() -> Path:
 
 def _default_build_dir() -> Path:
     return repository_root() / "build"
+
+
+def _in_checkout() -> bool:
+    # The FMU sources sit beside the package only in a checkout; an installed package
+    # (site-packages) has none, and then uses the FMUs it was shipped with.
+    return (repository_root() / "fmu_src" / "CMakeLists.txt").exists()
 
 
 def _sources_newer_than(target: Path) -> bool:
@@ -111,18 +121,26 @@ def build_fmu(build_dir: Path | None = None, quiet: bool = False) -> Path:
 
 
 def built_fmu(fmi_version: int = 2, build: bool = True) -> Path:
-    """Return the FMU of FMI version 2 or 3 in ``<repository>/build`` (``$SCARA_COSIM_FMU`` aside).
+    """Return the default FMU of FMI version 2 or 3 (``$SCARA_COSIM_FMU`` aside).
 
-    Both are rebuilt first when either is missing or older than its sources (``build=True``).
+    Installed from a wheel (no ``fmu_src/`` beside the package), the FMU shipped in
+    :data:`PACKAGED_FMUS`. In a checkout, the one in ``<repository>/build``: both are
+    rebuilt first when either is missing or older than its sources (``build=True``).
 
     Raises
     ------
     FmuBuildError
-        If ``fmi_version`` is not 2 or 3, the FMU is missing and ``build`` is False, or the
-        build fails.
+        If ``fmi_version`` is not 2 or 3, the FMU is missing and ``build`` is False, the
+        build fails, or an installed package lacks its FMU.
     """
     if fmi_version not in FMU_FILES:
         raise FmuBuildError(f"fmi_version = {fmi_version!r}: the project builds FMI 2 and 3")
+    if not _in_checkout():
+        shipped = PACKAGED_FMUS / FMU_FILES[fmi_version]
+        if not shipped.exists():
+            raise FmuBuildError(f"{shipped} is missing and there is no fmu_src/ to build it "
+                                f"from: reinstall scara-cosim, or set ${ENV_FMU}")
+        return shipped
     fmus = [_default_build_dir() / name for name in FMU_FILES.values()]
     if all(f.exists() and not _sources_newer_than(f) for f in fmus):
         return _default_build_dir() / FMU_FILES[fmi_version]
@@ -135,12 +153,13 @@ def built_fmu(fmi_version: int = 2, build: bool = True) -> Path:
     return _default_build_dir() / FMU_FILES[fmi_version]
 
 
-def fmu_path(build: bool = True) -> Path:
+def fmu_path(build: bool = True, fmi_version: int = 2) -> Path:
     """Return the path of the FMU to simulate.
 
-    ``$SCARA_COSIM_FMU`` wins when set (an FMI 2.0 or 3.0 FMU of this plant).  Otherwise
-    the FMI 2.0 ``<repository>/build/ScaraSR800.fmu`` (:func:`built_fmu`), rebuilt first
-    when it is missing or older than its sources (``build=True``).
+    ``$SCARA_COSIM_FMU`` wins when set (an FMI 2.0 or 3.0 FMU of this plant), whatever
+    ``fmi_version`` says.  Otherwise the default FMU of ``fmi_version`` (:func:`built_fmu`):
+    the one installed with the package, or in a checkout ``<repository>/build``'s, rebuilt
+    first when it is missing or older than its sources (``build=True``).
 
     Raises
     ------
@@ -153,11 +172,14 @@ def fmu_path(build: bool = True) -> Path:
         if not path.exists():
             raise FmuBuildError(f"${ENV_FMU} = {env!r} does not exist")
         return path
-    return built_fmu(2, build)
+    return built_fmu(fmi_version, build)
 
 
 def resolve_fmu(fmu: str | Path | None) -> Path:
     """``fmu`` itself, or :func:`fmu_path` when it is None: the one place the default applies.
+
+    The order, first that applies: the ``fmu`` given, ``$SCARA_COSIM_FMU``, the FMU shipped
+    in the package (installed from a wheel), the checkout's ``build/`` (built when needed).
 
     The CLI resolves the FMU once, at the top, and passes it down; a library call that
     leaves it out gets the default here, in the adapter, and nowhere else.
