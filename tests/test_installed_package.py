@@ -51,11 +51,15 @@ def venv(wheel, tmp_path_factory) -> Path:
     """A fresh venv outside the checkout with the wheel installed, and the dependencies of
     this interpreter visible through a .pth file (no download)."""
     root = tmp_path_factory.mktemp("venv") / "env"
-    _run([sys.executable, "-m", "venv", root])
+    # The clean environment throughout: a PYTHONPATH naming the checkout would have this
+    # pip take the checkout's scara_cosim.egg-info for an installed scara-cosim.
+    env = _clean_env(root, tmp_path_factory.mktemp("home"))
+    _run([sys.executable, "-m", "venv", root], env=env)
     python = root / "bin" / "python"
     # The wheel before the .pth: this pip must not see the checkout's editable install.
-    _run([python, "-m", "pip", "install", "--no-deps", "--no-index", "-q", wheel])
-    site = _run([python, "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"])
+    _run([python, "-m", "pip", "install", "--no-deps", "--no-index", "-q", wheel], env=env)
+    site = _run([python, "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"],
+                env=env)
     ours = {sysconfig.get_paths()[k] for k in ("purelib", "platlib")}
     # A plain path line: its folder joins sys.path, but the .pth files in it (the editable
     # install's finder of the checkout) are not run.
@@ -63,11 +67,15 @@ def venv(wheel, tmp_path_factory) -> Path:
     return root
 
 
+def _clean_env(venv: Path, home: Path) -> dict[str, str]:
+    """A user's environment: the venv's bin first, no PYTHONPATH, no SCARA_COSIM_FMU."""
+    return {"PATH": f"{venv / 'bin'}{os.pathsep}{os.defpath}", "HOME": str(home),
+            "LANG": "C.UTF-8"}
+
+
 def _user(venv: Path, cwd: Path, *cmd, timeout: float = 60) -> subprocess.CompletedProcess:
-    """``cmd`` as a user runs it: from an empty folder, no PYTHONPATH, no SCARA_COSIM_FMU."""
-    env = {"PATH": f"{venv / 'bin'}{os.pathsep}{os.defpath}", "HOME": str(cwd),
-           "LANG": "C.UTF-8"}
-    return _run(cmd, cwd=cwd, env=env, timeout=timeout)
+    """``cmd`` as a user runs it, from the empty folder ``cwd``."""
+    return _run(cmd, cwd=cwd, env=_clean_env(venv, cwd), timeout=timeout)
 
 
 @pytest.fixture()
