@@ -1,4 +1,4 @@
-"""The stick/slip study at full size: 10,002 runs of studies/friction_modes.toml, counting the FMU's refusals."""
+"""The stick/slip study at full size: 10,002 runs of scara_cosim/studies/friction_modes.toml, counting the FMU's refusals."""
 
 from __future__ import annotations
 
@@ -9,12 +9,12 @@ from pathlib import Path
 
 import pandas as pd
 
-from scara_cosim.fmi import fmu_path, repository_root
-from scara_cosim.sweep import load_spec, read_runs, run_sweep
+from scara_cosim.fmi import fmu_path
+from scara_cosim.sweep import STUDIES_DIR, load_spec, read_runs, run_sweep
 
 __all__ = ["SPEC", "fmu_refusals", "main"]
 
-SPEC = repository_root() / "studies" / "friction_modes.toml"
+SPEC = STUDIES_DIR / "friction_modes.toml"
 
 
 def fmu_refusals(runs: pd.DataFrame) -> pd.DataFrame:

@@ -95,7 +95,7 @@ def _gains(spec) -> dict:
 def collect_report_data(rep: StudyResults) -> dict:
     """Everything the report states, from one reproduction, as JSON-ready data.
 
-    The report is rendered from this alone (:func:`~.reproduction_report.build_report`),
+    The report is rendered from this alone (:func:`~.report_page.build_report`),
     so the same data stored beside docs/results.md regenerates that page exactly.
     """
     return {

@@ -11,15 +11,15 @@ from pathlib import Path
 from scara_cosim.engine import Engine
 from scara_cosim.report import Drawer, plot_ise_ecdf, plot_success
 from scara_cosim.study import ControllerSpec
-from scara_cosim.sweep import (COMPLETED, MANIFEST, SPEC_COPY, SweepSpec, load_spec, read_runs,
-                               run_sweep)
+from scara_cosim.sweep import (COMPLETED, MANIFEST, SPEC_COPY, STUDIES_DIR, SweepSpec,
+                               load_spec, read_runs, run_sweep)
 
 __all__ = ["UNCERTAINTY_SPEC", "UNCERTAINTY_DIR", "UncertaintyStudy", "uncertainty_spec",
            "run_uncertainty", "draw_uncertainty"]
 
 #: The shipped spec (docs/sweep.md): +-20 % on the inertia and friction coefficients,
 #: sensor noise and saturation, for the paper's four controllers and the designed SMCD.
-UNCERTAINTY_SPEC = Path(__file__).resolve().parents[2] / "studies" / "uncertainty.toml"
+UNCERTAINTY_SPEC = STUDIES_DIR / "uncertainty.toml"
 #: Sub-folder of the reproduction's output that holds the sweep (docs/result-files.md).
 UNCERTAINTY_DIR = "uncertainty"
 
