@@ -110,7 +110,10 @@ def test_the_package_is_the_venvs_and_the_checkout_is_invisible(venv, empty):
     out = _user(venv, empty, venv / "bin" / "python", "-c", probe).stdout.splitlines()
     assert all(Path(f).resolve().is_relative_to(venv.resolve()) for f in out[:2]), out[:2]
     assert out[2] == "False", "the checkout's editable finder was loaded"
-    assert not any(p and Path(p).resolve().is_relative_to(ROOT) for p in out[3:]), out[3:]
+    # The dependencies' folder may sit in the checkout (its .venv/); nothing else may.
+    deps = {Path(sysconfig.get_paths()[k]).resolve() for k in ("purelib", "platlib")}
+    assert not any(p and Path(p).resolve().is_relative_to(ROOT) and Path(p).resolve() not in deps
+                   for p in out[3:]), out[3:]
 
 
 @pytest.mark.parametrize("flags, name", [([], FMU_FILES[2]), (["--fmi", "3"], FMU_FILES[3])])
