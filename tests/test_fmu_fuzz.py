@@ -1,7 +1,7 @@
 """Random FMI call sequences on the FMU's C API, in child processes, hold the FMI 2.0 rules.
 
-The fuzzer and its oracle are tests/fmi_fuzz*.py. The run is seeded: every failure names
-its seed, and ``python tests/fmi_fuzz_run.py --seed N -v`` replays it call by call. CI runs
+The fuzzer and its oracle are in tests/fmi_fuzz/. The run is seeded: every failure names
+its seed, and ``python tests/fmi_fuzz/run.py --seed N -v`` replays it call by call. CI runs
 :data:`CI_SEQUENCES` sequences; set ``SCARA_COSIM_FUZZ_SEQUENCES`` (and
 ``SCARA_COSIM_FUZZ_SEED``, the first seed) for a longer run, or use
 ``benchmarks/bench_fmu_fuzz.py``.
@@ -13,7 +13,7 @@ import threading
 
 import pytest
 
-import fmi_fuzz_run
+from fmi_fuzz import run as fmi_fuzz_run
 
 CI_SEQUENCES = 5000
 CALL_LIMIT = 1.0     # s: no FMI call may take longer (bounded work per call)

@@ -13,7 +13,7 @@ import pytest
 from fmpy import extract
 
 import fmi_cycles
-import fmi_fuzz_run
+from fmi_fuzz import run as fmi_fuzz_run
 import sanitized_fmu as san
 
 HERE = Path(__file__).resolve().parent

@@ -2,11 +2,11 @@
 
 from __future__ import annotations
 
-import fmi2_ctypes as F
-import fmi_fuzz_calls as C
-import fmi_fuzz_states as S
-from fmi_fuzz import CHAOS, MARKERS, Instance, Sequence
-from fmi_fuzz_rules import CT, ERR, EV, INIT, INST, SC, SF, TERM, settable_in
+from fmi_fuzz import calls as C
+from fmi_fuzz import fmi2_ctypes as F
+from fmi_fuzz import states as S
+from fmi_fuzz.rules import CT, ERR, EV, INIT, INST, SC, SF, TERM, settable_in
+from fmi_fuzz.sequence import CHAOS, MARKERS, Instance, Sequence
 
 __all__ = ["run_sequence"]
 

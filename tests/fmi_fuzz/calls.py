@@ -1,7 +1,7 @@
 """The fuzzer's calls other than FMU states: lifecycle, values, co-simulation and model exchange.
 
 Each function makes one (checked) FMI call with random, often bad, arguments on one
-instance of a :class:`fmi_fuzz.Sequence`, and moves the oracle's state as the FMI 2.0
+instance of a :class:`fmi_fuzz.sequence.Sequence`, and moves the oracle's state as the FMI 2.0
 state machine says when the call is accepted.
 """
 
@@ -10,9 +10,9 @@ from __future__ import annotations
 import math
 from ctypes import byref, c_char_p, c_double, c_int, c_size_t, c_uint
 
-import fmi2_ctypes as F
-from fmi_fuzz import CHAOS, OUTPUT_NAMES, Instance, Sequence
-from fmi_fuzz_rules import CT, EV, INIT, INST, SC, SF, TERM, settable_in, value_problem
+from fmi_fuzz import fmi2_ctypes as F
+from fmi_fuzz.rules import CT, EV, INIT, INST, SC, SF, TERM, settable_in, value_problem
+from fmi_fuzz.sequence import CHAOS, OUTPUT_NAMES, Instance, Sequence
 
 __all__ = ["setup_experiment", "enter_initialization", "exit_initialization", "terminate",
            "reset", "set_debug_logging", "set_reals", "get_reals", "other_types",

@@ -5,7 +5,7 @@ mostly the next call a careful importer would make (so the run reaches every sta
 rest any FMI function with random and bad arguments (wrong call order, NaN/inf and
 out-of-range values, unknown value references, NULL arrays, huge, tiny and negative
 steps, garbage serialized states, tunables set in every state). Each call is checked
-against the rules of :mod:`fmi_fuzz_rules` and these invariants:
+against the rules of :mod:`fmi_fuzz.rules` and these invariants:
 
 - every call returns a valid status within ``call_limit`` seconds, and a Discard or
   Error is explained by a log message;
@@ -18,7 +18,7 @@ against the rules of :mod:`fmi_fuzz_rules` and these invariants:
 - after a completed event iteration every event indicator is > 0.
 
 The sequence depends only on its seed (and the FMU's answers), so a failure is
-reproduced by running its seed again: ``python tests/fmi_fuzz_run.py --seed N -v``.
+reproduced by running its seed again: ``python tests/fmi_fuzz/run.py --seed N -v``.
 """
 
 from __future__ import annotations
@@ -29,8 +29,8 @@ import random
 import time
 from ctypes import c_double
 
-import fmi2_ctypes as F
-from fmi_fuzz_rules import CS_ONLY, ERR, INST, ME_ONLY, allowed
+from fmi_fuzz import fmi2_ctypes as F
+from fmi_fuzz.rules import CS_ONLY, ERR, INST, ME_ONLY, allowed
 
 __all__ = ["FuzzFailure", "Target", "Snapshot", "Instance", "Sequence", "CHAOS", "MARKERS",
            "STATE_NAMES", "OUTPUT_NAMES"]

@@ -1,6 +1,6 @@
 """Runs the FMI call-sequence fuzzer in child processes, each watched for crashes and hangs.
 
-As a script it is the child: ``python tests/fmi_fuzz_run.py --fmu-dir DIR --seeds A:B``
+As a script it is the child: ``python tests/fmi_fuzz/run.py --fmu-dir DIR --seeds A:B``
 runs seeds A..B-1 and writes one JSON line per event on stdout. ``--seed N -v`` runs one
 seed and prints its calls, which is how a reported failure is reproduced. Without
 ``--fmu-dir`` it uses the extracted build/ScaraSR800.fmu.
@@ -34,8 +34,8 @@ SANITIZER_EXIT_CODES = {86: "AddressSanitizer", 87: "UndefinedBehaviorSanitizer"
 
 
 def load_target(fmu_dir):
-    """A :class:`fmi_fuzz.Target` for an extracted FMU folder."""
-    from fmi_fuzz import Target
+    """A :class:`fmi_fuzz.sequence.Target` for an extracted FMU folder."""
+    from fmi_fuzz.sequence import Target
     from scara_cosim.model.parameters import plant_variables
 
     fmu_dir = Path(fmu_dir)
@@ -51,8 +51,8 @@ def load_target(fmu_dir):
 
 
 def _child(args) -> int:
-    from fmi_fuzz import FuzzFailure, Sequence
-    from fmi_fuzz_driver import run_sequence
+    from fmi_fuzz.driver import run_sequence
+    from fmi_fuzz.sequence import FuzzFailure, Sequence
 
     target = load_target(args.fmu_dir)
     first, last = (int(x) for x in args.seeds.split(":"))
@@ -95,7 +95,7 @@ class FuzzReport:
         for f in self.failures[:limit]:
             out.append(f"--- seed {f['seed']}: {f['message']}")
             out.extend("    " + line for line in f["trace"][-40:])
-            out.append(f"    rerun: python tests/fmi_fuzz_run.py --seed {f['seed']} -v")
+            out.append(f"    rerun: python tests/fmi_fuzz/run.py --seed {f['seed']} -v")
         return "\n".join(out)
 
 
@@ -207,10 +207,10 @@ def run_fuzz(fmu_dir, n_sequences: int, first_seed: int = 0, workers: int = 2,
     FuzzReport
     """
     report, lock = FuzzReport(), threading.Lock()
-    base = [*wrapper, sys.executable, str(HERE / "fmi_fuzz_run.py"), "--fmu-dir", str(fmu_dir),
+    base = [*wrapper, sys.executable, str(HERE / "run.py"), "--fmu-dir", str(fmu_dir),
             "--call-limit", repr(call_limit), "--max-failures", str(max_failures)]
     env = dict(os.environ if env is None else env)
-    env["PYTHONPATH"] = os.pathsep.join([str(HERE), env.get("PYTHONPATH", "")])
+    env["PYTHONPATH"] = os.pathsep.join([str(HERE.parent), env.get("PYTHONPATH", "")])
     bounds = [first_seed + n_sequences * k // workers for k in range(workers + 1)]
     start = time.perf_counter()
     threads = [threading.Thread(target=_worker, args=(bounds[k], bounds[k + 1], base, env,
@@ -252,5 +252,5 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
-    sys.path.insert(0, str(HERE))
+    sys.path[0] = str(HERE.parent)  # tests/, which holds the package fmi_fuzz
     sys.exit(main())

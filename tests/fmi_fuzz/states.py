@@ -15,9 +15,9 @@ import math
 import struct
 from ctypes import byref, c_size_t, c_void_p
 
-import fmi2_ctypes as F
-from fmi_fuzz import CHAOS, MARKERS, STATE_NAMES, Instance, Sequence, Snapshot
-from fmi_fuzz_rules import CT, EV, INIT, REQUIRED, SC, SF, TERM, value_problem
+from fmi_fuzz import fmi2_ctypes as F
+from fmi_fuzz.rules import CT, EV, INIT, REQUIRED, SC, SF, TERM, value_problem
+from fmi_fuzz.sequence import CHAOS, MARKERS, STATE_NAMES, Instance, Sequence, Snapshot
 
 __all__ = ["get_state", "set_state", "free_state", "serialize", "deserialize", "free_all"]
 
