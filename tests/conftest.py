@@ -2,12 +2,12 @@
 
 import pytest
 
-import reference_plant as rp
+from references import reference_plant as rp
 
 
 @pytest.fixture(scope="session")
 def accuracy_reference_full():
-    """Return the :class:`reference_plant.ReferenceResult` of the 10 s accuracy case."""
+    """Return the :class:`references.reference_plant.ReferenceResult` of the 10 s accuracy case."""
     case = rp.ACCURACY_CASE
     return rp.simulate_reference_full(rp.accuracy_case_torque, case["t_end"], case["dt"],
                                       case["q0"], case["qd0"])

@@ -416,7 +416,7 @@ static int parse_args(int argc, char **argv, Options *o)
     return 0;
 }
 
-/* Same double arithmetic as reference_plant.accuracy_case_torque, so both see equal bits. */
+/* Same double arithmetic as references.reference_plant.accuracy_case_torque, so both see equal bits. */
 static void accuracy_torque(double t, double tau[2])
 {
     tau[0] = 2.0 * sin(1.3 * t);

@@ -1,4 +1,4 @@
-"""FMU trajectories against the independent stiction-resolving reference (tests/reference_plant)."""
+"""FMU trajectories against the independent stiction-resolving reference (tests/references/reference_plant.py)."""
 
 import math
 
@@ -7,7 +7,7 @@ import pytest
 from fmpy import simulate_fmu
 
 import fmu_util
-import reference_plant as rp
+from references import reference_plant as rp
 
 # Stated tolerances (measured values in the comments, on this machine):
 # Co-simulation vs reference, rad and rad/s; measured 3.7e-15 and 2.7e-16. The reference

@@ -9,7 +9,7 @@ from fmpy.fmi1 import FMICallException
 from fmpy.fmi3 import FMU3Slave
 
 import fmu_util
-import reference_plant as rp
+from references import reference_plant as rp
 
 OK, DISCARD, ERROR = 0, 2, 3
 # Both FMUs run the same C model and instance layer: equal within 1e-15 (measured: 0).

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 import fmu_util
-import reference_plant as rp
+from references import reference_plant as rp
 
 # libcosimpy ships wheels for these platforms only (see the test extra in pyproject.toml)
 _WHEELS = {("Linux", "x86_64"), ("Windows", "AMD64")}

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import me_cvode
-import reference_plant as rp
+from references import reference_plant as rp
 
 # The truth for a continuous input is co-simulation at a fine step holding each step's
 # midpoint torque (error O(h^2)): at h = 0.1 ms it differs from h = 0.05 ms by 8e-11 rad

@@ -4,7 +4,7 @@ import numpy as np
 
 import fmi_harness
 import fmu_util
-import reference_plant as rp
+from references import reference_plant as rp
 
 
 def test_c_harness_equals_fmpy_on_the_accuracy_case(fmu_path, fmu_files):

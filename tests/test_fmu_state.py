@@ -7,7 +7,7 @@ import pytest
 from fmpy.fmi1 import FMICallException
 
 import fmu_util
-import reference_plant as rp
+from references import reference_plant as rp
 
 START = {"q1": 0.3, "q2": -0.5}
 DT = 1e-3

@@ -10,7 +10,7 @@ import pytest
 
 import fmi_harness
 import pe_image
-import reference_plant as rp
+from references import reference_plant as rp
 import wine_runner
 from fmi_functions import FMI2_FUNCTIONS, FMI3_FUNCTIONS
 

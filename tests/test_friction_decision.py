@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from friction_lcp import Problem, exact_decision, margins, random_states, tie_tolerance
+from references.friction_lcp import Problem, exact_decision, margins, random_states, tie_tolerance
 from scara_cosim.model.parameters import plant_variables
 
 SOURCE = Path(__file__).with_name("friction_decision.c")

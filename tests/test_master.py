@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from fmpy.util import read_csv
 
-import reference_plant as rp
+from references import reference_plant as rp
 from scara_cosim.control.base import Controller
 from scara_cosim.control.joint_space import PD
 from scara_cosim.control.registry import make_controller

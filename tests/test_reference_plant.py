@@ -1,4 +1,4 @@
-"""Checks that the independent reference plant (tests/reference_plant.py) is itself right."""
+"""Checks that the independent reference plant (tests/references/reference_plant.py) is itself right."""
 
 import math
 import subprocess
@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from scipy.linalg import expm
 
-import reference_plant as rp
+from references import reference_plant as rp
 from fmi_harness import compile_harness
 
 LINEAR = {"fc1": 0.0, "fc2": 0.0, "C11_s2": 0.0, "C12_s2": 0.0, "C21_s2": 0.0,
