@@ -16,9 +16,9 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
 
-import fmi_cycles  # noqa: E402  (the checks live with the tests)
+from support import fmi_cycles  # noqa: E402  (the checks live with the tests)
 from fmi_fuzz import run as fmi_fuzz_run  # noqa: E402
-import sanitized_fmu  # noqa: E402
+from support import sanitized_fmu  # noqa: E402
 from fmpy import extract  # noqa: E402
 
 from scara_cosim.fmi.build import fmu_path  # noqa: E402

@@ -11,8 +11,8 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
 
-import fmi_harness  # noqa: E402  (the C importer lives with the tests)
-import wine_runner  # noqa: E402
+from support import fmi_harness  # noqa: E402  (the C importer lives with the tests)
+from support import wine_runner  # noqa: E402
 from fmpy import extract, read_model_description  # noqa: E402
 from fmpy.fmi2 import FMU2Slave  # noqa: E402
 

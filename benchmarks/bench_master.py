@@ -19,13 +19,13 @@ from scara_cosim.study.paper import PAPER_CONTROLLERS
 from scara_cosim.study.robustness import FP_SEARCH_TOL, search_all
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
-from fmi_harness import bench_harness  # noqa: E402  (the C importer of the FMU tests)
+from support.fmi_harness import bench_harness  # noqa: E402  (the C importer of the FMU tests)
 
 __all__ = ["harness_us_per_step", "master_us_per_step", "per_step_table", "main"]
 
 
 def harness_us_per_step(path: str, n_steps: int, torques=None) -> float:
-    """µs of one setReal + doStep timed in C by the second importer (tests/fmi_harness.c):
+    """µs of one setReal + doStep timed in C by the second importer (tests/support/fmi_harness.c):
     the floor. With ``torques``, along that run from its start (q = 0), else the harness's
     own accuracy case."""
     q0 = (0.3, -0.5) if torques is None else (0.0, 0.0)

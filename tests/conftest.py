@@ -30,7 +30,7 @@ def fmu_path():
 @pytest.fixture(scope="session")
 def fmu_files(fmu_path):
     """Return the extracted FMU with its model description (see fmu_util.FmuFiles)."""
-    import fmu_util
+    from support import fmu_util
 
     return fmu_util.open_fmu(str(fmu_path))
 
@@ -46,7 +46,7 @@ def any_fmu_path(request):
 @pytest.fixture(scope="session")
 def any_fmu_files(any_fmu_path):
     """The extracted FMU of each FMI version in turn (see fmu_util.FmuFiles)."""
-    import fmu_util
+    from support import fmu_util
 
     return fmu_util.open_fmu(str(any_fmu_path))
 
@@ -54,7 +54,7 @@ def any_fmu_files(any_fmu_path):
 @pytest.fixture(scope="session")
 def fmi3_files():
     """The extracted FMI 3.0 FMU, build/ScaraSR800_fmi3.fmu (see fmu_util.FmuFiles)."""
-    import fmu_util
+    from support import fmu_util
     from scara_cosim.fmi.build import built_fmu
 
     return fmu_util.open_fmu(str(built_fmu(3)))

@@ -5,7 +5,7 @@ import shutil
 
 import pytest
 
-import import_graph as ig
+from support import import_graph as ig
 
 MODULES = ig.project_modules()
 EDGES = ig.import_graph(MODULES)

@@ -26,11 +26,11 @@ def test_from_the_shell_it_is_the_same_line_without_a_traceback():
     assert "Traceback" not in done.stderr and len(done.stderr.strip().splitlines()) == 1
 
 
-RAISER = "custom_controller_example:RaisesAtHalfASecond"
+RAISER = "support.custom_controller_example:RaisesAtHalfASecond"
 
 
 def test_a_controller_that_raises_ends_its_run_as_error_with_the_first_line_and_time():
-    from custom_controller_example import JointPD, RaisesAtHalfASecond
+    from support.custom_controller_example import JointPD, RaisesAtHalfASecond
     from scara_cosim.sim.master import simulate
 
     res = simulate(RaisesAtHalfASecond(), 1.0, loop="python")

@@ -7,8 +7,8 @@ import numba
 import numpy as np
 import pytest
 
-from custom_controller_example import (CompiledPID, JointPD, NaNAfterAQuarter, NotCompilable,
-                                       ReadsPastItsParameters)
+from support.custom_controller_example import (CompiledPID, JointPD, NaNAfterAQuarter,
+                                               NotCompilable, ReadsPastItsParameters)
 from test_sweep_engine import SPEC as ENGINE_SPEC
 from scara_cosim.control.registry import CONTROLLERS, make_controller
 from scara_cosim.fmi.build import built_fmu
@@ -198,8 +198,8 @@ def test_run_exits_2_on_a_law_numba_cannot_compile(capsys, monkeypatch):
     from scara_cosim.app.cli import main
 
     with pytest.raises(SystemExit) as info:
-        main(["run", "--controller", "custom_controller_example:NotCompilable", "--t-end", "1",
-              "--loop", "compiled", "--quiet"])
+        main(["run", "--controller", "support.custom_controller_example:NotCompilable",
+              "--t-end", "1", "--loop", "compiled", "--quiet"])
     assert info.value.code == 2
     assert "numba cannot compile the law" in capsys.readouterr().err
 
@@ -221,9 +221,9 @@ def test_an_edit_of_what_the_laws_call_clears_numba_s_cache(tmp_path):
 
 
 def test_the_c_importer_replaying_the_torques_retraces_the_compiled_run():
-    """The second importer (tests/fmi_harness.c), fed the run's torques, lands on every
+    """The second importer (tests/support/fmi_harness.c), fed the run's torques, lands on every
     logged state bit for bit: the compiled loop drives the FMU as any importer would."""
-    from fmi_harness import run_harness
+    from support.fmi_harness import run_harness
 
     fmu = built_fmu(2)
     plant = Plant(fmu)

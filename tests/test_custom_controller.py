@@ -13,7 +13,7 @@ from concurrent.futures import ProcessPoolExecutor
 import numpy as np
 import pytest
 
-import custom_controller_example as example
+from support import custom_controller_example as example
 from scara_cosim.app import cli
 from scara_cosim.app.cli import main
 from scara_cosim.control.registry import (ControllerError, controller_label, make_controller,
@@ -23,9 +23,9 @@ from scara_cosim.study.paper import PAPER_FP_TOLERATED
 from scara_cosim.study.robustness import search_all
 from scara_cosim.study.specs import study_specs
 
-# tests/ is on sys.path under pytest, so the module imports by its bare name here and in
-# the forked workers.
-OWN = "custom_controller_example:JointPD"
+# tests/ is on sys.path under pytest, so the module imports as
+# support.custom_controller_example here and in the forked workers.
+OWN = "support.custom_controller_example:JointPD"
 ROOT = Path(__file__).resolve().parent.parent
 
 
@@ -34,25 +34,25 @@ def test_an_import_path_resolves_to_its_class():
     law = make_controller(OWN, kp=(60.0, 30.0))
     assert isinstance(law, example.JointPD) and law.gains()["kp"] == (60.0, 30.0)
     assert controller_label(OWN) == "Joint PD (test module)"
-    assert controller_label("custom_controller_example:Unlabelled") == "Unlabelled"
+    assert controller_label("support.custom_controller_example:Unlabelled") == "Unlabelled"
 
 
 @pytest.mark.parametrize("name, gains, fragments", [
     ("no_such_module_xyz.laws:Law", {},
      ["'no_such_module_xyz.laws:Law'", "ModuleNotFoundError", "No module named "
       "'no_such_module_xyz'", "PYTHONPATH"]),
-    ("custom_controller_example:Missing", {},
-     ["'custom_controller_example:Missing'", "no attribute 'Missing'", "'JointPD'"]),
-    ("custom_controller_example:NotAController", {},
+    ("support.custom_controller_example:Missing", {},
+     ["'support.custom_controller_example:Missing'", "no attribute 'Missing'", "'JointPD'"]),
+    ("support.custom_controller_example:NotAController", {},
      ["the class NotAController", "not a subclass of scara_cosim.control.base.Controller"]),
-    ("custom_controller_example:not_a_class", {}, ["is a function, not a subclass"]),
-    ("custom_controller_example:Incomplete", {}, ["is abstract", "torque"]),
-    ("custom_controller_example:", {}, ["not an import path 'package.module:ClassName'"]),
+    ("support.custom_controller_example:not_a_class", {}, ["is a function, not a subclass"]),
+    ("support.custom_controller_example:Incomplete", {}, ["is abstract", "torque"]),
+    ("support.custom_controller_example:", {}, ["not an import path 'package.module:ClassName'"]),
     ("custom-controller:JointPD", {}, ["not an import path"]),
     ("lqr", {}, ["unknown controller 'lqr'", "'pd'", "import path"]),
     (OWN, {"kq": 3.0}, ["takes no argument 'kq'", "it takes ['kp', 'kv']"]),
-    ("custom_controller_example:NeedsGain", {}, ["needs the argument(s) ['kp']"]),
-    ("custom_controller_example:BrokenConstructor", {}, ["RuntimeError: cannot use kp=40.0"]),
+    ("support.custom_controller_example:NeedsGain", {}, ["needs the argument(s) ['kp']"]),
+    ("support.custom_controller_example:BrokenConstructor", {}, ["RuntimeError: cannot use kp=40.0"]),
     (OWN, {"kp": -1.0}, [f"controller '{OWN}'", "kp[0]=-1.0"]),
 ])
 def test_a_name_that_does_not_resolve_says_why(name, gains, fragments):
@@ -88,8 +88,8 @@ def test_a_worker_that_cannot_import_the_module_says_so(monkeypatch):
 
 
 def test_a_study_takes_an_import_path_beside_its_own_keys():
-    pd, own, changed = study_specs(["pd", OWN, "custom_controller_example:Unlabelled"],
-                                   {"custom_controller_example:Unlabelled": {"kp": 60.0}})
+    pd, own, changed = study_specs(["pd", OWN, "support.custom_controller_example:Unlabelled"],
+                                   {"support.custom_controller_example:Unlabelled": {"kp": 60.0}})
     assert (pd.key, pd.paper) == ("pd", True)
     assert (own.key, own.controller, own.label, own.paper, own.gains) == (
         OWN, OWN, "Joint PD (test module)", False, ())
@@ -98,7 +98,7 @@ def test_a_study_takes_an_import_path_beside_its_own_keys():
     # No paper value: experiment 2 perturbs it as much as the SMCD variants.
     assert default_fp(OWN) == PAPER_FP_TOLERATED["smcd"] == default_fp("smcd-task")
     with pytest.raises(ControllerError, match="no attribute 'Nope'"):
-        study_specs(["pd", "custom_controller_example:Nope"])
+        study_specs(["pd", "support.custom_controller_example:Nope"])
     with pytest.raises(ControllerError, match=r"takes no argument 'kq'; it takes \['kp', 'kv'\]"):
         study_specs([OWN], {OWN: {"kq": 1.0}})
 
@@ -162,18 +162,18 @@ def test_cli_run_and_experiment_take_an_import_path_with_gains(tmp_path, capsys)
                  f"pd,{OWN}", "--gain", f"{OWN}:kp=60", "--gain", "pd:kp=60", "--quiet"]) == 0
     table = json.loads((out / "table1.json").read_text())
     assert list(table) == ["pd", OWN] and table[OWN]["ise"] == table["pd"]["ise"]
-    assert (out / "experiment1_custom_controller_example-JointPD.csv").is_file()
+    assert (out / "experiment1_support.custom_controller_example-JointPD.csv").is_file()
 
 
 @pytest.mark.parametrize("argv, fragments", [
     (["run", "--controller", "no_such_module_xyz:Law", "--t-end", "1"],
      ["'no_such_module_xyz:Law'", "No module named 'no_such_module_xyz'"]),
-    (["run", "--controller", "custom_controller_example:NotAController", "--t-end", "1"],
+    (["run", "--controller", "support.custom_controller_example:NotAController", "--t-end", "1"],
      ["not a subclass of scara_cosim.control.base.Controller"]),
     (["run", "--controller", OWN, "--t-end", "1", "--gain", "lp=3"],
      ["takes no argument 'lp'", "['kp', 'kv']"]),
     (["reproduce", "--quick", "--out", "{tmp}", "--controllers",
-      "pd,custom_controller_example:Missing"], ["no attribute 'Missing'"]),
+      "pd,support.custom_controller_example:Missing"], ["no attribute 'Missing'"]),
     (["robustness", "--quick", "--out", "{tmp}", "--controllers", OWN, "--gain", f"{OWN}:kq=1"],
      ["takes no argument 'kq'", "it takes ['kp', 'kv']"]),
     (["experiment", "1", "--quick", "--out", "{tmp}", "--controllers", "pd,lqr"],
@@ -209,7 +209,7 @@ def _without(entry, *keys):
 
 def test_reproduce_quick_runs_an_own_controller_from_pythonpath(tmp_path):
     """The CLI in a fresh process, the module found through PYTHONPATH only (cwd elsewhere)."""
-    own, out = "tests.custom_controller_example:JointPD", tmp_path / "out"
+    own, out = "tests.support.custom_controller_example:JointPD", tmp_path / "out"
     env = dict(os.environ, MPLBACKEND="Agg",
                PYTHONPATH=os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")]))
     proc = subprocess.run([sys.executable, "-m", "scara_cosim.app.cli", "reproduce", "--quick",
@@ -235,7 +235,7 @@ def test_reproduce_quick_runs_an_own_controller_from_pythonpath(tmp_path):
     ise = f"{table1[own]['ise']['x']:.4g}"
     assert f"| Joint PD (test module) | ISE | {ise} | - | - |" in report  # no paper column
     assert f"Joint PD (test module) = `{own}`" in report
-    assert (out / "experiment1_tests.custom_controller_example-JointPD.csv").is_file()
+    assert (out / "experiment1_tests.support.custom_controller_example-JointPD.csv").is_file()
 
 
 def test_the_control_package_is_its_own_face():

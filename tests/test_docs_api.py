@@ -6,8 +6,8 @@ import pytest
 
 import scara_cosim
 
-from docs_check import (check_api_signatures, check_api_subpackages, documented_calls,
-                        documented_signatures, page_namespace)
+from support.docs_check import (check_api_signatures, check_api_subpackages, documented_calls,
+                                documented_signatures, page_namespace)
 
 API = Path(__file__).resolve().parent.parent / "docs" / "api.md"
 

@@ -4,7 +4,7 @@ from pathlib import Path
 
 import pytest
 
-from docs_check import check_cli_doc, check_cli_examples, parser_commands
+from support.docs_check import check_cli_doc, check_cli_examples, parser_commands
 from scara_cosim.app.cli import build_parser
 
 CLI = Path(__file__).resolve().parent.parent / "docs" / "cli.md"

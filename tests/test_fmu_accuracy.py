@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from fmpy import simulate_fmu
 
-import fmu_util
+from support import fmu_util
 from references import reference_plant as rp
 
 # Stated tolerances (measured values in the comments, on this machine):

@@ -11,7 +11,7 @@ import pytest
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import fmi2LastSuccessfulTime
 
-import fmu_util
+from support import fmu_util
 
 ERROR, DISCARD = 3, 2
 
@@ -202,7 +202,7 @@ def test_logging_needs_no_proxy_and_survives_dead_loggers(fmu_path, tmp_path):
     script.write_text(f"""
 import gc, sys
 sys.path.insert(0, {str(Path(__file__).parent)!r})
-import fmu_util
+from support import fmu_util
 from fmpy.fmi2 import FMU2Slave
 files = fmu_util.open_fmu({str(fmu_path)!r})
 rec = fmu_util.Recorder()

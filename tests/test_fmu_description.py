@@ -10,9 +10,9 @@ from pathlib import Path
 import pytest
 from fmpy.validation import validate_fmu
 
-import fmu_util
-import pe_image
-from fmi_functions import FMI2_FUNCTIONS, FMI3_FUNCTIONS
+from support import fmu_util
+from support import pe_image
+from support.fmi_functions import FMI2_FUNCTIONS, FMI3_FUNCTIONS
 from scara_cosim.model.parameters import nominal_parameters, plant_variables
 
 EXPECTED_UNITS = {

@@ -13,7 +13,7 @@ import pytest
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import fmi2LastSuccessfulTime
 
-import fmu_util
+from support import fmu_util
 
 OK, DISCARD, ERROR = 0, 2, 3
 IN_ERROR_STATE = "is in the error state"

@@ -8,7 +8,7 @@ from fmpy import simulate_fmu
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi3 import FMU3Slave
 
-import fmu_util
+from support import fmu_util
 from references import reference_plant as rp
 
 OK, DISCARD, ERROR = 0, 2, 3

@@ -5,7 +5,7 @@ import ctypes
 import numpy as np
 import pytest
 
-import fmu_util
+from support import fmu_util
 
 KNOWNS = ("q1", "q2", "qd1", "qd2", "tau1", "tau2")
 DERIVATIVES = ("der(q1)", "der(q2)", "der(qd1)", "der(qd2)")

@@ -11,7 +11,7 @@ import platform
 import numpy as np
 import pytest
 
-import fmu_util
+from support import fmu_util
 from references import reference_plant as rp
 
 # libcosimpy ships wheels for these platforms only (see the test extra in pyproject.toml)

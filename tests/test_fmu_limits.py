@@ -9,7 +9,7 @@ import re
 
 import pytest
 
-import fmu_child
+from support import fmu_child
 
 OK, DISCARD, ERROR = 0, 2, 3
 MAX_SUBSTEPS = 100_000         # the documented limit of one doStep (docs/fmu.md)

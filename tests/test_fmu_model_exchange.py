@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-import me_cvode
+from support import me_cvode
 from references import reference_plant as rp
 
 # The truth for a continuous input is co-simulation at a fine step holding each step's

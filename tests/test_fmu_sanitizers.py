@@ -1,4 +1,4 @@
-"""The FMU built with ASan + UBSan (build/sanitize/, see tests/sanitized_fmu.py) passes the FMU tests and a fuzz run.
+"""The FMU built with ASan + UBSan (build/sanitize/, see tests/support/sanitized_fmu.py) passes the FMU tests and a fuzz run.
 
 Every sanitizer report is fatal and exits with its own code (86 ASan, 87 UBSan), so a
 report fails the test with the sanitizer's name and its stack.
@@ -12,9 +12,9 @@ from pathlib import Path
 import pytest
 from fmpy import extract
 
-import fmi_cycles
+from support import fmi_cycles
 from fmi_fuzz import run as fmi_fuzz_run
-import sanitized_fmu as san
+from support import sanitized_fmu as san
 
 HERE = Path(__file__).resolve().parent
 # The FMU tests that run the binary. Not test_fmu_description (sources and metadata), nor

@@ -1,9 +1,9 @@
-"""The FMU under a second importer (tests/fmi_harness.c, dlopen) gives what fmpy gives."""
+"""The FMU under a second importer (tests/support/fmi_harness.c, dlopen) gives what fmpy gives."""
 
 import numpy as np
 
-import fmi_harness
-import fmu_util
+from support import fmi_harness
+from support import fmu_util
 from references import reference_plant as rp
 
 

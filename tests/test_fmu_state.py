@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from fmpy.fmi1 import FMICallException
 
-import fmu_util
+from support import fmu_util
 from references import reference_plant as rp
 
 START = {"q1": 0.3, "q2": -0.5}

@@ -6,7 +6,7 @@ import time
 
 import pytest
 
-import fmi_cycles
+from support import fmi_cycles
 
 CYCLES = 1000
 VALGRIND = ("--error-exitcode=99", "--leak-check=full", "--errors-for-leak-kinds=definite,indirect",

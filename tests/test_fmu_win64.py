@@ -8,11 +8,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-import fmi_harness
-import pe_image
+from support import fmi_harness
+from support import pe_image
 from references import reference_plant as rp
-import wine_runner
-from fmi_functions import FMI2_FUNCTIONS, FMI3_FUNCTIONS
+from support import wine_runner
+from support.fmi_functions import FMI2_FUNCTIONS, FMI3_FUNCTIONS
 
 MINGW_CC = "x86_64-w64-mingw32-gcc"
 MINGW_OBJDUMP = "x86_64-w64-mingw32-objdump"

@@ -12,7 +12,7 @@ import pytest
 from references.friction_lcp import Problem, exact_decision, margins, random_states, tie_tolerance
 from scara_cosim.model.parameters import plant_variables
 
-SOURCE = Path(__file__).with_name("friction_decision.c")
+SOURCE = Path(__file__).parent / "support" / "friction_decision.c"
 CFLAGS = ("-O2", "-std=c99", "-Wall", "-Wextra", "-Wpedantic", "-Werror")
 N_STATES = 30_000
 SEED = 20261220
@@ -21,7 +21,7 @@ OK, NOT_POSITIVE_DEFINITE = 0, 1
 
 
 def compile_decision_program(sources: Path, out_dir: Path) -> Path:
-    """Build tests/friction_decision.c with the physics sources shipped in an FMU."""
+    """Build tests/support/friction_decision.c with the physics sources shipped in an FMU."""
     cc = shutil.which("cc") or shutil.which("gcc")
     if cc is None:
         pytest.skip("no C compiler on PATH")

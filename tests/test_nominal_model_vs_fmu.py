@@ -5,7 +5,7 @@ import ctypes
 import numpy as np
 import pytest
 
-import fmu_util
+from support import fmu_util
 from scara_cosim.model.parameters import nominal_parameters
 from scara_cosim.model.dynamics import NominalModel, forward_dynamics
 

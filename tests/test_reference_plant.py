@@ -9,7 +9,7 @@ import pytest
 from scipy.linalg import expm
 
 from references import reference_plant as rp
-from fmi_harness import compile_harness
+from support.fmi_harness import compile_harness
 
 LINEAR = {"fc1": 0.0, "fc2": 0.0, "C11_s2": 0.0, "C12_s2": 0.0, "C21_s2": 0.0,
           "M11_c2": 0.0, "M12_c2": 0.0}

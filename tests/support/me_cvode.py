@@ -9,7 +9,7 @@ from collections.abc import Callable, Mapping, Sequence
 import numpy as np
 from fmpy.sundials import CVodeSolver
 
-import fmu_util
+from support import fmu_util
 
 __all__ = ["MeEvent", "MeRun", "run_me", "cosim_midpoint"]
 

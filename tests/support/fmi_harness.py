@@ -1,4 +1,4 @@
-"""Runs the FMU through the independent C importer tests/fmi_harness.c instead of fmpy."""
+"""Runs the FMU through the independent C importer tests/support/fmi_harness.c instead of fmpy."""
 
 from __future__ import annotations
 
@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 from fmpy import extract, read_model_description
 
-import wine_runner
+from support import wine_runner
 
 __all__ = ["HarnessError", "PLATFORMS", "compile_harness", "run_harness", "bench_harness"]
 
@@ -65,7 +65,7 @@ def _compile_cached(source: str, mtime_ns: int, platform: str) -> Path:
 
 
 def compile_harness(platform: str = "linux64") -> Path:
-    """Compile tests/fmi_harness.c once per session and return the executable.
+    """Compile tests/support/fmi_harness.c once per session and return the executable.
 
     Parameters
     ----------
@@ -157,7 +157,7 @@ def run_harness(fmu_path, t_end: float, dt: float, q0, start_values: Mapping[str
         Seconds before the harness is killed.
     platform : str
         ``"linux64"``: the host harness loads the .so; ``"win64"``: the MinGW-w64 harness
-        loads the DLL under Wine (see tests/wine_runner.py).
+        loads the DLL under Wine (see tests/support/wine_runner.py).
     torques : array of shape (round(t_end / dt), 2), optional
         Torques to hold step by step instead of the accuracy case's.
 

@@ -1,5 +1,7 @@
-"""Runs a list of FMI calls on a fresh FMU instance in a child process with a time limit, so
-a call that hangs or crashes fails one test instead of stopping the suite."""
+"""Runs a list of FMI calls on a fresh FMU instance in a child process with a time limit.
+
+A call that hangs or crashes then fails one test instead of stopping the suite.
+"""
 
 from __future__ import annotations
 
@@ -42,7 +44,7 @@ def _do(fmu, files, call):
 
 
 def _child(fmu_path, kind, start_values, initialize, calls, queue):
-    import fmu_util
+    from support import fmu_util
     from fmpy.fmi1 import FMICallException
 
     files = fmu_util.open_fmu(fmu_path)

@@ -1,4 +1,4 @@
-"""Builds and runs tests/fmi_cycles.c, the instance-lifecycle loop for valgrind and LeakSanitizer."""
+"""Builds and runs tests/support/fmi_cycles.c, the instance-lifecycle loop for valgrind and LeakSanitizer."""
 
 from __future__ import annotations
 
@@ -35,7 +35,7 @@ def _compile_cached(source: str, mtime_ns: int) -> Path:
 
 
 def compile_cycles() -> Path:
-    """Compile tests/fmi_cycles.c once per session and return the executable."""
+    """Compile tests/support/fmi_cycles.c once per session and return the executable."""
     return _compile_cached(str(SOURCE), SOURCE.stat().st_mtime_ns)
 
 

@@ -21,7 +21,7 @@ from pathlib import Path
 __all__ = ["SANITIZE_FLAGS", "ASAN_EXIT", "UBSAN_EXIT", "EXIT_CODES", "SanitizerUnavailable",
            "build_sanitized_fmu", "runtime_library", "environment"]
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 BUILD_DIR = ROOT / "build" / "sanitize"
 SANITIZE_FLAGS = ("-fsanitize=address,undefined,float-cast-overflow,float-divide-by-zero "
                   "-fno-sanitize-recover=all -fno-omit-frame-pointer -g -O1")

@@ -1,6 +1,6 @@
 """The project's import graph read from the source (imports inside functions included), and its layer check.
 
-Run ``python tests/import_graph.py`` to print the edge counts between layers.
+Run ``python tests/support/import_graph.py`` to print the edge counts between layers.
 """
 
 from __future__ import annotations
@@ -16,7 +16,7 @@ __all__ = ["ROOT", "PACKAGES", "LAYERS", "Import", "project_modules", "import_gr
            "component_of", "layer_index", "violations", "cycles", "layer_edge_counts",
            "external_imports"]
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 PACKAGES = ("scara_cosim", "analysis")
 
 #: The layers, top first. Each layer holds one or more components (a package, or one

@@ -1,4 +1,4 @@
-"""Controllers of a user's own, imported by path (custom_controller_example:JointPD) in tests."""
+"""Controllers of a user's own, imported by path (support.custom_controller_example:JointPD) in tests."""
 
 import decimal
 import math
