@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 from fmpy.util import read_csv
 
+from references import plant_dynamics
 from references import reference_plant as rp
 from scara_cosim.control.base import Controller
 from scara_cosim.control.joint_space import PD
@@ -29,7 +30,7 @@ def _reference_closed_loop(t_end: float, kp=(40.0, 40.0), kv=(10.0, 10.0)):
     n = int(round(t_end / DT))
     t = np.arange(n + 1) * DT
     ref = FlowerTrajectory().joint_references(t, nominal_parameters()).rows
-    plant = rp._Plant(rp.coefficients())
+    plant = plant_dynamics.Plant(rp.coefficients())
     y = np.zeros(4)
     mode, events = (0, 0), []
     states = np.empty((n + 1, 4))
