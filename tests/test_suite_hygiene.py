@@ -1,10 +1,16 @@
-"""The test suite itself: every test has a name of its own, no test accepts any exception, none leaves a link loop."""
+"""The test suite itself: every test has a name of its own, no test accepts any exception, none leaves a link loop.
+
+Its helpers stay out of the top of tests/: they live in the packages beside the tests
+(tests/support, tests/references, tests/fmi_fuzz), each file opening with a one-line summary.
+"""
 
 import ast
 from collections import defaultdict
 from pathlib import Path
 
 TESTS = Path(__file__).resolve().parent
+SOURCE_SUFFIXES = (".py", ".c", ".h")
+MAX_HELPER_LINES = 500   # per Python module, as for the project's (tests/test_architecture.py)
 
 
 def _modules(folder: Path) -> dict[str, ast.Module]:
@@ -54,6 +60,54 @@ def links_out_to_an_ancestor(root: Path) -> list[str]:
     return found
 
 
+def stray_helpers(folder: Path) -> list[str]:
+    """Python or C files at the top of ``folder`` that are neither a test nor conftest.py."""
+    return sorted(p.name for p in folder.iterdir()
+                  if p.is_file() and p.suffix in SOURCE_SUFFIXES
+                  and p.name != "conftest.py" and not p.name.startswith("test_"))
+
+
+def helper_packages(folder: Path) -> list[Path]:
+    """The folders of ``folder`` that hold helpers (caches and hidden folders aside)."""
+    return sorted(p for p in folder.iterdir()
+                  if p.is_dir() and not p.name.startswith((".", "_")))
+
+
+def _opens_with_one_line_summary(path: Path) -> bool:
+    text = path.read_text(encoding="utf-8")
+    if path.suffix in (".c", ".h"):
+        first = text.split("\n", 1)[0]
+        return first.startswith("/* ") and first.endswith(" */") and len(first) > 6
+    tree = ast.parse(text, str(path))
+    doc = ast.get_docstring(tree, clean=False)
+    if doc is None or not text.startswith('"""'):
+        return False
+    lines = doc.split("\n")
+    return bool(lines[0].strip()) and (len(lines) == 1 or lines[1].strip() == "")
+
+
+def _helper_files(folder: Path):
+    for package in helper_packages(folder):
+        yield from (path for path in sorted(package.rglob("*"))
+                    if path.suffix in SOURCE_SUFFIXES and "__pycache__" not in path.parts)
+
+
+def unsummarised_helpers(folder: Path) -> list[str]:
+    """Helper packages without an ``__init__.py``, and their files that do not open with a
+    one-line docstring (a one-line comment for C)."""
+    found = [f"{package.name}/ (no __init__.py)" for package in helper_packages(folder)
+             if not (package / "__init__.py").is_file()]
+    return found + [str(path.relative_to(folder)) for path in _helper_files(folder)
+                    if not _opens_with_one_line_summary(path)]
+
+
+def long_helpers(folder: Path) -> list[str]:
+    """Helper Python modules longer than :data:`MAX_HELPER_LINES` lines."""
+    return [str(path.relative_to(folder)) for path in _helper_files(folder)
+            if path.suffix == ".py"
+            and len(path.read_text(encoding="utf-8").splitlines()) > MAX_HELPER_LINES]
+
+
 def test_no_two_tests_share_a_name():
     assert duplicate_test_names(TESTS) == {}
 
@@ -65,6 +119,16 @@ def test_no_test_accepts_any_exception():
 def test_the_suite_leaves_no_link_loop_in_the_repository():
     # the win64 tests' Wine prefix used to live in build/wine, with its drive Z: -> /
     assert links_out_to_an_ancestor(TESTS.parent) == []
+
+
+def test_helpers_live_in_packages_that_say_what_each_file_is_for():
+    assert stray_helpers(TESTS) == []
+    assert {p.name for p in helper_packages(TESTS)} >= {"support", "references", "fmi_fuzz"}
+    assert unsummarised_helpers(TESTS) == []
+
+
+def test_no_helper_module_is_longer_than_500_lines():
+    assert long_helpers(TESTS) == []
 
 
 def test_the_checks_find_what_they_look_for(tmp_path):
@@ -79,3 +143,23 @@ def test_the_checks_find_what_they_look_for(tmp_path):
     (tmp_path / "build" / "z:").symlink_to("/")
     (tmp_path / "build" / "ok").symlink_to(tmp_path / "test_a.py")
     assert links_out_to_an_ancestor(tmp_path) == [str(Path("build") / "z:")]
+
+
+def test_the_layout_checks_find_what_they_look_for(tmp_path):
+    for name in ("conftest.py", "test_a.py", "util.py", "harness.c", "notes.md"):
+        (tmp_path / name).write_text('"""A one-line summary."""\n')
+    assert stray_helpers(tmp_path) == ["harness.c", "util.py"]
+    (tmp_path / "helpers").mkdir()
+    (tmp_path / "helpers" / "good.py").write_text('"""One line.\n\nMore after a blank line."""\n')
+    (tmp_path / "helpers" / "run_on.py").write_text('"""A summary that runs\non to a second line."""\n')
+    (tmp_path / "helpers" / "bare.py").write_text("import os\n")
+    (tmp_path / "helpers" / "good.c").write_text("/* One line. */\n")
+    (tmp_path / "helpers" / "bad.c").write_text("/*\n * No summary line.\n */\n")
+    for name in ("long.py", "long.c"):   # the length limit is for Python modules only
+        (tmp_path / "helpers" / name).write_text('"""Long."""\n' + "x = 1\n" * MAX_HELPER_LINES)
+    (tmp_path / "__pycache__").mkdir()
+    assert [p.name for p in helper_packages(tmp_path)] == ["helpers"]
+    assert unsummarised_helpers(tmp_path) == [
+        "helpers/ (no __init__.py)",
+        *(str(Path("helpers") / name) for name in ("bad.c", "bare.py", "long.c", "run_on.py"))]
+    assert long_helpers(tmp_path) == [str(Path("helpers") / "long.py")]
