@@ -1,5 +1,8 @@
 """Experiment 1 reproduction: the PD row of Table 1 within 6 %, and the ranking of the controllers."""
 
+import re
+from pathlib import Path
+
 import pytest
 
 from scara_cosim.study.experiments import run_experiment
@@ -10,6 +13,14 @@ __all__ = []
 #: From rest at q = (0, 0) (docs/experiments.md) the full run's PD row is within 6 % of the
 #: paper's (ISE x is the farthest, -5.9 %): the tolerance the test states is the one it uses.
 PD_TOLERANCE = 0.06
+
+
+def test_the_stated_pd_tolerance_is_the_one_asserted():
+    """Every "within N %" of this module (docstring, comments, test names) is PD_TOLERANCE."""
+    source = Path(__file__).read_text(encoding="utf-8")
+    stated = re.findall(r"within[ _](\d+(?:\.\d+)?)[ _]?(?:%|percent)", source)
+    assert len(stated) >= 3
+    assert all(float(n) == pytest.approx(100 * PD_TOLERANCE) for n in stated), stated
 
 
 @pytest.fixture(scope="module")
