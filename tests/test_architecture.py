@@ -3,8 +3,9 @@
 import ast
 import shutil
 
-import import_graph as ig
 import pytest
+
+from support import import_graph as ig
 
 MODULES = ig.project_modules()
 EDGES = ig.import_graph(MODULES)

@@ -11,8 +11,8 @@ import platform
 import numpy as np
 import pytest
 
-import fmu_util
-import reference_plant as rp
+from support import fmu_util
+from references import reference_plant as rp
 
 # libcosimpy ships wheels for these platforms only (see the test extra in pyproject.toml)
 _WHEELS = {("Linux", "x86_64"), ("Windows", "AMD64")}
