@@ -28,14 +28,14 @@ import control
 import numpy as np
 
 from scara_cosim.control import Controller
-from scara_cosim.fmi import STATE_NAMES, TORQUE_NAMES, ModelExchangePlant, model_exchange_plant
-from scara_cosim.model import COLUMNS, PlantParameters
+from scara_cosim.fmi import ModelExchangePlant, model_exchange_plant
+from scara_cosim.model import COLUMNS, INPUT_NAMES, STATE_NAMES, PlantParameters
 
 from .settings import DIFFERENCE_STEP
 
 __all__ = [
     "STATE_NAMES",
-    "TORQUE_NAMES",
+    "INPUT_NAMES",
     "REFERENCE_NAMES",
     "REFERENCE_PARAMETER",
     "plant_system",
@@ -67,7 +67,7 @@ def plant_system(plant: ModelExchangePlant, name: str = "plant") -> control.Nonl
     def outfcn(t, x, u, params):
         return np.asarray(x, dtype=float)
 
-    return control.nlsys(updfcn, outfcn, inputs=list(TORQUE_NAMES), outputs=list(STATE_NAMES),
+    return control.nlsys(updfcn, outfcn, inputs=list(INPUT_NAMES), outputs=list(STATE_NAMES),
                          states=list(STATE_NAMES), name=name)
 
 
@@ -92,7 +92,7 @@ def controller_system(controller: Controller, name: str | None = None
         return np.array(controller.torque(t, x, u, params[REFERENCE_PARAMETER]),
                         dtype=float)
 
-    signals = {"inputs": list(STATE_NAMES), "outputs": list(TORQUE_NAMES), "name": name,
+    signals = {"inputs": list(STATE_NAMES), "outputs": list(INPUT_NAMES), "name": name,
                "params": {REFERENCE_PARAMETER: np.zeros(len(REFERENCE_NAMES))}}
     if n == 0:
         # A static law: python-control wants no update function and no states at all.
@@ -111,7 +111,7 @@ def closed_loop_system(plant: ModelExchangePlant, controller: Controller
     ctrl = controller_system(controller)
     return control.interconnect(
         [plant_system(plant), ctrl], inputs=0,
-        outlist=list(STATE_NAMES + TORQUE_NAMES), outputs=list(STATE_NAMES + TORQUE_NAMES),
+        outlist=list(STATE_NAMES + INPUT_NAMES), outputs=list(STATE_NAMES + INPUT_NAMES),
         name=f"loop_{ctrl.name}")
 
 

@@ -85,7 +85,7 @@ def test_frozen_loop_linearises_states_alone_to_the_same_a_as_reference_inputs(p
     12 inputs (the inputs add B, C, D columns, never a column of A)."""
     import control
 
-    from analysis.closed_loop import REFERENCE_NAMES, STATE_NAMES, TORQUE_NAMES, plant_system
+    from analysis.closed_loop import REFERENCE_NAMES, STATE_NAMES, INPUT_NAMES, plant_system
     from scara_cosim.fmi.plant_pool import model_exchange_plant
 
     ctrl = make_controller("smcd")
@@ -99,7 +99,7 @@ def test_frozen_loop_linearises_states_alone_to_the_same_a_as_reference_inputs(p
 
     with model_exchange_plant(point.plant_state(), None, fmu) as plant:
         fed = control.nlsys(updfcn, outfcn, inputs=list(STATE_NAMES + REFERENCE_NAMES),
-                            outputs=list(TORQUE_NAMES), states=["z1", "z2"], name="c")
+                            outputs=list(INPUT_NAMES), states=["z1", "z2"], name="c")
         loop = control.interconnect(
             [plant_system(plant), fed], inplist=list(REFERENCE_NAMES),
             inputs=list(REFERENCE_NAMES), outlist=list(STATE_NAMES), outputs=list(STATE_NAMES))

@@ -165,3 +165,29 @@ def test_the_plant_variables_file_names_modules_and_files_that_exist():
     assert modules and files
     assert [m for m in modules if importlib.util.find_spec(m) is None] == []
     assert [f for f in files if not (ROOT / f).exists()] == []
+
+
+def test_the_plant_io_names_are_the_fmus_and_written_nowhere_else(fmu_path):
+    """INPUT/OUTPUT/STATE_NAMES come from plant_variables.toml; no module spells them out."""
+    import ast
+
+    from fmpy import read_model_description
+
+    from scara_cosim.model import INPUT_NAMES, OUTPUT_NAMES, STATE_NAMES
+
+    md = read_model_description(str(fmu_path))
+    by = {c: tuple(v.name for v in md.modelVariables if v.causality == c)
+          for c in ("input", "output")}
+    assert (INPUT_NAMES, OUTPUT_NAMES) == (by["input"], by["output"])
+    assert STATE_NAMES == tuple(d.variable.derivative.name for d in md.derivatives)
+    assert OUTPUT_NAMES[:len(STATE_NAMES)] == STATE_NAMES  # the master's y is outputs[:4]
+    names = set(INPUT_NAMES) | set(OUTPUT_NAMES)
+    spelled = []
+    for path in [*ROOT.glob("scara_cosim/**/*.py"), *ROOT.glob("analysis/**/*.py")]:
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            values = [getattr(e, "value", None) for e in getattr(node, "elts", ())]
+            # ("x", "y") alone is also the metrics' pair of axes, not the plant's outputs
+            if (isinstance(node, (ast.Tuple, ast.List)) and len(values) >= 2
+                    and set(values) <= names and set(values) - {"x", "y"}):
+                spelled.append(f"{path.relative_to(ROOT)}:{node.lineno}")
+    assert spelled == []

@@ -17,20 +17,17 @@ from typing import NamedTuple
 
 from fmpy.fmi1 import FMICallException
 
+from scara_cosim.model import INPUT_NAMES, OUTPUT_NAMES
+
 from .instance import FmiStatus, FmuInstance, PlantError
 from .library import LAST_SUCCESSFUL_TIME, RawStepFunctions, raw_step_functions, step_library
 
 __all__ = [
-    "INPUT_NAMES",
-    "OUTPUT_NAMES",
     "StepCalls",
     "CompiledBinding",
     "Plant",
 ]
 
-INPUT_NAMES = ("tau1", "tau2")
-#: Order of :attr:`Plant.outputs`; the first four are the controller's ``y``.
-OUTPUT_NAMES = ("q1", "q2", "qd1", "qd2", "x", "y")
 
 
 class StepCalls(NamedTuple):

@@ -9,14 +9,12 @@ from pathlib import Path
 import numpy as np
 from fmpy.fmi1 import FMICallException
 
-from scara_cosim.model import PlantParameters, nominal_parameters
+from scara_cosim.model import INPUT_NAMES, STATE_NAMES, PlantParameters, nominal_parameters
 
 from .instance import FmuInstance
 
-__all__ = ["STATE_NAMES", "TORQUE_NAMES", "PlantEvaluationError", "ModelExchangePlant"]
+__all__ = ["PlantEvaluationError", "ModelExchangePlant"]
 
-STATE_NAMES = ("q1", "q2", "qd1", "qd2")
-TORQUE_NAMES = ("tau1", "tau2")
 _DERIVATIVE_NAMES = tuple(f"der({n})" for n in STATE_NAMES)
 
 
@@ -56,8 +54,8 @@ class ModelExchangePlant(FmuInstance):
         self._vr = self._vrs
         self._x = np.zeros(4)
         self._dx = np.zeros(4)
-        self._vr_tau = [self._vr[n] for n in TORQUE_NAMES]
-        self._vr_known = [self._vr[n] for n in STATE_NAMES + TORQUE_NAMES]
+        self._vr_tau = [self._vr[n] for n in INPUT_NAMES]
+        self._vr_known = [self._vr[n] for n in STATE_NAMES + INPUT_NAMES]
         self._vr_der = [self._vr[n] for n in _DERIVATIVE_NAMES]
         self._px = self._x.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
         self._pdx = self._dx.ctypes.data_as(ctypes.POINTER(ctypes.c_double))

@@ -17,6 +17,9 @@ __all__ = [
     "check_parameter",
     "nominal_parameters",
     "model_info",
+    "INPUT_NAMES",
+    "OUTPUT_NAMES",
+    "STATE_NAMES",
 ]
 
 _SOURCE = "plant_variables.toml"
@@ -74,6 +77,21 @@ def plant_variables() -> tuple[Variable, ...]:
         fields = dict(entry)
         out.append(Variable(value_reference=vr, **fields))
     return tuple(out)
+
+
+def _names(causality: str | None = None, state: bool | None = None) -> tuple[str, ...]:
+    return tuple(v.name for v in plant_variables()
+                 if causality in (None, v.causality) and state in (None, v.state))
+
+
+#: The plant's inputs (the torques), in value-reference order: the FMU's, the master's,
+#: the signal log's, all read from plant_variables.toml.
+INPUT_NAMES = _names(causality="input")
+#: The plant's outputs in value-reference order; the first four are the continuous states,
+#: the ``y`` a controller is given.
+OUTPUT_NAMES = _names(causality="output")
+#: The continuous states (``q1 q2 qd1 qd2``), of which model exchange gives derivatives.
+STATE_NAMES = _names(state=True)
 
 
 def _parameter_variables() -> tuple[Variable, ...]:

@@ -28,8 +28,8 @@ from numba import types
 from numba.extending import register_jitable
 
 from scara_cosim.control import laws
-from scara_cosim.fmi import INPUT_NAMES, OUTPUT_NAMES, FmiStatus
-from scara_cosim.model import XD, YD, dynamics, trajectory
+from scara_cosim.fmi import FmiStatus
+from scara_cosim.model import INPUT_NAMES, OUTPUT_NAMES, XD, YD, dynamics, trajectory
 
 __all__ = ["LAW_SIGNATURE", "LawCompileError", "clear_stale_cache", "OK", "GET_FAILED",
            "OFF_BOUND", "NON_FINITE_TORQUE", "SET_FAILED", "STEP_FAILED", "compile_law",

@@ -13,9 +13,9 @@ from collections.abc import Callable, Mapping, Sequence
 import numpy as np
 
 from scara_cosim.control import Controller
-from scara_cosim.fmi import OUTPUT_NAMES, FmiStatus, Plant, PlantError
-from scara_cosim.model import (XD, YD, FlowerTrajectory, PlantParameters, ReferenceTable,
-                               nominal_parameters)
+from scara_cosim.fmi import FmiStatus, Plant, PlantError
+from scara_cosim.model import (OUTPUT_NAMES, XD, YD, FlowerTrajectory, PlantParameters,
+                               ReferenceTable, nominal_parameters)
 
 from .metrics import TrackingMetrics, tracking_metrics
 from .signal_log import SignalLog

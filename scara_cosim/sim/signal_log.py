@@ -7,12 +7,10 @@ from pathlib import Path
 
 import numpy as np
 
-from scara_cosim.model import COLUMNS, Q1D, Q1D_DOT, Q2D, Q2D_DOT, XD, YD
+from scara_cosim.model import COLUMNS, INPUT_NAMES, OUTPUT_NAMES, Q1D, Q1D_DOT, Q2D, Q2D_DOT, XD, YD
 
-__all__ = ["OUTPUT_COLUMNS", "TORQUE_COLUMNS", "ERROR_COLUMNS", "SignalLog"]
+__all__ = ["ERROR_COLUMNS", "SignalLog"]
 
-OUTPUT_COLUMNS = ("q1", "q2", "qd1", "qd2", "x", "y")
-TORQUE_COLUMNS = ("tau1", "tau2")
 #: ex = xd - x, ey = yd - y, e_i = q_id - q_i, ed_i = q_id_dot - qd_i.
 ERROR_COLUMNS = ("ex", "ey", "e1", "e2", "ed1", "ed2")
 
@@ -30,7 +28,7 @@ class SignalLog:
     reference : ndarray, shape (N, 12)
         Reference rows, columns as :data:`scara_cosim.model.trajectory.COLUMNS`.
     outputs : ndarray, shape (N, 6)
-        Plant outputs, columns as :data:`OUTPUT_COLUMNS`.
+        Plant outputs, columns as :data:`OUTPUT_NAMES`.
     torque : ndarray, shape (N, 2)
         Torque computed at t_k and held over [t_k, t_k+1), in N.m.
     errors : ndarray, shape (N, 6)
@@ -63,8 +61,8 @@ class SignalLog:
         t = np.asarray(t, dtype=float)
         n = t.shape[0]
         shapes = {"reference": (np.shape(reference), (n, len(COLUMNS))),
-                  "outputs": (np.shape(outputs), (n, len(OUTPUT_COLUMNS))),
-                  "torque": (np.shape(torque), (n, len(TORQUE_COLUMNS)))}
+                  "outputs": (np.shape(outputs), (n, len(OUTPUT_NAMES))),
+                  "torque": (np.shape(torque), (n, len(INPUT_NAMES)))}
         for name, (got, want) in shapes.items():
             if got != want:
                 raise ValueError(f"{name} has shape {got}, expected {want}")
@@ -90,8 +88,8 @@ class SignalLog:
         """
         if name == "time":
             return self.t
-        for names, table in ((COLUMNS, self.reference), (OUTPUT_COLUMNS, self.outputs),
-                             (TORQUE_COLUMNS, self.torque), (ERROR_COLUMNS, self.errors)):
+        for names, table in ((COLUMNS, self.reference), (OUTPUT_NAMES, self.outputs),
+                             (INPUT_NAMES, self.torque), (ERROR_COLUMNS, self.errors)):
             if name in names:
                 return table[:, names.index(name)]
         raise KeyError(f"no signal {name!r}; columns are {self.column_names()}")
@@ -119,7 +117,7 @@ class SignalLog:
     @staticmethod
     def column_names() -> tuple[str, ...]:
         """CSV header: time first, then references, outputs, torques and errors."""
-        return ("time",) + COLUMNS + OUTPUT_COLUMNS + TORQUE_COLUMNS + ERROR_COLUMNS
+        return ("time",) + COLUMNS + OUTPUT_NAMES + INPUT_NAMES + ERROR_COLUMNS
 
     def to_csv(self, path: str | Path, every: int = 1) -> Path:
         """Write the log as CSV with a header row, readable by ``fmpy.util.read_csv``.
