@@ -110,8 +110,9 @@ class Controller(abc.ABC):
         subclass inherits its parent's): :func:`~scara_cosim.sim.master.simulate` records
         it as the result's ``controller``.
     label : str
-        How tables and figures name a law given by import path; the class name when
-        empty. The registered laws are labelled by the study instead.
+        How tables and figures name the law; the class name when empty. The study names
+        the paper's four laws as the paper does and marks every other one "(not the
+        paper's)".
     n_states : int
         Number of internal continuous states.
     law : callable or None

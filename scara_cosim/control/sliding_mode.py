@@ -116,6 +116,7 @@ class TaskSpaceSlidingMode(_SlidingModeGains, Controller):
     """
 
     name = "smcd-task"
+    label = "SMCD, task space"
     n_states = 2
     law = staticmethod(smcd_task_law)
 

@@ -6,11 +6,12 @@ import dataclasses
 import math
 from collections.abc import Iterable, Mapping
 
-from scara_cosim.control import controller_label, design_surface, is_import_path, make_controller
+from scara_cosim.control import (CONTROLLERS, controller_label, design_surface, is_import_path,
+                                 make_controller)
 
 from .paper import PAPER_FP_TOLERATED, PAPER_LABELS
 
-__all__ = ["ControllerSpec", "as_spec", "DESIGNED_ZETA", "designed_smcd_gains", "study_specs",
+__all__ = ["ControllerSpec", "as_spec", "NOT_THE_PAPERS", "DESIGNED_ZETA", "designed_smcd_gains", "study_specs",
            "study_labels", "short_label", "apply_gain_changes"]
 
 
@@ -73,6 +74,9 @@ def as_spec(item: str | ControllerSpec) -> ControllerSpec:
                           paper=item in PAPER_FP_TOLERATED)
 
 
+#: What a study label of a law or variant the paper does not have ends with.
+NOT_THE_PAPERS = " (not the paper's)"
+
 #: Damping ratio of the variant SMCD surface: > 1, so lp^2 > 4 ld li holds (paper eq. 18).
 DESIGNED_ZETA = 1.2
 
@@ -94,9 +98,10 @@ def study_specs(keys: Iterable[str] | None = None,
                 ) -> tuple[ControllerSpec, ...]:
     """The controllers of the reproduction, in report order.
 
-    The paper's four with the paper's values, then two variants that are not the paper's:
-    ``smcd-task`` (the SMCD on the Cartesian error) and ``smcd-designed`` (the SMCD with a
-    surface that meets lp^2 > 4 ld li, from :func:`designed_smcd_gains`). A key may also
+    Every registered law (:data:`~scara_cosim.control.registry.CONTROLLERS`), in its
+    order: the paper's four with the paper's values and names, the others (``smcd-task``,
+    the SMCD on the Cartesian error) labelled as not the paper's; then ``smcd-designed``,
+    the SMCD with a surface that meets lp^2 > 4 ld li (:func:`designed_smcd_gains`). A key may also
     be an import path ``package.module:ClassName``: a law of your own with its class's
     defaults, labelled by its class, with no paper value (see
     :func:`~scara_cosim.study.experiments.as_spec`).
@@ -116,11 +121,12 @@ def study_specs(keys: Iterable[str] | None = None,
         message names it; a :class:`~scara_cosim.control.registry.ControllerError` for the
         last two).
     """
-    specs = [ControllerSpec(k, k, (), PAPER_LABELS[k], paper=True) for k in PAPER_LABELS]
-    specs.append(ControllerSpec("smcd-task", "smcd-task", (), "SMCD, task space (not the paper's)"))
+    specs = [ControllerSpec(k, k, (), PAPER_LABELS[k], paper=True) if k in PAPER_LABELS
+             else ControllerSpec(k, k, (), f"{controller_label(k)}{NOT_THE_PAPERS}")
+             for k in CONTROLLERS]
     specs.append(ControllerSpec(
         "smcd-designed", "smcd", tuple(designed_smcd_gains().items()),
-        f"SMCD, surface with zeta = {DESIGNED_ZETA:g} (not the paper's)"))
+        f"SMCD, surface with zeta = {DESIGNED_ZETA:g}{NOT_THE_PAPERS}"))
     by_key = {s.key: s for s in specs}
     chosen = list(by_key) if keys is None else list(keys)
     unknown = [k for k in chosen if k not in by_key and not is_import_path(k)]
@@ -156,7 +162,7 @@ def apply_gain_changes(specs: Iterable[ControllerSpec],
         if change:
             text = ", ".join(f"{k}={v}" for k, v in change.items())
             # Drop only our own suffix: a label of your own may hold parentheses.
-            base = spec.label.removesuffix(" (not the paper's)")
+            base = spec.label.removesuffix(NOT_THE_PAPERS)
             spec = dataclasses.replace(spec.with_gains(**change), label=f"{base} with {text}")
         out.append(spec)
     missing = set(changes) - keys

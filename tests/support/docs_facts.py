@@ -1,0 +1,296 @@
+"""What the docs' prose states that the code knows: numbers and key lists checked, tables generated.
+
+A *fact* is a phrase of the docs (a regular expression whose groups hold the values) and
+the text the code gives for those groups now; every occurrence on every page must say it,
+and every fact must occur somewhere (a reworded page would otherwise go unchecked). A
+*region* is a block between ``<!-- begin NAME -->`` and ``<!-- end NAME -->`` that the code
+writes whole. ``python tests/support/docs_facts.py --write`` rewrites the regions;
+tests/test_docs_facts.py fails while a fact is wrong or a region is stale.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import inspect
+import re
+import sys
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[2]
+if str(ROOT) not in sys.path:  # run as a script from anywhere
+    sys.path.insert(0, str(ROOT))
+
+__all__ = ["Fact", "FACTS", "REGIONS", "pages", "check_facts", "check_regions", "write_regions",
+           "main"]
+
+_NUMBER_WORDS = {2: "two", 3: "three", 4: "four", 5: "five", 6: "six", 7: "seven", 8: "eight",
+                 10: "ten"}
+
+
+@dataclasses.dataclass(frozen=True)
+class Fact:
+    """A phrase of the docs and what the code says its groups hold."""
+
+    name: str
+    pattern: str
+    expected: Callable[[], tuple[str, ...]]
+
+
+def _experiments():
+    from scara_cosim.study import EXPERIMENTS
+
+    return EXPERIMENTS
+
+
+def _start_gap() -> tuple[str, ...]:
+    import numpy as np
+
+    from scara_cosim.model import FlowerTrajectory, forward_kinematics, nominal_parameters
+
+    start = forward_kinematics(np.zeros(2), nominal_parameters())
+    first = FlowerTrajectory().task_space(np.zeros(1))[0][0]
+    return (f"{float(np.hypot(*(np.ravel(start) - first))):.3f}",)
+
+
+def _keys(quoted: bool, keys: Sequence[str], last: str = ", ") -> str:
+    items = [f"`{k}`" if quoted else k for k in keys]
+    return ", ".join(items[:-1]) + last + items[-1] if len(items) > 1 else "".join(items)
+
+
+def _study_keys() -> list[str]:
+    from scara_cosim.study import study_specs
+
+    return [s.key for s in study_specs()]
+
+
+def _variants() -> list[str]:
+    from scara_cosim.study import study_specs
+
+    return [s.key for s in study_specs() if not s.paper]
+
+
+def _registry() -> list[str]:
+    from scara_cosim.control import CONTROLLERS
+
+    return list(CONTROLLERS)
+
+
+def _uncertainty():
+    from scara_cosim.sweep import STUDIES_DIR, load_spec
+
+    return load_spec(STUDIES_DIR / "uncertainty.toml")
+
+
+def _default(func: Callable, name: str) -> object:
+    return inspect.signature(func).parameters[name].default
+
+
+def _g(value: float) -> str:
+    return f"{value:g}"
+
+
+def _exp(number: int, field: str) -> str:
+    return _g(getattr(_experiments()[number], field))
+
+
+def _quick_factor() -> tuple[str, ...]:
+    from scara_cosim.study import QUICK_SCALE
+
+    return (_NUMBER_WORDS[round(1 / QUICK_SCALE)],)
+
+
+def _spread() -> tuple[str, ...]:
+    ranges = {(dict(u.params)["low"], dict(u.params)["high"]) for u in _uncertainty().uncertain
+              if u.distribution == "uniform"}
+    (low, high), = ranges  # one spread for every coefficient, or the sentence is wrong
+    assert abs((1 - low) - (high - 1)) < 1e-12, (low, high)
+    return (_g(round((high - 1) * 100, 9)),)
+
+
+def _csv_every() -> tuple[str, ...]:
+    from scara_cosim.study import write_logs
+
+    return (str(_default(write_logs, "every")),)
+
+
+def _progress_interval() -> tuple[str, ...]:
+    from scara_cosim.engine import RunProgress
+
+    return (_g(_default(RunProgress, "interval")),)
+
+
+def _tolerated_error() -> tuple[str, ...]:
+    from scara_cosim.study import TOLERATED_ERROR
+
+    return (_g(TOLERATED_ERROR),)
+
+
+def _fp_search_tol() -> tuple[str, ...]:
+    from scara_cosim.study import FP_SEARCH_TOL
+
+    return (_g(FP_SEARCH_TOL),)
+
+
+def _reference_columns() -> tuple[str, ...]:
+    from scara_cosim.model import COLUMNS
+
+    return (str(len(COLUMNS)),)
+
+
+def _linearisation_points() -> tuple[str, ...]:
+    from analysis import linearisation_points
+
+    return (str(_default(linearisation_points, "n")),)
+
+
+def _compiled_threshold() -> tuple[str, ...]:
+    from scara_cosim.sim import AUTO_COMPILED_STEPS
+
+    return (f"{AUTO_COMPILED_STEPS:,}",)
+
+
+def _success_cm() -> tuple[str, ...]:
+    return (_g(round(_uncertainty().max_error * 100, 9)),)
+
+
+FACTS: tuple[Fact, ...] = (
+    Fact("the start pose's distance from the flower",
+         r"(\d+\.\d+) m from the flower's first\s+point", _start_gap),
+    Fact("experiment 1's length", r"Experiment 1 is (\d+) s", lambda: (_exp(1, "t_end"),)),
+    Fact("experiment 2's length", r"Experiment 2 is (\d+) s", lambda: (_exp(2, "t_end"),)),
+    Fact("experiment 2's perturbation", r"FP acting on\s+the plant from (\d+) s",
+         lambda: (_exp(2, "t_perturb"),)),
+    Fact("both lengths",
+         r"experiments are (\d+) s and (\d+) s long|the paper's (\d+) s / (\d+) s",
+         lambda: (_exp(1, "t_end"), _exp(2, "t_end"))),
+    Fact("the quick runs' factor", r"shortens (?:the runs|both) (\w+)fold", _quick_factor),
+    Fact("the progress line's interval", r"a plain line every (\d+) s", _progress_interval),
+    Fact("the CSV logs' thinning", r"`DIR/experiment<N>_<controller>.csv` \(every (\d+)th",
+         _csv_every),
+    Fact("the tolerated error", r"tolerated[_-]error`? \(default ([\d.]+) m\)",
+         _tolerated_error),
+    Fact("the FP search's tolerance", r"narrower than `--tol`\s+\(default ([\d.]+)\)",
+         _fp_search_tol),
+    Fact("the reference's columns", r"the (\d+) (?:columns of `COLUMNS`|reference columns)",
+         _reference_columns),
+    Fact("the default linearisation points", r"Without `points` it\s+uses (\d+) points",
+         _linearisation_points),
+    Fact("the compiled loop's threshold", r"repay loading numba \(([\d,]+) steps",
+         _compiled_threshold),
+    Fact("the uncertainty study's spread", r"coefficients\s+uncertain by \+-(\d+) %", _spread),
+    Fact("the uncertainty study's success", r"probability of tracking\s+within (\d+) cm",
+         _success_cm),
+    Fact("the registry's names", r"required: ((?:`[\w-]+`,\s+)*`[\w-]+`), or an import path",
+         lambda: (_keys(True, _registry()),)),
+    Fact("the study's keys (result files)",
+         r"is a controller key of the study: ((?:`[\w-]+`,\s+)*`[\w-]+`) \(",
+         lambda: (_keys(True, _study_keys()),)),
+    Fact("the study's keys (sweep spec)", r"# study keys: ([\w, -]+?)\s*\n",
+         lambda: (_keys(False, _study_keys()),)),
+    Fact("the study's number of keys", r"The study has (\w+) keys",
+         lambda: (_NUMBER_WORDS[len(_study_keys())],)),
+    Fact("the study's variants", r"then the variants ((?:`[\w-]+`(?:, | and ))*`[\w-]+`)\.",
+         lambda: (_keys(True, _variants(), " and "),)),
+    Fact("the study's number of variants", r"then (\w+) variants that are not the paper's",
+         lambda: (_NUMBER_WORDS[len(_variants())],)),
+)
+
+
+def _controller_table() -> str:
+    from scara_cosim.control import CONTROLLERS
+
+    rows = ["| name | class | arguments (defaults: see [the model page](model.md)) |",
+            "|---|---|---|"]
+    for name, cls in CONTROLLERS.items():
+        args = ", ".join(f"`{p}`" for p in inspect.signature(cls).parameters)
+        rows.append(f"| `{name}` | `{cls.__name__}` | {args} |")
+    return "\n".join(rows)
+
+
+#: Region name -> (page, the text the code writes there).
+REGIONS: dict[str, tuple[str, Callable[[], str]]] = {
+    "controllers": ("api.md", _controller_table),
+}
+
+_REGION = re.compile(r"<!-- begin (\S+) -->\n(.*?)<!-- end \1 -->", re.S)
+
+
+def pages(root: Path = ROOT) -> dict[str, str]:
+    """Every docs page and the README, by name relative to ``root``."""
+    files = sorted((root / "docs").glob("*.md")) + [root / "README.md"]
+    return {str(p.relative_to(root)): p.read_text(encoding="utf-8") for p in files}
+
+
+def _line(text: str, offset: int) -> int:
+    return text.count("\n", 0, offset) + 1
+
+
+def check_facts(texts: dict[str, str], facts: Sequence[Fact] = FACTS) -> list[str]:
+    """Every occurrence of a fact that says something else than the code, and every fact
+    that no page states any more."""
+    problems = []
+    for fact in facts:
+        expected = fact.expected()
+        seen = 0
+        for page, text in texts.items():
+            for match in re.finditer(fact.pattern, text):
+                seen += 1
+                found = tuple(g for g in match.groups() if g is not None)
+                normal = tuple(re.sub(r"\s+", " ", g) for g in found)
+                if normal != tuple(re.sub(r"\s+", " ", e) for e in expected):
+                    problems.append(f"{page}:{_line(text, match.start())}: {fact.name} is "
+                                    f"{', '.join(normal)} in the docs, {', '.join(expected)} "
+                                    "in the code")
+        if not seen:
+            problems.append(f"{fact.name}: no page states it any more (pattern {fact.pattern!r})")
+    return problems
+
+
+def check_regions(texts: dict[str, str]) -> list[str]:
+    """Every generated region that is stale, missing or of no known name."""
+    problems = []
+    for page, text in texts.items():
+        for match in _REGION.finditer(text):
+            name = match.group(1)
+            if name not in REGIONS:
+                problems.append(f"{page}:{_line(text, match.start())}: unknown region {name!r}")
+            elif match.group(2).strip() != REGIONS[name][1]().strip():
+                problems.append(f"{page}:{_line(text, match.start())}: region {name!r} is stale "
+                                "(python tests/support/docs_facts.py --write)")
+    for name, (page, _) in REGIONS.items():
+        if f"<!-- begin {name} -->" not in texts.get(f"docs/{page}", ""):
+            problems.append(f"docs/{page} lost its region {name!r}")
+    return problems
+
+
+def write_regions(root: Path = ROOT) -> list[Path]:
+    """Rewrite every region with the code's text; return the pages that changed."""
+    changed = []
+    for name, (page, make) in REGIONS.items():
+        path = root / "docs" / page
+        text = path.read_text(encoding="utf-8")
+        new = re.sub(rf"(<!-- begin {re.escape(name)} -->\n).*?(<!-- end {re.escape(name)} -->)",
+                     lambda m: m.group(1) + make().strip() + "\n" + m.group(2), text, flags=re.S)
+        if new != text:
+            path.write_text(new, encoding="utf-8")
+            changed.append(path)
+    return changed
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--write", action="store_true", help="rewrite the generated regions")
+    args = parser.parse_args(argv)
+    if args.write:
+        for path in write_regions():
+            print(f"rewrote {path.relative_to(ROOT)}")
+    problems = check_regions(pages()) + check_facts(pages())
+    for line in problems:
+        print(line, file=sys.stderr)
+    return 1 if problems else 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,76 @@
+"""The docs' prose numbers and key lists are the code's, and their generated tables current (a planted mismatch fails)."""
+
+import subprocess
+import sys
+
+import pytest
+
+from support.docs_facts import FACTS, ROOT, check_facts, check_regions, pages, write_regions
+
+
+@pytest.fixture(scope="module")
+def texts():
+    return pages()
+
+
+def test_every_fact_the_docs_state_is_the_codes(texts):
+    assert check_facts(texts) == []
+
+
+def test_every_generated_region_is_current(texts):
+    assert check_regions(texts) == []
+
+
+def test_the_facts_cover_the_numbers_named_in_the_issue(texts):
+    """The start pose's 0.447 m stands in three pages, each checked."""
+    import re
+
+    fact = next(f for f in FACTS if f.name == "the start pose's distance from the flower")
+    hits = [page for page, text in texts.items() if re.search(fact.pattern, text)]
+    assert sorted(hits) == ["docs/api.md", "docs/cli.md", "docs/experiments.md"]
+
+
+@pytest.mark.parametrize("page, old, new, expected", [
+    ("docs/cli.md", "0.447 m from", "0.45 m from",
+     "docs/cli.md:76: the start pose's distance from the flower is 0.45 in the docs, 0.447 in the code"),
+    ("docs/api.md", "Experiment 1 is 130 s", "Experiment 1 is 120 s",
+     "experiment 1's length is 120 in the docs, 130 in the code"),
+    ("docs/cli.md", "`smcd`, `smcd-task`, or an import path", "`smcd`, or an import path",
+     "the registry's names is `pd`, `pdg`, `id`, `smcd` in the docs"),
+    ("docs/sweep.md", "smcd-task, smcd-designed", "smcd-designed",
+     "the study's keys (sweep spec) is pd, pdg, id, smcd, smcd-designed in the docs"),
+    ("docs/cli.md", "within 2 cm", "within 3 cm", "the uncertainty study's success is 3"),
+    ("docs/cli.md", "a plain line every 5 s", "a plain line every 6 s",
+     "docs/cli.md:39: the progress line's interval is 6 in the docs, 5 in the code"),
+    ("docs/api.md", "Without `points` it\nuses 24 points", "Without `points` it\nuses 48 points",
+     "the default linearisation points is 48 in the docs, 24 in the code"),
+])
+def test_a_planted_mismatch_is_named(texts, page, old, new, expected):
+    assert texts[page].count(old) == 1, f"{page} no longer has {old!r} once"
+    planted = {**texts, page: texts[page].replace(old, new)}
+    problems = check_facts(planted)
+    assert len(problems) == 1 and expected in problems[0], problems
+
+
+def test_a_stale_or_unknown_region_is_named(texts):
+    stale = {**texts, "docs/api.md": texts["docs/api.md"].replace("| `pd` | `PD` | `kp`, `kv` |\n",
+                                                                  "")}
+    problems = check_regions(stale)
+    assert len(problems) == 1 and "region 'controllers' is stale" in problems[0], problems
+    bogus = "<!-- begin bogus -->\nx\n<!-- end bogus -->\n"
+    unknown = {**texts, "docs/model.md": texts["docs/model.md"] + bogus}
+    assert [p for p in check_regions(unknown) if "unknown region 'bogus'" in p] != []
+
+
+def test_write_regions_restores_a_stale_table(tmp_path):
+    (tmp_path / "docs").mkdir()
+    api = (ROOT / "docs" / "api.md").read_text(encoding="utf-8")
+    (tmp_path / "docs" / "api.md").write_text(api.replace("| `pd` | `PD` | `kp`, `kv` |\n", ""))
+    assert write_regions(tmp_path) == [tmp_path / "docs" / "api.md"]
+    assert (tmp_path / "docs" / "api.md").read_text(encoding="utf-8") == api
+
+
+def test_the_script_exits_0_on_the_docs():
+    done = subprocess.run([sys.executable, str(ROOT / "tests" / "support" / "docs_facts.py")],
+                          capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
