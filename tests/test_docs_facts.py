@@ -35,10 +35,6 @@ def test_the_facts_cover_the_numbers_named_in_the_issue(texts):
      "docs/cli.md:76: the start pose's distance from the flower is 0.45 in the docs, 0.447 in the code"),
     ("docs/api.md", "Experiment 1 is 130 s", "Experiment 1 is 120 s",
      "experiment 1's length is 120 in the docs, 130 in the code"),
-    ("docs/cli.md", "`smcd`, `smcd-task`, or an import path", "`smcd`, or an import path",
-     "the registry's names is `pd`, `pdg`, `id`, `smcd` in the docs"),
-    ("docs/sweep.md", "smcd-task, smcd-designed", "smcd-designed",
-     "the study's keys (sweep spec) is pd, pdg, id, smcd, smcd-designed in the docs"),
     ("docs/cli.md", "within 2 cm", "within 3 cm", "the uncertainty study's success is 3"),
     ("docs/cli.md", "a plain line every 5 s", "a plain line every 6 s",
      "docs/cli.md:39: the progress line's interval is 6 in the docs, 5 in the code"),
@@ -60,6 +56,9 @@ def test_a_stale_or_unknown_region_is_named(texts):
     bogus = "<!-- begin bogus -->\nx\n<!-- end bogus -->\n"
     unknown = {**texts, "docs/model.md": texts["docs/model.md"] + bogus}
     assert [p for p in check_regions(unknown) if "unknown region 'bogus'" in p] != []
+    keys = texts["docs/result-files.md"].replace("`smcd-task`,\n", "")
+    problems = check_regions({**texts, "docs/result-files.md": keys})
+    assert len(problems) == 1 and "region 'study-keys' is stale" in problems[0], problems
 
 
 def test_write_regions_restores_a_stale_table(tmp_path):

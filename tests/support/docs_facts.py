@@ -182,19 +182,6 @@ FACTS: tuple[Fact, ...] = (
     Fact("the uncertainty study's spread", r"coefficients\s+uncertain by \+-(\d+) %", _spread),
     Fact("the uncertainty study's success", r"probability of tracking\s+within (\d+) cm",
          _success_cm),
-    Fact("the registry's names", r"required: ((?:`[\w-]+`,\s+)*`[\w-]+`), or an import path",
-         lambda: (_keys(True, _registry()),)),
-    Fact("the study's keys (result files)",
-         r"is a controller key of the study: ((?:`[\w-]+`,\s+)*`[\w-]+`) \(",
-         lambda: (_keys(True, _study_keys()),)),
-    Fact("the study's keys (sweep spec)", r"# study keys: ([\w, -]+?)\s*\n",
-         lambda: (_keys(False, _study_keys()),)),
-    Fact("the study's number of keys", r"The study has (\w+) keys",
-         lambda: (_NUMBER_WORDS[len(_study_keys())],)),
-    Fact("the study's variants", r"then the variants ((?:`[\w-]+`(?:, | and ))*`[\w-]+`)\.",
-         lambda: (_keys(True, _variants(), " and "),)),
-    Fact("the study's number of variants", r"then (\w+) variants that are not the paper's",
-         lambda: (_NUMBER_WORDS[len(_variants())],)),
 )
 
 
@@ -209,12 +196,22 @@ def _controller_table() -> str:
     return "\n".join(rows)
 
 
-#: Region name -> (page, the text the code writes there).
-REGIONS: dict[str, tuple[str, Callable[[], str]]] = {
-    "controllers": ("api.md", _controller_table),
+#: Region name -> (the pages that hold it, the text the code writes there). A region on
+#: lines of its own is a block (a table); one inside a sentence is a list of keys.
+REGIONS: dict[str, tuple[tuple[str, ...], Callable[[], str]]] = {
+    "controllers": (("docs/api.md",), _controller_table),
+    "registry-names": (("docs/cli.md",), lambda: _keys(True, _registry())),
+    "study-keys": (("docs/result-files.md",), lambda: _keys(True, _study_keys())),
+    "study-variants": (("docs/api.md", "docs/cli.md", "docs/quickstart.md"),
+                       lambda: _keys(True, _variants(), " and ")),
 }
 
-_REGION = re.compile(r"<!-- begin (\S+) -->\n(.*?)<!-- end \1 -->", re.S)
+_REGION = re.compile(r"<!-- begin (\S+) -->(.*?)<!-- end \1 -->", re.S)
+
+
+def _filled(content: str, text: str) -> str:
+    """``text`` laid out as the region was: on lines of its own, or inline."""
+    return f"\n{text.strip()}\n" if content.startswith("\n") else text.strip()
 
 
 def pages(root: Path = ROOT) -> dict[str, str]:
@@ -248,6 +245,10 @@ def check_facts(texts: dict[str, str], facts: Sequence[Fact] = FACTS) -> list[st
     return problems
 
 
+def _same(a: str, b: str) -> bool:
+    return re.sub(r"\s+", " ", a).strip() == re.sub(r"\s+", " ", b).strip()
+
+
 def check_regions(texts: dict[str, str]) -> list[str]:
     """Every generated region that is stale, missing or of no known name."""
     problems = []
@@ -256,23 +257,32 @@ def check_regions(texts: dict[str, str]) -> list[str]:
             name = match.group(1)
             if name not in REGIONS:
                 problems.append(f"{page}:{_line(text, match.start())}: unknown region {name!r}")
-            elif match.group(2).strip() != REGIONS[name][1]().strip():
+            elif not _same(match.group(2), REGIONS[name][1]()):
                 problems.append(f"{page}:{_line(text, match.start())}: region {name!r} is stale "
                                 "(python tests/support/docs_facts.py --write)")
-    for name, (page, _) in REGIONS.items():
-        if f"<!-- begin {name} -->" not in texts.get(f"docs/{page}", ""):
-            problems.append(f"docs/{page} lost its region {name!r}")
+    for name, (holders, _) in REGIONS.items():
+        problems += [f"{page} lost its region {name!r}" for page in holders
+                     if f"<!-- begin {name} -->" not in texts.get(page, "")]
     return problems
 
 
 def write_regions(root: Path = ROOT) -> list[Path]:
     """Rewrite every region with the code's text; return the pages that changed."""
     changed = []
-    for name, (page, make) in REGIONS.items():
-        path = root / "docs" / page
+    for page in sorted({page for holders, _ in REGIONS.values() for page in holders}):
+        path = root / page
+        if not path.exists():  # check_regions names a page that lost its region
+            continue
         text = path.read_text(encoding="utf-8")
-        new = re.sub(rf"(<!-- begin {re.escape(name)} -->\n).*?(<!-- end {re.escape(name)} -->)",
-                     lambda m: m.group(1) + make().strip() + "\n" + m.group(2), text, flags=re.S)
+
+        def fill(match: re.Match) -> str:
+            name, content = match.group(1), match.group(2)
+            if name not in REGIONS or _same(content, REGIONS[name][1]()):
+                return match.group(0)
+            return (f"<!-- begin {name} -->{_filled(content, REGIONS[name][1]())}"
+                    f"<!-- end {name} -->")
+
+        new = _REGION.sub(fill, text)
         if new != text:
             path.write_text(new, encoding="utf-8")
             changed.append(path)
