@@ -14,7 +14,7 @@ ROOT = Path(__file__).resolve().parent.parent
 
 def test_fmu_variable_table_is_current():
     text = (ROOT / "docs" / "fmu.md").read_text()
-    table = re.search(r"<!-- variables:begin -->\n(.*?)<!-- variables:end -->", text, re.S)
+    table = re.search(r"<!-- begin variables -->\n(.*?)<!-- end variables -->", text, re.S)
     assert table, "docs/fmu.md lost its variable-table markers"
     generated = subprocess.run(
         [sys.executable, str(ROOT / "fmu_src" / "generate_sources.py"),

@@ -5,6 +5,7 @@ from pathlib import Path
 import pytest
 
 import scara_cosim
+from scara_cosim.study import ALL_CONTROLLERS
 
 from support.docs_check import (check_api_signatures, check_api_subpackages, documented_calls,
                                 documented_signatures, page_namespace)
@@ -52,7 +53,7 @@ def test_api_subpackages_are_the_packages(page):
     ("scheduler=None, loop=\"auto\")`\nreturns", "scheduler=None)`\nreturns",
      "`run_experiment(number, controllers=ALL_CONTROLLERS, *, fp=None, quick=False, dt=1e-3, "
      "workers=2, progress=None, fmu=None, engine=None, scheduler=None)` in docs/api.md, but the "
-     "code has `run_experiment(number, controllers=('pd', 'pdg', 'id', 'smcd', 'smcd-task'), *, "
+     f"code has `run_experiment(number, controllers={ALL_CONTROLLERS!r}, *, "
      "fp=None, quick=False, dt=0.001, workers=2, progress=None, fmu=None, engine=None, "
      "scheduler=None, loop='auto')`: 10 parameters documented, 11 in the code"),
     # keyword-only documented as positional

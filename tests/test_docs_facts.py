@@ -32,7 +32,8 @@ def test_the_facts_cover_the_numbers_named_in_the_issue(texts):
 
 @pytest.mark.parametrize("page, old, new, expected", [
     ("docs/cli.md", "0.447 m from", "0.45 m from",
-     "docs/cli.md:76: the start pose's distance from the flower is 0.45 in the docs, 0.447 in the code"),
+     "docs/cli.md:76: the start pose's distance from the flower is 0.45 in the docs, 0.447 in "
+     "the code"),
     ("docs/api.md", "Experiment 1 is 130 s", "Experiment 1 is 120 s",
      "experiment 1's length is 120 in the docs, 130 in the code"),
     ("docs/cli.md", "within 2 cm", "within 3 cm", "the uncertainty study's success is 3"),
@@ -56,7 +57,8 @@ def test_a_stale_or_unknown_region_is_named(texts):
     bogus = "<!-- begin bogus -->\nx\n<!-- end bogus -->\n"
     unknown = {**texts, "docs/model.md": texts["docs/model.md"] + bogus}
     assert [p for p in check_regions(unknown) if "unknown region 'bogus'" in p] != []
-    keys = texts["docs/result-files.md"].replace("`smcd-task`,\n", "")
+    keys = texts["docs/result-files.md"].replace("<!-- begin study-keys -->`pd`, ",
+                                                 "<!-- begin study-keys -->")
     problems = check_regions({**texts, "docs/result-files.md": keys})
     assert len(problems) == 1 and "region 'study-keys' is stale" in problems[0], problems
 

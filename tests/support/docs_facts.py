@@ -4,8 +4,9 @@ A *fact* is a phrase of the docs (a regular expression whose groups hold the val
 the text the code gives for those groups now; every occurrence on every page must say it,
 and every fact must occur somewhere (a reworded page would otherwise go unchecked). A
 *region* is a block between ``<!-- begin NAME -->`` and ``<!-- end NAME -->`` that the code
-writes whole. ``python tests/support/docs_facts.py --write`` rewrites the regions;
-tests/test_docs_facts.py fails while a fact is wrong or a region is stale.
+writes whole. ``python tests/support/docs_facts.py --write`` rewrites the regions and
+docs/results.md (from the run stored in docs/results.json); tests/test_docs_facts.py fails
+while a fact is wrong or a region is stale.
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ import argparse
 import dataclasses
 import inspect
 import re
+import subprocess
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -23,7 +25,7 @@ if str(ROOT) not in sys.path:  # run as a script from anywhere
     sys.path.insert(0, str(ROOT))
 
 __all__ = ["Fact", "FACTS", "REGIONS", "pages", "check_facts", "check_regions", "write_regions",
-           "main"]
+           "write_results_page", "main"]
 
 _NUMBER_WORDS = {2: "two", 3: "three", 4: "four", 5: "five", 6: "six", 7: "seven", 8: "eight",
                  10: "ten"}
@@ -196,10 +198,19 @@ def _controller_table() -> str:
     return "\n".join(rows)
 
 
+def _variable_table() -> str:
+    """docs/fmu.md's table of the FMU's variables, as fmu_src/generate_sources.py writes it."""
+    done = subprocess.run([sys.executable, str(ROOT / "fmu_src" / "generate_sources.py"),
+                           str(ROOT / "scara_cosim" / "plant_variables.toml"), str(ROOT / "build"),
+                           "--markdown"], capture_output=True, text=True, check=True)
+    return done.stdout
+
+
 #: Region name -> (the pages that hold it, the text the code writes there). A region on
 #: lines of its own is a block (a table); one inside a sentence is a list of keys.
 REGIONS: dict[str, tuple[tuple[str, ...], Callable[[], str]]] = {
     "controllers": (("docs/api.md",), _controller_table),
+    "variables": (("docs/fmu.md",), _variable_table),
     "registry-names": (("docs/cli.md",), lambda: _keys(True, _registry())),
     "study-keys": (("docs/result-files.md",), lambda: _keys(True, _study_keys())),
     "study-variants": (("docs/api.md", "docs/cli.md", "docs/quickstart.md"),
@@ -289,12 +300,31 @@ def write_regions(root: Path = ROOT) -> list[Path]:
     return changed
 
 
+def write_results_page(root: Path = ROOT) -> list[Path]:
+    """docs/results.md rendered again from the run stored beside it (docs/results.json), as
+    ``reproduce --docs`` wrote it: a changed report section reaches the page without a
+    new run. Returns the page when it changed."""
+    import json
+
+    from scara_cosim.app.report_page import docs_page
+
+    page, stored = root / "docs" / "results.md", root / "docs" / "results.json"
+    if not stored.exists():
+        return []
+    text = docs_page(json.loads(stored.read_text(encoding="utf-8")))
+    if page.exists() and page.read_text(encoding="utf-8") == text:
+        return []
+    page.write_text(text, encoding="utf-8")
+    return [page]
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--write", action="store_true", help="rewrite the generated regions")
+    parser.add_argument("--write", action="store_true",
+                        help="rewrite the generated regions and docs/results.md")
     args = parser.parse_args(argv)
     if args.write:
-        for path in write_regions():
+        for path in write_regions() + write_results_page():
             print(f"rewrote {path.relative_to(ROOT)}")
     problems = check_regions(pages()) + check_facts(pages())
     for line in problems:
