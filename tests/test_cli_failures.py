@@ -107,3 +107,73 @@ def test_a_discarded_first_step_is_a_diverged_result_not_a_failure(capsys):
     assert code == 0 and err == ""
     assert out.startswith("pd: diverged at t=0.0005 s (fmi2DoStep failed: [DISCARD]")
     assert "ISE x=None y=None" in out
+
+
+DIES = "support.custom_controller_example:DiesInAWorker"
+
+
+def _stderr_lines(err: str) -> list[str]:
+    return [line for line in err.splitlines() if line.strip()]
+
+
+def test_a_worker_that_dies_ends_its_run_as_error_not_the_experiment(tmp_path, capsys):
+    """Every worker running the run dies (Dask tries it on others): that run is an error,
+    PD's finished run is written beside it, and stderr has one line for it."""
+    out = tmp_path / "out"
+    out.mkdir()
+    code = main(["experiment", "1", "--quick", "--controllers", f"pd,{DIES}", "--workers", "2",
+                 "--loop", "python", "--out", str(out), "--quiet"])
+    err = capsys.readouterr().err
+    assert code == 1 and "Traceback" not in err and "KilledWorker" not in err
+    assert _stderr_lines(err) == [
+        f"scara-cosim: {DIES}: the worker process running it died 4 times (the controller or "
+        "the plant ended the process; nothing of the run was kept) at t=0 s"]
+    table = json.loads((out / "table1.json").read_text())
+    assert table["pd"]["status"] == "ok" and table[DIES]["status"] == "error"
+    assert (out / "experiment1_pd.csv").exists()
+
+
+def test_robustness_with_a_worker_that_dies_is_one_line_and_exit_1(tmp_path, capsys):
+    """Two searches, so that they go to a cluster: the one whose workers die names itself."""
+    out = tmp_path / "out"
+    out.mkdir()
+    code = main(["robustness", "--quick", "--controllers", f"pd,{DIES}", "--workers", "2",
+                 "--loop", "python", "--out", str(out), "--quiet"])
+    lines = _stderr_lines(capsys.readouterr().err)
+    assert code == 1 and lines == [
+        f"scara-cosim: the FP search of {DIES} failed: the worker process running it died 4 times "
+        "(the controller or the plant ended the process; nothing of the run was kept)"], lines
+
+
+def test_the_engine_gives_a_task_whose_workers_died_to_lost_and_goes_on():
+    from support.custom_controller_example import ends_a_worker_on_zero
+
+    from scara_cosim.engine import Engine, TaskFailed
+
+    with Engine(2) as engine:
+        got = dict(engine.stream(ends_a_worker_on_zero, [(1,), (0,), (2,)],
+                                 lost=lambda index, reason: ("lost", index, reason)))
+        assert got[0] == 10 and got[2] == 20 and got[1][:2] == ("lost", 1)
+        assert "the worker process running it died 4 times" in got[1][2]
+        with pytest.raises(TaskFailed, match="task 1 failed: the worker process") as info:
+            list(engine.stream(ends_a_worker_on_zero, [(1,), (0,)]))
+        assert info.value.index == 1
+
+
+def test_a_sweeps_lost_chunk_is_stored_as_error_rows(tmp_path):
+    """What the sweep stores for a chunk whose workers died: its runs, as errors."""
+    import pyarrow.parquet as pq
+
+    from scara_cosim.sweep import RunStore, SweepSetup, parse_spec, plan_runs
+    from scara_cosim.sweep.execute import lost_rows
+
+    spec = parse_spec('name = "lost"\ncontrollers = ["pd"]\nsamples = 2\nseed = 1\n'
+                      't_end = 0.2\n[uncertain.fc1]\ndistribution = "uniform"\nlow = 0.9\n'
+                      'high = 1.1\n')
+    points = tuple(plan_runs(spec))
+    store = RunStore(tmp_path, spec)
+    store.write(lost_rows(SweepSetup.from_spec(spec, "python"), points, "its workers died"))
+    (part,) = store.parts()
+    runs = pq.read_table(part, schema=store.schema).to_pandas()
+    assert list(runs.status) == ["error", "error"] and set(runs.reason) == {"its workers died"}
+    assert sorted(runs.run_id) == sorted(p.run_id for p in points)

@@ -69,7 +69,8 @@ def test_api_subpackages_are_the_packages(page):
     ("`ToleranceCriterion(tolerated_error=0.1)`", "`ToleranceCriterion(tolerated_error)`",
      "tolerated_error has no default in the doc"),
     # a method's extra keyword dropped
-    ("*args, retries=2)`", "*args)`", "3 parameters documented, 4 in the code"),
+    ("*args, retries=2, lost=None)`", "*args, lost=None)`",
+     "4 parameters documented, 5 in the code"),
     # a function that does not exist
     ("`scara_cosim.sim.tracking_metrics(", "`scara_cosim.sim.track_metrics(",
      "`scara_cosim.sim.track_metrics(t, ex, ey, tau=None)` in docs/api.md names nothing"),

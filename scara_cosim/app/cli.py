@@ -15,7 +15,7 @@ from pathlib import Path
 # `--help` load none of them).
 from analysis import FULL_SIZES, QUICK_SIZES
 from scara_cosim.control import CONTROLLERS, ControllerError
-from scara_cosim.engine import EngineError
+from scara_cosim.engine import EngineError, TaskFailed
 from scara_cosim.fmi import PlantError  # the master loads the adapter anyway
 from scara_cosim.fmi import FMU_FILES, FmuBuildError, fmu_path
 from scara_cosim.sim import DEFAULT_DIVERGENCE_BOUND, DEFAULT_DT
@@ -420,7 +420,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         # Names are checked before any run starts; this is a worker process that could not
         # import a controller the parent could.
         parser.exit(2, f"{parser.prog}: error: {exc}\n")
-    except EngineError as exc:  # no cluster at --scheduler, or a task that failed for good
+    except TaskFailed as exc:  # a task that raised on every try, or whose workers all died
+        print(f"scara-cosim: {exc}", file=sys.stderr)
+        return 1
+    except EngineError as exc:  # no cluster at --scheduler
         print(f"scara-cosim: {exc}", file=sys.stderr)
         return 2
     except PlantError as exc:  # e.g. an FP at which M is not positive definite at t = 0

@@ -20,7 +20,7 @@ if TYPE_CHECKING:
 # dask and distributed (about 0.5 s to import) load only when a cluster is started or
 # reached: a single run, or a batch run in this process, never needs them.
 
-__all__ = ["EngineError", "Engine", "engine_for", "chunk_size", "STEP_COST", "split",
+__all__ = ["EngineError", "TaskFailed", "Engine", "engine_for", "chunk_size", "STEP_COST", "split",
            "LOCAL_WORKER_CONFIG"]
 
 #: Seconds per co-simulation step of one run (measured: 1 s for 130,000 steps), used
@@ -40,6 +40,31 @@ LOCAL_WORKER_CONFIG = {"distributed.worker.profile.enabled": False}
 
 class EngineError(RuntimeError):
     """The cluster could not be reached or a task failed for good; the message says which."""
+
+
+class TaskFailed(EngineError):
+    """A task failed for good: it raised on every try, or every worker running it died.
+
+    ``index`` is the task's place in the batch, ``reason`` why it failed; ``subject``
+    names the task in the message (the caller knows what it was).
+    """
+
+    def __init__(self, index: int, reason: str, subject: str | None = None) -> None:
+        super().__init__(f"{subject or f'task {index}'} failed: {reason}")
+        self.index, self.reason, self.subject = index, reason, subject
+
+    def __reduce__(self):  # copied and pickled with its own arguments
+        return type(self), (self.index, self.reason, self.subject)
+
+
+def _lost_worker_reason(error: BaseException) -> str | None:
+    """Why a failed task failed, when its workers died (Dask's KilledWorker), else None."""
+    if type(error).__name__ != "KilledWorker":
+        return None
+    tries = getattr(error, "allowed_failures", None)
+    times = f"{tries + 1} times" if isinstance(tries, int) else "again and again"
+    return (f"the worker process running it died {times} (the controller or the plant "
+            "ended the process; nothing of the run was kept)")
 
 
 def _probe(address: str) -> None:
@@ -168,7 +193,8 @@ class Engine:
                     cluster = self._stack.enter_context(LocalCluster(
                         n_workers=self.workers, threads_per_worker=1, processes=True,
                         host="127.0.0.1", dashboard_address="127.0.0.1:0",
-                        silence_logs=logging.ERROR))
+                        # a task that failed for good is this process's one line to say
+                        silence_logs=logging.CRITICAL))
                 self.client = self._stack.enter_context(Client(cluster))
         except (OSError, TimeoutError, RuntimeError) as exc:
             # RuntimeError: a worker process that failed to start, e.g. from a script
@@ -215,14 +241,17 @@ class Engine:
         self._fmus[key] = handle
         return handle
 
-    def stream(self, func: Callable, chunks: Iterable[tuple], *args,
-               retries: int = 2) -> Iterator[tuple[int, object]]:
+    def stream(self, func: Callable, chunks: Iterable[tuple], *args, retries: int = 2,
+               lost: Callable[[int, str], object] | None = None
+               ) -> Iterator[tuple[int, object]]:
         """Submit ``func(chunk, *args)`` per chunk and yield ``(index, result)`` as each ends.
 
         Results come in completion order (in process: in order, as each is computed). A
         worker that dies mid-task makes Dask run the task again (its result is yielded
-        once); a task that raises is retried ``retries`` times, then the remaining tasks
-        are cancelled and EngineError raised.
+        once). A task that raises is retried ``retries`` times, then the remaining tasks
+        are cancelled and :class:`TaskFailed` raised. So is a task whose every worker
+        died, unless ``lost`` is given: ``lost(index, reason)`` is then that task's
+        result, and the others go on.
         """
         if self.in_process:
             for index, chunk in enumerate(chunks):
@@ -242,22 +271,31 @@ class Engine:
             for fut, result in pending:
                 index, _ = futures.pop(fut.key)
                 if fut.status == "error":
-                    raise EngineError(f"task {index} failed after {retries} retries: "
-                                      f"{type(result).__name__}: {result}")
+                    result = fut.exception()  # as_completed gives (type, value, traceback)
+                    reason = _lost_worker_reason(result)
+                    if reason is not None and lost is not None:
+                        yield index, lost(index, reason)
+                        continue
+                    raise TaskFailed(index, reason or f"{type(result).__name__}: {result} "
+                                            f"(after {retries} retries)")
                 yield index, result
         finally:
             if futures:
                 self.client.cancel([f for _, f in futures.values()])
 
     def map(self, func: Callable, items: Sequence, *args,
-            progress: Callable[[int, int], None] | None = None) -> list:
+            progress: Callable[[int, int], None] | None = None,
+            lost: Callable[[object, str], object] | None = None) -> list:
         """``[func(item, *args) for item in items]`` on the cluster, one task each, in order.
 
-        ``progress(done, total)`` is called as each result arrives.
+        ``progress(done, total)`` is called as each result arrives. ``lost(item, reason)``,
+        when given, is the result of an item whose every worker died (see :meth:`stream`).
         """
         out: list = [None] * len(items)
         done = 0
-        for index, result in self.stream(_call_each, [(i,) for i in items], func, *args):
+        on_lost = None if lost is None else (lambda i, reason: (lost(items[i], reason),))
+        for index, result in self.stream(_call_each, [(i,) for i in items], func, *args,
+                                         lost=on_lost):
             out[index] = result[0]
             done += 1
             if progress is not None:

@@ -42,6 +42,12 @@ class SignalLog:
     errors: np.ndarray
 
     @classmethod
+    def empty(cls) -> "SignalLog":
+        """A log with no sample (a run that logged nothing)."""
+        return cls.from_arrays(np.zeros(0), np.zeros((0, len(COLUMNS))),
+                               np.zeros((0, len(OUTPUT_NAMES))), np.zeros((0, len(INPUT_NAMES))))
+
+    @classmethod
     def from_arrays(cls, t: np.ndarray, reference: np.ndarray, outputs: np.ndarray,
                     torque: np.ndarray) -> "SignalLog":
         """Assemble a log and compute its errors.

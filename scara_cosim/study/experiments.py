@@ -10,7 +10,7 @@ from types import MappingProxyType
 from scara_cosim.control import CONTROLLERS, is_import_path, make_controller
 from scara_cosim.engine import Engine, engine_for
 from scara_cosim.fmi import Plant, resolve_fmu
-from scara_cosim.sim import DEFAULT_DIVERGENCE_BOUND, DEFAULT_DT, RunResult, simulate
+from scara_cosim.sim import DEFAULT_DIVERGENCE_BOUND, DEFAULT_DT, RunResult, SignalLog, simulate
 
 from .paper import PAPER_FP_TOLERATED
 from .specs import as_spec
@@ -25,6 +25,7 @@ __all__ = [
     "experiment",
     "default_fp",
     "run_task",
+    "lost_run",
     "run_tasks",
     "task_fmu",
     "run_experiment",
@@ -160,6 +161,18 @@ def run_task(task: ExperimentRun, plant: Plant | None = None) -> RunResult:
     return dataclasses.replace(result, controller=task.controller)
 
 
+def lost_run(task: ExperimentRun, reason: str) -> RunResult:
+    """The result of a run whose every worker died: status "error" at t = 0, nothing logged.
+
+    A controller (or a plant) that ends the process it runs in would end the study with
+    it; the engine tries the run on other workers, then this is its result, and the
+    other runs go on.
+    """
+    return RunResult(controller=task.controller, t_end=task.t_end, dt=task.dt, status="error",
+                     t_fail=0.0, reason=reason, log=SignalLog.empty(), metrics=None,
+                     fp=task.fp, t_perturb=task.t_perturb)
+
+
 def _run_on_worker(task: ExperimentRun, fmu) -> RunResult:
     """The engine's task: one run on the worker's plant, made from its own FMU copy."""
     return run_task(task, fmu.context().plant())
@@ -208,7 +221,7 @@ def run_tasks(tasks: Iterable[ExperimentRun], workers: int = 2,
     fmu = task_fmu(t.fmu for t in tasks)
     with engine_for(engine, workers, scheduler, len(tasks)) as running:
         return running.map(_run_on_worker, tasks, running.register_fmu(fmu),
-                           progress=progress)
+                           progress=progress, lost=lost_run)
 
 
 def run_experiment(number: int, controllers: Iterable[str] = ALL_CONTROLLERS, *,

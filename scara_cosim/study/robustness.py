@@ -10,7 +10,7 @@ from collections.abc import Callable, Iterable, Mapping
 import numpy as np
 
 from scara_cosim.control import make_controller
-from scara_cosim.engine import Engine, engine_for
+from scara_cosim.engine import Engine, TaskFailed, engine_for
 from scara_cosim.fmi import Plant
 from scara_cosim.model import (PlantParameters, fp_ceiling, fp_ceiling_at, inertia_determinant,
                                nominal_parameters)
@@ -313,6 +313,10 @@ def search_all(controllers: Iterable, *, workers: int = 2,
     fmu = task_fmu([kwargs.pop("fmu", None)])
     jobs = [(s.controller, {**kwargs, "gains": dict(s.gains)}) for s in specs]
     with engine_for(engine, workers, scheduler, len(jobs)) as running:
-        results = running.map(_search_on_worker, jobs, running.register_fmu(fmu),
-                              progress=progress)
+        try:
+            results = running.map(_search_on_worker, jobs, running.register_fmu(fmu),
+                                  progress=progress)
+        except TaskFailed as exc:  # name the controller, not the task's number
+            raise TaskFailed(exc.index, exc.reason, f"the FP search of {specs[exc.index].key}") \
+                from exc
     return dict(zip([s.key for s in specs], results))

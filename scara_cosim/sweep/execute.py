@@ -14,7 +14,7 @@ from .plan import SweepRun, gain_columns
 from .sampling import noise_table
 from .spec import SweepSpec
 
-__all__ = ["SweepSetup", "run_point", "run_chunk", "law"]
+__all__ = ["SweepSetup", "run_point", "run_chunk", "lost_rows", "law"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -116,6 +116,14 @@ def run_point(setup: SweepSetup, point: SweepRun, context: WorkerContext) -> dic
                itse_x=None if m is None else m.itse_x, itse_y=None if m is None else m.itse_y,
                max_error=max_error, t_fail=t_fail, wall_time=res.wall_time, loop=res.loop)
     return row
+
+
+def lost_rows(setup: SweepSetup, points: tuple[SweepRun, ...], reason: str) -> list[dict]:
+    """The rows of a chunk whose every worker died: status "error", no indexes."""
+    return [{"run_id": p.run_id, "controller": p.controller, "sample": p.sample,
+             **_quantities(setup, p), "status": "error", "reason": reason,
+             "ise_x": None, "ise_y": None, "itse_x": None, "itse_y": None, "max_error": None,
+             "t_fail": 0.0, "wall_time": 0.0, "loop": None} for p in points]
 
 
 def run_chunk(points: tuple[SweepRun, ...], setup: SweepSetup, fmu) -> list[dict]:

@@ -14,7 +14,7 @@ from typing import TextIO
 from ..engine import STEP_COST, Engine, EngineError, RunProgress, WorkerContext, chunk_size, split
 from ..fmi import resolve_fmu, unpacked_fmu
 from ..sim import write_json
-from .execute import SweepSetup, run_chunk, run_point
+from .execute import SweepSetup, lost_rows, run_chunk, run_point
 from .plan import plan_runs
 from .spec import SweepSpec, load_spec
 from .store import MANIFEST, RunStore, StoreError, open_manifest, read_runs
@@ -75,8 +75,10 @@ def _execute(spec: SweepSpec, todo: list, store: RunStore, fmu: Path, *,
     steps = sum(spec.t_end / p.dt for p in todo) / len(todo)
     size = chunk or chunk_size(len(todo), steps * STEP_COST, threads)
     bar = RunProgress(f"sweep {spec.name!r}", len(todo), quiet=quiet, stream=stream)
+    chunks = split(todo, size)
     try:
-        for _, rows in engine.stream(run_chunk, split(todo, size), setup, handle):
+        for _, rows in engine.stream(run_chunk, chunks, setup, handle,
+                                     lost=lambda i, reason: lost_rows(setup, chunks[i], reason)):
             store.write(rows)
             bar.update(len(rows), sum(r["status"] != "ok" for r in rows))
             if on_chunk is not None:

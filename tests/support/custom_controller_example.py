@@ -7,7 +7,7 @@ import os
 from scara_cosim.control.base import Controller, diagonal_gain
 from scara_cosim.model.trajectory import Q1D, Q1D_DOT, Q2D, Q2D_DOT
 
-__all__ = ["JointPD", "Unlabelled", "NeedsGain", "Incomplete", "NotAController",
+__all__ = ["JointPD", "DiesInAWorker", "ends_a_worker_on_zero", "Unlabelled", "NeedsGain", "Incomplete", "NotAController",
            "BrokenConstructor", "not_a_class", "CompiledPID", "NaNAfterAQuarter",
            "pid_law", "nan_after_a_quarter_law", "NotCompilable", "ReadsPastItsParameters",
            "RaisesAtHalfASecond"]
@@ -159,3 +159,25 @@ class RaisesAtHalfASecond(JointPD):
                     f.write(f"{t}\n")
             raise ZeroDivisionError("gain schedule divided by zero\nsecond line never shown")
         return super().torque(t, xc, y, r)
+
+
+class DiesInAWorker(JointPD):
+    """JointPD that ends the process it runs in when that is a worker: a crash in native code."""
+
+    name = "dies-in-a-worker"
+
+    def torque(self, t, xc, y, r):
+        import multiprocessing
+
+        if multiprocessing.parent_process() is not None:  # never the test's own process
+            os._exit(3)
+        return super().torque(t, xc, y, r)
+
+
+def ends_a_worker_on_zero(chunk: tuple) -> int:
+    """An engine task that ends the worker process it runs in when given 0, else 10 x."""
+    import multiprocessing
+
+    if chunk[0] == 0 and multiprocessing.parent_process() is not None:
+        os._exit(3)
+    return 10 * chunk[0]
