@@ -56,7 +56,8 @@ def declared_names(path: Path) -> list[str]:
 
 
 def _homes(package: str) -> dict[str, str]:
-    """Public name -> the module of ``package`` that defines it, for every public module."""
+    """Public name -> the module of ``package`` that defines it, for every public module;
+    a subpackage's name -> "" (the name is the subpackage)."""
     folder = Path(sys.modules[package].__file__).parent
     modules = [p for p in sorted(folder.glob("*.py")) if not p.name.startswith("_")]
     homes: dict[str, str] = {}
@@ -69,13 +70,18 @@ def _homes(package: str) -> dict[str, str]:
                 raise FaceError(f"{package}: {name!r} is declared by both "
                                 f"{homes[name]} and {path.stem}")
             homes[name] = path.stem
+    for sub in sorted(p.parent.name for p in folder.glob("*/__init__.py")):
+        if sub in homes:
+            raise FaceError(f"{package}: {homes[sub]} declares {sub!r}, a subpackage's name")
+        homes[sub] = ""  # the subpackage itself, with a face of its own
     return homes
 
 
 def lazy_face(package: str) -> tuple[Callable[[str], object], Callable[[], list[str]]]:
     """The ``__getattr__`` and ``__dir__`` of ``package``'s face.
 
-    Subpackages keep faces of their own and are not part of this one. ``__all__`` is
+    A subpackage is one name of this face (``analysis.forensics``) and keeps a face of its
+    own for its names. ``__all__`` is
     answered by ``__getattr__`` too, so that ``from package import *`` and the docs
     checks see every name.
     """
@@ -91,7 +97,9 @@ def lazy_face(package: str) -> tuple[Callable[[str], object], Callable[[], list[
             return list(homes())
         if name not in homes():
             raise AttributeError(f"module {package!r} has no attribute {name!r}")
-        value = getattr(import_module(f"{package}.{homes()[name]}"), name)
+        home = homes()[name]
+        value = (getattr(import_module(f"{package}.{home}"), name) if home
+                 else import_module(f"{package}.{name}"))
         setattr(sys.modules[package], name, value)  # the next lookup is a plain attribute
         return value
 

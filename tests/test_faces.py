@@ -33,6 +33,9 @@ def test_a_face_is_its_modules_all_and_the_same_objects(package):
     for name in _modules(package):
         module = importlib.import_module(f"{package}.{name}")
         expected.update({n: getattr(module, n) for n in module.__all__})
+    folder = Path(face.__file__).parent
+    expected.update({p.parent.name: importlib.import_module(f"{package}.{p.parent.name}")
+                     for p in folder.glob("*/__init__.py")})
     assert sorted(face.__all__) == sorted(expected)
     assert all(getattr(face, n) is obj for n, obj in expected.items())
     star: dict = {}
@@ -62,6 +65,7 @@ def _package(tmp_path, files: dict[str, str]) -> str:
     (folder / "__init__.py").write_text(
         "from scara_cosim.faces import lazy_face\n__getattr__, __dir__ = lazy_face(__name__)\n")
     for name, text in files.items():
+        (folder / f"{name}.py").parent.mkdir(exist_ok=True)
         (folder / f"{name}.py").write_text(text)
     return "facepkg"
 
@@ -81,6 +85,8 @@ def clean_facepkg(tmp_path, monkeypatch):
     ({"a": "__all__ = ['b']\nb = 1\n", "b": "__all__ = []\n"}, "a declares 'b', a module's name"),
     ({"a": "__all__ = ['x'] + ['y']\n"}, "__all__ must be a literal list of names"),
     ({"a": "x = 1\n"}, "declares no __all__"),
+    ({"a": "__all__ = ['sub']\nsub = 1\n", "sub/__init__": '"""A subpackage."""\n'},
+     "a declares 'sub', a subpackage's name"),
 ])
 def test_an_ambiguous_or_unreadable_face_is_refused(tmp_path, clean_facepkg, files, message):
     package = _package(tmp_path, files)
