@@ -1,6 +1,7 @@
 """The package stands alone: its wheel, installed in a fresh venv, reproduces the study from an empty folder."""
 
 import importlib.util
+import json
 import os
 import shutil
 import subprocess
@@ -129,3 +130,11 @@ def test_reproduce_runs_from_an_empty_folder(venv, empty):
           "--quiet", timeout=600)
     assert (empty / "X" / "report.html").is_file() and (empty / "X" / "table1.json").is_file()
     assert (empty / "X" / "uncertainty" / "summary.json").is_file()  # the shipped spec ran
+
+
+def test_a_shipped_study_runs_by_its_name_from_an_empty_folder(venv, empty):
+    """No checkout, so no path to give: the installed package finds its own spec."""
+    _user(venv, empty, venv / "bin" / "scara-cosim", "sweep", "run", "uncertainty", "--quick",
+          "--out", "U", "--quiet", timeout=300)
+    summary = json.loads((empty / "U" / "summary.json").read_text())
+    assert summary["name"] == "uncertain inertia and friction, noise, saturation"

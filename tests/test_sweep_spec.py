@@ -1,5 +1,7 @@
 """Sweep specs: every bad key and value is refused with its message before a run; hashing; sampling."""
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 from scipy import stats
@@ -228,3 +230,20 @@ def test_shipped_uncertainty_study_is_valid():
                                                 "fc1", "fc2"}
     assert all(u.param_dict() == {"low": 0.8, "high": 1.2} for u in spec.uncertain)
     assert spec.noise and spec.limits and quick.n_runs < spec.n_runs
+
+
+def test_a_shipped_study_is_found_by_its_name(tmp_path, monkeypatch):
+    """An installed package's studies need no path: ``sweep run uncertainty``."""
+    from scara_cosim.sweep import STUDIES_DIR, SpecError, find_spec, shipped_studies
+
+    assert shipped_studies() == sorted(p.stem for p in STUDIES_DIR.glob("*.toml"))
+    assert "uncertainty" in shipped_studies()
+    assert find_spec("uncertainty") == STUDIES_DIR / "uncertainty.toml"
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "uncertainty").write_text("")  # a file of that name wins: it is what was named
+    assert find_spec("uncertainty") == Path("uncertainty")
+    assert find_spec("mine.toml") == Path("mine.toml")  # a file name stays a file name
+    with pytest.raises(SpecError, match=r"no spec file 'uncertainy', and no shipped study of "
+                                        r"that name; the shipped studies are friction_modes, "
+                                        r"uncertainty"):
+        find_spec("uncertainy")

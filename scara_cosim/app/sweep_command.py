@@ -21,7 +21,9 @@ def add_sweep_parser(sub) -> argparse.ArgumentParser:
                              description="Run every run of SPEC that DIR does not hold yet; "
                                          "write DIR/runs/ (Parquet), DIR/sweep.json, "
                                          "DIR/summary.json and DIR/report.html.")
-    run.add_argument("spec", type=Path, metavar="SPEC.toml", help="the sweep spec")
+    run.add_argument("spec", metavar="SPEC.toml",
+                     help="the sweep spec: a file, or the name of a study shipped with the "
+                          "package (uncertainty: scara_cosim/studies/uncertainty.toml)")
     run.add_argument("--out", type=Path, required=True, metavar="DIR", help="output folder")
     add_engine_flags(run)
     run.add_argument("--resume", action="store_true",
@@ -39,11 +41,11 @@ def run_sweep_command(parser: argparse.ArgumentParser, args: argparse.Namespace)
     """Run ``sweep run``; bad specs, folders and schedulers exit 2 before any run starts."""
     from scara_cosim.engine import EngineError, TaskFailed
     from scara_cosim.report import write_sweep_report
-    from scara_cosim.sweep import SpecError, StoreError, load_spec, run_sweep
+    from scara_cosim.sweep import SpecError, StoreError, find_spec, load_spec, run_sweep
 
     parser = getattr(args, "sweep_parser", parser)
     try:
-        spec = load_spec(args.spec, args.quick)
+        spec = load_spec(find_spec(args.spec), args.quick)
     except SpecError as exc:
         parser.error(str(exc))
     args.out = writable_dir(parser, args.out)

@@ -18,7 +18,7 @@ from ..study import EXPERIMENTS, TOLERATED_ERROR, apply_gain_changes, study_spec
 from .sampling import DISTRIBUTIONS, factor_bounds
 
 __all__ = ["SpecError", "Uncertain", "SweepSpec", "parse_spec", "load_spec", "ENGINE_VERSION",
-           "TOP_KEYS", "STUDIES_DIR"]
+           "TOP_KEYS", "STUDIES_DIR", "shipped_studies", "find_spec"]
 
 #: The study specs shipped with the package (package data, so installed from a wheel too):
 #: uncertainty.toml (the reproduction's) and friction_modes.toml (the stick/slip check).
@@ -434,6 +434,29 @@ def parse_spec(text: str, source: str = "spec", quick: bool = False) -> SweepSpe
         noise=noise, limits=limits, gains=fixed,
         gain_grid=_gain_grid(grid, controllers, fixed), max_error=max_error, after=after,
         quick=quick, source=text)
+
+
+def shipped_studies() -> list[str]:
+    """The names of the study specs shipped with the package (``STUDIES_DIR/NAME.toml``)."""
+    return sorted(p.stem for p in STUDIES_DIR.glob("*.toml"))
+
+
+def find_spec(spec: str | Path) -> Path:
+    """The spec file ``spec`` names: the file itself when it exists, else the shipped study
+    of that name (``uncertainty``), so that an installed package's studies need no path.
+
+    Raises
+    ------
+    SpecError
+        If there is no such file and no shipped study of that name (the message lists them).
+    """
+    path = Path(spec)
+    if path.exists() or path.suffix or len(path.parts) > 1:
+        return path
+    if str(spec) in shipped_studies():
+        return STUDIES_DIR / f"{spec}.toml"
+    raise SpecError(f"no spec file {str(spec)!r}, and no shipped study of that name; the "
+                    f"shipped studies are {', '.join(shipped_studies())}")
 
 
 def load_spec(path: str | Path, quick: bool = False) -> SweepSpec:
