@@ -10,7 +10,7 @@ from ..engine import WorkerContext
 from ..fmi import PlantError
 from ..sim import simulate
 from .measurement import MeasuredController
-from .plan import SweepRun, gain_columns
+from .plan import RESULT_COLUMNS, SweepRun, gain_columns
 from .sampling import noise_table
 from .spec import SweepSpec
 
@@ -98,17 +98,14 @@ def run_point(setup: SweepSetup, point: SweepRun, context: WorkerContext) -> dic
         controller = MeasuredController(controller, point.dt, noise, setup.limits)
     plant_values = dict(point.plant)
     fp, t_perturb = setup.perturbation or (plant_values.pop("FP", 1.0), 0.0)
-    row = {"run_id": point.run_id, "controller": point.controller, "sample": point.sample,
-           **_quantities(setup, point)}
+    row = _identity(setup, point)
     try:
         res = simulate(controller, setup.t_end, point.dt, fp=fp, t_perturb=t_perturb,
-                             divergence_bound=setup.divergence_bound, plant=context.plant(),
-                             reference=context.reference(setup.t_end, point.dt),
-                             overrides=plant_values or None, loop=setup.loop)
+                       divergence_bound=setup.divergence_bound, plant=context.plant(),
+                       reference=context.reference(setup.t_end, point.dt),
+                       overrides=plant_values or None, loop=setup.loop)
     except PlantError as exc:
-        row.update(status="rejected", reason=str(exc), ise_x=None, ise_y=None, itse_x=None,
-                   itse_y=None, max_error=None, t_fail=0.0, wall_time=0.0, loop=None)
-        return row
+        return _without_run(setup, point, "rejected", str(exc))
     status, reason, max_error, t_fail = _judge(setup, res)
     m = res.metrics
     row.update(status=status, reason=reason,
@@ -118,12 +115,21 @@ def run_point(setup: SweepSetup, point: SweepRun, context: WorkerContext) -> dic
     return row
 
 
+def _identity(setup: SweepSetup, point: SweepRun) -> dict:
+    """The columns of a row that say which run it is."""
+    return {"run_id": point.run_id, "controller": point.controller, "sample": point.sample,
+            **_quantities(setup, point)}
+
+
+def _without_run(setup: SweepSetup, point: SweepRun, status: str, reason: str) -> dict:
+    """The row of a run that gave no result (the FMU refused it, or its worker died)."""
+    return {**_identity(setup, point), **dict.fromkeys(RESULT_COLUMNS), "status": status,
+            "reason": reason, "t_fail": 0.0, "wall_time": 0.0}
+
+
 def lost_rows(setup: SweepSetup, points: tuple[SweepRun, ...], reason: str) -> list[dict]:
     """The rows of a chunk whose every worker died: status "error", no indexes."""
-    return [{"run_id": p.run_id, "controller": p.controller, "sample": p.sample,
-             **_quantities(setup, p), "status": "error", "reason": reason,
-             "ise_x": None, "ise_y": None, "itse_x": None, "itse_y": None, "max_error": None,
-             "t_fail": 0.0, "wall_time": 0.0, "loop": None} for p in points]
+    return [_without_run(setup, p, "error", reason) for p in points]
 
 
 def run_chunk(points: tuple[SweepRun, ...], setup: SweepSetup, fmu) -> list[dict]:
