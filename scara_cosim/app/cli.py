@@ -16,8 +16,7 @@ from pathlib import Path
 from analysis import FULL_SIZES, QUICK_SIZES
 from scara_cosim.control import CONTROLLERS, ControllerError
 from scara_cosim.engine import EngineError, TaskFailed
-from scara_cosim.fmi import PlantError  # the master loads the adapter anyway
-from scara_cosim.fmi import FMU_FILES, FmuBuildError, fmu_path
+from scara_cosim.fmi import FMU_FILES, FmuBuildError, PlantError, fmu_path  # every run loads fmi
 from scara_cosim.sim import DEFAULT_DIVERGENCE_BOUND, DEFAULT_DT
 from scara_cosim.study import (FP_SEARCH_TOL, QUICK_SCALE, TOLERATED_ERROR, experiment,
                                study_labels, study_specs)
@@ -281,11 +280,9 @@ def _cmd_run(parser, args) -> int:
     print(f"{res.controller}: {res.status}"
           + (f" at t={res.t_fail:.6g} s ({res.reason})" if res.t_fail is not None else "")
           + f"; ISE x={ise['x']} y={ise['y']}; ITSE x={itse['x']} y={itse['y']}")
-    if res.status == "error":  # the controller's own code failed: a failure, not a result
-        print(f"scara-cosim: run {res.controller}: {res.reason} at t={res.t_fail:.6g} s",
-              file=sys.stderr)
-        return 1
-    return 0  # a diverged run is a result (status in the JSON), not a usage error
+    # a diverged run is a result (status in the JSON), not a usage error; a controller
+    # whose own code failed is a failure
+    return _report_errors({f"run {res.controller}": res})
 
 
 def _cmd_experiment(parser, args) -> int:
