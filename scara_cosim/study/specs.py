@@ -9,10 +9,10 @@ from collections.abc import Iterable, Mapping
 from scara_cosim.control import (CONTROLLERS, controller_label, design_surface, is_import_path,
                                  make_controller)
 
-from .paper import PAPER_FP_TOLERATED, PAPER_LABELS
+from .paper import PAPER_CONTROLLERS, PAPER_LABELS
 
-__all__ = ["ControllerSpec", "as_spec", "NOT_THE_PAPERS", "DESIGNED_ZETA", "designed_smcd_gains", "study_specs",
-           "study_labels", "short_label", "apply_gain_changes"]
+__all__ = ["ControllerSpec", "as_spec", "NOT_THE_PAPERS", "DESIGNED_ZETA", "designed_smcd_gains",
+           "study_specs", "study_labels", "short_label", "apply_gain_changes"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -71,7 +71,7 @@ def as_spec(item: str | ControllerSpec) -> ControllerSpec:
     if is_import_path(item):
         return ControllerSpec(key=item, controller=item)
     return ControllerSpec(key=item, controller=item, label=item,
-                          paper=item in PAPER_FP_TOLERATED)
+                          paper=item in PAPER_CONTROLLERS)
 
 
 #: What a study label of a law or variant the paper does not have ends with.
@@ -121,7 +121,7 @@ def study_specs(keys: Iterable[str] | None = None,
         message names it; a :class:`~scara_cosim.control.registry.ControllerError` for the
         last two).
     """
-    specs = [ControllerSpec(k, k, (), PAPER_LABELS[k], paper=True) if k in PAPER_LABELS
+    specs = [ControllerSpec(k, k, (), PAPER_LABELS[k], paper=True) if k in PAPER_CONTROLLERS
              else ControllerSpec(k, k, (), f"{controller_label(k)}{NOT_THE_PAPERS}")
              for k in CONTROLLERS]
     specs.append(ControllerSpec(
