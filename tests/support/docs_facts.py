@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import importlib
 import inspect
 import re
 import subprocess
@@ -38,12 +39,6 @@ class Fact:
     name: str
     pattern: str
     expected: Callable[[], tuple[str, ...]]
-
-
-def _experiments():
-    from scara_cosim.study import EXPERIMENTS
-
-    return EXPERIMENTS
 
 
 def _start_gap() -> tuple[str, ...]:
@@ -93,14 +88,20 @@ def _g(value: float) -> str:
     return f"{value:g}"
 
 
+def _code(face: str, name: str, show: Callable[[object], str] = _g) -> Callable[[], tuple]:
+    """The fact ``face.name`` holds, written as the docs write it (``show``)."""
+    return lambda: (show(getattr(importlib.import_module(face), name)),)
+
+
+def _default_of(face: str, func: str, parameter: str) -> Callable[[], tuple]:
+    """The fact a default argument holds: ``parameter`` of ``face.func``."""
+    return lambda: (_g(_default(getattr(importlib.import_module(face), func), parameter)),)
+
+
 def _exp(number: int, field: str) -> str:
-    return _g(getattr(_experiments()[number], field))
+    from scara_cosim.study import EXPERIMENTS
 
-
-def _quick_factor() -> tuple[str, ...]:
-    from scara_cosim.study import QUICK_SCALE
-
-    return (_NUMBER_WORDS[round(1 / QUICK_SCALE)],)
+    return _g(getattr(EXPERIMENTS[number], field))
 
 
 def _spread() -> tuple[str, ...]:
@@ -109,48 +110,6 @@ def _spread() -> tuple[str, ...]:
     (low, high), = ranges  # one spread for every coefficient, or the sentence is wrong
     assert abs((1 - low) - (high - 1)) < 1e-12, (low, high)
     return (_g(round((high - 1) * 100, 9)),)
-
-
-def _csv_every() -> tuple[str, ...]:
-    from scara_cosim.study import write_logs
-
-    return (str(_default(write_logs, "every")),)
-
-
-def _progress_interval() -> tuple[str, ...]:
-    from scara_cosim.engine import RunProgress
-
-    return (_g(_default(RunProgress, "interval")),)
-
-
-def _tolerated_error() -> tuple[str, ...]:
-    from scara_cosim.study import TOLERATED_ERROR
-
-    return (_g(TOLERATED_ERROR),)
-
-
-def _fp_search_tol() -> tuple[str, ...]:
-    from scara_cosim.study import FP_SEARCH_TOL
-
-    return (_g(FP_SEARCH_TOL),)
-
-
-def _reference_columns() -> tuple[str, ...]:
-    from scara_cosim.model import COLUMNS
-
-    return (str(len(COLUMNS)),)
-
-
-def _linearisation_points() -> tuple[str, ...]:
-    from analysis import linearisation_points
-
-    return (str(_default(linearisation_points, "n")),)
-
-
-def _compiled_threshold() -> tuple[str, ...]:
-    from scara_cosim.sim import AUTO_COMPILED_STEPS
-
-    return (f"{AUTO_COMPILED_STEPS:,}",)
 
 
 def _success_cm() -> tuple[str, ...]:
@@ -167,20 +126,22 @@ FACTS: tuple[Fact, ...] = (
     Fact("both lengths",
          r"experiments are (\d+) s and (\d+) s long|the paper's (\d+) s / (\d+) s",
          lambda: (_exp(1, "t_end"), _exp(2, "t_end"))),
-    Fact("the quick runs' factor", r"shortens (?:the runs|both) (\w+)fold", _quick_factor),
-    Fact("the progress line's interval", r"a plain line every (\d+) s", _progress_interval),
+    Fact("the quick runs' factor", r"shortens (?:the runs|both) (\w+)fold",
+         _code("scara_cosim.study", "QUICK_SCALE", lambda v: _NUMBER_WORDS[round(1 / v)])),
+    Fact("the progress line's interval", r"a plain line every (\d+) s",
+         _default_of("scara_cosim.engine", "RunProgress", "interval")),
     Fact("the CSV logs' thinning", r"`DIR/experiment<N>_<controller>.csv` \(every (\d+)th",
-         _csv_every),
+         _default_of("scara_cosim.study", "write_logs", "every")),
     Fact("the tolerated error", r"tolerated[_-]error`? \(default ([\d.]+) m\)",
-         _tolerated_error),
+         _code("scara_cosim.study", "TOLERATED_ERROR")),
     Fact("the FP search's tolerance", r"narrower than `--tol`\s+\(default ([\d.]+)\)",
-         _fp_search_tol),
+         _code("scara_cosim.study", "FP_SEARCH_TOL")),
     Fact("the reference's columns", r"the (\d+) (?:columns of `COLUMNS`|reference columns)",
-         _reference_columns),
+         _code("scara_cosim.model", "COLUMNS", lambda v: str(len(v)))),
     Fact("the default linearisation points", r"Without `points` it\s+uses (\d+) points",
-         _linearisation_points),
+         _default_of("analysis", "linearisation_points", "n")),
     Fact("the compiled loop's threshold", r"repay loading numba \(([\d,]+) steps",
-         _compiled_threshold),
+         _code("scara_cosim.sim", "AUTO_COMPILED_STEPS", lambda v: f"{v:,}")),
     Fact("the uncertainty study's spread", r"coefficients\s+uncertain by \+-(\d+) %", _spread),
     Fact("the uncertainty study's success", r"probability of tracking\s+within (\d+) cm",
          _success_cm),
