@@ -81,9 +81,8 @@ def lazy_face(package: str) -> tuple[Callable[[str], object], Callable[[], list[
     """The ``__getattr__`` and ``__dir__`` of ``package``'s face.
 
     A subpackage is one name of this face (``analysis.forensics``) and keeps a face of its
-    own for its names. ``__all__`` is
-    answered by ``__getattr__`` too, so that ``from package import *`` and the docs
-    checks see every name.
+    own for its names. ``__all__`` is answered by ``__getattr__`` too, so that
+    ``from package import *`` and the docs checks see every name.
     """
     found: dict[str, str] = {}
 

@@ -122,7 +122,8 @@ def scan_fp(task: FpScan, plant: Plant | None = None, stepper: str = "auto") -> 
             res = master.result()
             after = res.log.t >= task.t_perturb
             out.append(PerturbedRun(float(fp), res.status, res.t_fail,
-                             _bins(res.log.t[after], res.log.error_norm[after], task.t_perturb)))
+                                    _bins(res.log.t[after], res.log.error_norm[after],
+                                          task.t_perturb)))
     finally:
         master.free()  # its snapshot; the plant is not the master's own
         if own:
@@ -230,10 +231,11 @@ def scan_tasks(configs: Mapping[str, ForensicRun], *, quick: bool = False, t_per
                t_end: float, prefix: str) -> list[FpScan]:
     """One scan per row, around that row's paper value (``configs`` maps row to its run)."""
     return [FpScan(f"{prefix}:{row}", cfg, scan_grid(PAPER_FP_TOLERATED[row], quick),
-                     t_perturb, t_end) for row, cfg in configs.items()]
+                   t_perturb, t_end) for row, cfg in configs.items()]
 
 
-def scan_record(runs: Sequence[PerturbedRun], default: Criterion, bound: float, span: float) -> dict:
+def scan_record(runs: Sequence[PerturbedRun], default: Criterion, bound: float,
+                span: float) -> dict:
     """JSON-ready scan: per FP its status and peak error, and the largest FP our criterion takes."""
     peaks = [default.metric(r, span) for r in runs]
     passed = [r.fp for r, m in zip(runs, peaks) if m < bound]

@@ -277,7 +277,7 @@ class Engine:
                         yield index, lost(index, reason)
                         continue
                     raise TaskFailed(index, reason or f"{type(result).__name__}: {result} "
-                                            f"(after {retries} retries)")
+                                                      f"(after {retries} retries)")
                 yield index, result
         finally:
             if futures:

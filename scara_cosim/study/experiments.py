@@ -269,7 +269,7 @@ def run_experiment(number: int, controllers: Iterable[str] = ALL_CONTROLLERS, *,
         gains = dict(spec.gains)
         if exp.t_perturb is None:
             tasks.append(ExperimentRun(spec.controller, exp.t_end, dt, gains=gains, fmu=fmu,
-                                 loop=loop))
+                                       loop=loop))
             continue
         if fp is None:
             value = default_fp(spec.controller)
@@ -277,8 +277,8 @@ def run_experiment(number: int, controllers: Iterable[str] = ALL_CONTROLLERS, *,
             value = fp.get(spec.key, default_fp(spec.controller))
         else:
             value = float(fp)
-        tasks.append(ExperimentRun(spec.controller, exp.t_end, dt, fp=value, t_perturb=exp.t_perturb,
-                             gains=gains, fmu=fmu, loop=loop))
+        tasks.append(ExperimentRun(spec.controller, exp.t_end, dt, fp=value,
+                                   t_perturb=exp.t_perturb, gains=gains, fmu=fmu, loop=loop))
     results = run_tasks(tasks, workers, progress, engine=engine, scheduler=scheduler)
     return dict(zip([s.key for s in specs], results))
 

@@ -82,6 +82,6 @@ def probes(specs: Iterable[ControllerSpec], quick: bool = False,
                          f"friction fc tanh(qd / {SMOOTH_FRICTION_EPS:g} rad/s) in the plant "
                          "and in the compensation instead of fc sign(qd) with stiction",
                          ExperimentRun("pdg", exp.t_end, fmu=fmu, gains={"params": smooth},
-                                 overrides=(("friction_eps", SMOOTH_FRICTION_EPS),)),
+                                       overrides=(("friction_eps", SMOOTH_FRICTION_EPS),)),
                          Difference.FRICTION_LAW))
     return tuple(out)

@@ -317,6 +317,6 @@ def search_all(controllers: Iterable, *, workers: int = 2,
             results = running.map(_search_on_worker, jobs, running.register_fmu(fmu),
                                   progress=progress)
         except TaskFailed as exc:  # name the controller, not the task's number
-            raise TaskFailed(exc.index, exc.reason, f"the FP search of {specs[exc.index].key}") \
-                from exc
+            subject = f"the FP search of {specs[exc.index].key}"
+            raise TaskFailed(exc.index, exc.reason, subject) from exc
     return dict(zip([s.key for s in specs], results))
