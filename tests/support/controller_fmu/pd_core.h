@@ -1,0 +1,60 @@
+/* The PD controller FMU's version-neutral core (variables, instance, law, step), shared by pd_fmi2.c and pd_fmi3.c. */
+#ifndef PD_CORE_H
+#define PD_CORE_H
+
+#include <stddef.h>
+
+/* The variant, chosen at compile time (tests/support/controller_fmus.py's VARIANTS):
+ * PD_DELAYED    the outputs are the law of the inputs set before the last doStep (no direct
+ *               feedthrough); without it they are the law of the current inputs (feedthrough);
+ * PD_NOSTATE    the FMU state functions refuse (canGetAndSetFMUstate="false");
+ * PD_NOINSTANCE instantiation fails. */
+
+/* Value references, as tests/support/controller_fmus.py's VARIABLES number them; 0 is FMI 3.0's
+ * independent variable time (FMI 2.0 does not declare it). */
+enum {
+    PD_TIME,
+    PD_Q1, PD_Q2, PD_QD1, PD_QD2, PD_Q1D, PD_Q2D, PD_Q1D_DOT, PD_Q2D_DOT,
+    PD_TAU1, PD_TAU2,
+    PD_KP1, PD_KP2, PD_KV1, PD_KV2, PD_FAIL_AT, PD_NAN_AT,
+    PD_NVR
+};
+
+typedef enum { PD_OK, PD_ERROR } PdStatus;
+typedef enum { PD_INSTANTIATED, PD_INITIALIZATION, PD_STEPPING, PD_TERMINATED } PdMode;
+
+/* Everything an FMU state holds: a copy of it restores the instance exactly. */
+typedef struct {
+    double values[PD_NVR]; /* by value reference; values[PD_TIME] is the current time */
+    double held[2];        /* PD_DELAYED: the torques the last doStep computed */
+    PdMode mode;
+} PdState;
+
+typedef struct PdInstance PdInstance;
+/* Passes one finished message to the importer's logger (error says which status). */
+typedef void (*PdEmit)(const PdInstance *instance, int error, const char *message);
+
+/* The version-neutral part of an instance; each FMI version's instance starts with one. */
+struct PdInstance {
+    PdState state;
+    PdEmit emit;
+    char *name;
+};
+
+void pd_setup(PdInstance *instance, char *name, PdEmit emit);
+void pd_log(const PdInstance *instance, int error, const char *format, ...);
+PdStatus pd_set(PdInstance *instance, const char *fn, const unsigned vr[], size_t n,
+                const double values[]);
+PdStatus pd_get(const PdInstance *instance, const char *fn, const unsigned vr[], size_t n,
+                double values[]);
+PdStatus pd_enter_initialization(PdInstance *instance, const char *fn, double start_time);
+PdStatus pd_exit_initialization(PdInstance *instance, const char *fn);
+PdStatus pd_do_step(PdInstance *instance, const char *fn, double t, double h);
+PdStatus pd_terminate(PdInstance *instance, const char *fn);
+void pd_reset(PdInstance *instance);
+PdStatus pd_get_state(const PdInstance *instance, const char *fn, void **state);
+PdStatus pd_set_state(PdInstance *instance, const char *fn, const void *state);
+PdStatus pd_free_state(const PdInstance *instance, const char *fn, void **state);
+PdStatus pd_refuse(const PdInstance *instance, const char *fn);
+
+#endif
