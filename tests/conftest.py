@@ -1,4 +1,4 @@
-"""Shared pytest fixtures: the cached reference solution of the accuracy case, the built FMUs."""
+"""Shared pytest fixtures: the cached reference solution of the accuracy case, the built FMUs, the controller FMUs."""
 
 import pytest
 
@@ -69,3 +69,17 @@ def quick_reproduction(tmp_path_factory):
     out = tmp_path_factory.mktemp("reproduce")
     assert main(["reproduce", "--out", str(out), "--quick", "--quiet"]) == 0
     return out
+
+
+@pytest.fixture(scope="session")
+def controller_fmus(tmp_path_factory):
+    """``controller_fmus(variant="feedthrough", fmi_version=2)``: the path of that PD
+    controller FMU (support.controller_fmus), built once per session on first request.
+
+    Skips the test when no C compiler is on PATH.
+    """
+    from support import controller_fmus as cf
+
+    if cf.c_compiler() is None:
+        pytest.skip("no C compiler (cc or gcc) on PATH: the controller FMUs are built from C")
+    return cf.ControllerFmus(tmp_path_factory.mktemp("controller_fmus"))
