@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
+from scara_cosim.control import is_fmu_path
 from scara_cosim.fmi import resolve_fmu
 from scara_cosim.model import fp_ceiling
 from scara_cosim.report import Drawer, Heading, Table, Text, to_markdown
@@ -21,7 +22,7 @@ from .settings import analysis_sizes
 from .surface import analyse_surface, surface_gains
 from .tasks import Mapper, analyse_loops, in_place
 
-__all__ = ["write_analysis", "analysis_blocks", "format_pole", "format_roots"]
+__all__ = ["NOT_ANALYSED_FMU", "write_analysis", "analysis_blocks", "format_pole", "format_roots"]
 
 def _c(z: complex) -> list[float]:
     return [float(z.real), float(z.imag)]
@@ -121,6 +122,9 @@ def write_analysis(out_dir: str | Path, quick: bool = False,
     surface = analyse_surface(**surface_gains(paper_smcd))
     designed = analyse_surface(**surface_gains(designed_smcd))
     specs = [as_spec(c) for c in controllers]
+    # python-control needs the law as Python; a controller FMU keeps its states inside
+    not_analysed = {s.key: NOT_ANALYSED_FMU for s in specs if is_fmu_path(s.controller)}
+    specs = [s for s in specs if s.key not in not_analysed]
     ceiling = fp_ceiling()
     fps = np.linspace(1.0, ceiling - 0.01, size["n_fp"])
     loops = analyse_loops(specs, points, fps, size["tol"], mapper or in_place(fmu))
@@ -138,6 +142,7 @@ def write_analysis(out_dir: str | Path, quick: bool = False,
         "fp_sweep": {n: {"fp": list(sw.fps), "max_real": sw.max_real.tolist()}
                      for n, sw in sweeps.items()},
         "fp_table": [_fp_table_entry(r, limits[r.controller]) for r in table],
+        "not_analysed": not_analysed,
         "settings": {"quick": bool(quick), **size,
                      **_differencing([*nominal.values(), *(cp for sw in sweeps.values()
                                                            for cp in sw.poles)])},
@@ -147,6 +152,11 @@ def write_analysis(out_dir: str | Path, quick: bool = False,
     files["markdown"].write_text(to_markdown(analysis_blocks(data)), encoding="utf-8")
     data["files"] = {k: str(v) for k, v in files.items()}
     return data
+
+
+#: Why the linear analysis leaves a controller FMU out.
+NOT_ANALYSED_FMU = ("a controller FMU; python-control linearises laws given in Python, and a "
+                    "controller FMU's states and equations are inside the FMU")
 
 
 def format_pole(p) -> str:
@@ -234,4 +244,6 @@ def analysis_blocks(data: Mapping, labels: Mapping[str, str] | None = None) -> l
              "time-domain criterion may still tolerate the FP, since the saturating reaching "
              "law and the moving reference are outside the linearisation."),
         Table(("controller", "linear limit", "time-domain largest tolerated", "paper"), limits),
+        *(Text(f"Not analysed: {labels.get(k, k)}: {why}.")
+          for k, why in data.get("not_analysed", {}).items()),
     ]

@@ -32,18 +32,19 @@ def test_the_facts_cover_the_numbers_named_in_the_issue(texts):
 
 @pytest.mark.parametrize("page, old, new, expected", [
     ("docs/cli.md", "0.447 m from", "0.45 m from",
-     "docs/cli.md:76: the start pose's distance from the flower is 0.45 in the docs, 0.447 in "
-     "the code"),
+     "docs/cli.md:{line}: the start pose's distance from the flower is 0.45 in the docs, 0.447 "
+     "in the code"),
     ("docs/api.md", "Experiment 1 is 130 s", "Experiment 1 is 120 s",
      "experiment 1's length is 120 in the docs, 130 in the code"),
     ("docs/cli.md", "within 2 cm", "within 3 cm", "the uncertainty study's success is 3"),
     ("docs/cli.md", "a plain line every 5 s", "a plain line every 6 s",
-     "docs/cli.md:39: the progress line's interval is 6 in the docs, 5 in the code"),
+     "docs/cli.md:{line}: the progress line's interval is 6 in the docs, 5 in the code"),
     ("docs/api.md", "Without `points` it\nuses 24 points", "Without `points` it\nuses 48 points",
      "the default linearisation points is 48 in the docs, 24 in the code"),
 ])
 def test_a_planted_mismatch_is_named(texts, page, old, new, expected):
     assert texts[page].count(old) == 1, f"{page} no longer has {old!r} once"
+    expected = expected.format(line=texts[page][:texts[page].index(old)].count("\n") + 1)
     planted = {**texts, page: texts[page].replace(old, new)}
     problems = check_facts(planted)
     assert len(problems) == 1 and expected in problems[0], problems

@@ -17,7 +17,7 @@ from analysis import FULL_SIZES, QUICK_SIZES
 from scara_cosim.control import CONTROLLERS, ControllerError
 from scara_cosim.engine import EngineError, TaskFailed
 from scara_cosim.fmi import FMU_FILES, FmuBuildError, PlantError, fmu_path  # every run loads fmi
-from scara_cosim.sim import DEFAULT_DIVERGENCE_BOUND, DEFAULT_DT
+from scara_cosim.sim import COUPLINGS, DEFAULT_DIVERGENCE_BOUND, DEFAULT_DT
 from scara_cosim.study import (FP_SEARCH_TOL, QUICK_SCALE, TOLERATED_ERROR, experiment,
                                study_labels, study_specs)
 
@@ -104,13 +104,14 @@ def _keys(text: str) -> list[str]:
 def _study_flags(p: argparse.ArgumentParser) -> None:
     p.add_argument("--controllers", type=_keys, default=None, metavar="LIST",
                    help=f"comma-separated keys of the study (default all: "
-                        f"{', '.join(study_labels())}) or import paths "
-                        "package.module:ClassName of controllers of your own")
+                        f"{', '.join(study_labels())}), import paths "
+                        "package.module:ClassName of controllers of your own, or paths of "
+                        "controller FMUs (.fmu, docs/controller-fmus.md)")
     p.add_argument("--gain", type=_keyed_gain, action="append", default=[],
                    metavar="KEY:NAME=VALUE",
-                   help="change one controller's gain, e.g. pd:kp=60, pd:kp=60,30 or "
-                        "my_laws:JointPID:ki=5 (repeatable); the row is then no longer the "
-                        "paper's")
+                   help="change one controller's gain, e.g. pd:kp=60, pd:kp=60,30, "
+                        "my_laws:JointPID:ki=5 or ctrl.fmu:kp1=60 (a controller FMU's "
+                        "parameter) (repeatable); the row is then no longer the paper's")
 
 
 _QUICK_HELP = f"runs {round(1 / QUICK_SCALE)} times shorter"
@@ -132,8 +133,9 @@ def _add_run(sub) -> None:
     run = sub.add_parser("run", help="one closed-loop run",
                          description="One closed-loop run from rest at q = (0, 0).")
     run.add_argument("--controller", required=True, metavar="NAME",
-                     help=f"control law: {', '.join(CONTROLLERS)}, or an import path "
-                          "package.module:ClassName of a Controller subclass of your own")
+                     help=f"control law: {', '.join(CONTROLLERS)}, an import path "
+                          "package.module:ClassName of a Controller subclass of your own, or "
+                          "the path of a controller FMU (.fmu, docs/controller-fmus.md)")
     run.add_argument("--t-end", type=positive("--t-end"), default=experiment(1).t_end,
                      help=f"run length in s (default {experiment(1).t_end:g}, experiment 1)")
     run.add_argument("--dt", type=positive("--dt"), default=DEFAULT_DT,
@@ -143,7 +145,8 @@ def _add_run(sub) -> None:
     run.add_argument("--t-perturb", type=float, default=0.0,
                      help="time in s from which --fp acts (default 0)")
     run.add_argument("--gain", type=_gain, action="append", default=[], metavar="NAME=VALUE",
-                     help="controller argument, e.g. kp=40 or kp=40,20 (repeatable)")
+                     help="controller argument, e.g. kp=40 or kp=40,20, or a controller "
+                          "FMU's parameter, e.g. kp1=40 (repeatable)")
     run.add_argument("--divergence-bound", type=positive("--divergence-bound"),
                      default=DEFAULT_DIVERGENCE_BOUND,
                      help="tracking-error norm in m counted as divergence (default "
@@ -155,6 +158,11 @@ def _add_run(sub) -> None:
     run.add_argument("--json", type=Path, metavar="FILE", help="write the run result here")
     run.add_argument("--csv", type=Path, metavar="FILE", help="write the signal log here")
     run.add_argument("--quiet", action="store_true", help="no progress line on stderr")
+    run.add_argument("--coupling", choices=COUPLINGS, default=None,
+                     help="direct: the torque computed at t_k acts from t_k; delayed: from "
+                          "t_k+1, as masters that exchange values after each step do "
+                          "(default: the controller's own; a controller FMU without direct "
+                          "feedthrough is delayed)")
     add_loop_flag(run)
 
 
@@ -245,16 +253,15 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _cmd_run(parser, args) -> int:
-    from scara_cosim.control import make_controller
     from scara_cosim.fmi import Plant
-    from scara_cosim.sim import simulate, write_json
+    from scara_cosim.sim import build_controller, simulate, write_json
 
     if args.t_end < args.dt:
         parser.error(f"--t-end {args.t_end!r} must be >= --dt {args.dt!r}")
     writable_file(parser, "--json", args.json)
     writable_file(parser, "--csv", args.csv)
     try:
-        controller = make_controller(args.controller, **dict(args.gain))
+        controller = build_controller(args.controller, dict(args.gain))
     except ValueError as exc:
         parser.error(str(exc))
     refuse_uncompiled(parser, args.loop, [(args.controller, controller)])
@@ -263,7 +270,7 @@ def _cmd_run(parser, args) -> int:
     try:
         res = simulate(controller, args.t_end, args.dt, fp=fp, t_perturb=t_perturb,
                        divergence_bound=args.divergence_bound, plant=plant,
-                       overrides=overrides or None, loop=args.loop,
+                       overrides=overrides or None, loop=args.loop, coupling=args.coupling,
                        progress=_progress(args, f"run {args.controller}", "steps"))
     except ValueError as exc:  # e.g. --loop compiled with a law numba cannot compile
         parser.error(str(exc))
@@ -279,7 +286,8 @@ def _cmd_run(parser, args) -> int:
     ise, itse = data.get("ise", blank), data.get("itse", blank)
     print(f"{res.controller}: {res.status}"
           + (f" at t={res.t_fail:.6g} s ({res.reason})" if res.t_fail is not None else "")
-          + f"; ISE x={ise['x']} y={ise['y']}; ITSE x={itse['x']} y={itse['y']}")
+          + f"; ISE x={ise['x']} y={ise['y']}; ITSE x={itse['x']} y={itse['y']}"
+          + ("" if res.coupling == "direct" else f"; coupling: {res.coupling}"))
     # a diverged run is a result (status in the JSON), not a usage error; a controller
     # whose own code failed is a failure
     return _report_errors({f"run {res.controller}": res})

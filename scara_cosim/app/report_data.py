@@ -37,14 +37,14 @@ def _run(res: RunResult) -> dict:
     d = res.to_dict()
     return {"status": d["status"], "t_end": d["t_end"], "dt": d["dt"], "fp": d["fp"],
             "t_perturb": d["t_perturb"], "t_fail": d.get("t_fail"), "ise": d["ise"],
-            "itse": d["itse"],
+            "itse": d["itse"], "coupling": d["coupling"],
             "max_error_after": max_error_after(res)}
 
 
 def _search(s: FpSearchResult) -> dict:
     return {"fp_tolerated": s.fp_tolerated, "fp_failed": s.fp_failed, "paper_fp": s.paper_fp,
             "trajectory_ceiling": s.trajectory_ceiling, "global_ceiling": s.global_ceiling,
-            "tol": s.tol, "tolerated_error": s.criterion.tolerated_error}
+            "tol": s.tol, "tolerated_error": s.criterion.tolerated_error, "note": s.note}
 
 
 def _analysis(data: Mapping) -> dict:
@@ -54,7 +54,8 @@ def _analysis(data: Mapping) -> dict:
     nominal = {k: {n: d[n] for n in ("max_real", "slowest", "least_damped")}
                for k, d in data["nominal"].items()}
     return {**{k: data[k] for k in ("surface", "points_t", "fp_ceiling", "fp_table",
-                                    "settings")}, "nominal": nominal}
+                                    "settings")}, "nominal": nominal,
+            "not_analysed": data.get("not_analysed", {})}
 
 
 def _uncertainty(rep: StudyResults) -> dict | None:

@@ -108,10 +108,23 @@ def _table1(data: Mapping, folder: Path) -> list:
         Text("Ranking by ISE_x + ISE_y, best first. Ours: "
              + ", ".join(s["label"] for s in ranked) + ". The paper's: "
              + ", ".join(PAPER_LABELS.get(k, k) for k in paper_rank) + "."),
+        *_couplings(data["specs"], t1),
         *_figure(data, folder, "fig3", "Figure 3 (ours): end-effector paths and the reference "
                  "flower, experiment 1"),
         *_figure(data, folder, "fig4", "Figure 4 (ours): x and y position errors, experiment 1"),
     ]
+
+
+def _couplings(specs, runs: Mapping) -> list:
+    """A line for each run whose torques did not act at once (docs/controller-fmus.md)."""
+    late = [(s["label"], runs[s["key"]]["coupling"]) for s in specs
+            if runs.get(s["key"], {}).get("coupling", "direct") != "direct"]
+    if not late:
+        return []
+    return [Text("Coupling: the torque each controller computes at t_k acts on the plant from "
+                 "t_k, except " + "; ".join(f"{label}: {how}" for label, how in late)
+                 + " (a controller FMU without direct feedthrough: its torques follow its "
+                 "inputs a step later).")]
 
 
 def _experiment2(data: Mapping, folder: Path) -> list:
@@ -165,9 +178,12 @@ def _robustness(data: Mapping, folder: Path) -> list:
             f"controller's own trajectory] then bisection to a bracket of {any_search['tol']:g} "
             "in FP; the FMU state is snapshotted at the perturbation time so each candidate "
             "simulates only the second half.")
+    notes = [Text(f"{spec['label']}: {data['searches'][spec['key']]['note']}.")
+             for spec in data["specs"] if data["searches"].get(spec["key"], {}).get("note")]
     return [
         Heading("Robustness: the largest tolerated FP"),
         Text(text),
+        *notes,
         Table(("controller", "largest tolerated FP (ours)", "first failing FP", "paper",
                "linearised loop stable up to", "M positive definite along its trajectory up to",
                "M positive definite for every q2 up to"), tuple(rows)),

@@ -30,7 +30,7 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
-__all__ = ["Controller", "CompiledLaw", "defines_law", "diagonal_gain"]
+__all__ = ["Controller", "CompiledLaw", "FmuLaw", "defines_law", "diagonal_gain"]
 
 
 def diagonal_gain(name: str, value: float | Sequence[float], *,
@@ -96,6 +96,26 @@ class CompiledLaw:
     limits: tuple[float, float] | None = None
 
 
+@dataclasses.dataclass(frozen=True)
+class FmuLaw:
+    """What the master runs for a controller FMU: the FMU, and the measurement around it.
+
+    Attributes
+    ----------
+    adapter : object
+        The controller FMU (:class:`scara_cosim.sim.FmuController`); this layer does not
+        know FMI, the master does.
+    noise, noise_rate, limits
+        As :class:`CompiledLaw`: offsets of (q1, q2, qd1, qd2) the FMU's inputs get, and
+        the saturation of its torques.
+    """
+
+    adapter: object
+    noise: object = None
+    noise_rate: float = 0.0
+    limits: tuple[float, float] | None = None
+
+
 class Controller(abc.ABC):
     """Common interface of all controllers.
 
@@ -139,6 +159,11 @@ class Controller(abc.ABC):
         if self.law is None:
             return None
         return CompiledLaw(self.law, self._parameters()[0])
+
+    def fmu_law(self) -> FmuLaw | None:
+        """The controller FMU the master runs in this controller's place, or None (a law
+        in Python)."""
+        return None
 
     def _parameters(self) -> tuple[tuple[float, ...], list[float]]:
         # built on first use and kept: a controller does not change after construction.

@@ -13,7 +13,7 @@ from .base import Controller, defines_law
 from .joint_space import PD, InverseDynamics, PDFrictionCompensation
 from .sliding_mode import SlidingModeDynamic, TaskSpaceSlidingMode
 
-__all__ = ["CONTROLLERS", "ControllerError", "is_import_path", "resolve_controller",
+__all__ = ["CONTROLLERS", "ControllerError", "is_import_path", "is_fmu_path", "resolve_controller",
            "make_controller", "controller_label"]
 
 
@@ -34,6 +34,16 @@ class ControllerError(ValueError):
 def is_import_path(name: object) -> bool:
     """Whether ``name`` is an import path ``package.module:ClassName`` (not a registry name)."""
     return isinstance(name, str) and ":" in name
+
+
+def is_fmu_path(name: object) -> bool:
+    """Whether ``name`` names a controller FMU: a path ending in ``.fmu`` (any case).
+
+    Such a controller is built by :func:`scara_cosim.sim.build_controller` (this layer
+    knows no FMI); the study, the sweeps and the command line take it wherever they take
+    a registry name.
+    """
+    return isinstance(name, str) and name.lower().endswith(".fmu")
 
 
 def _where() -> str:
@@ -94,6 +104,10 @@ def resolve_controller(name: str) -> type[Controller]:
         (the message has the path and the import error), a missing attribute, or an
         object that is not a concrete Controller subclass.
     """
+    if is_fmu_path(name):
+        raise ControllerError(f"controller {name!r} is a controller FMU: "
+                              "scara_cosim.sim.build_controller builds it, not this resolver "
+                              "of Python controllers")
     if not is_import_path(name):
         try:
             return CONTROLLERS[name]

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import dataclasses
 import functools
 import math
 import sys
@@ -17,11 +16,12 @@ from scara_cosim.fmi import FmiStatus, Plant, PlantError
 from scara_cosim.model import (OUTPUT_NAMES, XD, YD, FlowerTrajectory, PlantParameters,
                                ReferenceTable, nominal_parameters)
 
-from .metrics import TrackingMetrics, tracking_metrics
+from .metrics import tracking_metrics
+from .run_result import RunResult, Snapshot
 from .signal_log import SignalLog
 
-__all__ = ["LOOPS", "AUTO_COMPILED_STEPS", "DEFAULT_DT", "DEFAULT_DIVERGENCE_BOUND",
-           "RunResult", "Snapshot", "Master", "simulate", "step_count"]
+__all__ = ["LOOPS", "COUPLINGS", "AUTO_COMPILED_STEPS", "DEFAULT_DT", "DEFAULT_DIVERGENCE_BOUND",
+           "Master", "simulate", "step_count"]
 
 DEFAULT_DT = 1e-3
 #: Tracking-error norm (m) beyond which a run counts as lost. The flower's points are
@@ -35,6 +35,11 @@ LOOPS = ("auto", "compiled", "python")
 #: Under "auto", runs of fewer steps stay in Python unless numba is loaded already: loading
 #: it costs about a second, what the Python loop needs for some 10,000 steps.
 AUTO_COMPILED_STEPS = 10_000
+#: How the torque computed at t_k reaches the plant: "direct" (on [t_k, t_k+1), zero-order
+#: hold) or "delayed" (on [t_k+1, t_k+2), as masters that exchange values after each
+#: step apply it; 0 on the first step). A controller FMU without direct feedthrough is
+#: delayed by its own model structure.
+COUPLINGS = ("direct", "delayed")
 _X, _Y = OUTPUT_NAMES.index("x"), OUTPUT_NAMES.index("y")
 
 
@@ -51,94 +56,6 @@ def step_count(t_end: float, dt: float) -> int:
     if not (math.isfinite(t_end) and t_end >= dt):
         raise ValueError(f"t_end={t_end!r} must be finite and >= dt={dt!r}")
     return int(round(t_end / dt))
-
-
-@dataclasses.dataclass(frozen=True)
-class RunResult:
-    """Outcome of one run.
-
-    Attributes
-    ----------
-    controller : str
-        The controller's ``name`` (the study records the registry name or import path
-        the run was given).
-    t_end, dt : float
-        Requested length and communication step, in s.
-    status : str
-        "ok", "diverged" (the plant or the loop stopped it), or "error" (the
-        controller's own code raised; ``reason`` names the exception).
-    t_fail : float or None
-        Time the run failed (the FMU's last successful time for a failed step).
-    reason : str
-        Why it failed, "" when ok.
-    log : SignalLog
-        Signals up to the last complete sample.
-    metrics : TrackingMetrics or None
-        Indexes of the logged part; None when fewer than 2 samples were logged.
-    fp, t_perturb : float
-        Plant perturbation of the run.
-    wall_time : float
-        Seconds the run took.
-    loop : str
-        Which loop made the steps: "compiled" or "python".
-    """
-
-    controller: str
-    t_end: float
-    dt: float
-    status: str
-    t_fail: float | None
-    reason: str
-    log: SignalLog
-    metrics: TrackingMetrics | None
-    fp: float = 1.0
-    t_perturb: float = 0.0
-    wall_time: float = 0.0
-    loop: str = "python"
-
-    @property
-    def ok(self) -> bool:
-        """True when the run completed."""
-        return self.status == "ok"
-
-    def to_dict(self) -> dict:
-        """Run-result mapping (docs/result-files.md): controller, t_end, dt, status, ise, ..."""
-        out = {"controller": self.controller, "t_end": self.t_end, "dt": self.dt,
-               "status": self.status, "fp": self.fp, "t_perturb": self.t_perturb}
-        if self.t_fail is not None:
-            out["t_fail"] = self.t_fail
-            out["reason"] = self.reason
-        if self.metrics is not None:
-            out.update(self.metrics.to_dict())
-        else:
-            out["ise"] = {"x": None, "y": None}
-            out["itse"] = {"x": None, "y": None}
-        out["wall_time"] = self.wall_time
-        out["loop"] = self.loop
-        return out
-
-
-@dataclasses.dataclass(frozen=True)
-class Snapshot:
-    """State of a :class:`Master` at communication point k (steps 0..k-1 done).
-
-    Attributes
-    ----------
-    k : int
-        Index of the next sample to read.
-    fmu_state : object
-        The plant's FMU state (owned by the plant; freed by :meth:`Master.free`).
-    xc : tuple of float
-        Controller state.
-    outputs, torque : ndarray
-        Copies of the log rows 0..k-1.
-    """
-
-    k: int
-    fmu_state: object
-    xc: tuple[float, ...]
-    outputs: np.ndarray
-    torque: np.ndarray
 
 
 class Master:
@@ -169,15 +86,23 @@ class Master:
         Kinematics for the reference; nominal when omitted.
     loop : str
         One of :data:`LOOPS`. "compiled" refuses a controller without a compiled law
-        (ValueError); :attr:`loop` says which loop runs.
+        (ValueError), a controller FMU and a delayed coupling; :attr:`loop` says which
+        loop runs.
+    coupling : str, optional
+        One of :data:`COUPLINGS`; by default the controller's own: direct for a Python
+        controller or a controller FMU with direct feedthrough, delayed for one without.
+        "direct" refuses a controller FMU without feedthrough (ValueError).
     """
 
     def __init__(self, controller: Controller, t_end: float, dt: float = DEFAULT_DT, *,
                  plant: Plant | None = None, reference: ReferenceTable | None = None,
                  divergence_bound: float = DEFAULT_DIVERGENCE_BOUND,
-                 params: PlantParameters | None = None, loop: str = "auto") -> None:
+                 params: PlantParameters | None = None, loop: str = "auto",
+                 coupling: str | None = None) -> None:
         if loop not in LOOPS:
             raise ValueError(f"loop={loop!r} is not one of {', '.join(LOOPS)}")
+        if coupling is not None and coupling not in COUPLINGS:
+            raise ValueError(f"coupling={coupling!r} is not one of {', '.join(COUPLINGS)}")
         self.controller = controller
         self.n = step_count(t_end, dt)
         self.t_end, self.dt = float(t_end), float(dt)
@@ -201,8 +126,30 @@ class Master:
         self._fail: tuple[float, str, int, str] | None = None  # t, reason, logged, status
         self.fp, self.t_perturb = 1.0, 0.0
         self._snapshots: list[Snapshot] = []
-        self._compiled = self._compiled_loop(loop)
+        self._fmu_loop, self.coupling = self._coupling(coupling, loop)
+        self._hold = self.coupling == "one-step delay" and self._fmu_loop is None
+        self._held = [0.0, 0.0]
+        held_elsewhere = self._fmu_loop is not None or self._hold
+        if held_elsewhere and loop == "compiled":
+            raise ValueError(f"loop='compiled': controller {controller.name!r} runs in the "
+                             "Python loop (a controller FMU, or a delayed coupling)")
+        self._compiled = None if held_elsewhere else self._compiled_loop(loop)
         self.loop = "python" if self._compiled is None else "compiled"
+
+    def _coupling(self, coupling: str | None, loop: str):
+        """The run's controller-FMU loop (or None) and its coupling, as RunResult states it."""
+        law = self.controller.fmu_law()
+        if law is None:
+            return None, "one-step delay" if coupling == "delayed" else "direct"
+        from .fmu_loop import ControllerFmuLoop
+
+        own = law.adapter.coupling
+        if coupling == "direct" and own != "direct":
+            raise ValueError(f"coupling='direct': controller FMU {self.controller.name!r} has "
+                             f"no direct feedthrough ({own}); its torques lag a step")
+        hold = coupling == "delayed" and own == "direct"
+        fmu_loop = ControllerFmuLoop(law, self.plant, self.dt, hold=hold)
+        return fmu_loop, "one-step delay" if hold else own
 
     def _compiled_loop(self, loop: str):
         """The run's compiled loop, or None for the Python one."""
@@ -243,13 +190,26 @@ class Master:
                               overrides=overrides)
         self.fp, self.t_perturb = float(fp), float(t_perturb)
         self._xc = [float(v) for v in self.controller.initial_state()]
-        self._k, self._fail = 0, None
+        self._k, self._fail, self._held = 0, None, [0.0, 0.0]
+        if self._fmu_loop is not None:
+            reason = self._fmu_loop.start()
+            if reason:  # this run ends here; a batch goes on with the next
+                self._fail = (0.0, reason, 0, "error")
+
+    @property
+    def can_snapshot(self) -> bool:
+        """Whether :meth:`snapshot` captures the controller too (a controller FMU may not
+        get and set its state)."""
+        return self._fmu_loop is None or self._fmu_loop.controller.description.can_snapshot
 
     def snapshot(self) -> Snapshot:
         """Capture plant, controller and log at the current point (see :meth:`restore`)."""
         k = self._k
+        fmu_loop = self._fmu_loop
+        held = tuple(self._held if fmu_loop is None else fmu_loop.held)
         snap = Snapshot(k=k, fmu_state=self.plant.get_state(), xc=tuple(self._xc),
-                        outputs=self._out[:k].copy(), torque=self._tau[:k].copy())
+                        outputs=self._out[:k].copy(), torque=self._tau[:k].copy(), held=held,
+                        controller_state=None if fmu_loop is None else fmu_loop.snapshot())
         self._snapshots.append(snap)
         return snap
 
@@ -268,6 +228,9 @@ class Master:
         self._tau[:snap.k] = snap.torque
         self._xc = list(snap.xc)
         self._k, self._fail = snap.k, None
+        self._held[:] = snap.held
+        if self._fmu_loop is not None:
+            self._fmu_loop.restore(snap.controller_state, snap.held)
         changes = {}
         if fp is not None:
             changes["FP"] = self.fp = float(fp)
@@ -280,7 +243,11 @@ class Master:
         """Release snapshots, and the plant when this master created it."""
         for snap in self._snapshots:
             self.plant.free_state(snap.fmu_state)
+            if self._fmu_loop is not None:
+                self._fmu_loop.free_state(snap.controller_state)
         self._snapshots.clear()
+        if self._fmu_loop is not None:
+            self._fmu_loop.close()
         if self._own_plant:
             self.plant.close()
 
@@ -326,6 +293,9 @@ class Master:
 
     def _steps(self, k0: int, k1: int) -> int:
         """The steps [k0, k1) in the run's loop; returns the next k (k1 unless it failed)."""
+        if self._fmu_loop is not None:
+            return self._fmu_loop.steps(k0, k1, self._rows, self._out, self._tau,
+                                        self.divergence_bound ** 2, self._fmu_loop_failed)
         if self._compiled is None:
             return self._python_steps(k0, k1)
         try:
@@ -335,6 +305,12 @@ class Master:
         if code:
             self._compiled_failure(k, code)
         return k
+
+    def _fmu_loop_failed(self, k: int, reason: str | None, n_logged: int, fmu: bool = False,
+                         status: str = "diverged") -> None:
+        """A failure of the controller-FMU loop; no reason: the outputs are off the bound."""
+        self._fail_at(k, self._output_problem() if reason is None else reason, n_logged,
+                      fmu=fmu, status=status)
 
     def _compiled_failure(self, k: int, code: int) -> None:
         """The same failure as the Python loop reports for the compiled loop's ``code``."""
@@ -365,6 +341,7 @@ class Master:
         torque, derivative = self.controller.torque, self.controller.state_derivative
         rows, xc, bound2 = self._rows, self._xc, self.divergence_bound ** 2
         two_states, ix, iy = len(xc) == 2, _X, _Y
+        hold, held = self._hold, self._held
         k = k0
         try:
             for k in range(k0, k1):
@@ -383,6 +360,8 @@ class Master:
                     self._fail_at(k, f"non-finite controller torque ({tau1!r}, {tau2!r}); "
                                   "not sent to the FMU", k)
                     return k
+                if hold:  # the torque of the step before acts now
+                    tau1, tau2, held[0], held[1] = held[0], held[1], tau1, tau2
                 u[0] = tau1
                 u[1] = tau2
                 tau_log[k] = u
@@ -418,11 +397,16 @@ class Master:
         if not all(math.isfinite(v) for v in y):
             self._fail_at(n, f"non-finite plant outputs {y}", n)
             return
-        try:
-            tau = self.controller.torque(n * self.dt, self._xc, y, self.reference.rows[n].tolist())
-        except Exception as exc:
-            self._controller_raised(n, exc)
-            return
+        r = self.reference.rows[n].tolist()
+        if self._fmu_loop is not None:
+            tau = self._fmu_loop.final_torque(n, y, r) or self._tau[n - 1]
+        else:
+            try:
+                tau = self.controller.torque(n * self.dt, self._xc, y, r)
+            except Exception as exc:
+                self._controller_raised(n, exc)
+                return
+            tau = tuple(self._held) if self._hold else tau
         self._tau[n] = tau if all(math.isfinite(v) for v in tau) else self._tau[n - 1]
 
     def result(self, wall_time: float = 0.0) -> RunResult:
@@ -441,7 +425,7 @@ class Master:
         return RunResult(controller=self.controller.name, t_end=self.t_end, dt=self.dt,
                          status=status, t_fail=t_fail, reason=reason, log=log,
                          metrics=metrics, fp=self.fp, t_perturb=self.t_perturb,
-                         wall_time=wall_time, loop=self.loop)
+                         wall_time=wall_time, loop=self.loop, coupling=self.coupling)
 
 
 def simulate(controller: Controller, t_end: float, dt: float = DEFAULT_DT, *,
@@ -450,7 +434,7 @@ def simulate(controller: Controller, t_end: float, dt: float = DEFAULT_DT, *,
              reference: ReferenceTable | None = None,
              overrides: Mapping[str, float] | None = None,
              progress: Callable[[int, int], None] | None = None,
-             loop: str = "auto") -> RunResult:
+             loop: str = "auto", coupling: str | None = None) -> RunResult:
     """Run one closed loop from rest at ``q0`` over [0, t_end]; never raises on divergence.
 
     Parameters
@@ -474,6 +458,8 @@ def simulate(controller: Controller, t_end: float, dt: float = DEFAULT_DT, *,
         ``progress(k, n)`` called every few thousand steps.
     loop : str
         One of :data:`LOOPS`; the result's ``loop`` says which ran.
+    coupling : str, optional
+        One of :data:`COUPLINGS` (:class:`Master`); the result's ``coupling`` says which.
 
     Returns
     -------
@@ -481,7 +467,7 @@ def simulate(controller: Controller, t_end: float, dt: float = DEFAULT_DT, *,
     """
     wall = time.perf_counter()
     master = Master(controller, t_end, dt, plant=plant, reference=reference,
-                    divergence_bound=divergence_bound, loop=loop)
+                    divergence_bound=divergence_bound, loop=loop, coupling=coupling)
     try:
         master.start(q0=q0, fp=fp, t_perturb=t_perturb, overrides=overrides)
         master.run_until(progress=progress)

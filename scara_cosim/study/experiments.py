@@ -3,14 +3,16 @@
 from __future__ import annotations
 
 import dataclasses
+import re
 from collections.abc import Callable, Iterable, Mapping
 from pathlib import Path
 from types import MappingProxyType
 
-from scara_cosim.control import CONTROLLERS, is_import_path, make_controller
+from scara_cosim.control import CONTROLLERS, is_fmu_path, is_import_path
 from scara_cosim.engine import Engine, engine_for
 from scara_cosim.fmi import Plant, resolve_fmu
-from scara_cosim.sim import DEFAULT_DIVERGENCE_BOUND, DEFAULT_DT, RunResult, SignalLog, simulate
+from scara_cosim.sim import (DEFAULT_DIVERGENCE_BOUND, DEFAULT_DT, RunResult, SignalLog,
+                             build_controller, simulate)
 
 from .paper import PAPER_FP_TOLERATED
 from .specs import as_spec
@@ -28,6 +30,8 @@ __all__ = [
     "lost_run",
     "run_tasks",
     "task_fmu",
+    "ship_controller_fmus",
+    "located_controller",
     "run_experiment",
     "results_as_dicts",
     "write_logs",
@@ -90,10 +94,10 @@ def experiment(number: int, quick: bool = False) -> Experiment:
 def default_fp(controller: str) -> float:
     """The paper's tolerated FP for ``controller``.
 
-    Variants of the SMCD, and laws given by import path, use the SMCD's (the largest the
-    paper reports), so experiment 2 perturbs them too.
+    Variants of the SMCD, and laws given by import path or as a controller FMU, use the
+    SMCD's (the largest the paper reports), so experiment 2 perturbs them too.
     """
-    if is_import_path(controller):
+    if is_import_path(controller) or is_fmu_path(controller):
         return PAPER_FP_TOLERATED["smcd"]
     base = controller.split("-")[0]
     return PAPER_FP_TOLERATED.get(controller, PAPER_FP_TOLERATED.get(base, 1.0))
@@ -106,7 +110,8 @@ class ExperimentRun:
     Attributes
     ----------
     controller : str
-        Registry name or import path (a worker imports the module again).
+        Registry name, import path (a worker imports the module again) or controller FMU
+        (the engine sends the workers a copy, as of the plant FMU).
     t_end, dt : float
         Run length and communication step in s.
     fp, t_perturb : float
@@ -140,18 +145,20 @@ class ExperimentRun:
     loop: str = "auto"
 
 
-def run_task(task: ExperimentRun, plant: Plant | None = None) -> RunResult:
+def run_task(task: ExperimentRun, plant: Plant | None = None,
+             located: str | None = None) -> RunResult:
     """Run one task in this process; divergence is a result, not an exception.
 
     ``plant`` is an instance to reuse (it is re-initialised and left open); by default
-    one is made on ``task.fmu`` and closed after the run. The result names the
-    controller as the task does (an import path is recorded as given, so the run can be
-    redone).
+    one is made on ``task.fmu`` and closed after the run. ``located`` is where this
+    process has the controller FMU the task names, if it names one. The result names
+    the controller as the task does (an import path is recorded as given, so the run can
+    be redone).
     """
     own = plant is None
     plant = Plant(task.fmu) if own else plant
     try:
-        result = simulate(make_controller(task.controller, **dict(task.gains)), task.t_end,
+        result = simulate(build_controller(task.controller, task.gains, located), task.t_end,
                           task.dt, fp=task.fp, t_perturb=task.t_perturb, q0=task.q0,
                           divergence_bound=task.divergence_bound, plant=plant,
                           overrides=dict(task.overrides) or None, loop=task.loop)
@@ -173,9 +180,24 @@ def lost_run(task: ExperimentRun, reason: str) -> RunResult:
                      fp=task.fp, t_perturb=task.t_perturb)
 
 
-def _run_on_worker(task: ExperimentRun, fmu) -> RunResult:
+def _run_on_worker(task: ExperimentRun, fmu, controller_fmus) -> RunResult:
     """The engine's task: one run on the worker's plant, made from its own FMU copy."""
-    return run_task(task, fmu.context().plant())
+    return run_task(task, fmu.context().plant(),
+                    located_controller(controller_fmus, task.controller))
+
+
+def ship_controller_fmus(engine: Engine, names: Iterable[str]) -> dict:
+    """Send every controller FMU among ``names`` to where the engine runs tasks, as the
+    plant FMU is sent (:meth:`~scara_cosim.engine.cluster.Engine.register_fmu`); the
+    handles by name, for :func:`located_controller` in the tasks."""
+    return {n: engine.register_fmu(n) for n in dict.fromkeys(names) if is_fmu_path(n)}
+
+
+def located_controller(handles: Mapping, name: str) -> str | None:
+    """Where the running process has the controller FMU ``name`` (its copy on a worker);
+    None when ``name`` is not one."""
+    handle = handles.get(name)
+    return None if handle is None else handle.context().fmu
 
 
 def task_fmu(fmus: Iterable[str | None]) -> str:
@@ -220,7 +242,8 @@ def run_tasks(tasks: Iterable[ExperimentRun], workers: int = 2,
     tasks = list(tasks)
     fmu = task_fmu(t.fmu for t in tasks)
     with engine_for(engine, workers, scheduler, len(tasks)) as running:
-        return running.map(_run_on_worker, tasks, running.register_fmu(fmu),
+        controller_fmus = ship_controller_fmus(running, (t.controller for t in tasks))
+        return running.map(_run_on_worker, tasks, running.register_fmu(fmu), controller_fmus,
                            progress=progress, lost=lost_run)
 
 
@@ -293,9 +316,11 @@ def write_logs(results: Mapping[str, RunResult], folder: Path, prefix: str,
     """Write each result's signal log as ``folder/<prefix>_<key>.csv``.
 
     ``every`` thins the samples (10 keeps 100 Hz from the 1 kHz runs) to keep files small.
-    The ``:`` of an import-path key becomes ``-`` in the file name (no ``:`` in the file
-    names of some systems).
+    Every character of a key that is not a letter, digit, ``.``, ``_`` or ``-`` becomes
+    ``-`` in the file name: the ``:`` of an import path (not allowed in the file names of
+    some systems) and the separators of a controller FMU's path.
     """
     folder.mkdir(parents=True, exist_ok=True)
-    return [res.log.to_csv(folder / f"{prefix}_{name.replace(':', '-')}.csv", every=every)
+    return [res.log.to_csv(folder / f"{prefix}_{re.sub(r'[^A-Za-z0-9._-]', '-', name)}.csv",
+                           every=every)
             for name, res in results.items()]

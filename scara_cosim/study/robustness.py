@@ -9,14 +9,14 @@ from collections.abc import Callable, Iterable, Mapping
 
 import numpy as np
 
-from scara_cosim.control import make_controller
 from scara_cosim.engine import Engine, TaskFailed, engine_for
 from scara_cosim.fmi import Plant
 from scara_cosim.model import (PlantParameters, fp_ceiling, fp_ceiling_at, inertia_determinant,
                                nominal_parameters)
-from scara_cosim.sim import DEFAULT_DT, Master, RunResult
+from scara_cosim.sim import DEFAULT_DT, Master, RunResult, build_controller
 
-from .experiments import EXPERIMENTS, TOLERATED_ERROR, task_fmu
+from .experiments import (EXPERIMENTS, TOLERATED_ERROR, located_controller,
+                          ship_controller_fmus, task_fmu)
 from .specs import as_spec
 from .paper import PAPER_FP_TOLERATED
 
@@ -137,6 +137,9 @@ class FpSearchResult:
     criterion : ToleranceCriterion
     loop : str
         Which loop made the steps: "compiled" or "python".
+    note : str
+        What the search did differently, once: "" or why it simulated every candidate
+        from t = 0 (a controller FMU that cannot get and set its state).
     """
 
     controller: str
@@ -155,6 +158,7 @@ class FpSearchResult:
     steps_saved: int
     criterion: ToleranceCriterion
     loop: str = "python"
+    note: str = ""
 
     def to_dict(self) -> dict:
         """JSON-ready mapping (robustness.json entry)."""
@@ -164,20 +168,44 @@ class FpSearchResult:
 
 
 class _Search:
-    """A master paused at the perturbation time, replayed for each candidate FP."""
+    """A master paused at the perturbation time, replayed for each candidate FP.
+
+    When the master cannot snapshot its controller (a controller FMU without
+    get/set state), each candidate is simulated from t = 0 instead, the same steps.
+    """
 
     def __init__(self, master: Master, t_perturb: float, criterion: ToleranceCriterion):
         self.master, self.t_perturb, self.criterion = master, t_perturb, criterion
-        self.snap = master.snapshot()
+        self.k_perturb = int(round(t_perturb / master.dt))
+        self.snap = master.snapshot() if master.can_snapshot else None
         self.evaluations: list[Evaluation] = []
         self.steps = 0
 
+    @property
+    def note(self) -> str:
+        """Why the candidates were simulated from t = 0, or ""."""
+        if self.snap is not None:
+            return ""
+        return (f"controller FMU {self.master.controller.name} cannot get and set its state "
+                "(canGetAndSetFMUstate is false): every candidate FP was simulated from t = 0")
+
+    def _from_start(self, fp: float) -> None:
+        m, bound = self.master, self.master.divergence_bound
+        m.start(fp=fp, t_perturb=self.t_perturb)
+        m.run_until(self.t_perturb)
+        m.divergence_bound = self.criterion.tolerated_error
+        m.run_until()
+        m.divergence_bound = bound
+
     def run(self, fp: float) -> tuple[Evaluation, RunResult]:
         m = self.master
-        m.restore(self.snap, fp=fp, divergence_bound=self.criterion.tolerated_error)
-        m.run_until()
+        if self.snap is None:
+            self._from_start(fp)
+        else:
+            m.restore(self.snap, fp=fp, divergence_bound=self.criterion.tolerated_error)
+            m.run_until()
         res = m.result()
-        self.steps += len(res.log) - self.snap.k
+        self.steps += len(res.log) - (self.k_perturb if self.snap is None else self.snap.k)
         ok, why, err = self.criterion.judge(res, self.t_perturb)
         ev = Evaluation(float(fp), ok, why, res.status, res.t_fail, err)
         self.evaluations.append(ev)
@@ -198,7 +226,7 @@ def search_fp(controller: str, *, criterion: ToleranceCriterion | None = None,
               t_end: float = EXPERIMENTS[2].t_end, dt: float = DEFAULT_DT,
               fp_max: float | None = None, coarse: int = 8,
               gains: Mapping[str, object] | None = None, fmu: str | None = None,
-              loop: str = "auto") -> FpSearchResult:
+              loop: str = "auto", located: str | None = None) -> FpSearchResult:
     """Largest tolerated FP on [1, fp_max] by a coarse scan then bisection to ``tol``.
 
     [0, t_perturb] is simulated once; each candidate restores the FMU state, the
@@ -207,8 +235,8 @@ def search_fp(controller: str, *, criterion: ToleranceCriterion | None = None,
     Parameters
     ----------
     controller : str
-        Registry name or import path ``package.module:ClassName`` (resolved by
-        :func:`scara_cosim.control.registry.make_controller`).
+        Registry name, import path ``package.module:ClassName`` or controller FMU
+        (built by :func:`scara_cosim.sim.build_controller`).
     criterion : ToleranceCriterion, optional
         Default: docs/experiments.md (error norm below
         :data:`~scara_cosim.study.experiments.TOLERATED_ERROR` after the perturbation).
@@ -226,6 +254,8 @@ def search_fp(controller: str, *, criterion: ToleranceCriterion | None = None,
         FMU path.
     loop : str
         Which loop makes the steps (:data:`scara_cosim.sim.master.LOOPS`).
+    located : str, optional
+        Where this process has the controller FMU ``controller`` names (a worker's copy).
 
     Returns
     -------
@@ -235,7 +265,7 @@ def search_fp(controller: str, *, criterion: ToleranceCriterion | None = None,
         raise ValueError(f"tol={tol!r} must be > 0")
     criterion = ToleranceCriterion() if criterion is None else criterion
     wall = time.perf_counter()
-    master = Master(make_controller(controller, **dict(gains or {})), t_end, dt,
+    master = Master(build_controller(controller, gains, located), t_end, dt,
                     plant=Plant(fmu), loop=loop)
     try:
         master.start(fp=1.0, t_perturb=t_perturb)
@@ -252,9 +282,10 @@ def search_fp(controller: str, *, criterion: ToleranceCriterion | None = None,
             # changed gains are no longer the paper's controller
             paper_fp=None if gains else PAPER_FP_TOLERATED.get(controller), monotone=monotone,
             evaluations=tuple(search.evaluations), wall_time=time.perf_counter() - wall,
-            steps_simulated=search.steps + search.snap.k,
-            steps_saved=search.snap.k * (len(search.evaluations) - 1), criterion=criterion,
-            loop=master.loop)
+            steps_simulated=search.steps + search.k_perturb,
+            steps_saved=0 if search.snap is None else
+            search.k_perturb * (len(search.evaluations) - 1), criterion=criterion,
+            loop=master.loop, note=search.note)
     finally:
         master.free()  # snapshots first: they belong to the plant instance
         master.plant.close()
@@ -289,10 +320,11 @@ def _locate(search: _Search, nominal: Evaluation, lo: float, hi: float, tol: flo
     return a, b, monotone
 
 
-def _search_on_worker(job: tuple, fmu) -> FpSearchResult:
+def _search_on_worker(job: tuple, fmu, controller_fmus) -> FpSearchResult:
     """The engine's task: one controller's search on a plant of the worker's FMU copy."""
     name, kwargs = job
-    return search_fp(name, **kwargs, fmu=fmu.context().fmu)
+    return search_fp(name, **kwargs, fmu=fmu.context().fmu,
+                     located=located_controller(controller_fmus, name))
 
 
 def search_all(controllers: Iterable, *, workers: int = 2,
@@ -315,6 +347,7 @@ def search_all(controllers: Iterable, *, workers: int = 2,
     with engine_for(engine, workers, scheduler, len(jobs)) as running:
         try:
             results = running.map(_search_on_worker, jobs, running.register_fmu(fmu),
+                                  ship_controller_fmus(running, (s.controller for s in specs)),
                                   progress=progress)
         except TaskFailed as exc:  # name the controller, not the task's number
             subject = f"the FP search of {specs[exc.index].key}"

@@ -6,8 +6,9 @@ import dataclasses
 import math
 from collections.abc import Iterable, Mapping
 
-from scara_cosim.control import (CONTROLLERS, controller_label, design_surface, is_import_path,
-                                 make_controller)
+from scara_cosim.control import (CONTROLLERS, controller_label, design_surface, is_fmu_path,
+                                 is_import_path, make_controller)
+from scara_cosim.sim import build_controller
 
 from .paper import PAPER_CONTROLLERS, PAPER_LABELS
 
@@ -24,13 +25,15 @@ class ControllerSpec:
     key : str
         Name of the results (``"smcd-designed"``); the registry name for the paper's laws.
     controller : str
-        Registry name of the law (``"smcd"``) or an import path ``package.module:ClassName``
-        of a law of your own (resolved by :func:`scara_cosim.control.registry.resolve_controller`).
+        Registry name of the law (``"smcd"``), an import path ``package.module:ClassName``
+        of a law of your own (resolved by :func:`scara_cosim.control.registry.resolve_controller`),
+        or the path of a controller FMU (``.fmu``, docs/controller-fmus.md).
     gains : tuple of (name, value) pairs
-        Constructor arguments; empty for the paper's values (or the class's defaults).
+        Constructor arguments (a controller FMU's parameters); empty for the paper's
+        values (or the class's or the FMU's defaults).
     label : str
         Human-readable name for tables and figures; when empty, the class's ``label`` or
-        its class name.
+        its class name (a controller FMU's model name).
     paper : bool
         True when this is one of the paper's controllers with the paper's values (it then
         has a row of the paper's to compare with).
@@ -44,13 +47,16 @@ class ControllerSpec:
 
     def __post_init__(self) -> None:
         # A name that does not resolve, or bad gains, fail here, early, in the parent.
-        make_controller(self.controller, **dict(self.gains))
+        built = self.build()
         if not self.label:
-            object.__setattr__(self, "label", controller_label(self.controller))
+            label = (f"{built.label}, controller FMU{NOT_THE_PAPERS}"
+                     if is_fmu_path(self.controller) else controller_label(self.controller))
+            object.__setattr__(self, "label", label)
 
-    def build(self):
-        """A fresh controller object."""
-        return make_controller(self.controller, **dict(self.gains))
+    def build(self, located: str | None = None):
+        """A fresh controller object; ``located`` is where this process has the
+        controller FMU the spec names (a worker's copy), if it names one."""
+        return build_controller(self.controller, dict(self.gains), located)
 
     def with_gains(self, **changes) -> ControllerSpec:
         """This spec with some gains replaced (no longer the paper's when any is given)."""
@@ -64,11 +70,12 @@ def as_spec(item: str | ControllerSpec) -> ControllerSpec:
     """A spec for a registry name (the paper's gains), an import path, or the spec itself.
 
     An import path ``package.module:ClassName`` is its own key, labelled by its class
-    (:func:`scara_cosim.control.registry.controller_label`), and is not the paper's.
+    (:func:`scara_cosim.control.registry.controller_label`), and is not the paper's; so
+    is the path of a controller FMU, labelled by its model name.
     """
     if isinstance(item, ControllerSpec):
         return item
-    if is_import_path(item):
+    if is_import_path(item) or is_fmu_path(item):
         return ControllerSpec(key=item, controller=item)
     return ControllerSpec(key=item, controller=item, label=item,
                           paper=item in PAPER_CONTROLLERS)
@@ -129,10 +136,12 @@ def study_specs(keys: Iterable[str] | None = None,
         f"SMCD, surface with zeta = {DESIGNED_ZETA:g}{NOT_THE_PAPERS}"))
     by_key = {s.key: s for s in specs}
     chosen = list(by_key) if keys is None else list(keys)
-    unknown = [k for k in chosen if k not in by_key and not is_import_path(k)]
+    unknown = [k for k in chosen
+               if k not in by_key and not (is_import_path(k) or is_fmu_path(k))]
     if unknown:
-        raise ValueError(f"unknown controller key(s) {unknown}; choose from {list(by_key)} "
-                         "or give an import path 'package.module:ClassName'")
+        raise ValueError(f"unknown controller key(s) {unknown}; choose from {list(by_key)}, "
+                         "or give an import path 'package.module:ClassName' or a controller "
+                         "FMU 'path/to/controller.fmu'")
     return tuple(apply_gain_changes([by_key[k] if k in by_key else as_spec(k) for k in chosen],
                                     gain_changes or {}))
 

@@ -9,6 +9,7 @@ import numpy as np
 from ..engine import WorkerContext
 from ..fmi import PlantError
 from ..sim import simulate
+from ..study import located_controller
 from .measurement import MeasuredController
 from .plan import RESULT_COLUMNS, SweepRun, gain_columns
 from .sampling import noise_table
@@ -37,6 +38,8 @@ class SweepSetup:
     dt_gridded: bool
     uncertain: tuple[str, ...]
     loop: str = "auto"  # which loop makes the steps (scara_cosim.sim.master.LOOPS)
+    #: (name, handle) of each controller FMU the engine sent to the workers
+    controller_fmus: tuple = ()
 
     @classmethod
     def from_spec(cls, spec: SweepSpec, loop: str = "auto") -> SweepSetup:
@@ -78,19 +81,23 @@ def _judge(setup: SweepSetup, res) -> tuple[str, str, float | None, float | None
     return "ok", "", max_error, None
 
 
-def law(context: WorkerContext, spec, gains: tuple):
-    """The controller of ``spec`` with ``gains``, kept in ``context``: laws are stateless."""
+def law(context: WorkerContext, spec, gains: tuple, located: str | None = None):
+    """The controller of ``spec`` with ``gains``, kept in ``context``: laws are stateless
+    (a controller FMU opens an instance per run). ``located``: where this process has the
+    controller FMU the spec names."""
     key = ("sweep-law", spec, gains)
     found = context.cache.get(key)
     if found is None:
-        found = (spec.with_gains(**dict(gains)) if gains else spec).build()
+        found = (spec.with_gains(**dict(gains)) if gains else spec).build(located)
         context.cache[key] = found
     return found
 
 
 def run_point(setup: SweepSetup, point: SweepRun, context: WorkerContext) -> dict:
     """Run one point on this thread's plant and return its result row."""
-    controller = law(context, dict(setup.controllers)[point.controller], point.gains)
+    spec = dict(setup.controllers)[point.controller]
+    controller = law(context, spec, point.gains,
+                     located_controller(dict(setup.controller_fmus), spec.controller))
     if setup.noise is not None or setup.limits is not None:
         n_rows = int(round(setup.t_end / point.dt)) + 1
         noise = (noise_table(setup.seed, point.sample, n_rows, *setup.noise)

@@ -52,6 +52,14 @@ class MeasuredController(Controller):
         return dataclasses.replace(inner, noise=self._noise, noise_rate=self._inv_dt,
                                    limits=(self._lim1, self._lim2))
 
+    def fmu_law(self):
+        """The inner controller FMU, with this noise and these limits applied by the master."""
+        inner = self.inner.fmu_law()
+        if inner is None:
+            return None
+        return dataclasses.replace(inner, noise=self._noise, noise_rate=self._inv_dt,
+                                   limits=(self._lim1, self._lim2))
+
     def gains(self):
         return self.inner.gains()
 

@@ -14,6 +14,7 @@ from typing import TextIO
 from ..engine import STEP_COST, Engine, EngineError, RunProgress, WorkerContext, chunk_size, split
 from ..fmi import resolve_fmu, unpacked_fmu
 from ..sim import write_json
+from ..study import ship_controller_fmus
 from .execute import SweepSetup, lost_rows, run_chunk, run_point
 from .plan import plan_runs
 from .spec import SweepSpec, load_spec
@@ -70,6 +71,8 @@ def _execute(spec: SweepSpec, todo: list, store: RunStore, fmu: Path, *,
              on_chunk: Callable[[list], None] | None, stream: TextIO | None,
              loop: str) -> dict:
     setup = SweepSetup.from_spec(spec, loop)
+    shipped = ship_controller_fmus(engine, (s.controller for _, s in setup.controllers))
+    setup = dataclasses.replace(setup, controller_fmus=tuple(shipped.items()))
     handle = engine.register_fmu(fmu)
     threads = engine.threads()
     steps = sum(spec.t_end / p.dt for p in todo) / len(todo)

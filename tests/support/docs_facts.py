@@ -167,11 +167,29 @@ def _variable_table() -> str:
     return done.stdout
 
 
+def _controller_interface_table() -> str:
+    """docs/controller-fmus.md's table of the variables a controller FMU exchanges."""
+    from scara_cosim.model import (CONTROLLER_OUTPUT_NAMES, MEASURED_NAMES, REFERENCE_NAMES,
+                                   plant_variables)
+
+    about = {v.name: v.description for v in plant_variables()}
+    rows = ["| variable | causality | what it is | a Python controller's |", "|---|---|---|---|"]
+    for i, name in enumerate(MEASURED_NAMES):
+        noise = " (with a sweep's sensor noise)" if i < 4 else ""
+        rows.append(f"| `{name}` | input | {about[name].split(' (')[0]}{noise} | `y[{i}]` |")
+    for i, name in enumerate(REFERENCE_NAMES):
+        rows.append(f"| `{name}` | input | the reference's column `{name}` | `r[{i}]` |")
+    for name in CONTROLLER_OUTPUT_NAMES:
+        rows.append(f"| `{name}` | output | {about[name]} | its `torque()` |")
+    return "\n".join(rows)
+
+
 #: Region name -> (the pages that hold it, the text the code writes there). A region on
 #: lines of its own is a block (a table); one inside a sentence is a list of keys.
 REGIONS: dict[str, tuple[tuple[str, ...], Callable[[], str]]] = {
     "controllers": (("docs/api.md",), _controller_table),
     "variables": (("docs/fmu.md",), _variable_table),
+    "controller-interface": (("docs/controller-fmus.md",), _controller_interface_table),
     "registry-names": (("docs/cli.md",), lambda: _keys(True, _registry())),
     "study-keys": (("docs/result-files.md",), lambda: _keys(True, _study_keys())),
     "study-variants": (("docs/api.md", "docs/cli.md", "docs/quickstart.md"),

@@ -1,0 +1,300 @@
+"""A controller FMU (FMI 2.0 or 3.0 co-simulation): its model description checked against the interface, its instances."""
+
+from __future__ import annotations
+
+import ctypes
+import dataclasses
+import functools
+import math
+from collections.abc import Callable, Mapping
+from pathlib import Path
+from typing import NamedTuple
+
+import fmpy
+from fmpy.fmi1 import FMICallException
+
+from scara_cosim.model import CONTROLLER_INPUT_NAMES, CONTROLLER_OUTPUT_NAMES
+
+from .instance import FmuInstance
+from .library import step_library
+
+__all__ = ["ControllerFmuError", "ControllerFmuFailure", "ControllerDescription",
+           "describe_controller_fmu", "ControllerCalls", "ControllerInstance"]
+
+_INTERFACE = "docs/controller-fmus.md"
+_REAL_TYPES = ("Real", "Float64")
+_SIGNAL_VARIABILITIES = ("continuous", "discrete")
+_PARAMETER_VARIABILITIES = ("fixed", "tunable")
+
+
+class ControllerFmuError(ValueError):
+    """A controller FMU that does not meet the controller interface, or a gain it does
+    not have; the message names the variable and what the interface accepts."""
+
+
+class ControllerFmuFailure(RuntimeError):
+    """An instance of a controller FMU that could not be made or initialised."""
+
+
+@dataclasses.dataclass(frozen=True)
+class ControllerDescription:
+    """What the master needs to know of a controller FMU, read from its model description.
+
+    Attributes
+    ----------
+    path : str
+    fmi_version : int
+        2 or 3.
+    model_name : str
+    inputs : tuple of str
+        The interface inputs it declares, in model-description order.
+    parameters : tuple of (name, start) pairs
+        Its real parameters (its gains), with their start values.
+    feedthrough : tuple of 2 bool
+        Whether tau1 and tau2 depend directly on its inputs (model structure; an output
+        without a dependency list depends on all of them).
+    can_snapshot : bool
+        canGetAndSetFMUstate.
+    """
+
+    path: str
+    fmi_version: int
+    model_name: str
+    inputs: tuple[str, ...]
+    parameters: tuple[tuple[str, float], ...]
+    feedthrough: tuple[bool, bool]
+    can_snapshot: bool
+
+    @property
+    def coupling(self) -> str:
+        """"direct", "one-step delay", or what each torque has when they differ."""
+        kinds = ["direct" if f else "one-step delay" for f in self.feedthrough]
+        if len(set(kinds)) == 1:
+            return kinds[0]
+        return ", ".join(f"{n} {k}" for n, k in zip(CONTROLLER_OUTPUT_NAMES, kinds))
+
+    def checked_gains(self, gains: Mapping[str, object]) -> dict[str, float]:
+        """``gains`` as parameter values; raises ControllerFmuError naming a bad one."""
+        known = dict(self.parameters)
+        out = {}
+        for name, value in gains.items():
+            if name not in known:
+                raise ControllerFmuError(
+                    f"controller FMU {self.path}: no real parameter {name!r}; its parameters "
+                    f"are {sorted(known)}")
+            try:
+                number = float(value)
+            except (TypeError, ValueError):
+                raise ControllerFmuError(f"controller FMU {self.path}: parameter "
+                                         f"{name}={value!r} is not a number") from None
+            if not math.isfinite(number):
+                raise ControllerFmuError(f"controller FMU {self.path}: parameter "
+                                         f"{name}={value!r} is not finite")
+            out[name] = number
+        return out
+
+
+def _refuse(path, text: str) -> ControllerFmuError:
+    return ControllerFmuError(f"controller FMU {path}: {text} ({_INTERFACE})")
+
+
+def _check_signal(path, var, causality: str) -> None:
+    if var.causality != causality:
+        raise _refuse(path, f"variable {var.name!r} has causality {var.causality!r}; the "
+                            f"controller's torques {list(CONTROLLER_OUTPUT_NAMES)} must be "
+                            f"outputs")
+    if var.type not in _REAL_TYPES:
+        raise _refuse(path, f"{causality} {var.name!r} is of type {var.type}, not a real")
+    if var.variability not in _SIGNAL_VARIABILITIES:
+        raise _refuse(path, f"{causality} {var.name!r} has variability {var.variability!r}; "
+                            f"an {causality} of the interface is continuous or discrete")
+    if getattr(var, "dimensions", None):
+        raise _refuse(path, f"{causality} {var.name!r} is an array; the interface has scalars")
+
+
+def _feedthrough(md, var) -> bool:
+    unknown = next((u for u in md.outputs if u.variable is var), None)
+    deps = None if unknown is None else unknown.dependencies
+    return deps is None or any(d.causality == "input" for d in deps)
+
+
+def _read(path: str, validate: bool):
+    try:
+        return fmpy.read_model_description(path, validate=validate)
+    except Exception as exc:  # fmpy's reader raises several kinds on a bad archive
+        what = "is not valid" if validate else "cannot be read"
+        raise ControllerFmuError(f"controller FMU {path}: its model description {what}: "
+                                 f"{exc}") from None
+
+
+@functools.lru_cache(maxsize=32)
+def _describe(path: str, mtime: float) -> ControllerDescription:
+    # the interface's own checks first, for their messages; then the standard's
+    md = _read(path, validate=False)
+    version = str(md.fmiVersion)
+    if version.split(".")[0] not in ("2", "3"):
+        raise _refuse(path, f"FMI {version} is not supported; a controller FMU is FMI 2.0 or 3.0")
+    if md.coSimulation is None:
+        raise _refuse(path, "it is not a co-simulation FMU (its model description has no "
+                            "CoSimulation element)")
+    by_name = {v.name: v for v in md.modelVariables}
+    inputs = [v for v in md.modelVariables if v.causality == "input"]
+    for var in inputs:
+        if var.name not in CONTROLLER_INPUT_NAMES:
+            raise _refuse(path, f"input {var.name!r} is not one of the interface's inputs "
+                                f"{list(CONTROLLER_INPUT_NAMES)}")
+        _check_signal(path, var, "input")
+    torques = []
+    for name in CONTROLLER_OUTPUT_NAMES:
+        if name not in by_name:
+            raise _refuse(path, f"it has no output {name!r}; a controller FMU must declare "
+                                f"the outputs {list(CONTROLLER_OUTPUT_NAMES)}")
+        _check_signal(path, by_name[name], "output")
+        torques.append(by_name[name])
+    _read(path, validate=True)
+    parameters = tuple((v.name, float(v.start) if v.start is not None else 0.0)
+                       for v in md.modelVariables if v.causality == "parameter"
+                       and v.type in _REAL_TYPES
+                       and v.variability in _PARAMETER_VARIABILITIES)
+    return ControllerDescription(
+        path=path, fmi_version=int(version.split(".")[0]), model_name=str(md.modelName),
+        inputs=tuple(v.name for v in inputs), parameters=parameters,
+        feedthrough=tuple(_feedthrough(md, v) for v in torques),
+        can_snapshot=bool(md.coSimulation.canGetAndSetFMUstate))
+
+
+def describe_controller_fmu(path: str | Path) -> ControllerDescription:
+    """Read and check a controller FMU's model description (cached per file and mtime).
+
+    Raises
+    ------
+    ControllerFmuError
+        For a missing file, an FMI version other than 2.0 or 3.0, an FMU without
+        co-simulation, an input outside :data:`CONTROLLER_INPUT_NAMES`, a missing torque
+        output, or a torque or input of the wrong causality, type or variability; the
+        message names the variable and the accepted names.
+    """
+    file = Path(path)
+    try:
+        mtime = file.stat().st_mtime
+    except OSError as exc:
+        raise ControllerFmuError(f"controller FMU {str(path)!r} cannot be read: "
+                                 f"{exc.strerror}") from None
+    return _describe(str(file.resolve()), mtime)
+
+
+class ControllerCalls(NamedTuple):
+    """A controller instance's calls of one communication step; each returns the status.
+
+    Attributes
+    ----------
+    write_inputs : callable ``() -> int``
+        SetReal (SetFloat64) of its inputs from :attr:`ControllerInstance.inputs`.
+    read_outputs : callable ``() -> int``
+        GetReal (GetFloat64) of tau1, tau2 into :attr:`ControllerInstance.outputs`.
+    do_step : callable ``(t, dt) -> int``
+    """
+
+    write_inputs: Callable[[], int]
+    read_outputs: Callable[[], int]
+    do_step: Callable[[float, float], int]
+
+
+class ControllerInstance(FmuInstance):
+    """One instance of a controller FMU, in the shapes of :class:`~.co_simulation.Plant`.
+
+    Parameters
+    ----------
+    description : ControllerDescription
+    instance_name : str
+    shown_as : str, optional
+        How messages name the FMU (the path the study was given; a worker's copy lives
+        elsewhere); ``description.path`` by default.
+
+    Attributes
+    ----------
+    inputs : C buffer of floats
+        The values of ``description.inputs`` the next ``write_inputs`` sends.
+    outputs : C buffer of 2 floats
+        tau1, tau2 as of the last ``read_outputs``.
+    fmi_names : dict
+        The C functions of the step calls (``"get"``, ``"set"``, ``"step"``).
+
+    Raises
+    ------
+    ControllerFmuFailure
+        If the FMU's library does not load or its instantiate fails (with its log).
+    """
+
+    def __init__(self, description: ControllerDescription, instance_name: str = "controller",
+                 shown_as: str | None = None) -> None:
+        self.description = description
+        self.shown_as = description.path if shown_as is None else shown_as
+        self.messages = []
+        self._fmu = None
+        try:
+            super().__init__(description.path, instance_name, "cs")
+        except Exception as exc:  # fmpy raises a bare Exception for a NULL instance
+            raise ControllerFmuFailure(self._failure(
+                f"the controller FMU {self.shown_as} could not be instantiated: "
+                f"{exc}")) from None
+        self._lib = step_library(self.library_path, self.fmi_version)
+        self._component = ctypes.c_void_p(self._fmu.component)
+        self.fmi_names = {what: self.c_name(what) for what in ("get", "set", "step")}
+        if self.fmi_version == 3:
+            self._do_step, _ = self._lib.step_function(self._component)
+        else:
+            self._do_step = functools.partial(self._lib.do_step, self._component)
+        vr = [self.value_reference(n) for n in description.inputs]
+        self._vr_in = (ctypes.c_uint * max(1, len(vr)))(*vr)
+        self._vr_out = (ctypes.c_uint * 2)(*(self.value_reference(n)
+                                             for n in CONTROLLER_OUTPUT_NAMES))
+        self.inputs = (ctypes.c_double * max(1, len(vr)))()
+        self.outputs = (ctypes.c_double * 2)()
+
+    def step_calls(self) -> ControllerCalls:
+        """The calls of one step, with every argument but the time bound."""
+        lib, comp, n_in = self._lib, self._component, len(self.description.inputs)
+        return ControllerCalls(
+            write_inputs=functools.partial(lib.set_real, comp, self._vr_in, n_in, self.inputs),
+            read_outputs=functools.partial(lib.get_real, comp, self._vr_out, 2, self.outputs),
+            do_step=self._do_step)
+
+    def initialize(self, gains: Mapping[str, float], start_time: float = 0.0) -> None:
+        """Set the gains (parameter start values) and initialise at ``start_time``.
+
+        Raises
+        ------
+        ControllerFmuFailure
+            If the FMU rejects a value or its initialisation fails (with its log).
+        """
+        try:
+            if self._initialized:
+                self._fmi("reset")
+            for name, value in gains.items():
+                self._fmi("set", [self.value_reference(name)], [float(value)])
+            self._initialise(start_time)
+        except FMICallException as exc:
+            raise ControllerFmuFailure(self._failure(
+                f"the controller FMU {self.shown_as} failed to initialise: "
+                f"{exc}")) from None
+        self._initialized = True
+
+    def get_state(self):
+        """Snapshot of its state (GetFMUstate); only when ``description.can_snapshot``."""
+        return self._checked("get_state")
+
+    def set_state(self, state) -> None:
+        """Restore a snapshot of :meth:`get_state`."""
+        self._checked("set_state", state)
+
+    def free_state(self, state) -> None:
+        """Release a snapshot."""
+        self._checked("free_state", state)
+
+    def _checked(self, what: str, *args):
+        try:
+            return self._fmi(what, *args)
+        except FMICallException:
+            raise ControllerFmuFailure(self._failure(f"{self.c_name(what)} of the controller "
+                                                     "FMU failed")) from None

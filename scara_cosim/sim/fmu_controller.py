@@ -1,0 +1,101 @@
+"""A controller FMU in the place of a Python controller, and the one builder of any controller a study names."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from pathlib import Path
+
+from scara_cosim.control import Controller, ControllerError, FmuLaw, is_fmu_path, make_controller
+from scara_cosim.fmi import (ControllerDescription, ControllerFmuError, ControllerInstance,
+                             describe_controller_fmu)
+
+__all__ = ["FmuController", "build_controller"]
+
+
+class FmuController(Controller):
+    """A controller FMU (FMI 2.0 or 3.0 co-simulation) that the master runs as the law.
+
+    Its model description is checked against the controller interface
+    (docs/controller-fmus.md) when it is made; each run opens an instance of its own.
+    Its gains are the FMU's real parameters.
+
+    Parameters
+    ----------
+    path : str or Path
+        The FMU in this process.
+    gains : mapping, optional
+        Parameter start values by name.
+    name : str, optional
+        How results name it (the path as the study was given it); ``path`` by default.
+
+    Raises
+    ------
+    ControllerFmuError
+        A :class:`ValueError` naming what does not meet the interface, or a gain that is
+        not one of its real parameters.
+    """
+
+    def __init__(self, path: str | Path, gains: Mapping[str, object] | None = None,
+                 name: str | None = None) -> None:
+        self.description: ControllerDescription = describe_controller_fmu(path)
+        self.path = str(path)
+        self.name = self.path if name is None else name
+        self.label = self.description.model_name
+        self._gains = self.description.checked_gains(gains or {})
+
+    @property
+    def coupling(self) -> str:
+        """How its torques follow its inputs: "direct" or "one-step delay" (model structure)."""
+        return self.description.coupling
+
+    def fmu_law(self) -> FmuLaw:
+        return FmuLaw(self)
+
+    def open(self, instance_name: str = "controller") -> ControllerInstance:
+        """A new instance of the FMU (not initialised); raises ControllerFmuFailure."""
+        return ControllerInstance(self.description, instance_name, shown_as=self.name)
+
+    def parameter_values(self) -> dict[str, float]:
+        """The gains the runs set, by parameter name."""
+        return dict(self._gains)
+
+    def gains(self) -> dict[str, float]:
+        """Every real parameter of the FMU with the value the runs use."""
+        return {**dict(self.description.parameters), **self._gains}
+
+    def torque(self, t, xc, y, r):
+        raise NotImplementedError(
+            f"controller FMU {self.name}: its torques come from the FMU in the master's loop "
+            "(scara_cosim.sim.simulate), not from a call in Python")
+
+    def __repr__(self) -> str:
+        return f"FmuController({self.path!r}, {self._gains!r})"
+
+
+def build_controller(name: str, gains: Mapping[str, object] | None = None,
+                     located: str | None = None) -> Controller:
+    """The controller a study names: a registry name, an import path, or a controller FMU.
+
+    Parameters
+    ----------
+    name : str
+        As :func:`~scara_cosim.control.registry.make_controller` takes it, or a path
+        ending in ``.fmu``.
+    gains : mapping, optional
+        Constructor arguments, or the FMU's parameters.
+    located : str, optional
+        Where the FMU ``name`` is in this process (a worker's copy); ``name`` itself when
+        omitted. The controller keeps ``name`` as its name.
+
+    Raises
+    ------
+    ControllerError
+        A :class:`ValueError` for a name that does not resolve, bad gains, or a controller
+        FMU that does not meet the interface (the message names what).
+    """
+    if not is_fmu_path(name):
+        return make_controller(name, **dict(gains or {}))
+    try:
+        return FmuController(name if located is None else located, gains, name=name)
+    except ControllerFmuError as exc:
+        raise ControllerError(str(exc)) from exc

@@ -1,0 +1,233 @@
+"""Controller FMUs in every study path: a PD built in C equals the built-in PD; refusals and failures, word for word."""
+
+import json
+
+import numpy as np
+import pytest
+
+from scara_cosim.app.cli import main
+from scara_cosim.control import make_controller, pd_law
+from scara_cosim.engine import Engine
+from scara_cosim.model import CONTROLLER_INPUT_NAMES, CONTROLLER_OUTPUT_NAMES
+from scara_cosim.sim import FmuController, build_controller, simulate
+from scara_cosim.study import ToleranceCriterion, experiment, run_experiment, search_all
+from scara_cosim.sweep import parse_spec, read_runs, run_sweep
+from support.controller_fmus import edited_description
+
+QUICK2 = experiment(2, quick=True)
+INTERFACE = "(docs/controller-fmus.md)"
+
+
+@pytest.fixture(scope="module")
+def engine():
+    """A LocalCluster of 2 workers for the module's batches."""
+    with Engine(2) as running:
+        yield running
+
+
+def _same_indexes(a, b):
+    """ISE and ITSE of two run results, bit for bit."""
+    assert a.status == b.status == "ok"
+    assert a.to_dict()["ise"] == b.to_dict()["ise"]
+    assert a.to_dict()["itse"] == b.to_dict()["itse"]
+
+
+@pytest.mark.parametrize("fmi_version", [2, 3])
+def test_a_pd_fmu_runs_as_the_built_in_pd_bit_for_bit(controller_fmus, fmi_version):
+    fmu = controller_fmus("feedthrough", fmi_version)
+    ours, theirs = simulate(FmuController(fmu), 13.0), simulate(make_controller("pd"), 13.0)
+    assert np.array_equal(ours.log.outputs, theirs.log.outputs)
+    assert np.array_equal(ours.log.torque, theirs.log.torque)
+    _same_indexes(ours, theirs)
+    assert (ours.coupling, ours.loop) == ("direct", "python")
+
+
+@pytest.mark.parametrize("fmi_version", [2, 3])
+def test_without_feedthrough_it_is_the_loop_with_a_one_step_delay(controller_fmus, fmi_version):
+    fmu = controller_fmus("delayed", fmi_version)
+    ours = simulate(FmuController(fmu), 13.0)
+    delayed = simulate(make_controller("pd"), 13.0, coupling="delayed")
+    assert ours.coupling == delayed.coupling == "one-step delay"
+    assert np.array_equal(ours.log.outputs, delayed.log.outputs)
+    assert np.array_equal(ours.log.torque, delayed.log.torque)
+    # the delay measured: the torque on step k+1 is the law of the samples at step k
+    log, p = ours.log, make_controller("pd").law_parameters()
+    law = [pd_law(0.0, (), y, r, p, []) for y, r in zip(log.outputs.tolist(), log.reference)]
+    assert np.array_equal(log.torque[1:-1], np.array(law[:-2]))
+    assert np.array_equal(log.torque[0], [0.0, 0.0])
+    assert not np.array_equal(ours.log.outputs, simulate(make_controller("pd"), 13.0).log.outputs)
+
+
+def test_the_cli_runs_it_with_its_gains_and_says_the_coupling(controller_fmus, tmp_path, capsys):
+    fmu = str(controller_fmus("delayed"))
+    assert main(["run", "--controller", fmu, "--t-end", "2", "--gain", "kp1=60", "--quiet",
+                 "--json", str(tmp_path / "run.json")]) == 0
+    data = json.loads((tmp_path / "run.json").read_text())
+    assert (data["controller"], data["coupling"]) == (fmu, "one-step delay")
+    assert capsys.readouterr().out.rstrip().endswith("; coupling: one-step delay")
+    assert main(["run", "--controller", "pd", "--t-end", "2", "--gain", "kp=60,40", "--quiet",
+                 "--coupling", "delayed", "--json", str(tmp_path / "pd.json")]) == 0
+    assert json.loads((tmp_path / "pd.json").read_text())["ise"] == data["ise"]
+
+
+def test_experiments_and_fp_search_on_two_workers_equal_the_built_in_pd(controller_fmus, engine):
+    fmus = [str(controller_fmus("feedthrough", v)) for v in (2, 3)]
+    keys = ["pd", *fmus]
+    for number in (1, 2):
+        runs = run_experiment(number, keys, quick=True, engine=engine,
+                              fp=dict.fromkeys(keys, 110.0))
+        for fmu in fmus:
+            _same_indexes(runs[fmu], runs["pd"])
+    nostate = str(controller_fmus("nostate"))
+    searches = search_all(["pd", fmus[0], nostate], engine=engine, t_perturb=QUICK2.t_perturb,
+                          t_end=QUICK2.t_end, criterion=ToleranceCriterion())
+    for key in (fmus[0], nostate):
+        assert searches[key].fp_tolerated == searches["pd"].fp_tolerated
+        assert searches[key].fp_failed == searches["pd"].fp_failed
+    assert searches[fmus[0]].note == "" and searches[fmus[0]].steps_saved > 0
+    assert searches[nostate].steps_saved == 0
+    assert searches[nostate].note == (
+        f"controller FMU {nostate} cannot get and set its state (canGetAndSetFMUstate is "
+        "false): every candidate FP was simulated from t = 0")
+
+
+def test_a_two_worker_sweep_ships_it_and_goes_on_past_its_failures(controller_fmus, engine,
+                                                                    tmp_path):
+    fmu, broken = str(controller_fmus("feedthrough")), str(controller_fmus("noinstance"))
+    spec = parse_spec(f"""
+name = "controller FMU"
+controllers = ["pd", "{fmu}", "{broken}"]
+samples = 3
+seed = 1
+t_end = 2.0
+[uncertain.fc1]
+distribution = "uniform"
+low = 0.8
+high = 1.2
+[noise]
+q = 1e-4
+qd = 1e-3
+[limits]
+tau = [15.0, 8.0]
+""")
+    run_sweep(spec, tmp_path / "sweep", engine=engine, quiet=True, outputs=False)
+    rows = read_runs(tmp_path / "sweep").set_index(["controller", "sample"])
+    index = ["ise_x", "ise_y", "itse_x", "itse_y", "max_error", "status"]
+    assert rows.loc["pd", index].equals(rows.loc[fmu, index])
+    failed = rows.loc[broken]
+    assert set(failed["status"]) == {"error"}
+    # named as the spec names it, though the worker ran its own copy
+    assert failed["reason"].iloc[0] == (
+        f"the controller FMU {broken} could not be instantiated: Failed to instantiate model "
+        "([ERROR] logStatusError: fmi2Instantiate: this variant (noinstance) never "
+        "instantiates)")
+
+
+def test_reproduce_quick_takes_it_beside_the_pd(controller_fmus, tmp_path):
+    fmu = str(controller_fmus("feedthrough"))
+    out = tmp_path / "rep"
+    assert main(["reproduce", "--quick", "--controllers", f"pd,{fmu}", "--out", str(out),
+                 "--quiet"]) == 0
+    table1 = json.loads((out / "table1.json").read_text())
+    assert table1[fmu]["ise"] == table1["pd"]["ise"]
+    assert table1[fmu]["itse"] == table1["pd"]["itse"]
+    searches = json.loads((out / "robustness.json").read_text())
+    assert searches[fmu]["fp_tolerated"] == searches["pd"]["fp_tolerated"]
+    poles = json.loads((out / "poles.json").read_text())
+    assert list(poles["not_analysed"]) == [fmu] and fmu not in poles["nominal"]
+    assert "PDController, controller FMU (not the paper's)" in (out / "report.md").read_text()
+
+
+def _accepted(names):
+    return str(list(names))
+
+
+REFUSALS = {
+    "an input outside the interface": (
+        lambda t: t.replace('name="q1d"', 'name="foo"'),
+        "input 'foo' is not one of the interface's inputs " + _accepted(CONTROLLER_INPUT_NAMES)),
+    "a missing torque": (
+        lambda t: t.replace('name="tau2"', 'name="tau_2"'),
+        "it has no output 'tau2'; a controller FMU must declare the outputs "
+        + _accepted(CONTROLLER_OUTPUT_NAMES)),
+    "a torque of another causality": (
+        lambda t: t.replace('name="tau1" valueReference="9" causality="output"',
+                            'name="tau1" valueReference="9" causality="local"'),
+        "variable 'tau1' has causality 'local'; the controller's torques "
+        + _accepted(CONTROLLER_OUTPUT_NAMES) + " must be outputs"),
+    "a torque of another variability": (
+        lambda t: t.replace('causality="output" variability="continuous" initial="calculated" '
+                            'description="Torque at joint 1"',
+                            'causality="output" variability="fixed" initial="calculated" '
+                            'description="Torque at joint 1"'),
+        "output 'tau1' has variability 'fixed'; an output of the interface is continuous or "
+        "discrete"),
+    "an input of another type": (
+        lambda t: t.replace('description="Measured angle of joint 1">\n      <Real start="0.0"/>',
+                            'description="Measured angle of joint 1">\n      '
+                            '<Integer start="0"/>'),
+        "input 'q1' is of type Integer, not a real"),
+    "model exchange only": (
+        lambda t: t.replace("<CoSimulation modelIdentifier", "<ModelExchange modelIdentifier")
+        .replace(' canHandleVariableCommunicationStepSize="true"', ""),
+        "it is not a co-simulation FMU (its model description has no CoSimulation element)"),
+}
+
+
+@pytest.mark.parametrize("case", list(REFUSALS))
+def test_a_description_off_the_interface_is_refused_before_any_run(controller_fmus, tmp_path,
+                                                                    case, capsys):
+    edit, reason = REFUSALS[case]
+    fmu = edited_description(controller_fmus("feedthrough"), tmp_path, edit)
+    expected = f"controller FMU {fmu.resolve()}: {reason} {INTERFACE}"
+    with pytest.raises(ValueError) as raised:
+        build_controller(str(fmu))
+    assert str(raised.value) == expected
+    for argv in (["run", "--controller", str(fmu)],
+                 ["experiment", "1", "--controllers", f"pd,{fmu}", "--out", str(tmp_path)]):
+        with pytest.raises(SystemExit) as stop:
+            main(argv)
+        assert stop.value.code == 2
+        assert capsys.readouterr().err.rstrip().endswith(f"error: {expected}")
+
+
+def test_a_gain_it_does_not_have_and_a_compiled_loop_are_refused(controller_fmus):
+    fmu = controller_fmus("feedthrough")
+    with pytest.raises(ValueError) as raised:
+        build_controller(str(fmu), {"kp": 3.0})
+    assert str(raised.value) == (
+        f"controller FMU {fmu}: no real parameter 'kp'; its parameters are "
+        "['fail_at', 'kp1', 'kp2', 'kv1', 'kv2', 'nan_at']")
+    with pytest.raises(ValueError, match="runs in the Python loop"):
+        simulate(FmuController(fmu), 1.0, loop="compiled")
+    with pytest.raises(ValueError, match="has no direct feedthrough"):
+        simulate(FmuController(controller_fmus("delayed")), 1.0, coupling="direct")
+
+
+FAILURES = {
+    # (gains, status, t_fail, samples logged, reason): the failed doStep's sample is logged
+    "an error status": ({"fail_at": 0.5}, "error", 0.5, 501,
+                        "the controller FMU's fmi2DoStep failed: [ERROR] logStatusError: "
+                        "doStep failed at t=0.5 (fail_at=0.5)"),
+    "a non-finite torque": ({"nan_at": 0.5}, "diverged", 0.5, 500,
+                            "non-finite controller torque (nan, nan); not sent to the FMU"),
+}
+
+
+@pytest.mark.parametrize("case", list(FAILURES))
+def test_a_failing_controller_fmu_ends_its_run_with_the_reason(controller_fmus, case):
+    gains, status, t_fail, logged, reason = FAILURES[case]
+    res = simulate(FmuController(controller_fmus("feedthrough"), gains), 2.0)
+    assert (res.status, res.t_fail, res.reason, len(res.log)) == (status, t_fail, reason, logged)
+
+
+def test_one_that_does_not_instantiate_ends_only_its_own_run(controller_fmus):
+    broken = str(controller_fmus("noinstance"))
+    runs = run_experiment(1, ["pd", broken], quick=True, workers=1)
+    assert runs["pd"].status == "ok"
+    res = runs[broken]
+    assert (res.status, res.t_fail, len(res.log)) == ("error", 0.0, 0)
+    assert res.reason == (
+        f"the controller FMU {broken} could not be "
+        "instantiated: Failed to instantiate model ([ERROR] logStatusError: fmi2Instantiate: "
+        "this variant (noinstance) never instantiates)")
