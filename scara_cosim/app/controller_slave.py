@@ -1,0 +1,89 @@
+"""The pythonfmu slave of an exported controller FMU: one study controller, built from the FMU's JSON resource.
+
+pythonfmu packs this file into every exported controller FMU (``resources/``) and its
+C library imports it as a top-level module in the host's Python, so one fixed module
+serves every key: the controller (key, law, gains) is read from
+``resources/controller.json`` (:data:`CONFIG_FILE`) and built with
+:class:`scara_cosim.study.ControllerSpec`.
+
+Timing, as a Python controller under the project's zero-order hold: the torques are
+computed when read, ``controller.torque(t, xc, y, r)`` of the current inputs and state
+(direct feedthrough); ``doStep(t, h)`` integrates the state by forward Euler with the
+inputs set before it, ``xc += h * state_derivative(t, xc, y, r)``, and sets the time to
+``t + h``.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real
+
+from scara_cosim.model import CONTROLLER_OUTPUT_NAMES, MEASURED_NAMES, REFERENCE_NAMES
+from scara_cosim.study import ControllerSpec
+
+__all__ = ["CONFIG_FILE", "ScaraController", "spec_from_config"]
+
+#: The controller's description inside the FMU's resources folder.
+CONFIG_FILE = "controller.json"
+
+
+def spec_from_config(config: dict) -> ControllerSpec:
+    """The study spec a controller FMU's JSON resource describes (gain pairs as tuples)."""
+    gains = tuple((str(name), tuple(value) if isinstance(value, list) else value)
+                  for name, value in config["gains"])
+    return ControllerSpec(key=config["key"], controller=config["controller"], gains=gains,
+                          label=config.get("label", ""))
+
+
+class ScaraController(Fmi2Slave):
+    """A study controller as an FMI 2.0 co-simulation slave (inputs y and r, outputs tau)."""
+
+    author = "scara-cosim"
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        config = json.loads((Path(self.resources) / CONFIG_FILE).read_text(encoding="utf-8"))
+        spec = spec_from_config(config)
+        self.controller = spec.build()
+        self.description = (f"scara-cosim controller {spec.key!r} ({spec.label}): "
+                            f"{self.controller!r}")
+        self.time = 0.0
+        self.xc = [float(v) for v in self.controller.initial_state()]
+        # the controller sees y and r as plain lists of floats, as in the project's loop
+        self.y = [0.0] * len(MEASURED_NAMES)
+        self.r = [0.0] * len(REFERENCE_NAMES)
+        self._tau = None  # the torques of the current inputs and state, once computed
+        for values, names in ((self.y, MEASURED_NAMES), (self.r, REFERENCE_NAMES)):
+            for i, name in enumerate(names):
+                self.register_variable(Real(
+                    name, causality=Fmi2Causality.input, variability=Fmi2Variability.continuous,
+                    start=0.0, getter=lambda v=values, i=i: v[i],
+                    setter=lambda value, v=values, i=i: self._set_input(v, i, value)))
+        for i, name in enumerate(CONTROLLER_OUTPUT_NAMES):
+            self.register_variable(Real(
+                name, causality=Fmi2Causality.output, variability=Fmi2Variability.continuous,
+                getter=lambda i=i: self._torque()[i]))
+
+    def _set_input(self, values: list, i: int, value: float) -> None:
+        values[i] = float(value)
+        self._tau = None
+
+    def _torque(self) -> tuple[float, float]:
+        if self._tau is None:
+            self._tau = tuple(self.controller.torque(self.time, self.xc, self.y, self.r))
+        return self._tau
+
+    def setup_experiment(self, start_time: float):
+        self.time = float(start_time)
+        self._tau = None
+
+    def do_step(self, current_time: float, step_size: float) -> bool:
+        t, xc = float(current_time), self.xc
+        if xc:
+            for i, d in enumerate(self.controller.state_derivative(t, xc, self.y, self.r)):
+                xc[i] += step_size * d
+        self.time = t + step_size
+        self._tau = None
+        return True
