@@ -74,7 +74,7 @@ def cmd_export(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int
         return 0
     spec = _spec(parser, args.controller, args.gain)
     _checked_out(parser, args.out, ".ssp")
-    from .export_ssp import export_ssp
+    from .ssp_archive import export_ssp
 
     print(export_ssp(spec, args.out, Path(args.fmu), fp=args.fp, t_perturb=args.t_perturb,
                      t_end=args.t_end, dt=DEFAULT_DT))
