@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import statistics
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -12,14 +13,16 @@ import numpy as np
 
 from scara_cosim.control import make_controller
 from scara_cosim.fmi import Plant, fmu_path
-from scara_cosim.sim import Master, simulate
+from scara_cosim.sim import FmuController, Master, simulate
 from scara_cosim.study import (ALL_CONTROLLERS, EXPERIMENTS, FP_SEARCH_TOL, PAPER_CONTROLLERS,
                                run_experiment, search_all)
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+from support.controller_fmus import build_controller_fmu  # noqa: E402  (the tests' C PD FMU)
 from support.fmi_harness import bench_harness  # noqa: E402  (the C importer of the FMU tests)
 
-__all__ = ["harness_us_per_step", "master_us_per_step", "per_step_table", "main"]
+__all__ = ["harness_us_per_step", "master_us_per_step", "per_step_table", "controller_fmus",
+           "main"]
 
 
 def harness_us_per_step(path: str, n_steps: int, torques=None) -> float:
@@ -30,9 +33,11 @@ def harness_us_per_step(path: str, n_steps: int, torques=None) -> float:
     return bench_harness(path, n_steps, q0=q0, torques=torques) / 1e3
 
 
-def master_us_per_step(name: str, plant: Plant, t_end: float, loop: str) -> float:
-    """µs per step of the master's loop ``loop`` (reference precomputed, as in a run)."""
-    master = Master(make_controller(name), t_end, plant=plant, loop=loop)
+def master_us_per_step(name, plant: Plant, t_end: float, loop: str) -> float:
+    """µs per step of the master's loop ``loop`` (reference precomputed, as in a run);
+    ``name`` is a registry name or a controller object (a controller FMU)."""
+    controller = make_controller(name) if isinstance(name, str) else name
+    master = Master(controller, t_end, plant=plant, loop=loop)
     try:
         master.start()
         t0 = time.perf_counter()
@@ -44,8 +49,20 @@ def master_us_per_step(name: str, plant: Plant, t_end: float, loop: str) -> floa
     return elapsed / n * 1e6
 
 
-def per_step_table(path: str, t_end: float, rounds: int) -> dict[str, list[float]]:
-    """Rounds of the floor, then every law compiled and in Python, interleaved."""
+def controller_fmus(folder: Path) -> dict[str, FmuController]:
+    """The PD as controller FMUs: built from C (tests/support/controller_fmu/) and exported
+    by ``scara-cosim export controller pd`` (pythonfmu)."""
+    from scara_cosim.app import controller_spec, export_controller
+
+    return {"pd as a C controller FMU": FmuController(build_controller_fmu(folder)),
+            "pd exported (pythonfmu)": FmuController(
+                export_controller(controller_spec("pd"), folder / "pd_exported.fmu"))}
+
+
+def per_step_table(path: str, t_end: float, rounds: int,
+                   fmus: dict[str, FmuController]) -> dict[str, list[float]]:
+    """Rounds of the floor, then every law compiled and in Python, then the controller
+    FMUs, interleaved."""
     plant = Plant(path)
     times: dict[str, list[float]] = {}
     n = int(round(t_end / 1e-3))
@@ -61,6 +78,8 @@ def per_step_table(path: str, t_end: float, rounds: int) -> dict[str, list[float
             for loop in ("compiled", "python"):
                 times.setdefault(f"{name} {loop}", []).append(
                     master_us_per_step(name, plant, t_end, loop))
+        for label, fmu in fmus.items():
+            times.setdefault(label, []).append(master_us_per_step(fmu, plant, t_end, "python"))
     plant.close()
     return times
 
@@ -74,7 +93,8 @@ def main(argv=None) -> None:
                     help="also time experiment 1 and the FP search on 2 workers")
     args = ap.parse_args(argv)
     path = str(fmu_path())
-    times = per_step_table(path, args.t_end, args.rounds)
+    with tempfile.TemporaryDirectory() as folder:
+        times = per_step_table(path, args.t_end, args.rounds, controller_fmus(Path(folder)))
     floor = min(times["floor"])
     print(f"per-step cost over {args.t_end:g} s runs ({int(args.t_end / 1e-3)} steps of 1 ms), "
           f"{args.rounds} interleaved rounds, min / median in µs:")
@@ -90,6 +110,11 @@ def main(argv=None) -> None:
             cells.append(f"{loop} {min(t):5.2f} / {statistics.median(t):5.2f} "
                          f"({min(t) / own:4.2f} x)")
         print(f"  {name:14s} " + "   ".join(cells))
+    own = min(times["pd harness"])
+    for label in ("pd as a C controller FMU", "pd exported (pythonfmu)"):
+        t = times[label]
+        print(f"  {label:26s} {min(t):6.2f} / {statistics.median(t):6.2f} "
+              f"({min(t) / own:5.2f} x the pd harness)")
     if not args.studies:
         return
 

@@ -13,7 +13,6 @@ from fmpy.validation import validate_fmu
 
 from scara_cosim.app import controller_spec, export_controller, export_reference, export_ssp
 from scara_cosim.app.cli import main
-from scara_cosim.fmi import Plant
 from scara_cosim.model import (CONTROLLER_INPUT_NAMES, CONTROLLER_OUTPUT_NAMES, MEASURED_NAMES,
                                REFERENCE_NAMES, FlowerTrajectory, nominal_parameters)
 
@@ -162,33 +161,6 @@ def test_the_ssp_is_valid_ssp_1_0(tmp_path, fmu_path):
                      | {("controller", n, "plant", n) for n in CONTROLLER_OUTPUT_NAMES})
 
 
-def _delayed_loop(controller, t_end, dt):
-    """The project's loop with a one-step delay: the torque of step k acts on step k + 1,
-    0 on the first step (the master's coupling="delayed" once main has it)."""
-    n = round(t_end / dt)
-    rows = FlowerTrajectory().joint_references(np.arange(n + 1) * dt,
-                                               nominal_parameters()).rows_as_lists()
-    plant = Plant()
-    plant.initialize(q0=(0.0, 0.0), qd0=(0.0, 0.0), fp=1.0, t_perturb=0.0, start_time=0.0)
-    read, write, step = plant.step_calls()
-    y, u, xc, held = plant.outputs, plant.inputs, list(controller.initial_state()), (0.0, 0.0)
-    try:
-        for k in range(n):
-            t = k * dt
-            read()
-            tau = controller.torque(t, xc, y, rows[k])
-            u[0], u[1] = held
-            write()
-            for i, d in enumerate(controller.state_derivative(t, xc, y, rows[k])):
-                xc[i] += dt * d
-            step(t, dt)
-            held = tau
-        read()
-        return list(y)
-    finally:
-        plant.close()
-
-
 def _run_libcosim(ssp, t_end):
     from libcosimpy.CosimExecution import CosimExecution
     from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
@@ -216,9 +188,25 @@ def test_the_ssp_under_libcosim_is_the_delayed_loop(tmp_path, fmu_path):
     t_end = 130.0
     ssp = export_ssp(controller_spec("pd"), tmp_path / "loop.ssp", fmu_path, t_end=t_end)
     by_libcosim = np.array(_run_libcosim(ssp, t_end))
-    delayed = np.array(_delayed_loop(make_controller("pd"), t_end, 1e-3))
+    delayed = simulate(make_controller("pd"), t_end, coupling="delayed").log.outputs[-1]
     undelayed = simulate(make_controller("pd"), t_end).log.outputs[-1]
     diff = np.abs(by_libcosim[:2] - delayed[:2])
     print(f"q at {t_end:g} s: libcosim - delayed loop {diff}, "
           f"libcosim - undelayed loop {np.abs(by_libcosim[:2] - undelayed[:2])}")
     assert diff.max() <= SSP_TOL
+
+
+@pytest.mark.parametrize("key", ["pd", "smcd"])
+def test_an_exported_controller_runs_in_the_project_as_the_built_in_law(key, tmp_path):
+    from scara_cosim.control import make_controller
+    from scara_cosim.sim import FmuController, simulate
+
+    fmu = export_controller(controller_spec(key), tmp_path / f"{key}.fmu")
+    ours = simulate(FmuController(fmu), 13.0)
+    built_in = simulate(make_controller(key), 13.0)
+    assert (ours.status, ours.coupling) == ("ok", "direct")
+    for index in ("ise", "itse"):
+        for axis in ("x", "y"):  # 1e-15 relative, the issue's bound; in fact equal
+            a, b = ours.to_dict()[index][axis], built_in.to_dict()[index][axis]
+            assert abs(a - b) <= 1e-15 * abs(b), (index, axis, a, b)
+    assert np.array_equal(ours.log.outputs, built_in.log.outputs)
