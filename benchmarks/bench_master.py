@@ -70,6 +70,8 @@ def per_step_table(path: str, t_end: float, rounds: int,
     for name in ALL_CONTROLLERS:  # load numba and every compiled law before timing
         res = simulate(make_controller(name), t_end, plant=plant, loop="compiled")
         torques[name] = np.ascontiguousarray(res.log.torque[:-1])
+    for fmu in fmus.values():  # and the controller-FMU loop
+        simulate(fmu, 1.0, plant=plant, loop="compiled")
     for _ in range(rounds):
         times.setdefault("floor", []).append(harness_us_per_step(path, n))
         for name in ALL_CONTROLLERS:
@@ -79,7 +81,9 @@ def per_step_table(path: str, t_end: float, rounds: int,
                 times.setdefault(f"{name} {loop}", []).append(
                     master_us_per_step(name, plant, t_end, loop))
         for label, fmu in fmus.items():
-            times.setdefault(label, []).append(master_us_per_step(fmu, plant, t_end, "python"))
+            for loop in ("compiled", "python"):
+                times.setdefault(f"{label} {loop}", []).append(
+                    master_us_per_step(fmu, plant, t_end, loop))
     plant.close()
     return times
 
@@ -111,10 +115,14 @@ def main(argv=None) -> None:
                          f"({min(t) / own:4.2f} x)")
         print(f"  {name:14s} " + "   ".join(cells))
     own = min(times["pd harness"])
+    print("  the pd as a controller FMU beside the plant, x: over the pd harness")
     for label in ("pd as a C controller FMU", "pd exported (pythonfmu)"):
-        t = times[label]
-        print(f"  {label:26s} {min(t):6.2f} / {statistics.median(t):6.2f} "
-              f"({min(t) / own:5.2f} x the pd harness)")
+        cells = []
+        for loop in ("compiled", "python"):
+            t = times[f"{label} {loop}"]
+            cells.append(f"{loop} {min(t):6.2f} / {statistics.median(t):6.2f} "
+                         f"({min(t) / own:5.2f} x)")
+        print(f"  {label:26s} " + "   ".join(cells))
     if not args.studies:
         return
 

@@ -1,6 +1,7 @@
 """Controller FMUs in every study path: a PD built in C equals the built-in PD; refusals and failures, word for word."""
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -10,8 +11,9 @@ from scara_cosim.control import make_controller, pd_law
 from scara_cosim.engine import Engine
 from scara_cosim.model import CONTROLLER_INPUT_NAMES, CONTROLLER_OUTPUT_NAMES
 from scara_cosim.sim import FmuController, build_controller, simulate
-from scara_cosim.study import ToleranceCriterion, experiment, run_experiment, search_all
-from scara_cosim.sweep import parse_spec, read_runs, run_sweep
+from scara_cosim.study import (ToleranceCriterion, experiment, located_controller, run_experiment,
+                               search_all, ship_controller_fmus)
+from scara_cosim.sweep import MeasuredController, parse_spec, read_runs, run_sweep
 from support.controller_fmus import edited_description
 
 QUICK2 = experiment(2, quick=True)
@@ -39,7 +41,7 @@ def test_a_pd_fmu_runs_as_the_built_in_pd_bit_for_bit(controller_fmus, fmi_versi
     assert np.array_equal(ours.log.outputs, theirs.log.outputs)
     assert np.array_equal(ours.log.torque, theirs.log.torque)
     _same_indexes(ours, theirs)
-    assert (ours.coupling, ours.loop) == ("direct", "python")
+    assert (ours.coupling, ours.loop) == ("direct", "compiled")  # auto: numba is loaded
 
 
 @pytest.mark.parametrize("fmi_version", [2, 3])
@@ -124,18 +126,37 @@ tau = [15.0, 8.0]
 
 
 def test_reproduce_quick_takes_it_beside_the_pd(controller_fmus, tmp_path):
-    fmu = str(controller_fmus("feedthrough"))
+    fmu, delayed = str(controller_fmus("feedthrough")), controller_fmus("delayed")
     out = tmp_path / "rep"
-    assert main(["reproduce", "--quick", "--controllers", f"pd,{fmu}", "--out", str(out),
-                 "--quiet"]) == 0
+    assert main(["reproduce", "--quick", "--controllers", f"pd,{fmu},{delayed}", "--out",
+                 str(out), "--quiet"]) == 0
     table1 = json.loads((out / "table1.json").read_text())
     assert table1[fmu]["ise"] == table1["pd"]["ise"]
     assert table1[fmu]["itse"] == table1["pd"]["itse"]
     searches = json.loads((out / "robustness.json").read_text())
     assert searches[fmu]["fp_tolerated"] == searches["pd"]["fp_tolerated"]
     poles = json.loads((out / "poles.json").read_text())
-    assert list(poles["not_analysed"]) == [fmu] and fmu not in poles["nominal"]
-    assert "PDController, controller FMU (not the paper's)" in (out / "report.md").read_text()
+    assert list(poles["not_analysed"]) == [fmu, str(delayed)] and fmu not in poles["nominal"]
+    report = (out / "report.md").read_text()
+    label = f"PDController, controller FMU {delayed.name} (not the paper's)"
+    assert f"| {label} | ISE |" in report
+    assert (f"except {label}: one-step delay (a controller FMU without direct feedthrough"
+            in report.replace("\n", " "))
+    assert table1[str(delayed)]["coupling"] == "one-step delay"
+
+
+def _copy_on_worker(name, handles):
+    """Where a worker has the controller FMU ``name``, and that file's bytes."""
+    path = located_controller(handles, name)
+    return path, Path(path).read_bytes()
+
+
+def test_the_engine_sends_the_workers_their_own_copy(controller_fmus, engine):
+    fmu = str(controller_fmus("feedthrough"))
+    handles = ship_controller_fmus(engine, ["pd", fmu, fmu])
+    assert list(handles) == [fmu]
+    (path, data), = engine.map(_copy_on_worker, [fmu], handles)
+    assert path != fmu and data == Path(fmu).read_bytes()
 
 
 def _accepted(names):
@@ -167,6 +188,9 @@ REFUSALS = {
                             'description="Measured angle of joint 1">\n      '
                             '<Integer start="0"/>'),
         "input 'q1' is of type Integer, not a real"),
+    "another FMI version": (
+        lambda t: t.replace('fmiVersion="2.0"', 'fmiVersion="1.0"'),
+        "FMI 1.0 is not supported; a controller FMU is FMI 2.0 or 3.0"),
     "model exchange only": (
         lambda t: t.replace("<CoSimulation modelIdentifier", "<ModelExchange modelIdentifier")
         .replace(' canHandleVariableCommunicationStepSize="true"', ""),
@@ -191,17 +215,45 @@ def test_a_description_off_the_interface_is_refused_before_any_run(controller_fm
         assert capsys.readouterr().err.rstrip().endswith(f"error: {expected}")
 
 
-def test_a_gain_it_does_not_have_and_a_compiled_loop_are_refused(controller_fmus):
+def test_a_gain_it_does_not_have_and_a_direct_coupling_it_cannot_give_are_refused(
+        controller_fmus):
     fmu = controller_fmus("feedthrough")
     with pytest.raises(ValueError) as raised:
         build_controller(str(fmu), {"kp": 3.0})
     assert str(raised.value) == (
         f"controller FMU {fmu}: no real parameter 'kp'; its parameters are "
         "['fail_at', 'kp1', 'kp2', 'kv1', 'kv2', 'nan_at']")
-    with pytest.raises(ValueError, match="runs in the Python loop"):
-        simulate(FmuController(fmu), 1.0, loop="compiled")
-    with pytest.raises(ValueError, match="has no direct feedthrough"):
+    with pytest.raises(ValueError) as raised:
         simulate(FmuController(controller_fmus("delayed")), 1.0, coupling="direct")
+    assert str(raised.value) == (
+        f"coupling='direct': controller FMU {str(controller_fmus('delayed'))!r} has no direct "
+        "feedthrough (one-step delay); its torques lag a step")
+
+
+@pytest.mark.parametrize("variant, fmi_version", [("feedthrough", 2), ("feedthrough", 3),
+                                                  ("delayed", 2), ("delayed", 3)])
+@pytest.mark.parametrize("gains", [{}, {"fail_at": 0.5}, {"nan_at": 0.5}], ids=str)
+def test_the_compiled_loop_gives_the_python_loops_numbers(controller_fmus, variant,
+                                                          fmi_version, gains):
+    noise = np.random.default_rng(7).normal(0.0, 1e-3, (2001, 4))
+    plain = FmuController(controller_fmus(variant, fmi_version), gains)
+    measured = MeasuredController(plain, 1e-3, noise, (15.0, 8.0))
+    for controller, coupling in ((plain, None), (measured, None), (plain, "delayed")):
+        runs = [simulate(controller, 2.0, loop=loop, coupling=coupling)
+                for loop in ("compiled", "python")]
+        assert [r.loop for r in runs] == ["compiled", "python"]
+        compiled, python = runs
+        assert np.array_equal(compiled.log.outputs, python.log.outputs)
+        assert np.array_equal(compiled.log.torque, python.log.torque)
+        assert (compiled.status, compiled.t_fail, compiled.reason, compiled.coupling) == (
+            python.status, python.t_fail, python.reason, python.coupling)
+
+
+def test_the_compiled_loop_names_a_bound_crossing_as_the_python_loop(controller_fmus):
+    fmu = FmuController(controller_fmus("feedthrough"))
+    runs = [simulate(fmu, 2.0, loop=loop, divergence_bound=0.3) for loop in ("compiled", "python")]
+    assert [(r.status, r.t_fail, r.reason) for r in runs] == [
+        ("diverged", 0.0, "tracking error above the bound 0.3 m")] * 2
 
 
 FAILURES = {

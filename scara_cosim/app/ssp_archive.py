@@ -16,6 +16,7 @@ import zipfile
 from pathlib import Path
 
 from scara_cosim.model import CONTROLLER_OUTPUT_NAMES, MEASURED_NAMES, REFERENCE_NAMES
+from scara_cosim.sim import DEFAULT_DT
 from scara_cosim.study import ControllerSpec
 
 from .export_fmu import export_controller, export_reference
@@ -108,9 +109,10 @@ def _xml(root: ET.Element) -> bytes:
     return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
 
 
-def export_ssp(spec: ControllerSpec, out: Path, plant_fmu: Path, *, fp: float = 1.0,
-               t_perturb: float = 0.0, t_end: float = 130.0, dt: float = 1e-3) -> Path:
-    """Write the SSP of ``spec``'s controller on the plant FMU ``plant_fmu`` at ``out``."""
+def export_ssp(spec: ControllerSpec, out: Path, plant_fmu: Path, *, t_end: float,
+               fp: float = 1.0, t_perturb: float = 0.0, dt: float = DEFAULT_DT) -> Path:
+    """Write the SSP of ``spec``'s controller on the plant FMU ``plant_fmu`` at ``out``;
+    its default experiment runs [0, ``t_end``] at the step ``dt``."""
     out = Path(out)
     if out.suffix != ".ssp":
         raise ValueError(f"SSP file {str(out)!r} must end with .ssp")

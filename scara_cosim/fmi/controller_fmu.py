@@ -6,6 +6,8 @@ import ctypes
 import dataclasses
 import functools
 import math
+import xml.etree.ElementTree as ET
+import zipfile
 from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import NamedTuple
@@ -16,10 +18,11 @@ from fmpy.fmi1 import FMICallException
 from scara_cosim.model import CONTROLLER_INPUT_NAMES, CONTROLLER_OUTPUT_NAMES
 
 from .instance import FmuInstance
-from .library import step_library
+from .library import RawStepFunctions, raw_step_functions, step_library
 
 __all__ = ["ControllerFmuError", "ControllerFmuFailure", "ControllerDescription",
-           "describe_controller_fmu", "ControllerCalls", "ControllerInstance"]
+           "describe_controller_fmu", "ControllerCalls", "ControllerBinding",
+           "ControllerInstance"]
 
 _INTERFACE = "docs/controller-fmus.md"
 _REAL_TYPES = ("Real", "Float64")
@@ -127,13 +130,25 @@ def _read(path: str, validate: bool):
                                  f"{exc}") from None
 
 
+def _fmi_version(path: str) -> str:
+    """The fmiVersion of the archive's model description, read before fmpy parses it as
+    that version."""
+    try:
+        with zipfile.ZipFile(path) as archive:
+            root = ET.fromstring(archive.read("modelDescription.xml"))
+    except (OSError, KeyError, zipfile.BadZipFile, ET.ParseError) as exc:
+        raise ControllerFmuError(f"controller FMU {path}: its model description cannot be "
+                                 f"read: {exc}") from None
+    return str(root.get("fmiVersion"))
+
+
 @functools.lru_cache(maxsize=32)
 def _describe(path: str, mtime: float) -> ControllerDescription:
-    # the interface's own checks first, for their messages; then the standard's
-    md = _read(path, validate=False)
-    version = str(md.fmiVersion)
+    version = _fmi_version(path)
     if version.split(".")[0] not in ("2", "3"):
         raise _refuse(path, f"FMI {version} is not supported; a controller FMU is FMI 2.0 or 3.0")
+    # the interface's own checks first, for their messages; then the standard's
+    md = _read(path, validate=False)
     if md.coSimulation is None:
         raise _refuse(path, "it is not a co-simulation FMU (its model description has no "
                             "CoSimulation element)")
@@ -200,6 +215,27 @@ class ControllerCalls(NamedTuple):
     do_step: Callable[[float, float], int]
 
 
+class ControllerBinding(NamedTuple):
+    """One controller instance as a compiled loop calls it (as
+    :class:`~.co_simulation.CompiledBinding` for the plant).
+
+    Attributes
+    ----------
+    functions : RawStepFunctions
+    component : int
+    vr_in, vr_out : tuple of int
+        Value references of its declared inputs and of tau1, tau2.
+    step_outputs : tuple of 4 int
+        FMI 3.0 only (zeros for 2.0): where its doStep writes its flags and last time.
+    """
+
+    functions: RawStepFunctions
+    component: int
+    vr_in: tuple[int, ...]
+    vr_out: tuple[int, ...]
+    step_outputs: tuple[int, int, int, int]
+
+
 class ControllerInstance(FmuInstance):
     """One instance of a controller FMU, in the shapes of :class:`~.co_simulation.Plant`.
 
@@ -241,7 +277,7 @@ class ControllerInstance(FmuInstance):
         self._lib = step_library(self.library_path, self.fmi_version)
         self._component = ctypes.c_void_p(self._fmu.component)
         self.fmi_names = {what: self.c_name(what) for what in ("get", "set", "step")}
-        if self.fmi_version == 3:
+        if self.fmi_version == 3:  # the step's output buffers stay with the function
             self._do_step, _ = self._lib.step_function(self._component)
         else:
             self._do_step = functools.partial(self._lib.do_step, self._component)
@@ -259,6 +295,17 @@ class ControllerInstance(FmuInstance):
             write_inputs=functools.partial(lib.set_real, comp, self._vr_in, n_in, self.inputs),
             read_outputs=functools.partial(lib.get_real, comp, self._vr_out, 2, self.outputs),
             do_step=self._do_step)
+
+    def compiled_binding(self) -> ControllerBinding:
+        """Its step calls' C functions and addresses, for the compiled loop."""
+        outputs = (0, 0, 0, 0)
+        if self.fmi_version == 3:
+            flags, last = self._do_step.outputs
+            outputs = (*(ctypes.addressof(f) for f in flags), ctypes.addressof(last))
+        n_in = len(self.description.inputs)
+        return ControllerBinding(raw_step_functions(self.library_path, self.fmi_version),
+                                 int(self._component.value), tuple(self._vr_in)[:n_in],
+                                 tuple(self._vr_out), outputs)
 
     def initialize(self, gains: Mapping[str, float], start_time: float = 0.0) -> None:
         """Set the gains (parameter start values) and initialise at ``start_time``.

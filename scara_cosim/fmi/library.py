@@ -110,7 +110,7 @@ class Fmi3StepLibrary:
         return step, last
 
 
-@lru_cache(maxsize=4)
+@lru_cache(maxsize=16)
 def step_library(path: str, fmi_version: int = 2) -> StepLibrary | Fmi3StepLibrary:
     """The :class:`StepLibrary` (FMI 2.0) or :class:`Fmi3StepLibrary` of ``path``, loaded
     once per process."""
@@ -132,7 +132,7 @@ class RawStepFunctions(NamedTuple):
     step: Callable[..., int]
 
 
-@lru_cache(maxsize=4)
+@lru_cache(maxsize=16)
 def raw_step_functions(path: str, fmi_version: int = 2) -> RawStepFunctions:
     """:class:`RawStepFunctions` of the library ``path`` (loaded once per process)."""
     lib = step_library(path, fmi_version)._lib

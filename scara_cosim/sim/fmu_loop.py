@@ -33,11 +33,16 @@ class ControllerFmuLoop:
     hold : bool
         Apply each torque one step later (the master's own one-step delay, for a
         controller FMU with direct feedthrough); 0 on the first step.
+    compiled : bool
+        Make the steps in numba's loop (:mod:`.compiled_fmu`), the same numbers.
     """
 
-    def __init__(self, law: FmuLaw, plant: Plant, dt: float, hold: bool = False) -> None:
+    def __init__(self, law: FmuLaw, plant: Plant, dt: float, hold: bool = False,
+                 compiled: bool = False) -> None:
         self.controller = law.adapter
-        self.plant, self.dt, self.hold = plant, dt, hold
+        self.plant, self.dt, self.hold, self.compiled = plant, dt, hold, compiled
+        self._compiled_loop = None
+        self._noise_table = law.noise
         self._noise = None if law.noise is None else law.noise.tolist()
         self._noise_rate = law.noise_rate
         self._lim = law.limits or (math.inf, math.inf)
@@ -46,6 +51,11 @@ class ControllerFmuLoop:
                         if n in MEASURED_NAMES]
         self._from_r = [(i, COLUMN_INDEX[n]) for i, n in enumerate(names)
                         if n not in MEASURED_NAMES]
+        self._sources = [0] * len(names)  # for the compiled loop: y index, or -1 - column
+        for i, j in self._from_y:
+            self._sources[i] = j
+        for i, j in self._from_r:
+            self._sources[i] = -1 - j
         self.instance = None
         self.held = [0.0, 0.0]
 
@@ -54,14 +64,17 @@ class ControllerFmuLoop:
         try:
             if self.instance is None:
                 self.instance = self.controller.open()
+                self._compiled_loop = None  # bound to the instance's addresses
             self.instance.initialize(self.controller.parameter_values())
         except ControllerFmuFailure as exc:
             return str(exc)
+        self._calls = self.instance.step_calls()
         self.held = [0.0, 0.0]
         return ""
 
     def close(self) -> None:
         """Free the instance."""
+        self._compiled_loop = None
         if self.instance is not None:
             self.instance.close()
             self.instance = None
@@ -83,7 +96,7 @@ class ControllerFmuLoop:
     def torque(self, k: int, y, r) -> tuple[int, str, float, float]:
         """Inputs at step k in, torques out: (0, "", tau1, tau2) or (k, what failed, ...)."""
         inst, warning = self.instance, FmiStatus.WARNING
-        write, read, _ = inst.step_calls()
+        write, read, _ = self._calls
         ym, buf = self._measured(k, y), inst.inputs
         for i, j in self._from_y:
             buf[i] = ym[j]
@@ -100,13 +113,16 @@ class ControllerFmuLoop:
         return 0, "", tau1, tau2
 
     def steps(self, k0: int, k1: int, rows, out_log, tau_log, bound2: float,
-              fail: Callable[..., None]) -> int:
+              fail: Callable[..., None], table=None) -> int:
         """Steps [k0, k1); the next k. A failure calls ``fail(k, reason, n_logged, fmu,
-        status)`` as the master's own loop does and returns early."""
+        status)`` as the master's own loop does and returns early. ``rows`` are the
+        reference rows as lists, ``table`` the same as an array (for the compiled loop)."""
+        if self.compiled:
+            return self._compiled_steps(k0, k1, table, out_log, tau_log, bound2, fail)
         read_y, write_u, plant_step = self.plant.step_calls()
         names = self.plant.fmi_names
         y, u, dt, warning = self.plant.outputs, self.plant.inputs, self.dt, int(FmiStatus.WARNING)
-        controller_step = self.instance.step_calls().do_step
+        controller_step = self._calls.do_step
         held, hold, isfinite = self.held, self.hold, math.isfinite
         for k in range(k0, k1):
             t = k * dt
@@ -141,6 +157,43 @@ class ControllerFmuLoop:
                 fail(k, f"{names['step']} failed", k + 1, True)
                 return k + 1
         return k1
+
+    def _compiled_steps(self, k0, k1, table, out_log, tau_log, bound2, fail) -> int:
+        from . import compiled_fmu as c  # numba loads only for runs that use it
+
+        if self._compiled_loop is None:
+            self._compiled_loop = c.CompiledFmuLoop(
+                self.plant.compiled_binding(), self.instance.compiled_binding(),
+                self._sources, self.dt, self._noise_table, self._noise_rate, self._lim,
+                self.hold, table, out_log, tau_log)
+        k, code = self._compiled_loop.run(k0, k1, self.held, math.sqrt(bound2))
+        if code:
+            self._compiled_failure(k, code, fail)
+        return k
+
+    def _compiled_failure(self, k: int, code: int, fail) -> None:
+        """The Python steps' failure for the compiled loop's ``code`` at the returned k."""
+        from . import compiled_fmu as c
+
+        names, loop = self.plant.fmi_names, self._compiled_loop
+        if code == c.GET_FAILED:
+            fail(k, f"{names['get']} failed", k, True)
+        elif code == c.OFF_BOUND:
+            self.plant.outputs[:] = loop.y.tolist()  # what the message names
+            fail(k, None, k)
+        elif code == c.NON_FINITE_TORQUE:
+            tau1, tau2 = (float(v) for v in loop.fail)
+            fail(k, f"non-finite controller torque ({tau1!r}, {tau2!r}); not sent to the "
+                    "FMU", k)
+        elif code == c.SET_FAILED:
+            fail(k, f"{names['set']} of the torques failed", k, True)
+        elif code == c.STEP_FAILED:
+            fail(k - 1, f"{names['step']} failed", k, True)
+        elif code == c.CONTROLLER_STEP_FAILED:
+            fail(k - 1, self.failure("step"), k, False, "error")
+        else:
+            what = "set" if code == c.CONTROLLER_SET_FAILED else "get"
+            fail(k, self.failure(what), k, False, "error")
 
     def final_torque(self, k: int, y, r) -> tuple[float, float] | None:
         """The torque the controller would hold next at the last sample, or None."""

@@ -129,11 +129,14 @@ class Master:
         self._fmu_loop, self.coupling = self._coupling(coupling, loop)
         self._hold = self.coupling == "one-step delay" and self._fmu_loop is None
         self._held = [0.0, 0.0]
-        held_elsewhere = self._fmu_loop is not None or self._hold
-        if held_elsewhere and loop == "compiled":
-            raise ValueError(f"loop='compiled': controller {controller.name!r} runs in the "
-                             "Python loop (a controller FMU, or a delayed coupling)")
-        self._compiled = None if held_elsewhere else self._compiled_loop(loop)
+        if self._hold and loop == "compiled":
+            raise ValueError(f"loop='compiled': controller {controller.name!r} with a delayed "
+                             "coupling runs in the Python loop")
+        if self._fmu_loop is not None:
+            self._compiled = None
+            self.loop = "compiled" if self._fmu_loop.compiled else "python"
+            return
+        self._compiled = None if self._hold else self._compiled_loop(loop)
         self.loop = "python" if self._compiled is None else "compiled"
 
     def _coupling(self, coupling: str | None, loop: str):
@@ -148,7 +151,9 @@ class Master:
             raise ValueError(f"coupling='direct': controller FMU {self.controller.name!r} has "
                              f"no direct feedthrough ({own}); its torques lag a step")
         hold = coupling == "delayed" and own == "direct"
-        fmu_loop = ControllerFmuLoop(law, self.plant, self.dt, hold=hold)
+        compiled = loop == "compiled" or (loop == "auto" and (
+            self.n >= AUTO_COMPILED_STEPS or "numba" in sys.modules))
+        fmu_loop = ControllerFmuLoop(law, self.plant, self.dt, hold=hold, compiled=compiled)
         return fmu_loop, "one-step delay" if hold else own
 
     def _compiled_loop(self, loop: str):
@@ -174,6 +179,11 @@ class Master:
             warnings.warn(f"{exc}; controller {self.controller.name!r} runs in the Python "
                           "loop", RuntimeWarning, stacklevel=3)
             return None
+
+    @functools.cached_property
+    def _table(self) -> np.ndarray:
+        """The reference as one C-contiguous array, as the compiled loops read it."""
+        return np.ascontiguousarray(self.reference.rows, dtype=float)
 
     @functools.cached_property
     def _rows(self) -> list[list[float]]:
@@ -294,8 +304,9 @@ class Master:
     def _steps(self, k0: int, k1: int) -> int:
         """The steps [k0, k1) in the run's loop; returns the next k (k1 unless it failed)."""
         if self._fmu_loop is not None:
-            return self._fmu_loop.steps(k0, k1, self._rows, self._out, self._tau,
-                                        self.divergence_bound ** 2, self._fmu_loop_failed)
+            return self._fmu_loop.steps(k0, k1, None if self._fmu_loop.compiled else self._rows,
+                                        self._out, self._tau, self.divergence_bound ** 2,
+                                        self._fmu_loop_failed, self._table)
         if self._compiled is None:
             return self._python_steps(k0, k1)
         try:

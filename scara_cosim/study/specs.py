@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from collections.abc import Iterable, Mapping
+from pathlib import Path
 
 from scara_cosim.control import (CONTROLLERS, controller_label, design_surface, is_fmu_path,
                                  is_import_path, make_controller)
@@ -49,8 +50,9 @@ class ControllerSpec:
         # A name that does not resolve, or bad gains, fail here, early, in the parent.
         built = self.build()
         if not self.label:
-            label = (f"{built.label}, controller FMU{NOT_THE_PAPERS}"
-                     if is_fmu_path(self.controller) else controller_label(self.controller))
+            label = (f"{built.label}, controller FMU {Path(self.controller).name}"
+                     f"{NOT_THE_PAPERS}" if is_fmu_path(self.controller)
+                     else controller_label(self.controller))
             object.__setattr__(self, "label", label)
 
     def build(self, located: str | None = None):
