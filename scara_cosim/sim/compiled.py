@@ -33,7 +33,7 @@ from scara_cosim.model import INPUT_NAMES, OUTPUT_NAMES, XD, YD, dynamics, traje
 
 __all__ = ["LAW_SIGNATURE", "LawCompileError", "clear_stale_cache", "OK", "GET_FAILED",
            "OFF_BOUND", "NON_FINITE_TORQUE", "SET_FAILED", "STEP_FAILED", "compile_law",
-           "CompiledLoop", "warm_up"]
+           "clip_torques", "CompiledLoop", "warm_up"]
 
 OK, GET_FAILED, OFF_BOUND, NON_FINITE_TORQUE, SET_FAILED, STEP_FAILED = range(6)
 _WARNING = int(FmiStatus.WARNING)  # a status above it fails the run
@@ -116,6 +116,20 @@ def compile_law(law):
 
 
 @numba.njit(cache=True)
+def clip_torques(tau1, tau2, limits, fail):
+    """(code, tau1, tau2): the torques clipped to ``limits``, and NON_FINITE_TORQUE (the
+    pair left in ``fail``) when one is not finite."""
+    lim1, lim2 = limits[0], limits[1]
+    # comparisons keep a NaN torque NaN, as the Python measurement wrapper does
+    tau1 = lim1 if tau1 > lim1 else (-lim1 if tau1 < -lim1 else tau1)
+    tau2 = lim2 if tau2 > lim2 else (-lim2 if tau2 < -lim2 else tau2)
+    if not (math.isfinite(tau1) and math.isfinite(tau2)):
+        fail[0], fail[1] = tau1, tau2
+        return NON_FINITE_TORQUE, tau1, tau2
+    return OK, tau1, tau2
+
+
+@numba.njit(cache=True)
 def _control(k, t, y, rows, law, p, xc, dxc, ym, noise, noise_rate, limits, bound2,
              out_log, tau_log, u, fail):
     """Everything between reading the outputs and setting the torques; a failure code."""
@@ -132,13 +146,9 @@ def _control(k, t, y, rows, law, p, xc, dxc, ym, noise, noise_rate, limits, boun
             ym[i] = y[i] + n[i]
         seen = ym
     tau1, tau2 = law(t, xc, seen, r, p, dxc)
-    lim1, lim2 = limits[0], limits[1]
-    # comparisons keep a NaN torque NaN, as the Python measurement wrapper does
-    tau1 = lim1 if tau1 > lim1 else (-lim1 if tau1 < -lim1 else tau1)
-    tau2 = lim2 if tau2 > lim2 else (-lim2 if tau2 < -lim2 else tau2)
-    if not (math.isfinite(tau1) and math.isfinite(tau2)):
-        fail[0], fail[1] = tau1, tau2
-        return NON_FINITE_TORQUE
+    code, tau1, tau2 = clip_torques(tau1, tau2, limits, fail)
+    if code != OK:
+        return code
     u[0] = tau1
     u[1] = tau2
     tau_log[k, 0] = tau1

@@ -10,8 +10,6 @@ message as its Python steps.
 
 from __future__ import annotations
 
-import math
-
 import numba
 import numpy as np
 from numba.extending import overload
@@ -19,7 +17,7 @@ from numba.extending import overload
 from scara_cosim.fmi import FmiStatus
 from scara_cosim.model import INPUT_NAMES, OUTPUT_NAMES, XD, YD
 
-from .compiled import GET_FAILED, NON_FINITE_TORQUE, OFF_BOUND, OK, SET_FAILED, STEP_FAILED
+from .compiled import GET_FAILED, OFF_BOUND, OK, SET_FAILED, STEP_FAILED, clip_torques
 
 __all__ = ["CONTROLLER_SET_FAILED", "CONTROLLER_GET_FAILED", "CONTROLLER_STEP_FAILED",
            "CompiledFmuLoop"]
@@ -72,13 +70,9 @@ def _inputs(k, t, y, r, ym, sources, cin, noise, noise_rate):
 @numba.njit(cache=True)
 def _torques(k, cout, limits, held, hold, u, tau_log, fail):
     """Clip, check, hold and log the controller's torques; a failure code."""
-    lim1, lim2 = limits[0], limits[1]
-    tau1, tau2 = cout[0], cout[1]
-    tau1 = lim1 if tau1 > lim1 else (-lim1 if tau1 < -lim1 else tau1)
-    tau2 = lim2 if tau2 > lim2 else (-lim2 if tau2 < -lim2 else tau2)
-    if not (math.isfinite(tau1) and math.isfinite(tau2)):
-        fail[0], fail[1] = tau1, tau2
-        return NON_FINITE_TORQUE
+    code, tau1, tau2 = clip_torques(cout[0], cout[1], limits, fail)
+    if code != OK:
+        return code
     if hold:
         tau1, tau2, held[0], held[1] = held[0], held[1], tau1, tau2
     u[0], u[1] = tau1, tau2

@@ -173,21 +173,22 @@ class ControllerFmuLoop:
 
     def _compiled_failure(self, k: int, code: int, fail) -> None:
         """The Python steps' failure for the compiled loop's ``code`` at the returned k."""
+        from . import compiled as p
         from . import compiled_fmu as c
 
         names, loop = self.plant.fmi_names, self._compiled_loop
-        if code == c.GET_FAILED:
+        if code == p.GET_FAILED:
             fail(k, f"{names['get']} failed", k, True)
-        elif code == c.OFF_BOUND:
+        elif code == p.OFF_BOUND:
             self.plant.outputs[:] = loop.y.tolist()  # what the message names
             fail(k, None, k)
-        elif code == c.NON_FINITE_TORQUE:
+        elif code == p.NON_FINITE_TORQUE:
             tau1, tau2 = (float(v) for v in loop.fail)
             fail(k, f"non-finite controller torque ({tau1!r}, {tau2!r}); not sent to the "
                     "FMU", k)
-        elif code == c.SET_FAILED:
+        elif code == p.SET_FAILED:
             fail(k, f"{names['set']} of the torques failed", k, True)
-        elif code == c.STEP_FAILED:
+        elif code == p.STEP_FAILED:
             fail(k - 1, f"{names['step']} failed", k, True)
         elif code == c.CONTROLLER_STEP_FAILED:
             fail(k - 1, self.failure("step"), k, False, "error")
