@@ -155,9 +155,10 @@ def test_the_engine_gives_a_task_whose_workers_died_to_lost_and_goes_on():
                                  lost=lambda index, reason: ("lost", index, reason)))
         assert got[0] == 10 and got[2] == 20 and got[1][:2] == ("lost", 1)
         assert "the worker process running it died 4 times" in got[1][2]
-        with pytest.raises(TaskFailed, match="task 1 failed: the worker process") as info:
-            list(engine.stream(ends_a_worker_on_zero, [(1,), (0,)]))
-        assert info.value.index == 1
+        # alone: a task beside it may die with a worker it shares, and be named instead
+        with pytest.raises(TaskFailed, match="task 0 failed: the worker process") as info:
+            list(engine.stream(ends_a_worker_on_zero, [(0,)]))
+        assert info.value.index == 0
 
 
 def test_a_sweeps_lost_chunk_is_stored_as_error_rows(tmp_path):

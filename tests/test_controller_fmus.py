@@ -70,6 +70,10 @@ def test_the_cli_runs_it_with_its_gains_and_says_the_coupling(controller_fmus, t
     assert main(["run", "--controller", "pd", "--t-end", "2", "--gain", "kp=60,40", "--quiet",
                  "--coupling", "delayed", "--json", str(tmp_path / "pd.json")]) == 0
     assert json.loads((tmp_path / "pd.json").read_text())["ise"] == data["ise"]
+    assert main(["run", "--controller", fmu, "--t-end", "2", "--gain", "kp1=60", "--quiet",
+                 "--loop", "compiled", "--json", str(tmp_path / "compiled.json")]) == 0
+    compiled = json.loads((tmp_path / "compiled.json").read_text())
+    assert (compiled["loop"], compiled["ise"]) == ("compiled", data["ise"])
 
 
 def test_experiments_and_fp_search_on_two_workers_equal_the_built_in_pd(controller_fmus, engine):

@@ -138,3 +138,16 @@ def test_a_shipped_study_runs_by_its_name_from_an_empty_folder(venv, empty):
           "--out", "U", "--quiet", timeout=300)
     summary = json.loads((empty / "U" / "summary.json").read_text())
     assert summary["name"] == "uncertain inertia and friction, noise, saturation"
+
+
+def test_an_exported_controller_runs_back_as_a_controller_fmu(venv, empty):
+    """A user's round trip outside the checkout: export the PD (pythonfmu, hosted by the
+    venv's Python), run it as a controller FMU, and get the built-in PD's indexes."""
+    cli = venv / "bin" / "scara-cosim"
+    _user(venv, empty, cli, "export", "controller", "pd", "--out", "pd.fmu")
+    for controller, result in (("pd.fmu", "fmu.json"), ("pd", "pd.json")):
+        _user(venv, empty, cli, "run", "--controller", controller, "--t-end", "2", "--quiet",
+              "--json", result)
+    fmu, pd = (json.loads((empty / f).read_text()) for f in ("fmu.json", "pd.json"))
+    assert (fmu["controller"], fmu["coupling"]) == ("pd.fmu", "direct")
+    assert (fmu["ise"], fmu["itse"]) == (pd["ise"], pd["itse"])

@@ -89,9 +89,9 @@ def add_cluster_flags(p: argparse.ArgumentParser, one: str = "") -> None:
 def add_loop_flag(p: argparse.ArgumentParser) -> None:
     """``--loop``: which loop makes a run's steps (docs/cli.md)."""
     p.add_argument("--loop", choices=LOOPS, default="auto",
-                   help="compiled: numba's loop (controllers with a compiled law; the others "
-                        "are refused); python: the Python loop; auto (default): compiled "
-                        "where the controller has a compiled law and the run is long enough "
+                   help="compiled: numba's loop (controllers with a compiled law and "
+                        "controller FMUs; the others are refused); python: the Python loop; "
+                        "auto (default): compiled where it can and the run is long enough "
                         "to repay loading numba")
 
 
@@ -99,8 +99,8 @@ def refuse_uncompiled(parser: argparse.ArgumentParser, loop: str, controllers) -
     """Exit 2 before any run when ``--loop compiled`` meets a law without a compiled form."""
     if loop != "compiled":
         return
-    for key, controller in controllers:
-        if controller.compiled_law() is None:
+    for key, controller in controllers:  # a controller FMU has a compiled loop of its own
+        if controller.compiled_law() is None and controller.fmu_law() is None:
             parser.error(f"--loop compiled: controller {key!r} ({type(controller).__name__}) "
                          "has no compiled law; use --loop auto or python, or give it one "
                          "(docs/api.md, 'Your own controller, compiled')")
