@@ -1,6 +1,7 @@
 """Controller FMUs in every study path: a PD built in C equals the built-in PD; refusals and failures, word for word."""
 
 import json
+import re
 from pathlib import Path
 
 import numpy as np
@@ -287,3 +288,13 @@ def test_one_that_does_not_instantiate_ends_only_its_own_run(controller_fmus):
         f"the controller FMU {broken} could not be "
         "instantiated: Failed to instantiate model ([ERROR] logStatusError: fmi2Instantiate: "
         "this variant (noinstance) never instantiates)")
+
+
+def test_one_that_crashes_its_worker_is_a_lost_run_and_the_rest_go_on(controller_fmus, engine):
+    crash = str(controller_fmus("crash"))
+    runs = run_experiment(1, ["pd", crash], quick=True, engine=engine)
+    assert runs["pd"].status == "ok"
+    assert (runs[crash].status, runs[crash].t_fail, len(runs[crash].log)) == ("error", 0.0, 0)
+    assert re.fullmatch(r"the worker process running it died \d+ times \(the controller or the "
+                        r"plant ended the process; nothing of the run was kept\)",
+                        runs[crash].reason), runs[crash].reason

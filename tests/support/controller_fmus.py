@@ -102,6 +102,7 @@ VARIANTS = {v.name: v for v in (
             "outputs are the law of the inputs set before the last doStep"),
     Variant("nostate", ("PD_NOSTATE",), True, False, "cannot get and set its FMU state"),
     Variant("noinstance", ("PD_NOINSTANCE",), True, True, "never instantiates"),
+    Variant("crash", ("PD_CRASH",), True, True, "ends its host process when instantiated"),
 )}
 
 

@@ -8,7 +8,8 @@
  * PD_DELAYED    the outputs are the law of the inputs set before the last doStep (no direct
  *               feedthrough); without it they are the law of the current inputs (feedthrough);
  * PD_NOSTATE    the FMU state functions refuse (canGetAndSetFMUstate="false");
- * PD_NOINSTANCE instantiation fails. */
+ * PD_NOINSTANCE instantiation fails;
+ * PD_CRASH      instantiation ends the host process (abort). */
 
 /* Value references, as tests/support/controller_fmus.py's VARIABLES number them; 0 is FMI 3.0's
  * independent variable time (FMI 2.0 does not declare it). */

@@ -52,6 +52,9 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
                               fmi2String resourceLocation, const fmi2CallbackFunctions *functions,
                               fmi2Boolean visible, fmi2Boolean loggingOn)
 {
+#ifdef PD_CRASH
+    abort(); /* ends the host process: what a crashing controller FMU does to its importer */
+#endif
     (void)resourceLocation;
     (void)visible;
     (void)loggingOn;

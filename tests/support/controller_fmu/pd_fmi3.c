@@ -54,6 +54,9 @@ fmi3Instance fmi3InstantiateCoSimulation(
     size_t nRequiredIntermediateVariables, fmi3InstanceEnvironment instanceEnvironment,
     fmi3LogMessageCallback logMessage, fmi3IntermediateUpdateCallback intermediateUpdate)
 {
+#ifdef PD_CRASH
+    abort(); /* ends the host process: what a crashing controller FMU does to its importer */
+#endif
     (void)resourcePath, (void)visible, (void)loggingOn, (void)earlyReturnAllowed;
     (void)requiredIntermediateVariables, (void)nRequiredIntermediateVariables;
     (void)intermediateUpdate;
