@@ -298,3 +298,33 @@ def test_one_that_crashes_its_worker_is_a_lost_run_and_the_rest_go_on(controller
     assert re.fullmatch(r"the worker process running it died \d+ times \(the controller or the "
                         r"plant ended the process; nothing of the run was kept\)",
                         runs[crash].reason), runs[crash].reason
+
+
+def test_its_parameters_are_gains_on_the_command_line_and_in_a_sweep_spec(controller_fmus,
+                                                                           tmp_path):
+    fmu = str(controller_fmus("feedthrough"))
+    assert main(["experiment", "1", "--quick", "--workers", "1", "--quiet", "--controllers",
+                 f"pd,{fmu}", "--gain", "pd:kp=60,40", "--gain", f"{fmu}:kp1=60",
+                 "--out", str(tmp_path / "x")]) == 0
+    table1 = json.loads((tmp_path / "x" / "table1.json").read_text())
+    assert table1[fmu]["ise"] == table1["pd"]["ise"]
+    unchanged = simulate(make_controller("pd"), experiment(1, quick=True).t_end)
+    assert table1[fmu]["ise"] != unchanged.to_dict()["ise"]  # the gain took effect
+    spec = parse_spec(f"""
+name = "gains"
+controllers = ["pd", "{fmu}"]
+samples = 2
+seed = 1
+t_end = 1.0
+[uncertain.fc1]
+distribution = "uniform"
+low = 0.9
+high = 1.1
+[gains.pd]
+kp = [60.0, 40.0]
+[gains."{fmu}"]
+kp1 = 60.0
+""")
+    run_sweep(spec, tmp_path / "sweep", workers=1, quiet=True, outputs=False)
+    rows = read_runs(tmp_path / "sweep").set_index(["controller", "sample"])
+    assert rows.loc["pd", ["ise_x", "ise_y"]].equals(rows.loc[fmu, ["ise_x", "ise_y"]])

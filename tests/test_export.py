@@ -1,5 +1,7 @@
 """`scara-cosim export`: controller FMUs (pythonfmu) that compute what the Python controller does, and the SSP of the loop under libcosim."""
 
+import concurrent.futures
+import multiprocessing
 import platform
 import xml.etree.ElementTree as ET
 import zipfile
@@ -187,7 +189,10 @@ def test_the_ssp_under_libcosim_is_the_delayed_loop(tmp_path, fmu_path):
 
     t_end = 130.0
     ssp = export_ssp(controller_spec("pd"), tmp_path / "loop.ssp", fmu_path, t_end=t_end)
-    by_libcosim = np.array(_run_libcosim(ssp, t_end))
+    # in a child process: an FMU that fails fatally makes libcosim abort its host
+    context = multiprocessing.get_context("spawn")
+    with concurrent.futures.ProcessPoolExecutor(1, mp_context=context) as child:
+        by_libcosim = np.array(child.submit(_run_libcosim, ssp, t_end).result(timeout=300))
     delayed = simulate(make_controller("pd"), t_end, coupling="delayed").log.outputs[-1]
     undelayed = simulate(make_controller("pd"), t_end).log.outputs[-1]
     diff = np.abs(by_libcosim[:2] - delayed[:2])

@@ -75,7 +75,8 @@ class ScaraController(Fmi2Slave):
             self._tau = tuple(self.controller.torque(self.time, self.xc, self.y, self.r))
         return self._tau
 
-    def setup_experiment(self, start_time: float):
+    def setup_experiment(self, start_time: float, stop_time=None, tolerance=None):
+        # pythonfmu 0.7 passes the stop time and tolerance too; 0.6 only the start
         self.time = float(start_time)
         self._tau = None
 

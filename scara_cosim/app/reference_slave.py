@@ -72,7 +72,8 @@ class ScaraReference(Fmi2Slave):
             first = k
         return rows[k - first].tolist()
 
-    def setup_experiment(self, start_time: float):
+    def setup_experiment(self, start_time: float, stop_time=None, tolerance=None):
+        # pythonfmu 0.7 passes the stop time and tolerance too; 0.6 only the start
         self.time = float(start_time)
         self._row = None
 
