@@ -1,6 +1,7 @@
 """Controller FMUs in every study path: a PD built in C equals the built-in PD; refusals and failures, word for word."""
 
 import json
+import shutil
 import re
 from pathlib import Path
 
@@ -328,3 +329,19 @@ kp1 = 60.0
     run_sweep(spec, tmp_path / "sweep", workers=1, quiet=True, outputs=False)
     rows = read_runs(tmp_path / "sweep").set_index(["controller", "sample"])
     assert rows.loc["pd", ["ise_x", "ise_y"]].equals(rows.loc[fmu, ["ise_x", "ise_y"]])
+
+
+def test_a_worker_builds_a_swept_gain_on_its_own_copy_alone(controller_fmus, tmp_path, fmu_path):
+    """A worker on another machine has its copy, not the path the client was given."""
+    from scara_cosim.engine import WorkerContext
+    from scara_cosim.study import as_spec
+    from scara_cosim.sweep import law
+
+    given, copy = tmp_path / "given.fmu", tmp_path / "copy.fmu"
+    shutil.copy(controller_fmus("feedthrough"), given)
+    shutil.copy(given, copy)
+    spec = as_spec(str(given))
+    given.unlink()
+    controller = law(WorkerContext(fmu_path), spec, (("kp1", 60.0),), located=str(copy))
+    assert (controller.name, controller.path) == (str(given), str(copy))
+    assert controller.parameter_values() == {"kp1": 60.0}
