@@ -138,13 +138,15 @@ class CompiledFmuLoop:
 
     def __init__(self, plant, controller, sources, dt: float, noise, noise_rate: float,
                  limits, hold: bool, rows, out_log, tau_log) -> None:
-        self._plant = self._calls(plant.functions, plant.component, plant.vr_out, plant.vr_in,
-                                  plant.step_outputs, (plant.functions.get, plant.functions.set))
-        self._controller = self._calls(controller.functions, controller.component,
-                                       controller.vr_in, controller.vr_out,
-                                       controller.step_outputs,
-                                       (controller.functions.set, controller.functions.get))
-        self._keep = (plant, controller)
+        # the value references stay alive with the loop: the tuples hold their addresses
+        self._vrs = [np.array(v, dtype=np.uint32) for v in
+                     (plant.vr_out, plant.vr_in, controller.vr_in, controller.vr_out)]
+        p_out, p_in, c_in, c_out = (v.ctypes.data for v in self._vrs)
+        pf, cf = plant.functions, controller.functions
+        self._plant = (pf.get, pf.set, pf.step, plant.component, p_out, p_in,
+                       np.array(plant.step_outputs, dtype=np.int64))
+        self._controller = (cf.set, cf.get, cf.step, controller.component, c_in, c_out,
+                            np.array(controller.step_outputs, dtype=np.int64))
         self.sources = np.array(sources, dtype=np.int64)
         self.dt, self.hold = float(dt), bool(hold)
         self.noise = (np.zeros((0, 4)) if noise is None
@@ -157,12 +159,6 @@ class CompiledFmuLoop:
         self.fail = np.zeros(2)  # a non-finite torque pair
         self._buffers = (self.y, np.zeros(_N_OUT), self.u, np.zeros(max(1, len(sources))),
                          np.zeros(2), self.held, self.fail)
-
-    def _calls(self, functions, component, first_vr, second_vr, step_outputs, values):
-        vrs = [np.array(v, dtype=np.uint32) for v in (first_vr, second_vr)]
-        self.__dict__.setdefault("_vr_arrays", []).extend(vrs)  # alive while the loop is
-        return (*values, functions.step, component, vrs[0].ctypes.data, vrs[1].ctypes.data,
-                np.array(step_outputs, dtype=np.int64))
 
     def run(self, k0: int, k1: int, held: list[float], bound: float) -> tuple[int, int]:
         """Steps k0..k1-1 from the held torque ``held`` (updated in place); (next k, code)."""

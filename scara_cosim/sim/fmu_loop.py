@@ -30,6 +30,9 @@ class ControllerFmuLoop:
         The controller FMU and the noise and saturation around it.
     plant : Plant
     dt : float
+    held : list of 2 float
+        The master's torque a one-step delay applies next, shared (snapshots and
+        restores are the master's).
     hold : bool
         Apply each torque one step later (the master's own one-step delay, for a
         controller FMU with direct feedthrough); 0 on the first step.
@@ -37,11 +40,12 @@ class ControllerFmuLoop:
         Make the steps in numba's loop (:mod:`.compiled_fmu`), the same numbers.
     """
 
-    def __init__(self, law: FmuLaw, plant: Plant, dt: float, hold: bool = False,
-                 compiled: bool = False) -> None:
+    def __init__(self, law: FmuLaw, plant: Plant, dt: float, held: list[float],
+                 hold: bool = False, compiled: bool = False) -> None:
         self.controller = law.adapter
-        self.plant, self.dt, self.hold, self.compiled = plant, dt, hold, compiled
-        self._compiled_loop = None
+        self.plant, self.dt, self.held, self.hold = plant, dt, held, hold
+        self.compiled = compiled
+        self.compiled_loop = None  # made on the first compiled steps
         self._noise_table = law.noise
         self._noise = None if law.noise is None else law.noise.tolist()
         self._noise_rate = law.noise_rate
@@ -57,24 +61,22 @@ class ControllerFmuLoop:
         for i, j in self._from_r:
             self._sources[i] = -1 - j
         self.instance = None
-        self.held = [0.0, 0.0]
 
     def start(self) -> str:
         """Open (once) and initialise the instance; "" or why it failed."""
         try:
             if self.instance is None:
                 self.instance = self.controller.open()
-                self._compiled_loop = None  # bound to the instance's addresses
+                self.compiled_loop = None  # bound to the instance's addresses
             self.instance.initialize(self.controller.parameter_values())
         except ControllerFmuFailure as exc:
             return str(exc)
         self._calls = self.instance.step_calls()
-        self.held = [0.0, 0.0]
         return ""
 
     def close(self) -> None:
         """Free the instance."""
-        self._compiled_loop = None
+        self.compiled_loop = None
         if self.instance is not None:
             self.instance.close()
             self.instance = None
@@ -113,12 +115,10 @@ class ControllerFmuLoop:
         return 0, "", tau1, tau2
 
     def steps(self, k0: int, k1: int, rows, out_log, tau_log, bound2: float,
-              fail: Callable[..., None], table=None) -> int:
-        """Steps [k0, k1); the next k. A failure calls ``fail(k, reason, n_logged, fmu,
-        status)`` as the master's own loop does and returns early. ``rows`` are the
-        reference rows as lists, ``table`` the same as an array (for the compiled loop)."""
-        if self.compiled:
-            return self._compiled_steps(k0, k1, table, out_log, tau_log, bound2, fail)
+              fail: Callable[..., None]) -> int:
+        """Steps [k0, k1) in Python; the next k. A failure calls ``fail(k, reason,
+        n_logged, fmu, status)`` as the master's own loop does and returns early. ``rows``
+        are the reference rows as lists."""
         read_y, write_u, plant_step = self.plant.step_calls()
         names = self.plant.fmi_names
         y, u, dt, warning = self.plant.outputs, self.plant.inputs, self.dt, int(FmiStatus.WARNING)
@@ -158,43 +158,27 @@ class ControllerFmuLoop:
                 return k + 1
         return k1
 
-    def _compiled_steps(self, k0, k1, table, out_log, tau_log, bound2, fail) -> int:
-        from . import compiled_fmu as c  # numba loads only for runs that use it
+    def compiled_steps(self, k0: int, k1: int, table, out_log, tau_log,
+                       bound: float) -> tuple[int, int]:
+        """Steps [k0, k1) in numba's loop: (next k, failure code of
+        :mod:`.compiled` or :mod:`.compiled_fmu`). ``table`` is the reference as an array."""
+        from . import compiled_fmu  # numba loads only for runs that use it
 
-        if self._compiled_loop is None:
-            self._compiled_loop = c.CompiledFmuLoop(
+        if self.compiled_loop is None:
+            self.compiled_loop = compiled_fmu.CompiledFmuLoop(
                 self.plant.compiled_binding(), self.instance.compiled_binding(),
                 self._sources, self.dt, self._noise_table, self._noise_rate, self._lim,
                 self.hold, table, out_log, tau_log)
-        k, code = self._compiled_loop.run(k0, k1, self.held, math.sqrt(bound2))
-        if code:
-            self._compiled_failure(k, code, fail)
-        return k
+        return self.compiled_loop.run(k0, k1, self.held, bound)
 
-    def _compiled_failure(self, k: int, code: int, fail) -> None:
-        """The Python steps' failure for the compiled loop's ``code`` at the returned k."""
-        from . import compiled as p
+    def call_failure(self, k: int, code: int) -> tuple[int, str]:
+        """When and why a call of the controller FMU's own failed, for the compiled loop's
+        ``code`` at the k it returned (a failed doStep returns the step after it)."""
         from . import compiled_fmu as c
 
-        names, loop = self.plant.fmi_names, self._compiled_loop
-        if code == p.GET_FAILED:
-            fail(k, f"{names['get']} failed", k, True)
-        elif code == p.OFF_BOUND:
-            self.plant.outputs[:] = loop.y.tolist()  # what the message names
-            fail(k, None, k)
-        elif code == p.NON_FINITE_TORQUE:
-            tau1, tau2 = (float(v) for v in loop.fail)
-            fail(k, f"non-finite controller torque ({tau1!r}, {tau2!r}); not sent to the "
-                    "FMU", k)
-        elif code == p.SET_FAILED:
-            fail(k, f"{names['set']} of the torques failed", k, True)
-        elif code == p.STEP_FAILED:
-            fail(k - 1, f"{names['step']} failed", k, True)
-        elif code == c.CONTROLLER_STEP_FAILED:
-            fail(k - 1, self.failure("step"), k, False, "error")
-        else:
-            what = "set" if code == c.CONTROLLER_SET_FAILED else "get"
-            fail(k, self.failure(what), k, False, "error")
+        if code == c.CONTROLLER_STEP_FAILED:
+            return k - 1, self.failure("step")
+        return k, self.failure("set" if code == c.CONTROLLER_SET_FAILED else "get")
 
     def final_torque(self, k: int, y, r) -> tuple[float, float] | None:
         """The torque the controller would hold next at the last sample, or None."""
@@ -209,11 +193,10 @@ class ControllerFmuLoop:
             return None
         return self.instance.get_state()
 
-    def restore(self, state, held) -> None:
-        """Back to a snapshot of :meth:`snapshot` with the held torque."""
+    def restore(self, state) -> None:
+        """Back to a snapshot of :meth:`snapshot`."""
         if state is not None:
             self.instance.set_state(state)
-        self.held[:] = held
 
     def free_state(self, state) -> None:
         """Release a snapshot."""

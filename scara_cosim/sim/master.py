@@ -1,4 +1,4 @@
-"""Fixed-step co-simulation master: zero-order hold between a Python controller and the plant FMU."""
+"""Fixed-step co-simulation master: zero-order hold between a controller (Python or an FMU) and the plant FMU."""
 
 from __future__ import annotations
 
@@ -85,9 +85,9 @@ class Master:
     params : PlantParameters, optional
         Kinematics for the reference; nominal when omitted.
     loop : str
-        One of :data:`LOOPS`. "compiled" refuses a controller without a compiled law
-        (ValueError), a controller FMU and a delayed coupling; :attr:`loop` says which
-        loop runs.
+        One of :data:`LOOPS`. "compiled" refuses a Python controller without a compiled
+        law, and one with a delayed coupling (ValueError); a controller FMU has a compiled
+        loop of its own. :attr:`loop` says which loop runs.
     coupling : str, optional
         One of :data:`COUPLINGS`; by default the controller's own: direct for a Python
         controller or a controller FMU with direct feedthrough, delayed for one without.
@@ -126,9 +126,9 @@ class Master:
         self._fail: tuple[float, str, int, str] | None = None  # t, reason, logged, status
         self.fp, self.t_perturb = 1.0, 0.0
         self._snapshots: list[Snapshot] = []
+        self._held = [0.0, 0.0]  # the torque a one-step delay applies next (either loop's)
         self._fmu_loop, self.coupling = self._coupling(coupling, loop)
         self._hold = self.coupling == "one-step delay" and self._fmu_loop is None
-        self._held = [0.0, 0.0]
         if self._hold and loop == "compiled":
             raise ValueError(f"loop='compiled': controller {controller.name!r} with a delayed "
                              "coupling runs in the Python loop")
@@ -151,10 +151,14 @@ class Master:
             raise ValueError(f"coupling='direct': controller FMU {self.controller.name!r} has "
                              f"no direct feedthrough ({own}); its torques lag a step")
         hold = coupling == "delayed" and own == "direct"
-        compiled = loop == "compiled" or (loop == "auto" and (
-            self.n >= AUTO_COMPILED_STEPS or "numba" in sys.modules))
-        fmu_loop = ControllerFmuLoop(law, self.plant, self.dt, hold=hold, compiled=compiled)
+        fmu_loop = ControllerFmuLoop(law, self.plant, self.dt, self._held, hold=hold,
+                                     compiled=self._compiles(loop))
         return fmu_loop, "one-step delay" if hold else own
+
+    def _compiles(self, loop: str) -> bool:
+        """Whether ``loop`` makes this run's steps compiled, for a controller that can be."""
+        return loop == "compiled" or (loop == "auto" and (
+            self.n >= AUTO_COMPILED_STEPS or "numba" in sys.modules))
 
     def _compiled_loop(self, loop: str):
         """The run's compiled loop, or None for the Python one."""
@@ -165,14 +169,13 @@ class Master:
             raise ValueError(f"loop='compiled': controller {self.controller.name!r} "
                              f"({type(self.controller).__name__}) has no compiled law "
                              "(docs/api.md, 'Your own controller, compiled')")
-        if loop == "auto" and self.n < AUTO_COMPILED_STEPS and "numba" not in sys.modules:
+        if not self._compiles(loop):
             return None
         from . import compiled  # numba loads only for runs that use it
 
         try:
             return compiled.CompiledLoop(self.plant.compiled_binding(), law, self.dt,
-                                         np.ascontiguousarray(self.reference.rows, dtype=float),
-                                         self._out, self._tau)
+                                         self._table, self._out, self._tau)
         except compiled.LawCompileError as exc:
             if loop == "compiled":
                 raise
@@ -200,7 +203,8 @@ class Master:
                               overrides=overrides)
         self.fp, self.t_perturb = float(fp), float(t_perturb)
         self._xc = [float(v) for v in self.controller.initial_state()]
-        self._k, self._fail, self._held = 0, None, [0.0, 0.0]
+        self._k, self._fail = 0, None
+        self._held[:] = (0.0, 0.0)
         if self._fmu_loop is not None:
             reason = self._fmu_loop.start()
             if reason:  # this run ends here; a batch goes on with the next
@@ -214,11 +218,10 @@ class Master:
 
     def snapshot(self) -> Snapshot:
         """Capture plant, controller and log at the current point (see :meth:`restore`)."""
-        k = self._k
-        fmu_loop = self._fmu_loop
-        held = tuple(self._held if fmu_loop is None else fmu_loop.held)
+        k, fmu_loop = self._k, self._fmu_loop
         snap = Snapshot(k=k, fmu_state=self.plant.get_state(), xc=tuple(self._xc),
-                        outputs=self._out[:k].copy(), torque=self._tau[:k].copy(), held=held,
+                        outputs=self._out[:k].copy(), torque=self._tau[:k].copy(),
+                        held=tuple(self._held),
                         controller_state=None if fmu_loop is None else fmu_loop.snapshot())
         self._snapshots.append(snap)
         return snap
@@ -240,7 +243,7 @@ class Master:
         self._k, self._fail = snap.k, None
         self._held[:] = snap.held
         if self._fmu_loop is not None:
-            self._fmu_loop.restore(snap.controller_state, snap.held)
+            self._fmu_loop.restore(snap.controller_state)
         changes = {}
         if fp is not None:
             changes["FP"] = self.fp = float(fp)
@@ -303,18 +306,23 @@ class Master:
 
     def _steps(self, k0: int, k1: int) -> int:
         """The steps [k0, k1) in the run's loop; returns the next k (k1 unless it failed)."""
-        if self._fmu_loop is not None:
-            return self._fmu_loop.steps(k0, k1, None if self._fmu_loop.compiled else self._rows,
-                                        self._out, self._tau, self.divergence_bound ** 2,
-                                        self._fmu_loop_failed, self._table)
-        if self._compiled is None:
+        fmu_loop, loop = self._fmu_loop, self._compiled
+        if fmu_loop is not None and not fmu_loop.compiled:
+            return fmu_loop.steps(k0, k1, self._rows, self._out, self._tau,
+                                  self.divergence_bound ** 2, self._fmu_loop_failed)
+        if fmu_loop is not None:
+            k, code = fmu_loop.compiled_steps(k0, k1, self._table, self._out, self._tau,
+                                              self.divergence_bound)
+            loop = fmu_loop.compiled_loop
+        elif loop is None:
             return self._python_steps(k0, k1)
-        try:
-            k, code = self._compiled.run(k0, k1, self._xc, self.divergence_bound)
-        except Exception as exc:  # a law's IndexError from numba's bound check
-            return self._controller_raised(int(self._compiled.fail[2]), exc)
+        else:
+            try:
+                k, code = loop.run(k0, k1, self._xc, self.divergence_bound)
+            except Exception as exc:  # a law's IndexError from numba's bound check
+                return self._controller_raised(int(loop.fail[2]), exc)
         if code:
-            self._compiled_failure(k, code)
+            self._compiled_failure(k, code, loop)
         return k
 
     def _fmu_loop_failed(self, k: int, reason: str | None, n_logged: int, fmu: bool = False,
@@ -323,8 +331,9 @@ class Master:
         self._fail_at(k, self._output_problem() if reason is None else reason, n_logged,
                       fmu=fmu, status=status)
 
-    def _compiled_failure(self, k: int, code: int) -> None:
-        """The same failure as the Python loop reports for the compiled loop's ``code``."""
+    def _compiled_failure(self, k: int, code: int, loop) -> None:
+        """The same failure as the Python loops report for a compiled loop's ``code`` (its
+        ``y`` the last outputs read, its ``fail`` a non-finite torque pair)."""
         from . import compiled as c
 
         names = self.plant.fmi_names
@@ -332,16 +341,19 @@ class Master:
             self._fail_at(k, f"{names['get']} failed", k, fmu=True)
         elif code == c.OFF_BOUND:
             # the message names the outputs the plant's buffer holds in the Python loop
-            self.plant.outputs[:] = self._compiled.y.tolist()
+            self.plant.outputs[:] = loop.y.tolist()
             self._fail_at(k, self._output_problem(), k)
         elif code == c.NON_FINITE_TORQUE:
-            tau1, tau2 = (float(v) for v in self._compiled.fail[:2])
+            tau1, tau2 = (float(v) for v in loop.fail[:2])
             self._fail_at(k, f"non-finite controller torque ({tau1!r}, {tau2!r}); "
                           "not sent to the FMU", k)
         elif code == c.SET_FAILED:
             self._fail_at(k, f"{names['set']} of the torques failed", k, fmu=True)
-        else:
+        elif code == c.STEP_FAILED:
             self._fail_at(k - 1, f"{names['step']} failed", k, fmu=True)
+        else:  # a call of the controller FMU's own
+            k_fail, reason = self._fmu_loop.call_failure(k, code)
+            self._fail_at(k_fail, reason, k, status="error")
 
     def _python_steps(self, k0: int, k1: int) -> int:
         """The per-step loop over [k0, k1) in Python."""
