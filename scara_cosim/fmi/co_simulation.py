@@ -189,12 +189,6 @@ class Plant(FmuInstance):
         self._call(self.c_name("reset"), self._fmu.reset)
         self._initialized = False
 
-    def _call(self, what: str, fn: Callable, *args):
-        try:
-            return fn(*args)
-        except FMICallException:
-            raise PlantError(self._failure(f"{what} failed")) from None
-
     # -- values -----------------------------------------------------------------------
 
     def set_values(self, values: Mapping[str, float]) -> None:
@@ -239,18 +233,6 @@ class Plant(FmuInstance):
 
     # -- FMU state ----------------------------------------------------------------------
 
-    def get_state(self):
-        """Snapshot of the FMU's complete state (fmi2GetFMUstate); free it with free_state."""
-        return self._state_call("get_state")
-
-    def set_state(self, state) -> None:
-        """Restore a snapshot taken by :meth:`get_state` or :meth:`deserialize`."""
-        self._state_call("set_state", state)
-
-    def free_state(self, state) -> None:
-        """Release a snapshot."""
-        self._state_call("free_state", state)
-
     def serialize(self, state) -> bytes:
         """Serialise a snapshot to bytes (e.g. to send it to another process)."""
         return self._state_call("serialize", state)
@@ -258,6 +240,3 @@ class Plant(FmuInstance):
     def deserialize(self, data: bytes):
         """Turn bytes from :meth:`serialize` back into a snapshot of this FMU."""
         return self._state_call("deserialize", data)
-
-    def _state_call(self, what: str, *args):
-        return self._call(self.c_name(what), self._fmi, what, *args)

@@ -262,6 +262,8 @@ class ControllerInstance(FmuInstance):
         If the FMU's library does not load or its instantiate fails (with its log).
     """
 
+    error = ControllerFmuFailure  # what its failed state and reset calls raise
+
     def __init__(self, description: ControllerDescription, instance_name: str = "controller",
                  shown_as: str | None = None) -> None:
         self.description = description
@@ -326,22 +328,3 @@ class ControllerInstance(FmuInstance):
                 f"the controller FMU {self.shown_as} failed to initialise: "
                 f"{exc}")) from None
         self._initialized = True
-
-    def get_state(self):
-        """Snapshot of its state (GetFMUstate); only when ``description.can_snapshot``."""
-        return self._checked("get_state")
-
-    def set_state(self, state) -> None:
-        """Restore a snapshot of :meth:`get_state`."""
-        self._checked("set_state", state)
-
-    def free_state(self, state) -> None:
-        """Release a snapshot."""
-        self._checked("free_state", state)
-
-    def _checked(self, what: str, *args):
-        try:
-            return self._fmi(what, *args)
-        except FMICallException:
-            raise ControllerFmuFailure(self._failure(f"{self.c_name(what)} of the controller "
-                                                     "FMU failed")) from None

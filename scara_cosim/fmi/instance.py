@@ -7,6 +7,7 @@ import enum
 import os
 import shutil
 import threading
+from collections.abc import Callable
 from functools import lru_cache
 from pathlib import Path
 
@@ -136,6 +137,9 @@ class FmuInstance:
         If the FMU is of another FMI version.
     """
 
+    #: What a failed call outside the step loop raises (a subclass may raise its own).
+    error: type[Exception] = PlantError
+
     def __init__(self, path, instance_name: str, interface: str) -> None:
         directory, md = unpacked_fmu(path)
         self.model_description = md
@@ -204,6 +208,28 @@ class FmuInstance:
         # finished text (with '%' doubled), which needs no formatting.
         self._logger_ref = logger  # keep the closure alive as long as the FMU
         return cb
+
+    def _call(self, what: str, fn: Callable, *args):
+        """``fn(*args)``, a failure raised as :attr:`error` naming ``what`` and the log."""
+        try:
+            return fn(*args)
+        except FMICallException:
+            raise self.error(self._failure(f"{what} failed")) from None
+
+    def _state_call(self, what: str, *args):
+        return self._call(self.c_name(what), self._fmi, what, *args)
+
+    def get_state(self):
+        """Snapshot of the FMU's complete state (fmi2GetFMUstate); free it with free_state."""
+        return self._state_call("get_state")
+
+    def set_state(self, state) -> None:
+        """Restore a snapshot taken by :meth:`get_state` (or the plant's deserialize)."""
+        self._state_call("set_state", state)
+
+    def free_state(self, state) -> None:
+        """Release a snapshot."""
+        self._state_call("free_state", state)
 
     def value_reference(self, name: str) -> int:
         """Value reference of the variable ``name``.

@@ -15,7 +15,7 @@ from pathlib import Path
 from ..control import is_fmu_path
 from ..model import ParameterError, check_parameter, parameter_variables
 from ..sim import DEFAULT_DIVERGENCE_BOUND, DEFAULT_DT
-from ..study import EXPERIMENTS, TOLERATED_ERROR, apply_gain_changes, as_spec, study_specs
+from ..study import EXPERIMENTS, TOLERATED_ERROR, apply_gain_changes, study_specs
 from .sampling import DISTRIBUTIONS, factor_bounds
 
 __all__ = ["SpecError", "Uncertain", "SweepSpec", "parse_spec", "load_spec", "ENGINE_VERSION",
@@ -47,12 +47,6 @@ class SpecError(ValueError):
 @lru_cache(maxsize=1)
 def _study() -> dict:
     return {s.key: s for s in study_specs()}
-
-
-def _spec_of(key: str):
-    """The study's spec of ``key``, or that of the controller FMU the key is the path of."""
-    found = _study().get(key)
-    return as_spec(key) if found is None else found
 
 
 @dataclasses.dataclass(frozen=True)
@@ -126,7 +120,7 @@ class SweepSpec:
         """The study's ControllerSpec of ``key`` with this spec's fixed gain changes
         (labelled with them, as ``--gain`` labels a changed controller)."""
         changes = dict(dict(self.gains).get(key, ()))
-        return apply_gain_changes([_spec_of(key)], {key: changes} if changes else {})[0]
+        return apply_gain_changes(study_specs([key]), {key: changes} if changes else {})[0]
 
     def grid_of(self, key: str) -> list[dict]:
         """The grid points of controller ``key``: dicts with "dt" and gridded gains."""
@@ -224,7 +218,7 @@ def _controllers(data: Mapping) -> tuple[str, ...]:
     for k in keys:
         if is_fmu_path(k):
             try:
-                as_spec(k)
+                study_specs([k])
             except ValueError as exc:  # the FMU does not meet the controller interface
                 raise SpecError(f"controllers: {exc}") from None
         elif k not in accepted:
@@ -236,7 +230,7 @@ def _controllers(data: Mapping) -> tuple[str, ...]:
 
 
 def _check_gains(key: str, gains: Mapping, where: str) -> None:
-    spec = _spec_of(key)
+    spec = study_specs([key])[0]
     try:
         spec.with_gains(**gains)
     except (TypeError, ValueError) as exc:
