@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
@@ -12,12 +13,14 @@ from scara_cosim.control import is_fmu_path
 from scara_cosim.fmi import resolve_fmu
 from scara_cosim.model import fp_ceiling
 from scara_cosim.report import Drawer, Heading, Table, Text, to_markdown
-from scara_cosim.sim import write_json
+from scara_cosim.sim import DEFAULT_DT, write_json
 from scara_cosim.study import PAPER_FP_TOLERATED, as_spec, study_specs
 
 from . import pole_figures
 from .fp_stability import FpRow, StabilityLimit, fp_table, time_domain_limits
 from .linearisation import ANALYSED_CONTROLLERS, ControllerPoles, linearisation_points
+from .sampled_report import sampled_blocks
+from .sampled_write import write_sampled
 from .settings import analysis_sizes
 from .surface import analyse_surface, surface_gains
 from .tasks import Mapper, analyse_loops, in_place
@@ -83,8 +86,10 @@ def _fp_table_entry(r: FpRow, limit: StabilityLimit) -> dict:
 def write_analysis(out_dir: str | Path, quick: bool = False,
                    controllers: Sequence = ANALYSED_CONTROLLERS,
                    robustness: Mapping | None = None, *, fmu: str | Path | None = None,
-                   mapper: Mapper | None = None, drawer: Drawer | None = None) -> dict:
-    """Compute the surface, nominal poles and FP sweep; write poles.json, PNGs, analysis.md.
+                   mapper: Mapper | None = None, drawer: Drawer | None = None,
+                   dts: Sequence[float] = (DEFAULT_DT,), loop: str = "auto") -> dict:
+    """Compute the surface, poles, FP sweep and sampled loops; write poles.json,
+    sampled.json, PNGs, analysis.md.
 
     Parameters
     ----------
@@ -106,52 +111,88 @@ def write_analysis(out_dir: str | Path, quick: bool = False,
     drawer : Drawer, optional
         Draws the figures (:class:`scara_cosim.report.drawing.Drawer`); here, before
         returning, when omitted.
+    dts : sequence of float
+        Sample times of the sampled loops (:mod:`analysis.sampled_write`); the first is
+        the run's: the margins against FP, the FP limit and the checks use it.
+    loop : str
+        Which loop makes the steps of the checks' runs (:data:`scara_cosim.sim.master.LOOPS`).
 
     Returns
     -------
     dict
-        The content of poles.json, plus ``"files"``: the paths written (the figures'
-        once ``drawer`` has drawn them).
+        The content of poles.json, plus ``"sampled"``: sampled.json's, and ``"files"``:
+        the paths written (the figures' once ``drawer`` has drawn them).
     """
+    dts = _sample_times(dts)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     size = dict(analysis_sizes(quick))
     fmu = str(resolve_fmu(fmu))
     points = linearisation_points(size["n_points"])
-    paper_smcd, designed_smcd = (s.build() for s in study_specs(["smcd", "smcd-designed"]))
-    surface = analyse_surface(**surface_gains(paper_smcd))
-    designed = analyse_surface(**surface_gains(designed_smcd))
     specs = [as_spec(c) for c in controllers]
     # python-control needs the law as Python; a controller FMU keeps its states inside
     not_analysed = {s.key: NOT_ANALYSED_FMU for s in specs if is_fmu_path(s.controller)}
     specs = [s for s in specs if s.key not in not_analysed]
     ceiling = fp_ceiling()
     fps = np.linspace(1.0, ceiling - 0.01, size["n_fp"])
-    loops = analyse_loops(specs, points, fps, size["tol"], mapper or in_place(fmu))
-    nominal, sweeps, limits = loops.nominal, loops.sweeps, loops.limits
+    mapper = mapper or in_place(fmu)
+    loops = analyse_loops(specs, points, fps, size["tol"], mapper)
+    limits = loops.limits
     td = time_domain_limits(_load_robustness(out, robustness))
     table = fp_table(limits, td, {s.key: PAPER_FP_TOLERATED.get(s.controller) if s.paper
                                   else None for s in specs})
 
-    files = _plot(out, nominal, sweeps, limits, drawer or Drawer(background=False))
-    data = {
-        "surface": {"paper": surface.to_dict(), "designed": designed.to_dict()},
+    drawer = drawer or Drawer(background=False)
+    files = _plot(out, loops.nominal, loops.sweeps, limits, drawer)
+    data = _poles_content(points, ceiling, loops, table, not_analysed,
+                          {"quick": bool(quick), **size})
+    files["poles"] = write_json(out / "poles.json", data)
+    data["sampled"], sampled_files = write_sampled(
+        out, specs, points, fps, quick=quick, dts=dts, tol=size["tol"],
+        ceiling=ceiling, continuous={k: lim.fp_limit for k, lim in limits.items()},
+        searched=td, mapper=mapper, drawer=drawer, loop=loop)
+    files.update(sampled_files)
+    files["markdown"] = out / "analysis.md"
+    files["markdown"].write_text(to_markdown(analysis_blocks(data)
+                                             + sampled_blocks(data["sampled"])),
+                                 encoding="utf-8")
+    data["files"] = {k: str(v) for k, v in files.items()}
+    return data
+
+
+def _poles_content(points, ceiling: float, loops, table, not_analysed: Mapping,
+                   settings: Mapping) -> dict:
+    """poles.json's content (docs/result-files.md)."""
+    nominal, sweeps, limits = loops.nominal, loops.sweeps, loops.limits
+    return {
+        "surface": _surfaces(),
         "points_t": [p.t for p in points],
         "fp_ceiling": ceiling,
         "nominal": {n: _nominal_entry(cp) for n, cp in nominal.items()},
         "fp_sweep": {n: {"fp": list(sw.fps), "max_real": sw.max_real.tolist()}
                      for n, sw in sweeps.items()},
         "fp_table": [_fp_table_entry(r, limits[r.controller]) for r in table],
-        "not_analysed": not_analysed,
-        "settings": {"quick": bool(quick), **size,
+        "not_analysed": dict(not_analysed),
+        "settings": {**settings,
                      **_differencing([*nominal.values(), *(cp for sw in sweeps.values()
                                                            for cp in sw.poles)])},
     }
-    files["poles"] = write_json(out / "poles.json", data)
-    files["markdown"] = out / "analysis.md"
-    files["markdown"].write_text(to_markdown(analysis_blocks(data)), encoding="utf-8")
-    data["files"] = {k: str(v) for k, v in files.items()}
-    return data
+
+
+def _surfaces() -> dict:
+    """poles.json's ``surface``: the SMCD surface with the paper's and the designed gains."""
+    paper, designed = (s.build() for s in study_specs(["smcd", "smcd-designed"]))
+    return {"paper": analyse_surface(**surface_gains(paper)).to_dict(),
+            "designed": analyse_surface(**surface_gains(designed)).to_dict()}
+
+
+def _sample_times(dts: Sequence[float]) -> tuple[float, ...]:
+    """The sample times as floats; each finite and > 0, at least one."""
+    found = tuple(float(d) for d in dts)
+    bad = [d for d in found if not (math.isfinite(d) and d > 0.0)]
+    if not found or bad:
+        raise ValueError(f"sample times {list(dts)!r} must be one or more finite values > 0")
+    return found
 
 
 #: Why the linear analysis leaves a controller FMU out.

@@ -11,9 +11,12 @@ from scara_cosim.study import ControllerSpec
 
 from .fp_stability import FpSweep, StabilityLimit, linear_stability_limit
 from .linearisation import ControllerPoles, LinearisationPoint, controller_poles
+from .sampled_analysis import SampledResult, analyse_sampled, sampled_fp_limit
+from .sampled_data import Limit
 
 __all__ = ["Mapper", "in_place", "engine_mapper", "PolesAt", "LimitSearch", "poles_at", "limit_of",
-           "LoopAnalyses", "analyse_loops"]
+           "LoopAnalyses", "analyse_loops", "SampledAt", "SampledLimitSearch", "sampled_at",
+           "sampled_limit_of", "SampledAnalyses", "analyse_sampled_loops"]
 
 #: ``mapper(function, items)`` returns ``[function(item, fmu) for item in items]`` in
 #: order, wherever it runs them; ``fmu`` is the FMU's path where each one runs.
@@ -87,6 +90,84 @@ def analyse_loops(specs: Sequence[ControllerSpec], points: Sequence[Linearisatio
     second = [LimitSearch(spec, sweeps[spec.key], points, tol) for spec in specs]
     limits = dict(zip((s.key for s in specs), mapper(limit_of, second)))
     return LoopAnalyses({k: found[nominal_fp] for k, found in by_fp.items()}, sweeps, limits)
+
+
+@dataclasses.dataclass(frozen=True)
+class SampledAt:
+    """One loop sampled at ``dts``, with the plant's FP set to ``fp``
+    (:func:`~analysis.sampled_analysis.analyse_sampled`)."""
+
+    spec: ControllerSpec
+    fp: float
+    points: tuple[LinearisationPoint, ...]
+    dts: tuple[float, ...]
+    margins: bool
+    nominal: bool
+
+
+@dataclasses.dataclass(frozen=True)
+class SampledLimitSearch:
+    """One loop's FP limit sampled at ``dt``, bisected from its scan."""
+
+    spec: ControllerSpec
+    points: tuple[LinearisationPoint, ...]
+    dt: float
+    fps: tuple[float, ...]
+    radii: tuple[float, ...]
+    tol: float
+
+
+def sampled_at(task: SampledAt, fmu: str) -> SampledResult:
+    """The task's sampled loop; the controller is built from its spec where it runs."""
+    plant = dataclasses.replace(nominal_parameters(), FP=task.fp)
+    return analyse_sampled(task.spec.build(), task.points, task.dts, plant,
+                           margins=task.margins, nominal=task.nominal, fmu=fmu,
+                           key=task.spec.key)
+
+
+def sampled_limit_of(task: SampledLimitSearch, fmu: str) -> Limit:
+    """The task's FP limit (:func:`~analysis.sampled_analysis.sampled_fp_limit`)."""
+    return sampled_fp_limit(task.spec.build(), task.points, task.dt, task.fps, task.radii,
+                            task.tol, fmu=fmu)
+
+
+@dataclasses.dataclass(frozen=True)
+class SampledAnalyses:
+    """By spec key: the nominal plant's sampled loop (at every dt asked for, with the dt
+    limit), the sweep over FP at the first dt (radius, margins where computed), and the
+    FP limit at that dt."""
+
+    nominal: dict[str, SampledResult]
+    sweeps: dict[str, tuple[SampledResult, ...]]
+    fp_limits: dict[str, Limit]
+
+
+def analyse_sampled_loops(specs: Sequence[ControllerSpec], points: Sequence[LinearisationPoint],
+                          fps: Sequence[float], margin_fps: Sequence[float],
+                          dts: Sequence[float], tol: float, mapper: Mapper) -> SampledAnalyses:
+    """Every loop's sampled analysis in two waves of tasks, as :func:`analyse_loops`.
+
+    The first wave is every (loop, FP) pair of ``fps`` and the nominal FP: the nominal
+    one at every dt of ``dts``, with margins and the dt limit (it stands in the sweep for
+    the nominal FP), the others at ``dts[0]``, with margins where FP is in
+    ``margin_fps``; the second, each loop's FP limit at ``dts[0]``.
+    """
+    points, dts = tuple(points), tuple(float(d) for d in dts)
+    fps, margin_fps = tuple(float(f) for f in fps), {float(f) for f in margin_fps}
+    nominal_fp = float(nominal_parameters().FP)
+    first = [SampledAt(spec, nominal_fp, points, dts, True, True) for spec in specs]
+    first += [SampledAt(spec, fp, points, dts[:1], fp in margin_fps, False)
+              for spec in specs for fp in fps if fp != nominal_fp]
+    found = iter(mapper(sampled_at, first))
+    nominal = {spec.key: next(found) for spec in specs}
+    # the nominal FP's entry of a sweep is the nominal result (margins included)
+    sweeps = {spec.key: tuple(nominal[spec.key] if fp == nominal_fp else next(found)
+                              for fp in fps) for spec in specs}
+    second = [SampledLimitSearch(spec, points, dts[0], fps,
+                                 tuple(r.at[0].radius for r in sweeps[spec.key]), tol)
+              for spec in specs]
+    limits = dict(zip((s.key for s in specs), mapper(sampled_limit_of, second)))
+    return SampledAnalyses(nominal, sweeps, limits)
 
 
 def _on_worker(item, handle, function: Callable):

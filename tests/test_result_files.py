@@ -98,6 +98,17 @@ def test_poles_keys_are_the_listed_ones(out):
     assert set(_load(out, "poles.json")) == set(_names("poles"))
 
 
+def test_sampled_keys_are_the_listed_ones(out):
+    data = _load(out, "sampled.json")
+    assert set(data) == set(_names("sampled"))
+    row = data["limit_table"][0]
+    listed = next(meaning for names, meaning in _section("sampled") if names == ["limit_table"])
+    assert all(f"`{k}`" in listed for k in row if k != "controller"), sorted(row)
+    run = data["checks"][KEYS[0]]["dt"]["runs"][0]
+    checks = next(meaning for names, meaning in _section("sampled") if names == ["checks"])
+    assert all(f"`{k}`" in checks for k in run), sorted(run)
+
+
 def _listed_and_sometimes(section: str) -> tuple[set[str], set[str]]:
     """Listed names without placeholders (``<parameter>``), and those written only sometimes."""
     listed = {n for n in _names(section) if not n.startswith("<")}

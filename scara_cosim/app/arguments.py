@@ -67,6 +67,15 @@ def positive(flag: str):
                     "a finite number > 0")
 
 
+def positive_list(flag: str):
+    """An argparse type: one or more finite numbers > 0, separated by commas, as a tuple."""
+    one = positive(flag)
+
+    def parse(text: str) -> tuple[float, ...]:
+        return tuple(one(part.strip()) for part in text.split(","))
+    return parse
+
+
 def add_engine_flags(p: argparse.ArgumentParser, one: str = "") -> None:
     """``--workers``, ``--scheduler`` and ``--loop``: where and how the runs of a command
     execute.

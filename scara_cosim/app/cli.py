@@ -22,7 +22,7 @@ from scara_cosim.study import (FP_SEARCH_TOL, QUICK_SCALE, TOLERATED_ERROR, expe
                                study_labels, study_specs)
 
 from .arguments import (add_cluster_flags, add_engine_flags, add_loop_flag, positive,
-                        refuse_uncompiled, writable_dir, writable_file)
+                        positive_list, refuse_uncompiled, writable_dir, writable_file)
 from .export_command import add_export_parser, cmd_export
 from .forensics_command import add_forensics, cmd_forensics
 from .sweep_command import add_sweep_parser, run_sweep_command
@@ -204,6 +204,11 @@ def _add_analyse(sub) -> None:
                           f"{full['tol']:g})")
     ana.add_argument("--robustness", type=Path, metavar="FILE",
                      help="robustness.json of a time-domain FP search, joined into the table")
+    ana.add_argument("--dt", type=positive_list("--dt"), default=(DEFAULT_DT,),
+                     metavar="DT[,DT...]",
+                     help="sample times of the sampled-loop analysis, s: discrete poles and "
+                          "margins at each; the first is the run's, for the margins against "
+                          f"FP, the FP limit and the checks by runs (default {DEFAULT_DT:g})")
     _study_flags(ana)
     add_cluster_flags(ana, "; 1 analyses every loop in this process")
     ana.add_argument("--quiet", action="store_true", help="print nothing")
@@ -374,7 +379,8 @@ def _cmd_analyse(parser, args) -> int:
     specs = _study(parser, args)
     with Engine.for_batch(args.workers, args.scheduler) as engine:
         data = write_analysis(out, quick=args.quick, controllers=specs, robustness=rob,
-                              fmu=args.fmu, mapper=engine_mapper(engine, args.fmu))
+                              fmu=args.fmu, mapper=engine_mapper(engine, args.fmu),
+                              dts=args.dt)
     if not args.quiet:
         print(f"wrote {', '.join(data['files'].values())}")
     return 0

@@ -107,7 +107,8 @@ def _run_analysis(rep: StudyResults, engine: Engine, fmu: str, bar: ProgressFact
     tick = bar("analysis", "parts")
     rep.analysis = write_analysis(rep.out, quick=rep.quick, controllers=rep.specs,
                                   robustness=rep.searches, fmu=fmu,
-                                  mapper=engine_mapper(engine, fmu), drawer=drawer)
+                                  mapper=engine_mapper(engine, fmu), drawer=drawer,
+                                  loop=rep.loop)
     if tick is not None:
         tick(1, 1)
     rep.files.update({f"analysis_{k}": Path(v)
@@ -132,7 +133,8 @@ def _count_steps(rep: StudyResults) -> int:
             + sum(_steps(r) for r in rep.experiment2.values())
             + sum(s.steps_simulated for s in rep.searches.values())
             + sum(_steps(r) for _, r in rep.probe_results.values())
-            + (rep.uncertainty.steps if rep.uncertainty is not None else 0))
+            + (rep.uncertainty.steps if rep.uncertainty is not None else 0)
+            + rep.analysis.get("sampled", {}).get("check_steps", 0))
 
 
 def _load_compiled_loop(loop: str, fmu: str) -> tuple[float, int]:

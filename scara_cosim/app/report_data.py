@@ -18,7 +18,9 @@ __all__ = ["REPORT_FIGURES", "collect_report_data"]
 
 #: The figures the report shows, by their key in :attr:`StudyResults.files`.
 REPORT_FIGURES = ("fig3", "fig4", "fig5", "fig6", "fp_search", "analysis_max_real_vs_fp",
-                  "analysis_pole_map", "analysis_pole_migration", "forensics_residuals")
+                  "analysis_pole_map", "analysis_pole_migration",
+                  "analysis_sampled_radius_vs_dt", "analysis_margins_vs_fp",
+                  "analysis_joint_loop", "forensics_residuals")
 #: What of a hypothesis the report does not show (forensics.json keeps it all).
 _FORENSIC_DETAIL = ("starts", "round_number_checks", "fixed", "bounds", "reason")
 
@@ -53,9 +55,20 @@ def _analysis(data: Mapping) -> dict:
         return {}
     nominal = {k: {n: d[n] for n in ("max_real", "slowest", "least_damped")}
                for k, d in data["nominal"].items()}
-    return {**{k: data[k] for k in ("surface", "points_t", "fp_ceiling", "fp_table",
-                                    "settings")}, "nominal": nominal,
-            "not_analysed": data.get("not_analysed", {})}
+    found = {**{k: data[k] for k in ("surface", "points_t", "fp_ceiling", "fp_table",
+                                     "settings")}, "nominal": nominal,
+             "not_analysed": data.get("not_analysed", {})}
+    if "sampled" in data:
+        found["sampled"] = _sampled(data["sampled"])
+    return found
+
+
+def _sampled(data: Mapping) -> dict:
+    """sampled.json's content without the poles of every point, the scans and the runs."""
+    nominal = {k: {"at": [{n: a[n] for n in ("dt", "radius", "margins")} for a in d["at"]],
+                   "dt_limit": d["dt_limit"]} for k, d in data["nominal"].items()}
+    return {**{k: data[k] for k in ("dts", "fp_limits", "limit_table", "settings")},
+            "nominal": nominal}
 
 
 def _uncertainty(rep: StudyResults) -> dict | None:

@@ -6,7 +6,7 @@ from collections.abc import Mapping
 from pathlib import Path
 
 from analysis.forensics import forensics_blocks
-from analysis import analysis_blocks
+from analysis import analysis_blocks, sampled_blocks
 from scara_cosim.control import is_import_path
 from scara_cosim.sim import write_json
 from scara_cosim.report import Figure, Heading, Table, Text, sweep_blocks, to_html, to_markdown
@@ -223,6 +223,23 @@ def _analysis(data: Mapping, folder: Path) -> list:
     ]
 
 
+def _sampled(data: Mapping, folder: Path) -> list:
+    sampled = data["analysis"].get("sampled") if data["analysis"] else None
+    if not sampled:
+        return []
+    labels = {s["key"]: s["label"] for s in data["specs"]}
+    return sampled_blocks(sampled, labels) + [
+        *_figure(data, folder, "analysis_sampled_radius_vs_dt", "The sampled loops' largest "
+                 "|z| over the flower against the sample time, and the equivalent continuous "
+                 "rate"),
+        *_figure(data, folder, "analysis_margins_vs_fp", "Worst margins over the flower "
+                 "against the plant's FP (controllers nominal; past a loop's FP limit they "
+                 "describe an unstable loop)"),
+        *_figure(data, folder, "analysis_joint_loop", "Joint 1's loop broken at its torque, "
+                 "at each controller's point of smallest disk margin: Bode and Nyquist"),
+    ]
+
+
 def _forensics(data: Mapping, folder: Path) -> list:
     if not data.get("forensics"):
         return []
@@ -245,7 +262,7 @@ def build_report(data: Mapping, folder: Path | None = None) -> list:
     folder = Path(".") if folder is None else Path(folder)
     return (_intro(data) + _table1(data, folder) + _experiment2(data, folder)
             + _robustness(data, folder) + _uncertainty(data, folder)
-            + _analysis(data, folder) + _forensics(data, folder) + differences_section(data)
+            + _analysis(data, folder) + _sampled(data, folder) + _forensics(data, folder) + differences_section(data)
             + _files(data))
 
 
