@@ -10,6 +10,7 @@ over the second half. Runs are judged where they run, so only a few numbers trav
 from __future__ import annotations
 
 import dataclasses
+import inspect
 import math
 from collections.abc import Sequence
 
@@ -23,11 +24,12 @@ from .sampled_analysis import loop_blocks
 from .sampled_data import LoopBlocks, spectral_radius
 
 __all__ = ["DT_FACTORS", "FP_FACTORS", "CEILING_FRACTIONS", "CheckRun", "Observation",
-           "observe", "ObservedLimit", "dt_grid", "fp_grid", "observed_limit", "LimitChecks",
-           "check_limits"]
+           "observe", "ObservedLimit", "dt_grid", "fp_grid", "observed_limit", "COULOMB",
+           "without_coulomb", "needs_counterfactual", "LimitChecks", "check_limits"]
 
-#: The sample times run, as factors of the predicted dt limit.
-DT_FACTORS = (0.5, 0.8, 0.95, 1.05, 1.25, 2.0)
+#: The sample times run, as factors of the predicted dt limit (a run costs about 4 us a
+#: step whatever dt is, so a limit far below the run's dt makes the dearest checks).
+DT_FACTORS = (0.5, 0.9, 1.1, 2.0)
 #: The FP values run, as factors of a predicted FP limit ...
 FP_FACTORS = (0.8, 0.95, 1.05, 1.25)
 #: ... or, for a loop predicted stable to the ceiling, as fractions of the ceiling.
@@ -47,6 +49,7 @@ class CheckRun:
     points: tuple[LinearisationPoint, ...]
     loop: str = "auto"
     blocks: tuple[LoopBlocks, ...] | None = None   # the loop linearised at this FP, if known
+    overrides: tuple = ()                          # plant parameters changed for this run
 
 
 @dataclasses.dataclass(frozen=True)
@@ -106,7 +109,8 @@ class Observation:
 def observe(run: CheckRun, fmu: str) -> Observation:
     """Run one check on ``fmu`` and judge it (the check's task on a worker)."""
     task = ExperimentRun(run.spec.controller, run.t_end, run.dt, fp=run.fp,
-                         gains=dict(run.spec.gains), fmu=fmu, loop=run.loop)
+                         gains=dict(run.spec.gains), fmu=fmu, loop=run.loop,
+                         overrides=run.overrides)
     result = run_task(task)
     half = 0.5 * run.t_end
     tolerated, why, max_error = ToleranceCriterion().judge(result, half)
@@ -117,13 +121,14 @@ def observe(run: CheckRun, fmu: str) -> Observation:
     second = result.log.outputs[result.log.t >= half, 2:4]
     reversals = int(np.max(np.sum(np.diff(np.sign(second), axis=0) != 0, axis=0))) \
         if len(second) > 1 else 0
-    # the surface is replayed only where it explains something: a run that outlives its
-    # unstable linear loop
+    mean_growth = float(np.mean(np.log(radii)) / run.dt)
+    # the surface is replayed (in Python, a step at a time) only where it explains
+    # something: a run that outlives its unstable linear loop, on the flower's average too
     surface = (_surface_over_beta(controller, result, half)
-               if tolerated and np.max(radii) >= 1.0 else None)
+               if tolerated and np.max(radii) >= 1.0 and mean_growth >= 0.0 else None)
     return Observation(float(run.value), bool(tolerated), why, float(max_error),
                        result.status, float(np.max(radii)), int(np.sum(radii >= 1.0)),
-                       float(np.mean(np.log(radii)) / run.dt), reversals,
+                       mean_growth, reversals,
                        max(0, result.log.t.size - 1), surface)
 
 
@@ -179,11 +184,13 @@ def dt_grid(predicted: float | None, top: float) -> tuple[float, ...]:
 
 
 def fp_grid(predicted: float | None, ceiling: float) -> tuple[float, ...]:
-    """The FP values across a predicted FP limit, below the ceiling (near it when the loop
-    is predicted stable to it)."""
+    """The FP values across a predicted FP limit, from 1 (the nominal plant: FP is a
+    factor on its inertia) to below the ceiling; near the ceiling when the loop is
+    predicted stable to it."""
     if predicted is None:
         return tuple(ceiling * f for f in CEILING_FRACTIONS)
-    return tuple(v for v in (predicted * f for f in FP_FACTORS) if v < ceiling)
+    values = (max(1.0, predicted * f) for f in FP_FACTORS)
+    return tuple(dict.fromkeys(v for v in values if v < ceiling))
 
 
 def observed_limit(observations: Sequence[Observation]) -> ObservedLimit:
@@ -191,19 +198,46 @@ def observed_limit(observations: Sequence[Observation]) -> ObservedLimit:
     return ObservedLimit(tuple(sorted(observations, key=lambda o: o.value)))
 
 
+#: The plant's Coulomb friction levels (docs/fmu.md), zeroed in a counterfactual run.
+COULOMB = ("fc1", "fc2")
+
+
+def without_coulomb(run: CheckRun) -> CheckRun:
+    """The same run with no Coulomb friction in the plant, nor in the law's model when the
+    law has one (its ``params``), so that a compensation does not add what is gone."""
+    spec = run.spec
+    if "params" in inspect.signature(type(spec.build())).parameters:
+        model = dict(spec.gains).get("params") or nominal_parameters()
+        spec = spec.with_gains(params=dataclasses.replace(model, **dict.fromkeys(COULOMB, 0.0)))
+    return dataclasses.replace(run, spec=spec, overrides=tuple((n, 0.0) for n in COULOMB))
+
+
+def needs_counterfactual(o: Observation) -> bool:
+    """A run that outlives its unstable linear loop with neither the flower's average nor
+    a saturated reaching law to account for it: friction is the suspect, and a run
+    without it tells."""
+    return (o.tolerated and o.radius >= 1.0 and o.mean_growth >= 0.0
+            and not (o.surface_over_beta is not None and o.surface_over_beta > 1.0))
+
+
 @dataclasses.dataclass(frozen=True)
 class LimitChecks:
-    """By spec key: the runs across the predicted dt limit and across the FP limit."""
+    """By spec key: the runs across the predicted dt limit and across the FP limit, and
+    by (quantity, key) the run without Coulomb friction of the largest run that needed
+    one (:func:`needs_counterfactual`)."""
 
     dt: dict[str, ObservedLimit]
     fp: dict[str, ObservedLimit]
     t_end: float
+    without_friction: dict[tuple[str, str], Observation] = dataclasses.field(
+        default_factory=dict)
 
     @property
     def steps(self) -> int:
         """Co-simulation steps of every run."""
-        return sum(o.steps for found in (self.dt, self.fp) for limit in found.values()
-                   for o in limit.runs)
+        return (sum(o.steps for found in (self.dt, self.fp) for limit in found.values()
+                    for o in limit.runs)
+                + sum(o.steps for o in self.without_friction.values()))
 
 
 def check_limits(specs: Sequence[ControllerSpec], points: Sequence[LinearisationPoint],
@@ -225,7 +259,14 @@ def check_limits(specs: Sequence[ControllerSpec], points: Sequence[Linearisation
                  for fp in fp_grid(fp_limits[spec.key].limit, ceiling)]
     found = mapper(observe, runs)
     by = {("dt", s.key): [] for s in specs} | {("fp", s.key): [] for s in specs}
+    suspects = {}
     for run, obs in zip(runs, found):
         by[run.quantity, run.spec.key].append(obs)
+        if needs_counterfactual(obs):   # the largest value of each check wins
+            old = suspects.get((run.quantity, run.spec.key))
+            if old is None or run.value > old.value:
+                suspects[run.quantity, run.spec.key] = run
+    second = mapper(observe, [without_coulomb(r) for r in suspects.values()])
     return LimitChecks({s.key: observed_limit(by["dt", s.key]) for s in specs},
-                       {s.key: observed_limit(by["fp", s.key]) for s in specs}, float(t_end))
+                       {s.key: observed_limit(by["fp", s.key]) for s in specs}, float(t_end),
+                       dict(zip(suspects, second)))

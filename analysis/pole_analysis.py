@@ -154,7 +154,8 @@ def write_analysis(out_dir: str | Path, quick: bool = False,
     files.update(sampled_files)
     files["markdown"] = out / "analysis.md"
     files["markdown"].write_text(to_markdown(analysis_blocks(data)
-                                             + sampled_blocks(data["sampled"])),
+                                             + sampled_blocks(data["sampled"], None,
+                                                              data["nominal"])),
                                  encoding="utf-8")
     data["files"] = {k: str(v) for k, v in files.items()}
     return data

@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+import cmath
 import math
 from collections.abc import Mapping, Sequence
+
+import numpy as np
 
 from scara_cosim.report import Heading, Table, Text
 from scara_cosim.study import TOLERATED_ERROR
@@ -20,18 +23,21 @@ def _c(z: complex) -> list[float]:
     return [float(z.real), float(z.imag)]
 
 
-def _at_entry(at) -> dict:
+def _at_entry(at, times: Sequence[float]) -> dict:
     entry = {"dt": at.dt, "radius": at.radius,
              "margins": None if at.margins is None else at.margins.to_dict()}
     if at.poles is not None:
         entry["poles"] = [[_c(z) for z in p] for p in at.poles]
+        k = max(range(len(at.poles)), key=lambda i: np.max(np.abs(at.poles[i])))
+        z = complex(at.poles[k][int(np.argmax(np.abs(at.poles[k])))])
+        entry["slowest"] = {"t": float(times[k]), "z": _c(z), "s": _c(cmath.log(z) / at.dt)}
     return entry
 
 
 def _nominal_entry(result: SampledResult) -> dict:
     grid, radii = result.dt_scan
     loop = result.joint_loop
-    return {"at": [_at_entry(a) for a in result.at], "dt_limit": result.dt_limit.to_dict(),
+    return {"at": [_at_entry(a, result.times) for a in result.at], "dt_limit": result.dt_limit.to_dict(),
             "dt_scan": {"dt": grid.tolist(), "radius": radii.tolist()},
             "joint_loop": None if loop is None else
             {"joint": loop.joint + 1, "t": loop.t, "dt": loop.dt,
@@ -61,7 +67,8 @@ def _below(limit: ObservedLimit, predicted: float | None) -> Observation | None:
                key=lambda o: o.value, default=None)
 
 
-def _outlived(o: Observation, name: str, dt: float, t_end: float, unit: str) -> str:
+def _outlived(o: Observation, name: str, dt: float, t_end: float, unit: str,
+              frictionless: Observation | None) -> str:
     steps = t_end / dt
     decades = steps * math.log10(o.radius) if o.radius > 0 else -math.inf
     head = (f"at {name} = {o.value:.4g}{unit} the runs still track (largest error "
@@ -77,9 +84,17 @@ def _outlived(o: Observation, name: str, dt: float, t_end: float, unit: str) -> 
         return (head + f": the reaching law saturates: the median |s| is {r:.3g} beta, where "
                 f"its slope is {1.0 / (1.0 + r) ** 2:.2g} of the slope at s = 0 that the "
                 "linearisation takes")
-    return (head + ": a nonlinearity the linearisation leaves out bounds the oscillation: "
-            "Coulomb friction (and its compensation) switches at every velocity reversal, "
-            f"{o.velocity_reversals} of them on the busier joint in the second half")
+    reversals = (f"{o.velocity_reversals} velocity reversals on the busier joint in the second "
+                 "half, each one switching the Coulomb friction the linearisation leaves out")
+    if frictionless is None or frictionless.value != o.value:
+        return head + f": a nonlinearity the linearisation leaves out bounds it ({reversals})"
+    if not frictionless.tolerated:
+        return (head + ": without Coulomb friction (fc1 = fc2 = 0 in the plant, and in the "
+                f"law's model) the same run fails ({frictionless.why}): friction bounds the "
+                f"oscillation ({reversals})")
+    return (head + ": it also tracks without Coulomb friction (largest error "
+            f"{frictionless.max_error:.3g} m), so what bounds it is not friction but another "
+            "nonlinearity of the loop")
 
 
 def _failed_early(o: Observation, name: str, dt: float, unit: str, t_end: float) -> str:
@@ -101,19 +116,20 @@ LIGHTLY_DAMPED_FOLDS = 3.0
 
 
 def explain(name: str, predicted: float | None, observed: ObservedLimit, dt: float,
-            t_end: float, unit: str = "") -> list[str]:
+            t_end: float, unit: str = "", frictionless: Observation | None = None) -> list[str]:
     """Why the observed limit differs from the predicted one, each reason with its
     number; empty when the prediction lies in the observed bracket.
 
     ``dt`` is each run's sample time for ``name = "FP"``; for ``name = "dt"`` each run's
-    own dt is its value.
+    own dt is its value. ``frictionless`` is the run without Coulomb friction of the
+    largest run that outlived its linear loop, when one was made.
     """
     reasons = []
     if predicted is not None:
         above = _above(observed, predicted)
         if above is not None:
             reasons.append(_outlived(above, name, above.value if name == "dt" else dt,
-                                     t_end, unit))
+                                     t_end, unit, frictionless))
     early = _below(observed, predicted)
     if early is not None:
         reasons.append(_failed_early(early, name, early.value if name == "dt" else dt, unit,
@@ -134,8 +150,10 @@ def limit_row(key: str, analyses: SampledAnalyses, checks: LimitChecks,
             "fp_continuous": continuous_fp,
             "fp_tolerated": fp_obs.tolerated, "fp_failed": fp_obs.failed,
             "fp_search": search_fp,
-            "why": explain("dt", dt_pred.limit, dt_obs, run_dt, checks.t_end, " s")
-            + explain("FP", fp_pred.limit, fp_obs, run_dt, checks.t_end)}
+            "why": explain("dt", dt_pred.limit, dt_obs, run_dt, checks.t_end, " s",
+                           checks.without_friction.get(("dt", key)))
+            + explain("FP", fp_pred.limit, fp_obs, run_dt, checks.t_end,
+                      frictionless=checks.without_friction.get(("fp", key)))}
 
 
 def sampled_entry(analyses: SampledAnalyses, checks: LimitChecks, dts: Sequence[float],
@@ -147,7 +165,10 @@ def sampled_entry(analyses: SampledAnalyses, checks: LimitChecks, dts: Sequence[
         "fp_sweep": {k: _sweep_entry(rs) for k, rs in analyses.sweeps.items()},
         "fp_limits": {k: lim.to_dict() for k, lim in analyses.fp_limits.items()},
         "limit_table": list(rows),
-        "checks": {k: {"dt": checks.dt[k].to_dict(), "fp": checks.fp[k].to_dict()}
+        "checks": {k: {"dt": checks.dt[k].to_dict(), "fp": checks.fp[k].to_dict(),
+                       "without_friction": {q: ObservedLimit((o,)).to_dict()["runs"][0]
+                                            for (q, key), o in checks.without_friction.items()
+                                            if key == k}}
                    for k in checks.dt},
         "check_steps": checks.steps,
         "settings": {"dt_range": list(DT_RANGE), "dt_rtol": DT_RTOL,
@@ -165,33 +186,55 @@ def _bracket(tolerated: float | None, failed: float | None, digits: int = 4) -> 
     return f"({_fmt(tolerated, digits)}, {_fmt(failed, digits)}]"
 
 
-def _limit_cell(limit: float | None, top: str) -> str:
-    return f"stable to {top}" if limit is None else f"{limit:.4g}"
+def _limit_cell(limit: float | None, stable: float | None, top: str) -> str:
+    if limit is None:
+        return f"stable to {top}"
+    return f"unstable at {limit:.4g} already" if stable is None else f"{limit:.4g}"
+
+
+def _pole(p) -> str:
+    re_, im = p
+    return f"{re_:.4g}" if abs(im) < 1e-9 else f"{re_:.4g} ± {abs(im):.4g}j"
+
+
+def _pole_row(label: str, entry: Mapping, continuous: Mapping | None) -> tuple:
+    cells = [label, "—" if continuous is None else
+             f"{_pole(continuous['pole'])} (t = {continuous['t']:.1f} s)"]
+    for at in entry["at"]:
+        slow = at["slowest"]
+        cells.append(f"{math.hypot(*slow['z']):.6f}, s = {_pole(slow['s'])} "
+                     f"(t = {slow['t']:.1f} s)")
+    return tuple(cells)
 
 
 def _margin_row(label: str, entry: Mapping) -> tuple:
     m = entry["at"][0]["margins"]
     gains = ", ".join(_fmt(g) for g in m["gain"])
     phases = ", ".join(_fmt(p) for p in m["phase"])
-    return (label, f"{entry['at'][0]['radius']:.6f}", gains, phases, f"{m['disk']:.4g}",
-            f"±{m['disk_gain_db']:.3g} dB, ±{m['disk_phase_deg']:.3g}°",
-            f"{m['t_disk']:.1f}")
+    return (label, gains, phases, f"{m['disk']:.4g}",
+            f"±{m['disk_gain_db']:.3g} dB, ±{m['disk_phase_deg']:.3g}°", f"{m['t_disk']:.1f}")
 
 
-def sampled_blocks(data: Mapping, labels: Mapping[str, str] | None = None) -> list:
-    """The section "Margins and the sample time" as document blocks, from sampled.json."""
-    labels = labels or {}
+def sampled_blocks(data: Mapping, labels: Mapping[str, str] | None = None,
+                   continuous: Mapping | None = None) -> list:
+    """The section "Margins and the sample time" as document blocks, from sampled.json
+    (and, for the continuous slowest poles beside the sampled ones, poles.json's
+    ``nominal``)."""
+    labels, continuous = labels or {}, continuous or {}
     run_dt = data["dts"][0]
     ceiling = data["settings"]["fp_ceiling"]
     top = f"{data['settings']['dt_range'][1]:g} s"
     limits = tuple(
-        (labels.get(r["controller"], r["controller"]), _limit_cell(r["dt_predicted"], top),
+        (labels.get(r["controller"], r["controller"]),
+         _limit_cell(r["dt_predicted"], r["dt_predicted_stable"], top),
          _bracket(r["dt_tolerated"], r["dt_failed"]),
-         _limit_cell(r["fp_predicted"], f"the ceiling {ceiling:.2f}"),
-         _limit_cell(r["fp_continuous"], "the ceiling"),
+         _limit_cell(r["fp_predicted"], r["fp_predicted_stable"], f"the ceiling {ceiling:.2f}"),
+         _limit_cell(r["fp_continuous"], 0.0, "the ceiling"),
          _bracket(r["fp_tolerated"], r["fp_failed"], 5),
          _fmt(r["fp_search"], 5)) for r in data["limit_table"])
     margins = tuple(_margin_row(labels.get(k, k), e) for k, e in data["nominal"].items())
+    poles = tuple(_pole_row(labels.get(k, k), e, continuous.get(k, {}).get("slowest"))
+                  for k, e in data["nominal"].items())
     why = [Text(f"**{labels.get(r['controller'], r['controller'])}**: " + "; ".join(r["why"])
                 + ".") for r in data["limit_table"] if r["why"]]
     return [
@@ -207,9 +250,11 @@ def sampled_blocks(data: Mapping, labels: Mapping[str, str] | None = None) -> li
              "input (the torques): gain and phase margins per joint with the other joint's "
              "loop closed, and the multi-loop disk margin (`control.disk_margins`, skew 0), "
              f"at the run's dt = {run_dt:g} s, the worst over the points."),
-        Table(("controller", "largest |z|", "gain margin (joint 1, 2)",
-               "phase margin, deg (1, 2)", "disk margin", "it guarantees", "at t (s)"),
-              margins),
+        Table(("controller", "continuous: slowest pole",
+               *(f"sampled at {dt:g} s: largest |z|, its ln(z)/dt" for dt in data["dts"])),
+              poles),
+        Table(("controller", "gain margin (joint 1, 2)", "phase margin, deg (1, 2)",
+               "disk margin", "it guarantees", "at t (s)"), margins),
         Heading("Predicted and observed limits", 3),
         Text("Predicted: the sampled loop's dt limit (nominal plant) and its FP limit at "
              f"dt = {run_dt:g} s, beside the continuous loop's. Observed: experiment 1's runs "

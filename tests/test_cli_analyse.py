@@ -36,3 +36,30 @@ def test_analyse_bad_input_names_the_value(tmp_path, capsys, argv, fragment):
         main(["analyse", "--out", str(tmp_path), "--quick", *argv])
     assert info.value.code == 2
     assert fragment in capsys.readouterr().err
+
+
+def test_analyse_dt_selects_the_sample_times_of_the_sampled_loops(tmp_path):
+    assert main(["analyse", "--out", str(tmp_path), "--quick", "--controllers", "id",
+                 "--dt", "0.001,0.0005", "--quiet"]) == 0
+    data = json.loads((tmp_path / "sampled.json").read_text())
+    assert data["dts"] == [0.001, 0.0005]
+    at = data["nominal"]["id"]["at"]
+    assert [a["dt"] for a in at] == [0.001, 0.0005]
+    # the same loop sampled twice as fast is closer to the continuous one: |z| nearer 1
+    assert 0.0 < 1.0 - at[1]["radius"] < 1.0 - at[0]["radius"]
+    for name in ("sampled_radius_vs_dt.png", "margins_vs_fp.png", "joint_loop.png"):
+        assert (tmp_path / name).is_file(), name
+    assert "## Margins and the sample time" in (tmp_path / "analysis.md").read_text()
+
+
+@pytest.mark.parametrize("value, message", [
+    ("0.001,abc", "--dt 'abc' is not a number"),
+    ("0.001,-1", "--dt '-1' must be a finite number > 0"),
+    ("nan", "--dt 'nan' must be a finite number > 0"),
+])
+def test_analyse_dt_names_a_bad_sample_time(tmp_path, capsys, value, message):
+    with pytest.raises(SystemExit) as info:
+        main(["analyse", "--out", str(tmp_path), "--quick", "--dt", value])
+    assert info.value.code == 2
+    assert f"argument --dt: {message}" in capsys.readouterr().err
+    assert not (tmp_path / "sampled.json").exists()

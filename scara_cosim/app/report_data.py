@@ -65,7 +65,8 @@ def _analysis(data: Mapping) -> dict:
 
 def _sampled(data: Mapping) -> dict:
     """sampled.json's content without the poles of every point, the scans and the runs."""
-    nominal = {k: {"at": [{n: a[n] for n in ("dt", "radius", "margins")} for a in d["at"]],
+    nominal = {k: {"at": [{n: a[n] for n in ("dt", "radius", "margins", "slowest")}
+                          for a in d["at"]],
                    "dt_limit": d["dt_limit"]} for k, d in data["nominal"].items()}
     return {**{k: data[k] for k in ("dts", "fp_limits", "limit_table", "settings")},
             "nominal": nominal}

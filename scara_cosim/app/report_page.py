@@ -228,7 +228,7 @@ def _sampled(data: Mapping, folder: Path) -> list:
     if not sampled:
         return []
     labels = {s["key"]: s["label"] for s in data["specs"]}
-    return sampled_blocks(sampled, labels) + [
+    return sampled_blocks(sampled, labels, data["analysis"]["nominal"]) + [
         *_figure(data, folder, "analysis_sampled_radius_vs_dt", "The sampled loops' largest "
                  "|z| over the flower against the sample time, and the equivalent continuous "
                  "rate"),
