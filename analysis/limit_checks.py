@@ -20,6 +20,7 @@ from scara_cosim.model import nominal_parameters
 from scara_cosim.study import ControllerSpec, ExperimentRun, ToleranceCriterion, run_task
 
 from .linearisation import LinearisationPoint
+from .numbers import finite_or_none
 from .sampled_analysis import loop_blocks
 from .sampled_data import LoopBlocks, spectral_radius
 
@@ -172,8 +173,8 @@ class ObservedLimit:
 
     def to_dict(self) -> dict:
         return {"tolerated": self.tolerated, "failed": self.failed,
-                "runs": [{k: (None if isinstance(v, float) and not math.isfinite(v) else v)
-                          for k, v in dataclasses.asdict(o).items()} for o in self.runs]}
+                "runs": [{k: finite_or_none(v) for k, v in dataclasses.asdict(o).items()}
+                         for o in self.runs]}
 
 
 def dt_grid(predicted: float | None, top: float) -> tuple[float, ...]:

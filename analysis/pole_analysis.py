@@ -19,16 +19,14 @@ from scara_cosim.study import PAPER_FP_TOLERATED, as_spec, study_specs
 from . import pole_figures
 from .fp_stability import FpRow, StabilityLimit, fp_table, time_domain_limits
 from .linearisation import ANALYSED_CONTROLLERS, ControllerPoles, linearisation_points
+from .numbers import as_pair, format_pole, format_roots
 from .sampled_report import sampled_blocks
 from .sampled_write import write_sampled
 from .settings import analysis_sizes
 from .surface import analyse_surface, surface_gains
 from .tasks import Mapper, analyse_loops, in_place
 
-__all__ = ["NOT_ANALYSED_FMU", "write_analysis", "analysis_blocks", "format_pole", "format_roots"]
-
-def _c(z: complex) -> list[float]:
-    return [float(z.real), float(z.imag)]
+__all__ = ["NOT_ANALYSED_FMU", "write_analysis", "analysis_blocks"]
 
 
 def _load_robustness(out_dir: Path, robustness) -> Mapping | None:
@@ -65,12 +63,12 @@ def _differencing(results: Sequence[ControllerPoles]) -> dict:
 def _nominal_entry(cp: ControllerPoles) -> dict:
     """poles.json's entry of one loop's frozen-time poles on the nominal plant."""
     return {"fp": cp.fp,
-            "poles": [[_c(z) for z in p.poles] for p in cp.points],
+            "poles": [[as_pair(z) for z in p.poles] for p in cp.points],
             "damping": [p.damping.tolist() for p in cp.points],
             "wn": [p.wn.tolist() for p in cp.points],
             "max_real": cp.max_real,
-            "slowest": {"t": cp.slowest[0], "pole": _c(cp.slowest[1])},
-            "least_damped": {"t": cp.least_damped[0], "pole": _c(cp.least_damped[1]),
+            "slowest": {"t": cp.slowest[0], "pole": as_pair(cp.slowest[1])},
+            "least_damped": {"t": cp.least_damped[0], "pole": as_pair(cp.least_damped[1]),
                              "damping": cp.least_damped[2]}}
 
 
@@ -199,17 +197,6 @@ def _sample_times(dts: Sequence[float]) -> tuple[float, ...]:
 #: Why the linear analysis leaves a controller FMU out.
 NOT_ANALYSED_FMU = ("a controller FMU; python-control linearises laws given in Python, and a "
                     "controller FMU's states and equations are inside the FMU")
-
-
-def format_pole(p) -> str:
-    """A pole given as [re, im], conjugate pairs written once as a ± bj."""
-    re_, im = p
-    return f"{re_:.4g}" if abs(im) < 1e-9 else f"{re_:.4g} ± {abs(im):.4g}j"
-
-
-def format_roots(roots) -> str:
-    """Roots as [re, im] pairs, each complex-conjugate pair written once."""
-    return ", ".join(format_pole(r) for r in roots if r[1] >= -1e-9)
 
 
 def _surface_row(name: str, d: Mapping) -> tuple:

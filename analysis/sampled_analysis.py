@@ -10,7 +10,6 @@ master steps it (:mod:`analysis.sampled_data`).
 from __future__ import annotations
 
 import dataclasses
-import math
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -21,6 +20,7 @@ from scara_cosim.fmi import model_exchange_plant
 from scara_cosim.model import PlantParameters, nominal_parameters
 
 from .linearisation import LinearisationPoint
+from .numbers import finite_or_none
 from .sampled_data import (Limit, LoopBlocks, Margins, dt_limit, first_unstable, loop_margins,
                            margin_frequencies, spectral_radius)
 from .settings import DIFFERENCE_STEP, RICHARDSON
@@ -93,13 +93,7 @@ class WorstMargins:
     t_disk: float
 
     def to_dict(self) -> dict:
-        return {k: _finite_or_none(v) for k, v in dataclasses.asdict(self).items()}
-
-
-def _finite_or_none(value):
-    if isinstance(value, (tuple, list)):
-        return [_finite_or_none(v) for v in value]
-    return None if not math.isfinite(value) else float(value)
+        return {k: finite_or_none(v) for k, v in dataclasses.asdict(self).items()}
 
 
 def worst_margins(margins: Sequence[Margins], times: Sequence[float]) -> WorstMargins:

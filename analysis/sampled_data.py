@@ -25,6 +25,8 @@ from collections.abc import Callable
 
 import numpy as np
 
+from .numbers import finite_or_none
+
 __all__ = ["LoopBlocks", "zoh", "spectral_radius", "Limit", "first_unstable", "dt_limit", "Margins",
            "loop_margins", "margin_frequencies"]
 
@@ -237,13 +239,7 @@ class Margins:
     disk_phase_deg: float
 
     def to_dict(self) -> dict:
-        return {k: _json_float(v) for k, v in dataclasses.asdict(self).items()}
-
-
-def _json_float(value):
-    if isinstance(value, (tuple, list)):
-        return [_json_float(v) for v in value]
-    return None if math.isinf(value) else float(value)
+        return {k: finite_or_none(v) for k, v in dataclasses.asdict(self).items()}
 
 
 #: Points of the disk margin's log grid (the closed-loop poles' frequencies join it).
@@ -331,7 +327,7 @@ def _refined_disk_margin(blocks: LoopBlocks, dt: float | None) -> tuple[float, f
     grid point's neighbours.
 
     The search evaluates what ``disk_margins`` evaluates, slycot's ``ab13md`` bound on
-    mu(S - I/2), at one frequency at a time, to about 1e-9 of the frequency.
+    mu(S - I/2), at one frequency at a time, to about 1e-7 of the frequency.
     """
     import control
     from scipy.optimize import minimize_scalar
@@ -355,7 +351,7 @@ def _refined_disk_margin(blocks: LoopBlocks, dt: float | None) -> tuple[float, f
     lo, hi = omega[max(k - 1, 0)], omega[min(k + 1, len(omega) - 1)]
     best = minimize_scalar(lambda x: -inverse_alpha(math.exp(x)),
                            bounds=(math.log(lo), math.log(hi)), method="bounded",
-                           options={"xatol": 1e-9})
+                           options={"xatol": 1e-7})
     w = math.exp(best.x) if -best.fun > 1.0 / alpha[k] else float(omega[k])
     dm, dgm, dpm = control.disk_margins(loop, np.array([w]))
     return float(dm), float(dgm), float(dpm)

@@ -11,6 +11,7 @@ import numpy as np
 from scara_cosim.report import Heading, Table, Text
 from scara_cosim.study import TOLERATED_ERROR
 
+from .numbers import as_pair, format_pole
 from .limit_checks import (CEILING_FRACTIONS, DT_FACTORS, FP_FACTORS, LimitChecks, Observation,
                            ObservedLimit)
 from .sampled_analysis import DT_RANGE, DT_RTOL, SampledResult
@@ -19,18 +20,14 @@ from .tasks import SampledAnalyses
 __all__ = ["sampled_entry", "limit_row", "explain", "sampled_blocks"]
 
 
-def _c(z: complex) -> list[float]:
-    return [float(z.real), float(z.imag)]
-
-
 def _at_entry(at, times: Sequence[float]) -> dict:
     entry = {"dt": at.dt, "radius": at.radius,
              "margins": None if at.margins is None else at.margins.to_dict()}
     if at.poles is not None:
-        entry["poles"] = [[_c(z) for z in p] for p in at.poles]
+        entry["poles"] = [[as_pair(z) for z in p] for p in at.poles]
         k = max(range(len(at.poles)), key=lambda i: np.max(np.abs(at.poles[i])))
         z = complex(at.poles[k][int(np.argmax(np.abs(at.poles[k])))])
-        entry["slowest"] = {"t": float(times[k]), "z": _c(z), "s": _c(cmath.log(z) / at.dt)}
+        entry["slowest"] = {"t": float(times[k]), "z": as_pair(z), "s": as_pair(cmath.log(z) / at.dt)}
     return entry
 
 
@@ -192,17 +189,12 @@ def _limit_cell(limit: float | None, stable: float | None, top: str) -> str:
     return f"unstable at {limit:.4g} already" if stable is None else f"{limit:.4g}"
 
 
-def _pole(p) -> str:
-    re_, im = p
-    return f"{re_:.4g}" if abs(im) < 1e-9 else f"{re_:.4g} ± {abs(im):.4g}j"
-
-
 def _pole_row(label: str, entry: Mapping, continuous: Mapping | None) -> tuple:
     cells = [label, "—" if continuous is None else
-             f"{_pole(continuous['pole'])} (t = {continuous['t']:.1f} s)"]
+             f"{format_pole(continuous['pole'])} (t = {continuous['t']:.1f} s)"]
     for at in entry["at"]:
         slow = at["slowest"]
-        cells.append(f"{math.hypot(*slow['z']):.6f}, s = {_pole(slow['s'])} "
+        cells.append(f"{math.hypot(*slow['z']):.6f}, s = {format_pole(slow['s'])} "
                      f"(t = {slow['t']:.1f} s)")
     return tuple(cells)
 

@@ -22,7 +22,7 @@ __all__ = ["MARGIN_FP_COUNT", "margin_fps", "write_sampled"]
 
 #: FP values (of the FP sweep's grid, its ends included) at which the margins are
 #: computed, full and quick: each costs about 30 ms a point and loop.
-MARGIN_FP_COUNT = {False: 4, True: 3}
+MARGIN_FP_COUNT = {False: 4, True: 2}
 
 
 def margin_fps(fps: Sequence[float], count: int) -> tuple[float, ...]:
