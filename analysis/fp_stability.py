@@ -24,6 +24,7 @@ from scara_cosim.study import PAPER_FP_TOLERATED
 
 from .linearisation import (ControllerPoles, LinearisationPoint, controller_poles,
                             linearisation_points)
+from .sampled_data import first_unstable
 
 __all__ = [
     "FpSweep",
@@ -182,23 +183,12 @@ def linear_stability_limit(controller,
     ceiling = fp_ceiling()
     name = _key(controller, key)
     scan = sweep_fp(controller, points=pts, fmu=fmu, key=name) if sweep is None else sweep
-    unstable = scan.max_real >= 0.0
-    first = int(np.argmax(unstable)) if unstable.any() else None
-    monotone = first is None or bool(unstable[first:].all())
-    if first is None:
-        return StabilityLimit(name, None, scan.fps[-1], tol, ceiling,
-                              float(scan.max_real[-1]), len(pts), monotone)
-    if first == 0:
-        return StabilityLimit(name, scan.fps[0], None, tol, ceiling, None, len(pts),
-                              monotone)
-    lo, hi = scan.fps[first - 1], scan.fps[first]
-    while hi - lo > tol:
-        mid = 0.5 * (lo + hi)
-        if _grid_poles(controller, (mid,), pts, fmu)[0].max_real >= 0.0:
-            hi = mid
-        else:
-            lo = mid
-    return StabilityLimit(name, hi, lo, tol, ceiling, None, len(pts), monotone)
+    found = first_unstable(
+        scan.fps, scan.max_real >= 0.0,
+        lambda fp: _grid_poles(controller, (fp,), pts, fmu)[0].max_real >= 0.0, tol)
+    top = float(scan.max_real[-1]) if found.limit is None else None
+    return StabilityLimit(name, found.limit, found.stable, tol, ceiling, top, len(pts),
+                          found.monotone)
 
 
 def time_domain_limits(results: Mapping | None = None) -> dict[str, float | None] | None:
