@@ -63,3 +63,13 @@ def test_analyse_dt_names_a_bad_sample_time(tmp_path, capsys, value, message):
     assert info.value.code == 2
     assert f"argument --dt: {message}" in capsys.readouterr().err
     assert not (tmp_path / "sampled.json").exists()
+
+
+@pytest.mark.parametrize("dts", [(), (0.001, -1.0), (float("inf"),)])
+def test_write_analysis_names_bad_sample_times_before_any_work(tmp_path, dts):
+    from analysis import write_analysis
+
+    with pytest.raises(ValueError, match=r"sample times \[.*\] must be one or more finite "
+                                         r"values > 0"):
+        write_analysis(tmp_path / "out", quick=True, controllers=("pd",), dts=dts)
+    assert not (tmp_path / "out").exists()
