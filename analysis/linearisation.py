@@ -41,6 +41,7 @@ __all__ = [
     "flower_period",
     "linearisation_points",
     "closed_loop_matrix",
+    "jacobians",
     "point_poles",
     "controller_poles",
     "nominal_poles",
@@ -272,8 +273,6 @@ def closed_loop_matrix(controller: Controller, point: LinearisationPoint,
     -------
     ndarray, shape (4 + n_states, 4 + n_states)
     """
-    import control
-
     from .closed_loop import REFERENCE_PARAMETER, closed_loop_system
 
     x0 = np.concatenate((point.plant_state(), controller.initial_state()))
@@ -282,14 +281,23 @@ def closed_loop_matrix(controller: Controller, point: LinearisationPoint,
     # load the FMU's library again every time, for the same numbers.
     with model_exchange_plant(point.plant_state(), plant_params, fmu) as plant:
         loop = closed_loop_system(plant, controller)
+        return jacobians(loop, x0, None, point.t, frozen, eps, richardson)[0]
 
-        def jac(h: float) -> np.ndarray:
-            return np.asarray(control.linearize(loop, x0, None, t=point.t, eps=h,
-                                                params=frozen).A)
 
-        if not richardson:
-            return jac(eps)
-        return 2.0 * jac(eps / 2.0) - jac(eps)
+def jacobians(system, x0, u0, t: float, params, eps: float = DIFFERENCE_STEP,
+              richardson: bool = RICHARDSON) -> tuple[np.ndarray, ...]:
+    """(A, B, C, D) of ``control.linearize`` of ``system`` at (x0, u0, t), with the
+    reaching law's Richardson extrapolation ``2 J(eps/2) - J(eps)`` when ``richardson``
+    (see :func:`closed_loop_matrix`)."""
+    import control
+
+    def at(h: float) -> tuple[np.ndarray, ...]:
+        lin = control.linearize(system, x0, u0, t=t, eps=h, params=params)
+        return tuple(np.asarray(m, dtype=float) for m in (lin.A, lin.B, lin.C, lin.D))
+
+    if not richardson:
+        return at(eps)
+    return tuple(2.0 * half - full for half, full in zip(at(eps / 2.0), at(eps)))
 
 
 def point_poles(a_matrix: np.ndarray, t: float) -> PointPoles:

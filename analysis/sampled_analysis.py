@@ -19,10 +19,10 @@ from scara_cosim.control import Controller
 from scara_cosim.fmi import model_exchange_plant
 from scara_cosim.model import PlantParameters, nominal_parameters
 
-from .linearisation import LinearisationPoint
+from .linearisation import LinearisationPoint, jacobians
 from .numbers import finite_or_none
-from .sampled_data import (Limit, LoopBlocks, Margins, dt_limit, first_unstable, loop_margins,
-                           margin_frequencies, spectral_radius)
+from .sampled_data import (Limit, LoopBlocks, Margins, dt_limit, first_unstable,
+                           frequency_points, loop_margins, margin_frequencies, spectral_radius)
 from .settings import DIFFERENCE_STEP, RICHARDSON
 
 __all__ = ["DT_RANGE", "DT_SCAN", "DT_RTOL", "RESPONSE_POINTS", "loop_blocks", "WorstMargins",
@@ -39,20 +39,6 @@ DT_RTOL = 1e-3
 RESPONSE_POINTS = 400
 
 
-def _jacobian(system, x0, u0, t: float, params, eps: float, richardson: bool):
-    import control
-
-    def at(h: float):
-        return control.linearize(system, x0, u0, t=t, eps=h, params=params)
-
-    if not richardson:
-        lin = at(eps)
-        return tuple(np.asarray(m, dtype=float) for m in (lin.A, lin.B, lin.C, lin.D))
-    half, full = at(eps / 2.0), at(eps)
-    return tuple(2.0 * np.asarray(getattr(half, m), dtype=float)
-                 - np.asarray(getattr(full, m), dtype=float) for m in "ABCD")
-
-
 def loop_blocks(controller: Controller, point: LinearisationPoint,
                 plant_params: PlantParameters | None = None, *, fmu: str | Path | None = None,
                 eps: float = DIFFERENCE_STEP, richardson: bool = RICHARDSON) -> LoopBlocks:
@@ -65,13 +51,13 @@ def loop_blocks(controller: Controller, point: LinearisationPoint,
     reference = np.asarray(point.reference, dtype=float)
     tau0 = np.array(controller.torque(point.t, z0, x0, reference), dtype=float)
     law = controller_system(controller)
-    fz, fx, kz, kx = _jacobian(law, z0, x0, point.t, {REFERENCE_PARAMETER: reference}, eps,
+    fz, fx, kz, kx = jacobians(law, z0, x0, point.t, {REFERENCE_PARAMETER: reference}, eps,
                                richardson)
     n_z = controller.n_states
     if n_z == 0:  # python-control's static block has no A, B, C of the law's own
         fz, fx, kz = np.zeros((0, 0)), np.zeros((0, x0.size)), np.zeros((tau0.size, 0))
     with model_exchange_plant(x0, plant_params, fmu) as plant:
-        a, b, _, _ = _jacobian(plant_system(plant), x0, tau0, point.t, None, eps, richardson)
+        a, b, _, _ = jacobians(plant_system(plant), x0, tau0, point.t, None, eps, richardson)
     return LoopBlocks(float(point.t), a, b, kx, kz, fx, fz)
 
 
@@ -194,7 +180,7 @@ def _joint_loop(blocks: Sequence[LoopBlocks], margins: list[Margins], dt: float,
     others = tuple(j for j in range(blocks[k].n_torques) if j != joint)
     loop = blocks[k].open_loop(dt, others)
     omega = margin_frequencies(dt, n=RESPONSE_POINTS)
-    response = np.asarray(np.squeeze(loop(np.exp(1j * omega * dt))), dtype=complex)
+    response = np.asarray(np.squeeze(loop(frequency_points(omega, dt))), dtype=complex)
     return JointLoopResponse(joint, blocks[k].t, float(dt), omega, response, margins[k])
 
 

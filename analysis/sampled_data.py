@@ -28,7 +28,7 @@ import numpy as np
 from .numbers import finite_or_none
 
 __all__ = ["LoopBlocks", "zoh", "spectral_radius", "Limit", "first_unstable", "dt_limit", "Margins",
-           "loop_margins", "margin_frequencies"]
+           "frequency_points", "loop_margins", "margin_frequencies"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -66,24 +66,29 @@ class LoopBlocks:
     def n_torques(self) -> int:
         return self.b.shape[1]
 
+    def _augmented(self, dt: float | None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The open loop on states ``[x, z]``: (A, B, gain), the plant's torque entering
+        through B and the law's torque being ``gain @ [x, z]``; continuous for
+        ``dt=None``, else the ZOH plant and the master's forward-Euler law."""
+        plant_a, plant_b = (self.a, self.b) if dt is None else zoh(self.a, self.b, dt)
+        n_z = self.fz.shape[0]
+        law_a = self.fz if dt is None else np.eye(n_z) + dt * self.fz
+        law_b = self.fx if dt is None else dt * self.fx
+        a = np.block([[plant_a, np.zeros((plant_a.shape[0], n_z))], [law_b, law_a]])
+        b = np.vstack((plant_b, np.zeros((n_z, self.n_torques))))
+        return a, b, np.hstack((self.kx, self.kz))
+
+    def _closed(self, dt: float | None) -> np.ndarray:
+        a, b, gain = self._augmented(dt)
+        return a + b @ gain
+
     def continuous(self) -> np.ndarray:
         """The continuous loop's matrix, states ``[x, z]``."""
-        return np.block([[self.a + self.b @ self.kx, self.b @ self.kz], [self.fx, self.fz]])
-
-    def _law(self, dt: float | None) -> tuple[np.ndarray, np.ndarray]:
-        """The law's state matrices: continuous, or the master's forward Euler at dt."""
-        if dt is None:
-            return self.fz, self.fx
-        return np.eye(self.fz.shape[0]) + dt * self.fz, dt * self.fx
-
-    def _plant(self, dt: float | None) -> tuple[np.ndarray, np.ndarray]:
-        return (self.a, self.b) if dt is None else zoh(self.a, self.b, dt)
+        return self._closed(None)
 
     def sampled(self, dt: float) -> np.ndarray:
         """The sampled loop's matrix at ``dt``, states ``[x_k, z_k]``."""
-        phi, gamma = zoh(self.a, self.b, dt)
-        az, bz = self._law(dt)
-        return np.block([[phi + gamma @ self.kx, gamma @ self.kz], [bz, az]])
+        return self._closed(dt)
 
     def open_loop(self, dt: float | None, closed: tuple[int, ...] = ()):
         """``L`` at the plant input as a ``control.ss`` (continuous for ``dt=None``).
@@ -94,16 +99,11 @@ class LoopBlocks:
         """
         import control
 
-        plant_a, plant_b = self._plant(dt)
-        az, bz = self._law(dt)
-        gain = np.hstack((self.kx, self.kz))  # tau = gain @ [x, z]
+        a, b, gain = self._augmented(dt)
         shut = list(closed)
         free = [i for i in range(self.n_torques) if i not in shut]
-        a = np.block([[plant_a, np.zeros((plant_a.shape[0], az.shape[0]))], [bz, az]])
-        bx = np.vstack((plant_b, np.zeros((az.shape[0], self.n_torques))))
-        a = a + bx[:, shut] @ gain[shut]
-        return control.ss(a, bx[:, free], -gain[free], np.zeros((len(free), len(free))),
-                          0 if dt is None else dt)
+        return control.ss(a + b[:, shut] @ gain[shut], b[:, free], -gain[free],
+                          np.zeros((len(free), len(free))), 0 if dt is None else dt)
 
 
 def zoh(a: np.ndarray, b: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
@@ -254,6 +254,12 @@ def margin_frequencies(dt: float | None, low: float = 1e-2, high: float = 1e4,
     return np.geomspace(low, top, n)
 
 
+def frequency_points(omega, dt: float | None):
+    """Where a loop's frequency response is evaluated: ``s = j omega`` for a continuous
+    loop, ``z = exp(j omega dt)`` for one sampled at dt (scalars or arrays)."""
+    return 1j * omega if dt is None else np.exp(1j * np.asarray(omega) * dt)
+
+
 def loop_margins(blocks: LoopBlocks, dt: float | None) -> Margins:
     """Gain and phase margins per torque and the multi-loop disk margin at ``dt``.
 
@@ -280,16 +286,13 @@ def _siso_margins(loop, dt: float | None) -> tuple[float, float, float]:
     the crossings of a sampled loop from polynomial roots on the unit circle: with poles
     clustered at z = 1 it reports spurious crossings and misses z = -1.)
     """
-    from scipy.optimize import brentq
-
     def response(w: float) -> complex:
-        s = 1j * w if dt is None else np.exp(1j * w * dt)
-        return complex(np.squeeze(loop(s)))
+        return complex(np.squeeze(loop(frequency_points(w, dt))))
 
     omega = margin_frequencies(dt)
-    values = np.squeeze(loop(1j * omega if dt is None else np.exp(1j * omega * dt)))
+    values = np.squeeze(loop(frequency_points(omega, dt)))
     found = []
-    for w in _crossings(omega, values.imag, lambda w: response(w).imag, brentq):
+    for w in _crossings(omega, values.imag, lambda w: response(w).imag):
         value = response(w)
         if value.real < 0.0:
             found.append(-1.0 / value.real)
@@ -298,16 +301,17 @@ def _siso_margins(loop, dt: float | None) -> tuple[float, float, float]:
         if at_nyquist.real < 0.0:
             found.append(-1.0 / at_nyquist.real)
     phases = [180.0 + math.degrees(np.angle(response(w)))
-              for w in _crossings(omega, np.abs(values) - 1.0, lambda w: abs(response(w)) - 1.0,
-                                  brentq)]
+              for w in _crossings(omega, np.abs(values) - 1.0, lambda w: abs(response(w)) - 1.0)]
     phases = [p - 360.0 if p > 180.0 else p for p in phases]
     return (min((g for g in found if g > 1.0), default=math.inf),
             max((g for g in found if g < 1.0), default=0.0),
             min(phases, default=math.inf))
 
 
-def _crossings(omega: np.ndarray, values: np.ndarray, function, brentq) -> list[float]:
+def _crossings(omega: np.ndarray, values: np.ndarray, function) -> list[float]:
     """The zeros of ``function`` between grid points where ``values`` changes sign."""
+    from scipy.optimize import brentq
+
     change = np.nonzero(np.sign(values[:-1]) * np.sign(values[1:]) < 0)[0]
     return [brentq(function, omega[k], omega[k + 1], xtol=1e-14, rtol=1e-13) for k in change]
 
@@ -344,8 +348,7 @@ def _refined_disk_margin(blocks: LoopBlocks, dt: float | None) -> tuple[float, f
     blocks_one = np.ones(n, dtype=int)
 
     def inverse_alpha(w: float) -> float:
-        point = 1j * w if dt is None else np.exp(1j * w * dt)
-        value = np.asarray(balanced(point), dtype=complex).reshape(n, n)
+        value = np.asarray(balanced(frequency_points(w, dt)), dtype=complex).reshape(n, n)
         return float(ab13md(value, blocks_one, 2 * blocks_one)[0])
 
     lo, hi = omega[max(k - 1, 0)], omega[min(k + 1, len(omega) - 1)]
