@@ -21,12 +21,13 @@ from scara_cosim.study import ControllerSpec, ExperimentRun, ToleranceCriterion,
 
 from .linearisation import LinearisationPoint
 from .numbers import finite_or_none
-from .sampled_analysis import loop_blocks
+from .sampled_analysis import DT_RANGE, loop_blocks
 from .sampled_data import LoopBlocks, spectral_radius
 
 __all__ = ["DT_FACTORS", "FP_FACTORS", "CEILING_FRACTIONS", "CheckRun", "Observation",
            "observe", "ObservedLimit", "dt_grid", "fp_grid", "observed_limit", "COULOMB",
-           "without_coulomb", "needs_counterfactual", "LimitChecks", "check_limits"]
+           "without_coulomb", "needs_counterfactual", "outliving_run", "LimitChecks",
+           "check_limits"]
 
 #: The sample times run, as factors of the predicted dt limit (a run costs about 4 us a
 #: step whatever dt is, so a limit far below the run's dt makes the dearest checks).
@@ -101,6 +102,9 @@ class Observation:
     steps: int
     surface_over_beta: float | None = None
 
+    def to_dict(self) -> dict:
+        return {k: finite_or_none(v) for k, v in dataclasses.asdict(self).items()}
+
     def time_constant(self, dt: float) -> float:
         """``dt / |ln radius|``: the time in which the slowest linear mode grows or decays
         by e."""
@@ -173,8 +177,7 @@ class ObservedLimit:
 
     def to_dict(self) -> dict:
         return {"tolerated": self.tolerated, "failed": self.failed,
-                "runs": [{k: finite_or_none(v) for k, v in dataclasses.asdict(o).items()}
-                         for o in self.runs]}
+                "runs": [o.to_dict() for o in self.runs]}
 
 
 def dt_grid(predicted: float | None, top: float) -> tuple[float, ...]:
@@ -192,6 +195,15 @@ def fp_grid(predicted: float | None, ceiling: float) -> tuple[float, ...]:
         return tuple(ceiling * f for f in CEILING_FRACTIONS)
     values = (max(1.0, predicted * f) for f in FP_FACTORS)
     return tuple(dict.fromkeys(v for v in values if v < ceiling))
+
+
+def outliving_run(limit: ObservedLimit, predicted: float | None) -> Observation | None:
+    """The run the report explains as outliving its linear loop: the largest tolerated one
+    at or above the predicted limit (None without a prediction)."""
+    if predicted is None:
+        return None
+    return max((o for o in limit.runs if o.tolerated and o.value >= predicted),
+               key=lambda o: o.value, default=None)
 
 
 def observed_limit(observations: Sequence[Observation]) -> ObservedLimit:
@@ -224,8 +236,8 @@ def needs_counterfactual(o: Observation) -> bool:
 @dataclasses.dataclass(frozen=True)
 class LimitChecks:
     """By spec key: the runs across the predicted dt limit and across the FP limit, and
-    by (quantity, key) the run without Coulomb friction of the largest run that needed
-    one (:func:`needs_counterfactual`)."""
+    by (quantity, key) the run without Coulomb friction of the check's
+    :func:`outliving_run`, when that one needs it (:func:`needs_counterfactual`)."""
 
     dt: dict[str, ObservedLimit]
     fp: dict[str, ObservedLimit]
@@ -243,9 +255,10 @@ class LimitChecks:
 
 def check_limits(specs: Sequence[ControllerSpec], points: Sequence[LinearisationPoint],
                  nominal: dict, fp_limits: dict, run_dt: float, ceiling: float, t_end: float,
-                 mapper, loop: str = "auto", dt_top: float = 2.0) -> LimitChecks:
+                 mapper, loop: str = "auto") -> LimitChecks:
     """Run every spec across its predicted dt limit (nominal plant) and its predicted FP
-    limit (at ``run_dt``), all as one batch of ``mapper``'s tasks.
+    limit (at ``run_dt``), all as one batch of ``mapper``'s tasks; then, as a second
+    batch, the runs without Coulomb friction the reasons need.
 
     ``nominal`` maps keys to the nominal plant's
     :class:`~analysis.sampled_analysis.SampledResult` (its dt limit and blocks) and
@@ -255,19 +268,21 @@ def check_limits(specs: Sequence[ControllerSpec], points: Sequence[Linearisation
     for spec in specs:
         found = nominal[spec.key]
         runs += [CheckRun(spec, "dt", dt, t_end, dt, 1.0, points, loop, found.blocks)
-                 for dt in dt_grid(found.dt_limit.limit, dt_top)]
+                 for dt in dt_grid(found.dt_limit.limit, DT_RANGE[1])]
         runs += [CheckRun(spec, "fp", fp, t_end, run_dt, fp, points, loop)
                  for fp in fp_grid(fp_limits[spec.key].limit, ceiling)]
-    found = mapper(observe, runs)
-    by = {("dt", s.key): [] for s in specs} | {("fp", s.key): [] for s in specs}
+    by = {(q, s.key): [] for q in ("dt", "fp") for s in specs}
+    for run, obs in zip(runs, mapper(observe, runs)):
+        by[run.quantity, run.spec.key].append((run, obs))
+    limits = {where: observed_limit([o for _, o in found]) for where, found in by.items()}
+    predicted = {("dt", s.key): nominal[s.key].dt_limit.limit for s in specs}
+    predicted |= {("fp", s.key): fp_limits[s.key].limit for s in specs}
     suspects = {}
-    for run, obs in zip(runs, found):
-        by[run.quantity, run.spec.key].append(obs)
-        if needs_counterfactual(obs):   # the largest value of each check wins
-            old = suspects.get((run.quantity, run.spec.key))
-            if old is None or run.value > old.value:
-                suspects[run.quantity, run.spec.key] = run
+    for where, found in by.items():
+        explained = outliving_run(limits[where], predicted[where])
+        if explained is not None and needs_counterfactual(explained):
+            suspects[where] = next(r for r, o in found if o is explained)
     second = mapper(observe, [without_coulomb(r) for r in suspects.values()])
-    return LimitChecks({s.key: observed_limit(by["dt", s.key]) for s in specs},
-                       {s.key: observed_limit(by["fp", s.key]) for s in specs}, float(t_end),
+    return LimitChecks({s.key: limits["dt", s.key] for s in specs},
+                       {s.key: limits["fp", s.key] for s in specs}, float(t_end),
                        dict(zip(suspects, second)))

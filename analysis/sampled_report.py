@@ -11,9 +11,9 @@ import numpy as np
 from scara_cosim.report import Heading, Table, Text
 from scara_cosim.study import TOLERATED_ERROR
 
-from .numbers import as_pair, format_pole
 from .limit_checks import (CEILING_FRACTIONS, DT_FACTORS, FP_FACTORS, LimitChecks, Observation,
-                           ObservedLimit)
+                           ObservedLimit, outliving_run)
+from .numbers import as_pair, format_pole
 from .sampled_analysis import DT_RANGE, DT_RTOL, SampledResult
 from .tasks import SampledAnalyses
 
@@ -27,14 +27,16 @@ def _at_entry(at, times: Sequence[float]) -> dict:
         entry["poles"] = [[as_pair(z) for z in p] for p in at.poles]
         k = max(range(len(at.poles)), key=lambda i: np.max(np.abs(at.poles[i])))
         z = complex(at.poles[k][int(np.argmax(np.abs(at.poles[k])))])
-        entry["slowest"] = {"t": float(times[k]), "z": as_pair(z), "s": as_pair(cmath.log(z) / at.dt)}
+        entry["slowest"] = {"t": float(times[k]), "z": as_pair(z),
+                            "s": as_pair(cmath.log(z) / at.dt)}
     return entry
 
 
 def _nominal_entry(result: SampledResult) -> dict:
     grid, radii = result.dt_scan
     loop = result.joint_loop
-    return {"at": [_at_entry(a, result.times) for a in result.at], "dt_limit": result.dt_limit.to_dict(),
+    return {"at": [_at_entry(a, result.times) for a in result.at],
+            "dt_limit": result.dt_limit.to_dict(),
             "dt_scan": {"dt": grid.tolist(), "radius": radii.tolist()},
             "joint_loop": None if loop is None else
             {"joint": loop.joint + 1, "t": loop.t, "dt": loop.dt,
@@ -49,12 +51,6 @@ def _sweep_entry(results: Sequence[SampledResult]) -> dict:
 
 def _fmt(value: float | None, digits: int = 4) -> str:
     return "—" if value is None else f"{value:.{digits}g}"
-
-
-def _above(limit: ObservedLimit, predicted: float) -> Observation | None:
-    """The largest run at or above ``predicted`` that was tolerated."""
-    return max((o for o in limit.runs if o.tolerated and o.value >= predicted),
-               key=lambda o: o.value, default=None)
 
 
 def _below(limit: ObservedLimit, predicted: float | None) -> Observation | None:
@@ -83,7 +79,7 @@ def _outlived(o: Observation, name: str, dt: float, t_end: float, unit: str,
                 "linearisation takes")
     reversals = (f"{o.velocity_reversals} velocity reversals on the busier joint in the second "
                  "half, each one switching the Coulomb friction the linearisation leaves out")
-    if frictionless is None or frictionless.value != o.value:
+    if frictionless is None:
         return head + f": a nonlinearity the linearisation leaves out bounds it ({reversals})"
     if not frictionless.tolerated:
         return (head + ": without Coulomb friction (fc1 = fc2 = 0 in the plant, and in the "
@@ -118,15 +114,14 @@ def explain(name: str, predicted: float | None, observed: ObservedLimit, dt: flo
     number; empty when the prediction lies in the observed bracket.
 
     ``dt`` is each run's sample time for ``name = "FP"``; for ``name = "dt"`` each run's
-    own dt is its value. ``frictionless`` is the run without Coulomb friction of the
-    largest run that outlived its linear loop, when one was made.
+    own dt is its value. ``frictionless`` is the :func:`~analysis.limit_checks.outliving_run`
+    made again without Coulomb friction, when it was.
     """
     reasons = []
-    if predicted is not None:
-        above = _above(observed, predicted)
-        if above is not None:
-            reasons.append(_outlived(above, name, above.value if name == "dt" else dt,
-                                     t_end, unit, frictionless))
+    above = outliving_run(observed, predicted)
+    if above is not None:
+        reasons.append(_outlived(above, name, above.value if name == "dt" else dt, t_end,
+                                 unit, frictionless))
     early = _below(observed, predicted)
     if early is not None:
         reasons.append(_failed_early(early, name, early.value if name == "dt" else dt, unit,
@@ -163,9 +158,8 @@ def sampled_entry(analyses: SampledAnalyses, checks: LimitChecks, dts: Sequence[
         "fp_limits": {k: lim.to_dict() for k, lim in analyses.fp_limits.items()},
         "limit_table": list(rows),
         "checks": {k: {"dt": checks.dt[k].to_dict(), "fp": checks.fp[k].to_dict(),
-                       "without_friction": {q: ObservedLimit((o,)).to_dict()["runs"][0]
-                                            for (q, key), o in checks.without_friction.items()
-                                            if key == k}}
+                       "without_friction": {q: o.to_dict() for (q, key), o
+                                            in checks.without_friction.items() if key == k}}
                    for k in checks.dt},
         "check_steps": checks.steps,
         "settings": {"dt_range": list(DT_RANGE), "dt_rtol": DT_RTOL,
@@ -183,10 +177,12 @@ def _bracket(tolerated: float | None, failed: float | None, digits: int = 4) -> 
     return f"({_fmt(tolerated, digits)}, {_fmt(failed, digits)}]"
 
 
-def _limit_cell(limit: float | None, stable: float | None, top: str) -> str:
+def _limit_cell(limit: float | None, top: str, already: bool = False) -> str:
+    """A predicted limit: "stable to" the range's top when there is none, "unstable at ...
+    already" when the range's bottom is unstable (``already``)."""
     if limit is None:
         return f"stable to {top}"
-    return f"unstable at {limit:.4g} already" if stable is None else f"{limit:.4g}"
+    return f"unstable at {limit:.4g} already" if already else f"{limit:.4g}"
 
 
 def _pole_row(label: str, entry: Mapping, continuous: Mapping | None) -> tuple:
@@ -218,10 +214,11 @@ def sampled_blocks(data: Mapping, labels: Mapping[str, str] | None = None,
     top = f"{data['settings']['dt_range'][1]:g} s"
     limits = tuple(
         (labels.get(r["controller"], r["controller"]),
-         _limit_cell(r["dt_predicted"], r["dt_predicted_stable"], top),
+         _limit_cell(r["dt_predicted"], top, r["dt_predicted_stable"] is None),
          _bracket(r["dt_tolerated"], r["dt_failed"]),
-         _limit_cell(r["fp_predicted"], r["fp_predicted_stable"], f"the ceiling {ceiling:.2f}"),
-         _limit_cell(r["fp_continuous"], 0.0, "the ceiling"),
+         _limit_cell(r["fp_predicted"], f"the ceiling {ceiling:.2f}",
+                     r["fp_predicted_stable"] is None),
+         _limit_cell(r["fp_continuous"], "the ceiling"),
          _bracket(r["fp_tolerated"], r["fp_failed"], 5),
          _fmt(r["fp_search"], 5)) for r in data["limit_table"])
     margins = tuple(_margin_row(labels.get(k, k), e) for k, e in data["nominal"].items())

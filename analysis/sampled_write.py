@@ -14,7 +14,6 @@ from scara_cosim.study import ControllerSpec, experiment
 from . import sampled_figures
 from .limit_checks import check_limits
 from .linearisation import LinearisationPoint
-from .sampled_analysis import DT_RANGE
 from .sampled_report import limit_row, sampled_entry
 from .tasks import Mapper, analyse_sampled_loops
 
@@ -57,8 +56,8 @@ def write_sampled(out: Path, specs: Sequence[ControllerSpec],
     analyses = analyse_sampled_loops(specs, points, fps,
                                      margin_fps(fps, MARGIN_FP_COUNT[bool(quick)]), dts, tol,
                                      mapper)
-    checks = check_limits(specs, points, analyses.nominal, analyses.fp_limits, dts[0], ceiling, experiment(1, quick).t_end,
-                          mapper, loop, dt_top=DT_RANGE[1])
+    checks = check_limits(specs, points, analyses.nominal, analyses.fp_limits, dts[0], ceiling,
+                          experiment(1, quick).t_end, mapper, loop)
     searched = searched or {}
     rows = [limit_row(s.key, analyses, checks, continuous.get(s.key), searched.get(s.key),
                       dts[0]) for s in specs]
