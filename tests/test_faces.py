@@ -11,7 +11,8 @@ from scara_cosim.faces import FaceError, declared_names, lazy_face
 
 ROOT = Path(__file__).resolve().parent.parent
 FACES = ("scara_cosim.model", "scara_cosim.control", "scara_cosim.fmi", "scara_cosim.sim",
-         "scara_cosim.engine", "scara_cosim.study", "scara_cosim.sweep", "scara_cosim.report",
+         "scara_cosim.engine", "scara_cosim.study", "scara_cosim.sweep", "scara_cosim.tune",
+         "scara_cosim.report",
          "scara_cosim.app", "analysis", "analysis.forensics")
 
 

@@ -26,6 +26,7 @@ from .arguments import (add_cluster_flags, add_engine_flags, add_loop_flag, posi
 from .export_command import add_export_parser, cmd_export
 from .forensics_command import add_forensics, cmd_forensics
 from .sweep_command import add_sweep_parser, run_sweep_command
+from .tune_command import add_tune_parser, run_tune_command
 
 __all__ = ["main", "build_parser"]
 
@@ -253,7 +254,7 @@ def build_parser() -> argparse.ArgumentParser:
         description="Co-simulate the Bosch SR-800 SCARA FMU with the paper's controllers.")
     sub = parser.add_subparsers(dest="command", required=True)
     for add in (_add_run, _add_experiment, _add_robustness, _add_analyse, _add_reproduce,
-                add_sweep_parser, add_forensics, _add_fmu_path,
+                add_sweep_parser, add_tune_parser, add_forensics, _add_fmu_path,
                 lambda s: add_export_parser(s, _keyed_gain)):
         add(sub)
     return parser
@@ -426,7 +427,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     handlers = {"run": _cmd_run, "experiment": _cmd_experiment, "robustness": _cmd_robustness,
                 "analyse": _cmd_analyse, "reproduce": _cmd_reproduce, "sweep": run_sweep_command,
-                "forensics": _cmd_forensics, "fmu-path": _cmd_fmu_path,
+                "tune": run_tune_command, "forensics": _cmd_forensics, "fmu-path": _cmd_fmu_path,
                 "export": cmd_export}
     try:
         return handlers[args.command](parser, args)

@@ -26,6 +26,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     # The root package re-exports a few model names; no module of the project imports it.
     ("=scara_cosim",),
     ("scara_cosim.app",),
+    ("scara_cosim.tune",),
     ("analysis",),
     ("scara_cosim.report",),
     ("scara_cosim.sweep",),

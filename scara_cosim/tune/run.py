@@ -1,0 +1,56 @@
+"""One tuning study from its spec to tune.json: each controller's trials on one engine, the best gains per controller."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from ..engine import Engine
+from ..fmi import resolve_fmu
+from .search import STORAGE_NAME, TuneError, Trial, tune_controller
+from .spec import TuneSpec
+
+__all__ = ["RESULT_NAME", "best_trial", "run_tuning"]
+
+#: The study's results under the output folder (docs/tuning.md).
+RESULT_NAME = "tune.json"
+
+
+def best_trial(trials: list[Trial]) -> Trial | None:
+    """The trial with the smallest objective among those whose run completed."""
+    return min((t for t in trials if t.value is not None), key=lambda t: t.value, default=None)
+
+
+def _check_folder(out: Path, resume: bool) -> None:
+    if (out / STORAGE_NAME).exists() and not resume:
+        raise TuneError(f"{out} already holds a tuning study ({STORAGE_NAME}); rerun with "
+                        "--resume to continue it, or choose another --out")
+
+
+def run_tuning(spec: TuneSpec, out: Path, *, workers: int = 2, scheduler: str | None = None,
+               resume: bool = False, budget: int | None = None,
+               fmu: str | None = None) -> dict:
+    """Tune every controller of ``spec`` in ``out`` and write tune.json; returns its content.
+
+    Raises
+    ------
+    TuneError
+        If ``out`` holds a study and ``resume`` is not given (nothing runs).
+    """
+    out = Path(out)
+    _check_folder(out, resume)
+    out.mkdir(parents=True, exist_ok=True)
+    fmu = str(resolve_fmu(fmu))
+    results = {}
+    with Engine.for_batch(workers, scheduler) as engine:
+        for controller in spec.controllers:
+            trials = tune_controller(spec, controller.key, out, engine, fmu, budget)
+            best = best_trial(trials)
+            results[controller.key] = {
+                "trials": [t.__dict__ for t in trials],
+                "best": None if best is None else {"number": best.number, "gains": best.gains,
+                                                   "value": best.value}}
+    data = {"name": spec.name, "objective": spec.objective, "seed": spec.seed,
+            "budget": spec.budget if budget is None else budget, "controllers": results}
+    (out / RESULT_NAME).write_text(json.dumps(data, indent=2), encoding="utf-8")
+    return data

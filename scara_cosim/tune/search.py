@@ -1,0 +1,112 @@
+"""The tuning search: Optuna's ask-and-tell, trials evaluated in batches of experiment-1 runs on the engine, the study kept in SQLite under the output folder."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from pathlib import Path
+
+from ..engine import Engine
+from ..study import ExperimentRun, experiment, run_tasks
+from .spec import GainRange, TuneSpec
+
+__all__ = ["STORAGE_NAME", "TuneError", "Trial", "distributions", "trial_task", "trial_value",
+           "tune_controller"]
+
+#: The Optuna storage under the output folder: every trial, finished or not.
+STORAGE_NAME = "study.db"
+
+
+class TuneError(ValueError):
+    """A tuning that cannot start: a folder that holds another study without --resume."""
+
+
+@dataclasses.dataclass(frozen=True)
+class Trial:
+    """One finished trial: its gains, the objective, the run's status."""
+
+    number: int
+    gains: dict
+    value: float | None
+    status: str
+
+
+def distributions(gains: tuple[GainRange, ...]) -> dict:
+    """Optuna's distribution of each tuned gain."""
+    import optuna
+
+    return {g.name: optuna.distributions.FloatDistribution(g.low, g.high, log=g.scale == "log")
+            for g in gains}
+
+
+def trial_task(spec: TuneSpec, key: str, params: dict, fmu: str) -> ExperimentRun:
+    """The run that evaluates one trial: experiment 1 with the trial's gains."""
+    controller = next(s for s in spec.controllers if s.key == key)
+    exp = experiment(1, spec.quick)
+    return ExperimentRun(controller.controller, exp.t_end,
+                         gains={**dict(controller.gains), **params}, fmu=fmu)
+
+
+def trial_value(spec: TuneSpec, result) -> float | None:
+    """The objective of a finished run; None when it did not complete."""
+    if result.status != "ok" or result.metrics is None:
+        return None
+    m = result.metrics
+    value = (m.ise_x + m.ise_y) if spec.objective == "ise" else (m.itse_x + m.itse_y)
+    return float(value) if math.isfinite(value) else None
+
+
+def _study(spec: TuneSpec, key: str, storage: str):
+    import optuna
+
+    sampler = optuna.samplers.TPESampler(seed=spec.seed, n_startup_trials=min(10, spec.budget))
+    return optuna.create_study(study_name=key, storage=storage, sampler=sampler,
+                               direction="minimize", load_if_exists=True)
+
+
+def _finished(study) -> list:
+    import optuna
+
+    done = (optuna.trial.TrialState.COMPLETE, optuna.trial.TrialState.FAIL)
+    return [t for t in study.trials if t.state in done]
+
+
+def tune_controller(spec: TuneSpec, key: str, out: Path, engine: Engine, fmu: str,
+                    budget: int | None = None) -> list[Trial]:
+    """Run ``key``'s trials until ``budget`` (the spec's by default) have finished.
+
+    Trials a killed session left running are failed and asked again, so a resumed study
+    reruns no finished trial. Each batch of :attr:`TuneSpec.batch` trials runs on the
+    engine at once; the results are told in the order asked, so the trials do not depend
+    on where or in which order the runs finished.
+    """
+    import optuna
+
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    storage = f"sqlite:///{(out / STORAGE_NAME).absolute()}"
+    study = _study(spec, key, storage)
+    for stale in study.get_trials(states=(optuna.trial.TrialState.RUNNING,)):
+        study.tell(stale.number, state=optuna.trial.TrialState.FAIL)
+        study.enqueue_trial(stale.params, skip_if_exists=False)
+    budget = spec.budget if budget is None else budget
+    space = distributions(spec.gains[key])
+    while len(_evaluated(study)) < budget:
+        n = min(spec.batch, budget - len(_evaluated(study)))
+        asked = [study.ask(space) for _ in range(n)]
+        results = run_tasks([trial_task(spec, key, t.params, fmu) for t in asked],
+                            engine=engine)
+        for trial, result in zip(asked, results):
+            trial.set_user_attr("status", result.status)
+            value = trial_value(spec, result)
+            if value is None:
+                study.tell(trial, state=optuna.trial.TrialState.FAIL)
+            else:
+                study.tell(trial, value)
+    return [Trial(t.number, dict(t.params), t.value, t.user_attrs["status"])
+            for t in _evaluated(study)]
+
+
+def _evaluated(study) -> list:
+    """The trials that count toward the budget: those whose run ended and was told (a
+    trial a killed session left running has no status, and is asked again)."""
+    return [t for t in _finished(study) if "status" in t.user_attrs]

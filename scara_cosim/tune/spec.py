@@ -1,0 +1,205 @@
+"""The tuning specification: a TOML file naming controllers, the gains to tune with their bounds, the objective, the constraints and the budget, checked before any run."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import tomllib
+from collections.abc import Mapping
+from pathlib import Path
+
+from ..study import ControllerSpec, study_specs
+
+__all__ = ["TuneSpecError", "GainRange", "TuneSpec", "OBJECTIVES", "SCALES", "parse_tune_spec",
+           "load_tune_spec"]
+
+#: What a trial minimises: experiment 1's ISE_x + ISE_y, or its ITSE_x + ITSE_y.
+OBJECTIVES = ("ise", "itse")
+#: How a gain is sampled between its bounds.
+SCALES = ("linear", "log")
+
+TOP_KEYS = ("name", "controllers", "budget", "seed", "batch", "quick", "objective",
+            "constraints", "gains")
+_REQUIRED = ("name", "controllers", "budget", "seed", "gains")
+_GAIN_KEYS = ("low", "high", "scale")
+_CONSTRAINT_KEYS = ("tau",)
+
+
+class TuneSpecError(ValueError):
+    """A tuning spec that cannot run; the message names the offending key or value."""
+
+
+@dataclasses.dataclass(frozen=True)
+class GainRange:
+    """One tuned gain: a constructor argument of the law, between ``low`` and ``high``."""
+
+    name: str
+    low: float
+    high: float
+    scale: str = "linear"
+
+
+@dataclasses.dataclass(frozen=True)
+class TuneSpec:
+    """A validated tuning study (docs/tuning.md).
+
+    Attributes
+    ----------
+    name : str
+    controllers : tuple of ControllerSpec
+        The study's controllers, in order.
+    gains : dict
+        Controller key to its tuned gains (:class:`GainRange`), in the file's order.
+    budget : int
+        Trials per controller, the same for every controller.
+    seed : int
+        The samplers' seed.
+    batch : int
+        Trials asked for at once and evaluated side by side.
+    quick : bool
+        Experiment 1 at its quick length.
+    objective : str
+        One of :data:`OBJECTIVES`.
+    tau : tuple of 2 floats or None
+        Torque limits (N.m) the trials run with.
+    """
+
+    name: str
+    controllers: tuple[ControllerSpec, ...]
+    gains: Mapping[str, tuple[GainRange, ...]]
+    budget: int
+    seed: int
+    batch: int = 4
+    quick: bool = False
+    objective: str = "ise"
+    tau: tuple[float, float] | None = None
+
+
+def _table(data: Mapping, key: str, allowed: tuple[str, ...], where: str) -> Mapping:
+    value = data.get(key, {})
+    if not isinstance(value, Mapping):
+        raise TuneSpecError(f"{where}{key} must be a table, not {value!r}")
+    unknown = sorted(set(value) - set(allowed))
+    if unknown:
+        raise TuneSpecError(f"{where}{key}: unknown key {unknown[0]!r}; the keys are "
+                            f"{', '.join(allowed)}")
+    return value
+
+
+def _integer(data: Mapping, key: str, minimum: int, default: int | None = None) -> int:
+    value = data.get(key, default)
+    if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
+        raise TuneSpecError(f"{key} = {value!r} must be an integer >= {minimum}")
+    return value
+
+
+def _number(value, where: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise TuneSpecError(f"{where} = {value!r} must be a finite number")
+    return float(value)
+
+
+def _gain_range(spec: ControllerSpec, name: str, entry) -> GainRange:
+    where = f"gains.{spec.key}.{name}"
+    if not isinstance(entry, Mapping):
+        raise TuneSpecError(f"{where} must be a table with low, high and scale, not {entry!r}")
+    unknown = sorted(set(entry) - set(_GAIN_KEYS))
+    if unknown:
+        raise TuneSpecError(f"{where}: unknown key {unknown[0]!r}; the keys are "
+                            f"{', '.join(_GAIN_KEYS)}")
+    for bound in ("low", "high"):
+        if bound not in entry:
+            raise TuneSpecError(f"{where}: {bound} is missing")
+    low, high = _number(entry["low"], f"{where}.low"), _number(entry["high"], f"{where}.high")
+    scale = entry.get("scale", "linear")
+    if scale not in SCALES:
+        raise TuneSpecError(f"{where}.scale = {scale!r} is not one of {', '.join(SCALES)}")
+    if not low < high:
+        raise TuneSpecError(f"{where}: low = {low:g} must be below high = {high:g}")
+    if scale == "log" and not low > 0.0:
+        raise TuneSpecError(f"{where}: a log scale needs low > 0, not {low:g}")
+    for value in (low, high):
+        try:
+            spec.with_gains(**{name: value})
+        except (TypeError, ValueError) as exc:
+            raise TuneSpecError(f"{where}: {exc}") from None
+    return GainRange(name, low, high, scale)
+
+
+def _controllers(data: Mapping) -> tuple[ControllerSpec, ...]:
+    keys = data["controllers"]
+    if not (isinstance(keys, list) and keys and all(isinstance(k, str) for k in keys)):
+        raise TuneSpecError(f"controllers = {keys!r} must be a non-empty list of study keys")
+    try:
+        return tuple(study_specs(keys))
+    except ValueError as exc:
+        raise TuneSpecError(f"controllers: {exc}") from None
+
+
+def _gains(data: Mapping, controllers) -> dict[str, tuple[GainRange, ...]]:
+    table = _table(data, "gains", tuple(s.key for s in controllers), "")
+    found = {}
+    for spec in controllers:
+        entries = table.get(spec.key)
+        if not entries:
+            raise TuneSpecError(f"gains.{spec.key}: no gain to tune for {spec.key!r}")
+        found[spec.key] = tuple(_gain_range(spec, n, e) for n, e in entries.items())
+    return found
+
+
+def _tau(data: Mapping) -> tuple[float, float] | None:
+    constraints = _table(data, "constraints", _CONSTRAINT_KEYS, "")
+    if "tau" not in constraints:
+        return None
+    tau = constraints["tau"]
+    if not (isinstance(tau, list) and len(tau) == 2):
+        raise TuneSpecError(f"constraints.tau = {tau!r} must be two torque limits [joint 1, "
+                            "joint 2] in N.m")
+    values = tuple(_number(v, "constraints.tau") for v in tau)
+    if not all(v > 0.0 for v in values):
+        raise TuneSpecError(f"constraints.tau = {tau!r}: each limit must be > 0")
+    return values
+
+
+def parse_tune_spec(text: str, source: str = "spec") -> TuneSpec:
+    """Parse and check a tuning spec given as TOML text; nothing runs.
+
+    Raises
+    ------
+    TuneSpecError
+        For a TOML syntax error, an unknown or missing key, an unknown controller or gain,
+        inverted bounds, or a bad value; the message names it.
+    """
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise TuneSpecError(f"{source} is not valid TOML: {exc}") from None
+    unknown = sorted(set(data) - set(TOP_KEYS))
+    if unknown:
+        raise TuneSpecError(f"{source}: unknown key {unknown[0]!r}; the keys are "
+                            f"{', '.join(TOP_KEYS)}")
+    for key in _REQUIRED:
+        if key not in data:
+            raise TuneSpecError(f"{source}: {key} is missing")
+    controllers = _controllers(data)
+    objective = data.get("objective", "ise")
+    if objective not in OBJECTIVES:
+        raise TuneSpecError(f"objective = {objective!r} is not one of {', '.join(OBJECTIVES)}")
+    quick = data.get("quick", False)
+    if not isinstance(quick, bool):
+        raise TuneSpecError(f"quick = {quick!r} must be true or false")
+    return TuneSpec(name=str(data["name"]), controllers=controllers,
+                    gains=_gains(data, controllers), budget=_integer(data, "budget", 1),
+                    seed=_integer(data, "seed", 0), batch=_integer(data, "batch", 1, 4),
+                    quick=quick,
+                    objective=objective, tau=_tau(data))
+
+
+def load_tune_spec(path: str | Path) -> TuneSpec:
+    """Read and check the tuning spec file ``path`` (see :func:`parse_tune_spec`)."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise TuneSpecError(f"cannot read the spec {str(path)!r}: {exc.strerror or exc}") from None
+    return parse_tune_spec(text, str(path))

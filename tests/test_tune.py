@@ -1,0 +1,69 @@
+"""The tuning study (scara_cosim.tune): its spec's checks, and trials that do not depend on the workers or on a resume."""
+
+import json
+
+import pytest
+
+from scara_cosim.app.cli import main
+from scara_cosim.tune import TuneSpecError, parse_tune_spec
+
+SPEC = """
+name = "pd only"
+controllers = ["pd"]
+budget = {budget}
+seed = 3
+batch = 3
+quick = true
+
+[gains.pd.kp]
+low = {low}
+high = 400.0
+scale = "log"
+"""
+
+
+def _spec(budget=6, low=10.0, extra=""):
+    return SPEC.format(budget=budget, low=low) + extra
+
+
+@pytest.mark.parametrize("text, message", [
+    (_spec(budget=0), "budget = 0 must be an integer >= 1"),
+    (_spec(low=500.0), "gains.pd.kp: low = 500 must be below high = 400"),
+    (_spec(low=-1.0), "gains.pd.kp: a log scale needs low > 0, not -1"),
+    (_spec(extra="[gains.pd.kq]\nlow = 1.0\nhigh = 2.0\n"),
+     "gains.pd.kq: controller 'pd' takes no argument 'kq'; it takes ['kp', 'kv']"),
+    ("colour = 1\n" + _spec(), "spec: unknown key 'colour'; the keys are name, "),
+    (_spec().replace('controllers = ["pd"]', 'controllers = ["nope"]'),
+     "controllers: unknown controller key(s) ['nope']; choose from ['pd', "),
+])
+def test_a_bad_tuning_spec_is_refused_with_the_key_named(text, message):
+    with pytest.raises(TuneSpecError) as info:
+        parse_tune_spec(text)
+    assert str(info.value).startswith(message), str(info.value)
+
+
+def _tune(tmp_path, name, *flags):
+    spec = tmp_path / "spec.toml"
+    spec.write_text(_spec())
+    out = tmp_path / name
+    assert main(["tune", str(spec), "--out", str(out), "--quiet", *flags]) == 0
+    return json.loads((out / "tune.json").read_text())["controllers"]["pd"]
+
+
+def test_two_workers_give_the_trials_of_one_and_a_resume_reruns_none(tmp_path):
+    one = _tune(tmp_path, "one", "--workers", "1")
+    two = _tune(tmp_path, "two", "--workers", "2")
+    assert one["trials"] == two["trials"] and len(one["trials"]) == 6
+    again = _tune(tmp_path, "two", "--workers", "2", "--resume")
+    assert again["trials"] == two["trials"]
+    more = _tune(tmp_path, "two", "--workers", "2", "--resume", "--budget", "9")
+    assert more["trials"][:6] == two["trials"] and len(more["trials"]) == 9
+
+
+def test_a_folder_with_a_study_needs_resume(tmp_path, capsys):
+    _tune(tmp_path, "one", "--workers", "1", "--budget", "1")
+    with pytest.raises(SystemExit) as info:
+        main(["tune", str(tmp_path / "spec.toml"), "--out", str(tmp_path / "one")])
+    assert info.value.code == 2
+    assert "already holds a tuning study (study.db); rerun with --resume" in \
+        capsys.readouterr().err
