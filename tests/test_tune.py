@@ -67,3 +67,44 @@ def test_a_folder_with_a_study_needs_resume(tmp_path, capsys):
     assert info.value.code == 2
     assert "already holds a tuning study (study.db); rerun with --resume" in \
         capsys.readouterr().err
+
+
+SURFACE = """
+name = "the designed surface"
+controllers = ["smcd"]
+budget = 250
+seed = 5
+batch = 8
+objective = "surface"
+sampler = "cmaes"
+
+[target]
+zeta = 1.2
+omega_n = 11.83
+
+[gains.smcd.lp]
+low = 0.01
+high = 100.0
+scale = "log"
+
+[gains.smcd.li]
+low = 1.0
+high = 1000.0
+scale = "log"
+"""
+
+
+def test_tune_finds_the_surface_design_surface_solves_in_closed_form(tmp_path):
+    """The optimiser's own check, without runs: the surface gains of a damping and a
+    natural frequency are design_surface's closed form; CMA-ES finds both to 1 % in the
+    spec's 250 trials."""
+    from scara_cosim.control import design_surface
+
+    spec = tmp_path / "surface.toml"
+    spec.write_text(SURFACE)
+    assert main(["tune", str(spec), "--out", str(tmp_path / "out"), "--quiet",
+                 "--workers", "1"]) == 0
+    best = json.loads((tmp_path / "out" / "tune.json").read_text())["controllers"]["smcd"]
+    lp, li = design_surface(0.5, 1.2, 11.83)   # the paper's ld, kept
+    assert abs(best["best"]["gains"]["lp"] / lp - 1.0) < 0.01, best["best"]
+    assert abs(best["best"]["gains"]["li"] / li - 1.0) < 0.01, best["best"]

@@ -11,7 +11,7 @@ from ..study import ExperimentRun, experiment, run_tasks
 from .spec import GainRange, TuneSpec
 
 __all__ = ["STORAGE_NAME", "TuneError", "Trial", "distributions", "trial_task", "trial_value",
-           "tune_controller"]
+           "surface_value", "tune_controller"]
 
 #: The Optuna storage under the output folder: every trial, finished or not.
 STORAGE_NAME = "study.db"
@@ -56,10 +56,29 @@ def trial_value(spec: TuneSpec, result) -> float | None:
     return float(value) if math.isfinite(value) else None
 
 
+def surface_value(spec: TuneSpec, key: str, params: dict) -> float:
+    """The surface objective: relative squared distance of joint 1's (zeta, omega_n) from
+    the target."""
+    from analysis import analyse_surface, surface_gains
+
+    controller = next(s for s in spec.controllers if s.key == key).with_gains(**params)
+    found = analyse_surface(**surface_gains(controller.build()))
+    zeta, omega_n = spec.target
+    return ((found.zeta - zeta) / zeta) ** 2 + ((found.omega_n - omega_n) / omega_n) ** 2
+
+
+def _sampler(spec: TuneSpec):
+    import optuna
+
+    if spec.sampler == "cmaes":
+        return optuna.samplers.CmaEsSampler(seed=spec.seed, warn_independent_sampling=False)
+    return optuna.samplers.TPESampler(seed=spec.seed, n_startup_trials=min(10, spec.budget))
+
+
 def _study(spec: TuneSpec, key: str, storage: str):
     import optuna
 
-    sampler = optuna.samplers.TPESampler(seed=spec.seed, n_startup_trials=min(10, spec.budget))
+    sampler = _sampler(spec)
     return optuna.create_study(study_name=key, storage=storage, sampler=sampler,
                                direction="minimize", load_if_exists=True)
 
@@ -93,6 +112,11 @@ def tune_controller(spec: TuneSpec, key: str, out: Path, engine: Engine, fmu: st
     while len(_evaluated(study)) < budget:
         n = min(spec.batch, budget - len(_evaluated(study)))
         asked = [study.ask(space) for _ in range(n)]
+        if spec.objective == "surface":  # no run: the closed-form check of the optimiser
+            for trial in asked:
+                trial.set_user_attr("status", "ok")
+                study.tell(trial, surface_value(spec, key, trial.params))
+            continue
         results = run_tasks([trial_task(spec, key, t.params, fmu) for t in asked],
                             engine=engine)
         for trial, result in zip(asked, results):

@@ -10,16 +10,20 @@ from pathlib import Path
 
 from ..study import ControllerSpec, study_specs
 
-__all__ = ["TuneSpecError", "GainRange", "TuneSpec", "OBJECTIVES", "SCALES", "parse_tune_spec",
-           "load_tune_spec"]
+__all__ = ["TuneSpecError", "GainRange", "TuneSpec", "OBJECTIVES", "SAMPLERS", "SCALES",
+           "parse_tune_spec", "load_tune_spec"]
 
-#: What a trial minimises: experiment 1's ISE_x + ISE_y, or its ITSE_x + ITSE_y.
-OBJECTIVES = ("ise", "itse")
+#: What a trial minimises: experiment 1's ISE_x + ISE_y, or its ITSE_x + ITSE_y; or, with
+#: no run, the relative squared distance of a sliding-mode law's surface (joint 1) from
+#: ``[target]``'s zeta and omega_n, whose optimum ``design_surface`` gives in closed form.
+OBJECTIVES = ("ise", "itse", "surface")
+#: Optuna's samplers for a few continuous gains.
+SAMPLERS = ("tpe", "cmaes")
 #: How a gain is sampled between its bounds.
 SCALES = ("linear", "log")
 
 TOP_KEYS = ("name", "controllers", "budget", "seed", "batch", "quick", "objective",
-            "constraints", "gains")
+            "sampler", "target", "constraints", "gains")
 _REQUIRED = ("name", "controllers", "budget", "seed", "gains")
 _GAIN_KEYS = ("low", "high", "scale")
 _CONSTRAINT_KEYS = ("tau",)
@@ -62,6 +66,10 @@ class TuneSpec:
         One of :data:`OBJECTIVES`.
     tau : tuple of 2 floats or None
         Torque limits (N.m) the trials run with.
+    sampler : str
+        One of :data:`SAMPLERS`.
+    target : tuple of (zeta, omega_n) or None
+        The surface objective's target.
     """
 
     name: str
@@ -73,6 +81,8 @@ class TuneSpec:
     quick: bool = False
     objective: str = "ise"
     tau: tuple[float, float] | None = None
+    sampler: str = "tpe"
+    target: tuple[float, float] | None = None
 
 
 def _table(data: Mapping, key: str, allowed: tuple[str, ...], where: str) -> Mapping:
@@ -161,6 +171,25 @@ def _tau(data: Mapping) -> tuple[float, float] | None:
     return values
 
 
+def _target(data: Mapping, objective: str, controllers) -> tuple[float, float] | None:
+    table = _table(data, "target", ("zeta", "omega_n"), "")
+    if objective != "surface":
+        if table:
+            raise TuneSpecError(f"target is only for objective = 'surface', not {objective!r}")
+        return None
+    for key in ("zeta", "omega_n"):
+        if key not in table:
+            raise TuneSpecError(f"target.{key} is missing (objective = 'surface')")
+    values = tuple(_number(table[k], f"target.{k}") for k in ("zeta", "omega_n"))
+    if not all(v > 0.0 for v in values):
+        raise TuneSpecError(f"target = {dict(table)!r}: zeta and omega_n must be > 0")
+    plain = [s.key for s in controllers if "lp" not in getattr(s.build(), "gains", dict)()]
+    if plain:
+        raise TuneSpecError(f"objective = 'surface' needs sliding-mode laws; {plain[0]!r} has "
+                            "no surface")
+    return values
+
+
 def parse_tune_spec(text: str, source: str = "spec") -> TuneSpec:
     """Parse and check a tuning spec given as TOML text; nothing runs.
 
@@ -188,11 +217,14 @@ def parse_tune_spec(text: str, source: str = "spec") -> TuneSpec:
     quick = data.get("quick", False)
     if not isinstance(quick, bool):
         raise TuneSpecError(f"quick = {quick!r} must be true or false")
+    sampler = data.get("sampler", "tpe")
+    if sampler not in SAMPLERS:
+        raise TuneSpecError(f"sampler = {sampler!r} is not one of {', '.join(SAMPLERS)}")
     return TuneSpec(name=str(data["name"]), controllers=controllers,
                     gains=_gains(data, controllers), budget=_integer(data, "budget", 1),
                     seed=_integer(data, "seed", 0), batch=_integer(data, "batch", 1, 4),
-                    quick=quick,
-                    objective=objective, tau=_tau(data))
+                    quick=quick, objective=objective, tau=_tau(data), sampler=sampler,
+                    target=_target(data, objective, controllers))
 
 
 def load_tune_spec(path: str | Path) -> TuneSpec:
