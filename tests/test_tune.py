@@ -108,3 +108,45 @@ def test_tune_finds_the_surface_design_surface_solves_in_closed_form(tmp_path):
     lp, li = design_surface(0.5, 1.2, 11.83)   # the paper's ld, kept
     assert abs(best["best"]["gains"]["lp"] / lp - 1.0) < 0.01, best["best"]
     assert abs(best["best"]["gains"]["li"] / li - 1.0) < 0.01, best["best"]
+
+
+def _evaluated(out):
+    import optuna
+
+    study = optuna.load_study(study_name="pd", storage=f"sqlite:///{out / 'study.db'}")
+    stale = set(study.user_attrs.get("stale", []))
+    return {t.number: (t.params, t.value, t.state.name) for t in study.trials
+            if "status" in t.user_attrs and t.state.is_finished() and t.number not in stale}
+
+
+def test_a_study_killed_mid_run_resumes_with_every_finished_trial_kept(tmp_path):
+    """SIGKILL the command while a batch runs, then --resume: the trials finished before
+    the kill are there unchanged, none is evaluated twice, and the budget is met."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    spec = tmp_path / "spec.toml"
+    spec.write_text(_spec(budget=12).replace("batch = 3", "batch = 1"))
+    out = tmp_path / "out"
+    command = [sys.executable, "-m", "scara_cosim.app.cli", "tune", str(spec), "--out",
+               str(out), "--workers", "1", "--quiet"]
+    proc = subprocess.Popen(command, start_new_session=True)
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and proc.poll() is None:
+        if (out / "study.db").exists() and len(_evaluated(out)) >= 3:
+            break
+        time.sleep(0.2)
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait()
+    before = _evaluated(out)
+    assert 3 <= len(before) < 12, before
+    assert not (out / "tune.json").exists()
+    subprocess.run([*command, "--resume"], check=True)
+    after = _evaluated(out)
+    assert {n: after[n] for n in before} == before
+    assert len(after) == 12
+    params = [tuple(sorted(p.items())) for p, _, _ in after.values()]
+    assert len(set(params)) == len(params), (before, after)   # no trial evaluated twice

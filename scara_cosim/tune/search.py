@@ -67,18 +67,24 @@ def surface_value(spec: TuneSpec, key: str, params: dict) -> float:
     return ((found.zeta - zeta) / zeta) ** 2 + ((found.omega_n - omega_n) / omega_n) ** 2
 
 
-def _sampler(spec: TuneSpec):
+def _sampler(spec: TuneSpec, asked: int):
+    """The sampler for the next batch, seeded by the spec's seed and the trials asked so
+    far: the trials are a function of the study's history alone, so a study resumed after
+    a kill proposes new gains, not the first ones again, and the same ones an unbroken
+    study would have."""
+    import numpy as np
     import optuna
 
+    seed = int(np.random.SeedSequence([spec.seed, asked]).generate_state(1)[0])
     if spec.sampler == "cmaes":
-        return optuna.samplers.CmaEsSampler(seed=spec.seed, warn_independent_sampling=False)
-    return optuna.samplers.TPESampler(seed=spec.seed, n_startup_trials=min(10, spec.budget))
+        return optuna.samplers.CmaEsSampler(seed=seed, warn_independent_sampling=False)
+    return optuna.samplers.TPESampler(seed=seed, n_startup_trials=min(10, spec.budget))
 
 
 def _study(spec: TuneSpec, key: str, storage: str):
     import optuna
 
-    sampler = _sampler(spec)
+    sampler = _sampler(spec, 0)
     return optuna.create_study(study_name=key, storage=storage, sampler=sampler,
                                direction="minimize", load_if_exists=True)
 
@@ -104,13 +110,18 @@ def tune_controller(spec: TuneSpec, key: str, out: Path, engine: Engine, fmu: st
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     storage = f"sqlite:///{(out / STORAGE_NAME).absolute()}"
     study = _study(spec, key, storage)
-    for stale in study.get_trials(states=(optuna.trial.TrialState.RUNNING,)):
-        study.tell(stale.number, state=optuna.trial.TrialState.FAIL)
-        study.enqueue_trial(stale.params, skip_if_exists=False)
+    stale = study.get_trials(states=(optuna.trial.TrialState.RUNNING,))
+    if stale:  # a killed session's: recorded first, so a kill now loses none of them
+        study.set_user_attr("stale", study.user_attrs.get("stale", []) + [t.number for t in stale])
+    for trial in stale:
+        study.tell(trial.number, state=optuna.trial.TrialState.FAIL)
+        study.enqueue_trial(trial.params, skip_if_exists=False)
     budget = spec.budget if budget is None else budget
     space = distributions(spec.gains[key])
     while len(_evaluated(study)) < budget:
         n = min(spec.batch, budget - len(_evaluated(study)))
+        waiting = len(study.get_trials(states=(optuna.trial.TrialState.WAITING,)))
+        study.sampler = _sampler(spec, len(study.trials) - waiting)
         asked = [study.ask(space) for _ in range(n)]
         if spec.objective == "surface":  # no run: the closed-form check of the optimiser
             for trial in asked:
@@ -131,6 +142,9 @@ def tune_controller(spec: TuneSpec, key: str, out: Path, engine: Engine, fmu: st
 
 
 def _evaluated(study) -> list:
-    """The trials that count toward the budget: those whose run ended and was told (a
-    trial a killed session left running has no status, and is asked again)."""
-    return [t for t in _finished(study) if "status" in t.user_attrs]
+    """The trials that count toward the budget: those whose run ended and was told. A
+    trial a killed session left running is failed on resume and asked again; it is
+    recorded in the study's ``stale`` list (a kill between a run's end and its tell leaves
+    a status on a trial that was never told)."""
+    stale = set(study.user_attrs.get("stale", []))
+    return [t for t in _finished(study) if "status" in t.user_attrs and t.number not in stale]
