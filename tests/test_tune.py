@@ -119,6 +119,17 @@ def _evaluated(out):
             if "status" in t.user_attrs and t.state.is_finished() and t.number not in stale}
 
 
+def _evaluated_yet(out) -> dict:
+    """What the running command has evaluated; nothing while it is still creating the
+    storage (its schema, then the study) under us."""
+    import sqlalchemy.exc
+
+    try:
+        return _evaluated(out)
+    except (KeyError, sqlalchemy.exc.SQLAlchemyError):
+        return {}
+
+
 def test_a_study_killed_mid_run_resumes_with_every_finished_trial_kept(tmp_path):
     """SIGKILL the command while a batch runs, then --resume: the trials finished before
     the kill are there unchanged, none is evaluated twice, and the budget is met."""
@@ -136,7 +147,7 @@ def test_a_study_killed_mid_run_resumes_with_every_finished_trial_kept(tmp_path)
     proc = subprocess.Popen(command, start_new_session=True)
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline and proc.poll() is None:
-        if (out / "study.db").exists() and len(_evaluated(out)) >= 3:
+        if (out / "study.db").exists() and len(_evaluated_yet(out)) >= 3:
             break
         time.sleep(0.2)
     os.killpg(proc.pid, signal.SIGKILL)
