@@ -161,3 +161,31 @@ def test_a_study_killed_mid_run_resumes_with_every_finished_trial_kept(tmp_path)
     assert len(after) == 12
     params = [tuple(sorted(p.items())) for p, _, _ in after.values()]
     assert len(set(params)) == len(params), (before, after)   # no trial evaluated twice
+
+
+def test_an_impossible_fp_constraint_is_refused_before_any_run():
+    with pytest.raises(TuneSpecError) as info:
+        parse_tune_spec(_spec().replace("quick = true", "quick = true\n[constraints]\n"
+                                        "fp_tolerated = 500.0"))
+    assert str(info.value).startswith("constraints.fp_tolerated = 500 is impossible: FP must "
+                                      "lie in [1, 169.56), below the ceiling")
+
+
+def test_the_best_trial_meets_the_fp_constraint(tmp_path):
+    """With FP = 40 required, the best trial is the smallest ISE among the trials whose
+    experiment-2 run at FP 40 the FP search's criterion tolerates."""
+    from scara_cosim.study import ToleranceCriterion, experiment, run_task, ExperimentRun
+
+    spec = tmp_path / "spec.toml"
+    spec.write_text(_spec().replace("quick = true", "quick = true\n[constraints]\n"
+                                    "fp_tolerated = 40.0"))
+    assert main(["tune", str(spec), "--out", str(tmp_path / "out"), "--quiet",
+                 "--workers", "1"]) == 0
+    found = json.loads((tmp_path / "out" / "tune.json").read_text())["controllers"]["pd"]
+    feasible = [t for t in found["trials"] if t["feasible"] and t["value"] is not None]
+    assert found["best"]["value"] == min(t["value"] for t in feasible)
+    assert any(not t["feasible"] for t in found["trials"]) or len(feasible) == 6
+    two = experiment(2, quick=True)
+    rerun = run_task(ExperimentRun("pd", two.t_end, fp=40.0, t_perturb=two.t_perturb,
+                                   gains=found["best"]["gains"]))
+    assert ToleranceCriterion().judge(rerun, two.t_perturb)[0]

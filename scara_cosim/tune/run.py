@@ -17,8 +17,9 @@ RESULT_NAME = "tune.json"
 
 
 def best_trial(trials: list[Trial]) -> Trial | None:
-    """The trial with the smallest objective among those whose run completed."""
-    return min((t for t in trials if t.value is not None), key=lambda t: t.value, default=None)
+    """The feasible trial with the smallest objective among those whose run completed."""
+    return min((t for t in trials if t.value is not None and t.feasible),
+               key=lambda t: t.value, default=None)
 
 
 def _check_folder(out: Path, resume: bool) -> None:
@@ -47,7 +48,7 @@ def run_tuning(spec: TuneSpec, out: Path, *, workers: int = 2, scheduler: str | 
             trials = tune_controller(spec, controller.key, out, engine, fmu, budget)
             best = best_trial(trials)
             results[controller.key] = {
-                "trials": [t.__dict__ for t in trials],
+                "trials": [{**t.__dict__, "feasible": t.feasible} for t in trials],
                 "best": None if best is None else {"number": best.number, "gains": best.gains,
                                                    "value": best.value}}
     data = {"name": spec.name, "objective": spec.objective, "seed": spec.seed,

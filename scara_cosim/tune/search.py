@@ -7,14 +7,16 @@ import math
 from pathlib import Path
 
 from ..engine import Engine
-from ..study import ExperimentRun, experiment, run_tasks
+from ..study import TOLERATED_ERROR, ExperimentRun, ToleranceCriterion, experiment, run_tasks
 from .spec import GainRange, TuneSpec
 
-__all__ = ["STORAGE_NAME", "TuneError", "Trial", "distributions", "trial_task", "trial_value",
-           "surface_value", "tune_controller"]
+__all__ = ["STORAGE_NAME", "CONSTRAINT_NAMES", "TuneError", "Trial", "distributions", "trial_tasks",
+           "constraint_values", "trial_value", "surface_value", "tune_controller"]
 
 #: The Optuna storage under the output folder: every trial, finished or not.
 STORAGE_NAME = "study.db"
+#: The names of a trial's constraint values, in :func:`constraint_values`' order.
+CONSTRAINT_NAMES = ("fp_tolerated",)
 
 
 class TuneError(ValueError):
@@ -29,6 +31,12 @@ class Trial:
     gains: dict
     value: float | None
     status: str
+    constraints: list = dataclasses.field(default_factory=list)
+
+    @property
+    def feasible(self) -> bool:
+        """Every constraint met (Optuna's convention: each value <= 0)."""
+        return all(c <= 0.0 for c in self.constraints)
 
 
 def distributions(gains: tuple[GainRange, ...]) -> dict:
@@ -39,12 +47,31 @@ def distributions(gains: tuple[GainRange, ...]) -> dict:
             for g in gains}
 
 
-def trial_task(spec: TuneSpec, key: str, params: dict, fmu: str) -> ExperimentRun:
-    """The run that evaluates one trial: experiment 1 with the trial's gains."""
+def trial_tasks(spec: TuneSpec, key: str, params: dict, fmu: str) -> list[ExperimentRun]:
+    """The runs that evaluate one trial: experiment 1 with the trial's gains, and
+    experiment 2 at the constraint's FP when the spec has one."""
     controller = next(s for s in spec.controllers if s.key == key)
-    exp = experiment(1, spec.quick)
-    return ExperimentRun(controller.controller, exp.t_end,
-                         gains={**dict(controller.gains), **params}, fmu=fmu)
+    gains = {**dict(controller.gains), **params}
+    one = experiment(1, spec.quick)
+    tasks = [ExperimentRun(controller.controller, one.t_end, gains=gains, fmu=fmu)]
+    if spec.fp_tolerated is not None:
+        two = experiment(2, spec.quick)
+        tasks.append(ExperimentRun(controller.controller, two.t_end, fp=spec.fp_tolerated,
+                                   t_perturb=two.t_perturb, gains=gains, fmu=fmu))
+    return tasks
+
+
+def constraint_values(spec: TuneSpec, results) -> list[float]:
+    """Optuna's constraint values of a trial (<= 0: met): for the FP constraint, the error
+    norm after the perturbation over the tolerated error, minus 1 (1 when the run is not
+    tolerated for another reason)."""
+    if spec.fp_tolerated is None:
+        return []
+    result = results[1]
+    tolerated, _, max_error = ToleranceCriterion().judge(result, result.t_perturb)
+    if not math.isfinite(max_error) or (not tolerated and max_error < TOLERATED_ERROR):
+        return [1.0]
+    return [max_error / TOLERATED_ERROR - 1.0]
 
 
 def trial_value(spec: TuneSpec, result) -> float | None:
@@ -128,16 +155,23 @@ def tune_controller(spec: TuneSpec, key: str, out: Path, engine: Engine, fmu: st
                 trial.set_user_attr("status", "ok")
                 study.tell(trial, surface_value(spec, key, trial.params))
             continue
-        results = run_tasks([trial_task(spec, key, t.params, fmu) for t in asked],
-                            engine=engine)
-        for trial, result in zip(asked, results):
+        tasks = [trial_tasks(spec, key, t.params, fmu) for t in asked]
+        flat = iter(run_tasks([task for group in tasks for task in group], engine=engine))
+        for trial, group in zip(asked, tasks):
+            results = [next(flat) for _ in group]
+            result = results[0]
+            constraints = constraint_values(spec, results)
+            trial.set_user_attr("constraints", constraints)
+            for name, value in zip(CONSTRAINT_NAMES, constraints):  # the samplers read them
+                trial.set_constraint(name, value)
             trial.set_user_attr("status", result.status)
             value = trial_value(spec, result)
             if value is None:
                 study.tell(trial, state=optuna.trial.TrialState.FAIL)
             else:
                 study.tell(trial, value)
-    return [Trial(t.number, dict(t.params), t.value, t.user_attrs["status"])
+    return [Trial(t.number, dict(t.params), t.value, t.user_attrs["status"],
+                  list(t.user_attrs.get("constraints", [])))
             for t in _evaluated(study)]
 
 

@@ -26,7 +26,7 @@ TOP_KEYS = ("name", "controllers", "budget", "seed", "batch", "quick", "objectiv
             "sampler", "target", "constraints", "gains")
 _REQUIRED = ("name", "controllers", "budget", "seed", "gains")
 _GAIN_KEYS = ("low", "high", "scale")
-_CONSTRAINT_KEYS = ("tau",)
+_CONSTRAINT_KEYS = ("fp_tolerated", "tau")
 
 
 class TuneSpecError(ValueError):
@@ -65,7 +65,10 @@ class TuneSpec:
     objective : str
         One of :data:`OBJECTIVES`.
     tau : tuple of 2 floats or None
-        Torque limits (N.m) the trials run with.
+        Torque limits (N.m) the trials are to run with (parsed; not applied yet).
+    fp_tolerated : float or None
+        Each trial's gains must tolerate experiment 2 at this FP (the FP search's
+        criterion); None for no such constraint.
     sampler : str
         One of :data:`SAMPLERS`.
     target : tuple of (zeta, omega_n) or None
@@ -83,6 +86,7 @@ class TuneSpec:
     tau: tuple[float, float] | None = None
     sampler: str = "tpe"
     target: tuple[float, float] | None = None
+    fp_tolerated: float | None = None
 
 
 def _table(data: Mapping, key: str, allowed: tuple[str, ...], where: str) -> Mapping:
@@ -190,6 +194,21 @@ def _target(data: Mapping, objective: str, controllers) -> tuple[float, float] |
     return values
 
 
+def _fp_tolerated(data: Mapping) -> float | None:
+    from ..model import fp_ceiling
+
+    constraints = _table(data, "constraints", _CONSTRAINT_KEYS, "")
+    if "fp_tolerated" not in constraints:
+        return None
+    fp = _number(constraints["fp_tolerated"], "constraints.fp_tolerated")
+    ceiling = fp_ceiling()
+    if not 1.0 <= fp < ceiling:
+        raise TuneSpecError(f"constraints.fp_tolerated = {fp:g} is impossible: FP must lie in "
+                            f"[1, {ceiling:.2f}), below the ceiling where M stops being "
+                            "positive definite (docs/model.md)")
+    return fp
+
+
 def parse_tune_spec(text: str, source: str = "spec") -> TuneSpec:
     """Parse and check a tuning spec given as TOML text; nothing runs.
 
@@ -224,7 +243,8 @@ def parse_tune_spec(text: str, source: str = "spec") -> TuneSpec:
                     gains=_gains(data, controllers), budget=_integer(data, "budget", 1),
                     seed=_integer(data, "seed", 0), batch=_integer(data, "batch", 1, 4),
                     quick=quick, objective=objective, tau=_tau(data), sampler=sampler,
-                    target=_target(data, objective, controllers))
+                    target=_target(data, objective, controllers),
+                    fp_tolerated=_fp_tolerated(data))
 
 
 def load_tune_spec(path: str | Path) -> TuneSpec:
