@@ -189,3 +189,31 @@ def test_the_best_trial_meets_the_fp_constraint(tmp_path):
     rerun = run_task(ExperimentRun("pd", two.t_end, fp=40.0, t_perturb=two.t_perturb,
                                    gains=found["best"]["gains"]))
     assert ToleranceCriterion().judge(rerun, two.t_perturb)[0]
+
+
+def test_nsga2_gives_the_pareto_front_of_tracking_against_robustness(tmp_path):
+    """Two objectives, experiment 1's ISE and experiment 2's error at FP 40: the front in
+    tune.json is exactly the feasible trials no other feasible trial dominates."""
+    spec = tmp_path / "spec.toml"
+    spec.write_text(_spec(budget=8).replace("quick = true", 'quick = true\nsampler = "nsga2"\n'
+                                            "[constraints]\nfp_tolerated = 40.0"))
+    assert main(["tune", str(spec), "--out", str(tmp_path / "out"), "--quiet",
+                 "--workers", "2"]) == 0
+    found = json.loads((tmp_path / "out" / "tune.json").read_text())["controllers"]["pd"]
+    feasible = [t for t in found["trials"] if t["feasible"] and t["value"] is not None]
+    assert feasible and all(t["robustness"] is not None for t in feasible)
+
+    def dominated(t):
+        return any(o["value"] <= t["value"] and o["robustness"] <= t["robustness"]
+                   and (o["value"], o["robustness"]) != (t["value"], t["robustness"])
+                   for o in feasible)
+
+    assert found["pareto"] == [t["number"] for t in feasible if not dominated(t)]
+
+
+def test_nsga2_needs_the_fp_of_its_robustness_objective():
+    with pytest.raises(TuneSpecError) as info:
+        parse_tune_spec(_spec().replace("quick = true", 'quick = true\nsampler = "nsga2"'))
+    assert str(info.value) == ("sampler = 'nsga2' needs constraints.fp_tolerated and a run "
+                               "objective: its second objective is experiment 2's error after "
+                               "the perturbation at that FP")

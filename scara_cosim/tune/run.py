@@ -7,7 +7,7 @@ from pathlib import Path
 
 from ..engine import Engine
 from ..fmi import resolve_fmu
-from .search import STORAGE_NAME, TuneError, Trial, tune_controller
+from .search import STORAGE_NAME, TuneError, Trial, pareto_front, tune_controller
 from .spec import TuneSpec
 
 __all__ = ["RESULT_NAME", "best_trial", "run_tuning"]
@@ -50,7 +50,8 @@ def run_tuning(spec: TuneSpec, out: Path, *, workers: int = 2, scheduler: str | 
             results[controller.key] = {
                 "trials": [{**t.__dict__, "feasible": t.feasible} for t in trials],
                 "best": None if best is None else {"number": best.number, "gains": best.gains,
-                                                   "value": best.value}}
+                                                   "value": best.value},
+                "pareto": [t.number for t in pareto_front(trials)]}
     data = {"name": spec.name, "objective": spec.objective, "seed": spec.seed,
             "budget": spec.budget if budget is None else budget, "controllers": results}
     (out / RESULT_NAME).write_text(json.dumps(data, indent=2), encoding="utf-8")

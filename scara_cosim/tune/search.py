@@ -11,7 +11,8 @@ from ..study import TOLERATED_ERROR, ExperimentRun, ToleranceCriterion, experime
 from .spec import GainRange, TuneSpec
 
 __all__ = ["STORAGE_NAME", "CONSTRAINT_NAMES", "TuneError", "Trial", "distributions", "trial_tasks",
-           "constraint_values", "trial_value", "surface_value", "tune_controller"]
+           "constraint_values", "trial_value", "surface_value", "robustness_value",
+           "tune_controller", "pareto_front"]
 
 #: The Optuna storage under the output folder: every trial, finished or not.
 STORAGE_NAME = "study.db"
@@ -32,6 +33,7 @@ class Trial:
     value: float | None
     status: str
     constraints: list = dataclasses.field(default_factory=list)
+    robustness: float | None = None    # the second objective of a two-objective study
 
     @property
     def feasible(self) -> bool:
@@ -105,15 +107,17 @@ def _sampler(spec: TuneSpec, asked: int):
     seed = int(np.random.SeedSequence([spec.seed, asked]).generate_state(1)[0])
     if spec.sampler == "cmaes":
         return optuna.samplers.CmaEsSampler(seed=seed, warn_independent_sampling=False)
+    if spec.sampler == "nsga2":
+        return optuna.samplers.NSGAIISampler(seed=seed, population_size=max(4, spec.batch))
     return optuna.samplers.TPESampler(seed=seed, n_startup_trials=min(10, spec.budget))
 
 
 def _study(spec: TuneSpec, key: str, storage: str):
     import optuna
 
-    sampler = _sampler(spec, 0)
-    return optuna.create_study(study_name=key, storage=storage, sampler=sampler,
-                               direction="minimize", load_if_exists=True)
+    directions = ["minimize"] * (2 if spec.sampler == "nsga2" else 1)
+    return optuna.create_study(study_name=key, storage=storage, sampler=_sampler(spec, 0),
+                               directions=directions, load_if_exists=True)
 
 
 def _finished(study) -> list:
@@ -121,6 +125,45 @@ def _finished(study) -> list:
 
     done = (optuna.trial.TrialState.COMPLETE, optuna.trial.TrialState.FAIL)
     return [t for t in study.trials if t.state in done]
+
+
+def robustness_value(results) -> float | None:
+    """The second objective of a two-objective study: experiment 2's largest error norm
+    after the perturbation over the tolerated error (None when it did not complete)."""
+    result = results[1]
+    _, _, max_error = ToleranceCriterion().judge(result, result.t_perturb)
+    return max_error / TOLERATED_ERROR if math.isfinite(max_error) else None
+
+
+def _recover_stale(study) -> None:
+    """Fail the trials a killed session left running and ask their gains again; they are
+    recorded first, so a kill now loses none of them."""
+    import optuna
+
+    stale = study.get_trials(states=(optuna.trial.TrialState.RUNNING,))
+    if stale:
+        study.set_user_attr("stale", study.user_attrs.get("stale", []) + [t.number for t in stale])
+    for trial in stale:
+        study.tell(trial.number, state=optuna.trial.TrialState.FAIL)
+        study.enqueue_trial(trial.params, skip_if_exists=False)
+
+
+def _tell(study, spec: TuneSpec, trial, results) -> None:
+    """Tell one trial its objective(s) and constraints, or that its run failed."""
+    import optuna
+
+    constraints = constraint_values(spec, results)
+    trial.set_user_attr("constraints", constraints)
+    for name, value in zip(CONSTRAINT_NAMES, constraints):  # the samplers read them
+        trial.set_constraint(name, value)
+    trial.set_user_attr("status", results[0].status)
+    values = [trial_value(spec, results[0])]
+    if spec.sampler == "nsga2":
+        values.append(robustness_value(results))
+    if any(v is None for v in values):
+        study.tell(trial, state=optuna.trial.TrialState.FAIL)
+    else:
+        study.tell(trial, values if len(values) > 1 else values[0])
 
 
 def tune_controller(spec: TuneSpec, key: str, out: Path, engine: Engine, fmu: str,
@@ -135,14 +178,8 @@ def tune_controller(spec: TuneSpec, key: str, out: Path, engine: Engine, fmu: st
     import optuna
 
     optuna.logging.set_verbosity(optuna.logging.WARNING)
-    storage = f"sqlite:///{(out / STORAGE_NAME).absolute()}"
-    study = _study(spec, key, storage)
-    stale = study.get_trials(states=(optuna.trial.TrialState.RUNNING,))
-    if stale:  # a killed session's: recorded first, so a kill now loses none of them
-        study.set_user_attr("stale", study.user_attrs.get("stale", []) + [t.number for t in stale])
-    for trial in stale:
-        study.tell(trial.number, state=optuna.trial.TrialState.FAIL)
-        study.enqueue_trial(trial.params, skip_if_exists=False)
+    study = _study(spec, key, f"sqlite:///{(out / STORAGE_NAME).absolute()}")
+    _recover_stale(study)
     budget = spec.budget if budget is None else budget
     space = distributions(spec.gains[key])
     while len(_evaluated(study)) < budget:
@@ -158,21 +195,20 @@ def tune_controller(spec: TuneSpec, key: str, out: Path, engine: Engine, fmu: st
         tasks = [trial_tasks(spec, key, t.params, fmu) for t in asked]
         flat = iter(run_tasks([task for group in tasks for task in group], engine=engine))
         for trial, group in zip(asked, tasks):
-            results = [next(flat) for _ in group]
-            result = results[0]
-            constraints = constraint_values(spec, results)
-            trial.set_user_attr("constraints", constraints)
-            for name, value in zip(CONSTRAINT_NAMES, constraints):  # the samplers read them
-                trial.set_constraint(name, value)
-            trial.set_user_attr("status", result.status)
-            value = trial_value(spec, result)
-            if value is None:
-                study.tell(trial, state=optuna.trial.TrialState.FAIL)
-            else:
-                study.tell(trial, value)
-    return [Trial(t.number, dict(t.params), t.value, t.user_attrs["status"],
-                  list(t.user_attrs.get("constraints", [])))
+            _tell(study, spec, trial, [next(flat) for _ in group])
+    return [Trial(t.number, dict(t.params), None if t.values is None else t.values[0],
+                  t.user_attrs["status"], list(t.user_attrs.get("constraints", [])),
+                  None if t.values is None or len(t.values) < 2 else t.values[1])
             for t in _evaluated(study)]
+
+
+def pareto_front(trials: list[Trial]) -> list[Trial]:
+    """The feasible trials that no other feasible trial beats on both objectives (tracking
+    and robustness), in trial order."""
+    found = [t for t in trials if t.feasible and t.value is not None and t.robustness is not None]
+    return [t for t in found
+            if not any(o.value <= t.value and o.robustness <= t.robustness
+                       and (o.value, o.robustness) != (t.value, t.robustness) for o in found)]
 
 
 def _evaluated(study) -> list:

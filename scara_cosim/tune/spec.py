@@ -17,8 +17,9 @@ __all__ = ["TuneSpecError", "GainRange", "TuneSpec", "OBJECTIVES", "SAMPLERS", "
 #: no run, the relative squared distance of a sliding-mode law's surface (joint 1) from
 #: ``[target]``'s zeta and omega_n, whose optimum ``design_surface`` gives in closed form.
 OBJECTIVES = ("ise", "itse", "surface")
-#: Optuna's samplers for a few continuous gains.
-SAMPLERS = ("tpe", "cmaes")
+#: Optuna's samplers for a few continuous gains; "nsga2" searches tracking against
+#: robustness (two objectives) and gives the Pareto front.
+SAMPLERS = ("tpe", "cmaes", "nsga2")
 #: How a gain is sampled between its bounds.
 SCALES = ("linear", "log")
 
@@ -239,12 +240,17 @@ def parse_tune_spec(text: str, source: str = "spec") -> TuneSpec:
     sampler = data.get("sampler", "tpe")
     if sampler not in SAMPLERS:
         raise TuneSpecError(f"sampler = {sampler!r} is not one of {', '.join(SAMPLERS)}")
+    fp_tolerated = _fp_tolerated(data)
+    if sampler == "nsga2" and (fp_tolerated is None or objective == "surface"):
+        raise TuneSpecError("sampler = 'nsga2' needs constraints.fp_tolerated and a run "
+                            "objective: its second objective is experiment 2's error after "
+                            "the perturbation at that FP")
     return TuneSpec(name=str(data["name"]), controllers=controllers,
                     gains=_gains(data, controllers), budget=_integer(data, "budget", 1),
                     seed=_integer(data, "seed", 0), batch=_integer(data, "batch", 1, 4),
                     quick=quick, objective=objective, tau=_tau(data), sampler=sampler,
                     target=_target(data, objective, controllers),
-                    fp_tolerated=_fp_tolerated(data))
+                    fp_tolerated=fp_tolerated)
 
 
 def load_tune_spec(path: str | Path) -> TuneSpec:
