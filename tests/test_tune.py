@@ -217,3 +217,26 @@ def test_nsga2_needs_the_fp_of_its_robustness_objective():
     assert str(info.value) == ("sampler = 'nsga2' needs constraints.fp_tolerated and a run "
                                "objective: its second objective is experiment 2's error after "
                                "the perturbation at that FP")
+
+
+def test_the_torque_limits_saturate_every_trial_run(tmp_path):
+    """With tau = [2, 1] N.m, a trial's ISE is the saturated run's (the sweeps' clipping,
+    run directly here), not the free one's."""
+    from scara_cosim.control import PD
+    from scara_cosim.sim import simulate
+    from scara_cosim.study import experiment
+    from scara_cosim.sweep import MeasuredController
+
+    spec = tmp_path / "spec.toml"
+    spec.write_text(_spec(budget=2).replace("quick = true", "quick = true\n[constraints]\n"
+                                            "tau = [2.0, 1.0]"))
+    assert main(["tune", str(spec), "--out", str(tmp_path / "out"), "--quiet",
+                 "--workers", "1"]) == 0
+    trial = json.loads((tmp_path / "out" / "tune.json").read_text())["controllers"]["pd"][
+        "trials"][0]
+    t_end = experiment(1, quick=True).t_end
+    law = PD(**trial["gains"])
+    clipped = simulate(MeasuredController(law, 0.001, None, (2.0, 1.0)), t_end).metrics
+    free = simulate(PD(**trial["gains"]), t_end).metrics
+    assert trial["value"] == clipped.ise_x + clipped.ise_y
+    assert trial["value"] != free.ise_x + free.ise_y

@@ -12,7 +12,7 @@ from .spec import GainRange, TuneSpec
 
 __all__ = ["STORAGE_NAME", "CONSTRAINT_NAMES", "TuneError", "Trial", "distributions", "trial_tasks",
            "constraint_values", "trial_value", "surface_value", "robustness_value",
-           "tune_controller", "pareto_front"]
+           "run_limited", "tune_controller", "pareto_front"]
 
 #: The Optuna storage under the output folder: every trial, finished or not.
 STORAGE_NAME = "study.db"
@@ -127,6 +127,29 @@ def _finished(study) -> list:
     return [t for t in study.trials if t.state in done]
 
 
+def run_limited(task: ExperimentRun, limits: tuple[float, float], plant=None):
+    """One trial run with its torques clipped to ``limits`` (the sweeps' saturation)."""
+    from ..sim import build_controller, simulate
+    from ..sweep import MeasuredController
+
+    controller = MeasuredController(build_controller(task.controller, task.gains), task.dt,
+                                    None, limits)
+    return simulate(controller, task.t_end, task.dt, fp=task.fp, t_perturb=task.t_perturb,
+                    divergence_bound=task.divergence_bound, plant=plant, loop=task.loop)
+
+
+def _limited_on_worker(item, handle):
+    task, limits = item
+    return run_limited(task, limits, handle.context().plant())
+
+
+def _run(tasks: list[ExperimentRun], limits, engine: Engine, fmu: str) -> list:
+    """The runs of a batch on the engine, saturated when the spec limits the torques."""
+    if limits is None:
+        return run_tasks(tasks, engine=engine)
+    return engine.map(_limited_on_worker, [(t, limits) for t in tasks], engine.register_fmu(fmu))
+
+
 def robustness_value(results) -> float | None:
     """The second objective of a two-objective study: experiment 2's largest error norm
     after the perturbation over the tolerated error (None when it did not complete)."""
@@ -193,7 +216,7 @@ def tune_controller(spec: TuneSpec, key: str, out: Path, engine: Engine, fmu: st
                 study.tell(trial, surface_value(spec, key, trial.params))
             continue
         tasks = [trial_tasks(spec, key, t.params, fmu) for t in asked]
-        flat = iter(run_tasks([task for group in tasks for task in group], engine=engine))
+        flat = iter(_run([task for group in tasks for task in group], spec.tau, engine, fmu))
         for trial, group in zip(asked, tasks):
             _tell(study, spec, trial, [next(flat) for _ in group])
     return [Trial(t.number, dict(t.params), None if t.values is None else t.values[0],

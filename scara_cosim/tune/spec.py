@@ -66,7 +66,7 @@ class TuneSpec:
     objective : str
         One of :data:`OBJECTIVES`.
     tau : tuple of 2 floats or None
-        Torque limits (N.m) the trials are to run with (parsed; not applied yet).
+        Torque limits (N.m): every trial's runs clip their torques to them.
     fp_tolerated : float or None
         Each trial's gains must tolerate experiment 2 at this FP (the FP search's
         criterion); None for no such constraint.
