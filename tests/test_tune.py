@@ -240,3 +240,34 @@ def test_the_torque_limits_saturate_every_trial_run(tmp_path):
     free = simulate(PD(**trial["gains"]), t_end).metrics
     assert trial["value"] == clipped.ise_x + clipped.ise_y
     assert trial["value"] != free.ise_x + free.ise_y
+
+
+def test_the_success_constraint_is_the_uncertainty_sweeps_rate(tmp_path):
+    """P(success) of a trial over the shipped uncertainty spec's quick variant, against
+    the same runs made by the sweep itself (``run_sweep`` and its stored rows)."""
+    import dataclasses
+
+    from scara_cosim.sweep import find_spec, load_spec, read_runs, run_sweep
+
+    spec = tmp_path / "spec.toml"
+    spec.write_text(_spec(budget=2).replace("quick = true", "quick = true\n[constraints]\n"
+                                            'success = { spec = "uncertainty", p = 0.5 }'))
+    assert main(["tune", str(spec), "--out", str(tmp_path / "out"), "--quiet",
+                 "--workers", "2"]) == 0
+    trial = json.loads((tmp_path / "out" / "tune.json").read_text())["controllers"]["pd"][
+        "trials"][0]
+    sweep = dataclasses.replace(load_spec(find_spec("uncertainty"), quick=True),
+                                controllers=("pd",), gains=(("pd", tuple(trial["gains"].items())),),
+                                gain_grid=())
+    run_sweep(sweep, tmp_path / "sweep", workers=1, quiet=True)
+    rows = read_runs(tmp_path / "sweep")
+    assert trial["success"] == (rows["status"] == "ok").mean()
+    assert trial["feasible"] == (trial["success"] >= 0.5)
+
+
+def test_an_impossible_success_probability_is_refused():
+    with pytest.raises(TuneSpecError) as info:
+        parse_tune_spec(_spec().replace("quick = true", "quick = true\n[constraints]\n"
+                                        'success = { spec = "uncertainty", p = 1.5 }'))
+    assert str(info.value) == ("constraints.success.p = 1.5 is impossible: a probability of "
+                               "success lies in (0, 1]")

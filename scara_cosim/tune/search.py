@@ -12,12 +12,12 @@ from .spec import GainRange, TuneSpec
 
 __all__ = ["STORAGE_NAME", "CONSTRAINT_NAMES", "TuneError", "Trial", "distributions", "trial_tasks",
            "constraint_values", "trial_value", "surface_value", "robustness_value",
-           "run_limited", "tune_controller", "pareto_front"]
+           "run_limited", "success_points", "tune_controller", "pareto_front"]
 
 #: The Optuna storage under the output folder: every trial, finished or not.
 STORAGE_NAME = "study.db"
 #: The names of a trial's constraint values, in :func:`constraint_values`' order.
-CONSTRAINT_NAMES = ("fp_tolerated",)
+CONSTRAINT_NAMES = ("fp_tolerated", "success")
 
 
 class TuneError(ValueError):
@@ -34,6 +34,7 @@ class Trial:
     status: str
     constraints: list = dataclasses.field(default_factory=list)
     robustness: float | None = None    # the second objective of a two-objective study
+    success: float | None = None       # P(success) over the uncertainty spec's runs
 
     @property
     def feasible(self) -> bool:
@@ -63,17 +64,40 @@ def trial_tasks(spec: TuneSpec, key: str, params: dict, fmu: str) -> list[Experi
     return tasks
 
 
-def constraint_values(spec: TuneSpec, results) -> list[float]:
-    """Optuna's constraint values of a trial (<= 0: met): for the FP constraint, the error
-    norm after the perturbation over the tolerated error, minus 1 (1 when the run is not
-    tolerated for another reason)."""
-    if spec.fp_tolerated is None:
-        return []
-    result = results[1]
+def _fp_constraint(result) -> float:
     tolerated, _, max_error = ToleranceCriterion().judge(result, result.t_perturb)
     if not math.isfinite(max_error) or (not tolerated and max_error < TOLERATED_ERROR):
-        return [1.0]
-    return [max_error / TOLERATED_ERROR - 1.0]
+        return 1.0
+    return max_error / TOLERATED_ERROR - 1.0
+
+
+def constraint_values(spec: TuneSpec, results, success: float | None = None) -> list[float]:
+    """Optuna's constraint values of a trial (<= 0: met), in :data:`CONSTRAINT_NAMES`'
+    order for those the spec has. The FP constraint: the error norm after the perturbation
+    over the tolerated error, minus 1 (1 when the run is not tolerated for another
+    reason). The success constraint: the required probability minus the trial's."""
+    values = []
+    if spec.fp_tolerated is not None:
+        values.append(_fp_constraint(results[1]))
+    if spec.success is not None:
+        values.append(spec.success[1] - success)
+    return values
+
+
+def success_points(spec: TuneSpec, key: str, params: dict) -> tuple:
+    """The uncertainty spec's runs of ``key`` with the trial's gains: its setup and points."""
+    from ..sweep import SweepSetup, plan_runs
+
+    sweep = dataclasses.replace(spec.success[0], controllers=(key,),
+                                gains=((key, tuple(params.items())),), gain_grid=())
+    return SweepSetup.from_spec(sweep), tuple(plan_runs(sweep))
+
+
+def _success_on_worker(item, handle) -> bool:
+    from ..sweep import run_point
+
+    setup, point = item
+    return run_point(setup, point, handle.context())["status"] == "ok"
 
 
 def trial_value(spec: TuneSpec, result) -> float | None:
@@ -150,6 +174,17 @@ def _run(tasks: list[ExperimentRun], limits, engine: Engine, fmu: str) -> list:
     return engine.map(_limited_on_worker, [(t, limits) for t in tasks], engine.register_fmu(fmu))
 
 
+def _success_rates(spec: TuneSpec, key: str, asked, engine: Engine, fmu: str) -> list:
+    """Each asked trial's fraction of successful uncertainty runs (None without the
+    constraint), every trial's runs as one batch on the engine."""
+    if spec.success is None:
+        return [None] * len(asked)
+    groups = [success_points(spec, key, t.params) for t in asked]
+    items = [(setup, point) for setup, points in groups for point in points]
+    found = iter(engine.map(_success_on_worker, items, engine.register_fmu(fmu)))
+    return [sum(next(found) for _ in points) / len(points) for _, points in groups]
+
+
 def robustness_value(results) -> float | None:
     """The second objective of a two-objective study: experiment 2's largest error norm
     after the perturbation over the tolerated error (None when it did not complete)."""
@@ -171,13 +206,17 @@ def _recover_stale(study) -> None:
         study.enqueue_trial(trial.params, skip_if_exists=False)
 
 
-def _tell(study, spec: TuneSpec, trial, results) -> None:
+def _tell(study, spec: TuneSpec, trial, results, success: float | None) -> None:
     """Tell one trial its objective(s) and constraints, or that its run failed."""
     import optuna
 
-    constraints = constraint_values(spec, results)
+    constraints = constraint_values(spec, results, success)
+    if success is not None:
+        trial.set_user_attr("success", success)
     trial.set_user_attr("constraints", constraints)
-    for name, value in zip(CONSTRAINT_NAMES, constraints):  # the samplers read them
+    present = [n for n, on in zip(CONSTRAINT_NAMES, (spec.fp_tolerated is not None,
+                                                     spec.success is not None)) if on]
+    for name, value in zip(present, constraints):  # the samplers read them
         trial.set_constraint(name, value)
     trial.set_user_attr("status", results[0].status)
     values = [trial_value(spec, results[0])]
@@ -217,11 +256,13 @@ def tune_controller(spec: TuneSpec, key: str, out: Path, engine: Engine, fmu: st
             continue
         tasks = [trial_tasks(spec, key, t.params, fmu) for t in asked]
         flat = iter(_run([task for group in tasks for task in group], spec.tau, engine, fmu))
-        for trial, group in zip(asked, tasks):
-            _tell(study, spec, trial, [next(flat) for _ in group])
+        rates = _success_rates(spec, key, asked, engine, fmu)
+        for trial, group, rate in zip(asked, tasks, rates):
+            _tell(study, spec, trial, [next(flat) for _ in group], rate)
     return [Trial(t.number, dict(t.params), None if t.values is None else t.values[0],
                   t.user_attrs["status"], list(t.user_attrs.get("constraints", [])),
-                  None if t.values is None or len(t.values) < 2 else t.values[1])
+                  None if t.values is None or len(t.values) < 2 else t.values[1],
+                  t.user_attrs.get("success"))
             for t in _evaluated(study)]
 
 

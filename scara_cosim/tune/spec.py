@@ -27,7 +27,7 @@ TOP_KEYS = ("name", "controllers", "budget", "seed", "batch", "quick", "objectiv
             "sampler", "target", "constraints", "gains")
 _REQUIRED = ("name", "controllers", "budget", "seed", "gains")
 _GAIN_KEYS = ("low", "high", "scale")
-_CONSTRAINT_KEYS = ("fp_tolerated", "tau")
+_CONSTRAINT_KEYS = ("fp_tolerated", "tau", "success")
 
 
 class TuneSpecError(ValueError):
@@ -70,6 +70,9 @@ class TuneSpec:
     fp_tolerated : float or None
         Each trial's gains must tolerate experiment 2 at this FP (the FP search's
         criterion); None for no such constraint.
+    success : (SweepSpec, float) or None
+        Each trial's gains must succeed in at least this fraction of the uncertainty
+        spec's runs (its quick variant when ``quick``).
     sampler : str
         One of :data:`SAMPLERS`.
     target : tuple of (zeta, omega_n) or None
@@ -88,6 +91,7 @@ class TuneSpec:
     sampler: str = "tpe"
     target: tuple[float, float] | None = None
     fp_tolerated: float | None = None
+    success: tuple[object, float] | None = None   # (the uncertainty SweepSpec, p)
 
 
 def _table(data: Mapping, key: str, allowed: tuple[str, ...], where: str) -> Mapping:
@@ -210,6 +214,27 @@ def _fp_tolerated(data: Mapping) -> float | None:
     return fp
 
 
+def _success(data: Mapping, quick: bool):
+    from ..sweep import SpecError, find_spec, load_spec
+
+    constraints = _table(data, "constraints", _CONSTRAINT_KEYS, "")
+    if "success" not in constraints:
+        return None
+    table = _table(constraints, "success", ("spec", "p"), "constraints.")
+    for key in ("spec", "p"):
+        if key not in table:
+            raise TuneSpecError(f"constraints.success.{key} is missing")
+    p = _number(table["p"], "constraints.success.p")
+    if not 0.0 < p <= 1.0:
+        raise TuneSpecError(f"constraints.success.p = {p:g} is impossible: a probability of "
+                            "success lies in (0, 1]")
+    try:
+        sweep = load_spec(find_spec(table["spec"]), quick)
+    except SpecError as exc:
+        raise TuneSpecError(f"constraints.success.spec: {exc}") from None
+    return sweep, p
+
+
 def parse_tune_spec(text: str, source: str = "spec") -> TuneSpec:
     """Parse and check a tuning spec given as TOML text; nothing runs.
 
@@ -250,7 +275,7 @@ def parse_tune_spec(text: str, source: str = "spec") -> TuneSpec:
                     seed=_integer(data, "seed", 0), batch=_integer(data, "batch", 1, 4),
                     quick=quick, objective=objective, tau=_tau(data), sampler=sampler,
                     target=_target(data, objective, controllers),
-                    fp_tolerated=fp_tolerated)
+                    fp_tolerated=fp_tolerated, success=_success(data, quick))
 
 
 def load_tune_spec(path: str | Path) -> TuneSpec:
