@@ -271,3 +271,34 @@ def test_an_impossible_success_probability_is_refused():
                                         'success = { spec = "uncertainty", p = 1.5 }'))
     assert str(info.value) == ("constraints.success.p = 1.5 is impossible: a probability of "
                                "success lies in (0, 1]")
+
+
+def test_the_median_ise_objective_is_over_the_uncertainty_runs(tmp_path):
+    import dataclasses
+    import statistics
+
+    from scara_cosim.sweep import find_spec, load_spec, read_runs, run_sweep
+
+    spec = tmp_path / "spec.toml"
+    spec.write_text(_spec(budget=1).replace("quick = true", 'quick = true\nobjective = '
+                                            '"median_ise"\n[constraints]\n'
+                                            'success = { spec = "uncertainty", p = 0.5 }'))
+    assert main(["tune", str(spec), "--out", str(tmp_path / "out"), "--quiet",
+                 "--workers", "1"]) == 0
+    trial = json.loads((tmp_path / "out" / "tune.json").read_text())["controllers"]["pd"][
+        "trials"][0]
+    sweep = dataclasses.replace(load_spec(find_spec("uncertainty"), quick=True),
+                                controllers=("pd",), gains=(("pd", tuple(trial["gains"].items())),),
+                                gain_grid=())
+    run_sweep(sweep, tmp_path / "sweep", workers=1, quiet=True)
+    rows = read_runs(tmp_path / "sweep")
+    ise = [x + y if s in ("ok", "off-track") else float("inf")
+           for x, y, s in zip(rows["ise_x"], rows["ise_y"], rows["status"])]
+    assert trial["value"] == statistics.median(ise)
+
+
+def test_the_median_ise_needs_an_uncertainty_spec():
+    with pytest.raises(TuneSpecError) as info:
+        parse_tune_spec(_spec().replace("quick = true", 'quick = true\nobjective = "median_ise"'))
+    assert str(info.value) == ("objective = 'median_ise' needs constraints.success: the "
+                               "median is over its uncertainty spec's runs")

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import statistics
 from pathlib import Path
 
 from ..engine import Engine
@@ -93,11 +94,14 @@ def success_points(spec: TuneSpec, key: str, params: dict) -> tuple:
     return SweepSetup.from_spec(sweep), tuple(plan_runs(sweep))
 
 
-def _success_on_worker(item, handle) -> bool:
+def _success_on_worker(item, handle) -> tuple[bool, float]:
+    """(succeeded, ISE_x + ISE_y, infinite for a run that did not complete) of one run."""
     from ..sweep import run_point
 
     setup, point = item
-    return run_point(setup, point, handle.context())["status"] == "ok"
+    row = run_point(setup, point, handle.context())
+    complete = row["ise_x"] is not None and row["status"] in ("ok", "off-track")
+    return row["status"] == "ok", (row["ise_x"] + row["ise_y"]) if complete else math.inf
 
 
 def trial_value(spec: TuneSpec, result) -> float | None:
@@ -175,14 +179,19 @@ def _run(tasks: list[ExperimentRun], limits, engine: Engine, fmu: str) -> list:
 
 
 def _success_rates(spec: TuneSpec, key: str, asked, engine: Engine, fmu: str) -> list:
-    """Each asked trial's fraction of successful uncertainty runs (None without the
-    constraint), every trial's runs as one batch on the engine."""
+    """Each asked trial's (fraction of successful uncertainty runs, median ISE over them),
+    None without the constraint; every trial's runs as one batch on the engine."""
     if spec.success is None:
         return [None] * len(asked)
     groups = [success_points(spec, key, t.params) for t in asked]
     items = [(setup, point) for setup, points in groups for point in points]
     found = iter(engine.map(_success_on_worker, items, engine.register_fmu(fmu)))
-    return [sum(next(found) for _ in points) / len(points) for _, points in groups]
+    out = []
+    for _, points in groups:
+        runs = [next(found) for _ in points]
+        out.append((sum(ok for ok, _ in runs) / len(runs),
+                    float(statistics.median(ise for _, ise in runs))))
+    return out
 
 
 def robustness_value(results) -> float | None:
@@ -206,13 +215,16 @@ def _recover_stale(study) -> None:
         study.enqueue_trial(trial.params, skip_if_exists=False)
 
 
-def _tell(study, spec: TuneSpec, trial, results, success: float | None) -> None:
-    """Tell one trial its objective(s) and constraints, or that its run failed."""
+def _tell(study, spec: TuneSpec, trial, results, uncertain: tuple | None) -> None:
+    """Tell one trial its objective(s) and constraints, or that its run failed;
+    ``uncertain`` is (P(success), median ISE) over the uncertainty runs, if made."""
     import optuna
 
+    success = None if uncertain is None else uncertain[0]
     constraints = constraint_values(spec, results, success)
-    if success is not None:
+    if uncertain is not None:
         trial.set_user_attr("success", success)
+        trial.set_user_attr("median_ise", uncertain[1])
     trial.set_user_attr("constraints", constraints)
     present = [n for n, on in zip(CONSTRAINT_NAMES, (spec.fp_tolerated is not None,
                                                      spec.success is not None)) if on]
@@ -220,6 +232,8 @@ def _tell(study, spec: TuneSpec, trial, results, success: float | None) -> None:
         trial.set_constraint(name, value)
     trial.set_user_attr("status", results[0].status)
     values = [trial_value(spec, results[0])]
+    if spec.objective == "median_ise":
+        values = [uncertain[1] if math.isfinite(uncertain[1]) else None]
     if spec.sampler == "nsga2":
         values.append(robustness_value(results))
     if any(v is None for v in values):

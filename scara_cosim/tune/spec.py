@@ -13,10 +13,12 @@ from ..study import ControllerSpec, study_specs
 __all__ = ["TuneSpecError", "GainRange", "TuneSpec", "OBJECTIVES", "SAMPLERS", "SCALES",
            "parse_tune_spec", "load_tune_spec"]
 
-#: What a trial minimises: experiment 1's ISE_x + ISE_y, or its ITSE_x + ITSE_y; or, with
+#: What a trial minimises: experiment 1's ISE_x + ISE_y, or its ITSE_x + ITSE_y; the median
+#: ISE over the success constraint's uncertainty runs (a run that did not complete counts
+#: as infinite, as in the sweeps' ECDF); or, with
 #: no run, the relative squared distance of a sliding-mode law's surface (joint 1) from
 #: ``[target]``'s zeta and omega_n, whose optimum ``design_surface`` gives in closed form.
-OBJECTIVES = ("ise", "itse", "surface")
+OBJECTIVES = ("ise", "itse", "surface", "median_ise")
 #: Optuna's samplers for a few continuous gains; "nsga2" searches tracking against
 #: robustness (two objectives) and gives the Pareto front.
 SAMPLERS = ("tpe", "cmaes", "nsga2")
@@ -266,6 +268,10 @@ def parse_tune_spec(text: str, source: str = "spec") -> TuneSpec:
     if sampler not in SAMPLERS:
         raise TuneSpecError(f"sampler = {sampler!r} is not one of {', '.join(SAMPLERS)}")
     fp_tolerated = _fp_tolerated(data)
+    success = _success(data, quick)
+    if objective == "median_ise" and success is None:
+        raise TuneSpecError("objective = 'median_ise' needs constraints.success: the median "
+                            "is over its uncertainty spec's runs")
     if sampler == "nsga2" and (fp_tolerated is None or objective == "surface"):
         raise TuneSpecError("sampler = 'nsga2' needs constraints.fp_tolerated and a run "
                             "objective: its second objective is experiment 2's error after "
@@ -275,7 +281,7 @@ def parse_tune_spec(text: str, source: str = "spec") -> TuneSpec:
                     seed=_integer(data, "seed", 0), batch=_integer(data, "batch", 1, 4),
                     quick=quick, objective=objective, tau=_tau(data), sampler=sampler,
                     target=_target(data, objective, controllers),
-                    fp_tolerated=fp_tolerated, success=_success(data, quick))
+                    fp_tolerated=fp_tolerated, success=success)
 
 
 def load_tune_spec(path: str | Path) -> TuneSpec:
