@@ -209,6 +209,13 @@ def test_nsga2_gives_the_pareto_front_of_tracking_against_robustness(tmp_path):
                    for o in feasible)
 
     assert found["pareto"] == [t["number"] for t in feasible if not dominated(t)]
+    # the paper's gains, through the same evaluation, beside the tuned ones in the report
+    paper = found["paper"]
+    assert paper["gains"] == {} and paper["robustness"] is not None
+    page = (tmp_path / "out" / "report.html").read_text()
+    best = found["best"]["gains"]["kp"]
+    assert f"--gain pd:kp={best:.6g}" in page and "as printed" in page
+    assert (tmp_path / "out" / "pareto.png").stat().st_size > 10_000
 
 
 def test_nsga2_needs_the_fp_of_its_robustness_objective():

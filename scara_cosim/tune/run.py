@@ -7,7 +7,8 @@ from pathlib import Path
 
 from ..engine import Engine
 from ..fmi import resolve_fmu
-from .search import STORAGE_NAME, TuneError, Trial, pareto_front, tune_controller
+from .report import write_tune_report
+from .search import STORAGE_NAME, TuneError, Trial, evaluate_gains, pareto_front, tune_controller
 from .spec import TuneSpec
 
 __all__ = ["RESULT_NAME", "best_trial", "run_tuning"]
@@ -49,10 +50,14 @@ def run_tuning(spec: TuneSpec, out: Path, *, workers: int = 2, scheduler: str | 
             best = best_trial(trials)
             results[controller.key] = {
                 "trials": [{**t.__dict__, "feasible": t.feasible} for t in trials],
+                # the paper's gains through the same evaluation, outside the budget
                 "best": None if best is None else {"number": best.number, "gains": best.gains,
                                                    "value": best.value},
-                "pareto": [t.number for t in pareto_front(trials)]}
+                "pareto": [t.number for t in pareto_front(trials)],
+                "paper": None if spec.objective == "surface" else
+                evaluate_gains(spec, controller.key, {}, engine, fmu)}
     data = {"name": spec.name, "objective": spec.objective, "seed": spec.seed,
             "budget": spec.budget if budget is None else budget, "controllers": results}
     (out / RESULT_NAME).write_text(json.dumps(data, indent=2), encoding="utf-8")
+    write_tune_report(out, data)
     return data

@@ -13,7 +13,7 @@ from .spec import GainRange, TuneSpec
 
 __all__ = ["STORAGE_NAME", "CONSTRAINT_NAMES", "TuneError", "Trial", "distributions", "trial_tasks",
            "constraint_values", "trial_value", "surface_value", "robustness_value",
-           "run_limited", "success_points", "tune_controller", "pareto_front"]
+           "run_limited", "success_points", "tune_controller", "pareto_front", "evaluate_gains"]
 
 #: The Optuna storage under the output folder: every trial, finished or not.
 STORAGE_NAME = "study.db"
@@ -178,12 +178,13 @@ def _run(tasks: list[ExperimentRun], limits, engine: Engine, fmu: str) -> list:
     return engine.map(_limited_on_worker, [(t, limits) for t in tasks], engine.register_fmu(fmu))
 
 
-def _success_rates(spec: TuneSpec, key: str, asked, engine: Engine, fmu: str) -> list:
+def _success_rates(spec: TuneSpec, key: str, gains: list[dict], engine: Engine,
+                   fmu: str) -> list:
     """Each asked trial's (fraction of successful uncertainty runs, median ISE over them),
     None without the constraint; every trial's runs as one batch on the engine."""
     if spec.success is None:
-        return [None] * len(asked)
-    groups = [success_points(spec, key, t.params) for t in asked]
+        return [None] * len(gains)
+    groups = [success_points(spec, key, params) for params in gains]
     items = [(setup, point) for setup, points in groups for point in points]
     found = iter(engine.map(_success_on_worker, items, engine.register_fmu(fmu)))
     out = []
@@ -270,7 +271,7 @@ def tune_controller(spec: TuneSpec, key: str, out: Path, engine: Engine, fmu: st
             continue
         tasks = [trial_tasks(spec, key, t.params, fmu) for t in asked]
         flat = iter(_run([task for group in tasks for task in group], spec.tau, engine, fmu))
-        rates = _success_rates(spec, key, asked, engine, fmu)
+        rates = _success_rates(spec, key, [t.params for t in asked], engine, fmu)
         for trial, group, rate in zip(asked, tasks, rates):
             _tell(study, spec, trial, [next(flat) for _ in group], rate)
     return [Trial(t.number, dict(t.params), None if t.values is None else t.values[0],
@@ -296,3 +297,19 @@ def _evaluated(study) -> list:
     a status on a trial that was never told)."""
     stale = set(study.user_attrs.get("stale", []))
     return [t for t in _finished(study) if "status" in t.user_attrs and t.number not in stale]
+
+
+def evaluate_gains(spec: TuneSpec, key: str, params: dict, engine: Engine, fmu: str) -> dict:
+    """Everything a trial measures, for gains outside the study (the paper's: ``{}``): the
+    objective, the robustness, P(success), the constraint values and feasibility."""
+    results = _run(trial_tasks(spec, key, params, fmu), spec.tau, engine, fmu)
+    uncertain = _success_rates(spec, key, [params], engine, fmu)[0]
+    success = None if uncertain is None else uncertain[0]
+    constraints = constraint_values(spec, results, success)
+    value = trial_value(spec, results[0])
+    if spec.objective == "median_ise":
+        value = uncertain[1] if math.isfinite(uncertain[1]) else None
+    return {"gains": params, "value": value, "status": results[0].status,
+            "robustness": robustness_value(results) if len(results) > 1 else None,
+            "success": success, "constraints": constraints,
+            "feasible": all(c <= 0.0 for c in constraints)}

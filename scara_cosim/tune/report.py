@@ -1,0 +1,94 @@
+"""The tuning report: the paper's gains against the tuned ones per controller, the Pareto figure, the gain options that rerun the best."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from pathlib import Path
+
+from ..report import Figure, Heading, Table, Text, to_html
+
+__all__ = ["plot_pareto", "tune_blocks", "write_tune_report"]
+
+
+def plot_pareto(data: Mapping, path: Path) -> Path:
+    """Tracking (the objective) against robustness of every feasible trial, the front
+    joined, the paper's gains marked, one colour per controller."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from ..report import save_figure
+
+    fig, ax = plt.subplots(figsize=(7.0, 4.6), layout="constrained")
+    for i, (key, found) in enumerate(data["controllers"].items()):
+        trials = [t for t in found["trials"] if t["feasible"] and t["value"] is not None
+                  and t["robustness"] is not None]
+        ax.scatter([t["value"] for t in trials], [t["robustness"] for t in trials], s=12,
+                   color=f"C{i}", alpha=0.5, label=f"{key}: trials")
+        front = sorted((t for t in trials if t["number"] in found["pareto"]),
+                       key=lambda t: t["value"])
+        ax.plot([t["value"] for t in front], [t["robustness"] for t in front], "-o", ms=4,
+                color=f"C{i}", label=f"{key}: Pareto front")
+        paper = found.get("paper")
+        if paper and paper["value"] is not None and paper["robustness"] is not None:
+            ax.plot([paper["value"]], [paper["robustness"]], "*", ms=14, color=f"C{i}",
+                    markeredgecolor="k", label=f"{key}: the paper's gains")
+    ax.set_xscale("log")
+    ax.set_xlabel(f"objective ({data['objective']}, experiment 1)")
+    ax.set_ylabel("error after the perturbation / tolerated error (experiment 2)")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=7)
+    save_figure(fig, path)
+    return path
+
+
+def _number(value) -> str:
+    return "—" if value is None else f"{value:.4g}"
+
+
+def _row(key: str, which: str, entry: Mapping | None) -> tuple:
+    if entry is None:
+        return (key, which, "none feasible", "—", "—", "—", "—")
+    gains = ", ".join(f"{n} = {v:.4g}" for n, v in entry["gains"].items()) or "as printed"
+    return (key, which, gains, _number(entry["value"]), _number(entry.get("robustness")),
+            _number(entry.get("success")), "yes" if entry.get("feasible", True) else "no")
+
+
+def tune_blocks(data: Mapping, pareto: Path | None) -> list:
+    """The report's blocks from tune.json's content."""
+    rows = []
+    for key, found in data["controllers"].items():
+        rows.append(_row(key, "paper", found.get("paper")))
+        best = found["best"]
+        rows.append(_row(key, "tuned", None if best is None else
+                         next(t for t in found["trials"] if t["number"] == best["number"])))
+    lines = [f"--gain {key}:{n}={v:.6g}" for key, found in data["controllers"].items()
+             if found["best"] for n, v in found["best"]["gains"].items()]
+    blocks = [
+        Heading(f"scara-cosim tune: {data['name']}", 1),
+        Text(f"Every controller tuned on the same budget, {data['budget']} trials, seed "
+             f"{data['seed']}; objective {data['objective']}. The paper's gains ran through "
+             "the same evaluation."),
+        Table(("controller", "gains from", "gains", "objective", "robustness", "P(success)",
+               "feasible"), tuple(rows)),
+        Text("Rerun the best: " + (" ".join(f"`{line}`" for line in lines) or "none.")),
+    ]
+    if pareto is not None:
+        blocks.append(Figure(pareto, "Tracking against robustness: every feasible trial, the "
+                             "Pareto front, the paper's gains (stars)"))
+    return blocks
+
+
+def write_tune_report(out: Path, data: Mapping) -> dict[str, Path]:
+    """``report.html`` (and ``pareto.png`` when the study has two objectives) in ``out``."""
+    files = {}
+    two = any(t.get("robustness") is not None for found in data["controllers"].values()
+              for t in found["trials"])
+    if two:
+        files["pareto"] = plot_pareto(data, Path(out) / "pareto.png")
+    page = Path(out) / "report.html"
+    page.write_text(to_html(tune_blocks(data, files.get("pareto")), f"tune: {data['name']}"),
+                    encoding="utf-8")
+    files["report"] = page
+    return files
