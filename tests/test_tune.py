@@ -309,3 +309,13 @@ def test_the_median_ise_needs_an_uncertainty_spec():
         parse_tune_spec(_spec().replace("quick = true", 'quick = true\nobjective = "median_ise"'))
     assert str(info.value) == ("objective = 'median_ise' needs constraints.success: the "
                                "median is over its uncertainty spec's runs")
+
+
+def test_the_shipped_fair_comparison_spec_parses():
+    from scara_cosim.sweep import STUDIES_DIR
+    from scara_cosim.tune import load_tune_spec
+
+    spec = load_tune_spec(STUDIES_DIR / "tuning" / "fair_comparison.toml")
+    assert [s.key for s in spec.controllers] == ["pd", "pdg", "id", "smcd"]
+    assert spec.sampler == "nsga2" and spec.fp_tolerated == 20.0
+    assert all(spec.gains[s.key] for s in spec.controllers)
