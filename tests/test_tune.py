@@ -319,3 +319,18 @@ def test_the_shipped_fair_comparison_spec_parses():
     assert [s.key for s in spec.controllers] == ["pd", "pdg", "id", "smcd"]
     assert spec.sampler == "nsga2" and spec.fp_tolerated == 20.0
     assert all(spec.gains[s.key] for s in spec.controllers)
+
+
+def test_reproduce_tuned_adds_the_fair_comparison_to_the_report(tmp_path, capsys):
+    found = _tune(tmp_path, "tuned", "--workers", "1", "--budget", "2")
+    out = tmp_path / "rep"
+    assert main(["reproduce", "--quick", "--quiet", "--controllers", "pd", "--workers", "1",
+                 "--out", str(out), "--tuned", str(tmp_path / "tuned")]) == 0
+    page = (out / "report.md").read_text()
+    assert "## Fair comparison: pd only" in page
+    assert f"--gain pd:kp={found['best']['gains']['kp']:.6g}" in page
+    with pytest.raises(SystemExit) as info:
+        main(["reproduce", "--quick", "--out", str(tmp_path / "x"), "--tuned",
+              str(tmp_path / "nowhere")])
+    assert info.value.code == 2
+    assert f"--tuned {str(tmp_path / 'nowhere')!r}: " in capsys.readouterr().err

@@ -234,6 +234,9 @@ def _add_reproduce(sub) -> None:
     rep.add_argument("--docs", type=Path, metavar="FILE",
                      help="also write the report's text and tables (no figures) to FILE, "
                           "e.g. docs/results.md")
+    rep.add_argument("--tuned", type=Path, metavar="DIR",
+                     help="the output folder of a `tune` study: its tune.json adds a fair "
+                          "comparison section to the report (no tuning runs here)")
     _common(rep)
 
 
@@ -395,12 +398,26 @@ def _cmd_reproduce(parser, args) -> int:
     out = writable_dir(parser, args.out)
     writable_file(parser, "--docs", args.docs)
     specs = _study(parser, args)
+    tuned = _tuned(parser, args.tuned)
     run_reproduction(out, quick=args.quick, workers=args.workers, scheduler=args.scheduler,
                      specs=specs, tol=args.tol,
                      criterion=ToleranceCriterion(args.tolerated_error), fmu=args.fmu,
                      progress=lambda label, unit="runs": _progress(args, label, unit),
-                     quiet=args.quiet, docs=args.docs, loop=args.loop)
+                     quiet=args.quiet, docs=args.docs, loop=args.loop, tuned=tuned)
     return 0
+
+
+def _tuned(parser, folder: Path | None) -> dict | None:
+    """The tune.json of ``--tuned DIR`` with its folder, or exit 2 naming what is wrong."""
+    if folder is None:
+        return None
+    path = folder / "tune.json"
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError) as exc:
+        parser.error(f"--tuned {str(folder)!r}: {str(path)!r} is not a readable tune.json: "
+                     f"{exc}")
+    return {**data, "folder": str(folder.absolute())}
 
 
 def _cmd_forensics(parser, args) -> int:

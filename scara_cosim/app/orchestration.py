@@ -152,7 +152,7 @@ def run_reproduction(out: Path, *, quick: bool = False, workers: int = 2,
                      criterion: ToleranceCriterion | None = None, fmu: str | None = None,
                      progress: ProgressFactory | None = None,
                      quiet: bool = False, docs: Path | None = None,
-                     loop: str = "auto") -> StudyResults:
+                     loop: str = "auto", tuned: dict | None = None) -> StudyResults:
     """Run the study and write every result file, figure and the report into ``out``.
 
     Each result file is written as soon as its phase ends, so an interruption keeps what
@@ -188,6 +188,8 @@ def run_reproduction(out: Path, *, quick: bool = False, workers: int = 2,
         Also write the report's text and tables here (docs/results.md).
     loop : str
         Which loop makes the steps of every run (:data:`scara_cosim.sim.master.LOOPS`).
+    tuned : dict, optional
+        A tune.json's content with ``folder``: the report gains a "fair comparison".
 
     Returns
     -------
@@ -198,7 +200,8 @@ def run_reproduction(out: Path, *, quick: bool = False, workers: int = 2,
     bar = progress or _no_progress
     # absolute paths: fmpy moves the working directory for a moment whenever a thread of
     # this process loads an FMU, and the uncertainty sweep writes beside the analysis
-    rep = StudyResults(out=Path(out).absolute(), quick=quick, specs=specs, loop=loop)
+    rep = StudyResults(out=Path(out).absolute(), quick=quick, specs=specs, loop=loop,
+                       tuned=tuned)
     docs = None if docs is None else Path(docs).absolute()
     fmu = str(resolve_fmu(fmu))
     numba_time, compiled_anew = _load_compiled_loop(loop, fmu)
@@ -216,14 +219,19 @@ def run_reproduction(out: Path, *, quick: bool = False, workers: int = 2,
     rep.files.update(write_report(rep, docs))
     rep.wall_time = time.perf_counter() - wall
     if not quiet:
-        print(f"wrote the report {rep.out / 'report.html'} (and report.md) with "
-              f"{len(rep.files)} files in {rep.out}", file=sys.stderr)
-        print(f"wall time {rep.wall_time:.1f} s; {rep.steps} co-simulation steps, "
-              f"{rep.steps / rep.wall_time:,.0f} steps/s")
-        if numba_time:
-            how = (f"compiling {compiled_anew} functions (numba's cache beside the sources "
-                   "was empty or stale; later runs load them)" if compiled_anew
-                   else "loading it from numba's cache")
-            print(f"the compiled loop: {how} took {numba_time:.1f} s in this process "
-                  f"({numba_time / rep.wall_time:.1%} of the wall time)")
+        _print_summary(rep, numba_time, compiled_anew)
     return rep
+
+
+def _print_summary(rep: StudyResults, numba_time: float, compiled_anew: int) -> None:
+    """Where the report went, the wall time and steps, and what loading numba cost."""
+    print(f"wrote the report {rep.out / 'report.html'} (and report.md) with "
+          f"{len(rep.files)} files in {rep.out}", file=sys.stderr)
+    print(f"wall time {rep.wall_time:.1f} s; {rep.steps} co-simulation steps, "
+          f"{rep.steps / rep.wall_time:,.0f} steps/s")
+    if numba_time:
+        how = (f"compiling {compiled_anew} functions (numba's cache beside the sources "
+               "was empty or stale; later runs load them)" if compiled_anew
+               else "loading it from numba's cache")
+        print(f"the compiled loop: {how} took {numba_time:.1f} s in this process "
+              f"({numba_time / rep.wall_time:.1%} of the wall time)")

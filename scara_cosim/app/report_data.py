@@ -130,6 +130,7 @@ def collect_report_data(rep: StudyResults) -> dict:
         "analysis": _analysis(rep.analysis),
         "uncertainty": _uncertainty(rep),
         "forensics": _forensics(rep.forensics),
+        "tuned": rep.tuned,
         "figures": {k: Path(rep.files[k]).name for k in REPORT_FIGURES
                     if k in rep.files and Path(rep.files[k]).exists()},
         "files": sorted({Path(p).name for p in rep.files.values()}),

@@ -39,6 +39,8 @@ class StudyResults:
         What :func:`analysis.pole_analysis.write_analysis` returned (poles.json content).
     forensics : dict
         The forensics.json content (:func:`analysis.forensics.fit_all.run_forensics`).
+    tuned : dict or None
+        The tune.json of ``reproduce --tuned DIR``, with ``folder``: DIR (its figures).
     wall_time : float
         Seconds for the whole reproduction.
     steps : int
@@ -58,6 +60,7 @@ class StudyResults:
     uncertainty: UncertaintyStudy | None = None
     analysis: dict = dataclasses.field(default_factory=dict)
     forensics: dict = dataclasses.field(default_factory=dict)
+    tuned: dict | None = None
     wall_time: float = 0.0
     steps: int = 0
     files: dict[str, Path] = dataclasses.field(default_factory=dict)

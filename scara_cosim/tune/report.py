@@ -55,8 +55,10 @@ def _row(key: str, which: str, entry: Mapping | None) -> tuple:
             _number(entry.get("success")), "yes" if entry.get("feasible", True) else "no")
 
 
-def tune_blocks(data: Mapping, pareto: Path | None) -> list:
-    """The report's blocks from tune.json's content."""
+def tune_blocks(data: Mapping, pareto: Path | None, level: int = 1,
+                title: str | None = None) -> list:
+    """The report's blocks from tune.json's content (tune's report.html, and the
+    reproduction report's "fair comparison" section at ``level`` 2)."""
     rows = []
     for key, found in data["controllers"].items():
         rows.append(_row(key, "paper", found.get("paper")))
@@ -66,7 +68,7 @@ def tune_blocks(data: Mapping, pareto: Path | None) -> list:
     lines = [f"--gain {key}:{n}={v:.6g}" for key, found in data["controllers"].items()
              if found["best"] for n, v in found["best"]["gains"].items()]
     blocks = [
-        Heading(f"scara-cosim tune: {data['name']}", 1),
+        Heading(title or f"scara-cosim tune: {data['name']}", level),
         Text(f"Every controller tuned on the same budget, {data['budget']} trials, seed "
              f"{data['seed']}; objective {data['objective']}. The paper's gains ran through "
              "the same evaluation."),
