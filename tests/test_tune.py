@@ -216,6 +216,13 @@ def test_nsga2_gives_the_pareto_front_of_tracking_against_robustness(tmp_path):
     best = found["best"]["gains"]["kp"]
     assert f"--gain pd:kp={best:.6g}" in page and "as printed" in page
     assert (tmp_path / "out" / "pareto.png").stat().st_size > 10_000
+    # the tolerated FP beside them: the FP search's, as the robustness study runs it
+    from scara_cosim.study import experiment, search_fp
+
+    two = experiment(2, quick=True)
+    assert paper["fp_tolerated"] == search_fp("pd", t_perturb=two.t_perturb,
+                                              t_end=two.t_end).fp_tolerated
+    assert "tolerated FP" in page and "ITSE" in page
 
 
 def test_nsga2_needs_the_fp_of_its_robustness_objective():

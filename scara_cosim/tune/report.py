@@ -47,12 +47,14 @@ def _number(value) -> str:
     return "—" if value is None else f"{value:.4g}"
 
 
-def _row(key: str, which: str, entry: Mapping | None) -> tuple:
+def _row(key: str, which: str, entry: Mapping | None, fp: float | None) -> tuple:
     if entry is None:
-        return (key, which, "none feasible", "—", "—", "—", "—")
+        return (key, which, "none feasible", "—", "—", "—", "—", "—", "—")
     gains = ", ".join(f"{n} = {v:.4g}" for n, v in entry["gains"].items()) or "as printed"
-    return (key, which, gains, _number(entry["value"]), _number(entry.get("robustness")),
-            _number(entry.get("success")), "yes" if entry.get("feasible", True) else "no")
+    found = entry.get("indexes", entry)
+    return (key, which, gains, _number(found.get("ise")), _number(found.get("itse")),
+            _number(entry.get("robustness")), _number(entry.get("success")), _number(fp),
+            "yes" if entry.get("feasible", True) else "no")
 
 
 def tune_blocks(data: Mapping, pareto: Path | None, level: int = 1,
@@ -61,19 +63,21 @@ def tune_blocks(data: Mapping, pareto: Path | None, level: int = 1,
     reproduction report's "fair comparison" section at ``level`` 2)."""
     rows = []
     for key, found in data["controllers"].items():
-        rows.append(_row(key, "paper", found.get("paper")))
-        best = found["best"]
+        paper, best = found.get("paper"), found["best"]
+        rows.append(_row(key, "paper", paper, (paper or {}).get("fp_tolerated")))
         rows.append(_row(key, "tuned", None if best is None else
-                         next(t for t in found["trials"] if t["number"] == best["number"])))
+                         next(t for t in found["trials"] if t["number"] == best["number"]),
+                         (best or {}).get("fp_tolerated")))
     lines = [f"--gain {key}:{n}={v:.6g}" for key, found in data["controllers"].items()
              if found["best"] for n, v in found["best"]["gains"].items()]
     blocks = [
         Heading(title or f"scara-cosim tune: {data['name']}", level),
         Text(f"Every controller tuned on the same budget, {data['budget']} trials, seed "
              f"{data['seed']}; objective {data['objective']}. The paper's gains ran through "
-             "the same evaluation."),
-        Table(("controller", "gains from", "gains", "objective", "robustness", "P(success)",
-               "feasible"), tuple(rows)),
+             "the same evaluation. The tolerated FP is the FP search's (docs/experiments.md), "
+             "run without the torque limits."),
+        Table(("controller", "gains from", "gains", "ISE", "ITSE", "robustness", "P(success)",
+               "tolerated FP", "feasible"), tuple(rows)),
         Text("Rerun the best: " + (" ".join(f"`{line}`" for line in lines) or "none.")),
     ]
     if pareto is not None:

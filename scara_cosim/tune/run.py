@@ -8,7 +8,8 @@ from pathlib import Path
 from ..engine import Engine
 from ..fmi import resolve_fmu
 from .report import write_tune_report
-from .search import STORAGE_NAME, TuneError, Trial, evaluate_gains, pareto_front, tune_controller
+from .search import (STORAGE_NAME, TuneError, Trial, evaluate_gains, fp_search_on_worker,
+                     pareto_front, tune_controller)
 from .spec import TuneSpec
 
 __all__ = ["RESULT_NAME", "best_trial", "run_tuning"]
@@ -27,6 +28,20 @@ def _check_folder(out: Path, resume: bool) -> None:
     if (out / STORAGE_NAME).exists() and not resume:
         raise TuneError(f"{out} already holds a tuning study ({STORAGE_NAME}); rerun with "
                         "--resume to continue it, or choose another --out")
+
+
+def _tolerated_fps(spec: TuneSpec, results: dict, engine: Engine, fmu: str) -> None:
+    """The FP search's tolerated FP of the paper's and of the best gains of every
+    controller tuned so far, as one batch on the engine."""
+    todo = [(key, which) for key, found in results.items() for which in ("paper", "best")
+            if found.get(which) is not None and "fp_tolerated" not in found[which]]
+    controllers = {s.key: s for s in spec.controllers}
+    items = [(controllers[key].controller,
+              {**dict(controllers[key].gains), **results[key][which]["gains"]}, spec.quick)
+             for key, which in todo]
+    for (key, which), fp in zip(todo, engine.map(fp_search_on_worker, items,
+                                                 engine.register_fmu(fmu))):
+        results[key][which]["fp_tolerated"] = fp
 
 
 def run_tuning(spec: TuneSpec, out: Path, *, workers: int = 2, scheduler: str | None = None,
@@ -50,12 +65,14 @@ def run_tuning(spec: TuneSpec, out: Path, *, workers: int = 2, scheduler: str | 
             best = best_trial(trials)
             results[controller.key] = {
                 "trials": [{**t.__dict__, "feasible": t.feasible} for t in trials],
-                # the paper's gains through the same evaluation, outside the budget
                 "best": None if best is None else {"number": best.number, "gains": best.gains,
                                                    "value": best.value},
                 "pareto": [t.number for t in pareto_front(trials)],
+                # the paper's gains through the same evaluation, outside the budget
                 "paper": None if spec.objective == "surface" else
                 evaluate_gains(spec, controller.key, {}, engine, fmu)}
+        if spec.objective != "surface":
+            _tolerated_fps(spec, results, engine, fmu)
     data = {"name": spec.name, "objective": spec.objective, "seed": spec.seed,
             "budget": spec.budget if budget is None else budget, "controllers": results}
     (out / RESULT_NAME).write_text(json.dumps(data, indent=2), encoding="utf-8")

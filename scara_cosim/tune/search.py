@@ -13,7 +13,8 @@ from .spec import GainRange, TuneSpec
 
 __all__ = ["STORAGE_NAME", "CONSTRAINT_NAMES", "TuneError", "Trial", "distributions", "trial_tasks",
            "constraint_values", "trial_value", "surface_value", "robustness_value",
-           "run_limited", "success_points", "tune_controller", "pareto_front", "evaluate_gains"]
+           "run_limited", "success_points", "tune_controller", "pareto_front", "evaluate_gains",
+           "indexes", "fp_search_on_worker"]
 
 #: The Optuna storage under the output folder: every trial, finished or not.
 STORAGE_NAME = "study.db"
@@ -36,6 +37,7 @@ class Trial:
     constraints: list = dataclasses.field(default_factory=list)
     robustness: float | None = None    # the second objective of a two-objective study
     success: float | None = None       # P(success) over the uncertainty spec's runs
+    indexes: dict = dataclasses.field(default_factory=dict)   # experiment 1's ise, itse
 
     @property
     def feasible(self) -> bool:
@@ -195,6 +197,24 @@ def _success_rates(spec: TuneSpec, key: str, gains: list[dict], engine: Engine,
     return out
 
 
+def indexes(result) -> dict:
+    """Experiment 1's ISE and ITSE (x + y) of a trial's run; None when it did not complete."""
+    m = result.metrics
+    if result.status != "ok" or m is None:
+        return {"ise": None, "itse": None}
+    return {"ise": float(m.ise_x + m.ise_y), "itse": float(m.itse_x + m.itse_y)}
+
+
+def fp_search_on_worker(item, handle):
+    """The FP search (docs/experiments.md) of one controller's gains, on a worker."""
+    from ..study import search_fp
+
+    controller, gains, quick = item
+    two = experiment(2, quick)
+    return search_fp(controller, gains=gains, t_perturb=two.t_perturb, t_end=two.t_end,
+                     fmu=handle.context().fmu).fp_tolerated
+
+
 def robustness_value(results) -> float | None:
     """The second objective of a two-objective study: experiment 2's largest error norm
     after the perturbation over the tolerated error (None when it did not complete)."""
@@ -232,6 +252,7 @@ def _tell(study, spec: TuneSpec, trial, results, uncertain: tuple | None) -> Non
     for name, value in zip(present, constraints):  # the samplers read them
         trial.set_constraint(name, value)
     trial.set_user_attr("status", results[0].status)
+    trial.set_user_attr("indexes", indexes(results[0]))
     values = [trial_value(spec, results[0])]
     if spec.objective == "median_ise":
         values = [uncertain[1] if math.isfinite(uncertain[1]) else None]
@@ -277,7 +298,7 @@ def tune_controller(spec: TuneSpec, key: str, out: Path, engine: Engine, fmu: st
     return [Trial(t.number, dict(t.params), None if t.values is None else t.values[0],
                   t.user_attrs["status"], list(t.user_attrs.get("constraints", [])),
                   None if t.values is None or len(t.values) < 2 else t.values[1],
-                  t.user_attrs.get("success"))
+                  t.user_attrs.get("success"), t.user_attrs.get("indexes", {}))
             for t in _evaluated(study)]
 
 
@@ -309,7 +330,7 @@ def evaluate_gains(spec: TuneSpec, key: str, params: dict, engine: Engine, fmu: 
     value = trial_value(spec, results[0])
     if spec.objective == "median_ise":
         value = uncertain[1] if math.isfinite(uncertain[1]) else None
-    return {"gains": params, "value": value, "status": results[0].status,
+    return {"gains": params, "value": value, "status": results[0].status, **indexes(results[0]),
             "robustness": robustness_value(results) if len(results) > 1 else None,
             "success": success, "constraints": constraints,
             "feasible": all(c <= 0.0 for c in constraints)}
