@@ -168,6 +168,18 @@ def test_study_runs_on_the_cluster_are_the_in_process_runs(engine):
         _same_run(a, b)
 
 
+def _malloc_trim_threshold(_item):
+    import os
+
+    return os.environ.get("MALLOC_TRIM_THRESHOLD_")
+
+
+def test_the_workers_keep_glibcs_adaptive_mmap_threshold(engine):
+    """Dask would start them with MALLOC_TRIM_THRESHOLD_, which maps every run's signal log
+    afresh (benchmarks/bench_worker_memory.py); the embedded cluster unsets it."""
+    assert engine.map(_malloc_trim_threshold, [0, 1]) == [None, None]
+
+
 def test_fp_searches_on_the_cluster_are_the_in_process_searches(engine):
     kwargs = {"t_perturb": 2.0, "t_end": 3.0, "tol": 10.0, "coarse": 3}
     done = []

@@ -34,8 +34,13 @@ CHUNKS_PER_THREAD = 4
 _CONNECT_TIMEOUT = "20s"
 #: Settings of the embedded cluster's workers. Dask's statistical profiler samples the
 #: running task's stack every 10 ms; over a Python co-simulation loop that costs a few
-#: per cent of every run, for a dashboard view we do not serve.
-LOCAL_WORKER_CONFIG = {"distributed.worker.profile.enabled": False}
+#: per cent of every run, for a dashboard view we do not serve. Dask also starts its
+#: workers with glibc's MALLOC_TRIM_THRESHOLD_ set, which turns off glibc's adaptive mmap
+#: threshold: every run's signal log (tens of MB) is then mapped afresh and page-faulted
+#: in, a fifth of a run's time in system calls (benchmarks/bench_worker_memory.py). None
+#: unsets it, so a worker reuses its freed log memory as this process does.
+LOCAL_WORKER_CONFIG = {"distributed.worker.profile.enabled": False,
+                       "distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None}
 
 
 class EngineError(RuntimeError):
