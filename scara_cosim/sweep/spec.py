@@ -442,14 +442,16 @@ def parse_spec(text: str, source: str = "spec", quick: bool = False) -> SweepSpe
         quick=quick, source=text)
 
 
-def shipped_studies() -> list[str]:
-    """The names of the study specs shipped with the package (``STUDIES_DIR/NAME.toml``)."""
-    return sorted(p.stem for p in STUDIES_DIR.glob("*.toml"))
+def shipped_studies(folder: Path = STUDIES_DIR) -> list[str]:
+    """The names of the study specs shipped with the package (``folder/NAME.toml``; the
+    tuning specs are in their own folder, ``STUDIES_DIR/tuning``)."""
+    return sorted(p.stem for p in folder.glob("*.toml"))
 
 
-def find_spec(spec: str | Path) -> Path:
+def find_spec(spec: str | Path, folder: Path = STUDIES_DIR) -> Path:
     """The spec file ``spec`` names: the file itself when it exists, else the shipped study
-    of that name (``uncertainty``), so that an installed package's studies need no path.
+    of that name in ``folder`` (``uncertainty``), so that an installed package's studies
+    need no path.
 
     Raises
     ------
@@ -459,10 +461,10 @@ def find_spec(spec: str | Path) -> Path:
     path = Path(spec)
     if path.exists() or path.suffix or len(path.parts) > 1:
         return path
-    if str(spec) in shipped_studies():
-        return STUDIES_DIR / f"{spec}.toml"
+    if str(spec) in shipped_studies(folder):
+        return folder / f"{spec}.toml"
     raise SpecError(f"no spec file {str(spec)!r}, and no shipped study of that name; the "
-                    f"shipped studies are {', '.join(shipped_studies())}")
+                    f"shipped studies are {', '.join(shipped_studies(folder))}")
 
 
 def load_spec(path: str | Path, quick: bool = False) -> SweepSpec:

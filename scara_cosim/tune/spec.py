@@ -9,15 +9,19 @@ from collections.abc import Mapping
 from pathlib import Path
 
 from ..study import ControllerSpec, study_specs
+from ..sweep import STUDIES_DIR
 
 __all__ = ["TuneSpecError", "GainRange", "TuneSpec", "OBJECTIVES", "SAMPLERS", "SCALES",
-           "parse_tune_spec", "load_tune_spec"]
+           "TUNING_DIR", "parse_tune_spec", "load_tune_spec"]
+
+#: The shipped tuning specs, beside the sweeps' studies but not among them.
+TUNING_DIR = STUDIES_DIR / "tuning"
 
 #: What a trial minimises: experiment 1's ISE_x + ISE_y, or its ITSE_x + ITSE_y; the median
 #: ISE over the success constraint's uncertainty runs (a run that did not complete counts
-#: as infinite, as in the sweeps' ECDF); or, with
-#: no run, the relative squared distance of a sliding-mode law's surface (joint 1) from
-#: ``[target]``'s zeta and omega_n, whose optimum ``design_surface`` gives in closed form.
+#: as infinite, as in the sweeps' ECDF); or, with no run, the relative squared distance of
+#: a sliding-mode law's surface (joint 1) from ``[target]``'s zeta and omega_n, whose
+#: optimum ``design_surface`` gives in closed form.
 OBJECTIVES = ("ise", "itse", "surface", "median_ise")
 #: Optuna's samplers for a few continuous gains; "nsga2" searches tracking against
 #: robustness (two objectives) and gives the Pareto front.
@@ -285,8 +289,14 @@ def parse_tune_spec(text: str, source: str = "spec") -> TuneSpec:
 
 
 def load_tune_spec(path: str | Path) -> TuneSpec:
-    """Read and check the tuning spec file ``path`` (see :func:`parse_tune_spec`)."""
-    path = Path(path)
+    """Read and check the tuning spec file ``path``, or the shipped one of that name
+    (``fair_comparison``, in :data:`TUNING_DIR`); see :func:`parse_tune_spec`."""
+    from ..sweep import SpecError, find_spec
+
+    try:
+        path = find_spec(path, TUNING_DIR)
+    except SpecError as exc:
+        raise TuneSpecError(str(exc)) from None
     try:
         text = path.read_text(encoding="utf-8")
     except OSError as exc:
