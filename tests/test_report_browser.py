@@ -165,3 +165,50 @@ def test_a_long_unbroken_cell_and_a_wide_figure_still_fit(browser, tmp_path):
     page = tmp_path / "wide.html"
     page.write_text(to_html(blocks, "t"), encoding="utf-8")
     assert _problems(browser, page) == []
+
+
+TUNE_SPEC = """
+name = "two laws"
+controllers = ["pd", "smcd"]
+budget = 4
+seed = 1
+batch = 4
+quick = true
+sampler = "nsga2"
+[constraints]
+fp_tolerated = 20.0
+[gains.pd.kp]
+low = 10.0
+high = 400.0
+scale = "log"
+[gains.smcd.delta]
+low = 0.5
+high = 10.0
+"""
+
+
+def test_the_tuning_report_opens_with_its_table_figure_and_contents(browser, tmp_path):
+    from scara_cosim.app.cli import main
+
+    spec = tmp_path / "spec.toml"
+    spec.write_text(TUNE_SPEC, encoding="utf-8")
+    assert main(["tune", str(spec), "--out", str(tmp_path / "out"), "--quiet",
+                 "--workers", "1"]) == 0
+    report = tmp_path / "out" / "report.html"
+    assert _problems(browser, report) == []
+    page = browser.new_page(viewport=VIEWPORT)
+    try:
+        page.goto(report.resolve().as_uri(), wait_until="load")
+        rows = page.eval_on_selector_all(
+            "table tbody tr", "rows => rows.map(r => [...r.cells].map(c => c.textContent))")
+        heads = page.eval_on_selector_all("table thead th", "hs => hs.map(h => h.textContent)")
+        figures = page.eval_on_selector_all("img", "imgs => imgs.map(i => i.naturalWidth)")
+        toc = page.eval_on_selector_all("nav.toc a", "as => as.map(a => a.textContent)")
+    finally:
+        page.close()
+    assert heads[:3] == ["controller", "gains from", "gains"] and "tolerated FP" in heads
+    assert [r[:2] for r in rows] == [["pd", "paper"], ["pd", "tuned"], ["smcd", "paper"],
+                                     ["smcd", "tuned"]]
+    assert len(figures) == 1 and figures[0] > 500     # the Pareto figure, decoded
+    assert toc == ["The paper's gains against the tuned ones", "Rerun the best",
+                   "Tracking against robustness"]

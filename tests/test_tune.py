@@ -119,15 +119,17 @@ def _evaluated(out):
             if "status" in t.user_attrs and t.state.is_finished() and t.number not in stale}
 
 
-def _evaluated_yet(out) -> dict:
-    """What the running command has evaluated; nothing while it is still creating the
-    storage (its schema, then the study) under us."""
-    import sqlalchemy.exc
+def _told_yet(out) -> int:
+    """How many trials the running command has told, read without writing: Optuna would
+    create its schema if it found none, racing the command that is creating it."""
+    import sqlite3
 
     try:
-        return _evaluated(out)
-    except (KeyError, sqlalchemy.exc.SQLAlchemyError):
-        return {}
+        with sqlite3.connect(f"file:{out / 'study.db'}?mode=ro", uri=True) as db:
+            return db.execute("SELECT COUNT(*) FROM trial_user_attributes "
+                              "WHERE key = 'status'").fetchone()[0]
+    except sqlite3.Error:  # no file or no table yet, or a write under way
+        return 0
 
 
 def test_a_study_killed_mid_run_resumes_with_every_finished_trial_kept(tmp_path):
@@ -147,7 +149,7 @@ def test_a_study_killed_mid_run_resumes_with_every_finished_trial_kept(tmp_path)
     proc = subprocess.Popen(command, start_new_session=True)
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline and proc.poll() is None:
-        if (out / "study.db").exists() and len(_evaluated_yet(out)) >= 3:
+        if _told_yet(out) >= 3:
             break
         time.sleep(0.2)
     os.killpg(proc.pid, signal.SIGKILL)
@@ -318,14 +320,20 @@ def test_the_median_ise_needs_an_uncertainty_spec():
                                "median is over its uncertainty spec's runs")
 
 
-def test_the_shipped_fair_comparison_spec_parses():
-    from scara_cosim.sweep import STUDIES_DIR
-    from scara_cosim.tune import load_tune_spec
+def test_the_shipped_fair_comparison_is_found_by_name_and_is_no_sweep_study():
+    from scara_cosim.sweep import shipped_studies
+    from scara_cosim.tune import TUNING_DIR, load_tune_spec
 
-    spec = load_tune_spec(STUDIES_DIR / "tuning" / "fair_comparison.toml")
+    spec = load_tune_spec("fair_comparison")
+    assert spec == load_tune_spec(TUNING_DIR / "fair_comparison.toml")
     assert [s.key for s in spec.controllers] == ["pd", "pdg", "id", "smcd"]
     assert spec.sampler == "nsga2" and spec.fp_tolerated == 20.0
     assert all(spec.gains[s.key] for s in spec.controllers)
+    assert "fair_comparison" not in shipped_studies()   # `sweep` does not offer it
+    with pytest.raises(TuneSpecError) as info:
+        load_tune_spec("fair_comparisn")
+    assert str(info.value) == ("no spec file 'fair_comparisn', and no shipped study of that "
+                               "name; the shipped studies are fair_comparison")
 
 
 def test_reproduce_tuned_adds_the_fair_comparison_to_the_report(tmp_path, capsys):
@@ -341,3 +349,71 @@ def test_reproduce_tuned_adds_the_fair_comparison_to_the_report(tmp_path, capsys
               str(tmp_path / "nowhere")])
     assert info.value.code == 2
     assert f"--tuned {str(tmp_path / 'nowhere')!r}: " in capsys.readouterr().err
+
+
+def test_a_controller_fmu_is_tuned_by_its_parameters_on_the_workers(controller_fmus, tmp_path):
+    """A controller FMU's tunable parameters are gains: each trial's ISE is that of the
+    built-in PD with the same gains (the FMU's law, checked by tests/test_controller_fmus),
+    with its runs and FP searches on two workers."""
+    from scara_cosim.study import ExperimentRun, experiment, run_task
+
+    fmu = str(controller_fmus("feedthrough"))
+    spec = tmp_path / "spec.toml"
+    spec.write_text(f"""
+name = "an FMU"
+controllers = ["{fmu}"]
+budget = 3
+seed = 2
+batch = 3
+quick = true
+[constraints]
+fp_tolerated = 20.0
+[gains."{fmu}".kp1]
+low = 20.0
+high = 200.0
+""")
+    assert main(["tune", str(spec), "--out", str(tmp_path / "out"), "--quiet",
+                 "--workers", "2"]) == 0
+    found = json.loads((tmp_path / "out" / "tune.json").read_text())["controllers"][fmu]
+    one = experiment(1, quick=True)
+    for trial in found["trials"]:
+        pd = run_task(ExperimentRun("pd", one.t_end, gains={"kp": [trial["gains"]["kp1"], 40.0]}))
+        assert trial["value"] == pd.metrics.ise_x + pd.metrics.ise_y, trial
+    assert found["paper"]["gains_from"] == "defaults" and found["paper"]["fp_tolerated"] > 20.0
+    assert f"--gain {fmu}:kp1=" in (tmp_path / "out" / "report.html").read_text()
+
+
+def test_the_tolerated_fp_is_searched_under_the_torque_limits(tmp_path):
+    """The report's tolerated FP runs the FP search with the trials' torque limits. With
+    tau = [10, 5], the quick SMCD is tolerated up to an FP it is not tolerated at without
+    them; fresh saturated runs agree with the search's bracket on both sides."""
+    from scara_cosim.study import ExperimentRun, ToleranceCriterion, experiment, search_fp
+    from scara_cosim.sweep import MeasuredController
+    from scara_cosim.tune.search import run_limited
+
+    spec = tmp_path / "spec.toml"
+    spec.write_text("""
+name = "limited"
+controllers = ["smcd"]
+budget = 1
+seed = 1
+quick = true
+[constraints]
+tau = [10.0, 5.0]
+[gains.smcd.delta]
+low = 1.0
+high = 5.0
+""")
+    assert main(["tune", str(spec), "--out", str(tmp_path / "out"), "--quiet",
+                 "--workers", "1"]) == 0
+    paper = json.loads((tmp_path / "out" / "tune.json").read_text())["controllers"]["smcd"][
+        "paper"]
+    two = experiment(2, quick=True)
+    found = search_fp("smcd", t_perturb=two.t_perturb, t_end=two.t_end,
+                      saturate=lambda law: MeasuredController(law, 0.001, None, (10.0, 5.0)))
+    assert paper["fp_tolerated"] == found.fp_tolerated
+    assert search_fp("smcd", t_perturb=two.t_perturb, t_end=two.t_end).fp_tolerated is None
+    for fp, verdict in ((found.fp_tolerated, True), (found.fp_failed, False)):
+        run = run_limited(ExperimentRun("smcd", two.t_end, fp=fp, t_perturb=two.t_perturb),
+                          (10.0, 5.0))
+        assert ToleranceCriterion().judge(run, two.t_perturb)[0] is verdict, fp

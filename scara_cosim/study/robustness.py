@@ -9,6 +9,7 @@ from collections.abc import Callable, Iterable, Mapping
 
 import numpy as np
 
+from scara_cosim.control import Controller
 from scara_cosim.engine import Engine, TaskFailed, engine_for
 from scara_cosim.fmi import Plant
 from scara_cosim.model import (PlantParameters, fp_ceiling, fp_ceiling_at, inertia_determinant,
@@ -226,7 +227,8 @@ def search_fp(controller: str, *, criterion: ToleranceCriterion | None = None,
               t_end: float = EXPERIMENTS[2].t_end, dt: float = DEFAULT_DT,
               fp_max: float | None = None, coarse: int = 8,
               gains: Mapping[str, object] | None = None, fmu: str | None = None,
-              loop: str = "auto", located: str | None = None) -> FpSearchResult:
+              loop: str = "auto", located: str | None = None,
+              saturate: Callable[[Controller], Controller] | None = None) -> FpSearchResult:
     """Largest tolerated FP on [1, fp_max] by a coarse scan then bisection to ``tol``.
 
     [0, t_perturb] is simulated once; each candidate restores the FMU state, the
@@ -256,6 +258,10 @@ def search_fp(controller: str, *, criterion: ToleranceCriterion | None = None,
         Which loop makes the steps (:data:`scara_cosim.sim.master.LOOPS`).
     located : str, optional
         Where this process has the controller FMU ``controller`` names (a worker's copy).
+    saturate : callable, optional
+        Wraps the built law, e.g. in the sweeps' torque limits
+        (:class:`~scara_cosim.sweep.MeasuredController`), so the search runs it as a
+        study with limits does.
 
     Returns
     -------
@@ -265,7 +271,8 @@ def search_fp(controller: str, *, criterion: ToleranceCriterion | None = None,
         raise ValueError(f"tol={tol!r} must be > 0")
     criterion = ToleranceCriterion() if criterion is None else criterion
     wall = time.perf_counter()
-    master = Master(build_controller(controller, gains, located), t_end, dt,
+    law = build_controller(controller, gains, located)
+    master = Master(law if saturate is None else saturate(law), t_end, dt,
                     plant=Plant(fmu), loop=loop)
     try:
         master.start(fp=1.0, t_perturb=t_perturb)
@@ -279,8 +286,9 @@ def search_fp(controller: str, *, criterion: ToleranceCriterion | None = None,
             controller=controller, fp_tolerated=lo_fp, fp_failed=hi_fp, tol=tol,
             fp_range=(1.0, hi), trajectory_ceiling=traj_ceiling,
             reference_ceiling=ref_ceiling, global_ceiling=fp_ceiling(),
-            # changed gains are no longer the paper's controller
-            paper_fp=None if gains else PAPER_FP_TOLERATED.get(controller), monotone=monotone,
+            # changed gains or saturated torques are no longer the paper's controller
+            paper_fp=None if gains or saturate else PAPER_FP_TOLERATED.get(controller),
+            monotone=monotone,
             evaluations=tuple(search.evaluations), wall_time=time.perf_counter() - wall,
             steps_simulated=search.steps + search.k_perturb,
             steps_saved=0 if search.snap is None else

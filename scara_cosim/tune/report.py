@@ -57,6 +57,13 @@ def _row(key: str, which: str, entry: Mapping | None, fp: float | None) -> tuple
             "yes" if entry.get("feasible", True) else "no")
 
 
+def _limits(tau) -> str:
+    if tau is None:
+        return "No torque limits."
+    return (f"Every run's torques clipped to ±{tau[0]:g} N.m (joint 1) and ±{tau[1]:g} N.m "
+            "(joint 2).")
+
+
 def tune_blocks(data: Mapping, pareto: Path | None, level: int = 1,
                 title: str | None = None) -> list:
     """The report's blocks from tune.json's content (tune's report.html, and the
@@ -64,25 +71,33 @@ def tune_blocks(data: Mapping, pareto: Path | None, level: int = 1,
     rows = []
     for key, found in data["controllers"].items():
         paper, best = found.get("paper"), found["best"]
-        rows.append(_row(key, "paper", paper, (paper or {}).get("fp_tolerated")))
+        rows.append(_row(key, (paper or {}).get("gains_from", "paper"), paper,
+                         (paper or {}).get("fp_tolerated")))
         rows.append(_row(key, "tuned", None if best is None else
                          next(t for t in found["trials"] if t["number"] == best["number"]),
                          (best or {}).get("fp_tolerated")))
     lines = [f"--gain {key}:{n}={v:.6g}" for key, found in data["controllers"].items()
              if found["best"] for n, v in found["best"]["gains"].items()]
+    sub = level + 1
     blocks = [
         Heading(title or f"scara-cosim tune: {data['name']}", level),
         Text(f"Every controller tuned on the same budget, {data['budget']} trials, seed "
-             f"{data['seed']}; objective {data['objective']}. The paper's gains ran through "
-             "the same evaluation. The tolerated FP is the FP search's (docs/experiments.md), "
-             "run without the torque limits."),
+             f"{data['seed']}; objective {data['objective']}. The paper's gains (a law the "
+             "paper does not have: its defaults) ran through the same evaluation. "
+             f"{_limits(data.get('tau'))} The tolerated FP is the FP search's "
+             "(docs/experiments.md) under the same limits."),
+        Heading("The paper's gains against the tuned ones", sub),
         Table(("controller", "gains from", "gains", "ISE", "ITSE", "robustness", "P(success)",
                "tolerated FP", "feasible"), tuple(rows)),
-        Text("Rerun the best: " + (" ".join(f"`{line}`" for line in lines) or "none.")),
+        Heading("Rerun the best", sub),
+        Text(" ".join(f"`{line}`" for line in lines) or "No controller has a feasible trial."),
     ]
     if pareto is not None:
-        blocks.append(Figure(pareto, "Tracking against robustness: every feasible trial, the "
-                             "Pareto front, the paper's gains (stars)"))
+        blocks += [Heading("Tracking against robustness", sub),
+                   Figure(pareto, "Tracking against robustness: every feasible trial, the "
+                          "Pareto front, the paper's gains (stars)"),
+                   Text("Further left tracks better, lower is more robust; a star above and "
+                        "right of its line gave up both for nothing (docs/tuning.md).")]
     return blocks
 
 

@@ -32,15 +32,18 @@ def _check_folder(out: Path, resume: bool) -> None:
 
 def _tolerated_fps(spec: TuneSpec, results: dict, engine: Engine, fmu: str) -> None:
     """The FP search's tolerated FP of the paper's and of the best gains of every
-    controller tuned so far, as one batch on the engine."""
+    controller tuned so far, with the spec's torque limits, as one batch on the engine."""
+    from ..study import ship_controller_fmus
+
     todo = [(key, which) for key, found in results.items() for which in ("paper", "best")
             if found.get(which) is not None and "fp_tolerated" not in found[which]]
     controllers = {s.key: s for s in spec.controllers}
     items = [(controllers[key].controller,
-              {**dict(controllers[key].gains), **results[key][which]["gains"]}, spec.quick)
-             for key, which in todo]
+              {**dict(controllers[key].gains), **results[key][which]["gains"]}, spec.quick,
+              spec.tau) for key, which in todo]
+    shipped = ship_controller_fmus(engine, (c.controller for c in spec.controllers))
     for (key, which), fp in zip(todo, engine.map(fp_search_on_worker, items,
-                                                 engine.register_fmu(fmu))):
+                                                 engine.register_fmu(fmu), shipped)):
         results[key][which]["fp_tolerated"] = fp
 
 
@@ -70,11 +73,13 @@ def run_tuning(spec: TuneSpec, out: Path, *, workers: int = 2, scheduler: str | 
                 "pareto": [t.number for t in pareto_front(trials)],
                 # the paper's gains through the same evaluation, outside the budget
                 "paper": None if spec.objective == "surface" else
-                evaluate_gains(spec, controller.key, {}, engine, fmu)}
+                {**evaluate_gains(spec, controller.key, {}, engine, fmu),
+                 "gains_from": "paper" if controller.paper else "defaults"}}
         if spec.objective != "surface":
             _tolerated_fps(spec, results, engine, fmu)
     data = {"name": spec.name, "objective": spec.objective, "seed": spec.seed,
-            "budget": spec.budget if budget is None else budget, "controllers": results}
+            "budget": spec.budget if budget is None else budget,
+            "tau": None if spec.tau is None else list(spec.tau), "controllers": results}
     (out / RESULT_NAME).write_text(json.dumps(data, indent=2), encoding="utf-8")
     write_tune_report(out, data)
     return data

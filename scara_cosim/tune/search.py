@@ -8,13 +8,13 @@ import statistics
 from pathlib import Path
 
 from ..engine import Engine
-from ..study import TOLERATED_ERROR, ExperimentRun, ToleranceCriterion, experiment, run_tasks
+from ..study import TOLERATED_ERROR, ExperimentRun, ToleranceCriterion, experiment
 from .spec import GainRange, TuneSpec
 
-__all__ = ["STORAGE_NAME", "CONSTRAINT_NAMES", "TuneError", "Trial", "distributions", "trial_tasks",
-           "constraint_values", "trial_value", "surface_value", "robustness_value",
-           "run_limited", "success_points", "tune_controller", "pareto_front", "evaluate_gains",
-           "indexes", "fp_search_on_worker"]
+__all__ = ["STORAGE_NAME", "CONSTRAINT_NAMES", "TuneError", "Trial", "RunOutcome", "distributions",
+           "trial_tasks", "constraint_values", "trial_value", "surface_value",
+           "robustness_value", "run_limited", "success_points", "tune_controller",
+           "pareto_front", "evaluate_gains", "indexes", "fp_search_on_worker"]
 
 #: The Optuna storage under the output folder: every trial, finished or not.
 STORAGE_NAME = "study.db"
@@ -45,6 +45,30 @@ class Trial:
         return all(c <= 0.0 for c in self.constraints)
 
 
+@dataclasses.dataclass(frozen=True)
+class RunOutcome:
+    """What a trial keeps of one run. It is made on the worker, so the run's signal log
+    (tens of MB for experiment 2) never crosses to the client."""
+
+    status: str
+    ise: float | None       # experiment 1's ISE_x + ISE_y; None if the run did not complete
+    itse: float | None
+    tolerated: bool | None  # experiment 2 (a run with a perturbation): the FP search's verdict
+    max_error: float = math.nan   # its largest error norm after the perturbation
+
+    @classmethod
+    def of(cls, result) -> RunOutcome:
+        """The outcome of a finished run (:class:`~scara_cosim.sim.RunResult`)."""
+        m = result.metrics
+        complete = result.status == "ok" and m is not None
+        tolerated, max_error = None, math.nan
+        if result.t_perturb > 0.0:
+            tolerated, _, max_error = ToleranceCriterion().judge(result, result.t_perturb)
+        return cls(result.status, float(m.ise_x + m.ise_y) if complete else None,
+                   float(m.itse_x + m.itse_y) if complete else None, tolerated,
+                   float(max_error))
+
+
 def distributions(gains: tuple[GainRange, ...]) -> dict:
     """Optuna's distribution of each tuned gain."""
     import optuna
@@ -67,9 +91,9 @@ def trial_tasks(spec: TuneSpec, key: str, params: dict, fmu: str) -> list[Experi
     return tasks
 
 
-def _fp_constraint(result) -> float:
-    tolerated, _, max_error = ToleranceCriterion().judge(result, result.t_perturb)
-    if not math.isfinite(max_error) or (not tolerated and max_error < TOLERATED_ERROR):
+def _fp_constraint(outcome: RunOutcome) -> float:
+    max_error = outcome.max_error
+    if not math.isfinite(max_error) or (not outcome.tolerated and max_error < TOLERATED_ERROR):
         return 1.0
     return max_error / TOLERATED_ERROR - 1.0
 
@@ -106,13 +130,10 @@ def _success_on_worker(item, handle) -> tuple[bool, float]:
     return row["status"] == "ok", (row["ise_x"] + row["ise_y"]) if complete else math.inf
 
 
-def trial_value(spec: TuneSpec, result) -> float | None:
+def trial_value(spec: TuneSpec, outcome: RunOutcome) -> float | None:
     """The objective of a finished run; None when it did not complete."""
-    if result.status != "ok" or result.metrics is None:
-        return None
-    m = result.metrics
-    value = (m.ise_x + m.ise_y) if spec.objective == "ise" else (m.itse_x + m.itse_y)
-    return float(value) if math.isfinite(value) else None
+    value = outcome.ise if spec.objective == "ise" else outcome.itse
+    return value if value is not None and math.isfinite(value) else None
 
 
 def surface_value(spec: TuneSpec, key: str, params: dict) -> float:
@@ -157,27 +178,38 @@ def _finished(study) -> list:
     return [t for t in study.trials if t.state in done]
 
 
-def run_limited(task: ExperimentRun, limits: tuple[float, float], plant=None):
-    """One trial run with its torques clipped to ``limits`` (the sweeps' saturation)."""
+def run_limited(task: ExperimentRun, limits: tuple[float, float], plant=None,
+                located: str | None = None):
+    """One trial run with its torques clipped to ``limits`` (the sweeps' saturation);
+    ``located`` is where this process has the controller FMU the task names."""
     from ..sim import build_controller, simulate
     from ..sweep import MeasuredController
 
-    controller = MeasuredController(build_controller(task.controller, task.gains), task.dt,
-                                    None, limits)
+    controller = MeasuredController(build_controller(task.controller, task.gains, located),
+                                    task.dt, None, limits)
     return simulate(controller, task.t_end, task.dt, fp=task.fp, t_perturb=task.t_perturb,
                     divergence_bound=task.divergence_bound, plant=plant, loop=task.loop)
 
 
-def _limited_on_worker(item, handle):
+def _outcome_on_worker(item, fmu, controller_fmus) -> RunOutcome:
+    from ..study import located_controller, run_task
+
     task, limits = item
-    return run_limited(task, limits, handle.context().plant())
+    located = located_controller(controller_fmus, task.controller)
+    plant = fmu.context().plant()
+    result = (run_task(task, plant, located) if limits is None
+              else run_limited(task, limits, plant, located))
+    return RunOutcome.of(result)
 
 
-def _run(tasks: list[ExperimentRun], limits, engine: Engine, fmu: str) -> list:
-    """The runs of a batch on the engine, saturated when the spec limits the torques."""
-    if limits is None:
-        return run_tasks(tasks, engine=engine)
-    return engine.map(_limited_on_worker, [(t, limits) for t in tasks], engine.register_fmu(fmu))
+def _run(tasks: list[ExperimentRun], limits, engine: Engine, fmu: str) -> list[RunOutcome]:
+    """The outcomes of a batch of runs on the engine, saturated when the spec limits the
+    torques."""
+    from ..study import ship_controller_fmus
+
+    shipped = ship_controller_fmus(engine, (t.controller for t in tasks))
+    return engine.map(_outcome_on_worker, [(t, limits) for t in tasks],
+                      engine.register_fmu(fmu), shipped)
 
 
 def _success_rates(spec: TuneSpec, key: str, gains: list[dict], engine: Engine,
@@ -197,29 +229,31 @@ def _success_rates(spec: TuneSpec, key: str, gains: list[dict], engine: Engine,
     return out
 
 
-def indexes(result) -> dict:
+def indexes(outcome: RunOutcome) -> dict:
     """Experiment 1's ISE and ITSE (x + y) of a trial's run; None when it did not complete."""
-    m = result.metrics
-    if result.status != "ok" or m is None:
-        return {"ise": None, "itse": None}
-    return {"ise": float(m.ise_x + m.ise_y), "itse": float(m.itse_x + m.itse_y)}
+    return {"ise": outcome.ise, "itse": outcome.itse}
 
 
-def fp_search_on_worker(item, handle):
-    """The FP search (docs/experiments.md) of one controller's gains, on a worker."""
-    from ..study import search_fp
+def fp_search_on_worker(item, fmu, controller_fmus) -> float | None:
+    """The FP search (docs/experiments.md) of one controller's gains on a worker, with
+    its torques clipped to the limits when there are some."""
+    from ..sim import DEFAULT_DT
+    from ..study import located_controller, search_fp
+    from ..sweep import MeasuredController
 
-    controller, gains, quick = item
+    controller, gains, quick, limits = item
     two = experiment(2, quick)
+    saturate = None if limits is None else (
+        lambda law: MeasuredController(law, DEFAULT_DT, None, limits))
     return search_fp(controller, gains=gains, t_perturb=two.t_perturb, t_end=two.t_end,
-                     fmu=handle.context().fmu).fp_tolerated
+                     fmu=fmu.context().fmu, saturate=saturate,
+                     located=located_controller(controller_fmus, controller)).fp_tolerated
 
 
-def robustness_value(results) -> float | None:
+def robustness_value(outcomes: list[RunOutcome]) -> float | None:
     """The second objective of a two-objective study: experiment 2's largest error norm
     after the perturbation over the tolerated error (None when it did not complete)."""
-    result = results[1]
-    _, _, max_error = ToleranceCriterion().judge(result, result.t_perturb)
+    max_error = outcomes[1].max_error
     return max_error / TOLERATED_ERROR if math.isfinite(max_error) else None
 
 
