@@ -150,3 +150,34 @@ def test_forensics_keys_are_the_listed_ones(out):
     assert {h["row"] for h in data["hypotheses"]} == set(KEYS)  # the paper's rows of the study
     for h in data["hypotheses"]:
         assert set(h) == set(_names("hypothesis")), h["name"]
+
+
+def test_tune_json_keys_are_the_listed_ones(tmp_path):
+    """A two-objective study with every constraint, so that every key has a value."""
+    spec = tmp_path / "spec.toml"
+    spec.write_text("""
+name = "keys"
+controllers = ["pd"]
+budget = 2
+seed = 1
+quick = true
+sampler = "nsga2"
+[constraints]
+fp_tolerated = 20.0
+tau = [30.0, 15.0]
+success = { spec = "uncertainty", p = 0.5 }
+[gains.pd.kp]
+low = 10.0
+high = 100.0
+""", encoding="utf-8")
+    assert main(["tune", str(spec), "--out", str(tmp_path / "out"), "--quiet",
+                 "--workers", "1"]) == 0
+    data = _load(tmp_path / "out", "tune.json")
+    assert set(data) == set(_names("tune"))
+    entry = data["controllers"]["pd"]
+    assert set(entry) == set(_names("tune-controller"))
+    assert {k for t in entry["trials"] for k in t} == set(_names("tune-trial"))
+    listed = dict((names[0], meaning) for names, meaning in _section("tune-controller"))
+    for key in ("best", "paper"):
+        named = set(re.findall(r"`([^`]+)`", listed[key]))
+        assert entry[key] is not None and set(entry[key]) <= named, (key, entry[key])
