@@ -417,3 +417,34 @@ high = 5.0
         run = run_limited(ExperimentRun("smcd", two.t_end, fp=fp, t_perturb=two.t_perturb),
                           (10.0, 5.0))
         assert ToleranceCriterion().judge(run, two.t_perturb)[0] is verdict, fp
+
+
+def test_a_law_of_your_own_by_import_path_is_tuned_as_the_builtin_it_equals(tmp_path):
+    """support's JointPD is PD bit for bit: tuned beside it with the same seed and bounds,
+    it is asked the same gains and gives the same objective in every trial."""
+    own = "support.custom_controller_example:JointPD"
+    spec = tmp_path / "spec.toml"
+    spec.write_text(_spec(budget=4).replace('controllers = ["pd"]',
+                                            f'controllers = ["pd", "{own}"]')
+                    + f'[gains."{own}".kp]\nlow = 10.0\nhigh = 400.0\nscale = "log"\n')
+    assert main(["tune", str(spec), "--out", str(tmp_path / "out"), "--quiet",
+                 "--workers", "2"]) == 0
+    found = json.loads((tmp_path / "out" / "tune.json").read_text())["controllers"]
+    assert found[own]["trials"] == found["pd"]["trials"]
+    assert found[own]["paper"]["gains_from"] == "defaults"
+    assert found["pd"]["paper"]["gains_from"] == "paper"
+
+
+@pytest.mark.parametrize("flags, message", [
+    (["--budget", "0"], "argument --budget: --budget '0' must be >= 1"),
+    ([], "budget = 0 must be an integer >= 1"),
+])
+def test_the_command_exits_2_naming_the_bad_value_before_any_run(tmp_path, capsys, flags,
+                                                                  message):
+    spec = tmp_path / "spec.toml"
+    spec.write_text(_spec(budget=0 if not flags else 2))
+    with pytest.raises(SystemExit) as info:
+        main(["tune", str(spec), "--out", str(tmp_path / "out"), *flags])
+    assert info.value.code == 2
+    assert message in capsys.readouterr().err
+    assert not (tmp_path / "out").exists()
