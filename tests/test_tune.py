@@ -42,6 +42,15 @@ def test_a_bad_tuning_spec_is_refused_with_the_key_named(text, message):
     assert str(info.value).startswith(message), str(info.value)
 
 
+def _tune_json(tmp_path, text: str, workers: int) -> dict:
+    """tune.json of the study ``text``, run by the command in ``tmp_path/out``."""
+    spec = tmp_path / "spec.toml"
+    spec.write_text(text)
+    assert main(["tune", str(spec), "--out", str(tmp_path / "out"), "--quiet",
+                 "--workers", str(workers)]) == 0
+    return json.loads((tmp_path / "out" / "tune.json").read_text())
+
+
 def _tune(tmp_path, name, *flags):
     spec = tmp_path / "spec.toml"
     spec.write_text(_spec())
@@ -100,11 +109,7 @@ def test_tune_finds_the_surface_design_surface_solves_in_closed_form(tmp_path):
     spec's 250 trials."""
     from scara_cosim.control import design_surface
 
-    spec = tmp_path / "surface.toml"
-    spec.write_text(SURFACE)
-    assert main(["tune", str(spec), "--out", str(tmp_path / "out"), "--quiet",
-                 "--workers", "1"]) == 0
-    best = json.loads((tmp_path / "out" / "tune.json").read_text())["controllers"]["smcd"]
+    best = _tune_json(tmp_path, SURFACE, 1)["controllers"]["smcd"]
     lp, li = design_surface(0.5, 1.2, 11.83)   # the paper's ld, kept
     assert abs(best["best"]["gains"]["lp"] / lp - 1.0) < 0.01, best["best"]
     assert abs(best["best"]["gains"]["li"] / li - 1.0) < 0.01, best["best"]
@@ -178,12 +183,10 @@ def test_the_best_trial_meets_the_fp_constraint(tmp_path):
     experiment-2 run at FP 40 the FP search's criterion tolerates."""
     from scara_cosim.study import ToleranceCriterion, experiment, run_task, ExperimentRun
 
-    spec = tmp_path / "spec.toml"
-    spec.write_text(_spec().replace("quick = true", "quick = true\n[constraints]\n"
-                                    "fp_tolerated = 40.0"))
-    assert main(["tune", str(spec), "--out", str(tmp_path / "out"), "--quiet",
-                 "--workers", "1"]) == 0
-    found = json.loads((tmp_path / "out" / "tune.json").read_text())["controllers"]["pd"]
+    text = _spec().replace("quick = true", "quick = true\n[constraints]\n"
+                           "fp_tolerated = 40.0")
+    data = _tune_json(tmp_path, text, 1)
+    found = data["controllers"]["pd"]
     feasible = [t for t in found["trials"] if t["feasible"] and t["value"] is not None]
     assert found["best"]["value"] == min(t["value"] for t in feasible)
     assert any(not t["feasible"] for t in found["trials"]) or len(feasible) == 6
@@ -196,12 +199,10 @@ def test_the_best_trial_meets_the_fp_constraint(tmp_path):
 def test_nsga2_gives_the_pareto_front_of_tracking_against_robustness(tmp_path):
     """Two objectives, experiment 1's ISE and experiment 2's error at FP 40: the front in
     tune.json is exactly the feasible trials no other feasible trial dominates."""
-    spec = tmp_path / "spec.toml"
-    spec.write_text(_spec(budget=8).replace("quick = true", 'quick = true\nsampler = "nsga2"\n'
-                                            "[constraints]\nfp_tolerated = 40.0"))
-    assert main(["tune", str(spec), "--out", str(tmp_path / "out"), "--quiet",
-                 "--workers", "2"]) == 0
-    found = json.loads((tmp_path / "out" / "tune.json").read_text())["controllers"]["pd"]
+    text = _spec(budget=8).replace("quick = true", 'quick = true\nsampler = "nsga2"\n'
+                                   "[constraints]\nfp_tolerated = 40.0")
+    data = _tune_json(tmp_path, text, 2)
+    found = data["controllers"]["pd"]
     feasible = [t for t in found["trials"] if t["feasible"] and t["value"] is not None]
     assert feasible and all(t["robustness"] is not None for t in feasible)
 
@@ -243,13 +244,10 @@ def test_the_torque_limits_saturate_every_trial_run(tmp_path):
     from scara_cosim.study import experiment
     from scara_cosim.sweep import MeasuredController
 
-    spec = tmp_path / "spec.toml"
-    spec.write_text(_spec(budget=2).replace("quick = true", "quick = true\n[constraints]\n"
-                                            "tau = [2.0, 1.0]"))
-    assert main(["tune", str(spec), "--out", str(tmp_path / "out"), "--quiet",
-                 "--workers", "1"]) == 0
-    trial = json.loads((tmp_path / "out" / "tune.json").read_text())["controllers"]["pd"][
-        "trials"][0]
+    text = _spec(budget=2).replace("quick = true", "quick = true\n[constraints]\n"
+                                   "tau = [2.0, 1.0]")
+    data = _tune_json(tmp_path, text, 1)
+    trial = data["controllers"]["pd"]["trials"][0]
     t_end = experiment(1, quick=True).t_end
     law = PD(**trial["gains"])
     clipped = simulate(MeasuredController(law, 0.001, None, (2.0, 1.0)), t_end).metrics
@@ -258,25 +256,28 @@ def test_the_torque_limits_saturate_every_trial_run(tmp_path):
     assert trial["value"] != free.ise_x + free.ise_y
 
 
-def test_the_success_constraint_is_the_uncertainty_sweeps_rate(tmp_path):
-    """P(success) of a trial over the shipped uncertainty spec's quick variant, against
-    the same runs made by the sweep itself (``run_sweep`` and its stored rows)."""
+def _uncertainty_rows(tmp_path, gains):
+    """The stored rows of the shipped uncertainty spec's quick variant, run by the sweep
+    itself for PD with ``gains``."""
     import dataclasses
 
     from scara_cosim.sweep import find_spec, load_spec, read_runs, run_sweep
 
-    spec = tmp_path / "spec.toml"
-    spec.write_text(_spec(budget=2).replace("quick = true", "quick = true\n[constraints]\n"
-                                            'success = { spec = "uncertainty", p = 0.5 }'))
-    assert main(["tune", str(spec), "--out", str(tmp_path / "out"), "--quiet",
-                 "--workers", "2"]) == 0
-    trial = json.loads((tmp_path / "out" / "tune.json").read_text())["controllers"]["pd"][
-        "trials"][0]
     sweep = dataclasses.replace(load_spec(find_spec("uncertainty"), quick=True),
-                                controllers=("pd",), gains=(("pd", tuple(trial["gains"].items())),),
+                                controllers=("pd",), gains=(("pd", tuple(gains.items())),),
                                 gain_grid=())
     run_sweep(sweep, tmp_path / "sweep", workers=1, quiet=True)
-    rows = read_runs(tmp_path / "sweep")
+    return read_runs(tmp_path / "sweep")
+
+
+def test_the_success_constraint_is_the_uncertainty_sweeps_rate(tmp_path):
+    """P(success) of a trial over the shipped uncertainty spec's quick variant, against
+    the same runs made by the sweep itself (``run_sweep`` and its stored rows)."""
+    text = _spec(budget=2).replace("quick = true", "quick = true\n[constraints]\n"
+                                   'success = { spec = "uncertainty", p = 0.5 }')
+    data = _tune_json(tmp_path, text, 2)
+    trial = data["controllers"]["pd"]["trials"][0]
+    rows = _uncertainty_rows(tmp_path, trial["gains"])
     assert trial["success"] == (rows["status"] == "ok").mean()
     assert trial["feasible"] == (trial["success"] >= 0.5)
 
@@ -290,24 +291,14 @@ def test_an_impossible_success_probability_is_refused():
 
 
 def test_the_median_ise_objective_is_over_the_uncertainty_runs(tmp_path):
-    import dataclasses
     import statistics
 
-    from scara_cosim.sweep import find_spec, load_spec, read_runs, run_sweep
-
-    spec = tmp_path / "spec.toml"
-    spec.write_text(_spec(budget=1).replace("quick = true", 'quick = true\nobjective = '
-                                            '"median_ise"\n[constraints]\n'
-                                            'success = { spec = "uncertainty", p = 0.5 }'))
-    assert main(["tune", str(spec), "--out", str(tmp_path / "out"), "--quiet",
-                 "--workers", "1"]) == 0
-    trial = json.loads((tmp_path / "out" / "tune.json").read_text())["controllers"]["pd"][
-        "trials"][0]
-    sweep = dataclasses.replace(load_spec(find_spec("uncertainty"), quick=True),
-                                controllers=("pd",), gains=(("pd", tuple(trial["gains"].items())),),
-                                gain_grid=())
-    run_sweep(sweep, tmp_path / "sweep", workers=1, quiet=True)
-    rows = read_runs(tmp_path / "sweep")
+    text = _spec(budget=1).replace("quick = true", 'quick = true\nobjective = '
+                                   '"median_ise"\n[constraints]\n'
+                                   'success = { spec = "uncertainty", p = 0.5 }')
+    data = _tune_json(tmp_path, text, 1)
+    trial = data["controllers"]["pd"]["trials"][0]
+    rows = _uncertainty_rows(tmp_path, trial["gains"])
     ise = [x + y if s in ("ok", "off-track") else float("inf")
            for x, y, s in zip(rows["ise_x"], rows["ise_y"], rows["status"])]
     assert trial["value"] == statistics.median(ise)
@@ -358,8 +349,7 @@ def test_a_controller_fmu_is_tuned_by_its_parameters_on_the_workers(controller_f
     from scara_cosim.study import ExperimentRun, experiment, run_task
 
     fmu = str(controller_fmus("feedthrough"))
-    spec = tmp_path / "spec.toml"
-    spec.write_text(f"""
+    data = _tune_json(tmp_path, f"""
 name = "an FMU"
 controllers = ["{fmu}"]
 budget = 3
@@ -371,10 +361,8 @@ fp_tolerated = 20.0
 [gains."{fmu}".kp1]
 low = 20.0
 high = 200.0
-""")
-    assert main(["tune", str(spec), "--out", str(tmp_path / "out"), "--quiet",
-                 "--workers", "2"]) == 0
-    found = json.loads((tmp_path / "out" / "tune.json").read_text())["controllers"][fmu]
+""", 2)
+    found = data["controllers"][fmu]
     one = experiment(1, quick=True)
     for trial in found["trials"]:
         pd = run_task(ExperimentRun("pd", one.t_end, gains={"kp": [trial["gains"]["kp1"], 40.0]}))
@@ -391,8 +379,7 @@ def test_the_tolerated_fp_is_searched_under_the_torque_limits(tmp_path):
     from scara_cosim.sweep import MeasuredController
     from scara_cosim.tune.search import run_limited
 
-    spec = tmp_path / "spec.toml"
-    spec.write_text("""
+    data = _tune_json(tmp_path, """
 name = "limited"
 controllers = ["smcd"]
 budget = 1
@@ -403,11 +390,8 @@ tau = [10.0, 5.0]
 [gains.smcd.delta]
 low = 1.0
 high = 5.0
-""")
-    assert main(["tune", str(spec), "--out", str(tmp_path / "out"), "--quiet",
-                 "--workers", "1"]) == 0
-    paper = json.loads((tmp_path / "out" / "tune.json").read_text())["controllers"]["smcd"][
-        "paper"]
+""", 1)
+    paper = data["controllers"]["smcd"]["paper"]
     two = experiment(2, quick=True)
     found = search_fp("smcd", t_perturb=two.t_perturb, t_end=two.t_end,
                       saturate=lambda law: MeasuredController(law, 0.001, None, (10.0, 5.0)))
@@ -423,13 +407,10 @@ def test_a_law_of_your_own_by_import_path_is_tuned_as_the_builtin_it_equals(tmp_
     """support's JointPD is PD bit for bit: tuned beside it with the same seed and bounds,
     it is asked the same gains and gives the same objective in every trial."""
     own = "support.custom_controller_example:JointPD"
-    spec = tmp_path / "spec.toml"
-    spec.write_text(_spec(budget=4).replace('controllers = ["pd"]',
-                                            f'controllers = ["pd", "{own}"]')
-                    + f'[gains."{own}".kp]\nlow = 10.0\nhigh = 400.0\nscale = "log"\n')
-    assert main(["tune", str(spec), "--out", str(tmp_path / "out"), "--quiet",
-                 "--workers", "2"]) == 0
-    found = json.loads((tmp_path / "out" / "tune.json").read_text())["controllers"]
+    text = (_spec(budget=4).replace('controllers = ["pd"]', f'controllers = ["pd", "{own}"]')
+            + f'[gains."{own}".kp]\nlow = 10.0\nhigh = 400.0\nscale = "log"\n')
+    data = _tune_json(tmp_path, text, 2)
+    found = data["controllers"]
     assert found[own]["trials"] == found["pd"]["trials"]
     assert found[own]["paper"]["gains_from"] == "defaults"
     assert found["pd"]["paper"]["gains_from"] == "paper"

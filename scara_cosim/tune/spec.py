@@ -100,14 +100,18 @@ class TuneSpec:
     success: tuple[object, float] | None = None   # (the uncertainty SweepSpec, p)
 
 
+def _refuse_unknown(table: Mapping, allowed: tuple[str, ...], where: str) -> None:
+    unknown = sorted(set(table) - set(allowed))
+    if unknown:
+        raise TuneSpecError(f"{where}: unknown key {unknown[0]!r}; the keys are "
+                            f"{', '.join(allowed)}")
+
+
 def _table(data: Mapping, key: str, allowed: tuple[str, ...], where: str) -> Mapping:
     value = data.get(key, {})
     if not isinstance(value, Mapping):
         raise TuneSpecError(f"{where}{key} must be a table, not {value!r}")
-    unknown = sorted(set(value) - set(allowed))
-    if unknown:
-        raise TuneSpecError(f"{where}{key}: unknown key {unknown[0]!r}; the keys are "
-                            f"{', '.join(allowed)}")
+    _refuse_unknown(value, allowed, f"{where}{key}")
     return value
 
 
@@ -128,10 +132,7 @@ def _gain_range(spec: ControllerSpec, name: str, entry) -> GainRange:
     where = f"gains.{spec.key}.{name}"
     if not isinstance(entry, Mapping):
         raise TuneSpecError(f"{where} must be a table with low, high and scale, not {entry!r}")
-    unknown = sorted(set(entry) - set(_GAIN_KEYS))
-    if unknown:
-        raise TuneSpecError(f"{where}: unknown key {unknown[0]!r}; the keys are "
-                            f"{', '.join(_GAIN_KEYS)}")
+    _refuse_unknown(entry, _GAIN_KEYS, where)
     for bound in ("low", "high"):
         if bound not in entry:
             raise TuneSpecError(f"{where}: {bound} is missing")
