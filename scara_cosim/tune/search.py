@@ -103,12 +103,23 @@ def constraint_values(spec: TuneSpec, results, success: float | None = None) -> 
     order for those the spec has. The FP constraint: the error norm after the perturbation
     over the tolerated error, minus 1 (1 when the run is not tolerated for another
     reason). The success constraint: the required probability minus the trial's."""
-    values = []
-    if spec.fp_tolerated is not None:
-        values.append(_fp_constraint(results[1]))
-    if spec.success is not None:
-        values.append(spec.success[1] - success)
-    return values
+    measure = {"fp_tolerated": lambda: _fp_constraint(results[1]),
+               "success": lambda: spec.success[1] - success}
+    return [measure[name]() for name in _constraint_names(spec)]
+
+
+def _constraint_names(spec: TuneSpec) -> list[str]:
+    """The spec's constraints, in :data:`CONSTRAINT_NAMES`' order."""
+    present = {"fp_tolerated": spec.fp_tolerated is not None, "success": spec.success is not None}
+    return [name for name in CONSTRAINT_NAMES if present[name]]
+
+
+def _objective(spec: TuneSpec, outcomes: list[RunOutcome], uncertain: tuple | None):
+    """The objective of a trial's runs (``uncertain``: P(success), median ISE); None when
+    it cannot be had."""
+    if spec.objective == "median_ise":
+        return uncertain[1] if math.isfinite(uncertain[1]) else None
+    return trial_value(spec, outcomes[0])
 
 
 def success_points(spec: TuneSpec, key: str, params: dict) -> tuple:
@@ -178,15 +189,24 @@ def _finished(study) -> list:
     return [t for t in study.trials if t.state in done]
 
 
+def _saturation(limits: tuple[float, float] | None, dt: float):
+    """The sweeps' torque clipping to ``limits``, as a wrapper of a built law; None
+    without limits."""
+    from ..sweep import MeasuredController
+
+    if limits is None:
+        return None
+    return lambda law: MeasuredController(law, dt, None, limits)
+
+
 def run_limited(task: ExperimentRun, limits: tuple[float, float], plant=None,
                 located: str | None = None):
     """One trial run with its torques clipped to ``limits`` (the sweeps' saturation);
     ``located`` is where this process has the controller FMU the task names."""
     from ..sim import build_controller, simulate
-    from ..sweep import MeasuredController
 
-    controller = MeasuredController(build_controller(task.controller, task.gains, located),
-                                    task.dt, None, limits)
+    controller = _saturation(limits, task.dt)(build_controller(task.controller, task.gains,
+                                                               located))
     return simulate(controller, task.t_end, task.dt, fp=task.fp, t_perturb=task.t_perturb,
                     divergence_bound=task.divergence_bound, plant=plant, loop=task.loop)
 
@@ -239,14 +259,11 @@ def fp_search_on_worker(item, fmu, controller_fmus) -> float | None:
     its torques clipped to the limits when there are some."""
     from ..sim import DEFAULT_DT
     from ..study import located_controller, search_fp
-    from ..sweep import MeasuredController
 
     controller, gains, quick, limits = item
     two = experiment(2, quick)
-    saturate = None if limits is None else (
-        lambda law: MeasuredController(law, DEFAULT_DT, None, limits))
     return search_fp(controller, gains=gains, t_perturb=two.t_perturb, t_end=two.t_end,
-                     fmu=fmu.context().fmu, saturate=saturate,
+                     fmu=fmu.context().fmu, saturate=_saturation(limits, DEFAULT_DT),
                      located=located_controller(controller_fmus, controller)).fp_tolerated
 
 
@@ -281,15 +298,11 @@ def _tell(study, spec: TuneSpec, trial, results, uncertain: tuple | None) -> Non
         trial.set_user_attr("success", success)
         trial.set_user_attr("median_ise", uncertain[1])
     trial.set_user_attr("constraints", constraints)
-    present = [n for n, on in zip(CONSTRAINT_NAMES, (spec.fp_tolerated is not None,
-                                                     spec.success is not None)) if on]
-    for name, value in zip(present, constraints):  # the samplers read them
+    for name, value in zip(_constraint_names(spec), constraints):  # the samplers read them
         trial.set_constraint(name, value)
     trial.set_user_attr("status", results[0].status)
     trial.set_user_attr("indexes", indexes(results[0]))
-    values = [trial_value(spec, results[0])]
-    if spec.objective == "median_ise":
-        values = [uncertain[1] if math.isfinite(uncertain[1]) else None]
+    values = [_objective(spec, results, uncertain)]
     if spec.sampler == "nsga2":
         values.append(robustness_value(results))
     if any(v is None for v in values):
@@ -361,10 +374,8 @@ def evaluate_gains(spec: TuneSpec, key: str, params: dict, engine: Engine, fmu: 
     uncertain = _success_rates(spec, key, [params], engine, fmu)[0]
     success = None if uncertain is None else uncertain[0]
     constraints = constraint_values(spec, results, success)
-    value = trial_value(spec, results[0])
-    if spec.objective == "median_ise":
-        value = uncertain[1] if math.isfinite(uncertain[1]) else None
-    return {"gains": params, "value": value, "status": results[0].status, **indexes(results[0]),
+    return {"gains": params, "value": _objective(spec, results, uncertain),
+            "status": results[0].status, **indexes(results[0]),
             "robustness": robustness_value(results) if len(results) > 1 else None,
             "success": success, "constraints": constraints,
             "feasible": all(c <= 0.0 for c in constraints)}
