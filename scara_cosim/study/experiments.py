@@ -8,7 +8,7 @@ from collections.abc import Callable, Iterable, Mapping
 from pathlib import Path
 from types import MappingProxyType
 
-from scara_cosim.control import CONTROLLERS, is_fmu_path, is_import_path
+from scara_cosim.control import CONTROLLERS, Controller, is_fmu_path, is_import_path
 from scara_cosim.engine import Engine, engine_for
 from scara_cosim.fmi import Plant, resolve_fmu
 from scara_cosim.sim import (DEFAULT_DIVERGENCE_BOUND, DEFAULT_DT, RunResult, SignalLog,
@@ -146,19 +146,22 @@ class ExperimentRun:
 
 
 def run_task(task: ExperimentRun, plant: Plant | None = None,
-             located: str | None = None) -> RunResult:
+             located: str | None = None,
+             saturate: Callable[[Controller], Controller] | None = None) -> RunResult:
     """Run one task in this process; divergence is a result, not an exception.
 
     ``plant`` is an instance to reuse (it is re-initialised and left open); by default
     one is made on ``task.fmu`` and closed after the run. ``located`` is where this
-    process has the controller FMU the task names, if it names one. The result names
+    process has the controller FMU the task names, if it names one. ``saturate`` wraps
+    the built law, as in :func:`~scara_cosim.study.robustness.search_fp`. The result names
     the controller as the task does (an import path is recorded as given, so the run can
     be redone).
     """
     own = plant is None
     plant = Plant(task.fmu) if own else plant
     try:
-        result = simulate(build_controller(task.controller, task.gains, located), task.t_end,
+        law = build_controller(task.controller, task.gains, located)
+        result = simulate(law if saturate is None else saturate(law), task.t_end,
                           task.dt, fp=task.fp, t_perturb=task.t_perturb, q0=task.q0,
                           divergence_bound=task.divergence_bound, plant=plant,
                           overrides=dict(task.overrides) or None, loop=task.loop)

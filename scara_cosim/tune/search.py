@@ -203,23 +203,18 @@ def run_limited(task: ExperimentRun, limits: tuple[float, float], plant=None,
                 located: str | None = None):
     """One trial run with its torques clipped to ``limits`` (the sweeps' saturation);
     ``located`` is where this process has the controller FMU the task names."""
-    from ..sim import build_controller, simulate
+    from ..study import run_task
 
-    controller = _saturation(limits, task.dt)(build_controller(task.controller, task.gains,
-                                                               located))
-    return simulate(controller, task.t_end, task.dt, fp=task.fp, t_perturb=task.t_perturb,
-                    divergence_bound=task.divergence_bound, plant=plant, loop=task.loop)
+    return run_task(task, plant, located, saturate=_saturation(limits, task.dt))
 
 
 def _outcome_on_worker(item, fmu, controller_fmus) -> RunOutcome:
     from ..study import located_controller, run_task
 
     task, limits = item
-    located = located_controller(controller_fmus, task.controller)
-    plant = fmu.context().plant()
-    result = (run_task(task, plant, located) if limits is None
-              else run_limited(task, limits, plant, located))
-    return RunOutcome.of(result)
+    return RunOutcome.of(run_task(task, fmu.context().plant(),
+                                  located_controller(controller_fmus, task.controller),
+                                  saturate=_saturation(limits, task.dt)))
 
 
 def _run(tasks: list[ExperimentRun], limits, engine: Engine, fmu: str) -> list[RunOutcome]:
