@@ -1,6 +1,7 @@
 """The tuning study (scara_cosim.tune): its spec's checks, and trials that do not depend on the workers or on a resume."""
 
 import json
+import re
 
 import pytest
 
@@ -30,6 +31,8 @@ def _spec(budget=6, low=10.0, extra=""):
     (_spec(budget=0), "budget = 0 must be an integer >= 1"),
     (_spec(low=500.0), "gains.pd.kp: low = 500 must be below high = 400"),
     (_spec(low=-1.0), "gains.pd.kp: a log scale needs low > 0, not -1"),
+    (_spec().replace('scale = "log"', 'scale = "log"\nper_joint = "yes"'),
+     "gains.pd.kp.per_joint = 'yes' must be true or false"),
     (_spec(extra="[gains.pd.kq]\nlow = 1.0\nhigh = 2.0\n"),
      "gains.pd.kq: controller 'pd' takes no argument 'kq'; it takes ['kp', 'kv']"),
     ("colour = 1\n" + _spec(), "spec: unknown key 'colour'; the keys are name, "),
@@ -213,11 +216,13 @@ def test_nsga2_gives_the_pareto_front_of_tracking_against_robustness(tmp_path):
 
     assert found["pareto"] == [t["number"] for t in feasible if not dominated(t)]
     # the paper's gains, through the same evaluation, beside the tuned ones in the report
+    from scara_cosim.control import PAPER_PD_GAINS
+
     paper = found["paper"]
-    assert paper["gains"] == {} and paper["robustness"] is not None
+    assert paper["gains"] == {"kp": PAPER_PD_GAINS["kp"][0]} and paper["robustness"] is not None
     page = (tmp_path / "out" / "report.html").read_text()
     best = found["best"]["gains"]["kp"]
-    assert f"--gain pd:kp={best:.6g}" in page and "as printed" in page
+    assert f"--gain pd:kp={best:.6g}" in page and f"kp = {PAPER_PD_GAINS['kp'][0]:g}" in page
     assert (tmp_path / "out" / "pareto.png").stat().st_size > 10_000
     # the tolerated FP beside them: the FP search's, as the robustness study runs it
     from scara_cosim.study import experiment, search_fp
@@ -368,6 +373,10 @@ high = 200.0
         pd = run_task(ExperimentRun("pd", one.t_end, gains={"kp": [trial["gains"]["kp1"], 40.0]}))
         assert trial["value"] == pd.metrics.ise_x + pd.metrics.ise_y, trial
     assert found["paper"]["gains_from"] == "defaults" and found["paper"]["fp_tolerated"] > 20.0
+    from scara_cosim.fmi import describe_controller_fmu
+
+    start = dict(describe_controller_fmu(fmu).parameters)["kp1"]
+    assert found["paper"]["gains"] == {"kp1": start}
     assert f"--gain {fmu}:kp1=" in (tmp_path / "out" / "report.html").read_text()
 
 
@@ -414,6 +423,69 @@ def test_a_law_of_your_own_by_import_path_is_tuned_as_the_builtin_it_equals(tmp_
     assert found[own]["trials"] == found["pd"]["trials"]
     assert found[own]["paper"]["gains_from"] == "defaults"
     assert found["pd"]["paper"]["gains_from"] == "paper"
+    assert found[own]["paper"]["gains"] == found["pd"]["paper"]["gains"]
+
+
+def test_a_per_joint_gain_is_tuned_joint_by_joint_and_reruns_from_its_gain_line(tmp_path):
+    """per_joint = true samples a value per joint, each in the bounds: every trial's
+    objective is that of a fresh run of PD+G with the pair, and the report's --gain line
+    reads back, through the CLI's own parser, to the best pair."""
+    from scara_cosim.app.cli import _gain
+    from scara_cosim.study import ExperimentRun, experiment, run_task
+
+    text = (_spec(budget=3).replace('controllers = ["pd"]', 'controllers = ["pdg"]')
+            .replace("[gains.pd.kp]", "[gains.pdg.kp]")
+            .replace('scale = "log"', 'scale = "log"\nper_joint = true'))
+    data = _tune_json(tmp_path, text, 1)
+    found = data["controllers"]["pdg"]
+    one = experiment(1, quick=True)
+    for trial in found["trials"]:
+        kp = trial["gains"]["kp"]
+        assert len(kp) == 2 and kp[0] != kp[1] and all(10.0 <= k <= 400.0 for k in kp), trial
+        run = run_task(ExperimentRun("pdg", one.t_end, gains={"kp": tuple(kp)}))
+        assert trial["value"] == run.metrics.ise_x + run.metrics.ise_y, trial
+    page = (tmp_path / "out" / "report.html").read_text()
+    best = found["best"]["gains"]["kp"]
+    line = re.search(r"--gain pdg:(kp=[0-9.e+,-]+)", page).group(1)
+    name, pair = _gain(line)
+    assert name == "kp" and pair == pytest.approx(tuple(best), rel=1e-5)
+
+
+def test_per_joint_needs_a_gain_the_law_takes_per_joint(controller_fmus):
+    fmu = str(controller_fmus("feedthrough"))
+    with pytest.raises(TuneSpecError) as info:
+        parse_tune_spec(f'''name = "an FMU"
+controllers = ["{fmu}"]
+budget = 3
+seed = 2
+[gains."{fmu}".kp1]
+low = 20.0
+high = 200.0
+per_joint = true
+''')
+    assert str(info.value).startswith(f"gains.{fmu}.kp1: per_joint = true needs a gain with a "
+                                      f"value per joint; {fmu!r} has kp1 = ")
+
+
+def test_the_untuned_gains_are_the_papers_ours_where_it_prints_none_or_the_defaults():
+    """The gains beside the tuned ones: PD+G's and SMCD's as the paper prints them,
+    inverse dynamics' ours (the paper prints none), a law of your own's defaults; one
+    number when the joints share it, both when they differ (PD+G's kp)."""
+    from scara_cosim.control import PAPER_PD_GAINS, PAPER_PDG_GAINS, PAPER_SMCD_GAINS
+    from scara_cosim.tune.run import _untuned_gains
+
+    own = "support.custom_controller_example:JointPD"
+    text = (_spec().replace('controllers = ["pd"]',
+                            f'controllers = ["pdg", "id", "smcd", "{own}"]')
+            .replace("[gains.pd.kp]", "[gains.pdg.kp]")
+            + "[gains.id.kv]\nlow = 1.0\nhigh = 60.0\n[gains.smcd.beta]\nlow = 0.1\n"
+            f'high = 10.0\n[gains."{own}".kp]\nlow = 10.0\nhigh = 400.0\n')
+    spec = parse_tune_spec(text)
+    found = {c.key: _untuned_gains(spec, c) for c in spec.controllers}
+    assert found["pdg"] == {"gains": {"kp": list(PAPER_PDG_GAINS["kp"])}, "gains_from": "paper"}
+    assert found["id"] == {"gains": {"kv": PAPER_PD_GAINS["kv"][0]}, "gains_from": "ours"}
+    assert found["smcd"] == {"gains": {"beta": PAPER_SMCD_GAINS["beta"]}, "gains_from": "paper"}
+    assert found[own] == {"gains": {"kp": PAPER_PD_GAINS["kp"][0]}, "gains_from": "defaults"}
 
 
 @pytest.mark.parametrize("flags, message", [

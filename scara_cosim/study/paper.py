@@ -5,7 +5,7 @@ from __future__ import annotations
 from types import MappingProxyType
 
 __all__ = ["PAPER_CONTROLLERS", "PAPER_LABELS", "PAPER_TABLE1", "PAPER_FP_TOLERATED",
-           "paper_row"]
+           "PAPER_WITHOUT_GAINS", "paper_row"]
 
 #: Controllers the paper reports on, in its column order.
 PAPER_CONTROLLERS = ("pd", "pdg", "id", "smcd")
@@ -13,6 +13,10 @@ PAPER_CONTROLLERS = ("pd", "pdg", "id", "smcd")
 #: The names the paper gives them, used in our tables and figures.
 PAPER_LABELS = MappingProxyType({"pd": "PD", "pdg": "PD+G", "id": "Inverse dynamics",
                                  "smcd": "SMCD"})
+
+#: The paper's controllers whose gains it does not print: our defaults stand in
+#: (docs/model.md, "Where the paper is wrong or silent", row 8).
+PAPER_WITHOUT_GAINS = frozenset({"id"})
 
 #: The paper's Table 1: ISE and ITSE of the x and y tracking errors over experiment 1
 #: (130 s, no perturbation). Source: Eng. Proc. 2024, 77, 18, Table 1 (docs/experiments.md).

@@ -7,7 +7,11 @@ from pathlib import Path
 
 from ..report import Figure, Heading, Table, Text, to_html
 
-__all__ = ["plot_pareto", "tune_blocks", "write_tune_report"]
+__all__ = ["GAINS_FROM", "plot_pareto", "tune_blocks", "write_tune_report"]
+
+#: tune.json's ``gains_from`` of the untuned gains, as the report's table says it.
+GAINS_FROM = {"paper": "paper", "ours": "ours (the paper prints none)",
+              "defaults": "the law's defaults"}
 
 
 def plot_pareto(data: Mapping, path: Path) -> Path:
@@ -33,7 +37,8 @@ def plot_pareto(data: Mapping, path: Path) -> Path:
         paper = found.get("paper")
         if paper and paper["value"] is not None and paper["robustness"] is not None:
             ax.plot([paper["value"]], [paper["robustness"]], "*", ms=14, color=f"C{i}",
-                    markeredgecolor="k", label=f"{key}: the paper's gains")
+                    markeredgecolor="k",
+                    label=f"{key}: untuned, {GAINS_FROM[paper.get('gains_from', 'paper')]}")
     ax.set_xscale("log")
     ax.set_xlabel(f"objective ({data['objective']}, experiment 1)")
     ax.set_ylabel("error after the perturbation / tolerated error (experiment 2)")
@@ -47,10 +52,23 @@ def _number(value) -> str:
     return "—" if value is None else f"{value:.4g}"
 
 
+def _gain(value) -> str:
+    if isinstance(value, (int, float)):
+        return f"{value:.4g}"
+    return "(" + ", ".join(f"{v:.4g}" for v in value) + ")"
+
+
+def _option_value(value) -> str:
+    """A gain as ``--gain`` takes it: one number, or ``a,b`` per joint."""
+    if isinstance(value, (int, float)):
+        return f"{value:.6g}"
+    return ",".join(f"{v:.6g}" for v in value)
+
+
 def _row(key: str, which: str, entry: Mapping | None, fp: float | None) -> tuple:
     if entry is None:
         return (key, which, "none feasible", "—", "—", "—", "—", "—", "—")
-    gains = ", ".join(f"{n} = {v:.4g}" for n, v in entry["gains"].items()) or "as printed"
+    gains = ", ".join(f"{n} = {_gain(v)}" for n, v in entry["gains"].items()) or "its own"
     found = entry.get("indexes", entry)
     return (key, which, gains, _number(found.get("ise")), _number(found.get("itse")),
             _number(entry.get("robustness")), _number(entry.get("success")), _number(fp),
@@ -71,19 +89,21 @@ def tune_blocks(data: Mapping, pareto: Path | None, level: int = 1,
     rows = []
     for key, found in data["controllers"].items():
         paper, best = found.get("paper"), found["best"]
-        rows.append(_row(key, (paper or {}).get("gains_from", "paper"), paper,
+        rows.append(_row(key, GAINS_FROM[(paper or {}).get("gains_from", "paper")], paper,
                          (paper or {}).get("fp_tolerated")))
         rows.append(_row(key, "tuned", None if best is None else
                          next(t for t in found["trials"] if t["number"] == best["number"]),
                          (best or {}).get("fp_tolerated")))
-    lines = [f"--gain {key}:{n}={v:.6g}" for key, found in data["controllers"].items()
+    lines = [f"--gain {key}:{n}={_option_value(v)}"
+             for key, found in data["controllers"].items()
              if found["best"] for n, v in found["best"]["gains"].items()]
     sub = level + 1
     blocks = [
         Heading(title or f"scara-cosim tune: {data['name']}", level),
         Text(f"Every controller tuned on the same budget, {data['budget']} trials, seed "
-             f"{data['seed']}; objective {data['objective']}. The paper's gains (a law the "
-             "paper does not have: its defaults) ran through the same evaluation. "
+             f"{data['seed']}; objective {data['objective']}. The untuned gains (the "
+             "paper's, ours where it prints none, a law not the paper's: its defaults) ran "
+             "through the same evaluation. "
              f"{_limits(data.get('tau'))} The tolerated FP is the FP search's "
              "(docs/experiments.md) under the same limits."),
         Heading("The paper's gains against the tuned ones", sub),
@@ -95,7 +115,7 @@ def tune_blocks(data: Mapping, pareto: Path | None, level: int = 1,
     if pareto is not None:
         blocks += [Heading("Tracking against robustness", sub),
                    Figure(pareto, "Tracking against robustness: every feasible trial, the "
-                          "Pareto front, the paper's gains (stars)"),
+                          "Pareto front, the untuned gains (stars)"),
                    Text("Further left tracks better, lower is more robust; a star above and "
                         "right of its line gave up both for nothing (docs/tuning.md).")]
     return blocks

@@ -7,6 +7,7 @@ from pathlib import Path
 
 from ..engine import Engine
 from ..fmi import resolve_fmu
+from ..study import PAPER_WITHOUT_GAINS, ControllerSpec
 from .report import write_tune_report
 from .search import (STORAGE_NAME, TuneError, Trial, evaluate_gains, fp_search_on_worker,
                      pareto_front, tune_controller)
@@ -22,6 +23,26 @@ def best_trial(trials: list[Trial]) -> Trial | None:
     """The feasible trial with the smallest objective among those whose run completed."""
     return min((t for t in trials if t.value is not None and t.feasible),
                key=lambda t: t.value, default=None)
+
+
+def _one_number(value):
+    """A gain as a trial's gains are: one number when it is the same on both joints."""
+    if isinstance(value, (int, float)):
+        return float(value)
+    values = [float(v) for v in value]
+    return values[0] if len(set(values)) == 1 else values
+
+
+def _untuned_gains(spec: TuneSpec, controller: ControllerSpec) -> dict:
+    """The values the spec's tuned gains have before tuning, and where they come from: the
+    paper, our choice where the paper prints none, or the defaults of a law not the paper's."""
+    tuned = {g.name for g in spec.gains[controller.key]}
+    gains = {name: _one_number(value) for name, value in controller.build().gains().items()
+             if name in tuned}
+    if not controller.paper:
+        return {"gains": gains, "gains_from": "defaults"}
+    return {"gains": gains,
+            "gains_from": "ours" if controller.key in PAPER_WITHOUT_GAINS else "paper"}
 
 
 def _check_folder(out: Path, resume: bool) -> None:
@@ -74,7 +95,7 @@ def run_tuning(spec: TuneSpec, out: Path, *, workers: int = 2, scheduler: str | 
                 # the paper's gains through the same evaluation, outside the budget
                 "paper": None if spec.objective == "surface" else
                 {**evaluate_gains(spec, controller.key, {}, engine, fmu),
-                 "gains_from": "paper" if controller.paper else "defaults"}}
+                 **_untuned_gains(spec, controller)}}
         if spec.objective != "surface":
             _tolerated_fps(spec, results, engine, fmu)
     data = {"name": spec.name, "objective": spec.objective, "seed": spec.seed,

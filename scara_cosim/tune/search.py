@@ -9,7 +9,7 @@ from pathlib import Path
 
 from ..engine import Engine
 from ..study import TOLERATED_ERROR, ExperimentRun, ToleranceCriterion, experiment
-from .spec import GainRange, TuneSpec
+from .spec import GainRange, TuneSpec, law_gains
 
 __all__ = ["STORAGE_NAME", "CONSTRAINT_NAMES", "TuneError", "Trial", "RunOutcome", "distributions",
            "trial_tasks", "constraint_values", "trial_value", "surface_value",
@@ -73,8 +73,8 @@ def distributions(gains: tuple[GainRange, ...]) -> dict:
     """Optuna's distribution of each tuned gain."""
     import optuna
 
-    return {g.name: optuna.distributions.FloatDistribution(g.low, g.high, log=g.scale == "log")
-            for g in gains}
+    return {name: optuna.distributions.FloatDistribution(g.low, g.high, log=g.scale == "log")
+            for g in gains for name in g.sampled}
 
 
 def trial_tasks(spec: TuneSpec, key: str, params: dict, fmu: str) -> list[ExperimentRun]:
@@ -330,14 +330,17 @@ def tune_controller(spec: TuneSpec, key: str, out: Path, engine: Engine, fmu: st
         if spec.objective == "surface":  # no run: the closed-form check of the optimiser
             for trial in asked:
                 trial.set_user_attr("status", "ok")
-                study.tell(trial, surface_value(spec, key, trial.params))
+                study.tell(trial, surface_value(spec, key,
+                                                law_gains(spec.gains[key], trial.params)))
             continue
-        tasks = [trial_tasks(spec, key, t.params, fmu) for t in asked]
+        gains = [law_gains(spec.gains[key], t.params) for t in asked]
+        tasks = [trial_tasks(spec, key, g, fmu) for g in gains]
         flat = iter(_run([task for group in tasks for task in group], spec.tau, engine, fmu))
-        rates = _success_rates(spec, key, [t.params for t in asked], engine, fmu)
+        rates = _success_rates(spec, key, gains, engine, fmu)
         for trial, group, rate in zip(asked, tasks, rates):
             _tell(study, spec, trial, [next(flat) for _ in group], rate)
-    return [Trial(t.number, dict(t.params), None if t.values is None else t.values[0],
+    return [Trial(t.number, law_gains(spec.gains[key], t.params),
+                  None if t.values is None else t.values[0],
                   t.user_attrs["status"], list(t.user_attrs.get("constraints", [])),
                   None if t.values is None or len(t.values) < 2 else t.values[1],
                   t.user_attrs.get("success"), t.user_attrs.get("indexes", {}))

@@ -12,7 +12,7 @@ from ..study import ControllerSpec, study_specs
 from ..sweep import STUDIES_DIR
 
 __all__ = ["TuneSpecError", "GainRange", "TuneSpec", "OBJECTIVES", "SAMPLERS", "SCALES",
-           "TUNING_DIR", "parse_tune_spec", "load_tune_spec"]
+           "TUNING_DIR", "law_gains", "parse_tune_spec", "load_tune_spec"]
 
 #: The shipped tuning specs, beside the sweeps' studies but not among them.
 TUNING_DIR = STUDIES_DIR / "tuning"
@@ -32,7 +32,7 @@ SCALES = ("linear", "log")
 TOP_KEYS = ("name", "controllers", "budget", "seed", "batch", "quick", "objective",
             "sampler", "target", "constraints", "gains")
 _REQUIRED = ("name", "controllers", "budget", "seed", "gains")
-_GAIN_KEYS = ("low", "high", "scale")
+_GAIN_KEYS = ("low", "high", "scale", "per_joint")
 _CONSTRAINT_KEYS = ("fp_tolerated", "tau", "success")
 
 
@@ -42,12 +42,26 @@ class TuneSpecError(ValueError):
 
 @dataclasses.dataclass(frozen=True)
 class GainRange:
-    """One tuned gain: a constructor argument of the law, between ``low`` and ``high``."""
+    """One tuned gain: a constructor argument of the law, between ``low`` and ``high``;
+    ``per_joint``: one value per joint, each in the bounds, instead of one for both."""
 
     name: str
     low: float
     high: float
     scale: str = "linear"
+    per_joint: bool = False
+
+    @property
+    def sampled(self) -> tuple[str, ...]:
+        """The optimiser's parameter names of this gain: ``kp``, or ``kp[1]`` and ``kp[2]``."""
+        return (f"{self.name}[1]", f"{self.name}[2]") if self.per_joint else (self.name,)
+
+
+def law_gains(gains: tuple[GainRange, ...], params: Mapping[str, float]) -> dict:
+    """The law's gains of a trial from the optimiser's parameters: a per-joint gain
+    becomes the pair (joint 1, joint 2)."""
+    return {g.name: tuple(params[n] for n in g.sampled) if g.per_joint else params[g.name]
+            for g in gains}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -144,12 +158,22 @@ def _gain_range(spec: ControllerSpec, name: str, entry) -> GainRange:
         raise TuneSpecError(f"{where}: low = {low:g} must be below high = {high:g}")
     if scale == "log" and not low > 0.0:
         raise TuneSpecError(f"{where}: a log scale needs low > 0, not {low:g}")
+    per_joint = entry.get("per_joint", False)
+    if not isinstance(per_joint, bool):
+        raise TuneSpecError(f"{where}.per_joint = {per_joint!r} must be true or false")
     for value in (low, high):
         try:
-            spec.with_gains(**{name: value})
+            built = spec.with_gains(**{name: value}).build()
         except (TypeError, ValueError) as exc:
             raise TuneSpecError(f"{where}: {exc}") from None
-    return GainRange(name, low, high, scale)
+    if per_joint and not _is_pair(built.gains().get(name)):
+        raise TuneSpecError(f"{where}: per_joint = true needs a gain with a value per joint; "
+                            f"{spec.key!r} has {name} = {built.gains().get(name)!r}")
+    return GainRange(name, low, high, scale, per_joint)
+
+
+def _is_pair(value) -> bool:
+    return isinstance(value, (tuple, list)) and len(value) == 2
 
 
 def _controllers(data: Mapping) -> tuple[ControllerSpec, ...]:
