@@ -1,8 +1,9 @@
-"""Shared pytest fixtures: the cached reference solution of the accuracy case, the built FMUs, the controller FMUs."""
+"""Shared pytest fixtures: the cached reference solution of the accuracy case, the built FMUs, the controller FMUs, a Dask cluster on localhost."""
 
 import pytest
 
 from references import reference_plant as rp
+from support.processes import local_dask_cluster
 
 
 @pytest.fixture(scope="session")
@@ -83,3 +84,11 @@ def controller_fmus(tmp_path_factory):
     if cf.c_compiler() is None:
         pytest.skip("no C compiler (cc or gcc) on PATH: the controller FMUs are built from C")
     return cf.ControllerFmus(tmp_path_factory.mktemp("controller_fmus"))
+
+
+@pytest.fixture
+def dask_cluster(tmp_path):
+    """A Dask cluster on localhost as a user starts one: ``dask scheduler`` and two ``dask
+    worker`` processes; the connected client."""
+    with local_dask_cluster(tmp_path) as client:
+        yield client

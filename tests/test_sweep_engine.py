@@ -4,7 +4,6 @@ import dataclasses
 import json
 import os
 import signal
-import subprocess
 import sys
 import time
 
@@ -24,6 +23,7 @@ from scara_cosim.sweep.runner import run_sweep
 from scara_cosim.sweep.spec import parse_spec
 from scara_cosim.sweep.store import read_runs
 from scara_cosim.sweep.summary import wilson_interval
+from support.processes import start_process, stop_process
 
 SPEC = """
 name = "engine test"
@@ -194,58 +194,6 @@ def test_fp_searches_on_the_cluster_are_the_in_process_searches(engine):
         assert there[key].fp_tolerated == here[key].fp_tolerated
 
 
-# -- processes of our own: cleaned up whatever happens --------------------------------------
-
-def _start(args, **kw):
-    return subprocess.Popen(args, start_new_session=True, stdout=subprocess.DEVNULL,
-                            stderr=subprocess.DEVNULL, **kw)
-
-
-def _stop(proc):
-    """End a process and its children (its own session); escalate to SIGKILL."""
-    for sig, wait in ((signal.SIGTERM, 10), (signal.SIGKILL, 5)):
-        try:
-            os.killpg(proc.pid, sig)
-        except ProcessLookupError:
-            return
-        try:
-            proc.wait(wait)
-            time.sleep(0.2)
-        except subprocess.TimeoutExpired:
-            continue
-        try:
-            os.killpg(proc.pid, 0)
-        except ProcessLookupError:
-            return
-
-
-@pytest.fixture
-def dask_cluster(tmp_path):
-    """``dask scheduler`` and two ``dask worker`` processes on 127.0.0.1 (free ports)."""
-    from distributed import Client
-
-    info = tmp_path / "scheduler.json"
-    dask = [sys.executable, "-m", "dask"]
-    procs = [_start(dask + ["scheduler", "--host", "127.0.0.1", "--port", "0",
-                            "--dashboard-address", "127.0.0.1:0", "--scheduler-file",
-                            str(info)])]
-    try:
-        deadline = time.monotonic() + 60
-        while not info.exists() and time.monotonic() < deadline:
-            time.sleep(0.1)
-        for i in range(2):
-            procs.append(_start(dask + ["worker", "--scheduler-file", str(info), "--host",
-                                        "127.0.0.1", "--nthreads", "1", "--no-dashboard",
-                                        "--local-directory", str(tmp_path / f"w{i}"),
-                                        "--death-timeout", "60"]))
-        with Client(scheduler_file=str(info), timeout="30s") as client:
-            client.wait_for_workers(2, timeout=60)
-            yield client
-    finally:
-        for proc in reversed(procs):
-            _stop(proc)
-
-
 def test_external_cluster_loses_a_worker(dask_cluster, spec, serial, tmp_path):
     client = dask_cluster
     before = client.run(os.getpid)
@@ -272,7 +220,7 @@ def test_external_cluster_loses_a_worker(dask_cluster, spec, serial, tmp_path):
 def test_sigkill_then_resume_gives_the_uninterrupted_table(spec, serial, engine, tmp_path):
     spec_file, out = tmp_path / "spec.toml", tmp_path / "killed"
     spec_file.write_text(SPEC)
-    proc = _start([sys.executable, "-m", "scara_cosim.app.cli", "sweep", "run", str(spec_file),
+    proc = start_process([sys.executable, "-m", "scara_cosim.app.cli", "sweep", "run", str(spec_file),
                    "--out", str(out), "--workers", "1", "--chunk-size", "1", "--quiet"])
     try:
         deadline = time.monotonic() + 120
@@ -284,7 +232,7 @@ def test_sigkill_then_resume_gives_the_uninterrupted_table(spec, serial, engine,
         proc.wait(30)
         assert proc.returncode == -signal.SIGKILL
     finally:
-        _stop(proc)
+        stop_process(proc)
     stored = len(pd.read_parquet(out / "runs"))
     assert 0 < stored < N_RUNS
     outcome = run_sweep(spec, out, resume=True, quiet=True, outputs=False, engine=engine)

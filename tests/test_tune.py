@@ -72,6 +72,32 @@ def test_two_workers_give_the_trials_of_one_and_a_resume_reruns_none(tmp_path):
     assert more["trials"][:6] == two["trials"] and len(more["trials"]) == 9
 
 
+def test_a_dask_cluster_on_localhost_gives_the_study_of_one_local_worker(dask_cluster,
+                                                                         controller_fmus,
+                                                                         tmp_path):
+    """--scheduler: a built-in law and a controller FMU tuned on a scheduler and two
+    worker processes started as a user starts them give the trials, the best gains and
+    the tolerated FPs of one worker in this process."""
+    fmu = str(controller_fmus("feedthrough"))
+    spec = tmp_path / "spec.toml"
+    spec.write_text(_spec(budget=4).replace('controllers = ["pd"]',
+                                            f'controllers = ["pd", "{fmu}"]')
+                    + f'[gains."{fmu}".kp1]\nlow = 20.0\nhigh = 200.0\n'
+                    "[constraints]\nfp_tolerated = 20.0\n")
+    found = {}
+    for name, flags in (("here", ["--workers", "1"]),
+                        ("cluster", ["--scheduler", dask_cluster.scheduler.address])):
+        assert main(["tune", str(spec), "--out", str(tmp_path / name), "--quiet", *flags]) == 0
+        found[name] = json.loads((tmp_path / name / "tune.json").read_text())["controllers"]
+    finished = dask_cluster.run_on_scheduler(lambda dask_scheduler: sum(
+        prefix.state_counts["memory"] for prefix in dask_scheduler.task_prefixes.values()))
+    # per controller: experiment 1 and 2 of each trial and of the paper's gains, and the
+    # FP searches of the paper's and of the best gains, all on the cluster
+    assert finished == 2 * (2 * 4 + 2 + 2), finished
+    assert found["cluster"] == found["here"]
+    assert all(len(c["trials"]) == 4 and c["paper"]["fp_tolerated"] for c in found["here"].values())
+
+
 def test_a_folder_with_a_study_needs_resume(tmp_path, capsys):
     _tune(tmp_path, "one", "--workers", "1", "--budget", "1")
     with pytest.raises(SystemExit) as info:
