@@ -52,17 +52,12 @@ def _number(value) -> str:
     return "—" if value is None else f"{value:.4g}"
 
 
-def _gain(value) -> str:
+def _gain(value, digits: str = ".4g", pair: str = "({}, {})") -> str:
+    """A gain as one number, or a value per joint in ``pair``'s form (``--gain`` takes
+    ``"{},{}"``)."""
     if isinstance(value, (int, float)):
-        return f"{value:.4g}"
-    return "(" + ", ".join(f"{v:.4g}" for v in value) + ")"
-
-
-def _option_value(value) -> str:
-    """A gain as ``--gain`` takes it: one number, or ``a,b`` per joint."""
-    if isinstance(value, (int, float)):
-        return f"{value:.6g}"
-    return ",".join(f"{v:.6g}" for v in value)
+        return format(value, digits)
+    return pair.format(*(format(v, digits) for v in value))
 
 
 def _row(key: str, which: str, entry: Mapping | None, fp: float | None) -> tuple:
@@ -94,7 +89,7 @@ def tune_blocks(data: Mapping, pareto: Path | None, level: int = 1,
         rows.append(_row(key, "tuned", None if best is None else
                          next(t for t in found["trials"] if t["number"] == best["number"]),
                          (best or {}).get("fp_tolerated")))
-    lines = [f"--gain {key}:{n}={_option_value(v)}"
+    lines = [f"--gain {key}:{n}={_gain(v, '.6g', '{},{}')}"
              for key, found in data["controllers"].items()
              if found["best"] for n, v in found["best"]["gains"].items()]
     sub = level + 1

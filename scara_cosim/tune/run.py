@@ -92,7 +92,7 @@ def run_tuning(spec: TuneSpec, out: Path, *, workers: int = 2, scheduler: str | 
                 "best": None if best is None else {"number": best.number, "gains": best.gains,
                                                    "value": best.value},
                 "pareto": [t.number for t in pareto_front(trials)],
-                # the paper's gains through the same evaluation, outside the budget
+                # the untuned gains through the same evaluation, outside the budget
                 "paper": None if spec.objective == "surface" else
                 {**evaluate_gains(spec, controller.key, {}, engine, fmu),
                  **_untuned_gains(spec, controller)}}
