@@ -154,14 +154,16 @@ def _evaluated(out):
 
 
 def _told_yet(out) -> int:
-    """How many trials the running command has told, read without writing: Optuna would
-    create its schema if it found none, racing the command that is creating it."""
+    """How many trials the running command has told complete, read without writing:
+    Optuna would create its schema if it found none, racing the command that is creating
+    it. (A trial's status is stored just before it is told, so counting statuses would
+    count a trial a kill then leaves running.)"""
     import sqlite3
 
     try:
         with sqlite3.connect(f"file:{out / 'study.db'}?mode=ro", uri=True) as db:
-            return db.execute("SELECT COUNT(*) FROM trial_user_attributes "
-                              "WHERE key = 'status'").fetchone()[0]
+            return db.execute("SELECT COUNT(*) FROM trials "
+                              "WHERE state = 'COMPLETE'").fetchone()[0]
     except sqlite3.Error:  # no file or no table yet, or a write under way
         return 0
 
