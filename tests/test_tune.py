@@ -412,9 +412,9 @@ def test_the_tolerated_fp_is_searched_under_the_torque_limits(tmp_path):
     """The report's tolerated FP runs the FP search with the trials' torque limits. With
     tau = [10, 5], the quick SMCD is tolerated up to an FP it is not tolerated at without
     them; fresh saturated runs agree with the search's bracket on both sides."""
-    from scara_cosim.study import ExperimentRun, ToleranceCriterion, experiment, search_fp
+    from scara_cosim.study import (ExperimentRun, ToleranceCriterion, experiment, run_task,
+                                   search_fp)
     from scara_cosim.sweep import MeasuredController
-    from scara_cosim.tune.search import run_limited
 
     data = _tune_json(tmp_path, """
 name = "limited"
@@ -430,13 +430,15 @@ high = 5.0
 """, 1)
     paper = data["controllers"]["smcd"]["paper"]
     two = experiment(2, quick=True)
-    found = search_fp("smcd", t_perturb=two.t_perturb, t_end=two.t_end,
-                      saturate=lambda law: MeasuredController(law, 0.001, None, (10.0, 5.0)))
+    def clipped(law):
+        return MeasuredController(law, 0.001, None, (10.0, 5.0))
+
+    found = search_fp("smcd", t_perturb=two.t_perturb, t_end=two.t_end, saturate=clipped)
     assert paper["fp_tolerated"] == found.fp_tolerated
     assert search_fp("smcd", t_perturb=two.t_perturb, t_end=two.t_end).fp_tolerated is None
     for fp, verdict in ((found.fp_tolerated, True), (found.fp_failed, False)):
-        run = run_limited(ExperimentRun("smcd", two.t_end, fp=fp, t_perturb=two.t_perturb),
-                          (10.0, 5.0))
+        run = run_task(ExperimentRun("smcd", two.t_end, fp=fp, t_perturb=two.t_perturb),
+                       saturate=clipped)
         assert ToleranceCriterion().judge(run, two.t_perturb)[0] is verdict, fp
 
 

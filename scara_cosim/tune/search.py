@@ -13,7 +13,7 @@ from .spec import GainRange, TuneSpec, law_gains
 
 __all__ = ["STORAGE_NAME", "CONSTRAINT_NAMES", "TuneError", "Trial", "RunOutcome", "distributions",
            "trial_tasks", "constraint_values", "trial_value", "surface_value",
-           "robustness_value", "run_limited", "success_points", "tune_controller",
+           "robustness_value", "success_points", "tune_controller",
            "pareto_front", "evaluate_gains", "indexes", "fp_search_on_worker"]
 
 #: The Optuna storage under the output folder: every trial, finished or not.
@@ -197,15 +197,6 @@ def _saturation(limits: tuple[float, float] | None, dt: float):
     if limits is None:
         return None
     return lambda law: MeasuredController(law, dt, None, limits)
-
-
-def run_limited(task: ExperimentRun, limits: tuple[float, float], plant=None,
-                located: str | None = None):
-    """One trial run with its torques clipped to ``limits`` (the sweeps' saturation);
-    ``located`` is where this process has the controller FMU the task names."""
-    from ..study import run_task
-
-    return run_task(task, plant, located, saturate=_saturation(limits, task.dt))
 
 
 def _outcome_on_worker(item, fmu, controller_fmus) -> RunOutcome:
