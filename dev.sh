@@ -38,7 +38,7 @@ fi
 
 # libcosimpy (the test extra's second importer) has wheels for Linux x86_64 and Windows only;
 # setuptools' own bdist_wheel (the build extra) lets tests/test_installed_package.py build the wheel
-deps_check='import platform, scara_cosim, fmpy, control, pytest, distributed, pyarrow, pandas, numba
+deps_check='import platform, scara_cosim, fmpy, control, pytest, xdist, distributed, pyarrow, pandas, numba
 import playwright, setuptools.command.bdist_wheel
 if (platform.system(), platform.machine()) in {("Linux", "x86_64"), ("Windows", "AMD64")}:
     import libcosimpy'
@@ -53,7 +53,9 @@ job="${1:-test}"
 shift || true
 "$py" -m scara_cosim.fmi.build --quiet
 case "$job" in
-  test) exec "$py" -m pytest "$@" ;;
+  # two processes (pytest-xdist): many tests run a single-threaded loop, so the suite would
+  # leave a second core idle; tests sharing a session fixture keep to one process
+  test) exec "$py" -m pytest --numprocesses 2 --dist loadgroup "$@" ;;
   reproduce) exec "$py" -m scara_cosim.app.cli reproduce "$@" ;;
   build-fmu) exit 0 ;;
   bench) for b in benchmarks/*.py; do "$py" "$b" "$@"; done ;;

@@ -61,10 +61,18 @@ def fmi3_files():
     return fmu_util.open_fmu(str(built_fmu(3)))
 
 
+def pytest_collection_modifyitems(items):
+    """Under pytest-xdist (``./dev.sh test`` runs two processes), the tests that read the
+    session's quick reproduction share one process, so it runs once, not once per process."""
+    for item in items:
+        if "quick_reproduction" in getattr(item, "fixturenames", ()):
+            item.add_marker(pytest.mark.xdist_group("quick_reproduction"))
+
+
 @pytest.fixture(scope="session")
 def quick_reproduction(tmp_path_factory):
     """The output folder of one quick ``reproduce`` (about 40 s), shared by every test that
-    only reads it (the report's files, the report in a browser)."""
+    only reads it (the report's files, the result files' listing, the report in a browser)."""
     from scara_cosim.app.cli import main
 
     out = tmp_path_factory.mktemp("reproduce")

@@ -126,8 +126,10 @@ def test_fmu_path_names_the_installed_fmu(venv, empty, flags, name):
 
 
 def test_reproduce_runs_from_an_empty_folder(venv, empty):
+    """Every phase, with the PD alone: what the installed package must find (its FMUs, its
+    shipped spec) does not depend on the controllers, and all of them run in the checkout."""
     _user(venv, empty, venv / "bin" / "scara-cosim", "reproduce", "--quick", "--out", "X",
-          "--quiet", timeout=600)
+          "--controllers", "pd", "--quiet", timeout=600)
     assert (empty / "X" / "report.html").is_file() and (empty / "X" / "table1.json").is_file()
     assert (empty / "X" / "uncertainty" / "summary.json").is_file()  # the shipped spec ran
 

@@ -225,6 +225,6 @@ def test_recipe_a_report_section(copy):
                             "sys.stdout.write(to_html(blocks, 'r'))").stdout  # no run, no figures
     anchor = re.search(r'<h2 id="([^"]+)">Colophon</h2>', html)
     assert anchor and f'href="#{anchor.group(1)}">Colophon</a>' in html
-    # 4. the tests of the page
+    # 4. the tests of the results page
     _run(copy, "-m", "pytest", "-q", "-p", "no:cacheprovider", "tests/test_docs.py",
-         "-k", "results_page or examples_run")
+         "-k", "results_page")

@@ -7,12 +7,14 @@ from pathlib import Path
 import pytest
 
 from scara_cosim.app.cli import main
+from scara_cosim.study.paper import PAPER_CONTROLLERS
+from scara_cosim.study.specs import study_specs
 
 ROOT = Path(__file__).resolve().parent.parent
 PAGE = ROOT / "docs" / "result-files.md"
-#: The smallest study that still writes every kind of file: PD and PD+G with the paper's
-#: gains run all three probes.
-KEYS = ("pd", "pdg")
+#: The study's controllers: the files are checked on the session's quick reproduction
+#: (conftest's quick_reproduction), which runs every one of them with their default gains.
+KEYS = tuple(spec.key for spec in study_specs())
 
 
 def _section(name: str) -> list[tuple[list[str], str]]:
@@ -41,11 +43,8 @@ def _only_sometimes(name: str) -> set[str]:
 
 
 @pytest.fixture(scope="module")
-def out(tmp_path_factory):
-    folder = tmp_path_factory.mktemp("result-files")
-    assert main(["reproduce", "--out", str(folder), "--quick", "--quiet",
-                 "--controllers", ",".join(KEYS)]) == 0
-    return folder
+def out(quick_reproduction):
+    return quick_reproduction
 
 
 def _load(out: Path, name: str) -> dict:
@@ -139,7 +138,8 @@ def test_sweep_columns_manifest_and_summary_keys_are_the_listed_ones(out):
     _check(set(manifest), "sweep-manifest")
     summary = _load(folder, "summary.json")
     _check(set(summary), "sweep-summary")
-    assert [c["key"] for c in summary["controllers"]] == [k for k in KEYS]
+    assert [c["key"] for c in summary["controllers"]] == manifest["spec"]["controllers"]
+    assert set(manifest["spec"]["controllers"]) <= set(KEYS)
     for entry in summary["controllers"]:
         _check(set(entry), "sweep-controller")
 
@@ -147,7 +147,7 @@ def test_sweep_columns_manifest_and_summary_keys_are_the_listed_ones(out):
 def test_forensics_keys_are_the_listed_ones(out):
     data = _load(out, "forensics.json")
     assert set(data) == set(_names("forensics"))
-    assert {h["row"] for h in data["hypotheses"]} == set(KEYS)  # the paper's rows of the study
+    assert {h["row"] for h in data["hypotheses"]} == set(KEYS) & set(PAPER_CONTROLLERS)
     for h in data["hypotheses"]:
         assert set(h) == set(_names("hypothesis")), h["name"]
 
