@@ -62,8 +62,8 @@ def fmi3_files():
 
 
 def pytest_collection_modifyitems(items):
-    """Under pytest-xdist (``./dev.sh test`` runs two processes), the tests that read the
-    session's quick reproduction share one process, so it runs once, not once per process."""
+    """Under pytest-xdist (``./dev.sh test`` runs the suite in parallel processes), the tests
+    that read the session's quick reproduction share one process, so it runs once."""
     for item in items:
         if "quick_reproduction" in getattr(item, "fixturenames", ()):
             item.add_marker(pytest.mark.xdist_group("quick_reproduction"))
