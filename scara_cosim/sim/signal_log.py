@@ -9,6 +9,8 @@ import numpy as np
 
 from scara_cosim.model import COLUMNS, INPUT_NAMES, OUTPUT_NAMES, Q1D, Q1D_DOT, Q2D, Q2D_DOT, XD, YD
 
+from .result_file import write_atomic
+
 __all__ = ["ERROR_COLUMNS", "SignalLog"]
 
 #: ex = xd - x, ey = yd - y, e_i = q_id - q_i, ed_i = q_id_dot - qd_i.
@@ -131,7 +133,8 @@ class SignalLog:
         Parameters
         ----------
         path : str or Path
-            Destination file (its folder must exist).
+            Destination file (:func:`~scara_cosim.sim.result_file.write_atomic`: missing
+            folders are created).
         every : int
             Keep every ``every``-th sample, to make long runs' files smaller.
 
@@ -143,7 +146,8 @@ class SignalLog:
             raise ValueError(f"every={every!r} must be >= 1")
         table = np.column_stack((self.t, self.reference, self.outputs, self.torque,
                                  self.errors))[::every]
-        path = Path(path)
-        np.savetxt(path, table, delimiter=",", header=",".join(self.column_names()),
-                   comments="", fmt="%.17g")
-        return path
+        # written the atomic way of the JSON results: complete or absent, a pipe or device
+        # written through, never replaced
+        return write_atomic(path, lambda f: np.savetxt(
+            f, table, delimiter=",", header=",".join(self.column_names()), comments="",
+            fmt="%.17g"))
