@@ -169,10 +169,37 @@ def fmu_path(build: bool = True, fmi_version: int = 2) -> Path:
     env = os.environ.get(ENV_FMU)
     if env:
         path = Path(env)
-        if not path.exists():
-            raise FmuBuildError(f"${ENV_FMU} = {env!r} does not exist")
+        problem = _not_the_plant(path)
+        if problem:
+            raise FmuBuildError(f"${ENV_FMU} = {env!r} {problem}")
         return path
     return built_fmu(fmi_version, build)
+
+
+def _not_the_plant(path: Path) -> str | None:
+    """What is wrong with ``path`` as an FMU of this plant, or None: it must be a zip
+    whose modelDescription.xml names the model ``ScaraSR800`` (read without fmpy)."""
+    import re
+
+    if not path.is_file():
+        return "does not exist" if not path.exists() else "is not a file"
+    try:
+        with zipfile.ZipFile(path) as z:
+            head = z.read("modelDescription.xml")[:4096].decode("utf-8", "replace")
+    except zipfile.BadZipFile:
+        return "is not an FMU: not a zip archive"
+    except KeyError:
+        return "is not an FMU: the archive has no modelDescription.xml"
+    except OSError as exc:
+        return f"cannot be read: {exc.strerror or exc}"
+    except Exception as exc:  # zlib's, an unknown compression: a damaged archive
+        return f"is not an FMU: not a readable zip archive ({exc})"
+    name = re.search(r'<fmiModelDescription\b[^>]*\smodelName="([^"]*)"', head)
+    if name is None or name.group(1) != MODEL_IDENTIFIER:
+        found = "no modelName" if name is None else f"modelName {name.group(1)!r}"
+        return f"is not the SCARA plant FMU: its modelDescription.xml has {found}, not " \
+               f"{MODEL_IDENTIFIER!r}"
+    return None
 
 
 def resolve_fmu(fmu: str | Path | None) -> Path:
