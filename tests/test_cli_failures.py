@@ -96,7 +96,7 @@ def test_an_unwritable_output_stops_every_command_before_it_runs(argv, tmp_path,
     err = capsys.readouterr().err
     assert exit_info.value.code == 2 and "Traceback" not in err
     assert err.strip().splitlines()[-1].endswith(
-        ("is not a writable folder: Not a directory", "cannot be written: Not a directory"))
+        ("is not a writable folder: Not a directory", f"{str(plain)!r} is a file, not a folder"))
 
 
 def test_a_discarded_first_step_is_a_diverged_result_not_a_failure(capsys):

@@ -4,12 +4,14 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 from pathlib import Path
 
 from scara_cosim.sim import LOOPS  # the CLI's parsers import the master anyway
 
 __all__ = ["count", "positive", "add_engine_flags", "add_cluster_flags", "add_loop_flag",
-           "refuse_uncompiled", "writable_dir", "writable_file"]
+           "refuse_uncompiled", "writable_dir", "writable_file", "check_log_memory",
+           "available_memory", "LOG_BYTES_PER_STEP", "non_negative", "CliParser", "own_usage"]
 
 
 def writable_dir(parser: argparse.ArgumentParser, path: Path, flag: str = "--out") -> Path:
@@ -31,15 +33,86 @@ def writable_dir(parser: argparse.ArgumentParser, path: Path, flag: str = "--out
 
 
 def writable_file(parser: argparse.ArgumentParser, flag: str, path: Path | None) -> None:
-    """The parser's error unless ``path`` (when given) can be created or appended to."""
+    """The parser's error unless ``path`` (when given) can be written, creating nothing.
+
+    Nothing is created here (a run that does not end leaves no empty file behind, and
+    no folder): the file's folder, or its nearest existing ancestor, must be a writable
+    folder, and ``path`` itself, when it exists, no folder and writable (a symlink, pipe
+    or device is checked where it points: the writers write through it).
+    """
     if path is None:
         return
+    reason = _unwritable_file(Path(path))
+    if reason:
+        parser.error(f"{flag} {str(path)!r} cannot be written: {reason}")
+
+
+def _unwritable_file(path: Path) -> str | None:
+    """Why ``path`` cannot be written as a file, or None."""
+    if str(path) == "" or path.name in ("", ".", ".."):
+        return "it names no file"
+    target = Path(os.path.realpath(path))
+    if target.is_dir():
+        return "it is a folder"
+    if target.exists() and not os.access(target, os.W_OK):
+        return "permission denied"
+    if target.exists() and not target.is_file():
+        return None  # a pipe or device is written through: its folder does not matter
+    folder = target.parent  # a file is replaced by a new one written beside it
+    while not folder.exists():  # the writers create the missing folders
+        folder = folder.parent
+    if not folder.is_dir():
+        return f"{str(folder)!r} is a file, not a folder"
+    return None if os.access(folder, os.W_OK | os.X_OK) else \
+        f"the folder {str(folder)!r} is not writable"
+
+
+#: Bytes of memory a run holds per communication step: its reference, outputs and torques,
+#: the result's log and errors and the CSV table (measured with tracemalloc: 776 for a
+#: 50 s run of PD with --json and --csv, rounded up).
+LOG_BYTES_PER_STEP = 1024
+
+
+def available_memory() -> int | None:
+    """Bytes of memory this machine has available (MemAvailable), None when unknown."""
     try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        with open(path, "a"):
-            pass
-    except OSError as exc:
-        parser.error(f"{flag} {str(path)!r} cannot be written: {exc.strerror or exc}")
+        with open("/proc/meminfo", encoding="ascii") as meminfo:
+            for line in meminfo:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except (OSError, ValueError, IndexError):
+        pass
+    try:
+        return os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (OSError, ValueError, AttributeError):
+        return None
+
+
+def _size(n: float) -> str:
+    for unit in ("B", "KiB", "MiB", "GiB", "TiB", "PiB"):
+        if n < 1024 or unit == "PiB":
+            return f"{n:.3g} {unit}"
+        n /= 1024
+    return f"{n:.3g} PiB"
+
+
+def check_log_memory(parser: argparse.ArgumentParser, what: str, t_end: float, dt: float,
+                     at_once: int = 1) -> None:
+    """The parser's error, before any run, when ``at_once`` runs of ``t_end / dt`` steps
+    would need more memory for their logs than the machine has available.
+
+    ``what`` names the values the steps come from, e.g. "--t-end 1e+07 with --dt 0.001".
+    """
+    steps = t_end / dt
+    need = (steps + 1) * LOG_BYTES_PER_STEP * at_once
+    have = available_memory()
+    if math.isfinite(need) and (have is None or need <= have):
+        return
+    runs = "" if at_once == 1 else f" each, {at_once} runs at once"
+    parser.error(f"{what} is {steps:.3g} steps{runs}: the logs would need about "
+                 f"{_size(need)} of memory and this machine has "
+                 f"{'an unknown amount' if have is None else _size(have)} available; "
+                 "shorten the run or lengthen dt")
 
 
 def _checked(flag: str, convert, kind: str, ok, need: str):
@@ -65,6 +138,12 @@ def positive(flag: str):
     """An argparse type: a finite number > 0."""
     return _checked(flag, float, "a number", lambda v: math.isfinite(v) and v > 0.0,
                     "a finite number > 0")
+
+
+def non_negative(flag: str):
+    """An argparse type: a finite number >= 0 (a time from the start of a run)."""
+    return _checked(flag, float, "a number", lambda v: math.isfinite(v) and v >= 0.0,
+                    "a finite number >= 0")
 
 
 def positive_list(flag: str):
@@ -113,3 +192,22 @@ def refuse_uncompiled(parser: argparse.ArgumentParser, loop: str, controllers) -
             parser.error(f"--loop compiled: controller {key!r} ({type(controller).__name__}) "
                          "has no compiled law; use --loop auto or python, or give it one "
                          "(docs/api.md, 'Your own controller, compiled')")
+
+
+class CliParser(argparse.ArgumentParser):
+    """argparse's parser, its sub-commands' too, whose refusal is two lines whatever the
+    terminal's width: its own usage on one line, then the error naming the value."""
+
+    def error(self, message: str):
+        usage = " ".join(self.format_usage().split())
+        self.exit(2, f"{usage}\n{self.prog}: error: {message}\n")
+
+
+def own_usage(parser: argparse.ArgumentParser) -> None:
+    """Give each parser its own as ``args.usage_parser``: the innermost sub-command's
+    wins, so that a handler's refusal prints that sub-command's usage, not the top's."""
+    parser.set_defaults(usage_parser=parser)
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            for child in action.choices.values():
+                own_usage(child)

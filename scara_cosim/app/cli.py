@@ -21,8 +21,9 @@ from scara_cosim.sim import COUPLINGS, DEFAULT_DIVERGENCE_BOUND, DEFAULT_DT
 from scara_cosim.study import (FP_SEARCH_TOL, QUICK_SCALE, TOLERATED_ERROR, experiment,
                                study_labels, study_specs)
 
-from .arguments import (add_cluster_flags, add_engine_flags, add_loop_flag, positive,
-                        positive_list, refuse_uncompiled, writable_dir, writable_file)
+from .arguments import (CliParser, add_cluster_flags, add_engine_flags, add_loop_flag,
+                        check_log_memory, non_negative, own_usage, positive, positive_list,
+                        refuse_uncompiled, writable_dir, writable_file)
 from .export_command import add_export_parser, cmd_export
 from .forensics_command import add_forensics, cmd_forensics
 from .sweep_command import add_sweep_parser, run_sweep_command
@@ -144,8 +145,8 @@ def _add_run(sub) -> None:
                      help=f"communication step in s (default {DEFAULT_DT:g})")
     run.add_argument("--fp", type=positive("--fp"), default=1.0,
                      help="inertia perturbation factor on the plant (default 1)")
-    run.add_argument("--t-perturb", type=float, default=0.0,
-                     help="time in s from which --fp acts (default 0)")
+    run.add_argument("--t-perturb", type=non_negative("--t-perturb"), default=0.0,
+                     help="time in s from which --fp acts, at most --t-end (default 0)")
     run.add_argument("--gain", type=_gain, action="append", default=[], metavar="NAME=VALUE",
                      help="controller argument, e.g. kp=40 or kp=40,20, or a controller "
                           "FMU's parameter, e.g. kp1=40 (repeatable)")
@@ -252,7 +253,7 @@ def _add_fmu_path(sub) -> None:
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``scara-cosim`` (all sub-commands)."""
-    parser = argparse.ArgumentParser(
+    parser = CliParser(
         prog="scara-cosim",
         description="Co-simulate the Bosch SR-800 SCARA FMU with the paper's controllers.")
     sub = parser.add_subparsers(dest="command", required=True)
@@ -260,6 +261,7 @@ def build_parser() -> argparse.ArgumentParser:
                 add_sweep_parser, add_tune_parser, add_forensics, _add_fmu_path,
                 lambda s: add_export_parser(s, _keyed_gain)):
         add(sub)
+    own_usage(parser)
     return parser
 
 
@@ -269,6 +271,12 @@ def _cmd_run(parser, args) -> int:
 
     if args.t_end < args.dt:
         parser.error(f"--t-end {args.t_end!r} must be >= --dt {args.dt!r}")
+    check_log_memory(parser, f"--t-end {args.t_end:g} with --dt {args.dt:g}", args.t_end,
+                     args.dt)
+    fp, t_perturb, overrides = _plant_values(parser, args)
+    if t_perturb > args.t_end:
+        parser.error(f"--t-perturb {t_perturb:g} is after --t-end {args.t_end:g}: the "
+                     "perturbation must start within the run")
     writable_file(parser, "--json", args.json)
     writable_file(parser, "--csv", args.csv)
     try:
@@ -276,7 +284,6 @@ def _cmd_run(parser, args) -> int:
     except ValueError as exc:
         parser.error(str(exc))
     refuse_uncompiled(parser, args.loop, [(args.controller, controller)])
-    fp, t_perturb, overrides = _plant_values(parser, args)
     plant = Plant(args.fmu)
     try:
         res = simulate(controller, args.t_end, args.dt, fp=fp, t_perturb=t_perturb,
@@ -289,16 +296,21 @@ def _cmd_run(parser, args) -> int:
         plant.close()
     res = dataclasses.replace(res, controller=args.controller)  # an import path as given
     data = res.to_dict()
-    if args.json:
-        write_json(args.json, data)
-    if args.csv:
-        res.log.to_csv(args.csv)
     blank = {"x": None, "y": None}  # no indexes when fewer than two samples were logged
     ise, itse = data.get("ise", blank), data.get("itse", blank)
     print(f"{res.controller}: {res.status}"
           + (f" at t={res.t_fail:.6g} s ({res.reason})" if res.t_fail is not None else "")
           + f"; ISE x={ise['x']} y={ise['y']}; ITSE x={itse['x']} y={itse['y']}"
           + ("" if res.coupling == "direct" else f"; coupling: {res.coupling}"))
+    for flag, path, write in (("--json", args.json, lambda p: write_json(p, data)),
+                              ("--csv", args.csv, res.log.to_csv)):
+        try:
+            if path:
+                write(path)
+        except OSError as exc:  # e.g. no space left; the files written before it stay
+            print(f"scara-cosim: {flag} {str(path)!r} could not be written: "
+                  f"{exc.strerror or exc}", file=sys.stderr)
+            return 1
     # a diverged run is a result (status in the JSON), not a usage error; a controller
     # whose own code failed is a failure
     return _report_errors({f"run {res.controller}": res})
@@ -372,6 +384,9 @@ def _cmd_analyse(parser, args) -> int:
     from analysis import engine_mapper, write_analysis
     from scara_cosim.engine import Engine
 
+    t_check = experiment(1, args.quick).t_end  # the check runs' length (docs/cli.md)
+    check_log_memory(parser, f"--dt {args.dt[0]:g} (the check runs of {t_check:g} s)", t_check,
+                     args.dt[0], args.workers)
     out = writable_dir(parser, args.out)
     rob = None
     if args.robustness is not None:
@@ -447,7 +462,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                 "tune": run_tune_command, "forensics": _cmd_forensics, "fmu-path": _cmd_fmu_path,
                 "export": cmd_export}
     try:
-        return handlers[args.command](parser, args)
+        return handlers[args.command](args.usage_parser, args)
     except ControllerError as exc:
         # Names are checked before any run starts; this is a worker process that could not
         # import a controller the parent could.

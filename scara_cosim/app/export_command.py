@@ -8,7 +8,7 @@ from pathlib import Path
 from scara_cosim.sim import DEFAULT_DT
 from scara_cosim.study import experiment
 
-from .arguments import positive, writable_file
+from .arguments import non_negative, positive, writable_file
 
 __all__ = ["add_export_parser", "cmd_export"]
 
@@ -51,9 +51,10 @@ def add_export_parser(sub, keyed_gain) -> None:
                      help="the study key or import path of the controller")
     ssp.add_argument("--out", type=Path, required=True, metavar="FILE.ssp")
     ssp.add_argument("--fp", type=positive("--fp"), default=1.0,
-                     help="the plant's inertia perturbation factor (default 1)")
-    ssp.add_argument("--t-perturb", type=float, default=0.0,
-                     help="time in s from which --fp acts (default 0)")
+                     help="the plant's inertia perturbation factor, below the ceiling where "
+                          "M stops being positive definite (default 1)")
+    ssp.add_argument("--t-perturb", type=non_negative("--t-perturb"), default=0.0,
+                     help="time in s from which --fp acts, at most --t-end (default 0)")
     ssp.add_argument("--t-end", type=positive("--t-end"), default=experiment(1).t_end,
                      help=f"the default experiment's stop time in s (default "
                           f"{experiment(1).t_end:g})")
@@ -72,6 +73,7 @@ def cmd_export(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int
 
         print(export_controller(spec, args.out))
         return 0
+    _check_perturbation(parser, args)
     spec = _spec(parser, args.controller, args.gain)
     _checked_out(parser, args.out, ".ssp")
     from .ssp_archive import export_ssp
@@ -79,6 +81,20 @@ def cmd_export(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int
     print(export_ssp(spec, args.out, Path(args.fmu), fp=args.fp, t_perturb=args.t_perturb,
                      t_end=args.t_end, dt=DEFAULT_DT))
     return 0
+
+
+def _check_perturbation(parser, args) -> None:
+    """Refuse an FP the plant cannot take (the bound tune specs refuse too) or a
+    perturbation that starts outside the experiment."""
+    from scara_cosim.model import fp_ceiling
+
+    ceiling = fp_ceiling()
+    if args.fp >= ceiling:
+        parser.error(f"--fp {args.fp:g} must be below {ceiling:.2f}, the ceiling where M "
+                     "stops being positive definite (docs/model.md)")
+    if args.t_perturb > args.t_end:
+        parser.error(f"--t-perturb {args.t_perturb:g} is after --t-end {args.t_end:g}: the "
+                     "perturbation must start within the experiment")
 
 
 def _checked_out(parser, path: Path, suffix: str) -> None:

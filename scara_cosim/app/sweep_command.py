@@ -6,7 +6,8 @@ import argparse
 import sys
 from pathlib import Path
 
-from .arguments import add_engine_flags, count, refuse_uncompiled, writable_dir
+from .arguments import (add_engine_flags, check_log_memory, count, refuse_uncompiled,
+                        writable_dir)
 
 __all__ = ["add_sweep_parser", "run_sweep_command"]
 
@@ -48,6 +49,10 @@ def run_sweep_command(parser: argparse.ArgumentParser, args: argparse.Namespace)
         spec = load_spec(find_spec(args.spec), args.quick)
     except SpecError as exc:
         parser.error(str(exc))
+    if args.scheduler is None:  # a remote cluster's memory is its own
+        dt = min(spec.dts)
+        check_log_memory(parser, f"{args.spec}: t_end = {spec.t_end:g} with dt = {dt:g}",
+                         spec.t_end, dt, args.workers)
     args.out = writable_dir(parser, args.out)
     refuse_uncompiled(parser, args.loop,
                       ((k, spec.controller_spec(k).build()) for k in spec.controllers))

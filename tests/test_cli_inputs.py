@@ -1,0 +1,243 @@
+"""Inputs a user may type that nobody checked: each is refused with one line naming the value, from the shell."""
+
+import json
+import os
+import re
+import stat
+import subprocess
+import sys
+import threading
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from scara_cosim.app.cli import main
+from scara_cosim.model import fp_ceiling
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def _cli(*argv, cwd=None, timeout=60):
+    """``scara-cosim ARGV`` as a user runs it: its exit code, stdout and stderr lines."""
+    done = subprocess.run([sys.executable, "-m", "scara_cosim.app.cli", *map(str, argv)],
+                          capture_output=True, text=True, cwd=cwd, timeout=timeout)
+    return done.returncode, done.stdout, done.stderr.splitlines()
+
+
+def _refusal(err: list[str], command: str) -> str:
+    """The error line of a refusal: two lines, the command's own usage then its error."""
+    assert len(err) == 2, err
+    assert err[0].startswith(f"usage: scara-cosim {command} [-h]"), err[0]
+    assert err[1].startswith(f"scara-cosim {command}: error: "), err[1]
+    return err[1].removeprefix(f"scara-cosim {command}: error: ")
+
+
+# -- logs larger than the machine's memory -------------------------------------------------
+
+def _available() -> int:
+    with open("/proc/meminfo", encoding="ascii") as meminfo:
+        return next(int(line.split()[1]) * 1024 for line in meminfo
+                    if line.startswith("MemAvailable:"))
+
+
+@pytest.mark.parametrize("flags, named, steps", [
+    (["--t-end", "1e7"], "--t-end 1e+07 with --dt 0.001", 1e10),
+    (["--t-end", "130", "--dt", "1e-12"], "--t-end 130 with --dt 1e-12", 1.3e14)])
+def test_a_run_whose_log_cannot_fit_in_memory_is_refused_before_it_starts(flags, named, steps):
+    """1e10 steps of 8 float64 columns alone are 640 GB: far above any machine here."""
+    assert steps * 8 * 8 > _available()
+    code, out, err = _cli("run", "--controller", "pd", "--quiet", *flags, timeout=30)
+    line = _refusal(err, "run")
+    assert code == 2 and out == ""
+    assert line.startswith(f"{named} is {steps:.3g} steps: the logs would need about ")
+    assert "of memory and this machine has" in line
+
+
+def test_a_sweep_spec_whose_runs_cannot_fit_in_memory_is_refused(tmp_path):
+    spec = tmp_path / "long.toml"
+    spec.write_text('name = "long"\ncontrollers = ["pd"]\nsamples = 2\nseed = 1\n'
+                    't_end = 1.0e7\n', encoding="utf-8")
+    code, _, err = _cli("sweep", "run", spec, "--out", tmp_path / "out", "--workers", "2")
+    line = _refusal(err, "sweep run")
+    assert code == 2 and "t_end = 1e+07 with dt = 0.001 is 1e+10 steps each, 2 runs at once" \
+        in line
+    assert not (tmp_path / "out").exists()  # refused before the folder was made
+
+
+def test_analyse_with_a_tiny_dt_is_refused_before_it_starts(tmp_path, capsys):
+    with pytest.raises(SystemExit) as exit_info:
+        main(["analyse", "--quick", "--dt", "1e-9", "--out", str(tmp_path / "ana")])
+    err = capsys.readouterr().err.splitlines()
+    assert exit_info.value.code == 2
+    assert "--dt 1e-09 (the check runs of 13 s) is 1.3e+10 steps" in _refusal(err, "analyse")
+
+
+# -- times and factors outside their bounds --------------------------------------------------
+
+@pytest.mark.parametrize("value, why", [
+    ("-5", "argument --t-perturb: --t-perturb '-5' must be a finite number >= 0"),
+    ("nan", "argument --t-perturb: --t-perturb 'nan' must be a finite number >= 0"),
+    ("5", "--t-perturb 5 is after --t-end 1: the perturbation must start within the run")])
+def test_run_refuses_a_perturbation_outside_the_run(value, why):
+    code, out, err = _cli("run", "--controller", "pd", "--t-end", "1", "--t-perturb", value)
+    assert code == 2 and out == "" and _refusal(err, "run") == why
+
+
+def test_run_refuses_a_perturbation_time_given_as_a_plant_parameter_after_the_end():
+    code, _, err = _cli("run", "--controller", "pd", "--t-end", "1", "--plant", "t_perturb=3")
+    assert code == 2 and _refusal(err, "run").startswith("--t-perturb 3 is after --t-end 1")
+
+
+def test_export_ssp_refuses_an_fp_at_or_beyond_the_ceiling(tmp_path):
+    """The ceiling is where det M reaches 0 for some q2 (169.56, docs/model.md); at it and
+    beyond, the plant of the SSP could not start."""
+    ceiling = fp_ceiling()
+    assert 169.5 < ceiling < 169.6
+    for fp in ("500", f"{ceiling!r}"):
+        code, _, err = _cli("export", "ssp", "--controller", "pd", "--fp", fp,
+                            "--out", tmp_path / "loop.ssp")
+        assert code == 2 and _refusal(err, "export ssp") == (
+            f"--fp {float(fp):g} must be below 169.56, the ceiling where M stops being "
+            "positive definite (docs/model.md)")
+    # just below, the next check speaks: the FP passed
+    code, _, err = _cli("export", "ssp", "--controller", "pd", "--fp", "169.5",
+                        "--out", tmp_path / "loop.zip")
+    assert code == 2 and _refusal(err, "export ssp").endswith("must end with .ssp")
+    assert not (tmp_path / "loop.ssp").exists()
+
+
+@pytest.mark.parametrize("flags, why", [
+    (["--t-perturb", "-1"], "argument --t-perturb: --t-perturb '-1' must be a finite number >= 0"),
+    (["--t-end", "10", "--t-perturb", "20"],
+     "--t-perturb 20 is after --t-end 10: the perturbation must start within the experiment")])
+def test_export_ssp_refuses_a_perturbation_outside_the_experiment(flags, why, tmp_path):
+    code, _, err = _cli("export", "ssp", "--controller", "pd", *flags,
+                        "--out", tmp_path / "loop.ssp")
+    assert code == 2 and _refusal(err, "export ssp") == why
+
+
+# -- output files -------------------------------------------------------------------------------
+
+def test_a_csv_below_a_file_says_the_file_is_no_folder(tmp_path):
+    (tmp_path / "a").write_text("a plain file\n")
+    code, _, err = _cli("run", "--controller", "pd", "--t-end", "0.01", "--quiet",
+                        "--csv", "a/x.csv", cwd=tmp_path)
+    assert code == 2 and _refusal(err, "run") == (
+        f"--csv 'a/x.csv' cannot be written: {str(tmp_path / 'a')!r} is a file, not a folder")
+
+
+def test_a_json_through_a_symlink_to_a_full_device_is_one_line_and_exit_1(tmp_path):
+    """/dev/full takes no byte (ENOSPC). The link is in tmp: even a writer that replaced
+    what the path names would leave /dev/full alone."""
+    if not os.path.exists("/dev/full"):
+        pytest.skip("no /dev/full on this system")
+    link = tmp_path / "result.json"
+    link.symlink_to("/dev/full")
+    code, out, err = _cli("run", "--controller", "pd", "--t-end", "0.01", "--quiet",
+                          "--json", link)
+    assert code == 1 and out.startswith("pd: ok;")
+    assert err == [f"scara-cosim: --json {str(link)!r} could not be written: "
+                   "No space left on device"]
+    assert link.is_symlink() and os.readlink(link) == "/dev/full"
+    assert stat.S_ISCHR(os.stat("/dev/full").st_mode)
+    assert list(tmp_path.iterdir()) == [link]  # no temporary file left
+
+
+def test_a_csv_to_a_full_device_keeps_the_json_written_before_it(tmp_path):
+    if not os.path.exists("/dev/full"):
+        pytest.skip("no /dev/full on this system")
+    link = tmp_path / "log.csv"
+    link.symlink_to("/dev/full")
+    code, _, err = _cli("run", "--controller", "pd", "--t-end", "0.01", "--quiet",
+                        "--json", tmp_path / "r.json", "--csv", link)
+    assert code == 1 and len(err) == 1 and "No space left on device" in err[0]
+    assert json.loads((tmp_path / "r.json").read_text())["status"] == "ok"
+    assert link.is_symlink() and sorted(p.name for p in tmp_path.iterdir()) == ["log.csv",
+                                                                                "r.json"]
+
+
+def test_a_fifo_is_written_through_never_replaced(tmp_path):
+    fifo = tmp_path / "result.json"
+    os.mkfifo(fifo)
+    got = []
+
+    def read():
+        while True:  # until a writer has written something (a probe may open it empty)
+            with open(fifo, encoding="utf-8") as f:
+                got.append(f.read())
+            if got[-1]:
+                return
+
+    reader = threading.Thread(target=read, daemon=True)
+    reader.start()
+    code, _, err = _cli("run", "--controller", "pd", "--t-end", "0.01", "--quiet",
+                        "--json", fifo)
+    assert code == 0 and err == []
+    assert stat.S_ISFIFO(os.lstat(fifo).st_mode)  # still the pipe
+    reader.join(10)
+    assert json.loads(got[-1])["status"] == "ok"
+
+
+def test_a_symlink_to_a_file_keeps_the_link_and_replaces_its_target(tmp_path):
+    target = tmp_path / "kept" / "result.json"
+    target.parent.mkdir()
+    target.write_text("old\n")
+    link = tmp_path / "link.json"
+    link.symlink_to(target)
+    code, _, _ = _cli("run", "--controller", "pd", "--t-end", "0.01", "--quiet", "--json", link)
+    assert code == 0 and link.is_symlink() and os.readlink(link) == str(target)
+    assert json.loads(target.read_text())["status"] == "ok"
+
+
+def test_a_csv_that_fails_half_way_leaves_the_previous_file(tmp_path, monkeypatch):
+    from scara_cosim.sim import SignalLog
+
+    log = SignalLog.from_arrays(np.arange(3.0), np.zeros((3, 12)), np.zeros((3, 6)),
+                                np.zeros((3, 2)))
+    path = tmp_path / "log.csv"
+    path.write_text("the previous log\n")
+    real = np.savetxt
+
+    def half(f, *args, **kwargs):
+        f.write("time,xd\n0,")
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(np, "savetxt", half)
+    with pytest.raises(OSError):
+        log.to_csv(path)
+    assert path.read_text() == "the previous log\n" and os.listdir(tmp_path) == ["log.csv"]
+    monkeypatch.setattr(np, "savetxt", real)
+    log.to_csv(path)
+    assert path.read_text().splitlines()[0].startswith("time,")
+
+
+def test_a_run_that_fails_to_start_leaves_no_json(tmp_path):
+    """FP = 1e9 from t = 0: the plant refuses to initialise; no run, no file."""
+    code, _, err = _cli("run", "--controller", "pd", "--fp", "1e9", "--t-end", "1",
+                        "--json", tmp_path / "r.json", "--csv", tmp_path / "new" / "r.csv")
+    assert code == 1 and len(err) == 1
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_controller_fmu_that_ends_the_process_leaves_no_json(tmp_path, controller_fmus):
+    crash = controller_fmus(variant="crash")
+    code, _, _ = _cli("run", "--controller", crash, "--t-end", "0.1", "--quiet",
+                      "--json", tmp_path / "r.json")
+    assert code != 0 and not (tmp_path / "r.json").exists()
+
+
+# -- the sub-command's usage -------------------------------------------------------------------
+
+@pytest.mark.parametrize("command, argv, why", [
+    ("run", ["--controller", "pd", "--t-end", "0.0001"], "--t-end 0.0001 must be >= --dt 0.001"),
+    ("run", ["--controller", "nobody"], "nobody"),
+    ("experiment", ["1", "--controllers", "nobody", "--out", "{tmp}"], "nobody"),
+    ("analyse", ["--robustness", "{tmp}/none.json", "--out", "{tmp}"], "none.json"),
+    ("reproduce", ["--tuned", "{tmp}/none", "--out", "{tmp}"], "none"),
+    ("export controller", ["nobody", "--out", "{tmp}/x.fmu"], "nobody"),
+])
+def test_a_handler_refusal_prints_the_sub_commands_usage(command, argv, why, tmp_path):
+    code, _, err = _cli(*command.split(), *[a.replace("{tmp}", str(tmp_path)) for a in argv])
+    assert code == 2 and why in _refusal(err, command)
+    assert not re.search(r"\{run,experiment", "\n".join(err))  # not the top-level usage
