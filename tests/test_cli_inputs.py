@@ -241,3 +241,83 @@ def test_a_handler_refusal_prints_the_sub_commands_usage(command, argv, why, tmp
     code, _, err = _cli(*command.split(), *[a.replace("{tmp}", str(tmp_path)) for a in argv])
     assert code == 2 and why in _refusal(err, command)
     assert not re.search(r"\{run,experiment", "\n".join(err))  # not the top-level usage
+
+
+# -- what the hostile-argument search found (tests/test_cli_hostile.py) ------------------------
+
+def test_a_tuned_folder_whose_tune_json_is_no_study_is_refused(tmp_path):
+    (tmp_path / "tune.json").write_text("[]\n")
+    code, _, err = _cli("reproduce", "--quick", "--tuned", tmp_path, "--out", tmp_path / "out")
+    assert code == 2 and _refusal(err, "reproduce") == (
+        f"--tuned {str(tmp_path)!r}: {str(tmp_path / 'tune.json')!r} is not a tune.json: "
+        "no 'name'")
+
+
+@pytest.mark.parametrize("text, why", [("[1, 2]\n", "not an object of controller keys"),
+                                       ('{"pd": {"fp_tolerated": "high"}}\n',
+                                        "'pd' has no number fp_tolerated")])
+def test_a_robustness_file_of_another_shape_is_refused_before_the_analysis(text, why, tmp_path,
+                                                                          capsys):
+    """The analysis reads the file at its end, minutes later: it is checked first (the
+    analysis itself is replaced here by one that fails the test if it is reached)."""
+    from support.hostile_cli import Reached, guarded
+
+    (tmp_path / "rob.json").write_text(text)
+    with guarded(), pytest.raises(SystemExit) as exit_info:
+        try:
+            main(["analyse", "--quick", "--robustness", str(tmp_path / "rob.json"),
+                  "--out", str(tmp_path / "ana")])
+        except Reached:
+            pytest.fail("the analysis started with a robustness.json it cannot read")
+    err = capsys.readouterr().err.splitlines()
+    assert exit_info.value.code == 2
+    assert _refusal(err, "analyse") == (
+        f"--robustness {str(tmp_path / 'rob.json')!r} is not a robustness.json: {why}")
+
+
+@pytest.mark.parametrize("make, why", [
+    (lambda d: "x" * 300, "File name too long"),
+    (lambda d: os.symlink(d / "loop", d / "loop") or d / "loop", "Too many levels of symbolic links")])
+def test_a_json_path_that_cannot_name_a_file_is_refused_before_the_run(make, why, tmp_path):
+    path = make(tmp_path)
+    code, out, err = _cli("run", "--controller", "pd", "--t-end", "0.01", "--json", path,
+                          cwd=tmp_path)
+    assert code == 2 and out == ""
+    assert _refusal(err, "run") == f"--json {str(path)!r} cannot be written: {why}"
+
+
+@pytest.mark.parametrize("command", ["sweep run", "tune"])
+def test_a_spec_name_too_long_for_the_system_is_one_line(command, tmp_path):
+    code, _, err = _cli(*command.split(), "x" * 300, "--out", tmp_path / "out")
+    assert code == 2 and f"no spec file {'x' * 300!r}" in _refusal(err, command)
+
+
+def _guarded_cli(*argv, cwd):
+    """``scara-cosim ARGV`` in a process of its own with the commands' work replaced
+    (support.hostile_cli): a vector that passed its checks exits 0 at once, not hours on."""
+    tests = Path(__file__).resolve().parent
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT), str(tests)])}
+    done = subprocess.run([sys.executable, "-m", "support.hostile_cli", *map(str, argv)],
+                          capture_output=True, text=True, cwd=cwd, env=env, timeout=60)
+    return done.returncode, done.stderr.splitlines()
+
+
+@pytest.mark.parametrize("command", ["robustness", "reproduce"])
+def test_an_fp_tolerance_finer_than_a_double_can_bisect_is_refused(command, tmp_path):
+    """Near FP = 169 doubles are 2.8e-14 apart: a bisection to 1e-308 would never end."""
+    assert np.spacing(169.0) > 1e-14
+    code, err = _guarded_cli(command, "--quick", "--tol", "1e-308", "--out", tmp_path / "o",
+                             cwd=tmp_path)
+    assert code == 2 and _refusal(err, command) == (
+        "argument --tol: --tol '1e-308' must be a finite number >= 1e-09 (a finer bisection "
+        "would never end)")
+
+
+def test_more_workers_than_the_memory_holds_are_refused(tmp_path):
+    """A million worker processes of 80 MiB (and their nannies) are some 150 TiB."""
+    code, err = _guarded_cli("experiment", "1", "--quick", "--workers", "1000000",
+                             "--out", tmp_path / "o", cwd=tmp_path)
+    line = _refusal(err, "experiment")
+    assert code == 2 and line.startswith(
+        "argument --workers: --workers '1000000': 1000000 worker processes would need about "
+        "153 TiB of memory (160 MiB each) and this machine has ")

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import json
 import math
 import os
 from pathlib import Path
@@ -11,7 +12,9 @@ from scara_cosim.sim import LOOPS  # the CLI's parsers import the master anyway
 
 __all__ = ["count", "positive", "add_engine_flags", "add_cluster_flags", "add_loop_flag",
            "refuse_uncompiled", "writable_dir", "writable_file", "check_log_memory",
-           "available_memory", "LOG_BYTES_PER_STEP", "non_negative", "CliParser", "own_usage"]
+           "available_memory", "LOG_BYTES_PER_STEP", "non_negative", "CliParser", "own_usage",
+           "read_robustness", "read_tuned", "workers", "WORKER_BYTES", "fp_tolerance",
+           "FP_TOL_MIN"]
 
 
 def writable_dir(parser: argparse.ArgumentParser, path: Path, flag: str = "--out") -> Path:
@@ -52,6 +55,12 @@ def _unwritable_file(path: Path) -> str | None:
     if str(path) == "" or path.name in ("", ".", ".."):
         return "it names no file"
     target = Path(os.path.realpath(path))
+    try:
+        os.stat(target)
+    except (FileNotFoundError, NotADirectoryError):
+        pass  # to be created: its folder is checked below
+    except OSError as exc:  # a name too long, a loop of symlinks, ...
+        return exc.strerror or str(exc)
     if target.is_dir():
         return "it is a folder"
     if target.exists() and not os.access(target, os.W_OK):
@@ -134,6 +143,37 @@ def count(flag: str):
     return _checked(flag, int, "an integer", lambda v: v >= 1, ">= 1")
 
 
+#: Bytes of memory a local Dask worker takes: its process and its nanny's (80 MiB each,
+#: measured as the RSS of a worker after a run of PD).
+WORKER_BYTES = 160 * 2**20
+
+
+def workers(flag: str):
+    """An argparse type: a count of local worker processes the machine's memory holds."""
+    one = count(flag)
+
+    def parse(text: str) -> int:
+        n, have = one(text), available_memory()
+        if have is not None and n * WORKER_BYTES > have:
+            raise argparse.ArgumentTypeError(
+                f"{flag} {text!r}: {n} worker processes would need about "
+                f"{_size(n * WORKER_BYTES)} of memory ({_size(WORKER_BYTES)} each) and this "
+                f"machine has {_size(have)} available")
+        return n
+    return parse
+
+
+#: The finest FP search tolerance: near the ceiling (169.56) doubles are 2.8e-14 apart,
+#: and a bisection asked for less than their spacing would never end.
+FP_TOL_MIN = 1e-9
+
+
+def fp_tolerance(flag: str):
+    """An argparse type: a finite tolerance in FP of at least :data:`FP_TOL_MIN`."""
+    return _checked(flag, float, "a number", lambda v: math.isfinite(v) and v >= FP_TOL_MIN,
+                    f"a finite number >= {FP_TOL_MIN:g} (a finer bisection would never end)")
+
+
 def positive(flag: str):
     """An argparse type: a finite number > 0."""
     return _checked(flag, float, "a number", lambda v: math.isfinite(v) and v > 0.0,
@@ -167,7 +207,7 @@ def add_engine_flags(p: argparse.ArgumentParser, one: str = "") -> None:
 
 def add_cluster_flags(p: argparse.ArgumentParser, one: str = "") -> None:
     """``--workers`` and ``--scheduler``: where the tasks of a command execute."""
-    p.add_argument("--workers", type=count("--workers"), default=2, metavar="N",
+    p.add_argument("--workers", type=workers("--workers"), default=2, metavar="N",
                    help=f"worker processes of the local Dask cluster (default 2{one})")
     p.add_argument("--scheduler", metavar="ADDRESS",
                    help="an existing Dask scheduler, e.g. tcp://host:8786, instead of a "
@@ -192,6 +232,47 @@ def refuse_uncompiled(parser: argparse.ArgumentParser, loop: str, controllers) -
             parser.error(f"--loop compiled: controller {key!r} ({type(controller).__name__}) "
                          "has no compiled law; use --loop auto or python, or give it one "
                          "(docs/api.md, 'Your own controller, compiled')")
+
+
+def read_robustness(parser: argparse.ArgumentParser, path: Path | None) -> dict | None:
+    """The robustness.json of ``--robustness FILE``, or exit 2 naming what is wrong: it
+    must map controller keys to objects whose ``fp_tolerated`` is a number or null (all
+    the analysis reads of it, at its end)."""
+    if path is None:
+        return None
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError) as exc:
+        parser.error(f"--robustness {str(path)!r} is not a readable JSON file: {exc}")
+    entries = data.items() if isinstance(data, dict) else [(None, data)]
+    for key, entry in entries:
+        value = entry.get("fp_tolerated") if isinstance(entry, dict) else entry
+        if key is None or not (value is None or isinstance(value, (int, float))):
+            parser.error(f"--robustness {str(path)!r} is not a robustness.json: "
+                         + ("not an object of controller keys" if key is None else
+                            f"{key!r} has no number fp_tolerated"))
+    return data
+
+
+def read_tuned(parser, folder: Path | None) -> dict | None:
+    """The tune.json of ``--tuned DIR`` with its folder, or exit 2 naming what is wrong."""
+    if folder is None:
+        return None
+    path = folder / "tune.json"
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError) as exc:
+        parser.error(f"--tuned {str(folder)!r}: {str(path)!r} is not a readable tune.json: "
+                     f"{exc}")
+    missing = [k for k in _TUNE_KEYS if not isinstance(data, dict) or k not in data]
+    if missing or not isinstance(data["controllers"], dict):  # read only by the report, last
+        parser.error(f"--tuned {str(folder)!r}: {str(path)!r} is not a tune.json: "
+                     + (f"no {missing[0]!r}" if missing else "'controllers' is no object"))
+    return {**data, "folder": str(folder.absolute())}
+
+
+#: What the report's fair comparison reads of a tune.json (docs/result-files.md).
+_TUNE_KEYS = ("name", "budget", "seed", "objective", "controllers")
 
 
 class CliParser(argparse.ArgumentParser):

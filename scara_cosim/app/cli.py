@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -22,8 +21,9 @@ from scara_cosim.study import (FP_SEARCH_TOL, QUICK_SCALE, TOLERATED_ERROR, expe
                                study_labels, study_specs)
 
 from .arguments import (CliParser, add_cluster_flags, add_engine_flags, add_loop_flag,
-                        check_log_memory, non_negative, own_usage, positive, positive_list,
-                        refuse_uncompiled, writable_dir, writable_file)
+                        check_log_memory, fp_tolerance, non_negative, own_usage, positive,
+                        positive_list, read_robustness, read_tuned, refuse_uncompiled,
+                        writable_dir, writable_file)
 from .export_command import add_export_parser, cmd_export
 from .forensics_command import add_forensics, cmd_forensics
 from .sweep_command import add_sweep_parser, run_sweep_command
@@ -186,7 +186,7 @@ def _add_experiment(sub) -> None:
 def _add_robustness(sub) -> None:
     rob = sub.add_parser("robustness", help="largest tolerated FP per controller")
     rob.add_argument("--out", type=Path, required=True, help="output folder")
-    rob.add_argument("--tol", type=positive("--tol"), default=FP_SEARCH_TOL,
+    rob.add_argument("--tol", type=fp_tolerance("--tol"), default=FP_SEARCH_TOL,
                      help=f"bisection tolerance in FP (default {FP_SEARCH_TOL:g})")
     _tolerated_error_flag(rob)
     rob.add_argument("--quick", action="store_true", help=_QUICK_HELP)
@@ -228,7 +228,7 @@ def _add_reproduce(sub) -> None:
                      help=f"{one.t_end:g} s / {two.t_end:g} s runs (perturbation at "
                           f"{two.t_perturb:g} s) and a coarser analysis: the whole pipeline "
                           "in a few minutes")
-    rep.add_argument("--tol", type=positive("--tol"), default=FP_SEARCH_TOL,
+    rep.add_argument("--tol", type=fp_tolerance("--tol"), default=FP_SEARCH_TOL,
                      help=f"FP search tolerance (default {FP_SEARCH_TOL:g})")
     _tolerated_error_flag(rep)
     _study_flags(rep)
@@ -388,13 +388,7 @@ def _cmd_analyse(parser, args) -> int:
     check_log_memory(parser, f"--dt {args.dt[0]:g} (the check runs of {t_check:g} s)", t_check,
                      args.dt[0], args.workers)
     out = writable_dir(parser, args.out)
-    rob = None
-    if args.robustness is not None:
-        try:
-            rob = json.loads(args.robustness.read_text(encoding="utf-8"))
-        except (OSError, ValueError) as exc:
-            parser.error(f"--robustness {str(args.robustness)!r} is not a readable JSON "
-                         f"file: {exc}")
+    rob = read_robustness(parser, args.robustness)
     specs = _study(parser, args)
     with Engine.for_batch(args.workers, args.scheduler) as engine:
         data = write_analysis(out, quick=args.quick, controllers=specs, robustness=rob,
@@ -413,26 +407,13 @@ def _cmd_reproduce(parser, args) -> int:
     out = writable_dir(parser, args.out)
     writable_file(parser, "--docs", args.docs)
     specs = _study(parser, args)
-    tuned = _tuned(parser, args.tuned)
+    tuned = read_tuned(parser, args.tuned)
     run_reproduction(out, quick=args.quick, workers=args.workers, scheduler=args.scheduler,
                      specs=specs, tol=args.tol,
                      criterion=ToleranceCriterion(args.tolerated_error), fmu=args.fmu,
                      progress=lambda label, unit="runs": _progress(args, label, unit),
                      quiet=args.quiet, docs=args.docs, loop=args.loop, tuned=tuned)
     return 0
-
-
-def _tuned(parser, folder: Path | None) -> dict | None:
-    """The tune.json of ``--tuned DIR`` with its folder, or exit 2 naming what is wrong."""
-    if folder is None:
-        return None
-    path = folder / "tune.json"
-    try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, ValueError) as exc:
-        parser.error(f"--tuned {str(folder)!r}: {str(path)!r} is not a readable tune.json: "
-                     f"{exc}")
-    return {**data, "folder": str(folder.absolute())}
 
 
 def _cmd_forensics(parser, args) -> int:

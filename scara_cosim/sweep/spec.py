@@ -459,7 +459,11 @@ def find_spec(spec: str | Path, folder: Path = STUDIES_DIR) -> Path:
         If there is no such file and no shipped study of that name (the message lists them).
     """
     path = Path(spec)
-    if path.exists() or path.suffix or len(path.parts) > 1:
+    try:
+        exists = path.exists()
+    except OSError:  # a name too long for the system: no such file
+        exists = False
+    if exists or path.suffix or len(path.parts) > 1:
         return path
     if str(spec) in shipped_studies(folder):
         return folder / f"{spec}.toml"
