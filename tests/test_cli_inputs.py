@@ -321,3 +321,19 @@ def test_more_workers_than_the_memory_holds_are_refused(tmp_path):
     assert code == 2 and line.startswith(
         "argument --workers: --workers '1000000': 1000000 worker processes would need about "
         "153 TiB of memory (160 MiB each) and this machine has ")
+
+
+def test_reproduce_docs_in_a_folder_not_made_yet_is_written_at_the_end(tmp_path, monkeypatch):
+    """--docs is probed without making its folder (a reproduction that does not end leaves
+    nothing behind): the report makes it when it writes the page, whole."""
+    from types import SimpleNamespace
+
+    from scara_cosim.app import report_page
+
+    monkeypatch.setattr(report_page, "collect_report_data", lambda rep: {"tables": 1})
+    monkeypatch.setattr(report_page, "build_report", lambda data, out: [])
+    monkeypatch.setattr(report_page, "docs_page", lambda data: "# results\n")
+    docs = tmp_path / "new" / "docs" / "results.md"
+    files = report_page.write_report(SimpleNamespace(out=tmp_path), docs)
+    assert files["docs"] == docs and docs.read_text() == "# results\n"
+    assert json.loads(docs.with_suffix(".json").read_text()) == {"tables": 1}

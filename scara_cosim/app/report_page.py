@@ -9,7 +9,7 @@ from analysis.forensics import forensics_blocks
 from analysis import analysis_blocks, sampled_blocks
 from scara_cosim.tune import tune_blocks
 from scara_cosim.control import is_import_path
-from scara_cosim.sim import write_json
+from scara_cosim.sim import write_atomic, write_json
 from scara_cosim.report import Figure, Heading, Table, Text, sweep_blocks, to_html, to_markdown
 from scara_cosim.study import PAPER_LABELS, PAPER_TABLE1, QUICK_SCALE
 
@@ -301,7 +301,8 @@ def write_report(rep: StudyResults, docs: Path | None = None) -> dict[str, Path]
     files = {"report_md": md, "report_html": page}
     if docs is not None:
         docs = Path(docs)
-        docs.write_text(docs_page(data), encoding="utf-8")
+        text = docs_page(data)  # written as the JSON beside it: whole, its folder made
+        write_atomic(docs, lambda f: f.write(text))
         stored = write_json(docs.with_suffix(".json"), data)
         files.update(docs=docs, docs_data=stored)
     return files
