@@ -337,3 +337,16 @@ def test_reproduce_docs_in_a_folder_not_made_yet_is_written_at_the_end(tmp_path,
     files = report_page.write_report(SimpleNamespace(out=tmp_path), docs)
     assert files["docs"] == docs and docs.read_text() == "# results\n"
     assert json.loads(docs.with_suffix(".json").read_text()) == {"tables": 1}
+
+
+def test_a_tune_spec_whose_success_sweep_cannot_fit_in_memory_is_refused(tmp_path):
+    (tmp_path / "long.toml").write_text('name = "long"\ncontrollers = ["pd"]\nsamples = 2\n'
+                                        'seed = 1\nt_end = 1.0e7\n', encoding="utf-8")
+    (tmp_path / "tune.toml").write_text(
+        'name = "t"\ncontrollers = ["pd"]\nbudget = 1\nseed = 3\n[gains.pd.kp]\nlow = 10.0\n'
+        f'high = 400.0\n[constraints]\nsuccess = {{ spec = "{tmp_path / "long.toml"}", '
+        'p = 0.5 }\n', encoding="utf-8")
+    code, err = _guarded_cli("tune", tmp_path / "tune.toml", "--out", tmp_path / "o",
+                             "--workers", "2", cwd=tmp_path)
+    assert code == 2 and "constraints.success.spec's t_end = 1e+07 with dt = 0.001 is 1e+10 " \
+        "steps each, 2 runs at once" in _refusal(err, "tune")

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from .arguments import add_cluster_flags, count
+from .arguments import add_cluster_flags, check_log_memory, count
 
 __all__ = ["add_tune_parser", "run_tune_command"]
 
@@ -33,6 +33,14 @@ def run_tune_command(parser: argparse.ArgumentParser, args: argparse.Namespace) 
 
     try:
         spec = load_tune_spec(args.spec)
+    except TuneSpecError as exc:
+        parser.error(str(exc))
+    if spec.success is not None and args.scheduler is None:  # its sweep's runs, per worker
+        sweep = spec.success[0]
+        check_log_memory(parser, f"{args.spec}: constraints.success.spec's t_end = "
+                         f"{sweep.t_end:g} with dt = {min(sweep.dts):g}", sweep.t_end,
+                         min(sweep.dts), args.workers)
+    try:
         data = run_tuning(spec, args.out, workers=args.workers, scheduler=args.scheduler,
                           resume=args.resume, budget=args.budget,
                           fmu=getattr(args, "fmu", None))
