@@ -349,11 +349,22 @@ def _cmd_robustness(parser, args) -> int:
 
     out = writable_dir(parser, args.out)
     searches = _search(args, _study(parser, args))
+    # every search that ended is written, beside an entry for each one that did not
     write_json(out / "robustness.json", {n: s.to_dict() for n, s in searches.items()})
+    failed = {}
     for n, s in searches.items():
+        if s.status != "ok":
+            failed[n] = f" failed: {s.reason}"
+            continue
         print(f"{n}: tolerated FP {s.fp_tolerated} (first failing {s.fp_failed}); "
               f"paper {s.paper_fp}")
-    return 0
+        # a run ended by the controller's own error (not a divergence) is a failure
+        own = next((e.why for e in s.evaluations if e.status == "error"), None)
+        if own is not None:
+            failed[n] = f": {own}"
+    for n, why in failed.items():
+        print(f"scara-cosim: the FP search of {n}{why}", file=sys.stderr)
+    return 1 if failed else 0
 
 
 def _study(parser, args):

@@ -54,11 +54,14 @@ def _run_fp_search(rep: StudyResults, engine: Engine, fmu: str, bar: ProgressFac
                    tol: float, criterion: ToleranceCriterion, drawer: Drawer) -> None:
     """The largest tolerated FP per controller: robustness.json and its figure."""
     exp2 = experiment(2, rep.quick)
-    rep.searches = search_all(rep.specs, engine=engine, tol=tol, fmu=fmu,
-                              criterion=criterion, t_perturb=exp2.t_perturb, t_end=exp2.t_end,
-                              progress=bar("FP search", "searches"), loop=rep.loop)
+    found = search_all(rep.specs, engine=engine, tol=tol, fmu=fmu,
+                       criterion=criterion, t_perturb=exp2.t_perturb, t_end=exp2.t_end,
+                       progress=bar("FP search", "searches"), loop=rep.loop)
     rep.files["robustness"] = write_json(rep.out / "robustness.json",
-                                         {k: s.to_dict() for k, s in rep.searches.items()})
+                                         {k: s.to_dict() for k, s in found.items()})
+    # a search that did not end is in robustness.json and the report's text, not the tables
+    rep.searches = {k: s for k, s in found.items() if s.status == "ok"}
+    rep.failed_searches = {k: s.reason for k, s in found.items() if s.status != "ok"}
     rep.files["fp_search"] = rep.out / "fp_search.png"
     drawer.submit(plot_fp_search, rep.searches, rep.files["fp_search"], rep.labels)
 

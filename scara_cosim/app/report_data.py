@@ -124,6 +124,7 @@ def collect_report_data(rep: StudyResults) -> dict:
         "table1": {k: _run(r) for k, r in rep.table1.items()},
         "experiment2": {k: _run(r) for k, r in rep.experiment2.items()},
         "searches": {k: _search(s) for k, s in rep.searches.items()},
+        "failed_searches": dict(rep.failed_searches),
         "probes": [{"key": p.key, "baseline": p.baseline, "what": p.what,
                     "difference": p.difference.name, "run": _run(r)}
                    for p, r in rep.probe_results.values()],

@@ -181,6 +181,9 @@ def _robustness(data: Mapping, folder: Path) -> list:
             "simulates only the second half.")
     notes = [Text(f"{spec['label']}: {data['searches'][spec['key']]['note']}.")
              for spec in data["specs"] if data["searches"].get(spec["key"], {}).get("note")]
+    failed = data.get("failed_searches", {})  # stored runs from before it was recorded
+    notes += [Text(f"{spec['label']}: its FP search did not end ({failed[spec['key']]}); the "
+                   "table has no row for it.") for spec in data["specs"] if spec["key"] in failed]
     return [
         Heading("Robustness: the largest tolerated FP"),
         Text(text),

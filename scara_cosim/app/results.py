@@ -30,7 +30,9 @@ class StudyResults:
     table1, experiment2 : dict
         Key to :class:`RunResult` of experiments 1 and 2.
     searches : dict
-        Key to :class:`FpSearchResult`.
+        Key to :class:`FpSearchResult`, for the searches that ended.
+    failed_searches : dict
+        Key to why its search did not end (:class:`~scara_cosim.study.FailedSearch`).
     probe_results : dict
         Probe key to ``(Probe, RunResult)``.
     uncertainty : UncertaintyStudy or None
@@ -56,6 +58,7 @@ class StudyResults:
     table1: dict[str, RunResult] = dataclasses.field(default_factory=dict)
     experiment2: dict[str, RunResult] = dataclasses.field(default_factory=dict)
     searches: dict[str, FpSearchResult] = dataclasses.field(default_factory=dict)
+    failed_searches: dict[str, str] = dataclasses.field(default_factory=dict)
     probe_results: dict[str, tuple[Probe, RunResult]] = dataclasses.field(default_factory=dict)
     uncertainty: UncertaintyStudy | None = None
     analysis: dict = dataclasses.field(default_factory=dict)

@@ -9,7 +9,7 @@ from collections.abc import Callable, Iterable, Mapping
 
 import numpy as np
 
-from scara_cosim.control import Controller
+from scara_cosim.control import Controller, ControllerError
 from scara_cosim.engine import Engine, TaskFailed, engine_for
 from scara_cosim.fmi import Plant
 from scara_cosim.model import (PlantParameters, fp_ceiling, fp_ceiling_at, inertia_determinant,
@@ -26,6 +26,7 @@ __all__ = [
     "ToleranceCriterion",
     "Evaluation",
     "FpSearchResult",
+    "FailedSearch",
     "trajectory_ceiling",
     "search_fp",
     "search_all",
@@ -141,6 +142,8 @@ class FpSearchResult:
     note : str
         What the search did differently, once: "" or why it simulated every candidate
         from t = 0 (a controller FMU that cannot get and set its state).
+    status : str
+        "ok": the search ended (:class:`FailedSearch` is one that did not).
     """
 
     controller: str
@@ -160,12 +163,36 @@ class FpSearchResult:
     criterion: ToleranceCriterion
     loop: str = "python"
     note: str = ""
+    status: str = "ok"
 
     def to_dict(self) -> dict:
         """JSON-ready mapping (robustness.json entry)."""
         out = dataclasses.asdict(self)
         out["evaluations"] = [dataclasses.asdict(e) for e in self.evaluations]
         return out
+
+
+@dataclasses.dataclass(frozen=True)
+class FailedSearch:
+    """A controller's FP search that did not end, and why: the worker processes running it
+    died (a controller FMU that ends its host), or the search raised. The other
+    controllers' searches are kept beside it.
+
+    Attributes
+    ----------
+    controller : str
+    reason : str
+    status : str
+        Always "error".
+    """
+
+    controller: str
+    reason: str
+    status: str = "error"
+
+    def to_dict(self) -> dict:
+        """JSON-ready mapping (robustness.json entry)."""
+        return dataclasses.asdict(self)
 
 
 class _Search:
@@ -328,17 +355,31 @@ def _locate(search: _Search, nominal: Evaluation, lo: float, hi: float, tol: flo
     return a, b, monotone
 
 
-def _search_on_worker(job: tuple, fmu, controller_fmus) -> FpSearchResult:
-    """The engine's task: one controller's search on a plant of the worker's FMU copy."""
+def _search_on_worker(job: tuple, fmu, controller_fmus) -> FpSearchResult | FailedSearch:
+    """The engine's task: one controller's search on a plant of the worker's FMU copy; a
+    search that raises is a :class:`FailedSearch` (deterministic: no retry would help),
+    so that it costs its own result alone."""
     name, kwargs = job
-    return search_fp(name, **kwargs, fmu=fmu.context().fmu,
-                     located=located_controller(controller_fmus, name))
+    try:
+        return search_fp(name, **kwargs, fmu=fmu.context().fmu,
+                         located=located_controller(controller_fmus, name))
+    except ControllerError:  # a worker that cannot import the controller: a usage error
+        raise
+    except Exception as exc:
+        text = (str(exc).strip().splitlines() or [""])[0]
+        return FailedSearch(name, f"the search raised {type(exc).__name__}"
+                            + (f": {text}" if text else ""))
+
+
+def _lost_search(job: tuple, reason: str) -> FailedSearch:
+    """The result of a search whose every worker died."""
+    return FailedSearch(job[0], reason)
 
 
 def search_all(controllers: Iterable, *, workers: int = 2,
                progress: Callable[[int, int], None] | None = None,
                engine: Engine | None = None, scheduler: str | None = None,
-               **kwargs) -> dict[str, FpSearchResult]:
+               **kwargs) -> dict[str, FpSearchResult | FailedSearch]:
     """:func:`search_fp` for several controllers, one engine task each.
 
     ``controllers`` holds registry names, import paths ``package.module:ClassName`` or
@@ -347,7 +388,9 @@ def search_all(controllers: Iterable, *, workers: int = 2,
     keyword arguments go to :func:`search_fp` (its ``fmu`` is the FMU the
     workers receive a copy of). ``workers``, ``engine`` and ``scheduler`` choose where the
     searches run, as for :func:`~scara_cosim.study.experiments.run_tasks`;
-    ``progress(done, total)`` is called as each search ends.
+    ``progress(done, total)`` is called as each search ends. A search that raised, or
+    whose worker processes all died, is a :class:`FailedSearch` (``status`` "error") and
+    the others go on.
     """
     specs = [as_spec(c) for c in controllers]
     fmu = task_fmu([kwargs.pop("fmu", None)])
@@ -356,7 +399,7 @@ def search_all(controllers: Iterable, *, workers: int = 2,
         try:
             results = running.map(_search_on_worker, jobs, running.register_fmu(fmu),
                                   ship_controller_fmus(running, (s.controller for s in specs)),
-                                  progress=progress)
+                                  progress=progress, lost=_lost_search)
         except TaskFailed as exc:  # name the controller, not the task's number
             subject = f"the FP search of {specs[exc.index].key}"
             raise TaskFailed(exc.index, exc.reason, subject) from exc

@@ -1,0 +1,43 @@
+"""A study with one failing controller writes what the others finished: `robustness` beside an FMU that aborts its worker."""
+
+import json
+import os
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from scara_cosim.study import experiment, search_fp
+
+ROOT = Path(__file__).resolve().parents[1]
+DIED = (r"the worker process running it died \d+ times \(the controller or the plant ended "
+        r"the process; nothing of the run was kept\)")
+
+
+def _command(*argv, timeout=600):
+    return subprocess.run([sys.executable, "-m", "scara_cosim.app.cli", *argv],
+                          capture_output=True, text=True, timeout=timeout,
+                          env={**os.environ,
+                               "PYTHONPATH": f"{ROOT}{os.pathsep}{ROOT / 'tests'}"})
+
+
+def test_robustness_beside_an_fmu_that_aborts_keeps_pds_search(controller_fmus, tmp_path):
+    crash = str(controller_fmus("crash"))  # abort() in its worker process
+    out = tmp_path / "out"
+    done = _command("robustness", "--quick", "--quiet", "--workers", "2",
+                    "--controllers", f"pd,{crash}", "--out", str(out))
+    assert done.returncode == 1 and "Traceback" not in done.stderr
+    (line,) = done.stderr.splitlines()
+    assert re.fullmatch(f"scara-cosim: the FP search of {re.escape(crash)} failed: {DIED}", line)
+    found = json.loads((out / "robustness.json").read_text())
+    assert list(found) == ["pd", crash]
+    assert found[crash]["status"] == "error" and re.fullmatch(DIED, found[crash]["reason"])
+    # pd's entry is the search of pd alone, in this process
+    two = experiment(2, quick=True)
+    alone = search_fp("pd", t_perturb=two.t_perturb, t_end=two.t_end).to_dict()
+    kept = found["pd"]
+    assert kept["status"] == "ok"
+    for name in ("fp_tolerated", "fp_failed", "evaluations", "steps_simulated"):
+        assert kept[name] == json.loads(json.dumps(alone[name])), name
