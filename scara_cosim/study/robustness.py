@@ -76,7 +76,9 @@ class ToleranceCriterion:
         norm = log.error_norm[after]
         max_error = float(norm.max()) if norm.size else math.nan
         if result.status != "ok":
-            return False, f"run diverged at t={result.t_fail}: {result.reason}", max_error
+            # "error": the controller's (or a plant call's) own failure, not the dynamics
+            what = "failed" if result.status == "error" else "diverged"
+            return False, f"run {what} at t={result.t_fail}: {result.reason}", max_error
         if not (np.all(np.isfinite(log.outputs)) and np.all(np.isfinite(log.torque))):
             return False, "non-finite state or torque", max_error
         params = nominal_parameters() if params is None else params
@@ -195,45 +197,65 @@ class FailedSearch:
         return dataclasses.asdict(self)
 
 
+def _do_steps(result: RunResult) -> int:
+    """doStep calls a run made from t = 0: a complete run logs its last sample without a
+    step after it; a failed one stops at the sample whose step (or check) failed."""
+    return len(result.log) - (1 if result.status == "ok" else 0)
+
+
 class _Search:
     """A master paused at the perturbation time, replayed for each candidate FP.
 
     When the master cannot snapshot its controller (a controller FMU without
-    get/set state), each candidate is simulated from t = 0 instead, the same steps.
+    get/set state), each candidate is simulated from t = 0 instead, the same steps:
+    [0, t_perturb] at FP = 1, then FP set, as a restored snapshot has it. A run that
+    failed before the perturbation (``early``) is every candidate's result: FP acts on
+    nothing before t_perturb.
     """
 
-    def __init__(self, master: Master, t_perturb: float, criterion: ToleranceCriterion):
+    def __init__(self, master: Master, t_perturb: float, criterion: ToleranceCriterion,
+                 early: RunResult | None = None):
         self.master, self.t_perturb, self.criterion = master, t_perturb, criterion
         self.k_perturb = int(round(t_perturb / master.dt))
-        self.snap = master.snapshot() if master.can_snapshot else None
+        self.early = early
+        self.snap = master.snapshot() if master.can_snapshot and early is None else None
         self.evaluations: list[Evaluation] = []
-        self.steps = 0
+        # doStep calls made so far: the run to the perturbation time (or to its failure)
+        self.steps = self.k_perturb if early is None else _do_steps(early)
 
     @property
     def note(self) -> str:
         """Why the candidates were simulated from t = 0, or ""."""
-        if self.snap is not None:
+        if self.snap is not None or self.early is not None:
             return ""
         return (f"controller FMU {self.master.controller.name} cannot get and set its state "
                 "(canGetAndSetFMUstate is false): every candidate FP was simulated from t = 0")
 
     def _from_start(self, fp: float) -> None:
         m, bound = self.master, self.master.divergence_bound
-        m.start(fp=fp, t_perturb=self.t_perturb)
-        m.run_until(self.t_perturb)
-        m.divergence_bound = self.criterion.tolerated_error
-        m.run_until()
+        m.start(fp=1.0, t_perturb=self.t_perturb)
+        if m.run_until(self.t_perturb):
+            # FP set at t_perturb as a restore sets it: the step that ends there is made
+            # (and checked) at FP = 1 on both paths
+            m.plant.set_values({"FP": float(fp)})
+            m.fp = float(fp)
+            m.divergence_bound = self.criterion.tolerated_error
+            m.run_until()
         m.divergence_bound = bound
 
     def run(self, fp: float) -> tuple[Evaluation, RunResult]:
         m = self.master
-        if self.snap is None:
+        if self.early is not None:
+            res = self.early
+        elif self.snap is None:
             self._from_start(fp)
+            res = m.result()
+            self.steps += _do_steps(res)
         else:
             m.restore(self.snap, fp=fp, divergence_bound=self.criterion.tolerated_error)
             m.run_until()
-        res = m.result()
-        self.steps += len(res.log) - (self.k_perturb if self.snap is None else self.snap.k)
+            res = m.result()
+            self.steps += _do_steps(res) - self.snap.k
         ok, why, err = self.criterion.judge(res, self.t_perturb)
         ev = Evaluation(float(fp), ok, why, res.status, res.t_fail, err)
         self.evaluations.append(ev)
@@ -303,8 +325,10 @@ def search_fp(controller: str, *, criterion: ToleranceCriterion | None = None,
                     plant=Plant(fmu), loop=loop)
     try:
         master.start(fp=1.0, t_perturb=t_perturb)
-        master.run_until(t_perturb)
-        search = _Search(master, t_perturb, criterion)
+        # a run that fails before the perturbation (the controller's own error, a NaN
+        # torque) is the search's one result, reported as the run reports it
+        early = None if master.run_until(t_perturb) else master.result()
+        search = _Search(master, t_perturb, criterion, early)
         nominal_ev, nominal = search.run(1.0)
         traj_ceiling, ref_ceiling = _ceilings(master, nominal, t_perturb)
         hi = traj_ceiling if fp_max is None else float(fp_max)
@@ -317,7 +341,7 @@ def search_fp(controller: str, *, criterion: ToleranceCriterion | None = None,
             paper_fp=None if gains or saturate else PAPER_FP_TOLERATED.get(controller),
             monotone=monotone,
             evaluations=tuple(search.evaluations), wall_time=time.perf_counter() - wall,
-            steps_simulated=search.steps + search.k_perturb,
+            steps_simulated=search.steps,
             steps_saved=0 if search.snap is None else
             search.k_perturb * (len(search.evaluations) - 1), criterion=criterion,
             loop=master.loop, note=search.note)
