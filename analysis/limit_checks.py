@@ -23,6 +23,7 @@ from .linearisation import LinearisationPoint
 from .numbers import finite_or_none
 from .sampled_analysis import DT_RANGE, loop_blocks
 from .sampled_data import LoopBlocks, spectral_radius
+from .tasks import FailedTask
 
 __all__ = ["DT_FACTORS", "FP_FACTORS", "CEILING_FRACTIONS", "CheckRun", "Observation",
            "observe", "ObservedLimit", "dt_grid", "fp_grid", "observed_limit", "COULOMB",
@@ -244,6 +245,7 @@ class LimitChecks:
     t_end: float
     without_friction: dict[tuple[str, str], Observation] = dataclasses.field(
         default_factory=dict)
+    failed: dict[str, str] = dataclasses.field(default_factory=dict)
 
     @property
     def steps(self) -> int:
@@ -271,9 +273,17 @@ def check_limits(specs: Sequence[ControllerSpec], points: Sequence[Linearisation
                  for dt in dt_grid(found.dt_limit.limit, DT_RANGE[1])]
         runs += [CheckRun(spec, "fp", fp, t_end, run_dt, fp, points, loop)
                  for fp in fp_grid(fp_limits[spec.key].limit, ceiling)]
+    observed = mapper(observe, runs)
+    # a spec with a failed run (its worker died) is left out of the checks, with why
+    failed: dict[str, str] = {}
+    for run, obs in zip(runs, observed):
+        if isinstance(obs, FailedTask):
+            failed.setdefault(run.spec.key, obs.reason)
+    specs = [s for s in specs if s.key not in failed]
     by = {(q, s.key): [] for q in ("dt", "fp") for s in specs}
-    for run, obs in zip(runs, mapper(observe, runs)):
-        by[run.quantity, run.spec.key].append((run, obs))
+    for run, obs in zip(runs, observed):
+        if run.spec.key not in failed:
+            by[run.quantity, run.spec.key].append((run, obs))
     limits = {where: observed_limit([o for _, o in found]) for where, found in by.items()}
     predicted = {("dt", s.key): nominal[s.key].dt_limit.limit for s in specs}
     predicted |= {("fp", s.key): fp_limits[s.key].limit for s in specs}
@@ -285,4 +295,5 @@ def check_limits(specs: Sequence[ControllerSpec], points: Sequence[Linearisation
     second = mapper(observe, [without_coulomb(r) for r in suspects.values()])
     return LimitChecks({s.key: limits["dt", s.key] for s in specs},
                        {s.key: limits["fp", s.key] for s in specs}, float(t_end),
-                       dict(zip(suspects, second)))
+                       {w: o for w, o in zip(suspects, second) if not isinstance(o, FailedTask)},
+                       failed)

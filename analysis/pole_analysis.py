@@ -43,6 +43,8 @@ def _load_robustness(out_dir: Path, robustness) -> Mapping | None:
 
 def _plot(out: Path, nominal: Mapping, sweeps: Mapping, limits: Mapping,
           drawer: Drawer) -> dict[str, Path]:
+    if not nominal:  # every controller left out: no poles to draw
+        return {}
     files = {"pole_map": out / "pole_map.png", "pole_migration": out / "pole_migration.png",
              "max_real_vs_fp": out / "max_real_vs_fp.png"}
     drawer.submit(pole_figures.plot_pole_maps, nominal, files["pole_map"])
@@ -52,8 +54,11 @@ def _plot(out: Path, nominal: Mapping, sweeps: Mapping, limits: Mapping,
 
 
 def _differencing(results: Sequence[ControllerPoles]) -> dict:
-    """The finite-difference settings the poles were computed with, read from the poles."""
+    """The finite-difference settings the poles were computed with, read from the poles
+    (None when no loop was analysed: no poles, no settings to report)."""
     used = {(cp.eps, cp.richardson) for cp in results}
+    if not used:
+        return {"eps": None, "richardson": None}
     if len(used) != 1:
         raise ValueError(f"the poles mix finite-difference settings {sorted(used)}")
     eps, richardson = used.pop()
@@ -135,6 +140,7 @@ def write_analysis(out_dir: str | Path, quick: bool = False,
     fps = np.linspace(1.0, ceiling - 0.01, size["n_fp"])
     mapper = mapper or in_place(fmu)
     loops = analyse_loops(specs, points, fps, size["tol"], mapper)
+    specs = [s for s in specs if s.key not in loops.failed]  # the others go on
     limits = loops.limits
     td = time_domain_limits(_load_robustness(out, robustness))
     table = fp_table(limits, td, {s.key: PAPER_FP_TOLERATED.get(s.controller) if s.paper
@@ -172,6 +178,7 @@ def _poles_content(points, ceiling: float, loops, table, not_analysed: Mapping,
                      for n, sw in sweeps.items()},
         "fp_table": [_fp_table_entry(r, limits[r.controller]) for r in table],
         "not_analysed": dict(not_analysed),
+        "failed": dict(loops.failed),
         "settings": {**settings,
                      **_differencing([*nominal.values(), *(cp for sw in sweeps.values()
                                                            for cp in sw.poles)])},
@@ -223,6 +230,8 @@ def analysis_blocks(data: Mapping, labels: Mapping[str, str] | None = None) -> l
     ``analysis.md`` and the reproduction report both render these blocks.
     """
     labels = labels or {}
+    if not data["nominal"]:
+        return _nothing_analysed(data, labels)
     paper, designed = data["surface"]["paper"], data["surface"]["designed"]
     verdict = "meet" if paper["condition_met"] else "do **not** meet"
     poles = tuple(
@@ -273,6 +282,21 @@ def analysis_blocks(data: Mapping, labels: Mapping[str, str] | None = None) -> l
              "time-domain criterion may still tolerate the FP, since the saturating reaching "
              "law and the moving reference are outside the linearisation."),
         Table(("controller", "linear limit", "time-domain largest tolerated", "paper"), limits),
-        *(Text(f"Not analysed: {labels.get(k, k)}: {why}.")
-          for k, why in data.get("not_analysed", {}).items()),
+        *_left_out(data, labels),
     ]
+
+
+def _left_out(data: Mapping, labels: Mapping[str, str]) -> list:
+    return ([Text(f"Not analysed: {labels.get(k, k)}: {why}.")
+             for k, why in data.get("not_analysed", {}).items()]
+            + [Text(f"Failed: {labels.get(k, k)}: its analysis failed ({why}); the other "
+                    "controllers' analyses are complete.")
+               for k, why in data.get("failed", {}).items()])
+
+
+def _nothing_analysed(data: Mapping, labels: Mapping[str, str]) -> list:
+    """The section when the study's controllers were all left out: what and why, no tables."""
+    return [Heading("Linear analysis: sliding surface and frozen-time poles"),
+            Text("The linear analysis left out every controller of this study, so it has no "
+                 "poles, FP limits or figures to show:"),
+            *_left_out(data, labels)]

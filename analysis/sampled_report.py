@@ -209,6 +209,10 @@ def sampled_blocks(data: Mapping, labels: Mapping[str, str] | None = None,
     (and, for the continuous slowest poles beside the sampled ones, poles.json's
     ``nominal``)."""
     labels, continuous = labels or {}, continuous or {}
+    if not data["limit_table"]:  # every controller left out (the section above says why)
+        return [Heading("Margins and the sample time"),
+                Text("No controller of this study is in the linear analysis, so no sampled "
+                     "loop was analysed or checked.")]
     run_dt = data["dts"][0]
     ceiling = data["settings"]["fp_ceiling"]
     top = f"{data['settings']['dt_range'][1]:g} s"
@@ -226,6 +230,8 @@ def sampled_blocks(data: Mapping, labels: Mapping[str, str] | None = None,
                   for k, e in data["nominal"].items())
     why = [Text(f"**{labels.get(r['controller'], r['controller'])}**: " + "; ".join(r["why"])
                 + ".") for r in data["limit_table"] if r["why"]]
+    why += [Text(f"Failed: {labels.get(k, k)}: {reason}; left out of this section.")
+            for k, reason in data.get("failed", {}).items()]
     return [
         Heading("Margins and the sample time"),
         Text("The master holds each torque over the step (zero-order hold) and steps the "

@@ -56,13 +56,16 @@ def write_sampled(out: Path, specs: Sequence[ControllerSpec],
     analyses = analyse_sampled_loops(specs, points, fps,
                                      margin_fps(fps, MARGIN_FP_COUNT[bool(quick)]), dts, tol,
                                      mapper)
+    specs = [s for s in specs if s.key not in analyses.failed]
     checks = check_limits(specs, points, analyses.nominal, analyses.fp_limits, dts[0], ceiling,
                           experiment(1, quick).t_end, mapper, loop)
+    specs = [s for s in specs if s.key not in checks.failed]
     searched = searched or {}
     rows = [limit_row(s.key, analyses, checks, continuous.get(s.key), searched.get(s.key),
                       dts[0]) for s in specs]
     data = sampled_entry(analyses, checks, dts, rows, ceiling)
+    data["failed"] = {**analyses.failed, **checks.failed}
     data["settings"].update({"quick": bool(quick), "n_margin_fp": MARGIN_FP_COUNT[bool(quick)]})
-    files = _figures(out, analyses, dts[0], drawer)
+    files = _figures(out, analyses, dts[0], drawer) if specs else {}
     files["sampled"] = write_json(out / "sampled.json", data)
     return data, files

@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Callable, Sequence
 
+from scara_cosim.control import ControllerError
 from scara_cosim.engine import Engine
 from scara_cosim.model import nominal_parameters
 from scara_cosim.study import ControllerSpec
@@ -14,21 +15,51 @@ from .linearisation import ControllerPoles, LinearisationPoint, controller_poles
 from .sampled_analysis import SampledResult, analyse_sampled, sampled_fp_limit
 from .sampled_data import Limit
 
-__all__ = ["Mapper", "in_place", "engine_mapper", "PolesAt", "LimitSearch", "poles_at", "limit_of",
+__all__ = ["Mapper", "FailedTask", "in_place", "engine_mapper", "PolesAt", "LimitSearch", "poles_at", "limit_of",
            "LoopAnalyses", "analyse_loops", "SampledAt", "SampledLimitSearch", "sampled_at",
            "sampled_limit_of", "SampledAnalyses", "analyse_sampled_loops"]
 
 #: ``mapper(function, items)`` returns ``[function(item, fmu) for item in items]`` in
-#: order, wherever it runs them; ``fmu`` is the FMU's path where each one runs.
+#: order, wherever it runs them; ``fmu`` is the FMU's path where each one runs. An item
+#: that raised, or whose worker processes all died, is a :class:`FailedTask` in the list.
 Mapper = Callable[[Callable, Sequence], list]
+
+
+@dataclasses.dataclass(frozen=True)
+class FailedTask:
+    """What a mapper returns for an item that raised or whose workers died: why."""
+
+    reason: str
+
+
+def _attempt(function: Callable, item, fmu: str):
+    """``function(item, fmu)``, or the :class:`FailedTask` of what it raised: one loop's
+    failure (a controller's bug) costs that loop alone. A controller the process cannot
+    import is a usage error, raised as it is."""
+    try:
+        return function(item, fmu)
+    except ControllerError:
+        raise
+    except Exception as exc:
+        text = (str(exc).strip().splitlines() or [""])[0]
+        return FailedTask(f"{type(exc).__name__}" + (f": {text}" if text else ""))
 
 
 def in_place(fmu: str) -> Mapper:
     """The mapper that runs every item here, in order, on ``fmu``."""
     def mapper(function: Callable, items: Sequence) -> list:
-        return [function(item, fmu) for item in items]
+        return [_attempt(function, item, fmu) for item in items]
 
     return mapper
+
+
+def _failures(tasks: Sequence, found: Sequence) -> dict[str, str]:
+    """Spec key to the first reason among ``tasks`` (each with a ``spec``) that failed."""
+    failed: dict[str, str] = {}
+    for task, result in zip(tasks, found):
+        if isinstance(result, FailedTask):
+            failed.setdefault(task.spec.key, result.reason)
+    return failed
 
 
 @dataclasses.dataclass(frozen=True)
@@ -64,11 +95,13 @@ def limit_of(task: LimitSearch, fmu: str) -> StabilityLimit:
 
 @dataclasses.dataclass(frozen=True)
 class LoopAnalyses:
-    """By spec key: poles on the nominal plant, the FP sweep, the linear limit."""
+    """By spec key: poles on the nominal plant, the FP sweep, the linear limit; and why
+    each loop left out of them failed."""
 
     nominal: dict[str, ControllerPoles]
     sweeps: dict[str, FpSweep]
     limits: dict[str, StabilityLimit]
+    failed: dict[str, str] = dataclasses.field(default_factory=dict)
 
 
 def analyse_loops(specs: Sequence[ControllerSpec], points: Sequence[LinearisationPoint],
@@ -77,19 +110,27 @@ def analyse_loops(specs: Sequence[ControllerSpec], points: Sequence[Linearisatio
 
     The first wave is every (loop, FP) pair, the nominal FP among them (computed once
     when the grid holds it); the second, each loop's bisection, which needs its sweep.
-    The results are those of computing each loop alone, in any order.
+    The results are those of computing each loop alone, in any order. A loop with a
+    failed task is left out of every result, its reason in ``failed``.
     """
     points = tuple(points)
     fps = tuple(float(f) for f in fps)
     nominal_fp = float(nominal_parameters().FP)
     grid = fps if nominal_fp in fps else (nominal_fp, *fps)
     first = [PolesAt(spec, fp, points) for spec in specs for fp in grid]
-    poles = iter(mapper(poles_at, first))
+    found_poles = mapper(poles_at, first)
+    failed = _failures(first, found_poles)
+    poles = iter(found_poles)
     by_fp = {spec.key: dict(zip(grid, poles)) for spec in specs}
-    sweeps = {k: FpSweep(k, fps, tuple(found[f] for f in fps)) for k, found in by_fp.items()}
+    specs = [s for s in specs if s.key not in failed]
+    sweeps = {s.key: FpSweep(s.key, fps, tuple(by_fp[s.key][f] for f in fps)) for s in specs}
     second = [LimitSearch(spec, sweeps[spec.key], points, tol) for spec in specs]
-    limits = dict(zip((s.key for s in specs), mapper(limit_of, second)))
-    return LoopAnalyses({k: found[nominal_fp] for k, found in by_fp.items()}, sweeps, limits)
+    found_limits = mapper(limit_of, second)
+    failed.update(_failures(second, found_limits))
+    keys = [s.key for s in specs if s.key not in failed]
+    limits = {s.key: lim for s, lim in zip(specs, found_limits) if s.key not in failed}
+    return LoopAnalyses({k: by_fp[k][nominal_fp] for k in keys},
+                        {k: sweeps[k] for k in keys}, limits, failed)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -140,6 +181,7 @@ class SampledAnalyses:
     nominal: dict[str, SampledResult]
     sweeps: dict[str, tuple[SampledResult, ...]]
     fp_limits: dict[str, Limit]
+    failed: dict[str, str] = dataclasses.field(default_factory=dict)
 
 
 def analyse_sampled_loops(specs: Sequence[ControllerSpec], points: Sequence[LinearisationPoint],
@@ -150,7 +192,8 @@ def analyse_sampled_loops(specs: Sequence[ControllerSpec], points: Sequence[Line
     The first wave is every (loop, FP) pair of ``fps`` and the nominal FP: the nominal
     one at every dt of ``dts``, with margins and the dt limit (it stands in the sweep for
     the nominal FP), the others at ``dts[0]``, with margins where FP is in
-    ``margin_fps``; the second, each loop's FP limit at ``dts[0]``.
+    ``margin_fps``; the second, each loop's FP limit at ``dts[0]``. A loop with a failed
+    task is left out, its reason in ``failed``.
     """
     points, dts = tuple(points), tuple(float(d) for d in dts)
     fps, margin_fps = tuple(float(f) for f in fps), {float(f) for f in margin_fps}
@@ -158,28 +201,40 @@ def analyse_sampled_loops(specs: Sequence[ControllerSpec], points: Sequence[Line
     first = [SampledAt(spec, nominal_fp, points, dts, True, True) for spec in specs]
     first += [SampledAt(spec, fp, points, dts[:1], fp in margin_fps, False)
               for spec in specs for fp in fps if fp != nominal_fp]
-    found = iter(mapper(sampled_at, first))
+    results = mapper(sampled_at, first)
+    failed = _failures(first, results)
+    found = iter(results)
     nominal = {spec.key: next(found) for spec in specs}
     # the nominal FP's entry of a sweep is the nominal result (margins included)
     sweeps = {spec.key: tuple(nominal[spec.key] if fp == nominal_fp else next(found)
                               for fp in fps) for spec in specs}
+    specs = [s for s in specs if s.key not in failed]
     second = [SampledLimitSearch(spec, points, dts[0], fps,
                                  tuple(r.at[0].radius for r in sweeps[spec.key]), tol)
               for spec in specs]
-    limits = dict(zip((s.key for s in specs), mapper(sampled_limit_of, second)))
-    return SampledAnalyses(nominal, sweeps, limits)
+    found_limits = mapper(sampled_limit_of, second)
+    failed.update(_failures(second, found_limits))
+    keys = [s.key for s in specs if s.key not in failed]
+    limits = {s.key: lim for s, lim in zip(specs, found_limits) if s.key not in failed}
+    return SampledAnalyses({k: nominal[k] for k in keys}, {k: sweeps[k] for k in keys},
+                           limits, failed)
 
 
 def _on_worker(item, handle, function: Callable):
-    return function(item, handle.context().fmu)
+    return _attempt(function, item, handle.context().fmu)
+
+
+def _lost(item, reason: str) -> FailedTask:
+    return FailedTask(reason)
 
 
 def engine_mapper(engine: Engine, fmu: str) -> Mapper:
     """A mapper that runs each item as a task on ``engine``, with the FMU copy of the
-    process it lands in (:meth:`~scara_cosim.engine.cluster.Engine.register_fmu`)."""
+    process it lands in (:meth:`~scara_cosim.engine.cluster.Engine.register_fmu`); an item
+    whose every worker died is a :class:`FailedTask`."""
     handle = engine.register_fmu(fmu)
 
     def mapper(function: Callable, items: Sequence) -> list:
-        return engine.map(_on_worker, list(items), handle, function)
+        return engine.map(_on_worker, list(items), handle, function, lost=_lost)
 
     return mapper

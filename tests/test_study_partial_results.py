@@ -1,4 +1,4 @@
-"""A study with one failing controller writes what the others finished: `robustness` beside an FMU that aborts its worker."""
+"""A study with one failing controller writes what the others finished: `robustness` beside an FMU that aborts its worker, `analyse` beside a controller that raises."""
 
 import json
 import os
@@ -9,9 +9,11 @@ from pathlib import Path
 
 import pytest
 
+from analysis import QUICK_SIZES, controller_poles, linearisation_points
 from scara_cosim.study import experiment, search_fp
 
 ROOT = Path(__file__).resolve().parents[1]
+RAISER = "support.custom_controller_example:RaisesAtHalfASecond"
 DIED = (r"the worker process running it died \d+ times \(the controller or the plant ended "
         r"the process; nothing of the run was kept\)")
 
@@ -41,3 +43,23 @@ def test_robustness_beside_an_fmu_that_aborts_keeps_pds_search(controller_fmus, 
     assert kept["status"] == "ok"
     for name in ("fp_tolerated", "fp_failed", "evaluations", "steps_simulated"):
         assert kept[name] == json.loads(json.dumps(alone[name])), name
+
+
+def test_analyse_beside_a_controller_that_raises_keeps_pds_analysis(fmu_path, tmp_path):
+    out = tmp_path / "out"
+    done = _command("analyse", "--quick", "--quiet", "--workers", "1",
+                    "--controllers", f"pd,{RAISER}", "--out", str(out))
+    assert done.returncode == 1 and "Traceback" not in done.stderr
+    assert done.stderr.splitlines() == [
+        f"scara-cosim: the analysis of {RAISER} failed: ZeroDivisionError: gain schedule "
+        "divided by zero"]
+    poles = json.loads((out / "poles.json").read_text())
+    assert poles["failed"] == {RAISER: "ZeroDivisionError: gain schedule divided by zero"}
+    assert list(poles["nominal"]) == ["pd"] and [r["controller"] for r in poles["fp_table"]] == [
+        "pd"]
+    # pd's poles are those of pd's loop linearised here, alone
+    alone = controller_poles("pd", linearisation_points(QUICK_SIZES["n_points"]), fmu=fmu_path)
+    assert poles["nominal"]["pd"]["max_real"] == pytest.approx(alone.max_real, rel=1e-12)
+    sampled = json.loads((out / "sampled.json").read_text())
+    assert [r["controller"] for r in sampled["limit_table"]] == ["pd"]
+    assert f"Failed: {RAISER}: its analysis failed" in (out / "analysis.md").read_text()

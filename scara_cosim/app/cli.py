@@ -398,7 +398,13 @@ def _cmd_analyse(parser, args) -> int:
                               dts=args.dt)
     if not args.quiet:
         print(f"wrote {', '.join(data['files'].values())}")
-    return 0
+        for key, why in data["not_analysed"].items():
+            print(f"left out of the linear analysis: {key}: {why}")
+    # a loop whose analysis failed costs its own results; the others are written
+    failed = {**data["failed"], **data["sampled"]["failed"]}
+    for key, why in failed.items():
+        print(f"scara-cosim: the analysis of {key} failed: {why}", file=sys.stderr)
+    return 1 if failed else 0
 
 
 def _cmd_reproduce(parser, args) -> int:

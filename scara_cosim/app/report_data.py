@@ -57,7 +57,7 @@ def _analysis(data: Mapping) -> dict:
                for k, d in data["nominal"].items()}
     found = {**{k: data[k] for k in ("surface", "points_t", "fp_ceiling", "fp_table",
                                      "settings")}, "nominal": nominal,
-             "not_analysed": data.get("not_analysed", {})}
+             "not_analysed": data.get("not_analysed", {}), "failed": data.get("failed", {})}
     if "sampled" in data:
         found["sampled"] = _sampled(data["sampled"])
     return found
