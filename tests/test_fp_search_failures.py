@@ -83,8 +83,9 @@ def test_steps_simulated_is_the_fmus_own_count_with_and_without_snapshots(
     for variant in ("feedthrough", "nostate"):  # snapshots at t_perturb; every run from 0
         fmu = str(controller_fmus(variant))
         count = tmp_path / f"{variant}.count"
-        code, err, found = _robustness(tmp_path / variant, "--controllers", fmu, env={
-            "SCARA_COSIM_FMU": str(counting_plant), COUNT_FILE_VARIABLE: str(count)})
+        plant = {"SCARA_COSIM_FMU": str(counting_plant), COUNT_FILE_VARIABLE: str(count)}
+        code, err, found = _robustness(tmp_path / variant, "--controllers", fmu, "--tol", "20",
+                                       env=plant)
         assert (code, err) == (0, "")
         searches[variant] = search = found[fmu]
         do_steps, initialisations = read_counts(count)

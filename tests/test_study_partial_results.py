@@ -28,7 +28,7 @@ def _command(*argv, timeout=600):
 def test_robustness_beside_an_fmu_that_aborts_keeps_pds_search(controller_fmus, tmp_path):
     crash = str(controller_fmus("crash"))  # abort() in its worker process
     out = tmp_path / "out"
-    done = _command("robustness", "--quick", "--quiet", "--workers", "2",
+    done = _command("robustness", "--quick", "--quiet", "--workers", "2", "--tol", "20",
                     "--controllers", f"pd,{crash}", "--out", str(out))
     assert done.returncode == 1 and "Traceback" not in done.stderr
     (line,) = done.stderr.splitlines()
@@ -38,7 +38,7 @@ def test_robustness_beside_an_fmu_that_aborts_keeps_pds_search(controller_fmus, 
     assert found[crash]["status"] == "error" and re.fullmatch(DIED, found[crash]["reason"])
     # pd's entry is the search of pd alone, in this process
     two = experiment(2, quick=True)
-    alone = search_fp("pd", t_perturb=two.t_perturb, t_end=two.t_end).to_dict()
+    alone = search_fp("pd", t_perturb=two.t_perturb, t_end=two.t_end, tol=20.0).to_dict()
     kept = found["pd"]
     assert kept["status"] == "ok"
     for name in ("fp_tolerated", "fp_failed", "evaluations", "steps_simulated"):
