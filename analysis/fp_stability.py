@@ -205,14 +205,19 @@ def time_domain_limits(results: Mapping | None = None) -> dict[str, float | None
     -------
     dict or None
         Name to the largest tolerated FP; a name whose search tolerated no FP maps to
-        None, a name that was not searched is absent.
+        None, a name that was not searched is absent, and so is one whose search did not
+        end (status "error": it tolerated nothing, it found nothing).
     """
     if not results:
         return None
     out: dict[str, float | None] = {}
     for name, res in results.items():
-        value = res.get("fp_tolerated") if isinstance(res, Mapping) else getattr(
-            res, "fp_tolerated", None)
+        if isinstance(res, Mapping):
+            status, value = res.get("status", "ok"), res.get("fp_tolerated")
+        else:
+            status, value = getattr(res, "status", "ok"), getattr(res, "fp_tolerated", None)
+        if status != "ok":
+            continue
         out[name] = None if value is None else float(value)
     return out
 

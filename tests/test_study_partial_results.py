@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from analysis import QUICK_SIZES, controller_poles, linearisation_points
+from analysis import QUICK_SIZES, controller_poles, linearisation_points, time_domain_limits
 from scara_cosim.study import experiment, search_fp
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -63,3 +63,11 @@ def test_analyse_beside_a_controller_that_raises_keeps_pds_analysis(fmu_path, tm
     sampled = json.loads((out / "sampled.json").read_text())
     assert [r["controller"] for r in sampled["limit_table"]] == ["pd"]
     assert f"Failed: {RAISER}: its analysis failed" in (out / "analysis.md").read_text()
+
+
+def test_a_search_that_did_not_end_gives_the_analysis_no_time_domain_limit():
+    """robustness.json's entry for a lost search is no "fails at FP = 1" in analyse's table."""
+    lost = {"controller": "x.fmu", "status": "error", "reason": "the worker process died"}
+    found = time_domain_limits({"pd": {"fp_tolerated": 143.4, "status": "ok"}, "x.fmu": lost,
+                                "smcd": {"fp_tolerated": None}})
+    assert found == {"pd": 143.4, "smcd": None}
