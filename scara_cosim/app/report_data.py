@@ -57,7 +57,7 @@ def _analysis(data: Mapping) -> dict:
                for k, d in data["nominal"].items()}
     found = {**{k: data[k] for k in ("surface", "points_t", "fp_ceiling", "fp_table",
                                      "settings")}, "nominal": nominal,
-             "not_analysed": data.get("not_analysed", {})}
+             "not_analysed": data.get("not_analysed", {}), "failed": data.get("failed", {})}
     if "sampled" in data:
         found["sampled"] = _sampled(data["sampled"])
     return found
@@ -124,6 +124,7 @@ def collect_report_data(rep: StudyResults) -> dict:
         "table1": {k: _run(r) for k, r in rep.table1.items()},
         "experiment2": {k: _run(r) for k, r in rep.experiment2.items()},
         "searches": {k: _search(s) for k, s in rep.searches.items()},
+        "failed_searches": dict(rep.failed_searches),
         "probes": [{"key": p.key, "baseline": p.baseline, "what": p.what,
                     "difference": p.difference.name, "run": _run(r)}
                    for p, r in rep.probe_results.values()],

@@ -9,7 +9,7 @@ from collections.abc import Callable, Iterable, Mapping
 
 import numpy as np
 
-from scara_cosim.control import Controller
+from scara_cosim.control import Controller, ControllerError
 from scara_cosim.engine import Engine, TaskFailed, engine_for
 from scara_cosim.fmi import Plant
 from scara_cosim.model import (PlantParameters, fp_ceiling, fp_ceiling_at, inertia_determinant,
@@ -26,6 +26,7 @@ __all__ = [
     "ToleranceCriterion",
     "Evaluation",
     "FpSearchResult",
+    "FailedSearch",
     "trajectory_ceiling",
     "search_fp",
     "search_all",
@@ -75,7 +76,9 @@ class ToleranceCriterion:
         norm = log.error_norm[after]
         max_error = float(norm.max()) if norm.size else math.nan
         if result.status != "ok":
-            return False, f"run diverged at t={result.t_fail}: {result.reason}", max_error
+            # "error": the controller's (or a plant call's) own failure, not the dynamics
+            what = "failed" if result.status == "error" else "diverged"
+            return False, f"run {what} at t={result.t_fail}: {result.reason}", max_error
         if not (np.all(np.isfinite(log.outputs)) and np.all(np.isfinite(log.torque))):
             return False, "non-finite state or torque", max_error
         params = nominal_parameters() if params is None else params
@@ -141,6 +144,8 @@ class FpSearchResult:
     note : str
         What the search did differently, once: "" or why it simulated every candidate
         from t = 0 (a controller FMU that cannot get and set its state).
+    status : str
+        "ok": the search ended (:class:`FailedSearch` is one that did not).
     """
 
     controller: str
@@ -160,6 +165,7 @@ class FpSearchResult:
     criterion: ToleranceCriterion
     loop: str = "python"
     note: str = ""
+    status: str = "ok"
 
     def to_dict(self) -> dict:
         """JSON-ready mapping (robustness.json entry)."""
@@ -168,45 +174,88 @@ class FpSearchResult:
         return out
 
 
+@dataclasses.dataclass(frozen=True)
+class FailedSearch:
+    """A controller's FP search that did not end, and why: the worker processes running it
+    died (a controller FMU that ends its host), or the search raised. The other
+    controllers' searches are kept beside it.
+
+    Attributes
+    ----------
+    controller : str
+    reason : str
+    status : str
+        Always "error".
+    """
+
+    controller: str
+    reason: str
+    status: str = "error"
+
+    def to_dict(self) -> dict:
+        """JSON-ready mapping (robustness.json entry)."""
+        return dataclasses.asdict(self)
+
+
+def _do_steps(result: RunResult) -> int:
+    """doStep calls a run made from t = 0: a complete run logs its last sample without a
+    step after it; a failed one stops at the sample whose step (or check) failed."""
+    return len(result.log) - (1 if result.status == "ok" else 0)
+
+
 class _Search:
     """A master paused at the perturbation time, replayed for each candidate FP.
 
     When the master cannot snapshot its controller (a controller FMU without
-    get/set state), each candidate is simulated from t = 0 instead, the same steps.
+    get/set state), each candidate is simulated from t = 0 instead, the same steps:
+    [0, t_perturb] at FP = 1, then FP set, as a restored snapshot has it. A run that
+    failed before the perturbation (``early``) is every candidate's result: FP acts on
+    nothing before t_perturb.
     """
 
-    def __init__(self, master: Master, t_perturb: float, criterion: ToleranceCriterion):
+    def __init__(self, master: Master, t_perturb: float, criterion: ToleranceCriterion,
+                 early: RunResult | None = None):
         self.master, self.t_perturb, self.criterion = master, t_perturb, criterion
         self.k_perturb = int(round(t_perturb / master.dt))
-        self.snap = master.snapshot() if master.can_snapshot else None
+        self.early = early
+        self.snap = master.snapshot() if master.can_snapshot and early is None else None
         self.evaluations: list[Evaluation] = []
-        self.steps = 0
+        # doStep calls made so far: the run to the perturbation time (or to its failure)
+        self.steps = self.k_perturb if early is None else _do_steps(early)
 
     @property
     def note(self) -> str:
         """Why the candidates were simulated from t = 0, or ""."""
-        if self.snap is not None:
+        if self.snap is not None or self.early is not None:
             return ""
         return (f"controller FMU {self.master.controller.name} cannot get and set its state "
                 "(canGetAndSetFMUstate is false): every candidate FP was simulated from t = 0")
 
     def _from_start(self, fp: float) -> None:
         m, bound = self.master, self.master.divergence_bound
-        m.start(fp=fp, t_perturb=self.t_perturb)
-        m.run_until(self.t_perturb)
-        m.divergence_bound = self.criterion.tolerated_error
-        m.run_until()
+        m.start(fp=1.0, t_perturb=self.t_perturb)
+        if m.run_until(self.t_perturb):
+            # FP set at t_perturb as a restore sets it: the step that ends there is made
+            # (and checked) at FP = 1 on both paths
+            m.plant.set_values({"FP": float(fp)})
+            m.fp = float(fp)
+            m.divergence_bound = self.criterion.tolerated_error
+            m.run_until()
         m.divergence_bound = bound
 
     def run(self, fp: float) -> tuple[Evaluation, RunResult]:
         m = self.master
-        if self.snap is None:
+        if self.early is not None:
+            res = self.early
+        elif self.snap is None:
             self._from_start(fp)
+            res = m.result()
+            self.steps += _do_steps(res)
         else:
             m.restore(self.snap, fp=fp, divergence_bound=self.criterion.tolerated_error)
             m.run_until()
-        res = m.result()
-        self.steps += len(res.log) - (self.k_perturb if self.snap is None else self.snap.k)
+            res = m.result()
+            self.steps += _do_steps(res) - self.snap.k
         ok, why, err = self.criterion.judge(res, self.t_perturb)
         ev = Evaluation(float(fp), ok, why, res.status, res.t_fail, err)
         self.evaluations.append(ev)
@@ -276,8 +325,10 @@ def search_fp(controller: str, *, criterion: ToleranceCriterion | None = None,
                     plant=Plant(fmu), loop=loop)
     try:
         master.start(fp=1.0, t_perturb=t_perturb)
-        master.run_until(t_perturb)
-        search = _Search(master, t_perturb, criterion)
+        # a run that fails before the perturbation (the controller's own error, a NaN
+        # torque) is the search's one result, reported as the run reports it
+        early = None if master.run_until(t_perturb) else master.result()
+        search = _Search(master, t_perturb, criterion, early)
         nominal_ev, nominal = search.run(1.0)
         traj_ceiling, ref_ceiling = _ceilings(master, nominal, t_perturb)
         hi = traj_ceiling if fp_max is None else float(fp_max)
@@ -290,7 +341,7 @@ def search_fp(controller: str, *, criterion: ToleranceCriterion | None = None,
             paper_fp=None if gains or saturate else PAPER_FP_TOLERATED.get(controller),
             monotone=monotone,
             evaluations=tuple(search.evaluations), wall_time=time.perf_counter() - wall,
-            steps_simulated=search.steps + search.k_perturb,
+            steps_simulated=search.steps,
             steps_saved=0 if search.snap is None else
             search.k_perturb * (len(search.evaluations) - 1), criterion=criterion,
             loop=master.loop, note=search.note)
@@ -328,17 +379,31 @@ def _locate(search: _Search, nominal: Evaluation, lo: float, hi: float, tol: flo
     return a, b, monotone
 
 
-def _search_on_worker(job: tuple, fmu, controller_fmus) -> FpSearchResult:
-    """The engine's task: one controller's search on a plant of the worker's FMU copy."""
+def _search_on_worker(job: tuple, fmu, controller_fmus) -> FpSearchResult | FailedSearch:
+    """The engine's task: one controller's search on a plant of the worker's FMU copy; a
+    search that raises is a :class:`FailedSearch` (deterministic: no retry would help),
+    so that it costs its own result alone."""
     name, kwargs = job
-    return search_fp(name, **kwargs, fmu=fmu.context().fmu,
-                     located=located_controller(controller_fmus, name))
+    try:
+        return search_fp(name, **kwargs, fmu=fmu.context().fmu,
+                         located=located_controller(controller_fmus, name))
+    except ControllerError:  # a worker that cannot import the controller: a usage error
+        raise
+    except Exception as exc:
+        text = (str(exc).strip().splitlines() or [""])[0]
+        return FailedSearch(name, f"the search raised {type(exc).__name__}"
+                            + (f": {text}" if text else ""))
+
+
+def _lost_search(job: tuple, reason: str) -> FailedSearch:
+    """The result of a search whose every worker died."""
+    return FailedSearch(job[0], reason)
 
 
 def search_all(controllers: Iterable, *, workers: int = 2,
                progress: Callable[[int, int], None] | None = None,
                engine: Engine | None = None, scheduler: str | None = None,
-               **kwargs) -> dict[str, FpSearchResult]:
+               **kwargs) -> dict[str, FpSearchResult | FailedSearch]:
     """:func:`search_fp` for several controllers, one engine task each.
 
     ``controllers`` holds registry names, import paths ``package.module:ClassName`` or
@@ -347,7 +412,9 @@ def search_all(controllers: Iterable, *, workers: int = 2,
     keyword arguments go to :func:`search_fp` (its ``fmu`` is the FMU the
     workers receive a copy of). ``workers``, ``engine`` and ``scheduler`` choose where the
     searches run, as for :func:`~scara_cosim.study.experiments.run_tasks`;
-    ``progress(done, total)`` is called as each search ends.
+    ``progress(done, total)`` is called as each search ends. A search that raised, or
+    whose worker processes all died, is a :class:`FailedSearch` (``status`` "error") and
+    the others go on.
     """
     specs = [as_spec(c) for c in controllers]
     fmu = task_fmu([kwargs.pop("fmu", None)])
@@ -356,7 +423,7 @@ def search_all(controllers: Iterable, *, workers: int = 2,
         try:
             results = running.map(_search_on_worker, jobs, running.register_fmu(fmu),
                                   ship_controller_fmus(running, (s.controller for s in specs)),
-                                  progress=progress)
+                                  progress=progress, lost=_lost_search)
         except TaskFailed as exc:  # name the controller, not the task's number
             subject = f"the FP search of {specs[exc.index].key}"
             raise TaskFailed(exc.index, exc.reason, subject) from exc
