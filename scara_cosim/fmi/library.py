@@ -8,6 +8,7 @@ needs itself, with the FMI 2.0 or the FMI 3.0 signatures.
 
 from __future__ import annotations
 
+import atexit
 import ctypes
 from collections.abc import Callable
 from functools import lru_cache
@@ -110,11 +111,42 @@ class Fmi3StepLibrary:
         return step, last
 
 
+#: What pythonfmu's library (0.6.7 and later) exports to drop its Python state.
+_PYTHONFMU_FINALIZE = "finalizePythonInterpreter"
+
+
+def _release_python_state_at_exit(lib: ctypes.CDLL) -> bool:
+    """If ``lib`` is a pythonfmu FMU's library, drop its Python state when this
+    interpreter exits, before the C exit handlers run; whether it is one.
+
+    pythonfmu keeps that state in a static ``std::shared_ptr`` and resets it in the
+    library's destructor (``onLibraryUnload`` calls ``finalizePythonInterpreter``). A
+    library that is still loaded when the process exits, as every library of a step loop
+    is (ctypes never unloads), meets ``exit()`` in the wrong order: the C++ static
+    destructors run first and free the shared pointer's control block, then ``_dl_fini``
+    runs the destructor, which decrements the use count inside the freed block. That
+    write lands on malloc's free-list links: glibc aborts later in the exit ("corrupted
+    double-linked list", exit 134, in whichever library frees next) or not at all,
+    depending on where the block went. Calling the same function from an ``atexit``
+    handler resets the pointer while it is alive; the two calls at exit then find it
+    empty and do nothing.
+    """
+    finalize = getattr(lib, _PYTHONFMU_FINALIZE, None)
+    if finalize is None:
+        return False
+    finalize.argtypes = []
+    finalize.restype = None
+    atexit.register(finalize)
+    return True
+
+
 @lru_cache(maxsize=16)
 def step_library(path: str, fmi_version: int = 2) -> StepLibrary | Fmi3StepLibrary:
     """The :class:`StepLibrary` (FMI 2.0) or :class:`Fmi3StepLibrary` of ``path``, loaded
-    once per process."""
-    return Fmi3StepLibrary(path) if fmi_version == 3 else StepLibrary(path)
+    once per process (and kept loaded: see :func:`_release_python_state_at_exit`)."""
+    library = Fmi3StepLibrary(path) if fmi_version == 3 else StepLibrary(path)
+    _release_python_state_at_exit(library._lib)
+    return library
 
 
 class RawStepFunctions(NamedTuple):

@@ -1,11 +1,13 @@
-"""Builds the PD controller FMUs of tests/support/controller_fmu/ (FMI 2.0 and 3.0, every variant) and edited copies.
+"""Builds the PD controller FMUs of tests/support/controller_fmu/ (FMI 2.0 and 3.0, every variant), edited copies and exported ones.
 
 One table, :data:`VARIABLES`, gives every variable of the controller FMU; the model
 descriptions of both FMI versions and of every variant (:data:`VARIANTS`) are written
 from it, and the C core (controller_fmu/pd_core.h) numbers its value references in the
 same order. :func:`build_controller_fmu` compiles the C sources with the system's C
 compiler and zips the FMU; :func:`edited_description` copies an FMU with its
-modelDescription.xml rewritten, for the tests of what an importer must refuse.
+modelDescription.xml rewritten, for the tests of what an importer must refuse;
+:func:`exported_controller_fmu` writes a study controller as ``scara-cosim export`` does
+(a pythonfmu FMU, whose library calls back into the host's Python).
 """
 
 from __future__ import annotations
@@ -23,7 +25,8 @@ from xml.sax.saxutils import quoteattr
 __all__ = ["Variable", "VARIABLES", "TIME", "START", "INPUTS", "OUTPUTS", "PARAMETERS",
            "DEPENDENCIES", "Variant", "VARIANTS", "FMI_VERSIONS", "BuildError", "NoCompiler",
            "c_compiler", "model_identifier", "instantiation_token", "model_description",
-           "build_controller_fmu", "edited_description", "pd_law", "ControllerFmus"]
+           "build_controller_fmu", "edited_description", "pd_law", "ControllerFmus",
+           "exported_controller_fmu"]
 
 ROOT = Path(__file__).resolve().parents[2]
 SOURCES = Path(__file__).with_name("controller_fmu")
@@ -299,3 +302,11 @@ class ControllerFmus:
         if key not in self._built:
             self._built[key] = build_controller_fmu(self.folder, variant, fmi_version)
         return self._built[key]
+
+
+def exported_controller_fmu(folder, key: str) -> Path:
+    """The study controller ``key`` exported as a pythonfmu FMU, ``folder/<key>.fmu``, as
+    ``scara-cosim export controller KEY`` writes it."""
+    from scara_cosim.app import controller_spec, export_controller
+
+    return export_controller(controller_spec(key), Path(folder) / f"{key}.fmu")
