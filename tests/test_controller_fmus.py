@@ -279,6 +279,16 @@ def test_a_failing_controller_fmu_ends_its_run_with_the_reason(controller_fmus, 
     assert (res.status, res.t_fail, res.reason, len(res.log)) == (status, t_fail, reason, logged)
 
 
+@pytest.mark.parametrize("loop", ["python", "compiled"])
+def test_an_fmi2_log_message_is_formatted_with_its_arguments(controller_fmus, loop):
+    # the variant logs logger(env, name, fmi2Error, "logStatusError", "%s", text)
+    fmu = FmuController(controller_fmus("logformat", 2), {"fail_at": 0.5})
+    res = simulate(fmu, 2.0, loop=loop)
+    assert (res.status, res.t_fail, res.reason) == (
+        "error", 0.5, "the controller FMU's fmi2DoStep failed: [ERROR] logStatusError: "
+                      "doStep failed at t=0.5 (fail_at=0.5)")
+
+
 def test_one_that_does_not_instantiate_ends_only_its_own_run(controller_fmus):
     broken = str(controller_fmus("noinstance"))
     runs = run_experiment(1, ["pd", broken], quick=True, workers=1)

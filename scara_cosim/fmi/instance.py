@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import atexit
+import ctypes
 import enum
+import itertools
 import os
 import shutil
 import threading
@@ -14,7 +16,7 @@ from pathlib import Path
 import fmpy
 from fmpy import calloc as _fmpy_calloc
 from fmpy import free as _fmpy_free
-from fmpy.fmi1 import FMICallException
+from fmpy.fmi1 import FMICallException, printLogMessage
 from fmpy.fmi2 import (
     FMU2Model,
     FMU2Slave,
@@ -78,6 +80,36 @@ _LOADING = threading.Lock()
 
 def _cleanup(directory: str) -> None:
     shutil.rmtree(directory, ignore_errors=True)
+
+
+# FMI 2.0's logger is variadic: the message is a printf format and its arguments follow
+# (section 2.1.5). A ctypes callback cannot read them, so fmpy's C proxy formats the
+# message and calls one Python logger, the same for the whole process (it keeps a single
+# pointer). That logger is this module's, for ever; it finds the instance that logs by
+# the componentEnvironment each instance is given, and passes any other FMU's message
+# (fmpy's default callbacks) to fmpy's printer as before.
+_SINKS: dict[int, Callable[[int, bytes, bytes], None]] = {}
+_KEYS = itertools.count(1)
+
+
+def _dispatch(environment, instance_name, status, category, message) -> None:
+    sink = _SINKS.get(environment or 0)
+    if sink is None:
+        printLogMessage(environment, instance_name, status, category, message or b"")
+    else:
+        sink(status, category, message)
+
+
+_LOGGER = fmi2CallbackLoggerTYPE(_dispatch)
+
+
+def _format_through_proxy(callbacks: fmi2CallbackFunctions) -> None:
+    """Route ``callbacks``' logger through fmpy's formatting proxy, when it loads."""
+    try:
+        from fmpy.logging import addLoggerProxy
+    except Exception:  # no proxy library for this platform: the text goes in unformatted
+        return
+    addLoggerProxy(ctypes.byref(callbacks))
 
 
 @lru_cache(maxsize=4)
@@ -161,7 +193,11 @@ class FmuInstance:
             self._fmu.instantiate(loggingOn=False, logMessage=self._make_logger(3))
         else:
             self._callbacks = self._make_callbacks()
-            self._fmu.instantiate(callbacks=self._callbacks, loggingOn=False)
+            try:
+                self._fmu.instantiate(callbacks=self._callbacks, loggingOn=False)
+            except Exception:  # no instance, no more messages: its log is in self.messages
+                _SINKS.pop(self._log_key, None)
+                raise
         self._initialized = False
 
     def c_name(self, what: str) -> str:
@@ -195,18 +231,19 @@ class FmuInstance:
 
         if version == 3:
             return lambda env, status, category, message: record(status, category, message)
-        return lambda env, instance, status, category, message: record(status, category, message)
+        return record
 
     def _make_callbacks(self) -> fmi2CallbackFunctions:
-        logger = self._make_logger(2)
+        """FMI 2.0's callbacks: the process's logger (formatted by fmpy's proxy) with this
+        instance's key as the componentEnvironment it passes back."""
+        self._log_key = next(_KEYS)
+        _SINKS[self._log_key] = self._make_logger(2)
         cb = fmi2CallbackFunctions()
-        cb.logger = fmi2CallbackLoggerTYPE(logger)
+        cb.logger = _LOGGER
         cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(_fmpy_calloc)
         cb.freeMemory = fmi2CallbackFreeMemoryTYPE(_fmpy_free)
-        # No fmpy.logging.addLoggerProxy here: it keeps one process-wide logger, so the
-        # next instance anywhere would call this closure after it is gone. The FMU sends
-        # finished text (with '%' doubled), which needs no formatting.
-        self._logger_ref = logger  # keep the closure alive as long as the FMU
+        cb.componentEnvironment = self._log_key
+        _format_through_proxy(cb)
         return cb
 
     def _call(self, what: str, fn: Callable, *args):
@@ -263,6 +300,7 @@ class FmuInstance:
             pass  # an instance in error state cannot terminate; freeing it still works
         self._fmu.freeInstance()
         self._fmu = None
+        _SINKS.pop(getattr(self, "_log_key", None), None)  # it logs nothing after its free
 
     def __enter__(self):
         return self

@@ -106,6 +106,8 @@ VARIANTS = {v.name: v for v in (
     Variant("nostate", ("PD_NOSTATE",), True, False, "cannot get and set its FMU state"),
     Variant("noinstance", ("PD_NOINSTANCE",), True, True, "never instantiates"),
     Variant("crash", ("PD_CRASH",), True, True, "ends its host process when instantiated"),
+    Variant("logformat", ("PD_LOG_FORMAT",), True, True,
+            "logs each message as a printf format and its arguments (FMI 2.0)"),
 )}
 
 

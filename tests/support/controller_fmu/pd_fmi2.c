@@ -27,13 +27,20 @@ typedef struct {
     } while (0)
 
 #ifndef PD_NOINSTANCE
-/* The messages hold no '%' (pd_log formats them), so each goes in as the format itself. */
+/* The messages hold no '%' (pd_log formats them), so each goes in as the format itself;
+ * the variant logformat passes the standard's way, a format and its arguments, as most
+ * FMUs do (FMI 2.0, 2.1.5: the message is a printf format). */
 static void emit(const PdInstance *base, int error, const char *message)
 {
     const Fmi2Pd *c = (const Fmi2Pd *)base;
     if (c->logger != NULL) {
+#ifdef PD_LOG_FORMAT
+        c->logger(c->environment, base->name, error ? fmi2Error : fmi2OK,
+                  error ? "logStatusError" : "logAll", "%s", message);
+#else
         c->logger(c->environment, base->name, error ? fmi2Error : fmi2OK,
                   error ? "logStatusError" : "logAll", message);
+#endif
     }
 }
 #endif
