@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from support.controller_fmus import exported_controller_fmu
+from support.controller_fmus import exported_controller_fmu, moved_binaries
 
 ROOT = Path(__file__).resolve().parents[1]
 T_END = 0.3
@@ -58,3 +58,18 @@ def test_each_kind_runs_in_both_loops_exits_0_says_nothing_on_stderr(fmus, kind,
     # the two loops make the same steps (docs/cli.md: the same numbers bit for bit)
     for index in ("ise", "itse", "effort", "peak_norm"):
         assert results["python"][index] == results["compiled"][index], index
+
+
+@pytest.mark.parametrize("fmi_version, there, here", [
+    (2, "win64", "linux64/PDController_feedthrough_fmi2.so"),
+    (3, "aarch64-darwin", "x86_64-linux/PDController_feedthrough_fmi3.so")])
+def test_one_without_a_binary_for_this_platform_is_refused_before_any_run(
+        controller_fmus, tmp_path, fmi_version, there, here):
+    fmu = moved_binaries(controller_fmus("feedthrough", fmi_version), tmp_path, there)
+    proc = run_cli(["run", "--controller", str(fmu), "--t-end", str(T_END)], tmp_path)
+    expected = (f"error: controller FMU {fmu}: it has no binary for this platform "
+                f"(binaries/{here}); its binaries are for {there} (docs/controller-fmus.md)")
+    assert proc.returncode == 2
+    assert proc.stderr.splitlines()[-1].endswith(expected), proc.stderr
+    assert "Traceback" not in proc.stderr
+    assert proc.stdout == ""  # no run, no result line

@@ -17,7 +17,7 @@ from fmpy.fmi1 import FMICallException
 
 from scara_cosim.model import CONTROLLER_INPUT_NAMES, CONTROLLER_OUTPUT_NAMES
 
-from .instance import FmuInstance
+from .instance import _PLATFORM_FOLDERS, FmuInstance
 from .library import RawStepFunctions, raw_step_functions, step_library
 
 __all__ = ["ControllerFmuError", "ControllerFmuFailure", "ControllerDescription",
@@ -142,6 +142,23 @@ def _fmi_version(path: str) -> str:
     return str(root.get("fmiVersion"))
 
 
+def _check_binary(path: str, version: int, identifier: str) -> None:
+    """Refuse an FMU without a library for this platform, naming the platforms it has."""
+    wanted = f"binaries/{_PLATFORM_FOLDERS[version]}/{identifier}{fmpy.sharedLibraryExtension}"
+    with zipfile.ZipFile(path) as archive:
+        names = archive.namelist()
+    if wanted in names:
+        return
+    platforms = sorted({name.split("/")[1] for name in names
+                        if name.startswith("binaries/") and name.count("/") >= 2
+                        and not name.endswith("/")})
+    has = (f"its binaries are for {', '.join(platforms)}" if platforms
+           else "it has no binaries")
+    if any(name.startswith("sources/") for name in names):
+        has += " (and sources, which are not compiled here)"
+    raise _refuse(path, f"it has no binary for this platform ({wanted}); {has}")
+
+
 @functools.lru_cache(maxsize=32)
 def _describe(path: str, mtime: float) -> ControllerDescription:
     version = _fmi_version(path)
@@ -152,6 +169,7 @@ def _describe(path: str, mtime: float) -> ControllerDescription:
     if md.coSimulation is None:
         raise _refuse(path, "it is not a co-simulation FMU (its model description has no "
                             "CoSimulation element)")
+    _check_binary(path, int(version.split(".")[0]), md.coSimulation.modelIdentifier)
     by_name = {v.name: v for v in md.modelVariables}
     inputs = [v for v in md.modelVariables if v.causality == "input"]
     for var in inputs:
@@ -185,7 +203,8 @@ def describe_controller_fmu(path: str | Path) -> ControllerDescription:
     ------
     ControllerFmuError
         For a missing file, an FMI version other than 2.0 or 3.0, an FMU without
-        co-simulation, an input outside :data:`CONTROLLER_INPUT_NAMES`, a missing torque
+        co-simulation or without a binary for this platform (naming the platforms it
+        has), an input outside :data:`CONTROLLER_INPUT_NAMES`, a missing torque
         output, or a torque or input of the wrong causality, type or variability; the
         message names the variable and the accepted names.
     """

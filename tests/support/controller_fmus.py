@@ -6,6 +6,7 @@ from it, and the C core (controller_fmu/pd_core.h) numbers its value references 
 same order. :func:`build_controller_fmu` compiles the C sources with the system's C
 compiler and zips the FMU; :func:`edited_description` copies an FMU with its
 modelDescription.xml rewritten, for the tests of what an importer must refuse;
+:func:`moved_binaries` copies one as if built for another platform only;
 :func:`exported_controller_fmu` writes a study controller as ``scara-cosim export`` does
 (a pythonfmu FMU, whose library calls back into the host's Python).
 """
@@ -26,7 +27,7 @@ __all__ = ["Variable", "VARIABLES", "TIME", "START", "INPUTS", "OUTPUTS", "PARAM
            "DEPENDENCIES", "Variant", "VARIANTS", "FMI_VERSIONS", "BuildError", "NoCompiler",
            "c_compiler", "model_identifier", "instantiation_token", "model_description",
            "build_controller_fmu", "edited_description", "pd_law", "ControllerFmus",
-           "exported_controller_fmu"]
+           "exported_controller_fmu", "moved_binaries"]
 
 ROOT = Path(__file__).resolve().parents[2]
 SOURCES = Path(__file__).with_name("controller_fmu")
@@ -279,6 +280,29 @@ def edited_description(fmu, folder, edit: Callable[[str], str], name: str | None
                     raise ValueError("the edit left modelDescription.xml unchanged")
                 data = edited.encode("utf-8")
             copy.writestr(info, data)
+    return target
+
+
+def moved_binaries(fmu, folder, platform: str) -> Path:
+    """Copy ``fmu`` into ``folder`` with its binaries for this platform moved to
+    ``binaries/<platform>/`` (an FMU built for another platform only)."""
+    fmu = Path(fmu)
+    target = Path(folder) / fmu.name
+    if target.resolve() == fmu.resolve():
+        raise ValueError(f"the copy would overwrite {fmu}: give another folder")
+    target.parent.mkdir(parents=True, exist_ok=True)
+    moved = 0
+    with zipfile.ZipFile(fmu) as source, \
+            zipfile.ZipFile(target, "w", zipfile.ZIP_DEFLATED) as copy:
+        for info in source.infolist():
+            name = info.filename
+            for own in _PLATFORM.values():
+                if name.startswith(f"binaries/{own}/"):
+                    name = f"binaries/{platform}/" + name[len(f"binaries/{own}/"):]
+                    moved += 1
+            copy.writestr(name, source.read(info))
+    if not moved:
+        raise ValueError(f"{fmu} has no binaries for this platform to move")
     return target
 
 
