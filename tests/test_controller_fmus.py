@@ -255,6 +255,22 @@ def test_the_compiled_loop_gives_the_python_loops_numbers(controller_fmus, varia
             python.status, python.t_fail, python.reason, python.coupling)
 
 
+def test_one_without_inputs_runs_in_the_compiled_loop_as_in_the_python_loop(controller_fmus,
+                                                                           tmp_path):
+    # every input made a local: the FMU's law sees its start values, 0, so no torque
+    fmu = edited_description(controller_fmus("delayed"), tmp_path, lambda t: t.replace(
+        'causality="input" variability="continuous"',
+        'causality="local" variability="continuous" initial="exact"'))
+    controller = FmuController(fmu, {"kp1": 60.0})
+    assert controller.description.inputs == ()
+    compiled, python = (simulate(controller, 0.5, loop=loop) for loop in ("compiled", "python"))
+    # the compiled loop sent nValues = 1 with no value reference: an over-read, and the
+    # FMU refused the garbage reference (or would have set whatever it named)
+    assert (compiled.status, compiled.reason) == ("ok", "")
+    assert not compiled.log.torque.any()
+    assert np.array_equal(compiled.log.outputs, python.log.outputs)
+
+
 def test_the_compiled_loop_names_a_bound_crossing_as_the_python_loop(controller_fmus):
     fmu = FmuController(controller_fmus("feedthrough"))
     runs = [simulate(fmu, 2.0, loop=loop, divergence_bound=0.3) for loop in ("compiled", "python")]

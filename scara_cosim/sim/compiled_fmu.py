@@ -89,7 +89,7 @@ def _loop(plant, controller, k0, k1, dt, buffers, sources, noise, noise_rate, li
     c_set, c_get, c_step, c_comp, c_vr_in, c_vr_out, c_outs = controller
     y, ym, u, cin, cout, held, fail = buffers
     yp, up, cinp, coutp = y.ctypes.data, u.ctypes.data, cin.ctypes.data, cout.ctypes.data
-    n_c = cin.shape[0]
+    n_c = sources.shape[0]  # its declared inputs: none is nValues 0 (cin keeps one slot)
     for k in range(k0, k1):
         t = k * dt
         if _values(p_get, p_comp, p_vr_out, _N_OUT, yp) > _WARNING:
