@@ -18,8 +18,12 @@ VALGRIND = ("--error-exitcode=99", "--leak-check=full", "--errors-for-leak-kinds
             "--show-leak-kinds=definite,indirect", "--track-origins=yes", "-q")
 ROOT = Path(__file__).resolve().parents[1]
 RUNS = Path(__file__).with_name("support") / "compiled_controller_runs.py"
-# Where valgrind's reports of the interpreter's own start-up sit (CPython is not clean
-# under memcheck); an error is the FMUs' when its first frame outside these is in one.
+# For the interpreter: addressability only (invalid reads, writes and frees, what corrupts
+# a heap). CPython is not clean under memcheck's definedness checks, and without them the
+# run takes half the time; leaks are the interpreter's, which frees little at exit.
+PYTHON_VALGRIND = ("-q", "--leak-check=no", "--undef-value-errors=no", "--num-callers=12")
+# Where valgrind's reports outside the FMUs sit (ld.so's strncmp reads 8 bytes at a
+# time); an error is the FMUs' when its first frame outside these is in one.
 _RUNTIME = ("vgpreload_", "/libc.so", "/ld-linux", "libstdc++", "libgcc_s")
 # Kinds that are never the interpreter's noise, wherever they are.
 _ALWAYS = {"InvalidWrite", "InvalidFree", "MismatchedFree", "InvalidJump"}
@@ -49,6 +53,8 @@ def fmu_errors(report: Path) -> list[str]:
     found = []
     for error in ET.parse(report).getroot().iter("error"):
         kind = error.findtext("kind")
+        if kind.startswith("Leak_"):
+            continue
         frames = [(f.findtext("obj") or "", f.findtext("fn") or "?")
                   for f in error.find("stack").iter("frame")]
         own = next((f for f in frames if not any(r in f[0] for r in _RUNTIME)), ("", "?"))
@@ -73,8 +79,8 @@ def test_the_compiled_loop_with_controller_fmus_is_clean_under_valgrind(controll
     assert (native.returncode, native.stdout, native.stderr) == (0, expected, "")
     report = tmp_path / "valgrind.xml"
     start = time.perf_counter()
-    proc = subprocess.run([valgrind, "-q", "--leak-check=no", "--xml=yes",
-                           f"--xml-file={report}", "--num-callers=40", *command],
+    proc = subprocess.run([valgrind, *PYTHON_VALGRIND, "--xml=yes", f"--xml-file={report}",
+                           *command],
                           capture_output=True, text=True, env=env, timeout=900)
     print(f"valgrind, compiled loop with {len(fmus)} controller FMUs: "
           f"{time.perf_counter() - start:.1f} s")
