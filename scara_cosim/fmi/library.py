@@ -111,7 +111,7 @@ class Fmi3StepLibrary:
         return step, last
 
 
-#: What pythonfmu's library (0.6.7 and later) exports to drop its Python state.
+#: What pythonfmu's library (since 0.6.4; 0.7.0 here) exports to drop its Python state.
 _PYTHONFMU_FINALIZE = "finalizePythonInterpreter"
 
 
