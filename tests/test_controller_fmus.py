@@ -255,6 +255,22 @@ def test_the_compiled_loop_gives_the_python_loops_numbers(controller_fmus, varia
             python.status, python.t_fail, python.reason, python.coupling)
 
 
+def test_one_without_inputs_runs_in_the_compiled_loop_as_in_the_python_loop(controller_fmus,
+                                                                           tmp_path):
+    # every input made a local: the FMU's law sees its start values, 0, so no torque
+    fmu = edited_description(controller_fmus("delayed"), tmp_path, lambda t: t.replace(
+        'causality="input" variability="continuous"',
+        'causality="local" variability="continuous" initial="exact"'))
+    controller = FmuController(fmu, {"kp1": 60.0})
+    assert controller.description.inputs == ()
+    compiled, python = (simulate(controller, 0.5, loop=loop) for loop in ("compiled", "python"))
+    # the compiled loop sent nValues = 1 with no value reference: an over-read, and the
+    # FMU refused the garbage reference (or would have set whatever it named)
+    assert (compiled.status, compiled.reason) == ("ok", "")
+    assert not compiled.log.torque.any()
+    assert np.array_equal(compiled.log.outputs, python.log.outputs)
+
+
 def test_the_compiled_loop_names_a_bound_crossing_as_the_python_loop(controller_fmus):
     fmu = FmuController(controller_fmus("feedthrough"))
     runs = [simulate(fmu, 2.0, loop=loop, divergence_bound=0.3) for loop in ("compiled", "python")]
@@ -277,6 +293,16 @@ def test_a_failing_controller_fmu_ends_its_run_with_the_reason(controller_fmus, 
     gains, status, t_fail, logged, reason = FAILURES[case]
     res = simulate(FmuController(controller_fmus("feedthrough"), gains), 2.0)
     assert (res.status, res.t_fail, res.reason, len(res.log)) == (status, t_fail, reason, logged)
+
+
+@pytest.mark.parametrize("loop", ["python", "compiled"])
+def test_an_fmi2_log_message_is_formatted_with_its_arguments(controller_fmus, loop):
+    # the variant logs logger(env, name, fmi2Error, "logStatusError", "%s", text)
+    fmu = FmuController(controller_fmus("logformat", 2), {"fail_at": 0.5})
+    res = simulate(fmu, 2.0, loop=loop)
+    assert (res.status, res.t_fail, res.reason) == (
+        "error", 0.5, "the controller FMU's fmi2DoStep failed: [ERROR] logStatusError: "
+                      "doStep failed at t=0.5 (fail_at=0.5)")
 
 
 def test_one_that_does_not_instantiate_ends_only_its_own_run(controller_fmus):

@@ -1,11 +1,14 @@
-"""Builds the PD controller FMUs of tests/support/controller_fmu/ (FMI 2.0 and 3.0, every variant) and edited copies.
+"""Builds the PD controller FMUs of tests/support/controller_fmu/ (FMI 2.0 and 3.0, every variant), edited copies and exported ones.
 
 One table, :data:`VARIABLES`, gives every variable of the controller FMU; the model
 descriptions of both FMI versions and of every variant (:data:`VARIANTS`) are written
 from it, and the C core (controller_fmu/pd_core.h) numbers its value references in the
 same order. :func:`build_controller_fmu` compiles the C sources with the system's C
 compiler and zips the FMU; :func:`edited_description` copies an FMU with its
-modelDescription.xml rewritten, for the tests of what an importer must refuse.
+modelDescription.xml rewritten, for the tests of what an importer must refuse;
+:func:`moved_binaries` copies one as if built for another platform only;
+:func:`exported_controller_fmu` writes a study controller as ``scara-cosim export`` does
+(a pythonfmu FMU, whose library calls back into the host's Python).
 """
 
 from __future__ import annotations
@@ -23,7 +26,8 @@ from xml.sax.saxutils import quoteattr
 __all__ = ["Variable", "VARIABLES", "TIME", "START", "INPUTS", "OUTPUTS", "PARAMETERS",
            "DEPENDENCIES", "Variant", "VARIANTS", "FMI_VERSIONS", "BuildError", "NoCompiler",
            "c_compiler", "model_identifier", "instantiation_token", "model_description",
-           "build_controller_fmu", "edited_description", "pd_law", "ControllerFmus"]
+           "build_controller_fmu", "edited_description", "pd_law", "ControllerFmus",
+           "exported_controller_fmu", "moved_binaries"]
 
 ROOT = Path(__file__).resolve().parents[2]
 SOURCES = Path(__file__).with_name("controller_fmu")
@@ -103,6 +107,8 @@ VARIANTS = {v.name: v for v in (
     Variant("nostate", ("PD_NOSTATE",), True, False, "cannot get and set its FMU state"),
     Variant("noinstance", ("PD_NOINSTANCE",), True, True, "never instantiates"),
     Variant("crash", ("PD_CRASH",), True, True, "ends its host process when instantiated"),
+    Variant("logformat", ("PD_LOG_FORMAT",), True, True,
+            "logs each message as a printf format and its arguments (FMI 2.0)"),
 )}
 
 
@@ -277,6 +283,29 @@ def edited_description(fmu, folder, edit: Callable[[str], str], name: str | None
     return target
 
 
+def moved_binaries(fmu, folder, platform: str) -> Path:
+    """Copy ``fmu`` into ``folder`` with its binaries for this platform moved to
+    ``binaries/<platform>/`` (an FMU built for another platform only)."""
+    fmu = Path(fmu)
+    target = Path(folder) / fmu.name
+    if target.resolve() == fmu.resolve():
+        raise ValueError(f"the copy would overwrite {fmu}: give another folder")
+    target.parent.mkdir(parents=True, exist_ok=True)
+    moved = 0
+    with zipfile.ZipFile(fmu) as source, \
+            zipfile.ZipFile(target, "w", zipfile.ZIP_DEFLATED) as copy:
+        for info in source.infolist():
+            name = info.filename
+            for own in _PLATFORM.values():
+                if name.startswith(f"binaries/{own}/"):
+                    name = f"binaries/{platform}/" + name[len(f"binaries/{own}/"):]
+                    moved += 1
+            copy.writestr(name, source.read(info))
+    if not moved:
+        raise ValueError(f"{fmu} has no binaries for this platform to move")
+    return target
+
+
 def pd_law(values: Mapping[str, float]) -> tuple[float, float]:
     """The FMU's law in Python, in the same operation order: ``values`` holds inputs and
     parameters by name, any missing one at its start value."""
@@ -299,3 +328,11 @@ class ControllerFmus:
         if key not in self._built:
             self._built[key] = build_controller_fmu(self.folder, variant, fmi_version)
         return self._built[key]
+
+
+def exported_controller_fmu(folder, key: str) -> Path:
+    """The study controller ``key`` exported as a pythonfmu FMU, ``folder/<key>.fmu``, as
+    ``scara-cosim export controller KEY`` writes it."""
+    from scara_cosim.app import controller_spec, export_controller
+
+    return export_controller(controller_spec(key), Path(folder) / f"{key}.fmu")
