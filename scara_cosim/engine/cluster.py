@@ -39,8 +39,20 @@ _CONNECT_TIMEOUT = "20s"
 #: threshold: every run's signal log (tens of MB) is then mapped afresh and page-faulted
 #: in, a fifth of a run's time in system calls (benchmarks/bench_worker_memory.py). None
 #: unsets it, so a worker reuses its freed log memory as this process does.
+#:
+#: Two settings make a worker's death cost its own task only, and never the cluster
+#: (held for the engine's life: the LocalCluster in this process reads the second one
+#: at each death). With Dask's default worker-saturation of 1.1, a worker of one thread
+#: is sent a second task before the first ends, and when a task kills its process the
+#: task queued behind it counts a death too: 4 such deaths fail it as KilledWorker
+#: though it never ran. At 1.0 a worker holds only the task it runs. And 15 s
+#: (lost-worker-timeout) after a worker's death, a LocalCluster closes for good the
+#: nanny of a worker that is not registered at that instant, which a worker that dies
+#: again and again often is: the cluster then ends with no worker at all.
 LOCAL_WORKER_CONFIG = {"distributed.worker.profile.enabled": False,
-                       "distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None}
+                       "distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None,
+                       "distributed.scheduler.worker-saturation": 1.0,
+                       "distributed.deploy.lost-worker-timeout": "3650 days"}
 
 
 class EngineError(RuntimeError):
@@ -194,12 +206,13 @@ class Engine:
                     Client(self.scheduler, timeout=_CONNECT_TIMEOUT))
                 self.client.wait_for_workers(1, timeout=60)
             else:
-                with dask.config.set(LOCAL_WORKER_CONFIG):  # the nannies pass it on
-                    cluster = self._stack.enter_context(LocalCluster(
-                        n_workers=self.workers, threads_per_worker=1, processes=True,
-                        host="127.0.0.1", dashboard_address="127.0.0.1:0",
-                        # a task that failed for good is this process's one line to say
-                        silence_logs=logging.CRITICAL))
+                # the nannies pass it on; set for the engine's life (see the constant)
+                self._stack.enter_context(dask.config.set(LOCAL_WORKER_CONFIG))
+                cluster = self._stack.enter_context(LocalCluster(
+                    n_workers=self.workers, threads_per_worker=1, processes=True,
+                    host="127.0.0.1", dashboard_address="127.0.0.1:0",
+                    # a task that failed for good is this process's one line to say
+                    silence_logs=logging.CRITICAL))
                 self.client = self._stack.enter_context(Client(cluster))
         except (OSError, TimeoutError, RuntimeError) as exc:
             # RuntimeError: a worker process that failed to start, e.g. from a script
