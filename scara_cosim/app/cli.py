@@ -15,7 +15,7 @@ from pathlib import Path
 # `--help` load none of them).
 from analysis import FULL_SIZES, QUICK_SIZES
 from scara_cosim.control import CONTROLLERS, ControllerError
-from scara_cosim.engine import EngineError, TaskFailed
+from scara_cosim.engine import ClusterLost, EngineError, TaskFailed
 from scara_cosim.fmi import FMU_FILES, FmuBuildError, PlantError, fmu_path  # every run loads fmi
 from scara_cosim.sim import COUPLINGS, DEFAULT_DIVERGENCE_BOUND, DEFAULT_DT
 from scara_cosim.study import (FP_SEARCH_TOL, QUICK_SCALE, TOLERATED_ERROR, experiment,
@@ -452,7 +452,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         # Names are checked before any run starts; this is a worker process that could not
         # import a controller the parent could.
         parser.exit(2, f"{parser.prog}: error: {exc}\n")
-    except TaskFailed as exc:  # a task that raised on every try, or whose workers all died
+    except (TaskFailed, ClusterLost) as exc:  # a task failed for good, or the cluster did
         print(f"scara-cosim: {exc}", file=sys.stderr)
         return 1
     except EngineError as exc:  # no cluster at --scheduler

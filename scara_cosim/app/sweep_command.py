@@ -39,7 +39,7 @@ def add_sweep_parser(sub) -> argparse.ArgumentParser:
 
 def run_sweep_command(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
     """Run ``sweep run``; bad specs, folders and schedulers exit 2 before any run starts."""
-    from scara_cosim.engine import EngineError, TaskFailed
+    from scara_cosim.engine import ClusterLost, EngineError, TaskFailed
     from scara_cosim.report import write_sweep_report
     from scara_cosim.sweep import SpecError, StoreError, find_spec, load_spec, run_sweep
 
@@ -55,7 +55,7 @@ def run_sweep_command(parser: argparse.ArgumentParser, args: argparse.Namespace)
         outcome = run_sweep(spec, args.out, workers=args.workers, scheduler=args.scheduler,
                             resume=args.resume, quiet=args.quiet, chunk=args.chunk_size,
                             fmu=getattr(args, "fmu", None), loop=args.loop)
-    except TaskFailed as exc:  # the finished runs are in the store: --resume goes on
+    except (TaskFailed, ClusterLost) as exc:  # the finished runs are stored: --resume goes on
         print(f"scara-cosim: {exc} (the finished runs are kept: rerun with --resume)",
               file=sys.stderr)
         return 1

@@ -7,11 +7,11 @@ import hashlib
 import logging
 import math
 import socket
-import uuid
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from .errors import EngineError
 from .worker import FmuHere, FmuOnWorkers, WorkerContext, plugin_name
 
 if TYPE_CHECKING:
@@ -20,8 +20,7 @@ if TYPE_CHECKING:
 # dask and distributed (about 0.5 s to import) load only when a cluster is started or
 # reached: a single run, or a batch run in this process, never needs them.
 
-__all__ = ["EngineError", "TaskFailed", "Engine", "engine_for", "chunk_size", "STEP_COST", "split",
-           "LOCAL_WORKER_CONFIG"]
+__all__ = ["Engine", "engine_for", "chunk_size", "STEP_COST", "split", "LOCAL_WORKER_CONFIG"]
 
 #: Seconds per co-simulation step of one run (measured: 1 s for 130,000 steps), used
 #: only to size chunks.
@@ -53,35 +52,6 @@ LOCAL_WORKER_CONFIG = {"distributed.worker.profile.enabled": False,
                        "distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None,
                        "distributed.scheduler.worker-saturation": 1.0,
                        "distributed.deploy.lost-worker-timeout": "3650 days"}
-
-
-class EngineError(RuntimeError):
-    """The cluster could not be reached or a task failed for good; the message says which."""
-
-
-class TaskFailed(EngineError):
-    """A task failed for good: it raised on every try, or every worker running it died.
-
-    ``index`` is the task's place in the batch, ``reason`` why it failed; ``subject``
-    names the task in the message (the caller knows what it was).
-    """
-
-    def __init__(self, index: int, reason: str, subject: str | None = None) -> None:
-        super().__init__(f"{subject or f'task {index}'} failed: {reason}")
-        self.index, self.reason, self.subject = index, reason, subject
-
-    def __reduce__(self):  # copied and pickled with its own arguments
-        return type(self), (self.index, self.reason, self.subject)
-
-
-def _lost_worker_reason(error: BaseException) -> str | None:
-    """Why a failed task failed, when its workers died (Dask's KilledWorker), else None."""
-    if type(error).__name__ != "KilledWorker":
-        return None
-    tries = getattr(error, "allowed_failures", None)
-    times = f"{tries + 1} times" if isinstance(tries, int) else "again and again"
-    return (f"the worker process running it died {times} (the controller or the plant "
-            "ended the process; nothing of the run was kept)")
 
 
 def _probe(address: str) -> None:
@@ -264,42 +234,25 @@ class Engine:
                ) -> Iterator[tuple[int, object]]:
         """Submit ``func(chunk, *args)`` per chunk and yield ``(index, result)`` as each ends.
 
-        Results come in completion order (in process: in order, as each is computed). A
-        worker that dies mid-task makes Dask run the task again (its result is yielded
-        once). A task that raises is retried ``retries`` times, then the remaining tasks
-        are cancelled and :class:`TaskFailed` raised. So is a task whose every worker
-        died, unless ``lost`` is given: ``lost(index, reason)`` is then that task's
-        result, and the others go on.
+        Results come in completion order (in process: in order, as each is computed), each
+        index once. A worker that dies mid-task makes Dask run the task again. A task that
+        raises is retried ``retries`` times, then the remaining tasks are cancelled and
+        :class:`TaskFailed` raised. A chunk of several items whose every worker died is
+        run again one item per task (``func`` then returns one entry per item, in a list),
+        so that only the item that ends its process is lost: its entry is its entry in
+        ``lost(index, reason)``. A chunk of one item whose every worker died is
+        ``lost(index, reason)``; without ``lost``, either raises :class:`TaskFailed`.
+        :class:`ClusterLost` ends a batch the cluster can no longer finish (no worker
+        left, or no result while the workers idle, for a minute), after the results it
+        gave.
         """
         if self.in_process:
             for index, chunk in enumerate(chunks):
                 yield index, func(chunk, *args)
             return
-        from distributed import as_completed
+        from .batch import run_batch
 
-        token = uuid.uuid4().hex[:12]
-        futures = {}
-        for i, chunk in enumerate(chunks):
-            fut = self.client.submit(func, chunk, *args, pure=False,
-                                     retries=retries, key=f"scara-cosim-{token}-{i:06d}")
-            futures[fut.key] = (i, fut)
-        pending = as_completed([f for _, f in futures.values()], with_results=True,
-                               raise_errors=False)
-        try:
-            for fut, result in pending:
-                index, _ = futures.pop(fut.key)
-                if fut.status == "error":
-                    result = fut.exception()  # as_completed gives (type, value, traceback)
-                    reason = _lost_worker_reason(result)
-                    if reason is not None and lost is not None:
-                        yield index, lost(index, reason)
-                        continue
-                    raise TaskFailed(index, reason or f"{type(result).__name__}: {result} "
-                                                      f"(after {retries} retries)")
-                yield index, result
-        finally:
-            if futures:
-                self.client.cancel([f for _, f in futures.values()])
+        yield from run_batch(self.client, func, list(chunks), args, retries, lost)
 
     def map(self, func: Callable, items: Sequence, *args,
             progress: Callable[[int, int], None] | None = None,
