@@ -35,10 +35,10 @@ def stop_process(proc: subprocess.Popen) -> None:
 
 
 @contextlib.contextmanager
-def local_dask_cluster(folder, workers: int = 2):
+def local_dask_cluster(folder, workers: int = 2, nanny: bool = True):
     """A connected ``distributed.Client`` of ``dask scheduler`` and ``workers`` ``dask
     worker`` processes (one thread each) on 127.0.0.1, on free ports, as a user starts
-    them; every process is ended on exit."""
+    them; every process is ended on exit. Without ``nanny`` a worker that dies is gone."""
     from distributed import Client
 
     info = folder / "scheduler.json"
@@ -54,7 +54,8 @@ def local_dask_cluster(folder, workers: int = 2):
             procs.append(start_process(dask + ["worker", "--scheduler-file", str(info),
                                                "--host", "127.0.0.1", "--nthreads", "1",
                                                "--no-dashboard", "--local-directory",
-                                               str(folder / f"w{i}"), "--death-timeout", "60"]))
+                                               str(folder / f"w{i}"), "--death-timeout", "60"]
+                                       + ([] if nanny else ["--no-nanny"])))
         with Client(scheduler_file=str(info), timeout="30s") as client:
             client.wait_for_workers(workers, timeout=60)
             yield client
