@@ -70,9 +70,9 @@ def _equal(stored: dict, truth: dict) -> bool:
 def test_a_controller_fmu_that_aborts_loses_exactly_its_own_rows(controller_fmus, fmu_path,
                                                                   tmp_path):
     """The issue's reproducer, in one chunk: PD's runs beside the aborting FMU's. Today the
-    whole chunk is lost. Allowed failures at 1 keeps it short; a lost-worker timeout of
-    0 s made the cluster close the nanny of every worker that died, so a cluster that
-    does not override it is left without workers and hangs."""
+    whole chunk is lost. Allowed failures at 1 keeps it short. A lost-worker timeout of
+    0 s makes a LocalCluster close the nanny of each worker that dies, for good: an engine
+    that did not override it would be left without workers."""
     crash = str(controller_fmus("crash"))
     code, err, seconds, out = _sweep(
         tmp_path, f'"pd", "{crash}"', "--chunk-size", "4",
