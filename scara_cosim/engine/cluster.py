@@ -12,6 +12,7 @@ from collections.abc import Callable, Iterable, Iterator, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from .interrupts import Interrupted, check_interrupt, children_ignore_sigint, on_interrupt
 from .worker import FmuHere, FmuOnWorkers, WorkerContext, plugin_name
 
 if TYPE_CHECKING:
@@ -161,6 +162,7 @@ class Engine:
         self.client: Client | None = None
         self._fmus: dict[str, FmuOnWorkers | FmuHere] = {}
         self._stack = contextlib.ExitStack()
+        self._live: dict = {}  # key to the future of every task out (what stop() cancels)
 
     @classmethod
     def for_batch(cls, workers: int = 2, scheduler: str | None = None,
@@ -181,38 +183,79 @@ class Engine:
         return self.scheduler or f"LocalCluster({self.workers} workers)"
 
     def __enter__(self) -> Engine:
+        on_interrupt(self)
         if self.in_process:
             return self
         if self.scheduler:
             _probe(self.scheduler)
-        import dask
-        from distributed import Client, LocalCluster
-
         try:
-            if self.scheduler:
-                self.client = self._stack.enter_context(
-                    Client(self.scheduler, timeout=_CONNECT_TIMEOUT))
-                self.client.wait_for_workers(1, timeout=60)
-            else:
-                with dask.config.set(LOCAL_WORKER_CONFIG):  # the nannies pass it on
-                    cluster = self._stack.enter_context(LocalCluster(
-                        n_workers=self.workers, threads_per_worker=1, processes=True,
-                        host="127.0.0.1", dashboard_address="127.0.0.1:0",
-                        # a task that failed for good is this process's one line to say
-                        silence_logs=logging.CRITICAL))
-                self.client = self._stack.enter_context(Client(cluster))
+            # the workers and the client's threads start with Ctrl-C blocked: this
+            # process alone answers it, and shuts them down (engine/interrupts.py)
+            with children_ignore_sigint():
+                self._connect()
         except (OSError, TimeoutError, RuntimeError) as exc:
             # RuntimeError: a worker process that failed to start, e.g. from a script
             # without the ``if __name__ == "__main__":`` guard that process spawning needs
             self._stack.close()
             raise EngineError(f"cannot start or reach the Dask scheduler "
                               f"({self.describe()}): {exc}") from None
+        except KeyboardInterrupt:
+            self._quiet_shutdown()
+            raise
         return self
 
-    def __exit__(self, *exc) -> None:
-        self._stack.close()
+    def _connect(self) -> None:
+        import dask
+        from distributed import Client, LocalCluster
+
+        if self.scheduler:
+            self.client = self._stack.enter_context(
+                Client(self.scheduler, timeout=_CONNECT_TIMEOUT))
+            self.client.wait_for_workers(1, timeout=60)
+            return
+        with dask.config.set(LOCAL_WORKER_CONFIG):  # the nannies pass it on
+            cluster = self._stack.enter_context(LocalCluster(
+                n_workers=self.workers, threads_per_worker=1, processes=True,
+                host="127.0.0.1", dashboard_address="127.0.0.1:0",
+                # a task that failed for good is this process's one line to say
+                silence_logs=logging.CRITICAL))
+        self.client = self._stack.enter_context(Client(cluster))
+
+    def __exit__(self, kind, error, trace) -> None:
+        if kind is not None and issubclass(kind, KeyboardInterrupt):
+            self._quiet_shutdown()
+        else:
+            self._stack.close()
         self._fmus.clear()
         self.client = None
+
+    def stop(self) -> None:
+        """Cancel every task submitted and not yet back (Ctrl-C; any thread may call it).
+
+        The batches waiting on them raise :class:`Interrupted`.
+        """
+        client, live = self.client, list(self._live.values())
+        if client is not None and live:
+            client.cancel(live)
+
+    def _quiet_shutdown(self) -> None:
+        """Close the client and the cluster after Ctrl-C with nothing on stderr.
+
+        Tasks cancelled midway and workers closed while they run make Dask log errors
+        and CancelledError chains: the command's one line says what happened instead.
+        """
+        loggers = [logging.getLogger(n) for n in ("distributed", "tornado", "asyncio")]
+        levels = [log.level for log in loggers]
+        for log in loggers:
+            log.setLevel(logging.CRITICAL + 1)
+        try:
+            with contextlib.suppress(Exception):
+                self.stop()
+            with contextlib.suppress(Exception):
+                self._stack.close()
+        finally:
+            for log, level in zip(loggers, levels):
+                log.setLevel(level)
 
     def threads(self) -> int:
         """Worker threads in the cluster now (1 in process)."""
@@ -260,6 +303,7 @@ class Engine:
         """
         if self.in_process:
             for index, chunk in enumerate(chunks):
+                check_interrupt()  # Ctrl-C on another thread: stop between tasks
                 yield index, func(chunk, *args)
             return
         from distributed import as_completed
@@ -270,11 +314,16 @@ class Engine:
             fut = self.client.submit(func, chunk, *args, pure=False,
                                      retries=retries, key=f"scara-cosim-{token}-{i:06d}")
             futures[fut.key] = (i, fut)
+            self._live[fut.key] = fut
         pending = as_completed([f for _, f in futures.values()], with_results=True,
                                raise_errors=False)
         try:
+            check_interrupt()  # Ctrl-C while submitting: stop() may have missed these
             for fut, result in pending:
                 index, _ = futures.pop(fut.key)
+                self._live.pop(fut.key, None)
+                if fut.status == "cancelled":  # stop(): Ctrl-C
+                    raise Interrupted
                 if fut.status == "error":
                     result = fut.exception()  # as_completed gives (type, value, traceback)
                     reason = _lost_worker_reason(result)
@@ -285,7 +334,9 @@ class Engine:
                                                       f"(after {retries} retries)")
                 yield index, result
         finally:
-            if futures:
+            for key in futures:
+                self._live.pop(key, None)
+            if futures and self.client is not None:
                 self.client.cancel([f for _, f in futures.values()])
 
     def map(self, func: Callable, items: Sequence, *args,

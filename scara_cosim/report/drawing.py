@@ -30,12 +30,16 @@ class Drawer:
     def __init__(self, background: bool = True) -> None:
         self._pool = None
         if background:
+            from scara_cosim.engine import children_ignore_sigint
+
             # spawn, as Dask's workers: a forked copy of a process with the cluster's
-            # threads running is not safe
-            self._pool = concurrent.futures.ProcessPoolExecutor(
-                1, mp_context=multiprocessing.get_context("spawn"))
-            # the process starts and loads pyplot while the study starts its cluster
-            self._pool.submit(_load_pyplot)
+            # threads running is not safe. Ctrl-C is this process's to answer: the
+            # drawing process starts with it blocked (no traceback of its own)
+            with children_ignore_sigint():
+                self._pool = concurrent.futures.ProcessPoolExecutor(
+                    1, mp_context=multiprocessing.get_context("spawn"))
+                # the process starts and loads pyplot while the study starts its cluster
+                self._pool.submit(_load_pyplot)
         self._pending: list[tuple[str, concurrent.futures.Future, Callable]] = []
 
     def submit(self, plot: Callable, /, *args, **kwargs) -> None:
@@ -94,12 +98,15 @@ class Drawer:
         return self
 
     def __exit__(self, kind, error, trace) -> None:
+        interrupted = kind is not None and issubclass(kind, KeyboardInterrupt)
         try:
             if error is None:
                 self.wait()
         finally:
             if self._pool is not None:
-                self._pool.shutdown(wait=True)
+                # Ctrl-C: the figure being drawn is finished, the queued ones dropped (a
+                # resumed study draws them again)
+                self._pool.shutdown(wait=True, cancel_futures=interrupted)
 
 
 def _draw(plot: Callable, args: tuple, kwargs: dict) -> None:
