@@ -25,6 +25,7 @@ from .arguments import (add_cluster_flags, add_engine_flags, add_loop_flag, posi
                         positive_list, refuse_uncompiled, writable_dir, writable_file)
 from .export_command import add_export_parser, cmd_export
 from .forensics_command import add_forensics, cmd_forensics
+from .output_folder import CommandSession, add_folder_flags, finish_phase, one_phase_folder
 from .sweep_command import add_sweep_parser, run_sweep_command
 from .tune_command import add_tune_parser, run_tune_command
 
@@ -129,6 +130,7 @@ def _tolerated_error_flag(p: argparse.ArgumentParser) -> None:
 def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
     add_engine_flags(p, "; 1 runs everything in this process")
+    add_folder_flags(p)
 
 
 def _add_run(sub) -> None:
@@ -213,6 +215,7 @@ def _add_analyse(sub) -> None:
     _study_flags(ana)
     add_cluster_flags(ana, "; 1 analyses every loop in this process")
     ana.add_argument("--quiet", action="store_true", help="print nothing")
+    add_folder_flags(ana)
 
 
 def _add_reproduce(sub) -> None:
@@ -312,14 +315,17 @@ def _cmd_experiment(parser, args) -> int:
 
     out = writable_dir(parser, args.out)
     specs = _study(parser, args)
+    folder = one_phase_folder(parser, args, f"experiment {args.number}")
+    if folder is None:
+        return 0
     results = run_experiment(args.number, specs, fp=args.fp, quick=args.quick,
                              workers=args.workers, scheduler=args.scheduler, fmu=args.fmu,
                              progress=_progress(args, f"experiment {args.number}"),
                              loop=args.loop)
     name = "table1.json" if args.number == 1 else "experiment2.json"
-    write_json(out / name, results_as_dicts(results))
-    write_experiment_outputs(args.number, results, out, args.quick,
-                             {s.key: s.label for s in specs})
+    files = write_experiment_outputs(args.number, results, out, args.quick,
+                                     {s.key: s.label for s in specs})
+    finish_phase(folder, [write_json(out / name, results_as_dicts(results)), *files.values()])
     for n, r in results.items():
         print(f"{n}: {r.status}" + (f" t_fail={r.t_fail:.6g}" if r.t_fail is not None else ""))
     return _report_errors(results)
@@ -348,8 +354,13 @@ def _cmd_robustness(parser, args) -> int:
     from scara_cosim.sim import write_json
 
     out = writable_dir(parser, args.out)
-    searches = _search(args, _study(parser, args))
-    write_json(out / "robustness.json", {n: s.to_dict() for n, s in searches.items()})
+    specs = _study(parser, args)
+    folder = one_phase_folder(parser, args, "robustness")
+    if folder is None:
+        return 0
+    searches = _search(args, specs)
+    finish_phase(folder, [write_json(out / "robustness.json",
+                                  {n: s.to_dict() for n, s in searches.items()})])
     for n, s in searches.items():
         print(f"{n}: tolerated FP {s.fp_tolerated} (first failing {s.fp_failed}); "
               f"paper {s.paper_fp}")
@@ -381,10 +392,14 @@ def _cmd_analyse(parser, args) -> int:
             parser.error(f"--robustness {str(args.robustness)!r} is not a readable JSON "
                          f"file: {exc}")
     specs = _study(parser, args)
+    folder = one_phase_folder(parser, args, "analyse")
+    if folder is None:
+        return 0
     with Engine.for_batch(args.workers, args.scheduler) as engine:
         data = write_analysis(out, quick=args.quick, controllers=specs, robustness=rob,
                               fmu=args.fmu, mapper=engine_mapper(engine, args.fmu),
                               dts=args.dt)
+    finish_phase(folder, [out / name for name in data["files"].values()])
     if not args.quiet:
         print(f"wrote {', '.join(data['files'].values())}")
     return 0
@@ -393,13 +408,16 @@ def _cmd_analyse(parser, args) -> int:
 def _cmd_reproduce(parser, args) -> int:
     from scara_cosim.study import ToleranceCriterion
 
-    from .orchestration import run_reproduction
+    from .orchestration import PHASES, run_reproduction
 
     out = writable_dir(parser, args.out)
     writable_file(parser, "--docs", args.docs)
     specs = _study(parser, args)
     tuned = _tuned(parser, args.tuned)
-    run_reproduction(out, quick=args.quick, workers=args.workers, scheduler=args.scheduler,
+    folder = one_phase_folder(parser, args, "reproduce", phases=len(PHASES))
+    if folder is None:
+        return 0
+    run_reproduction(out, folder=folder, quick=args.quick, workers=args.workers, scheduler=args.scheduler,
                      specs=specs, tol=args.tol,
                      criterion=ToleranceCriterion(args.tolerated_error), fmu=args.fmu,
                      progress=lambda label, unit="runs": _progress(args, label, unit),
@@ -422,7 +440,13 @@ def _tuned(parser, folder: Path | None) -> dict | None:
 
 def _cmd_forensics(parser, args) -> int:
     args.out = writable_dir(parser, args.out)
-    return cmd_forensics(parser, args, lambda label, unit="runs": _progress(args, label, unit))
+    folder = one_phase_folder(parser, args, "forensics")
+    if folder is None:
+        return 0
+    code, files = cmd_forensics(parser, args,
+                                lambda label, unit="runs": _progress(args, label, unit))
+    finish_phase(folder, files)
+    return code
 
 
 def _cmd_fmu_path(parser, args) -> int:
@@ -435,13 +459,20 @@ def main(argv: Sequence[str] | None = None) -> int:
     outside a run's own steps, e.g. at initialisation; 0 also for a diverged run)."""
     parser = build_parser()
     args = parser.parse_args(argv)
-    try:
+    with CommandSession(standalone=argv is None) as session:
         # Resolve (and if needed build) the FMU once, not once per worker or phase; only
         # fmu-path may ask for the FMI 3.0 one.
-        args.fmu = str(fmu_path(fmi_version=getattr(args, "fmi", 2)))
-    except FmuBuildError as exc:
-        print(f"scara-cosim: {exc}", file=sys.stderr)
-        return 2
+        try:
+            args.fmu = str(fmu_path(fmi_version=getattr(args, "fmi", 2)))
+        except FmuBuildError as exc:
+            print(f"scara-cosim: {exc}", file=sys.stderr)
+            return 2
+        return _dispatch(parser, args)
+    return session.code  # Ctrl-C: its one line is written
+
+
+def _dispatch(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
+    """The sub-command's handler, its known failures each one line."""
     handlers = {"run": _cmd_run, "experiment": _cmd_experiment, "robustness": _cmd_robustness,
                 "analyse": _cmd_analyse, "reproduce": _cmd_reproduce, "sweep": run_sweep_command,
                 "tune": run_tune_command, "forensics": _cmd_forensics, "fmu-path": _cmd_fmu_path,

@@ -13,6 +13,7 @@ from scara_cosim.fmi import resolve_fmu
 from scara_cosim.study import PAPER_CONTROLLERS
 
 from .arguments import add_engine_flags
+from .output_folder import add_folder_flags
 
 if TYPE_CHECKING:
     from scara_cosim.engine import Engine
@@ -51,6 +52,7 @@ def add_forensics(sub) -> None:
                         f"{','.join(PAPER_CONTROLLERS)})")
     p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
     add_engine_flags(p, "; 1 runs everything in this process")
+    add_folder_flags(p)
 
 
 def forensics_phase(out: Path, engine: Engine, *, rows: Sequence[str] = PAPER_CONTROLLERS,
@@ -75,8 +77,9 @@ def forensics_phase(out: Path, engine: Engine, *, rows: Sequence[str] = PAPER_CO
     return data, write_forensics_outputs(out, data, drawer)
 
 
-def cmd_forensics(parser: argparse.ArgumentParser, args, progress) -> int:
-    """Handler: ``progress(label, unit)`` makes the progress callbacks."""
+def cmd_forensics(parser: argparse.ArgumentParser, args, progress) -> tuple[int, list[Path]]:
+    """Handler: ``progress(label, unit)`` makes the progress callbacks; returns the exit
+    code and the files written."""
     from analysis.forensics import row_sentence
     from scara_cosim.engine import Engine
 
@@ -88,4 +91,4 @@ def cmd_forensics(parser: argparse.ArgumentParser, args, progress) -> int:
             print(row_sentence(row, data))
         print(f"wrote {', '.join(str(p) for p in files.values())}; {data['runs']} runs, "
               f"wall time {data['wall_time']:.1f} s", file=sys.stderr)
-    return 0
+    return 0, list(files.values())

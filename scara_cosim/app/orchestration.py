@@ -21,11 +21,12 @@ from scara_cosim.study import (ControllerSpec, FP_SEARCH_TOL, ToleranceCriterion
 
 from .experiment_outputs import write_experiment_outputs
 from .forensics_command import forensics_phase
+from .output_folder import OutputFolder
 from .results import StudyResults
 from .report_page import write_report
 from .uncertainty import draw_uncertainty, run_uncertainty
 
-__all__ = ["run_reproduction"]
+__all__ = ["PHASES", "run_reproduction"]
 
 #: ``progress(label, unit)`` returns a ``(done, total)`` callback for one phase, or None.
 ProgressFactory = Callable[..., Callable[[int, int], None] | None]
@@ -39,92 +40,146 @@ def _no_progress(label: str, unit: str = "runs") -> None:
     return None
 
 
+#: The phases of a reproduction, in order (what an interrupted one reports, and resumes).
+PHASES = ("experiment 1", "experiment 2", "FP search", "probes", "uncertainty", "analysis",
+          "forensics", "report")
+
+
+def _phase(rep: StudyResults, folder: OutputFolder | None, name: str,
+           run: Callable[[], tuple[object, dict]]):
+    """Run one phase, or keep what an earlier run of it computed (``--resume``, when its
+    files are whole); returns its value, its files go to ``rep.files``."""
+    kept = folder.kept(name) if folder is not None else None
+    if kept is not None:
+        value, files = kept
+    else:
+        value, files = run()
+        if folder is not None:
+            folder.done(name, files.values(), (value, files))
+    rep.files.update(files)
+    return value
+
+
 def _run_experiment(rep: StudyResults, number: int, name: str, engine: Engine,
-                    fmu: str, bar: ProgressFactory, drawer: Drawer) -> dict[str, RunResult]:
+                    fmu: str, bar: ProgressFactory, drawer: Drawer
+                    ) -> tuple[dict[str, RunResult], dict]:
     """Experiment 1 or 2: its results, ``<name>.json``, CSV logs and figures."""
     results = run_experiment(number, rep.specs, quick=rep.quick, engine=engine, fmu=fmu,
                              progress=bar(f"experiment {number}"), loop=rep.loop)
-    rep.files[name] = write_json(rep.out / f"{name}.json", results_as_dicts(results))
-    rep.files.update(write_experiment_outputs(number, results, rep.out, rep.quick, rep.labels,
-                                              drawer))
-    return results
+    files = {name: write_json(rep.out / f"{name}.json", results_as_dicts(results))}
+    files.update(write_experiment_outputs(number, results, rep.out, rep.quick, rep.labels,
+                                          drawer))
+    return results, files
 
 
 def _run_fp_search(rep: StudyResults, engine: Engine, fmu: str, bar: ProgressFactory,
-                   tol: float, criterion: ToleranceCriterion, drawer: Drawer) -> None:
+                   tol: float, criterion: ToleranceCriterion, drawer: Drawer
+                   ) -> tuple[dict, dict]:
     """The largest tolerated FP per controller: robustness.json and its figure."""
     exp2 = experiment(2, rep.quick)
-    rep.searches = search_all(rep.specs, engine=engine, tol=tol, fmu=fmu,
-                              criterion=criterion, t_perturb=exp2.t_perturb, t_end=exp2.t_end,
-                              progress=bar("FP search", "searches"), loop=rep.loop)
-    rep.files["robustness"] = write_json(rep.out / "robustness.json",
-                                         {k: s.to_dict() for k, s in rep.searches.items()})
-    rep.files["fp_search"] = rep.out / "fp_search.png"
-    drawer.submit(plot_fp_search, rep.searches, rep.files["fp_search"], rep.labels)
+    searches = search_all(rep.specs, engine=engine, tol=tol, fmu=fmu,
+                          criterion=criterion, t_perturb=exp2.t_perturb, t_end=exp2.t_end,
+                          progress=bar("FP search", "searches"), loop=rep.loop)
+    files = {"robustness": write_json(rep.out / "robustness.json",
+                                      {k: s.to_dict() for k, s in searches.items()}),
+             "fp_search": rep.out / "fp_search.png"}
+    drawer.submit(plot_fp_search, searches, files["fp_search"], rep.labels)
+    return searches, files
 
 
 def _run_probes(rep: StudyResults, engine: Engine, fmu: str,
-                bar: ProgressFactory) -> None:
+                bar: ProgressFactory) -> tuple[dict, dict]:
     """The probe runs behind the "where we differ" entries: probes.json."""
     probe_list = probes(rep.specs, rep.quick, fmu)
     if not probe_list:
-        return
+        return {}, {}
     tasks = [dataclasses.replace(p.task, loop=rep.loop) for p in probe_list]
     results = run_tasks(tasks, progress=bar("probes"), engine=engine)
-    rep.probe_results = {p.key: (p, r) for p, r in zip(probe_list, results)}
-    rep.files["probes"] = write_json(rep.out / "probes.json", {
+    found = {p.key: (p, r) for p, r in zip(probe_list, results)}
+    return found, {"probes": write_json(rep.out / "probes.json", {
         p.key: {"baseline": p.baseline, "what": p.what, **r.to_dict()}
-        for p, r in rep.probe_results.values()})
+        for p, r in found.values()})}
 
 
-def _uncertainty_beside_analysis(rep: StudyResults, engine: Engine, fmu: str,
-                                 quiet: bool, bar: ProgressFactory, drawer: Drawer) -> None:
+def _run_uncertainty(rep: StudyResults, engine: Engine, fmu: str, quiet: bool,
+                     drawer: Drawer) -> tuple[object, dict]:
+    """The shipped uncertainty sweep, in ``uncertainty/``, and its figures."""
+    study = run_uncertainty(rep.out, rep.specs, rep.quick, engine, quiet=quiet, fmu=fmu,
+                            loop=rep.loop)
+    if study is None:
+        return None, {}
+    return study, {**study.files, **draw_uncertainty(study, rep.out, drawer)}
+
+
+def _uncertainty_beside_analysis(rep: StudyResults, folder: OutputFolder | None,
+                                 engine: Engine, fmu: str, quiet: bool,
+                                 bar: ProgressFactory, drawer: Drawer) -> None:
     """The shipped uncertainty sweep and the linear analysis, both on the cluster at once.
 
     Each waits on its own tasks (the sweep on a thread of its own), so the workers take
     the tasks of both as they come and none waits for the other's last ones. In process
     (one worker) the two run one after the other.
     """
+    def sweep():
+        return _run_uncertainty(rep, engine, fmu, quiet, drawer)
+
+    def analysis():
+        return _run_analysis(rep, engine, fmu, bar, drawer)
+
     if engine.in_process:
-        rep.uncertainty = run_uncertainty(rep.out, rep.specs, rep.quick, engine,
-                                          quiet=quiet, fmu=fmu, loop=rep.loop)
-        _run_analysis(rep, engine, fmu, bar, drawer)
-    else:
-        with concurrent.futures.ThreadPoolExecutor(1, "uncertainty") as side:
-            sweep = side.submit(run_uncertainty, rep.out, rep.specs, rep.quick, engine,
-                                quiet=quiet, fmu=fmu, loop=rep.loop)
-            _run_analysis(rep, engine, fmu, bar, drawer)
-            rep.uncertainty = sweep.result()
-    if rep.uncertainty is not None:
-        rep.files.update(rep.uncertainty.files)
-        rep.files.update(draw_uncertainty(rep.uncertainty, rep.out, drawer))
+        rep.uncertainty = _phase(rep, folder, "uncertainty", sweep)
+        rep.analysis = _phase(rep, folder, "analysis", analysis)
+        return
+    side = concurrent.futures.ThreadPoolExecutor(1, "uncertainty")
+    try:
+        future = side.submit(_phase, rep, folder, "uncertainty", sweep)
+        rep.analysis = _phase(rep, folder, "analysis", analysis)
+        rep.uncertainty = future.result()
+    except KeyboardInterrupt:
+        engine.stop()  # Ctrl-C: the sweep's thread ends with its cancelled tasks
+        raise
+    finally:
+        side.shutdown(wait=True)
 
 
 def _run_analysis(rep: StudyResults, engine: Engine, fmu: str, bar: ProgressFactory,
-                  drawer: Drawer) -> None:
+                  drawer: Drawer) -> tuple[dict, dict]:
     """The linear analysis, its loops as tasks on the engine: poles.json, analysis.md and
     its figures."""
     tick = bar("analysis", "parts")
-    rep.analysis = write_analysis(rep.out, quick=rep.quick, controllers=rep.specs,
-                                  robustness=rep.searches, fmu=fmu,
-                                  mapper=engine_mapper(engine, fmu), drawer=drawer,
-                                  loop=rep.loop)
+    data = write_analysis(rep.out, quick=rep.quick, controllers=rep.specs,
+                          robustness=rep.searches, fmu=fmu,
+                          mapper=engine_mapper(engine, fmu), drawer=drawer, loop=rep.loop)
     if tick is not None:
         tick(1, 1)
-    rep.files.update({f"analysis_{k}": Path(v)
-                      for k, v in rep.analysis.get("files", {}).items()})
+    return data, {f"analysis_{k}": Path(v) for k, v in data.get("files", {}).items()}
 
 
 def _run_forensics(rep: StudyResults, engine: Engine, fmu: str,
-                   bar: ProgressFactory, drawer: Drawer) -> None:
+                   bar: ProgressFactory, drawer: Drawer) -> tuple[dict, dict]:
     """The hypotheses about the paper's rows in the study: forensics.json and its figure."""
     rows = tuple(s.key for s in rep.specs if s.paper and s.key in ROWS)
     if not rows:
-        return
-    rep.forensics, files = forensics_phase(rep.out, engine, rows=rows, quick=rep.quick,
-                                           fmu=fmu, progress=bar, loop=rep.loop,
-                                           drawer=drawer)
-    rep.files.update(files)
+        return {}, {}
+    return forensics_phase(rep.out, engine, rows=rows, quick=rep.quick, fmu=fmu,
+                           progress=bar, loop=rep.loop, drawer=drawer)
+
+
+def _run_phases(rep: StudyResults, folder: OutputFolder | None, engine: Engine,
+                drawer: Drawer, fmu: str, bar: ProgressFactory, tol: float,
+                criterion: ToleranceCriterion, quiet: bool) -> None:
+    """Every phase before the report, in order (:data:`PHASES`), each kept or run."""
+    rep.table1 = _phase(rep, folder, "experiment 1", lambda: _run_experiment(
+        rep, 1, "table1", engine, fmu, bar, drawer))
+    rep.experiment2 = _phase(rep, folder, "experiment 2", lambda: _run_experiment(
+        rep, 2, "experiment2", engine, fmu, bar, drawer))
+    rep.searches = _phase(rep, folder, "FP search", lambda: _run_fp_search(
+        rep, engine, fmu, bar, tol, criterion, drawer))
+    rep.probe_results = _phase(rep, folder, "probes",
+                               lambda: _run_probes(rep, engine, fmu, bar))
+    _uncertainty_beside_analysis(rep, folder, engine, fmu, quiet, bar, drawer)
+    rep.forensics = _phase(rep, folder, "forensics",
+                           lambda: _run_forensics(rep, engine, fmu, bar, drawer))
 
 
 def _count_steps(rep: StudyResults) -> int:
@@ -152,7 +207,8 @@ def run_reproduction(out: Path, *, quick: bool = False, workers: int = 2,
                      criterion: ToleranceCriterion | None = None, fmu: str | None = None,
                      progress: ProgressFactory | None = None,
                      quiet: bool = False, docs: Path | None = None,
-                     loop: str = "auto", tuned: dict | None = None) -> StudyResults:
+                     loop: str = "auto", tuned: dict | None = None,
+                     folder: OutputFolder | None = None) -> StudyResults:
     """Run the study and write every result file, figure and the report into ``out``.
 
     Each result file is written as soon as its phase ends, so an interruption keeps what
@@ -190,6 +246,9 @@ def run_reproduction(out: Path, *, quick: bool = False, workers: int = 2,
         Which loop makes the steps of every run (:data:`scara_cosim.sim.master.LOOPS`).
     tuned : dict, optional
         A tune.json's content with ``folder``: the report gains a "fair comparison".
+    folder : OutputFolder, optional
+        ``out`` claimed by the command: each phase's end is recorded there, and with
+        ``--resume`` a phase whose files are whole is kept, not run again.
 
     Returns
     -------
@@ -205,19 +264,20 @@ def run_reproduction(out: Path, *, quick: bool = False, workers: int = 2,
     docs = None if docs is None else Path(docs).absolute()
     fmu = str(resolve_fmu(fmu))
     numba_time, compiled_anew = _load_compiled_loop(loop, fmu)
+    if folder is not None:
+        folder.start()
     with Engine.for_batch(workers, scheduler) as engine, \
             Drawer(background=not engine.in_process) as drawer:
-        rep.table1 = _run_experiment(rep, 1, "table1", engine, fmu, bar, drawer)
-        rep.experiment2 = _run_experiment(rep, 2, "experiment2", engine, fmu, bar, drawer)
-        _run_fp_search(rep, engine, fmu, bar, tol, criterion or ToleranceCriterion(), drawer)
-        _run_probes(rep, engine, fmu, bar)
         # the sweep draws its own progress line (runs and failures), shown when asked for
-        _uncertainty_beside_analysis(rep, engine, fmu, quiet or progress is None, bar, drawer)
-        _run_forensics(rep, engine, fmu, bar, drawer)
+        _run_phases(rep, folder, engine, drawer, fmu, bar, tol,
+                    criterion or ToleranceCriterion(), quiet or progress is None)
     rep.steps = _count_steps(rep)
     rep.wall_time = time.perf_counter() - wall
     rep.files.update(write_report(rep, docs))
     rep.wall_time = time.perf_counter() - wall
+    if folder is not None:
+        folder.done("report", [rep.out / "report.md", rep.out / "report.html"])
+        folder.complete()
     if not quiet:
         _print_summary(rep, numba_time, compiled_anew)
     return rep

@@ -7,6 +7,7 @@ import sys
 from pathlib import Path
 
 from .arguments import add_engine_flags, count, refuse_uncompiled, writable_dir
+from .output_folder import add_folder_flags, claim_folder
 
 __all__ = ["add_sweep_parser", "run_sweep_command"]
 
@@ -26,8 +27,7 @@ def add_sweep_parser(sub) -> argparse.ArgumentParser:
                           "package (uncertainty: scara_cosim/studies/uncertainty.toml)")
     run.add_argument("--out", type=Path, required=True, metavar="DIR", help="output folder")
     add_engine_flags(run)
-    run.add_argument("--resume", action="store_true",
-                     help="continue the sweep in DIR: skip stored runs, refuse a changed spec")
+    add_folder_flags(run, "continue the sweep in DIR: skip stored runs, refuse a changed spec")
     run.add_argument("--quiet", action="store_true", help="no progress on stderr")
     run.add_argument("--quick", action="store_true",
                      help="the spec's small variant: its [quick] values replace the top level's")
@@ -51,6 +51,8 @@ def run_sweep_command(parser: argparse.ArgumentParser, args: argparse.Namespace)
     args.out = writable_dir(parser, args.out)
     refuse_uncompiled(parser, args.loop,
                       ((k, spec.controller_spec(k).build()) for k in spec.controllers))
+    folder = claim_folder(parser, args, "sweep run", check_arguments=False)
+    folder.note = lambda: _stored(args.out, spec)
     try:
         outcome = run_sweep(spec, args.out, workers=args.workers, scheduler=args.scheduler,
                             resume=args.resume, quiet=args.quiet, chunk=args.chunk_size,
@@ -62,6 +64,7 @@ def run_sweep_command(parser: argparse.ArgumentParser, args: argparse.Namespace)
     except (StoreError, EngineError) as exc:
         parser.error(str(exc))
     write_sweep_report(args.out, outcome.summary, spec.canonical())
+    folder.complete()
     for c in outcome.summary["controllers"]:
         lo, hi = c["wilson95"]
         med = c["ise"].get("median")
@@ -70,3 +73,10 @@ def run_sweep_command(parser: argparse.ArgumentParser, args: argparse.Namespace)
     print(f"{outcome.ran} runs now, {outcome.skipped} already stored; wrote "
           f"{args.out / 'report.html'} in {outcome.wall_time:.1f} s", file=sys.stderr)
     return 0
+
+
+def _stored(out: Path, spec) -> str:
+    """How many of the sweep's runs its store holds (the line of an interrupted sweep)."""
+    from scara_cosim.sweep import RunStore
+
+    return f"{len(RunStore(out, spec).run_ids())} of {spec.n_runs} runs stored"

@@ -5,7 +5,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from .arguments import add_cluster_flags, count
+from .arguments import add_cluster_flags, count, writable_dir
+from .output_folder import add_folder_flags, claim_folder
 
 __all__ = ["add_tune_parser", "run_tune_command"]
 
@@ -21,8 +22,7 @@ def add_tune_parser(sub) -> argparse.ArgumentParser:
     tune.add_argument("--budget", type=count("--budget"), metavar="N",
                       help="trials per controller, instead of the spec's budget")
     add_cluster_flags(tune)
-    tune.add_argument("--resume", action="store_true",
-                      help="continue the study in DIR: its finished trials are kept")
+    add_folder_flags(tune, "continue the study in DIR: its finished trials are kept")
     tune.add_argument("--quiet", action="store_true", help="print nothing")
     return tune
 
@@ -33,11 +33,18 @@ def run_tune_command(parser: argparse.ArgumentParser, args: argparse.Namespace) 
 
     try:
         spec = load_tune_spec(args.spec)
+    except TuneSpecError as exc:
+        parser.error(str(exc))
+    args.out = writable_dir(parser, args.out)
+    folder = claim_folder(parser, args, "tune", check_arguments=False)
+    folder.note = lambda: "the finished trials are stored in study.db"
+    try:
         data = run_tuning(spec, args.out, workers=args.workers, scheduler=args.scheduler,
                           resume=args.resume, budget=args.budget,
                           fmu=getattr(args, "fmu", None))
     except (TuneSpecError, TuneError) as exc:
         parser.error(str(exc))
+    folder.complete()
     if not args.quiet:
         for key, found in data["controllers"].items():
             best = found["best"]
