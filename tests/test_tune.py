@@ -103,8 +103,9 @@ def test_a_folder_with_a_study_needs_resume(tmp_path, capsys):
     with pytest.raises(SystemExit) as info:
         main(["tune", str(tmp_path / "spec.toml"), "--out", str(tmp_path / "one")])
     assert info.value.code == 2
-    assert "already holds a tuning study (study.db); rerun with --resume" in \
-        capsys.readouterr().err
+    err = capsys.readouterr().err  # the rule of every output folder (docs/cli.md)
+    assert "holds an earlier result of `tune` (report.html, study.db, tune.json)" in err
+    assert "rerun with --resume to continue it or --force to replace it" in err
 
 
 SURFACE = """
