@@ -66,14 +66,19 @@ def commands(quick: bool) -> dict[str, list[str]]:
 def session_processes(sid: int) -> list[str]:
     """Processes still in session ``sid`` (the command's own, workers included)."""
     out = subprocess.run(["ps", "-eo", "pid,sid,args"], capture_output=True, text=True).stdout
-    return [line for line in out.splitlines()[1:]
-            if line.split(None, 2)[1:2] == [str(sid)]]
+    return [line for line in out.splitlines()[1:]  # a zombie has ended already
+            if line.split(None, 2)[1:2] == [str(sid)] and "<defunct>" not in line]
 
 
 def strip(data):
-    """``data`` without the volatile keys, for comparing two runs' results."""
+    """``data`` without the volatile keys, for comparing two runs' results.
+
+    Optuna's trial numbers (tune.json's ``number``, ``pareto``) are volatile too: a trial
+    a Ctrl-C left running is failed on resume and asked again under a new number.
+    """
     if isinstance(data, dict):
-        return {k: strip(v) for k, v in data.items() if k not in VOLATILE}
+        return {k: strip(v) for k, v in data.items()
+                if k not in VOLATILE and k not in ("number", "pareto")}
     if isinstance(data, list):
         return [strip(v) for v in data]
     return data
@@ -109,9 +114,12 @@ def launch(argv: list[str], delay: float | None, timeout: float = 900) -> dict:
         except subprocess.TimeoutExpired:
             os.killpg(proc.pid, signal.SIGINT)
     out, err = proc.communicate(timeout=timeout)
-    time.sleep(1.0)  # the cluster's last processes end just after the main one
-    return {"code": proc.returncode, "stderr": err, "stdout": out,
-            "seconds": time.perf_counter() - start, "left": session_processes(proc.pid)}
+    seconds = time.perf_counter() - start
+    end = time.monotonic() + 15  # the cluster's last processes end just after the main one
+    while session_processes(proc.pid) and time.monotonic() < end:
+        time.sleep(0.2)
+    return {"code": proc.returncode, "stderr": err, "stdout": out, "seconds": seconds,
+            "left": session_processes(proc.pid)}
 
 
 def check(result: dict) -> list[str]:

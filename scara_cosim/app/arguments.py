@@ -31,13 +31,20 @@ def writable_dir(parser: argparse.ArgumentParser, path: Path, flag: str = "--out
 
 
 def writable_file(parser: argparse.ArgumentParser, flag: str, path: Path | None) -> None:
-    """The parser's error unless ``path`` (when given) can be created or appended to."""
+    """The parser's error unless ``path`` (when given) can be created or appended to.
+
+    A file the probe creates is removed again: a command that does not end (Ctrl-C, a
+    crash) leaves no empty result file behind.
+    """
     if path is None:
         return
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
+        existed = path.exists()
         with open(path, "a"):
             pass
+        if not existed:
+            path.unlink()
     except OSError as exc:
         parser.error(f"{flag} {str(path)!r} cannot be written: {exc.strerror or exc}")
 

@@ -9,6 +9,10 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
+from .output_folder import (CommandSession, add_folder_flags, answer_ctrl_c_while_loading,
+                            finish_phase, one_phase_folder)
+
+answer_ctrl_c_while_loading(__name__)  # before the imports below, a second or so
 # Only what the parsers and main() name is imported here; each handler imports what it
 # runs, so that one sub-command never pays for another's libraries (Dask, scipy,
 # python-control, matplotlib, pandas: tests/test_startup.py checks that `run` and
@@ -25,7 +29,6 @@ from .arguments import (add_cluster_flags, add_engine_flags, add_loop_flag, posi
                         positive_list, refuse_uncompiled, writable_dir, writable_file)
 from .export_command import add_export_parser, cmd_export
 from .forensics_command import add_forensics, cmd_forensics
-from .output_folder import CommandSession, add_folder_flags, finish_phase, one_phase_folder
 from .sweep_command import add_sweep_parser, run_sweep_command
 from .tune_command import add_tune_parser, run_tune_command
 
@@ -460,8 +463,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     with CommandSession(standalone=argv is None) as session:
-        # Resolve (and if needed build) the FMU once, not once per worker or phase; only
-        # fmu-path may ask for the FMI 3.0 one.
+        # the FMU resolved (built if needed) once, not per worker; fmu-path may ask FMI 3.0
         try:
             args.fmu = str(fmu_path(fmi_version=getattr(args, "fmi", 2)))
         except FmuBuildError as exc:

@@ -18,7 +18,7 @@ from pathlib import Path
 __all__ = ["LOCK_NAME", "RECORD_NAME", "RESUME_DIR", "COMMAND_FILES", "FolderError",
            "OutputFolder", "add_folder_flags", "claim_folder", "release_folders",
            "interrupted_line", "command_arguments", "one_phase_folder", "finish_phase",
-           "CommandSession"]
+           "CommandSession", "answer_ctrl_c_while_loading"]
 
 LOCK_NAME = ".scara-cosim.lock"  # held (flock, through filelock) for a command's whole run
 OWNER_NAME = ".scara-cosim.owner"  # "PID command" of the holder, for the refusal's line
@@ -370,3 +370,24 @@ class CommandSession:
         if self._previous is not None:
             signal.signal(signal.SIGINT, signal.SIG_IGN if self.standalone else self._previous)
         return interrupted
+
+
+def _interrupted_while_loading(signum, frame) -> None:
+    """Ctrl-C before main() can answer it: nothing ran yet, so one line and exit 130."""
+    os.write(2, b"scara-cosim: interrupted; nothing was written\n")
+    os._exit(130)
+
+
+def answer_ctrl_c_while_loading(module: str) -> None:
+    """In the command line's own process (the console script, ``python -m``), Ctrl-C
+    while the CLI's modules load is one line too, not a traceback.
+
+    A process spawned by it (a Dask worker re-importing the parent's main module with
+    its argv) ignores SIGINT already and keeps doing so.
+    """
+    import multiprocessing
+
+    own = module == "__main__" or Path(sys.argv[0]).name == "scara-cosim"
+    if own and multiprocessing.parent_process() is None \
+            and signal.getsignal(signal.SIGINT) is signal.default_int_handler:
+        signal.signal(signal.SIGINT, _interrupted_while_loading)

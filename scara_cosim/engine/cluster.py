@@ -12,7 +12,7 @@ from collections.abc import Callable, Iterable, Iterator, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from .interrupts import Interrupted, check_interrupt, children_ignore_sigint, on_interrupt
+from .interrupts import Interrupted, check_interrupt, interrupts_deferred, on_interrupt
 from .worker import FmuHere, FmuOnWorkers, WorkerContext, plugin_name
 
 if TYPE_CHECKING:
@@ -189,9 +189,7 @@ class Engine:
         if self.scheduler:
             _probe(self.scheduler)
         try:
-            # the workers and the client's threads start with Ctrl-C blocked: this
-            # process alone answers it, and shuts them down (engine/interrupts.py)
-            with children_ignore_sigint():
+            with interrupts_deferred():  # a cluster cut midway start cannot be closed
                 self._connect()
         except (OSError, TimeoutError, RuntimeError) as exc:
             # RuntimeError: a worker process that failed to start, e.g. from a script

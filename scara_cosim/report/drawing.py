@@ -30,16 +30,13 @@ class Drawer:
     def __init__(self, background: bool = True) -> None:
         self._pool = None
         if background:
-            from scara_cosim.engine import children_ignore_sigint
-
             # spawn, as Dask's workers: a forked copy of a process with the cluster's
-            # threads running is not safe. Ctrl-C is this process's to answer: the
-            # drawing process starts with it blocked (no traceback of its own)
-            with children_ignore_sigint():
-                self._pool = concurrent.futures.ProcessPoolExecutor(
-                    1, mp_context=multiprocessing.get_context("spawn"))
-                # the process starts and loads pyplot while the study starts its cluster
-                self._pool.submit(_load_pyplot)
+            # threads running is not safe. (A command's Ctrl-C is its own to answer: its
+            # children start ignoring it, scara_cosim/engine/interrupts.py.)
+            self._pool = concurrent.futures.ProcessPoolExecutor(
+                1, mp_context=multiprocessing.get_context("spawn"))
+            # the process starts and loads pyplot while the study starts its cluster
+            self._pool.submit(_load_pyplot)
         self._pending: list[tuple[str, concurrent.futures.Future, Callable]] = []
 
     def submit(self, plot: Callable, /, *args, **kwargs) -> None:

@@ -316,7 +316,10 @@ def tune_controller(spec: TuneSpec, key: str, out: Path, engine: Engine, fmu: st
     while len(_evaluated(study)) < budget:
         n = min(spec.batch, budget - len(_evaluated(study)))
         waiting = len(study.get_trials(states=(optuna.trial.TrialState.WAITING,)))
-        study.sampler = _sampler(spec, len(study.trials) - waiting)
+        # the stale trials (failed on resume, asked again) are not counted: a study resumed
+        # after a kill or a Ctrl-C then proposes the gains an unbroken one would have
+        stale = len(study.user_attrs.get("stale", []))
+        study.sampler = _sampler(spec, len(study.trials) - waiting - stale)
         asked = [study.ask(space) for _ in range(n)]
         if spec.objective == "surface":  # no run: the closed-form check of the optimiser
             for trial in asked:

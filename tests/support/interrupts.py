@@ -16,7 +16,8 @@ ROOT = Path(__file__).resolve().parents[2]
 def session_processes(sid: int) -> list[str]:
     """Processes still in session ``sid``: the command's own, Dask's workers included."""
     out = subprocess.run(["ps", "-eo", "pid,sid,args"], capture_output=True, text=True).stdout
-    return [line for line in out.splitlines()[1:] if line.split(None, 2)[1:2] == [str(sid)]]
+    return [line for line in out.splitlines()[1:]  # a zombie has ended already
+            if line.split(None, 2)[1:2] == [str(sid)] and "<defunct>" not in line]
 
 
 class Command:
