@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 from pathlib import Path
 
 from scara_cosim.sim import DEFAULT_DT
@@ -70,15 +71,28 @@ def cmd_export(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int
         _checked_out(parser, args.out, ".fmu")
         from .export_fmu import export_controller
 
-        print(export_controller(spec, args.out))
+        print(_whole(args.out, lambda path: export_controller(spec, path)))
         return 0
     spec = _spec(parser, args.controller, args.gain)
     _checked_out(parser, args.out, ".ssp")
     from .ssp_archive import export_ssp
 
-    print(export_ssp(spec, args.out, Path(args.fmu), fp=args.fp, t_perturb=args.t_perturb,
-                     t_end=args.t_end, dt=DEFAULT_DT))
+    print(_whole(args.out, lambda path: export_ssp(
+        spec, path, Path(args.fmu), fp=args.fp, t_perturb=args.t_perturb, t_end=args.t_end,
+        dt=DEFAULT_DT)))
     return 0
+
+
+def _whole(out: Path, write) -> Path:
+    """``write(path)`` to a hidden neighbour of ``out``, then renamed over it: Ctrl-C or a
+    failure midway leaves the earlier file or none, never half an archive."""
+    partial = out.with_name(f".{out.stem}.partial{out.suffix}")
+    try:
+        write(partial)
+        os.replace(partial, out)
+    finally:
+        partial.unlink(missing_ok=True)
+    return out
 
 
 def _checked_out(parser, path: Path, suffix: str) -> None:

@@ -2,11 +2,11 @@
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 from ..engine import Engine
 from ..fmi import resolve_fmu
+from ..sim import write_json
 from ..study import PAPER_WITHOUT_GAINS, ControllerSpec
 from .report import write_tune_report
 from .search import (STORAGE_NAME, TuneError, Trial, evaluate_gains, fp_search_on_worker,
@@ -101,6 +101,6 @@ def run_tuning(spec: TuneSpec, out: Path, *, workers: int = 2, scheduler: str | 
     data = {"name": spec.name, "objective": spec.objective, "seed": spec.seed,
             "budget": spec.budget if budget is None else budget,
             "tau": None if spec.tau is None else list(spec.tau), "controllers": results}
-    (out / RESULT_NAME).write_text(json.dumps(data, indent=2), encoding="utf-8")
+    write_json(out / RESULT_NAME, data)  # whole or absent, whatever cuts the command
     write_tune_report(out, data)
     return data
