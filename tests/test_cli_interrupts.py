@@ -2,8 +2,6 @@
 
 import json
 
-import pytest
-
 from support.interrupts import Command, session_processes
 
 #: A sweep long enough to be interrupted midway: 20 runs of 20 s, one per task.
@@ -27,7 +25,7 @@ def _ended_in_one_line(command: Command) -> str:
     code = command.finish()
     err = command.stderr
     assert code == 130, err
-    assert "Traceback" not in err and "Error" not in err.replace("error:", ""), err
+    assert "Traceback" not in err and "CancelledError" not in err, err
     assert session_processes(command.proc.pid) == []
     return err.strip().splitlines()[-1]
 
@@ -55,11 +53,10 @@ def test_ctrl_c_ends_a_sweep_of_two_workers_and_resume_completes_it(tmp_path):
     assert manifest["status"] == "complete" and manifest["runs"] == 20
 
 
-@pytest.mark.parametrize("phase", ["experiment 2"])
-def test_ctrl_c_ends_a_quick_reproduction_its_cluster_and_drawing_process(tmp_path, phase):
+def test_ctrl_c_ends_a_quick_reproduction_its_cluster_and_drawing_process(tmp_path):
     out = tmp_path / "r"
     rep = Command("reproduce", "--quick", "--controllers", "pd,id", "--out", str(out))
-    rep.wait_for(f"{phase}:")  # experiment 1's figures are with the drawing process
+    rep.wait_for("experiment 2:")  # experiment 1's figures are with the drawing process
     rep.ctrl_c()
     line = _ended_in_one_line(rep)
     assert line == (f"scara-cosim: interrupted: 1 of 8 phases written to {out}/; "

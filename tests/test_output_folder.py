@@ -48,3 +48,31 @@ def test_a_rerun_is_refused_and_force_leaves_nothing_stale(tmp_path):
     assert not (out / "experiment1_id.csv").exists()  # the earlier run's files are gone
     resumed = Command(*args, "--controllers", "pd", "--resume")
     assert "holds the complete result of `experiment 1`" in _one_line(resumed, 0)
+
+
+def test_resume_keeps_a_phase_only_while_its_files_are_whole(tmp_path):
+    """What reproduce --resume keeps: a finished phase whose files are all whole; a figure
+    cut short (a Ctrl-C in the drawing process) or a JSON file gone runs it again."""
+    from scara_cosim.app.output_folder import OutputFolder
+
+    png = b"\x89PNG\r\n\x1a\n" + b"\x00" * 20 + b"\x00\x00\x00\x00IEND\xaeB`\x82"
+    (tmp_path / "fig.png").write_bytes(png)
+    (tmp_path / "a.json").write_text('{"x": 1}')
+    first = OutputFolder(tmp_path, "reproduce", {"quick": True}, phases=2).open()
+    first.start()
+    first.done("one", [tmp_path / "fig.png", tmp_path / "a.json"], {"found": 42})
+    first.close()
+
+    def kept():
+        folder = OutputFolder(tmp_path, "reproduce", {"quick": True}, resume=True).open()
+        try:
+            return folder.kept("one")
+        finally:
+            folder.close()
+
+    assert kept() == {"found": 42}
+    (tmp_path / "fig.png").write_bytes(png[:-8])
+    assert kept() is None
+    (tmp_path / "fig.png").write_bytes(png)
+    (tmp_path / "a.json").unlink()
+    assert kept() is None
