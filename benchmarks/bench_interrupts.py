@@ -96,10 +96,29 @@ def json_files(folder: Path) -> dict[str, object]:
     return found
 
 
+def first_difference(a, b, where: str = "") -> str | None:
+    """The path of the first value that differs between two JSON documents."""
+    if isinstance(a, dict) and isinstance(b, dict):
+        for key in sorted(set(a) | set(b), key=str):
+            found = first_difference(a.get(key), b.get(key), f"{where}/{key}")
+            if found:
+                return found
+        return None
+    if isinstance(a, list) and isinstance(b, list) and len(a) == len(b):
+        for i, (x, y) in enumerate(zip(a, b)):
+            found = first_difference(x, y, f"{where}[{i}]")
+            if found:
+                return found
+        return None
+    return None if a == b else f"{where}: {str(a)[:60]} != {str(b)[:60]}"
+
+
 def differences(a: dict, b: dict) -> list[str]:
-    """Names of the result files that differ between two folders' :func:`json_files`."""
+    """The result files that differ between two folders' :func:`json_files`, each with
+    its first difference."""
     names = sorted(set(a) | set(b))
-    return [n for n in names if strip(a.get(n)) != strip(b.get(n))]
+    return [f"{n} ({first_difference(strip(a.get(n)), strip(b.get(n)))})" for n in names
+            if strip(a.get(n)) != strip(b.get(n))]
 
 
 def launch(argv: list[str], delay: float | None, timeout: float = 900) -> dict:
@@ -155,7 +174,8 @@ def bench(name: str, template: list[str], tries: int, work: Path, rng: random.Ra
     for i in range(tries):
         out = work / f"{name}-{i}"
         out.mkdir()
-        result = launch(fill(out), rng.uniform(0.5, reference["seconds"]))
+        delay = rng.uniform(0.5, reference["seconds"])
+        result = launch(fill(out), delay)
         stats["tries"] += 1
         stats["interrupted" if result["code"] == 130 else "finished_first"] += 1
         stats["tracebacks"] += result["stderr"].count("Traceback")
@@ -173,8 +193,8 @@ def bench(name: str, template: list[str], tries: int, work: Path, rng: random.Ra
             stats["resume_equal"] += not changed
             problems += [f"resume differs in {', '.join(changed)}"] if changed else []
         if problems:
-            stats["problems"].append({"try": i, "problems": problems,
-                                      "stderr": result["stderr"][-400:]})
+            stats["problems"].append({"try": i, "delay": delay, "problems": problems,
+                                      "stderr": result["stderr"][-300:]})
         shutil.rmtree(out, ignore_errors=True)
     return stats
 
@@ -200,7 +220,8 @@ def main() -> int:
                   f"{s['resumed']}; {len(s['problems'])} with problems", flush=True)
     for name, s in report.items():
         for found in s["problems"]:
-            print(f"  {name} try {found['try']}: {'; '.join(found['problems'])}")
+            print(f"  {name} try {found['try']} (Ctrl-C at {found['delay']:.1f} s): "
+                  f"{'; '.join(found['problems'])}; stderr: {found['stderr']!r}")
     return 0 if all(not s["problems"] for s in report.values()) else 1
 
 
