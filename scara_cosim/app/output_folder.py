@@ -209,16 +209,24 @@ class OutputFolder:
             entry.clear()
         entry.update(arguments=self.arguments)
         entry.setdefault("phases", {})
+        entry.setdefault("complete", False)
         return entry
 
     def start(self) -> None:
-        """Record this run's arguments (and, unless resuming, no phase finished)."""
+        """A new run (not ``--resume``) forgets what an earlier one of the command finished.
+
+        Nothing is written before a phase ends: a command that fails at once (a scheduler
+        that cannot be reached) leaves no record behind.
+        """
         with self._guard:
             record = self._read_record()
-            entry = self._entry(record)
-            if not self.resume:
-                entry["phases"] = {}
-            entry["complete"] = False
+            entry = record.get(self.command)
+            if entry is None or (self.resume and entry.get("arguments") == self.arguments):
+                return
+            if self.resume:
+                entry.clear()
+            else:
+                record.pop(self.command)
             self._write_record(record)
 
     def complete_before(self) -> bool:
