@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from support import custom_controller_example as example
-from scara_cosim.app import cli
+from scara_cosim.app.assignments import keyed_gain
 from scara_cosim.app.cli import main
 from scara_cosim.control.registry import (ControllerError, controller_label, make_controller,
                                           resolve_controller)
@@ -141,13 +141,13 @@ def test_own_pd_has_the_registry_pd_fp_search_on_two_workers():
     ("mypkg.laws:MyLaw:kv=12", ("mypkg.laws:MyLaw", "kv", 12.0)),
 ])
 def test_keyed_gain_takes_an_import_path_key(text, expected):
-    assert cli._keyed_gain(text) == expected
+    assert keyed_gain(text) == expected
 
 
 @pytest.mark.parametrize("text", ["kp=60", "pd:=3", ":kp=3", "pd:kp", "mypkg.laws:MyLaw:kp=x"])
 def test_keyed_gain_rejects_a_malformed_flag(text):
     with pytest.raises(argparse.ArgumentTypeError, match=repr(text).replace("(", r"\(")):
-        cli._keyed_gain(text)
+        keyed_gain(text)
 
 
 def test_cli_run_and_experiment_take_an_import_path_with_gains(tmp_path, capsys):

@@ -103,8 +103,9 @@ def test_a_folder_with_a_study_needs_resume(tmp_path, capsys):
     with pytest.raises(SystemExit) as info:
         main(["tune", str(tmp_path / "spec.toml"), "--out", str(tmp_path / "one")])
     assert info.value.code == 2
-    assert "already holds a tuning study (study.db); rerun with --resume" in \
-        capsys.readouterr().err
+    err = capsys.readouterr().err  # the rule of every output folder (docs/cli.md)
+    assert "holds an earlier result of `tune` (report.html, study.db, tune.json)" in err
+    assert "rerun with --resume to continue it or --force to replace it" in err
 
 
 SURFACE = """
@@ -460,7 +461,7 @@ def test_a_per_joint_gain_is_tuned_joint_by_joint_and_reruns_from_its_gain_line(
     """per_joint = true samples a value per joint, each in the bounds: every trial's
     objective is that of a fresh run of PD+G with the pair, and the report's --gain line
     reads back, through the CLI's own parser, to the best pair."""
-    from scara_cosim.app.cli import _gain
+    from scara_cosim.app.assignments import gain as _gain
     from scara_cosim.study import ExperimentRun, experiment, run_task
 
     text = (_spec(budget=3).replace('controllers = ["pd"]', 'controllers = ["pdg"]')

@@ -8,6 +8,10 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
+from .output_folder import (CommandSession, add_folder_flags, answer_ctrl_c_while_loading,
+                            finish_phase, one_phase_folder)
+
+answer_ctrl_c_while_loading(__name__)  # before the imports below, a second or so
 # Only what the parsers and main() name is imported here; each handler imports what it
 # runs, so that one sub-command never pays for another's libraries (Dask, scipy,
 # python-control, matplotlib, pandas: tests/test_startup.py checks that `run` and
@@ -20,6 +24,7 @@ from scara_cosim.sim import COUPLINGS, DEFAULT_DIVERGENCE_BOUND, DEFAULT_DT
 from scara_cosim.study import (FP_SEARCH_TOL, QUICK_SCALE, TOLERATED_ERROR, experiment,
                                study_labels, study_specs)
 
+from .assignments import assignment, controller_keys, gain, keyed_gain
 from .arguments import (CliParser, add_cluster_flags, add_engine_flags, add_loop_flag,
                         check_log_memory, fp_tolerance, non_negative, own_usage, positive,
                         positive_list, read_robustness, read_tuned, refuse_uncompiled,
@@ -39,37 +44,6 @@ def _progress(args: argparse.Namespace, label: str, unit: str = "runs"):
     return RunProgress(label, quiet=args.quiet, unit=unit, failures=False)
 
 
-def _gain(text: str) -> tuple[str, object]:
-    name, sep, value = text.partition("=")
-    if not sep or not name:
-        raise argparse.ArgumentTypeError(f"--gain {text!r} must look like NAME=VALUE")
-    return name, _gain_value(text, value)
-
-
-def _gain_value(text: str, value: str) -> object:
-    try:
-        parts = [float(v) for v in value.split(",")]
-    except ValueError:
-        raise argparse.ArgumentTypeError(
-            f"--gain {text!r}: {value!r} is not a number or a pair 'a,b'") from None
-    if len(parts) not in (1, 2):
-        raise argparse.ArgumentTypeError(f"--gain {text!r}: give one value or two (a,b)")
-    return parts[0] if len(parts) == 1 else tuple(parts)
-
-
-def _assignment(flag: str):
-    def parse(text: str) -> tuple[str, float]:
-        name, sep, value = text.partition("=")
-        try:
-            number = float(value)
-        except ValueError:
-            number = None
-        if not sep or not name or number is None:
-            raise argparse.ArgumentTypeError(f"{flag} {text!r} must look like NAME=NUMBER")
-        return name.strip(), number
-    return parse
-
-
 def _plant_values(parser, args) -> tuple[float, float, dict]:
     """FP, t_perturb and the other FMU parameters of ``run --plant``, each checked."""
     if not args.plant:
@@ -86,31 +60,13 @@ def _plant_values(parser, args) -> tuple[float, float, dict]:
     return fp, t_perturb, values
 
 
-def _keyed_gain(text: str) -> tuple[str, str, object]:
-    # The key may be an import path with its own ':' (mypkg.laws:MyLaw:kp=60): the gain
-    # name is what follows the last ':' before the '='.
-    head, eq, value = text.partition("=")
-    key, sep, name = head.rpartition(":")
-    if not (sep and key and name and eq):
-        raise argparse.ArgumentTypeError(f"--gain {text!r} must look like KEY:NAME=VALUE, "
-                                         "e.g. pd:kp=60, smcd:lp=14.2 or mypkg.laws:MyLaw:kp=60")
-    return key, name, _gain_value(text, value)
-
-
-def _keys(text: str) -> list[str]:
-    keys = [k.strip() for k in text.split(",") if k.strip()]
-    if not keys:
-        raise argparse.ArgumentTypeError(f"--controllers {text!r} names no controller")
-    return keys
-
-
 def _study_flags(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--controllers", type=_keys, default=None, metavar="LIST",
+    p.add_argument("--controllers", type=controller_keys, default=None, metavar="LIST",
                    help=f"comma-separated keys of the study (default all: "
                         f"{', '.join(study_labels())}), import paths "
                         "package.module:ClassName of controllers of your own, or paths of "
                         "controller FMUs (.fmu, docs/controller-fmus.md)")
-    p.add_argument("--gain", type=_keyed_gain, action="append", default=[],
+    p.add_argument("--gain", type=keyed_gain, action="append", default=[],
                    metavar="KEY:NAME=VALUE",
                    help="change one controller's gain, e.g. pd:kp=60, pd:kp=60,30, "
                         "my_laws:JointPID:ki=5 or ctrl.fmu:kp1=60 (a controller FMU's "
@@ -130,6 +86,7 @@ def _tolerated_error_flag(p: argparse.ArgumentParser) -> None:
 def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
     add_engine_flags(p, "; 1 runs everything in this process")
+    add_folder_flags(p)
 
 
 def _add_run(sub) -> None:
@@ -147,14 +104,14 @@ def _add_run(sub) -> None:
                      help="inertia perturbation factor on the plant (default 1)")
     run.add_argument("--t-perturb", type=non_negative("--t-perturb"), default=0.0,
                      help="time in s from which --fp acts, at most --t-end (default 0)")
-    run.add_argument("--gain", type=_gain, action="append", default=[], metavar="NAME=VALUE",
+    run.add_argument("--gain", type=gain, action="append", default=[], metavar="NAME=VALUE",
                      help="controller argument, e.g. kp=40 or kp=40,20, or a controller "
                           "FMU's parameter, e.g. kp1=40 (repeatable)")
     run.add_argument("--divergence-bound", type=positive("--divergence-bound"),
                      default=DEFAULT_DIVERGENCE_BOUND,
                      help="tracking-error norm in m counted as divergence (default "
                           f"{DEFAULT_DIVERGENCE_BOUND:g})")
-    run.add_argument("--plant", type=_assignment("--plant"), action="append", default=[],
+    run.add_argument("--plant", type=assignment("--plant"), action="append", default=[],
                      metavar="NAME=VALUE",
                      help="an FMU parameter of the plant by its FMU name, absolute value, e.g. "
                           "fc1=1.1 (repeatable); the controller keeps the nominal model")
@@ -214,6 +171,7 @@ def _add_analyse(sub) -> None:
     _study_flags(ana)
     add_cluster_flags(ana, "; 1 analyses every loop in this process")
     ana.add_argument("--quiet", action="store_true", help="print nothing")
+    add_folder_flags(ana)
 
 
 def _add_reproduce(sub) -> None:
@@ -259,7 +217,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True)
     for add in (_add_run, _add_experiment, _add_robustness, _add_analyse, _add_reproduce,
                 add_sweep_parser, add_tune_parser, add_forensics, _add_fmu_path,
-                lambda s: add_export_parser(s, _keyed_gain)):
+                lambda s: add_export_parser(s, keyed_gain)):
         add(sub)
     own_usage(parser)
     return parser
@@ -324,14 +282,17 @@ def _cmd_experiment(parser, args) -> int:
 
     out = writable_dir(parser, args.out)
     specs = _study(parser, args)
+    folder = one_phase_folder(parser, args, f"experiment {args.number}")
+    if folder is None:
+        return 0
     results = run_experiment(args.number, specs, fp=args.fp, quick=args.quick,
                              workers=args.workers, scheduler=args.scheduler, fmu=args.fmu,
                              progress=_progress(args, f"experiment {args.number}"),
                              loop=args.loop)
     name = "table1.json" if args.number == 1 else "experiment2.json"
-    write_json(out / name, results_as_dicts(results))
-    write_experiment_outputs(args.number, results, out, args.quick,
-                             {s.key: s.label for s in specs})
+    files = write_experiment_outputs(args.number, results, out, args.quick,
+                                     {s.key: s.label for s in specs})
+    finish_phase(folder, [write_json(out / name, results_as_dicts(results)), *files.values()])
     for n, r in results.items():
         print(f"{n}: {r.status}" + (f" t_fail={r.t_fail:.6g}" if r.t_fail is not None else ""))
     return _report_errors(results)
@@ -360,9 +321,14 @@ def _cmd_robustness(parser, args) -> int:
     from scara_cosim.sim import write_json
 
     out = writable_dir(parser, args.out)
-    searches = _search(args, _study(parser, args))
+    specs = _study(parser, args)
+    folder = one_phase_folder(parser, args, "robustness")
+    if folder is None:
+        return 0
+    searches = _search(args, specs)
     # every search that ended is written, beside an entry for each one that did not
-    write_json(out / "robustness.json", {n: s.to_dict() for n, s in searches.items()})
+    finish_phase(folder, [write_json(out / "robustness.json",
+                                  {n: s.to_dict() for n, s in searches.items()})])
     failed = {}
     for n, s in searches.items():
         if s.status != "ok":
@@ -401,10 +367,14 @@ def _cmd_analyse(parser, args) -> int:
     out = writable_dir(parser, args.out)
     rob = read_robustness(parser, args.robustness)
     specs = _study(parser, args)
+    folder = one_phase_folder(parser, args, "analyse")
+    if folder is None:
+        return 0
     with Engine.for_batch(args.workers, args.scheduler) as engine:
         data = write_analysis(out, quick=args.quick, controllers=specs, robustness=rob,
                               fmu=args.fmu, mapper=engine_mapper(engine, args.fmu),
                               dts=args.dt)
+    finish_phase(folder, [out / name for name in data["files"].values()])
     if not args.quiet:
         print(f"wrote {', '.join(data['files'].values())}")
         for key, why in data["not_analysed"].items():
@@ -419,23 +389,35 @@ def _cmd_analyse(parser, args) -> int:
 def _cmd_reproduce(parser, args) -> int:
     from scara_cosim.study import ToleranceCriterion
 
-    from .orchestration import run_reproduction
+    from .orchestration import PHASES, run_reproduction
 
     out = writable_dir(parser, args.out)
     writable_file(parser, "--docs", args.docs)
     specs = _study(parser, args)
     tuned = read_tuned(parser, args.tuned)
-    run_reproduction(out, quick=args.quick, workers=args.workers, scheduler=args.scheduler,
-                     specs=specs, tol=args.tol,
-                     criterion=ToleranceCriterion(args.tolerated_error), fmu=args.fmu,
-                     progress=lambda label, unit="runs": _progress(args, label, unit),
-                     quiet=args.quiet, docs=args.docs, loop=args.loop, tuned=tuned)
-    return 0
+    folder = one_phase_folder(parser, args, "reproduce", phases=len(PHASES))
+    if folder is None:
+        return 0
+    rep = run_reproduction(out, folder=folder, quick=args.quick, workers=args.workers,
+                           scheduler=args.scheduler, specs=specs, tol=args.tol,
+                           criterion=ToleranceCriterion(args.tolerated_error), fmu=args.fmu,
+                           progress=lambda label, unit="runs": _progress(args, label, unit),
+                           quiet=args.quiet, docs=args.docs, loop=args.loop, tuned=tuned)
+    # the report is written with every phase that ended; a search that did not is a failure
+    for key, why in rep.failed_searches.items():
+        print(f"scara-cosim: the FP search of {key} failed: {why}", file=sys.stderr)
+    return 1 if rep.failed_searches else 0
 
 
 def _cmd_forensics(parser, args) -> int:
     args.out = writable_dir(parser, args.out)
-    return cmd_forensics(parser, args, lambda label, unit="runs": _progress(args, label, unit))
+    folder = one_phase_folder(parser, args, "forensics")
+    if folder is None:
+        return 0
+    code, files = cmd_forensics(parser, args,
+                                lambda label, unit="runs": _progress(args, label, unit))
+    finish_phase(folder, files)
+    return code
 
 
 def _cmd_fmu_path(parser, args) -> int:
@@ -448,13 +430,19 @@ def main(argv: Sequence[str] | None = None) -> int:
     outside a run's own steps, e.g. at initialisation; 0 also for a diverged run)."""
     parser = build_parser()
     args = parser.parse_args(argv)
-    try:
-        # Resolve (and if needed build) the FMU once, not once per worker or phase; only
-        # fmu-path may ask for the FMI 3.0 one.
-        args.fmu = str(fmu_path(fmi_version=getattr(args, "fmi", 2)))
-    except FmuBuildError as exc:
-        print(f"scara-cosim: {exc}", file=sys.stderr)
-        return 2
+    with CommandSession(standalone=argv is None) as session:
+        # the FMU resolved (built if needed) once, not per worker; fmu-path may ask FMI 3.0
+        try:
+            args.fmu = str(fmu_path(fmi_version=getattr(args, "fmi", 2)))
+        except FmuBuildError as exc:
+            print(f"scara-cosim: {exc}", file=sys.stderr)
+            return 2
+        return _dispatch(parser, args)
+    return session.code  # Ctrl-C: its one line is written
+
+
+def _dispatch(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
+    """The sub-command's handler, its known failures each one line."""
     handlers = {"run": _cmd_run, "experiment": _cmd_experiment, "robustness": _cmd_robustness,
                 "analyse": _cmd_analyse, "reproduce": _cmd_reproduce, "sweep": run_sweep_command,
                 "tune": run_tune_command, "forensics": _cmd_forensics, "fmu-path": _cmd_fmu_path,
@@ -473,6 +461,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     except PlantError as exc:  # e.g. an FP at which M is not positive definite at t = 0
         print(f"scara-cosim: the plant failed: {exc}", file=sys.stderr)
+        return 1
+    except OSError as exc:  # a result file that could not be written (no space left, ...)
+        print(f"scara-cosim: {exc.filename or 'a file'}: {exc.strerror or exc}",
+              file=sys.stderr)
         return 1
 
 

@@ -19,6 +19,7 @@ from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import CancelledError  # what distributed's wait() raises
 
 from .errors import ClusterLost, TaskFailed, lost_worker_reason
+from .interrupts import Interrupted, check_interrupt, interrupt_requested
 
 __all__ = ["Piece", "stalled_after", "run_batch"]
 
@@ -155,12 +156,14 @@ class _Tasks:
     """
 
     def __init__(self, client, threads: _Threads, func: Callable, args: tuple,
-                 retries: int) -> None:
+                 retries: int, registry: dict) -> None:
         self.client, self.threads = client, threads
         self.func, self.args, self.retries = func, args, retries
         self.token = uuid.uuid4().hex[:12]
         self.waiting: collections.deque[Piece] = collections.deque()
         self.live: dict[str, tuple[Piece, object]] = {}
+        # the engine's futures out, by key: what Ctrl-C cancels from another thread
+        self.registry = registry
 
     def unfinished(self) -> int:
         return len(self.waiting) + len(self.live)
@@ -178,13 +181,16 @@ class _Tasks:
             future = self.client.submit(self.func, piece.items, *self.args, pure=False,
                                         retries=self.retries, key=key)
             self.live[key] = (piece, future)
+            self.registry[key] = future
             free -= 1
 
     def cancel(self) -> None:
         self.waiting.clear()
-        if self.live:
+        for key in self.live:
+            self.registry.pop(key, None)
+        if self.live and self.client.status not in ("closing", "closed"):
             self.client.cancel([f for _, f in self.live.values()])
-            self.live.clear()
+        self.live.clear()
 
     def _fetch(self, future) -> tuple[bool, object]:
         """(True, result) of a finished task, or (False, None) when its result went with
@@ -230,6 +236,7 @@ class _Tasks:
         """
         watch = _Watch(self.client)
         while self.waiting or self.live:
+            check_interrupt()  # Ctrl-C: Engine.stop() cancels what is out, this stops the rest
             self.refill()
             delivered = False
             for future in self._wait():
@@ -244,6 +251,7 @@ class _Tasks:
                 else:
                     ok, value = False, CancelledError(f"{future.key} was cancelled")
                 del self.live[future.key]
+                self.registry.pop(future.key, None)
                 delivered = True
                 watch.delivered()
                 yield piece, ok, value
@@ -256,7 +264,8 @@ class _Tasks:
 
 
 def run_batch(client, func: Callable, chunks: Sequence[tuple], args: tuple, retries: int,
-              lost: Callable[[int, str], object] | None) -> Iterator[tuple[int, object]]:
+              lost: Callable[[int, str], object] | None, registry: dict
+              ) -> Iterator[tuple[int, object]]:
     """``Engine.stream`` on Dask: ``(index, func(chunks[index], *args))`` as each ends.
 
     A chunk of several items whose workers all died (Dask's KilledWorker) is run again
@@ -264,11 +273,13 @@ def run_batch(client, func: Callable, chunks: Sequence[tuple], args: tuple, retr
     result is then the list of its items' results, and a lost item's entry is its entry
     in ``lost(index, reason)`` (one entry per item, like ``func``'s result). A chunk of
     one item whose workers died is ``lost(index, reason)``, or :class:`TaskFailed`
-    without ``lost``; so is a task that raised on every try.
+    without ``lost``; so is a task that raised on every try. ``registry`` holds the futures
+    out, by key, for the engine to cancel at Ctrl-C; the batch then raises
+    :class:`~scara_cosim.engine.interrupts.Interrupted`.
     """
     with _threads_of(client) as threads:
-        yield from _assembled(_Tasks(client, threads, func, args, retries), chunks, retries,
-                              lost)
+        yield from _assembled(_Tasks(client, threads, func, args, retries, registry), chunks,
+                              retries, lost)
 
 
 def _assembled(tasks: _Tasks, chunks: Sequence[tuple], retries: int,
@@ -280,6 +291,8 @@ def _assembled(tasks: _Tasks, chunks: Sequence[tuple], retries: int,
             tasks.send(Piece(index, None, tuple(chunk)))
         for piece, ok, value in tasks.outcomes():
             if not ok:
+                if isinstance(value, CancelledError) and interrupt_requested.is_set():
+                    raise Interrupted
                 if type(value).__name__ == "NoValidWorkerError":  # the scheduler's own bound
                     raise ClusterLost(f"no Dask worker left for {stalled_after():g} s; "
                                       f"{tasks.unfinished() + 1} task(s) unfinished")

@@ -12,6 +12,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from .errors import EngineError
+from .interrupts import check_interrupt, interrupts_deferred, on_interrupt
 from .worker import FmuHere, FmuOnWorkers, WorkerContext, plugin_name
 
 if TYPE_CHECKING:
@@ -143,6 +144,7 @@ class Engine:
         self.client: Client | None = None
         self._fmus: dict[str, FmuOnWorkers | FmuHere] = {}
         self._stack = contextlib.ExitStack()
+        self._live: dict = {}  # key to the future of every task out (what stop() cancels)
 
     @classmethod
     def for_batch(cls, workers: int = 2, scheduler: str | None = None,
@@ -163,39 +165,78 @@ class Engine:
         return self.scheduler or f"LocalCluster({self.workers} workers)"
 
     def __enter__(self) -> Engine:
+        on_interrupt(self)
         if self.in_process:
             return self
         if self.scheduler:
             _probe(self.scheduler)
-        import dask
-        from distributed import Client, LocalCluster
-
         try:
-            if self.scheduler:
-                self.client = self._stack.enter_context(
-                    Client(self.scheduler, timeout=_CONNECT_TIMEOUT))
-                self.client.wait_for_workers(1, timeout=60)
-            else:
-                # the nannies pass it on; set for the engine's life (see the constant)
-                self._stack.enter_context(dask.config.set(LOCAL_WORKER_CONFIG))
-                cluster = self._stack.enter_context(LocalCluster(
-                    n_workers=self.workers, threads_per_worker=1, processes=True,
-                    host="127.0.0.1", dashboard_address="127.0.0.1:0",
-                    # a task that failed for good is this process's one line to say
-                    silence_logs=logging.CRITICAL))
-                self.client = self._stack.enter_context(Client(cluster))
+            with interrupts_deferred():  # a cluster cut midway start cannot be closed
+                self._connect()
         except (OSError, TimeoutError, RuntimeError) as exc:
             # RuntimeError: a worker process that failed to start, e.g. from a script
             # without the ``if __name__ == "__main__":`` guard that process spawning needs
             self._stack.close()
             raise EngineError(f"cannot start or reach the Dask scheduler "
                               f"({self.describe()}): {exc}") from None
+        except KeyboardInterrupt:
+            self._quiet_shutdown()
+            raise
         return self
 
-    def __exit__(self, *exc) -> None:
-        self._stack.close()
+    def _connect(self) -> None:
+        import dask
+        from distributed import Client, LocalCluster
+
+        if self.scheduler:
+            self.client = self._stack.enter_context(
+                Client(self.scheduler, timeout=_CONNECT_TIMEOUT))
+            self.client.wait_for_workers(1, timeout=60)
+            return
+        # the nannies pass it on; set for the engine's life (see the constant)
+        self._stack.enter_context(dask.config.set(LOCAL_WORKER_CONFIG))
+        cluster = self._stack.enter_context(LocalCluster(
+            n_workers=self.workers, threads_per_worker=1, processes=True,
+            host="127.0.0.1", dashboard_address="127.0.0.1:0",
+            # a task that failed for good is this process's one line to say
+            silence_logs=logging.CRITICAL))
+        self.client = self._stack.enter_context(Client(cluster))
+
+    def __exit__(self, kind, error, trace) -> None:
+        if kind is not None and issubclass(kind, KeyboardInterrupt):
+            self._quiet_shutdown()
+        else:
+            self._stack.close()
         self._fmus.clear()
         self.client = None
+
+    def stop(self) -> None:
+        """Cancel every task submitted and not yet back (Ctrl-C; any thread may call it).
+
+        The batches waiting on them raise :class:`Interrupted`.
+        """
+        client, live = self.client, list(self._live.values())
+        if client is not None and live:
+            client.cancel(live)
+
+    def _quiet_shutdown(self) -> None:
+        """Close the client and the cluster after Ctrl-C with nothing on stderr.
+
+        Tasks cancelled midway and workers closed while they run make Dask log errors
+        and CancelledError chains: the command's one line says what happened instead.
+        """
+        loggers = [logging.getLogger(n) for n in ("distributed", "tornado", "asyncio")]
+        levels = [log.level for log in loggers]
+        for log in loggers:
+            log.setLevel(logging.CRITICAL + 1)
+        try:
+            with contextlib.suppress(Exception):
+                self.stop()
+            with contextlib.suppress(Exception):
+                self._stack.close()
+        finally:
+            for log, level in zip(loggers, levels):
+                log.setLevel(level)
 
     def threads(self) -> int:
         """Worker threads in the cluster now (1 in process)."""
@@ -248,11 +289,13 @@ class Engine:
         """
         if self.in_process:
             for index, chunk in enumerate(chunks):
+                check_interrupt()  # Ctrl-C on another thread: stop between tasks
                 yield index, func(chunk, *args)
             return
         from .batch import run_batch
 
-        yield from run_batch(self.client, func, list(chunks), args, retries, lost)
+        yield from run_batch(self.client, func, list(chunks), args, retries, lost,
+                             self._live)
 
     def map(self, func: Callable, items: Sequence, *args,
             progress: Callable[[int, int], None] | None = None,

@@ -31,7 +31,8 @@ class Drawer:
         self._pool = None
         if background:
             # spawn, as Dask's workers: a forked copy of a process with the cluster's
-            # threads running is not safe
+            # threads running is not safe. (A command's Ctrl-C is its own to answer: its
+            # children start ignoring it, scara_cosim/engine/interrupts.py.)
             self._pool = concurrent.futures.ProcessPoolExecutor(
                 1, mp_context=multiprocessing.get_context("spawn"))
             # the process starts and loads pyplot while the study starts its cluster
@@ -94,12 +95,15 @@ class Drawer:
         return self
 
     def __exit__(self, kind, error, trace) -> None:
+        interrupted = kind is not None and issubclass(kind, KeyboardInterrupt)
         try:
             if error is None:
                 self.wait()
         finally:
             if self._pool is not None:
-                self._pool.shutdown(wait=True)
+                # Ctrl-C: the figure being drawn is finished, the queued ones dropped (a
+                # resumed study draws them again)
+                self._pool.shutdown(wait=True, cancel_futures=interrupted)
 
 
 def _draw(plot: Callable, args: tuple, kwargs: dict) -> None:

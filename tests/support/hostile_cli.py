@@ -178,6 +178,7 @@ def _orchestration():
         return sys.modules[name]
     stand_in = types.ModuleType(name)
     stand_in._stand_in = True
+    stand_in.PHASES = ("phase",) * 8  # the command claims its folder with their number
     sys.modules[name] = stand_in
     return stand_in
 
