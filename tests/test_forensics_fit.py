@@ -146,3 +146,32 @@ def test_fit_recovers_a_sliding_surface_gain_from_our_own_run():
     fit = fit_hypothesis(hyp, target, Evaluator())
     assert fit.values["lp"] == pytest.approx(truth, rel=2e-3)
     assert fit.max_abs_rel_error < 1e-4
+
+
+def test_fits_on_two_threads_run_a_shared_configuration_once():
+    """Two fits asking for the same configurations at once (the forensics runs its rows'
+    fits on threads): each distinct configuration is simulated once, and ``runs`` counts
+    it once, however the threads interleave (it counted 32 or 31 runs from run to run)."""
+    import threading
+    import time
+
+    simulated = []
+
+    def slow_map(run, configs):
+        simulated.extend(configs)
+        time.sleep(0.2)  # long enough for the other thread to ask meanwhile
+        return [run(c) for c in configs]
+
+    ev = Evaluator(slow_map, run=_fake(_product_law))
+    configs = [ForensicRun("id", gains={"kp": kp, "kv": 10.0}) for kp in (10.0, 20.0, 30.0)]
+    got = {}
+    threads = [threading.Thread(target=lambda i=i: got.setdefault(i, ev(configs[i:] + configs)))
+               for i in range(2)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert sorted(c.gains for c in simulated) == sorted(c.gains for c in configs)
+    assert ev.runs == len(configs)
+    run = _fake(_product_law)
+    assert got == {i: [run(c) for c in configs[i:] + configs] for i in range(2)}

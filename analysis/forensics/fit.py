@@ -60,23 +60,43 @@ class Evaluator:
                  run: Callable[[ForensicRun], RunIndexes] = run_indexes) -> None:
         self.mapper, self.run = mapper, run
         self._cache: dict[ForensicRun, RunIndexes] = {}
+        # configurations a thread is running now, each with the event set when it is done:
+        # fits on other threads wait for them instead of running them a second time
+        self._running: dict[ForensicRun, threading.Event] = {}
         self._lock = threading.Lock()
         self.runs = 0
         self.run_time = 0.0
 
     def __call__(self, configs: Sequence[ForensicRun]) -> list[RunIndexes]:
         """Indexes of every configuration, in order (one batch through the map)."""
-        with self._lock:
-            todo = list(dict.fromkeys(c for c in configs if c not in self._cache))
-        if todo:
-            results = self.mapper(self.run, todo)
+        while True:
             with self._lock:
-                for c, r in zip(todo, results):
-                    self._cache[c] = r
-                self.runs += len(todo)
-                self.run_time += sum(r.wall_time for r in results)
+                missing = [c for c in dict.fromkeys(configs) if c not in self._cache]
+                if not missing:
+                    return [self._cache[c] for c in configs]
+                todo = [c for c in missing if c not in self._running]
+                others = {self._running[c] for c in missing if c in self._running}
+                mine = threading.Event()
+                for c in todo:
+                    self._running[c] = mine
+            try:
+                if todo:
+                    self._simulate(todo)
+            finally:
+                with self._lock:
+                    for c in todo:
+                        del self._running[c]
+                mine.set()
+            for event in others:  # a run that failed there is run here on the next pass
+                event.wait()
+
+    def _simulate(self, todo: list[ForensicRun]) -> None:
+        results = self.mapper(self.run, todo)
         with self._lock:
-            return [self._cache[c] for c in configs]
+            for c, r in zip(todo, results):
+                self._cache[c] = r
+            self.runs += len(todo)
+            self.run_time += sum(r.wall_time for r in results)
 
 
 def log_residuals(indexes: RunIndexes, target: Sequence[float]) -> np.ndarray:
