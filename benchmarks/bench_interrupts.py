@@ -218,10 +218,10 @@ def main() -> int:
                   f"{s['finished_first']} finished first; {s['tracebacks']} tracebacks, "
                   f"{s['unreadable']} unreadable; resumes {s['resume_equal']} equal of "
                   f"{s['resumed']}; {len(s['problems'])} with problems", flush=True)
-    for name, s in report.items():
-        for found in s["problems"]:
-            print(f"  {name} try {found['try']} (Ctrl-C at {found['delay']:.1f} s): "
-                  f"{'; '.join(found['problems'])}; stderr: {found['stderr']!r}")
+            for found in s["problems"]:  # at once: a long run stopped midway keeps them
+                print(f"  {name} try {found['try']} (Ctrl-C at {found['delay']:.1f} s): "
+                      f"{'; '.join(found['problems'])}; stderr: {found['stderr']!r}",
+                      flush=True)
     return 0 if all(not s["problems"] for s in report.values()) else 1
 
 
