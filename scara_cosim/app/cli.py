@@ -298,6 +298,14 @@ def _cmd_experiment(parser, args) -> int:
     return _report_errors(results)
 
 
+def _report_failures(what: str, failed: dict[str, str]) -> int:
+    """1 and one line on stderr per controller whose ``what`` failed (``failed`` maps its
+    key to the rest of the line); else 0. Everything that ended was written."""
+    for key, why in failed.items():
+        print(f"scara-cosim: the {what} of {key}{why}", file=sys.stderr)
+    return 1 if failed else 0
+
+
 def _report_errors(results) -> int:
     """1 and one line on stderr per run whose controller raised (all were written); else 0."""
     failed = {n: r for n, r in results.items() if r.status == "error"}
@@ -340,9 +348,7 @@ def _cmd_robustness(parser, args) -> int:
         own = next((e.why for e in s.evaluations if e.status == "error"), None)
         if own is not None:
             failed[n] = f": {own}"
-    for n, why in failed.items():
-        print(f"scara-cosim: the FP search of {n}{why}", file=sys.stderr)
-    return 1 if failed else 0
+    return _report_failures("FP search", failed)
 
 
 def _study(parser, args):
@@ -381,9 +387,7 @@ def _cmd_analyse(parser, args) -> int:
             print(f"left out of the linear analysis: {key}: {why}")
     # a loop whose analysis failed costs its own results; the others are written
     failed = {**data["failed"], **data["sampled"]["failed"]}
-    for key, why in failed.items():
-        print(f"scara-cosim: the analysis of {key} failed: {why}", file=sys.stderr)
-    return 1 if failed else 0
+    return _report_failures("analysis", {k: f" failed: {w}" for k, w in failed.items()})
 
 
 def _cmd_reproduce(parser, args) -> int:
@@ -404,9 +408,8 @@ def _cmd_reproduce(parser, args) -> int:
                            progress=lambda label, unit="runs": _progress(args, label, unit),
                            quiet=args.quiet, docs=args.docs, loop=args.loop, tuned=tuned)
     # the report is written with every phase that ended; a search that did not is a failure
-    for key, why in rep.failed_searches.items():
-        print(f"scara-cosim: the FP search of {key} failed: {why}", file=sys.stderr)
-    return 1 if rep.failed_searches else 0
+    return _report_failures("FP search",
+                            {k: f" failed: {w}" for k, w in rep.failed_searches.items()})
 
 
 def _cmd_forensics(parser, args) -> int:
