@@ -30,8 +30,10 @@ def test_robustness_beside_an_fmu_that_aborts_keeps_pds_search(controller_fmus, 
     out = tmp_path / "out"
     done = _command("robustness", "--quick", "--quiet", "--workers", "2", "--tol", "20",
                     "--controllers", f"pd,{crash}", "--out", str(out))
-    assert done.returncode == 1 and "Traceback" not in done.stderr
-    (line,) = done.stderr.splitlines()
+    assert done.returncode == 1 and "Traceback" not in done.stderr, done.stderr
+    lines = done.stderr.splitlines()
+    assert len(lines) == 1, done.stderr
+    (line,) = lines
     assert re.fullmatch(f"scara-cosim: the FP search of {re.escape(crash)} failed: {DIED}", line)
     found = json.loads((out / "robustness.json").read_text())
     assert list(found) == ["pd", crash]

@@ -6,7 +6,9 @@ import contextlib
 import hashlib
 import logging
 import math
+import os
 import socket
+import warnings
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -53,6 +55,12 @@ LOCAL_WORKER_CONFIG = {"distributed.worker.profile.enabled": False,
                        "distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None,
                        "distributed.scheduler.worker-saturation": 1.0,
                        "distributed.deploy.lost-worker-timeout": "3650 days"}
+#: Dask warns (a UserWarning, three lines on stderr, not a log record that silence_logs
+#: keeps back) when a server's scratch folder takes over a second to make: on a busy
+#: machine a worker restarted after a crash often does, and the warning then stands
+#: among the command's own lines. The filter goes to the worker processes through their
+#: environment at spawn (the warning is raised before any plugin of ours runs there).
+SCRATCH_WARNING = "ignore:Creating scratch directories:UserWarning"
 
 
 def _probe(address: str) -> None:
@@ -195,11 +203,17 @@ class Engine:
             return
         # the nannies pass it on; set for the engine's life (see the constant)
         self._stack.enter_context(dask.config.set(LOCAL_WORKER_CONFIG))
-        cluster = self._stack.enter_context(LocalCluster(
-            n_workers=self.workers, threads_per_worker=1, processes=True,
-            host="127.0.0.1", dashboard_address="127.0.0.1:0",
-            # a task that failed for good is this process's one line to say
-            silence_logs=logging.CRITICAL))
+        own = os.environ.get("PYTHONWARNINGS")
+        self._stack.enter_context(dask.config.set({
+            "distributed.nanny.pre-spawn-environ.PYTHONWARNINGS":
+                f"{own},{SCRATCH_WARNING}" if own else SCRATCH_WARNING}))
+        with warnings.catch_warnings():  # the scheduler's and nannies' folders, made here
+            warnings.filterwarnings("ignore", "Creating scratch directories", UserWarning)
+            cluster = self._stack.enter_context(LocalCluster(
+                n_workers=self.workers, threads_per_worker=1, processes=True,
+                host="127.0.0.1", dashboard_address="127.0.0.1:0",
+                # a task that failed for good is this process's one line to say
+                silence_logs=logging.CRITICAL))
         self.client = self._stack.enter_context(Client(cluster))
 
     def __exit__(self, kind, error, trace) -> None:
