@@ -7,7 +7,7 @@ import shutil
 import tempfile
 from pathlib import Path
 
-from setuptools import setup
+from setuptools import find_packages, setup
 from setuptools.command.build_py import build_py
 
 try:
@@ -18,6 +18,12 @@ except ImportError:  # an older setuptools with the separate `wheel` package
 __all__ = ["BuildPyWithFmus", "PlatformWheel"]
 
 HERE = Path(__file__).resolve().parent
+# analysis/ sits beside scara_cosim/ in the repository (the design card's layout) and is
+# installed as scara_cosim.analysis: a layer of this project, not a top-level name that
+# another project could claim (docs/architecture.md).
+PACKAGE_DIR = {"scara_cosim.analysis": "analysis"}
+PACKAGES = find_packages(include=["scara_cosim", "scara_cosim.*"]) + [
+    "scara_cosim." + name for name in find_packages(include=["analysis", "analysis.*"])]
 # Below the package, where scara_cosim.fmi.build.PACKAGED_FMUS looks for them.
 FMU_FOLDER = ("scara_cosim", "fmus")
 
@@ -38,8 +44,7 @@ class BuildPyWithFmus(build_py):
     def run(self) -> None:
         if not self.editable_mode:
             # A module deleted from the sources must not reach the wheel from an earlier build.
-            for package in ("scara_cosim", "analysis"):
-                shutil.rmtree(Path(self.build_lib, package), ignore_errors=True)
+            shutil.rmtree(Path(self.build_lib, "scara_cosim"), ignore_errors=True)
         super().run()
         if self.editable_mode:  # an editable install uses the checkout's build/ (dev.sh)
             return
@@ -73,6 +78,7 @@ class PlatformWheel(bdist_wheel):
         return ("py3", "none", super().get_tag()[2])
 
 
-setup(cmdclass={"build_py": BuildPyWithFmus, "bdist_wheel": PlatformWheel},
+setup(packages=PACKAGES, package_dir=PACKAGE_DIR,
+      cmdclass={"build_py": BuildPyWithFmus, "bdist_wheel": PlatformWheel},
       # setuptools' own folders apart from CMake's build/ of the checkout
       options={"build": {"build_base": "build/python"}})

@@ -30,5 +30,5 @@ RICHARDSON = True
 #: Run length of ``forensics --quick`` (experiment 2's scan: FP from this time, twice as
 #: long): enough to run every hypothesis and fit, far too short to compare with the paper.
 #: Kept here, beside the other sizes, so that the command line can name it without
-#: importing the forensics; :data:`analysis.forensics.fit_all.QUICK_T_END` is this value.
+#: importing the forensics; :data:`scara_cosim.analysis.forensics.fit_all.QUICK_T_END` is this value.
 FORENSICS_QUICK_T_END = 2.0

@@ -55,21 +55,26 @@ def declared_names(path: Path) -> list[str]:
     return list(names)
 
 
-def _homes(package: str) -> dict[str, str]:
-    """Public name -> the module of ``package`` that defines it, for every public module;
-    a subpackage's name -> "" (the name is the subpackage)."""
+def _homes(package: str, merged: tuple[str, ...] = ()) -> dict[str, str]:
+    """Public name -> the module of ``package`` that defines it, for every public module
+    (those of the ``merged`` subpackages too, as "sub.module"); a subpackage's name -> ""
+    (the name is the subpackage)."""
     folder = Path(sys.modules[package].__file__).parent
     modules = [p for p in sorted(folder.glob("*.py")) if not p.name.startswith("_")]
     homes: dict[str, str] = {}
-    for path in modules:
+    found = [(p, p.stem) for p in modules]
+    for sub in merged:
+        found += [(p, f"{sub}.{p.stem}") for p in sorted((folder / sub).glob("*.py"))
+                  if not p.name.startswith("_")]
+    for path, home in found:
         for name in declared_names(path):
             if name in {m.stem for m in modules}:
                 # ``from package import that`` would then mean the name, not the module
                 raise FaceError(f"{package}: {path.stem} declares {name!r}, a module's name")
             if name in homes:
                 raise FaceError(f"{package}: {name!r} is declared by both "
-                                f"{homes[name]} and {path.stem}")
-            homes[name] = path.stem
+                                f"{homes[name]} and {home}")
+            homes[name] = home
     for sub in sorted(p.parent.name for p in folder.glob("*/__init__.py")):
         if sub in homes:
             raise FaceError(f"{package}: {homes[sub]} declares {sub!r}, a subpackage's name")
@@ -77,10 +82,11 @@ def _homes(package: str) -> dict[str, str]:
     return homes
 
 
-def lazy_face(package: str) -> tuple[Callable[[str], object], Callable[[], list[str]]]:
+def lazy_face(package: str, merged: tuple[str, ...] = ()
+              ) -> tuple[Callable[[str], object], Callable[[], list[str]]]:
     """The ``__getattr__`` and ``__dir__`` of ``package``'s face.
 
-    A subpackage is one name of this face (``analysis.forensics``) and keeps a face of its
+    A subpackage is one name of this face (``scara_cosim.analysis.forensics``) and keeps a face of its
     own for its names. ``__all__`` is answered by ``__getattr__`` too, so that
     ``from package import *`` and the docs checks see every name.
     """
@@ -88,7 +94,7 @@ def lazy_face(package: str) -> tuple[Callable[[str], object], Callable[[], list[
 
     def homes() -> dict[str, str]:
         if not found:
-            found.update(_homes(package))
+            found.update(_homes(package, merged))
         return found
 
     def __getattr__(name: str) -> object:

@@ -1,4 +1,4 @@
-"""Frozen-time linearisation of the closed loops (analysis.closed_loop/linearize/fp_sweep) against closed forms and an independent model."""
+"""Frozen-time linearisation of the closed loops (scara_cosim.analysis.linear.closed_loop/linearize/fp_sweep) against closed forms and an independent model."""
 
 import dataclasses
 import math
@@ -7,10 +7,10 @@ import numpy as np
 import pytest
 from scipy.optimize import linear_sum_assignment
 
-from analysis.closed_loop import REFERENCE_PARAMETER, check_plant_jacobian, controller_system
-from analysis.fp_stability import linear_stability_limit, sweep_fp
-from analysis.linearisation import closed_loop_matrix, controller_poles, linearisation_points
-from analysis.settings import DIFFERENCE_STEP, RICHARDSON
+from scara_cosim.analysis.linear.closed_loop import REFERENCE_PARAMETER, check_plant_jacobian, controller_system
+from scara_cosim.analysis.linear.fp_stability import linear_stability_limit, sweep_fp
+from scara_cosim.analysis.linear.linearisation import closed_loop_matrix, controller_poles, linearisation_points
+from scara_cosim.analysis.settings import DIFFERENCE_STEP, RICHARDSON
 from scara_cosim.control.registry import make_controller
 from scara_cosim.model.dynamics import fp_ceiling
 from scara_cosim.model.parameters import nominal_parameters
@@ -85,7 +85,7 @@ def test_frozen_loop_linearises_states_alone_to_the_same_a_as_reference_inputs(p
     12 inputs (the inputs add B, C, D columns, never a column of A)."""
     import control
 
-    from analysis.closed_loop import REFERENCE_NAMES, STATE_NAMES, INPUT_NAMES, plant_system
+    from scara_cosim.analysis.linear.closed_loop import REFERENCE_NAMES, STATE_NAMES, INPUT_NAMES, plant_system
     from scara_cosim.fmi.plant_pool import model_exchange_plant
 
     ctrl = make_controller("smcd")
@@ -188,7 +188,7 @@ def _assert_close_rows(a, b):
 
 
 def test_poles_record_their_differencing_and_the_analysis_refuses_a_mix(points, fmu):
-    from analysis.pole_analysis import _differencing
+    from scara_cosim.analysis.poles.survey import _differencing
 
     plain = controller_poles("id", points[:2], fmu=fmu, eps=4e-7, richardson=False)
     default = controller_poles("id", points[:2], fmu=fmu)

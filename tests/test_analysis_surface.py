@@ -1,4 +1,4 @@
-"""Sliding-surface analysis (analysis.surface) against closed-form roots and damping."""
+"""Sliding-surface analysis (scara_cosim.analysis.linear.surface) against closed-form roots and damping."""
 
 import dataclasses
 import math
@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from analysis.surface import analyse_surface, surface_gains
+from scara_cosim.analysis.linear.surface import analyse_surface, surface_gains
 from scara_cosim.control.registry import make_controller
 from scara_cosim.control.surface_design import design_surface
 from scara_cosim.study.specs import study_specs
@@ -106,7 +106,7 @@ def test_result_is_frozen_and_serialisable():
 
 
 def test_fp_table_tells_not_run_from_none_tolerated():
-    from analysis.fp_stability import StabilityLimit, fp_table
+    from scara_cosim.analysis.linear.fp_stability import StabilityLimit, fp_table
 
     lim = StabilityLimit("x", None, 169.0, 0.1, 169.56, -0.1, 24, True)
     limits = {"pd": lim, "smcd": lim, "id": lim}

@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from analysis.fp_stability import linear_stability_limit, sweep_fp
-from analysis.linearisation import controller_poles, linearisation_points
-from analysis.tasks import analyse_loops, engine_mapper, in_place
+from scara_cosim.analysis.linear.fp_stability import linear_stability_limit, sweep_fp
+from scara_cosim.analysis.linear.linearisation import controller_poles, linearisation_points
+from scara_cosim.analysis.poles.tasks import analyse_loops, engine_mapper, in_place
 from scara_cosim.engine.cluster import Engine
 from scara_cosim.study.specs import study_specs
 

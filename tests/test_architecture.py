@@ -29,7 +29,7 @@ def test_every_exemption_from_the_faces_is_still_needed():
 
 def test_an_import_past_a_face_fails_the_contract(tmp_path):
     root = _copy(tmp_path)
-    _inject(root, "analysis.surface", "from scara_cosim.sim.master import simulate")
+    _inject(root, "scara_cosim.analysis.linear.surface", "from scara_cosim.sim.master import simulate")
     modules = ig.project_modules(root)
     found = ig.face_violations(ig.import_graph(modules), modules)
     assert len(found) == 1 and "past the face of scara_cosim.sim" in found[0], found
@@ -47,7 +47,7 @@ def test_only_the_fmi_adapter_imports_fmpy():
 
 def test_the_graph_sees_imports_inside_functions():
     """analyse runs the analysis from inside a CLI handler: that edge must be in the graph."""
-    assert ig.Import("scara_cosim.app.cli", "analysis", 0) in {
+    assert ig.Import("scara_cosim.app.cli.program", "scara_cosim.analysis", 0) in {
         ig.Import(e.source, e.target, 0) for e in EDGES}
 
 
@@ -59,16 +59,16 @@ def _copy(tmp_path):
 
 
 def _inject(root, module, code):
-    path = root / (module.replace(".", "/") + ".py")
+    path = ig.project_modules(root)[module]
     path.write_text(path.read_text() + f"\n\ndef _injected():\n    {code}\n")
 
 
 @pytest.mark.parametrize("module, code, expected", [
     # The study calling into the analysis, as the study specs once did (lazily, in a function).
-    ("scara_cosim.study.specs", "from analysis.surface import analyse_surface",
-     "scara_cosim.study.specs imports analysis.surface, a higher layer"),
+    ("scara_cosim.study.specs", "from scara_cosim.analysis.linear.surface import analyse_surface",
+     "scara_cosim.study.specs imports scara_cosim.analysis.linear.surface, a higher layer"),
     ("scara_cosim.sim.master", "import scara_cosim.app.cli",
-     "scara_cosim.sim.master imports scara_cosim.app.cli, a higher layer"),
+      "scara_cosim.sim.master imports scara_cosim.app.cli, a higher layer"),
     ("scara_cosim.control.base", "from scara_cosim.fmi import build",
      "scara_cosim.control.base imports scara_cosim.fmi.build, a sibling of the same layer"),
     ("scara_cosim.model.trajectory", "from .. import sim",

@@ -4,7 +4,7 @@ import json
 
 import pytest
 
-from analysis.settings import DIFFERENCE_STEP, QUICK_SIZES, RICHARDSON
+from scara_cosim.analysis.settings import DIFFERENCE_STEP, QUICK_SIZES, RICHARDSON
 from scara_cosim.app.cli import main
 
 
@@ -67,7 +67,7 @@ def test_analyse_dt_names_a_bad_sample_time(tmp_path, capsys, value, message):
 
 @pytest.mark.parametrize("dts", [(), (0.001, -1.0), (float("inf"),)])
 def test_write_analysis_names_bad_sample_times_before_any_work(tmp_path, dts):
-    from analysis import write_analysis
+    from scara_cosim.analysis import write_analysis
 
     with pytest.raises(ValueError, match=r"sample times \[.*\] must be one or more finite "
                                          r"values > 0"):

@@ -328,7 +328,7 @@ def test_reproduce_docs_in_a_folder_not_made_yet_is_written_at_the_end(tmp_path,
     nothing behind): the report makes it when it writes the page, whole."""
     from types import SimpleNamespace
 
-    from scara_cosim.app import report_page
+    from scara_cosim.app.report_page import sections as report_page
 
     monkeypatch.setattr(report_page, "collect_report_data", lambda rep: {"tables": 1})
     monkeypatch.setattr(report_page, "build_report", lambda data, out: [])

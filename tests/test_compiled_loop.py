@@ -164,8 +164,8 @@ def test_the_fp_search_finds_the_same_tolerated_fp(name, plant):
 
 @pytest.mark.parametrize("name", ["pd", "pdg", "id", "smcd"])
 def test_a_forensic_run_and_fp_scan_are_bit_identical(name, plant):
-    from analysis.forensics.runs import ForensicRun, run_indexes
-    from analysis.forensics.thresholds import FpScan, scan_fp
+    from scara_cosim.analysis.forensics.runs import ForensicRun, run_indexes
+    from scara_cosim.analysis.forensics.thresholds import FpScan, scan_fp
 
     config = ForensicRun(name, plant=(("fc1", 0.0),), t_end=13.0, rule="rectangle",
                        fmu=str(built_fmu(plant.fmi_version)))

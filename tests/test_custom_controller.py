@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from support import custom_controller_example as example
-from scara_cosim.app.assignments import keyed_gain
+from scara_cosim.app.cli.assignments import keyed_gain
 from scara_cosim.app.cli import main
 from scara_cosim.control.registry import (ControllerError, controller_label, make_controller,
                                           resolve_controller)

@@ -64,7 +64,7 @@ def _stored_results():
 def test_results_page_is_what_the_generator_writes_from_the_stored_run():
     """docs/results.md, regenerated from the data the same `reproduce --docs` run stored
     beside it (docs/results.json), is the page: no hand edit, no stale wording or label."""
-    from scara_cosim.app.report_page import docs_page
+    from scara_cosim.app.report_page.sections import docs_page
 
     page = (ROOT / "docs" / "results.md").read_text(encoding="utf-8").splitlines()
     regenerated = docs_page(_stored_results()).splitlines()
@@ -76,8 +76,8 @@ def test_results_page_is_what_the_generator_writes_from_the_stored_run():
 def test_stored_run_is_of_todays_study():
     """What the code fixes cheaply (lengths, criterion, gains, labels, ceiling, surface) is
     what the stored full run used; else the page must be regenerated."""
-    from analysis.settings import DIFFERENCE_STEP, FULL_SIZES, RICHARDSON
-    from analysis.surface import analyse_surface, surface_gains
+    from scara_cosim.analysis.settings import DIFFERENCE_STEP, FULL_SIZES, RICHARDSON
+    from scara_cosim.analysis.linear.surface import analyse_surface, surface_gains
     from scara_cosim.model.dynamics import fp_ceiling
     from scara_cosim.study.experiments import EXPERIMENTS, TOLERATED_ERROR
     from scara_cosim.study.paper import PAPER_FP_TOLERATED

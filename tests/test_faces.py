@@ -13,7 +13,13 @@ ROOT = Path(__file__).resolve().parent.parent
 FACES = ("scara_cosim.model", "scara_cosim.control", "scara_cosim.fmi", "scara_cosim.sim",
          "scara_cosim.engine", "scara_cosim.study", "scara_cosim.sweep", "scara_cosim.tune",
          "scara_cosim.report",
-         "scara_cosim.app", "analysis", "analysis.forensics")
+         "scara_cosim.app", "scara_cosim.analysis", "scara_cosim.analysis.forensics",
+         "scara_cosim.analysis.linear", "scara_cosim.analysis.poles",
+         "scara_cosim.analysis.sampled", "scara_cosim.app.reproduction",
+         "scara_cosim.app.report_page", "scara_cosim.app.export")
+#: The faces that hold their subpackages' names too (lazy_face's ``merged``).
+MERGED = {"scara_cosim.analysis": ("linear", "poles", "sampled"),
+          "scara_cosim.app": ("cli", "reproduction", "report_page", "export")}
 
 
 def _modules(package: str) -> list[str]:
@@ -22,16 +28,20 @@ def _modules(package: str) -> list[str]:
 
 
 def test_every_package_has_a_face():
-    packages = {".".join(p.parent.relative_to(ROOT).parts)
-                for top in ("scara_cosim", "analysis") for p in (ROOT / top).rglob("__init__.py")}
-    assert packages - {"scara_cosim"} == set(FACES)
+    packages = {".".join([name, *p.parent.relative_to(ROOT / top).parts])
+                for top, name in (("scara_cosim", "scara_cosim"), ("analysis", "scara_cosim.analysis"))
+                for p in (ROOT / top).rglob("__init__.py")}
+    # the command line's package names its entry points explicitly
+    assert packages - {"scara_cosim", "scara_cosim.app.cli"} == set(FACES)
 
 
 @pytest.mark.parametrize("package", FACES)
 def test_a_face_is_its_modules_all_and_the_same_objects(package):
     face = importlib.import_module(package)
     expected = {}
-    for name in _modules(package):
+    names = _modules(package) + [f"{sub}.{m}" for sub in MERGED.get(package, ())
+                                 for m in _modules(f"{package}.{sub}")]
+    for name in names:
         module = importlib.import_module(f"{package}.{name}")
         expected.update({n: getattr(module, n) for n in module.__all__})
     folder = Path(face.__file__).parent

@@ -5,7 +5,7 @@ import shutil
 
 import pytest
 
-from scara_cosim.app.orchestration import run_reproduction
+from scara_cosim.app.reproduction.phases import run_reproduction
 from scara_cosim.fmi import build
 from scara_cosim.fmi.build import ENV_FMU, FMU_FILES, FmuBuildError, resolve_fmu
 from scara_cosim.fmi.build import fmu_path as default_fmu

@@ -5,11 +5,11 @@ import math
 import numpy as np
 import pytest
 
-from analysis.forensics.fit import (PENALTY, Evaluator, fit_hypothesis, log_residuals,
+from scara_cosim.analysis.forensics.fit import (PENALTY, Evaluator, fit_hypothesis, log_residuals,
                                     round_significant)
-from analysis.forensics.hypotheses import FreeParameter, Hypothesis
-from analysis.forensics.record import hypothesis_record
-from analysis.forensics.runs import ForensicRun, RunIndexes, run_indexes
+from scara_cosim.analysis.forensics.hypotheses import FreeParameter, Hypothesis
+from scara_cosim.analysis.forensics.record import hypothesis_record
+from scara_cosim.analysis.forensics.runs import ForensicRun, RunIndexes, run_indexes
 
 
 def _gain_hypothesis(starts=((40.0, 10.0),), row="id", controller="id", t_end=1.0,

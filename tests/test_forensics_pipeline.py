@@ -6,11 +6,11 @@ import math
 import numpy as np
 import pytest
 
-from analysis.forensics.catalogue import ROWS, row_hypotheses
-from analysis.forensics.choices import Setting
-from analysis.forensics.fit_all import QUICK, parse_rows, run_forensics, write_forensics
-from analysis.forensics.runs import ForensicRun, RunIndexes, run_indexes
-from analysis.forensics.thresholds import (BIN, Criterion, FpScan, PerturbedRun, bound_interval,
+from scara_cosim.analysis.forensics.catalogue import ROWS, row_hypotheses
+from scara_cosim.analysis.forensics.choices import Setting
+from scara_cosim.analysis.forensics.fit_all import QUICK, parse_rows, run_forensics, write_forensics
+from scara_cosim.analysis.forensics.runs import ForensicRun, RunIndexes, run_indexes
+from scara_cosim.analysis.forensics.thresholds import (BIN, Criterion, FpScan, PerturbedRun, bound_interval,
                                            judge_criteria, scan_fp)
 from scara_cosim.control.registry import make_controller
 from scara_cosim.sim.master import simulate
@@ -146,7 +146,7 @@ def _data_with_best(err, n_free=1):
 @pytest.mark.parametrize("err, words", [(0.01, "most likely ran"), (0.1, "best explanation found"),
                                         (2.0, "no hypothesis tried explains")])
 def test_the_row_sentence_follows_the_error(err, words):
-    from analysis.forensics.verdict import row_sentence
+    from scara_cosim.analysis.forensics.verdict import row_sentence
 
     sentence = row_sentence("pd", _data_with_best(err))
     assert sentence.startswith("PD: ") and words in sentence
@@ -154,8 +154,8 @@ def test_the_row_sentence_follows_the_error(err, words):
 
 
 def test_the_report_section_and_its_figure(tmp_path):
-    from analysis.forensics.blocks import forensics_blocks
-    from analysis.forensics.residual_figure import plot_residuals
+    from scara_cosim.analysis.forensics.blocks import forensics_blocks
+    from scara_cosim.analysis.forensics.residual_figure import plot_residuals
     from scara_cosim.report.document import Table, to_markdown
 
     data = run_forensics(list(ROWS), mapper=_fake_mapper, settings=QUICK, thresholds=False)
@@ -215,8 +215,8 @@ def _rec(name, err):
 
 
 def test_the_friction_law_that_fits_every_informative_row():
-    from analysis.forensics.consistency import friction_table
-    from analysis.forensics.verdict import friction_sentence
+    from scara_cosim.analysis.forensics.consistency import friction_table
+    from scara_cosim.analysis.forensics.verdict import friction_sentence
 
     records = [_rec("pd-as-printed", 0.06), _rec("pd-friction-smooth", 0.06),
                _rec("pd-friction-none", 0.74), _rec("pd-friction-viscous", 0.72),
@@ -234,7 +234,7 @@ def test_the_friction_law_that_fits_every_informative_row():
 @pytest.mark.parametrize("kind, eps", [("sign", None), ("smooth", 1e-3), ("smooth", 0.2),
                                        ("viscous", None), ("none", None)])
 def test_the_friction_law_is_read_back_from_the_plant_values(kind, eps):
-    from analysis.forensics.choices import friction_law_of, friction_values
+    from scara_cosim.analysis.forensics.choices import friction_law_of, friction_values
 
     assert friction_law_of(friction_values(kind, eps)) == kind
 
@@ -245,7 +245,7 @@ def _cand(name, err, n_free, law):
 
 
 def test_among_equal_explanations_the_one_plant_s_friction_wins():
-    from analysis.forensics.record import best_of_row, row_summary
+    from scara_cosim.analysis.forensics.record import best_of_row, row_summary
 
     records = [_cand("pdg-friction-none", 0.0008, 0, "none"),
                _cand("pdg-friction-smooth", 0.0009, 0, "smooth"),

@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from analysis.forensics import reference as forensic_reference
-from analysis.forensics.runs import ForensicRun, run_indexes
-from analysis.forensics.thresholds import FpScan, scan_fp
+from scara_cosim.analysis.forensics import reference as forensic_reference
+from scara_cosim.analysis.forensics.runs import ForensicRun, run_indexes
+from scara_cosim.analysis.forensics.thresholds import FpScan, scan_fp
 from scara_cosim.model import trajectory
 from scara_cosim.model.parameters import nominal_parameters
 from scara_cosim.sim.master import simulate

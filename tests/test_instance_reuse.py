@@ -7,8 +7,8 @@ import threading
 import numpy as np
 import pytest
 
-from analysis.closed_loop import check_plant_jacobian
-from analysis.linearisation import closed_loop_matrix, controller_poles, linearisation_points
+from scara_cosim.analysis.linear.closed_loop import check_plant_jacobian
+from scara_cosim.analysis.linear.linearisation import closed_loop_matrix, controller_poles, linearisation_points
 from scara_cosim.control.registry import make_controller
 from scara_cosim.fmi import instance, plant_pool
 from scara_cosim.fmi.model_exchange import ModelExchangePlant, PlantEvaluationError

@@ -1,12 +1,12 @@
-"""The checks of the predicted limits (analysis.limit_checks, analysis.sampled_report): the grids, the observed bracket, and each reason given with its number."""
+"""The checks of the predicted limits (scara_cosim.analysis.sampled.checks, scara_cosim.analysis.sampled.section): the grids, the observed bracket, and each reason given with its number."""
 
 import math
 
 import pytest
 
-from analysis.limit_checks import (CEILING_FRACTIONS, DT_FACTORS, FP_FACTORS, Observation,
+from scara_cosim.analysis.sampled.checks import (CEILING_FRACTIONS, DT_FACTORS, FP_FACTORS, Observation,
                                    dt_grid, fp_grid, observed_limit)
-from analysis.sampled_report import explain
+from scara_cosim.analysis.sampled.section import explain
 
 
 def observation(value, tolerated, *, radius=0.99, mean_growth=-1.0, surface=None, why=""):
@@ -74,7 +74,7 @@ def test_a_run_that_fails_while_its_loop_is_stable_is_explained_with_numbers(rad
 def test_the_counterfactual_run_removes_coulomb_friction_from_plant_and_model():
     import dataclasses
 
-    from analysis.limit_checks import CheckRun, without_coulomb
+    from scara_cosim.analysis.sampled.checks import CheckRun, without_coulomb
     from scara_cosim.model import nominal_parameters
     from scara_cosim.study import study_specs
 

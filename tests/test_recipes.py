@@ -100,7 +100,7 @@ def test_recipe_a_controller(copy, fmu_path):
     run = json.loads(result.read_text())
     assert (run["controller"], run["status"]) == ("pd-soft", "ok")
     probe = ("from scara_cosim.study import study_labels, ALL_CONTROLLERS\n"
-             "from analysis import ANALYSED_CONTROLLERS\n"
+             "from scara_cosim.analysis import ANALYSED_CONTROLLERS\n"
              "from scara_cosim.control import make_controller\n"
              "from scara_cosim.sim import simulate\n"
              "print(study_labels()['pd-soft']); print('pd-soft' in ALL_CONTROLLERS)\n"
@@ -217,7 +217,7 @@ def test_recipe_a_report_section(copy):
     stored = json.loads((copy / "docs" / "results.json").read_text())
     assert f"## Colophon\n\nThis report covers {len(stored['table1'])} controllers." in results
     html = _run(copy, "-c", "import json, sys\n"
-                            "from scara_cosim.app.report_page import build_report\n"
+                            "from scara_cosim.app.report_page.sections import build_report\n"
                             "from scara_cosim.report import Figure, to_html\n"
                             "data = json.load(open('docs/results.json'))\n"
                             "blocks = [b for b in build_report(data)\n"

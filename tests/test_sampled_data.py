@@ -1,11 +1,11 @@
-"""The sampled-data loop's math (analysis.sampled_data) against closed forms: ZOH poles, the Jury limit, known margins and disk margins."""
+"""The sampled-data loop's math (scara_cosim.analysis.sampled.discrete) against closed forms: ZOH poles, the Jury limit, known margins and disk margins."""
 
 import math
 
 import numpy as np
 import pytest
 
-from analysis.sampled_data import (LoopBlocks, dt_limit, first_unstable, loop_margins,
+from scara_cosim.analysis.sampled.discrete import (LoopBlocks, dt_limit, first_unstable, loop_margins,
                                    spectral_radius, zoh)
 
 # Stated tolerances: poles to 1e-12 (absolute), limits in dt to 1e-9 (relative), margins

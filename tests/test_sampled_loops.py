@@ -1,11 +1,11 @@
-"""The sampled loops of the real plant and laws (analysis.sampled_analysis) against the co-simulation FMU's own step, the continuous loop and dt -> 0."""
+"""The sampled loops of the real plant and laws (scara_cosim.analysis.sampled.loops) against the co-simulation FMU's own step, the continuous loop and dt -> 0."""
 
 import numpy as np
 import pytest
 from scipy.optimize import linear_sum_assignment
 
-from analysis.linearisation import closed_loop_matrix, linearisation_points
-from analysis.sampled_analysis import analyse_sampled, loop_blocks
+from scara_cosim.analysis.linear.linearisation import closed_loop_matrix, linearisation_points
+from scara_cosim.analysis.sampled.loops import analyse_sampled, loop_blocks
 from scara_cosim.fmi import Plant
 from scara_cosim.model import Q1D_DOT, Q2D_DOT
 from scara_cosim.study import study_specs

@@ -41,8 +41,8 @@ def test_experiment_lengths_are_written_only_in_the_experiments_module():
 
 
 def test_the_forensics_hypotheses_name_the_sample_time_they_run_at():
-    from analysis.forensics.catalogue import row_hypotheses
-    from analysis.forensics.choices import Setting
+    from scara_cosim.analysis.forensics.catalogue import row_hypotheses
+    from scara_cosim.analysis.forensics.choices import Setting
 
     printed = f"{DEFAULT_DT * 1e3:g} ms"
     words = [h.description for h in row_hypotheses("pd", Setting())]
@@ -52,11 +52,11 @@ def test_the_forensics_hypotheses_name_the_sample_time_they_run_at():
 
 
 def test_the_analysed_controllers_are_the_registrys():
-    from analysis.linearisation import ANALYSED_CONTROLLERS
+    from scara_cosim.analysis.linear.linearisation import ANALYSED_CONTROLLERS
     from scara_cosim.control.registry import CONTROLLERS
 
     assert ANALYSED_CONTROLLERS == tuple(CONTROLLERS)
-    tree = ast.parse((ROOT / "analysis" / "linearisation.py").read_text(encoding="utf-8"))
+    tree = ast.parse((ROOT / "analysis" / "linear" / "linearisation.py").read_text(encoding="utf-8"))
     keys = [n for n in ast.walk(tree) if isinstance(n, ast.Tuple)
             and {getattr(e, "value", None) for e in n.elts} >= set(CONTROLLERS)]
     assert keys == [], "the registry's keys are written out again"
@@ -74,7 +74,7 @@ def _controllers_helps(parser):
 
 
 def test_the_command_line_lists_the_studys_keys(monkeypatch):
-    from scara_cosim.app import cli
+    from scara_cosim.app.cli import program as cli
 
     monkeypatch.setattr(cli, "study_labels", lambda: {"law-a": "A", "law-b": "B"})
     helps = list(_controllers_helps(cli.build_parser()))

@@ -14,7 +14,7 @@ ROOT = Path(__file__).resolve().parent.parent
 #: Libraries and project packages a single run never uses (together about 1.5 s of
 #: imports when they came in with the CLI module).
 NOT_FOR_A_RUN = ("dask", "distributed", "pandas", "pyarrow", "matplotlib", "scipy.integrate",
-                 "scipy.optimize", "control", "analysis.forensics", "analysis.pole_analysis",
+                 "scipy.optimize", "control", "scara_cosim.analysis.forensics", "scara_cosim.analysis.poles.survey",
                  "scara_cosim.report", "scara_cosim.sweep.store", "numba")
 
 # A fresh interpreter per case: this test process has long imported all of them.
@@ -56,7 +56,7 @@ def test_the_command_line_imports_only_what_it_runs(argv, tmp_path, fmu_path):
 
 def test_the_forensics_parser_names_the_forensics_rows():
     """The parser takes the rows' names from the paper so as not to import the forensics."""
-    from analysis.forensics.catalogue import ROWS
+    from scara_cosim.analysis.forensics.catalogue import ROWS
     from scara_cosim.study.paper import PAPER_CONTROLLERS
 
     assert tuple(ROWS) == PAPER_CONTROLLERS

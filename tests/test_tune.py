@@ -461,7 +461,7 @@ def test_a_per_joint_gain_is_tuned_joint_by_joint_and_reruns_from_its_gain_line(
     """per_joint = true samples a value per joint, each in the bounds: every trial's
     objective is that of a fresh run of PD+G with the pair, and the report's --gain line
     reads back, through the CLI's own parser, to the best pair."""
-    from scara_cosim.app.assignments import gain as _gain
+    from scara_cosim.app.cli.assignments import gain as _gain
     from scara_cosim.study import ExperimentRun, experiment, run_task
 
     text = (_spec(budget=3).replace('controllers = ["pd"]', 'controllers = ["pdg"]')

@@ -68,7 +68,7 @@ def start_pose_check(fits: Sequence[FitResult], records: Sequence[Mapping],
     """Each other row's explanation run again from the start pose that fits PD best.
 
     The free values stay those fitted from q = (0, 0); ``friction`` is passed to
-    :func:`~analysis.forensics.record.best_of_row`. Returns ``{"q0": [...], "rows":
+    :func:`~scara_cosim.analysis.forensics.record.best_of_row`. Returns ``{"q0": [...], "rows":
     {row: {"hypothesis", "at_q0", "from_zero"}}}`` (max |rel errors|), or None when the
     PD start-pose fit is not among ``fits``.
     """

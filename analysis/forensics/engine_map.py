@@ -30,12 +30,12 @@ def _on_worker(item, handle, function: Callable, stepper: str):
 
 
 def engine_mapper(engine: Engine, fmu: str | Path, stepper: str = "auto") -> Mapper:
-    """A :data:`~analysis.forensics.fit.Mapper` that runs every item on ``engine``.
+    """A :data:`~scara_cosim.analysis.forensics.fit.Mapper` that runs every item on ``engine``.
 
     The FMU goes to the workers once (:meth:`Engine.register_fmu`); each run uses the
     worker's copy and its reusable co-simulation plant, so ``function`` must accept a
-    ``plant`` and a ``stepper`` keyword (as :func:`~analysis.forensics.runs.run_indexes`
-    and :func:`~analysis.forensics.thresholds.scan_fp` do): ``stepper`` is the
+    ``plant`` and a ``stepper`` keyword (as :func:`~scara_cosim.analysis.forensics.runs.run_indexes`
+    and :func:`~scara_cosim.analysis.forensics.thresholds.scan_fp` do): ``stepper`` is the
     co-simulation loop (:data:`scara_cosim.sim.master.LOOPS`).
     """
     handle = engine.register_fmu(fmu)

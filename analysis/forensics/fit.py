@@ -46,7 +46,7 @@ class Evaluator:
     mapper : callable
         ``mapper(run, configs) -> list of RunIndexes``; :func:`serial_map` by default.
     run : callable
-        The worker function, :func:`~analysis.forensics.runs.run_indexes` by default.
+        The worker function, :func:`~scara_cosim.analysis.forensics.runs.run_indexes` by default.
 
     Attributes
     ----------

@@ -31,7 +31,7 @@ RESIDUALS_PNG = "forensics_residuals.png"
 
 @dataclasses.dataclass(frozen=True)
 class FitSettings:
-    """How hard each hypothesis is fitted (see :func:`~analysis.forensics.fit.fit_hypothesis`)."""
+    """How hard each hypothesis is fitted (see :func:`~scara_cosim.analysis.forensics.fit.fit_hypothesis`)."""
 
     n_local: int | None = None
     max_nfev: int = 12
@@ -117,7 +117,7 @@ def run_forensics(rows: Sequence[str] = tuple(ROWS), *, quick: bool = False,
         Hypotheses fitted at once (threads submitting to ``mapper``); use about the
         number of workers behind the map.
     speculative : bool
-        See :func:`~analysis.forensics.fit.fit_hypothesis`.
+        See :func:`~scara_cosim.analysis.forensics.fit.fit_hypothesis`.
     fmu : str, optional
         FMU path.
     progress : callable, optional

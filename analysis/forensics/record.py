@@ -108,7 +108,7 @@ def best_of_row(records: Sequence[Mapping], friction: str | None = None) -> Mapp
     smallest max |rel error| among them, the nearly best are those within
     ``max(2 e, e + 0.01)``; of these the one with the fewest free parameters wins, then
     one whose plant has the friction law ``friction`` (the one plant that ran every row:
-    see :func:`~analysis.forensics.consistency.consistent_friction`), then the smaller
+    see :func:`~scara_cosim.analysis.forensics.consistency.consistent_friction`), then the smaller
     error. None when no candidate has indexes.
     """
     near = _near(records)

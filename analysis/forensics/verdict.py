@@ -89,7 +89,7 @@ def threshold_sentence(scan: Mapping | None, which: str = "best") -> str:
 
 def friction_sentence(data: Mapping) -> str | None:
     """Which friction law fits every informative row, from ``data["consistency"]`` (see
-    :func:`~analysis.forensics.consistency.consistent_friction`)."""
+    :func:`~scara_cosim.analysis.forensics.consistency.consistent_friction`)."""
     found = consistent_friction((data.get("consistency") or {}).get("friction"))
     if found is None:
         return None

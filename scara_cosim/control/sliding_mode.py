@@ -51,7 +51,7 @@ class SlidingModeDynamic(_SlidingModeGains, Controller):
     ``tau = M(q) [(lp ed + li e)/ld + qdd_d + (delta/ld) s/(|s| + beta)] + C qd + f``
     element-wise. With an exact model ``s' = -delta s / (|s| + beta)``, and on s = 0 the
     error obeys ``ld e'' + lp e' + li e = 0`` (eq. 18, which asks for distinct real roots,
-    ``lp^2 > 4 ld li``; :func:`analysis.surface.analyse_surface` computes its roots and
+    ``lp^2 > 4 ld li``; :func:`scara_cosim.analysis.linear.surface.analyse_surface` computes its roots and
     what the paper's gains imply).
 
     Parameters
@@ -101,7 +101,7 @@ class TaskSpaceSlidingMode(_SlidingModeGains, Controller):
     quick check from q = (0, 0) with the paper's gains: with ``singular_det = damping =
     1e-2`` the arm whipped back through q2 = 0 and diverged within 0.2 s; with the
     defaults it ran experiment 1 (though with large, lightly damped errors: the paper's
-    surface has complex roots, see :func:`analysis.surface.analyse_surface`).
+    surface has complex roots, see :func:`scara_cosim.analysis.linear.surface.analyse_surface`).
 
     Parameters
     ----------

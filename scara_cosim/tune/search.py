@@ -150,7 +150,7 @@ def trial_value(spec: TuneSpec, outcome: RunOutcome) -> float | None:
 def surface_value(spec: TuneSpec, key: str, params: dict) -> float:
     """The surface objective: relative squared distance of joint 1's (zeta, omega_n) from
     the target."""
-    from analysis import analyse_surface, surface_gains
+    from scara_cosim.analysis import analyse_surface, surface_gains
 
     controller = next(s for s in spec.controllers if s.key == key).with_gains(**params)
     found = analyse_surface(**surface_gains(controller.build()))

@@ -285,7 +285,7 @@ def write_results_page(root: Path = ROOT) -> list[Path]:
     new run. Returns the page when it changed."""
     import json
 
-    from scara_cosim.app.report_page import docs_page
+    from scara_cosim.app.report_page.sections import docs_page
 
     page, stored = root / "docs" / "results.md", root / "docs" / "results.json"
     if not stored.exists():

@@ -173,7 +173,7 @@ def _orchestration():
     guard's time."""
     import types
 
-    name = "scara_cosim.app.orchestration"
+    name = "scara_cosim.app.reproduction.phases"
     if name in sys.modules and not getattr(sys.modules[name], "_stand_in", False):
         return sys.modules[name]
     stand_in = types.ModuleType(name)
@@ -184,17 +184,17 @@ def _orchestration():
 
 
 def _drop_stand_in() -> None:
-    module = sys.modules.get("scara_cosim.app.orchestration")
+    module = sys.modules.get("scara_cosim.app.reproduction.phases")
     if getattr(module, "_stand_in", False):
-        del sys.modules["scara_cosim.app.orchestration"]
+        del sys.modules["scara_cosim.app.reproduction.phases"]
 
 
 @contextlib.contextmanager
 def guarded():
     """The CLI with every command's work replaced by :class:`Reached` (short runs real)."""
-    import analysis
-    import scara_cosim.app.export_fmu as export_fmu
-    import scara_cosim.app.ssp_archive as ssp_archive
+    import scara_cosim.analysis as analysis
+    import scara_cosim.app.export.fmus as export_fmu
+    import scara_cosim.app.export.ssp as ssp_archive
     import scara_cosim.engine as engine
     import scara_cosim.sim as sim
     import scara_cosim.study as study

@@ -17,7 +17,8 @@ __all__ = ["ROOT", "PACKAGES", "LAYERS", "PAST_THE_FACE", "Import", "project_mod
            "cycles", "layer_edge_counts", "external_imports"]
 
 ROOT = Path(__file__).resolve().parents[2]
-PACKAGES = ("scara_cosim", "analysis")
+#: Folder -> the dotted name it is installed as (setup.py's package_dir).
+PACKAGES = {"scara_cosim": "scara_cosim", "analysis": "scara_cosim.analysis"}
 
 #: The layers, top first. Each layer holds one or more components (a package, or one
 #: module by exact name); a module may import its own component and any lower layer,
@@ -27,7 +28,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("=scara_cosim",),
     ("scara_cosim.app",),
     ("scara_cosim.tune",),
-    ("analysis",),
+    ("scara_cosim.analysis",),
     ("scara_cosim.report",),
     ("scara_cosim.sweep",),
     ("scara_cosim.study",),
@@ -61,19 +62,20 @@ class Import:
     line: int
 
 
-def _module_name(path: Path, root: Path) -> str:
-    parts = list(path.relative_to(root).with_suffix("").parts)
+def _module_name(path: Path, folder: Path, package: str) -> str:
+    parts = list(path.relative_to(folder).with_suffix("").parts)
     if parts[-1] == "__init__":
         parts.pop()
-    return ".".join(parts)
+    return ".".join([package, *parts])
 
 
-def project_modules(root: Path = ROOT, packages: Sequence[str] = PACKAGES) -> dict[str, Path]:
-    """Every module of ``packages`` under ``root``, by dotted name."""
+def project_modules(root: Path = ROOT, packages: Mapping[str, str] = PACKAGES
+                    ) -> dict[str, Path]:
+    """Every module of ``packages`` (folder -> dotted name) under ``root``, by dotted name."""
     out = {}
-    for package in packages:
-        for path in sorted((root / package).rglob("*.py")):
-            out[_module_name(path, root)] = path
+    for folder, package in packages.items():
+        for path in sorted((root / folder).rglob("*.py")):
+            out[_module_name(path, root / folder, package)] = path
     return out
 
 
@@ -169,7 +171,7 @@ def face_violations(edges: Iterable[Import], modules: Mapping[str, Path],
                     allowed: Mapping[tuple[str, str], str] = PAST_THE_FACE) -> list[str]:
     """Every import of a module of another component that is not that package's face.
 
-    A face is a package's ``__init__`` (``scara_cosim.sim``, ``analysis.forensics``), or a
+    A face is a package's ``__init__`` (``scara_cosim.sim``, ``scara_cosim.analysis.forensics``), or a
     component that is one module (``scara_cosim.faces``).
     """
     out = []

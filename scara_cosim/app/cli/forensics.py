@@ -1,0 +1,67 @@
+"""The ``scara-cosim forensics`` sub-command: fit the hypotheses about the paper's numbers, write forensics.json."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+from scara_cosim.analysis import FORENSICS_QUICK_T_END
+from scara_cosim.study import PAPER_CONTROLLERS
+
+from scara_cosim.app.cli.arguments import add_engine_flags
+from scara_cosim.app.output_folder import add_folder_flags
+
+# The forensics (scipy's optimiser, the continuous loop's solve_ivp) load in the handler:
+# the parser names the rows by the paper's controllers, which are the rows of its Table 1
+# (tests/test_startup.py checks they are the forensics' rows).
+
+__all__ = ["add_forensics", "cmd_forensics"]
+
+
+def _rows(text: str) -> tuple[str, ...]:
+    from scara_cosim.analysis.forensics import parse_rows
+
+    try:
+        return parse_rows(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
+def add_forensics(sub) -> None:
+    """Register the sub-command on an ``add_subparsers`` object."""
+    p = sub.add_parser(
+        "forensics", help="fit hypotheses about what the paper ran to its Table 1",
+        description="For each row of the paper's Table 1, named hypotheses (modelling "
+                    "choices with a few free parameters) fitted to its four indexes by "
+                    "least squares on log(ours / paper); then the FP tolerance criteria of "
+                    "experiment 2. Writes DIR/forensics.json and a figure of the residuals.")
+    p.add_argument("--out", type=Path, required=True, help="output folder")
+    p.add_argument("--quick", action="store_true",
+                   help=f"{FORENSICS_QUICK_T_END:g} s runs and light fits: checks the "
+                        "pipeline, explains nothing")
+    p.add_argument("--rows", type=_rows, default=PAPER_CONTROLLERS, metavar="LIST",
+                   help="comma-separated rows of Table 1 (default all: "
+                        f"{','.join(PAPER_CONTROLLERS)})")
+    p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
+    add_engine_flags(p, "; 1 runs everything in this process")
+    add_folder_flags(p)
+
+
+def cmd_forensics(parser: argparse.ArgumentParser, args, progress) -> tuple[int, list[Path]]:
+    """Handler: ``progress(label, unit)`` makes the progress callbacks; returns the exit
+    code and the files written."""
+    from scara_cosim.analysis.forensics import row_sentence
+    from scara_cosim.app.reproduction.forensics import forensics_phase
+    from scara_cosim.engine import Engine
+
+    with Engine.for_batch(args.workers, args.scheduler) as engine:
+        data, files = forensics_phase(args.out, engine, rows=args.rows, quick=args.quick,
+                                      fmu=args.fmu, progress=progress, loop=args.loop)
+    if not args.quiet:
+        for row in args.rows:
+            print(row_sentence(row, data))
+        print(f"wrote {', '.join(str(p) for p in files.values())}; {data['runs']} runs, "
+              f"wall time {data['wall_time']:.1f} s", file=sys.stderr)
+    return 0, list(files.values())

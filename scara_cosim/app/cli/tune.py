@@ -1,0 +1,59 @@
+"""The ``scara-cosim tune`` command: arguments, checks before any run, exit codes."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from scara_cosim.app.cli.arguments import add_cluster_flags, check_log_memory, count, writable_dir
+from scara_cosim.app.output_folder import add_folder_flags, claim_folder
+
+__all__ = ["add_tune_parser", "run_tune_command"]
+
+
+def add_tune_parser(sub) -> argparse.ArgumentParser:
+    """Add ``tune`` to the sub-command set ``sub``."""
+    tune = sub.add_parser("tune", help="tune every controller on the same budget (Optuna)",
+                          description="Search each controller's gains of SPEC with Optuna, "
+                                      "trials in batches on Dask; write DIR/tune.json and "
+                                      "keep the study in DIR/study.db.")
+    tune.add_argument("spec", metavar="SPEC.toml", help="the tuning spec (docs/tuning.md)")
+    tune.add_argument("--out", type=Path, required=True, metavar="DIR", help="output folder")
+    tune.add_argument("--budget", type=count("--budget"), metavar="N",
+                      help="trials per controller, instead of the spec's budget")
+    add_cluster_flags(tune)
+    add_folder_flags(tune, "continue the study in DIR: its finished trials are kept")
+    tune.add_argument("--quiet", action="store_true", help="print nothing")
+    return tune
+
+
+def run_tune_command(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
+    """Run ``tune``; a bad spec or a folder holding another study exits 2 before any run."""
+    from scara_cosim.tune import TuneError, TuneSpecError, load_tune_spec, run_tuning
+
+    try:
+        spec = load_tune_spec(args.spec)
+    except TuneSpecError as exc:
+        parser.error(str(exc))
+    if spec.success is not None and args.scheduler is None:  # its sweep's runs, per worker
+        sweep = spec.success[0]
+        check_log_memory(parser, f"{args.spec}: constraints.success.spec's t_end = "
+                         f"{sweep.t_end:g} with dt = {min(sweep.dts):g}", sweep.t_end,
+                         min(sweep.dts), args.workers)
+    args.out = writable_dir(parser, args.out)
+    folder = claim_folder(parser, args, "tune", check_arguments=False)
+    folder.note = lambda: "the finished trials are stored in study.db"
+    try:
+        data = run_tuning(spec, args.out, workers=args.workers, scheduler=args.scheduler,
+                          resume=args.resume, budget=args.budget,
+                          fmu=getattr(args, "fmu", None))
+    except (TuneSpecError, TuneError) as exc:
+        parser.error(str(exc))
+    folder.complete()
+    if not args.quiet:
+        for key, found in data["controllers"].items():
+            best = found["best"]
+            gains = "none completed" if best is None else ", ".join(
+                f"--gain {key}:{n}={v:.6g}" for n, v in best["gains"].items())
+            print(f"{key}: {len(found['trials'])} trials; best {gains}")
+    return 0

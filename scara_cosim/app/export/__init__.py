@@ -1,0 +1,6 @@
+"""Export: a study controller and the flower's reference as FMUs, the loop as an SSP archive."""
+
+from scara_cosim.faces import lazy_face
+
+# The face: every name in the __all__ of this package's modules, loaded on first use.
+__getattr__, __dir__ = lazy_face(__name__)

@@ -1,0 +1,6 @@
+"""The reproduction pipeline: the phases of `reproduce`, what they computed, the uncertainty study."""
+
+from scara_cosim.faces import lazy_face
+
+# The face: every name in the __all__ of this package's modules, loaded on first use.
+__getattr__, __dir__ = lazy_face(__name__)
