@@ -93,6 +93,11 @@ def test_the_wheel_carries_the_fmus_and_the_specs(wheel):
         wheel_info = next(z.read(n) for n in z.namelist() if n.endswith(".dist-info/WHEEL"))
         assert b"Root-Is-Purelib: false" in wheel_info
         assert "scara_cosim/plant_variables.toml" in names
+        # every module of the folder analysis/, under the package's name, and nothing else
+        shipped = {n for n in names if n.endswith(".py")}
+        for module in (ROOT / "analysis").rglob("*.py"):
+            assert f"scara_cosim/{module.relative_to(ROOT).as_posix()}" in shipped, module
+        assert {n.split("/")[0] for n in shipped} == {"scara_cosim"}, shipped
         for spec in STUDIES_DIR.glob("*.toml"):
             shipped = z.read(names[f"scara_cosim/studies/{spec.name}"])
             assert shipped == spec.read_bytes()
@@ -104,17 +109,21 @@ def test_the_wheel_carries_the_fmus_and_the_specs(wheel):
 
 
 def test_the_package_is_the_venvs_and_the_checkout_is_invisible(venv, empty):
-    probe = ("import sys, scara_cosim, analysis\n"
+    probe = ("import importlib.util, sys, scara_cosim, scara_cosim.analysis as analysis\n"
              "print(scara_cosim.__file__); print(analysis.__file__)\n"
              "print(any('__editable__' in m for m in sys.modules))\n"
+             "print(importlib.util.find_spec('analysis'))\n"
              "print('\\n'.join(sys.path))")
     out = _user(venv, empty, venv / "bin" / "python", "-c", probe).stdout.splitlines()
     assert all(Path(f).resolve().is_relative_to(venv.resolve()) for f in out[:2]), out[:2]
+    # the analysis is installed inside the package, under the package's name
+    assert Path(out[1]).parent.parent == Path(out[0]).parent, out[:2]
     assert out[2] == "False", "the checkout's editable finder was loaded"
+    assert out[3] == "None", "the wheel installed a top-level 'analysis'"
     # The dependencies' folder may sit in the checkout (its .venv/); nothing else may.
     deps = {Path(sysconfig.get_paths()[k]).resolve() for k in ("purelib", "platlib")}
     assert not any(p and Path(p).resolve().is_relative_to(ROOT) and Path(p).resolve() not in deps
-                   for p in out[3:]), out[3:]
+                   for p in out[4:]), out[4:]
 
 
 @pytest.mark.parametrize("flags, name", [([], FMU_FILES[2]), (["--fmi", "3"], FMU_FILES[3])])

@@ -33,6 +33,9 @@ def copy(tmp_path):
             shutil.copytree(source, root / name, ignore=ignore)
         else:
             shutil.copy2(source, root / name)
+    # installed as scara_cosim.analysis (setup.py's package_dir): the link stands in for the
+    # editable install's finder, which knows the checkout's folder, not the copy's
+    (root / "scara_cosim" / "analysis").symlink_to(root / "analysis", target_is_directory=True)
     return root
 
 
@@ -57,8 +60,9 @@ def _edit(path: Path, old: str, new: str) -> None:
 
 
 def test_the_copy_is_what_runs(copy):
-    out = _run(copy, "-c", "import scara_cosim, analysis; print(scara_cosim.__file__); "
-                           "print(analysis.__file__)").stdout.split()
+    out = _run(copy, "-c", "import scara_cosim, scara_cosim.analysis as a, scara_cosim.analysis.linear.surface as s; "
+                           "print(scara_cosim.__file__); print(a.__file__); "
+                           "print(s.__file__)").stdout.split()
     assert all(Path(p).is_relative_to(copy) for p in out), out
 
 
@@ -203,7 +207,7 @@ def _colophon(data: Mapping, folder: Path) -> list:
 
 
 def test_recipe_a_report_section(copy):
-    page = copy / "scara_cosim" / "app" / "report_page.py"
+    page = copy / "scara_cosim" / "app" / "report_page" / "sections.py"
     # 1. the section, reading only the report's data
     _edit(page, "\n\ndef build_report(", SECTION + "\n\ndef build_report(")
     # 2. in build_report, in the page's order

@@ -458,13 +458,19 @@ def check_api_signatures(text: str, namespace: dict[str, object] | None = None) 
     return problems
 
 
+#: Subpackages installed from a folder outside the package's own (setup.py's package_dir):
+#: the repository's analysis/ is scara_cosim.analysis.
+MAPPED_SUBPACKAGES = {"scara_cosim": ("analysis",)}
+
+
 def check_api_subpackages(text: str, package) -> list[str]:
     """The subpackages the page lists against those of ``package``."""
     m = re.search(rf"`{package.__name__}` has one subpackage per layer \(([^;)]*)", text)
     if not m:
         return [f"docs/api.md no longer lists the subpackages of {package.__name__}"]
     listed = CODE_SPAN.findall(m.group(1))
-    real = sorted(info.name for info in pkgutil.iter_modules(package.__path__) if info.ispkg)
+    real = sorted({info.name for info in pkgutil.iter_modules(package.__path__) if info.ispkg}
+                  | set(MAPPED_SUBPACKAGES.get(package.__name__, ())))
     problems = [f"docs/api.md lists `{n}`, which is no subpackage of {package.__name__}"
                 for n in listed if n not in real]
     problems += [f"docs/api.md does not list the subpackage `{n}` of {package.__name__}"
