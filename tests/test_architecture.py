@@ -5,7 +5,7 @@ import shutil
 
 import pytest
 
-from support import import_graph as ig
+from tools import import_graph as ig
 
 MODULES = ig.project_modules()
 EDGES = ig.import_graph(MODULES)

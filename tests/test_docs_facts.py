@@ -5,7 +5,7 @@ import sys
 
 import pytest
 
-from support.docs_facts import FACTS, ROOT, check_facts, check_regions, pages, write_regions
+from tools.docs_facts import FACTS, ROOT, check_facts, check_regions, pages, write_regions
 
 
 @pytest.fixture(scope="module")
@@ -73,6 +73,6 @@ def test_write_regions_restores_a_stale_table(tmp_path):
 
 
 def test_the_script_exits_0_on_the_docs():
-    done = subprocess.run([sys.executable, str(ROOT / "tests" / "support" / "docs_facts.py")],
+    done = subprocess.run([sys.executable, str(ROOT / "tools" / "docs_facts.py")],
                           capture_output=True, text=True, timeout=120)
     assert done.returncode == 0, done.stderr

@@ -13,7 +13,7 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
-COPIED = ("scara_cosim", "analysis", "docs", "tests", "fmu_src", "pyproject.toml", "README.md")
+COPIED = ("scara_cosim", "analysis", "docs", "tests", "tools", "fmu_src", "pyproject.toml", "README.md")
 #: The checks of the docs and of the layers a recipe must keep green, run in the copy.
 CONTRACT_TESTS = ("tests/test_docs_facts.py", "tests/test_docs_api.py", "tests/test_docs_cli.py",
                   "tests/test_faces.py", "tests/test_architecture.py", "tests/test_vocabulary.py")
@@ -86,12 +86,12 @@ def test_recipe_a_controller(copy, fmu_path):
     _edit(control / "registry.py", "from .joint_space import PD,",
           "from .joint_space import PD, SoftPD,")
     _edit(control / "registry.py", "TaskSpaceSlidingMode)", "TaskSpaceSlidingMode, SoftPD)")
-    stale = _run(copy, "tests/support/docs_facts.py", check=False)
+    stale = _run(copy, "tools/docs_facts.py", check=False)
     assert stale.returncode == 1
     for region in ("controllers", "registry-names", "study-keys"):
         assert f"region {region!r} is stale" in stale.stderr, stale.stderr
     # 3. the docs written from the registry
-    _run(copy, "tests/support/docs_facts.py", "--write")
+    _run(copy, "tools/docs_facts.py", "--write")
     assert "| `pd-soft` | `SoftPD` | `kp`, `kv` |" in (copy / "docs" / "api.md").read_text()
     # every list reads the one entry: the CLI, the study, the analysis, the compiled loop
     result = copy / "run.json"
@@ -132,9 +132,9 @@ def test_recipe_a_plant_parameter(copy):
         toml.write(TOOL_MASS)
     # 3. the FMUs rebuilt from the copy's sources, the docs' table written
     _run(copy, "-m", "scara_cosim.fmi.build", "--quiet", timeout=600)
-    assert "region 'variables' is stale" in _run(copy, "tests/support/docs_facts.py",
+    assert "region 'variables' is stale" in _run(copy, "tools/docs_facts.py",
                                                   check=False).stderr
-    _run(copy, "tests/support/docs_facts.py", "--write")
+    _run(copy, "tools/docs_facts.py", "--write")
     assert "`tool_mass`" in (copy / "docs" / "fmu.md").read_text()
     n = len(tomllib.loads((ROOT / "scara_cosim" / "plant_variables.toml").read_text())["variable"])
     for fmu in ("ScaraSR800.fmu", "ScaraSR800_fmi3.fmu"):
@@ -212,7 +212,7 @@ def test_recipe_a_report_section(copy):
                   "-k", "results_page_is_what_the_generator_writes", check=False)
     assert before.returncode == 1
     # 3. the results page rendered again from the stored run
-    assert "rewrote docs/results.md" in _run(copy, "tests/support/docs_facts.py", "--write").stdout
+    assert "rewrote docs/results.md" in _run(copy, "tools/docs_facts.py", "--write").stdout
     results = (copy / "docs" / "results.md").read_text()
     stored = json.loads((copy / "docs" / "results.json").read_text())
     assert f"## Colophon\n\nThis report covers {len(stored['table1'])} controllers." in results

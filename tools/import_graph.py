@@ -1,6 +1,7 @@
 """The project's import graph read from the source (imports inside functions included), and its layer check.
 
-Run ``python tests/support/import_graph.py`` to print the edge counts between layers.
+Run ``python tools/import_graph.py`` for the summary the note quotes: modules, edges, the
+edge counts between layers, upward imports and cycles.
 """
 
 from __future__ import annotations
@@ -16,7 +17,7 @@ __all__ = ["ROOT", "PACKAGES", "LAYERS", "PAST_THE_FACE", "Import", "project_mod
            "import_graph", "component_of", "layer_index", "violations", "face_violations",
            "cycles", "layer_edge_counts", "external_imports"]
 
-ROOT = Path(__file__).resolve().parents[2]
+ROOT = Path(__file__).resolve().parents[1]
 #: Folder -> the dotted name it is installed as (setup.py's package_dir).
 PACKAGES = {"scara_cosim": "scara_cosim", "analysis": "scara_cosim.analysis"}
 

@@ -4,7 +4,7 @@ A *fact* is a phrase of the docs (a regular expression whose groups hold the val
 the text the code gives for those groups now; every occurrence on every page must say it,
 and every fact must occur somewhere (a reworded page would otherwise go unchecked). A
 *region* is a block between ``<!-- begin NAME -->`` and ``<!-- end NAME -->`` that the code
-writes whole. ``python tests/support/docs_facts.py --write`` rewrites the regions and
+writes whole. ``python tools/docs_facts.py --write`` rewrites the regions and
 docs/results.md (from the run stored in docs/results.json); tests/test_docs_facts.py fails
 while a fact is wrong or a region is stale.
 """
@@ -21,7 +21,7 @@ import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[2]
+ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:  # run as a script from anywhere
     sys.path.insert(0, str(ROOT))
 
@@ -249,7 +249,7 @@ def check_regions(texts: dict[str, str]) -> list[str]:
                 problems.append(f"{page}:{_line(text, match.start())}: unknown region {name!r}")
             elif not _same(match.group(2), REGIONS[name][1]()):
                 problems.append(f"{page}:{_line(text, match.start())}: region {name!r} is stale "
-                                "(python tests/support/docs_facts.py --write)")
+                                "(python tools/docs_facts.py --write)")
     for name, (holders, _) in REGIONS.items():
         problems += [f"{page} lost its region {name!r}" for page in holders
                      if f"<!-- begin {name} -->" not in texts.get(page, "")]

@@ -1,0 +1,1 @@
+"""The project's tools: the docs' generated regions, the import graph, the layer contract's run."""
