@@ -204,7 +204,7 @@ def test_pd_linearisation_matches_independent_model(points, fmu):
     for pt in points[::4]:
         a_ctrl = closed_loop_matrix(ctrl, pt, fmu=fmu)
         x0 = pt.plant_state()
-        a_ind = _central_jacobian(lambda x: _loop(ctrl, x, pt.reference, p, 1.0), x0, 1e-6)
+        a_ind = _central_jacobian(lambda x, pt=pt: _loop(ctrl, x, pt.reference, p, 1.0), x0, 1e-6)
         _assert_close_rows(a_ctrl, a_ind)
 
 
@@ -216,7 +216,7 @@ def test_perturbed_smcd_matches_independent_model(points, fmu):
     for pt in points[::6]:
         a_ctrl = closed_loop_matrix(ctrl, pt, dataclasses.replace(p, FP=fp), fmu=fmu)
         x0 = np.concatenate((pt.plant_state(), np.zeros(2)))
-        a_ind = _central_jacobian(lambda x: _loop(ctrl, x, pt.reference, p, fp), x0, 1e-6)
+        a_ind = _central_jacobian(lambda x, pt=pt: _loop(ctrl, x, pt.reference, p, fp), x0, 1e-6)
         _assert_close_rows(a_ctrl, a_ind)
         np.testing.assert_allclose(np.sort_complex(np.linalg.eigvals(a_ctrl)),
                                    np.sort_complex(np.linalg.eigvals(a_ind)), atol=1e-5)
@@ -231,7 +231,7 @@ def test_pd_limit_verdict_agrees_with_the_independent_model(points, fmu):
     assert lim.fp_stable is not None and lim.ceiling - lim.fp_stable < 0.1
     p, top, pd = nominal_parameters(), lim.fp_stable, make_controller("pd")
     independent = max(
-        np.linalg.eigvals(_central_jacobian(lambda x: _loop(pd, x, pt.reference, p, top),
+        np.linalg.eigvals(_central_jacobian(lambda x, pt=pt: _loop(pd, x, pt.reference, p, top),
                                             pt.plant_state(), 1e-6)).real.max()
         for pt in points)
     print(f"PD at FP {top:.2f}: max Re {lim.max_real_at_ceiling!r} (independent {independent!r})")

@@ -42,7 +42,7 @@ class _MeProbe:
     def jacobian(self):
         unknown = [self.files.vr[n] for n in DERIVATIVES + OUTPUTS]
         cols = []
-        for j, name in enumerate(KNOWNS):
+        for j in range(len(KNOWNS)):
             seed = [1.0 if i == j else 0.0 for i in range(len(KNOWNS))]
             cols.append(self.fmu.getDirectionalDerivative(
                 unknown, [self.files.vr[n] for n in KNOWNS], seed))

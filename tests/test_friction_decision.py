@@ -90,7 +90,7 @@ def nominal():
 def test_every_decision_is_consistent_and_the_exact_one(decision_program, nominal):
     cases = list(random_states(N_STATES, SEED, nominal))
     outcomes = decide_all(decision_program, cases)
-    failures, ties, refused = [], 0, 0
+    failures, refused = [], 0
     for case, (cs, me) in zip(cases, outcomes):
         if (cs["status"], cs["modes"], cs["g"]) != (me["status"], me["modes"], me["g"]):
             failures.append(f"co-simulation {cs['modes']} and model exchange {me['modes']} differ")

@@ -1,7 +1,9 @@
-"""The test suite itself: every test has a name of its own, no test accepts any exception, none leaves a link loop.
+"""The test suite itself: every test has a name of its own across modules, none leaves a link loop.
 
 Its helpers stay out of the top of tests/: they live in the packages beside the tests
 (tests/support, tests/references, tests/fmi_fuzz), each file opening with a one-line summary.
+ruff keeps the rest (tests/test_lint.py): a name defined twice in one module (F811), a
+``pytest.raises(Exception)`` (B017), a module without a docstring (D100).
 """
 
 import ast
@@ -19,9 +21,9 @@ def _modules(folder: Path) -> dict[str, ast.Module]:
 
 
 def duplicate_test_names(folder: Path) -> dict[str, list[str]]:
-    """Test names defined more than once: twice in a module (the first never runs) or in
-    two modules (two different checks under one name in every report)."""
-    where = defaultdict(list)
+    """Test names defined in two modules: two different checks under one name in every
+    report (ruff's F811 finds a name defined twice in one module)."""
+    where = defaultdict(set)
     for name, tree in _modules(folder).items():
         scopes = [("", tree.body)] + [(f"{n.name}.", n.body) for n in tree.body
                                       if isinstance(n, ast.ClassDef)]
@@ -29,21 +31,8 @@ def duplicate_test_names(folder: Path) -> dict[str, list[str]]:
             for node in body:
                 if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)) and \
                         node.name.startswith("test"):
-                    where[prefix + node.name].append(name)
-    return {test: files for test, files in where.items() if len(files) > 1}
-
-
-def catch_all_raises(folder: Path) -> list[str]:
-    """``pytest.raises(Exception)`` and the like: they pass on any error, a typo included."""
-    found = []
-    for name, tree in _modules(folder).items():
-        for node in ast.walk(tree):
-            if (isinstance(node, ast.Call) and isinstance(node.func, ast.Attribute)
-                    and node.func.attr == "raises" and node.args
-                    and isinstance(node.args[0], ast.Name)
-                    and node.args[0].id in ("Exception", "BaseException")):
-                found.append(f"{name}:{node.lineno}")
-    return found
+                    where[prefix + node.name].add(name)
+    return {test: sorted(files) for test, files in where.items() if len(files) > 1}
 
 
 def links_out_to_an_ancestor(root: Path) -> list[str]:
@@ -112,10 +101,6 @@ def test_no_two_tests_share_a_name():
     assert duplicate_test_names(TESTS) == {}
 
 
-def test_no_test_accepts_any_exception():
-    assert catch_all_raises(TESTS) == []
-
-
 def test_the_suite_leaves_no_link_loop_in_the_repository():
     # the win64 tests' Wine prefix used to live in build/wine, with its drive Z: -> /
     assert links_out_to_an_ancestor(TESTS.parent) == []
@@ -132,13 +117,10 @@ def test_no_helper_module_is_longer_than_500_lines():
 
 
 def test_the_checks_find_what_they_look_for(tmp_path):
-    (tmp_path / "test_a.py").write_text(
-        "import pytest\n\ndef test_x():\n    pass\n\n\ndef test_x():\n"
-        "    with pytest.raises(Exception):\n        pass\n")
+    (tmp_path / "test_a.py").write_text("def test_x():\n    pass\n\n\ndef test_y():\n    pass\n")
     (tmp_path / "test_b.py").write_text("class TestK:\n    def test_y(self):\n        pass\n\n"
-                                        "def test_y():\n    pass\n")
-    assert duplicate_test_names(tmp_path) == {"test_x": ["test_a.py", "test_a.py"]}
-    assert catch_all_raises(tmp_path) == ["test_a.py:8"]
+                                        "def test_x():\n    pass\n")
+    assert duplicate_test_names(tmp_path) == {"test_x": ["test_a.py", "test_b.py"]}
     (tmp_path / "build").mkdir()
     (tmp_path / "build" / "z:").symlink_to("/")
     (tmp_path / "build" / "ok").symlink_to(tmp_path / "test_a.py")
