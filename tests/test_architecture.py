@@ -1,4 +1,7 @@
-"""The architecture's rules: imports point down the layers, no import cycle, fmpy only in fmi/, small functions."""
+"""The architecture's rules the standard tools do not keep: every module in a layer, no import cycle, small functions.
+
+import-linter keeps the layers and "only fmi imports fmpy" (tests/test_lint.py).
+"""
 
 import ast
 import shutil
@@ -13,8 +16,11 @@ MAX_FUNCTION_LINES = 80
 MAX_MODULE_LINES = 500
 
 
-def test_every_import_points_down_the_layers():
-    assert ig.violations(EDGES, MODULES) == []
+def test_every_module_belongs_to_a_layer():
+    """import-linter checks the layers it is told of; a new package must join one. The
+    root package sits above every layer, out of the contract: no module imports it."""
+    assert [m for m in MODULES if ig.component_of(m) is None] == []
+    assert [e for e in EDGES if e.target == "scara_cosim"] == []
 
 
 def test_other_packages_are_imported_through_their_faces():
@@ -39,12 +45,6 @@ def test_the_module_graph_has_no_cycle():
     assert ig.cycles(EDGES) == []
 
 
-def test_only_the_fmi_adapter_imports_fmpy():
-    outside = [(m, line) for m, line in ig.external_imports(MODULES, "fmpy")
-               if ig.component_of(m) != "scara_cosim.fmi"]
-    assert outside == []
-
-
 def test_the_graph_sees_imports_inside_functions():
     """analyse runs the analysis from inside a CLI handler: that edge must be in the graph."""
     assert ig.Import("scara_cosim.app.cli.program", "scara_cosim.analysis", 0) in {
@@ -61,25 +61,6 @@ def _copy(tmp_path):
 def _inject(root, module, code):
     path = ig.project_modules(root)[module]
     path.write_text(path.read_text() + f"\n\ndef _injected():\n    {code}\n")
-
-
-@pytest.mark.parametrize("module, code, expected", [
-    # The study calling into the analysis, as the study specs once did (lazily, in a function).
-    ("scara_cosim.study.specs", "from scara_cosim.analysis.linear.surface import analyse_surface",
-     "scara_cosim.study.specs imports scara_cosim.analysis.linear.surface, a higher layer"),
-    ("scara_cosim.sim.master", "import scara_cosim.app.cli",
-      "scara_cosim.sim.master imports scara_cosim.app.cli, a higher layer"),
-    ("scara_cosim.control.base", "from scara_cosim.fmi import build",
-     "scara_cosim.control.base imports scara_cosim.fmi.build, a sibling of the same layer"),
-    ("scara_cosim.model.trajectory", "from .. import sim",
-     "scara_cosim.model.trajectory imports scara_cosim.sim, a higher layer"),
-])
-def test_an_injected_upward_import_fails_the_contract(tmp_path, module, code, expected):
-    root = _copy(tmp_path)
-    _inject(root, module, code)
-    modules = ig.project_modules(root)
-    found = ig.violations(ig.import_graph(modules), modules)
-    assert len(found) == 1 and expected in found[0], found
 
 
 def test_an_injected_cycle_fails_the_contract(tmp_path):
