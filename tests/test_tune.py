@@ -35,7 +35,12 @@ def _spec(budget=6, low=10.0, extra=""):
      "gains.pd.kp.per_joint = 'yes' must be true or false"),
     (_spec(extra="[gains.pd.kq]\nlow = 1.0\nhigh = 2.0\n"),
      "gains.pd.kq: controller 'pd' takes no argument 'kq'; it takes ['kp', 'kv']"),
-    ("colour = 1\n" + _spec(), "spec: unknown key 'colour'; the keys are name, "),
+    ("colour = 1\n" + _spec(), "unknown key 'colour' in the top level of spec; accepted: batch, "
+     "budget, constraints, controllers, gains, name, "),
+    ('name = "x"\ncontrollers = ["pd"]\nbudget = 2\nseed = 0\ngains = { pd = 3 }\n',
+     "gains.pd must be a table ([gains.pd]), not 3"),
+    (_spec().replace("budget = 6\n", ""), "spec needs budget (required: name, controllers, "),
+    (_spec().replace("high = 400.0", 'high = "x"'), "gains.pd.kp.high = 'x' is not a number"),
     (_spec().replace('controllers = ["pd"]', 'controllers = ["nope"]'),
      "controllers: unknown controller key(s) ['nope']; choose from ['pd', "),
 ])

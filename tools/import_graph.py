@@ -51,6 +51,11 @@ PAST_THE_FACE = {
         "numba compiles the per-step model, and the cache key hashes the module's file",
     ("scara_cosim.sim.compiled", "scara_cosim.model.trajectory"):
         "the cache key hashes the module's file (the reference's columns)",
+    # issue 30: names come from the module that defines them while the faces are curated
+    ("scara_cosim.sweep.spec", "scara_cosim.study.spec_file"):
+        "the shared spec-file checks are the specs' internals, no public name of the study",
+    ("scara_cosim.tune.spec", "scara_cosim.study.spec_file"):
+        "the shared spec-file checks are the specs' internals, no public name of the study",
 }
 
 

@@ -7,7 +7,6 @@ import hashlib
 import itertools
 import json
 import math
-import tomllib
 from collections.abc import Mapping
 from functools import lru_cache
 from pathlib import Path
@@ -16,6 +15,7 @@ from ..control import is_fmu_path
 from ..model import ParameterError, check_parameter, parameter_variables
 from ..sim import DEFAULT_DIVERGENCE_BOUND, DEFAULT_DT
 from ..study import EXPERIMENTS, TOLERATED_ERROR, apply_gain_changes, study_specs
+from ..study.spec_file import SpecChecks, SpecFileError
 from .sampling import DISTRIBUTIONS, factor_bounds
 
 __all__ = ["SpecError", "Uncertain", "SweepSpec", "parse_spec", "load_spec", "ENGINE_VERSION",
@@ -39,11 +39,15 @@ _TABLE_KEYS = {"perturbation": ("fp", "t_perturb"), "noise": ("q", "qd"), "limit
                "quick": ("samples", "t_end")}
 
 
-class SpecError(ValueError):
+class SpecError(SpecFileError):
     """A spec that cannot run; the message names the offending key or value."""
 
 
-@lru_cache(maxsize=1)
+#: The shared checks of a spec file (scara_cosim/study/spec_file.py), raising SpecError.
+_CHECK = SpecChecks(SpecError)
+_number, _integer, _unknown = _CHECK.number, _CHECK.integer, _CHECK.unknown
+
+
 @lru_cache(maxsize=1)
 def _study() -> dict:
     return {s.key: s for s in study_specs()}
@@ -151,43 +155,7 @@ class SweepSpec:
         return sum(len(self.grid_of(k)) for k in self.controllers) * self.samples
 
 
-# -- checking values ---------------------------------------------------------------------
-
-def _unknown(table: Mapping, accepted, where: str) -> None:
-    for key in table:
-        if key not in accepted:
-            raise SpecError(f"unknown key {key!r} in {where}; accepted: "
-                            f"{', '.join(sorted(accepted))}")
-
-
-def _number(value, where: str, *, low: float | None = None, low_open: bool = False,
-            high: float | None = None) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise SpecError(f"{where} = {value!r} is not a number")
-    value = float(value)
-    if not math.isfinite(value):
-        raise SpecError(f"{where} = {value!r} is not finite")
-    if low is not None and (value <= low if low_open else value < low):
-        raise SpecError(f"{where} = {value!r} must be {'>' if low_open else '>='} {low:g}")
-    if high is not None and not value < high:
-        raise SpecError(f"{where} = {value!r} must be < {high:g}")
-    return value
-
-
-def _integer(value, where: str, low: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, int):
-        raise SpecError(f"{where} = {value!r} is not an integer")
-    if value < low:
-        raise SpecError(f"{where} = {value!r} must be >= {low}")
-    return value
-
-
-def _table(data: Mapping, key: str) -> dict:
-    value = data.get(key, {})
-    if not isinstance(value, dict):
-        raise SpecError(f"{key} must be a table ([{key}]), not {value!r}")
-    return value
-
+# -- checking values (the rest is the shared SpecChecks) ----------------------------------
 
 def _pair(value, where: str) -> tuple[float, float]:
     if isinstance(value, list):
@@ -238,7 +206,7 @@ def _check_gains(key: str, gains: Mapping, where: str) -> None:
 
 
 def _fixed_gains(data: Mapping, controllers) -> tuple:
-    table = _table(data, "gains")
+    table = _CHECK.table(data, "gains")
     _unknown(table, controllers, "[gains] (controller keys of this spec)")
     out = []
     for key, gains in table.items():
@@ -251,9 +219,7 @@ def _fixed_gains(data: Mapping, controllers) -> tuple:
 
 
 def _gain_grid(grid: Mapping, controllers, fixed: tuple) -> tuple:
-    table = grid.get("gains", {})
-    if not isinstance(table, dict):
-        raise SpecError(f"grid.gains must be a table, not {table!r}")
+    table = _CHECK.table(grid, "gains", within="grid.")
     _unknown(table, controllers, "[grid.gains] (controller keys of this spec)")
     fixed = {k: dict(v) for k, v in fixed}
     out = []
@@ -296,13 +262,10 @@ def _timing(data: Mapping, grid: Mapping) -> tuple[float, tuple[float, ...], boo
 
 
 def _perturbation(data: Mapping, t_end: float) -> tuple[float, float] | None:
-    table = _table(data, "perturbation")
+    table = _CHECK.table(data, "perturbation", _TABLE_KEYS["perturbation"])
     if not table:
         return None
-    _unknown(table, _TABLE_KEYS["perturbation"], "[perturbation]")
-    for key in ("fp", "t_perturb"):
-        if key not in table:
-            raise SpecError(f"[perturbation] needs {key}")
+    _CHECK.required(table, ("fp", "t_perturb"), "[perturbation]")
     return (_number(table["fp"], "perturbation.fp", low=0.0, low_open=True),
             _number(table["t_perturb"], "perturbation.t_perturb", low=0.0, high=t_end))
 
@@ -327,9 +290,7 @@ def _one_uncertain(name: str, entry, perturbed: bool) -> Uncertain:
                         f"{', '.join(DISTRIBUTIONS)}")
     required, optional = DISTRIBUTIONS[dist]
     _unknown(entry, ("distribution", *required, *optional), f"{where} ({dist})")
-    for key in required:
-        if key not in entry:
-            raise SpecError(f"{where} ({dist}) needs {key}")
+    _CHECK.required(entry, required, f"{where} ({dist})")
     values = _distribution_params(dist, entry, where)
     _check_bounds(var, dist, values, where)
     return Uncertain(name, dist, tuple(values.items()), float(var.start))
@@ -365,11 +326,9 @@ def _check_bounds(var, dist: str, values: Mapping, where: str) -> None:
 
 
 def _noise_limits(data: Mapping):
-    noise = _table(data, "noise")
-    _unknown(noise, _TABLE_KEYS["noise"], "[noise]")
+    noise = _CHECK.table(data, "noise", _TABLE_KEYS["noise"])
     std = tuple(_number(noise.get(k, 0.0), f"noise.{k}", low=0.0) for k in ("q", "qd"))
-    limits = _table(data, "limits")
-    _unknown(limits, _TABLE_KEYS["limits"], "[limits]")
+    limits = _CHECK.table(data, "limits", _TABLE_KEYS["limits"])
     if limits and "tau" not in limits:
         raise SpecError("[limits] needs tau = [tau1_max, tau2_max] (N.m)")
     tau = _pair(limits["tau"], "limits.tau") if limits else None
@@ -377,8 +336,7 @@ def _noise_limits(data: Mapping):
 
 
 def _success(data: Mapping, t_end: float, perturbation) -> tuple[float, float]:
-    table = _table(data, "success")
-    _unknown(table, _TABLE_KEYS["success"], "[success]")
+    table = _CHECK.table(data, "success", _TABLE_KEYS["success"])
     max_error = _number(table.get("max_error", TOLERATED_ERROR), "success.max_error", low=0.0,
                         low_open=True)
     default_after = perturbation[1] if perturbation else 0.5 * t_end
@@ -388,8 +346,7 @@ def _success(data: Mapping, t_end: float, perturbation) -> tuple[float, float]:
 
 def _apply_quick(data: dict, quick: bool) -> None:
     """Check ``[quick]`` and, for the quick variant, let its values replace the top level's."""
-    table = _table(data, "quick")
-    _unknown(table, _TABLE_KEYS["quick"], "[quick]")
+    table = _CHECK.table(data, "quick", _TABLE_KEYS["quick"])
     del data["quick"]
     if quick:
         data.update(table)
@@ -407,24 +364,18 @@ def parse_spec(text: str, source: str = "spec", quick: bool = False) -> SweepSpe
         For a TOML syntax error, an unknown key, parameter or distribution (the message
         names it and the accepted ones), or a bad value.
     """
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise SpecError(f"{source} is not valid TOML: {exc}") from None
-    _unknown(data, TOP_KEYS, "the top level")
+    data = _CHECK.parse(text, source)
+    _unknown(data, TOP_KEYS, f"the top level of {source}")
     if "quick" in data:
         _apply_quick(data, quick)
-    for key in _REQUIRED:
-        if key not in data:
-            raise SpecError(f"the spec needs {key} (required: {', '.join(_REQUIRED)})")
+    _CHECK.required(data, _REQUIRED, source, f" (required: {', '.join(_REQUIRED)})")
     if not isinstance(data["name"], str) or not data["name"].strip():
         raise SpecError(f"name = {data['name']!r} must be a non-empty string")
     controllers = _controllers(data)
-    grid = _table(data, "grid")
-    _unknown(grid, _TABLE_KEYS["grid"], "[grid]")
+    grid = _CHECK.table(data, "grid", _TABLE_KEYS["grid"])
     t_end, dts, gridded = _timing(data, grid)
     perturbation = _perturbation(data, t_end)
-    uncertain = _table(data, "uncertain")
+    uncertain = _CHECK.table(data, "uncertain")
     noise, limits = _noise_limits(data)
     fixed = _fixed_gains(data, controllers)
     max_error, after = _success(data, t_end, perturbation)
@@ -473,9 +424,4 @@ def find_spec(spec: str | Path, folder: Path = STUDIES_DIR) -> Path:
 
 def load_spec(path: str | Path, quick: bool = False) -> SweepSpec:
     """Read and check the spec file ``path`` (see :func:`parse_spec`)."""
-    path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise SpecError(f"cannot read the spec {str(path)!r}: {exc.strerror or exc}") from None
-    return parse_spec(text, str(path), quick)
+    return parse_spec(_CHECK.read(path), str(path), quick)

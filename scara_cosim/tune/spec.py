@@ -3,12 +3,11 @@
 from __future__ import annotations
 
 import dataclasses
-import math
-import tomllib
 from collections.abc import Mapping
 from pathlib import Path
 
 from ..study import ControllerSpec, study_specs
+from ..study.spec_file import SpecChecks, SpecFileError
 from ..sweep import STUDIES_DIR
 
 __all__ = ["TuneSpecError", "GainRange", "TuneSpec", "OBJECTIVES", "SAMPLERS", "SCALES",
@@ -36,8 +35,12 @@ _GAIN_KEYS = ("low", "high", "scale", "per_joint")
 _CONSTRAINT_KEYS = ("fp_tolerated", "tau", "success")
 
 
-class TuneSpecError(ValueError):
+class TuneSpecError(SpecFileError):
     """A tuning spec that cannot run; the message names the offending key or value."""
+
+
+#: The shared checks of a spec file (scara_cosim/study/spec_file.py), raising TuneSpecError.
+_CHECK = SpecChecks(TuneSpecError)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -114,53 +117,24 @@ class TuneSpec:
     success: tuple[object, float] | None = None   # (the uncertainty SweepSpec, p)
 
 
-def _refuse_unknown(table: Mapping, allowed: tuple[str, ...], where: str) -> None:
-    unknown = sorted(set(table) - set(allowed))
-    if unknown:
-        raise TuneSpecError(f"{where}: unknown key {unknown[0]!r}; the keys are "
-                            f"{', '.join(allowed)}")
-
-
-def _table(data: Mapping, key: str, allowed: tuple[str, ...], where: str) -> Mapping:
-    value = data.get(key, {})
-    if not isinstance(value, Mapping):
-        raise TuneSpecError(f"{where}{key} must be a table, not {value!r}")
-    _refuse_unknown(value, allowed, f"{where}{key}")
-    return value
-
-
 def _integer(data: Mapping, key: str, minimum: int, default: int | None = None) -> int:
-    value = data.get(key, default)
-    if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
-        raise TuneSpecError(f"{key} = {value!r} must be an integer >= {minimum}")
-    return value
-
-
-def _number(value, where: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise TuneSpecError(f"{where} = {value!r} must be a finite number")
-    return float(value)
+    return _CHECK.integer(data.get(key, default), key, minimum)
 
 
 def _gain_range(spec: ControllerSpec, name: str, entry) -> GainRange:
     where = f"gains.{spec.key}.{name}"
     if not isinstance(entry, Mapping):
         raise TuneSpecError(f"{where} must be a table with low, high and scale, not {entry!r}")
-    _refuse_unknown(entry, _GAIN_KEYS, where)
-    for bound in ("low", "high"):
-        if bound not in entry:
-            raise TuneSpecError(f"{where}: {bound} is missing")
-    low, high = _number(entry["low"], f"{where}.low"), _number(entry["high"], f"{where}.high")
-    scale = entry.get("scale", "linear")
-    if scale not in SCALES:
-        raise TuneSpecError(f"{where}.scale = {scale!r} is not one of {', '.join(SCALES)}")
+    _CHECK.unknown(entry, _GAIN_KEYS, f"[{where}]")
+    _CHECK.required(entry, ("low", "high"), f"[{where}]")
+    low = _CHECK.number(entry["low"], f"{where}.low")
+    high = _CHECK.number(entry["high"], f"{where}.high")
+    scale = _CHECK.one_of(entry.get("scale", "linear"), f"{where}.scale", SCALES)
     if not low < high:
         raise TuneSpecError(f"{where}: low = {low:g} must be below high = {high:g}")
     if scale == "log" and not low > 0.0:
         raise TuneSpecError(f"{where}: a log scale needs low > 0, not {low:g}")
-    per_joint = entry.get("per_joint", False)
-    if not isinstance(per_joint, bool):
-        raise TuneSpecError(f"{where}.per_joint = {per_joint!r} must be true or false")
+    per_joint = _CHECK.boolean(entry.get("per_joint", False), f"{where}.per_joint")
     for value in (low, high):
         try:
             built = spec.with_gains(**{name: value}).build()
@@ -187,10 +161,10 @@ def _controllers(data: Mapping) -> tuple[ControllerSpec, ...]:
 
 
 def _gains(data: Mapping, controllers) -> dict[str, tuple[GainRange, ...]]:
-    table = _table(data, "gains", tuple(s.key for s in controllers), "")
+    table = _CHECK.table(data, "gains", tuple(s.key for s in controllers))
     found = {}
     for spec in controllers:
-        entries = table.get(spec.key)
+        entries = _CHECK.table(table, spec.key, within="gains.")
         if not entries:
             raise TuneSpecError(f"gains.{spec.key}: no gain to tune for {spec.key!r}")
         found[spec.key] = tuple(_gain_range(spec, n, e) for n, e in entries.items())
@@ -198,29 +172,27 @@ def _gains(data: Mapping, controllers) -> dict[str, tuple[GainRange, ...]]:
 
 
 def _tau(data: Mapping) -> tuple[float, float] | None:
-    constraints = _table(data, "constraints", _CONSTRAINT_KEYS, "")
+    constraints = _CHECK.table(data, "constraints", _CONSTRAINT_KEYS)
     if "tau" not in constraints:
         return None
     tau = constraints["tau"]
     if not (isinstance(tau, list) and len(tau) == 2):
         raise TuneSpecError(f"constraints.tau = {tau!r} must be two torque limits [joint 1, "
                             "joint 2] in N.m")
-    values = tuple(_number(v, "constraints.tau") for v in tau)
+    values = tuple(_CHECK.number(v, f"constraints.tau[{i}]") for i, v in enumerate(tau))
     if not all(v > 0.0 for v in values):
         raise TuneSpecError(f"constraints.tau = {tau!r}: each limit must be > 0")
     return values
 
 
 def _target(data: Mapping, objective: str, controllers) -> tuple[float, float] | None:
-    table = _table(data, "target", ("zeta", "omega_n"), "")
+    table = _CHECK.table(data, "target", ("zeta", "omega_n"))
     if objective != "surface":
         if table:
             raise TuneSpecError(f"target is only for objective = 'surface', not {objective!r}")
         return None
-    for key in ("zeta", "omega_n"):
-        if key not in table:
-            raise TuneSpecError(f"target.{key} is missing (objective = 'surface')")
-    values = tuple(_number(table[k], f"target.{k}") for k in ("zeta", "omega_n"))
+    _CHECK.required(table, ("zeta", "omega_n"), "[target]", " (objective = 'surface')")
+    values = tuple(_CHECK.number(table[k], f"target.{k}") for k in ("zeta", "omega_n"))
     if not all(v > 0.0 for v in values):
         raise TuneSpecError(f"target = {dict(table)!r}: zeta and omega_n must be > 0")
     plain = [s.key for s in controllers if "lp" not in getattr(s.build(), "gains", dict)()]
@@ -233,10 +205,10 @@ def _target(data: Mapping, objective: str, controllers) -> tuple[float, float] |
 def _fp_tolerated(data: Mapping) -> float | None:
     from ..model import fp_ceiling
 
-    constraints = _table(data, "constraints", _CONSTRAINT_KEYS, "")
+    constraints = _CHECK.table(data, "constraints", _CONSTRAINT_KEYS)
     if "fp_tolerated" not in constraints:
         return None
-    fp = _number(constraints["fp_tolerated"], "constraints.fp_tolerated")
+    fp = _CHECK.number(constraints["fp_tolerated"], "constraints.fp_tolerated")
     ceiling = fp_ceiling()
     if not 1.0 <= fp < ceiling:
         raise TuneSpecError(f"constraints.fp_tolerated = {fp:g} is impossible: FP must lie in "
@@ -248,14 +220,12 @@ def _fp_tolerated(data: Mapping) -> float | None:
 def _success(data: Mapping, quick: bool):
     from ..sweep import SpecError, find_spec, load_spec
 
-    constraints = _table(data, "constraints", _CONSTRAINT_KEYS, "")
+    constraints = _CHECK.table(data, "constraints", _CONSTRAINT_KEYS)
     if "success" not in constraints:
         return None
-    table = _table(constraints, "success", ("spec", "p"), "constraints.")
-    for key in ("spec", "p"):
-        if key not in table:
-            raise TuneSpecError(f"constraints.success.{key} is missing")
-    p = _number(table["p"], "constraints.success.p")
+    table = _CHECK.table(constraints, "success", ("spec", "p"), within="constraints.")
+    _CHECK.required(table, ("spec", "p"), "[constraints.success]")
+    p = _CHECK.number(table["p"], "constraints.success.p")
     if not 0.0 < p <= 1.0:
         raise TuneSpecError(f"constraints.success.p = {p:g} is impossible: a probability of "
                             "success lies in (0, 1]")
@@ -275,27 +245,13 @@ def parse_tune_spec(text: str, source: str = "spec") -> TuneSpec:
         For a TOML syntax error, an unknown or missing key, an unknown controller or gain,
         inverted bounds, or a bad value; the message names it.
     """
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise TuneSpecError(f"{source} is not valid TOML: {exc}") from None
-    unknown = sorted(set(data) - set(TOP_KEYS))
-    if unknown:
-        raise TuneSpecError(f"{source}: unknown key {unknown[0]!r}; the keys are "
-                            f"{', '.join(TOP_KEYS)}")
-    for key in _REQUIRED:
-        if key not in data:
-            raise TuneSpecError(f"{source}: {key} is missing")
+    data = _CHECK.parse(text, source)
+    _CHECK.unknown(data, TOP_KEYS, f"the top level of {source}")
+    _CHECK.required(data, _REQUIRED, source, f" (required: {', '.join(_REQUIRED)})")
     controllers = _controllers(data)
-    objective = data.get("objective", "ise")
-    if objective not in OBJECTIVES:
-        raise TuneSpecError(f"objective = {objective!r} is not one of {', '.join(OBJECTIVES)}")
-    quick = data.get("quick", False)
-    if not isinstance(quick, bool):
-        raise TuneSpecError(f"quick = {quick!r} must be true or false")
-    sampler = data.get("sampler", "tpe")
-    if sampler not in SAMPLERS:
-        raise TuneSpecError(f"sampler = {sampler!r} is not one of {', '.join(SAMPLERS)}")
+    objective = _CHECK.one_of(data.get("objective", "ise"), "objective", OBJECTIVES)
+    quick = _CHECK.boolean(data.get("quick", False), "quick")
+    sampler = _CHECK.one_of(data.get("sampler", "tpe"), "sampler", SAMPLERS)
     fp_tolerated = _fp_tolerated(data)
     success = _success(data, quick)
     if objective == "median_ise" and success is None:
@@ -322,8 +278,4 @@ def load_tune_spec(path: str | Path) -> TuneSpec:
         path = find_spec(path, TUNING_DIR)
     except SpecError as exc:
         raise TuneSpecError(str(exc)) from None
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise TuneSpecError(f"cannot read the spec {str(path)!r}: {exc.strerror or exc}") from None
-    return parse_tune_spec(text, str(path))
+    return parse_tune_spec(_CHECK.read(path), str(path))
