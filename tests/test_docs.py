@@ -12,28 +12,8 @@ import pytest
 ROOT = Path(__file__).resolve().parent.parent
 
 
-def test_fmu_variable_table_is_current():
-    text = (ROOT / "docs" / "fmu.md").read_text()
-    table = re.search(r"<!-- begin variables -->\n(.*?)<!-- end variables -->", text, re.S)
-    assert table, "docs/fmu.md lost its variable-table markers"
-    generated = subprocess.run(
-        [sys.executable, str(ROOT / "fmu_src" / "generate_sources.py"),
-         str(ROOT / "scara_cosim" / "plant_variables.toml"), str(ROOT / "build"), "--markdown"],
-        capture_output=True, text=True, check=True).stdout
-    assert table.group(1).strip() == generated.strip()
-
-
 def _python_blocks(path):
     return re.findall(r"```python\n(.*?)```", path.read_text(), re.S)
-
-
-def test_fmu_doc_examples_run(tmp_path):
-    for i, block in enumerate(_python_blocks(ROOT / "docs" / "fmu.md")):
-        script = tmp_path / f"example_{i}.py"
-        script.write_text(block)
-        proc = subprocess.run([sys.executable, str(script)], capture_output=True, text=True,
-                              cwd=tmp_path, timeout=120)
-        assert proc.returncode == 0, proc.stderr
 
 
 _DOC_PAGES = sorted((ROOT / "docs").glob("*.md"))

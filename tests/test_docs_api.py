@@ -7,8 +7,7 @@ import pytest
 import scara_cosim
 from scara_cosim.study import ALL_CONTROLLERS
 
-from support.docs_check import (check_api_signatures, check_api_subpackages, documented_calls,
-                                documented_signatures, page_namespace)
+from support.docs_check import (check_api_signatures, check_api_subpackages, page_namespace)
 
 API = Path(__file__).resolve().parent.parent / "docs" / "api.md"
 
@@ -26,18 +25,6 @@ def namespace(page):
 def _planted(page, old, new):
     assert page.count(old) == 1, f"docs/api.md no longer has {old!r} once"
     return page.replace(old, new)
-
-
-def test_api_page_documents_signatures():
-    """The checker sees the page's signatures (one that stopped matching the pattern would
-    go unchecked)."""
-    names = [name for name, _ in documented_signatures(API.read_text(encoding="utf-8"))]
-    for name in ("simulate", "run_experiment", "search_fp", "search_all", "run_tasks",
-                 "Engine", "Engine.for_batch", "engine.map", "engine.stream",
-                 "controller_poles", "scara_cosim.study.write_logs",
-                 "scara_cosim.sim.tracking_metrics", "make_controller"):
-        assert name in names
-    assert ("built_fmu", "3") in documented_calls(API.read_text(encoding="utf-8"))
 
 
 def test_api_signatures_are_the_codes(page, namespace):

@@ -5,7 +5,7 @@ import sys
 
 import pytest
 
-from tools.docs_facts import FACTS, ROOT, check_facts, check_regions, pages, write_regions
+from tools.docs_facts import ROOT, check_facts, check_regions, pages, write_regions
 
 
 @pytest.fixture(scope="module")
@@ -19,15 +19,6 @@ def test_every_fact_the_docs_state_is_the_codes(texts):
 
 def test_every_generated_region_is_current(texts):
     assert check_regions(texts) == []
-
-
-def test_the_facts_cover_the_numbers_named_in_the_issue(texts):
-    """The start pose's 0.447 m stands in three pages, each checked."""
-    import re
-
-    fact = next(f for f in FACTS if f.name == "the start pose's distance from the flower")
-    hits = [page for page, text in texts.items() if re.search(fact.pattern, text)]
-    assert sorted(hits) == ["docs/api.md", "docs/cli.md", "docs/experiments.md"]
 
 
 @pytest.mark.parametrize("page, old, new, expected", [

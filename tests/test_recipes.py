@@ -16,7 +16,7 @@ ROOT = Path(__file__).resolve().parent.parent
 COPIED = ("scara_cosim", "analysis", "docs", "tests", "tools", "fmu_src", "pyproject.toml", "README.md")
 #: The checks of the docs and of the layers a recipe must keep green, run in the copy.
 CONTRACT_TESTS = ("tests/test_docs_facts.py", "tests/test_docs_api.py", "tests/test_docs_cli.py",
-                  "tests/test_faces.py", "tests/test_architecture.py", "tests/test_vocabulary.py")
+                  "tests/test_faces.py", "tests/test_architecture.py", "tests/test_lint.py")
 
 pytestmark = pytest.mark.slow
 

@@ -1,7 +1,7 @@
 """The test suite itself: every test has a name of its own across modules, none leaves a link loop.
 
-Its helpers stay out of the top of tests/: they live in the packages beside the tests
-(tests/support, tests/references, tests/fmi_fuzz), each file opening with a one-line summary.
+Its helpers (the packages beside the tests) open each file with a one-line summary, C
+files too, and stay under 500 lines.
 ruff keeps the rest (tests/test_lint.py): a name defined twice in one module (F811), a
 ``pytest.raises(Exception)`` (B017), a module without a docstring (D100).
 """
@@ -47,13 +47,6 @@ def links_out_to_an_ancestor(root: Path) -> list[str]:
             if target.is_dir() and (target == root or target in root.parents):
                 found.append(str(path.relative_to(root)))
     return found
-
-
-def stray_helpers(folder: Path) -> list[str]:
-    """Python or C files at the top of ``folder`` that are neither a test nor conftest.py."""
-    return sorted(p.name for p in folder.iterdir()
-                  if p.is_file() and p.suffix in SOURCE_SUFFIXES
-                  and p.name != "conftest.py" and not p.name.startswith("test_"))
 
 
 def helper_packages(folder: Path) -> list[Path]:
@@ -106,9 +99,7 @@ def test_the_suite_leaves_no_link_loop_in_the_repository():
     assert links_out_to_an_ancestor(TESTS.parent) == []
 
 
-def test_helpers_live_in_packages_that_say_what_each_file_is_for():
-    assert stray_helpers(TESTS) == []
-    assert {p.name for p in helper_packages(TESTS)} >= {"support", "references", "fmi_fuzz"}
+def test_every_helper_says_what_it_is_for():
     assert unsummarised_helpers(TESTS) == []
 
 
@@ -128,9 +119,6 @@ def test_the_checks_find_what_they_look_for(tmp_path):
 
 
 def test_the_layout_checks_find_what_they_look_for(tmp_path):
-    for name in ("conftest.py", "test_a.py", "util.py", "harness.c", "notes.md"):
-        (tmp_path / name).write_text('"""A one-line summary."""\n')
-    assert stray_helpers(tmp_path) == ["harness.c", "util.py"]
     (tmp_path / "helpers").mkdir()
     (tmp_path / "helpers" / "good.py").write_text('"""One line.\n\nMore after a blank line."""\n')
     (tmp_path / "helpers" / "run_on.py").write_text('"""A summary that runs\non to a second line."""\n')

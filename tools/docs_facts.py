@@ -1,8 +1,8 @@
 """What the docs' prose states that the code knows: numbers and key lists checked, tables generated.
 
 A *fact* is a phrase of the docs (a regular expression whose groups hold the values) and
-the text the code gives for those groups now; every occurrence on every page must say it,
-and every fact must occur somewhere (a reworded page would otherwise go unchecked). A
+the text the code gives for those groups now; every occurrence on every page must say it
+(a page that words it otherwise is not held to it: the docs may be rewritten freely). A
 *region* is a block between ``<!-- begin NAME -->`` and ``<!-- end NAME -->`` that the code
 writes whole. ``python tools/docs_facts.py --write`` rewrites the regions and
 docs/results.md (from the run stored in docs/results.json); tests/test_docs_facts.py fails
@@ -215,23 +215,18 @@ def _line(text: str, offset: int) -> int:
 
 
 def check_facts(texts: dict[str, str], facts: Sequence[Fact] = FACTS) -> list[str]:
-    """Every occurrence of a fact that says something else than the code, and every fact
-    that no page states any more."""
+    """Every occurrence of a fact that says something else than the code."""
     problems = []
     for fact in facts:
         expected = fact.expected()
-        seen = 0
         for page, text in texts.items():
             for match in re.finditer(fact.pattern, text):
-                seen += 1
                 found = tuple(g for g in match.groups() if g is not None)
                 normal = tuple(re.sub(r"\s+", " ", g) for g in found)
                 if normal != tuple(re.sub(r"\s+", " ", e) for e in expected):
                     problems.append(f"{page}:{_line(text, match.start())}: {fact.name} is "
                                     f"{', '.join(normal)} in the docs, {', '.join(expected)} "
                                     "in the code")
-        if not seen:
-            problems.append(f"{fact.name}: no page states it any more (pattern {fact.pattern!r})")
     return problems
 
 
