@@ -20,7 +20,8 @@ def _ruff(*args: str, cwd: Path = ROOT) -> subprocess.CompletedProcess:
 
 
 def test_ruff_finds_nothing():
-    done = _ruff(*LINTED)
+    # a recipe's copy of the project (tests/test_recipes.py) has no benchmarks/
+    done = _ruff(*(name for name in LINTED if (ROOT / name).is_dir()))
     assert done.returncode == 0, done.stdout + done.stderr
 
 
