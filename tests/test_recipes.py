@@ -150,9 +150,8 @@ def test_recipe_a_plant_parameter(copy):
     refused = _run(copy, "-m", "scara_cosim.app.cli", "run", "--controller", "pd", "--t-end",
                    "0.05", "--quiet", "--plant", "tool_mass=-1", check=False)
     assert refused.returncode == 2 and "tool_mass" in refused.stderr and "-1" in refused.stderr
-    # 4. the tests of the docs
-    _run(copy, "-m", "pytest", "-q", "-p", "no:cacheprovider", "tests/test_docs_facts.py",
-         "tests/test_docs.py::test_fmu_variable_table_is_current")
+    # 4. the tests of the docs (test_docs_facts.py checks the variable table's region)
+    _run(copy, "-m", "pytest", "-q", "-p", "no:cacheprovider", "tests/test_docs_facts.py")
 
 
 SMALL_STUDY = '''# A recipe's example: PD and ID on plants with an uncertain friction level.
@@ -203,7 +202,7 @@ def _colophon(data: Mapping, folder: Path) -> list:
 
 
 def test_recipe_a_report_section(copy):
-    page = copy / "scara_cosim" / "app" / "report_page.py"
+    page = copy / "scara_cosim" / "app" / "report_page" / "sections.py"
     # 1. the section, reading only the report's data
     _edit(page, "\n\ndef build_report(", SECTION + "\n\ndef build_report(")
     # 2. in build_report, in the page's order
