@@ -41,8 +41,9 @@ def lint_imports(root: Path = ROOT) -> subprocess.CompletedProcess:
     with tempfile.TemporaryDirectory(prefix="lint-imports-") as tmp:
         view = installed_view(root, Path(tmp))
         env = {**os.environ, "PYTHONPATH": str(view)}
-        lint = Path(sys.executable).with_name("lint-imports")
-        command = [str(lint)] if lint.exists() else [sys.executable, "-m", "importlinter.cli"]
+        # lint-imports' own entry point, through this interpreter (no script on PATH needed)
+        command = [sys.executable, "-c", "import sys; from importlinter.cli import "
+                   "lint_imports_command as main; sys.argv[0] = 'lint-imports'; sys.exit(main())"]
         # run from the view: the checkout itself must not shadow it on the import path
         return subprocess.run([*command, str(root / "pyproject.toml"), "--no-cache",
                                "--no-logo"], cwd=view, env=env, capture_output=True,
