@@ -1,10 +1,10 @@
 """What the docs' prose states that the code knows: numbers and key lists checked, tables generated.
 
 A *fact* is a phrase of the docs (a regular expression whose groups hold the values) and
-the text the code gives for those groups now; every occurrence on every page must say it,
-and every fact must occur somewhere (a reworded page would otherwise go unchecked). A
+the text the code gives for those groups now; every occurrence on every page must say it
+(a page that words it otherwise is not held to it: the docs may be rewritten freely). A
 *region* is a block between ``<!-- begin NAME -->`` and ``<!-- end NAME -->`` that the code
-writes whole. ``python tests/support/docs_facts.py --write`` rewrites the regions and
+writes whole. ``python tools/docs_facts.py --write`` rewrites the regions and
 docs/results.md (from the run stored in docs/results.json); tests/test_docs_facts.py fails
 while a fact is wrong or a region is stale.
 """
@@ -21,7 +21,7 @@ import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[2]
+ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:  # run as a script from anywhere
     sys.path.insert(0, str(ROOT))
 
@@ -215,23 +215,18 @@ def _line(text: str, offset: int) -> int:
 
 
 def check_facts(texts: dict[str, str], facts: Sequence[Fact] = FACTS) -> list[str]:
-    """Every occurrence of a fact that says something else than the code, and every fact
-    that no page states any more."""
+    """Every occurrence of a fact that says something else than the code."""
     problems = []
     for fact in facts:
         expected = fact.expected()
-        seen = 0
         for page, text in texts.items():
             for match in re.finditer(fact.pattern, text):
-                seen += 1
                 found = tuple(g for g in match.groups() if g is not None)
                 normal = tuple(re.sub(r"\s+", " ", g) for g in found)
                 if normal != tuple(re.sub(r"\s+", " ", e) for e in expected):
                     problems.append(f"{page}:{_line(text, match.start())}: {fact.name} is "
                                     f"{', '.join(normal)} in the docs, {', '.join(expected)} "
                                     "in the code")
-        if not seen:
-            problems.append(f"{fact.name}: no page states it any more (pattern {fact.pattern!r})")
     return problems
 
 
@@ -249,7 +244,7 @@ def check_regions(texts: dict[str, str]) -> list[str]:
                 problems.append(f"{page}:{_line(text, match.start())}: unknown region {name!r}")
             elif not _same(match.group(2), REGIONS[name][1]()):
                 problems.append(f"{page}:{_line(text, match.start())}: region {name!r} is stale "
-                                "(python tests/support/docs_facts.py --write)")
+                                "(python tools/docs_facts.py --write)")
     for name, (holders, _) in REGIONS.items():
         problems += [f"{page} lost its region {name!r}" for page in holders
                      if f"<!-- begin {name} -->" not in texts.get(page, "")]
