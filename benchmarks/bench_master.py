@@ -14,8 +14,9 @@ import numpy as np
 from scara_cosim.control import make_controller
 from scara_cosim.fmi import Plant, fmu_path
 from scara_cosim.sim import FmuController, Master, simulate
-from scara_cosim.study import (ALL_CONTROLLERS, EXPERIMENTS, FP_SEARCH_TOL, PAPER_CONTROLLERS,
-                               run_experiment, search_all)
+from scara_cosim.study import EXPERIMENTS, PAPER_CONTROLLERS, run_experiment, search_all
+from scara_cosim.study.experiments import ALL_CONTROLLERS
+from scara_cosim.study.robustness import FP_SEARCH_TOL
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 from support.controller_fmus import build_controller_fmu  # noqa: E402  (the tests' C PD FMU)

@@ -12,9 +12,11 @@ import time
 import uuid
 from pathlib import Path
 
-from scara_cosim.engine import STEP_COST, Engine, WorkerContext, chunk_size, split
+from scara_cosim.engine import Engine, WorkerContext
+from scara_cosim.engine.cluster import STEP_COST, chunk_size, split
 from scara_cosim.fmi import fmu_path
-from scara_cosim.sweep import RunStore, SweepSetup, parse_spec, plan_runs, run_chunk, run_point
+from scara_cosim.sweep import RunStore, SweepSetup, parse_spec, plan_runs
+from scara_cosim.sweep.execute import run_chunk, run_point
 
 __all__ = ["bench_spec", "plain_loop", "engine_run", "interleaved", "task_cost", "main"]
 

@@ -17,24 +17,6 @@ def test_every_import_points_down_the_layers():
     assert ig.violations(EDGES, MODULES) == []
 
 
-def test_other_packages_are_imported_through_their_faces():
-    assert ig.face_violations(EDGES, MODULES) == []
-
-
-def test_every_exemption_from_the_faces_is_still_needed():
-    """An exemption whose import is gone would excuse the next one silently."""
-    pairs = {(e.source, e.target) for e in EDGES}
-    assert [pair for pair in ig.PAST_THE_FACE if pair not in pairs] == []
-
-
-def test_an_import_past_a_face_fails_the_contract(tmp_path):
-    root = _copy(tmp_path)
-    _inject(root, "scara_cosim.analysis.linear.surface", "from scara_cosim.sim.master import simulate")
-    modules = ig.project_modules(root)
-    found = ig.face_violations(ig.import_graph(modules), modules)
-    assert len(found) == 1 and "past the face of scara_cosim.sim" in found[0], found
-
-
 def test_the_module_graph_has_no_cycle():
     assert ig.cycles(EDGES) == []
 

@@ -13,7 +13,7 @@ from fmpy.fmi1 import FMICallException
 from fmpy.validation import validate_fmu
 
 from scara_cosim.control.laws import pd_law as project_pd_law
-from scara_cosim.model import CONTROLLER_INPUT_NAMES, CONTROLLER_OUTPUT_NAMES
+from scara_cosim.model.controller_interface import CONTROLLER_INPUT_NAMES, CONTROLLER_OUTPUT_NAMES
 from scara_cosim.model.trajectory import COLUMNS
 from support import controller_fmus as cf
 from support import fmu_util

@@ -9,13 +9,15 @@ import numpy as np
 import pytest
 
 from scara_cosim.app.cli import main
-from scara_cosim.control import make_controller, pd_law
+from scara_cosim.control import make_controller
+from scara_cosim.control.laws import pd_law
 from scara_cosim.engine import Engine
-from scara_cosim.model import CONTROLLER_INPUT_NAMES, CONTROLLER_OUTPUT_NAMES
+from scara_cosim.model.controller_interface import CONTROLLER_INPUT_NAMES, CONTROLLER_OUTPUT_NAMES
 from scara_cosim.sim import FmuController, build_controller, simulate
-from scara_cosim.study import (ToleranceCriterion, experiment, located_controller, run_experiment,
-                               search_all, ship_controller_fmus)
-from scara_cosim.sweep import MeasuredController, parse_spec, read_runs, run_sweep
+from scara_cosim.study import ToleranceCriterion, experiment, run_experiment, search_all
+from scara_cosim.study.experiments import located_controller, ship_controller_fmus
+from scara_cosim.sweep import parse_spec, read_runs, run_sweep
+from scara_cosim.sweep.measurement import MeasuredController
 from support.controller_fmus import edited_description
 
 QUICK2 = experiment(2, quick=True)
@@ -361,7 +363,7 @@ def test_a_worker_builds_a_swept_gain_on_its_own_copy_alone(controller_fmus, tmp
     """A worker on another machine has its copy, not the path the client was given."""
     from scara_cosim.engine import WorkerContext
     from scara_cosim.study import as_spec
-    from scara_cosim.sweep import law
+    from scara_cosim.sweep.execute import law
 
     given, copy = tmp_path / "given.fmu", tmp_path / "copy.fmu"
     shutil.copy(controller_fmus("feedthrough"), given)

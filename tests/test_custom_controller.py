@@ -18,7 +18,8 @@ from scara_cosim.app.cli.assignments import keyed_gain
 from scara_cosim.app.cli import main
 from scara_cosim.control.registry import (ControllerError, controller_label, make_controller,
                                           resolve_controller)
-from scara_cosim.study import ControllerSpec, as_spec, default_fp, run_experiment
+from scara_cosim.study import ControllerSpec, as_spec, run_experiment
+from scara_cosim.study.experiments import default_fp
 from scara_cosim.study.paper import PAPER_FP_TOLERATED
 from scara_cosim.study.robustness import search_all
 from scara_cosim.study.specs import study_specs

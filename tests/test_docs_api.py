@@ -5,7 +5,7 @@ from pathlib import Path
 import pytest
 
 import scara_cosim
-from scara_cosim.study import ALL_CONTROLLERS
+from scara_cosim.study.experiments import ALL_CONTROLLERS
 
 from support.docs_check import (check_api_signatures, check_api_subpackages, documented_calls,
                                 documented_signatures, page_namespace)
@@ -34,7 +34,7 @@ def test_api_page_documents_signatures():
     names = [name for name, _ in documented_signatures(API.read_text(encoding="utf-8"))]
     for name in ("simulate", "run_experiment", "search_fp", "search_all", "run_tasks",
                  "Engine", "Engine.for_batch", "engine.map", "engine.stream",
-                 "controller_poles", "scara_cosim.study.write_logs",
+                 "controller_poles", "scara_cosim.study.experiments.write_logs",
                  "scara_cosim.sim.tracking_metrics", "make_controller"):
         assert name in names
     assert ("built_fmu", "3") in documented_calls(API.read_text(encoding="utf-8"))
@@ -90,37 +90,40 @@ def test_planted_subpackage_mismatch_fails(page):
         "docs/api.md does not list the subpackage `sweep` of scara_cosim"]
 
 
-def _example_imports(text: str) -> list[str]:
-    """The project modules the page's ```python blocks import from."""
+def _example_imports(text: str) -> list[tuple[str, str]]:
+    """(module, name) of each ``from project_module import name`` in the page's ```python blocks."""
     import ast
     import re
 
     found = []
     for block in re.findall(r"```python\n(.*?)```", text, re.S):
         for node in ast.walk(ast.parse(block)):
-            names = ([node.module] if isinstance(node, ast.ImportFrom) and node.level == 0
-                     else [a.name for a in node.names] if isinstance(node, ast.Import) else [])
-            found += [n for n in names if n and n.split(".")[0] in ("scara_cosim", "analysis")]
+            if (isinstance(node, ast.ImportFrom) and node.level == 0 and node.module
+                    and node.module.split(".")[0] == "scara_cosim"):
+                found += [(node.module, a.name) for a in node.names]
     return found
 
 
-def _past_the_face(text: str) -> list[str]:
+def _off_the_face(text: str) -> list[str]:
+    """The names an example takes from a package's face that the face does not list."""
     import importlib
 
-    return [m for m in _example_imports(text)
-            if not hasattr(importlib.import_module(m), "__path__")]
+    return [f"{m}.{n}" for m, n in _example_imports(text)
+            if hasattr(module := importlib.import_module(m), "__path__")
+            and n not in module.__all__]
 
 
 DOC_PAGES = sorted((API.parent).glob("*.md")) + [API.parent.parent / "README.md"]
 
 
 @pytest.mark.parametrize("page_path", DOC_PAGES, ids=lambda p: p.name)
-def test_the_docs_examples_import_the_packages_faces(page_path):
-    """A user's code names ``from scara_cosim.sim import simulate``, never a module inside."""
-    assert _past_the_face(page_path.read_text(encoding="utf-8")) == []
+def test_the_docs_examples_take_from_a_face_only_its_names(page_path):
+    """A face lists the names a user needs; any other comes from its module (the examples
+    of pages no test runs would otherwise drift unseen)."""
+    assert _off_the_face(page_path.read_text(encoding="utf-8")) == []
 
 
-def test_an_example_importing_past_a_face_is_found(page):
+def test_an_example_taking_a_name_a_face_does_not_list_is_found(page):
     planted = _planted(page, "from scara_cosim.fmi import built_fmu, fmu_path",
-                       "from scara_cosim.fmi.build import built_fmu, fmu_path")
-    assert _past_the_face(planted) == ["scara_cosim.fmi.build"]
+                       "from scara_cosim.fmi import FMU_FILES, built_fmu, fmu_path")
+    assert _off_the_face(planted) == ["scara_cosim.fmi.FMU_FILES"]

@@ -15,8 +15,10 @@ from fmpy.validation import validate_fmu
 
 from scara_cosim.app import controller_spec, export_controller, export_reference, export_ssp
 from scara_cosim.app.cli import main
-from scara_cosim.model import (CONTROLLER_INPUT_NAMES, CONTROLLER_OUTPUT_NAMES, MEASURED_NAMES,
-                               REFERENCE_NAMES, FlowerTrajectory, nominal_parameters)
+from scara_cosim.model import FlowerTrajectory, nominal_parameters
+from scara_cosim.model.controller_interface import (CONTROLLER_INPUT_NAMES,
+                                                    CONTROLLER_OUTPUT_NAMES, MEASURED_NAMES,
+                                                    REFERENCE_NAMES)
 
 IMPORT_PATH = "support.custom_controller_example:JointPD"
 SSP_TOL = 1e-12  # rad: the SSP under libcosim against the project's loop with the same delay

@@ -6,7 +6,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-from scara_cosim.analysis import NOT_ANALYSED_FMU
+from scara_cosim.analysis.poles.survey import NOT_ANALYSED_FMU
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -99,8 +99,9 @@ def test_recipe_a_controller(copy, fmu_path):
          "--quiet", "--json", str(result), fmu=fmu_path)
     run = json.loads(result.read_text())
     assert (run["controller"], run["status"]) == ("pd-soft", "ok")
-    probe = ("from scara_cosim.study import study_labels, ALL_CONTROLLERS\n"
-             "from scara_cosim.analysis import ANALYSED_CONTROLLERS\n"
+    probe = ("from scara_cosim.study.specs import study_labels\n"
+             "from scara_cosim.study.experiments import ALL_CONTROLLERS\n"
+             "from scara_cosim.analysis.linear import ANALYSED_CONTROLLERS\n"
              "from scara_cosim.control import make_controller\n"
              "from scara_cosim.sim import simulate\n"
              "print(study_labels()['pd-soft']); print('pd-soft' in ALL_CONTROLLERS)\n"
@@ -142,7 +143,7 @@ def test_recipe_a_plant_parameter(copy):
         var = next(v for v in md.modelVariables if v.name == "tool_mass")
         assert (var.causality, var.valueReference, float(var.start)) == ("parameter", n, 0.0)
     # the plant model, the check and the CLI read it
-    probe = ("from scara_cosim.model import nominal_parameters, check_parameter\n"
+    probe = ("from scara_cosim.model.parameters import nominal_parameters, check_parameter\n"
              "print(nominal_parameters().tool_mass); print(check_parameter('tool_mass', 0.5))")
     assert _run(copy, "-c", probe).stdout.split() == ["0.0", "0.5"]
     _run(copy, "-m", "scara_cosim.app.cli", "run", "--controller", "pd", "--t-end", "0.05",

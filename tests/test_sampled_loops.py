@@ -7,7 +7,7 @@ from scipy.optimize import linear_sum_assignment
 from scara_cosim.analysis.linear.linearisation import closed_loop_matrix, linearisation_points
 from scara_cosim.analysis.sampled.loops import analyse_sampled, loop_blocks
 from scara_cosim.fmi import Plant
-from scara_cosim.model import Q1D_DOT, Q2D_DOT
+from scara_cosim.model.trajectory import Q1D_DOT, Q2D_DOT
 from scara_cosim.study import study_specs
 
 # Stated tolerances: matrices relative to max(1, the row's largest entry).

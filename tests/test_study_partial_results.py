@@ -9,7 +9,8 @@ from pathlib import Path
 
 import pytest
 
-from scara_cosim.analysis import QUICK_SIZES, controller_poles, linearisation_points, time_domain_limits
+from scara_cosim.analysis import controller_poles, linearisation_points, time_domain_limits
+from scara_cosim.analysis.settings import QUICK_SIZES
 from scara_cosim.study import experiment, search_fp
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -11,7 +11,8 @@ import dask
 import pytest
 
 from scara_cosim.engine import Engine, WorkerContext
-from scara_cosim.sweep import SweepSetup, parse_spec, plan_runs, read_runs, run_point
+from scara_cosim.sweep import SweepSetup, parse_spec, plan_runs, read_runs
+from scara_cosim.sweep.execute import run_point
 from support.processes import local_dask_cluster
 from support.worker_endings import each_times_ten_dies_on_zero, sleep_a_little
 

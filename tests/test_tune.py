@@ -276,7 +276,7 @@ def test_the_torque_limits_saturate_every_trial_run(tmp_path):
     from scara_cosim.control import PD
     from scara_cosim.sim import simulate
     from scara_cosim.study import experiment
-    from scara_cosim.sweep import MeasuredController
+    from scara_cosim.sweep.measurement import MeasuredController
 
     text = _spec(budget=2).replace("quick = true", "quick = true\n[constraints]\n"
                                    "tau = [2.0, 1.0]")
@@ -415,7 +415,7 @@ def test_the_tolerated_fp_is_searched_under_the_torque_limits(tmp_path):
     them; fresh saturated runs agree with the search's bracket on both sides."""
     from scara_cosim.study import (ExperimentRun, ToleranceCriterion, experiment, run_task,
                                    search_fp)
-    from scara_cosim.sweep import MeasuredController
+    from scara_cosim.sweep.measurement import MeasuredController
 
     data = _tune_json(tmp_path, """
 name = "limited"

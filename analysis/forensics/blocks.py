@@ -6,7 +6,8 @@ from collections.abc import Mapping
 from pathlib import Path
 
 from scara_cosim.report import Figure, Heading, Table, Text
-from scara_cosim.study import PAPER_CONTROLLERS, PAPER_FP_TOLERATED, PAPER_LABELS
+from scara_cosim.study import PAPER_CONTROLLERS, PAPER_LABELS
+from scara_cosim.study.paper import PAPER_FP_TOLERATED
 
 from .record import N_TARGETS
 from .verdict import (format_values, friction_sentence, row_sentence, start_pose_sentence,

@@ -6,7 +6,8 @@ import dataclasses
 from collections.abc import Callable, Mapping, Sequence
 
 from scara_cosim.model import nominal_parameters
-from scara_cosim.study import EXPERIMENTS, SMOOTH_FRICTION_EPS
+from scara_cosim.study import EXPERIMENTS
+from scara_cosim.study.probe_runs import SMOOTH_FRICTION_EPS
 
 from .hypotheses import FreeParameter, Hypothesis
 from .runs import ForensicRun

@@ -8,8 +8,9 @@ from collections.abc import Callable, Iterable, Sequence
 from concurrent.futures import ThreadPoolExecutor, as_completed
 from pathlib import Path
 
-from scara_cosim.sim import write_json
-from scara_cosim.study import TOLERATED_ERROR, experiment
+from scara_cosim.sim.result_file import write_json
+from scara_cosim.study import experiment
+from scara_cosim.study.experiments import TOLERATED_ERROR
 from scara_cosim.fmi import resolve_fmu
 from scara_cosim.report import Drawer
 

@@ -7,7 +7,7 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
-from scara_cosim.study import paper_row
+from scara_cosim.study.paper import paper_row
 
 from .choices import friction_law_of
 from .fit import FitResult

@@ -7,7 +7,7 @@ import functools
 import numpy as np
 
 from scara_cosim.model import FlowerTrajectory, PlantParameters, ReferenceTable, nominal_parameters
-from scara_cosim.sim import step_count
+from scara_cosim.sim.master import step_count
 
 __all__ = ["SharedReference", "run_reference", "clear_references"]
 

@@ -26,7 +26,8 @@ import numpy as np
 from scara_cosim.fmi import Plant
 from scara_cosim.model import fp_ceiling
 from scara_cosim.sim import Master
-from scara_cosim.study import EXPERIMENTS, PAPER_FP_TOLERATED
+from scara_cosim.study import EXPERIMENTS
+from scara_cosim.study.paper import PAPER_FP_TOLERATED
 
 from .reference import run_reference
 from .runs import ForensicRun

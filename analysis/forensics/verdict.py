@@ -5,7 +5,8 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 
-from scara_cosim.study import PAPER_FP_TOLERATED, PAPER_LABELS
+from scara_cosim.study import PAPER_LABELS
+from scara_cosim.study.paper import PAPER_FP_TOLERATED
 
 from .consistency import INFORMATIVE, consistent_friction
 

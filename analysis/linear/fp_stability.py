@@ -20,7 +20,7 @@ import numpy as np
 
 from scara_cosim.fmi import resolve_fmu
 from scara_cosim.model import fp_ceiling, nominal_parameters
-from scara_cosim.study import PAPER_FP_TOLERATED
+from scara_cosim.study.paper import PAPER_FP_TOLERATED
 
 from scara_cosim.analysis.linear.linearisation import (ControllerPoles, LinearisationPoint, controller_poles,
                             linearisation_points)

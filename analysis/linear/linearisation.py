@@ -24,8 +24,8 @@ import numpy as np
 
 from scara_cosim.control import CONTROLLERS, Controller, make_controller
 from scara_cosim.fmi import model_exchange_plant, resolve_fmu
-from scara_cosim.model import (Q1D, Q1D_DOT, Q2D, Q2D_DOT, FlowerTrajectory, PlantParameters,
-                               nominal_parameters)
+from scara_cosim.model import FlowerTrajectory, PlantParameters, nominal_parameters
+from scara_cosim.model.trajectory import Q1D, Q1D_DOT, Q2D, Q2D_DOT
 
 from scara_cosim.analysis.settings import DIFFERENCE_STEP, RICHARDSON
 

@@ -1,6 +1,9 @@
-"""The pole analysis: the loops as engine tasks, the whole analysis, poles.json, its figures and section."""
+"""The pole analysis: the loops as engine tasks, the whole analysis, poles.json, its figures and section.
 
-from scara_cosim.faces import lazy_face
+The names load their module on first use (lazy_loader, from the stub __init__.pyi beside
+this file), so that a run, ``--help`` and a Dask worker import only what they use.
+"""
 
-# The face: every name in the __all__ of this package's modules, loaded on first use.
-__getattr__, __dir__ = lazy_face(__name__)
+import lazy_loader
+
+__getattr__, __dir__, __all__ = lazy_loader.attach_stub(__name__, __file__)

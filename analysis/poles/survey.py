@@ -13,8 +13,10 @@ from scara_cosim.control import is_fmu_path
 from scara_cosim.fmi import resolve_fmu
 from scara_cosim.model import fp_ceiling
 from scara_cosim.report import Drawer, Heading, Table, Text, to_markdown
-from scara_cosim.sim import DEFAULT_DT, write_json
-from scara_cosim.study import PAPER_FP_TOLERATED, as_spec, study_specs
+from scara_cosim.sim import DEFAULT_DT
+from scara_cosim.sim.result_file import write_json
+from scara_cosim.study import as_spec, study_specs
+from scara_cosim.study.paper import PAPER_FP_TOLERATED
 
 from scara_cosim.analysis.poles import figures as pole_figures
 from scara_cosim.analysis.linear.fp_stability import FpRow, StabilityLimit, fp_table, time_domain_limits

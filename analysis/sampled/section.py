@@ -9,7 +9,7 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 
 from scara_cosim.report import Heading, Table, Text
-from scara_cosim.study import TOLERATED_ERROR
+from scara_cosim.study.experiments import TOLERATED_ERROR
 
 from scara_cosim.analysis.sampled.checks import (CEILING_FRACTIONS, DT_FACTORS, FP_FACTORS, LimitChecks, Observation,
                            ObservedLimit, outliving_run)

@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from scara_cosim.report import Drawer
-from scara_cosim.sim import write_json
+from scara_cosim.sim.result_file import write_json
 from scara_cosim.study import ControllerSpec, experiment
 
 from scara_cosim.analysis.sampled import figures as sampled_figures

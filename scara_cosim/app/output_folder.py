@@ -199,7 +199,7 @@ class OutputFolder:
         return data if isinstance(data, dict) else {}
 
     def _write_record(self, record: dict) -> None:
-        from scara_cosim.sim import write_json
+        from scara_cosim.sim.result_file import write_json
 
         write_json(self.path / RECORD_NAME, record)
 
@@ -362,7 +362,7 @@ class CommandSession:
         self.standalone, self.code, self._previous = standalone, None, None
 
     def __enter__(self) -> CommandSession:
-        from scara_cosim.engine import install_sigint_handler, interrupt_requested
+        from scara_cosim.engine.interrupts import install_sigint_handler, interrupt_requested
 
         interrupt_requested.clear()  # main() may run more than once in a process (tests)
         self._previous = install_sigint_handler()

@@ -1,6 +1,17 @@
 """Control layer: the controller interface, the control laws and their registry."""
 
-from ..faces import lazy_face
+from scara_cosim.control.base import CompiledLaw, Controller
+from scara_cosim.control.joint_space import (PAPER_PDG_GAINS, PAPER_PD_GAINS, PD, InverseDynamics,
+                                             PDFrictionCompensation)
+from scara_cosim.control.registry import (CONTROLLERS, ControllerError, controller_label,
+                                          is_fmu_path, is_import_path, make_controller,
+                                          resolve_controller)
+from scara_cosim.control.sliding_mode import (PAPER_SMCD_GAINS, SlidingModeDynamic,
+                                              TaskSpaceSlidingMode)
+from scara_cosim.control.surface_design import design_surface
 
-# The face: every name in the __all__ of this package's modules, loaded on first use.
-__getattr__, __dir__ = lazy_face(__name__)
+__all__ = ["CONTROLLERS", "PAPER_PDG_GAINS", "PAPER_PD_GAINS", "PAPER_SMCD_GAINS", "PD",
+           "CompiledLaw", "Controller", "ControllerError", "InverseDynamics",
+           "PDFrictionCompensation", "SlidingModeDynamic", "TaskSpaceSlidingMode",
+           "controller_label", "design_surface", "is_fmu_path", "is_import_path",
+           "make_controller", "resolve_controller"]

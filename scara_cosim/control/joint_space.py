@@ -5,7 +5,8 @@ from __future__ import annotations
 from collections.abc import Sequence
 from types import MappingProxyType
 
-from scara_cosim.model import PlantParameters, model_coefficients, nominal_parameters
+from scara_cosim.model import PlantParameters, nominal_parameters
+from scara_cosim.model.dynamics import model_coefficients
 
 from .base import Controller, diagonal_gain
 from .laws import id_law, pd_law, pdg_law

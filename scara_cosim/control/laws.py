@@ -14,8 +14,9 @@ from __future__ import annotations
 
 import math
 
-from scara_cosim.model import (Q1D, Q1D_DDOT, Q1D_DOT, Q2D, Q2D_DDOT, Q2D_DOT, XD, XD_DDOT, XD_DOT,
-                               YD, YD_DDOT, YD_DOT, model_friction, model_inverse_dynamics)
+from scara_cosim.model.dynamics import model_friction, model_inverse_dynamics
+from scara_cosim.model.trajectory import (Q1D, Q1D_DDOT, Q1D_DOT, Q2D, Q2D_DDOT, Q2D_DOT, XD,
+                                          XD_DDOT, XD_DOT, YD, YD_DDOT, YD_DOT)
 
 __all__ = ["pd_law", "pdg_law", "id_law", "smcd_law", "smcd_task_law", "HELPERS",
            "PD_MODEL", "SMCD_MODEL", "SMCD_TASK_MODEL"]

@@ -5,8 +5,9 @@ from __future__ import annotations
 import math
 from types import MappingProxyType
 
-from scara_cosim.model import (Q1D, Q1D_DOT, Q2D, Q2D_DOT, XD, XD_DOT, YD, YD_DOT, PlantParameters,
-                               model_coefficients, nominal_parameters)
+from scara_cosim.model import PlantParameters, nominal_parameters
+from scara_cosim.model.dynamics import model_coefficients
+from scara_cosim.model.trajectory import Q1D, Q1D_DOT, Q2D, Q2D_DOT, XD, XD_DOT, YD, YD_DOT
 
 from .base import Controller, diagonal_gain
 from .laws import smcd_law, smcd_task_law

@@ -15,7 +15,7 @@ from typing import NamedTuple
 import fmpy
 from fmpy.fmi1 import FMICallException
 
-from scara_cosim.model import CONTROLLER_INPUT_NAMES, CONTROLLER_OUTPUT_NAMES
+from scara_cosim.model.controller_interface import CONTROLLER_INPUT_NAMES, CONTROLLER_OUTPUT_NAMES
 
 from .instance import _PLATFORM_FOLDERS, FmuInstance
 from .library import RawStepFunctions, raw_step_functions, step_library

@@ -11,7 +11,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402  (the backend must be chosen first)
 
 from scara_cosim.sim import RunResult  # noqa: E402
-from scara_cosim.study import short_label, study_labels  # noqa: E402
+from scara_cosim.study.specs import short_label, study_labels  # noqa: E402
 
 from .figure_file import save_figure  # noqa: E402
 

@@ -10,7 +10,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402  (the backend must be chosen first)
 
-from scara_cosim.study import short_label  # noqa: E402
+from scara_cosim.study.specs import short_label  # noqa: E402
 
 from .figure_file import save_figure  # noqa: E402
 

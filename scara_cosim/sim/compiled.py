@@ -29,7 +29,8 @@ from numba.extending import register_jitable
 
 from scara_cosim.control import laws
 from scara_cosim.fmi import FmiStatus
-from scara_cosim.model import INPUT_NAMES, OUTPUT_NAMES, XD, YD, dynamics, trajectory
+from scara_cosim.model import INPUT_NAMES, OUTPUT_NAMES, dynamics, trajectory
+from scara_cosim.model.trajectory import XD, YD
 
 __all__ = ["LAW_SIGNATURE", "LawCompileError", "clear_stale_cache", "OK", "GET_FAILED",
            "OFF_BOUND", "NON_FINITE_TORQUE", "SET_FAILED", "STEP_FAILED", "compile_law",

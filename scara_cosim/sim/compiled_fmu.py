@@ -15,7 +15,8 @@ import numpy as np
 from numba.extending import overload
 
 from scara_cosim.fmi import FmiStatus
-from scara_cosim.model import INPUT_NAMES, OUTPUT_NAMES, XD, YD
+from scara_cosim.model import INPUT_NAMES, OUTPUT_NAMES
+from scara_cosim.model.trajectory import XD, YD
 
 from .compiled import GET_FAILED, OFF_BOUND, OK, SET_FAILED, STEP_FAILED, clip_torques
 

@@ -26,8 +26,10 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from scara_cosim.control import Controller
-from scara_cosim.fmi import N_INDICATORS, HybridPlant, PlantEvaluationError
-from scara_cosim.model import XD, YD, FlowerTrajectory, PlantParameters, nominal_parameters
+from scara_cosim.fmi import HybridPlant, PlantEvaluationError
+from scara_cosim.fmi.hybrid import N_INDICATORS
+from scara_cosim.model import FlowerTrajectory, PlantParameters, nominal_parameters
+from scara_cosim.model.trajectory import XD, YD
 
 __all__ = ["ContinuousResult", "scalar_reference", "simulate_continuous"]
 

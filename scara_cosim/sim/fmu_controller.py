@@ -5,9 +5,10 @@ from __future__ import annotations
 from collections.abc import Mapping
 from pathlib import Path
 
-from scara_cosim.control import Controller, ControllerError, FmuLaw, is_fmu_path, make_controller
-from scara_cosim.fmi import (ControllerDescription, ControllerFmuError, ControllerInstance,
-                             describe_controller_fmu)
+from scara_cosim.control import Controller, ControllerError, is_fmu_path, make_controller
+from scara_cosim.control.base import FmuLaw
+from scara_cosim.fmi import ControllerDescription, ControllerFmuError, describe_controller_fmu
+from scara_cosim.fmi.controller_fmu import ControllerInstance
 
 __all__ = ["FmuController", "build_controller"]
 

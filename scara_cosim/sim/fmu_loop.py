@@ -5,9 +5,12 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 
-from scara_cosim.control import FmuLaw
-from scara_cosim.fmi import ControllerFmuFailure, FmiStatus, Plant
-from scara_cosim.model import COLUMN_INDEX, MEASURED_NAMES, OUTPUT_NAMES, XD, YD
+from scara_cosim.control.base import FmuLaw
+from scara_cosim.fmi import FmiStatus, Plant
+from scara_cosim.fmi.controller_fmu import ControllerFmuFailure
+from scara_cosim.model import OUTPUT_NAMES
+from scara_cosim.model.controller_interface import MEASURED_NAMES
+from scara_cosim.model.trajectory import COLUMN_INDEX, XD, YD
 
 __all__ = ["ControllerFmuLoop"]
 

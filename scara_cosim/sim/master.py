@@ -13,8 +13,9 @@ import numpy as np
 
 from scara_cosim.control import Controller
 from scara_cosim.fmi import FmiStatus, Plant, PlantError
-from scara_cosim.model import (OUTPUT_NAMES, XD, YD, FlowerTrajectory, PlantParameters,
-                               ReferenceTable, nominal_parameters)
+from scara_cosim.model import (OUTPUT_NAMES, FlowerTrajectory, PlantParameters, ReferenceTable,
+                               nominal_parameters)
+from scara_cosim.model.trajectory import XD, YD
 
 from .metrics import tracking_metrics
 from .run_result import RunResult, Snapshot

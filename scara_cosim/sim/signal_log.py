@@ -7,7 +7,8 @@ from pathlib import Path
 
 import numpy as np
 
-from scara_cosim.model import COLUMNS, INPUT_NAMES, OUTPUT_NAMES, Q1D, Q1D_DOT, Q2D, Q2D_DOT, XD, YD
+from scara_cosim.model import COLUMNS, INPUT_NAMES, OUTPUT_NAMES
+from scara_cosim.model.trajectory import Q1D, Q1D_DOT, Q2D, Q2D_DOT, XD, YD
 
 from .result_file import write_atomic
 

@@ -12,8 +12,8 @@ import numpy as np
 from scara_cosim.control import Controller, ControllerError
 from scara_cosim.engine import Engine, TaskFailed, engine_for
 from scara_cosim.fmi import Plant
-from scara_cosim.model import (PlantParameters, fp_ceiling, fp_ceiling_at, inertia_determinant,
-                               nominal_parameters)
+from scara_cosim.model import PlantParameters, fp_ceiling, fp_ceiling_at, nominal_parameters
+from scara_cosim.model.dynamics import inertia_determinant
 from scara_cosim.sim import DEFAULT_DT, Master, RunResult, build_controller
 
 from .experiments import (EXPERIMENTS, TOLERATED_ERROR, located_controller,

@@ -1,10 +1,9 @@
 """Sweeps on Dask: Monte Carlo robustness and grids over many runs, stored in Parquet (docs/sweep.md).
 
-Its names load on first use, so that a Dask worker, which needs only the run code
-(:mod:`scara_cosim.sweep.execute`), never imports pandas, matplotlib or the report.
+The names load their module on first use (lazy_loader, from the stub __init__.pyi beside
+this file), so that a run, ``--help`` and a Dask worker import only what they use.
 """
 
-from ..faces import lazy_face
+import lazy_loader
 
-# The face: every name in the __all__ of this package's modules, loaded on first use.
-__getattr__, __dir__ = lazy_face(__name__)
+__getattr__, __dir__, __all__ = lazy_loader.attach_stub(__name__, __file__)

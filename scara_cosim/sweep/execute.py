@@ -9,7 +9,7 @@ import numpy as np
 from ..engine import WorkerContext
 from ..fmi import PlantError
 from ..sim import build_controller, simulate
-from ..study import located_controller
+from ..study.experiments import located_controller
 from .measurement import MeasuredController
 from .plan import RESULT_COLUMNS, SweepRun, gain_columns
 from .sampling import noise_table

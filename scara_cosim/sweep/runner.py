@@ -11,10 +11,12 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import TextIO
 
-from ..engine import STEP_COST, Engine, EngineError, RunProgress, WorkerContext, chunk_size, split
-from ..fmi import resolve_fmu, unpacked_fmu
-from ..sim import write_json
-from ..study import ship_controller_fmus
+from ..engine import Engine, EngineError, RunProgress, WorkerContext
+from ..engine.cluster import STEP_COST, chunk_size, split
+from ..fmi import resolve_fmu
+from ..fmi.instance import unpacked_fmu
+from ..sim.result_file import write_json
+from ..study.experiments import ship_controller_fmus
 from .execute import SweepSetup, lost_rows, run_chunk, run_point
 from .plan import plan_runs
 from .spec import SweepSpec, load_spec

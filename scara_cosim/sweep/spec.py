@@ -13,9 +13,12 @@ from functools import lru_cache
 from pathlib import Path
 
 from ..control import is_fmu_path
-from ..model import ParameterError, check_parameter, parameter_variables
+from ..model import ParameterError
+from ..model.parameters import check_parameter, parameter_variables
 from ..sim import DEFAULT_DIVERGENCE_BOUND, DEFAULT_DT
-from ..study import EXPERIMENTS, TOLERATED_ERROR, apply_gain_changes, study_specs
+from ..study import EXPERIMENTS, study_specs
+from ..study.experiments import TOLERATED_ERROR
+from ..study.specs import apply_gain_changes
 from .sampling import DISTRIBUTIONS, factor_bounds
 
 __all__ = ["SpecError", "Uncertain", "SweepSpec", "parse_spec", "load_spec", "ENGINE_VERSION",

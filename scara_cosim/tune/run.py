@@ -6,8 +6,9 @@ from pathlib import Path
 
 from ..engine import Engine
 from ..fmi import resolve_fmu
-from ..sim import write_json
-from ..study import PAPER_WITHOUT_GAINS, ControllerSpec
+from ..sim.result_file import write_json
+from ..study import ControllerSpec
+from ..study.paper import PAPER_WITHOUT_GAINS
 from .report import write_tune_report
 from .search import (STORAGE_NAME, TuneError, Trial, evaluate_gains, fp_search_on_worker,
                      pareto_front, tune_controller)
@@ -54,7 +55,7 @@ def _check_folder(out: Path, resume: bool) -> None:
 def _tolerated_fps(spec: TuneSpec, results: dict, engine: Engine, fmu: str) -> None:
     """The FP search's tolerated FP of the paper's and of the best gains of every
     controller tuned so far, with the spec's torque limits, as one batch on the engine."""
-    from ..study import ship_controller_fmus
+    from ..study.experiments import ship_controller_fmus
 
     todo = [(key, which) for key, found in results.items() for which in ("paper", "best")
             if found.get(which) is not None and "fp_tolerated" not in found[which]]

@@ -8,7 +8,8 @@ import statistics
 from pathlib import Path
 
 from ..engine import Engine
-from ..study import TOLERATED_ERROR, ExperimentRun, ToleranceCriterion, experiment
+from ..study import ExperimentRun, ToleranceCriterion, experiment
+from ..study.experiments import TOLERATED_ERROR
 from .spec import GainRange, TuneSpec, law_gains
 
 __all__ = ["STORAGE_NAME", "CONSTRAINT_NAMES", "TuneError", "Trial", "RunOutcome", "distributions",
@@ -133,7 +134,7 @@ def success_points(spec: TuneSpec, key: str, params: dict) -> tuple:
 
 def _success_on_worker(item, handle) -> tuple[bool, float]:
     """(succeeded, ISE_x + ISE_y, infinite for a run that did not complete) of one run."""
-    from ..sweep import run_point
+    from ..sweep.execute import run_point
 
     setup, point = item
     row = run_point(setup, point, handle.context())
@@ -192,7 +193,7 @@ def _finished(study) -> list:
 def _saturation(limits: tuple[float, float] | None, dt: float):
     """The sweeps' torque clipping to ``limits``, as a wrapper of a built law; None
     without limits."""
-    from ..sweep import MeasuredController
+    from ..sweep.measurement import MeasuredController
 
     if limits is None:
         return None
@@ -200,7 +201,8 @@ def _saturation(limits: tuple[float, float] | None, dt: float):
 
 
 def _outcome_on_worker(item, fmu, controller_fmus) -> RunOutcome:
-    from ..study import located_controller, run_task
+    from ..study import run_task
+    from ..study.experiments import located_controller
 
     task, limits = item
     return RunOutcome.of(run_task(task, fmu.context().plant(),
@@ -211,7 +213,7 @@ def _outcome_on_worker(item, fmu, controller_fmus) -> RunOutcome:
 def _run(tasks: list[ExperimentRun], limits, engine: Engine, fmu: str) -> list[RunOutcome]:
     """The outcomes of a batch of runs on the engine, saturated when the spec limits the
     torques."""
-    from ..study import ship_controller_fmus
+    from ..study.experiments import ship_controller_fmus
 
     shipped = ship_controller_fmus(engine, (t.controller for t in tasks))
     return engine.map(_outcome_on_worker, [(t, limits) for t in tasks],
@@ -244,7 +246,8 @@ def fp_search_on_worker(item, fmu, controller_fmus) -> float | None:
     """The FP search (docs/experiments.md) of one controller's gains on a worker, with
     its torques clipped to the limits when there are some."""
     from ..sim import DEFAULT_DT
-    from ..study import located_controller, search_fp
+    from ..study import search_fp
+    from ..study.experiments import located_controller
 
     controller, gains, quick, limits = item
     two = experiment(2, quick)

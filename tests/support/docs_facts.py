@@ -89,7 +89,7 @@ def _g(value: float) -> str:
 
 
 def _code(face: str, name: str, show: Callable[[object], str] = _g) -> Callable[[], tuple]:
-    """The fact ``face.name`` holds, written as the docs write it (``show``)."""
+    """The fact ``module.name`` holds, written as the docs write it (``show``)."""
     return lambda: (show(getattr(importlib.import_module(face), name)),)
 
 
@@ -127,21 +127,21 @@ FACTS: tuple[Fact, ...] = (
          r"experiments are (\d+) s and (\d+) s long|the paper's (\d+) s / (\d+) s",
          lambda: (_exp(1, "t_end"), _exp(2, "t_end"))),
     Fact("the quick runs' factor", r"shortens (?:the runs|both) (\w+)fold",
-         _code("scara_cosim.study", "QUICK_SCALE", lambda v: _NUMBER_WORDS[round(1 / v)])),
+         _code("scara_cosim.study.experiments", "QUICK_SCALE", lambda v: _NUMBER_WORDS[round(1 / v)])),
     Fact("the progress line's interval", r"a plain line every (\d+) s",
          _default_of("scara_cosim.engine", "RunProgress", "interval")),
     Fact("the CSV logs' thinning", r"`DIR/experiment<N>_<controller>.csv` \(every (\d+)th",
-         _default_of("scara_cosim.study", "write_logs", "every")),
+         _default_of("scara_cosim.study.experiments", "write_logs", "every")),
     Fact("the tolerated error", r"tolerated[_-]error`? \(default ([\d.]+) m\)",
-         _code("scara_cosim.study", "TOLERATED_ERROR")),
+         _code("scara_cosim.study.experiments", "TOLERATED_ERROR")),
     Fact("the FP search's tolerance", r"narrower than `--tol`\s+\(default ([\d.]+)\)",
-         _code("scara_cosim.study", "FP_SEARCH_TOL")),
+         _code("scara_cosim.study.robustness", "FP_SEARCH_TOL")),
     Fact("the reference's columns", r"the (\d+) (?:columns of `COLUMNS`|reference columns)",
          _code("scara_cosim.model", "COLUMNS", lambda v: str(len(v)))),
     Fact("the default linearisation points", r"Without `points` it\s+uses (\d+) points",
          _default_of("analysis", "linearisation_points", "n")),
     Fact("the compiled loop's threshold", r"repay loading numba \(([\d,]+) steps",
-         _code("scara_cosim.sim", "AUTO_COMPILED_STEPS", lambda v: f"{v:,}")),
+         _code("scara_cosim.sim.master", "AUTO_COMPILED_STEPS", lambda v: f"{v:,}")),
     Fact("the uncertainty study's spread", r"coefficients\s+uncertain by \+-(\d+) %", _spread),
     Fact("the uncertainty study's success", r"probability of tracking\s+within (\d+) cm",
          _success_cm),
@@ -169,8 +169,9 @@ def _variable_table() -> str:
 
 def _controller_interface_table() -> str:
     """docs/controller-fmus.md's table of the variables a controller FMU exchanges."""
-    from scara_cosim.model import (CONTROLLER_OUTPUT_NAMES, MEASURED_NAMES, REFERENCE_NAMES,
-                                   plant_variables)
+    from scara_cosim.model import plant_variables
+    from scara_cosim.model.controller_interface import (CONTROLLER_OUTPUT_NAMES, MEASURED_NAMES,
+                                                        REFERENCE_NAMES)
 
     about = {v.name: v.description for v in plant_variables()}
     rows = ["| variable | causality | what it is | a Python controller's |", "|---|---|---|---|"]

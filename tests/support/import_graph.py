@@ -12,9 +12,9 @@ import sys
 from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
 
-__all__ = ["ROOT", "PACKAGES", "LAYERS", "PAST_THE_FACE", "Import", "project_modules",
-           "import_graph", "component_of", "layer_index", "violations", "face_violations",
-           "cycles", "layer_edge_counts", "external_imports"]
+__all__ = ["ROOT", "PACKAGES", "LAYERS", "Import", "project_modules", "import_graph",
+           "component_of", "layer_index", "violations", "cycles", "layer_edge_counts",
+           "external_imports"]
 
 ROOT = Path(__file__).resolve().parents[2]
 #: Folder -> the dotted name it is installed as (setup.py's package_dir).
@@ -36,21 +36,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("scara_cosim.sim",),
     ("scara_cosim.control", "scara_cosim.fmi"),
     ("scara_cosim.model",),
-    # Each package's face is built by this one module; it imports nothing of the project.
-    ("=scara_cosim.faces",),
 )
-
-
-#: The imports of a module inside another component, past that package's face, each with
-#: why it needs the module itself rather than names from the face.
-PAST_THE_FACE = {
-    ("scara_cosim.sim.compiled", "scara_cosim.control.laws"):
-        "numba compiles the laws' helpers, and the cache key hashes the module's file",
-    ("scara_cosim.sim.compiled", "scara_cosim.model.dynamics"):
-        "numba compiles the per-step model, and the cache key hashes the module's file",
-    ("scara_cosim.sim.compiled", "scara_cosim.model.trajectory"):
-        "the cache key hashes the module's file (the reference's columns)",
-}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -163,26 +149,6 @@ def violations(edges: Iterable[Import], modules: Mapping[str, Path],
             out.append(f"{modules[e.source]}:{e.line}: {e.source} imports {e.target}, "
                        f"a sibling of the same layer ({dst.lstrip('=')} beside "
                        f"{src.lstrip('=')})")
-    return out
-
-
-def face_violations(edges: Iterable[Import], modules: Mapping[str, Path],
-                    layers: Sequence[Sequence[str]] = LAYERS,
-                    allowed: Mapping[tuple[str, str], str] = PAST_THE_FACE) -> list[str]:
-    """Every import of a module of another component that is not that package's face.
-
-    A face is a package's ``__init__`` (``scara_cosim.sim``, ``scara_cosim.analysis.forensics``), or a
-    component that is one module (``scara_cosim.faces``).
-    """
-    out = []
-    for e in edges:
-        src, dst = component_of(e.source, layers), component_of(e.target, layers)
-        if src == dst or dst is None or (e.source, e.target) in allowed:
-            continue
-        if modules[e.target].name != "__init__.py" and e.target != dst.lstrip("="):
-            face = e.target.rsplit(".", 1)[0]
-            out.append(f"{modules[e.source]}:{e.line}: {e.source} imports {e.target}, "
-                       f"past the face of {face}")
     return out
 
 

@@ -7,7 +7,7 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from scara_cosim.analysis import FORENSICS_QUICK_T_END
+from scara_cosim.analysis.settings import FORENSICS_QUICK_T_END
 from scara_cosim.study import PAPER_CONTROLLERS
 
 from scara_cosim.app.cli.arguments import add_engine_flags

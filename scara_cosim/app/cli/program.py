@@ -16,13 +16,16 @@ answer_ctrl_c_while_loading(__name__)  # before the imports below, a second or s
 # runs, so that one sub-command never pays for another's libraries (Dask, scipy,
 # python-control, matplotlib, pandas: tests/test_startup.py checks that `run` and
 # `--help` load none of them).
-from scara_cosim.analysis import FULL_SIZES, QUICK_SIZES
+from scara_cosim.analysis.settings import FULL_SIZES, QUICK_SIZES
 from scara_cosim.control import CONTROLLERS, ControllerError
 from scara_cosim.engine import ClusterLost, EngineError, TaskFailed
-from scara_cosim.fmi import FMU_FILES, FmuBuildError, PlantError, fmu_path  # every run loads fmi
+from scara_cosim.fmi import FmuBuildError, PlantError, fmu_path  # every run loads fmi
+from scara_cosim.fmi.build import FMU_FILES
 from scara_cosim.sim import COUPLINGS, DEFAULT_DIVERGENCE_BOUND, DEFAULT_DT
-from scara_cosim.study import (FP_SEARCH_TOL, QUICK_SCALE, TOLERATED_ERROR, experiment,
-                               study_labels, study_specs)
+from scara_cosim.study import experiment, study_specs
+from scara_cosim.study.experiments import QUICK_SCALE, TOLERATED_ERROR
+from scara_cosim.study.robustness import FP_SEARCH_TOL
+from scara_cosim.study.specs import study_labels
 
 from scara_cosim.app.cli.assignments import assignment, controller_keys, gain, keyed_gain
 from scara_cosim.app.cli.arguments import (CliParser, add_cluster_flags, add_engine_flags, add_loop_flag,
@@ -48,7 +51,8 @@ def _plant_values(parser, args) -> tuple[float, float, dict]:
     """FP, t_perturb and the other FMU parameters of ``run --plant``, each checked."""
     if not args.plant:
         return args.fp, args.t_perturb, {}
-    from scara_cosim.model import ParameterError, check_parameter
+    from scara_cosim.model import ParameterError
+    from scara_cosim.model.parameters import check_parameter
 
     values = {}
     for name, value in args.plant:
@@ -225,7 +229,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 def _cmd_run(parser, args) -> int:
     from scara_cosim.fmi import Plant
-    from scara_cosim.sim import build_controller, simulate, write_json
+    from scara_cosim.sim import build_controller, simulate
+    from scara_cosim.sim.result_file import write_json
 
     if args.t_end < args.dt:
         parser.error(f"--t-end {args.t_end!r} must be >= --dt {args.dt!r}")
@@ -275,7 +280,7 @@ def _cmd_run(parser, args) -> int:
 
 
 def _cmd_experiment(parser, args) -> int:
-    from scara_cosim.sim import write_json
+    from scara_cosim.sim.result_file import write_json
     from scara_cosim.study import results_as_dicts, run_experiment
 
     from scara_cosim.app.reproduction.outputs import write_experiment_outputs  # matplotlib only when drawing
@@ -326,7 +331,7 @@ def _search(args, controllers):
 
 
 def _cmd_robustness(parser, args) -> int:
-    from scara_cosim.sim import write_json
+    from scara_cosim.sim.result_file import write_json
 
     out = writable_dir(parser, args.out)
     specs = _study(parser, args)
@@ -364,7 +369,8 @@ def _study(parser, args):
 
 
 def _cmd_analyse(parser, args) -> int:
-    from scara_cosim.analysis import engine_mapper, write_analysis
+    from scara_cosim.analysis import write_analysis
+    from scara_cosim.analysis.poles.tasks import engine_mapper
     from scara_cosim.engine import Engine
 
     t_check = experiment(1, args.quick).t_end  # the check runs' length (docs/cli.md)

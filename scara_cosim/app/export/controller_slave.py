@@ -20,7 +20,8 @@ from pathlib import Path
 
 from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real
 
-from scara_cosim.model import CONTROLLER_OUTPUT_NAMES, MEASURED_NAMES, REFERENCE_NAMES
+from scara_cosim.model.controller_interface import (CONTROLLER_OUTPUT_NAMES, MEASURED_NAMES,
+                                                    REFERENCE_NAMES)
 from scara_cosim.study import ControllerSpec
 
 __all__ = ["CONFIG_FILE", "ScaraController", "spec_from_config"]

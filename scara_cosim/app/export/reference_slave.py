@@ -18,7 +18,8 @@ from __future__ import annotations
 import numpy as np
 from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real
 
-from scara_cosim.model import REFERENCE_NAMES, FlowerTrajectory, nominal_parameters
+from scara_cosim.model import FlowerTrajectory, nominal_parameters
+from scara_cosim.model.controller_interface import REFERENCE_NAMES
 
 __all__ = ["ScaraReference", "BLOCK_STEPS"]
 

@@ -15,7 +15,8 @@ import xml.etree.ElementTree as ET
 import zipfile
 from pathlib import Path
 
-from scara_cosim.model import CONTROLLER_OUTPUT_NAMES, MEASURED_NAMES, REFERENCE_NAMES
+from scara_cosim.model.controller_interface import (CONTROLLER_OUTPUT_NAMES, MEASURED_NAMES,
+                                                    REFERENCE_NAMES)
 from scara_cosim.sim import DEFAULT_DT
 from scara_cosim.study import ControllerSpec
 

@@ -5,11 +5,13 @@ from __future__ import annotations
 from collections.abc import Callable, Mapping
 from types import MappingProxyType
 
-from scara_cosim.analysis import format_roots
+from scara_cosim.analysis.numbers import format_roots
 from scara_cosim.control import PAPER_PD_GAINS
 from scara_cosim.model import nominal_parameters
 from scara_cosim.report import Bullets, Heading, Text
-from scara_cosim.study import PAPER_TABLE1, Difference, short_label
+from scara_cosim.study import PAPER_TABLE1
+from scara_cosim.study.probe_runs import Difference
+from scara_cosim.study.specs import short_label
 
 from scara_cosim.app.report_page.forensic_differences import (c21_clause, forensic_clause, loop_entry, space_clause,
                                    start_pose_clause, surface_clause, threshold_clause)

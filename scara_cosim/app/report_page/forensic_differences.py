@@ -4,7 +4,8 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 
-from scara_cosim.analysis.forensics import format_values, row_sentence, threshold_sentence
+from scara_cosim.analysis.forensics import row_sentence, threshold_sentence
+from scara_cosim.analysis.forensics.verdict import format_values
 from scara_cosim.study import PAPER_CONTROLLERS, PAPER_LABELS
 
 __all__ = ["forensic_clause", "surface_clause", "start_pose_clause", "c21_clause",

@@ -6,12 +6,14 @@ from collections.abc import Mapping
 from pathlib import Path
 
 from scara_cosim.analysis.forensics import forensics_blocks
-from scara_cosim.analysis import analysis_blocks, sampled_blocks
+from scara_cosim.analysis import analysis_blocks
+from scara_cosim.analysis.sampled.section import sampled_blocks
 from scara_cosim.tune import tune_blocks
 from scara_cosim.control import is_import_path
-from scara_cosim.sim import write_atomic, write_json
+from scara_cosim.sim.result_file import write_atomic, write_json
 from scara_cosim.report import Figure, Heading, Table, Text, sweep_blocks, to_html, to_markdown
-from scara_cosim.study import PAPER_LABELS, PAPER_TABLE1, QUICK_SCALE
+from scara_cosim.study import PAPER_LABELS, PAPER_TABLE1
+from scara_cosim.study.experiments import QUICK_SCALE
 
 from scara_cosim.app.report_page.differences import differences_section
 from scara_cosim.app.report_page.formatting import fp_text, metric, num, percent_difference

@@ -27,8 +27,8 @@ def forensics_phase(out: Path, engine: Engine, *, rows: Sequence[str] = PAPER_CO
     ``drawer`` draws the figure (here, before returning, when omitted). Returns the
     forensics.json content and the files written (name to path).
     """
-    from scara_cosim.analysis.forensics import (engine_concurrency, engine_mapper, run_forensics,
-                                    write_forensics_outputs)
+    from scara_cosim.analysis.forensics import run_forensics, write_forensics_outputs
+    from scara_cosim.analysis.forensics.engine_map import engine_concurrency, engine_mapper
 
     fmu = str(resolve_fmu(fmu))
     data = run_forensics(rows, quick=quick, mapper=engine_mapper(engine, fmu, loop),

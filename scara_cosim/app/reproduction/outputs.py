@@ -7,7 +7,8 @@ from pathlib import Path
 
 from scara_cosim.report import Drawer, plot_errors, plot_tracking
 from scara_cosim.sim import RunResult
-from scara_cosim.study import experiment, write_logs
+from scara_cosim.study import experiment
+from scara_cosim.study.experiments import write_logs
 
 __all__ = ["write_experiment_outputs"]
 

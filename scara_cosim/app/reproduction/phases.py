@@ -10,14 +10,17 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from scara_cosim.analysis.forensics import ROWS
-from scara_cosim.analysis import engine_mapper, write_analysis
+from scara_cosim.analysis import write_analysis
+from scara_cosim.analysis.poles.tasks import engine_mapper
 from scara_cosim.engine import Engine
 from scara_cosim.fmi import resolve_fmu
 from scara_cosim.report import Drawer, plot_fp_search
-from scara_cosim.sim import RunResult, write_json
-from scara_cosim.study import (ControllerSpec, FP_SEARCH_TOL, ToleranceCriterion, experiment,
-                               probes, results_as_dicts, run_experiment, run_tasks, search_all,
-                               study_specs)
+from scara_cosim.sim import RunResult
+from scara_cosim.sim.result_file import write_json
+from scara_cosim.study import (ControllerSpec, ToleranceCriterion, experiment, results_as_dicts,
+                               run_experiment, run_tasks, search_all, study_specs)
+from scara_cosim.study.probe_runs import probes
+from scara_cosim.study.robustness import FP_SEARCH_TOL
 
 from scara_cosim.app.reproduction.outputs import write_experiment_outputs
 from scara_cosim.app.reproduction.forensics import forensics_phase
@@ -201,7 +204,7 @@ def _load_compiled_loop(loop: str, fmu: str) -> tuple[float, int]:
     (seconds, functions compiled anew)."""
     if loop == "python":
         return 0.0, 0
-    from scara_cosim.sim import warm_up
+    from scara_cosim.sim.compiled import warm_up
 
     return warm_up(fmu)
 

@@ -6,7 +6,8 @@ import dataclasses
 from pathlib import Path
 
 from scara_cosim.sim import RunResult
-from scara_cosim.study import ControllerSpec, FpSearchResult, Probe
+from scara_cosim.study import ControllerSpec, FpSearchResult
+from scara_cosim.study.probe_runs import Probe
 
 from scara_cosim.app.reproduction.uncertainty import UncertaintyStudy
 

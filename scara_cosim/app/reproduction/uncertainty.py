@@ -9,10 +9,13 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from scara_cosim.engine import Engine
-from scara_cosim.report import Drawer, plot_ise_ecdf, plot_success
+from scara_cosim.report import Drawer
+from scara_cosim.report.sweep_figures import plot_ise_ecdf, plot_success
 from scara_cosim.study import ControllerSpec
-from scara_cosim.sweep import (COMPLETED, MANIFEST, SPEC_COPY, STUDIES_DIR, SweepSpec,
-                               load_spec, read_runs, run_sweep)
+from scara_cosim.sweep import STUDIES_DIR, SweepSpec, load_spec, read_runs, run_sweep
+from scara_cosim.sweep.runner import SPEC_COPY
+from scara_cosim.sweep.store import MANIFEST
+from scara_cosim.sweep.summary import COMPLETED
 
 __all__ = ["UNCERTAINTY_SPEC", "UNCERTAINTY_DIR", "UncertaintyStudy", "uncertainty_spec",
            "run_uncertainty", "draw_uncertainty"]
