@@ -7,6 +7,7 @@ import math
 import tomllib
 from functools import lru_cache
 from importlib import resources
+from typing import TYPE_CHECKING
 
 __all__ = [
     "Variable",
@@ -155,7 +156,15 @@ def _parameters_class() -> type:
     return cls
 
 
-PlantParameters = _parameters_class()
+if TYPE_CHECKING:
+    class PlantParameters:
+        """What type checkers see of the class made from the TOML file: float fields."""
+
+        def __init__(self, **fields: float) -> None: ...
+        def __getattr__(self, name: str) -> float: ...
+        def as_start_values(self) -> dict[str, float]: ...
+else:
+    PlantParameters = _parameters_class()
 
 
 @lru_cache(maxsize=1)
