@@ -52,6 +52,16 @@ def parse_rows(text: str | Iterable[str]) -> tuple[str, ...]:
     ------
     ValueError
         Naming the first unknown row and the accepted ones.
+
+    See Also
+    --------
+    run_forensics : fits the rows.
+
+    Examples
+    --------
+    >>> from scara_cosim.analysis.forensics import parse_rows
+    >>> parse_rows("pd,smcd")
+    ('pd', 'smcd')
     """
     items = [s.strip() for s in (text.split(",") if isinstance(text, str) else text)]
     items = [s for s in items if s]

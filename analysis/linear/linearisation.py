@@ -205,6 +205,17 @@ def linearisation_points(n: int = 24, params: PlantParameters | None = None,
     ------
     ValueError
         If ``n < 1`` or no sample within half an interval has both speeds >= ``floor``.
+
+    See Also
+    --------
+    controller_poles : the closed loop's poles at these points.
+
+    Examples
+    --------
+    >>> from scara_cosim.analysis import linearisation_points
+    >>> points = linearisation_points(4)
+    >>> len(points), round(points[0].t, 4)
+    (4, 15.708)
     """
     if n < 1:
         raise ValueError(f"n={n!r} must be >= 1")
@@ -330,6 +341,21 @@ def controller_poles(controller: Controller | str,
         Plant coefficients, e.g. with a perturbed FP; nominal when omitted.
     fmu, eps, richardson
         As :func:`closed_loop_matrix`.
+
+    See Also
+    --------
+    linearisation_points : where the loop is linearised.
+    nominal_poles : the poles of every analysed controller.
+    scara_cosim.analysis.linear.linear_stability_limit : the FP at which a pole crosses.
+
+    Examples
+    --------
+    >>> from scara_cosim.analysis import controller_poles, linearisation_points
+    >>> poles = controller_poles("pd", linearisation_points(4))
+    >>> len(poles.points), poles.fp
+    (4, 1.0)
+    >>> bool((poles.points[0].poles.real < 0).all())
+    True
     """
     ctrl = make_controller(controller) if isinstance(controller, str) else controller
     pts = linearisation_points() if points is None else tuple(points)

@@ -115,6 +115,18 @@ def analyse_surface(lp: float, li: float, ld: float) -> SurfaceAnalysis:
     ------
     ValueError
         For a non-finite or out-of-range gain, naming it.
+
+    See Also
+    --------
+    surface_gains : the gains of a controller's sliding surface.
+    scara_cosim.control.design_surface : gains that meet the condition.
+
+    Examples
+    --------
+    >>> from scara_cosim.analysis import analyse_surface
+    >>> surface = analyse_surface(60.0, 100.0, 10.0)
+    >>> round(surface.zeta, 4), round(surface.omega_n, 4), surface.condition_met
+    (0.9487, 3.1623, False)
     """
     lp, li, ld = _check_gains(lp, li, ld)
     # The roots of the polynomial are the poles of its reciprocal.

@@ -113,6 +113,22 @@ def zoh(a: np.ndarray, b: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray
     (method "zoh", through scipy's ``cont2discrete``); built here directly, because the
     dt limit's search evaluates it thousands of times and python-control's system objects
     cost twenty times the exponential (tests/test_sampled_data.py compares the two).
+
+    See Also
+    --------
+    spectral_radius : whether the sampled loop is stable (below 1).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from scara_cosim.analysis.sampled import zoh
+    >>> ad, bd = zoh(np.array([[0.0, 1.0], [0.0, 0.0]]), np.array([[0.0], [1.0]]), 0.1)
+    >>> ad
+    array([[1. , 0.1],
+           [0. , 1. ]])
+    >>> bd.round(3)
+    array([[0.005],
+           [0.1  ]])
     """
     from scipy.linalg import expm
 

@@ -103,6 +103,18 @@ def resolve_controller(name: str) -> type[Controller]:
         For an unknown registry name, a malformed path, a module that does not import
         (the message has the path and the import error), a missing attribute, or an
         object that is not a concrete Controller subclass.
+
+    See Also
+    --------
+    make_controller : an instance of the class, with its gains.
+
+    Examples
+    --------
+    >>> from scara_cosim.control import resolve_controller
+    >>> resolve_controller("pd")
+    <class 'scara_cosim.control.joint_space.PD'>
+    >>> resolve_controller("scara_cosim.control.joint_space:PD") is resolve_controller("pd")
+    True
     """
     if is_fmu_path(name):
         raise ControllerError(f"controller {name!r} is a controller FMU: "
@@ -167,6 +179,20 @@ def make_controller(name: str, **gains) -> Controller:
         A :class:`ValueError`: for a name that does not resolve, an argument the
         constructor does not take (the message names it and the accepted ones), or a
         constructor that rejects a value (the message has its reason).
+
+    See Also
+    --------
+    resolve_controller : the class a name stands for.
+    CONTROLLERS : the registry's names and classes.
+    scara_cosim.sim.simulate : runs the controller on the plant FMU.
+
+    Examples
+    --------
+    >>> from scara_cosim.control import make_controller
+    >>> make_controller("pd")
+    PD(kp=(40.0, 40.0), kv=(10.0, 10.0))
+    >>> make_controller("pd", kp=60.0)
+    PD(kp=(60.0, 60.0), kv=(10.0, 10.0))
     """
     cls = resolve_controller(name)
     _check_arguments(name, cls, gains)

@@ -140,6 +140,19 @@ class Engine:
         Address of an existing scheduler.
     in_process : bool
         Run every task here, in order (no cluster; ``workers`` and ``scheduler`` unused).
+
+    See Also
+    --------
+    scara_cosim.study.run_tasks : runs on an engine, made for the batch when not given.
+
+    Examples
+    --------
+    The same calls with a cluster run the tasks in worker processes:
+
+    >>> from scara_cosim.engine import Engine
+    >>> with Engine(in_process=True) as engine:
+    ...     engine.map(abs, [-1, 2, -3])
+    [1, 2, 3]
     """
 
     def __init__(self, workers: int = 2, scheduler: str | None = None, *,

@@ -165,6 +165,17 @@ def fmu_path(build: bool = True, fmi_version: int = 2) -> Path:
     ------
     FmuBuildError
         If the FMU is missing and ``build`` is False, or the build fails.
+
+    See Also
+    --------
+    resolve_fmu : the FMU an ``fmu=`` argument means.
+    built_fmu : the checkout's (or the package's) FMU, whatever the environment says.
+
+    Examples
+    --------
+    >>> from scara_cosim.fmi import fmu_path
+    >>> fmu_path().name
+    'ScaraSR800.fmu'
     """
     env = os.environ.get(ENV_FMU)
     if env:
@@ -210,6 +221,17 @@ def resolve_fmu(fmu: str | Path | None) -> Path:
 
     The CLI resolves the FMU once, at the top, and passes it down; a library call that
     leaves it out gets the default here, in the adapter, and nowhere else.
+
+    See Also
+    --------
+    fmu_path : the default FMU, which ``None`` resolves to.
+    Plant : opens the FMU for co-simulation.
+
+    Examples
+    --------
+    >>> from scara_cosim.fmi import fmu_path, resolve_fmu
+    >>> resolve_fmu(None) == fmu_path()
+    True
     """
     return fmu_path() if fmu is None else Path(fmu)
 

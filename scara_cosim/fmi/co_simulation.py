@@ -97,6 +97,17 @@ class Plant(FmuInstance):
         Log lines the FMU sent, as ``"[STATUS] category: message"``.
     fmi_names : dict
         The C functions of the step calls (``"get"``, ``"set"``, ``"step"``), for messages.
+
+    See Also
+    --------
+    resolve_fmu : which FMU ``path=None`` opens.
+    scara_cosim.sim.Master : steps a controller against a plant.
+
+    Examples
+    --------
+    >>> from scara_cosim.fmi import Plant
+    >>> plant = Plant()
+    >>> plant.close()
     """
 
     def __init__(self, path: str | Path | None = None, instance_name: str = "scara") -> None:

@@ -136,6 +136,17 @@ def fp_ceiling(params: PlantParameters | None = None) -> float:
     its minimum over c in [-1, 1] lies at an end: M is positive definite for every q2
     exactly when it is at c = -1 and c = +1, and the ceiling is the smaller of
     :func:`fp_ceiling_at` at the two ends. Exact, no sampling of q2.
+
+    See Also
+    --------
+    fp_ceiling_at : the bound at given values of cos q2.
+    nominal_parameters : the parameters it defaults to.
+
+    Examples
+    --------
+    >>> from scara_cosim.model import fp_ceiling
+    >>> round(fp_ceiling(), 2)
+    169.56
     """
     return float(np.min(fp_ceiling_at(np.array([-1.0, 1.0]), params)))
 

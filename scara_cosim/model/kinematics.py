@@ -41,6 +41,18 @@ def forward_kinematics(q: np.ndarray, params: PlantParameters) -> np.ndarray:
     -------
     ndarray, shape (..., 2)
         Position (x, y) in m.
+
+    See Also
+    --------
+    inverse_kinematics : joint angles of a tool position.
+    jacobian : the derivative of this map.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from scara_cosim.model import forward_kinematics, nominal_parameters
+    >>> forward_kinematics(np.array([0.0, np.pi / 2]), nominal_parameters())
+    array([0.445, 0.355])
     """
     q1, q2 = _split(q)
     q12 = q1 + q2

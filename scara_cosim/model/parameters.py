@@ -169,7 +169,23 @@ else:
 
 @lru_cache(maxsize=1)
 def nominal_parameters() -> PlantParameters:
-    """Return the nominal plant parameters (FP = 1) from ``plant_variables.toml``."""
+    """Return the nominal plant parameters (FP = 1) from ``plant_variables.toml``.
+
+    See Also
+    --------
+    dataclasses.replace : a modified copy, e.g. another FP.
+    plant_variables : every variable of the FMU, parameters among them.
+
+    Examples
+    --------
+    >>> from scara_cosim.model import nominal_parameters
+    >>> p = nominal_parameters()
+    >>> p.FP, p.l1, p.l2
+    (1.0, 0.445, 0.355)
+    >>> import dataclasses
+    >>> dataclasses.replace(p, FP=20.0).FP
+    20.0
+    """
     missing = [v.name for v in _parameter_variables() if v.start is None]
     if missing:
         raise KeyError(f"{_SOURCE} gives no start value for parameters {missing}")

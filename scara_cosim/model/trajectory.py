@@ -97,6 +97,19 @@ class FlowerTrajectory:
         Angular rate of the polar angle in rad/s.
     center : tuple of float
         Centre (x, y) of the flower in m.
+
+    See Also
+    --------
+    scara_cosim.sim.simulate : runs a controller along it.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from scara_cosim.model import FlowerTrajectory
+    >>> flower = FlowerTrajectory()
+    >>> position, velocity, acceleration = flower.task_space(np.array([0.0, 1.0]))
+    >>> position[0]
+    array([0.6, 0.4])
     """
 
     r0: float = 0.1

@@ -63,6 +63,24 @@ def to_markdown(blocks: Sequence[Block], figures: bool = True) -> str:
 
     With ``figures=False`` each figure becomes a line naming its file instead, for a copy
     that lives away from the PNGs (docs/results.md).
+
+    See Also
+    --------
+    to_html : the same blocks as an HTML page.
+
+    Examples
+    --------
+    >>> from scara_cosim.report import Heading, Table, Text, to_markdown
+    >>> print(to_markdown([Heading("Runs"), Text("Two runs."),
+    ...                    Table(("controller", "ISE"), (("pd", "0.016"),))]))
+    ## Runs
+    <BLANKLINE>
+    Two runs.
+    <BLANKLINE>
+    | controller | ISE |
+    |---|---|
+    | pd | 0.016 |
+    <BLANKLINE>
     """
     out: list[str] = []
     for b in blocks:

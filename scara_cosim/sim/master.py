@@ -45,13 +45,8 @@ _X, _Y = OUTPUT_NAMES.index("x"), OUTPUT_NAMES.index("y")
 
 
 def step_count(t_end: float, dt: float) -> int:
-    """Number of communication steps of a run, ``round(t_end / dt)``.
-
-    Raises
-    ------
-    ValueError
-        If dt <= 0, t_end < dt, or either is not finite; the message names the value.
-    """
+    """Number of communication steps of a run, ``round(t_end / dt)``; ValueError (naming
+    the value) if dt <= 0, t_end < dt, or either is not finite."""
     if not (math.isfinite(dt) and dt > 0.0):
         raise ValueError(f"dt={dt!r} must be finite and > 0")
     if not (math.isfinite(t_end) and t_end >= dt):
@@ -72,19 +67,15 @@ class Master:
     Parameters
     ----------
     controller : Controller
-        The control law.
-    t_end : float
-        Length of the run in s.
-    dt : float
-        Communication step in s.
+    t_end, dt : float
+        Length of the run and communication step, in s.
     plant : Plant, optional
         An instance to reuse (it is re-initialised by :meth:`start`); a new one otherwise.
-    reference : ReferenceTable, optional
-        Precomputed reference on ``k dt``, k = 0..n; the paper's flower otherwise.
+    reference, params : ReferenceTable, PlantParameters, optional
+        Precomputed reference on ``k dt``, k = 0..n; else the paper's flower, in the
+        kinematics of ``params`` (nominal when omitted).
     divergence_bound : float
         Tracking-error norm (m) above which the run is declared diverged.
-    params : PlantParameters, optional
-        Kinematics for the reference; nominal when omitted.
     loop : str
         One of :data:`LOOPS`. "compiled" refuses a Python controller without a compiled
         law, and one with a delayed coupling (ValueError); a controller FMU has a compiled
@@ -93,6 +84,17 @@ class Master:
         One of :data:`COUPLINGS`; by default the controller's own: direct for a Python
         controller or a controller FMU with direct feedthrough, delayed for one without.
         "direct" refuses a controller FMU without feedthrough (ValueError).
+
+    See Also
+    --------
+    simulate : the same run in one call.
+
+    Examples
+    --------
+    >>> from scara_cosim.control import make_controller
+    >>> master = Master(make_controller("pd"), 0.2)
+    >>> master.start(); master.run_until(), master.result().status; master.free()
+    (True, 'ok')
     """
 
     def __init__(self, controller: Controller, t_end: float, dt: float = DEFAULT_DT, *,
@@ -194,8 +196,6 @@ class Master:
         """The reference as Python floats (numpy scalars slow a law down several times)."""
         return self.reference.rows_as_lists()
 
-    # -- set-up -----------------------------------------------------------------------
-
     def start(self, q0: Sequence[float] = (0.0, 0.0), qd0: Sequence[float] = (0.0, 0.0),
               fp: float = 1.0, t_perturb: float = 0.0,
               overrides: Mapping[str, float] | None = None) -> None:
@@ -264,8 +264,6 @@ class Master:
             self._fmu_loop.close()
         if self._own_plant:
             self.plant.close()
-
-    # -- running ----------------------------------------------------------------------
 
     def run_until(self, t_stop: float | None = None,
                   progress: Callable[[int, int], None] | None = None) -> bool:
@@ -470,24 +468,26 @@ def simulate(controller: Controller, t_end: float, dt: float = DEFAULT_DT, *,
         Plant inertia factor and the time it starts acting.
     q0 : sequence of 2 floats
         Initial joint angles (the experiments' start, docs/experiments.md: (0, 0)).
-    divergence_bound : float
-        Tracking-error norm (m) that counts as divergence.
-    plant : Plant, optional
-        Instance to reuse; it is left open.
-    reference : ReferenceTable, optional
-        Precomputed reference for the grid.
-    overrides : mapping, optional
-        Other plant parameter start values.
-    progress : callable, optional
-        ``progress(k, n)`` called every few thousand steps.
-    loop : str
-        One of :data:`LOOPS`; the result's ``loop`` says which ran.
-    coupling : str, optional
-        One of :data:`COUPLINGS` (:class:`Master`); the result's ``coupling`` says which.
+    divergence_bound, plant, reference, loop, coupling
+        As :class:`Master` takes them (a plant given is left open); the result's ``loop``
+        and ``coupling`` say which ran.
+    overrides, progress : optional
+        Other plant parameter start values; ``progress(k, n)`` called every few thousand steps.
 
     Returns
     -------
     RunResult
+
+    See Also
+    --------
+    Master : the same run step by step (its example).
+    scara_cosim.study.run_tasks : many runs at once, on the engine.
+
+    Examples
+    --------
+    >>> from scara_cosim.control import make_controller
+    >>> simulate(make_controller("pd"), 0.5).status
+    'ok'
     """
     wall = time.perf_counter()
     master = Master(controller, t_end, dt, plant=plant, reference=reference,

@@ -117,6 +117,19 @@ def tracking_metrics(
     ValueError
         On mismatched shapes, fewer than two samples, a non-increasing time grid or
         non-finite values.
+
+    See Also
+    --------
+    simulate : its result carries these metrics of its run.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from scara_cosim.sim import tracking_metrics
+    >>> t = np.linspace(0.0, 1.0, 101)
+    >>> m = tracking_metrics(t, np.full_like(t, 0.1), np.zeros_like(t))
+    >>> round(m.ise_x, 6), round(m.iae_x, 6), m.ise_y
+    (0.01, 0.1, 0.0)
     """
     t, ex, ey = _checked_samples(t, ex, ey)
     duration = float(t[-1] - t[0])

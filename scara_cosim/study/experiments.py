@@ -81,6 +81,19 @@ def experiment(number: int, quick: bool = False) -> Experiment:
     ------
     ValueError
         For a number other than 1 or 2.
+
+    See Also
+    --------
+    run_experiment : runs it for the study's controllers.
+    EXPERIMENTS : both experiments at their full length.
+
+    Examples
+    --------
+    >>> from scara_cosim.study import experiment
+    >>> experiment(2)
+    Experiment(number=2, t_end=260.0, t_perturb=130.0)
+    >>> experiment(1, quick=True).t_end
+    13.0
     """
     try:
         full = EXPERIMENTS[number]
@@ -241,6 +254,19 @@ def run_tasks(tasks: Iterable[ExperimentRun], workers: int = 2,
     -------
     list of RunResult
         In the order of ``tasks``.
+
+    See Also
+    --------
+    ExperimentRun : one run, as a worker receives it.
+    run_experiment : the tasks of experiment 1 or 2 for many controllers.
+    scara_cosim.engine.Engine : where the runs go.
+
+    Examples
+    --------
+    >>> from scara_cosim.study import ExperimentRun, run_tasks
+    >>> [result] = run_tasks([ExperimentRun("pd", 0.5)], workers=1)
+    >>> result.controller, result.status, result.t_end
+    ('pd', 'ok', 0.5)
     """
     tasks = list(tasks)
     fmu = task_fmu(t.fmu for t in tasks)
@@ -287,6 +313,22 @@ def run_experiment(number: int, controllers: Iterable[str] = ALL_CONTROLLERS, *,
     -------
     dict
         Controller name to :class:`RunResult`.
+
+    See Also
+    --------
+    experiment : the experiment's timing.
+    run_tasks : runs of any length, as this function runs its own.
+    scara_cosim.study.search_fp : the largest FP experiment 2 tolerates.
+
+    Examples
+    --------
+    A quick experiment 1 is 13 s of simulated time per controller, longer than an example
+    should run, so it is shown, not run here; :func:`run_tasks` runs shorter ones.
+
+    >>> from scara_cosim.study import run_experiment
+    >>> results = run_experiment(1, ["pd", "smcd"], quick=True)  # doctest: +SKIP
+    >>> sorted(results), results["pd"].status  # doctest: +SKIP
+    (['pd', 'smcd'], 'ok')
     """
     exp = experiment(number, quick)
     specs = [as_spec(c) for c in controllers]

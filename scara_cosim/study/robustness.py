@@ -286,11 +286,9 @@ def search_fp(controller: str, *, criterion: ToleranceCriterion | None = None,
     Parameters
     ----------
     controller : str
-        Registry name, import path ``package.module:ClassName`` or controller FMU
-        (built by :func:`scara_cosim.sim.build_controller`).
+        A name :func:`~scara_cosim.sim.build_controller` takes: registry name, import path, FMU.
     criterion : ToleranceCriterion, optional
-        Default: docs/experiments.md (error norm below
-        :data:`~scara_cosim.study.experiments.TOLERATED_ERROR` after the perturbation).
+        Default (docs/experiments.md): error norm below ``TOLERATED_ERROR`` afterwards.
     tol : float
         Width of the final bracket in FP.
     t_perturb, t_end, dt : float
@@ -299,22 +297,27 @@ def search_fp(controller: str, *, criterion: ToleranceCriterion | None = None,
         Upper end; default the ceiling along the controller's nominal trajectory.
     coarse : int
         Intervals of the coarse scan, which guards against a non-monotone response.
-    gains : mapping, optional
-        Controller arguments.
-    fmu : str, optional
-        FMU path.
-    loop : str
-        Which loop makes the steps (:data:`scara_cosim.sim.master.LOOPS`).
-    located : str, optional
-        Where this process has the controller FMU ``controller`` names (a worker's copy).
+    gains, fmu, loop, located : optional
+        Controller arguments; FMU path; the loop that makes the steps (:data:`LOOPS
+        <scara_cosim.sim.LOOPS>`); where this process has the controller FMU (a worker's).
     saturate : callable, optional
-        Wraps the built law, e.g. in the sweeps' torque limits
-        (:class:`~scara_cosim.sweep.MeasuredController`), so the search runs it as a
-        study with limits does.
+        Wraps the built law as a study with limits does (the sweeps' torque limits:
+        :class:`~scara_cosim.sweep.measurement.MeasuredController`).
 
     Returns
     -------
     FpSearchResult
+
+    See Also
+    --------
+    search_all, ToleranceCriterion
+
+    Examples
+    --------
+    >>> from scara_cosim.study import ToleranceCriterion, search_fp
+    >>> loose = ToleranceCriterion(tolerated_error=1.0)
+    >>> search_fp("pd", t_perturb=0.25, t_end=0.5, tol=20.0, criterion=loose).tol
+    20.0
     """
     if not tol > 0.0:
         raise ValueError(f"tol={tol!r} must be > 0")

@@ -129,6 +129,18 @@ def study_specs(keys: Iterable[str] | None = None,
         For an unknown key, an import path that does not resolve or a bad gain (the
         message names it; a :class:`~scara_cosim.control.registry.ControllerError` for the
         last two).
+
+    See Also
+    --------
+    ControllerSpec : one controller of the study, its gains and label.
+
+    Examples
+    --------
+    >>> from scara_cosim.study import study_specs
+    >>> [spec.key for spec in study_specs(["pd", "smcd"])]
+    ['pd', 'smcd']
+    >>> study_specs(["pd"])[0].label
+    'PD'
     """
     specs = [ControllerSpec(k, k, (), PAPER_LABELS[k], paper=True) if k in PAPER_CONTROLLERS
              else ControllerSpec(k, k, (), f"{controller_label(k)}{NOT_THE_PAPERS}")

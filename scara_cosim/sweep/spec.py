@@ -409,6 +409,17 @@ def parse_spec(text: str, source: str = "spec", quick: bool = False) -> SweepSpe
     SpecError
         For a TOML syntax error, an unknown key, parameter or distribution (the message
         names it and the accepted ones), or a bad value.
+
+    See Also
+    --------
+    load_spec, find_spec, scara_cosim.sweep.run_sweep
+
+    Examples
+    --------
+    >>> from scara_cosim.sweep import parse_spec
+    >>> spec = parse_spec('name = "pd"\\ncontrollers = ["pd"]\\nsamples = 4\\nseed = 1\\nt_end = 0.5')
+    >>> spec.name, spec.controllers, spec.samples, spec.t_end
+    ('pd', ('pd',), 4, 0.5)
     """
     try:
         data = tomllib.loads(text)

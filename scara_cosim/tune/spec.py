@@ -274,6 +274,27 @@ def parse_tune_spec(text: str, source: str = "spec") -> TuneSpec:
     TuneSpecError
         For a TOML syntax error, an unknown or missing key, an unknown controller or gain,
         inverted bounds, or a bad value; the message names it.
+
+    See Also
+    --------
+    load_tune_spec : the same from a file (or a shipped spec's name).
+    run_tuning : runs a spec.
+
+    Examples
+    --------
+    >>> from scara_cosim.tune import parse_tune_spec
+    >>> spec = parse_tune_spec('''
+    ... name = "pd only"
+    ... controllers = ["pd"]
+    ... budget = 4
+    ... seed = 1
+    ... [gains.pd.kp]
+    ... low = 5.0
+    ... high = 400.0
+    ... scale = "log"
+    ... ''')
+    >>> spec.budget, spec.sampler, spec.objective, [g.name for g in spec.gains["pd"]]
+    (4, 'tpe', 'ise', ['kp'])
     """
     try:
         data = tomllib.loads(text)
