@@ -2,7 +2,7 @@
 
 from .execute import SweepSetup as SweepSetup
 from .plan import SweepRun as SweepRun, plan_runs as plan_runs
-from .runner import SweepOutcome as SweepOutcome, run_sweep as run_sweep
+from .runner import SweepOutcome as SweepOutcome, rerun as rerun, run_sweep as run_sweep
 from .spec import (STUDIES_DIR as STUDIES_DIR, SpecError as SpecError, SweepSpec as SweepSpec,
                    find_spec as find_spec, load_spec as load_spec, parse_spec as parse_spec,
                    shipped_studies as shipped_studies)
@@ -11,4 +11,4 @@ from .summary import summarize as summarize
 
 __all__ = ["STUDIES_DIR", "RunStore", "SpecError", "StoreError", "SweepOutcome", "SweepRun",
            "SweepSetup", "SweepSpec", "find_spec", "load_spec", "parse_spec", "plan_runs",
-           "read_runs", "run_sweep", "shipped_studies", "summarize"]
+           "read_runs", "rerun", "run_sweep", "shipped_studies", "summarize"]
