@@ -109,8 +109,10 @@ def test_recipe_a_controller(copy, fmu_path):
              "print(simulate(make_controller('pd-soft'), 0.01, loop='compiled').loop)\n")
     lines = _run(copy, "-c", probe, fmu=fmu_path).stdout.splitlines()
     assert lines == ["PD, soft gains (not the paper's)", "True", "True", "compiled"]
-    # 4. the tests of the docs and the layers
-    _run(copy, "-m", "pytest", "-q", "-p", "no:cacheprovider", *CONTRACT_TESTS, fmu=fmu_path)
+    # 4. the tests of the docs and the layers (the recipe leaves the faces' lists as they
+    # are, so jedi and mypy over them would only repeat the suite's own run, some 20 s)
+    _run(copy, "-m", "pytest", "-q", "-p", "no:cacheprovider", *CONTRACT_TESTS, "-k",
+         "not test_jedi_follows_every_name and not test_mypy_passes", fmu=fmu_path)
 
 
 TOOL_MASS = '''
