@@ -73,7 +73,8 @@ def test_an_entry_point_has_examples_and_see_also(dotted):
 def test_a_failing_example_is_reported():
     """The runner the tests use sees a wrong expected value (doctest, not a silent pass)."""
     def wrong():
-        """
+        """An example whose expected value is wrong.
+
         >>> 1 + 1
         3
         """

@@ -417,7 +417,11 @@ def parse_spec(text: str, source: str = "spec", quick: bool = False) -> SweepSpe
     Examples
     --------
     >>> from scara_cosim.sweep import parse_spec
-    >>> spec = parse_spec('name = "pd"\\ncontrollers = ["pd"]\\nsamples = 4\\nseed = 1\\nt_end = 0.5')
+    >>> spec = parse_spec('''name = "pd"
+    ... controllers = ["pd"]
+    ... samples = 4
+    ... seed = 1
+    ... t_end = 0.5''')
     >>> spec.name, spec.controllers, spec.samples, spec.t_end
     ('pd', ('pd',), 4, 0.5)
     """

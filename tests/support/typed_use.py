@@ -25,4 +25,4 @@ def use(spec_file: Path) -> None:
     surface: SurfaceAnalysis = analyse_surface(60.0, 100.0, 10.0)
     poles: ControllerPoles = controller_poles("pd", plant_params=params)
     sweep: SweepSpec = load_spec(spec_file, quick=True)
-    print(result, first, specs, surface, poles, sweep, FlowerTrajectory())
+    print(fmu, result, first, specs, surface, poles, sweep, FlowerTrajectory())
