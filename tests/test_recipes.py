@@ -103,8 +103,9 @@ def test_recipe_a_controller(copy, fmu_path):
          "--quiet", "--json", str(result), fmu=fmu_path)
     run = json.loads(result.read_text())
     assert (run["controller"], run["status"]) == ("pd-soft", "ok")
-    probe = ("from scara_cosim.study import study_labels, ALL_CONTROLLERS\n"
-             "from scara_cosim.analysis import ANALYSED_CONTROLLERS\n"
+    probe = ("from scara_cosim.study.specs import study_labels\n"
+             "from scara_cosim.study.experiments import ALL_CONTROLLERS\n"
+             "from scara_cosim.analysis.linear import ANALYSED_CONTROLLERS\n"
              "from scara_cosim.control import make_controller\n"
              "from scara_cosim.sim import simulate\n"
              "print(study_labels()['pd-soft']); print('pd-soft' in ALL_CONTROLLERS)\n"
@@ -112,8 +113,10 @@ def test_recipe_a_controller(copy, fmu_path):
              "print(simulate(make_controller('pd-soft'), 0.01, loop='compiled').loop)\n")
     lines = _run(copy, "-c", probe, fmu=fmu_path).stdout.splitlines()
     assert lines == ["PD, soft gains (not the paper's)", "True", "True", "compiled"]
-    # 4. the tests of the docs and the layers
-    _run(copy, "-m", "pytest", "-q", "-p", "no:cacheprovider", *CONTRACT_TESTS, fmu=fmu_path)
+    # 4. the tests of the docs and the layers (the recipe leaves the faces' lists as they
+    # are, so jedi and mypy over them would only repeat the suite's own run, some 20 s)
+    _run(copy, "-m", "pytest", "-q", "-p", "no:cacheprovider", *CONTRACT_TESTS, "-k",
+         "not test_jedi_follows_every_name and not test_mypy_passes", fmu=fmu_path)
 
 
 TOOL_MASS = '''
@@ -146,7 +149,7 @@ def test_recipe_a_plant_parameter(copy):
         var = next(v for v in md.modelVariables if v.name == "tool_mass")
         assert (var.causality, var.valueReference, float(var.start)) == ("parameter", n, 0.0)
     # the plant model, the check and the CLI read it
-    probe = ("from scara_cosim.model import nominal_parameters, check_parameter\n"
+    probe = ("from scara_cosim.model.parameters import nominal_parameters, check_parameter\n"
              "print(nominal_parameters().tool_mass); print(check_parameter('tool_mass', 0.5))")
     assert _run(copy, "-c", probe).stdout.split() == ["0.0", "0.5"]
     _run(copy, "-m", "scara_cosim.app.cli", "run", "--controller", "pd", "--t-end", "0.05",

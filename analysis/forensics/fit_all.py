@@ -8,8 +8,9 @@ from collections.abc import Callable, Iterable, Sequence
 from concurrent.futures import ThreadPoolExecutor, as_completed
 from pathlib import Path
 
-from scara_cosim.sim import write_json
-from scara_cosim.study import TOLERATED_ERROR, experiment
+from scara_cosim.sim.result_file import write_json
+from scara_cosim.study import experiment
+from scara_cosim.study.experiments import TOLERATED_ERROR
 from scara_cosim.fmi import resolve_fmu
 from scara_cosim.report import Drawer
 
@@ -51,6 +52,16 @@ def parse_rows(text: str | Iterable[str]) -> tuple[str, ...]:
     ------
     ValueError
         Naming the first unknown row and the accepted ones.
+
+    See Also
+    --------
+    run_forensics : fits the rows.
+
+    Examples
+    --------
+    >>> from scara_cosim.analysis.forensics import parse_rows
+    >>> parse_rows("pd,smcd")
+    ('pd', 'smcd')
     """
     items = [s.strip() for s in (text.split(",") if isinstance(text, str) else text)]
     items = [s for s in items if s]

@@ -7,6 +7,7 @@ import math
 import tomllib
 from functools import lru_cache
 from importlib import resources
+from typing import TYPE_CHECKING
 
 __all__ = [
     "Variable",
@@ -155,12 +156,36 @@ def _parameters_class() -> type:
     return cls
 
 
-PlantParameters = _parameters_class()
+if TYPE_CHECKING:
+    class PlantParameters:
+        """What type checkers see of the class made from the TOML file: float fields."""
+
+        def __init__(self, **fields: float) -> None: ...
+        def __getattr__(self, name: str) -> float: ...
+        def as_start_values(self) -> dict[str, float]: ...
+else:
+    PlantParameters = _parameters_class()
 
 
 @lru_cache(maxsize=1)
 def nominal_parameters() -> PlantParameters:
-    """Return the nominal plant parameters (FP = 1) from ``plant_variables.toml``."""
+    """Return the nominal plant parameters (FP = 1) from ``plant_variables.toml``.
+
+    See Also
+    --------
+    dataclasses.replace : a modified copy, e.g. another FP.
+    plant_variables : every variable of the FMU, parameters among them.
+
+    Examples
+    --------
+    >>> from scara_cosim.model import nominal_parameters
+    >>> p = nominal_parameters()
+    >>> p.FP, p.l1, p.l2
+    (1.0, 0.445, 0.355)
+    >>> import dataclasses
+    >>> dataclasses.replace(p, FP=20.0).FP
+    20.0
+    """
     missing = [v.name for v in _parameter_variables() if v.start is None]
     if missing:
         raise KeyError(f"{_SOURCE} gives no start value for parameters {missing}")

@@ -12,10 +12,13 @@ from functools import lru_cache
 from pathlib import Path
 
 from ..control import is_fmu_path
-from ..model import ParameterError, check_parameter, parameter_variables
+from ..model import ParameterError
+from ..model.parameters import check_parameter, parameter_variables
 from ..sim import DEFAULT_DIVERGENCE_BOUND, DEFAULT_DT
-from ..study import EXPERIMENTS, TOLERATED_ERROR, apply_gain_changes, study_specs
+from ..study import EXPERIMENTS, study_specs
+from ..study.experiments import TOLERATED_ERROR
 from ..study.spec_file import SpecChecks, SpecFileError
+from ..study.specs import apply_gain_changes
 from .sampling import DISTRIBUTIONS, factor_bounds
 
 __all__ = ["SpecError", "Uncertain", "SweepSpec", "parse_spec", "load_spec", "ENGINE_VERSION",
@@ -363,6 +366,21 @@ def parse_spec(text: str, source: str = "spec", quick: bool = False) -> SweepSpe
     SpecError
         For a TOML syntax error, an unknown key, parameter or distribution (the message
         names it and the accepted ones), or a bad value.
+
+    See Also
+    --------
+    load_spec, find_spec, scara_cosim.sweep.run_sweep
+
+    Examples
+    --------
+    >>> from scara_cosim.sweep import parse_spec
+    >>> spec = parse_spec('''name = "pd"
+    ... controllers = ["pd"]
+    ... samples = 4
+    ... seed = 1
+    ... t_end = 0.5''')
+    >>> spec.name, spec.controllers, spec.samples, spec.t_end
+    ('pd', ('pd',), 4, 0.5)
     """
     data = _CHECK.parse(text, source)
     _unknown(data, TOP_KEYS, f"the top level of {source}")
