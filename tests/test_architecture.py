@@ -46,8 +46,8 @@ def test_only_the_fmi_adapter_imports_fmpy():
 
 
 def test_the_graph_sees_imports_inside_functions():
-    """analyse runs the analysis from inside a CLI handler: that edge must be in the graph."""
-    assert ig.Import("scara_cosim.app.cli.program", "scara_cosim.analysis", 0) in {
+    """reproduce imports its pipeline inside its handler alone: that edge must be in the graph."""
+    assert ig.Import("scara_cosim.app.cli.reproduce", "scara_cosim.app.reproduction.phases", 0) in {
         ig.Import(e.source, e.target, 0) for e in EDGES}
 
 

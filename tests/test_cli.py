@@ -151,3 +151,33 @@ def test_bad_engine_flags(flag, value, fragment, tmp_path, capsys):
         assert fragment in capsys.readouterr().err
     else:
         _fails(argv, capsys, fragment)
+
+
+def test_version_prints_the_packages_version():
+    import subprocess
+    import sys
+
+    import scara_cosim
+
+    done = subprocess.run([sys.executable, "-m", "scara_cosim.app.cli", "--version"],
+                          capture_output=True, text=True, timeout=60, env=os.environ)
+    assert (done.returncode, done.stdout, done.stderr) == (
+        0, f"scara-cosim {scara_cosim.__version__}\n", "")
+
+
+def test_each_command_is_handled_by_its_own_module():
+    """Every sub-command's parser sets ``func`` to the ``handle`` of the module that
+    registered it, one module per command."""
+    import argparse
+
+    from scara_cosim.app.cli.program import COMMANDS, build_parser
+
+    sub = next(a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction))
+    handlers = {name: p.get_default("func") for name, p in sub.choices.items()}
+    assert sorted(handlers) == sorted(("run", "experiment", "robustness", "analyse",
+                                       "reproduce", "sweep", "tune", "forensics", "fmu-path",
+                                       "export"))
+    assert sorted(handlers.values(), key=id) == sorted((m.handle for m in COMMANDS), key=id)
+    for name, handle in handlers.items():
+        module = handle.__module__.rsplit(".", 1)[1]
+        assert module == name.replace("-", "_"), (name, module)

@@ -74,9 +74,9 @@ def _controllers_helps(parser):
 
 
 def test_the_command_line_lists_the_studys_keys(monkeypatch):
-    from scara_cosim.app.cli import program as cli
+    from scara_cosim.app.cli import common, program as cli
 
-    monkeypatch.setattr(cli, "study_labels", lambda: {"law-a": "A", "law-b": "B"})
+    monkeypatch.setattr(common, "study_labels", lambda: {"law-a": "A", "law-b": "B"})
     helps = list(_controllers_helps(cli.build_parser()))
     assert helps and all("law-a, law-b" in h for h in helps)
 

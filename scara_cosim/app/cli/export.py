@@ -10,8 +10,11 @@ from scara_cosim.sim import DEFAULT_DT
 from scara_cosim.study import experiment
 
 from scara_cosim.app.cli.arguments import non_negative, positive, writable_file
+from scara_cosim.app.cli.assignments import keyed_gain
 
-__all__ = ["add_export_parser", "cmd_export"]
+# register and handle are reached through program.COMMANDS, not through a face: every
+# command module has the two, and they are no name a user imports.
+__all__: list[str] = []
 
 
 def _key_gains(parser, key: str, gains) -> dict:
@@ -34,10 +37,8 @@ def _spec(parser, key: str, gains):
         parser.error(f"controller {key!r}: {exc}")
 
 
-def add_export_parser(sub, keyed_gain) -> None:
-    """``export controller`` and ``export ssp`` (docs/export.md); ``keyed_gain`` is the
-    study commands' argparse type of ``--gain KEY:NAME=VALUE`` (the CLI's, passed in, as
-    this module is below the CLI's)."""
+def register(sub) -> None:
+    """Add ``export controller`` and ``export ssp`` (docs/export.md) to ``sub``."""
     export = sub.add_parser("export", help="write a controller FMU or the loop as an SSP",
                             description="Export a study controller as an FMI 2.0 "
                                         "co-simulation FMU (pythonfmu), or the closed loop "
@@ -63,9 +64,10 @@ def add_export_parser(sub, keyed_gain) -> None:
         p.add_argument("--gain", type=keyed_gain, action="append", default=[],
                        metavar="KEY:NAME=VALUE",
                        help="change one of the controller's gains, e.g. pd:kp=60 (repeatable)")
+    export.set_defaults(func=handle)
 
 
-def cmd_export(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
+def handle(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
     """Write the FMU or the SSP; print its path."""
     if args.export_what == "controller":
         spec = _spec(parser, args.key, args.gain)

@@ -4,20 +4,22 @@ from __future__ import annotations
 
 import argparse
 import sys
-from collections.abc import Sequence
 from pathlib import Path
 
 from scara_cosim.analysis import FORENSICS_QUICK_T_END
 from scara_cosim.study import PAPER_CONTROLLERS
 
-from scara_cosim.app.cli.arguments import add_engine_flags
-from scara_cosim.app.output_folder import add_folder_flags
+from scara_cosim.app.cli.arguments import add_engine_flags, writable_dir
+from scara_cosim.app.cli.common import progress
+from scara_cosim.app.output_folder import add_folder_flags, finish_phase, one_phase_folder
 
 # The forensics (scipy's optimiser, the continuous loop's solve_ivp) load in the handler:
 # the parser names the rows by the paper's controllers, which are the rows of its Table 1
 # (tests/test_startup.py checks they are the forensics' rows).
 
-__all__ = ["add_forensics", "cmd_forensics"]
+# register and handle are reached through program.COMMANDS, not through a face: every
+# command module has the two, and they are no name a user imports.
+__all__: list[str] = []
 
 
 def _rows(text: str) -> tuple[str, ...]:
@@ -29,8 +31,8 @@ def _rows(text: str) -> tuple[str, ...]:
         raise argparse.ArgumentTypeError(str(exc)) from None
 
 
-def add_forensics(sub) -> None:
-    """Register the sub-command on an ``add_subparsers`` object."""
+def register(sub) -> None:
+    """Add ``forensics`` to the sub-command set ``sub``."""
     p = sub.add_parser(
         "forensics", help="fit hypotheses about what the paper ran to its Table 1",
         description="For each row of the paper's Table 1, named hypotheses (modelling "
@@ -47,21 +49,33 @@ def add_forensics(sub) -> None:
     p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
     add_engine_flags(p, "; 1 runs everything in this process")
     add_folder_flags(p)
+    p.set_defaults(func=handle)
 
 
-def cmd_forensics(parser: argparse.ArgumentParser, args, progress) -> tuple[int, list[Path]]:
-    """Handler: ``progress(label, unit)`` makes the progress callbacks; returns the exit
-    code and the files written."""
+def handle(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
+    """Fit every row asked for; write forensics.json and its figure; print each row's sentence."""
+    args.out = writable_dir(parser, args.out)
+    folder = one_phase_folder(parser, args, "forensics")
+    if folder is None:
+        return 0
+    files = _fit(args)
+    finish_phase(folder, files)
+    return 0
+
+
+def _fit(args) -> list[Path]:
+    """The forensics phase on the engine, its sentences printed; the files written."""
     from scara_cosim.analysis.forensics import row_sentence
     from scara_cosim.app.reproduction.forensics import forensics_phase
     from scara_cosim.engine import Engine
 
     with Engine.for_batch(args.workers, args.scheduler) as engine:
-        data, files = forensics_phase(args.out, engine, rows=args.rows, quick=args.quick,
-                                      fmu=args.fmu, progress=progress, loop=args.loop)
+        data, files = forensics_phase(
+            args.out, engine, rows=args.rows, quick=args.quick, fmu=args.fmu,
+            progress=lambda label, unit="runs": progress(args, label, unit), loop=args.loop)
     if not args.quiet:
         for row in args.rows:
             print(row_sentence(row, data))
         print(f"wrote {', '.join(str(p) for p in files.values())}; {data['runs']} runs, "
               f"wall time {data['wall_time']:.1f} s", file=sys.stderr)
-    return 0, list(files.values())
+    return list(files.values())

@@ -10,10 +10,12 @@ from scara_cosim.app.cli.arguments import (add_engine_flags, check_log_memory, c
                         writable_dir)
 from scara_cosim.app.output_folder import add_folder_flags, claim_folder
 
-__all__ = ["add_sweep_parser", "run_sweep_command"]
+# register and handle are reached through program.COMMANDS, not through a face: every
+# command module has the two, and they are no name a user imports.
+__all__: list[str] = []
 
 
-def add_sweep_parser(sub) -> argparse.ArgumentParser:
+def register(sub) -> argparse.ArgumentParser:
     """Add ``sweep run`` to the sub-command set ``sub``; returns the ``run`` parser."""
     sweep = sub.add_parser("sweep", help="Monte Carlo and grid sweeps on Dask",
                            description="Studies of many runs: a TOML spec (docs/sweep.md), "
@@ -35,10 +37,11 @@ def add_sweep_parser(sub) -> argparse.ArgumentParser:
     run.add_argument("--chunk-size", type=count("--chunk-size"), default=None, metavar="N",
                      help="runs per Dask task (default: about 2 s of work per task)")
     run.set_defaults(sweep_parser=run)
+    sweep.set_defaults(func=handle)
     return run
 
 
-def run_sweep_command(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
+def handle(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
     """Run ``sweep run``; bad specs, folders and schedulers exit 2 before any run starts."""
     from scara_cosim.engine import ClusterLost, EngineError, TaskFailed
     from scara_cosim.report import write_sweep_report

@@ -8,10 +8,12 @@ from pathlib import Path
 from scara_cosim.app.cli.arguments import add_cluster_flags, check_log_memory, count, writable_dir
 from scara_cosim.app.output_folder import add_folder_flags, claim_folder
 
-__all__ = ["add_tune_parser", "run_tune_command"]
+# register and handle are reached through program.COMMANDS, not through a face: every
+# command module has the two, and they are no name a user imports.
+__all__: list[str] = []
 
 
-def add_tune_parser(sub) -> argparse.ArgumentParser:
+def register(sub) -> argparse.ArgumentParser:
     """Add ``tune`` to the sub-command set ``sub``."""
     tune = sub.add_parser("tune", help="tune every controller on the same budget (Optuna)",
                           description="Search each controller's gains of SPEC with Optuna, "
@@ -24,10 +26,11 @@ def add_tune_parser(sub) -> argparse.ArgumentParser:
     add_cluster_flags(tune)
     add_folder_flags(tune, "continue the study in DIR: its finished trials are kept")
     tune.add_argument("--quiet", action="store_true", help="print nothing")
+    tune.set_defaults(func=handle)
     return tune
 
 
-def run_tune_command(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
+def handle(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
     """Run ``tune``; a bad spec or a folder holding another study exits 2 before any run."""
     from scara_cosim.tune import TuneError, TuneSpecError, load_tune_spec, run_tuning
 

@@ -1,0 +1,140 @@
+"""The ``run`` command: one closed-loop run, its result printed and written as asked."""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import sys
+from pathlib import Path
+
+from scara_cosim.app.cli.arguments import (add_loop_flag, check_log_memory, non_negative, positive,
+                                           refuse_uncompiled, writable_file)
+from scara_cosim.app.cli.assignments import assignment, gain
+from scara_cosim.app.cli.common import progress, report_errors
+from scara_cosim.control import CONTROLLERS
+from scara_cosim.sim import COUPLINGS, DEFAULT_DIVERGENCE_BOUND, DEFAULT_DT
+from scara_cosim.study import experiment
+
+# register and handle are reached through program.COMMANDS, not through a face: every
+# command module has the two, and they are no name a user imports.
+__all__: list[str] = []
+
+
+def register(sub) -> None:
+    """Add ``run`` to the sub-command set ``sub``."""
+    run = sub.add_parser("run", help="one closed-loop run",
+                         description="One closed-loop run from rest at q = (0, 0).")
+    run.add_argument("--controller", required=True, metavar="NAME",
+                     help=f"control law: {', '.join(CONTROLLERS)}, an import path "
+                          "package.module:ClassName of a Controller subclass of your own, or "
+                          "the path of a controller FMU (.fmu, docs/controller-fmus.md)")
+    run.add_argument("--t-end", type=positive("--t-end"), default=experiment(1).t_end,
+                     help=f"run length in s (default {experiment(1).t_end:g}, experiment 1)")
+    run.add_argument("--dt", type=positive("--dt"), default=DEFAULT_DT,
+                     help=f"communication step in s (default {DEFAULT_DT:g})")
+    run.add_argument("--fp", type=positive("--fp"), default=1.0,
+                     help="inertia perturbation factor on the plant (default 1)")
+    run.add_argument("--t-perturb", type=non_negative("--t-perturb"), default=0.0,
+                     help="time in s from which --fp acts, at most --t-end (default 0)")
+    run.add_argument("--gain", type=gain, action="append", default=[], metavar="NAME=VALUE",
+                     help="controller argument, e.g. kp=40 or kp=40,20, or a controller "
+                          "FMU's parameter, e.g. kp1=40 (repeatable)")
+    run.add_argument("--divergence-bound", type=positive("--divergence-bound"),
+                     default=DEFAULT_DIVERGENCE_BOUND,
+                     help="tracking-error norm in m counted as divergence (default "
+                          f"{DEFAULT_DIVERGENCE_BOUND:g})")
+    run.add_argument("--plant", type=assignment("--plant"), action="append", default=[],
+                     metavar="NAME=VALUE",
+                     help="an FMU parameter of the plant by its FMU name, absolute value, e.g. "
+                          "fc1=1.1 (repeatable); the controller keeps the nominal model")
+    run.add_argument("--json", type=Path, metavar="FILE", help="write the run result here")
+    run.add_argument("--csv", type=Path, metavar="FILE", help="write the signal log here")
+    run.add_argument("--quiet", action="store_true", help="no progress line on stderr")
+    run.add_argument("--coupling", choices=COUPLINGS, default=None,
+                     help="direct: the torque computed at t_k acts from t_k; delayed: from "
+                          "t_k+1, as masters that exchange values after each step do "
+                          "(default: the controller's own; a controller FMU without direct "
+                          "feedthrough is delayed)")
+    add_loop_flag(run)
+    run.set_defaults(func=handle)
+
+
+def _plant_values(parser, args) -> tuple[float, float, dict]:
+    """FP, t_perturb and the other FMU parameters of ``run --plant``, each checked."""
+    if not args.plant:
+        return args.fp, args.t_perturb, {}
+    from scara_cosim.model import ParameterError, check_parameter
+
+    values = {}
+    for name, value in args.plant:
+        try:
+            values[name] = check_parameter(name, value)
+        except ParameterError as exc:
+            parser.error(f"--plant {name}={value!r}: {exc}")
+    fp, t_perturb = values.pop("FP", args.fp), values.pop("t_perturb", args.t_perturb)
+    return fp, t_perturb, values
+
+
+def handle(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
+    """Check the arguments, run, print the one line of the result, write its files."""
+    from scara_cosim.fmi import Plant
+    from scara_cosim.sim import build_controller, simulate
+
+    if args.t_end < args.dt:
+        parser.error(f"--t-end {args.t_end!r} must be >= --dt {args.dt!r}")
+    check_log_memory(parser, f"--t-end {args.t_end:g} with --dt {args.dt:g}", args.t_end,
+                     args.dt)
+    fp, t_perturb, overrides = _plant_values(parser, args)
+    if t_perturb > args.t_end:
+        parser.error(f"--t-perturb {t_perturb:g} is after --t-end {args.t_end:g}: the "
+                     "perturbation must start within the run")
+    writable_file(parser, "--json", args.json)
+    writable_file(parser, "--csv", args.csv)
+    try:
+        controller = build_controller(args.controller, dict(args.gain))
+    except ValueError as exc:
+        parser.error(str(exc))
+    refuse_uncompiled(parser, args.loop, [(args.controller, controller)])
+    plant = Plant(args.fmu)
+    try:
+        res = simulate(controller, args.t_end, args.dt, fp=fp, t_perturb=t_perturb,
+                       divergence_bound=args.divergence_bound, plant=plant,
+                       overrides=overrides or None, loop=args.loop, coupling=args.coupling,
+                       progress=progress(args, f"run {args.controller}", "steps"))
+    except ValueError as exc:  # e.g. --loop compiled with a law numba cannot compile
+        parser.error(str(exc))
+    finally:
+        plant.close()
+    res = dataclasses.replace(res, controller=args.controller)  # an import path as given
+    data = res.to_dict()
+    _print_result(res, data)
+    return _write_files(args, res, data) or report_errors({f"run {res.controller}": res})
+
+
+def _print_result(res, data: dict) -> None:
+    blank = {"x": None, "y": None}  # no indexes when fewer than two samples were logged
+    ise, itse = data.get("ise", blank), data.get("itse", blank)
+    print(f"{res.controller}: {res.status}"
+          + (f" at t={res.t_fail:.6g} s ({res.reason})" if res.t_fail is not None else "")
+          + f"; ISE x={ise['x']} y={ise['y']}; ITSE x={itse['x']} y={itse['y']}"
+          + ("" if res.coupling == "direct" else f"; coupling: {res.coupling}"))
+
+
+def _write_files(args, res, data: dict) -> int:
+    """0 when --json and --csv (those asked for) are written, else 1 and one line.
+
+    A diverged run is a result (status in the JSON), not a usage error; a controller whose
+    own code failed is a failure, reported by the caller after the files are written.
+    """
+    from scara_cosim.sim import write_json
+
+    for flag, path, write in (("--json", args.json, lambda p: write_json(p, data)),
+                              ("--csv", args.csv, res.log.to_csv)):
+        try:
+            if path:
+                write(path)
+        except OSError as exc:  # e.g. no space left; the files written before it stay
+            print(f"scara-cosim: {flag} {str(path)!r} could not be written: "
+                  f"{exc.strerror or exc}", file=sys.stderr)
+            return 1
+    return 0
