@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from scara_cosim.analysis.sampled.discrete import (LoopBlocks, dt_limit, first_unstable, loop_margins,
+from scara_cosim.analysis.sampled.discrete import (LoopSystems, dt_limit, first_unstable, loop_margins,
                                    spectral_radius, zoh)
 
 # Stated tolerances: poles to 1e-12 (absolute), limits in dt to 1e-9 (relative), margins
@@ -14,9 +14,9 @@ POLE_TOL, LIMIT_TOL, MARGIN_TOL = 1e-12, 1e-9, 1e-9
 DT_GRID = np.geomspace(1e-5, 2.0, 41)
 
 
-def double_integrator_pd(kp: float, kd: float) -> LoopBlocks:
+def double_integrator_pd(kp: float, kd: float) -> LoopSystems:
     """x'' = u with u = -kp x - kd x' (a PD on a unit mass)."""
-    return LoopBlocks.static([[0.0, 1.0], [0.0, 0.0]], [[0.0], [1.0]], [[-kp, -kd]])
+    return LoopSystems.static([[0.0, 1.0], [0.0, 0.0]], [[0.0], [1.0]], [[-kp, -kd]])
 
 
 def zoh_characteristic(kp: float, kd: float, h: float) -> list[float]:
@@ -87,7 +87,7 @@ def test_the_margins_of_a_third_order_loop_are_the_hand_derived_ones():
     |L| = k/6, so GM = 6/k = 3; |L| = 1 where w^2 (w^2 + 1)(w^2 + 4) = k^2, a cubic in
     u = w^2, and PM = 90 - atan(w) - atan(w/2) deg."""
     k = 2.0
-    plant = LoopBlocks.static([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [0.0, -2.0, -3.0]],
+    plant = LoopSystems.static([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [0.0, -2.0, -3.0]],
                               [[0.0], [0.0], [1.0]], [[-k, 0.0, 0.0]])
     margins = loop_margins(plant, None)
     u = max(r.real for r in np.roots([1.0, 5.0, 4.0, -k * k]) if abs(r.imag) < 1e-12)
@@ -107,7 +107,7 @@ def second_order_loop(k: float) -> tuple[list, list, list]:
 def test_the_disk_margin_of_k_over_s_s_plus_1_is_2_over_sqrt_1_plus_4k(k):
     """S - T = (s^2 + s - k)/(s^2 + s + k); |S - T|^2 = 1 + 4 k u/((k - u)^2 + u) with
     u = w^2, largest at u = k, where it is 1 + 4k: alpha = 2/sqrt(1 + 4k)."""
-    margins = loop_margins(LoopBlocks.static(*second_order_loop(k)), None)
+    margins = loop_margins(LoopSystems.static(*second_order_loop(k)), None)
     expected = 2.0 / math.sqrt(1.0 + 4.0 * k)
     assert abs(margins.disk - expected) / expected < MARGIN_TOL
 
@@ -123,7 +123,7 @@ def test_the_multi_loop_disk_margin_of_two_decoupled_loops_is_the_smaller_one():
     b[1, 0] = b[3, 1] = 1.0
     kx = np.zeros((2, 4))
     kx[0, 0], kx[1, 2] = -k1, -k2
-    margins = loop_margins(LoopBlocks.static(a, b, kx), None)
+    margins = loop_margins(LoopSystems.static(a, b, kx), None)
     expected = 2.0 / math.sqrt(1.0 + 4.0 * max(k1, k2))
     assert abs(margins.disk - expected) / expected < MARGIN_TOL
     assert margins.gain == (math.inf, math.inf)   # a second-order loop never reaches -180
@@ -133,7 +133,7 @@ def test_the_sampled_loop_tends_to_the_continuous_one_as_dt_goes_to_0():
     """A law with a state (the integral of the error, as the SMCD's) stepped by forward
     Euler: log(z)/dt approaches the continuous poles with an error of order dt."""
     a = [[0.0, 1.0], [0.0, -0.5]]
-    loop = LoopBlocks(0.0, np.array(a), np.array([[0.0], [1.0]]), np.array([[-30.0, -6.0]]),
+    loop = LoopSystems(0.0, np.array(a), np.array([[0.0], [1.0]]), np.array([[-30.0, -6.0]]),
                       np.array([[-40.0]]), np.array([[1.0, 0.0]]), np.zeros((1, 1)))
     continuous = np.sort_complex(np.linalg.eigvals(loop.continuous()))
     errors = []

@@ -5,13 +5,13 @@ import pytest
 from scipy.optimize import linear_sum_assignment
 
 from scara_cosim.analysis.linear.linearisation import closed_loop_matrix, linearisation_points
-from scara_cosim.analysis.sampled.loops import analyse_sampled, loop_blocks
+from scara_cosim.analysis.sampled.loops import analyse_sampled, loop_systems
 from scara_cosim.fmi import Plant
 from scara_cosim.model import Q1D_DOT, Q2D_DOT
 from scara_cosim.study import study_specs
 
 # Stated tolerances: matrices relative to max(1, the row's largest entry).
-BLOCKS_TOL = 1e-6     # the blocks' continuous loop against the interconnected loop's A
+SYSTEMS_TOL = 1e-6     # the systems' continuous loop against the interconnected loop's A
 KEYS = ("pd", "pdg", "id", "smcd", "smcd-task", "smcd-designed")
 
 
@@ -34,12 +34,12 @@ def _relative(a: np.ndarray, b: np.ndarray) -> float:
 
 
 @pytest.mark.parametrize("key", KEYS)
-def test_the_blocks_give_back_the_continuous_loop(key, points, fmu):
+def test_the_systems_give_back_the_continuous_loop(key, points, fmu):
     controller = study_specs([key])[0].build()
     for point in points:
-        blocks = loop_blocks(controller, point, fmu=fmu)
-        assert _relative(blocks.continuous(), closed_loop_matrix(controller, point, fmu=fmu)) \
-            < BLOCKS_TOL
+        systems = loop_systems(controller, point, fmu=fmu)
+        assert _relative(systems.continuous(), closed_loop_matrix(controller, point, fmu=fmu)) \
+            < SYSTEMS_TOL
 
 
 def _one_step(plant: Plant, controller, point, state: np.ndarray, dt: float) -> np.ndarray:
@@ -84,8 +84,8 @@ def test_the_sampled_matrix_is_the_masters_step_to_second_order_in_dt(key, point
     Phi - I are about 1e-3, so 3e-6 is a few thousandths of the step's dynamics)."""
     controller = study_specs([key])[0].build()
     point = points[-1]
-    blocks = loop_blocks(controller, point, fmu=fmu)
-    errors = {dt: _relative(blocks.sampled(dt), _step_jacobian(controller, point, dt, fmu))
+    systems = loop_systems(controller, point, fmu=fmu)
+    errors = {dt: _relative(systems.sampled(dt), _step_jacobian(controller, point, dt, fmu))
               for dt in (1e-2, 1e-3)}
     assert all(error < 3.0 * dt ** 2 for dt, error in errors.items()), errors
 

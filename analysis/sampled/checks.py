@@ -21,8 +21,8 @@ from scara_cosim.study import ControllerSpec, ExperimentRun, ToleranceCriterion,
 
 from scara_cosim.analysis.linear.linearisation import LinearisationPoint
 from scara_cosim.analysis.numbers import finite_or_none
-from scara_cosim.analysis.sampled.loops import DT_RANGE, loop_blocks
-from scara_cosim.analysis.sampled.discrete import LoopBlocks, spectral_radius
+from scara_cosim.analysis.sampled.loops import DT_RANGE, loop_systems
+from scara_cosim.analysis.sampled.discrete import LoopSystems, spectral_radius
 from scara_cosim.analysis.poles.tasks import FailedTask
 
 __all__ = ["DT_FACTORS", "FP_FACTORS", "CEILING_FRACTIONS", "CheckRun", "Observation",
@@ -51,7 +51,7 @@ class CheckRun:
     fp: float
     points: tuple[LinearisationPoint, ...]
     loop: str = "auto"
-    blocks: tuple[LoopBlocks, ...] | None = None   # the loop linearised at this FP, if known
+    systems: tuple[LoopSystems, ...] | None = None   # the loop linearised at this FP, if known
     overrides: tuple = ()                          # plant parameters changed for this run
 
 
@@ -122,8 +122,8 @@ def observe(run: CheckRun, fmu: str) -> Observation:
     tolerated, why, max_error = ToleranceCriterion().judge(result, half)
     plant = dataclasses.replace(nominal_parameters(), FP=run.fp)
     controller = run.spec.build()
-    blocks = run.blocks or [loop_blocks(controller, p, plant, fmu=fmu) for p in run.points]
-    radii = np.array([spectral_radius(b.sampled(run.dt)) for b in blocks])
+    systems = run.systems or [loop_systems(controller, p, plant, fmu=fmu) for p in run.points]
+    radii = np.array([spectral_radius(b.sampled(run.dt)) for b in systems])
     second = result.log.outputs[result.log.t >= half, 2:4]
     reversals = int(np.max(np.sum(np.diff(np.sign(second), axis=0) != 0, axis=0))) \
         if len(second) > 1 else 0
@@ -263,13 +263,13 @@ def check_limits(specs: Sequence[ControllerSpec], points: Sequence[Linearisation
     batch, the runs without Coulomb friction the reasons need.
 
     ``nominal`` maps keys to the nominal plant's
-    :class:`~scara_cosim.analysis.sampled.loops.SampledResult` (its dt limit and blocks) and
+    :class:`~scara_cosim.analysis.sampled.loops.SampledResult` (its dt limit and systems) and
     ``fp_limits`` to the predicted FP limits (:class:`~scara_cosim.analysis.sampled.discrete.Limit`).
     """
     runs, points = [], tuple(points)
     for spec in specs:
         found = nominal[spec.key]
-        runs += [CheckRun(spec, "dt", dt, t_end, dt, 1.0, points, loop, found.blocks)
+        runs += [CheckRun(spec, "dt", dt, t_end, dt, 1.0, points, loop, found.systems)
                  for dt in dt_grid(found.dt_limit.limit, DT_RANGE[1])]
         runs += [CheckRun(spec, "fp", fp, t_end, run_dt, fp, points, loop)
                  for fp in fp_grid(fp_limits[spec.key].limit, ceiling)]

@@ -27,12 +27,12 @@ import numpy as np
 
 from scara_cosim.analysis.numbers import finite_or_none
 
-__all__ = ["LoopBlocks", "zoh", "spectral_radius", "Limit", "first_unstable", "dt_limit", "Margins",
+__all__ = ["LoopSystems", "zoh", "spectral_radius", "Limit", "first_unstable", "dt_limit", "Margins",
            "frequency_points", "loop_margins", "margin_frequencies"]
 
 
 @dataclasses.dataclass(frozen=True)
-class LoopBlocks:
+class LoopSystems:
     """The linearised plant and law at one point.
 
     Attributes
@@ -56,7 +56,7 @@ class LoopBlocks:
     fz: np.ndarray
 
     @classmethod
-    def static(cls, a, b, kx, t: float = 0.0) -> LoopBlocks:
+    def static(cls, a, b, kx, t: float = 0.0) -> LoopSystems:
         """A law without states, ``tau = kx x``."""
         a, b, kx = (np.atleast_2d(np.asarray(v, dtype=float)) for v in (a, b, kx))
         return cls(t, a, b, kx, np.zeros((kx.shape[0], 0)), np.zeros((0, a.shape[0])),
@@ -260,19 +260,19 @@ def frequency_points(omega, dt: float | None):
     return 1j * omega if dt is None else np.exp(1j * np.asarray(omega) * dt)
 
 
-def loop_margins(blocks: LoopBlocks, dt: float | None) -> Margins:
+def loop_margins(systems: LoopSystems, dt: float | None) -> Margins:
     """Gain and phase margins per torque and the multi-loop disk margin at ``dt``.
 
     ``dt=None`` analyses the continuous loop.
     """
     upper, lower, phases = [], [], []
-    for i in range(blocks.n_torques):
-        others = tuple(j for j in range(blocks.n_torques) if j != i)
-        up, low, pm = _siso_margins(blocks.open_loop(dt, others), dt)
+    for i in range(systems.n_torques):
+        others = tuple(j for j in range(systems.n_torques) if j != i)
+        up, low, pm = _siso_margins(systems.open_loop(dt, others), dt)
         upper.append(up)
         lower.append(low)
         phases.append(pm)
-    disk = _refined_disk_margin(blocks, dt)
+    disk = _refined_disk_margin(systems, dt)
     return Margins(tuple(upper), tuple(lower), tuple(phases), *disk)
 
 
@@ -325,7 +325,7 @@ def _pole_frequencies(closed_loop: np.ndarray, dt: float | None) -> np.ndarray:
     return np.concatenate((np.abs(poles.imag), np.abs(poles)))
 
 
-def _refined_disk_margin(blocks: LoopBlocks, dt: float | None) -> tuple[float, float, float]:
+def _refined_disk_margin(systems: LoopSystems, dt: float | None) -> tuple[float, float, float]:
     """``control.disk_margins`` at the worst frequency: found on a log grid joined by the
     closed-loop poles' frequencies, then by a bounded scalar search between the worst
     grid point's neighbours.
@@ -337,19 +337,19 @@ def _refined_disk_margin(blocks: LoopBlocks, dt: float | None) -> tuple[float, f
     from scipy.optimize import minimize_scalar
     from slycot import ab13md
 
-    loop = blocks.open_loop(dt)
+    loop = systems.open_loop(dt)
     grid = margin_frequencies(dt, n=DISK_GRID)
-    extra = _pole_frequencies(blocks.continuous() if dt is None else blocks.sampled(dt), dt)
+    extra = _pole_frequencies(systems.continuous() if dt is None else systems.sampled(dt), dt)
     omega = np.unique(np.concatenate((grid, extra[(extra > grid[0]) & (extra < grid[-1])])))
     alpha = np.asarray(control.disk_margins(loop, omega, returnall=True)[0])
     k = int(np.argmin(alpha))
-    n = blocks.n_torques
+    n = systems.n_torques
     balanced = control.ss([], [], [], np.eye(n)).feedback(loop) - 0.5 * np.eye(n)
-    blocks_one = np.ones(n, dtype=int)
+    ones = np.ones(n, dtype=int)
 
     def inverse_alpha(w: float) -> float:
         value = np.asarray(balanced(frequency_points(w, dt)), dtype=complex).reshape(n, n)
-        return float(ab13md(value, blocks_one, 2 * blocks_one)[0])
+        return float(ab13md(value, ones, 2 * ones)[0])
 
     lo, hi = omega[max(k - 1, 0)], omega[min(k + 1, len(omega) - 1)]
     best = minimize_scalar(lambda x: -inverse_alpha(math.exp(x)),

@@ -1,4 +1,4 @@
-"""Each loop as the master samples it: the blocks linearised at the flower's points, discrete poles, dt limit, margins.
+"""Each loop as the master samples it: the systems linearised at the flower's points, discrete poles, dt limit, margins.
 
 The plant block is the FMU through model exchange and the law block the co-simulation's
 own controller object (:mod:`scara_cosim.analysis.linear.closed_loop`); here each is linearised on its own
@@ -21,11 +21,11 @@ from scara_cosim.model import PlantParameters, nominal_parameters
 
 from scara_cosim.analysis.linear.linearisation import LinearisationPoint, jacobians
 from scara_cosim.analysis.numbers import finite_or_none
-from scara_cosim.analysis.sampled.discrete import (Limit, LoopBlocks, Margins, dt_limit, first_unstable,
+from scara_cosim.analysis.sampled.discrete import (Limit, LoopSystems, Margins, dt_limit, first_unstable,
                            frequency_points, loop_margins, margin_frequencies, spectral_radius)
 from scara_cosim.analysis.settings import DIFFERENCE_STEP, RICHARDSON
 
-__all__ = ["DT_RANGE", "DT_SCAN", "DT_RTOL", "RESPONSE_POINTS", "loop_blocks", "WorstMargins",
+__all__ = ["DT_RANGE", "DT_SCAN", "DT_RTOL", "RESPONSE_POINTS", "loop_systems", "WorstMargins",
            "worst_margins", "JointLoopResponse", "SampledAtDt", "SampledResult", "worst_radius",
            "loop_dt_limit", "analyse_sampled", "sampled_fp_limit"]
 
@@ -39,9 +39,9 @@ DT_RTOL = 1e-3
 RESPONSE_POINTS = 400
 
 
-def loop_blocks(controller: Controller, point: LinearisationPoint,
+def loop_systems(controller: Controller, point: LinearisationPoint,
                 plant_params: PlantParameters | None = None, *, fmu: str | Path | None = None,
-                eps: float = DIFFERENCE_STEP, richardson: bool = RICHARDSON) -> LoopBlocks:
+                eps: float = DIFFERENCE_STEP, richardson: bool = RICHARDSON) -> LoopSystems:
     """The plant's and the law's Jacobians at one point (states on the reference, law's
     states 0, torques the law's there)."""
     from scara_cosim.analysis.linear.closed_loop import REFERENCE_PARAMETER, controller_system, plant_system
@@ -58,7 +58,7 @@ def loop_blocks(controller: Controller, point: LinearisationPoint,
         fz, fx, kz = np.zeros((0, 0)), np.zeros((0, x0.size)), np.zeros((tau0.size, 0))
     with model_exchange_plant(x0, plant_params, fmu) as plant:
         a, b, _, _ = jacobians(plant_system(plant), x0, tau0, point.t, None, eps, richardson)
-    return LoopBlocks(float(point.t), a, b, kx, kz, fx, fz)
+    return LoopSystems(float(point.t), a, b, kx, kz, fx, fz)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -143,45 +143,45 @@ class SampledResult:
     dt_limit: Limit | None = None
     dt_scan: tuple[np.ndarray, np.ndarray] | None = None
     joint_loop: JointLoopResponse | None = None
-    blocks: tuple[LoopBlocks, ...] | None = None
+    systems: tuple[LoopSystems, ...] | None = None
 
 
 def _sorted_z(z: np.ndarray) -> np.ndarray:
     return z[np.lexsort((np.angle(z), np.abs(z)))]
 
 
-def worst_radius(blocks: Sequence[LoopBlocks], dt: float) -> float:
+def worst_radius(systems: Sequence[LoopSystems], dt: float) -> float:
     """Largest spectral radius of the sampled loop at ``dt`` over the points."""
-    return max(spectral_radius(b.sampled(dt)) for b in blocks)
+    return max(spectral_radius(b.sampled(dt)) for b in systems)
 
 
-def loop_dt_limit(blocks: Sequence[LoopBlocks], rtol: float = DT_RTOL
+def loop_dt_limit(systems: Sequence[LoopSystems], rtol: float = DT_RTOL
                   ) -> tuple[Limit, np.ndarray, np.ndarray]:
     """The largest dt at which the sampled loop is stable at every point, searched from a
     log scan of :data:`DT_SCAN` values over :data:`DT_RANGE`; with the scan (dt, radius)."""
     grid = np.geomspace(*DT_RANGE, DT_SCAN)
-    limit, radii = dt_limit(lambda dt: worst_radius(blocks, dt), grid, rtol)
+    limit, radii = dt_limit(lambda dt: worst_radius(systems, dt), grid, rtol)
     return limit, grid, radii
 
 
-def _at_dt(blocks: Sequence[LoopBlocks], dt: float, keep_poles: bool,
+def _at_dt(systems: Sequence[LoopSystems], dt: float, keep_poles: bool,
            margins: bool) -> tuple[SampledAtDt, list[Margins] | None]:
-    poles = [_sorted_z(np.linalg.eigvals(b.sampled(dt))) for b in blocks]
-    found = [loop_margins(b, dt) for b in blocks] if margins else None
-    worst = worst_margins(found, [b.t for b in blocks]) if margins else None
+    poles = [_sorted_z(np.linalg.eigvals(b.sampled(dt))) for b in systems]
+    found = [loop_margins(b, dt) for b in systems] if margins else None
+    worst = worst_margins(found, [b.t for b in systems]) if margins else None
     radius = max(float(np.max(np.abs(z))) for z in poles)
     return SampledAtDt(float(dt), radius, tuple(poles) if keep_poles else None, worst), found
 
 
-def _joint_loop(blocks: Sequence[LoopBlocks], margins: list[Margins], dt: float,
+def _joint_loop(systems: Sequence[LoopSystems], margins: list[Margins], dt: float,
                 joint: int = 0) -> JointLoopResponse:
     """Joint ``joint``'s loop at the point of the smallest disk margin."""
     k = min(range(len(margins)), key=lambda i: margins[i].disk)
-    others = tuple(j for j in range(blocks[k].n_torques) if j != joint)
-    loop = blocks[k].open_loop(dt, others)
+    others = tuple(j for j in range(systems[k].n_torques) if j != joint)
+    loop = systems[k].open_loop(dt, others)
     omega = margin_frequencies(dt, n=RESPONSE_POINTS)
     response = np.asarray(np.squeeze(loop(frequency_points(omega, dt))), dtype=complex)
-    return JointLoopResponse(joint, blocks[k].t, float(dt), omega, response, margins[k])
+    return JointLoopResponse(joint, systems[k].t, float(dt), omega, response, margins[k])
 
 
 def analyse_sampled(controller: Controller, points: Sequence[LinearisationPoint],
@@ -191,23 +191,23 @@ def analyse_sampled(controller: Controller, points: Sequence[LinearisationPoint]
     """One loop sampled at each of ``dts`` at every point.
 
     With ``nominal`` also the dt limit, the radius on :data:`DT_SCAN` and joint 1's loop
-    at the point of the smallest disk margin (at ``dts[0]``), and the poles and blocks of
+    at the point of the smallest disk margin (at ``dts[0]``), and the poles and systems of
     every point are kept.
     """
     params = nominal_parameters() if plant_params is None else plant_params
-    blocks = tuple(loop_blocks(controller, p, params, fmu=fmu) for p in points)
+    systems = tuple(loop_systems(controller, p, params, fmu=fmu) for p in points)
     at, first = [], None
     for dt in dts:
-        found, per_point = _at_dt(blocks, dt, nominal, margins)
+        found, per_point = _at_dt(systems, dt, nominal, margins)
         at.append(found)
         first = per_point if first is None else first
     extra = {}
     if nominal:
-        limit, grid, radii = loop_dt_limit(blocks)
-        extra = {"dt_limit": limit, "dt_scan": (grid, radii), "blocks": blocks,
-                 "joint_loop": _joint_loop(blocks, first, dts[0]) if margins else None}
+        limit, grid, radii = loop_dt_limit(systems)
+        extra = {"dt_limit": limit, "dt_scan": (grid, radii), "systems": systems,
+                 "joint_loop": _joint_loop(systems, first, dts[0]) if margins else None}
     return SampledResult(key or controller.name, float(params.FP),
-                         tuple(b.t for b in blocks), tuple(at), **extra)
+                         tuple(b.t for b in systems), tuple(at), **extra)
 
 
 def sampled_fp_limit(controller: Controller, points: Sequence[LinearisationPoint],
@@ -217,7 +217,7 @@ def sampled_fp_limit(controller: Controller, points: Sequence[LinearisationPoint
     bisected from a scan (``radii`` at ``fps``) to ``tol`` in FP."""
     def unstable(fp: float) -> bool:
         params = dataclasses.replace(nominal_parameters(), FP=float(fp))
-        blocks = [loop_blocks(controller, p, params, fmu=fmu) for p in points]
-        return not worst_radius(blocks, dt) < 1.0
+        systems = [loop_systems(controller, p, params, fmu=fmu) for p in points]
+        return not worst_radius(systems, dt) < 1.0
 
     return first_unstable(fps, [not r < 1.0 for r in radii], unstable, tol)
