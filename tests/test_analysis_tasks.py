@@ -5,7 +5,7 @@ import pytest
 
 from scara_cosim.analysis.linear.fp_stability import linear_stability_limit, sweep_fp
 from scara_cosim.analysis.linear.linearisation import controller_poles, linearisation_points
-from scara_cosim.analysis.poles.tasks import analyse_loops, engine_mapper, in_place
+from scara_cosim.analysis.poles.tasks import analyse_loops, engine_task_mapper, in_place
 from scara_cosim.engine.cluster import Engine
 from scara_cosim.study.specs import study_specs
 
@@ -50,5 +50,5 @@ def test_tasks_on_a_local_dask_cluster_equal_them_in_place(setting):
     specs, points, fmu = setting
     here = analyse_loops(specs, points, FPS, TOL, in_place(fmu))
     with Engine(2) as engine:
-        spread = analyse_loops(specs, points, FPS, TOL, engine_mapper(engine, fmu))
+        spread = analyse_loops(specs, points, FPS, TOL, engine_task_mapper(engine, fmu))
     _assert_same(spread, here)

@@ -8,11 +8,11 @@ from pathlib import Path
 
 from scara_cosim.engine import Engine
 
-from .fit import Mapper
+from .fit import RunMapper
 from .runs import ForensicRun
 from .thresholds import FpScan
 
-__all__ = ["engine_mapper", "engine_concurrency"]
+__all__ = ["engine_run_mapper", "engine_concurrency"]
 
 
 def _here(item, fmu: str):
@@ -29,8 +29,8 @@ def _on_worker(item, handle, function: Callable, stepper: str):
     return function(_here(item, context.fmu), plant=context.plant(), stepper=stepper)
 
 
-def engine_mapper(engine: Engine, fmu: str | Path, stepper: str = "auto") -> Mapper:
-    """A :data:`~scara_cosim.analysis.forensics.fit.Mapper` that runs every item on ``engine``.
+def engine_run_mapper(engine: Engine, fmu: str | Path, stepper: str = "auto") -> RunMapper:
+    """A :data:`~scara_cosim.analysis.forensics.fit.RunMapper` that runs every item on ``engine``.
 
     The FMU goes to the workers once (:meth:`Engine.register_fmu`); each run uses the
     worker's copy and its reusable co-simulation plant, so ``function`` must accept a

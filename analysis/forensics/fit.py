@@ -24,11 +24,15 @@ from scipy.optimize import least_squares
 from .hypotheses import Hypothesis
 from .runs import ForensicRun, RunIndexes, run_indexes
 
-__all__ = ["Mapper", "serial_map", "Evaluator", "PENALTY", "log_residuals", "RoundCheck",
+__all__ = ["RunMapper", "serial_map", "Evaluator", "PENALTY", "log_residuals", "RoundCheck",
            "FitResult", "fit_hypothesis", "round_significant"]
 
-#: ``mapper(function, items) -> list``, in the order of ``items``.
-Mapper = Callable[[Callable, Sequence], list]
+#: ``mapper(function, items) -> list``, in the order of ``items``: each forensic run
+#: (a ForensicRun or an FpScan) is passed to ``function`` as it is, a worker's mapper adding
+#: its own plant, and a run that raised raises here. (The analysis's tasks use another
+#: contract, :data:`~scara_cosim.analysis.poles.tasks.TaskMapper`: an FMU path per item, a
+#: failure kept as a FailedTask.)
+RunMapper = Callable[[Callable, Sequence], list]
 #: Residual of each index of a failed run: a factor e^10 off, finite for the optimiser.
 PENALTY = 10.0
 
@@ -56,7 +60,7 @@ class Evaluator:
         Sum of the runs' wall times in their workers, in s.
     """
 
-    def __init__(self, mapper: Mapper = serial_map,
+    def __init__(self, mapper: RunMapper = serial_map,
                  run: Callable[[ForensicRun], RunIndexes] = run_indexes) -> None:
         self.mapper, self.run = mapper, run
         self._cache: dict[ForensicRun, RunIndexes] = {}

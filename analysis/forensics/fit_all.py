@@ -16,7 +16,7 @@ from scara_cosim.report import Drawer
 from ..settings import FORENSICS_QUICK_T_END as QUICK_T_END
 from .catalogue import ROWS, row_hypotheses
 from .choices import Setting
-from .fit import Evaluator, FitResult, Mapper, fit_hypothesis, serial_map
+from .fit import Evaluator, FitResult, RunMapper, fit_hypothesis, serial_map
 from .hypotheses import Hypothesis
 from .consistency import consistent_friction, friction_table, start_pose_check
 from .record import best_of_row, hypothesis_record, paper_target, row_summary
@@ -97,7 +97,7 @@ def _fit_all(hyps: Sequence[Hypothesis], evaluator: Evaluator, settings: FitSett
 
 
 def run_forensics(rows: Sequence[str] = tuple(ROWS), *, quick: bool = False,
-                  mapper: Mapper = serial_map, concurrency: int = 1,
+                  mapper: RunMapper = serial_map, concurrency: int = 1,
                   speculative: bool = False, fmu: str | None = None,
                   progress: Callable[[str], Callable[[int, int], None] | None] | None = None,
                   settings: FitSettings | None = None, t_end: float | None = None,
@@ -166,7 +166,7 @@ def run_forensics(rows: Sequence[str] = tuple(ROWS), *, quick: bool = False,
 
 
 def _thresholds(fits_by_row: dict[str, list[FitResult]], records: Sequence[dict],
-                mapper: Mapper, quick: bool, t_end: float, friction: str | None,
+                mapper: RunMapper, quick: bool, t_end: float, friction: str | None,
                 bar: Callable[[int, int], None] | None) -> dict:
     """Hypothesis 6 on the rows' printed runs and on their best explanations."""
     exp2 = experiment(2)

@@ -24,7 +24,7 @@ from scara_cosim.analysis.sampled.section import sampled_blocks
 from scara_cosim.analysis.sampled.survey import write_sampled
 from scara_cosim.analysis.settings import analysis_sizes
 from scara_cosim.analysis.linear.surface import analyse_surface, surface_gains
-from scara_cosim.analysis.poles.tasks import Mapper, analyse_loops, in_place
+from scara_cosim.analysis.poles.tasks import TaskMapper, analyse_loops, in_place
 
 __all__ = ["NOT_ANALYSED_FMU", "write_analysis", "analysis_blocks"]
 
@@ -89,7 +89,7 @@ def _fp_table_entry(r: FpRow, limit: StabilityLimit) -> dict:
 def write_analysis(out_dir: str | Path, quick: bool = False,
                    controllers: Sequence = ANALYSED_CONTROLLERS,
                    robustness: Mapping | None = None, *, fmu: str | Path | None = None,
-                   mapper: Mapper | None = None, drawer: Drawer | None = None,
+                   mapper: TaskMapper | None = None, drawer: Drawer | None = None,
                    dts: Sequence[float] = (DEFAULT_DT,), loop: str = "auto") -> dict:
     """Compute the surface, poles, FP sweep and sampled loops; write poles.json,
     sampled.json, PNGs, analysis.md.
@@ -108,7 +108,7 @@ def write_analysis(out_dir: str | Path, quick: bool = False,
         when omitted, ``out_dir/robustness.json`` is read if it exists.
     fmu : str or Path, optional
         The FMU file (:func:`scara_cosim.fmi.build.fmu_path` when omitted).
-    mapper : Mapper, optional
+    mapper : TaskMapper, optional
         Where the loops' tasks run (:mod:`scara_cosim.analysis.poles.tasks`); here, in order, when omitted.
         The results do not depend on it.
     drawer : Drawer, optional

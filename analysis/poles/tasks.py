@@ -15,14 +15,15 @@ from scara_cosim.analysis.linear.linearisation import ControllerPoles, Linearisa
 from scara_cosim.analysis.sampled.loops import SampledResult, analyse_sampled, sampled_fp_limit
 from scara_cosim.analysis.sampled.discrete import Limit
 
-__all__ = ["Mapper", "FailedTask", "in_place", "engine_mapper", "PolesAt", "LimitSearch", "poles_at", "limit_of",
+__all__ = ["TaskMapper", "FailedTask", "in_place", "engine_task_mapper", "PolesAt", "LimitSearch", "poles_at", "limit_of",
            "LoopAnalyses", "analyse_loops", "SampledAt", "SampledLimitSearch", "sampled_at",
            "sampled_limit_of", "SampledAnalyses", "analyse_sampled_loops"]
 
 #: ``mapper(function, items)`` returns ``[function(item, fmu) for item in items]`` in
 #: order, wherever it runs them; ``fmu`` is the FMU's path where each one runs. An item
 #: that raised, or whose worker processes all died, is a :class:`FailedTask` in the list.
-Mapper = Callable[[Callable, Sequence], list]
+#: (The forensics' runs use another contract: :data:`~scara_cosim.analysis.forensics.fit.RunMapper`.)
+TaskMapper = Callable[[Callable, Sequence], list]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -45,7 +46,7 @@ def _attempt(function: Callable, item, fmu: str):
         return FailedTask(f"{type(exc).__name__}" + (f": {text}" if text else ""))
 
 
-def in_place(fmu: str) -> Mapper:
+def in_place(fmu: str) -> TaskMapper:
     """The mapper that runs every item here, in order, on ``fmu``."""
     def mapper(function: Callable, items: Sequence) -> list:
         return [_attempt(function, item, fmu) for item in items]
@@ -105,7 +106,7 @@ class LoopAnalyses:
 
 
 def analyse_loops(specs: Sequence[ControllerSpec], points: Sequence[LinearisationPoint],
-                  fps: Sequence[float], tol: float, mapper: Mapper) -> LoopAnalyses:
+                  fps: Sequence[float], tol: float, mapper: TaskMapper) -> LoopAnalyses:
     """Every loop's nominal poles, sweep over ``fps`` and limit, in two waves of tasks.
 
     The first wave is every (loop, FP) pair, the nominal FP among them (computed once
@@ -186,7 +187,7 @@ class SampledAnalyses:
 
 def analyse_sampled_loops(specs: Sequence[ControllerSpec], points: Sequence[LinearisationPoint],
                           fps: Sequence[float], margin_fps: Sequence[float],
-                          dts: Sequence[float], tol: float, mapper: Mapper) -> SampledAnalyses:
+                          dts: Sequence[float], tol: float, mapper: TaskMapper) -> SampledAnalyses:
     """Every loop's sampled analysis in two waves of tasks, as :func:`analyse_loops`.
 
     The first wave is every (loop, FP) pair of ``fps`` and the nominal FP: the nominal
@@ -228,7 +229,7 @@ def _lost(item, reason: str) -> FailedTask:
     return FailedTask(reason)
 
 
-def engine_mapper(engine: Engine, fmu: str) -> Mapper:
+def engine_task_mapper(engine: Engine, fmu: str) -> TaskMapper:
     """A mapper that runs each item as a task on ``engine``, with the FMU copy of the
     process it lands in (:meth:`~scara_cosim.engine.cluster.Engine.register_fmu`); an item
     whose every worker died is a :class:`FailedTask`."""

@@ -15,7 +15,7 @@ from scara_cosim.analysis.sampled import figures as sampled_figures
 from scara_cosim.analysis.sampled.checks import check_limits
 from scara_cosim.analysis.linear.linearisation import LinearisationPoint
 from scara_cosim.analysis.sampled.section import limit_row, sampled_entry
-from scara_cosim.analysis.poles.tasks import Mapper, analyse_sampled_loops
+from scara_cosim.analysis.poles.tasks import TaskMapper, analyse_sampled_loops
 
 __all__ = ["MARGIN_FP_COUNT", "margin_fps", "write_sampled"]
 
@@ -45,7 +45,7 @@ def write_sampled(out: Path, specs: Sequence[ControllerSpec],
                   points: Sequence[LinearisationPoint], fps: Sequence[float], *, quick: bool,
                   dts: Sequence[float], tol: float, ceiling: float,
                   continuous: Mapping[str, float | None],
-                  searched: Mapping[str, float | None] | None, mapper: Mapper, drawer: Drawer,
+                  searched: Mapping[str, float | None] | None, mapper: TaskMapper, drawer: Drawer,
                   loop: str = "auto") -> tuple[dict, dict[str, Path]]:
     """The sampled loops of ``specs`` at ``dts`` (the first is the run's), their limits
     checked by runs on ``mapper``; sampled.json and the figures in ``out``.

@@ -27,11 +27,11 @@ def forensics_phase(out: Path, engine: Engine, *, rows: Sequence[str] = PAPER_CO
     ``drawer`` draws the figure (here, before returning, when omitted). Returns the
     forensics.json content and the files written (name to path).
     """
-    from scara_cosim.analysis.forensics import (engine_concurrency, engine_mapper, run_forensics,
+    from scara_cosim.analysis.forensics import (engine_concurrency, engine_run_mapper, run_forensics,
                                     write_forensics_outputs)
 
     fmu = str(resolve_fmu(fmu))
-    data = run_forensics(rows, quick=quick, mapper=engine_mapper(engine, fmu, loop),
+    data = run_forensics(rows, quick=quick, mapper=engine_run_mapper(engine, fmu, loop),
                          concurrency=engine_concurrency(engine), fmu=fmu,
                          progress=(lambda label: progress(f"forensics {label}", "parts"))
                          if progress else None)

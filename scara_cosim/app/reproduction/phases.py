@@ -10,7 +10,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from scara_cosim.analysis.forensics import ROWS
-from scara_cosim.analysis import engine_mapper, write_analysis
+from scara_cosim.analysis import engine_task_mapper, write_analysis
 from scara_cosim.engine import Engine
 from scara_cosim.fmi import resolve_fmu
 from scara_cosim.report import Drawer, plot_fp_search
@@ -150,7 +150,7 @@ def _run_analysis(rep: StudyResults, engine: Engine, fmu: str, bar: ProgressFact
     tick = bar("analysis", "parts")
     data = write_analysis(rep.out, quick=rep.quick, controllers=rep.specs,
                           robustness=rep.searches, fmu=fmu,
-                          mapper=engine_mapper(engine, fmu), drawer=drawer, loop=rep.loop)
+                          mapper=engine_task_mapper(engine, fmu), drawer=drawer, loop=rep.loop)
     if tick is not None:
         tick(1, 1)
     return data, {f"analysis_{k}": Path(v) for k, v in data.get("files", {}).items()}
