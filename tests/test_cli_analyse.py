@@ -66,10 +66,10 @@ def test_analyse_dt_names_a_bad_sample_time(tmp_path, capsys, value, message):
 
 
 @pytest.mark.parametrize("dts", [(), (0.001, -1.0), (float("inf"),)])
-def test_write_analysis_names_bad_sample_times_before_any_work(tmp_path, dts):
-    from scara_cosim.analysis import write_analysis
+def test_run_analysis_names_bad_sample_times_before_any_work(tmp_path, dts):
+    from scara_cosim.analysis import run_analysis
 
     with pytest.raises(ValueError, match=r"sample times \[.*\] must be one or more finite "
                                          r"values > 0"):
-        write_analysis(tmp_path / "out", quick=True, controllers=("pd",), dts=dts)
+        run_analysis(tmp_path / "out", quick=True, controllers=("pd",), dts=dts)
     assert not (tmp_path / "out").exists()

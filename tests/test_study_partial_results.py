@@ -73,3 +73,17 @@ def test_a_search_that_did_not_end_gives_the_analysis_no_time_domain_limit():
     found = time_domain_limits({"pd": {"fp_tolerated": 143.4, "status": "ok"}, "x.fmu": lost,
                                 "smcd": {"fp_tolerated": None}})
     assert found == {"pd": 143.4, "smcd": None}
+
+
+def test_the_fp_limits_are_read_from_the_robustness_json_beside_the_analysis(tmp_path):
+    """analyse without --robustness reads the folder's robustness.json, as the robustness
+    command writes it; results given by the caller win over the file."""
+    from scara_cosim.analysis.poles.survey import read_fp_limits
+
+    assert read_fp_limits(tmp_path) is None  # no file, no results
+    lost = {"controller": "x.fmu", "status": "error", "reason": "the worker process died"}
+    (tmp_path / "robustness.json").write_text(json.dumps(
+        {"pd": {"fp_tolerated": 143.4, "status": "ok"}, "x.fmu": lost,
+         "smcd": {"fp_tolerated": None, "status": "ok"}}))
+    assert read_fp_limits(tmp_path) == {"pd": 143.4, "smcd": None}
+    assert read_fp_limits(tmp_path, {"id": {"fp_tolerated": 2.5}}) == {"id": 2.5}

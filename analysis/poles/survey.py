@@ -1,7 +1,8 @@
-"""Run the whole pole analysis and write poles.json, the figures and a Markdown section."""
+"""The whole analysis: the pole analysis run, then poles.json, its figures, the sampled analysis and analysis.md written."""
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 from collections.abc import Mapping, Sequence
@@ -21,24 +22,31 @@ from scara_cosim.analysis.linear.fp_stability import FpRow, StabilityLimit, fp_t
 from scara_cosim.analysis.linear.linearisation import ANALYSED_CONTROLLERS, ControllerPoles, linearisation_points
 from scara_cosim.analysis.numbers import as_pair, format_pole, format_roots
 from scara_cosim.analysis.sampled.section import sampled_blocks
-from scara_cosim.analysis.sampled.survey import write_sampled
+from scara_cosim.analysis.sampled.survey import run_sampled_analysis, write_sampled_files
 from scara_cosim.analysis.settings import analysis_sizes
 from scara_cosim.analysis.linear.surface import analyse_surface, surface_gains
-from scara_cosim.analysis.poles.tasks import TaskMapper, analyse_loops, in_place
+from scara_cosim.analysis.poles.tasks import LoopAnalyses, TaskMapper, analyse_loops, in_place
 
-__all__ = ["NOT_ANALYSED_FMU", "write_analysis", "analysis_blocks"]
+__all__ = ["NOT_ANALYSED_FMU", "run_analysis", "read_fp_limits", "PoleAnalysis",
+           "run_pole_analysis", "write_pole_files", "write_analysis_markdown", "analysis_blocks"]
 
 
-def _load_robustness(out_dir: Path, robustness) -> Mapping | None:
-    if robustness is not None:
-        return robustness
-    path = out_dir / "robustness.json"
-    if not path.exists():
-        return None
-    data = json.loads(path.read_text(encoding="utf-8"))
-    # Accept either {name: result} or {"results": {name: result}}.
-    data = data.get("results", data) if isinstance(data, dict) else None
-    return {k: v for k, v in (data or {}).items() if isinstance(v, dict)} or None
+def read_fp_limits(out_dir: Path, robustness: Mapping | None = None
+                   ) -> dict[str, float | None] | None:
+    """The time-domain FP limits the FP table shows: of ``robustness`` (FP search results
+    or their dicts, by controller) when given, else of ``out_dir/robustness.json`` (its
+    entries by controller, as the robustness command and reproduce write it) when that
+    exists; None without either
+    (:func:`~scara_cosim.analysis.linear.fp_stability.time_domain_limits`).
+    """
+    if robustness is None:
+        path = out_dir / "robustness.json"
+        if not path.exists():
+            return None
+        data = json.loads(path.read_text(encoding="utf-8"))
+        robustness = ({k: v for k, v in data.items() if isinstance(v, dict)}
+                      if isinstance(data, dict) else None)
+    return time_domain_limits(robustness)
 
 
 def _plot(out: Path, nominal: Mapping, sweeps: Mapping, limits: Mapping,
@@ -86,13 +94,13 @@ def _fp_table_entry(r: FpRow, limit: StabilityLimit) -> dict:
             "time_domain_searched": r.time_domain_searched}
 
 
-def write_analysis(out_dir: str | Path, quick: bool = False,
-                   controllers: Sequence = ANALYSED_CONTROLLERS,
-                   robustness: Mapping | None = None, *, fmu: str | Path | None = None,
-                   mapper: TaskMapper | None = None, drawer: Drawer | None = None,
-                   dts: Sequence[float] = (DEFAULT_DT,), loop: str = "auto") -> dict:
-    """Compute the surface, poles, FP sweep and sampled loops; write poles.json,
-    sampled.json, PNGs, analysis.md.
+def run_analysis(out_dir: str | Path, quick: bool = False,
+                 controllers: Sequence = ANALYSED_CONTROLLERS,
+                 robustness: Mapping | None = None, *, fmu: str | Path | None = None,
+                 mapper: TaskMapper | None = None, drawer: Drawer | None = None,
+                 dts: Sequence[float] = (DEFAULT_DT,), loop: str = "auto") -> dict:
+    """Run the pole analysis (surface, poles, FP sweep) and the sampled analysis, and write
+    their files: poles.json, sampled.json, the PNGs and analysis.md.
 
     Parameters
     ----------
@@ -105,7 +113,7 @@ def write_analysis(out_dir: str | Path, quick: bool = False,
         Registry names (the paper's gains) or specs of variants; results by name or key.
     robustness : mapping, optional
         Time-domain FP search results by controller (``FpSearchResult`` or its dict);
-        when omitted, ``out_dir/robustness.json`` is read if it exists.
+        when omitted, ``out_dir/robustness.json`` is read if it exists (:func:`read_fp_limits`).
     fmu : str or Path, optional
         The FMU file (:func:`scara_cosim.fmi.build.fmu_path` when omitted).
     mapper : TaskMapper, optional
@@ -129,8 +137,48 @@ def write_analysis(out_dir: str | Path, quick: bool = False,
     dts = _sample_times(dts)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    size = dict(analysis_sizes(quick))
     fmu = str(resolve_fmu(fmu))
+    mapper = mapper or in_place(fmu)
+    drawer = drawer or Drawer(background=False)
+    searched = read_fp_limits(out, robustness)
+    poles = run_pole_analysis(controllers, quick, searched, mapper)
+    data, files = write_pole_files(out, poles, drawer)  # kept should the sampled part fail
+    continuous = {k: lim.fp_limit for k, lim in poles.loops.limits.items()}
+    sampled = run_sampled_analysis(
+        poles.specs, poles.points, poles.fps, quick=quick, dts=dts, tol=poles.settings["tol"],
+        ceiling=poles.ceiling, continuous=continuous, searched=searched, mapper=mapper,
+        loop=loop)
+    data["sampled"] = sampled.data
+    files.update(write_sampled_files(out, sampled, drawer))
+    files["markdown"] = write_analysis_markdown(out, data)
+    data["files"] = {k: str(v) for k, v in files.items()}
+    return data
+
+
+@dataclasses.dataclass(frozen=True)
+class PoleAnalysis:
+    """What the pole analysis found, before any file is written.
+
+    ``specs`` are the loops analysed (a controller FMU left out, a failed loop dropped),
+    ``not_analysed`` why each FMU was left out, ``settings`` the sizes used.
+    """
+
+    points: Sequence
+    fps: np.ndarray
+    ceiling: float
+    settings: dict
+    specs: tuple
+    not_analysed: dict
+    loops: LoopAnalyses
+    table: list
+
+
+def run_pole_analysis(controllers: Sequence, quick: bool,
+                      searched: Mapping[str, float | None] | None,
+                      mapper: TaskMapper) -> PoleAnalysis:
+    """Every loop's frozen-time poles on the flower, its poles against FP and its linear
+    FP limit, on ``mapper``; ``searched`` are the time-domain limits the table adds."""
+    size = dict(analysis_sizes(quick))
     points = linearisation_points(size["n_points"])
     specs = [as_spec(c) for c in controllers]
     # python-control needs the law as Python; a controller FMU keeps its states inside
@@ -138,31 +186,31 @@ def write_analysis(out_dir: str | Path, quick: bool = False,
     specs = [s for s in specs if s.key not in not_analysed]
     ceiling = fp_ceiling()
     fps = np.linspace(1.0, ceiling - 0.01, size["n_fp"])
-    mapper = mapper or in_place(fmu)
     loops = analyse_loops(specs, points, fps, size["tol"], mapper)
     specs = [s for s in specs if s.key not in loops.failed]  # the others go on
-    limits = loops.limits
-    td = time_domain_limits(_load_robustness(out, robustness))
-    table = fp_table(limits, td, {s.key: PAPER_FP_TOLERATED.get(s.controller) if s.paper
-                                  else None for s in specs})
+    table = fp_table(loops.limits, searched, {s.key: PAPER_FP_TOLERATED.get(s.controller)
+                                              if s.paper else None for s in specs})
+    return PoleAnalysis(points, fps, ceiling, {"quick": bool(quick), **size}, tuple(specs),
+                        not_analysed, loops, table)
 
-    drawer = drawer or Drawer(background=False)
-    files = _plot(out, loops.nominal, loops.sweeps, limits, drawer)
-    data = _poles_content(points, ceiling, loops, table, not_analysed,
-                          {"quick": bool(quick), **size})
+
+def write_pole_files(out: Path, poles: PoleAnalysis,
+                     drawer: Drawer) -> tuple[dict, dict[str, Path]]:
+    """poles.json and the pole figures in ``out``; poles.json's content and the files."""
+    files = _plot(out, poles.loops.nominal, poles.loops.sweeps, poles.loops.limits, drawer)
+    data = _poles_content(poles.points, poles.ceiling, poles.loops, poles.table,
+                          poles.not_analysed, poles.settings)
     files["poles"] = write_json(out / "poles.json", data)
-    data["sampled"], sampled_files = write_sampled(
-        out, specs, points, fps, quick=quick, dts=dts, tol=size["tol"],
-        ceiling=ceiling, continuous={k: lim.fp_limit for k, lim in limits.items()},
-        searched=td, mapper=mapper, drawer=drawer, loop=loop)
-    files.update(sampled_files)
-    files["markdown"] = out / "analysis.md"
-    files["markdown"].write_text(to_markdown(analysis_blocks(data)
-                                             + sampled_blocks(data["sampled"], None,
-                                                              data["nominal"])),
-                                 encoding="utf-8")
-    data["files"] = {k: str(v) for k, v in files.items()}
-    return data
+    return data, files
+
+
+def write_analysis_markdown(out: Path, data: Mapping) -> Path:
+    """analysis.md: the pole and the sampled sections (no figures) of ``data``."""
+    path = out / "analysis.md"
+    path.write_text(to_markdown(analysis_blocks(data)
+                                + sampled_blocks(data["sampled"], None, data["nominal"])),
+                    encoding="utf-8")
+    return path
 
 
 def _poles_content(points, ceiling: float, loops, table, not_analysed: Mapping,

@@ -1,7 +1,8 @@
-"""Run the sampled-data analysis and its checks by co-simulation; write sampled.json and its figures."""
+"""The sampled-data analysis and its checks by co-simulation, then sampled.json and its figures written apart."""
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
@@ -15,9 +16,10 @@ from scara_cosim.analysis.sampled import figures as sampled_figures
 from scara_cosim.analysis.sampled.checks import check_limits
 from scara_cosim.analysis.linear.linearisation import LinearisationPoint
 from scara_cosim.analysis.sampled.section import limit_row, sampled_entry
-from scara_cosim.analysis.poles.tasks import TaskMapper, analyse_sampled_loops
+from scara_cosim.analysis.poles.tasks import SampledAnalyses, TaskMapper, analyse_sampled_loops
 
-__all__ = ["MARGIN_FP_COUNT", "margin_fps", "write_sampled"]
+__all__ = ["MARGIN_FP_COUNT", "margin_fps", "SampledSurvey", "run_sampled_analysis",
+           "write_sampled_files"]
 
 #: FP values (of the FP sweep's grid, its ends included) at which the margins are
 #: computed, full and quick: each costs about 30 ms a point and loop.
@@ -41,17 +43,28 @@ def _figures(out: Path, analyses, run_dt: float, drawer: Drawer) -> dict[str, Pa
     return files
 
 
-def write_sampled(out: Path, specs: Sequence[ControllerSpec],
-                  points: Sequence[LinearisationPoint], fps: Sequence[float], *, quick: bool,
-                  dts: Sequence[float], tol: float, ceiling: float,
-                  continuous: Mapping[str, float | None],
-                  searched: Mapping[str, float | None] | None, mapper: TaskMapper, drawer: Drawer,
-                  loop: str = "auto") -> tuple[dict, dict[str, Path]]:
+@dataclasses.dataclass(frozen=True)
+class SampledSurvey:
+    """What the sampled analysis found: sampled.json's content and the analyses its
+    figures draw (``drawn``: some loop is left to draw)."""
+
+    data: dict
+    analyses: SampledAnalyses
+    run_dt: float
+    drawn: bool
+
+
+def run_sampled_analysis(specs: Sequence[ControllerSpec],
+                         points: Sequence[LinearisationPoint], fps: Sequence[float], *,
+                         quick: bool, dts: Sequence[float], tol: float, ceiling: float,
+                         continuous: Mapping[str, float | None],
+                         searched: Mapping[str, float | None] | None, mapper: TaskMapper,
+                         loop: str = "auto") -> SampledSurvey:
     """The sampled loops of ``specs`` at ``dts`` (the first is the run's), their limits
-    checked by runs on ``mapper``; sampled.json and the figures in ``out``.
+    checked by runs on ``mapper``; nothing is written.
 
     ``continuous`` maps keys to the continuous loop's FP limit and ``searched`` to the FP
-    search's tolerated FP, for the table. Returns sampled.json's content and the files.
+    search's tolerated FP, for the table.
     """
     analyses = analyse_sampled_loops(specs, points, fps,
                                      margin_fps(fps, MARGIN_FP_COUNT[bool(quick)]), dts, tol,
@@ -66,6 +79,11 @@ def write_sampled(out: Path, specs: Sequence[ControllerSpec],
     data = sampled_entry(analyses, checks, dts, rows, ceiling)
     data["failed"] = {**analyses.failed, **checks.failed}
     data["settings"].update({"quick": bool(quick), "n_margin_fp": MARGIN_FP_COUNT[bool(quick)]})
-    files = _figures(out, analyses, dts[0], drawer) if specs else {}
-    files["sampled"] = write_json(out / "sampled.json", data)
-    return data, files
+    return SampledSurvey(data, analyses, dts[0], bool(specs))
+
+
+def write_sampled_files(out: Path, survey: SampledSurvey, drawer: Drawer) -> dict[str, Path]:
+    """sampled.json and, when some loop is left to draw, its figures, in ``out``."""
+    files = _figures(out, survey.analyses, survey.run_dt, drawer) if survey.drawn else {}
+    files["sampled"] = write_json(out / "sampled.json", survey.data)
+    return files

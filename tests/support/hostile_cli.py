@@ -202,7 +202,7 @@ def guarded():
     import scara_cosim.tune as tune
 
     patches = [(study, "run_experiment", _reach), (study, "search_all", _reach),
-               (analysis, "write_analysis", _reach), (_orchestration(), "run_reproduction", _reach),
+               (analysis, "run_analysis", _reach), (_orchestration(), "run_reproduction", _reach),
                (sweep, "run_sweep", _reach), (tune, "run_tuning", _reach),
                (export_fmu, "export_controller", _reach), (ssp_archive, "export_ssp", _reach),
                (engine.Engine, "for_batch", staticmethod(_reach)),

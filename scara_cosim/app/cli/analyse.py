@@ -45,7 +45,7 @@ def register(sub) -> None:
 
 def handle(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
     """Run the analysis on the engine; print the files written and what was left out."""
-    from scara_cosim.analysis import engine_task_mapper, write_analysis
+    from scara_cosim.analysis import engine_task_mapper, run_analysis
     from scara_cosim.engine import Engine
 
     t_check = experiment(1, args.quick).t_end  # the check runs' length (docs/cli.md)
@@ -58,7 +58,7 @@ def handle(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
     if folder is None:
         return 0
     with Engine.for_batch(args.workers, args.scheduler) as engine:
-        data = write_analysis(out, quick=args.quick, controllers=specs, robustness=rob,
+        data = run_analysis(out, quick=args.quick, controllers=specs, robustness=rob,
                               fmu=args.fmu, mapper=engine_task_mapper(engine, args.fmu),
                               dts=args.dt)
     finish_phase(folder, [out / name for name in data["files"].values()])

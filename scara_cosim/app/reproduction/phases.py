@@ -10,7 +10,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from scara_cosim.analysis.forensics import ROWS
-from scara_cosim.analysis import engine_task_mapper, write_analysis
+from scara_cosim.analysis import engine_task_mapper, run_analysis
 from scara_cosim.engine import Engine
 from scara_cosim.fmi import resolve_fmu
 from scara_cosim.report import Drawer, plot_fp_search
@@ -148,7 +148,7 @@ def _run_analysis(rep: StudyResults, engine: Engine, fmu: str, bar: ProgressFact
     """The linear analysis, its loops as tasks on the engine: poles.json, analysis.md and
     its figures."""
     tick = bar("analysis", "parts")
-    data = write_analysis(rep.out, quick=rep.quick, controllers=rep.specs,
+    data = run_analysis(rep.out, quick=rep.quick, controllers=rep.specs,
                           robustness=rep.searches, fmu=fmu,
                           mapper=engine_task_mapper(engine, fmu), drawer=drawer, loop=rep.loop)
     if tick is not None:

@@ -38,7 +38,7 @@ class StudyResults:
     uncertainty : UncertaintyStudy or None
         The uncertainty sweep (None when none of its controllers ran).
     analysis : dict
-        What :func:`scara_cosim.analysis.poles.survey.write_analysis` returned (poles.json content).
+        What :func:`scara_cosim.analysis.poles.survey.run_analysis` returned (poles.json content).
     forensics : dict
         The forensics.json content (:func:`scara_cosim.analysis.forensics.fit_all.run_forensics`).
     tuned : dict or None
