@@ -12,7 +12,7 @@ from scara_cosim.app.cli import main
 from scara_cosim.control import make_controller, pd_law
 from scara_cosim.engine import Engine
 from scara_cosim.model import CONTROLLER_INPUT_NAMES, CONTROLLER_OUTPUT_NAMES
-from scara_cosim.sim import FmuController, build_controller, simulate
+from scara_cosim.sim import FmuController, controller_for_run, simulate
 from scara_cosim.study import (ToleranceCriterion, experiment, located_controller, run_experiment,
                                search_all, ship_controller_fmus)
 from scara_cosim.sweep import MeasuredController, parse_spec, read_runs, run_sweep
@@ -211,7 +211,7 @@ def test_a_description_off_the_interface_is_refused_before_any_run(controller_fm
     fmu = edited_description(controller_fmus("feedthrough"), tmp_path, edit)
     expected = f"controller FMU {fmu.resolve()}: {reason} {INTERFACE}"
     with pytest.raises(ValueError) as raised:
-        build_controller(str(fmu))
+        controller_for_run(str(fmu))
     assert str(raised.value) == expected
     for argv in (["run", "--controller", str(fmu)],
                  ["experiment", "1", "--controllers", f"pd,{fmu}", "--out", str(tmp_path)]):
@@ -225,7 +225,7 @@ def test_a_gain_it_does_not_have_and_a_direct_coupling_it_cannot_give_are_refuse
         controller_fmus):
     fmu = controller_fmus("feedthrough")
     with pytest.raises(ValueError) as raised:
-        build_controller(str(fmu), {"kp": 3.0})
+        controller_for_run(str(fmu), {"kp": 3.0})
     assert str(raised.value) == (
         f"controller FMU {fmu}: no real parameter 'kp'; its parameters are "
         "['fail_at', 'kp1', 'kp2', 'kv1', 'kv2', 'nan_at']")
@@ -234,6 +234,33 @@ def test_a_gain_it_does_not_have_and_a_direct_coupling_it_cannot_give_are_refuse
     assert str(raised.value) == (
         f"coupling='direct': controller FMU {str(controller_fmus('delayed'))!r} has no direct "
         "feedthrough (one-step delay); its torques lag a step")
+
+
+def test_a_replaced_spec_checks_its_gains_without_opening_the_fmu_again(controller_fmus,
+                                                                        monkeypatch):
+    """A frozen spec reads its FMU once, where it is made; dataclasses.replace and
+    with_gains check new gains against that description (counted: the opens)."""
+    import dataclasses
+
+    import scara_cosim.sim.fmu_controller as fmu_controller
+    from scara_cosim.study import ControllerSpec
+
+    fmu = str(controller_fmus("feedthrough"))
+    opens = []
+    read = fmu_controller.describe_controller_fmu
+    monkeypatch.setattr(fmu_controller, "describe_controller_fmu",
+                        lambda path: opens.append(path) or read(path))
+    spec = ControllerSpec("mine", fmu)
+    assert len(opens) == 1 and spec.label.startswith(f"{spec.description.model_name}, ")
+    faster = dataclasses.replace(spec, gains=(("kp1", 60.0),))
+    slower = faster.with_gains(kp2=20.0)
+    assert len(opens) == 1
+    assert (faster.label, slower.gains) == (spec.label, (("kp1", 60.0), ("kp2", 20.0)))
+    with pytest.raises(ValueError, match="no real parameter 'kp'"):
+        dataclasses.replace(spec, gains=(("kp", 3.0),))  # still checked, still not opened
+    assert len(opens) == 1
+    assert slower.build().parameter_values() == {"kp1": 60.0, "kp2": 20.0}  # a run opens it
+    assert len(opens) == 2
 
 
 @pytest.mark.parametrize("variant, fmi_version", [("feedthrough", 2), ("feedthrough", 3),

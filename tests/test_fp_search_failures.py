@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from scara_cosim.sim import FmuController, build_controller, simulate
+from scara_cosim.sim import FmuController, controller_for_run, simulate
 from scara_cosim.study import experiment, search_fp
 from support.counting_fmu import COUNT_FILE_VARIABLE, counting_fmu, read_counts
 
@@ -33,7 +33,7 @@ def _robustness(tmp_path, *flags, env=None):
 def _judged_as_experiment_1_runs_it(controller, gains=None):
     """What the run itself says (status, t_fail, reason): the independent truth."""
     law = (FmuController(controller, gains) if str(controller).endswith(".fmu")
-           else build_controller(controller, gains or {}))
+           else controller_for_run(controller, gains or {}))
     res = simulate(law, 1.0)
     return res.status, res.t_fail, res.reason
 

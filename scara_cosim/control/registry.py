@@ -39,8 +39,8 @@ def is_import_path(name: object) -> bool:
 def is_fmu_path(name: object) -> bool:
     """Whether ``name`` names a controller FMU: a path ending in ``.fmu`` (any case).
 
-    Such a controller is built by :func:`scara_cosim.sim.build_controller` (this layer
-    knows no FMI); the study, the sweeps and the command line take it wherever they take
+    Such a controller is a :class:`scara_cosim.sim.FmuController` (this layer knows no
+    FMI); the study, the sweeps and the command line take it wherever they take
     a registry name.
     """
     return isinstance(name, str) and name.lower().endswith(".fmu")
@@ -106,7 +106,7 @@ def resolve_controller(name: str) -> type[Controller]:
     """
     if is_fmu_path(name):
         raise ControllerError(f"controller {name!r} is a controller FMU: "
-                              "scara_cosim.sim.build_controller builds it, not this resolver "
+                              "scara_cosim.sim.FmuController runs it, not this resolver "
                               "of Python controllers")
     if not is_import_path(name):
         try:

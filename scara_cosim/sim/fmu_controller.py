@@ -1,4 +1,4 @@
-"""A controller FMU in the place of a Python controller, and the one builder of any controller a study names."""
+"""A controller FMU in the place of a Python controller, and the controller object a run makes of any name a study takes."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ from scara_cosim.control import Controller, ControllerError, FmuLaw, is_fmu_path
 from scara_cosim.fmi import (ControllerDescription, ControllerFmuError, ControllerInstance,
                              describe_controller_fmu)
 
-__all__ = ["FmuController", "build_controller"]
+__all__ = ["FmuController", "controller_for_run", "checked_controller_fmu"]
 
 
 class FmuController(Controller):
@@ -72,9 +72,14 @@ class FmuController(Controller):
         return f"FmuController({self.path!r}, {self._gains!r})"
 
 
-def build_controller(name: str, gains: Mapping[str, object] | None = None,
-                     located: str | None = None) -> Controller:
-    """The controller a study names: a registry name, an import path, or a controller FMU.
+def controller_for_run(name: str, gains: Mapping[str, object] | None = None,
+                       located: str | None = None) -> Controller:
+    """The controller object one run uses, of any name a study takes: a registry name, an
+    import path, or a controller FMU.
+
+    The step each run's set-up takes (a worker's task, ``run``, a spec's ``build``), not
+    the builder a user calls: a law is :func:`~scara_cosim.control.registry.make_controller`'s
+    (``make_controller(name, **gains)``), a controller FMU an :class:`FmuController`.
 
     Parameters
     ----------
@@ -99,3 +104,23 @@ def build_controller(name: str, gains: Mapping[str, object] | None = None,
         return FmuController(name if located is None else located, gains, name=name)
     except ControllerFmuError as exc:
         raise ControllerError(str(exc)) from exc
+
+
+def checked_controller_fmu(path: str, gains: Mapping[str, object],
+                           description: ControllerDescription | None = None
+                           ) -> ControllerDescription:
+    """The model description of the controller FMU ``path`` (read unless ``description``
+    is given) with ``gains`` checked against its parameters: what a controller FMU's
+    :class:`FmuController` would check, without making one.
+
+    Raises
+    ------
+    ControllerError
+        As :func:`controller_for_run` does for a controller FMU.
+    """
+    try:
+        found = describe_controller_fmu(path) if description is None else description
+        found.checked_gains(gains)
+    except ControllerFmuError as exc:
+        raise ControllerError(str(exc)) from exc
+    return found

@@ -12,7 +12,7 @@ from scara_cosim.control import CONTROLLERS, Controller, is_fmu_path, is_import_
 from scara_cosim.engine import Engine, engine_for
 from scara_cosim.fmi import Plant, resolve_fmu
 from scara_cosim.sim import (DEFAULT_DIVERGENCE_BOUND, DEFAULT_DT, RunResult, SignalLog,
-                             build_controller, simulate)
+                             controller_for_run, simulate)
 
 from .paper import PAPER_FP_TOLERATED
 from .specs import as_spec
@@ -160,7 +160,7 @@ def run_task(task: ExperimentRun, plant: Plant | None = None,
     own = plant is None
     plant = Plant(task.fmu) if own else plant
     try:
-        law = build_controller(task.controller, task.gains, located)
+        law = controller_for_run(task.controller, task.gains, located)
         result = simulate(law if saturate is None else saturate(law), task.t_end,
                           task.dt, fp=task.fp, t_perturb=task.t_perturb, q0=task.q0,
                           divergence_bound=task.divergence_bound, plant=plant,

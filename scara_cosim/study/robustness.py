@@ -14,7 +14,7 @@ from scara_cosim.engine import Engine, TaskFailed, engine_for
 from scara_cosim.fmi import Plant
 from scara_cosim.model import (PlantParameters, fp_ceiling, fp_ceiling_at, inertia_determinant,
                                nominal_parameters)
-from scara_cosim.sim import DEFAULT_DT, Master, RunResult, build_controller
+from scara_cosim.sim import DEFAULT_DT, Master, RunResult, controller_for_run
 
 from .experiments import (EXPERIMENTS, TOLERATED_ERROR, located_controller,
                           ship_controller_fmus, task_fmu)
@@ -287,7 +287,7 @@ def search_fp(controller: str, *, criterion: ToleranceCriterion | None = None,
     ----------
     controller : str
         Registry name, import path ``package.module:ClassName`` or controller FMU
-        (built by :func:`scara_cosim.sim.build_controller`).
+        (built by :func:`scara_cosim.sim.controller_for_run`).
     criterion : ToleranceCriterion, optional
         Default: docs/experiments.md (error norm below
         :data:`~scara_cosim.study.experiments.TOLERATED_ERROR` after the perturbation).
@@ -320,7 +320,7 @@ def search_fp(controller: str, *, criterion: ToleranceCriterion | None = None,
         raise ValueError(f"tol={tol!r} must be > 0")
     criterion = ToleranceCriterion() if criterion is None else criterion
     wall = time.perf_counter()
-    law = build_controller(controller, gains, located)
+    law = controller_for_run(controller, gains, located)
     master = Master(law if saturate is None else saturate(law), t_end, dt,
                     plant=Plant(fmu), loop=loop)
     try:

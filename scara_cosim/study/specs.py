@@ -9,7 +9,8 @@ from pathlib import Path
 
 from scara_cosim.control import (CONTROLLERS, controller_label, design_surface, is_fmu_path,
                                  is_import_path, make_controller)
-from scara_cosim.sim import build_controller
+from scara_cosim.fmi import ControllerDescription
+from scara_cosim.sim import checked_controller_fmu, controller_for_run
 
 from .paper import PAPER_CONTROLLERS, PAPER_LABELS
 
@@ -38,6 +39,9 @@ class ControllerSpec:
     paper : bool
         True when this is one of the paper's controllers with the paper's values (it then
         has a row of the paper's to compare with).
+    description : ControllerDescription or None
+        A controller FMU's model description, read where the spec is made (not compared);
+        None for a law.
     """
 
     key: str
@@ -45,20 +49,29 @@ class ControllerSpec:
     gains: tuple = ()
     label: str = ""
     paper: bool = False
+    #: A controller FMU's model description: read once, where the spec is first made, then
+    #: carried by ``dataclasses.replace`` and :meth:`with_gains`, so that a changed spec
+    #: checks its gains against it without opening the FMU again. None for a law.
+    description: ControllerDescription | None = dataclasses.field(default=None, repr=False,
+                                                                  compare=False)
 
     def __post_init__(self) -> None:
         # A name that does not resolve, or bad gains, fail here, early, in the parent.
-        built = self.build()
+        if is_fmu_path(self.controller):
+            found = checked_controller_fmu(self.controller, dict(self.gains), self.description)
+            object.__setattr__(self, "description", found)
+        else:
+            self.build()  # a law is built to check it; no FMU is opened
         if not self.label:
-            label = (f"{built.label}, controller FMU {Path(self.controller).name}"
-                     f"{NOT_THE_PAPERS}" if is_fmu_path(self.controller)
-                     else controller_label(self.controller))
+            label = (f"{self.description.model_name}, controller FMU "
+                     f"{Path(self.controller).name}{NOT_THE_PAPERS}"
+                     if is_fmu_path(self.controller) else controller_label(self.controller))
             object.__setattr__(self, "label", label)
 
     def build(self, located: str | None = None):
         """A fresh controller object; ``located`` is where this process has the
         controller FMU the spec names (a worker's copy), if it names one."""
-        return build_controller(self.controller, dict(self.gains), located)
+        return controller_for_run(self.controller, dict(self.gains), located)
 
     def with_gains(self, **changes) -> ControllerSpec:
         """This spec with some gains replaced (no longer the paper's when any is given)."""

@@ -8,7 +8,7 @@ import numpy as np
 
 from ..engine import WorkerContext
 from ..fmi import PlantError
-from ..sim import build_controller, simulate
+from ..sim import controller_for_run, simulate
 from ..study import located_controller
 from .measurement import MeasuredController
 from .plan import RESULT_COLUMNS, SweepRun, gain_columns
@@ -90,7 +90,7 @@ def law(context: WorkerContext, spec, gains: tuple, located: str | None = None):
     if found is None:
         # not spec.with_gains(): a new spec checks itself on the path it was given, which a
         # worker on another machine does not have; the client checked these gains already
-        found = build_controller(spec.controller, {**dict(spec.gains), **dict(gains)}, located)
+        found = controller_for_run(spec.controller, {**dict(spec.gains), **dict(gains)}, located)
         context.cache[key] = found
     return found
 

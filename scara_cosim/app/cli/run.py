@@ -78,7 +78,7 @@ def _plant_values(parser, args) -> tuple[float, float, dict]:
 def handle(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
     """Check the arguments, run, print the one line of the result, write its files."""
     from scara_cosim.fmi import Plant
-    from scara_cosim.sim import build_controller, simulate
+    from scara_cosim.sim import controller_for_run, simulate
 
     if args.t_end < args.dt:
         parser.error(f"--t-end {args.t_end!r} must be >= --dt {args.dt!r}")
@@ -91,7 +91,7 @@ def handle(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
     writable_file(parser, "--json", args.json)
     writable_file(parser, "--csv", args.csv)
     try:
-        controller = build_controller(args.controller, dict(args.gain))
+        controller = controller_for_run(args.controller, dict(args.gain))
     except ValueError as exc:
         parser.error(str(exc))
     refuse_uncompiled(parser, args.loop, [(args.controller, controller)])
