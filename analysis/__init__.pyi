@@ -9,11 +9,11 @@ from .linear.linearisation import (ControllerPoles as ControllerPoles,
                                    linearisation_points as linearisation_points)
 from .linear.surface import (SurfaceAnalysis as SurfaceAnalysis,
                              analyse_surface as analyse_surface, surface_gains as surface_gains)
-from .poles.survey import analysis_blocks as analysis_blocks, write_analysis as write_analysis
+from .poles.survey import analysis_blocks as analysis_blocks, run_analysis as run_analysis
 from .sampled.loops import analyse_sampled as analyse_sampled
-from .sampled.survey import write_sampled as write_sampled
+from .sampled.survey import run_sampled_analysis as run_sampled_analysis
 
 __all__ = ["ControllerPoles", "SurfaceAnalysis", "analyse_sampled", "analyse_surface",
            "analysis_blocks", "controller_poles", "forensics", "fp_table", "linear",
            "linear_stability_limit", "linearisation_points", "poles", "sampled", "surface_gains",
-           "sweep_fp", "time_domain_limits", "write_analysis", "write_sampled"]
+           "sweep_fp", "time_domain_limits", "run_analysis", "run_sampled_analysis"]

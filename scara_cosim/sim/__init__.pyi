@@ -2,7 +2,7 @@
 
 from .continuous import (ContinuousResult as ContinuousResult,
                          simulate_continuous as simulate_continuous)
-from .fmu_controller import FmuController as FmuController, build_controller as build_controller
+from .fmu_controller import FmuController as FmuController
 from .master import (COUPLINGS as COUPLINGS, DEFAULT_DIVERGENCE_BOUND as DEFAULT_DIVERGENCE_BOUND,
                      DEFAULT_DT as DEFAULT_DT, LOOPS as LOOPS, Master as Master,
                      simulate as simulate)
@@ -12,4 +12,4 @@ from .signal_log import SignalLog as SignalLog
 
 __all__ = ["COUPLINGS", "DEFAULT_DIVERGENCE_BOUND", "DEFAULT_DT", "LOOPS", "ContinuousResult",
            "FmuController", "Master", "RunResult", "SignalLog", "Snapshot", "TrackingMetrics",
-           "build_controller", "simulate", "simulate_continuous", "tracking_metrics"]
+           "simulate", "simulate_continuous", "tracking_metrics"]

@@ -14,7 +14,8 @@ from scara_cosim.engine import Engine, TaskFailed, engine_for
 from scara_cosim.fmi import Plant
 from scara_cosim.model import PlantParameters, fp_ceiling, fp_ceiling_at, nominal_parameters
 from scara_cosim.model.dynamics import inertia_determinant
-from scara_cosim.sim import DEFAULT_DT, Master, RunResult, build_controller
+from scara_cosim.sim import DEFAULT_DT, Master, RunResult
+from scara_cosim.sim.fmu_controller import controller_for_run
 
 from .experiments import (EXPERIMENTS, TOLERATED_ERROR, located_controller,
                           ship_controller_fmus, task_fmu)
@@ -286,7 +287,7 @@ def search_fp(controller: str, *, criterion: ToleranceCriterion | None = None,
     Parameters
     ----------
     controller : str
-        A name :func:`~scara_cosim.sim.build_controller` takes: registry name, import path, FMU.
+        Registry name, import path ``package.module:ClassName`` or controller FMU.
     criterion : ToleranceCriterion, optional
         Default (docs/experiments.md): error norm below ``TOLERATED_ERROR`` afterwards.
     tol : float
@@ -323,7 +324,7 @@ def search_fp(controller: str, *, criterion: ToleranceCriterion | None = None,
         raise ValueError(f"tol={tol!r} must be > 0")
     criterion = ToleranceCriterion() if criterion is None else criterion
     wall = time.perf_counter()
-    law = build_controller(controller, gains, located)
+    law = controller_for_run(controller, gains, located)
     master = Master(law if saturate is None else saturate(law), t_end, dt,
                     plant=Plant(fmu), loop=loop)
     try:

@@ -28,10 +28,10 @@ def forensics_phase(out: Path, engine: Engine, *, rows: Sequence[str] = PAPER_CO
     forensics.json content and the files written (name to path).
     """
     from scara_cosim.analysis.forensics import run_forensics, write_forensics_outputs
-    from scara_cosim.analysis.forensics.engine_map import engine_concurrency, engine_mapper
+    from scara_cosim.analysis.forensics.engine_map import engine_concurrency, engine_run_mapper
 
     fmu = str(resolve_fmu(fmu))
-    data = run_forensics(rows, quick=quick, mapper=engine_mapper(engine, fmu, loop),
+    data = run_forensics(rows, quick=quick, mapper=engine_run_mapper(engine, fmu, loop),
                          concurrency=engine_concurrency(engine), fmu=fmu,
                          progress=(lambda label: progress(f"forensics {label}", "parts"))
                          if progress else None)
