@@ -86,3 +86,33 @@ def test_stored_run_is_of_todays_study():
     assert analysis["surface"] == {
         "paper": json.loads(json.dumps(analyse_surface(**surface_gains(paper_smcd)).to_dict())),
         "designed": json.loads(json.dumps(analyse_surface(**surface_gains(designed)).to_dict()))}
+
+
+def _rooms_picture() -> list[Path]:
+    """The paths of docs/architecture.md's tree of rooms: each line's names, resolved by the
+    line's indentation, and the modules its description names (in the folder it draws)."""
+    text = (ROOT / "docs" / "architecture.md").read_text(encoding="utf-8")
+    block = re.search(r"## Rooms\n.*?```text\n(.*?)```", text, re.S).group(1)
+    paths, stack = [], []  # stack: (indent, folder)
+    for line in block.splitlines():
+        name_column, _, description = line.strip().partition("  ")
+        indent = len(line) - len(line.lstrip())
+        names = re.findall(r"[\w/]+(?:\.py|/)", name_column)
+        stack = [(i, f) for i, f in stack if i < indent] if names else stack
+        parent = stack[-1][1] if stack else ROOT
+        paths += [parent / n.rstrip("/") for n in names]
+        if names and names[0].endswith("/"):
+            stack.append((indent, parent / names[0].rstrip("/")))
+        folder = stack[-1][1] if stack else ROOT
+        paths += [folder / n for n in re.findall(r"\b\w+\.py\b",
+                                                 description if names else line)]
+    return paths
+
+
+def test_the_rooms_picture_is_the_tree():
+    """Every path drawn exists, and every package of the app and the analysis is drawn."""
+    drawn = _rooms_picture()
+    assert [p for p in drawn if not p.exists()] == []
+    packages = {p.parent for top in ("scara_cosim/app", "analysis")
+                for p in (ROOT / top).rglob("__init__.py")}
+    assert sorted(packages - set(drawn) - {ROOT / "scara_cosim" / "app"}) == []

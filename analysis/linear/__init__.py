@@ -1,4 +1,4 @@
-"""Linear analysis: the sliding surface, the closed loop as python-control blocks, frozen-time poles, poles against FP.
+"""Linear analysis: the sliding surface, the closed loop as python-control systems, frozen-time poles, poles against FP.
 
 The names load their module on first use (lazy_loader, from the stub __init__.pyi beside
 this file), so that a run, ``--help`` and a Dask worker import only what they use.

@@ -1,4 +1,4 @@
-"""python-control blocks of the closed loop: the plant FMU through model exchange, and the controllers.
+"""python-control systems of the closed loop: the plant FMU through model exchange, and the controllers.
 
 The plant block is the FMU itself: its update function sets the FMU's continuous states
 and torques and returns ``fmi2GetDerivatives``; its outputs are its states. The
