@@ -50,7 +50,7 @@ def commands(quick: bool) -> dict[str, list[str]]:
     q = ["--quick"] if quick else []
     return {
         "run": ["run", "--controller", "pd", "--t-end", "60" if quick else "130",
-                "--loop", "python", "--json", "{out}/run.json"],
+                "--stepper", "python", "--json", "{out}/run.json"],
         "experiment": ["experiment", "1", "--out", "{out}", *q],
         "robustness": ["robustness", "--out", "{out}", "--controllers", "pd,id", *q],
         "analyse": ["analyse", "--out", "{out}", *q],

@@ -37,7 +37,7 @@ def master_us_per_step(name, plant: Plant, t_end: float, loop: str) -> float:
     """µs per step of the master's loop ``loop`` (reference precomputed, as in a run);
     ``name`` is a registry name or a controller object (a controller FMU)."""
     controller = make_controller(name) if isinstance(name, str) else name
-    master = Master(controller, t_end, plant=plant, loop=loop)
+    master = Master(controller, t_end, plant=plant, stepper=loop)
     try:
         master.start()
         t0 = time.perf_counter()
@@ -68,10 +68,10 @@ def per_step_table(path: str, t_end: float, rounds: int,
     n = int(round(t_end / 1e-3))
     torques = {}
     for name in ALL_CONTROLLERS:  # load numba and every compiled law before timing
-        res = simulate(make_controller(name), t_end, plant=plant, loop="compiled")
+        res = simulate(make_controller(name), t_end, plant=plant, stepper="compiled")
         torques[name] = np.ascontiguousarray(res.log.torque[:-1])
     for fmu in fmus.values():  # and the controller-FMU loop
-        simulate(fmu, 1.0, plant=plant, loop="compiled")
+        simulate(fmu, 1.0, plant=plant, stepper="compiled")
     for _ in range(rounds):
         times.setdefault("floor", []).append(harness_us_per_step(path, n))
         for name in ALL_CONTROLLERS:

@@ -33,8 +33,8 @@ def test_a_controller_that_raises_ends_its_run_as_error_with_the_first_line_and_
     from support.custom_controller_example import JointPD, RaisesAtHalfASecond
     from scara_cosim.sim.master import simulate
 
-    res = simulate(RaisesAtHalfASecond(), 1.0, loop="python")
-    plain = simulate(JointPD(), 1.0, loop="python")
+    res = simulate(RaisesAtHalfASecond(), 1.0, stepper="python")
+    plain = simulate(JointPD(), 1.0, stepper="python")
     assert (res.status, res.t_fail) == ("error", 0.5)
     assert res.reason == "the controller raised ZeroDivisionError: gain schedule divided by zero"
     n = len(res.log.t)
@@ -60,7 +60,7 @@ def test_a_raising_controller_ends_its_own_run_not_the_experiment(tmp_path, caps
     out = tmp_path / "out"
     out.mkdir()
     code = main(["experiment", "1", "--quick", "--controllers", f"pd,{RAISER}", "--workers",
-                 "2", "--loop", "python", "--out", str(out), "--quiet"])
+                 "2", "--stepper", "python", "--out", str(out), "--quiet"])
     err = capsys.readouterr().err
     assert code == 1 and "Traceback" not in err
     assert [line for line in err.splitlines() if line.startswith("scara-cosim:")] == [
@@ -122,7 +122,7 @@ def test_a_worker_that_dies_ends_its_run_as_error_not_the_experiment(tmp_path, c
     out = tmp_path / "out"
     out.mkdir()
     code = main(["experiment", "1", "--quick", "--controllers", f"pd,{DIES}", "--workers", "2",
-                 "--loop", "python", "--out", str(out), "--quiet"])
+                 "--stepper", "python", "--out", str(out), "--quiet"])
     err = capsys.readouterr().err
     assert code == 1 and "Traceback" not in err and "KilledWorker" not in err
     assert _stderr_lines(err) == [
@@ -138,7 +138,7 @@ def test_robustness_with_a_worker_that_dies_is_one_line_and_exit_1(tmp_path, cap
     out = tmp_path / "out"
     out.mkdir()
     code = main(["robustness", "--quick", "--controllers", f"pd,{DIES}", "--workers", "2",
-                 "--loop", "python", "--out", str(out), "--quiet"])
+                 "--stepper", "python", "--out", str(out), "--quiet"])
     lines = _stderr_lines(capsys.readouterr().err)
     assert code == 1 and lines == [
         f"scara-cosim: the FP search of {DIES} failed: the worker process running it died 4 times "

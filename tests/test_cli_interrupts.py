@@ -31,7 +31,7 @@ def _ended_in_one_line(command: Command) -> str:
 
 
 def test_ctrl_c_ends_a_run_in_one_line():
-    run = Command("run", "--controller", "pd", "--t-end", "600", "--loop", "python")
+    run = Command("run", "--controller", "pd", "--t-end", "600", "--stepper", "python")
     run.wait_for("run pd:")
     run.ctrl_c()
     assert _ended_in_one_line(run) == "scara-cosim: interrupted; nothing was written"

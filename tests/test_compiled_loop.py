@@ -36,9 +36,9 @@ def assert_same_run(a, b):
 
 
 def both_loops(controller, t_end, **kwargs):
-    python = simulate(controller, t_end, loop="python", **kwargs)
-    fast = simulate(controller, t_end, loop="compiled", **kwargs)
-    assert (python.loop, fast.loop) == ("python", "compiled")
+    python = simulate(controller, t_end, stepper="python", **kwargs)
+    fast = simulate(controller, t_end, stepper="compiled", **kwargs)
+    assert (python.stepper, fast.stepper) == ("python", "compiled")
     return python, fast
 
 
@@ -65,16 +65,16 @@ def test_a_user_law_with_a_state_is_bit_identical(plant):
 
 
 def test_a_law_without_a_compiled_form_runs_in_python(plant):
-    res = simulate(JointPD(), 1.0, plant=plant, loop="auto")
-    assert res.loop == "python" and res.to_dict()["loop"] == "python"
+    res = simulate(JointPD(), 1.0, plant=plant, stepper="auto")
+    assert res.stepper == "python" and res.to_dict()["loop"] == "python"
     with pytest.raises(ValueError, match="'joint-pd'.*no compiled law"):
-        Master(JointPD(), 1.0, plant=plant, loop="compiled")
-    with pytest.raises(ValueError, match="loop='fast'"):
-        Master(JointPD(), 1.0, plant=plant, loop="fast")
+        Master(JointPD(), 1.0, plant=plant, stepper="compiled")
+    with pytest.raises(ValueError, match="stepper='fast'"):
+        Master(JointPD(), 1.0, plant=plant, stepper="fast")
 
 
 def test_auto_compiles_long_runs(plant):
-    assert simulate(make_controller("pd"), 10.0, plant=plant).loop == "compiled"
+    assert simulate(make_controller("pd"), 10.0, plant=plant).stepper == "compiled"
 
 
 @pytest.mark.parametrize("case", ["non-finite torque", "off the bound", "refused step"])
@@ -155,9 +155,9 @@ def test_the_fp_search_finds_the_same_tolerated_fp(name, plant):
     exp = experiment(2, quick=True)
     fmu = built_fmu(plant.fmi_version)
     found = {loop: search_fp(name, t_end=exp.t_end, t_perturb=exp.t_perturb, fmu=fmu,
-                             loop=loop) for loop in ("python", "compiled")}
+                             stepper=loop) for loop in ("python", "compiled")}
     python, fast = found["python"], found["compiled"]
-    assert (python.loop, fast.loop) == ("python", "compiled")
+    assert (python.stepper, fast.stepper) == ("python", "compiled")
     assert (python.fp_tolerated, python.fp_failed) == (fast.fp_tolerated, fast.fp_failed)
     assert python.evaluations == fast.evaluations
 
@@ -181,14 +181,14 @@ def test_a_forensic_run_and_fp_scan_are_bit_identical(name, plant):
 
 def test_a_law_numba_cannot_compile_runs_in_python_under_auto(plant):
     with pytest.warns(RuntimeWarning, match="numba cannot compile the law .*_uses_decimal"):
-        res = simulate(NotCompilable(), 10.0, plant=plant, loop="auto")
-    assert res.loop == "python" and res.ok
+        res = simulate(NotCompilable(), 10.0, plant=plant, stepper="auto")
+    assert res.stepper == "python" and res.ok
     with pytest.raises(compiled.LawCompileError, match="_uses_decimal"):
-        Master(NotCompilable(), 1.0, plant=plant, loop="compiled")
+        Master(NotCompilable(), 1.0, plant=plant, stepper="compiled")
 
 
 def test_a_law_reading_past_its_parameters_ends_its_run_as_error_in_both_loops(plant):
-    runs = {loop: simulate(ReadsPastItsParameters(), 0.1, plant=plant, loop=loop)
+    runs = {loop: simulate(ReadsPastItsParameters(), 0.1, plant=plant, stepper=loop)
             for loop in ("python", "compiled")}
     for res in runs.values():
         assert (res.status, res.t_fail, len(res.log.t)) == ("error", 0.0, 0)
@@ -200,7 +200,7 @@ def test_run_exits_2_on_a_law_numba_cannot_compile(capsys, monkeypatch):
 
     with pytest.raises(SystemExit) as info:
         main(["run", "--controller", "support.custom_controller_example:NotCompilable",
-              "--t-end", "1", "--loop", "compiled", "--quiet"])
+              "--t-end", "1", "--stepper", "compiled", "--quiet"])
     assert info.value.code == 2
     assert "numba cannot compile the law" in capsys.readouterr().err
 
@@ -229,7 +229,7 @@ def test_the_c_importer_replaying_the_torques_retraces_the_compiled_run():
     fmu = built_fmu(2)
     plant = Plant(fmu)
     try:
-        res = simulate(make_controller("smcd"), 3.0, plant=plant, loop="compiled")
+        res = simulate(make_controller("smcd"), 3.0, plant=plant, stepper="compiled")
     finally:
         plant.close()
     states = run_harness(fmu, 3.0, 1e-3, (0.0, 0.0), torques=res.log.torque[:-1])

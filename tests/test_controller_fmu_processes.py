@@ -43,7 +43,7 @@ def test_each_kind_runs_in_both_loops_exits_0_says_nothing_on_stderr(fmus, kind,
     for loop in ("python", "compiled"):
         out = tmp_path / f"{loop}.json"
         proc = run_cli(["run", "--controller", str(fmus[kind]), "--t-end", str(T_END),
-                        "--loop", loop, "--quiet", "--json", str(out)], tmp_path)
+                        "--stepper", loop, "--quiet", "--json", str(out)], tmp_path)
         # exit 134 here was glibc's abort at exit: a pythonfmu library's destructor wrote
         # into a freed block (scara_cosim/fmi/library.py, _release_python_state_at_exit)
         assert (proc.returncode, proc.stderr) == (0, ""), (loop, proc.returncode, proc.stderr)

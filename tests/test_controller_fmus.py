@@ -43,7 +43,7 @@ def test_a_pd_fmu_runs_as_the_built_in_pd_bit_for_bit(controller_fmus, fmi_versi
     assert np.array_equal(ours.log.outputs, theirs.log.outputs)
     assert np.array_equal(ours.log.torque, theirs.log.torque)
     _same_indexes(ours, theirs)
-    assert (ours.coupling, ours.loop) == ("direct", "compiled")  # auto: numba is loaded
+    assert (ours.coupling, ours.stepper) == ("direct", "compiled")  # auto: numba is loaded
 
 
 @pytest.mark.parametrize("fmi_version", [2, 3])
@@ -73,7 +73,7 @@ def test_the_cli_runs_it_with_its_gains_and_says_the_coupling(controller_fmus, t
                  "--coupling", "delayed", "--json", str(tmp_path / "pd.json")]) == 0
     assert json.loads((tmp_path / "pd.json").read_text())["ise"] == data["ise"]
     assert main(["run", "--controller", fmu, "--t-end", "2", "--gain", "kp1=60", "--quiet",
-                 "--loop", "compiled", "--json", str(tmp_path / "compiled.json")]) == 0
+                 "--stepper", "compiled", "--json", str(tmp_path / "compiled.json")]) == 0
     compiled = json.loads((tmp_path / "compiled.json").read_text())
     assert (compiled["loop"], compiled["ise"]) == ("compiled", data["ise"])
 
@@ -245,9 +245,9 @@ def test_the_compiled_loop_gives_the_python_loops_numbers(controller_fmus, varia
     plain = FmuController(controller_fmus(variant, fmi_version), gains)
     measured = MeasuredController(plain, 1e-3, noise, (15.0, 8.0))
     for controller, coupling in ((plain, None), (measured, None), (plain, "delayed")):
-        runs = [simulate(controller, 2.0, loop=loop, coupling=coupling)
+        runs = [simulate(controller, 2.0, stepper=loop, coupling=coupling)
                 for loop in ("compiled", "python")]
-        assert [r.loop for r in runs] == ["compiled", "python"]
+        assert [r.stepper for r in runs] == ["compiled", "python"]
         compiled, python = runs
         assert np.array_equal(compiled.log.outputs, python.log.outputs)
         assert np.array_equal(compiled.log.torque, python.log.torque)
@@ -263,7 +263,7 @@ def test_one_without_inputs_runs_in_the_compiled_loop_as_in_the_python_loop(cont
         'causality="local" variability="continuous" initial="exact"'))
     controller = FmuController(fmu, {"kp1": 60.0})
     assert controller.description.inputs == ()
-    compiled, python = (simulate(controller, 0.5, loop=loop) for loop in ("compiled", "python"))
+    compiled, python = (simulate(controller, 0.5, stepper=loop) for loop in ("compiled", "python"))
     # the compiled loop sent nValues = 1 with no value reference: an over-read, and the
     # FMU refused the garbage reference (or would have set whatever it named)
     assert (compiled.status, compiled.reason) == ("ok", "")
@@ -273,7 +273,7 @@ def test_one_without_inputs_runs_in_the_compiled_loop_as_in_the_python_loop(cont
 
 def test_the_compiled_loop_names_a_bound_crossing_as_the_python_loop(controller_fmus):
     fmu = FmuController(controller_fmus("feedthrough"))
-    runs = [simulate(fmu, 2.0, loop=loop, divergence_bound=0.3) for loop in ("compiled", "python")]
+    runs = [simulate(fmu, 2.0, stepper=loop, divergence_bound=0.3) for loop in ("compiled", "python")]
     assert [(r.status, r.t_fail, r.reason) for r in runs] == [
         ("diverged", 0.0, "tracking error above the bound 0.3 m")] * 2
 
@@ -299,7 +299,7 @@ def test_a_failing_controller_fmu_ends_its_run_with_the_reason(controller_fmus, 
 def test_an_fmi2_log_message_is_formatted_with_its_arguments(controller_fmus, loop):
     # the variant logs logger(env, name, fmi2Error, "logStatusError", "%s", text)
     fmu = FmuController(controller_fmus("logformat", 2), {"fail_at": 0.5})
-    res = simulate(fmu, 2.0, loop=loop)
+    res = simulate(fmu, 2.0, stepper=loop)
     assert (res.status, res.t_fail, res.reason) == (
         "error", 0.5, "the controller FMU's fmi2DoStep failed: [ERROR] logStatusError: "
                       "doStep failed at t=0.5 (fail_at=0.5)")

@@ -50,12 +50,12 @@ def test_api_subpackages_are_the_packages(page):
 
 @pytest.mark.parametrize("old, new, expected", [
     # a parameter dropped
-    ("scheduler=None, loop=\"auto\")`\nreturns", "scheduler=None)`\nreturns",
+    ("scheduler=None, stepper=\"auto\")`\nreturns", "scheduler=None)`\nreturns",
      "`run_experiment(number, controllers=ALL_CONTROLLERS, *, fp=None, quick=False, dt=1e-3, "
      "workers=2, progress=None, fmu=None, engine=None, scheduler=None)` in docs/api.md, but the "
      f"code has `run_experiment(number, controllers={ALL_CONTROLLERS!r}, *, "
      "fp=None, quick=False, dt=0.001, workers=2, progress=None, fmu=None, engine=None, "
-     "scheduler=None, loop='auto')`: 10 parameters documented, 11 in the code"),
+     "scheduler=None, stepper='auto')`: 10 parameters documented, 11 in the code"),
     # keyword-only documented as positional
     ("`search_all(controllers, *, workers=2,", "`search_all(controllers, workers=2,",
      "is positional or keyword in the doc, keyword-only in the code"),

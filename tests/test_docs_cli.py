@@ -51,18 +51,19 @@ def test_cli_doc_examples_parse(page, parser):
     # a bogus option in a usage block
     ("[--resume] [--quick]", "[--resume] [--fast] [--quick]",
      ["scara-cosim sweep run: docs/cli.md documents --fast, which the parser does not have"]),
-    # a shared row renamed: every command it names loses --loop (run keeps its own row)
-    ("| `--loop auto\\|compiled\\|python` | who makes the steps (also on `run`)",
-     "| `--loopy` | who makes the steps (also on `run`)",
+    # a shared row renamed: every command it names loses --stepper (run keeps its own row)
+    ("| `--stepper auto\\|compiled\\|python` | the master's step engine, who makes the steps "
+     "(also on `run`)",
+     "| `--loopy` | the master's step engine, who makes the steps (also on `run`)",
      [f"scara-cosim {c}: {m}" for c in ("experiment", "robustness", "reproduce", "sweep run",
                                         "forensics")
-      for m in ("--loop is an option of the parser that docs/cli.md does not document",
+      for m in ("--stepper is an option of the parser that docs/cli.md does not document",
                 "docs/cli.md documents --loopy, which the parser does not have")]
      + ["scara-cosim run: docs/cli.md documents --loopy, which the parser does not have"]),
     # choices that are not the parser's
-    ("| `--loop auto\\|compiled\\|python` | who makes the steps, as above |",
-     "| `--loop auto\\|compiled\\|fast` | who makes the steps, as above |",
-     ["scara-cosim run: docs/cli.md gives --loop the choices auto|compiled|fast, the parser "
+    ("| `--stepper auto\\|compiled\\|python` | who makes the steps, as above |",
+     "| `--stepper auto\\|compiled\\|fast` | who makes the steps, as above |",
+     ["scara-cosim run: docs/cli.md gives --stepper the choices auto|compiled|fast, the parser "
       "auto|compiled|python"]),
     ("scara-cosim experiment {1,2} --out DIR", "scara-cosim experiment {1,2,3} --out DIR",
      ["scara-cosim experiment: the usage in docs/cli.md gives the choices {1,2,3}, the parser "

@@ -34,7 +34,7 @@ def test_a_second_writer_is_refused_at_once_and_a_killed_one_blocks_nothing(tmp_
 
 def test_a_rerun_is_refused_and_force_leaves_nothing_stale(tmp_path):
     out = tmp_path / "e"
-    args = ("experiment", "1", "--quick", "--out", str(out), "--workers", "1", "--loop",
+    args = ("experiment", "1", "--quick", "--out", str(out), "--workers", "1", "--stepper",
             "python", "--quiet")
     assert Command(*args, "--controllers", "pd,id").finish() == 0
     rerun = Command(*args, "--controllers", "pd")

@@ -105,7 +105,7 @@ def test_recipe_a_controller(copy, fmu_path):
              "from scara_cosim.sim import simulate\n"
              "print(study_labels()['pd-soft']); print('pd-soft' in ALL_CONTROLLERS)\n"
              "print('pd-soft' in ANALYSED_CONTROLLERS)\n"
-             "print(simulate(make_controller('pd-soft'), 0.01, loop='compiled').loop)\n")
+             "print(simulate(make_controller('pd-soft'), 0.01, stepper='compiled').stepper)\n")
     lines = _run(copy, "-c", probe, fmu=fmu_path).stdout.splitlines()
     assert lines == ["PD, soft gains (not the paper's)", "True", "True", "compiled"]
     # 4. the tests of the docs and the layers

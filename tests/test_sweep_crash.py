@@ -40,7 +40,7 @@ def _sweep(tmp_path, controllers: str, *flags: str, t_end: float = 1.0, **env: s
     start = time.monotonic()
     done = subprocess.run([sys.executable, "-m", "scara_cosim.app.cli", "sweep", "run",
                            str(spec), "--out", str(out), "--workers", "2", "--quiet",
-                           "--loop", "python", *flags],
+                           "--stepper", "python", *flags],
                           capture_output=True, text=True, timeout=BOUND, env=env, cwd=ROOT)
     lines = [line for line in done.stderr.splitlines() if line.strip()]
     return done.returncode, lines, time.monotonic() - start, out

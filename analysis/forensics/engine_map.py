@@ -36,7 +36,7 @@ def engine_mapper(engine: Engine, fmu: str | Path, stepper: str = "auto") -> Map
     worker's copy and its reusable co-simulation plant, so ``function`` must accept a
     ``plant`` and a ``stepper`` keyword (as :func:`~scara_cosim.analysis.forensics.runs.run_indexes`
     and :func:`~scara_cosim.analysis.forensics.thresholds.scan_fp` do): ``stepper`` is the
-    co-simulation loop (:data:`scara_cosim.sim.master.LOOPS`).
+    co-simulation loop (:data:`scara_cosim.sim.steppers.STEPPERS`).
     """
     handle = engine.register_fmu(fmu)
 

@@ -148,7 +148,7 @@ def _sampled(config: ForensicRun, plant: Plant | None, stepper: str) -> RunIndex
     try:
         res = simulate(config.build_controller(), config.t_end, config.dt, q0=config.q0,
                        plant=plant, reference=run_reference(config.t_end, config.dt),
-                       overrides=dict(config.plant) or None, loop=stepper)
+                       overrides=dict(config.plant) or None, stepper=stepper)
     finally:
         if own:
             plant.close()
@@ -175,7 +175,7 @@ def run_indexes(config: ForensicRun, plant: Plant | None = None,
 
     ``plant`` is a co-simulation instance to reuse for a sampled run (re-initialised and
     left open); a continuous run opens its own model-exchange instance. ``stepper`` is the
-    co-simulation loop of a sampled run (:data:`scara_cosim.sim.master.LOOPS`; the
+    co-simulation loop of a sampled run (:data:`scara_cosim.sim.steppers.STEPPERS`; the
     config's own ``loop`` says sampled or continuous). A bad configuration (unknown
     controller or gain) still raises ``ValueError``.
     """

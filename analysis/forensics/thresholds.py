@@ -103,13 +103,13 @@ def scan_fp(task: FpScan, plant: Plant | None = None, stepper: str = "auto") -> 
     """Run ``task`` in this process: experiment 2's second half at every FP.
 
     ``plant`` is an instance to reuse (left open); one is made and closed otherwise.
-    ``stepper`` is the co-simulation loop (:data:`scara_cosim.sim.master.LOOPS`).
+    ``stepper`` is the co-simulation loop (:data:`scara_cosim.sim.steppers.STEPPERS`).
     """
     cfg = task.config
     own = plant is None
     plant = Plant(cfg.fmu) if own else plant
     master = Master(cfg.build_controller(), task.t_end, cfg.dt, plant=plant,
-                    reference=run_reference(task.t_end, cfg.dt), loop=stepper)
+                    reference=run_reference(task.t_end, cfg.dt), stepper=stepper)
     out = []
     try:
         master.start(q0=cfg.q0, fp=1.0, t_perturb=task.t_perturb,

@@ -90,7 +90,7 @@ def write_analysis(out_dir: str | Path, quick: bool = False,
                    controllers: Sequence = ANALYSED_CONTROLLERS,
                    robustness: Mapping | None = None, *, fmu: str | Path | None = None,
                    mapper: Mapper | None = None, drawer: Drawer | None = None,
-                   dts: Sequence[float] = (DEFAULT_DT,), loop: str = "auto") -> dict:
+                   dts: Sequence[float] = (DEFAULT_DT,), stepper: str = "auto") -> dict:
     """Compute the surface, poles, FP sweep and sampled loops; write poles.json,
     sampled.json, PNGs, analysis.md.
 
@@ -117,8 +117,8 @@ def write_analysis(out_dir: str | Path, quick: bool = False,
     dts : sequence of float
         Sample times of the sampled loops (:mod:`scara_cosim.analysis.sampled.survey`); the first is
         the run's: the margins against FP, the FP limit and the checks use it.
-    loop : str
-        Which loop makes the steps of the checks' runs (:data:`scara_cosim.sim.master.LOOPS`).
+    stepper : str
+        Which step engine makes the steps of the checks' runs (:data:`scara_cosim.sim.steppers.STEPPERS`).
 
     Returns
     -------
@@ -154,7 +154,7 @@ def write_analysis(out_dir: str | Path, quick: bool = False,
     data["sampled"], sampled_files = write_sampled(
         out, specs, points, fps, quick=quick, dts=dts, tol=size["tol"],
         ceiling=ceiling, continuous={k: lim.fp_limit for k, lim in limits.items()},
-        searched=td, mapper=mapper, drawer=drawer, loop=loop)
+        searched=td, mapper=mapper, drawer=drawer, stepper=stepper)
     files.update(sampled_files)
     files["markdown"] = out / "analysis.md"
     files["markdown"].write_text(to_markdown(analysis_blocks(data)

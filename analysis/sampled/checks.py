@@ -50,7 +50,7 @@ class CheckRun:
     dt: float
     fp: float
     points: tuple[LinearisationPoint, ...]
-    loop: str = "auto"
+    stepper: str = "auto"
     blocks: tuple[LoopBlocks, ...] | None = None   # the loop linearised at this FP, if known
     overrides: tuple = ()                          # plant parameters changed for this run
 
@@ -115,7 +115,7 @@ class Observation:
 def observe(run: CheckRun, fmu: str) -> Observation:
     """Run one check on ``fmu`` and judge it (the check's task on a worker)."""
     task = ExperimentRun(run.spec.controller, run.t_end, run.dt, fp=run.fp,
-                         gains=dict(run.spec.gains), fmu=fmu, loop=run.loop,
+                         gains=dict(run.spec.gains), fmu=fmu, stepper=run.stepper,
                          overrides=run.overrides)
     result = run_task(task)
     half = 0.5 * run.t_end
@@ -257,7 +257,7 @@ class LimitChecks:
 
 def check_limits(specs: Sequence[ControllerSpec], points: Sequence[LinearisationPoint],
                  nominal: dict, fp_limits: dict, run_dt: float, ceiling: float, t_end: float,
-                 mapper, loop: str = "auto") -> LimitChecks:
+                 mapper, stepper: str = "auto") -> LimitChecks:
     """Run every spec across its predicted dt limit (nominal plant) and its predicted FP
     limit (at ``run_dt``), all as one batch of ``mapper``'s tasks; then, as a second
     batch, the runs without Coulomb friction the reasons need.
@@ -269,9 +269,9 @@ def check_limits(specs: Sequence[ControllerSpec], points: Sequence[Linearisation
     runs, points = [], tuple(points)
     for spec in specs:
         found = nominal[spec.key]
-        runs += [CheckRun(spec, "dt", dt, t_end, dt, 1.0, points, loop, found.blocks)
+        runs += [CheckRun(spec, "dt", dt, t_end, dt, 1.0, points, stepper, found.blocks)
                  for dt in dt_grid(found.dt_limit.limit, DT_RANGE[1])]
-        runs += [CheckRun(spec, "fp", fp, t_end, run_dt, fp, points, loop)
+        runs += [CheckRun(spec, "fp", fp, t_end, run_dt, fp, points, stepper)
                  for fp in fp_grid(fp_limits[spec.key].limit, ceiling)]
     observed = mapper(observe, runs)
     # a spec with a failed run (its worker died) is left out of the checks, with why

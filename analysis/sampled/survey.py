@@ -46,7 +46,7 @@ def write_sampled(out: Path, specs: Sequence[ControllerSpec],
                   dts: Sequence[float], tol: float, ceiling: float,
                   continuous: Mapping[str, float | None],
                   searched: Mapping[str, float | None] | None, mapper: Mapper, drawer: Drawer,
-                  loop: str = "auto") -> tuple[dict, dict[str, Path]]:
+                  stepper: str = "auto") -> tuple[dict, dict[str, Path]]:
     """The sampled loops of ``specs`` at ``dts`` (the first is the run's), their limits
     checked by runs on ``mapper``; sampled.json and the figures in ``out``.
 
@@ -58,7 +58,7 @@ def write_sampled(out: Path, specs: Sequence[ControllerSpec],
                                      mapper)
     specs = [s for s in specs if s.key not in analyses.failed]
     checks = check_limits(specs, points, analyses.nominal, analyses.fp_limits, dts[0], ceiling,
-                          experiment(1, quick).t_end, mapper, loop)
+                          experiment(1, quick).t_end, mapper, stepper)
     specs = [s for s in specs if s.key not in checks.failed]
     searched = searched or {}
     rows = [limit_row(s.key, analyses, checks, continuous.get(s.key), searched.get(s.key),

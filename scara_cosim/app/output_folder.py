@@ -46,7 +46,8 @@ COMMAND_FILES = {
     "tune": ("tune.json", "study.db", "study.db-journal", "report.html", "pareto.png"),
 }
 #: Arguments that change where or how loudly a command runs, not what it computes.
-_NOT_RESULTS = {"command", "out", "resume", "force", "quiet", "workers", "scheduler", "loop"}
+_NOT_RESULTS = {"command", "out", "resume", "force", "quiet", "workers", "scheduler", "stepper",
+                "loop"}  # "loop": the step engine's flag in folders written before --stepper
 
 
 class FolderError(Exception):

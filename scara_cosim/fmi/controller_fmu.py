@@ -17,6 +17,7 @@ from fmpy.fmi1 import FMICallException
 
 from scara_cosim.model import CONTROLLER_INPUT_NAMES, CONTROLLER_OUTPUT_NAMES
 
+from .coupling import Coupling
 from .instance import _PLATFORM_FOLDERS, FmuInstance
 from .library import RawStepFunctions, raw_step_functions, step_library
 
@@ -69,12 +70,13 @@ class ControllerDescription:
     can_snapshot: bool
 
     @property
-    def coupling(self) -> str:
-        """"direct", "one-step delay", or what each torque has when they differ."""
-        kinds = ["direct" if f else "one-step delay" for f in self.feedthrough]
+    def coupling(self) -> Coupling | str:
+        """Its :class:`Coupling`, or what each torque has when they differ ("tau1 direct,
+        tau2 one-step delay")."""
+        kinds = [Coupling.DIRECT if f else Coupling.DELAYED for f in self.feedthrough]
         if len(set(kinds)) == 1:
             return kinds[0]
-        return ", ".join(f"{n} {k}" for n, k in zip(CONTROLLER_OUTPUT_NAMES, kinds))
+        return ", ".join(f"{n} {k.value}" for n, k in zip(CONTROLLER_OUTPUT_NAMES, kinds))
 
     def checked_gains(self, gains: Mapping[str, object]) -> dict[str, float]:
         """``gains`` as parameter values; raises ControllerFmuError naming a bad one."""

@@ -7,7 +7,7 @@ from pathlib import Path
 
 from scara_cosim.control import Controller, ControllerError, FmuLaw, is_fmu_path, make_controller
 from scara_cosim.fmi import (ControllerDescription, ControllerFmuError, ControllerInstance,
-                             describe_controller_fmu)
+                             Coupling, describe_controller_fmu)
 
 __all__ = ["FmuController", "build_controller"]
 
@@ -44,8 +44,9 @@ class FmuController(Controller):
         self._gains = self.description.checked_gains(gains or {})
 
     @property
-    def coupling(self) -> str:
-        """How its torques follow its inputs: "direct" or "one-step delay" (model structure)."""
+    def coupling(self) -> Coupling | str:
+        """How its torques follow its inputs (model structure): a
+        :class:`~scara_cosim.fmi.coupling.Coupling`, or what each torque has when they differ."""
         return self.description.coupling
 
     def fmu_law(self) -> FmuLaw:

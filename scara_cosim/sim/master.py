@@ -4,43 +4,28 @@ from __future__ import annotations
 
 import functools
 import math
-import sys
 import time
-import warnings
 from collections.abc import Callable, Mapping, Sequence
 
 import numpy as np
 
 from scara_cosim.control import Controller
-from scara_cosim.fmi import FmiStatus, Plant, PlantError
-from scara_cosim.model import (OUTPUT_NAMES, XD, YD, FlowerTrajectory, PlantParameters,
-                               ReferenceTable, nominal_parameters)
+from scara_cosim.fmi import Coupling, Plant, PlantError
+from scara_cosim.model import (FlowerTrajectory, PlantParameters, ReferenceTable,
+                               nominal_parameters)
 
 from .metrics import tracking_metrics
 from .run_result import RunResult, Snapshot
 from .signal_log import SignalLog
+from .steppers import STEPPERS, choose_stepper
 
-__all__ = ["LOOPS", "COUPLINGS", "AUTO_COMPILED_STEPS", "DEFAULT_DT", "DEFAULT_DIVERGENCE_BOUND",
-           "Master", "simulate", "step_count"]
+__all__ = ["DEFAULT_DT", "DEFAULT_DIVERGENCE_BOUND", "Master", "simulate", "step_count"]
 
 DEFAULT_DT = 1e-3
 #: Tracking-error norm (m) beyond which a run counts as lost. The flower's points are
 #: within 0.6 m of the base and the arm reaches 0.8 m, so 1 m means far off the task.
 DEFAULT_DIVERGENCE_BOUND = 1.0
 _CHUNK = 4096  # steps between progress reports; the inner loop stays check-free
-#: How a run's steps are made: "python" (this module's loop), "compiled" (numba,
-#: :mod:`scara_cosim.sim.compiled`) or "auto" (compiled when the controller has a compiled
-#: law and loading numba pays: see :data:`AUTO_COMPILED_STEPS`).
-LOOPS = ("auto", "compiled", "python")
-#: Under "auto", runs of fewer steps stay in Python unless numba is loaded already: loading
-#: it costs about a second, what the Python loop needs for some 10,000 steps.
-AUTO_COMPILED_STEPS = 10_000
-#: How the torque computed at t_k reaches the plant: "direct" (on [t_k, t_k+1), zero-order
-#: hold) or "delayed" (on [t_k+1, t_k+2), as masters that exchange values after each
-#: step apply it; 0 on the first step). A controller FMU without direct feedthrough is
-#: delayed by its own model structure.
-COUPLINGS = ("direct", "delayed")
-_X, _Y = OUTPUT_NAMES.index("x"), OUTPUT_NAMES.index("y")
 
 
 def step_count(t_end: float, dt: float) -> int:
@@ -84,25 +69,28 @@ class Master:
         Tracking-error norm (m) above which the run is declared diverged.
     params : PlantParameters, optional
         Kinematics for the reference; nominal when omitted.
-    loop : str
-        One of :data:`LOOPS`. "compiled" refuses a Python controller without a compiled
-        law, and one with a delayed coupling (ValueError); a controller FMU has a compiled
-        loop of its own. :attr:`loop` says which loop runs.
-    coupling : str, optional
-        One of :data:`COUPLINGS`; by default the controller's own: direct for a Python
-        controller or a controller FMU with direct feedthrough, delayed for one without.
-        "direct" refuses a controller FMU without feedthrough (ValueError).
+    stepper : str
+        The step engine, one of :data:`~scara_cosim.sim.steppers.STEPPERS`, chosen once
+        here (:func:`~scara_cosim.sim.steppers.choose_stepper`). "compiled" refuses a
+        Python controller without a compiled law, and one with a delayed coupling
+        (ValueError); a controller FMU has a compiled loop of its own. :attr:`stepper`
+        says which made the steps ("python" or "compiled").
+    coupling : Coupling or str, optional
+        A :class:`~scara_cosim.fmi.coupling.Coupling` or a word of
+        :data:`~scara_cosim.fmi.coupling.COUPLINGS` ("direct", "delayed"); by default the
+        controller's own: direct for a Python controller or a controller FMU with direct
+        feedthrough, delayed for one without. "direct" refuses a controller FMU without
+        feedthrough (ValueError). :attr:`coupling` says which applies.
     """
 
     def __init__(self, controller: Controller, t_end: float, dt: float = DEFAULT_DT, *,
                  plant: Plant | None = None, reference: ReferenceTable | None = None,
                  divergence_bound: float = DEFAULT_DIVERGENCE_BOUND,
-                 params: PlantParameters | None = None, loop: str = "auto",
-                 coupling: str | None = None) -> None:
-        if loop not in LOOPS:
-            raise ValueError(f"loop={loop!r} is not one of {', '.join(LOOPS)}")
-        if coupling is not None and coupling not in COUPLINGS:
-            raise ValueError(f"coupling={coupling!r} is not one of {', '.join(COUPLINGS)}")
+                 params: PlantParameters | None = None, stepper: str = "auto",
+                 coupling: Coupling | str | None = None) -> None:
+        if stepper not in STEPPERS:
+            raise ValueError(f"stepper={stepper!r} is not one of {', '.join(STEPPERS)}")
+        coupling = None if coupling is None else Coupling.parse(coupling)
         self.controller = controller
         self.n = step_count(t_end, dt)
         self.t_end, self.dt = float(t_end), float(dt)
@@ -127,61 +115,8 @@ class Master:
         self.fp, self.t_perturb = 1.0, 0.0
         self._snapshots: list[Snapshot] = []
         self._held = [0.0, 0.0]  # the torque a one-step delay applies next (either loop's)
-        self._fmu_loop, self.coupling = self._coupling(coupling, loop)
-        self._hold = self.coupling == "one-step delay" and self._fmu_loop is None
-        if self._hold and loop == "compiled":
-            raise ValueError(f"loop='compiled': controller {controller.name!r} with a delayed "
-                             "coupling runs in the Python loop")
-        if self._fmu_loop is not None:
-            self._compiled = None
-            self.loop = "compiled" if self._fmu_loop.compiled else "python"
-            return
-        self._compiled = None if self._hold else self._compiled_loop(loop)
-        self.loop = "python" if self._compiled is None else "compiled"
-
-    def _coupling(self, coupling: str | None, loop: str):
-        """The run's controller-FMU loop (or None) and its coupling, as RunResult states it."""
-        law = self.controller.fmu_law()
-        if law is None:
-            return None, "one-step delay" if coupling == "delayed" else "direct"
-        from .fmu_loop import ControllerFmuLoop
-
-        own = law.adapter.coupling
-        if coupling == "direct" and own != "direct":
-            raise ValueError(f"coupling='direct': controller FMU {self.controller.name!r} has "
-                             f"no direct feedthrough ({own}); its torques lag a step")
-        hold = coupling == "delayed" and own == "direct"
-        fmu_loop = ControllerFmuLoop(law, self.plant, self.dt, self._held, hold=hold,
-                                     compiled=self._compiles(loop))
-        return fmu_loop, "one-step delay" if hold else own
-
-    def _compiles(self, loop: str) -> bool:
-        """Whether ``loop`` makes this run's steps compiled, for a controller that can be."""
-        return loop == "compiled" or (loop == "auto" and (
-            self.n >= AUTO_COMPILED_STEPS or "numba" in sys.modules))
-
-    def _compiled_loop(self, loop: str):
-        """The run's compiled loop, or None for the Python one."""
-        law = self.controller.compiled_law()
-        if loop == "python" or (law is None and loop == "auto"):
-            return None
-        if law is None:
-            raise ValueError(f"loop='compiled': controller {self.controller.name!r} "
-                             f"({type(self.controller).__name__}) has no compiled law "
-                             "(docs/api.md, 'Your own controller, compiled')")
-        if not self._compiles(loop):
-            return None
-        from . import compiled  # numba loads only for runs that use it
-
-        try:
-            return compiled.CompiledLoop(self.plant.compiled_binding(), law, self.dt,
-                                         self._table, self._out, self._tau)
-        except compiled.LawCompileError as exc:
-            if loop == "compiled":
-                raise
-            warnings.warn(f"{exc}; controller {self.controller.name!r} runs in the Python "
-                          "loop", RuntimeWarning, stacklevel=3)
-            return None
+        self._engine = choose_stepper(self, stepper, coupling)
+        self.stepper, self.coupling = self._engine.name, self._engine.coupling
 
     @functools.cached_property
     def _table(self) -> np.ndarray:
@@ -205,24 +140,22 @@ class Master:
         self._xc = [float(v) for v in self.controller.initial_state()]
         self._k, self._fail = 0, None
         self._held[:] = (0.0, 0.0)
-        if self._fmu_loop is not None:
-            reason = self._fmu_loop.start()
-            if reason:  # this run ends here; a batch goes on with the next
-                self._fail = (0.0, reason, 0, "error")
+        reason = self._engine.start()
+        if reason:  # this run ends here; a batch goes on with the next
+            self._fail = (0.0, reason, 0, "error")
 
     @property
     def can_snapshot(self) -> bool:
         """Whether :meth:`snapshot` captures the controller too (a controller FMU may not
         get and set its state)."""
-        return self._fmu_loop is None or self._fmu_loop.controller.description.can_snapshot
+        return self._engine.can_snapshot
 
     def snapshot(self) -> Snapshot:
         """Capture plant, controller and log at the current point (see :meth:`restore`)."""
-        k, fmu_loop = self._k, self._fmu_loop
+        k = self._k
         snap = Snapshot(k=k, fmu_state=self.plant.get_state(), xc=tuple(self._xc),
                         outputs=self._out[:k].copy(), torque=self._tau[:k].copy(),
-                        held=tuple(self._held),
-                        controller_state=None if fmu_loop is None else fmu_loop.snapshot())
+                        held=tuple(self._held), controller_state=self._engine.snapshot())
         self._snapshots.append(snap)
         return snap
 
@@ -242,8 +175,7 @@ class Master:
         self._xc = list(snap.xc)
         self._k, self._fail = snap.k, None
         self._held[:] = snap.held
-        if self._fmu_loop is not None:
-            self._fmu_loop.restore(snap.controller_state)
+        self._engine.restore(snap.controller_state)
         changes = {}
         if fp is not None:
             changes["FP"] = self.fp = float(fp)
@@ -256,11 +188,9 @@ class Master:
         """Release snapshots, and the plant when this master created it."""
         for snap in self._snapshots:
             self.plant.free_state(snap.fmu_state)
-            if self._fmu_loop is not None:
-                self._fmu_loop.free_state(snap.controller_state)
+            self._engine.free_state(snap.controller_state)
         self._snapshots.clear()
-        if self._fmu_loop is not None:
-            self._fmu_loop.close()
+        self._engine.close()
         if self._own_plant:
             self.plant.close()
 
@@ -277,7 +207,7 @@ class Master:
         """
         k_stop = self.n if t_stop is None else min(self.n, int(round(t_stop / self.dt)))
         while self._fail is None and self._k < k_stop:
-            self._k = self._steps(self._k, min(k_stop, self._k + _CHUNK))
+            self._k = self._engine.steps(self, self._k, min(k_stop, self._k + _CHUNK))
             if progress is not None:
                 progress(self._k, self.n)
         if self._fail is None and self._k == self.n:
@@ -304,107 +234,6 @@ class Master:
                       + (f": {text}" if text else ""), k, status="error")
         return k
 
-    def _steps(self, k0: int, k1: int) -> int:
-        """The steps [k0, k1) in the run's loop; returns the next k (k1 unless it failed)."""
-        fmu_loop, loop = self._fmu_loop, self._compiled
-        if fmu_loop is not None and not fmu_loop.compiled:
-            return fmu_loop.steps(k0, k1, self._rows, self._out, self._tau,
-                                  self.divergence_bound ** 2, self._fmu_loop_failed)
-        if fmu_loop is not None:
-            k, code = fmu_loop.compiled_steps(k0, k1, self._table, self._out, self._tau,
-                                              self.divergence_bound)
-            loop = fmu_loop.compiled_loop
-        elif loop is None:
-            return self._python_steps(k0, k1)
-        else:
-            try:
-                k, code = loop.run(k0, k1, self._xc, self.divergence_bound)
-            except Exception as exc:  # a law's IndexError from numba's bound check
-                return self._controller_raised(int(loop.fail[2]), exc)
-        if code:
-            self._compiled_failure(k, code, loop)
-        return k
-
-    def _fmu_loop_failed(self, k: int, reason: str | None, n_logged: int, fmu: bool = False,
-                         status: str = "diverged") -> None:
-        """A failure of the controller-FMU loop; no reason: the outputs are off the bound."""
-        self._fail_at(k, self._output_problem() if reason is None else reason, n_logged,
-                      fmu=fmu, status=status)
-
-    def _compiled_failure(self, k: int, code: int, loop) -> None:
-        """The same failure as the Python loops report for a compiled loop's ``code`` (its
-        ``y`` the last outputs read, its ``fail`` a non-finite torque pair)."""
-        from . import compiled as c
-
-        names = self.plant.fmi_names
-        if code == c.GET_FAILED:
-            self._fail_at(k, f"{names['get']} failed", k, fmu=True)
-        elif code == c.OFF_BOUND:
-            # the message names the outputs the plant's buffer holds in the Python loop
-            self.plant.outputs[:] = loop.y.tolist()
-            self._fail_at(k, self._output_problem(), k)
-        elif code == c.NON_FINITE_TORQUE:
-            tau1, tau2 = (float(v) for v in loop.fail[:2])
-            self._fail_at(k, f"non-finite controller torque ({tau1!r}, {tau2!r}); "
-                          "not sent to the FMU", k)
-        elif code == c.SET_FAILED:
-            self._fail_at(k, f"{names['set']} of the torques failed", k, fmu=True)
-        elif code == c.STEP_FAILED:
-            self._fail_at(k - 1, f"{names['step']} failed", k, fmu=True)
-        else:  # a call of the controller FMU's own
-            k_fail, reason = self._fmu_loop.call_failure(k, code)
-            self._fail_at(k_fail, reason, k, status="error")
-
-    def _python_steps(self, k0: int, k1: int) -> int:
-        """The per-step loop over [k0, k1) in Python."""
-        read_outputs, write_inputs, do_step = self.plant.step_calls()
-        names = self.plant.fmi_names  # the C functions, for failure reasons
-        y, u, dt, warning = self.plant.outputs, self.plant.inputs, self.dt, int(FmiStatus.WARNING)
-        out_log, tau_log, isfinite = self._out, self._tau, math.isfinite
-        torque, derivative = self.controller.torque, self.controller.state_derivative
-        rows, xc, bound2 = self._rows, self._xc, self.divergence_bound ** 2
-        two_states, ix, iy = len(xc) == 2, _X, _Y
-        hold, held = self._hold, self._held
-        k = k0
-        try:
-            for k in range(k0, k1):
-                t = k * dt
-                if read_outputs() > warning:
-                    self._fail_at(k, f"{names['get']} failed", k, fmu=True)
-                    return k
-                out_log[k] = y
-                r = rows[k]
-                ex, ey = r[XD] - y[ix], r[YD] - y[iy]
-                if not ex * ex + ey * ey <= bound2:  # also catches NaN outputs
-                    self._fail_at(k, self._output_problem(), k)
-                    return k
-                tau1, tau2 = torque(t, xc, y, r)
-                if not (isfinite(tau1) and isfinite(tau2)):
-                    self._fail_at(k, f"non-finite controller torque ({tau1!r}, {tau2!r}); "
-                                  "not sent to the FMU", k)
-                    return k
-                if hold:  # the torque of the step before acts now
-                    tau1, tau2, held[0], held[1] = held[0], held[1], tau1, tau2
-                u[0] = tau1
-                u[1] = tau2
-                tau_log[k] = u
-                if write_inputs() > warning:
-                    self._fail_at(k, f"{names['set']} of the torques failed", k, fmu=True)
-                    return k
-                if two_states:
-                    d0, d1 = derivative(t, xc, y, r)
-                    xc[0] += dt * d0
-                    xc[1] += dt * d1
-                elif xc:
-                    for i, d in enumerate(derivative(t, xc, y, r)):
-                        xc[i] += dt * d
-                if do_step(t, dt) > warning:
-                    self._fail_at(k, f"{names['step']} failed", k + 1, fmu=True)
-                    return k + 1
-        except Exception as exc:  # the controller's code: the FMI calls return a status
-            return self._controller_raised(k, exc)
-        return k1
-
     def _output_problem(self) -> str:
         values = list(self.plant.outputs)
         if not all(math.isfinite(v) for v in values):
@@ -421,15 +250,9 @@ class Master:
             self._fail_at(n, f"non-finite plant outputs {y}", n)
             return
         r = self.reference.rows[n].tolist()
-        if self._fmu_loop is not None:
-            tau = self._fmu_loop.final_torque(n, y, r) or self._tau[n - 1]
-        else:
-            try:
-                tau = self.controller.torque(n * self.dt, self._xc, y, r)
-            except Exception as exc:
-                self._controller_raised(n, exc)
-                return
-            tau = tuple(self._held) if self._hold else tau
+        tau = self._engine.final_torque(self, n, y, r)
+        if tau is None:  # the controller raised: the run failed at n
+            return
         self._tau[n] = tau if all(math.isfinite(v) for v in tau) else self._tau[n - 1]
 
     def result(self, wall_time: float = 0.0) -> RunResult:
@@ -448,7 +271,7 @@ class Master:
         return RunResult(controller=self.controller.name, t_end=self.t_end, dt=self.dt,
                          status=status, t_fail=t_fail, reason=reason, log=log,
                          metrics=metrics, fp=self.fp, t_perturb=self.t_perturb,
-                         wall_time=wall_time, loop=self.loop, coupling=self.coupling)
+                         wall_time=wall_time, stepper=self.stepper, coupling=self.coupling)
 
 
 def simulate(controller: Controller, t_end: float, dt: float = DEFAULT_DT, *,
@@ -457,7 +280,7 @@ def simulate(controller: Controller, t_end: float, dt: float = DEFAULT_DT, *,
              reference: ReferenceTable | None = None,
              overrides: Mapping[str, float] | None = None,
              progress: Callable[[int, int], None] | None = None,
-             loop: str = "auto", coupling: str | None = None) -> RunResult:
+             stepper: str = "auto", coupling: Coupling | str | None = None) -> RunResult:
     """Run one closed loop from rest at ``q0`` over [0, t_end]; never raises on divergence.
 
     Parameters
@@ -479,10 +302,12 @@ def simulate(controller: Controller, t_end: float, dt: float = DEFAULT_DT, *,
         Other plant parameter start values.
     progress : callable, optional
         ``progress(k, n)`` called every few thousand steps.
-    loop : str
-        One of :data:`LOOPS`; the result's ``loop`` says which ran.
-    coupling : str, optional
-        One of :data:`COUPLINGS` (:class:`Master`); the result's ``coupling`` says which.
+    stepper : str
+        The step engine, one of :data:`~scara_cosim.sim.steppers.STEPPERS`; the result's
+        ``stepper`` says which ran.
+    coupling : Coupling or str, optional
+        "direct" or "delayed" (or a :class:`~scara_cosim.fmi.coupling.Coupling`;
+        :class:`Master`); the result's ``coupling`` says which applied.
 
     Returns
     -------
@@ -490,7 +315,7 @@ def simulate(controller: Controller, t_end: float, dt: float = DEFAULT_DT, *,
     """
     wall = time.perf_counter()
     master = Master(controller, t_end, dt, plant=plant, reference=reference,
-                    divergence_bound=divergence_bound, loop=loop, coupling=coupling)
+                    divergence_bound=divergence_bound, stepper=stepper, coupling=coupling)
     try:
         master.start(q0=q0, fp=fp, t_perturb=t_perturb, overrides=overrides)
         master.run_until(progress=progress)

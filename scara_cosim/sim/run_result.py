@@ -6,6 +6,8 @@ import dataclasses
 
 import numpy as np
 
+from scara_cosim.fmi import Coupling
+
 from .metrics import TrackingMetrics
 from .signal_log import SignalLog
 
@@ -38,11 +40,13 @@ class RunResult:
         Plant perturbation of the run.
     wall_time : float
         Seconds the run took.
-    loop : str
-        Which loop made the steps: "compiled" or "python".
-    coupling : str
-        "direct" (the torque computed at t_k acts from t_k) or "one-step delay" (from
-        t_k+1); for a controller FMU whose torques differ, what each has.
+    stepper : str
+        Which step engine made the steps: "compiled" or "python" (the key ``loop`` of
+        :meth:`to_dict`, as result files have it).
+    coupling : Coupling or str
+        :class:`~scara_cosim.fmi.coupling.Coupling`: "direct" (the torque computed at
+        t_k acts from t_k) or "one-step delay" (from t_k+1); for a controller FMU whose
+        torques differ, what each has.
     """
 
     controller: str
@@ -56,8 +60,8 @@ class RunResult:
     fp: float = 1.0
     t_perturb: float = 0.0
     wall_time: float = 0.0
-    loop: str = "python"
-    coupling: str = "direct"
+    stepper: str = "python"
+    coupling: Coupling | str = Coupling.DIRECT
 
     @property
     def ok(self) -> bool:
@@ -77,8 +81,8 @@ class RunResult:
             out["ise"] = {"x": None, "y": None}
             out["itse"] = {"x": None, "y": None}
         out["wall_time"] = self.wall_time
-        out["loop"] = self.loop
-        out["coupling"] = self.coupling
+        out["loop"] = self.stepper  # the result files' key
+        out["coupling"] = str(self.coupling)
         return out
 
 

@@ -128,8 +128,8 @@ class ExperimentRun:
     overrides : tuple of (name, value) pairs
         Other plant parameters (e.g. ``(("C21_s2", 0.0954),)``); the controllers keep the
         nominal model.
-    loop : str
-        Which loop makes the steps (:data:`scara_cosim.sim.master.LOOPS`).
+    stepper : str
+        Which step engine makes the steps (:data:`scara_cosim.sim.steppers.STEPPERS`).
     """
 
     controller: str
@@ -142,7 +142,7 @@ class ExperimentRun:
     fmu: str | None = None
     q0: tuple = (0.0, 0.0)
     overrides: tuple = ()
-    loop: str = "auto"
+    stepper: str = "auto"
 
 
 def run_task(task: ExperimentRun, plant: Plant | None = None,
@@ -164,7 +164,7 @@ def run_task(task: ExperimentRun, plant: Plant | None = None,
         result = simulate(law if saturate is None else saturate(law), task.t_end,
                           task.dt, fp=task.fp, t_perturb=task.t_perturb, q0=task.q0,
                           divergence_bound=task.divergence_bound, plant=plant,
-                          overrides=dict(task.overrides) or None, loop=task.loop)
+                          overrides=dict(task.overrides) or None, stepper=task.stepper)
     finally:
         if own:
             plant.close()
@@ -255,7 +255,7 @@ def run_experiment(number: int, controllers: Iterable[str] = ALL_CONTROLLERS, *,
                    dt: float = DEFAULT_DT, workers: int = 2,
                    progress: Callable[[int, int], None] | None = None,
                    fmu: str | None = None, engine: Engine | None = None,
-                   scheduler: str | None = None, loop: str = "auto") -> dict[str, RunResult]:
+                   scheduler: str | None = None, stepper: str = "auto") -> dict[str, RunResult]:
     """Run experiment 1 or 2 for each controller.
 
     Parameters
@@ -280,8 +280,8 @@ def run_experiment(number: int, controllers: Iterable[str] = ALL_CONTROLLERS, *,
         FMU path; :func:`scara_cosim.fmi.build.fmu_path` when omitted.
     engine, scheduler
         As :func:`run_tasks`.
-    loop : str
-        Which loop makes the steps (:data:`scara_cosim.sim.master.LOOPS`).
+    stepper : str
+        Which step engine makes the steps (:data:`scara_cosim.sim.steppers.STEPPERS`).
 
     Returns
     -------
@@ -295,7 +295,7 @@ def run_experiment(number: int, controllers: Iterable[str] = ALL_CONTROLLERS, *,
         gains = dict(spec.gains)
         if exp.t_perturb is None:
             tasks.append(ExperimentRun(spec.controller, exp.t_end, dt, gains=gains, fmu=fmu,
-                                       loop=loop))
+                                       stepper=stepper))
             continue
         if fp is None:
             value = default_fp(spec.controller)
@@ -304,7 +304,7 @@ def run_experiment(number: int, controllers: Iterable[str] = ALL_CONTROLLERS, *,
         else:
             value = float(fp)
         tasks.append(ExperimentRun(spec.controller, exp.t_end, dt, fp=value,
-                                   t_perturb=exp.t_perturb, gains=gains, fmu=fmu, loop=loop))
+                                   t_perturb=exp.t_perturb, gains=gains, fmu=fmu, stepper=stepper))
     results = run_tasks(tasks, workers, progress, engine=engine, scheduler=scheduler)
     return dict(zip([s.key for s in specs], results))
 

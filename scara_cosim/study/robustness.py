@@ -139,8 +139,8 @@ class FpSearchResult:
     steps_simulated, steps_saved : int
         Steps run, and steps the snapshot at the perturbation time saved.
     criterion : ToleranceCriterion
-    loop : str
-        Which loop made the steps: "compiled" or "python".
+    stepper : str
+        Which step engine made the steps: "compiled" or "python".
     note : str
         What the search did differently, once: "" or why it simulated every candidate
         from t = 0 (a controller FMU that cannot get and set its state).
@@ -163,13 +163,14 @@ class FpSearchResult:
     steps_simulated: int
     steps_saved: int
     criterion: ToleranceCriterion
-    loop: str = "python"
+    stepper: str = "python"
     note: str = ""
     status: str = "ok"
 
     def to_dict(self) -> dict:
         """JSON-ready mapping (robustness.json entry)."""
-        out = dataclasses.asdict(self)
+        # the result file's key of the step engine is "loop" (docs/result-files.md)
+        out = {"loop" if k == "stepper" else k: v for k, v in dataclasses.asdict(self).items()}
         out["evaluations"] = [dataclasses.asdict(e) for e in self.evaluations]
         return out
 
@@ -276,7 +277,7 @@ def search_fp(controller: str, *, criterion: ToleranceCriterion | None = None,
               t_end: float = EXPERIMENTS[2].t_end, dt: float = DEFAULT_DT,
               fp_max: float | None = None, coarse: int = 8,
               gains: Mapping[str, object] | None = None, fmu: str | None = None,
-              loop: str = "auto", located: str | None = None,
+              stepper: str = "auto", located: str | None = None,
               saturate: Callable[[Controller], Controller] | None = None) -> FpSearchResult:
     """Largest tolerated FP on [1, fp_max] by a coarse scan then bisection to ``tol``.
 
@@ -303,8 +304,8 @@ def search_fp(controller: str, *, criterion: ToleranceCriterion | None = None,
         Controller arguments.
     fmu : str, optional
         FMU path.
-    loop : str
-        Which loop makes the steps (:data:`scara_cosim.sim.master.LOOPS`).
+    stepper : str
+        Which step engine makes the steps (:data:`scara_cosim.sim.steppers.STEPPERS`).
     located : str, optional
         Where this process has the controller FMU ``controller`` names (a worker's copy).
     saturate : callable, optional
@@ -322,7 +323,7 @@ def search_fp(controller: str, *, criterion: ToleranceCriterion | None = None,
     wall = time.perf_counter()
     law = build_controller(controller, gains, located)
     master = Master(law if saturate is None else saturate(law), t_end, dt,
-                    plant=Plant(fmu), loop=loop)
+                    plant=Plant(fmu), stepper=stepper)
     try:
         master.start(fp=1.0, t_perturb=t_perturb)
         # a run that fails before the perturbation (the controller's own error, a NaN
@@ -344,7 +345,7 @@ def search_fp(controller: str, *, criterion: ToleranceCriterion | None = None,
             steps_simulated=search.steps,
             steps_saved=0 if search.snap is None else
             search.k_perturb * (len(search.evaluations) - 1), criterion=criterion,
-            loop=master.loop, note=search.note)
+            stepper=master.stepper, note=search.note)
     finally:
         master.free()  # snapshots first: they belong to the plant instance
         master.plant.close()

@@ -37,13 +37,13 @@ class SweepSetup:
     gain_columns: tuple  # (gain name, column names) pairs
     dt_gridded: bool
     uncertain: tuple[str, ...]
-    loop: str = "auto"  # which loop makes the steps (scara_cosim.sim.master.LOOPS)
+    stepper: str = "auto"  # the step engine (scara_cosim.sim.steppers.STEPPERS)
     #: (name, handle) of each controller FMU the engine sent to the workers
     controller_fmus: tuple = ()
 
     @classmethod
-    def from_spec(cls, spec: SweepSpec, loop: str = "auto") -> SweepSetup:
-        return cls(loop=loop, t_end=spec.t_end, divergence_bound=spec.divergence_bound,
+    def from_spec(cls, spec: SweepSpec, stepper: str = "auto") -> SweepSetup:
+        return cls(stepper=stepper, t_end=spec.t_end, divergence_bound=spec.divergence_bound,
                    perturbation=spec.perturbation, noise=spec.noise, limits=spec.limits,
                    seed=spec.seed, max_error=spec.max_error, after=spec.after,
                    controllers=tuple((k, spec.controller_spec(k)) for k in spec.controllers),
@@ -112,7 +112,7 @@ def run_point(setup: SweepSetup, point: SweepRun, context: WorkerContext) -> dic
         res = simulate(controller, setup.t_end, point.dt, fp=fp, t_perturb=t_perturb,
                        divergence_bound=setup.divergence_bound, plant=context.plant(),
                        reference=context.reference(setup.t_end, point.dt),
-                       overrides=plant_values or None, loop=setup.loop)
+                       overrides=plant_values or None, stepper=setup.stepper)
     except PlantError as exc:
         return _without_run(setup, point, "rejected", str(exc))
     status, reason, max_error, t_fail = _judge(setup, res)
@@ -120,7 +120,7 @@ def run_point(setup: SweepSetup, point: SweepRun, context: WorkerContext) -> dic
     row.update(status=status, reason=reason,
                ise_x=None if m is None else m.ise_x, ise_y=None if m is None else m.ise_y,
                itse_x=None if m is None else m.itse_x, itse_y=None if m is None else m.itse_y,
-               max_error=max_error, t_fail=t_fail, wall_time=res.wall_time, loop=res.loop)
+               max_error=max_error, t_fail=t_fail, wall_time=res.wall_time, loop=res.stepper)
     return row
 
 

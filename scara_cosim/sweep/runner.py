@@ -69,8 +69,8 @@ def _now() -> str:
 def _execute(spec: SweepSpec, todo: list, store: RunStore, fmu: Path, *,
              engine: Engine, quiet: bool, chunk: int | None,
              on_chunk: Callable[[list], None] | None, stream: TextIO | None,
-             loop: str) -> dict:
-    setup = SweepSetup.from_spec(spec, loop)
+             stepper: str) -> dict:
+    setup = SweepSetup.from_spec(spec, stepper)
     shipped = ship_controller_fmus(engine, (s.controller for _, s in setup.controllers))
     setup = dataclasses.replace(setup, controller_fmus=tuple(shipped.items()))
     handle = engine.register_fmu(fmu)
@@ -106,7 +106,7 @@ def run_sweep(spec: SweepSpec, out: str | Path, *, workers: int = 2,
               chunk: int | None = None, fmu: str | Path | None = None,
               on_chunk: Callable[[list], None] | None = None,
               stream: TextIO | None = None, outputs: bool = True,
-              engine: Engine | None = None, loop: str = "auto") -> SweepOutcome:
+              engine: Engine | None = None, stepper: str = "auto") -> SweepOutcome:
     """Run a sweep into ``out``: ``runs/``, ``sweep.json``, ``spec.toml``, ``summary.json``.
 
     ``scara_cosim.report.sweep.write_sweep_report`` then draws ``report.html``; the
@@ -140,8 +140,8 @@ def run_sweep(spec: SweepSpec, out: str | Path, *, workers: int = 2,
     engine : Engine, optional
         An open engine to run on (``workers`` and ``scheduler`` are then unused; the
         engine stays open); by default the sweep opens its own.
-    loop : str
-        Which loop makes the steps (scara_cosim.sim.master.LOOPS; each row says).
+    stepper : str
+        Which step engine makes the steps (scara_cosim.sim.steppers.STEPPERS; each row says).
 
     Raises
     ------
@@ -171,7 +171,7 @@ def run_sweep(spec: SweepSpec, out: str | Path, *, workers: int = 2,
         session = {"started": _now(), "runs": len(todo)}
         if todo:
             session.update(_execute(spec, todo, store, fmu, engine=running, quiet=quiet,
-                                    chunk=chunk, on_chunk=on_chunk, stream=stream, loop=loop))
+                                    chunk=chunk, on_chunk=on_chunk, stream=stream, stepper=stepper))
     final = store.run_ids()
     if final != planned:
         raise EngineError(f"{len(planned - final)} run(s) missing after the sweep")
@@ -190,7 +190,7 @@ def write_outputs(out: Path, spec: SweepSpec) -> tuple[dict, dict]:
 
 
 def rerun(out: str | Path, run_id: str, fmu: str | Path | None = None,
-          loop: str = "auto") -> dict:
+          stepper: str = "auto") -> dict:
     """Run one stored row again in this process (noise and saturation included).
 
     Returns the new row, to compare with the stored one.
@@ -213,6 +213,6 @@ def rerun(out: str | Path, run_id: str, fmu: str | Path | None = None,
         raise KeyError(f"the sweep in {out} has no run {run_id!r}")
     context = WorkerContext(resolve_fmu(fmu))
     try:
-        return run_point(SweepSetup.from_spec(spec, loop), points[run_id], context)
+        return run_point(SweepSetup.from_spec(spec, stepper), points[run_id], context)
     finally:
         context.close()

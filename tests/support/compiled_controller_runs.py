@@ -9,8 +9,8 @@ def main(argv: list[str]) -> int:
 
     t_end, paths = float(argv[0]), argv[1:]
     for path in paths:
-        result = simulate(FmuController(path), t_end, loop="compiled")
-        print(path, result.status, result.loop, flush=True)
+        result = simulate(FmuController(path), t_end, stepper="compiled")
+        print(path, result.status, result.stepper, flush=True)
     return 0
 
 

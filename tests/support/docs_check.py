@@ -38,9 +38,10 @@ def parser_commands(parser: argparse.ArgumentParser) -> dict[str, argparse.Argum
 
 
 def parser_options(p: argparse.ArgumentParser) -> dict[str, argparse.Action]:
-    """Option string to action, without -h/--help."""
+    """Option string to action, without -h/--help and the options hidden from the help
+    (a deprecated alias)."""
     return {s: a for a in p._actions if not isinstance(a, argparse._HelpAction)
-            for s in a.option_strings if s.startswith("--")}
+            and a.help != argparse.SUPPRESS for s in a.option_strings if s.startswith("--")}
 
 
 def _subcommand_choices(p: argparse.ArgumentParser) -> list[str] | None:

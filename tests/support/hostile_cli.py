@@ -161,9 +161,9 @@ def _reach(*_args, **_kwargs):
 
 def _bounded_simulate(real):
     def simulate(controller, t_end, dt=0.001, **kwargs):
-        if kwargs.get("loop") == "compiled" or not t_end / dt <= REAL_STEPS:
+        if kwargs.get("stepper") == "compiled" or not t_end / dt <= REAL_STEPS:
             raise Reached  # numba's start-up or a long run: its checks passed
-        return real(controller, t_end, dt, **{**kwargs, "loop": "python"})
+        return real(controller, t_end, dt, **{**kwargs, "stepper": "python"})
     return simulate
 
 

@@ -8,9 +8,9 @@ import math
 import os
 from pathlib import Path
 
-from scara_cosim.sim import LOOPS  # the CLI's parsers import the master anyway
+from scara_cosim.sim import STEPPERS  # the CLI's parsers import the master anyway
 
-__all__ = ["count", "positive", "add_engine_flags", "add_cluster_flags", "add_loop_flag",
+__all__ = ["count", "positive", "add_engine_flags", "add_cluster_flags", "add_stepper_flag",
            "refuse_uncompiled", "writable_dir", "writable_file", "check_log_memory",
            "available_memory", "LOG_BYTES_PER_STEP", "non_negative", "CliParser", "own_usage",
            "read_robustness", "read_tuned", "workers", "WORKER_BYTES", "fp_tolerance",
@@ -196,13 +196,13 @@ def positive_list(flag: str):
 
 
 def add_engine_flags(p: argparse.ArgumentParser, one: str = "") -> None:
-    """``--workers``, ``--scheduler`` and ``--loop``: where and how the runs of a command
+    """``--workers``, ``--scheduler`` and ``--stepper``: where and how the runs of a command
     execute.
 
     ``one`` tells what ``--workers 1`` does when it differs from a cluster of one.
     """
     add_cluster_flags(p, one)
-    add_loop_flag(p)
+    add_stepper_flag(p)
 
 
 def add_cluster_flags(p: argparse.ArgumentParser, one: str = "") -> None:
@@ -214,23 +214,27 @@ def add_cluster_flags(p: argparse.ArgumentParser, one: str = "") -> None:
                         "local cluster")
 
 
-def add_loop_flag(p: argparse.ArgumentParser) -> None:
-    """``--loop``: which loop makes a run's steps (docs/cli.md)."""
-    p.add_argument("--loop", choices=LOOPS, default="auto",
+def add_stepper_flag(p: argparse.ArgumentParser) -> None:
+    """``--stepper``: which step engine makes a run's steps (docs/cli.md); ``--loop``, its
+    old name, is still read (same values), hidden from the help."""
+    p.add_argument("--stepper", choices=STEPPERS, default="auto",
                    help="compiled: numba's loop (controllers with a compiled law and "
                         "controller FMUs; the others are refused); python: the Python loop; "
                         "auto (default): compiled where it can and the run is long enough "
                         "to repay loading numba")
+    # deprecated alias; SUPPRESS keeps --stepper's default and the flag out of --help
+    p.add_argument("--loop", dest="stepper", choices=STEPPERS, default=argparse.SUPPRESS,
+                   help=argparse.SUPPRESS)
 
 
-def refuse_uncompiled(parser: argparse.ArgumentParser, loop: str, controllers) -> None:
-    """Exit 2 before any run when ``--loop compiled`` meets a law without a compiled form."""
-    if loop != "compiled":
+def refuse_uncompiled(parser: argparse.ArgumentParser, stepper: str, controllers) -> None:
+    """Exit 2 before any run when ``--stepper compiled`` meets a law without a compiled form."""
+    if stepper != "compiled":
         return
     for key, controller in controllers:  # a controller FMU has a compiled loop of its own
         if controller.compiled_law() is None and controller.fmu_law() is None:
-            parser.error(f"--loop compiled: controller {key!r} ({type(controller).__name__}) "
-                         "has no compiled law; use --loop auto or python, or give it one "
+            parser.error(f"--stepper compiled: controller {key!r} ({type(controller).__name__}) "
+                         "has no compiled law; use --stepper auto or python, or give it one "
                          "(docs/api.md, 'Your own controller, compiled')")
 
 

@@ -58,7 +58,7 @@ def cmd_forensics(parser: argparse.ArgumentParser, args, progress) -> tuple[int,
 
     with Engine.for_batch(args.workers, args.scheduler) as engine:
         data, files = forensics_phase(args.out, engine, rows=args.rows, quick=args.quick,
-                                      fmu=args.fmu, progress=progress, loop=args.loop)
+                                      fmu=args.fmu, progress=progress, stepper=args.stepper)
     if not args.quiet:
         for row in args.rows:
             print(row_sentence(row, data))

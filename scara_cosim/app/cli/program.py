@@ -20,12 +20,13 @@ from scara_cosim.analysis import FULL_SIZES, QUICK_SIZES
 from scara_cosim.control import CONTROLLERS, ControllerError
 from scara_cosim.engine import ClusterLost, EngineError, TaskFailed
 from scara_cosim.fmi import FMU_FILES, FmuBuildError, PlantError, fmu_path  # every run loads fmi
-from scara_cosim.sim import COUPLINGS, DEFAULT_DIVERGENCE_BOUND, DEFAULT_DT
+from scara_cosim.fmi import COUPLINGS
+from scara_cosim.sim import DEFAULT_DIVERGENCE_BOUND, DEFAULT_DT
 from scara_cosim.study import (FP_SEARCH_TOL, QUICK_SCALE, TOLERATED_ERROR, experiment,
                                study_labels, study_specs)
 
 from scara_cosim.app.cli.assignments import assignment, controller_keys, gain, keyed_gain
-from scara_cosim.app.cli.arguments import (CliParser, add_cluster_flags, add_engine_flags, add_loop_flag,
+from scara_cosim.app.cli.arguments import (CliParser, add_cluster_flags, add_engine_flags, add_stepper_flag,
                         check_log_memory, fp_tolerance, non_negative, own_usage, positive,
                         positive_list, read_robustness, read_tuned, refuse_uncompiled,
                         writable_dir, writable_file)
@@ -123,7 +124,7 @@ def _add_run(sub) -> None:
                           "t_k+1, as masters that exchange values after each step do "
                           "(default: the controller's own; a controller FMU without direct "
                           "feedthrough is delayed)")
-    add_loop_flag(run)
+    add_stepper_flag(run)
 
 
 def _add_experiment(sub) -> None:
@@ -241,14 +242,14 @@ def _cmd_run(parser, args) -> int:
         controller = build_controller(args.controller, dict(args.gain))
     except ValueError as exc:
         parser.error(str(exc))
-    refuse_uncompiled(parser, args.loop, [(args.controller, controller)])
+    refuse_uncompiled(parser, args.stepper, [(args.controller, controller)])
     plant = Plant(args.fmu)
     try:
         res = simulate(controller, args.t_end, args.dt, fp=fp, t_perturb=t_perturb,
                        divergence_bound=args.divergence_bound, plant=plant,
-                       overrides=overrides or None, loop=args.loop, coupling=args.coupling,
+                       overrides=overrides or None, stepper=args.stepper, coupling=args.coupling,
                        progress=_progress(args, f"run {args.controller}", "steps"))
-    except ValueError as exc:  # e.g. --loop compiled with a law numba cannot compile
+    except ValueError as exc:  # e.g. --stepper compiled with a law numba cannot compile
         parser.error(str(exc))
     finally:
         plant.close()
@@ -288,7 +289,7 @@ def _cmd_experiment(parser, args) -> int:
     results = run_experiment(args.number, specs, fp=args.fp, quick=args.quick,
                              workers=args.workers, scheduler=args.scheduler, fmu=args.fmu,
                              progress=_progress(args, f"experiment {args.number}"),
-                             loop=args.loop)
+                             stepper=args.stepper)
     name = "table1.json" if args.number == 1 else "experiment2.json"
     files = write_experiment_outputs(args.number, results, out, args.quick,
                                      {s.key: s.label for s in specs})
@@ -321,7 +322,7 @@ def _search(args, controllers):
     return search_all(controllers, workers=args.workers, scheduler=args.scheduler,
                       tol=args.tol, fmu=args.fmu,
                       criterion=ToleranceCriterion(args.tolerated_error),
-                      t_perturb=exp.t_perturb, t_end=exp.t_end, loop=args.loop,
+                      t_perturb=exp.t_perturb, t_end=exp.t_end, stepper=args.stepper,
                       progress=_progress(args, "FP search", "searches"))
 
 
@@ -359,7 +360,7 @@ def _study(parser, args):
         specs = study_specs(args.controllers, changes)
     except ValueError as exc:
         parser.error(str(exc))
-    refuse_uncompiled(parser, getattr(args, "loop", "auto"), ((s.key, s.build()) for s in specs))
+    refuse_uncompiled(parser, getattr(args, "stepper", "auto"), ((s.key, s.build()) for s in specs))
     return specs
 
 
@@ -406,7 +407,7 @@ def _cmd_reproduce(parser, args) -> int:
                            scheduler=args.scheduler, specs=specs, tol=args.tol,
                            criterion=ToleranceCriterion(args.tolerated_error), fmu=args.fmu,
                            progress=lambda label, unit="runs": _progress(args, label, unit),
-                           quiet=args.quiet, docs=args.docs, loop=args.loop, tuned=tuned)
+                           quiet=args.quiet, docs=args.docs, stepper=args.stepper, tuned=tuned)
     # the report is written with every phase that ended; a search that did not is a failure
     return _report_failures("FP search",
                             {k: f" failed: {w}" for k, w in rep.failed_searches.items()})

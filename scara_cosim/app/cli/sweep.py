@@ -54,14 +54,14 @@ def run_sweep_command(parser: argparse.ArgumentParser, args: argparse.Namespace)
         check_log_memory(parser, f"{args.spec}: t_end = {spec.t_end:g} with dt = {dt:g}",
                          spec.t_end, dt, args.workers)
     args.out = writable_dir(parser, args.out)
-    refuse_uncompiled(parser, args.loop,
+    refuse_uncompiled(parser, args.stepper,
                       ((k, spec.controller_spec(k).build()) for k in spec.controllers))
     folder = claim_folder(parser, args, "sweep run", check_arguments=False)
     folder.note = lambda: _stored(args.out, spec)
     try:
         outcome = run_sweep(spec, args.out, workers=args.workers, scheduler=args.scheduler,
                             resume=args.resume, quiet=args.quiet, chunk=args.chunk_size,
-                            fmu=getattr(args, "fmu", None), loop=args.loop)
+                            fmu=getattr(args, "fmu", None), stepper=args.stepper)
     except (TaskFailed, ClusterLost) as exc:  # the finished runs are stored: --resume goes on
         print(f"scara-cosim: {exc} (the finished runs are kept: rerun with --resume)",
               file=sys.stderr)

@@ -19,11 +19,11 @@ __all__ = ["forensics_phase"]
 def forensics_phase(out: Path, engine: Engine, *, rows: Sequence[str] = PAPER_CONTROLLERS,
                     quick: bool = False, fmu: str | None = None,
                     progress: Callable[..., Callable[[int, int], None] | None] | None = None,
-                    loop: str = "auto", drawer: Drawer | None = None
+                    stepper: str = "auto", drawer: Drawer | None = None
                     ) -> tuple[dict, dict[str, Path]]:
     """Run the forensics on ``engine`` and write its files into ``out``.
 
-    ``loop`` is the co-simulation loop of every sampled run (scara_cosim.sim.master.LOOPS);
+    ``stepper`` is the step engine of every sampled run (scara_cosim.sim.steppers.STEPPERS);
     ``drawer`` draws the figure (here, before returning, when omitted). Returns the
     forensics.json content and the files written (name to path).
     """
@@ -31,7 +31,7 @@ def forensics_phase(out: Path, engine: Engine, *, rows: Sequence[str] = PAPER_CO
                                     write_forensics_outputs)
 
     fmu = str(resolve_fmu(fmu))
-    data = run_forensics(rows, quick=quick, mapper=engine_mapper(engine, fmu, loop),
+    data = run_forensics(rows, quick=quick, mapper=engine_mapper(engine, fmu, stepper),
                          concurrency=engine_concurrency(engine), fmu=fmu,
                          progress=(lambda label: progress(f"forensics {label}", "parts"))
                          if progress else None)

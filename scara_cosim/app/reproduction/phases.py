@@ -65,7 +65,7 @@ def _run_experiment(rep: StudyResults, number: int, name: str, engine: Engine,
                     ) -> tuple[dict[str, RunResult], dict]:
     """Experiment 1 or 2: its results, ``<name>.json``, CSV logs and figures."""
     results = run_experiment(number, rep.specs, quick=rep.quick, engine=engine, fmu=fmu,
-                             progress=bar(f"experiment {number}"), loop=rep.loop)
+                             progress=bar(f"experiment {number}"), stepper=rep.stepper)
     files = {name: write_json(rep.out / f"{name}.json", results_as_dicts(results))}
     files.update(write_experiment_outputs(number, results, rep.out, rep.quick, rep.labels,
                                           drawer))
@@ -79,7 +79,7 @@ def _run_fp_search(rep: StudyResults, engine: Engine, fmu: str, bar: ProgressFac
     exp2 = experiment(2, rep.quick)
     found = search_all(rep.specs, engine=engine, tol=tol, fmu=fmu,
                        criterion=criterion, t_perturb=exp2.t_perturb, t_end=exp2.t_end,
-                       progress=bar("FP search", "searches"), loop=rep.loop)
+                       progress=bar("FP search", "searches"), stepper=rep.stepper)
     files = {"robustness": write_json(rep.out / "robustness.json",
                                       {k: s.to_dict() for k, s in found.items()}),
              "fp_search": rep.out / "fp_search.png"}
@@ -94,7 +94,7 @@ def _run_probes(rep: StudyResults, engine: Engine, fmu: str,
     probe_list = probes(rep.specs, rep.quick, fmu)
     if not probe_list:
         return {}, {}
-    tasks = [dataclasses.replace(p.task, loop=rep.loop) for p in probe_list]
+    tasks = [dataclasses.replace(p.task, stepper=rep.stepper) for p in probe_list]
     results = run_tasks(tasks, progress=bar("probes"), engine=engine)
     found = {p.key: (p, r) for p, r in zip(probe_list, results)}
     return found, {"probes": write_json(rep.out / "probes.json", {
@@ -106,7 +106,7 @@ def _run_uncertainty(rep: StudyResults, engine: Engine, fmu: str, quiet: bool,
                      drawer: Drawer) -> tuple[object, dict]:
     """The shipped uncertainty sweep, in ``uncertainty/``, and its figures."""
     study = run_uncertainty(rep.out, rep.specs, rep.quick, engine, quiet=quiet, fmu=fmu,
-                            loop=rep.loop)
+                            stepper=rep.stepper)
     if study is None:
         return None, {}
     return study, {**study.files, **draw_uncertainty(study, rep.out, drawer)}
@@ -150,7 +150,7 @@ def _run_analysis(rep: StudyResults, engine: Engine, fmu: str, bar: ProgressFact
     tick = bar("analysis", "parts")
     data = write_analysis(rep.out, quick=rep.quick, controllers=rep.specs,
                           robustness=rep.searches, fmu=fmu,
-                          mapper=engine_mapper(engine, fmu), drawer=drawer, loop=rep.loop)
+                          mapper=engine_mapper(engine, fmu), drawer=drawer, stepper=rep.stepper)
     if tick is not None:
         tick(1, 1)
     return data, {f"analysis_{k}": Path(v) for k, v in data.get("files", {}).items()}
@@ -163,7 +163,7 @@ def _run_forensics(rep: StudyResults, engine: Engine, fmu: str,
     if not rows:
         return {}, {}
     return forensics_phase(rep.out, engine, rows=rows, quick=rep.quick, fmu=fmu,
-                           progress=bar, loop=rep.loop, drawer=drawer)
+                           progress=bar, stepper=rep.stepper, drawer=drawer)
 
 
 def _run_phases(rep: StudyResults, folder: OutputFolder | None, engine: Engine,
@@ -196,10 +196,10 @@ def _count_steps(rep: StudyResults) -> int:
             + rep.analysis.get("sampled", {}).get("check_steps", 0))
 
 
-def _load_compiled_loop(loop: str, fmu: str) -> tuple[float, int]:
+def _load_compiled_loop(stepper: str, fmu: str) -> tuple[float, int]:
     """Load (or on a fresh install compile) numba's loop and laws once, up front:
     (seconds, functions compiled anew)."""
-    if loop == "python":
+    if stepper == "python":
         return 0.0, 0
     from scara_cosim.sim import warm_up
 
@@ -211,7 +211,7 @@ def run_reproduction(out: Path, *, quick: bool = False, workers: int = 2,
                      criterion: ToleranceCriterion | None = None, fmu: str | None = None,
                      progress: ProgressFactory | None = None,
                      quiet: bool = False, docs: Path | None = None,
-                     loop: str = "auto", tuned: dict | None = None,
+                     stepper: str = "auto", tuned: dict | None = None,
                      folder: OutputFolder | None = None) -> StudyResults:
     """Run the study and write every result file, figure and the report into ``out``.
 
@@ -246,8 +246,8 @@ def run_reproduction(out: Path, *, quick: bool = False, workers: int = 2,
         Print nothing.
     docs : Path, optional
         Also write the report's text and tables here (docs/results.md).
-    loop : str
-        Which loop makes the steps of every run (:data:`scara_cosim.sim.master.LOOPS`).
+    stepper : str
+        Which step engine makes the steps of every run (:data:`scara_cosim.sim.steppers.STEPPERS`).
     tuned : dict, optional
         A tune.json's content with ``folder``: the report gains a "fair comparison".
     folder : OutputFolder, optional
@@ -263,11 +263,11 @@ def run_reproduction(out: Path, *, quick: bool = False, workers: int = 2,
     bar = progress or _no_progress
     # absolute paths: fmpy moves the working directory for a moment whenever a thread of
     # this process loads an FMU, and the uncertainty sweep writes beside the analysis
-    rep = StudyResults(out=Path(out).absolute(), quick=quick, specs=specs, loop=loop,
+    rep = StudyResults(out=Path(out).absolute(), quick=quick, specs=specs, stepper=stepper,
                        tuned=tuned)
     docs = None if docs is None else Path(docs).absolute()
     fmu = str(resolve_fmu(fmu))
-    numba_time, compiled_anew = _load_compiled_loop(loop, fmu)
+    numba_time, compiled_anew = _load_compiled_loop(stepper, fmu)
     if folder is not None:
         folder.start()
     with Engine.for_batch(workers, scheduler) as engine, \

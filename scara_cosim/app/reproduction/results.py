@@ -25,8 +25,8 @@ class StudyResults:
         Tenfold shorter runs.
     specs : tuple of ControllerSpec
         The controllers, in report order.
-    loop : str
-        Which loop every run of the study asked for (scara_cosim.sim.master.LOOPS).
+    stepper : str
+        Which step engine every run of the study asked for (scara_cosim.sim.steppers.STEPPERS).
     table1, experiment2 : dict
         Key to :class:`RunResult` of experiments 1 and 2.
     searches : dict
@@ -54,7 +54,7 @@ class StudyResults:
     out: Path
     quick: bool
     specs: tuple[ControllerSpec, ...]
-    loop: str = "auto"
+    stepper: str = "auto"
     table1: dict[str, RunResult] = dataclasses.field(default_factory=dict)
     experiment2: dict[str, RunResult] = dataclasses.field(default_factory=dict)
     searches: dict[str, FpSearchResult] = dataclasses.field(default_factory=dict)

@@ -101,7 +101,7 @@ def _steps(out: Path, spec: SweepSpec) -> int:
 
 def run_uncertainty(out: Path, specs: Sequence[ControllerSpec], quick: bool,
                     engine: Engine, quiet: bool = False,
-                    fmu: str | None = None, loop: str = "auto") -> UncertaintyStudy | None:
+                    fmu: str | None = None, stepper: str = "auto") -> UncertaintyStudy | None:
     """Run the uncertainty sweep into ``out/uncertainty`` (no figures: see
     :func:`draw_uncertainty`).
 
@@ -113,7 +113,7 @@ def run_uncertainty(out: Path, specs: Sequence[ControllerSpec], quick: bool,
         return None
     folder = Path(out) / UNCERTAINTY_DIR
     _clear(folder)
-    outcome = run_sweep(spec, folder, engine=engine, quiet=quiet, fmu=fmu, loop=loop)
+    outcome = run_sweep(spec, folder, engine=engine, quiet=quiet, fmu=fmu, stepper=stepper)
     return UncertaintyStudy(summary=outcome.summary, spec=spec.canonical(),
                             steps=_steps(folder, spec), wall_time=outcome.wall_time,
                             files={"uncertainty": folder})
