@@ -80,15 +80,18 @@ def test_the_counterfactual_run_removes_coulomb_friction_from_plant_and_model():
 
     pdg, pd = study_specs(["pdg", "pd"])
     for spec in (pdg, pd):
-        run = without_coulomb(CheckRun(spec, "dt", 0.3, 13.0, 0.3, 1.0, ()))
+        run = without_coulomb(CheckRun(spec=spec, quantity="dt", value=0.3, t_end=13.0,
+                                           dt=0.3, fp=1.0, points=()))
         assert run.overrides == (("fc1", 0.0), ("fc2", 0.0))
         assert run.spec.controller == spec.controller
-    model = dict(without_coulomb(CheckRun(pdg, "dt", 0.3, 13.0, 0.3, 1.0, ())).spec.gains)
+    model = dict(without_coulomb(CheckRun(spec=pdg, quantity="dt", value=0.3, t_end=13.0,
+                                                 dt=0.3, fp=1.0, points=())).spec.gains)
     assert (model["params"].fc1, model["params"].fc2) == (0.0, 0.0)
     nominal = nominal_parameters()
     assert dataclasses.replace(model["params"], fc1=nominal.fc1, fc2=nominal.fc2) == nominal
-    assert "params" not in dict(without_coulomb(CheckRun(pd, "dt", 0.3, 13.0, 0.3, 1.0,
-                                                          ())).spec.gains)   # PD has no model
+    assert "params" not in dict(without_coulomb(CheckRun(
+        spec=pd, quantity="dt", value=0.3, t_end=13.0, dt=0.3, fp=1.0,
+        points=())).spec.gains)   # PD has no model
 
 
 @pytest.mark.parametrize("tolerated, fragment", [

@@ -10,6 +10,7 @@ over the second half. Runs are judged where they run, so only a few numbers trav
 from __future__ import annotations
 
 import dataclasses
+import functools
 import inspect
 import math
 from collections.abc import Sequence
@@ -39,9 +40,10 @@ FP_FACTORS = (0.8, 0.95, 1.05, 1.25)
 CEILING_FRACTIONS = (0.5, 0.9, 0.99)
 
 
-@dataclasses.dataclass(frozen=True)
+@dataclasses.dataclass(frozen=True, kw_only=True)
 class CheckRun:
-    """One run of a check: the study key and spec, and what it changes."""
+    """One run of a check: the study key and spec, and what it changes (built by
+    keyword; the step engine is the batch's, given to :func:`observe`)."""
 
     spec: ControllerSpec
     quantity: str          # "dt" or "fp"
@@ -50,7 +52,6 @@ class CheckRun:
     dt: float
     fp: float
     points: tuple[LinearisationPoint, ...]
-    stepper: str = "auto"
     blocks: tuple[LoopBlocks, ...] | None = None   # the loop linearised at this FP, if known
     overrides: tuple = ()                          # plant parameters changed for this run
 
@@ -112,10 +113,11 @@ class Observation:
         return dt / abs(math.log(self.radius)) if self.radius != 1.0 else math.inf
 
 
-def observe(run: CheckRun, fmu: str) -> Observation:
-    """Run one check on ``fmu`` and judge it (the check's task on a worker)."""
+def observe(run: CheckRun, fmu: str, stepper: str = "auto") -> Observation:
+    """Run one check on ``fmu`` with ``stepper`` (:data:`scara_cosim.sim.steppers.STEPPERS`)
+    and judge it (the check's task on a worker)."""
     task = ExperimentRun(run.spec.controller, run.t_end, run.dt, fp=run.fp,
-                         gains=dict(run.spec.gains), fmu=fmu, stepper=run.stepper,
+                         gains=dict(run.spec.gains), fmu=fmu, stepper=stepper,
                          overrides=run.overrides)
     result = run_task(task)
     half = 0.5 * run.t_end
@@ -269,11 +271,14 @@ def check_limits(specs: Sequence[ControllerSpec], points: Sequence[Linearisation
     runs, points = [], tuple(points)
     for spec in specs:
         found = nominal[spec.key]
-        runs += [CheckRun(spec, "dt", dt, t_end, dt, 1.0, points, stepper, found.blocks)
+        runs += [CheckRun(spec=spec, quantity="dt", value=dt, t_end=t_end, dt=dt, fp=1.0,
+                          points=points, blocks=found.blocks)
                  for dt in dt_grid(found.dt_limit.limit, DT_RANGE[1])]
-        runs += [CheckRun(spec, "fp", fp, t_end, run_dt, fp, points, stepper)
+        runs += [CheckRun(spec=spec, quantity="fp", value=fp, t_end=t_end, dt=run_dt, fp=fp,
+                          points=points)
                  for fp in fp_grid(fp_limits[spec.key].limit, ceiling)]
-    observed = mapper(observe, runs)
+    judge = functools.partial(observe, stepper=stepper)  # the batch's, not each run's
+    observed = mapper(judge, runs)
     # a spec with a failed run (its worker died) is left out of the checks, with why
     failed: dict[str, str] = {}
     for run, obs in zip(runs, observed):
@@ -292,7 +297,7 @@ def check_limits(specs: Sequence[ControllerSpec], points: Sequence[Linearisation
         explained = outliving_run(limits[where], predicted[where])
         if explained is not None and needs_counterfactual(explained):
             suspects[where] = next(r for r, o in found if o is explained)
-    second = mapper(observe, [without_coulomb(r) for r in suspects.values()])
+    second = mapper(judge, [without_coulomb(r) for r in suspects.values()])
     return LimitChecks({s.key: limits["dt", s.key] for s in specs},
                        {s.key: limits["fp", s.key] for s in specs}, float(t_end),
                        {w: o for w, o in zip(suspects, second) if not isinstance(o, FailedTask)},

@@ -55,10 +55,11 @@ def cmd_forensics(parser: argparse.ArgumentParser, args, progress) -> tuple[int,
     from scara_cosim.analysis.forensics import row_sentence
     from scara_cosim.app.reproduction.forensics import forensics_phase
     from scara_cosim.engine import Engine
+    from scara_cosim.study import RunContext
 
     with Engine.for_batch(args.workers, args.scheduler) as engine:
-        data, files = forensics_phase(args.out, engine, rows=args.rows, quick=args.quick,
-                                      fmu=args.fmu, progress=progress, stepper=args.stepper)
+        run = RunContext.create(engine, fmu=args.fmu, stepper=args.stepper, progress=progress)
+        data, files = forensics_phase(run, args.out, rows=args.rows, quick=args.quick)
     if not args.quiet:
         for row in args.rows:
             print(row_sentence(row, data))

@@ -128,9 +128,9 @@ def collect_report_data(rep: StudyResults) -> dict:
         "probes": [{"key": p.key, "baseline": p.baseline, "what": p.what,
                     "difference": p.difference.name, "run": _run(r)}
                    for p, r in rep.probe_results.values()],
-        "analysis": _analysis(rep.analysis),
+        "analysis": _analysis(rep.analysis.poles),
         "uncertainty": _uncertainty(rep),
-        "forensics": _forensics(rep.forensics),
+        "forensics": _forensics(rep.forensics.data),
         "tuned": rep.tuned,
         "figures": {k: Path(rep.files[k]).name for k in REPORT_FIGURES
                     if k in rep.files and Path(rep.files[k]).exists()},

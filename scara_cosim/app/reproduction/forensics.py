@@ -2,37 +2,33 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from scara_cosim.fmi import resolve_fmu
 from scara_cosim.study import PAPER_CONTROLLERS
 
 if TYPE_CHECKING:
-    from scara_cosim.engine import Engine
     from scara_cosim.report import Drawer
+    from scara_cosim.study import RunContext
 
 __all__ = ["forensics_phase"]
 
 
-def forensics_phase(out: Path, engine: Engine, *, rows: Sequence[str] = PAPER_CONTROLLERS,
-                    quick: bool = False, fmu: str | None = None,
-                    progress: Callable[..., Callable[[int, int], None] | None] | None = None,
-                    stepper: str = "auto", drawer: Drawer | None = None
+def forensics_phase(run: RunContext, out: Path, *, rows: Sequence[str] = PAPER_CONTROLLERS,
+                    quick: bool = False, drawer: Drawer | None = None
                     ) -> tuple[dict, dict[str, Path]]:
-    """Run the forensics on ``engine`` and write its files into ``out``.
+    """Run the forensics on ``run``'s engine, FMU and stepper (the step engine of every
+    sampled run) and write its files into ``out``.
 
-    ``stepper`` is the step engine of every sampled run (scara_cosim.sim.steppers.STEPPERS);
     ``drawer`` draws the figure (here, before returning, when omitted). Returns the
     forensics.json content and the files written (name to path).
     """
     from scara_cosim.analysis.forensics import (engine_concurrency, engine_mapper, run_forensics,
                                     write_forensics_outputs)
 
-    fmu = str(resolve_fmu(fmu))
-    data = run_forensics(rows, quick=quick, mapper=engine_mapper(engine, fmu, stepper),
-                         concurrency=engine_concurrency(engine), fmu=fmu,
-                         progress=(lambda label: progress(f"forensics {label}", "parts"))
-                         if progress else None)
+    data = run_forensics(rows, quick=quick,
+                         mapper=engine_mapper(run.engine, run.fmu, run.stepper),
+                         concurrency=engine_concurrency(run.engine), fmu=run.fmu,
+                         progress=lambda label: run.bar(f"forensics {label}", "parts"))
     return data, write_forensics_outputs(out, data, drawer)

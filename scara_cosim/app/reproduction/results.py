@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Mapping
 from pathlib import Path
 
 from scara_cosim.sim import RunResult
@@ -10,12 +11,49 @@ from scara_cosim.study import ControllerSpec, FpSearchResult, Probe
 
 from scara_cosim.app.reproduction.uncertainty import UncertaintyStudy
 
-__all__ = ["StudyResults"]
+__all__ = ["AnalysisResults", "ForensicsResults", "StudyResults"]
 
 
-@dataclasses.dataclass
+@dataclasses.dataclass(frozen=True)
+class AnalysisResults:
+    """What the linear analysis phase computed, as the report reads it.
+
+    Attributes
+    ----------
+    poles : Mapping
+        poles.json's content (:func:`scara_cosim.analysis.poles.survey.write_analysis`;
+        the sampled analysis under "sampled"); empty when nothing was analysed.
+    files : Mapping
+        Name to path of the files it wrote.
+    """
+
+    poles: Mapping = dataclasses.field(default_factory=dict)
+    files: Mapping[str, Path] = dataclasses.field(default_factory=dict)
+
+    @property
+    def check_steps(self) -> int:
+        """Co-simulation steps of the runs that checked the sampled analysis's limits."""
+        return (self.poles.get("sampled") or {}).get("check_steps", 0)
+
+
+@dataclasses.dataclass(frozen=True)
+class ForensicsResults:
+    """What the forensics phase computed, as the report reads it.
+
+    Attributes
+    ----------
+    data : Mapping
+        forensics.json's content (:func:`scara_cosim.analysis.forensics.fit_all.run_forensics`);
+        empty when no row of the paper was in the study.
+    """
+
+    data: Mapping = dataclasses.field(default_factory=dict)
+
+
+@dataclasses.dataclass(frozen=True)
 class StudyResults:
-    """Everything one ``reproduce`` computed, for the report.
+    """Everything one ``reproduce`` computed, for the report: assembled once, when every
+    phase before the report has ended.
 
     Attributes
     ----------
@@ -37,14 +75,14 @@ class StudyResults:
         Probe key to ``(Probe, RunResult)``.
     uncertainty : UncertaintyStudy or None
         The uncertainty sweep (None when none of its controllers ran).
-    analysis : dict
-        What :func:`scara_cosim.analysis.poles.survey.write_analysis` returned (poles.json content).
-    forensics : dict
-        The forensics.json content (:func:`scara_cosim.analysis.forensics.fit_all.run_forensics`).
+    analysis : AnalysisResults
+        The linear and sampled analysis.
+    forensics : ForensicsResults
+        The hypotheses about the paper's rows.
     tuned : dict or None
         The tune.json of ``reproduce --tuned DIR``, with ``folder``: DIR (its figures).
     wall_time : float
-        Seconds for the whole reproduction.
+        Seconds from the start to the end of the last phase before the report.
     steps : int
         Co-simulation steps simulated (snapshots counted once).
     files : dict
@@ -61,8 +99,8 @@ class StudyResults:
     failed_searches: dict[str, str] = dataclasses.field(default_factory=dict)
     probe_results: dict[str, tuple[Probe, RunResult]] = dataclasses.field(default_factory=dict)
     uncertainty: UncertaintyStudy | None = None
-    analysis: dict = dataclasses.field(default_factory=dict)
-    forensics: dict = dataclasses.field(default_factory=dict)
+    analysis: AnalysisResults = AnalysisResults()
+    forensics: ForensicsResults = ForensicsResults()
     tuned: dict | None = None
     wall_time: float = 0.0
     steps: int = 0

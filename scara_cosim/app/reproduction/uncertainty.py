@@ -8,9 +8,9 @@ import shutil
 from collections.abc import Sequence
 from pathlib import Path
 
-from scara_cosim.engine import Engine
 from scara_cosim.report import Drawer, plot_ise_ecdf, plot_success
 from scara_cosim.study import ControllerSpec
+from scara_cosim.study import RunContext
 from scara_cosim.sweep import (COMPLETED, MANIFEST, SPEC_COPY, STUDIES_DIR, SweepSpec,
                                load_spec, read_runs, run_sweep)
 
@@ -99,11 +99,10 @@ def _steps(out: Path, spec: SweepSpec) -> int:
     return total
 
 
-def run_uncertainty(out: Path, specs: Sequence[ControllerSpec], quick: bool,
-                    engine: Engine, quiet: bool = False,
-                    fmu: str | None = None, stepper: str = "auto") -> UncertaintyStudy | None:
-    """Run the uncertainty sweep into ``out/uncertainty`` (no figures: see
-    :func:`draw_uncertainty`).
+def run_uncertainty(run: RunContext, out: Path, specs: Sequence[ControllerSpec], quick: bool,
+                    quiet: bool = False) -> UncertaintyStudy | None:
+    """Run the uncertainty sweep into ``out/uncertainty`` on ``run``'s engine, FMU and
+    stepper (no figures: see :func:`draw_uncertainty`).
 
     The summary labels a controller as the reproduction does (a changed gain is named).
     None when no controller of the spec is among ``specs``.
@@ -113,7 +112,8 @@ def run_uncertainty(out: Path, specs: Sequence[ControllerSpec], quick: bool,
         return None
     folder = Path(out) / UNCERTAINTY_DIR
     _clear(folder)
-    outcome = run_sweep(spec, folder, engine=engine, quiet=quiet, fmu=fmu, stepper=stepper)
+    outcome = run_sweep(spec, folder, engine=run.engine, quiet=quiet, fmu=run.fmu,
+                        stepper=run.stepper)
     return UncertaintyStudy(summary=outcome.summary, spec=spec.canonical(),
                             steps=_steps(folder, spec), wall_time=outcome.wall_time,
                             files={"uncertainty": folder})
