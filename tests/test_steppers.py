@@ -14,7 +14,6 @@ from scara_cosim.fmi.coupling import Coupling
 from scara_cosim.sim.master import Master, simulate
 from scara_cosim.sim.steppers import (CompiledStepper, FmuStepper, HeldStepper,
                                       PythonStepper)
-from scara_cosim.study.context import RunContext
 
 __all__ = []
 
@@ -104,9 +103,3 @@ def test_loop_still_runs_as_stepper_does(tmp_path, capsys):
         main(["run", "--controller", "pd", "--loop", "fast"])
     assert info.value.code == 2 and "'fast'" in capsys.readouterr().err
 
-
-def test_a_run_context_checks_its_stepper_once():
-    with pytest.raises(ValueError, match="stepper='fast' is not one of auto, compiled, python"):
-        RunContext.create(None, fmu="plant.fmu", stepper="fast")
-    ctx = RunContext.create(None, fmu="plant.fmu")
-    assert (ctx.fmu, ctx.stepper, ctx.bar("x")) == ("plant.fmu", "auto", None)

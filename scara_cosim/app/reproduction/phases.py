@@ -32,6 +32,9 @@ __all__ = ["PHASES", "run_reproduction"]
 
 #: A phase's value and its files (name to path), as it returns them and ``--resume`` keeps them.
 Done = tuple[object, dict[str, Path]]
+#: The form of what ``--resume`` keeps of a phase: a folder written by a version before the
+#: typed phase results (a bare pair) runs the phase again rather than failing on it.
+_KEPT_FORM = "typed phases"
 
 
 def _steps(result: RunResult) -> int:
@@ -48,11 +51,11 @@ def _phase(ctx: ReproductionContext, name: str, run: Callable[[], Done]) -> Done
     files are whole)."""
     folder = ctx.folder
     kept = folder.kept(name) if folder is not None else None
-    if kept is not None:
-        return kept
+    if isinstance(kept, tuple) and len(kept) == 3 and kept[0] == _KEPT_FORM:
+        return kept[1], kept[2]
     value, files = run()
     if folder is not None:
-        folder.done(name, files.values(), (value, files))
+        folder.done(name, files.values(), (_KEPT_FORM, value, files))
     return value, files
 
 
