@@ -100,7 +100,7 @@ def run_analysis(out_dir: str | Path, quick: bool = False,
                  controllers: Sequence = ANALYSED_CONTROLLERS,
                  robustness: Mapping | None = None, *, fmu: str | Path | None = None,
                  mapper: TaskMapper | None = None, drawer: Drawer | None = None,
-                 dts: Sequence[float] = (DEFAULT_DT,), loop: str = "auto") -> dict:
+                 dts: Sequence[float] = (DEFAULT_DT,), stepper: str = "auto") -> dict:
     """Run the pole analysis (surface, poles, FP sweep) and the sampled analysis, and write
     their files: poles.json, sampled.json, the PNGs and analysis.md.
 
@@ -127,8 +127,8 @@ def run_analysis(out_dir: str | Path, quick: bool = False,
     dts : sequence of float
         Sample times of the sampled loops (:mod:`scara_cosim.analysis.sampled.survey`); the first is
         the run's: the margins against FP, the FP limit and the checks use it.
-    loop : str
-        Which loop makes the steps of the checks' runs (:data:`scara_cosim.sim.master.LOOPS`).
+    stepper : str
+        Which step engine makes the steps of the checks' runs (:data:`scara_cosim.sim.steppers.STEPPERS`).
 
     Returns
     -------
@@ -149,7 +149,7 @@ def run_analysis(out_dir: str | Path, quick: bool = False,
     sampled = run_sampled_analysis(
         poles.specs, poles.points, poles.fps, quick=quick, dts=dts, tol=poles.settings["tol"],
         ceiling=poles.ceiling, continuous=continuous, searched=searched, mapper=mapper,
-        loop=loop)
+        stepper=stepper)
     data["sampled"] = sampled.data
     files.update(write_sampled_files(out, sampled, drawer))
     files["markdown"] = write_analysis_markdown(out, data)

@@ -59,7 +59,7 @@ def run_sampled_analysis(specs: Sequence[ControllerSpec],
                          quick: bool, dts: Sequence[float], tol: float, ceiling: float,
                          continuous: Mapping[str, float | None],
                          searched: Mapping[str, float | None] | None, mapper: TaskMapper,
-                         loop: str = "auto") -> SampledSurvey:
+                         stepper: str = "auto") -> SampledSurvey:
     """The sampled loops of ``specs`` at ``dts`` (the first is the run's), their limits
     checked by runs on ``mapper``; nothing is written.
 
@@ -71,7 +71,7 @@ def run_sampled_analysis(specs: Sequence[ControllerSpec],
                                      mapper)
     specs = [s for s in specs if s.key not in analyses.failed]
     checks = check_limits(specs, points, analyses.nominal, analyses.fp_limits, dts[0], ceiling,
-                          experiment(1, quick).t_end, mapper, loop)
+                          experiment(1, quick).t_end, mapper, stepper)
     specs = [s for s in specs if s.key not in checks.failed]
     searched = searched or {}
     rows = [limit_row(s.key, analyses, checks, continuous.get(s.key), searched.get(s.key),

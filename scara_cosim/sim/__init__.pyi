@@ -3,13 +3,13 @@
 from .continuous import (ContinuousResult as ContinuousResult,
                          simulate_continuous as simulate_continuous)
 from .fmu_controller import FmuController as FmuController
-from .master import (COUPLINGS as COUPLINGS, DEFAULT_DIVERGENCE_BOUND as DEFAULT_DIVERGENCE_BOUND,
-                     DEFAULT_DT as DEFAULT_DT, LOOPS as LOOPS, Master as Master,
-                     simulate as simulate)
+from .master import (DEFAULT_DIVERGENCE_BOUND as DEFAULT_DIVERGENCE_BOUND,
+                     DEFAULT_DT as DEFAULT_DT, Master as Master, simulate as simulate)
 from .metrics import TrackingMetrics as TrackingMetrics, tracking_metrics as tracking_metrics
 from .run_result import RunResult as RunResult, Snapshot as Snapshot
 from .signal_log import SignalLog as SignalLog
+from .steppers import STEPPERS as STEPPERS
 
-__all__ = ["COUPLINGS", "DEFAULT_DIVERGENCE_BOUND", "DEFAULT_DT", "LOOPS", "ContinuousResult",
+__all__ = ["DEFAULT_DIVERGENCE_BOUND", "DEFAULT_DT", "STEPPERS", "ContinuousResult",
            "FmuController", "Master", "RunResult", "SignalLog", "Snapshot", "TrackingMetrics",
            "simulate", "simulate_continuous", "tracking_metrics"]

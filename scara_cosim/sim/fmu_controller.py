@@ -9,6 +9,7 @@ from scara_cosim.control import Controller, ControllerError, is_fmu_path, make_c
 from scara_cosim.control.base import FmuLaw
 from scara_cosim.fmi import ControllerDescription, ControllerFmuError, describe_controller_fmu
 from scara_cosim.fmi.controller_fmu import ControllerInstance
+from scara_cosim.fmi.coupling import Coupling
 
 __all__ = ["FmuController", "controller_for_run", "checked_controller_fmu"]
 
@@ -45,8 +46,9 @@ class FmuController(Controller):
         self._gains = self.description.checked_gains(gains or {})
 
     @property
-    def coupling(self) -> str:
-        """How its torques follow its inputs: "direct" or "one-step delay" (model structure)."""
+    def coupling(self) -> Coupling | str:
+        """How its torques follow its inputs (model structure): a
+        :class:`~scara_cosim.fmi.coupling.Coupling`, or what each torque has when they differ."""
         return self.description.coupling
 
     def fmu_law(self) -> FmuLaw:

@@ -64,7 +64,7 @@ def study(parser, args):
         specs = study_specs(args.controllers, changes)
     except ValueError as exc:
         parser.error(str(exc))
-    refuse_uncompiled(parser, getattr(args, "loop", "auto"), ((s.key, s.build()) for s in specs))
+    refuse_uncompiled(parser, getattr(args, "stepper", "auto"), ((s.key, s.build()) for s in specs))
     return specs
 
 

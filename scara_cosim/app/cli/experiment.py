@@ -47,7 +47,7 @@ def handle(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
     results = run_experiment(args.number, specs, fp=args.fp, quick=args.quick,
                              workers=args.workers, scheduler=args.scheduler, fmu=args.fmu,
                              progress=progress(args, f"experiment {args.number}"),
-                             loop=args.loop)
+                             stepper=args.stepper)
     name = "table1.json" if args.number == 1 else "experiment2.json"
     files = write_experiment_outputs(args.number, results, out, args.quick,
                                      {s.key: s.label for s in specs})

@@ -68,11 +68,12 @@ def _fit(args) -> list[Path]:
     from scara_cosim.analysis.forensics import row_sentence
     from scara_cosim.app.reproduction.forensics import forensics_phase
     from scara_cosim.engine import Engine
+    from scara_cosim.study.context import RunContext
 
     with Engine.for_batch(args.workers, args.scheduler) as engine:
-        data, files = forensics_phase(
-            args.out, engine, rows=args.rows, quick=args.quick, fmu=args.fmu,
-            progress=lambda label, unit="runs": progress(args, label, unit), loop=args.loop)
+        run = RunContext.create(engine, fmu=args.fmu, stepper=args.stepper,
+                                progress=lambda label, unit="runs": progress(args, label, unit))
+        data, files = forensics_phase(run, args.out, rows=args.rows, quick=args.quick)
     if not args.quiet:
         for row in args.rows:
             print(row_sentence(row, data))

@@ -61,7 +61,7 @@ def handle(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
                            scheduler=args.scheduler, specs=specs, tol=args.tol,
                            criterion=ToleranceCriterion(args.tolerated_error), fmu=args.fmu,
                            progress=lambda label, unit="runs": progress(args, label, unit),
-                           quiet=args.quiet, docs=args.docs, loop=args.loop, tuned=tuned)
+                           quiet=args.quiet, docs=args.docs, stepper=args.stepper, tuned=tuned)
     # the report is written with every phase that ended; a search that did not is a failure
     return report_failures("FP search",
                            {k: f" failed: {w}" for k, w in rep.failed_searches.items()})

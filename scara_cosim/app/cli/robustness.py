@@ -37,7 +37,7 @@ def _search(args, controllers):
     return search_all(controllers, workers=args.workers, scheduler=args.scheduler,
                       tol=args.tol, fmu=args.fmu,
                       criterion=ToleranceCriterion(args.tolerated_error),
-                      t_perturb=exp.t_perturb, t_end=exp.t_end, loop=args.loop,
+                      t_perturb=exp.t_perturb, t_end=exp.t_end, stepper=args.stepper,
                       progress=progress(args, "FP search", "searches"))
 
 

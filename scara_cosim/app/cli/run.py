@@ -7,12 +7,13 @@ import dataclasses
 import sys
 from pathlib import Path
 
-from scara_cosim.app.cli.arguments import (add_loop_flag, check_log_memory, non_negative, positive,
+from scara_cosim.app.cli.arguments import (add_stepper_flag, check_log_memory, non_negative, positive,
                                            refuse_uncompiled, writable_file)
 from scara_cosim.app.cli.assignments import assignment, gain
 from scara_cosim.app.cli.common import progress, report_errors
 from scara_cosim.control import CONTROLLERS
-from scara_cosim.sim import COUPLINGS, DEFAULT_DIVERGENCE_BOUND, DEFAULT_DT
+from scara_cosim.fmi.coupling import COUPLINGS
+from scara_cosim.sim import DEFAULT_DIVERGENCE_BOUND, DEFAULT_DT
 from scara_cosim.study import experiment
 
 # register and handle are reached through program.COMMANDS, not through a face: every
@@ -55,7 +56,7 @@ def register(sub) -> None:
                           "t_k+1, as masters that exchange values after each step do "
                           "(default: the controller's own; a controller FMU without direct "
                           "feedthrough is delayed)")
-    add_loop_flag(run)
+    add_stepper_flag(run)
     run.set_defaults(func=handle)
 
 
@@ -96,14 +97,14 @@ def handle(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
         controller = controller_for_run(args.controller, dict(args.gain))
     except ValueError as exc:
         parser.error(str(exc))
-    refuse_uncompiled(parser, args.loop, [(args.controller, controller)])
+    refuse_uncompiled(parser, args.stepper, [(args.controller, controller)])
     plant = Plant(args.fmu)
     try:
         res = simulate(controller, args.t_end, args.dt, fp=fp, t_perturb=t_perturb,
                        divergence_bound=args.divergence_bound, plant=plant,
-                       overrides=overrides or None, loop=args.loop, coupling=args.coupling,
+                       overrides=overrides or None, stepper=args.stepper, coupling=args.coupling,
                        progress=progress(args, f"run {args.controller}", "steps"))
-    except ValueError as exc:  # e.g. --loop compiled with a law numba cannot compile
+    except ValueError as exc:  # e.g. --stepper compiled with a law numba cannot compile
         parser.error(str(exc))
     finally:
         plant.close()

@@ -8,10 +8,10 @@ import shutil
 from collections.abc import Sequence
 from pathlib import Path
 
-from scara_cosim.engine import Engine
 from scara_cosim.report import Drawer
 from scara_cosim.report.sweep_figures import plot_ise_ecdf, plot_success
 from scara_cosim.study import ControllerSpec
+from scara_cosim.study.context import RunContext
 from scara_cosim.sweep import STUDIES_DIR, SweepSpec, load_spec, read_runs, run_sweep
 from scara_cosim.sweep.runner import SPEC_COPY
 from scara_cosim.sweep.store import MANIFEST
@@ -102,11 +102,10 @@ def _steps(out: Path, spec: SweepSpec) -> int:
     return total
 
 
-def run_uncertainty(out: Path, specs: Sequence[ControllerSpec], quick: bool,
-                    engine: Engine, quiet: bool = False,
-                    fmu: str | None = None, loop: str = "auto") -> UncertaintyStudy | None:
-    """Run the uncertainty sweep into ``out/uncertainty`` (no figures: see
-    :func:`draw_uncertainty`).
+def run_uncertainty(run: RunContext, out: Path, specs: Sequence[ControllerSpec], quick: bool,
+                    quiet: bool = False) -> UncertaintyStudy | None:
+    """Run the uncertainty sweep into ``out/uncertainty`` on ``run``'s engine, FMU and
+    stepper (no figures: see :func:`draw_uncertainty`).
 
     The summary labels a controller as the reproduction does (a changed gain is named).
     None when no controller of the spec is among ``specs``.
@@ -116,7 +115,8 @@ def run_uncertainty(out: Path, specs: Sequence[ControllerSpec], quick: bool,
         return None
     folder = Path(out) / UNCERTAINTY_DIR
     _clear(folder)
-    outcome = run_sweep(spec, folder, engine=engine, quiet=quiet, fmu=fmu, loop=loop)
+    outcome = run_sweep(spec, folder, engine=run.engine, quiet=quiet, fmu=run.fmu,
+                        stepper=run.stepper)
     return UncertaintyStudy(summary=outcome.summary, spec=spec.canonical(),
                             steps=_steps(folder, spec), wall_time=outcome.wall_time,
                             files={"uncertainty": folder})
