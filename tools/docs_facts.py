@@ -141,7 +141,7 @@ FACTS: tuple[Fact, ...] = (
     Fact("the default linearisation points", r"Without `points` it\s+uses (\d+) points",
          _default_of("analysis", "linearisation_points", "n")),
     Fact("the compiled loop's threshold", r"repay loading numba \(([\d,]+) steps",
-         _code("scara_cosim.sim.master", "AUTO_COMPILED_STEPS", lambda v: f"{v:,}")),
+         _code("scara_cosim.sim.steppers", "AUTO_COMPILED_STEPS", lambda v: f"{v:,}")),
     Fact("the uncertainty study's spread", r"coefficients\s+uncertain by \+-(\d+) %", _spread),
     Fact("the uncertainty study's success", r"probability of tracking\s+within (\d+) cm",
          _success_cm),

@@ -300,9 +300,8 @@ def search_fp(controller: str, *, criterion: ToleranceCriterion | None = None,
     coarse : int
         Intervals of the coarse scan, which guards against a non-monotone response.
     gains, fmu, stepper, located : optional
-        Controller arguments; FMU path; the step engine (:data:`STEPPERS
-        <scara_cosim.sim.steppers.STEPPERS>`); where this process has the controller FMU (a
-        worker's).
+        Controller arguments; FMU path; the step engine (:data:`~scara_cosim.sim.STEPPERS`);
+        where this process has the controller FMU (a worker's).
     saturate : callable, optional
         Wraps the built law as a study with limits does (the sweeps' torque limits:
         :class:`~scara_cosim.sweep.measurement.MeasuredController`).
