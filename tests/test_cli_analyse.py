@@ -8,19 +8,27 @@ from scara_cosim.analysis.settings import DIFFERENCE_STEP, QUICK_SIZES, RICHARDS
 from scara_cosim.app.cli import main
 
 
-def test_analyse_writes_poles_maps_and_markdown(tmp_path):
-    assert main(["analyse", "--out", str(tmp_path), "--quick", "--controllers", "pd,id",
-                 "--quiet"]) == 0
+@pytest.fixture(scope="module")
+def analysed(tmp_path_factory):
+    """The output folder of one quick ``analyse`` of PD and ID at two sample times, shared by
+    the tests that read its files (each analysis costs seconds of expm and check runs)."""
+    out = tmp_path_factory.mktemp("analyse")
+    assert main(["analyse", "--out", str(out), "--quick", "--controllers", "pd,id",
+                 "--dt", "0.001,0.0005", "--quiet"]) == 0
+    return out
+
+
+def test_analyse_writes_poles_maps_and_markdown(analysed):
     for name in ("poles.json", "pole_map.png", "pole_migration.png", "max_real_vs_fp.png",
                  "analysis.md"):
-        assert (tmp_path / name).is_file(), name
-    data = json.loads((tmp_path / "poles.json").read_text())
+        assert (analysed / name).is_file(), name
+    data = json.loads((analysed / "poles.json").read_text())
     assert list(data["nominal"]) == ["pd", "id"]
     # ID with the exact model: the poles of s^2 + 10 s + 40 (closed form -5 +- sqrt(15) j)
     least = data["nominal"]["id"]["least_damped"]["pole"]
     assert least[0] == pytest.approx(-5.0, abs=1e-6)
     assert abs(least[1]) == pytest.approx(15 ** 0.5, abs=1e-6)
-    assert "## Linear analysis" in (tmp_path / "analysis.md").read_text()
+    assert "## Linear analysis" in (analysed / "analysis.md").read_text()
     # the settings are those the poles were computed with
     assert data["settings"] == {"quick": True, **QUICK_SIZES, "eps": DIFFERENCE_STEP,
                                 "richardson": RICHARDSON}
@@ -38,18 +46,16 @@ def test_analyse_bad_input_names_the_value(tmp_path, capsys, argv, fragment):
     assert fragment in capsys.readouterr().err
 
 
-def test_analyse_dt_selects_the_sample_times_of_the_sampled_loops(tmp_path):
-    assert main(["analyse", "--out", str(tmp_path), "--quick", "--controllers", "id",
-                 "--dt", "0.001,0.0005", "--quiet"]) == 0
-    data = json.loads((tmp_path / "sampled.json").read_text())
+def test_analyse_dt_selects_the_sample_times_of_the_sampled_loops(analysed):
+    data = json.loads((analysed / "sampled.json").read_text())
     assert data["dts"] == [0.001, 0.0005]
     at = data["nominal"]["id"]["at"]
     assert [a["dt"] for a in at] == [0.001, 0.0005]
     # the same loop sampled twice as fast is closer to the continuous one: |z| nearer 1
     assert 0.0 < 1.0 - at[1]["radius"] < 1.0 - at[0]["radius"]
     for name in ("sampled_radius_vs_dt.png", "margins_vs_fp.png", "joint_loop.png"):
-        assert (tmp_path / name).is_file(), name
-    assert "## Margins and the sample time" in (tmp_path / "analysis.md").read_text()
+        assert (analysed / name).is_file(), name
+    assert "## Margins and the sample time" in (analysed / "analysis.md").read_text()
 
 
 @pytest.mark.parametrize("value, message", [
