@@ -1,9 +1,17 @@
-"""Shared pytest fixtures: the cached reference solution of the accuracy case, the built FMUs, the controller FMUs, a Dask cluster on localhost."""
+"""Shared pytest fixtures: the cached reference solution of the accuracy case, the built FMUs, the controller FMUs, the shared quick reproductions, a Dask cluster on localhost."""
+
+import dataclasses
+import os
+import subprocess
+import sys
+from pathlib import Path
 
 import pytest
 
 from references import reference_plant as rp
 from support.processes import local_dask_cluster
+
+ROOT = Path(__file__).resolve().parents[1]
 
 
 @pytest.fixture(scope="session")
@@ -61,12 +69,20 @@ def fmi3_files():
     return fmu_util.open_fmu(str(built_fmu(3)))
 
 
+#: Session fixtures that each run a quick reproduction: under pytest-xdist (``./dev.sh
+#: test`` runs the suite in parallel processes) the tests reading one share a process, so
+#: it runs once.
+SHARED_RUNS = ("quick_reproduction", "foreign_reproduction")
+
+
 def pytest_collection_modifyitems(items):
-    """Under pytest-xdist (``./dev.sh test`` runs the suite in parallel processes), the tests
-    that read the session's quick reproduction share one process, so it runs once."""
+    """Each user of a shared run joins that run's xdist group (loadgroup keeps a group on
+    one process, and sends the groups out before the single tests)."""
     for item in items:
-        if "quick_reproduction" in getattr(item, "fixturenames", ()):
-            item.add_marker(pytest.mark.xdist_group("quick_reproduction"))
+        for name in SHARED_RUNS:
+            if name in getattr(item, "fixturenames", ()):
+                item.add_marker(pytest.mark.xdist_group(name))
+                break
 
 
 @pytest.fixture(scope="session")
@@ -92,6 +108,34 @@ def controller_fmus(tmp_path_factory):
     if cf.c_compiler() is None:
         pytest.skip("no C compiler (cc or gcc) on PATH: the controller FMUs are built from C")
     return cf.ControllerFmus(tmp_path_factory.mktemp("controller_fmus"))
+
+
+@dataclasses.dataclass(frozen=True)
+class ForeignReproduction:
+    """A quick ``reproduce`` of the PD beside controllers that are not the registry's."""
+
+    out: Path       #: its output folder
+    own: str        #: a law of one's own by import path, found through PYTHONPATH only
+    fmu: str        #: a PD controller FMU with direct feedthrough
+    delayed: Path   #: a PD controller FMU without it (a one-step delay)
+
+
+@pytest.fixture(scope="session")
+def foreign_reproduction(tmp_path_factory, controller_fmus):
+    """One quick ``reproduce --controllers pd,OWN,FMU,DELAYED --tol 20`` in a fresh process
+    run from elsewhere (about 25 s), shared by the tests of an own controller and of
+    controller FMUs beside the PD: each compares its controller with the PD of this run."""
+    own = "tests.support.custom_controller_example:JointPD"
+    fmu, delayed = str(controller_fmus("feedthrough")), controller_fmus("delayed")
+    out, cwd = tmp_path_factory.mktemp("foreign") / "out", tmp_path_factory.mktemp("elsewhere")
+    env = dict(os.environ, MPLBACKEND="Agg",
+               PYTHONPATH=os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")]))
+    proc = subprocess.run([sys.executable, "-m", "scara_cosim.app.cli", "reproduce", "--quick",
+                           "--out", str(out), "--controllers", f"pd,{own},{fmu},{delayed}",
+                           "--tol", "20", "--quiet"], cwd=cwd, env=env, capture_output=True,
+                          text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr
+    return ForeignReproduction(out, own, fmu, delayed)
 
 
 @pytest.fixture

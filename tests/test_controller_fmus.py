@@ -131,11 +131,10 @@ tau = [15.0, 8.0]
         "instantiates)")
 
 
-def test_reproduce_quick_takes_it_beside_the_pd(controller_fmus, tmp_path):
-    fmu, delayed = str(controller_fmus("feedthrough")), controller_fmus("delayed")
-    out = tmp_path / "rep"
-    assert main(["reproduce", "--quick", "--controllers", f"pd,{fmu},{delayed}", "--out",
-                 str(out), "--quiet"]) == 0
+def test_reproduce_quick_takes_it_beside_the_pd(foreign_reproduction):
+    """The run shared with tests/test_custom_controller.py, which has an own law besides."""
+    run = foreign_reproduction
+    fmu, delayed, out = run.fmu, run.delayed, run.out
     table1 = json.loads((out / "table1.json").read_text())
     assert table1[fmu]["ise"] == table1["pd"]["ise"]
     assert table1[fmu]["itse"] == table1["pd"]["itse"]

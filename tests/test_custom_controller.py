@@ -3,11 +3,8 @@
 import argparse
 import json
 import multiprocessing
-import os
-import subprocess
 import sys
 import types
-from pathlib import Path
 from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
@@ -26,7 +23,6 @@ from scara_cosim.study.specs import study_specs
 # tests/ is on sys.path under pytest, so the module imports as
 # support.custom_controller_example here and in the forked workers.
 OWN = "support.custom_controller_example:JointPD"
-ROOT = Path(__file__).resolve().parent.parent
 
 
 def test_an_import_path_resolves_to_its_class():
@@ -207,18 +203,14 @@ def _without(entry, *keys):
     return {k: v for k, v in entry.items() if k not in keys}
 
 
-def test_reproduce_quick_runs_an_own_controller_from_pythonpath(tmp_path):
-    """The CLI in a fresh process, the module found through PYTHONPATH only (cwd elsewhere)."""
-    own, out = "tests.support.custom_controller_example:JointPD", tmp_path / "out"
-    env = dict(os.environ, MPLBACKEND="Agg",
-               PYTHONPATH=os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")]))
-    proc = subprocess.run([sys.executable, "-m", "scara_cosim.app.cli", "reproduce", "--quick",
-                           "--out", str(out), "--controllers", f"pd,{own}", "--tol", "20",
-                           "--quiet"], cwd=tmp_path, env=env, capture_output=True, text=True,
-                          timeout=600)
-    assert proc.returncode == 0, proc.stderr
+def test_reproduce_quick_runs_an_own_controller_from_pythonpath(foreign_reproduction):
+    """The CLI in a fresh process, the module found through PYTHONPATH only (cwd elsewhere);
+    the run shared with tests/test_controller_fmus.py has two controller FMUs besides."""
+    run = foreign_reproduction
+    own, out = run.own, run.out
     table1 = json.loads((out / "table1.json").read_text())
-    assert list(table1) == ["pd", own] and table1[own]["controller"] == own
+    assert list(table1) == ["pd", own, run.fmu, str(run.delayed)]
+    assert table1[own]["controller"] == own
     assert _without(table1[own], "controller", "wall_time", "loop") == _without(
         table1["pd"], "controller", "wall_time", "loop")
     found = json.loads((out / "robustness.json").read_text())
