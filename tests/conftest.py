@@ -75,14 +75,31 @@ def fmi3_files():
 SHARED_RUNS = ("quick_reproduction", "foreign_reproduction")
 
 
+def _xdist_group(item) -> str | None:
+    """The group of a test that shares an expensive fixture: the shared run's name, or its
+    module's path when it uses a module-scoped fixture of its own module."""
+    names = getattr(item, "fixturenames", ())
+    for name in SHARED_RUNS:
+        if name in names:
+            return name
+    module = item.nodeid.split("::", 1)[0]
+    for name in names:
+        defs = item._fixtureinfo.name2fixturedefs.get(name, ())
+        if defs and defs[-1].scope in ("module", "class") and defs[-1].baseid == module:
+            return module
+    return None
+
+
 def pytest_collection_modifyitems(items):
-    """Each user of a shared run joins that run's xdist group (loadgroup keeps a group on
-    one process, and sends the groups out before the single tests)."""
+    """Each user of a shared run, and each test using a module-scoped fixture of its module,
+    joins one xdist group: loadgroup keeps a group on one process, so the fixture is made
+    once (a module's tests spread over both processes made it once in each, and again
+    whenever another module's test came between two of them), and it sends the groups out
+    first, the single tests after them filling in to the end."""
     for item in items:
-        for name in SHARED_RUNS:
-            if name in getattr(item, "fixturenames", ()):
-                item.add_marker(pytest.mark.xdist_group(name))
-                break
+        group = _xdist_group(item)
+        if group is not None:
+            item.add_marker(pytest.mark.xdist_group(group))
 
 
 @pytest.fixture(scope="session")
