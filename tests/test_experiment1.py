@@ -25,7 +25,9 @@ def test_the_stated_pd_tolerance_is_the_one_asserted():
 
 @pytest.fixture(scope="module")
 def table1():
-    return run_experiment(1, ("pd", "pdg", "id", "smcd"), workers=2)
+    # in this process: the runs do not depend on the workers (tests/test_sweep_engine.py),
+    # and the suite's two processes already keep both cores busy
+    return run_experiment(1, ("pd", "pdg", "id", "smcd"), workers=1)
 
 
 def test_pd_row_within_6_percent(table1):

@@ -14,7 +14,8 @@ from bench_friction_sweep import SPEC, fmu_refusals  # noqa: E402
 def test_no_step_is_refused_on_plants_within_20_percent(tmp_path, fmu_path):
     spec = load_spec(SPEC, quick=True)
     assert len(spec.controllers) == 6 and spec.noise is None
-    run_sweep(spec, tmp_path / "sweep", workers=2, quiet=True, fmu=fmu_path, outputs=False)
+    # in this process: a refusal does not depend on where a run runs
+    run_sweep(spec, tmp_path / "sweep", workers=1, quiet=True, fmu=fmu_path, outputs=False)
     runs = read_runs(tmp_path / "sweep")
     assert len(runs) == spec.n_runs == 180
     assert fmu_refusals(runs).empty, fmu_refusals(runs)[["controller", "reason"]].to_string()
