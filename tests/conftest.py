@@ -90,16 +90,35 @@ def _xdist_group(item) -> str | None:
     return None
 
 
+#: Modules with single tests of 8 s or more on a 2-core machine (``--durations``), besides
+#: those marked slow: with them, sent out before the other single tests, so the suite ends
+#: on short ones and neither process idles while the other finishes a long one.
+LONG_FIRST = ("test_tune.py", "test_cli_interrupts.py", "test_output_folder.py",
+              "test_study_partial_results.py", "test_fmu_only_studies.py",
+              "test_fmu_resolution.py", "test_sweep_crash.py", "test_cli_failures.py")
+
+
+def _long(module: list) -> bool:
+    return (module[0].path.name in LONG_FIRST
+            or any(item.get_closest_marker("slow") for item in module))
+
+
 def pytest_collection_modifyitems(items):
     """Each user of a shared run, and each test using a module-scoped fixture of its module,
     joins one xdist group: loadgroup keeps a group on one process, so the fixture is made
     once (a module's tests spread over both processes made it once in each, and again
     whenever another module's test came between two of them), and it sends the groups out
-    first, the single tests after them filling in to the end."""
+    first, the single tests after them filling in to the end. The modules of long tests
+    come first, each kept whole (its module fixtures made once in a serial run too)."""
     for item in items:
         group = _xdist_group(item)
         if group is not None:
             item.add_marker(pytest.mark.xdist_group(group))
+    modules: dict = {}
+    for item in items:
+        modules.setdefault(item.path, []).append(item)
+    ordered = sorted(modules.values(), key=lambda module: not _long(module))
+    items[:] = [item for module in ordered for item in module]
 
 
 @pytest.fixture(scope="session")
