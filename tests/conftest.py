@@ -69,19 +69,22 @@ def fmi3_files():
     return fmu_util.open_fmu(str(built_fmu(3)))
 
 
-#: Session fixtures that each run a quick reproduction: under pytest-xdist (``./dev.sh
-#: test`` runs the suite in parallel processes) the tests reading one share a process, so
-#: it runs once.
-SHARED_RUNS = ("quick_reproduction", "foreign_reproduction")
+#: Under pytest-xdist (``./dev.sh test`` runs the suite in parallel processes) the tests
+#: reading one shared run share a process, so it runs once.
+#: Session fixtures that each run a quick reproduction, and the xdist group of each: the
+#: tuned one is read beside the plain one (tests/test_report.py), so they share a process.
+SHARED_RUNS = {"quick_reproduction": "quick_reproduction",
+               "tuned_reproduction": "quick_reproduction",
+               "foreign_reproduction": "foreign_reproduction"}
 
 
 def _xdist_group(item) -> str | None:
     """The group of a test that shares an expensive fixture: the shared run's name, or its
     module's path when it uses a module-scoped fixture of its own module."""
     names = getattr(item, "fixturenames", ())
-    for name in SHARED_RUNS:
+    for name, group in SHARED_RUNS.items():
         if name in names:
-            return name
+            return group
     module = item.nodeid.split("::", 1)[0]
     for name in names:
         defs = item._fixtureinfo.name2fixturedefs.get(name, ())
@@ -144,6 +147,46 @@ def controller_fmus(tmp_path_factory):
     if cf.c_compiler() is None:
         pytest.skip("no C compiler (cc or gcc) on PATH: the controller FMUs are built from C")
     return cf.ControllerFmus(tmp_path_factory.mktemp("controller_fmus"))
+
+
+#: A tuning study of the PD's kp (tests/test_tune.py's, on a budget of 2 trials).
+TUNED_PD = """
+name = "pd only"
+controllers = ["pd"]
+budget = 2
+seed = 3
+batch = 3
+quick = true
+
+[gains.pd.kp]
+low = 10.0
+high = 400.0
+scale = "log"
+"""
+
+
+@dataclasses.dataclass(frozen=True)
+class TunedReproduction:
+    """A quick ``reproduce`` of the PD with a changed gain and a tuning study beside it."""
+
+    tuned: Path     #: the tuning study's output folder (tune.json)
+    out: Path       #: the reproduction's output folder
+
+
+@pytest.fixture(scope="session")
+def tuned_reproduction(tmp_path_factory):
+    """``tune`` of TUNED_PD, then ``reproduce --quick --controllers pd --gain pd:kp=60
+    --tuned`` of it, in this process (about 12 s), shared by the test of a changed gain in
+    the report and that of the tuned report's fair comparison: each reads its own section."""
+    from scara_cosim.app.cli import main
+
+    root = tmp_path_factory.mktemp("tuned")
+    spec, tuned, out = root / "spec.toml", root / "tuned", root / "rep"
+    spec.write_text(TUNED_PD)
+    assert main(["tune", str(spec), "--out", str(tuned), "--quiet", "--workers", "1"]) == 0
+    assert main(["reproduce", "--quick", "--quiet", "--controllers", "pd", "--gain",
+                 "pd:kp=60", "--workers", "1", "--out", str(out), "--tuned", str(tuned)]) == 0
+    return TunedReproduction(tuned, out)
 
 
 @dataclasses.dataclass(frozen=True)

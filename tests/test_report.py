@@ -5,7 +5,6 @@ import re
 
 import pytest
 
-from scara_cosim.app.cli import main
 from scara_cosim.report.document import Figure, Heading, Table, Text, to_html, to_markdown
 from scara_cosim.study.paper import PAPER_TABLE1
 
@@ -71,10 +70,10 @@ def _pd_ise_x(report_md):
     return row.split("|")[3].strip(), row.split("|")[1].strip()
 
 
-def test_a_changed_gain_changes_the_report(quick_run, tmp_path):
-    out = tmp_path / "kp60"
-    assert main(["reproduce", "--out", str(out), "--quick", "--quiet", "--controllers", "pd",
-                 "--gain", "pd:kp=60"]) == 0
+def test_a_changed_gain_changes_the_report(quick_run, tuned_reproduction):
+    """``--controllers pd --gain pd:kp=60`` (the run shared with tests/test_tune.py, which
+    adds a tuning study's section to its report)."""
+    out = tuned_reproduction.out
     base_value, _ = _pd_ise_x((quick_run / "report.md").read_text())
     new_value, label = _pd_ise_x((out / "report.md").read_text())
     own = json.loads((out / "table1.json").read_text())["pd"]["ise"]["x"]

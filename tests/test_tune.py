@@ -361,12 +361,15 @@ def test_the_shipped_fair_comparison_is_found_by_name_and_is_no_sweep_study():
                                "name; the shipped studies are fair_comparison")
 
 
-def test_reproduce_tuned_adds_the_fair_comparison_to_the_report(tmp_path, capsys):
-    found = _tune(tmp_path, "tuned", "--workers", "1", "--budget", "2")
-    out = tmp_path / "rep"
-    assert main(["reproduce", "--quick", "--quiet", "--controllers", "pd", "--workers", "1",
-                 "--out", str(out), "--tuned", str(tmp_path / "tuned")]) == 0
-    page = (out / "report.md").read_text()
+def test_reproduce_tuned_adds_the_fair_comparison_to_the_report(tuned_reproduction, tmp_path,
+                                                               capsys):
+    """conftest's run: this module's spec on a budget of 2, then a quick reproduction of the
+    PD (with kp changed, for tests/test_report.py) given the study's folder."""
+    run = tuned_reproduction
+    assert (run.tuned.parent / "spec.toml").read_text() == _spec(budget=2)
+    found = json.loads((run.tuned / "tune.json").read_text())["controllers"]["pd"]
+    assert len(found["trials"]) == 2
+    page = (run.out / "report.md").read_text()
     assert "## Fair comparison: pd only" in page
     assert f"--gain pd:kp={found['best']['gains']['kp']:.6g}" in page
     with pytest.raises(SystemExit) as info:
