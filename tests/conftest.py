@@ -69,10 +69,10 @@ def fmi3_files():
     return fmu_util.open_fmu(str(built_fmu(3)))
 
 
-#: Under pytest-xdist (``./dev.sh test`` runs the suite in parallel processes) the tests
-#: reading one shared run share a process, so it runs once.
-#: Session fixtures that each run a quick reproduction, and the xdist group of each: the
-#: tuned one is read beside the plain one (tests/test_report.py), so they share a process.
+#: Session fixtures that each run a quick reproduction, and the xdist group of each: under
+#: pytest-xdist (``./dev.sh test`` runs the suite in parallel processes) the tests reading
+#: one share a process, so it runs once; the tuned one is read beside the plain one
+#: (tests/test_report.py), so those two share a group.
 SHARED_RUNS = {"quick_reproduction": "quick_reproduction",
                "tuned_reproduction": "quick_reproduction",
                "foreign_reproduction": "foreign_reproduction"}
