@@ -17,6 +17,7 @@ import argparse
 import json
 import math
 import os
+import shutil
 import statistics
 import subprocess
 import sys
@@ -63,7 +64,9 @@ def differences(left: Path, right: Path) -> dict[str, list[str]]:
 
 
 def run_once(tree: Path, out: Path, quick: bool) -> float:
-    """Seconds of one ``reproduce`` of ``tree`` into ``out``."""
+    """Seconds of one ``reproduce`` of ``tree`` into ``out``, emptied first (a command
+    refuses a folder that holds an earlier result)."""
+    shutil.rmtree(out, ignore_errors=True)
     env = dict(os.environ, PYTHONPATH=str(tree))
     cmd = [sys.executable, "-m", "scara_cosim.app.cli", "reproduce", "--quiet", "--out",
            str(out)] + (["--quick"] if quick else [])
