@@ -76,7 +76,7 @@ def installed_tree(tmp_path_factory) -> Path:
     root = tmp_path_factory.mktemp("installed")
     (root / "scara_cosim").mkdir()
     for entry in (ROOT / "scara_cosim").iterdir():
-        if entry.name != "__pycache__":
+        if entry.name not in ("__pycache__", "analysis"):  # a copy's link to analysis/
             (root / "scara_cosim" / entry.name).symlink_to(entry)
     (root / "scara_cosim" / "analysis").symlink_to(ROOT / "analysis")
     return root

@@ -29,10 +29,18 @@ INSTALLED_AT = {"scara_cosim": Path("scara_cosim"), "analysis": Path("scara_cosi
 
 def installed_view(root: Path, into: Path) -> Path:
     """Lay the tree of ``root`` in ``into`` as it is installed (links to its files)."""
-    ignore = shutil.ignore_patterns("__pycache__")
+    # a link scara_cosim/analysis already in the tree (a recipe's copy has one) is skipped:
+    # the folder analysis/ is laid there itself
+    nested = {p for p in INSTALLED_AT.values() if p.parts[1:]}
     for folder, place in INSTALLED_AT.items():
-        shutil.copytree((root / folder).resolve(), into / place, copy_function=os.symlink,
-                        ignore=ignore)
+        top = (root / folder).resolve()
+
+        def ignore(path: str, names: list[str], top: Path = top, folder: str = folder
+                   ) -> list[str]:
+            inner = [n for n in names if Path(path) == top and Path(folder, n) in nested]
+            return [n for n in names if n == "__pycache__"] + inner
+
+        shutil.copytree(top, into / place, copy_function=os.symlink, ignore=ignore)
     return into
 
 

@@ -33,6 +33,11 @@ GATHER_SECONDS = 120.0
 DEFAULT_STALL_SECONDS = 60.0
 _RPC_SECONDS = 10.0  # one question to the scheduler
 _ENDED = ("finished", "error", "cancelled")  # a future's states once its task ended
+#: Times a task that Dask cancelled on its own (no Ctrl-C, no cancel of ours) is sent again.
+#: When every worker holding a finished result dies, the scheduler may forget the key
+#: rather than compute it again, and the client then sees the future cancelled: the task
+#: itself did nothing wrong, so it goes out again under a new key.
+RESENDS = 3
 
 
 @dataclasses.dataclass(frozen=True)
@@ -164,6 +169,7 @@ class _Tasks:
         self.live: dict[str, tuple[Piece, object]] = {}
         # the engine's futures out, by key: what Ctrl-C cancels from another thread
         self.registry = registry
+        self.resent: collections.Counter[tuple] = collections.Counter()
 
     def unfinished(self) -> int:
         return len(self.waiting) + len(self.live)
@@ -177,6 +183,8 @@ class _Tasks:
         while self.waiting and free > 0:
             piece = self.waiting.popleft()
             tail = "" if piece.position is None else f"-{piece.position:04d}"
+            again = self.resent[(piece.index, piece.position)]
+            tail += f"-r{again}" if again else ""
             key = f"scara-cosim-{self.token}-{piece.index:06d}{tail}"
             future = self.client.submit(self.func, piece.items, *self.args, pure=False,
                                         retries=self.retries, key=key)
@@ -248,6 +256,8 @@ class _Tasks:
                         continue  # still live: its result comes again
                 elif future.status == "error":
                     ok, value = False, future.exception()
+                elif self._resend(piece, future.key):
+                    continue
                 else:
                     ok, value = False, CancelledError(f"{future.key} was cancelled")
                 del self.live[future.key]
@@ -257,6 +267,18 @@ class _Tasks:
                 yield piece, ok, value
             if not delivered:
                 watch.check(self.unfinished())
+
+    def _resend(self, piece: Piece, key: str) -> bool:
+        """Send again a task Dask cancelled on its own (:data:`RESENDS`); False after
+        Ctrl-C, for a task :meth:`Engine.stop` cancelled, or once its resends are spent."""
+        if (interrupt_requested.is_set() or key not in self.registry  # Engine.stop()'s
+                or self.resent[(piece.index, piece.position)] >= RESENDS):
+            return False
+        self.resent[(piece.index, piece.position)] += 1
+        del self.live[key]
+        self.registry.pop(key, None)
+        self.waiting.appendleft(piece)
+        return True
 
     def send(self, piece: Piece) -> None:
         """Queue ``piece``; it goes out when a thread is free."""

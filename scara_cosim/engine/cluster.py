@@ -242,7 +242,9 @@ class Engine:
 
         The batches waiting on them raise :class:`Interrupted`.
         """
-        client, live = self.client, list(self._live.values())
+        # taken out of the registry: a batch sends again only what Dask cancelled itself
+        client, live = self.client, [self._live.pop(k, None) for k in list(self._live)]
+        live = [f for f in live if f is not None]
         if client is not None and live:
             client.cancel(live)
 
