@@ -26,7 +26,7 @@ import time
 from pathlib import Path
 
 RESULT_FILES = ("table1.json", "experiment2.json", "robustness.json", "probes.json",
-                "poles.json", "forensics.json", "uncertainty/summary.json")
+                "poles.json", "sampled.json", "forensics.json", "uncertainty/summary.json")
 #: Keys that hold how long something took or when, not a result.
 TIMING_KEYS = frozenset({"wall_time", "run_time", "steps_per_s", "loop", "started",
                          "finished", "elapsed"})
@@ -83,7 +83,8 @@ def main(argv=None) -> int:
     parser.add_argument("--tree", type=Path, action="append", required=True,
                         help="a source tree (repeat; the first is the baseline)")
     parser.add_argument("--quick", action="store_true", help="reproduce --quick")
-    parser.add_argument("--rounds", type=int, default=3, help="measured runs per tree")
+    parser.add_argument("--rounds", type=int, default=3,
+                        help="measured runs per tree (0: only compare the numbers)")
     args = parser.parse_args(argv)
     trees = [t.resolve() for t in args.tree]
     load = os.getloadavg()[0]
@@ -99,7 +100,7 @@ def main(argv=None) -> int:
         base = trees[0]
         print(f"\nreproduce{' --quick' if args.quick else ''}, {args.rounds} rounds "
               f"(1-minute load {load:.2f} when it started)")
-        for tree in trees:
+        for tree in trees if args.rounds else ():  # 0 rounds: the comparison alone
             t = times[tree]
             ratio = statistics.median(t) / statistics.median(times[base])
             print(f"{tree}: min {min(t):.1f} s, median {statistics.median(t):.1f} s, "
