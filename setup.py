@@ -43,8 +43,9 @@ class BuildPyWithFmus(build_py):
 
     def run(self) -> None:
         if not self.editable_mode:
-            # A module deleted from the sources must not reach the wheel from an earlier build.
-            shutil.rmtree(Path(self.build_lib, "scara_cosim"), ignore_errors=True)
+            # A module or package deleted from the sources (the top-level analysis/ of
+            # earlier versions among them) must not reach the wheel from an earlier build.
+            shutil.rmtree(self.build_lib, ignore_errors=True)
         super().run()
         if self.editable_mode:  # an editable install uses the checkout's build/ (dev.sh)
             return
