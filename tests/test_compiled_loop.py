@@ -51,8 +51,9 @@ def test_experiment_1_is_bit_identical(name, plant):
 
 @pytest.mark.parametrize("name", LAWS)
 def test_experiment_2_with_fp_is_bit_identical(name, plant):
-    # whole on FMI 2.0, at the quick length on 3.0 (the loop is the same code for both)
-    t_end = 260.0 if plant.fmi_version == 2 else 26.0
+    # at the quick length (FP from 13 s): the perturbation is what experiment 2 adds;
+    # test_experiment_1_is_bit_identical runs the whole 130 s on both FMI versions
+    t_end = 26.0
     python, fast = both_loops(make_controller(name), t_end, fp=2.0, t_perturb=t_end / 2,
                               plant=plant)
     assert_same_run(python, fast)
