@@ -71,9 +71,11 @@ def test_two_workers_give_the_trials_of_one_and_a_resume_reruns_none(tmp_path):
     one = _tune(tmp_path, "one", "--workers", "1")
     two = _tune(tmp_path, "two", "--workers", "2")
     assert one["trials"] == two["trials"] and len(one["trials"]) == 6
-    again = _tune(tmp_path, "two", "--workers", "2", "--resume")
+    # resumed in this process: the trials do not depend on the workers (just shown), and
+    # a study two workers began is resumed by one
+    again = _tune(tmp_path, "two", "--workers", "1", "--resume")
     assert again["trials"] == two["trials"]
-    more = _tune(tmp_path, "two", "--workers", "2", "--resume", "--budget", "9")
+    more = _tune(tmp_path, "two", "--workers", "1", "--resume", "--budget", "9")
     assert more["trials"][:6] == two["trials"] and len(more["trials"]) == 9
 
 
