@@ -46,8 +46,7 @@ if [ ! -x "$py" ] || ! "$py" -c "$deps_check" 2>/dev/null; then
   echo "dev.sh: creating the virtual environment in .venv" >&2
   python3 -m venv "$venv"
   "$py" -m pip install --quiet --upgrade pip
-  # no bytecode now: each module is compiled when first imported (17 s of 39 s, measured)
-  "$py" -m pip install --quiet --no-compile -e ".[test,build]"
+  "$py" -m pip install --quiet -e ".[test,build]"
 fi
 
 job="${1:-test}"
