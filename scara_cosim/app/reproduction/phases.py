@@ -19,7 +19,7 @@ from scara_cosim.sim import RunResult
 from scara_cosim.sim.result_file import write_json
 from scara_cosim.study import (ControllerSpec, ToleranceCriterion, experiment, results_as_dicts,
                                run_experiment, run_tasks, search_all, study_specs)
-from scara_cosim.study.context import ProgressFactory, RunContext, no_progress
+from scara_cosim.study.context import ProgressFactory, RunContext
 from scara_cosim.study.probe_runs import probes
 from scara_cosim.study.robustness import FP_SEARCH_TOL
 
@@ -291,8 +291,7 @@ def run_reproduction(out: Path, *, quick: bool = False, workers: int = 2,
         # this process loads an FMU, and the uncertainty sweep writes beside the analysis;
         # the sweep draws its own progress line (runs and failures), shown when asked for
         ctx = ReproductionContext(
-            run=RunContext(engine=engine, fmu=fmu, stepper=stepper,
-                           progress=progress or no_progress),
+            run=RunContext.create(engine, fmu=fmu, stepper=stepper, progress=progress),
             out=Path(out).absolute(), quick=quick, drawer=drawer, folder=folder,
             specs=tuple(study_specs() if specs is None else specs),
             quiet=quiet or progress is None)
