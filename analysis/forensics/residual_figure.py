@@ -12,6 +12,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 from scara_cosim.report import save_figure  # noqa: E402
+from scara_cosim.report.legends import legend_below  # noqa: E402
 from scara_cosim.study import PAPER_LABELS  # noqa: E402
 
 __all__ = ["plot_residuals"]
@@ -48,6 +49,6 @@ def plot_residuals(data: Mapping, path: Path, per_row: int = 12) -> Path:
         ax.set_title(f"{PAPER_LABELS.get(row, row)}: log10(ours / paper) "
                      "(free parameters in brackets)", fontsize=9)
         ax.grid(True, axis="x", alpha=0.3)
-    axes[0, 0].legend(fontsize=7, ncol=4, loc="lower right")
+    legend_below(fig, axes[0, 0], fontsize=7, ncol=4)  # markers reach every corner
     fig.tight_layout()
     return save_figure(fig, path)

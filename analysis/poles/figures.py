@@ -14,6 +14,7 @@ import matplotlib.pyplot as plt  # noqa: E402  (the backend must be chosen first
 import numpy as np  # noqa: E402
 
 from scara_cosim.report import save_figure  # noqa: E402
+from scara_cosim.report.legends import legend_beside  # noqa: E402
 
 if TYPE_CHECKING:
     # types only: the drawing process need not load python-control to draw them
@@ -123,5 +124,5 @@ def plot_max_real_vs_fp(sweeps: Mapping[str, FpSweep],
     ax.set_xlabel("FP")
     ax.set_ylabel("max Re(pole) over the flower (1/s)")
     ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=8)
+    legend_beside(ax, fontsize=8)
     return _save(fig, path)

@@ -13,6 +13,7 @@ import matplotlib.pyplot as plt  # noqa: E402  (the backend must be chosen first
 import numpy as np  # noqa: E402
 
 from scara_cosim.report import save_figure  # noqa: E402
+from scara_cosim.report.legends import legend_below  # noqa: E402
 
 if TYPE_CHECKING:
     from scara_cosim.analysis.sampled.loops import SampledResult
@@ -50,7 +51,7 @@ def plot_radius_vs_dt(nominal: Mapping[str, SampledResult], run_dt: float,
     rate.set_ylim(-8.0, 8.0)
     rate.set_ylabel("ln|z|max / dt (1/s)")
     rate.set_title("equivalent continuous rate")
-    ax.legend(fontsize=8)
+    legend_below(fig, ax, fontsize=8)  # one legend for both panels, under them
     return _save(fig, path)
 
 
@@ -74,7 +75,7 @@ def plot_margins_vs_fp(sweeps: Mapping[str, Sequence[SampledResult]],
         ax.set_ylabel(label)
         ax.grid(True, alpha=0.3)
     axes[2].set_yscale("log")
-    axes[0].legend(fontsize=8)
+    legend_below(fig, axes[0], fontsize=8)
     fig.suptitle("worst margins over the flower at the run's dt")
     return _save(fig, path)
 
@@ -109,6 +110,6 @@ def plot_joint_loop(nominal: Mapping[str, SampledResult], path: str | Path | Non
     nyquist.set_ylabel("Im L")
     nyquist.set_title("Nyquist (near -1)")
     nyquist.grid(True, alpha=0.3)
-    mag.legend(fontsize=7)
+    legend_below(fig, mag, fontsize=7)
     fig.suptitle("joint 1's loop broken at its torque, joint 2 closed, sampled at the run's dt")
     return _save(fig, path)

@@ -14,6 +14,7 @@ from scara_cosim.sim import RunResult  # noqa: E402
 from scara_cosim.study.specs import short_label, study_labels  # noqa: E402
 
 from .figure_file import save_figure  # noqa: E402
+from .legends import legend_below, legend_beside  # noqa: E402
 
 __all__ = ["plot_tracking", "plot_errors", "plot_fp_search"]
 
@@ -68,7 +69,7 @@ def plot_tracking(results: Mapping[str, RunResult], path: str | Path,
         ax.grid(True, alpha=0.3)
     for ax in list(axes.flat)[n:]:
         ax.set_visible(False)
-    axes.flat[0].legend(fontsize=8)
+    legend_below(fig, axes.flat[0], fontsize=8)  # under the panels: a path fills its own
     fig.suptitle(title)
     fig.tight_layout()
     return save_figure(fig, path)
@@ -130,6 +131,6 @@ def plot_fp_search(searches: Mapping[str, object], path: str | Path,
     ax.set_xticks(list(xs), [short_label(_label(n, labels)) for n in names], fontsize=8,
                   rotation=15)
     ax.set_ylabel("largest tolerated FP")
-    ax.legend(fontsize=8)
+    legend_beside(ax, fontsize=8)  # a bar of any height may stand where a legend would
     fig.tight_layout()
     return save_figure(fig, path)

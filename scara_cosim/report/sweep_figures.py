@@ -13,6 +13,7 @@ import matplotlib.pyplot as plt  # noqa: E402  (the backend must be chosen first
 from scara_cosim.study.specs import short_label  # noqa: E402
 
 from .figure_file import save_figure  # noqa: E402
+from .legends import legend_beside  # noqa: E402
 
 __all__ = ["plot_success", "plot_ise_ecdf"]
 
@@ -51,6 +52,6 @@ def plot_ise_ecdf(summary: Mapping, path: str | Path) -> Path:
                  fontsize=10)
     ax.grid(True, which="both", alpha=0.3)
     if ax.get_legend_handles_labels()[0]:
-        ax.legend(fontsize=8)
+        legend_beside(ax, fontsize=8)  # the curves span the whole frame
     fig.tight_layout()
     return save_figure(fig, path)

@@ -23,6 +23,7 @@ def plot_pareto(data: Mapping, path: Path) -> Path:
     import matplotlib.pyplot as plt
 
     from ..report import save_figure
+    from ..report.legends import legend_beside
 
     fig, ax = plt.subplots(figsize=(7.0, 4.6), layout="constrained")
     for i, (key, found) in enumerate(data["controllers"].items()):
@@ -43,7 +44,7 @@ def plot_pareto(data: Mapping, path: Path) -> Path:
     ax.set_xlabel(f"objective ({data['objective']}, experiment 1)")
     ax.set_ylabel("error after the perturbation / tolerated error (experiment 2)")
     ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=7)
+    legend_beside(ax, fontsize=7)  # the front runs into the frame's corners
     save_figure(fig, path)
     return path
 
