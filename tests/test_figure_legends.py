@@ -90,10 +90,16 @@ def test_the_run_figures_have_their_legends_off_the_data(fmu_path, tmp_path):
     assert _drawn(plot_errors, runs, tmp_path / "errors.png", t_perturb=0.5) == []
 
 
-def test_the_pareto_figure_has_its_legend_off_the_data(tuned_reproduction, tmp_path):
+def test_the_pareto_figure_has_its_legend_off_the_data(tmp_path):
     from scara_cosim.tune.report import plot_pareto
 
-    data = json.loads((tuned_reproduction.tuned / "tune.json").read_text(encoding="utf-8"))
+    # tune.json's shape; trials that reach every corner of the frame, as a long study's do
+    grid = [(10.0 ** (i / 4), j / 5) for i in range(9) for j in range(6)]
+    trials = [{"number": n, "feasible": True, "value": v, "robustness": r}
+              for n, (v, r) in enumerate(grid)]
+    found = {"trials": trials, "pareto": [t["number"] for t in trials if t["robustness"] == 0],
+             "paper": {"value": 3.0, "robustness": 0.5, "gains_from": "paper"}}
+    data = {"objective": "ise", "controllers": {"pd": found, "smcd": found}}
     assert _drawn(plot_pareto, data, tmp_path / "pareto.png") == []
 
 
