@@ -2,12 +2,14 @@
 
 import json
 import re
+from pathlib import Path
 
 import pytest
 
 from scara_cosim.report.document import Figure, Heading, Table, Text, to_html, to_markdown
 from scara_cosim.study.paper import PAPER_TABLE1
 
+ROOT = Path(__file__).resolve().parents[1]
 KEYS = ("pd", "pdg", "id", "smcd", "smcd-task", "smcd-designed")
 
 
@@ -116,3 +118,28 @@ def test_document_renderers_escape_and_embed(tmp_path):
     page = to_html(blocks, "t")
     assert "&lt;b&gt; &amp; <code>c</code>" in page and "<strong>bold</strong>" in page
     assert "<td>&lt;2&gt;</td>" in page and "data:image/png;base64,iVBORw0KGgpmYWtl" in page
+
+
+def test_quick_table1_offers_no_difference_with_the_papers(quick_run):
+    from scara_cosim.app.report_page.sections import build_report
+
+    lines = (quick_run / "report.md").read_text().splitlines()
+    header = lines[lines.index("## Table 1: tracking without perturbation (experiment 1)") + 4]
+    assert header == "| controller | index | X ours | X paper | Y ours | Y paper |"
+    stored = json.loads((ROOT / "docs" / "results.json").read_text(encoding="utf-8"))
+    full = next(b for b in build_report(stored) if isinstance(b, Table))
+    assert not stored["quick"] and "X diff" in full.header and "Y diff" in full.header
+
+
+def test_docs_references_and_links_in_both_renderings():
+    blocks = [Text("See docs/sweep.md; `docs/model.md` is code; [a file](a.csv)."),
+              Table(("docs/fmu.md",), (("1",),))]
+    page = to_html(blocks, "t", docs="../docs/")
+    assert '<a href="../docs/sweep.md">docs/sweep.md</a>;' in page
+    assert "<code>docs/model.md</code>" in page and '<a href="a.csv">a file</a>' in page
+    assert '<th><a href="../docs/fmu.md">docs/fmu.md</a></th>' in page
+    md = to_markdown(blocks, docs="../docs/")
+    assert "See [docs/sweep.md](../docs/sweep.md); `docs/model.md` is code; [a file](a.csv)." in md
+    # a copy away from the files (docs/results.md) names them, links to none
+    away = to_markdown(blocks, figures=False)
+    assert "See docs/sweep.md; `docs/model.md` is code; a file." in away

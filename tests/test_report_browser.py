@@ -3,28 +3,70 @@
 import os
 import re
 import shutil
+import urllib.parse
+import urllib.request
+from pathlib import Path
 
 import pytest
 
 from scara_cosim.report.document import Figure, Heading, Table, Text, to_html
 
 VIEWPORT = {"width": 1280, "height": 800}
+#: The window widths a reader brings: a narrow laptop window, a laptop, a desktop.
+WIDTHS = (800, 1280, 1920)
 
 # Everything the page must satisfy, measured by the browser's own layout; one string per
 # problem so a failure names the figure, table or link at fault.
-_CHECKS_JS = """() => {
+_CHECKS_JS = r"""() => {
   const problems = [];
   const doc = document.documentElement, limit = doc.clientWidth;
   document.querySelectorAll('img').forEach((img, i) => {
     if (!img.complete || img.naturalWidth === 0 || img.naturalHeight === 0)
       problems.push(`figure ${i + 1} (${img.alt}) did not load`);
   });
-  document.querySelectorAll('table, figure, img').forEach((el, i) => {
+  const beyond = (el, what) => {
     const r = el.getBoundingClientRect();
     if (r.width > limit || r.left < 0 || r.right > limit + 0.5)
-      problems.push(`${el.tagName.toLowerCase()} #${i + 1} spans ${Math.round(r.left)}..` +
-                    `${Math.round(r.right)} px, beyond the ${limit} px viewport`);
+      problems.push(`${what} spans ${Math.round(r.left)}..${Math.round(r.right)} px, ` +
+                    `beyond the ${limit} px viewport`);
+  };
+  document.querySelectorAll('figure, img').forEach((el, i) =>
+    beyond(el, `${el.tagName.toLowerCase()} #${i + 1}`));
+  document.querySelectorAll('table').forEach((table, i) => {
+    // a table wider than the page is fine in a box of its own that scrolls sideways
+    const box = table.parentElement;
+    const scrolls = ['auto', 'scroll'].includes(getComputedStyle(box).overflowX);
+    if (table.getBoundingClientRect().width > box.clientWidth + 0.5 && !scrolls)
+      problems.push(`table #${i + 1} is wider than its box without its own scroll`);
+    beyond(scrolls ? box : table, `table #${i + 1}`);
   });
+  // a word broken across lines: its text's line boxes (one per line it spans) on more than
+  // one line; every word of a table, and every number of the running text. A number is
+  // checked whole; a word between its hyphens (a line may end after "off-", as in print)
+  const lines = (node, start, end) => {
+    const range = document.createRange();
+    range.setStart(node, start);
+    range.setEnd(node, end);
+    const tops = new Set([...range.getClientRects()].filter(r => r.width > 0)
+                         .map(r => Math.round(r.top)));
+    return tops.size;
+  };
+  const number = /^[+\-\u2212]?[(]?\d[\d.,]*(e[+-]?\d+)?[%)]?[.,;:]?$/;
+  const words = (root, only) => {
+    const walk = document.createTreeWalker(root, NodeFilter.SHOW_TEXT);
+    for (let node = walk.nextNode(); node; node = walk.nextNode()) {
+      for (const m of node.data.matchAll(/\S+/g)) {
+        const whole = number.test(m[0]);
+        if (only && !whole) continue;
+        const parts = whole ? [[m[0], 0]] : [...m[0].matchAll(/[^-]+/g)].map(p => [p[0], p.index]);
+        for (const [part, at] of parts)
+          if (lines(node, m.index + at, m.index + at + part.length) > 1)
+            problems.push(`"${part}" in a ${root.tagName.toLowerCase()} breaks across lines`);
+      }
+    }
+  };
+  document.querySelectorAll('th, td').forEach(cell => words(cell, null));
+  document.querySelectorAll('p, li, figcaption, caption').forEach(el => words(el, number));
   if (doc.scrollWidth > limit)
     problems.push(`the page scrolls horizontally (${doc.scrollWidth} > ${limit} px)`);
   const links = [...document.querySelectorAll('nav.toc a')];
@@ -81,20 +123,74 @@ def quick_report(chromium_path, quick_reproduction):
     return quick_reproduction / "report.html"
 
 
-def _problems(browser, page_path):
-    page = browser.new_page(viewport=VIEWPORT)
+def _links(page) -> list[tuple[str, str]]:
+    """Each link of the page that leaves it: its text and its target, resolved."""
+    return page.eval_on_selector_all(
+        "a[href]:not([href^='#'])", "as => as.map(a => [a.textContent, a.href])")
+
+
+def _dead(links) -> list[str]:
+    """The links whose target is no file or folder on this machine."""
+    dead = []
+    for text, href in links:
+        url = urllib.parse.urlsplit(href)
+        target = Path(urllib.request.url2pathname(url.path))
+        if url.scheme != "file" or not target.exists():
+            dead.append(f'link "{text}" -> {href} resolves to no file')
+    return dead
+
+
+def _checked(page, width):
+    """The problems of an open page laid out at ``width`` px (a resize lays it out anew)."""
+    page.set_viewport_size({"width": width, "height": VIEWPORT["height"]})
+    return page.evaluate(_CHECKS_JS) + _dead(_links(page))
+
+
+def _problems(browser, page_path, width=VIEWPORT["width"]):
+    page = browser.new_page(viewport={"width": width, "height": VIEWPORT["height"]})
     try:
         page.goto(page_path.resolve().as_uri(), wait_until="load")
-        return page.evaluate(_CHECKS_JS)
+        return _checked(page, width)
     finally:
         page.close()
 
 
-def test_the_report_fits_a_1280_px_window_with_every_figure_and_a_working_contents(
-        browser, quick_report):
+@pytest.fixture(scope="module")
+def quick_page(browser, quick_report):
+    """The quick report open in one page for the module (loading its 2 MB of embedded
+    figures is most of a check's time); each test lays it out at its own width."""
+    page = browser.new_page(viewport=VIEWPORT)
+    page.goto(quick_report.resolve().as_uri(), wait_until="load")
+    yield page
+    page.close()
+
+
+@pytest.mark.parametrize("width", WIDTHS)
+def test_the_report_fits_the_window_with_every_figure_and_a_working_contents(
+        quick_page, quick_report, width):
     page = quick_report.read_text(encoding="utf-8")
     assert page.count("<img ") >= 10 and page.count("<table>") >= 10  # the checks see a lot
-    assert _problems(browser, quick_report) == []
+    assert _checked(quick_page, width) == []
+
+
+def test_the_reports_files_and_docs_references_are_links_to_them(quick_page, quick_report):
+    links = _links(quick_page)
+    table1 = quick_page.eval_on_selector_all(
+        "h2#table-1-tracking-without-perturbation-experiment-1 + div table thead th",
+        "hs => hs.map(h => h.textContent)")
+    assert _dead(links) == []
+    folder = quick_report.parent
+    files = {Path(urllib.parse.urlsplit(href).path).name for text, href in links
+             if Path(urllib.parse.urlsplit(href).path).parent == folder.resolve()}
+    # every file and folder the reproduction wrote beside the report is linked
+    assert files == {p.name for p in folder.iterdir() if not p.name.startswith(".")}
+    docs = {text: href for text, href in links if text.startswith("docs/")}
+    assert "docs/experiments.md" in docs and "docs/sweep.md" in docs
+    root = Path(__file__).resolve().parents[1]
+    for text, href in docs.items():  # each to the project's page of that name
+        assert Path(urllib.parse.urlsplit(href).path) == root / text, (text, href)
+    # quick runs are tenfold shorter: no difference with the paper's is offered
+    assert table1 == ["controller", "index", "X ours", "X paper", "Y ours", "Y paper"]
 
 
 def _break_first_figure(page):
@@ -102,8 +198,18 @@ def _break_first_figure(page):
                   page, count=1)
 
 
-def _widen_first_table(page):
-    return page.replace("<table>", '<table style="min-width: 1500px">', 1)
+def _widen_first_table_out_of_its_box(page):
+    return page.replace('<div class="table-box"><table>',
+                        '<div><table style="min-width: 1500px">', 1)
+
+
+def _let_cells_break_anywhere(page):
+    # the old style: a cell's words split wherever the table's layout squeezes it
+    return page.replace("</style>", "th, td { overflow-wrap: anywhere; }</style>", 1)
+
+
+def _misdirect_first_file_link(page):
+    return page.replace('<a href="analysis.md">', '<a href="no-such-file.md">', 1)
 
 
 def _misdirect_first_contents_link(page):
@@ -116,16 +222,25 @@ def _drop_first_heading_id(page):
 
 @pytest.mark.parametrize("plant, expected", [
     (_break_first_figure, [r"^figure 1 .* did not load$"]),
-    (_widen_first_table, [r"^table #\d+ spans .* beyond the 1280 px viewport$",
-                          r"^the page scrolls horizontally"]),
+    (_widen_first_table_out_of_its_box, [r"^table #\d+ is wider than its box without",
+                                         r"^table #\d+ spans .* beyond the 800 px viewport$",
+                                         r"^the page scrolls horizontally"]),
+    (_let_cells_break_anywhere, [r'^"[^"]+" in a th breaks across lines$',
+                                 r'^"\d[^"]*" in a td breaks across lines$']),
+    (_misdirect_first_file_link, [r'^link "analysis.md" -> .*no-such-file.md resolves to no']),
     (_misdirect_first_contents_link, [r"-> #nowhere-.* is not a heading$"]),
     (_drop_first_heading_id, [r"^heading .* is not in the contents$"]),
-], ids=["broken-figure", "wide-table", "toc-link-to-nowhere", "heading-without-anchor"])
+], ids=["broken-figure", "table-out-of-its-box", "words-broken-in-cells", "dead-file-link",
+        "toc-link-to-nowhere", "heading-without-anchor"])
 def test_a_planted_defect_is_caught(browser, quick_report, tmp_path, plant, expected):
-    copy = tmp_path / "report.html"
+    # the copy sits beside the report, so that its links to the files resolve as the report's
+    copy = quick_report.parent / f"planted-{plant.__name__}.html"
     copy.write_text(plant(quick_report.read_text(encoding="utf-8")), encoding="utf-8")
     assert copy.read_text(encoding="utf-8") != quick_report.read_text(encoding="utf-8")
-    problems = _problems(browser, copy)
+    try:
+        problems = _problems(browser, copy, WIDTHS[0])
+    finally:
+        copy.unlink()
     for pattern in expected:
         assert any(re.search(pattern, p) for p in problems), (pattern, problems)
 

@@ -22,7 +22,7 @@ class Heading:
 
 @dataclasses.dataclass(frozen=True)
 class Text:
-    """A paragraph; `code` spans and **bold** are kept in both renderings."""
+    """A paragraph; `code` spans, **bold** and [links](target) are kept in both renderings."""
 
     text: str
 
@@ -58,11 +58,33 @@ def _md_cell(text: str) -> str:
     return text.replace("|", "\\|").replace("\n", " ")
 
 
-def to_markdown(blocks: Sequence[Block], figures: bool = True) -> str:
+#: A reference to a page of the project's documentation, as the report's text writes it.
+_DOCS_PAGE = re.compile(r"(?<![\w/.\[-])docs/([\w-]+\.md(?:#[\w-]+)?)")
+_LINK = re.compile(r"\[([^\]\n]+)\]\(([^)\s]+)\)")
+
+
+def _link_docs(text: str, docs: str | None) -> str:
+    """Each ``docs/NAME.md`` outside `code` as a link to ``docs`` + NAME.md (none when None)."""
+    if docs is None:
+        return text
+    parts = text.split("`")  # the odd parts are code spans: a path there stays as it is
+    for i in range(0, len(parts), 2):
+        parts[i] = _DOCS_PAGE.sub(lambda m: f"[{m.group(0)}]({docs}{m.group(1)})", parts[i])
+    return "`".join(parts)
+
+
+def _unlinked(text: str) -> str:
+    """[text](target) as its text only: for a copy away from the files it links to."""
+    return _LINK.sub(r"\1", text)
+
+
+def to_markdown(blocks: Sequence[Block], figures: bool = True, docs: str | None = None) -> str:
     """Markdown with figures as relative links (the PNGs sit beside the report).
 
-    With ``figures=False`` each figure becomes a line naming its file instead, for a copy
-    that lives away from the PNGs (docs/results.md).
+    With ``figures=False`` each figure becomes a line naming its file instead, and each
+    link its text, for a copy that lives away from the PNGs (docs/results.md). With
+    ``docs`` (a folder's URL or relative path ending in "/"), each ``docs/NAME.md`` of the
+    text links to that folder's NAME.md.
 
     See Also
     --------
@@ -82,6 +104,9 @@ def to_markdown(blocks: Sequence[Block], figures: bool = True) -> str:
     | pd | 0.016 |
     <BLANKLINE>
     """
+    if not figures:
+        blocks = [_rewritten(b, _unlinked) for b in blocks]
+    blocks = [_rewritten(b, lambda t: _link_docs(t, docs)) for b in blocks]
     out: list[str] = []
     for b in blocks:
         if isinstance(b, Heading):
@@ -104,17 +129,37 @@ def to_markdown(blocks: Sequence[Block], figures: bool = True) -> str:
     return "\n".join(out)
 
 
+def _rewritten(block: Block, change) -> Block:
+    """``block`` with ``change`` applied to each of its texts (a figure's path excepted)."""
+    if isinstance(block, Text):
+        return Text(change(block.text))
+    if isinstance(block, Bullets):
+        return Bullets(tuple(change(i) for i in block.items))
+    if isinstance(block, Table):
+        return Table(tuple(change(h) for h in block.header),
+                     tuple(tuple(change(c) for c in row) for row in block.rows),
+                     change(block.caption))
+    if isinstance(block, Figure):
+        return Figure(block.path, change(block.caption))
+    return block
+
+
 def _inline(text: str) -> str:
-    """Escape, then turn `code` and **bold** into HTML."""
+    """Escape, then turn `code`, **bold** and [text](target) into HTML."""
     text = html.escape(text)
     text = re.sub(r"`([^`]+)`", r"<code>\1</code>", text)
-    return re.sub(r"\*\*([^*]+)\*\*", r"<strong>\1</strong>", text)
+    text = re.sub(r"\*\*([^*]+)\*\*", r"<strong>\1</strong>", text)
+    return _LINK.sub(r'<a href="\2">\1</a>', text)
 
 
 _STYLE = """
 body { font-family: system-ui, sans-serif; max-width: 72rem; margin: 2rem auto; padding: 0 1rem;
-       line-height: 1.45; color: #222; overflow-wrap: anywhere; }
-table { border-collapse: collapse; margin: 0.5rem 0 1.2rem; font-size: 0.9rem; max-width: 100%; }
+       line-height: 1.45; color: #222; overflow-wrap: break-word; }
+code, a { overflow-wrap: anywhere; }
+td code, th code, td a, th a { overflow-wrap: normal; }
+.table-box { overflow-x: auto; margin: 0.5rem 0 1.2rem; container-type: inline-size; }
+.table-box caption { max-width: 100cqw; box-sizing: border-box; }
+table { border-collapse: collapse; font-size: 0.9rem; }
 th, td { border: 1px solid #bbb; padding: 0.2rem 0.5rem; text-align: right; }
 th { background: #eee; } td:first-child, th:first-child { text-align: left; }
 caption { caption-side: top; font-style: italic; text-align: left; padding-bottom: 0.3rem; }
@@ -126,9 +171,11 @@ nav.toc { border: 1px solid #ddd; background: #fafafa; padding: 0.4rem 1rem; mar
 nav.toc ul { list-style: none; padding-left: 0; margin: 0.3rem 0; }
 nav.toc li.toc-3 { padding-left: 1.5rem; } nav.toc li.toc-4 { padding-left: 3rem; }
 """
-# overflow-wrap: anywhere (inherited by every cell; not break-word) also lowers a cell's
-# min-content width, so a table with a long unbroken cell or file name shrinks to the page
-# instead of widening it; a word breaks only where it would not fit otherwise.
+# break-word breaks a word only when it cannot fit on a line of its own; in a table it
+# leaves each column as wide as its longest word (anywhere would let the layout squeeze a
+# column and split "condition" or "0.03218" in it), so a table wider than the page
+# scrolls in its own box instead. Code and links may break anywhere in running text
+# (a long path), but not in a cell: there they widen the table, which then scrolls.
 
 
 def _figure_html(fig: Figure) -> str:
@@ -174,12 +221,15 @@ def _toc_html(blocks: Sequence[Block], ids: dict[int, str]) -> str:
     return '<nav class="toc"><strong>Contents</strong><ul>' + "".join(items) + "</ul></nav>"
 
 
-def to_html(blocks: Sequence[Block], title: str) -> str:
+def to_html(blocks: Sequence[Block], title: str, docs: str | None = None) -> str:
     """One self-contained HTML page: inline style, every figure embedded as base64.
 
     Every heading has an id, and a table of contents linking to them follows the title
-    (or opens the page when there is no level-1 heading first).
+    (or opens the page when there is no level-1 heading first). Each table sits in a box
+    of its own that scrolls sideways when the table is wider than the page. ``docs`` links
+    the text's ``docs/NAME.md`` references, as in :func:`to_markdown`.
     """
+    blocks = [_rewritten(b, lambda t: _link_docs(t, docs)) for b in blocks]
     out = ["<!DOCTYPE html>", '<html lang="en">', "<head>", '<meta charset="utf-8">',
            '<meta name="viewport" content="width=device-width, initial-scale=1">',
            f"<title>{html.escape(title)}</title>", f"<style>{_STYLE}</style>", "</head>",
@@ -202,8 +252,8 @@ def to_html(blocks: Sequence[Block], title: str) -> str:
             head = "".join(f"<th>{_inline(h)}</th>" for h in b.header)
             body = "".join("<tr>" + "".join(f"<td>{_inline(c)}</td>" for c in row) + "</tr>"
                            for row in b.rows)
-            out.append(f"<table>{cap}<thead><tr>{head}</tr></thead><tbody>{body}</tbody>"
-                       "</table>")
+            out.append(f'<div class="table-box"><table>{cap}<thead><tr>{head}</tr></thead>'
+                       f"<tbody>{body}</tbody></table></div>")
         elif isinstance(b, Figure):
             out.append(_figure_html(b))
     out += ["</body>", "</html>", ""]

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import os
+import urllib.parse
 from collections.abc import Mapping
 from pathlib import Path
 
@@ -20,7 +22,7 @@ from scara_cosim.app.report_page.formatting import fp_text, metric, num, percent
 from scara_cosim.app.report_page.data import collect_report_data
 from scara_cosim.app.reproduction.results import StudyResults
 
-__all__ = ["TITLE", "GENERATED_MARK", "build_report", "docs_page", "write_report"]
+__all__ = ["TITLE", "GENERATED_MARK", "build_report", "docs_base", "docs_page", "write_report"]
 
 TITLE = "scara-cosim: reproduction of the PD / PD+G / ID / SMCD comparison on the SR-800 FMU"
 
@@ -91,9 +93,26 @@ def _table1_rows(data: Mapping) -> tuple:
             for i, axis in enumerate(("x", "y")):
                 ours = metric(res, index, axis)
                 theirs = paper[index][i] if paper else None
-                cells += [num(ours), num(theirs), percent_difference(ours, theirs)]
+                cells += [num(ours), num(theirs)]
+                if not data["quick"]:  # tenfold shorter runs: a difference would mislead
+                    cells.append(percent_difference(ours, theirs))
             rows.append(tuple(cells))
     return tuple(rows)
+
+
+def _table1_table(data: Mapping) -> Table:
+    """Table 1 beside the paper's, with the differences only when the runs are as long."""
+    if data["quick"]:
+        return Table(("controller", "index", "X ours", "X paper", "Y ours", "Y paper"),
+                     _table1_rows(data),
+                     "Table 1 beside the paper's: ours from the quick mode's shorter runs, so "
+                     "no difference is given. Rows marked \"not the paper's\" are our "
+                     "variants; the paper has no values for them.")
+    return Table(("controller", "index", "X ours", "X paper", "X diff", "Y ours", "Y paper",
+                  "Y diff"), _table1_rows(data),
+                 "Table 1 side by side: ours, the paper's and (ours - paper) / paper. Rows "
+                 "marked \"not the paper's\" are our variants; the paper has no values for "
+                 "them.")
 
 
 def _table1(data: Mapping, folder: Path) -> list:
@@ -104,10 +123,7 @@ def _table1(data: Mapping, folder: Path) -> list:
     paper_rank = sorted(PAPER_TABLE1, key=lambda k: sum(PAPER_TABLE1[k]["ise"]))
     return [
         Heading("Table 1: tracking without perturbation (experiment 1)"),
-        Table(("controller", "index", "X ours", "X paper", "X diff", "Y ours", "Y paper",
-               "Y diff"), _table1_rows(data),
-              "Table 1 side by side: ours, the paper's and (ours - paper) / paper. Rows "
-              "marked \"not the paper's\" are our variants; the paper has no values for them."),
+        _table1_table(data),
         Text("Ranking by ISE_x + ISE_y, best first. Ours: "
              + ", ".join(s["label"] for s in ranked) + ". The paper's: "
              + ", ".join(PAPER_LABELS.get(k, k) for k in paper_rank) + "."),
@@ -264,9 +280,25 @@ def _forensics(data: Mapping, folder: Path) -> list:
 
 
 def _files(data: Mapping) -> list:
+    """The files beside the report, each a link relative to it (a copy away from them,
+    docs/results.md, shows their names: to_markdown with figures=False)."""
     names = sorted(set(data["files"]) | {"report.md", "report.html"})
     return [Heading("Files"), Text("Written next to this report: " + ", ".join(
-        f"`{n}`" for n in names) + ".")]
+        f"[`{n}`]({urllib.parse.quote(n)})" for n in names) + ".")]
+
+
+def docs_base(out: Path) -> str | None:
+    """The project's docs/ folder relative to the report folder ``out``, as a link base.
+
+    The report's ``docs/NAME.md`` references link there, so they open from the report's
+    folder on the machine that ran it (and from a folder moved within the checkout). None
+    when the package does not run from a checkout with its docs (a wheel): plain text then.
+    """
+    docs = Path(__file__).resolve().parents[3] / "docs"
+    if not (docs / "architecture.md").is_file():
+        return None
+    relative = Path(os.path.relpath(docs, Path(out).resolve())).as_posix()
+    return urllib.parse.quote(relative) + "/"
 
 
 def build_report(data: Mapping, folder: Path | None = None) -> list:
@@ -301,8 +333,9 @@ def write_report(rep: StudyResults, docs: Path | None = None) -> dict[str, Path]
     blocks = build_report(data, rep.out)
     md = rep.out / "report.md"
     page = rep.out / "report.html"
-    md.write_text(to_markdown(blocks), encoding="utf-8")
-    page.write_text(to_html(blocks, TITLE), encoding="utf-8")
+    base = docs_base(rep.out)
+    md.write_text(to_markdown(blocks, docs=base), encoding="utf-8")
+    page.write_text(to_html(blocks, TITLE, docs=base), encoding="utf-8")
     files = {"report_md": md, "report_html": page}
     if docs is not None:
         docs = Path(docs)
