@@ -29,10 +29,11 @@ def legend_below(fig, ax, **kwargs):
     A figure with a constrained layout makes room for it ("outside lower center"); other
     figures get it hanging below their bottom edge, which the cropped file includes.
     """
+    from matplotlib.layout_engine import ConstrainedLayoutEngine
+
     handles, labels = ax.get_legend_handles_labels()
     kwargs.setdefault("ncol", max(1, min(len(labels), 4)))
-    engine = fig.get_layout_engine()
-    if engine is not None and type(engine).__name__ == "ConstrainedLayoutEngine":
+    if isinstance(fig.get_layout_engine(), ConstrainedLayoutEngine):
         return fig.legend(handles, labels, loc="outside lower center", **kwargs)
     return fig.legend(handles, labels, loc="upper center", bbox_to_anchor=(0.5, 0.0),
                       **kwargs)
