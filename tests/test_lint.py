@@ -10,7 +10,7 @@ import pytest
 from tools import lint_imports as li
 
 ROOT = Path(__file__).resolve().parent.parent
-LINTED = ("scara_cosim", "analysis", "tests", "benchmarks", "tools")
+LINTED = ("scara_cosim", "analysis", "tests", "benchmarks", "tools", "examples")
 
 
 def _ruff(*args: str, cwd: Path = ROOT) -> subprocess.CompletedProcess:
