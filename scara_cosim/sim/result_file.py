@@ -9,7 +9,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import TextIO
 
-__all__ = ["write_json", "write_atomic"]
+__all__ = ["write_json", "write_atomic", "gains_record"]
 
 
 def write_json(path: str | Path, data) -> Path:
@@ -17,6 +17,22 @@ def write_json(path: str | Path, data) -> Path:
     the path. numpy scalars become floats."""
     text = json.dumps(data, indent=2, default=float) + "\n"  # a bad value fails before any write
     return write_atomic(path, lambda f: f.write(text))
+
+
+def _plain(value):
+    """A gain as JSON: a pair as a list, a number as a float, anything else as its text."""
+    if isinstance(value, (tuple, list)):
+        return [_plain(v) for v in value]
+    if isinstance(value, (int, float)) and not isinstance(value, bool):
+        return float(value)
+    return str(value)
+
+
+def gains_record(controller) -> dict[str, object]:
+    """The gains a controller runs with, as result files record them (the key ``gains``):
+    by constructor argument, a pair as ``[joint 1, joint 2]`` (a controller FMU: its real
+    parameters; a law of your own may report none). No run reads it back."""
+    return {name: _plain(value) for name, value in controller.gains().items()}
 
 
 def write_atomic(path: str | Path, write: Callable[[TextIO], object]) -> Path:

@@ -13,6 +13,7 @@ from scara_cosim.engine import Engine, engine_for
 from scara_cosim.fmi import Plant, resolve_fmu
 from scara_cosim.sim import DEFAULT_DIVERGENCE_BOUND, DEFAULT_DT, RunResult, SignalLog, simulate
 from scara_cosim.sim.fmu_controller import controller_for_run
+from scara_cosim.sim.result_file import gains_record
 
 from .paper import PAPER_FP_TOLERATED
 from .specs import as_spec
@@ -34,6 +35,7 @@ __all__ = [
     "located_controller",
     "run_experiment",
     "results_as_dicts",
+    "study_gains",
     "write_logs",
 ]
 
@@ -351,9 +353,18 @@ def run_experiment(number: int, controllers: Iterable[str] = ALL_CONTROLLERS, *,
     return dict(zip([s.key for s in specs], results))
 
 
-def results_as_dicts(results: Mapping[str, RunResult]) -> dict[str, dict]:
-    """table1.json form of results: key to its run-result mapping (docs/result-files.md)."""
-    return {name: res.to_dict() for name, res in results.items()}
+def results_as_dicts(results: Mapping[str, RunResult],
+                     gains: Mapping[str, dict] | None = None) -> dict[str, dict]:
+    """table1.json form of results: key to its run-result mapping (docs/result-files.md),
+    with the key ``gains`` (:func:`gains_record`) of each run ``gains`` has."""
+    gains = gains or {}
+    return {name: {**res.to_dict(), **({"gains": gains[name]} if name in gains else {})}
+            for name, res in results.items()}
+
+
+def study_gains(specs: Iterable) -> dict[str, dict[str, object]]:
+    """Each spec's key to the :func:`gains_record` of the controller it builds."""
+    return {spec.key: gains_record(spec.build()) for spec in specs}
 
 
 def write_logs(results: Mapping[str, RunResult], folder: Path, prefix: str,

@@ -36,6 +36,7 @@ def handle(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
     """Run the experiment; write its JSON, CSV logs and figures; print each run's status."""
     from scara_cosim.sim.result_file import write_json
     from scara_cosim.study import results_as_dicts, run_experiment
+    from scara_cosim.study.experiments import study_gains
 
     from scara_cosim.app.reproduction.outputs import write_experiment_outputs  # matplotlib only when drawing
 
@@ -51,7 +52,7 @@ def handle(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
     name = "table1.json" if args.number == 1 else "experiment2.json"
     files = write_experiment_outputs(args.number, results, out, args.quick,
                                      {s.key: s.label for s in specs})
-    finish_phase(folder, [write_json(out / name, results_as_dicts(results)), *files.values()])
+    finish_phase(folder, [write_json(out / name, results_as_dicts(results, study_gains(specs))), *files.values()])
     for n, r in results.items():
         print(f"{n}: {r.status}" + (f" t_fail={r.t_fail:.6g}" if r.t_fail is not None else ""))
     return report_errors(results)

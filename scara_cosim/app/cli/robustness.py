@@ -44,6 +44,7 @@ def _search(args, controllers):
 def handle(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
     """Search FP for each controller; write robustness.json; print each tolerated FP."""
     from scara_cosim.sim.result_file import write_json
+    from scara_cosim.study.experiments import study_gains
 
     out = writable_dir(parser, args.out)
     specs = study(parser, args)
@@ -52,8 +53,10 @@ def handle(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
         return 0
     searches = _search(args, specs)
     # every search that ended is written, beside an entry for each one that did not
+    gains = study_gains(specs)
     finish_phase(folder, [write_json(out / "robustness.json",
-                                  {n: s.to_dict() for n, s in searches.items()})])
+                                  {n: {**s.to_dict(), "gains": gains[n]}
+                                   for n, s in searches.items()})])
     failed = {}
     for n, s in searches.items():
         if s.status != "ok":

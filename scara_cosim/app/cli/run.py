@@ -109,7 +109,9 @@ def handle(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
     finally:
         plant.close()
     res = dataclasses.replace(res, controller=args.controller)  # an import path as given
-    data = res.to_dict()
+    from scara_cosim.sim.result_file import gains_record
+
+    data = {**res.to_dict(), "gains": gains_record(controller), "plant": dict(overrides)}
     _print_result(res, data)
     return _write_files(args, res, data) or report_errors({f"run {res.controller}": res})
 

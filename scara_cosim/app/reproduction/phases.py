@@ -20,8 +20,11 @@ from scara_cosim.sim.result_file import write_json
 from scara_cosim.study import (ControllerSpec, ToleranceCriterion, experiment, results_as_dicts,
                                run_experiment, run_tasks, search_all, study_specs)
 from scara_cosim.study.context import ProgressFactory, RunContext
+from scara_cosim.study.experiments import study_gains
+from scara_cosim.sim.result_file import gains_record
 from scara_cosim.study.probe_runs import probes
 from scara_cosim.study.robustness import FP_SEARCH_TOL
+from scara_cosim.sim.fmu_controller import controller_for_run
 
 from scara_cosim.app.reproduction.context import ReproductionContext
 from scara_cosim.app.reproduction.outputs import write_experiment_outputs
@@ -69,7 +72,8 @@ def _run_experiment(ctx: ReproductionContext, number: int, name: str
     results = run_experiment(number, ctx.specs, quick=ctx.quick, engine=run.engine,
                              fmu=run.fmu, progress=run.bar(f"experiment {number}"),
                              stepper=run.stepper)
-    files = {name: write_json(ctx.out / f"{name}.json", results_as_dicts(results))}
+    files = {name: write_json(ctx.out / f"{name}.json",
+                              results_as_dicts(results, study_gains(ctx.specs)))}
     files.update(write_experiment_outputs(number, results, ctx.out, ctx.quick, ctx.labels,
                                           ctx.drawer))
     return results, files
@@ -82,8 +86,10 @@ def _run_fp_search(ctx: ReproductionContext, tol: float, criterion: ToleranceCri
     found = search_all(ctx.specs, engine=run.engine, tol=tol, fmu=run.fmu,
                        criterion=criterion, t_perturb=exp2.t_perturb, t_end=exp2.t_end,
                        progress=run.bar("FP search", "searches"), stepper=run.stepper)
+    gains = study_gains(ctx.specs)
     files = {"robustness": write_json(ctx.out / "robustness.json",
-                                      {k: s.to_dict() for k, s in found.items()}),
+                                      {k: {**s.to_dict(), "gains": gains[k]}
+                                       for k, s in found.items()}),
              "fp_search": ctx.out / "fp_search.png"}
     ctx.drawer.submit(plot_fp_search, {k: s for k, s in found.items() if s.status == "ok"},
                       files["fp_search"], ctx.labels)
@@ -99,7 +105,10 @@ def _run_probes(ctx: ReproductionContext) -> tuple[dict, dict]:
     results = run_tasks(tasks, progress=ctx.run.bar("probes"), engine=ctx.run.engine)
     found = {p.key: (p, r) for p, r in zip(probe_list, results)}
     return found, {"probes": write_json(ctx.out / "probes.json", {
-        p.key: {"baseline": p.baseline, "what": p.what, **r.to_dict()}
+        p.key: {"baseline": p.baseline, "what": p.what, **r.to_dict(),
+                "gains": gains_record(controller_for_run(p.task.controller,
+                                                         dict(p.task.gains))),
+                "plant": dict(p.task.overrides)}
         for p, r in found.values()})}
 
 
