@@ -28,6 +28,7 @@ ENTRY_POINTS = (
     "scara_cosim.tune.parse_tune_spec", "scara_cosim.analysis.analyse_surface",
     "scara_cosim.analysis.controller_poles", "scara_cosim.analysis.linearisation_points",
     "scara_cosim.analysis.sampled.zoh", "scara_cosim.analysis.forensics.parse_rows",
+    "scara_cosim.load_results",
 )
 
 
