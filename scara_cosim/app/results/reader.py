@@ -54,7 +54,7 @@ def load_results(path: str | Path) -> Results:
 
     See Also
     --------
-    scara_cosim.app.results.Results : what it returns.
+    scara_cosim.app.results.compare_results : two results side by side.
 
     Examples
     --------
