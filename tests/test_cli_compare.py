@@ -103,7 +103,7 @@ def test_bad_input_is_one_line(tmp_path, capsys, tuned_reproduction):
     for a, b, says in ((note, note, f"{note}: not a result file"),
                        (empty, note, f"{empty}: no result of scara-cosim here"),
                        (tuned_reproduction.tuned, tuned_reproduction.out,
-                        "have nothing to compare")):
+                        "nothing to compare: ")):
         assert main(["compare", str(a), str(b)]) == 1
         err = capsys.readouterr().err
         assert err.count("\n") == 1 and says in err, err

@@ -16,14 +16,15 @@ __all__: list[str] = []
 def register(sub) -> None:
     """Add ``compare`` to the sub-command set ``sub``."""
     cmp = sub.add_parser(
-        "compare", help="two results side by side: A, B and the difference in %",
+        "compare", help="two results side by side: A, B and the difference in %%",
         description="Compare two result folders of any command (or two run JSONs): per "
                     "controller and index the values of A and B and (B - A) / A in %, the "
                     "FP searches, and the errors and paths overlaid. Without --out the "
                     "table is printed.")
-    cmp.add_argument("a", type=Path, help="result folder or run JSON: A, the baseline")
-    cmp.add_argument("b", type=Path, help="result folder or run JSON: B")
-    cmp.add_argument("--out", type=Path, default=None,
+    cmp.add_argument("a", metavar="A", type=Path,
+                     help="result folder or run JSON: A, the baseline")
+    cmp.add_argument("b", metavar="B", type=Path, help="result folder or run JSON: B")
+    cmp.add_argument("--out", metavar="DIR", type=Path, default=None,
                      help="folder for compare.html, compare.md, compare.json and the "
                           "overlaid figures (default: print the table only)")
     cmp.set_defaults(func=handle)

@@ -139,6 +139,15 @@ def _values(res: Results) -> dict[str, dict[str, dict[str, float | None]]]:
     return out
 
 
+#: A group in the words of "A holds ...".
+_HOLDS = {"probe": "probes", "run": "a run", "FP search": "the FP search",
+          "linear analysis": "the linear analysis", "sweep": "a sweep", "tune": "a tuning"}
+
+
+def _listed(groups: Mapping) -> str:
+    return ", ".join(_HOLDS.get(g, g) for g in groups) or "nothing comparable"
+
+
 def _pair_single_runs(a: dict, b: dict) -> None:
     """Two run files of different controllers are still one run against the other."""
     runs_a, runs_b = a.get("run", {}), b.get("run", {})
@@ -160,8 +169,8 @@ def compare_results(a: Results, b: Results) -> Comparison:
     common = [g for g in values_a if g in values_b]
     if not common:
         raise ResultsError(
-            f"{a.path} ({a.kind}: {', '.join(values_a) or 'nothing comparable'}) and {b.path} "
-            f"({b.kind}: {', '.join(values_b) or 'nothing comparable'}) have nothing to compare")
+            f"nothing to compare: {a.path} ({a.kind}) holds {_listed(values_a)}, {b.path} "
+            f"({b.kind}) holds {_listed(values_b)}")
     rows, only_a, only_b = [], {}, {}
     for group in common:
         ga, gb = values_a[group], values_b[group]

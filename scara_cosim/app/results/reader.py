@@ -93,9 +93,12 @@ def load_results(path: str | Path) -> Results:
 
 
 def _kind(folder: Path) -> str:
-    """What wrote the folder, from its files (a report beside table1.json: reproduce)."""
+    """What wrote the folder: reproduce when its record says so (an interrupted one has
+    no report yet) or a report is beside table1.json, else the files it holds."""
     names = {p.name for p in folder.iterdir()}
-    if "report.html" in names and "table1.json" in names:
+    record = folder / ".scara-cosim.json"  # the output folder's record, by command
+    if ("report.html" in names and "table1.json" in names) or (
+            record.exists() and "reproduce" in _mapping(record, _json(record), "the record")):
         return "reproduce"
     kinds = {"tune.json": "tune", "sweep.json": "sweep", "table1.json": "experiment",
              "experiment2.json": "experiment", "robustness.json": "robustness",
