@@ -176,7 +176,7 @@ def test_each_command_is_handled_by_its_own_module():
     handlers = {name: p.get_default("func") for name, p in sub.choices.items()}
     assert sorted(handlers) == sorted(("run", "experiment", "robustness", "analyse",
                                        "reproduce", "sweep", "tune", "forensics", "fmu-path",
-                                       "export"))
+                                       "export", "compare"))
     assert sorted(handlers.values(), key=id) == sorted((m.handle for m in COMMANDS), key=id)
     for name, handle in handlers.items():
         module = handle.__module__.rsplit(".", 1)[1]

@@ -111,6 +111,14 @@ def test_a_folder_of_no_known_kind_and_a_missing_path(tmp_path):
         scara_cosim.load_results(tmp_path / "gone")
 
 
+def test_an_interrupted_reproduction_is_one_by_its_record(quick_reproduction, tmp_path):
+    """Before its report is written, a reproduction's folder says what it is in its record."""
+    shutil.copy(quick_reproduction / "table1.json", tmp_path)
+    assert scara_cosim.load_results(tmp_path).kind == "experiment"
+    (tmp_path / ".scara-cosim.json").write_text('{"reproduce": {"complete": false}}')
+    assert scara_cosim.load_results(tmp_path).kind == "reproduce"
+
+
 def test_a_damaged_signal_log_is_named(quick_reproduction, tmp_path):
     shutil.copy(quick_reproduction / "table1.json", tmp_path)
     (tmp_path / "experiment1_pd.csv").write_text("time,q1\n0,1\n")
