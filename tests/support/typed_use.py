@@ -2,7 +2,9 @@
 
 from pathlib import Path
 
+from scara_cosim import load_results
 from scara_cosim.analysis import ControllerPoles, SurfaceAnalysis, analyse_surface, controller_poles
+from scara_cosim.app.results import Comparison, Results, Run, compare_results
 from scara_cosim.control import Controller, make_controller
 from scara_cosim.fmi import fmu_path, resolve_fmu
 from scara_cosim.model import FlowerTrajectory, PlantParameters, fp_ceiling, nominal_parameters
@@ -25,4 +27,8 @@ def use(spec_file: Path) -> None:
     surface: SurfaceAnalysis = analyse_surface(60.0, 100.0, 10.0)
     poles: ControllerPoles = controller_poles("pd", plant_params=params)
     sweep: SweepSpec = load_spec(spec_file, quick=True)
-    print(fmu, result, first, specs, surface, poles, sweep, FlowerTrajectory())
+    results: Results = load_results(spec_file.parent)
+    run: Run = results.experiment1["pd"]
+    ise: float | None = run.index("ise", "x")
+    compared: Comparison = compare_results(results, results)
+    print(fmu, result, first, specs, surface, poles, sweep, FlowerTrajectory(), ise, compared)
