@@ -37,6 +37,7 @@ __all__ = [
     "results_as_dicts",
     "study_gains",
     "write_logs",
+    "log_file_name",
 ]
 
 #: Every registered controller, the paper's four first, then the variants.
@@ -377,6 +378,11 @@ def write_logs(results: Mapping[str, RunResult], folder: Path, prefix: str,
     some systems) and the separators of a controller FMU's path.
     """
     folder.mkdir(parents=True, exist_ok=True)
-    return [res.log.to_csv(folder / f"{prefix}_{re.sub(r'[^A-Za-z0-9._-]', '-', name)}.csv",
-                           every=every)
+    return [res.log.to_csv(folder / log_file_name(prefix, name), every=every)
             for name, res in results.items()]
+
+
+def log_file_name(prefix: str, key: str) -> str:
+    """The name :func:`write_logs` gives the log of ``key``: ``<prefix>_<key>.csv``, each
+    character of the key that is not a letter, digit, ``.``, ``_`` or ``-`` as ``-``."""
+    return f"{prefix}_{re.sub(r'[^A-Za-z0-9._-]', '-', key)}.csv"

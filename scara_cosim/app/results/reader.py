@@ -3,10 +3,11 @@
 from __future__ import annotations
 
 import json
-import re
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
+
+from scara_cosim.study.experiments import log_file_name
 
 from scara_cosim.app.results.records import (INDEXES, Analysis, FpSearch, Results,
                                              ResultsError, Run, SweepResults, TunedController,
@@ -151,8 +152,8 @@ def _runs(path: Path, experiment: str, csv_prefix: str | None) -> dict[str, Run]
     runs = {}
     for key, entry in data.items():
         log = None
-        if csv_prefix is not None:  # the writers' file name (study.experiments.write_logs)
-            log = path.parent / f"{csv_prefix}_{re.sub(r'[^A-Za-z0-9._-]', '-', key)}.csv"
+        if csv_prefix is not None:
+            log = path.parent / log_file_name(csv_prefix, key)
         runs[key] = _run(key, entry, experiment, path, log if log and log.exists() else None)
     return runs
 
