@@ -66,7 +66,7 @@ def test_the_papers_gains_against_mine(tmp_path, capsys):
         page / "compare.md").read_text()
 
 
-def test_yesterdays_reproduction_against_todays(quick_reproduction, tmp_path):
+def test_yesterdays_reproduction_against_todays(quick_reproduction, tmp_path, capsys):
     """Against itself every difference is 0; against a copy with one number changed, that
     one number moves by the % it was changed and no other does."""
     code, out, err = _compare(quick_reproduction, quick_reproduction)  # in the terminal
@@ -74,21 +74,27 @@ def test_yesterdays_reproduction_against_todays(quick_reproduction, tmp_path):
     percents = [ln.split()[-2] for ln in out.splitlines()[1:] if ln.endswith("%")]
     assert percents and set(percents) <= {"+0.0", "-0.0"}
 
-    # the copy keeps the JSON files, not the logs: no figure is drawn (the other test's)
-    today = tmp_path / "today"
-    shutil.copytree(quick_reproduction, today, ignore=shutil.ignore_patterns("*.png", "*.csv"))
-    table1 = json.loads((today / "table1.json").read_text())
-    before = table1["smcd"]["itse"]["y"]
-    table1["smcd"]["itse"]["y"] = after = before * 1.37
-    (today / "table1.json").write_text(json.dumps(table1))
-    assert main(["compare", str(quick_reproduction), str(today), "--out",
-                 str(tmp_path / "page")]) == 0
+    # Yesterday's copy: its JSON files without the logs (no figure is drawn: the other
+    # test's), one number changed, and, as before result files recorded them, no gains.
+    yesterday, today = tmp_path / "yesterday", quick_reproduction
+    shutil.copytree(today, yesterday, ignore=shutil.ignore_patterns("*.png", "*.csv"))
+    table1 = json.loads((yesterday / "table1.json").read_text())
+    now = table1["smcd"]["itse"]["y"]
+    table1["smcd"]["itse"]["y"] = then = now * 1.37
+    for entry in table1.values():
+        del entry["gains"]
+    (yesterday / "table1.json").write_text(json.dumps(table1))
+    assert main(["compare", str(yesterday), str(today)]) == 0
+    out = capsys.readouterr().out
+    assert "gains:" not in out  # no gains recorded is no difference in gains
+    assert main(["compare", str(yesterday), str(today), "--out", str(tmp_path / "page")]) == 0
     data = json.loads((tmp_path / "page" / "compare.json").read_text())
     changed = [(g, r["key"], r["index"]) for g, rows in data["compared"].items() for r in rows
                if r["difference_percent"] not in (0.0, None)]
     assert changed == [("experiment 1", "smcd", "ITSE y")]
     row = _entry(data["compared"], "experiment 1", "smcd", "ITSE y")
-    assert row["difference_percent"] == pytest.approx(100.0 * (after - before) / before)
+    assert row["difference_percent"] == pytest.approx(100.0 * (now - then) / then)
+    assert f"{row['difference_percent']:+.1f} %" in out
     assert {"experiment 1", "experiment 2", "probe", "FP search", "linear analysis",
             "sweep"} <= set(data["compared"])
 

@@ -78,7 +78,8 @@ class Comparison:
         for group, runs in self.runs.items():
             for key, sides in runs.items():
                 a, b = sides["a"], sides["b"]
-                if a and b and a["gains"] != b["gains"]:
+                # a file written before result files recorded gains has none to differ
+                if a and b and a["gains"] and b["gains"] and a["gains"] != b["gains"]:
                     out.append(f"{group}: {key}: gains: A {gains_text(a)}; B {gains_text(b)}")
                 if a and b and a["status"] != b["status"]:
                     out.append(f"{group}: {key}: status A {a['status']}, B {b['status']}")
