@@ -13,6 +13,7 @@ from scara_cosim.engine import Engine, engine_for
 from scara_cosim.fmi import Plant, resolve_fmu
 from scara_cosim.sim import DEFAULT_DIVERGENCE_BOUND, DEFAULT_DT, RunResult, SignalLog, simulate
 from scara_cosim.sim.fmu_controller import controller_for_run
+from scara_cosim.sim.result_file import gains_record
 
 from .paper import PAPER_FP_TOLERATED
 from .specs import as_spec
@@ -34,7 +35,9 @@ __all__ = [
     "located_controller",
     "run_experiment",
     "results_as_dicts",
+    "study_gains",
     "write_logs",
+    "log_file_name",
 ]
 
 #: Every registered controller, the paper's four first, then the variants.
@@ -351,9 +354,18 @@ def run_experiment(number: int, controllers: Iterable[str] = ALL_CONTROLLERS, *,
     return dict(zip([s.key for s in specs], results))
 
 
-def results_as_dicts(results: Mapping[str, RunResult]) -> dict[str, dict]:
-    """table1.json form of results: key to its run-result mapping (docs/result-files.md)."""
-    return {name: res.to_dict() for name, res in results.items()}
+def results_as_dicts(results: Mapping[str, RunResult],
+                     gains: Mapping[str, dict] | None = None) -> dict[str, dict]:
+    """table1.json form of results: key to its run-result mapping (docs/result-files.md),
+    with the key ``gains`` (:func:`gains_record`) of each run ``gains`` has."""
+    gains = gains or {}
+    return {name: {**res.to_dict(), **({"gains": gains[name]} if name in gains else {})}
+            for name, res in results.items()}
+
+
+def study_gains(specs: Iterable) -> dict[str, dict[str, object]]:
+    """Each spec's key to the :func:`gains_record` of the controller it builds."""
+    return {spec.key: gains_record(spec.build()) for spec in specs}
 
 
 def write_logs(results: Mapping[str, RunResult], folder: Path, prefix: str,
@@ -366,6 +378,11 @@ def write_logs(results: Mapping[str, RunResult], folder: Path, prefix: str,
     some systems) and the separators of a controller FMU's path.
     """
     folder.mkdir(parents=True, exist_ok=True)
-    return [res.log.to_csv(folder / f"{prefix}_{re.sub(r'[^A-Za-z0-9._-]', '-', name)}.csv",
-                           every=every)
+    return [res.log.to_csv(folder / log_file_name(prefix, name), every=every)
             for name, res in results.items()]
+
+
+def log_file_name(prefix: str, key: str) -> str:
+    """The name :func:`write_logs` gives the log of ``key``: ``<prefix>_<key>.csv``, each
+    character of the key that is not a letter, digit, ``.``, ``_`` or ``-`` as ``-``."""
+    return f"{prefix}_{re.sub(r'[^A-Za-z0-9._-]', '-', key)}.csv"
