@@ -17,8 +17,9 @@ from scara_cosim.control import ControllerError
 from scara_cosim.engine import ClusterLost, EngineError, TaskFailed
 from scara_cosim.fmi import FmuBuildError, PlantError, fmu_path  # every run loads fmi
 
-from scara_cosim.app.cli import (analyse, experiment, export, fmu_path as fmu_path_command,
-                                 forensics, reproduce, robustness, run, sweep, tune)
+from scara_cosim.app.cli import (analyse, animate, experiment, export,
+                                 fmu_path as fmu_path_command, forensics, reproduce, robustness,
+                                 run, sweep, tune)
 from scara_cosim.app.cli.arguments import CliParser, own_usage
 
 __all__ = ["COMMANDS", "main", "build_parser"]
@@ -26,7 +27,7 @@ __all__ = ["COMMANDS", "main", "build_parser"]
 #: The command modules in the order of ``--help``; each has ``register(subparsers)``, which
 #: adds its parser with ``set_defaults(func=handle)``, and ``handle(parser, args) -> int``.
 COMMANDS = (run, experiment, robustness, analyse, reproduce, sweep, tune, forensics,
-            fmu_path_command, export)
+            fmu_path_command, export, animate)
 
 
 def _version() -> str:
