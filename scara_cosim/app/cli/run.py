@@ -50,6 +50,8 @@ def register(sub) -> None:
                           "fc1=1.1 (repeatable); the controller keeps the nominal model")
     run.add_argument("--json", type=Path, metavar="FILE", help="write the run result here")
     run.add_argument("--csv", type=Path, metavar="FILE", help="write the signal log here")
+    run.add_argument("--plot", type=Path, metavar="FILE.png",
+                     help="draw the joint angles, joint errors and torques here (PNG)")
     run.add_argument("--quiet", action="store_true", help="no progress line on stderr")
     run.add_argument("--coupling", choices=COUPLINGS, default=None,
                      help="direct: the torque computed at t_k acts from t_k; delayed: from "
@@ -93,6 +95,9 @@ def handle(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
                      "perturbation must start within the run")
     writable_file(parser, "--json", args.json)
     writable_file(parser, "--csv", args.csv)
+    if args.plot is not None and args.plot.suffix.lower() != ".png":
+        parser.error(f"--plot {str(args.plot)!r}: the figure is written as .png")
+    writable_file(parser, "--plot", args.plot)
     try:
         controller = controller_for_run(args.controller, dict(args.gain))
     except ValueError as exc:
@@ -124,7 +129,7 @@ def _print_result(res, data: dict) -> None:
 
 
 def _write_files(args, res, data: dict) -> int:
-    """0 when --json and --csv (those asked for) are written, else 1 and one line.
+    """0 when --json, --csv and --plot (those asked for) are written, else 1 and one line.
 
     A diverged run is a result (status in the JSON), not a usage error; a controller whose
     own code failed is a failure, reported by the caller after the files are written.
@@ -132,7 +137,8 @@ def _write_files(args, res, data: dict) -> int:
     from scara_cosim.sim.result_file import write_json
 
     for flag, path, write in (("--json", args.json, lambda p: write_json(p, data)),
-                              ("--csv", args.csv, res.log.to_csv)):
+                              ("--csv", args.csv, res.log.to_csv),
+                              ("--plot", args.plot, lambda p: _plot(p, res))):
         try:
             if path:
                 write(path)
@@ -141,3 +147,10 @@ def _write_files(args, res, data: dict) -> int:
                   f"{exc.strerror or exc}", file=sys.stderr)
             return 1
     return 0
+
+
+def _plot(path: Path, res) -> None:
+    """``run --plot``: the run's figure (matplotlib loaded only when asked for)."""
+    from scara_cosim.report.run_plot import plot_run
+
+    plot_run(res.log, path, f"{res.controller}: {res.status}, FP = {res.fp:g}")
