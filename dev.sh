@@ -38,7 +38,7 @@ fi
 
 # libcosimpy (the test extra's second importer) has wheels for Linux x86_64 and Windows only;
 # setuptools' own bdist_wheel (the build extra) lets tests/test_installed_package.py build the wheel
-deps_check='import platform, scara_cosim, fmpy, control, pytest, xdist, hypothesis, distributed, pyarrow, pandas, numba, filelock, lazy_loader
+deps_check='import platform, scara_cosim, fmpy, control, pytest, xdist, hypothesis, distributed, pyarrow, pandas, numba, filelock, lazy_loader, PIL, imageio_ffmpeg
 import playwright, setuptools.command.bdist_wheel, ruff, importlinter, jedi, mypy
 if (platform.system(), platform.machine()) in {("Linux", "x86_64"), ("Windows", "AMD64")}:
     import libcosimpy'
