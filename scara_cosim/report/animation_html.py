@@ -170,8 +170,9 @@ def write_animation_html(frames: ArmFrames, path: str | Path, title: str,
     return write_atomic(path, lambda f: f.write(text))
 
 
-def embedded_fragment(page: str | Path) -> str:
-    """The player of a page :func:`write_animation_html` wrote, for another page to embed.
+def embedded_fragment(page: str | Path, caption: str | None = None) -> str:
+    """The player of a page :func:`write_animation_html` wrote, for another page to embed,
+    with ``caption`` (HTML) in place of its own when given.
 
     Raises
     ------
@@ -182,4 +183,8 @@ def embedded_fragment(page: str | Path) -> str:
     begin, end = text.find(_BEGIN), text.find(_END)
     if begin < 0 or end < begin:
         raise ValueError(f"{page}: no arm animation in it")
-    return text[begin:end + len(_END)]
+    fragment = text[begin:end + len(_END)]
+    if caption is None:
+        return fragment
+    head, _, rest = fragment.partition("<figcaption>")
+    return f"{head}<figcaption>{caption}</figcaption>{rest.partition('</figcaption>')[2]}"

@@ -1,4 +1,4 @@
-"""A small document model (headings, text, tables, figures) rendered to Markdown and to HTML."""
+"""A small document model (headings, text, tables, figures, animations) rendered to Markdown and to HTML."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ import re
 from collections.abc import Sequence
 from pathlib import Path
 
-__all__ = ["Heading", "Text", "Bullets", "Table", "Figure", "to_markdown", "to_html"]
+__all__ = ["Heading", "Text", "Bullets", "Table", "Figure", "Animation", "to_markdown", "to_html"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -51,7 +51,15 @@ class Figure:
     caption: str
 
 
-Block = Heading | Text | Bullets | Table | Figure
+@dataclasses.dataclass(frozen=True)
+class Animation:
+    """An animation page next to the report (``animate``'s HTML), its player embedded in the HTML."""
+
+    path: Path
+    caption: str
+
+
+Block = Heading | Text | Bullets | Table | Figure | Animation
 
 
 def _md_cell(text: str) -> str:
@@ -101,6 +109,10 @@ def to_markdown(blocks: Sequence[Block], figures: bool = True) -> str:
             out += [f"![{b.caption}]({b.path.name})", "", f"*{b.caption}*", ""]
         elif isinstance(b, Figure):
             out += [f"*Figure: {b.caption} (`{b.path.name}` in the reproduce output).*", ""]
+        elif isinstance(b, Animation) and figures:
+            out += [f"[Animation: {b.caption}]({b.path.name})", ""]
+        elif isinstance(b, Animation):
+            out += [f"*Animation: {b.caption} (`{b.path.name}` in the reproduce output).*", ""]
     return "\n".join(out)
 
 
@@ -206,5 +218,9 @@ def to_html(blocks: Sequence[Block], title: str) -> str:
                        "</table>")
         elif isinstance(b, Figure):
             out.append(_figure_html(b))
+        elif isinstance(b, Animation):  # its player, frames and script: plays on its own
+            from .animation_html import embedded_fragment
+
+            out.append(embedded_fragment(b.path, _inline(b.caption)))
     out += ["</body>", "</html>", ""]
     return "\n".join(out)

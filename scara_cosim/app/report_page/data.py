@@ -16,11 +16,11 @@ from scara_cosim.app.reproduction.results import StudyResults
 
 __all__ = ["REPORT_FIGURES", "collect_report_data"]
 
-#: The figures the report shows, by their key in :attr:`StudyResults.files`.
+#: The figures (and the animation) the report shows, by their key in :attr:`StudyResults.files`.
 REPORT_FIGURES = ("fig3", "fig4", "fig5", "fig6", "fp_search", "analysis_max_real_vs_fp",
                   "analysis_pole_map", "analysis_pole_migration",
                   "analysis_sampled_radius_vs_dt", "analysis_margins_vs_fp",
-                  "analysis_joint_loop", "forensics_residuals")
+                  "analysis_joint_loop", "forensics_residuals", "animation")
 #: What of a hypothesis the report does not show (forensics.json keeps it all).
 _FORENSIC_DETAIL = ("starts", "round_number_checks", "fixed", "bounds", "reason")
 

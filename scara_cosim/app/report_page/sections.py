@@ -11,7 +11,8 @@ from scara_cosim.analysis.sampled.section import sampled_blocks
 from scara_cosim.tune import tune_blocks
 from scara_cosim.control import is_import_path
 from scara_cosim.sim.result_file import write_atomic, write_json
-from scara_cosim.report import Figure, Heading, Table, Text, sweep_blocks, to_html, to_markdown
+from scara_cosim.report import (Animation, Figure, Heading, Table, Text, sweep_blocks, to_html,
+                                to_markdown)
 from scara_cosim.study import PAPER_LABELS, PAPER_TABLE1
 from scara_cosim.study.experiments import QUICK_SCALE
 
@@ -115,7 +116,17 @@ def _table1(data: Mapping, folder: Path) -> list:
         *_figure(data, folder, "fig3", "Figure 3 (ours): end-effector paths and the reference "
                  "flower, experiment 1"),
         *_figure(data, folder, "fig4", "Figure 4 (ours): x and y position errors, experiment 1"),
+        *_animation(data, folder),
     ]
+
+
+def _animation(data: Mapping, folder: Path) -> list:
+    """Experiment 1's arms moving (outputs.py wrote the page; the HTML embeds its player)."""
+    name = data["figures"].get("animation")
+    return [Animation(folder / name, "Experiment 1 played back: the arm of each of the "
+                      "paper's laws on the flower, its path so far and its joint torques "
+                      "(also on its own in `" + name + "`; `scara-cosim animate` makes more, "
+                      "docs/cli.md)")] if name else []
 
 
 def _couplings(specs, runs: Mapping) -> list:
