@@ -26,6 +26,8 @@ def _grid(n: int) -> tuple[int, int]:
 def _panel(ax, bars_ax, frames: ArmFrames, panel):
     """Draw one panel's still parts (the plane in ``ax``, the torque bars in ``bars_ax``
     below it); returns the artists each frame moves and its data."""
+    from matplotlib.ticker import NullLocator
+
     x0, x1, y0, y1 = frames.bounds()
     pad = 0.05 * max(x1 - x0, y1 - y0)
     ax.set_xlim(x0 - pad, x1 + pad)
@@ -45,6 +47,7 @@ def _panel(ax, bars_ax, frames: ArmFrames, panel):
     # a log scale beyond 1 N.m, shared by every panel: 1 N.m and 1000 N.m both show
     bars_ax.set_xscale("symlog", linthresh=1.0)
     bars_ax.set_xlim(-frames.torque_scale, frames.torque_scale)
+    bars_ax.xaxis.set_minor_locator(NullLocator())  # symlog's many minor ticks cost each frame
     bars_ax.set_yticks([1, 0], ["τ1", "τ2"], fontsize=7)
     bars_ax.tick_params(axis="x", labelsize=6)
     bars_ax.axvline(0.0, color="0.5", lw=0.6)
@@ -69,17 +72,52 @@ def _update(k: int, frames: ArmFrames, drawn: list[dict], clock) -> None:
     clock.set_text(f"t = {t:.2f} s")
 
 
-def _writer(suffix: str, fps: int):
-    """matplotlib's writer for ``.gif`` (Pillow) or ``.mp4`` (ffmpeg of imageio-ffmpeg)."""
-    from matplotlib import animation, rcParams
+def _rendered(fig, drawn: list[dict], clock, frames: ArmFrames):
+    """Each frame's pixels (rows, columns, RGB): the still parts (axes, ticks, the flower)
+    drawn once, then per frame only what moves, drawn over them (matplotlib's blitting:
+    a whole figure drawn for each frame, as matplotlib's writers do, took 5 times as long)."""
+    moving = [clock] + [a for d in drawn
+                        for a in (d["path"], d["arm"], d["target"], d["note"], *d["bars"])]
+    for artist in moving:
+        artist.set_animated(True)  # left out of the still picture
+    canvas = fig.canvas
+    canvas.draw()
+    still = canvas.copy_from_bbox(fig.bbox)
+    for k in range(len(frames.times)):
+        canvas.restore_region(still)
+        _update(k, frames, drawn, clock)
+        for artist in moving:
+            fig.draw_artist(artist)
+        yield np.array(canvas.buffer_rgba())[..., :3]
 
-    if suffix == ".gif":
-        return animation.PillowWriter(fps=fps)
+
+def _write_gif(path: Path, images, fps: int) -> None:
+    """A looping GIF with Pillow, each frame with a palette of its own."""
+    from PIL import Image
+
+    # the fast octree palette: a tenth of the default's time, the colours of a line drawing kept
+    first, *rest = (Image.fromarray(rgb).quantize(method=Image.Quantize.FASTOCTREE)
+                    for rgb in images)
+    first.save(path, save_all=True, append_images=rest, duration=round(1000 / fps), loop=0)
+
+
+def _write_mp4(path: Path, images, fps: int) -> None:
+    """An H.264 MP4 (4:2:0, as players expect) with the ffmpeg that imageio-ffmpeg's wheel
+    ships: no system ffmpeg needed."""
     import imageio_ffmpeg
 
-    # the ffmpeg binary shipped in imageio-ffmpeg's wheel: no system ffmpeg needed
-    rcParams["animation.ffmpeg_path"] = imageio_ffmpeg.get_ffmpeg_exe()
-    return animation.FFMpegWriter(fps=fps, codec="libx264", extra_args=["-pix_fmt", "yuv420p"])
+    writer = None
+    try:
+        for rgb in images:
+            if writer is None:
+                writer = imageio_ffmpeg.write_frames(
+                    str(path), (rgb.shape[1], rgb.shape[0]), fps=fps, codec="libx264",
+                    pix_fmt_out="yuv420p", macro_block_size=1, ffmpeg_log_level="error")
+                writer.send(None)  # starts ffmpeg
+            writer.send(np.ascontiguousarray(rgb))
+    finally:
+        if writer is not None:
+            writer.close()
 
 
 def write_animation_video(frames: ArmFrames, path: str | Path, title: str) -> Path:
@@ -98,7 +136,6 @@ def write_animation_video(frames: ArmFrames, path: str | Path, title: str) -> Pa
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    from matplotlib.animation import FuncAnimation
 
     rows, cols = _grid(len(frames.panels))
     # each panel's row of the grid is its plane, the next its torque bars
@@ -114,10 +151,9 @@ def write_animation_video(frames: ArmFrames, path: str | Path, title: str) -> Pa
     fig.text(0.01, 0.99, title, fontsize=8, va="top")
     fig.canvas.draw()  # the layout made once: frames then only move artists
     fig.set_layout_engine("none")
-    anim = FuncAnimation(fig, _update, frames=len(frames.times),
-                         fargs=(frames, drawn, clock), blit=False)
+    write = _write_gif if suffix == ".gif" else _write_mp4
     try:
-        anim.save(path, writer=_writer(suffix, frames.fps), dpi=ANIMATION_DPI)
+        write(path, _rendered(fig, drawn, clock, frames), frames.fps)
     finally:
         plt.close(fig)
     return path
