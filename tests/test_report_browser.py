@@ -212,3 +212,49 @@ def test_the_tuning_report_opens_with_its_table_figure_and_contents(browser, tmp
     assert len(figures) == 1 and figures[0] > 500     # the Pareto figure, decoded
     assert toc == ["The paper's gains against the tuned ones", "Rerun the best",
                    "Tracking against robustness"]
+
+
+# Where an arm animation is: its frame and time, and the first panel's drawn arm.
+_ANIMATION_STATE_JS = """(fig) => ({frame: +fig.dataset.frame, time: +fig.dataset.time,
+  arm: fig.querySelector('svg.arm-plane polyline:nth-of-type(3)').getAttribute('points'),
+  panels: fig.querySelectorAll('.arm-panel').length,
+  width: fig.getBoundingClientRect().width})"""
+
+
+def _animation_over_a_second(browser, page_path, width):
+    """The animation's state when it came into view and a second later, and every URL the
+    page asked for and every script error."""
+    page = browser.new_page(viewport={"width": width, "height": 800})
+    asked, errors = [], []
+    page.on("request", lambda r: asked.append(r.url))
+    page.on("pageerror", lambda e: errors.append(str(e)))
+    try:
+        page.goto(page_path.resolve().as_uri(), wait_until="load")
+        figure = page.locator("figure.arm-animation")
+        figure.scroll_into_view_if_needed()
+        before = figure.evaluate(_ANIMATION_STATE_JS)
+        page.wait_for_timeout(1000)
+        after = figure.evaluate(_ANIMATION_STATE_JS)
+    finally:
+        page.close()
+    return before, after, asked, errors
+
+
+def _assert_plays(before, after, asked, errors, page_path):
+    assert errors == []
+    assert asked == [page_path.resolve().as_uri()]  # nothing fetched beside the page
+    # 20 fps: some 20 frames a second (a loaded machine draws fewer), and the arm moved
+    assert after["frame"] - before["frame"] >= 5 and after["time"] > before["time"]
+    assert after["arm"] != before["arm"] and before["panels"] == 4
+
+
+def test_the_arm_animation_page_plays_on_its_own(browser, quick_report):
+    page_path = quick_report.parent / "arm_animation.html"
+    _assert_plays(*_animation_over_a_second(browser, page_path, 1280), page_path)
+
+
+@pytest.mark.parametrize("width", [800, 1280, 1920])
+def test_the_reports_arm_animation_plays_at_each_width(browser, quick_report, width):
+    before, after, asked, errors = _animation_over_a_second(browser, quick_report, width)
+    _assert_plays(before, after, asked, errors, quick_report)
+    assert before["width"] <= width  # within the page, its four panels side by side
