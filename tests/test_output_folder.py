@@ -40,7 +40,7 @@ def test_a_rerun_is_refused_and_force_leaves_nothing_stale(tmp_path):
     rerun = Command(*args, "--controllers", "pd")
     line = _one_line(rerun, 2)
     assert line.startswith(f"scara-cosim experiment: error: --out '{out}' holds an earlier result of "
-                           "`experiment 1` (experiment1_id.csv, experiment1_pd.csv, fig3_tracking.png, ...)")
+                           "`experiment 1` (arm_animation.html, experiment1_id.csv, experiment1_pd.csv, ...)")
     assert line.endswith("rerun with --resume to continue it or --force to replace it")
     assert sorted(json.loads((out / "table1.json").read_text())) == ["id", "pd"]
     assert Command(*args, "--controllers", "pd", "--force").finish() == 0

@@ -25,7 +25,8 @@ OWNER_NAME = ".scara-cosim.owner"  # "PID command" of the holder, for the refusa
 RECORD_NAME = ".scara-cosim.json"  # per command: its arguments, finished phases, complete
 RESUME_DIR = ".scara-cosim-resume"  # what a finished phase computed, for --resume
 
-_EXPERIMENT = {1: ("table1.json", "experiment1_*.csv", "fig3_tracking.png", "fig4_errors.png"),
+_EXPERIMENT = {1: ("table1.json", "experiment1_*.csv", "fig3_tracking.png", "fig4_errors.png",
+                   "arm_animation.html"),
                2: ("experiment2.json", "experiment2_*.csv", "fig5_tracking_perturbed.png",
                    "fig6_errors_perturbed.png")}
 _ANALYSE = ("poles.json", "sampled.json", "analysis.md", "pole_map.png", "pole_migration.png",
