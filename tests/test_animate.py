@@ -73,7 +73,7 @@ def _log_file(path, rows=3):
     (["{tmp}/empty", "--out", "{tmp}/arm.gif"], "empty' holds no signal log"),
     (["{tmp}/missing.csv", "--out", "{tmp}/arm.gif"], "missing.csv': no such file"),
     (["{tmp}/table1.json", "--out", "{tmp}/arm.gif"], "table1.json' is no signal log"),
-    (["{tmp}/broken.csv", "--out", "{tmp}/arm.html"], "broken.csv: no signal log (no column"),
+    (["{tmp}/broken.csv", "--out", "{tmp}/arm.html"], "broken.csv': no signal log (no column"),
     (["{logs}", "--controllers", "pd,lqr", "--out", "{tmp}/arm.gif"], "'lqr'"),
     (["{logs}", "--fps", "0", "--out", "{tmp}/arm.gif"], "--fps '0'"),
 ])

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import warnings
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
@@ -12,7 +13,7 @@ import numpy as np
 from scara_cosim.model import FlowerTrajectory, nominal_parameters
 
 __all__ = ["ArmRun", "ArmFrames", "PanelFrames", "SignalLogError", "arm_frames", "read_log_csv",
-           "DEFAULT_FPS", "MAX_DURATION", "MAX_FRAMES"]
+           "frame_count", "default_duration", "DEFAULT_FPS", "MAX_DURATION", "MAX_FRAMES"]
 
 #: Frames per second of the playback, unless asked otherwise.
 DEFAULT_FPS = 20
@@ -106,20 +107,23 @@ def read_log_csv(path: str | Path) -> dict[str, np.ndarray]:
         When the file cannot be read as a signal log, lacks a column, or has no sample.
     """
     path = Path(path)
+    name = repr(str(path))
     try:
         with path.open(encoding="utf-8") as f:
             header = f.readline().strip().split(",")
             missing = [c for c in NEEDED if c not in header]
             if missing:
-                raise SignalLogError(f"{path}: no signal log (no column {', '.join(missing)})")
-            table = np.loadtxt(f, delimiter=",", ndmin=2,
-                               usecols=[header.index(c) for c in NEEDED])
+                raise SignalLogError(f"{name}: no signal log (no column {', '.join(missing)})")
+            with warnings.catch_warnings():  # no sample: said below, in one line
+                warnings.simplefilter("ignore", UserWarning)
+                table = np.loadtxt(f, delimiter=",", ndmin=2,
+                                   usecols=[header.index(c) for c in NEEDED])
     except (OSError, UnicodeDecodeError, ValueError) as exc:
         if isinstance(exc, SignalLogError):
             raise
-        raise SignalLogError(f"{path}: not a readable signal log ({exc})") from None
+        raise SignalLogError(f"{name}: not a readable signal log ({exc})") from None
     if table.shape[0] == 0:
-        raise SignalLogError(f"{path}: the signal log has no sample")
+        raise SignalLogError(f"{name}: the signal log has no sample")
     return dict(zip(NEEDED, table.T))
 
 
