@@ -28,7 +28,7 @@ def _planted(page, old, new):
 def test_parser_walk_finds_every_sub_command(parser):
     assert sorted(parser_commands(parser)) == sorted(
         ["run", "experiment", "robustness", "analyse", "reproduce", "sweep run", "tune", "forensics",
-         "fmu-path", "export controller", "export ssp"])
+         "fmu-path", "export controller", "export ssp", "animate"])
 
 
 def test_cli_doc_options_are_the_parsers(page, parser):
@@ -69,11 +69,13 @@ def test_cli_doc_examples_parse(page, parser):
      ["scara-cosim experiment: the usage in docs/cli.md gives the choices {1,2,3}, the parser "
       "{1,2}"]),
     ("scara-cosim {run,experiment,robustness,analyse,reproduce,sweep,tune,forensics,fmu-path,"
+     "export,animate} ...",
+     "scara-cosim {run,experiment,robustness,analyse,reproduce,sweep,tune,forensics,fmu-path,"
      "export} ...",
-     "scara-cosim {run,experiment,robustness,analyse,reproduce,sweep,tune,forensics,fmu-path} ...",
      ["scara-cosim: the usage in docs/cli.md gives the choices "
-      "{run,experiment,robustness,analyse,reproduce,sweep,tune,forensics,fmu-path}, the parser "
-      "{run,experiment,robustness,analyse,reproduce,sweep,tune,forensics,fmu-path,export}"]),
+      "{run,experiment,robustness,analyse,reproduce,sweep,tune,forensics,fmu-path,export}, the "
+      "parser {run,experiment,robustness,analyse,reproduce,sweep,tune,forensics,fmu-path,export,"
+      "animate}"]),
     # a section lost
     ("## forensics\n", "## Forensics of the paper\n",
      ["scara-cosim forensics: docs/cli.md has no section '## forensics'"]),
