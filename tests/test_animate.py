@@ -1,4 +1,4 @@
-"""`scara-cosim animate` as a user runs it: GIF, MP4 and HTML from a reproduce folder, bad input, the drawn arm against the plant's own output."""
+"""`scara-cosim animate` as a user runs it: GIF, MP4 and HTML from an experiment's folder, bad input, the drawn arm against the plant's own output."""
 
 import json
 import re
@@ -16,6 +16,32 @@ from scara_cosim.sim import SignalLog
 FPS, DURATION = 5, 2.0  # 10 frames: enough to see motion, cheap to write as GIF and MP4
 
 
+def _log_file(path, rows=3, motion=False):
+    """A signal log as run --csv writes it, every column, ``rows`` samples at 100 Hz; with
+    ``motion`` the joints turn (q1 = 0.5 sin t, q2 = 1 + 0.5 cos t) and the torques follow."""
+    names = SignalLog.column_names()
+    table = np.zeros((rows, len(names)))
+    t = np.arange(rows) * 0.01
+    table[:, 0] = t
+    if motion:
+        for name, values in (("q1", 0.5 * np.sin(t)), ("q2", 1 + 0.5 * np.cos(t)),
+                             ("tau1", 10 * np.cos(t)), ("tau2", -5 * np.sin(t))):
+            table[:, names.index(name)] = values
+    np.savetxt(path, table, delimiter=",", header=",".join(names), comments="")
+    return path
+
+
+@pytest.fixture
+def log_folder(tmp_path):
+    """A folder as `experiment 1 --out` leaves it: two runs' 3 s logs (and a third run's,
+    which --controllers leaves out)."""
+    folder = tmp_path / "exp1"
+    folder.mkdir()
+    for key in ("pd", "smcd", "id"):
+        _log_file(folder / f"experiment1_{key}.csv", rows=301, motion=True)
+    return folder
+
+
 def _animate(out, folder):
     return subprocess.run([sys.executable, "-m", "scara_cosim.app.cli", "animate", str(folder),
                            "--controllers", "pd,smcd", "--fps", str(FPS), "--duration",
@@ -29,9 +55,9 @@ def _player_data(page: str) -> dict:
 
 
 @pytest.mark.parametrize("suffix", ["gif", "mp4", "html"])
-def test_animate_writes_the_frames_asked_for(quick_reproduction, tmp_path, suffix):
+def test_animate_writes_the_frames_asked_for(log_folder, tmp_path, suffix):
     out = tmp_path / f"arm.{suffix}"
-    done = _animate(out, quick_reproduction)
+    done = _animate(out, log_folder)
     assert done.returncode == 0, done.stderr
     assert str(out) in done.stdout and "10 frames" in done.stdout
     n = int(FPS * DURATION)
@@ -57,15 +83,6 @@ def test_animate_writes_the_frames_asked_for(quick_reproduction, tmp_path, suffi
         # plays on its own: no other file named, nothing to fetch (the one URL is SVG's name)
         assert not re.search(r'\b(src|href)=|@import', page)
         assert set(re.findall(r'https?://[^\'"]*', page)) == {"http://www.w3.org/2000/svg"}
-
-
-def _log_file(path, rows=3):
-    """A small signal log as run --csv writes it: every column, ``rows`` samples."""
-    names = SignalLog.column_names()
-    table = np.zeros((rows, len(names)))
-    table[:, 0] = np.arange(rows) * 0.1
-    np.savetxt(path, table, delimiter=",", header=",".join(names), comments="")
-    return path
 
 
 @pytest.mark.parametrize("argv, named", [
