@@ -12,7 +12,10 @@ from .fit import RunMapper
 from .runs import ForensicRun
 from .thresholds import FpScan
 
-__all__ = ["engine_run_mapper", "engine_concurrency"]
+__all__ = ["engine_run_mapper", "engine_concurrency", "FORENSICS_MODULES"]
+
+#: What a worker of the forensics imports for its runs (``Engine(preload=...)``).
+FORENSICS_MODULES = ("scara_cosim.analysis.forensics.engine_map",)
 
 
 def _here(item, fmu: str):

@@ -17,7 +17,11 @@ from scara_cosim.analysis.sampled.discrete import Limit
 
 __all__ = ["TaskMapper", "FailedTask", "in_place", "engine_task_mapper", "PolesAt", "LimitSearch", "poles_at", "limit_of",
            "LoopAnalyses", "analyse_loops", "SampledAt", "SampledLimitSearch", "sampled_at",
-           "sampled_limit_of", "SampledAnalyses", "analyse_sampled_loops"]
+           "sampled_limit_of", "SampledAnalyses", "analyse_sampled_loops", "ANALYSIS_MODULES"]
+
+#: What a worker of the analysis imports for its tasks (``Engine(preload=...)``):
+#: python-control (itself about a second of CPU) beside this module.
+ANALYSIS_MODULES = ("scara_cosim.analysis.poles.tasks", "control")
 
 #: ``mapper(function, items)`` returns ``[function(item, fmu) for item in items]`` in
 #: order, wherever it runs them; ``fmu`` is the FMU's path where each one runs. An item

@@ -140,6 +140,10 @@ class Engine:
         Address of an existing scheduler.
     in_process : bool
         Run every task here, in order (no cluster; ``workers`` and ``scheduler`` unused).
+    preload : sequence of str
+        Modules the embedded cluster's workers import before their first task, besides
+        :data:`~scara_cosim.engine.processes.WORKER_MODULES` (once, in the server they
+        are forked from, where the platform has one: :mod:`.processes`).
 
     See Also
     --------
@@ -156,12 +160,13 @@ class Engine:
     """
 
     def __init__(self, workers: int = 2, scheduler: str | None = None, *,
-                 in_process: bool = False) -> None:
+                 in_process: bool = False, preload: Sequence[str] = ()) -> None:
         if workers < 1:
             raise ValueError(f"workers={workers!r} must be >= 1")
         if in_process and scheduler:
             raise ValueError(f"scheduler={scheduler!r} and in_process exclude each other")
         self.workers, self.scheduler, self.in_process = int(workers), scheduler, in_process
+        self.preload = tuple(preload)
         self.client: Client | None = None
         self._fmus: dict[str, FmuOnWorkers | FmuHere] = {}
         self._stack = contextlib.ExitStack()
@@ -169,7 +174,7 @@ class Engine:
 
     @classmethod
     def for_batch(cls, workers: int = 2, scheduler: str | None = None,
-                  tasks: int | None = None) -> Engine:
+                  tasks: int | None = None, preload: Sequence[str] = ()) -> Engine:
         """The engine the study commands use: Dask unless there is nothing to share.
 
         A scheduler address always means that cluster. Otherwise one worker, or a batch
@@ -177,7 +182,7 @@ class Engine:
         LocalCluster of ``workers`` processes.
         """
         alone = workers <= 1 or (tasks is not None and tasks <= 1)
-        return cls(workers, scheduler, in_process=alone and not scheduler)
+        return cls(workers, scheduler, in_process=alone and not scheduler, preload=preload)
 
     def describe(self) -> str:
         """Where the work runs, for logs and manifests."""
@@ -214,8 +219,11 @@ class Engine:
                 Client(self.scheduler, timeout=_CONNECT_TIMEOUT))
             self.client.wait_for_workers(1, timeout=60)
             return
+        from .processes import inherited_environment, start_config
+
         # the nannies pass it on; set for the engine's life (see the constant)
         self._stack.enter_context(dask.config.set(LOCAL_WORKER_CONFIG))
+        self._stack.enter_context(dask.config.set(start_config(self.preload)))
         own = os.environ.get("PYTHONWARNINGS")
         self._stack.enter_context(dask.config.set({
             "distributed.nanny.pre-spawn-environ.PYTHONWARNINGS":
@@ -225,6 +233,7 @@ class Engine:
             cluster = self._stack.enter_context(LocalCluster(
                 n_workers=self.workers, threads_per_worker=1, processes=True,
                 host="127.0.0.1", dashboard_address="127.0.0.1:0",
+                env=inherited_environment(),
                 # a task that failed for good is this process's one line to say
                 silence_logs=logging.CRITICAL))
         self.client = self._stack.enter_context(Client(cluster))

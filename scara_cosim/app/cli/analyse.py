@@ -46,7 +46,7 @@ def register(sub) -> None:
 def handle(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
     """Run the analysis on the engine; print the files written and what was left out."""
     from scara_cosim.analysis.poles.survey import run_analysis
-    from scara_cosim.analysis.poles.tasks import engine_task_mapper
+    from scara_cosim.analysis.poles.tasks import ANALYSIS_MODULES, engine_task_mapper
     from scara_cosim.engine import Engine
 
     t_check = experiment(1, args.quick).t_end  # the check runs' length (docs/cli.md)
@@ -58,7 +58,7 @@ def handle(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
     folder = one_phase_folder(parser, args, "analyse")
     if folder is None:
         return 0
-    with Engine.for_batch(args.workers, args.scheduler) as engine:
+    with Engine.for_batch(args.workers, args.scheduler, preload=ANALYSIS_MODULES) as engine:
         data = run_analysis(out, quick=args.quick, controllers=specs, robustness=rob,
                               fmu=args.fmu, mapper=engine_task_mapper(engine, args.fmu),
                               dts=args.dt)

@@ -66,11 +66,12 @@ def handle(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
 def _fit(args) -> list[Path]:
     """The forensics phase on the engine, its sentences printed; the files written."""
     from scara_cosim.analysis.forensics import row_sentence
+    from scara_cosim.analysis.forensics.engine_map import FORENSICS_MODULES
     from scara_cosim.app.reproduction.forensics import forensics_phase
     from scara_cosim.engine import Engine
     from scara_cosim.study.context import RunContext
 
-    with Engine.for_batch(args.workers, args.scheduler) as engine:
+    with Engine.for_batch(args.workers, args.scheduler, preload=FORENSICS_MODULES) as engine:
         run = RunContext.create(engine, fmu=args.fmu, stepper=args.stepper,
                                 progress=lambda label, unit="runs": progress(args, label, unit))
         data, files = forensics_phase(run, args.out, rows=args.rows, quick=args.quick)

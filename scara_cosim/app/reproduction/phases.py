@@ -11,7 +11,8 @@ from pathlib import Path
 
 from scara_cosim.analysis.forensics import ROWS
 from scara_cosim.analysis.poles.survey import run_analysis
-from scara_cosim.analysis.poles.tasks import engine_task_mapper
+from scara_cosim.analysis.forensics.engine_map import FORENSICS_MODULES
+from scara_cosim.analysis.poles.tasks import ANALYSIS_MODULES, engine_task_mapper
 from scara_cosim.engine import Engine
 from scara_cosim.fmi import resolve_fmu
 from scara_cosim.report import Drawer, plot_fp_search
@@ -294,7 +295,8 @@ def run_reproduction(out: Path, *, quick: bool = False, workers: int = 2,
     numba_time, compiled_anew = _load_compiled_loop(stepper, fmu)
     if folder is not None:
         folder.start()
-    with Engine.for_batch(workers, scheduler) as engine, \
+    with Engine.for_batch(workers, scheduler,
+                          preload=(*ANALYSIS_MODULES, *FORENSICS_MODULES)) as engine, \
             Drawer(background=not engine.in_process) as drawer:
         # absolute: fmpy moves the working directory for a moment whenever a thread of
         # this process loads an FMU, and the uncertainty sweep writes beside the analysis;
