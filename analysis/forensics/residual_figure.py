@@ -6,14 +6,9 @@ import math
 from collections.abc import Mapping
 from pathlib import Path
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-
-from scara_cosim.report import save_figure  # noqa: E402
-from scara_cosim.report.legends import legend_below  # noqa: E402
-from scara_cosim.study import PAPER_LABELS  # noqa: E402
+from scara_cosim.report import new_figure, save_figure
+from scara_cosim.report.legends import legend_below
+from scara_cosim.study import PAPER_LABELS
 
 __all__ = ["plot_residuals"]
 
@@ -29,8 +24,8 @@ def plot_residuals(data: Mapping, path: Path, per_row: int = 12) -> Path:
     row's chosen explanation is drawn in bold.
     """
     rows = list(data["rows"])
-    fig, axes = plt.subplots(len(rows), 1, figsize=(9.0, 2.4 + 0.32 * per_row * len(rows)),
-                             squeeze=False)
+    fig = new_figure(figsize=(9.0, 2.4 + 0.32 * per_row * len(rows)))
+    axes = fig.subplots(len(rows), 1, squeeze=False)
     for ax, row in zip(axes[:, 0], rows):
         mine = [h for h in data["hypotheses"] if h["row"] == row
                 and h["max_abs_rel_error"] is not None]

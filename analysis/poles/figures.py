@@ -1,4 +1,4 @@
-"""Figures of the pole analysis (matplotlib, Agg): they draw result dataclasses, they compute nothing."""
+"""Figures of the pole analysis (matplotlib, outside pyplot): they draw result dataclasses, they compute nothing."""
 
 from __future__ import annotations
 
@@ -7,14 +7,10 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402  (the backend must be chosen first)
-import numpy as np  # noqa: E402
-
-from scara_cosim.report import save_figure  # noqa: E402
-from scara_cosim.report.legends import legend_beside  # noqa: E402
+from scara_cosim.report import new_figure, save_figure
+from scara_cosim.report.legends import legend_beside
 
 if TYPE_CHECKING:
     # types only: the drawing process need not load python-control to draw them
@@ -51,8 +47,8 @@ def plot_pole_maps(poles: Mapping[str, ControllerPoles], path: str | Path | None
     matplotlib.figure.Figure
     """
     rows, cols = _grid(len(poles))
-    fig, axes = plt.subplots(rows, cols, figsize=(4.6 * cols, 3.8 * rows), squeeze=False,
-                             layout="constrained")
+    fig = new_figure(figsize=(4.6 * cols, 3.8 * rows), layout="constrained")
+    axes = fig.subplots(rows, cols, squeeze=False)
     for ax, (name, cp) in zip(axes.flat, poles.items()):
         t = np.concatenate([np.full(p.poles.size, p.t) for p in cp.points])
         z = cp.all_poles()
@@ -80,8 +76,8 @@ def plot_pole_migration(sweeps: Mapping[str, FpSweep], path: str | Path | None =
         Where to write the PNG.
     """
     rows, cols = _grid(len(sweeps))
-    fig, axes = plt.subplots(rows, cols, figsize=(4.6 * cols, 3.8 * rows), squeeze=False,
-                             layout="constrained")
+    fig = new_figure(figsize=(4.6 * cols, 3.8 * rows), layout="constrained")
+    axes = fig.subplots(rows, cols, squeeze=False)
     for ax, (name, sw) in zip(axes.flat, sweeps.items()):
         zs = [cp.all_poles() for cp in sw.poles]
         fp = np.concatenate([np.full(z.size, f) for z, f in zip(zs, sw.fps)])
@@ -111,7 +107,8 @@ def plot_max_real_vs_fp(sweeps: Mapping[str, FpSweep],
     path : str or Path, optional
         Where to write the PNG.
     """
-    fig, ax = plt.subplots(figsize=(6.5, 4.0))
+    fig = new_figure(figsize=(6.5, 4.0))
+    ax = fig.subplots()
     for name, sw in sweeps.items():
         line, = ax.plot(sw.fps, sw.max_real, marker="o", ms=3, label=name)
         lim = (limits or {}).get(name)

@@ -1,4 +1,4 @@
-"""Figures of the sampled-data analysis (matplotlib, Agg): |z| against dt, margins against FP, one joint loop's Bode and Nyquist plots."""
+"""Figures of the sampled-data analysis (matplotlib, outside pyplot): |z| against dt, margins against FP, one joint loop's Bode and Nyquist plots."""
 
 from __future__ import annotations
 
@@ -6,14 +6,10 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402  (the backend must be chosen first)
-import numpy as np  # noqa: E402
-
-from scara_cosim.report import save_figure  # noqa: E402
-from scara_cosim.report.legends import legend_below  # noqa: E402
+from scara_cosim.report import new_figure, save_figure
+from scara_cosim.report.legends import legend_below
 
 if TYPE_CHECKING:
     from scara_cosim.analysis.sampled.loops import SampledResult
@@ -32,7 +28,8 @@ def plot_radius_vs_dt(nominal: Mapping[str, SampledResult], run_dt: float,
     """Left: the largest |z| over the flower against dt, with each dt limit. Right: the
     same as the equivalent continuous rate ln|z| / dt, which tends to the continuous
     loop's largest real part as dt goes to 0."""
-    fig, (ax, rate) = plt.subplots(1, 2, figsize=(11.5, 4.2), layout="constrained")
+    fig = new_figure(figsize=(11.5, 4.2), layout="constrained")
+    ax, rate = fig.subplots(1, 2)
     for i, (name, result) in enumerate(nominal.items()):
         color = f"C{i}"
         grid, radii = result.dt_scan
@@ -59,7 +56,8 @@ def plot_margins_vs_fp(sweeps: Mapping[str, Sequence[SampledResult]],
                        path: str | Path | None = None):
     """The worst gain margin (dB, the smaller joint's), phase margin (deg) and disk margin
     over the flower against FP, plant perturbed, controllers nominal."""
-    fig, axes = plt.subplots(1, 3, figsize=(14.0, 4.0), layout="constrained")
+    fig = new_figure(figsize=(14.0, 4.0), layout="constrained")
+    axes = fig.subplots(1, 3)
     for i, (name, results) in enumerate(sweeps.items()):
         found = [r for r in results if r.at[0].margins is not None]
         fps = [r.fp for r in found]
@@ -83,7 +81,8 @@ def plot_margins_vs_fp(sweeps: Mapping[str, Sequence[SampledResult]],
 def plot_joint_loop(nominal: Mapping[str, SampledResult], path: str | Path | None = None):
     """Bode (magnitude, phase) and Nyquist plots of joint 1's loop, the other joint
     closed, at each controller's point of smallest disk margin."""
-    fig, axes = plt.subplots(1, 3, figsize=(14.0, 4.2), layout="constrained")
+    fig = new_figure(figsize=(14.0, 4.2), layout="constrained")
+    axes = fig.subplots(1, 3)
     mag, phase, nyquist = axes
     for i, (name, result) in enumerate(nominal.items()):
         loop = result.joint_loop

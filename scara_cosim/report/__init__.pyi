@@ -3,12 +3,12 @@
 from .document import (Bullets as Bullets, Figure as Figure, Heading as Heading, Table as Table,
                        Text as Text, to_html as to_html, to_markdown as to_markdown)
 from .drawing import Drawer as Drawer
-from .figure_file import save_figure as save_figure
+from .figure_file import new_figure as new_figure, save_figure as save_figure
 from .legends import legend_overlaps as legend_overlaps
 from .figures import (plot_errors as plot_errors, plot_fp_search as plot_fp_search,
                       plot_tracking as plot_tracking)
 from .sweep import sweep_blocks as sweep_blocks, write_sweep_report as write_sweep_report
 
 __all__ = ["Bullets", "Drawer", "Figure", "Heading", "Table", "Text", "legend_overlaps",
-           "plot_errors", "plot_fp_search", "plot_tracking", "save_figure", "sweep_blocks",
-           "to_html", "to_markdown", "write_sweep_report"]
+           "new_figure", "plot_errors", "plot_fp_search", "plot_tracking", "save_figure",
+           "sweep_blocks", "to_html", "to_markdown", "write_sweep_report"]

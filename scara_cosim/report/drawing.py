@@ -35,8 +35,8 @@ class Drawer:
             # children start ignoring it, scara_cosim/engine/interrupts.py.)
             self._pool = concurrent.futures.ProcessPoolExecutor(
                 1, mp_context=multiprocessing.get_context("spawn"))
-            # the process starts and loads pyplot while the study starts its cluster
-            self._pool.submit(_load_pyplot)
+            # the process starts and loads matplotlib while the study starts its cluster
+            self._pool.submit(_load_matplotlib)
         self._pending: list[tuple[str, concurrent.futures.Future, Callable]] = []
 
     def submit(self, plot: Callable, /, *args, **kwargs) -> None:
@@ -111,8 +111,12 @@ def _draw(plot: Callable, args: tuple, kwargs: dict) -> None:
     plot(*args, **kwargs)
 
 
-def _load_pyplot() -> None:
+def _load_matplotlib() -> None:
     import matplotlib
 
+    # the project's figures need no backend (figure_file.new_figure); this process has
+    # no screen, so a plot function that does use pyplot draws off-screen here, and
+    # Agg is selected in this process only
     matplotlib.use("Agg")
-    import matplotlib.pyplot  # noqa: F401
+    import matplotlib.backends.backend_agg  # noqa: F401
+    import matplotlib.figure  # noqa: F401

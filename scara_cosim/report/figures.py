@@ -5,16 +5,11 @@ from __future__ import annotations
 from collections.abc import Mapping
 from pathlib import Path
 
-import matplotlib
+from scara_cosim.sim import RunResult
+from scara_cosim.study.specs import short_label, study_labels
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402  (the backend must be chosen first)
-
-from scara_cosim.sim import RunResult  # noqa: E402
-from scara_cosim.study.specs import short_label, study_labels  # noqa: E402
-
-from .figure_file import save_figure  # noqa: E402
-from .legends import legend_below, legend_beside  # noqa: E402
+from .figure_file import new_figure, save_figure
+from .legends import legend_below, legend_beside
 
 __all__ = ["plot_tracking", "plot_errors", "plot_fp_search"]
 
@@ -56,7 +51,8 @@ def plot_tracking(results: Mapping[str, RunResult], path: str | Path,
     n = len(results)
     cols = min(n, 3)
     rows = -(-n // cols)
-    fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 4.0 * rows), squeeze=False)
+    fig = new_figure(figsize=(4.2 * cols, 4.0 * rows))
+    axes = fig.subplots(rows, cols, squeeze=False)
     for ax, (key, res) in zip(axes.flat, results.items()):
         log = res.log
         ax.plot(log.column("xd")[::_THIN], log.column("yd")[::_THIN], "k--", lw=1.0,
@@ -94,7 +90,8 @@ def plot_errors(results: Mapping[str, RunResult], path: str | Path,
         Result key to row name; the study's labels by default.
     """
     n = len(results)
-    fig, axes = plt.subplots(n, 2, figsize=(10, 2.2 * n), squeeze=False, sharex=True)
+    fig = new_figure(figsize=(10, 2.2 * n))
+    axes = fig.subplots(n, 2, squeeze=False, sharex=True)
     for row, (key, res) in zip(axes, results.items()):
         log = res.log
         for ax, err, axis in ((row[0], log.ex, "x"), (row[1], log.ey, "y")):
@@ -121,7 +118,8 @@ def plot_fp_search(searches: Mapping[str, object], path: str | Path,
     names = list(searches)
     ours = [searches[n].fp_tolerated or 0.0 for n in names]
     paper = [searches[n].paper_fp or 0.0 for n in names]
-    fig, ax = plt.subplots(figsize=(7, 3.5))
+    fig = new_figure(figsize=(7, 3.5))
+    ax = fig.subplots()
     xs = range(len(names))
     ax.bar([x - 0.2 for x in xs], ours, width=0.4, label="ours")
     ax.bar([x + 0.2 for x in xs], paper, width=0.4, label="paper")

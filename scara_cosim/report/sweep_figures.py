@@ -5,15 +5,10 @@ from __future__ import annotations
 from collections.abc import Mapping
 from pathlib import Path
 
-import matplotlib
+from scara_cosim.study.specs import short_label
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402  (the backend must be chosen first)
-
-from scara_cosim.study.specs import short_label  # noqa: E402
-
-from .figure_file import save_figure  # noqa: E402
-from .legends import legend_beside  # noqa: E402
+from .figure_file import new_figure, save_figure
+from .legends import legend_beside
 
 __all__ = ["plot_success", "plot_ise_ecdf"]
 
@@ -21,7 +16,8 @@ __all__ = ["plot_success", "plot_ise_ecdf"]
 def plot_success(summary: Mapping, path: str | Path) -> Path:
     """P(success) per controller with its 95 % Wilson interval as error bars."""
     rows = [c for c in summary["controllers"] if c["runs"]]
-    fig, ax = plt.subplots(figsize=(7, 3.4))
+    fig = new_figure(figsize=(7, 3.4))
+    ax = fig.subplots()
     xs = range(len(rows))
     p = [c["p_success"] for c in rows]
     lo = [c["p_success"] - c["wilson95"][0] for c in rows]
@@ -39,7 +35,8 @@ def plot_success(summary: Mapping, path: str | Path) -> Path:
 
 def plot_ise_ecdf(summary: Mapping, path: str | Path) -> Path:
     """ECDF of ISE_x + ISE_y per controller; runs that stopped early count as +inf."""
-    fig, ax = plt.subplots(figsize=(7, 3.8))
+    fig = new_figure(figsize=(7, 3.8))
+    ax = fig.subplots()
     for c in summary["controllers"]:
         e = c.get("ecdf") or {}
         if e.get("ise"):

@@ -17,15 +17,11 @@ GAINS_FROM = {"paper": "paper", "ours": "ours (the paper prints none)",
 def plot_pareto(data: Mapping, path: Path) -> Path:
     """Tracking (the objective) against robustness of every feasible trial, the front
     joined, the paper's gains marked, one colour per controller."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    from ..report import save_figure
+    from ..report import new_figure, save_figure
     from ..report.legends import legend_beside
 
-    fig, ax = plt.subplots(figsize=(7.0, 4.6), layout="constrained")
+    fig = new_figure(figsize=(7.0, 4.6), layout="constrained")
+    ax = fig.subplots()
     for i, (key, found) in enumerate(data["controllers"].items()):
         trials = [t for t in found["trials"] if t["feasible"] and t["value"] is not None
                   and t["robustness"] is not None]
