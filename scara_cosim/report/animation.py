@@ -132,17 +132,14 @@ def write_animation_video(frames: ArmFrames, path: str | Path, title: str) -> Pa
     suffix = path.suffix.lower()
     if suffix not in (".gif", ".mp4"):
         raise ValueError(f"{path}: a video is .gif or .mp4")
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from .figure_file import new_figure
 
     rows, cols = _grid(len(frames.panels))
     # each panel's row of the grid is its plane, the next its torque bars
-    fig, axes = plt.subplots(2 * rows, cols, squeeze=False, dpi=ANIMATION_DPI,
-                             figsize=(_PANEL_INCHES[0] * cols, _PANEL_INCHES[1] * rows),
-                             gridspec_kw={"height_ratios": [4, 1] * rows},
-                             layout="constrained")
+    fig = new_figure(dpi=ANIMATION_DPI, layout="constrained",
+                     figsize=(_PANEL_INCHES[0] * cols, _PANEL_INCHES[1] * rows))
+    axes = fig.subplots(2 * rows, cols, squeeze=False,
+                        gridspec_kw={"height_ratios": [4, 1] * rows})
     planes, bars = list(axes[0::2].flat), list(axes[1::2].flat)
     drawn = [_panel(ax, bar, frames, p) for ax, bar, p in zip(planes, bars, frames.panels)]
     for ax in planes[len(drawn):] + bars[len(drawn):]:
@@ -152,10 +149,7 @@ def write_animation_video(frames: ArmFrames, path: str | Path, title: str) -> Pa
     fig.canvas.draw()  # the layout made once: frames then only move artists
     fig.set_layout_engine("none")
     write = _write_gif if suffix == ".gif" else _write_mp4
-    try:
-        write(path, _rendered(fig, drawn, clock, frames), frames.fps)
-    finally:
-        plt.close(fig)
+    write(path, _rendered(fig, drawn, clock, frames), frames.fps)
     return path
 
 

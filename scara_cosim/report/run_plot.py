@@ -25,12 +25,9 @@ _ROWS = (
 
 def run_figure(log: SignalLog, title: str):
     """The three rows of axes of one run's log (every sample), as a matplotlib Figure."""
-    import matplotlib
+    from .figure_file import new_figure
 
-    matplotlib.use("Agg")
-    from matplotlib.figure import Figure
-
-    fig = Figure(figsize=RUN_PLOT_INCHES, layout="constrained")
+    fig = new_figure(figsize=RUN_PLOT_INCHES, layout="constrained")
     axes = fig.subplots(len(_ROWS), 1, sharex=True)
     t = log.column("time")
     for ax, (name, ylabel, lines) in zip(axes, _ROWS):

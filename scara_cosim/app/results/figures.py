@@ -5,7 +5,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 from pathlib import Path
 
-from scara_cosim.report import save_figure
+from scara_cosim.report.figure_file import new_figure, save_figure
 
 __all__ = ["plot_error_overlay", "plot_path_overlay"]
 
@@ -19,10 +19,8 @@ def plot_error_overlay(pairs: Mapping[str, tuple], path: str | Path, title: str)
     ``pairs`` maps a controller key to (A's log, B's log), DataFrames with ``time``,
     ``ex`` and ``ey``.
     """
-    import matplotlib.pyplot as plt
-
-    fig, axes = plt.subplots(len(pairs), 2, figsize=(10, 2.2 * len(pairs) + 0.6),
-                             squeeze=False, sharex=True, layout="constrained")
+    fig = new_figure(figsize=(10, 2.2 * len(pairs) + 0.6), layout="constrained")
+    axes = fig.subplots(len(pairs), 2, squeeze=False, sharex=True)
     for row, (key, logs) in zip(axes, pairs.items()):
         for ax, column in zip(row, ("ex", "ey")):
             for side, log in zip(("A", "B"), logs):
@@ -40,13 +38,11 @@ def plot_error_overlay(pairs: Mapping[str, tuple], path: str | Path, title: str)
 def plot_path_overlay(pairs: Mapping[str, tuple], path: str | Path, title: str) -> Path:
     """The end-effector paths in the plane, one axis per controller: A, B and the
     reference (A's ``xd``, ``yd``)."""
-    import matplotlib.pyplot as plt
-
     n = len(pairs)
     cols = min(n, 3)
     rows = -(-n // cols)
-    fig, axes = plt.subplots(rows, cols, figsize=(4 * cols, 4 * rows + 0.5), squeeze=False,
-                             layout="constrained")
+    fig = new_figure(figsize=(4 * cols, 4 * rows + 0.5), layout="constrained")
+    axes = fig.subplots(rows, cols, squeeze=False)
     for ax, (key, logs) in zip(axes.flat, pairs.items()):
         ax.plot(logs[0]["xd"], logs[0]["yd"], color="0.6", lw=0.8, label="reference")
         for side, log in zip(("A", "B"), logs):
