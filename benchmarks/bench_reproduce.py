@@ -4,7 +4,8 @@
 
 Each tree is a checkout with its FMU built (``python -m scara_cosim.fmi.build``); each
 round runs ``reproduce`` once per tree, in turn, with that tree first on ``PYTHONPATH``
-and this interpreter. The time is the command's own, from start to exit, imports and
+and the tree's own interpreter, ``.venv/bin/python`` (its editable install maps
+``scara_cosim.analysis`` to that tree's ``analysis/``), or this one when it has none. The time is the command's own, from start to exit, imports and
 cluster start included. One unmeasured run per tree goes first (it fills numba's cache
 beside a fresh tree's sources). Then every numeric leaf of the result files of the last
 round is compared with the first tree's, timings aside. Run it on an idle machine: it
@@ -68,7 +69,8 @@ def run_once(tree: Path, out: Path, quick: bool) -> float:
     refuses a folder that holds an earlier result)."""
     shutil.rmtree(out, ignore_errors=True)
     env = dict(os.environ, PYTHONPATH=str(tree))
-    cmd = [sys.executable, "-m", "scara_cosim.app.cli", "reproduce", "--quiet", "--out",
+    own = tree / ".venv" / "bin" / "python"
+    cmd = [str(own) if own.exists() else sys.executable, "-m", "scara_cosim.app.cli", "reproduce", "--quiet", "--out",
            str(out)] + (["--quick"] if quick else [])
     start = time.perf_counter()
     done = subprocess.run(cmd, cwd=tree, env=env, capture_output=True, text=True)
