@@ -32,6 +32,10 @@ def test_the_analysed_controllers_are_the_registrys():
     assert ANALYSED_CONTROLLERS == tuple(CONTROLLERS)
 
 
+#: Commands whose --controllers picks among what a result folder holds, not the study's.
+_FOLDER_CHOICES = {"animate"}
+
+
 def _controllers_helps(parser):
     import argparse
 
@@ -39,8 +43,9 @@ def _controllers_helps(parser):
         if "--controllers" in action.option_strings:
             yield action.help
         if isinstance(action, argparse._SubParsersAction):
-            for sub in action.choices.values():
-                yield from _controllers_helps(sub)
+            for name, sub in action.choices.items():
+                if name not in _FOLDER_CHOICES:
+                    yield from _controllers_helps(sub)
 
 
 def test_the_command_line_lists_the_studys_keys(monkeypatch):
