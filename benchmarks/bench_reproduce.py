@@ -50,16 +50,30 @@ def _same(a, b) -> bool:
     return a == b or both_nan
 
 
-def differences(left: Path, right: Path) -> dict[str, list[str]]:
-    """Per result file, the leaves whose values differ (or exist on one side only)."""
+def added(left: Path, right: Path) -> dict[str, list[str]]:
+    """Per result file, the leaves only the second tree writes (a new record, no number
+    of the first tree's moved), apart from :func:`differences`."""
+    out = {}
+    for name in RESULT_FILES:
+        if (left / name).exists() and (right / name).exists():
+            a = dict(_leaves(json.loads((left / name).read_text(encoding="utf-8"))))
+            b = dict(_leaves(json.loads((right / name).read_text(encoding="utf-8"))))
+            out[name] = sorted(set(b) - set(a))
+    return out
+
+
+def differences(left: Path, right: Path, *, with_added: bool = True) -> dict[str, list[str]]:
+    """Per result file, the leaves whose values differ (or exist on one side only; the
+    second tree's new leaves left out when not ``with_added``)."""
     out = {}
     for name in RESULT_FILES:
         if not (left / name).exists() and not (right / name).exists():
             continue
         a = dict(_leaves(json.loads((left / name).read_text(encoding="utf-8"))))
         b = dict(_leaves(json.loads((right / name).read_text(encoding="utf-8"))))
+        keys = set(a) | set(b) if with_added else set(a)
         out[name] = [f"{k}: {a.get(k, '<missing>')!r} -> {b.get(k, '<missing>')!r}"
-                     for k in sorted(set(a) | set(b))
+                     for k in sorted(keys)
                      if not _same(a.get(k, "<missing>"), b.get(k, "<missing>"))]
     return out
 
@@ -108,8 +122,12 @@ def main(argv=None) -> int:
             print(f"{tree}: min {min(t):.1f} s, median {statistics.median(t):.1f} s, "
                   f"{ratio:.3f}x of the first tree's median")
         for tree in trees[1:]:
-            for name, diff in differences(outs[base], outs[tree]).items():
-                print(f"{tree} vs {base}: {name}: {len(diff)} values differ")
+            new = added(outs[base], outs[tree])
+            for name, diff in differences(outs[base], outs[tree], with_added=False).items():
+                keys = sorted({k.split("/")[2].split("[")[0] for k in new.get(name, []) if k.count("/") > 1})
+                print(f"{tree} vs {base}: {name}: {len(diff)} values differ"
+                      + (f"; {len(new[name])} leaves added (keys {', '.join(keys)})"
+                         if new.get(name) else ""))
                 for line in diff[:10]:
                     print(f"    {line}")
     return 0
