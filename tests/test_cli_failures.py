@@ -106,7 +106,9 @@ def test_a_discarded_first_step_is_a_diverged_result_not_a_failure(capsys):
     out, err = capsys.readouterr()
     assert code == 0 and err == ""
     assert out.startswith("pd: diverged at t=0.0005 s (fmi2DoStep failed: [DISCARD]")
-    assert "ISE x=None y=None" in out
+    # no sample logged after t = 0: no index, said as such in the table, not a number
+    assert [line.split() for line in out.splitlines()[1:3]] == [
+        ["index", "x", "y", "unit"], ["ISE", "-", "-", "m^2", "s"]]
 
 
 DIES = "support.custom_controller_example:DiesInAWorker"

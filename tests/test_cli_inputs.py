@@ -136,7 +136,7 @@ def test_a_json_through_a_symlink_to_a_full_device_is_one_line_and_exit_1(tmp_pa
     link.symlink_to("/dev/full")
     code, out, err = _cli("run", "--controller", "pd", "--t-end", "0.01", "--quiet",
                           "--json", link)
-    assert code == 1 and out.startswith("pd: ok;")
+    assert code == 1 and out.startswith("pd: ok\n")
     assert err == [f"scara-cosim: --json {str(link)!r} could not be written: "
                    "No space left on device"]
     assert link.is_symlink() and os.readlink(link) == "/dev/full"

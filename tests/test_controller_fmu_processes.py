@@ -47,8 +47,9 @@ def test_each_kind_runs_in_both_loops_exits_0_says_nothing_on_stderr(fmus, kind,
         # exit 134 here was glibc's abort at exit: a pythonfmu library's destructor wrote
         # into a freed block (scara_cosim/fmi/library.py, _release_python_state_at_exit)
         assert (proc.returncode, proc.stderr) == (0, ""), (loop, proc.returncode, proc.stderr)
-        assert proc.stdout.startswith(f"{fmus[kind]}: ok; ISE x=")
-        assert len(proc.stdout.splitlines()) == 1
+        lines = proc.stdout.splitlines()
+        assert lines[0] == f"{fmus[kind]}: ok" and lines[2].split()[0] == "ISE"
+        assert lines[-1] == f"wrote {out}"
         result = json.loads(out.read_text())
         assert set(result) == FIELDS
         assert (result["status"], result["loop"], result["t_end"], result["duration"]) == (

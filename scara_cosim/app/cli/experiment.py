@@ -52,6 +52,23 @@ def handle(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
     files = write_experiment_outputs(args.number, results, out, args.quick,
                                      {s.key: s.label for s in specs})
     finish_phase(folder, [write_json(out / name, results_as_dicts(results)), *files.values()])
-    for n, r in results.items():
-        print(f"{n}: {r.status}" + (f" t_fail={r.t_fail:.6g}" if r.t_fail is not None else ""))
+    _print_results(results)
+    logs = sum(k.startswith("csv_") for k in files)
+    print(f"wrote {out / name}, {logs} CSV logs and {len(files) - logs} figures in {out}")
     return report_errors(results)
+
+
+def _print_results(results) -> None:
+    """One row per controller: its status and experiment's indexes (docs/cli.md)."""
+    from scara_cosim.app.cli.tables import figure, print_table
+
+    failed = any(r.t_fail is not None for r in results.values())
+    rows = []
+    for n, r in results.items():
+        m = r.metrics
+        indexes = [figure(None if m is None else getattr(m, k)) for k in
+                   ("ise_x", "ise_y", "itse_x", "itse_y")]
+        rows.append((n, r.status, *([figure(r.t_fail)] if failed else []), *indexes))
+    print_table(("controller", "status", *(["failed at (s)"] if failed else []),
+                 "ISE x (m^2 s)", "ISE y (m^2 s)", "ITSE x (m^2 s^2)", "ITSE y (m^2 s^2)"),
+                rows)

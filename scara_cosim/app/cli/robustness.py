@@ -8,6 +8,7 @@ from pathlib import Path
 from scara_cosim.app.cli.arguments import fp_tolerance, writable_dir
 from scara_cosim.app.cli.common import (QUICK_HELP, common_flags, progress, report_failures, study,
                                         study_flags, tolerated_error_flag)
+from scara_cosim.app.cli.tables import figure, print_table, wrote
 from scara_cosim.app.output_folder import finish_phase, one_phase_folder
 from scara_cosim.study import experiment
 from scara_cosim.study.robustness import FP_SEARCH_TOL
@@ -54,15 +55,24 @@ def handle(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
     # every search that ended is written, beside an entry for each one that did not
     finish_phase(folder, [write_json(out / "robustness.json",
                                   {n: s.to_dict() for n, s in searches.items()})])
-    failed = {}
+    failed, rows = {}, []
     for n, s in searches.items():
         if s.status != "ok":
             failed[n] = f" failed: {s.reason}"
             continue
-        print(f"{n}: tolerated FP {s.fp_tolerated} (first failing {s.fp_failed}); "
-              f"paper {s.paper_fp}")
+        rows.append(_row(n, s))
         # a run ended by the controller's own error (not a divergence) is a failure
         own = next((e.why for e in s.evaluations if e.status == "error"), None)
         if own is not None:
             failed[n] = f": {own}"
+    if rows:
+        print_table(("controller", "tolerated FP", "first failing FP", "paper's FP"), rows)
+    wrote([out / "robustness.json"])
     return report_failures("FP search", failed)
+
+
+def _row(key: str, s) -> tuple[str, str, str, str]:
+    """One search's figures, each None said in words (docs/result-files.md#robustness)."""
+    return (key, figure(s.fp_tolerated, missing="none (FP = 1 fails)"),
+            figure(s.fp_failed, missing=f"none up to {figure(s.fp_range[1])}"),
+            figure(s.paper_fp, missing="none (a variant or changed gains)"))

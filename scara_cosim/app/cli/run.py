@@ -11,6 +11,7 @@ from scara_cosim.app.cli.arguments import (add_stepper_flag, check_log_memory, n
                                            refuse_uncompiled, writable_file)
 from scara_cosim.app.cli.assignments import assignment, gain
 from scara_cosim.app.cli.common import progress, report_errors
+from scara_cosim.app.cli.tables import wrote
 from scara_cosim.control import CONTROLLERS
 from scara_cosim.fmi.coupling import COUPLINGS
 from scara_cosim.sim import DEFAULT_DIVERGENCE_BOUND, DEFAULT_DT
@@ -115,12 +116,20 @@ def handle(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
 
 
 def _print_result(res, data: dict) -> None:
-    blank = {"x": None, "y": None}  # no indexes when fewer than two samples were logged
-    ise, itse = data.get("ise", blank), data.get("itse", blank)
+    """The run's status line, then its indexes as a table (docs/cli.md#run)."""
+    from scara_cosim.app.cli.tables import figure, print_table
+
     print(f"{res.controller}: {res.status}"
           + (f" at t={res.t_fail:.6g} s ({res.reason})" if res.t_fail is not None else "")
-          + f"; ISE x={ise['x']} y={ise['y']}; ITSE x={itse['x']} y={itse['y']}"
           + ("" if res.coupling == "direct" else f"; coupling: {res.coupling}"))
+    blank = {"x": None, "y": None}  # no indexes when fewer than two samples were logged
+    rows = [(name, figure(data.get(key, blank)["x"], scale=scale),
+             figure(data.get(key, blank)["y"], scale=scale), unit)
+            for name, key, scale, unit in (("ISE", "ise", 1.0, "m^2 s"),
+                                           ("ITSE", "itse", 1.0, "m^2 s^2"),
+                                           ("peak error", "peak", 1e3, "mm"),
+                                           ("RMS error", "rms", 1e3, "mm"))]
+    print_table(("index", "x", "y", "unit"), rows)
 
 
 def _write_files(args, res, data: dict) -> int:
@@ -140,4 +149,5 @@ def _write_files(args, res, data: dict) -> int:
             print(f"scara-cosim: {flag} {str(path)!r} could not be written: "
                   f"{exc.strerror or exc}", file=sys.stderr)
             return 1
+    wrote([args.json, args.csv])
     return 0
