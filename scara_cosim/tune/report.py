@@ -1,4 +1,4 @@
-"""The tuning report: the paper's gains against the tuned ones per controller, the Pareto figure, the gain options that rerun the best."""
+"""The tuning report: the paper's gains against the tuned ones per controller, the Pareto figure, the commands that rerun the best."""
 
 from __future__ import annotations
 
@@ -6,6 +6,7 @@ from collections.abc import Mapping
 from pathlib import Path
 
 from ..report import Figure, Heading, Table, Text, to_html
+from .rerun import rerun_line
 
 __all__ = ["GAINS_FROM", "plot_pareto", "tune_blocks", "write_tune_report"]
 
@@ -70,6 +71,16 @@ def _row(key: str, which: str, entry: Mapping | None, fp: float | None) -> tuple
             "yes" if entry.get("feasible", True) else "no")
 
 
+def _rerun(key: str, best: Mapping) -> str:
+    """The command that reruns ``best``; a tune.json older than its ``rerun`` field gets
+    the experiment that does (the study key is no ``run --controller`` name)."""
+    if "rerun" in best:
+        return rerun_line(best["rerun"])
+    return rerun_line(["experiment", "1", "--controllers", key, "--out", f"rerun-{key}",
+                       *(w for n, v in best["gains"].items()
+                         for w in ("--gain", f"{key}:{n}={_gain(v, '', '{},{}')}"))])
+
+
 def _limits(tau) -> str:
     if tau is None:
         return "No torque limits."
@@ -89,9 +100,8 @@ def tune_blocks(data: Mapping, pareto: Path | None, level: int = 1,
         rows.append(_row(key, "tuned", None if best is None else
                          next(t for t in found["trials"] if t["number"] == best["number"]),
                          (best or {}).get("fp_tolerated")))
-    lines = [f"--gain {key}:{n}={_gain(v, '.6g', '{},{}')}"
-             for key, found in data["controllers"].items()
-             if found["best"] for n, v in found["best"]["gains"].items()]
+    lines = [_rerun(key, found["best"]) for key, found in data["controllers"].items()
+             if found["best"]]
     sub = level + 1
     blocks = [
         Heading(title or f"scara-cosim tune: {data['name']}", level),
@@ -105,7 +115,7 @@ def tune_blocks(data: Mapping, pareto: Path | None, level: int = 1,
         Table(("controller", "gains from", "gains", "ISE", "ITSE", "robustness", "P(success)",
                "tolerated FP", "feasible"), tuple(rows)),
         Heading("Rerun the best", sub),
-        Text(" ".join(f"`{line}`" for line in lines) or "No controller has a feasible trial."),
+        *([Text(f"`{line}`") for line in lines] or [Text("No controller has a feasible trial.")]),
     ]
     if pareto is not None:
         blocks += [Heading("Tracking against robustness", sub),

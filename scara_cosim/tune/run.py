@@ -10,6 +10,7 @@ from ..sim.result_file import write_json
 from ..study import ControllerSpec
 from ..study.paper import PAPER_WITHOUT_GAINS
 from .report import write_tune_report
+from .rerun import rerun_argv
 from .search import (STORAGE_NAME, TuneError, Trial, evaluate_gains, fp_search_on_worker,
                      pareto_front, tune_controller)
 from .spec import TuneSpec
@@ -90,8 +91,9 @@ def run_tuning(spec: TuneSpec, out: Path, *, workers: int = 2, scheduler: str | 
             best = best_trial(trials)
             results[controller.key] = {
                 "trials": [{**t.__dict__, "feasible": t.feasible} for t in trials],
-                "best": None if best is None else {"number": best.number, "gains": best.gains,
-                                                   "value": best.value},
+                "best": None if best is None else {
+                    "number": best.number, "gains": best.gains, "value": best.value,
+                    "rerun": rerun_argv(spec, controller.key, best.gains)},
                 "pareto": [t.number for t in pareto_front(trials)],
                 # the untuned gains through the same evaluation, outside the budget
                 "paper": None if spec.objective == "surface" else

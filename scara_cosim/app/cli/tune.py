@@ -54,9 +54,22 @@ def handle(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
         parser.error(str(exc))
     folder.complete()
     if not args.quiet:
-        for key, found in data["controllers"].items():
-            best = found["best"]
-            gains = "none completed" if best is None else ", ".join(
-                f"--gain {key}:{n}={v:.6g}" for n, v in best["gains"].items())
-            print(f"{key}: {len(found['trials'])} trials; best {gains}")
+        _print_best(data, args.out)
     return 0
+
+
+def _print_best(data: dict, out: Path) -> None:
+    """Each controller's trials and best objective, then the command that reruns it."""
+    from scara_cosim.app.cli.tables import figure, print_table
+    from scara_cosim.tune.rerun import rerun_line
+
+    found = data["controllers"]
+    print_table(("controller", "trials", f"best {data['objective']}", "trial"),
+                [(key, str(len(f["trials"])),
+                  figure(None if f["best"] is None else f["best"]["value"], missing="none feasible"),
+                  "-" if f["best"] is None else str(f["best"]["number"]))
+                 for key, f in found.items()])
+    for key, f in found.items():
+        if f["best"] is not None:
+            print(f"rerun {key}'s best: {rerun_line(f['best']['rerun'])}")
+    print(f"wrote {out / 'tune.json'}, {out / 'report.html'}")
