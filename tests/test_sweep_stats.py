@@ -168,23 +168,25 @@ def test_rejected_value_is_a_row(fmu_path):
     assert all(r["status"] == "rejected" and "h_internal" in r["reason"] for r in bad)
 
 
-def test_progress_plain_lines_when_not_a_terminal():
+def test_progress_plain_lines_when_not_a_terminal_say_the_statuses_of_the_rows():
     out = io.StringIO()
     bar = RunProgress("sweep x", 4, stream=out, interval=0.0)
-    for _ in range(4):
-        bar.update(1, failed=1)
+    for status in ("ok", "off-track", "off-track", "diverged"):
+        bar.update(1, {status: 1} if status != "ok" else None)
     text = out.getvalue()
     assert "\r" not in text and text.count("\n") == 4
-    assert "sweep x: 4/4 runs (100 %), 4 failed" in text.splitlines()[-1]
-    assert "runs/s" in text and "ETA" in text
+    # the words of the result files (docs/result-files.md's status), not "3 failed"
+    assert "sweep x: 4/4 runs (100 %), 1 ok, 1 diverged, 2 off-track" in text.splitlines()[-1]
+    assert "failed" not in text and "runs/s" in text and "ETA" in text
 
 
-def test_progress_terminal_rewrites_one_line_and_quiet_is_silent():
+def test_progress_terminal_draws_one_bar_and_quiet_is_silent():
     out = io.StringIO()
-    bar = RunProgress("s", 2, stream=out, tty=True, refresh=0.0)
+    bar = RunProgress("s", 2, stream=out, tty=True, refresh=0.0, failures=False)
     bar.update(1)
     bar.update(1)
-    assert out.getvalue().count("\r") == 2 and out.getvalue().endswith("\n")
+    drawn = out.getvalue()
+    assert "\x1b[" in drawn and "2/2 runs, elapsed 0 s, ETA 0 s" in drawn
     quiet = io.StringIO()
     bar = RunProgress("s", 2, stream=quiet, quiet=True)
     bar.update(2)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import collections
 import contextlib
 import dataclasses
 import datetime
@@ -85,7 +86,9 @@ def _execute(spec: SweepSpec, todo: list, store: RunStore, fmu: Path, *,
         for _, rows in engine.stream(run_chunk, chunks, setup, handle,
                                      lost=lambda i, reason: lost_rows(setup, chunks[i], reason)):
             store.write(rows)
-            bar.update(len(rows), sum(r["status"] != "ok" for r in rows))
+            # in the words of the result files: off-track, diverged, rejected, error
+            bar.update(len(rows), collections.Counter(r["status"] for r in rows
+                                                      if r["status"] != "ok"))
             if on_chunk is not None:
                 on_chunk(rows)
     finally:
