@@ -40,8 +40,9 @@ def engine_run_mapper(engine: Engine, fmu: str | Path, stepper: str = "auto") ->
     """
     handle = engine.register_fmu(fmu)
 
-    def mapper(function: Callable, items: Sequence) -> list:
-        return engine.map(_on_worker, list(items), handle, function, stepper)
+    def mapper(function: Callable, items: Sequence, progress=None) -> list:
+        return engine.map(_on_worker, list(items), handle, function, stepper,
+                          progress=progress)
 
     return mapper
 

@@ -29,7 +29,9 @@ __all__ = ["RunMapper", "serial_map", "Evaluator", "PENALTY", "log_residuals", "
 
 #: ``mapper(function, items) -> list``, in the order of ``items``: each forensic run
 #: (a ForensicRun or an FpScan) is passed to ``function`` as it is, a worker's mapper adding
-#: its own plant, and a run that raised raises here. (The analysis's tasks use another
+#: its own plant, and a run that raised raises here. A mapper may take a keyword
+#: ``progress``, a ``(done, total)`` callback as each item ends (the FP criteria's scans
+#: pass one when a progress line is asked for). (The analysis's tasks use another
 #: contract, :data:`~scara_cosim.analysis.poles.tasks.TaskMapper`: an FMU path per item, a
 #: failure kept as a FailedTask.)
 RunMapper = Callable[[Callable, Sequence], list]
@@ -37,9 +39,15 @@ RunMapper = Callable[[Callable, Sequence], list]
 PENALTY = 10.0
 
 
-def serial_map(function: Callable, items: Sequence) -> list:
-    """The map of this process: ``[function(x) for x in items]``."""
-    return [function(x) for x in items]
+def serial_map(function: Callable, items: Sequence, progress=None) -> list:
+    """The map of this process: ``[function(x) for x in items]``; ``progress(done,
+    total)`` after each."""
+    out = []
+    for x in items:
+        out.append(function(x))
+        if progress is not None:
+            progress(len(out), len(items))
+    return out
 
 
 class Evaluator:

@@ -200,9 +200,9 @@ def _thresholds(fits_by_row: dict[str, list[FitResult]], records: Sequence[dict]
             unique[(row, c.replace(t_end=exp2.t_end, loop="sampled", rule="trapezoid"))] = None
     tasks = [t for (row, c) in unique for t in scan_tasks(
         {row: c}, quick=quick, t_perturb=exp2.t_perturb, t_end=exp2.t_end, prefix=row)]
-    results = dict(zip(unique, mapper(scan_fp, tasks)))
-    if bar:
-        bar(1, 1)
+    # the scans counted as they end (a mapper of the plain contract, without a bar)
+    results = dict(zip(unique, mapper(scan_fp, tasks, progress=bar) if bar
+                       else mapper(scan_fp, tasks)))
     bound = TOLERATED_ERROR
     out = {"t_perturb": exp2.t_perturb, "t_end": exp2.t_end, "best_hypotheses": chosen}
     for name, configs in sets.items():

@@ -9,6 +9,7 @@ from scara_cosim.control import ControllerError
 from scara_cosim.engine import Engine
 from scara_cosim.model import nominal_parameters
 from scara_cosim.study import ControllerSpec
+from scara_cosim.study.context import ProgressFactory
 
 from scara_cosim.analysis.linear.fp_stability import FpSweep, StabilityLimit, linear_stability_limit
 from scara_cosim.analysis.linear.linearisation import ControllerPoles, LinearisationPoint, controller_poles
@@ -229,13 +230,28 @@ def _lost(item, reason: str) -> FailedTask:
     return FailedTask(reason)
 
 
-def engine_task_mapper(engine: Engine, fmu: str) -> TaskMapper:
+#: The progress line of each wave of the analysis's tasks, by the task's function: what
+#: it computes and what it counts.
+WAVES = {"poles_at": ("analysis: poles at each FP", "tasks"),
+         "limit_of": ("analysis: FP limits", "loops"),
+         "sampled_at": ("analysis: sampled poles", "tasks"),
+         "sampled_limit_of": ("analysis: sampled FP limits", "loops"),
+         "observe": ("analysis: check runs", "runs")}
+
+
+def engine_task_mapper(engine: Engine, fmu: str,
+                       progress: ProgressFactory | None = None) -> TaskMapper:
     """A mapper that runs each item as a task on ``engine``, with the FMU copy of the
     process it lands in (:meth:`~scara_cosim.engine.cluster.Engine.register_fmu`); an item
-    whose every worker died is a :class:`FailedTask`."""
+    whose every worker died is a :class:`FailedTask`. ``progress(label, unit)`` makes the
+    progress callback of each wave of tasks (:data:`WAVES`: tasks done of the wave's)."""
     handle = engine.register_fmu(fmu)
 
     def mapper(function: Callable, items: Sequence) -> list:
-        return engine.map(_on_worker, list(items), handle, function, lost=_lost)
+        items = list(items)
+        name = getattr(function, "func", function).__name__  # a partial: its function's
+        label, unit = WAVES.get(name, (f"analysis: {name}", "tasks"))
+        bar = progress(label, unit) if progress is not None and items else None
+        return engine.map(_on_worker, items, handle, function, lost=_lost, progress=bar)
 
     return mapper

@@ -5,9 +5,9 @@ from __future__ import annotations
 from pathlib import Path
 
 from ..engine import Engine
-from ..fmi import resolve_fmu
 from ..sim.result_file import write_json
 from ..study import ControllerSpec
+from ..study.context import ProgressFactory, RunContext
 from ..study.paper import PAPER_WITHOUT_GAINS
 from .report import write_tune_report
 from .rerun import rerun_argv
@@ -53,7 +53,7 @@ def _check_folder(out: Path, resume: bool) -> None:
                         "--resume to continue it, or choose another --out")
 
 
-def _tolerated_fps(spec: TuneSpec, results: dict, engine: Engine, fmu: str) -> None:
+def _tolerated_fps(spec: TuneSpec, results: dict, run: RunContext) -> None:
     """The FP search's tolerated FP of the paper's and of the best gains of every
     controller tuned so far, with the spec's torque limits, as one batch on the engine."""
     from ..study.experiments import ship_controller_fmus
@@ -64,16 +64,21 @@ def _tolerated_fps(spec: TuneSpec, results: dict, engine: Engine, fmu: str) -> N
     items = [(controllers[key].controller,
               {**dict(controllers[key].gains), **results[key][which]["gains"]}, spec.quick,
               spec.tau) for key, which in todo]
+    engine = run.engine
     shipped = ship_controller_fmus(engine, (c.controller for c in spec.controllers))
-    for (key, which), fp in zip(todo, engine.map(fp_search_on_worker, items,
-                                                 engine.register_fmu(fmu), shipped)):
+    found = engine.map(fp_search_on_worker, items, engine.register_fmu(run.fmu), shipped,
+                       progress=run.bar("tune: FP searches", "searches"))
+    for (key, which), fp in zip(todo, found):
         results[key][which]["fp_tolerated"] = fp
 
 
 def run_tuning(spec: TuneSpec, out: Path, *, workers: int = 2, scheduler: str | None = None,
                resume: bool = False, budget: int | None = None,
-               fmu: str | None = None) -> dict:
+               fmu: str | None = None, progress: ProgressFactory | None = None) -> dict:
     """Tune every controller of ``spec`` in ``out`` and write tune.json; returns its content.
+
+    ``progress(label, unit)`` makes the progress callback of each part: each
+    controller's trials (done of the budget), then the FP searches.
 
     Raises
     ------
@@ -83,11 +88,13 @@ def run_tuning(spec: TuneSpec, out: Path, *, workers: int = 2, scheduler: str | 
     out = Path(out)
     _check_folder(out, resume)
     out.mkdir(parents=True, exist_ok=True)
-    fmu = str(resolve_fmu(fmu))
     results = {}
     with Engine.for_batch(workers, scheduler) as engine:
+        run = RunContext.create(engine, fmu=fmu, progress=progress)
+        fmu = run.fmu
         for controller in spec.controllers:
-            trials = tune_controller(spec, controller.key, out, engine, fmu, budget)
+            trials = tune_controller(spec, controller.key, out, engine, fmu, budget,
+                                     run.bar(f"tune {controller.key}", "trials"))
             best = best_trial(trials)
             results[controller.key] = {
                 "trials": [{**t.__dict__, "feasible": t.feasible} for t in trials],
@@ -100,7 +107,7 @@ def run_tuning(spec: TuneSpec, out: Path, *, workers: int = 2, scheduler: str | 
                 {**evaluate_gains(spec, controller.key, {}, engine, fmu),
                  **_untuned_gains(spec, controller)}}
         if spec.objective != "surface":
-            _tolerated_fps(spec, results, engine, fmu)
+            _tolerated_fps(spec, results, run)
     data = {"name": spec.name, "objective": spec.objective, "seed": spec.seed,
             "budget": spec.budget if budget is None else budget,
             "tau": None if spec.tau is None else list(spec.tau), "controllers": results}

@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import statistics
+from collections.abc import Callable
 from pathlib import Path
 
 from ..engine import Engine
@@ -301,8 +302,10 @@ def _tell(study, spec: TuneSpec, trial, results, uncertain: tuple | None) -> Non
 
 
 def tune_controller(spec: TuneSpec, key: str, out: Path, engine: Engine, fmu: str,
-                    budget: int | None = None) -> list[Trial]:
-    """Run ``key``'s trials until ``budget`` (the spec's by default) have finished.
+                    budget: int | None = None,
+                    progress: Callable[[int, int], None] | None = None) -> list[Trial]:
+    """Run ``key``'s trials until ``budget`` (the spec's by default) have finished;
+    ``progress(trials done, budget)`` after each batch (and once before the first).
 
     Trials a killed session left running are failed and asked again, so a resumed study
     reruns no finished trial. Each batch of :attr:`TuneSpec.batch` trials runs on the
@@ -317,6 +320,8 @@ def tune_controller(spec: TuneSpec, key: str, out: Path, engine: Engine, fmu: st
     budget = spec.budget if budget is None else budget
     space = distributions(spec.gains[key])
     while len(_evaluated(study)) < budget:
+        if progress is not None:
+            progress(len(_evaluated(study)), budget)
         n = min(spec.batch, budget - len(_evaluated(study)))
         waiting = len(study.get_trials(states=(optuna.trial.TrialState.WAITING,)))
         # the stale trials (failed on resume, asked again) are not counted: a study resumed
@@ -336,6 +341,8 @@ def tune_controller(spec: TuneSpec, key: str, out: Path, engine: Engine, fmu: st
         rates = _success_rates(spec, key, gains, engine, fmu)
         for trial, group, rate in zip(asked, tasks, rates):
             _tell(study, spec, trial, [next(flat) for _ in group], rate)
+    if progress is not None:
+        progress(min(len(_evaluated(study)), budget), budget)
     return [Trial(t.number, law_gains(spec.gains[key], t.params),
                   None if t.values is None else t.values[0],
                   t.user_attrs["status"], list(t.user_attrs.get("constraints", [])),

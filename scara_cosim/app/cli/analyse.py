@@ -8,7 +8,7 @@ from pathlib import Path
 from scara_cosim.analysis.settings import FULL_SIZES, QUICK_SIZES
 from scara_cosim.app.cli.arguments import (add_cluster_flags, check_log_memory, positive_list,
                                            read_robustness, writable_dir)
-from scara_cosim.app.cli.common import report_failures, study, study_flags
+from scara_cosim.app.cli.common import progress, report_failures, study, study_flags
 from scara_cosim.app.output_folder import add_folder_flags, finish_phase, one_phase_folder
 from scara_cosim.sim import DEFAULT_DT
 from scara_cosim.study import experiment
@@ -38,7 +38,8 @@ def register(sub) -> None:
                           f"FP, the FP limit and the checks by runs (default {DEFAULT_DT:g})")
     study_flags(ana)
     add_cluster_flags(ana, "; 1 analyses every loop in this process")
-    ana.add_argument("--quiet", action="store_true", help="print nothing")
+    ana.add_argument("--quiet", action="store_true",
+                     help="print nothing (no progress lines on stderr either)")
     add_folder_flags(ana)
     ana.set_defaults(func=handle)
 
@@ -60,8 +61,10 @@ def handle(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
         return 0
     with Engine.for_batch(args.workers, args.scheduler) as engine:
         data = run_analysis(out, quick=args.quick, controllers=specs, robustness=rob,
-                              fmu=args.fmu, mapper=engine_task_mapper(engine, args.fmu),
-                              dts=args.dt)
+                              fmu=args.fmu, dts=args.dt,
+                              mapper=engine_task_mapper(
+                                  engine, args.fmu,
+                                  lambda label, unit="runs": progress(args, label, unit)))
     finish_phase(folder, [out / name for name in data["files"].values()])
     if not args.quiet:
         print(f"wrote {', '.join(data['files'].values())}")

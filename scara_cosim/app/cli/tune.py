@@ -6,6 +6,7 @@ import argparse
 from pathlib import Path
 
 from scara_cosim.app.cli.arguments import add_cluster_flags, check_log_memory, count, writable_dir
+from scara_cosim.app.cli.common import progress
 from scara_cosim.app.output_folder import add_folder_flags, claim_folder
 
 # register and handle are reached through program.COMMANDS, not through a face: every
@@ -25,7 +26,8 @@ def register(sub) -> argparse.ArgumentParser:
                       help="trials per controller, instead of the spec's budget")
     add_cluster_flags(tune)
     add_folder_flags(tune, "continue the study in DIR: its finished trials are kept")
-    tune.add_argument("--quiet", action="store_true", help="print nothing")
+    tune.add_argument("--quiet", action="store_true",
+                      help="print nothing (no progress lines on stderr either)")
     tune.set_defaults(func=handle)
     return tune
 
@@ -49,7 +51,8 @@ def handle(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
     try:
         data = run_tuning(spec, args.out, workers=args.workers, scheduler=args.scheduler,
                           resume=args.resume, budget=args.budget,
-                          fmu=getattr(args, "fmu", None))
+                          fmu=getattr(args, "fmu", None),
+                          progress=lambda label, unit="runs": progress(args, label, unit))
     except (TuneSpecError, TuneError) as exc:
         parser.error(str(exc))
     folder.complete()

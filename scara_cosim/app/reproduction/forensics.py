@@ -14,6 +14,9 @@ if TYPE_CHECKING:
 
 __all__ = ["forensics_phase"]
 
+#: What each progress line of the forensics counts (run_forensics names its parts).
+_UNITS = {"hypotheses": "hypotheses", "FP criteria": "scans"}
+
 
 def forensics_phase(run: RunContext, out: Path, *, rows: Sequence[str] = PAPER_CONTROLLERS,
                     quick: bool = False, drawer: Drawer | None = None
@@ -30,5 +33,6 @@ def forensics_phase(run: RunContext, out: Path, *, rows: Sequence[str] = PAPER_C
     data = run_forensics(rows, quick=quick,
                          mapper=engine_run_mapper(run.engine, run.fmu, run.stepper),
                          concurrency=engine_concurrency(run.engine), fmu=run.fmu,
-                         progress=lambda label: run.bar(f"forensics {label}", "parts"))
+                         progress=lambda label: run.bar(f"forensics {label}",
+                                                        _UNITS.get(label, "parts")))
     return data, write_forensics_outputs(out, data, drawer)

@@ -116,13 +116,11 @@ def _run_analysis(ctx: ReproductionContext, searches: Mapping
     """The linear analysis, its loops as tasks on the engine: poles.json, analysis.md and
     its figures."""
     run = ctx.run
-    tick = run.bar("analysis", "parts")
+    # a progress line per wave of tasks (poles, limits, check runs), not "1/1 parts" at the end
     data = run_analysis(ctx.out, quick=ctx.quick, controllers=ctx.specs,
                           robustness=searches, fmu=run.fmu,
-                          mapper=engine_task_mapper(run.engine, run.fmu), drawer=ctx.drawer,
-                          stepper=run.stepper)
-    if tick is not None:
-        tick(1, 1)
+                          mapper=engine_task_mapper(run.engine, run.fmu, run.progress),
+                          drawer=ctx.drawer, stepper=run.stepper)
     files = {f"analysis_{k}": Path(v) for k, v in data.get("files", {}).items()}
     return AnalysisResults(poles=data, files=files), files
 
