@@ -3,6 +3,7 @@
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -29,6 +30,16 @@ def test_from_the_shell_it_is_the_same_line_without_a_traceback():
 RAISER = "support.custom_controller_example:RaisesAtHalfASecond"
 
 
+def _raise_site() -> str:
+    """Where RaisesAtHalfASecond raises, read from its source: what the one line names."""
+    from support import custom_controller_example as module
+
+    lines = Path(module.__file__).read_text().splitlines()
+    number = next(i for i, line in enumerate(lines, 1)
+                  if 'raise ZeroDivisionError("gain schedule' in line)
+    return f"custom_controller_example.py:{number} in torque"
+
+
 def test_a_controller_that_raises_ends_its_run_as_error_with_the_first_line_and_time():
     from support.custom_controller_example import JointPD, RaisesAtHalfASecond
     from scara_cosim.sim.master import simulate
@@ -48,7 +59,7 @@ def test_run_of_a_raising_controller_is_one_line_on_stderr_and_exit_1(capsys):
     assert code == 1 and "error at t=0.5 s" in out
     assert err.strip().splitlines() == [
         f"scara-cosim: run {RAISER}: the controller raised ZeroDivisionError: gain schedule "
-        "divided by zero at t=0.5 s"]
+        f"divided by zero at t=0.5 s ({_raise_site()})"]
 
 
 def test_a_raising_controller_ends_its_own_run_not_the_experiment(tmp_path, capsys,
@@ -65,7 +76,7 @@ def test_a_raising_controller_ends_its_own_run_not_the_experiment(tmp_path, caps
     assert code == 1 and "Traceback" not in err
     assert [line for line in err.splitlines() if line.startswith("scara-cosim:")] == [
         f"scara-cosim: {RAISER}: the controller raised ZeroDivisionError: gain schedule "
-        "divided by zero at t=0.5 s"]
+        f"divided by zero at t=0.5 s ({_raise_site()})"]  # named on the worker it ran on
     table = json.loads((out / "table1.json").read_text())
     assert table["pd"]["status"] == "ok" and table[RAISER]["status"] == "error"
     assert table[RAISER]["t_fail"] == 0.5

@@ -4,8 +4,11 @@ from __future__ import annotations
 
 import functools
 import math
+import sysconfig
 import time
+import traceback
 from collections.abc import Callable, Mapping, Sequence
+from pathlib import Path
 
 import numpy as np
 
@@ -26,6 +29,24 @@ DEFAULT_DT = 1e-3
 #: within 0.6 m of the base and the arm reaches 0.8 m, so 1 m means far off the task.
 DEFAULT_DIVERGENCE_BOUND = 1.0
 _CHUNK = 4096  # steps between progress reports; the inner loop stays check-free
+
+
+def raise_site(exc: BaseException) -> str:
+    """Where ``exc`` was raised in code that is not this package's, as
+    ``"my_ctrl.py:12 in torque"``: the innermost frame outside scara_cosim, the Python
+    library and installed packages (a user's controller), else the innermost frame."""
+    frames = traceback.extract_tb(exc.__traceback__)
+    if not frames:
+        return ""
+    ours = Path(__file__).resolve().parents[1]
+    theirs = {Path(sysconfig.get_path(k)).resolve() for k in ("stdlib", "purelib", "platlib")}
+
+    def foreign(frame) -> bool:
+        path = Path(frame.filename).resolve()
+        return not any(path.is_relative_to(p) for p in (ours, *theirs))
+
+    frame = next((f for f in reversed(frames) if foreign(f)), frames[-1])
+    return f"{Path(frame.filename).name}:{frame.lineno} in {frame.name}"
 
 
 def step_count(t_end: float, dt: float) -> int:
@@ -116,6 +137,7 @@ class Master:
         self._xc = [float(v) for v in controller.initial_state()]
         self._k = 0
         self._fail: tuple[float, str, int, str] | None = None  # t, reason, logged, status
+        self._raised: tuple[str, str] | None = None  # where the controller raised, its trace
         self.fp, self.t_perturb = 1.0, 0.0
         self._snapshots: list[Snapshot] = []
         self._held = [0.0, 0.0]  # the torque a one-step delay applies next (either loop's)
@@ -140,7 +162,7 @@ class Master:
                               overrides=overrides)
         self.fp, self.t_perturb = float(fp), float(t_perturb)
         self._xc = [float(v) for v in self.controller.initial_state()]
-        self._k, self._fail = 0, None
+        self._k, self._fail, self._raised = 0, None, None
         self._held[:] = (0.0, 0.0)
         reason = self._engine.start()
         if reason:  # this run ends here; a batch goes on with the next
@@ -175,7 +197,7 @@ class Master:
         self._out[:snap.k] = snap.outputs
         self._tau[:snap.k] = snap.torque
         self._xc = list(snap.xc)
-        self._k, self._fail = snap.k, None
+        self._k, self._fail, self._raised = snap.k, None, None
         self._held[:] = snap.held
         self._engine.restore(snap.controller_state)
         changes = {}
@@ -232,6 +254,8 @@ class Master:
         text = (str(exc).strip().splitlines() or [""])[0]
         self._fail_at(k, f"the controller raised {type(exc).__name__}"
                       + (f": {text}" if text else ""), k, status="error")
+        # made here, where the traceback is: a worker's result is pickled without it
+        self._raised = raise_site(exc), "".join(traceback.format_exception(exc))
         return k
 
     def _output_problem(self) -> str:
@@ -268,10 +292,12 @@ class Master:
         metrics = None
         if n_logged >= 2:
             metrics = tracking_metrics(log.t, log.ex, log.ey, log.torque)
+        raised_at, trace = self._raised if self._fail is not None and self._raised else ("", "")
         return RunResult(controller=self.controller.name, t_end=self.t_end, dt=self.dt,
                          status=status, t_fail=t_fail, reason=reason, log=log,
                          metrics=metrics, fp=self.fp, t_perturb=self.t_perturb,
-                         wall_time=wall_time, stepper=self.stepper, coupling=self.coupling)
+                         wall_time=wall_time, stepper=self.stepper, coupling=self.coupling,
+                         raised_at=raised_at, trace=trace)
 
 
 def simulate(controller: Controller, t_end: float, dt: float = DEFAULT_DT, *,

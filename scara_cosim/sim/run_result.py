@@ -47,6 +47,10 @@ class RunResult:
         :class:`~scara_cosim.fmi.coupling.Coupling`: "direct" (the torque computed at
         t_k acts from t_k) or "one-step delay" (from t_k+1); for a controller FMU whose
         torques differ, what each has.
+    raised_at, trace : str
+        For a controller that raised: where in its code (``"my_ctrl.py:12 in torque"``)
+        and the whole traceback, for the command line's one line and ``--debug``; ""
+        otherwise. Neither is in :meth:`to_dict` nor compared.
     """
 
     controller: str
@@ -62,6 +66,8 @@ class RunResult:
     wall_time: float = 0.0
     stepper: str = "python"
     coupling: Coupling | str = Coupling.DIRECT
+    raised_at: str = dataclasses.field(default="", compare=False, repr=False)
+    trace: str = dataclasses.field(default="", compare=False, repr=False)
 
     @property
     def ok(self) -> bool:

@@ -76,9 +76,15 @@ def report_failures(what: str, failed: dict[str, str]) -> int:
     return 1 if failed else 0
 
 
-def report_errors(results) -> int:
-    """1 and one line on stderr per run whose controller raised (all were written); else 0."""
+def report_errors(results, debug: bool = False) -> int:
+    """1 and one line on stderr per run whose controller raised (all were written), with
+    where in its code it raised, after the traceback with ``debug`` (``--debug``); else 0."""
     failed = {n: r for n, r in results.items() if r.status == "error"}
     for n, r in failed.items():
-        print(f"scara-cosim: {n}: {r.reason} at t={r.t_fail:.6g} s", file=sys.stderr)
+        trace = getattr(r, "trace", "")  # a controller FMU's error has none
+        if debug and trace:
+            sys.stderr.write(trace)
+        where = getattr(r, "raised_at", "")
+        print(f"scara-cosim: {n}: {r.reason} at t={r.t_fail:.6g} s"
+              + (f" ({where})" if where else ""), file=sys.stderr)
     return 1 if failed else 0

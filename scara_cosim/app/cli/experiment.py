@@ -55,7 +55,7 @@ def handle(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
     _print_results(results)
     logs = sum(k.startswith("csv_") for k in files)
     print(f"wrote {out / name}, {logs} CSV logs and {len(files) - logs} figures in {out}")
-    return report_errors(results)
+    return report_errors(results, args.debug)
 
 
 def _print_results(results) -> None:

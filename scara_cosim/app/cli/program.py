@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+import traceback
 from collections.abc import Sequence
 
 from scara_cosim.app.output_folder import CommandSession, answer_ctrl_c_while_loading
@@ -42,6 +43,9 @@ def build_parser() -> argparse.ArgumentParser:
         prog="scara-cosim",
         description="Co-simulate the Bosch SR-800 SCARA FMU with the paper's controllers.")
     parser.add_argument("--version", action="version", version=f"scara-cosim {_version()}")
+    parser.add_argument("--debug", action="store_true",
+                        help="on a failure, the full traceback before its one line (a "
+                             "controller of your own that raised: where in its code)")
     sub = parser.add_subparsers(dest="command", required=True)
     for command in COMMANDS:
         command.register(sub)
@@ -61,14 +65,29 @@ def main(argv: Sequence[str] | None = None) -> int:
         except FmuBuildError as exc:
             print(f"scara-cosim: {exc}", file=sys.stderr)
             return 2
-        return _dispatch(parser, args)
+        return _answer(parser, args)
     return session.code  # Ctrl-C: its one line is written
 
 
+#: The failures :func:`_answer` says in one line.
+_ANSWERED = (ControllerError, TaskFailed, ClusterLost, EngineError, PlantError, OSError)
+
+
 def _dispatch(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
-    """The sub-command's handler, its known failures each one line."""
+    """The sub-command's handler, its known failures each one line (after the traceback
+    with ``--debug``)."""
     try:
         return args.func(args.usage_parser, args)
+    except _ANSWERED:  # any other exception shows its traceback anyway
+        if args.debug:
+            traceback.print_exc()
+        raise
+
+
+def _answer(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
+    """:func:`_dispatch`, each known failure answered with one line."""
+    try:
+        return _dispatch(parser, args)
     except ControllerError as exc:
         # Names are checked before any run starts; this is a worker process that could not
         # import a controller the parent could.

@@ -112,7 +112,8 @@ def handle(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
     res = dataclasses.replace(res, controller=args.controller)  # an import path as given
     data = res.to_dict()
     _print_result(res, data)
-    return _write_files(args, res, data) or report_errors({f"run {res.controller}": res})
+    return _write_files(args, res, data) or report_errors({f"run {res.controller}": res},
+                                                          args.debug)
 
 
 def _print_result(res, data: dict) -> None:
