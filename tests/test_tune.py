@@ -258,7 +258,7 @@ def test_nsga2_gives_the_pareto_front_of_tracking_against_robustness(tmp_path):
     assert paper["gains"] == {"kp": PAPER_PD_GAINS["kp"][0]} and paper["robustness"] is not None
     page = (tmp_path / "out" / "report.html").read_text()
     best = found["best"]["gains"]["kp"]
-    assert f"--gain pd:kp={best:.6g}" in page and f"kp = {PAPER_PD_GAINS['kp'][0]:g}" in page
+    assert f"--gain kp={best!r}" in page and f"kp = {PAPER_PD_GAINS['kp'][0]:g}" in page
     assert (tmp_path / "out" / "pareto.png").stat().st_size > 10_000
     # the tolerated FP beside them: the FP search's, as the robustness study runs it
     from scara_cosim.study import experiment, search_fp
@@ -378,7 +378,7 @@ def test_reproduce_tuned_adds_the_fair_comparison_to_the_report(tuned_reproducti
     assert len(found["trials"]) == 2
     page = (run.out / "report.md").read_text()
     assert "## Fair comparison: pd only" in page
-    assert f"--gain pd:kp={found['best']['gains']['kp']:.6g}" in page
+    assert f"--gain kp={found['best']['gains']['kp']!r}" in page
     with pytest.raises(SystemExit) as info:
         main(["reproduce", "--quick", "--out", str(tmp_path / "x"), "--tuned",
               str(tmp_path / "nowhere")])
@@ -416,7 +416,8 @@ high = 200.0
 
     start = dict(describe_controller_fmu(fmu).parameters)["kp1"]
     assert found["paper"]["gains"] == {"kp1": start}
-    assert f"--gain {fmu}:kp1=" in (tmp_path / "out" / "report.html").read_text()
+    assert (f"scara-cosim run --controller {fmu} --t-end {one.t_end!r} --gain kp1="
+            in (tmp_path / "out" / "report.html").read_text())
 
 
 def test_the_tolerated_fp_is_searched_under_the_torque_limits(tmp_path):
@@ -487,9 +488,9 @@ def test_a_per_joint_gain_is_tuned_joint_by_joint_and_reruns_from_its_gain_line(
         assert trial["value"] == run.metrics.ise_x + run.metrics.ise_y, trial
     page = (tmp_path / "out" / "report.html").read_text()
     best = found["best"]["gains"]["kp"]
-    line = re.search(r"--gain pdg:(kp=[0-9.e+,-]+)", page).group(1)
+    line = re.search(r"--controller pdg --t-end [0-9.]+ --gain (kp=[0-9.e+,-]+)", page).group(1)
     name, pair = _gain(line)
-    assert name == "kp" and pair == pytest.approx(tuple(best), rel=1e-5)
+    assert name == "kp" and pair == tuple(best)  # every digit: the trial's own pair
 
 
 def test_per_joint_needs_a_gain_the_law_takes_per_joint(controller_fmus):
