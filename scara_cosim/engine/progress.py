@@ -32,6 +32,7 @@ class _Bars:
         self.lock = threading.Lock()
         self.display = None
         self.open = 0
+        self.registered = False
 
     def add(self, source: RunProgress):
         """A bar for ``source``, its figures read from it at each redraw (elapsed and ETA
@@ -46,11 +47,18 @@ class _Bars:
                     def render(self, task) -> Text:
                         return Text(task.fields["source"].figures(brief=True))
 
+                # a stream rich proxies while another display draws: the file behind it
+                stream = getattr(source.stream, "rich_proxied_file", source.stream)
                 self.display = Progress(
                     TextColumn("{task.description}"), BarColumn(bar_width=16), Figures(),
-                    console=Console(file=source.stream, force_terminal=True, highlight=False))
+                    console=Console(file=stream, force_terminal=True, highlight=False),
+                    # other lines on stderr are printed above the bars; stdout's only when
+                    # it is a terminal too, never into stderr when it is a pipe or a file
+                    redirect_stdout=_isatty(sys.stdout))
                 self.display.start()
-                atexit.register(self.stop)
+                if not self.registered:
+                    atexit.register(self.stop)
+                    self.registered = True
             self.open += 1
             return self.display, self.display.add_task(source.label, total=source.total or None,
                                                        source=source)
@@ -72,6 +80,13 @@ class _Bars:
 
 
 _BARS = _Bars()
+
+
+def _isatty(stream) -> bool:
+    try:
+        return stream.isatty()
+    except (AttributeError, ValueError):
+        return False
 
 
 class RunProgress:
@@ -113,7 +128,7 @@ class RunProgress:
         self.label, self.total, self.quiet = label, int(total), quiet
         self.unit, self.failures = unit, failures
         self.stream = sys.stderr if stream is None else stream
-        self.tty = self._isatty() if tty is None else tty
+        self.tty = _isatty(self.stream) if tty is None else tty
         self.interval = interval if not self.tty else refresh
         self.done = 0
         #: items by outcome other than "ok", in the words of the result files
@@ -127,12 +142,6 @@ class RunProgress:
     def failed(self) -> int:
         """Items whose outcome is not ok."""
         return sum(self.outcomes.values())
-
-    def _isatty(self) -> bool:
-        try:
-            return self.stream.isatty()
-        except (AttributeError, ValueError):
-            return False
 
     def figures(self, brief: bool = False) -> str:
         """What the line says after its label: done of total, outcomes, rate, ETA (beside
