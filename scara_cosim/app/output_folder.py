@@ -47,6 +47,7 @@ COMMAND_FILES = {
 }
 #: Arguments that change where or how loudly a command runs, not what it computes.
 _NOT_RESULTS = {"command", "out", "resume", "force", "quiet", "workers", "scheduler", "stepper",
+                "debug",
                 "loop"}  # "loop": the step engine's flag in folders written before --stepper
 
 
