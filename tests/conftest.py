@@ -98,7 +98,8 @@ def _xdist_group(item) -> str | None:
 #: on short ones and neither process idles while the other finishes a long one.
 LONG_FIRST = ("test_tune.py", "test_cli_interrupts.py", "test_output_folder.py",
               "test_study_partial_results.py", "test_fmu_only_studies.py",
-              "test_fmu_resolution.py", "test_sweep_crash.py", "test_cli_failures.py")
+              "test_fmu_resolution.py", "test_sweep_crash.py", "test_cli_failures.py",
+              "test_terminal.py")
 
 
 def _long(module: list) -> bool:
