@@ -71,7 +71,7 @@ def test_the_cli_runs_it_with_its_gains_and_says_the_coupling(controller_fmus, t
                  "--json", str(tmp_path / "run.json")]) == 0
     data = json.loads((tmp_path / "run.json").read_text())
     assert (data["controller"], data["coupling"]) == (fmu, "one-step delay")
-    assert capsys.readouterr().out.rstrip().endswith("; coupling: one-step delay")
+    assert capsys.readouterr().out.splitlines()[0] == f"{fmu}: ok; coupling: one-step delay"
     assert main(["run", "--controller", "pd", "--t-end", "2", "--gain", "kp=60,40", "--quiet",
                  "--coupling", "delayed", "--json", str(tmp_path / "pd.json")]) == 0
     assert json.loads((tmp_path / "pd.json").read_text())["ise"] == data["ise"]
