@@ -116,6 +116,8 @@ def tune_blocks(data: Mapping, pareto: Path | None, level: int = 1,
                "tolerated FP", "feasible"), tuple(rows)),
         Heading("Rerun the best", sub),
         *([Text(f"`{line}`") for line in lines] or [Text("No controller has a feasible trial.")]),
+        *([Text("These reruns are unclipped: the torque limits are no option of `run`.")]
+          if lines and data.get("tau") is not None else []),
     ]
     if pareto is not None:
         blocks += [Heading("Tracking against robustness", sub),

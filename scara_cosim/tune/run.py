@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from ..engine import Engine
+from ..fmi import resolve_fmu
 from ..sim.result_file import write_json
 from ..study import ControllerSpec
 from ..study.context import ProgressFactory, RunContext
@@ -88,10 +89,10 @@ def run_tuning(spec: TuneSpec, out: Path, *, workers: int = 2, scheduler: str | 
     out = Path(out)
     _check_folder(out, resume)
     out.mkdir(parents=True, exist_ok=True)
+    fmu = str(resolve_fmu(fmu))  # before a cluster starts: a bad FMU fails at once
     results = {}
     with Engine.for_batch(workers, scheduler) as engine:
         run = RunContext.create(engine, fmu=fmu, progress=progress)
-        fmu = run.fmu
         for controller in spec.controllers:
             trials = tune_controller(spec, controller.key, out, engine, fmu, budget,
                                      run.bar(f"tune {controller.key}", "trials"))

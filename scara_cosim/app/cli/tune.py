@@ -75,4 +75,10 @@ def _print_best(data: dict, out: Path) -> None:
     for key, f in found.items():
         if f["best"] is not None:
             print(f"rerun {key}'s best: {rerun_line(f['best']['rerun'])}")
+    # what such a rerun does not reproduce (docs/cli.md#tune)
+    if data.get("tau") is not None and any(f["best"] for f in found.values()):
+        print(f"(the reruns are unclipped: the spec's torque limits {data['tau']} N.m are no "
+              "option of run)")
+    if data["objective"] in ("median_ise", "surface") and any(f["best"] for f in found.values()):
+        print(f"(objective {data['objective']}: a rerun's ISE is not the trial's objective)")
     print(f"wrote {out / 'tune.json'}, {out / 'report.html'}")
