@@ -8,8 +8,10 @@ from ..engine import Engine
 from ..fmi import resolve_fmu
 from ..sim.result_file import write_json
 from ..study import ControllerSpec
+from ..study.context import ProgressFactory, RunContext
 from ..study.paper import PAPER_WITHOUT_GAINS
 from .report import write_tune_report
+from .rerun import rerun_argv
 from .search import (STORAGE_NAME, TuneError, Trial, evaluate_gains, fp_search_on_worker,
                      pareto_front, tune_controller)
 from .spec import TuneSpec
@@ -52,7 +54,7 @@ def _check_folder(out: Path, resume: bool) -> None:
                         "--resume to continue it, or choose another --out")
 
 
-def _tolerated_fps(spec: TuneSpec, results: dict, engine: Engine, fmu: str) -> None:
+def _tolerated_fps(spec: TuneSpec, results: dict, run: RunContext) -> None:
     """The FP search's tolerated FP of the paper's and of the best gains of every
     controller tuned so far, with the spec's torque limits, as one batch on the engine."""
     from ..study.experiments import ship_controller_fmus
@@ -63,16 +65,21 @@ def _tolerated_fps(spec: TuneSpec, results: dict, engine: Engine, fmu: str) -> N
     items = [(controllers[key].controller,
               {**dict(controllers[key].gains), **results[key][which]["gains"]}, spec.quick,
               spec.tau) for key, which in todo]
+    engine = run.engine
     shipped = ship_controller_fmus(engine, (c.controller for c in spec.controllers))
-    for (key, which), fp in zip(todo, engine.map(fp_search_on_worker, items,
-                                                 engine.register_fmu(fmu), shipped)):
+    found = engine.map(fp_search_on_worker, items, engine.register_fmu(run.fmu), shipped,
+                       progress=run.bar("tune: FP searches", "searches"))
+    for (key, which), fp in zip(todo, found):
         results[key][which]["fp_tolerated"] = fp
 
 
 def run_tuning(spec: TuneSpec, out: Path, *, workers: int = 2, scheduler: str | None = None,
                resume: bool = False, budget: int | None = None,
-               fmu: str | None = None) -> dict:
+               fmu: str | None = None, progress: ProgressFactory | None = None) -> dict:
     """Tune every controller of ``spec`` in ``out`` and write tune.json; returns its content.
+
+    ``progress(label, unit)`` makes the progress callback of each part: each
+    controller's trials (done of the budget), then the FP searches.
 
     Raises
     ------
@@ -82,23 +89,26 @@ def run_tuning(spec: TuneSpec, out: Path, *, workers: int = 2, scheduler: str | 
     out = Path(out)
     _check_folder(out, resume)
     out.mkdir(parents=True, exist_ok=True)
-    fmu = str(resolve_fmu(fmu))
+    fmu = str(resolve_fmu(fmu))  # before a cluster starts: a bad FMU fails at once
     results = {}
     with Engine.for_batch(workers, scheduler) as engine:
+        run = RunContext.create(engine, fmu=fmu, progress=progress)
         for controller in spec.controllers:
-            trials = tune_controller(spec, controller.key, out, engine, fmu, budget)
+            trials = tune_controller(spec, controller.key, out, engine, fmu, budget,
+                                     run.bar(f"tune {controller.key}", "trials"))
             best = best_trial(trials)
             results[controller.key] = {
                 "trials": [{**t.__dict__, "feasible": t.feasible} for t in trials],
-                "best": None if best is None else {"number": best.number, "gains": best.gains,
-                                                   "value": best.value},
+                "best": None if best is None else {
+                    "number": best.number, "gains": best.gains, "value": best.value,
+                    "rerun": rerun_argv(spec, controller.key, best.gains)},
                 "pareto": [t.number for t in pareto_front(trials)],
                 # the untuned gains through the same evaluation, outside the budget
                 "paper": None if spec.objective == "surface" else
                 {**evaluate_gains(spec, controller.key, {}, engine, fmu),
                  **_untuned_gains(spec, controller)}}
         if spec.objective != "surface":
-            _tolerated_fps(spec, results, engine, fmu)
+            _tolerated_fps(spec, results, run)
     data = {"name": spec.name, "objective": spec.objective, "seed": spec.seed,
             "budget": spec.budget if budget is None else budget,
             "tau": None if spec.tau is None else list(spec.tau), "controllers": results}

@@ -6,6 +6,7 @@ import argparse
 from pathlib import Path
 
 from scara_cosim.app.cli.arguments import add_cluster_flags, check_log_memory, count, writable_dir
+from scara_cosim.app.cli.common import progress
 from scara_cosim.app.output_folder import add_folder_flags, claim_folder
 
 # register and handle are reached through program.COMMANDS, not through a face: every
@@ -25,7 +26,8 @@ def register(sub) -> argparse.ArgumentParser:
                       help="trials per controller, instead of the spec's budget")
     add_cluster_flags(tune)
     add_folder_flags(tune, "continue the study in DIR: its finished trials are kept")
-    tune.add_argument("--quiet", action="store_true", help="print nothing")
+    tune.add_argument("--quiet", action="store_true",
+                      help="print nothing (no progress lines on stderr either)")
     tune.set_defaults(func=handle)
     return tune
 
@@ -49,14 +51,34 @@ def handle(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
     try:
         data = run_tuning(spec, args.out, workers=args.workers, scheduler=args.scheduler,
                           resume=args.resume, budget=args.budget,
-                          fmu=getattr(args, "fmu", None))
+                          fmu=getattr(args, "fmu", None),
+                          progress=lambda label, unit="runs": progress(args, label, unit))
     except (TuneSpecError, TuneError) as exc:
         parser.error(str(exc))
     folder.complete()
     if not args.quiet:
-        for key, found in data["controllers"].items():
-            best = found["best"]
-            gains = "none completed" if best is None else ", ".join(
-                f"--gain {key}:{n}={v:.6g}" for n, v in best["gains"].items())
-            print(f"{key}: {len(found['trials'])} trials; best {gains}")
+        _print_best(data, args.out)
     return 0
+
+
+def _print_best(data: dict, out: Path) -> None:
+    """Each controller's trials and best objective, then the command that reruns it."""
+    from scara_cosim.app.cli.tables import figure, print_table
+    from scara_cosim.tune.rerun import rerun_line
+
+    found = data["controllers"]
+    print_table(("controller", "trials", f"best {data['objective']}", "trial"),
+                [(key, str(len(f["trials"])),
+                  figure(None if f["best"] is None else f["best"]["value"], missing="none feasible"),
+                  "-" if f["best"] is None else str(f["best"]["number"]))
+                 for key, f in found.items()])
+    for key, f in found.items():
+        if f["best"] is not None:
+            print(f"rerun {key}'s best: {rerun_line(f['best']['rerun'])}")
+    # what such a rerun does not reproduce (docs/cli.md#tune)
+    if data.get("tau") is not None and any(f["best"] for f in found.values()):
+        print(f"(the reruns are unclipped: the spec's torque limits {data['tau']} N.m are no "
+              "option of run)")
+    if data["objective"] in ("median_ise", "surface") and any(f["best"] for f in found.values()):
+        print(f"(objective {data['objective']}: a rerun's ISE is not the trial's objective)")
+    print(f"wrote {out / 'tune.json'}, {out / 'report.html'}")
