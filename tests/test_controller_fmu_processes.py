@@ -16,7 +16,7 @@ T_END = 0.3
 # Every field a run result that ended well has (docs/result-files.md#run-result).
 FIELDS = {"controller", "t_end", "dt", "status", "fp", "t_perturb", "duration", "ise", "itse",
           "iae", "itae", "peak", "rms", "peak_norm", "effort", "torque_tv", "wall_time", "loop",
-          "coupling"}
+          "coupling", "gains", "plant"}
 KINDS = ("c-fmi2", "c-fmi3", "exported-pd", "exported-smcd")
 
 

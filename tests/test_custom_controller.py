@@ -225,8 +225,9 @@ def test_reproduce_quick_runs_an_own_controller_from_pythonpath(foreign_reproduc
     rows = {r["controller"]: r for r in poles["fp_table"]}
     assert rows[own]["paper"] is None and rows["pd"]["paper"] == 110.0
     report = (out / "report.md").read_text()
-    ise = f"{table1[own]['ise']['x']:.4g}"
-    assert f"| Joint PD (test module) | ISE | {ise} | - | - |" in report  # no paper column
+    ise_x, ise_y = (f"{table1[own]['ise'][axis]:.4g}" for axis in ("x", "y"))
+    # the paper has no column for it; quick mode has no difference column
+    assert f"| Joint PD (test module) | ISE | {ise_x} | - | {ise_y} | - |" in report
     assert f"Joint PD (test module) = `{own}`" in report
     assert (out / "experiment1_tests.support.custom_controller_example-JointPD.csv").is_file()
 
