@@ -1,4 +1,4 @@
-"""Studies whose controllers are all controller FMUs run to their end: the linear analysis leaves them out, says why, and every file and the report are written."""
+"""Studies whose controllers are all controller FMUs that cannot be linearised run to their end: the analysis leaves them out, says which capability each lacks, and every file and the report are written."""
 
 import json
 import os
@@ -17,27 +17,31 @@ def _command(*argv):
                           env={**os.environ, "PYTHONPATH": str(ROOT)})
 
 
+#: Why the variant without FMU states (and without directional derivatives) is left out.
+WHY = NOT_ANALYSED_FMU.format(missing="no directional derivatives and no canGetAndSetFMUstate")
+
+
 def _left_out(poles: dict, fmu: str) -> None:
     assert poles["nominal"] == {} and poles["fp_table"] == [] and poles["failed"] == {}
-    assert poles["not_analysed"] == {fmu: NOT_ANALYSED_FMU}
+    assert poles["not_analysed"] == {fmu: WHY}
 
 
 def test_analyse_of_a_controller_fmu_alone_writes_its_files_and_says_why(controller_fmus,
                                                                          tmp_path):
-    fmu, out = str(controller_fmus("feedthrough")), tmp_path / "out"
+    fmu, out = str(controller_fmus("nostate")), tmp_path / "out"
     done = _command("analyse", "--quick", "--workers", "1", "--controllers", fmu, "--out",
                     str(out))
     assert (done.returncode, done.stderr) == (0, "")
-    assert f"left out of the linear analysis: {fmu}: {NOT_ANALYSED_FMU}" in done.stdout
+    assert f"left out of the linear analysis: {fmu}: {WHY}" in done.stdout
     _left_out(json.loads((out / "poles.json").read_text()), fmu)
     assert json.loads((out / "sampled.json").read_text())["limit_table"] == []
     text = (out / "analysis.md").read_text()
-    assert "left out every controller of this study" in text and NOT_ANALYSED_FMU in text
+    assert "left out every controller of this study" in text and WHY in text
     assert not list(out.glob("*.png"))  # no figure of nothing
 
 
 def test_reproduce_of_a_controller_fmu_alone_writes_the_report(controller_fmus, tmp_path):
-    fmu, out = str(controller_fmus("feedthrough")), tmp_path / "out"
+    fmu, out = str(controller_fmus("nostate")), tmp_path / "out"
     done = _command("reproduce", "--quick", "--quiet", "--workers", "1", "--controllers", fmu,
                     "--out", str(out))
     assert (done.returncode, done.stderr) == (0, "")
@@ -47,4 +51,4 @@ def test_reproduce_of_a_controller_fmu_alone_writes_the_report(controller_fmus, 
     _left_out(json.loads((out / "poles.json").read_text()), fmu)
     assert json.loads((out / "robustness.json").read_text())[fmu]["status"] == "ok"
     report = (out / "report.md").read_text()
-    assert "left out every controller of this study" in report and NOT_ANALYSED_FMU in report
+    assert "left out every controller of this study" in report and WHY in report

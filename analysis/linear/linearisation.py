@@ -334,7 +334,9 @@ def controller_poles(controller: Controller | str,
     Parameters
     ----------
     controller : Controller or str
-        The law, or a registry name (built with the paper's gains and nominal model).
+        The law, or a registry name (built with the paper's gains and nominal model),
+        or a controller FMU (:class:`scara_cosim.sim.FmuController`), linearised from
+        the outside (:mod:`scara_cosim.analysis.linear.fmu_law`).
     points : sequence of LinearisationPoint, optional
         :func:`linearisation_points` (24 points) when omitted.
     plant_params : PlantParameters, optional
@@ -361,10 +363,25 @@ def controller_poles(controller: Controller | str,
     pts = linearisation_points() if points is None else tuple(points)
     fmu = resolve_fmu(fmu)
     params = nominal_parameters() if plant_params is None else plant_params
-    res = tuple(point_poles(closed_loop_matrix(ctrl, p, params, fmu=fmu, eps=eps,
-                                               richardson=richardson), p.t) for p in pts)
+    if ctrl.fmu_law() is not None:
+        res = _fmu_poles(ctrl, pts, params, fmu, eps, richardson)
+    else:
+        res = tuple(point_poles(closed_loop_matrix(ctrl, p, params, fmu=fmu, eps=eps,
+                                                   richardson=richardson), p.t) for p in pts)
     return ControllerPoles(controller=ctrl.name, fp=float(params.FP), points=res,
                            eps=float(eps), richardson=bool(richardson))
+
+
+def _fmu_poles(controller: Controller, points: Sequence[LinearisationPoint],
+               params: PlantParameters, fmu, eps: float, richardson: bool
+               ) -> tuple[PointPoles, ...]:
+    """A controller FMU's poles: its law probed from the outside, the continuous loop
+    its forward-Euler reading (:mod:`scara_cosim.analysis.linear.fmu_law`)."""
+    from scara_cosim.analysis.linear.fmu_law import FmuLawProbe, fmu_loop_systems
+
+    with FmuLawProbe(controller, eps=eps, richardson=richardson) as probe:
+        return tuple(point_poles(fmu_loop_systems(probe, p, params, fmu=fmu).continuous(), p.t)
+                     for p in points)
 
 
 def nominal_poles(controllers: Sequence[str] = ANALYSED_CONTROLLERS,

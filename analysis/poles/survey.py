@@ -12,6 +12,7 @@ import numpy as np
 
 from scara_cosim.control import is_fmu_path
 from scara_cosim.fmi import resolve_fmu
+from scara_cosim.fmi.controller_probe import probe_capabilities
 from scara_cosim.model import fp_ceiling
 from scara_cosim.report import Drawer, Heading, Table, Text, to_markdown
 from scara_cosim.sim import DEFAULT_DT
@@ -29,7 +30,7 @@ from scara_cosim.analysis.settings import analysis_sizes
 from scara_cosim.analysis.linear.surface import analyse_surface, surface_gains
 from scara_cosim.analysis.poles.tasks import LoopAnalyses, TaskMapper, analyse_loops, in_place
 
-__all__ = ["NOT_ANALYSED_FMU", "run_analysis", "read_fp_limits", "PoleAnalysis",
+__all__ = ["NOT_ANALYSED_FMU", "not_analysed_reason", "run_analysis", "read_fp_limits", "PoleAnalysis",
            "run_pole_analysis", "write_pole_files", "write_analysis_markdown", "analysis_blocks"]
 
 
@@ -183,8 +184,8 @@ def run_pole_analysis(controllers: Sequence, quick: bool,
     size = dict(analysis_sizes(quick))
     points = linearisation_points(size["n_points"])
     specs = [as_spec(c) for c in controllers]
-    # python-control needs the law as Python; a controller FMU keeps its states inside
-    not_analysed = {s.key: NOT_ANALYSED_FMU for s in specs if is_fmu_path(s.controller)}
+    # a controller FMU is linearised from the outside, which needs a saved state
+    not_analysed = {s.key: why for s in specs if (why := not_analysed_reason(s))}
     specs = [s for s in specs if s.key not in not_analysed]
     ceiling = fp_ceiling()
     fps = np.linspace(1.0, ceiling - 0.01, size["n_fp"])
@@ -251,9 +252,19 @@ def _sample_times(dts: Sequence[float]) -> tuple[float, ...]:
     return found
 
 
-#: Why the linear analysis leaves a controller FMU out.
-NOT_ANALYSED_FMU = ("a controller FMU; python-control linearises laws given in Python, and a "
-                    "controller FMU's states and equations are inside the FMU")
+#: Why the linear analysis leaves a controller FMU out, ``{missing}`` naming what it lacks.
+NOT_ANALYSED_FMU = ("a controller FMU with {missing}; the analysis linearises a controller "
+                    "FMU from the outside, from a saved state of it")
+
+
+def not_analysed_reason(spec) -> str:
+    """Why the analysis leaves the controller of ``spec`` out, "" when it analyses it: a
+    controller FMU whose states over a step cannot be probed
+    (:class:`~scara_cosim.fmi.controller_probe.ProbeCapabilities`)."""
+    if not is_fmu_path(spec.controller):
+        return ""
+    missing = probe_capabilities(spec.description).missing
+    return NOT_ANALYSED_FMU.format(missing=missing) if missing else ""
 
 
 def _surface_row(name: str, d: Mapping) -> tuple:

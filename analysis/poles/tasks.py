@@ -10,6 +10,7 @@ from scara_cosim.engine import Engine
 from scara_cosim.model import nominal_parameters
 from scara_cosim.study import ControllerSpec
 from scara_cosim.study.context import ProgressFactory
+from scara_cosim.study.experiments import located_controller, ship_controller_fmus
 
 from scara_cosim.analysis.linear.fp_stability import FpSweep, StabilityLimit, linear_stability_limit
 from scara_cosim.analysis.linear.linearisation import ControllerPoles, LinearisationPoint, controller_poles
@@ -24,9 +25,11 @@ __all__ = ["TaskMapper", "FailedTask", "in_place", "engine_task_mapper", "PolesA
 #: python-control (itself about a second of CPU) beside this module.
 ANALYSIS_MODULES = ("scara_cosim.analysis.poles.tasks", "control")
 
-#: ``mapper(function, items)`` returns ``[function(item, fmu) for item in items]`` in
-#: order, wherever it runs them; ``fmu`` is the FMU's path where each one runs. An item
-#: that raised, or whose worker processes all died, is a :class:`FailedTask` in the list.
+#: ``mapper(function, items)`` returns ``[function(item, fmu, located) for item in items]``
+#: in order, wherever it runs them; ``fmu`` is the FMU's path where each one runs, and
+#: ``located`` where that process has the controller FMU the item's spec names (None for
+#: a law, or here). An item that raised, or whose worker processes all died, is a
+#: :class:`FailedTask` in the list.
 #: (The forensics' runs use another contract: :data:`~scara_cosim.analysis.forensics.fit.RunMapper`.)
 TaskMapper = Callable[[Callable, Sequence], list]
 
@@ -38,12 +41,12 @@ class FailedTask:
     reason: str
 
 
-def _attempt(function: Callable, item, fmu: str):
-    """``function(item, fmu)``, or the :class:`FailedTask` of what it raised: one loop's
+def _attempt(function: Callable, item, fmu: str, located: str | None = None):
+    """``function(item, fmu, located)``, or the :class:`FailedTask` of what it raised: one loop's
     failure (a controller's bug) costs that loop alone. A controller the process cannot
     import is a usage error, raised as it is."""
     try:
-        return function(item, fmu)
+        return function(item, fmu, located)
     except ControllerError:
         raise
     except Exception as exc:
@@ -87,15 +90,16 @@ class LimitSearch:
     tol: float
 
 
-def poles_at(task: PolesAt, fmu: str) -> ControllerPoles:
-    """The task's poles; the controller is built from its spec where the task runs."""
+def poles_at(task: PolesAt, fmu: str, located: str | None = None) -> ControllerPoles:
+    """The task's poles; the controller is built from its spec where the task runs
+    (a controller FMU from that process's copy, ``located``)."""
     plant = dataclasses.replace(nominal_parameters(), FP=task.fp)
-    return controller_poles(task.spec.build(), task.points, plant, fmu=fmu)
+    return controller_poles(task.spec.build(located), task.points, plant, fmu=fmu)
 
 
-def limit_of(task: LimitSearch, fmu: str) -> StabilityLimit:
+def limit_of(task: LimitSearch, fmu: str, located: str | None = None) -> StabilityLimit:
     """The task's limit (:func:`~scara_cosim.analysis.linear.fp_stability.linear_stability_limit`)."""
-    return linear_stability_limit(task.spec.build(), task.points, tol=task.tol,
+    return linear_stability_limit(task.spec.build(located), task.points, tol=task.tol,
                                   sweep=task.sweep, fmu=fmu, key=task.sweep.controller)
 
 
@@ -164,17 +168,17 @@ class SampledLimitSearch:
     tol: float
 
 
-def sampled_at(task: SampledAt, fmu: str) -> SampledResult:
+def sampled_at(task: SampledAt, fmu: str, located: str | None = None) -> SampledResult:
     """The task's sampled loop; the controller is built from its spec where it runs."""
     plant = dataclasses.replace(nominal_parameters(), FP=task.fp)
-    return analyse_sampled(task.spec.build(), task.points, task.dts, plant,
+    return analyse_sampled(task.spec.build(located), task.points, task.dts, plant,
                            margins=task.margins, nominal=task.nominal, fmu=fmu,
                            key=task.spec.key)
 
 
-def sampled_limit_of(task: SampledLimitSearch, fmu: str) -> Limit:
+def sampled_limit_of(task: SampledLimitSearch, fmu: str, located: str | None = None) -> Limit:
     """The task's FP limit (:func:`~scara_cosim.analysis.sampled.loops.sampled_fp_limit`)."""
-    return sampled_fp_limit(task.spec.build(), task.points, task.dt, task.fps, task.radii,
+    return sampled_fp_limit(task.spec.build(located), task.points, task.dt, task.fps, task.radii,
                             task.tol, fmu=fmu)
 
 
@@ -226,8 +230,9 @@ def analyse_sampled_loops(specs: Sequence[ControllerSpec], points: Sequence[Line
                            limits, failed)
 
 
-def _on_worker(item, handle, function: Callable):
-    return _attempt(function, item, handle.context().fmu)
+def _on_worker(item, handle, function: Callable, controller_fmus: dict):
+    located = located_controller(controller_fmus, item.spec.controller)
+    return _attempt(function, item, handle.context().fmu, located)
 
 
 def _lost(item, reason: str) -> FailedTask:
@@ -246,7 +251,8 @@ WAVES = {"poles_at": ("analysis: poles at each FP", "tasks"),
 def engine_task_mapper(engine: Engine, fmu: str,
                        progress: ProgressFactory | None = None) -> TaskMapper:
     """A mapper that runs each item as a task on ``engine``, with the FMU copy of the
-    process it lands in (:meth:`~scara_cosim.engine.cluster.Engine.register_fmu`); an item
+    process it lands in (:meth:`~scara_cosim.engine.cluster.Engine.register_fmu`), and the
+    controller FMUs its items' specs name sent there as a study's runs send them; an item
     whose every worker died is a :class:`FailedTask`. ``progress(label, unit)`` makes the
     progress callback of each wave of tasks (:data:`WAVES`: tasks done of the wave's)."""
     handle = engine.register_fmu(fmu)
@@ -256,6 +262,8 @@ def engine_task_mapper(engine: Engine, fmu: str,
         name = getattr(function, "func", function).__name__  # a partial: its function's
         label, unit = WAVES.get(name, (f"analysis: {name}", "tasks"))
         bar = progress(label, unit) if progress is not None and items else None
-        return engine.map(_on_worker, items, handle, function, lost=_lost, progress=bar)
+        controller_fmus = ship_controller_fmus(engine, (i.spec.controller for i in items))
+        return engine.map(_on_worker, items, handle, function, controller_fmus, lost=_lost,
+                          progress=bar)
 
     return mapper

@@ -17,12 +17,13 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from scara_cosim.control import is_fmu_path
 from scara_cosim.model import nominal_parameters
 from scara_cosim.study import ControllerSpec, ExperimentRun, ToleranceCriterion, run_task
 
 from scara_cosim.analysis.linear.linearisation import LinearisationPoint
 from scara_cosim.analysis.numbers import finite_or_none
-from scara_cosim.analysis.sampled.loops import DT_RANGE, loop_systems
+from scara_cosim.analysis.sampled.loops import DT_RANGE, loops_at
 from scara_cosim.analysis.sampled.discrete import LoopSystems, spectral_radius
 from scara_cosim.analysis.poles.tasks import FailedTask
 
@@ -113,19 +114,24 @@ class Observation:
         return dt / abs(math.log(self.radius)) if self.radius != 1.0 else math.inf
 
 
-def observe(run: CheckRun, fmu: str, stepper: str = "auto") -> Observation:
+def observe(run: CheckRun, fmu: str, located: str | None = None,
+            stepper: str = "auto") -> Observation:
     """Run one check on ``fmu`` with ``stepper`` (:data:`scara_cosim.sim.steppers.STEPPERS`)
-    and judge it (the check's task on a worker)."""
+    and judge it (the check's task on a worker); a controller FMU runs from ``located``,
+    the copy of the process it runs in, as a study's runs do."""
     task = ExperimentRun(run.spec.controller, run.t_end, run.dt, fp=run.fp,
                          gains=dict(run.spec.gains), fmu=fmu, stepper=stepper,
                          overrides=run.overrides)
-    result = run_task(task)
+    result = run_task(task, located=located)
     half = 0.5 * run.t_end
     tolerated, why, max_error = ToleranceCriterion().judge(result, half)
     plant = dataclasses.replace(nominal_parameters(), FP=run.fp)
-    controller = run.spec.build()
-    systems = run.systems or [loop_systems(controller, p, plant, fmu=fmu) for p in run.points]
-    radii = np.array([spectral_radius(b.sampled(run.dt)) for b in systems])
+    controller = run.spec.build(located)
+    if run.systems is not None:
+        radii = np.array([spectral_radius(b.sampled(run.dt)) for b in run.systems])
+    else:  # a controller FMU's law at this dt is stepped here, where the FMU is
+        with loops_at(controller, run.points, plant, fmu=fmu) as systems:
+            radii = np.array([spectral_radius(b.sampled(run.dt)) for b in systems])
     second = result.log.outputs[result.log.t >= half, 2:4]
     reversals = int(np.max(np.sum(np.diff(np.sign(second), axis=0) != 0, axis=0))) \
         if len(second) > 1 else 0
@@ -271,8 +277,11 @@ def check_limits(specs: Sequence[ControllerSpec], points: Sequence[Linearisation
     runs, points = [], tuple(points)
     for spec in specs:
         found = nominal[spec.key]
+        # a law's systems travel with the runs; a controller FMU's law is stepped at the
+        # run's dt on the worker (its systems keep the dts probed where they were made)
+        systems = None if is_fmu_path(spec.controller) else found.systems
         runs += [CheckRun(spec=spec, quantity="dt", value=dt, t_end=t_end, dt=dt, fp=1.0,
-                          points=points, systems=found.systems)
+                          points=points, systems=systems)
                  for dt in dt_grid(found.dt_limit.limit, DT_RANGE[1])]
         runs += [CheckRun(spec=spec, quantity="fp", value=fp, t_end=t_end, dt=run_dt, fp=fp,
                           points=points)

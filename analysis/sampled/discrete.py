@@ -45,6 +45,11 @@ class LoopSystems:
         Law's torque ``tau = kx x + kz z``, shapes (m, n) and (m, nz).
     fx, fz : ndarray
         Law's states ``z' = fx x + fz z``, shapes (nz, n) and (nz, nz).
+    stepped : callable or None
+        A law the master steps as it is, not by forward Euler (a controller FMU's):
+        ``stepped(dt)`` is its ``(F, G, H, D)`` at dt, ``z_{k+1} = F z_k + G x_k``,
+        ``tau_k = H z_k + D x_k`` (:mod:`scara_cosim.analysis.linear.fmu_law`); the
+        continuous loop still reads ``kx, kz, fx, fz``. None for a law in Python.
     """
 
     t: float
@@ -54,6 +59,7 @@ class LoopSystems:
     kz: np.ndarray
     fx: np.ndarray
     fz: np.ndarray
+    stepped: Callable | None = dataclasses.field(default=None, compare=False, repr=False)
 
     @classmethod
     def static(cls, a, b, kx, t: float = 0.0) -> LoopSystems:
@@ -71,12 +77,18 @@ class LoopSystems:
         through B and the law's torque being ``gain @ [x, z]``; continuous for
         ``dt=None``, else the ZOH plant and the master's forward-Euler law."""
         plant_a, plant_b = (self.a, self.b) if dt is None else zoh(self.a, self.b, dt)
-        n_z = self.fz.shape[0]
-        law_a = self.fz if dt is None else np.eye(n_z) + dt * self.fz
-        law_b = self.fx if dt is None else dt * self.fx
+        gain = (self.kx, self.kz)
+        if dt is not None and self.stepped is not None:
+            law_a, law_b, kz, kx = self.stepped(dt)
+            gain = (kx, kz)
+        else:
+            n_z = self.fz.shape[0]
+            law_a = self.fz if dt is None else np.eye(n_z) + dt * self.fz
+            law_b = self.fx if dt is None else dt * self.fx
+        n_z = law_a.shape[0]
         a = np.block([[plant_a, np.zeros((plant_a.shape[0], n_z))], [law_b, law_a]])
         b = np.vstack((plant_b, np.zeros((n_z, self.n_torques))))
-        return a, b, np.hstack((self.kx, self.kz))
+        return a, b, np.hstack(gain)
 
     def _closed(self, dt: float | None) -> np.ndarray:
         a, b, gain = self._augmented(dt)

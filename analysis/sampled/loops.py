@@ -9,8 +9,9 @@ master steps it (:mod:`scara_cosim.analysis.sampled.discrete`).
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 
 import numpy as np
@@ -25,7 +26,7 @@ from scara_cosim.analysis.sampled.discrete import (Limit, LoopSystems, Margins, 
                            frequency_points, loop_margins, margin_frequencies, spectral_radius)
 from scara_cosim.analysis.settings import DIFFERENCE_STEP, RICHARDSON
 
-__all__ = ["DT_RANGE", "DT_SCAN", "DT_RTOL", "RESPONSE_POINTS", "loop_systems", "WorstMargins",
+__all__ = ["DT_RANGE", "DT_SCAN", "DT_RTOL", "RESPONSE_POINTS", "loop_systems", "loops_at", "WorstMargins",
            "worst_margins", "JointLoopResponse", "SampledAtDt", "SampledResult", "worst_radius",
            "loop_dt_limit", "analyse_sampled", "sampled_fp_limit"]
 
@@ -59,6 +60,28 @@ def loop_systems(controller: Controller, point: LinearisationPoint,
     with model_exchange_plant(x0, plant_params, fmu) as plant:
         a, b, _, _ = jacobians(plant_system(plant), x0, tau0, point.t, None, eps, richardson)
     return LoopSystems(float(point.t), a, b, kx, kz, fx, fz)
+
+
+@contextlib.contextmanager
+def loops_at(controller: Controller, points: Sequence[LinearisationPoint],
+             plant_params: PlantParameters | None = None, *, fmu: str | Path | None = None
+             ) -> Iterator[tuple[LoopSystems, ...]]:
+    """:func:`loop_systems` at every point, for a law in Python or a controller FMU: an
+    FMU's law (:mod:`scara_cosim.analysis.linear.fmu_law`) is probed from one instance of
+    it, open while the block runs, so that its systems step it at any dt there.
+
+    Raises
+    ------
+    ValueError
+        For a controller FMU that cannot be probed (the message names what it lacks).
+    """
+    from scara_cosim.analysis.linear.fmu_law import FmuLawProbe, fmu_loop_systems, is_fmu_controller
+
+    if not is_fmu_controller(controller):
+        yield tuple(loop_systems(controller, p, plant_params, fmu=fmu) for p in points)
+        return
+    with FmuLawProbe(controller) as probe:
+        yield tuple(fmu_loop_systems(probe, p, plant_params, fmu=fmu) for p in points)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -195,17 +218,17 @@ def analyse_sampled(controller: Controller, points: Sequence[LinearisationPoint]
     every point are kept.
     """
     params = nominal_parameters() if plant_params is None else plant_params
-    systems = tuple(loop_systems(controller, p, params, fmu=fmu) for p in points)
-    at, first = [], None
-    for dt in dts:
-        found, per_point = _at_dt(systems, dt, nominal, margins)
-        at.append(found)
-        first = per_point if first is None else first
-    extra = {}
-    if nominal:
-        limit, grid, radii = loop_dt_limit(systems)
-        extra = {"dt_limit": limit, "dt_scan": (grid, radii), "systems": systems,
-                 "joint_loop": _joint_loop(systems, first, dts[0]) if margins else None}
+    with loops_at(controller, points, params, fmu=fmu) as systems:
+        at, first = [], None
+        for dt in dts:
+            found, per_point = _at_dt(systems, dt, nominal, margins)
+            at.append(found)
+            first = per_point if first is None else first
+        extra = {}
+        if nominal:
+            limit, grid, radii = loop_dt_limit(systems)
+            extra = {"dt_limit": limit, "dt_scan": (grid, radii), "systems": systems,
+                     "joint_loop": _joint_loop(systems, first, dts[0]) if margins else None}
     return SampledResult(key or controller.name, float(params.FP),
                          tuple(b.t for b in systems), tuple(at), **extra)
 
@@ -217,7 +240,7 @@ def sampled_fp_limit(controller: Controller, points: Sequence[LinearisationPoint
     bisected from a scan (``radii`` at ``fps``) to ``tol`` in FP."""
     def unstable(fp: float) -> bool:
         params = dataclasses.replace(nominal_parameters(), FP=float(fp))
-        systems = [loop_systems(controller, p, params, fmu=fmu) for p in points]
-        return not worst_radius(systems, dt) < 1.0
+        with loops_at(controller, points, params, fmu=fmu) as systems:
+            return not worst_radius(systems, dt) < 1.0
 
     return first_unstable(fps, [not r < 1.0 for r in radii], unstable, tol)

@@ -27,7 +27,8 @@ __all__ = ["Variable", "VARIABLES", "TIME", "START", "INPUTS", "OUTPUTS", "PARAM
            "DEPENDENCIES", "Variant", "VARIANTS", "FMI_VERSIONS", "BuildError", "NoCompiler",
            "c_compiler", "model_identifier", "instantiation_token", "model_description",
            "build_controller_fmu", "edited_description", "pd_law", "ControllerFmus",
-           "exported_controller_fmu", "moved_binaries"]
+           "exported_controller_fmu", "moved_binaries", "PID_VARIABLES", "PID_MODEL_NAME",
+           "pid_model_description", "build_pid_controller_fmu"]
 
 ROOT = Path(__file__).resolve().parents[2]
 SOURCES = Path(__file__).with_name("controller_fmu")
@@ -98,6 +99,7 @@ class Variant:
     feedthrough: bool       # the outputs depend on the current inputs
     can_get_set_state: bool
     description: str
+    directional: bool = False  # providesDirectionalDerivative (FMI 2.0 only)
 
 
 VARIANTS = {v.name: v for v in (
@@ -109,6 +111,9 @@ VARIANTS = {v.name: v for v in (
     Variant("crash", ("PD_CRASH",), True, True, "ends its host process when instantiated"),
     Variant("logformat", ("PD_LOG_FORMAT",), True, True,
             "logs each message as a printf format and its arguments (FMI 2.0)"),
+    Variant("directional", ("PD_DIRECTIONAL",), True, True,
+            "gives its torques' directional derivatives in its inputs (FMI 2.0)",
+            directional=True),
 )}
 
 
@@ -141,6 +146,8 @@ def _check(variant: str, fmi_version: int) -> Variant:
         raise ValueError(f"unknown variant {variant!r}: one of {', '.join(VARIANTS)}")
     if fmi_version not in FMI_VERSIONS:
         raise ValueError(f"fmi_version must be 2 or 3, not {fmi_version!r}")
+    if VARIANTS[variant].directional and fmi_version != 2:
+        raise ValueError(f"the variant {variant!r} is built for FMI 2.0 only")
     return VARIANTS[variant]
 
 
@@ -176,7 +183,8 @@ def _header(variant: Variant, fmi_version: int) -> list[str]:
     cosim = _attributes(modelIdentifier=model_identifier(variant.name, fmi_version),
                         canHandleVariableCommunicationStepSize="true",
                         **{state: str(variant.can_get_set_state).lower(),
-                           serialize: "false"})
+                           serialize: "false"},
+                        providesDirectionalDerivative="true" if variant.directional else None)
     return ['<?xml version="1.0" encoding="UTF-8"?>', f"<fmiModelDescription {top}>",
             f"  <CoSimulation {cosim}/>",
             "  <LogCategories>",
@@ -336,3 +344,72 @@ def exported_controller_fmu(folder, key: str) -> Path:
     from scara_cosim.app import controller_spec, export_controller
 
     return export_controller(controller_spec(key), Path(folder) / f"{key}.fmu")
+
+
+#: The PI-D controller FMU's variables (controller_fmu/pid_fmi2.c's enum): the PD's
+#: inputs and outputs, its gains and ki1, ki2, and the two integrals as local variables.
+PID_VARIABLES = (
+    *VARIABLES[:14],
+    _parameter("ki1", 15, 20.0, "Integral gain of joint 1"),
+    _parameter("ki2", 16, 20.0, "Integral gain of joint 2"),
+    Variable("z1", 17, "local", "continuous", None, "Integral of the angle error of joint 1"),
+    Variable("z2", 18, "local", "continuous", None, "Integral of the angle error of joint 2"),
+)
+PID_MODEL_NAME = "PIDController"
+_PID_IDENTIFIER = "PIDController_fmi2"
+
+
+def pid_model_description() -> str:
+    """The PI-D FMU's modelDescription.xml (FMI 2.0 co-simulation, canGetAndSetFMUstate,
+    no directional derivatives, torques depending on the same inputs as the PD's)."""
+    top = _attributes(fmiVersion="2.0", modelName=PID_MODEL_NAME,
+                      guid=instantiation_token("pid", 2),
+                      description="PI-D controller for the tests: tau = kv ed + kp e + ki z, "
+                                  "z' = e by forward Euler over each step",
+                      generationTool="tests/support/controller_fmus.py")
+    cosim = _attributes(modelIdentifier=_PID_IDENTIFIER,
+                        canHandleVariableCommunicationStepSize="true",
+                        canGetAndSetFMUstate="true", canSerializeFMUstate="false")
+    lines = ['<?xml version="1.0" encoding="UTF-8"?>', f"<fmiModelDescription {top}>",
+             f"  <CoSimulation {cosim}/>", '  <DefaultExperiment stepSize="0.001"/>',
+             "  <ModelVariables>"]
+    for v in PID_VARIABLES:
+        attributes = _variable_attributes(v)
+        if v.causality == "local":
+            attributes["initial"] = "exact"
+        start = "" if v.start is None and v.causality != "local" else \
+            f" start={quoteattr(repr(v.start or 0.0))}"
+        lines += [f"    <ScalarVariable {_attributes(**attributes)}>",
+                  f"      <Real{start}/>", "    </ScalarVariable>"]
+    index = {v.name: i for i, v in enumerate(PID_VARIABLES, start=1)}
+    variant = VARIANTS["feedthrough"]
+    lines += ["  </ModelVariables>", "  <ModelStructure>", "    <Outputs>"]
+    lines += [f"      <Unknown {_attributes(index=index[o], **_dependencies(o, variant, index))}/>"
+              for o in OUTPUTS]
+    lines += ["    </Outputs>", "    <InitialUnknowns>"]
+    lines += [f"      <Unknown index=\"{index[o]}\"/>" for o in OUTPUTS]
+    lines += ["    </InitialUnknowns>", "  </ModelStructure>", "</fmiModelDescription>", ""]
+    return "\n".join(lines)
+
+
+def build_pid_controller_fmu(folder) -> Path:
+    """Compile and zip the PI-D controller FMU (controller_fmu/pid_fmi2.c) into
+    ``folder/PIDController_fmi2.fmu``; raises as :func:`build_controller_fmu`."""
+    cc = c_compiler()
+    if cc is None:
+        raise NoCompiler("no C compiler (cc or gcc) on PATH")
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    fmu = folder / f"{_PID_IDENTIFIER}.fmu"
+    with tempfile.TemporaryDirectory(prefix="controller_fmu_") as scratch:
+        binary = Path(scratch) / f"{_PID_IDENTIFIER}.so"
+        command = [cc, *CFLAGS, f"-I{FMI_HEADERS}",
+                   f'-DPID_TOKEN="{instantiation_token("pid", 2)}"', "-o", str(binary),
+                   str(SOURCES / "pid_fmi2.c")]
+        proc = subprocess.run(command, capture_output=True, text=True, check=False)
+        if proc.returncode != 0:
+            raise BuildError(f"{' '.join(command)}\n{proc.stdout}{proc.stderr}")
+        with zipfile.ZipFile(fmu, "w", zipfile.ZIP_DEFLATED) as zf:
+            zf.writestr("modelDescription.xml", pid_model_description())
+            zf.write(binary, f"binaries/{_PLATFORM[2]}/{_PID_IDENTIFIER}.so")
+    return fmu

@@ -81,6 +81,17 @@ class ScaraController(Fmi2Slave):
         self.time = float(start_time)
         self._tau = None
 
+    # fmi2GetFMUstate and fmi2SetFMUstate (canGetAndSetFMUstate): pythonfmu's own state
+    # holds the variables' values only; a step also reads the time and the law's states.
+    # The lists are changed in place, as the variables' getters and setters hold them.
+    def _get_fmu_state(self) -> dict:
+        return {"time": self.time, "xc": list(self.xc), "y": list(self.y), "r": list(self.r)}
+
+    def _set_fmu_state(self, state: dict) -> None:
+        self.time = float(state["time"])
+        self.xc[:], self.y[:], self.r[:] = state["xc"], state["y"], state["r"]
+        self._tau = None
+
     def do_step(self, current_time: float, step_size: float) -> bool:
         t, xc = float(current_time), self.xc
         if xc:

@@ -46,8 +46,9 @@ def export_controller(spec: ControllerSpec, out: Path) -> Path:
     config = {"key": spec.key, "controller": spec.controller, "label": spec.label,
               "gains": [[name, list(value) if isinstance(value, tuple) else value]
                         for name, value in spec.gains]}
+    # its slave saves and restores its whole state (controller_slave.py), so it says so
     return _build(_HERE / "controller_slave.py", Path(out),
-                  {CONFIG_FILE: json.dumps(config, indent=2) + "\n"})
+                  {CONFIG_FILE: json.dumps(config, indent=2) + "\n"}, can_get_and_set_state=True)
 
 
 def export_reference(out: Path) -> Path:
@@ -55,8 +56,10 @@ def export_reference(out: Path) -> Path:
     return _build(_HERE / "reference_slave.py", Path(out), {})
 
 
-def _build(slave: Path, out: Path, resources: Mapping[str, str]) -> Path:
-    """Build the FMU of the slave module ``slave`` with ``resources`` beside it, at ``out``."""
+def _build(slave: Path, out: Path, resources: Mapping[str, str],
+           can_get_and_set_state: bool = False) -> Path:
+    """Build the FMU of the slave module ``slave`` with ``resources`` beside it, at ``out``
+    (declaring ``canGetAndSetFMUstate`` when the slave saves its whole state)."""
     from pythonfmu import FmuBuilder
 
     if out.suffix != ".fmu":
@@ -73,7 +76,8 @@ def _build(slave: Path, out: Path, resources: Mapping[str, str]) -> Path:
             (Path(folder) / name).write_text(text, encoding="utf-8")
             files.append(Path(folder) / name)
         try:
-            FmuBuilder.build_FMU(script, dest=out, project_files=files)
+            FmuBuilder.build_FMU(script, dest=out, project_files=files,
+                                 canGetAndSetFMUstate=can_get_and_set_state)
         finally:
             sys.path[:] = saved_path
             sys.modules.pop(slave.stem, None)  # the copy's module, whose file is gone

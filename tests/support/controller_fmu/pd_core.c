@@ -166,6 +166,47 @@ PdStatus pd_terminate(PdInstance *instance, const char *fn)
     return PD_OK;
 }
 
+/* d tau_i / d value_vr of the law: kp and kv of the joint, minus for the measurement. */
+static double pd_partial(const double *v, unsigned tau, unsigned vr)
+{
+    const int joint = tau == PD_TAU1 ? 0 : 1;
+    const unsigned q = joint ? PD_Q2 : PD_Q1, qd = joint ? PD_QD2 : PD_QD1;
+    const unsigned qr = joint ? PD_Q2D : PD_Q1D, qdr = joint ? PD_Q2D_DOT : PD_Q1D_DOT;
+    const double kp = v[joint ? PD_KP2 : PD_KP1], kv = v[joint ? PD_KV2 : PD_KV1];
+    return vr == q ? -kp : vr == qr ? kp : vr == qd ? -kv : vr == qdr ? kv : 0.0;
+}
+
+PdStatus pd_directional(const PdInstance *instance, const char *fn, const unsigned unknown[],
+                        size_t n_unknown, const unsigned known[], size_t n_known,
+                        const double seed[], double out[])
+{
+#ifdef PD_DELAYED
+    (void)unknown;
+    (void)n_unknown;
+    (void)known;
+    (void)n_known;
+    (void)seed;
+    (void)out;
+    return pd_refuse(instance, fn);
+#else
+    for (size_t i = 0; i < n_unknown; ++i) {
+        if (unknown[i] != PD_TAU1 && unknown[i] != PD_TAU2) {
+            pd_log(instance, 1, "%s: unknown %u is not an output", fn, unknown[i]);
+            return PD_ERROR;
+        }
+        out[i] = 0.0;
+        for (size_t j = 0; j < n_known; ++j) {
+            if (known[j] < PD_Q1 || known[j] > PD_Q2D_DOT) {
+                pd_log(instance, 1, "%s: known %u is not an input", fn, known[j]);
+                return PD_ERROR;
+            }
+            out[i] += pd_partial(instance->state.values, unknown[i], known[j]) * seed[j];
+        }
+    }
+    return PD_OK;
+#endif
+}
+
 PdStatus pd_refuse(const PdInstance *instance, const char *fn)
 {
     pd_log(instance, 1, "%s: not supported by this FMU", fn);

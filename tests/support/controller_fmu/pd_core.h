@@ -9,7 +9,9 @@
  *               feedthrough); without it they are the law of the current inputs (feedthrough);
  * PD_NOSTATE    the FMU state functions refuse (canGetAndSetFMUstate="false");
  * PD_NOINSTANCE instantiation fails;
- * PD_CRASH      instantiation ends the host process (abort). */
+ * PD_CRASH      instantiation ends the host process (abort);
+ * PD_DIRECTIONAL fmi2GetDirectionalDerivative gives the torques' derivatives in the inputs
+ *               (providesDirectionalDerivative="true"; FMI 2.0). */
 
 /* Value references, as tests/support/controller_fmus.py's VARIABLES number them; 0 is FMI 3.0's
  * independent variable time (FMI 2.0 does not declare it). */
@@ -56,6 +58,9 @@ void pd_reset(PdInstance *instance);
 PdStatus pd_get_state(const PdInstance *instance, const char *fn, void **state);
 PdStatus pd_set_state(PdInstance *instance, const char *fn, const void *state);
 PdStatus pd_free_state(const PdInstance *instance, const char *fn, void **state);
+PdStatus pd_directional(const PdInstance *instance, const char *fn, const unsigned unknown[],
+                        size_t n_unknown, const unsigned known[], size_t n_known,
+                        const double seed[], double out[]);
 PdStatus pd_refuse(const PdInstance *instance, const char *fn);
 
 #endif

@@ -230,8 +230,17 @@ REFUSE(fmi2SerializedFMUstateSize, (fmi2Component c, fmi2FMUstate s, size_t *n))
 REFUSE(fmi2SerializeFMUstate, (fmi2Component c, fmi2FMUstate s, fmi2Byte b[], size_t n))
 REFUSE(fmi2DeSerializeFMUstate, (fmi2Component c, const fmi2Byte b[], size_t n,
                                  fmi2FMUstate *s))
+#ifdef PD_DIRECTIONAL
+fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, Vrs z, size_t nz, Vrs u, size_t nu,
+                                        const fmi2Real dv[], fmi2Real df[])
+{
+    CHECK(c);
+    return S(pd_directional(C(c), "fmi2GetDirectionalDerivative", z, nz, u, nu, dv, df));
+}
+#else
 REFUSE(fmi2GetDirectionalDerivative, (fmi2Component c, Vrs u, size_t nu, Vrs z, size_t nz,
                                       const fmi2Real dv[], fmi2Real df[]))
+#endif
 REFUSE(fmi2EnterEventMode, (fmi2Component c))
 REFUSE(fmi2NewDiscreteStates, (fmi2Component c, fmi2EventInfo *info))
 REFUSE(fmi2EnterContinuousTimeMode, (fmi2Component c))
