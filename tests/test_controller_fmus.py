@@ -144,7 +144,10 @@ def test_reproduce_quick_takes_it_beside_the_pd(foreign_reproduction):
     searches = json.loads((out / "robustness.json").read_text())
     assert searches[fmu]["fp_tolerated"] == searches["pd"]["fp_tolerated"]
     poles = json.loads((out / "poles.json").read_text())
-    assert list(poles["not_analysed"]) == [fmu, str(delayed)] and fmu not in poles["nominal"]
+    # both analysed from the outside; the PD FMU's sampled dt limit is the PD's
+    assert poles["not_analysed"] == {} and {fmu, str(delayed)} <= set(poles["nominal"])
+    sampled = json.loads((out / "sampled.json").read_text())
+    assert sampled["nominal"][fmu]["dt_limit"] == sampled["nominal"]["pd"]["dt_limit"]
     report = (out / "report.md").read_text()
     label = f"PDController, controller FMU {delayed.name} (not the paper's)"
     assert f"| {label} | ISE |" in report

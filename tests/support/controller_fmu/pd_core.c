@@ -166,6 +166,7 @@ PdStatus pd_terminate(PdInstance *instance, const char *fn)
     return PD_OK;
 }
 
+#ifndef PD_DELAYED
 /* d tau_i / d value_vr of the law: kp and kv of the joint, minus for the measurement. */
 static double pd_partial(const double *v, unsigned tau, unsigned vr)
 {
@@ -175,6 +176,7 @@ static double pd_partial(const double *v, unsigned tau, unsigned vr)
     const double kp = v[joint ? PD_KP2 : PD_KP1], kv = v[joint ? PD_KV2 : PD_KV1];
     return vr == q ? -kp : vr == qr ? kp : vr == qd ? -kv : vr == qdr ? kv : 0.0;
 }
+#endif
 
 PdStatus pd_directional(const PdInstance *instance, const char *fn, const unsigned unknown[],
                         size_t n_unknown, const unsigned known[], size_t n_known,
