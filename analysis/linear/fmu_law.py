@@ -226,7 +226,7 @@ def fmu_loop_systems(probe: FmuLawProbe, point, plant_params: PlantParameters | 
     from scara_cosim.sim import DEFAULT_DT
 
     from scara_cosim.analysis.linear.closed_loop import plant_system
-    from scara_cosim.analysis.linear.linearisation import jacobians
+    from scara_cosim.analysis.linear.differences import jacobians
 
     step = DEFAULT_DT if dt is None else float(dt)
     x0 = point.plant_state()

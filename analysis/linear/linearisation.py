@@ -27,6 +27,7 @@ from scara_cosim.fmi import model_exchange_plant, resolve_fmu
 from scara_cosim.model import FlowerTrajectory, PlantParameters, nominal_parameters
 from scara_cosim.model.trajectory import Q1D, Q1D_DOT, Q2D, Q2D_DOT
 
+from scara_cosim.analysis.linear.differences import jacobians
 from scara_cosim.analysis.settings import DIFFERENCE_STEP, RICHARDSON
 
 # python-control (2.6 s to import, pyplot and scipy.signal with it) loads in the functions
@@ -293,22 +294,6 @@ def closed_loop_matrix(controller: Controller, point: LinearisationPoint,
     with model_exchange_plant(point.plant_state(), plant_params, fmu) as plant:
         loop = closed_loop_system(plant, controller)
         return jacobians(loop, x0, None, point.t, frozen, eps, richardson)[0]
-
-
-def jacobians(system, x0, u0, t: float, params, eps: float = DIFFERENCE_STEP,
-              richardson: bool = RICHARDSON) -> tuple[np.ndarray, ...]:
-    """(A, B, C, D) of ``control.linearize`` of ``system`` at (x0, u0, t), with the
-    reaching law's Richardson extrapolation ``2 J(eps/2) - J(eps)`` when ``richardson``
-    (see :func:`closed_loop_matrix`)."""
-    import control
-
-    def at(h: float) -> tuple[np.ndarray, ...]:
-        lin = control.linearize(system, x0, u0, t=t, eps=h, params=params)
-        return tuple(np.asarray(m, dtype=float) for m in (lin.A, lin.B, lin.C, lin.D))
-
-    if not richardson:
-        return at(eps)
-    return tuple(2.0 * half - full for half, full in zip(at(eps / 2.0), at(eps)))
 
 
 def point_poles(a_matrix: np.ndarray, t: float) -> PointPoles:
