@@ -27,6 +27,7 @@ from scara_cosim.fmi import model_exchange_plant, resolve_fmu
 from scara_cosim.model import FlowerTrajectory, PlantParameters, nominal_parameters
 from scara_cosim.model.trajectory import Q1D, Q1D_DOT, Q2D, Q2D_DOT
 
+from scara_cosim.analysis.linear.differences import jacobians
 from scara_cosim.analysis.settings import DIFFERENCE_STEP, RICHARDSON
 
 # python-control (2.6 s to import, pyplot and scipy.signal with it) loads in the functions
@@ -295,22 +296,6 @@ def closed_loop_matrix(controller: Controller, point: LinearisationPoint,
         return jacobians(loop, x0, None, point.t, frozen, eps, richardson)[0]
 
 
-def jacobians(system, x0, u0, t: float, params, eps: float = DIFFERENCE_STEP,
-              richardson: bool = RICHARDSON) -> tuple[np.ndarray, ...]:
-    """(A, B, C, D) of ``control.linearize`` of ``system`` at (x0, u0, t), with the
-    reaching law's Richardson extrapolation ``2 J(eps/2) - J(eps)`` when ``richardson``
-    (see :func:`closed_loop_matrix`)."""
-    import control
-
-    def at(h: float) -> tuple[np.ndarray, ...]:
-        lin = control.linearize(system, x0, u0, t=t, eps=h, params=params)
-        return tuple(np.asarray(m, dtype=float) for m in (lin.A, lin.B, lin.C, lin.D))
-
-    if not richardson:
-        return at(eps)
-    return tuple(2.0 * half - full for half, full in zip(at(eps / 2.0), at(eps)))
-
-
 def point_poles(a_matrix: np.ndarray, t: float) -> PointPoles:
     """Poles, damping ratios and natural frequencies of one A matrix via ``control.damp``."""
     import control
@@ -334,7 +319,9 @@ def controller_poles(controller: Controller | str,
     Parameters
     ----------
     controller : Controller or str
-        The law, or a registry name (built with the paper's gains and nominal model).
+        The law, or a registry name (built with the paper's gains and nominal model),
+        or a controller FMU (:class:`scara_cosim.sim.FmuController`), linearised from
+        the outside (:mod:`scara_cosim.analysis.linear.fmu_law`).
     points : sequence of LinearisationPoint, optional
         :func:`linearisation_points` (24 points) when omitted.
     plant_params : PlantParameters, optional
@@ -361,10 +348,25 @@ def controller_poles(controller: Controller | str,
     pts = linearisation_points() if points is None else tuple(points)
     fmu = resolve_fmu(fmu)
     params = nominal_parameters() if plant_params is None else plant_params
-    res = tuple(point_poles(closed_loop_matrix(ctrl, p, params, fmu=fmu, eps=eps,
-                                               richardson=richardson), p.t) for p in pts)
+    if ctrl.fmu_law() is not None:
+        res = _fmu_poles(ctrl, pts, params, fmu, eps, richardson)
+    else:
+        res = tuple(point_poles(closed_loop_matrix(ctrl, p, params, fmu=fmu, eps=eps,
+                                                   richardson=richardson), p.t) for p in pts)
     return ControllerPoles(controller=ctrl.name, fp=float(params.FP), points=res,
                            eps=float(eps), richardson=bool(richardson))
+
+
+def _fmu_poles(controller: Controller, points: Sequence[LinearisationPoint],
+               params: PlantParameters, fmu, eps: float, richardson: bool
+               ) -> tuple[PointPoles, ...]:
+    """A controller FMU's poles: its law probed from the outside, the continuous loop
+    its forward-Euler reading (:mod:`scara_cosim.analysis.linear.fmu_law`)."""
+    from scara_cosim.analysis.linear.fmu_law import FmuLawProbe, fmu_loop_systems
+
+    with FmuLawProbe(controller, eps=eps, richardson=richardson) as probe:
+        return tuple(point_poles(fmu_loop_systems(probe, p, params, fmu=fmu).continuous(), p.t)
+                     for p in points)
 
 
 def nominal_poles(controllers: Sequence[str] = ANALYSED_CONTROLLERS,
