@@ -174,11 +174,13 @@ def _accepted(names):
 REFUSALS = {
     "an input outside the interface": (
         lambda t: t.replace('name="q1d"', 'name="foo"'),
-        "input 'foo' is not one of the interface's inputs " + _accepted(CONTROLLER_INPUT_NAMES)),
+        "input 'foo' is not one of the interface's inputs " + _accepted(CONTROLLER_INPUT_NAMES)
+        + "; no map entry names it (--map foo=q1, say)"),
     "a missing torque": (
         lambda t: t.replace('name="tau2"', 'name="tau_2"'),
         "it has no output 'tau2'; a controller FMU must declare the outputs "
-        + _accepted(CONTROLLER_OUTPUT_NAMES)),
+        + _accepted(CONTROLLER_OUTPUT_NAMES) + ", or a map entry names the output each comes "
+        "from (its outputs are ['tau1', 'tau_2']: --map tau2=NAME)"),
     "a torque of another causality": (
         lambda t: t.replace('name="tau1" valueReference="9" causality="output"',
                             'name="tau1" valueReference="9" causality="local"'),
@@ -251,7 +253,7 @@ def test_a_replaced_spec_checks_its_gains_without_opening_the_fmu_again(controll
     opens = []
     read = fmu_controller.describe_controller_fmu
     monkeypatch.setattr(fmu_controller, "describe_controller_fmu",
-                        lambda path: opens.append(path) or read(path))
+                        lambda path, *more: opens.append(path) or read(path, *more))
     spec = ControllerSpec("mine", fmu)
     assert len(opens) == 1 and spec.label.startswith(f"{spec.description.model_name}, ")
     faster = dataclasses.replace(spec, gains=(("kp1", 60.0),))

@@ -15,11 +15,12 @@ from typing import NamedTuple
 import fmpy
 from fmpy.fmi1 import FMICallException
 
-from scara_cosim.model.controller_interface import CONTROLLER_INPUT_NAMES, CONTROLLER_OUTPUT_NAMES
+from scara_cosim.model.controller_interface import CONTROLLER_OUTPUT_NAMES
 
 from .coupling import Coupling
 from .instance import _PLATFORM_FOLDERS, FmuInstance
 from .library import RawStepFunctions, raw_step_functions, step_library
+from .variable_map import VariableMap, VariableMapError, Wiring, wire
 
 __all__ = ["ControllerFmuError", "ControllerFmuFailure", "ControllerDescription",
            "describe_controller_fmu", "ControllerCalls", "ControllerBinding",
@@ -51,7 +52,7 @@ class ControllerDescription:
         2 or 3.
     model_name : str
     inputs : tuple of str
-        The interface inputs it declares, in model-description order.
+        Its inputs, by its own names, in model-description order.
     parameters : tuple of (name, start) pairs
         Its real parameters (its gains), with their start values.
     feedthrough : tuple of 2 bool
@@ -59,6 +60,11 @@ class ControllerDescription:
         without a dependency list depends on all of them).
     can_snapshot : bool
         canGetAndSetFMUstate.
+    wiring : Wiring
+        What each input gets and where tau1, tau2 come from
+        (:mod:`.variable_map`); every name its own without a map.
+    variable_map : VariableMap or None
+        The map it was checked with.
     """
 
     path: str
@@ -68,6 +74,8 @@ class ControllerDescription:
     parameters: tuple[tuple[str, float], ...]
     feedthrough: tuple[bool, bool]
     can_snapshot: bool
+    wiring: Wiring | None = None
+    variable_map: VariableMap | None = None
 
     @property
     def coupling(self) -> Coupling | str:
@@ -161,8 +169,19 @@ def _check_binary(path: str, version: int, identifier: str) -> None:
     raise _refuse(path, f"it has no binary for this platform ({wanted}); {has}")
 
 
+def _wiring(path: str, md, variable_map: VariableMap | None) -> Wiring:
+    names = [v.name for v in md.modelVariables]
+    try:
+        return wire(variable_map, [v.name for v in md.modelVariables if v.causality == "input"],
+                    [n for n, v in zip(names, md.modelVariables) if v.causality == "output"])
+    except VariableMapError as exc:
+        where = f" (the map of {variable_map.origin})" if variable_map and variable_map.origin else ""
+        raise _refuse(path, f"{exc}{where}") from None
+
+
 @functools.lru_cache(maxsize=32)
-def _describe(path: str, mtime: float) -> ControllerDescription:
+def _describe(path: str, mtime: float,
+              variable_map: VariableMap | None = None) -> ControllerDescription:
     version = _fmi_version(path)
     if version.split(".")[0] not in ("2", "3"):
         raise _refuse(path, f"FMI {version} is not supported; a controller FMU is FMI 2.0 or 3.0")
@@ -174,18 +193,15 @@ def _describe(path: str, mtime: float) -> ControllerDescription:
     _check_binary(path, int(version.split(".")[0]), md.coSimulation.modelIdentifier)
     by_name = {v.name: v for v in md.modelVariables}
     inputs = [v for v in md.modelVariables if v.causality == "input"]
+    for name in CONTROLLER_OUTPUT_NAMES:  # a torque the FMU declares with another causality
+        if variable_map is None and name in by_name and by_name[name].causality != "input":
+            _check_signal(path, by_name[name], "output")
+    wiring = _wiring(path, md, variable_map)  # names the unknown input, the missing torque
     for var in inputs:
-        if var.name not in CONTROLLER_INPUT_NAMES:
-            raise _refuse(path, f"input {var.name!r} is not one of the interface's inputs "
-                                f"{list(CONTROLLER_INPUT_NAMES)}")
         _check_signal(path, var, "input")
-    torques = []
-    for name in CONTROLLER_OUTPUT_NAMES:
-        if name not in by_name:
-            raise _refuse(path, f"it has no output {name!r}; a controller FMU must declare "
-                                f"the outputs {list(CONTROLLER_OUTPUT_NAMES)}")
-        _check_signal(path, by_name[name], "output")
-        torques.append(by_name[name])
+    torques = [by_name[name] for name in wiring.output_names]
+    for var in torques:
+        _check_signal(path, var, "output")
     _read(path, validate=True)
     parameters = tuple((v.name, float(v.start) if v.start is not None else 0.0)
                        for v in md.modelVariables if v.causality == "parameter"
@@ -195,20 +211,26 @@ def _describe(path: str, mtime: float) -> ControllerDescription:
         path=path, fmi_version=int(version.split(".")[0]), model_name=str(md.modelName),
         inputs=tuple(v.name for v in inputs), parameters=parameters,
         feedthrough=tuple(_feedthrough(md, v) for v in torques),
-        can_snapshot=bool(md.coSimulation.canGetAndSetFMUstate))
+        can_snapshot=bool(md.coSimulation.canGetAndSetFMUstate), wiring=wiring,
+        variable_map=variable_map)
 
 
-def describe_controller_fmu(path: str | Path) -> ControllerDescription:
-    """Read and check a controller FMU's model description (cached per file and mtime).
+def describe_controller_fmu(path: str | Path,
+                            variable_map: VariableMap | None = None) -> ControllerDescription:
+    """Read and check a controller FMU's model description (cached per file, mtime and map).
+
+    ``variable_map`` gives its variables the interface's names (docs/controller-fmus.md);
+    without it the FMU's own names must be the interface's.
 
     Raises
     ------
     ControllerFmuError
         For a missing file, an FMI version other than 2.0 or 3.0, an FMU without
         co-simulation or without a binary for this platform (naming the platforms it
-        has), an input outside :data:`CONTROLLER_INPUT_NAMES`, a missing torque
-        output, or a torque or input of the wrong causality, type or variability; the
-        message names the variable and the accepted names.
+        has), an input outside :data:`CONTROLLER_INPUT_NAMES` that the map does not
+        name, a missing torque output, a map that does not fit its variables
+        (:func:`~.variable_map.wire`), or a torque or input of the wrong causality, type
+        or variability; the message names the variable and the accepted names.
     """
     file = Path(path)
     try:
@@ -216,7 +238,7 @@ def describe_controller_fmu(path: str | Path) -> ControllerDescription:
     except OSError as exc:
         raise ControllerFmuError(f"controller FMU {str(path)!r} cannot be read: "
                                  f"{exc.strerror}") from None
-    return _describe(str(file.resolve()), mtime)
+    return _describe(str(file.resolve()), mtime, variable_map or None)
 
 
 class ControllerCalls(NamedTuple):
@@ -307,7 +329,7 @@ class ControllerInstance(FmuInstance):
         vr = [self.value_reference(n) for n in description.inputs]
         self._vr_in = (ctypes.c_uint * max(1, len(vr)))(*vr)
         self._vr_out = (ctypes.c_uint * 2)(*(self.value_reference(n)
-                                             for n in CONTROLLER_OUTPUT_NAMES))
+                                             for n in description.wiring.output_names))
         self.inputs = (ctypes.c_double * max(1, len(vr)))()
         self.outputs = (ctypes.c_double * 2)()
 

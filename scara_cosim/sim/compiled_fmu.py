@@ -55,8 +55,17 @@ def _step_shape(fn, component, t, dt, outputs):
 
 
 @numba.njit(cache=True)
-def _inputs(k, t, y, r, ym, sources, cin, noise, noise_rate):
-    """The controller's inputs at step k: measured outputs (with noise) and reference."""
+def _converted(value, factor, offset):
+    """A map's ``factor * value + offset``, the offset added only when not 0 (as
+    :meth:`scara_cosim.fmi.variable_map.Conversion.apply`)."""
+    out = value * factor
+    return out + offset if offset != 0.0 else out
+
+
+@numba.njit(cache=True)
+def _inputs(k, t, y, r, ym, sources, cin, noise, noise_rate, factors, offsets):
+    """The controller's inputs at step k: measured outputs (with noise) and reference,
+    through the variable map's factors and offsets."""
     for i in range(_N_OUT):
         ym[i] = y[i]
     if noise.shape[0] > 0:
@@ -65,7 +74,7 @@ def _inputs(k, t, y, r, ym, sources, cin, noise, noise_rate):
             ym[i] = y[i] + n[i]
     for i in range(sources.shape[0]):
         j = sources[i]
-        cin[i] = ym[j] if j >= 0 else r[-1 - j]
+        cin[i] = _converted(ym[j] if j >= 0 else r[-1 - j], factors[i], offsets[i])
 
 
 @numba.njit(cache=True)
@@ -82,13 +91,15 @@ def _torques(k, cout, limits, held, hold, u, tau_log, fail):
 
 
 @numba.njit(cache=True)
-def _loop(plant, controller, k0, k1, dt, buffers, sources, noise, noise_rate, limits, hold,
-          bound2, rows, out_log, tau_log):
+def _loop(plant, controller, k0, k1, dt, buffers, sources, conversions, noise, noise_rate,
+          limits, hold, bound2, rows, out_log, tau_log):
     """Steps [k0, k1): (next k, code). ``plant`` and ``controller`` are (get, set, step,
-    component, value-reference addresses..., doStep outputs) tuples."""
+    component, value-reference addresses..., doStep outputs) tuples; ``conversions`` the
+    map's (input factors, input offsets, torque factors, torque offsets)."""
     p_get, p_set, p_step, p_comp, p_vr_out, p_vr_in, p_outs = plant
     c_set, c_get, c_step, c_comp, c_vr_in, c_vr_out, c_outs = controller
     y, ym, u, cin, cout, held, fail = buffers
+    f_in, o_in, f_out, o_out = conversions
     yp, up, cinp, coutp = y.ctypes.data, u.ctypes.data, cin.ctypes.data, cout.ctypes.data
     n_c = sources.shape[0]  # its declared inputs: none is nValues 0 (cin keeps one slot)
     for k in range(k0, k1):
@@ -101,11 +112,13 @@ def _loop(plant, controller, k0, k1, dt, buffers, sources, noise, noise_rate, li
         ex, ey = r[XD] - y[_X], r[YD] - y[_Y]
         if not ex * ex + ey * ey <= bound2:  # also catches NaN outputs
             return k, OFF_BOUND
-        _inputs(k, t, y, r, ym, sources, cin, noise, noise_rate)
+        _inputs(k, t, y, r, ym, sources, cin, noise, noise_rate, f_in, o_in)
         if _values(c_set, c_comp, c_vr_in, n_c, cinp) > _WARNING:
             return k, CONTROLLER_SET_FAILED
         if _values(c_get, c_comp, c_vr_out, 2, coutp) > _WARNING:
             return k, CONTROLLER_GET_FAILED
+        for i in range(2):
+            cout[i] = _converted(cout[i], f_out[i], o_out[i])
         code = _torques(k, cout, limits, held, hold, u, tau_log, fail)
         if code != OK:
             return k, code
@@ -128,6 +141,9 @@ class CompiledFmuLoop:
     sources : sequence of int
         Per controller input: index into the measured outputs (>= 0), or ``-1 - column``
         of the reference.
+    conversions : pair of sequences
+        The variable map's factors then offsets, of the inputs and of the two torques
+        (:attr:`scara_cosim.sim.fmu_loop.ControllerFmuLoop.conversions`).
     dt : float
     noise, noise_rate, limits
         As :class:`scara_cosim.control.base.FmuLaw` (``limits`` a pair, inf for none).
@@ -137,8 +153,8 @@ class CompiledFmuLoop:
         The reference table and the master's logs, written in place.
     """
 
-    def __init__(self, plant, controller, sources, dt: float, noise, noise_rate: float,
-                 limits, hold: bool, rows, out_log, tau_log) -> None:
+    def __init__(self, plant, controller, sources, conversions, dt: float, noise,
+                 noise_rate: float, limits, hold: bool, rows, out_log, tau_log) -> None:
         # the value references stay alive with the loop: the tuples hold their addresses
         self._vrs = [np.array(v, dtype=np.uint32) for v in
                      (plant.vr_out, plant.vr_in, controller.vr_in, controller.vr_out)]
@@ -149,6 +165,10 @@ class CompiledFmuLoop:
         self._controller = (cf.set, cf.get, cf.step, controller.component, c_in, c_out,
                             np.array(controller.step_outputs, dtype=np.int64))
         self.sources = np.array(sources, dtype=np.int64)
+        n_in = len(sources)
+        inputs, torques = (np.array(c, dtype=np.float64) for c in conversions)
+        self.conversions = (inputs[:n_in].copy(), inputs[n_in:].copy(), torques[:2].copy(),
+                            torques[2:].copy())
         self.dt, self.hold = float(dt), bool(hold)
         self.noise = (np.zeros((0, 4)) if noise is None
                       else np.ascontiguousarray(noise, dtype=np.float64))
@@ -165,7 +185,7 @@ class CompiledFmuLoop:
         """Steps k0..k1-1 from the held torque ``held`` (updated in place); (next k, code)."""
         self.held[:] = held
         k, code = _loop(self._plant, self._controller, k0, k1, self.dt, self._buffers,
-                        self.sources, self.noise, self.noise_rate, self.limits, self.hold,
-                        bound * bound, self.rows, self.out_log, self.tau_log)
+                        self.sources, self.conversions, self.noise, self.noise_rate,
+                        self.limits, self.hold, bound * bound, self.rows, self.out_log, self.tau_log)
         held[:] = self.held.tolist()
         return int(k), int(code)

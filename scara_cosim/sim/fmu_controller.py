@@ -10,6 +10,7 @@ from scara_cosim.control.base import FmuLaw
 from scara_cosim.fmi import ControllerDescription, ControllerFmuError, describe_controller_fmu
 from scara_cosim.fmi.controller_fmu import ControllerInstance
 from scara_cosim.fmi.coupling import Coupling
+from scara_cosim.fmi.variable_map import VariableMap, VariableMapError, as_variable_map
 
 __all__ = ["FmuController", "controller_for_run", "checked_controller_fmu"]
 
@@ -29,17 +30,23 @@ class FmuController(Controller):
         Parameter start values by name.
     name : str, optional
         How results name it (the path as the study was given it); ``path`` by default.
+    variable_map : VariableMap, str or mapping, optional
+        Its variables' names and units in the interface's terms
+        (:func:`~scara_cosim.fmi.variable_map.as_variable_map`: ``"theta1=57.3*q1,..."``,
+        an .ssd or .ssp file, or ``{"theta1": "57.3*q1"}``); docs/controller-fmus.md.
 
     Raises
     ------
     ControllerFmuError
-        A :class:`ValueError` naming what does not meet the interface, or a gain that is
-        not one of its real parameters.
+        A :class:`ValueError` naming what does not meet the interface, a map that does
+        not fit it, or a gain that is not one of its real parameters.
     """
 
     def __init__(self, path: str | Path, gains: Mapping[str, object] | None = None,
-                 name: str | None = None) -> None:
-        self.description: ControllerDescription = describe_controller_fmu(path)
+                 name: str | None = None, variable_map: object = None) -> None:
+        self.variable_map: VariableMap | None = _map(variable_map)
+        self.description: ControllerDescription = describe_controller_fmu(path,
+                                                                          self.variable_map)
         self.path = str(path)
         self.name = self.path if name is None else name
         self.label = self.description.model_name
@@ -72,11 +79,20 @@ class FmuController(Controller):
             "(scara_cosim.sim.simulate), not from a call in Python")
 
     def __repr__(self) -> str:
-        return f"FmuController({self.path!r}, {self._gains!r})"
+        mapped = f", variable_map={self.variable_map.text!r}" if self.variable_map else ""
+        return f"FmuController({self.path!r}, {self._gains!r}{mapped})"
+
+
+def _map(value: object) -> VariableMap | None:
+    """``value`` as a map, a bad one a ControllerFmuError (a ValueError)."""
+    try:
+        return as_variable_map(value)
+    except VariableMapError as exc:
+        raise ControllerFmuError(str(exc)) from None
 
 
 def controller_for_run(name: str, gains: Mapping[str, object] | None = None,
-                       located: str | None = None) -> Controller:
+                       located: str | None = None, variable_map: object = None) -> Controller:
     """The controller object one run uses, of any name a study takes: a registry name, an
     import path, or a controller FMU.
 
@@ -94,6 +110,8 @@ def controller_for_run(name: str, gains: Mapping[str, object] | None = None,
     located : str, optional
         Where the FMU ``name`` is in this process (a worker's copy); ``name`` itself when
         omitted. The controller keeps ``name`` as its name.
+    variable_map : optional
+        A controller FMU's variable map (:class:`FmuController`); a law takes none.
 
     Raises
     ------
@@ -102,19 +120,23 @@ def controller_for_run(name: str, gains: Mapping[str, object] | None = None,
         FMU that does not meet the interface (the message names what).
     """
     if not is_fmu_path(name):
+        if variable_map:
+            raise ControllerError(f"a variable map is for a controller FMU; {name!r} is a "
+                                  "law, whose names are the interface's")
         return make_controller(name, **dict(gains or {}))
     try:
-        return FmuController(name if located is None else located, gains, name=name)
+        return FmuController(name if located is None else located, gains, name=name,
+                             variable_map=variable_map)
     except ControllerFmuError as exc:
         raise ControllerError(str(exc)) from exc
 
 
 def checked_controller_fmu(path: str, gains: Mapping[str, object],
-                           description: ControllerDescription | None = None
-                           ) -> ControllerDescription:
-    """The model description of the controller FMU ``path`` (read unless ``description``
-    is given) with ``gains`` checked against its parameters: what a controller FMU's
-    :class:`FmuController` would check, without making one.
+                           description: ControllerDescription | None = None,
+                           variable_map: VariableMap | None = None) -> ControllerDescription:
+    """The model description of the controller FMU ``path`` under ``variable_map`` (read
+    unless ``description`` is given) with ``gains`` checked against its parameters: what
+    a controller FMU's :class:`FmuController` would check, without making one.
 
     Raises
     ------
@@ -122,7 +144,8 @@ def checked_controller_fmu(path: str, gains: Mapping[str, object],
         As :func:`controller_for_run` does for a controller FMU.
     """
     try:
-        found = describe_controller_fmu(path) if description is None else description
+        found = (describe_controller_fmu(path, variable_map) if description is None
+                 else description)
         found.checked_gains(gains)
     except ControllerFmuError as exc:
         raise ControllerError(str(exc)) from exc

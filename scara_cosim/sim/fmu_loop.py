@@ -53,7 +53,8 @@ class ControllerFmuLoop:
         self._noise = None if law.noise is None else law.noise.tolist()
         self._noise_rate = law.noise_rate
         self._lim = law.limits or (math.inf, math.inf)
-        names = self.controller.description.inputs
+        wiring = self.controller.description.wiring
+        names = [c.source for c in wiring.inputs]  # the interface's value each input gets
         self._from_y = [(i, MEASURED_NAMES.index(n)) for i, n in enumerate(names)
                         if n in MEASURED_NAMES]
         self._from_r = [(i, COLUMN_INDEX[n]) for i, n in enumerate(names)
@@ -63,6 +64,11 @@ class ControllerFmuLoop:
             self._sources[i] = j
         for i, j in self._from_r:
             self._sources[i] = -1 - j
+        # a map's factors and offsets, applied between plant and FMU (none: names only)
+        self._converted = None if wiring.identity else wiring.inputs
+        self._torque_conversions = None if wiring.identity else wiring.torques
+        self.conversions = tuple([c.factor for c in group] + [c.offset for c in group]
+                                 for group in (wiring.inputs, wiring.torques))
         self.instance = None
 
     def start(self) -> str:
@@ -107,11 +113,17 @@ class ControllerFmuLoop:
             buf[i] = ym[j]
         for i, j in self._from_r:
             buf[i] = r[j]
+        if self._converted is not None:
+            for i, conversion in enumerate(self._converted):
+                buf[i] = conversion.apply(buf[i])
         if write() > warning:
             return 1, self.failure("set"), 0.0, 0.0
         if read() > warning:
             return 1, self.failure("get"), 0.0, 0.0
         tau1, tau2 = inst.outputs[0], inst.outputs[1]
+        if self._torque_conversions is not None:
+            first, second = self._torque_conversions
+            tau1, tau2 = first.apply(tau1), second.apply(tau2)
         lim1, lim2 = self._lim
         tau1 = lim1 if tau1 > lim1 else (-lim1 if tau1 < -lim1 else tau1)
         tau2 = lim2 if tau2 > lim2 else (-lim2 if tau2 < -lim2 else tau2)
@@ -170,7 +182,7 @@ class ControllerFmuLoop:
         if self.compiled_loop is None:
             self.compiled_loop = compiled_fmu.CompiledFmuLoop(
                 self.plant.compiled_binding(), self.instance.compiled_binding(),
-                self._sources, self.dt, self._noise_table, self._noise_rate, self._lim,
+                self._sources, self.conversions, self.dt, self._noise_table, self._noise_rate, self._lim,
                 self.hold, table, out_log, tau_log)
         return self.compiled_loop.run(k0, k1, self.held, bound)
 

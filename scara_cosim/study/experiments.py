@@ -146,6 +146,8 @@ class ExperimentRun:
         nominal model.
     stepper : str
         Which step engine makes the steps (:data:`scara_cosim.sim.steppers.STEPPERS`).
+    variable_map : VariableMap or None
+        A controller FMU's variable map (its spec's), parsed: it travels with the task.
     """
 
     controller: str
@@ -159,6 +161,7 @@ class ExperimentRun:
     q0: tuple = (0.0, 0.0)
     overrides: tuple = ()
     stepper: str = "auto"
+    variable_map: object = None
 
 
 def run_task(task: ExperimentRun, plant: Plant | None = None,
@@ -176,7 +179,7 @@ def run_task(task: ExperimentRun, plant: Plant | None = None,
     own = plant is None
     plant = Plant(task.fmu) if own else plant
     try:
-        law = controller_for_run(task.controller, task.gains, located)
+        law = controller_for_run(task.controller, task.gains, located, task.variable_map)
         result = simulate(law if saturate is None else saturate(law), task.t_end,
                           task.dt, fp=task.fp, t_perturb=task.t_perturb, q0=task.q0,
                           divergence_bound=task.divergence_bound, plant=plant,
@@ -340,7 +343,7 @@ def run_experiment(number: int, controllers: Iterable[str] = ALL_CONTROLLERS, *,
         gains = dict(spec.gains)
         if exp.t_perturb is None:
             tasks.append(ExperimentRun(spec.controller, exp.t_end, dt, gains=gains, fmu=fmu,
-                                       stepper=stepper))
+                                       stepper=stepper, variable_map=spec.variable_map))
             continue
         if fp is None:
             value = default_fp(spec.controller)
@@ -349,7 +352,8 @@ def run_experiment(number: int, controllers: Iterable[str] = ALL_CONTROLLERS, *,
         else:
             value = float(fp)
         tasks.append(ExperimentRun(spec.controller, exp.t_end, dt, fp=value,
-                                   t_perturb=exp.t_perturb, gains=gains, fmu=fmu, stepper=stepper))
+                                   t_perturb=exp.t_perturb, gains=gains, fmu=fmu, stepper=stepper,
+                                   variable_map=spec.variable_map))
     results = run_tasks(tasks, workers, progress, engine=engine, scheduler=scheduler)
     return dict(zip([s.key for s in specs], results))
 

@@ -279,7 +279,8 @@ def search_fp(controller: str, *, criterion: ToleranceCriterion | None = None,
               fp_max: float | None = None, coarse: int = 8,
               gains: Mapping[str, object] | None = None, fmu: str | None = None,
               stepper: str = "auto", located: str | None = None,
-              saturate: Callable[[Controller], Controller] | None = None) -> FpSearchResult:
+              saturate: Callable[[Controller], Controller] | None = None,
+              variable_map: object = None) -> FpSearchResult:
     """Largest tolerated FP on [1, fp_max] by a coarse scan then bisection to ``tol``.
 
     [0, t_perturb] is simulated once; each candidate restores the FMU state, the
@@ -305,6 +306,8 @@ def search_fp(controller: str, *, criterion: ToleranceCriterion | None = None,
     saturate : callable, optional
         Wraps the built law as a study with limits does (the sweeps' torque limits:
         :class:`~scara_cosim.sweep.measurement.MeasuredController`).
+    variable_map : optional
+        A controller FMU's variable map (:class:`~scara_cosim.study.specs.ControllerSpec`).
 
     Returns
     -------
@@ -325,7 +328,7 @@ def search_fp(controller: str, *, criterion: ToleranceCriterion | None = None,
         raise ValueError(f"tol={tol!r} must be > 0")
     criterion = ToleranceCriterion() if criterion is None else criterion
     wall = time.perf_counter()
-    law = controller_for_run(controller, gains, located)
+    law = controller_for_run(controller, gains, located, variable_map)
     master = Master(law if saturate is None else saturate(law), t_end, dt,
                     plant=Plant(fmu), stepper=stepper)
     try:
@@ -423,7 +426,8 @@ def search_all(controllers: Iterable, *, workers: int = 2,
     """
     specs = [as_spec(c) for c in controllers]
     fmu = task_fmu([kwargs.pop("fmu", None)])
-    jobs = [(s.controller, {**kwargs, "gains": dict(s.gains)}) for s in specs]
+    jobs = [(s.controller, {**kwargs, "gains": dict(s.gains), "variable_map": s.variable_map})
+            for s in specs]
     with engine_for(engine, workers, scheduler, len(jobs)) as running:
         try:
             results = running.map(_search_on_worker, jobs, running.register_fmu(fmu),

@@ -15,6 +15,9 @@ from collections.abc import Collection, Mapping
 from pathlib import Path
 from typing import NoReturn
 
+from scara_cosim.control import is_fmu_path
+from scara_cosim.fmi.variable_map import VariableMap, VariableMapError, as_variable_map
+
 __all__ = ["SpecFileError", "SpecChecks"]
 
 
@@ -99,6 +102,27 @@ class SpecChecks:
         if not isinstance(value, bool):
             self.fail(f"{where} = {value!r} must be true or false")
         return value
+
+    def variable_maps(self, data: Mapping, controllers: Collection[str]
+                      ) -> dict[str, VariableMap]:
+        """``[map."ctrl.fmu"]``: each controller FMU's variable map, a table of entries
+        (``theta1 = "57.29577951308232*q1"``) or a string (``--map``'s text, or an .ssd
+        or .ssp file); checked against the FMU where its spec is made."""
+        table = self.table(data, "map")
+        fmus = [k for k in controllers if is_fmu_path(k)]
+        out = {}
+        for key, value in table.items():
+            where = f'map."{key}"'
+            if key not in fmus:
+                self.fail(f"[{where}]: {key!r} is not a controller FMU of this spec's "
+                          f"controllers; they are {fmus}")
+            if not isinstance(value, (dict, str)):
+                self.fail(f"{where} = {value!r} must be a table of entries or a string")
+            try:
+                out[key] = as_variable_map(value, where)
+            except VariableMapError as exc:
+                self.fail(str(exc))
+        return out
 
     def one_of(self, value, where: str, choices: Collection[str]) -> str:
         """One of ``choices``, in their order in the message."""

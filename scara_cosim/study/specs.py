@@ -10,6 +10,7 @@ from pathlib import Path
 from scara_cosim.control import (CONTROLLERS, controller_label, design_surface, is_fmu_path,
                                  is_import_path, make_controller)
 from scara_cosim.fmi import ControllerDescription
+from scara_cosim.fmi.variable_map import VariableMap, VariableMapError, as_variable_map
 from scara_cosim.sim.fmu_controller import checked_controller_fmu, controller_for_run
 
 from .paper import PAPER_CONTROLLERS, PAPER_LABELS
@@ -39,6 +40,11 @@ class ControllerSpec:
     paper : bool
         True when this is one of the paper's controllers with the paper's values (it then
         has a row of the paper's to compare with).
+    variable_map : VariableMap or None
+        A controller FMU's variable map (docs/controller-fmus.md#names-and-units): its
+        names and units in the interface's terms. Given as a VariableMap, its text
+        (``"theta1=57.29577951308232*q1,..."``), a mapping of entries or an .ssd or .ssp
+        file, it is kept parsed, so that it travels with the spec to the workers.
     description : ControllerDescription or None
         A controller FMU's model description, read where the spec is made (not compared);
         None for a law.
@@ -49,6 +55,7 @@ class ControllerSpec:
     gains: tuple = ()
     label: str = ""
     paper: bool = False
+    variable_map: VariableMap | None = None
     #: A controller FMU's model description: read once, where the spec is first made, then
     #: carried by ``dataclasses.replace`` and :meth:`with_gains`, so that a changed spec
     #: checks its gains against it without opening the FMU again. None for a law.
@@ -58,8 +65,16 @@ class ControllerSpec:
     def __post_init__(self) -> None:
         # A name that does not resolve, or bad gains, fail here, early, in the parent.
         if is_fmu_path(self.controller):
-            found = checked_controller_fmu(self.controller, dict(self.gains), self.description)
+            self._set_map()
+            known = self.description
+            if known is not None and known.variable_map != self.variable_map:
+                known = None  # described under another map: read it again
+            found = checked_controller_fmu(self.controller, dict(self.gains), known,
+                                           self.variable_map)
             object.__setattr__(self, "description", found)
+        elif self.variable_map:
+            raise ValueError(f"controller {self.key!r}: a variable map is for a controller "
+                             f"FMU; {self.controller!r} is a law")
         else:
             self.build()  # a law is built to check it; no FMU is opened
         if not self.label:
@@ -68,10 +83,17 @@ class ControllerSpec:
                      if is_fmu_path(self.controller) else controller_label(self.controller))
             object.__setattr__(self, "label", label)
 
+    def _set_map(self) -> None:
+        try:
+            found = as_variable_map(self.variable_map, f"the map of {self.key}")
+        except VariableMapError as exc:
+            raise ValueError(f"controller {self.key!r}: {exc}") from None
+        object.__setattr__(self, "variable_map", found)
+
     def build(self, located: str | None = None):
         """A fresh controller object; ``located`` is where this process has the
         controller FMU the spec names (a worker's copy), if it names one."""
-        return controller_for_run(self.controller, dict(self.gains), located)
+        return controller_for_run(self.controller, dict(self.gains), located, self.variable_map)
 
     def with_gains(self, **changes) -> ControllerSpec:
         """This spec with some gains replaced (no longer the paper's when any is given)."""
@@ -81,17 +103,19 @@ class ControllerSpec:
                                    paper=self.paper and not changes)
 
 
-def as_spec(item: str | ControllerSpec) -> ControllerSpec:
+def as_spec(item: str | ControllerSpec, variable_map: object = None) -> ControllerSpec:
     """A spec for a registry name (the paper's gains), an import path, or the spec itself.
 
     An import path ``package.module:ClassName`` is its own key, labelled by its class
     (:func:`scara_cosim.control.registry.controller_label`), and is not the paper's; so
-    is the path of a controller FMU, labelled by its model name.
+    is the path of a controller FMU, labelled by its model name, with its
+    ``variable_map`` if it needs one.
     """
     if isinstance(item, ControllerSpec):
-        return item
+        return item if variable_map is None else dataclasses.replace(item,
+                                                                     variable_map=variable_map)
     if is_import_path(item) or is_fmu_path(item):
-        return ControllerSpec(key=item, controller=item)
+        return ControllerSpec(key=item, controller=item, variable_map=variable_map)
     return ControllerSpec(key=item, controller=item, label=item,
                           paper=item in PAPER_CONTROLLERS)
 
@@ -116,7 +140,8 @@ def designed_smcd_gains(zeta: float = DESIGNED_ZETA) -> dict[str, float]:
 
 
 def study_specs(keys: Iterable[str] | None = None,
-                gain_changes: Mapping[str, Mapping[str, object]] | None = None
+                gain_changes: Mapping[str, Mapping[str, object]] | None = None,
+                variable_maps: Mapping[str, object] | None = None
                 ) -> tuple[ControllerSpec, ...]:
     """The controllers of the reproduction, in report order.
 
@@ -135,12 +160,14 @@ def study_specs(keys: Iterable[str] | None = None,
     gain_changes : mapping, optional
         Key to gain changes (``{"pd": {"kp": 60}}``); a changed paper controller is no
         longer labelled as the paper's.
+    variable_maps : mapping, optional
+        Controller FMU key to its variable map (:attr:`ControllerSpec.variable_map`).
 
     Raises
     ------
     ValueError
-        For an unknown key, an import path that does not resolve or a bad gain (the
-        message names it; a :class:`~scara_cosim.control.registry.ControllerError` for the
+        For an unknown key, an import path that does not resolve, a bad gain, or a map
+        for a key that is not a controller FMU of the study (the message names it; a :class:`~scara_cosim.control.registry.ControllerError` for the
         last two).
 
     See Also
@@ -169,8 +196,13 @@ def study_specs(keys: Iterable[str] | None = None,
         raise ValueError(f"unknown controller key(s) {unknown}; choose from {list(by_key)}, "
                          "or give an import path 'package.module:ClassName' or a controller "
                          "FMU 'path/to/controller.fmu'")
-    return tuple(apply_gain_changes([by_key[k] if k in by_key else as_spec(k) for k in chosen],
-                                    gain_changes or {}))
+    maps = dict(variable_maps or {})
+    stray = [k for k in maps if k not in chosen or not is_fmu_path(k)]
+    if stray:
+        raise ValueError(f"a variable map for {stray}, which is not a controller FMU of the "
+                         f"study; its controller FMUs are {[k for k in chosen if is_fmu_path(k)]}")
+    return tuple(apply_gain_changes([by_key[k] if k in by_key else as_spec(k, maps.get(k))
+                                     for k in chosen], gain_changes or {}))
 
 
 def study_labels() -> dict[str, str]:

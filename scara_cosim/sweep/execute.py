@@ -91,7 +91,8 @@ def law(context: WorkerContext, spec, gains: tuple, located: str | None = None):
     if found is None:
         # not spec.with_gains(): a new spec checks itself on the path it was given, which a
         # worker on another machine does not have; the client checked these gains already
-        found = controller_for_run(spec.controller, {**dict(spec.gains), **dict(gains)}, located)
+        found = controller_for_run(spec.controller, {**dict(spec.gains), **dict(gains)}, located,
+                                   spec.variable_map)
         context.cache[key] = found
     return found
 

@@ -33,7 +33,7 @@ STUDIES_DIR = Path(__file__).resolve().parents[1] / "studies"
 ENGINE_VERSION = 1
 
 TOP_KEYS = ("name", "controllers", "samples", "seed", "t_end", "dt", "divergence_bound", "gains",
-            "perturbation", "uncertain", "noise", "limits", "grid", "success", "quick")
+            "perturbation", "uncertain", "noise", "limits", "grid", "success", "quick", "map")
 _REQUIRED = ("name", "controllers", "samples", "seed")
 # a sweep run is as long as the paper's experiment 1 unless the spec says otherwise
 _DEFAULT_T_END = EXPERIMENTS[1].t_end
@@ -98,6 +98,8 @@ class SweepSpec:
     max_error, after : float
         Success: the run completes and its error norm stays below ``max_error`` from
         ``after`` to the end.
+    maps : tuple of (key, VariableMap)
+        The controller FMUs' variable maps (``[map."ctrl.fmu"]``).
     quick : bool
         True when the ``[quick]`` table's values replaced the top-level ones.
     source : str
@@ -120,6 +122,7 @@ class SweepSpec:
     gain_grid: tuple
     max_error: float
     after: float
+    maps: tuple = ()
     quick: bool = False
     source: str = dataclasses.field(default="", compare=False, repr=False)
 
@@ -127,7 +130,8 @@ class SweepSpec:
         """The study's ControllerSpec of ``key`` with this spec's fixed gain changes
         (labelled with them, as ``--gain`` labels a changed controller)."""
         changes = dict(dict(self.gains).get(key, ()))
-        return apply_gain_changes(study_specs([key]), {key: changes} if changes else {})[0]
+        return apply_gain_changes(study_specs([key], variable_maps=_maps_of(dict(self.maps), key)),
+                                  {key: changes} if changes else {})[0]
 
     def grid_of(self, key: str) -> list[dict]:
         """The grid points of controller ``key``: dicts with "dt" and gridded gains."""
@@ -144,6 +148,10 @@ class SweepSpec:
                               "nominal": u.nominal, **u.param_dict()} for u in self.uncertain]
         data["gains"] = {k: dict(v) for k, v in self.gains}
         data["gain_grid"] = {k: {n: list(vals) for n, vals in v} for k, v in self.gain_grid}
+        if self.maps:  # a spec without maps keeps the hash it always had
+            data["maps"] = {k: m.text for k, m in self.maps}
+        else:
+            del data["maps"]
         data["engine_version"] = ENGINE_VERSION
         return json.loads(json.dumps(data))
 
@@ -181,7 +189,11 @@ def _gain_value(value, where: str):
 
 # -- sections ----------------------------------------------------------------------------
 
-def _controllers(data: Mapping) -> tuple[str, ...]:
+def _maps_of(maps: Mapping, key: str) -> dict:
+    return {key: maps[key]} if key in maps else {}
+
+
+def _controllers(data: Mapping, maps: Mapping) -> tuple[str, ...]:
     keys = data["controllers"]
     if not isinstance(keys, list) or not keys or not all(isinstance(k, str) for k in keys):
         raise SpecError(f"controllers = {keys!r} must be a non-empty list of study keys")
@@ -189,7 +201,7 @@ def _controllers(data: Mapping) -> tuple[str, ...]:
     for k in keys:
         if is_fmu_path(k):
             try:
-                study_specs([k])
+                study_specs([k], variable_maps=_maps_of(maps, k))
             except ValueError as exc:  # the FMU does not meet the controller interface
                 raise SpecError(f"controllers: {exc}") from None
         elif k not in accepted:
@@ -200,15 +212,15 @@ def _controllers(data: Mapping) -> tuple[str, ...]:
     return tuple(keys)
 
 
-def _check_gains(key: str, gains: Mapping, where: str) -> None:
-    spec = study_specs([key])[0]
+def _check_gains(key: str, gains: Mapping, where: str, maps: Mapping) -> None:
+    spec = study_specs([key], variable_maps=_maps_of(maps, key))[0]
     try:
         spec.with_gains(**gains)
     except (TypeError, ValueError) as exc:
         raise SpecError(f"{where}: {exc}") from None
 
 
-def _fixed_gains(data: Mapping, controllers) -> tuple:
+def _fixed_gains(data: Mapping, controllers, maps: Mapping) -> tuple:
     table = _CHECK.table(data, "gains")
     _unknown(table, controllers, "[gains] (controller keys of this spec)")
     out = []
@@ -216,12 +228,12 @@ def _fixed_gains(data: Mapping, controllers) -> tuple:
         if not isinstance(gains, dict):
             raise SpecError(f"gains.{key} must be a table of gains, not {gains!r}")
         values = {n: _gain_value(v, f"gains.{key}.{n}") for n, v in gains.items()}
-        _check_gains(key, values, f"[gains.{key}]")
+        _check_gains(key, values, f"[gains.{key}]", maps)
         out.append((key, tuple(values.items())))
     return tuple(out)
 
 
-def _gain_grid(grid: Mapping, controllers, fixed: tuple) -> tuple:
+def _gain_grid(grid: Mapping, controllers, fixed: tuple, maps: Mapping) -> tuple:
     table = _CHECK.table(grid, "gains", within="grid.")
     _unknown(table, controllers, "[grid.gains] (controller keys of this spec)")
     fixed = {k: dict(v) for k, v in fixed}
@@ -238,7 +250,7 @@ def _gain_grid(grid: Mapping, controllers, fixed: tuple) -> tuple:
                 raise SpecError(f"{where} = {values!r} must be a non-empty list of values")
             vals = tuple(_gain_value(v, f"{where}[{i}]") for i, v in enumerate(values))
             for v in vals:
-                _check_gains(key, {**fixed.get(key, {}), name: v}, where)
+                _check_gains(key, {**fixed.get(key, {}), name: v}, where, maps)
             entries.append((name, vals))
         out.append((key, tuple(entries)))
     return tuple(out)
@@ -389,13 +401,15 @@ def parse_spec(text: str, source: str = "spec", quick: bool = False) -> SweepSpe
     _CHECK.required(data, _REQUIRED, source, f" (required: {', '.join(_REQUIRED)})")
     if not isinstance(data["name"], str) or not data["name"].strip():
         raise SpecError(f"name = {data['name']!r} must be a non-empty string")
-    controllers = _controllers(data)
+    raw = data["controllers"] if isinstance(data["controllers"], list) else []
+    maps = _CHECK.variable_maps(data, raw)
+    controllers = _controllers(data, maps)
     grid = _CHECK.table(data, "grid", _TABLE_KEYS["grid"])
     t_end, dts, gridded = _timing(data, grid)
     perturbation = _perturbation(data, t_end)
     uncertain = _CHECK.table(data, "uncertain")
     noise, limits = _noise_limits(data)
-    fixed = _fixed_gains(data, controllers)
+    fixed = _fixed_gains(data, controllers, maps)
     max_error, after = _success(data, t_end, perturbation)
     return SweepSpec(
         name=data["name"].strip(), controllers=controllers,
@@ -407,8 +421,8 @@ def parse_spec(text: str, source: str = "spec", quick: bool = False) -> SweepSpe
         uncertain=tuple(_one_uncertain(n, e, perturbation is not None)
                         for n, e in uncertain.items()),
         noise=noise, limits=limits, gains=fixed,
-        gain_grid=_gain_grid(grid, controllers, fixed), max_error=max_error, after=after,
-        quick=quick, source=text)
+        gain_grid=_gain_grid(grid, controllers, fixed, maps), max_error=max_error, after=after,
+        maps=tuple(maps.items()), quick=quick, source=text)
 
 
 def shipped_studies(folder: Path = STUDIES_DIR) -> list[str]:

@@ -64,7 +64,7 @@ def _tolerated_fps(spec: TuneSpec, results: dict, run: RunContext) -> None:
     controllers = {s.key: s for s in spec.controllers}
     items = [(controllers[key].controller,
               {**dict(controllers[key].gains), **results[key][which]["gains"]}, spec.quick,
-              spec.tau) for key, which in todo]
+              spec.tau, controllers[key].variable_map) for key, which in todo]
     engine = run.engine
     shipped = ship_controller_fmus(engine, (c.controller for c in spec.controllers))
     found = engine.map(fp_search_on_worker, items, engine.register_fmu(run.fmu), shipped,

@@ -85,11 +85,14 @@ def trial_tasks(spec: TuneSpec, key: str, params: dict, fmu: str) -> list[Experi
     controller = next(s for s in spec.controllers if s.key == key)
     gains = {**dict(controller.gains), **params}
     one = experiment(1, spec.quick)
-    tasks = [ExperimentRun(controller.controller, one.t_end, gains=gains, fmu=fmu)]
+    mapped = controller.variable_map
+    tasks = [ExperimentRun(controller.controller, one.t_end, gains=gains, fmu=fmu,
+                           variable_map=mapped)]
     if spec.fp_tolerated is not None:
         two = experiment(2, spec.quick)
         tasks.append(ExperimentRun(controller.controller, two.t_end, fp=spec.fp_tolerated,
-                                   t_perturb=two.t_perturb, gains=gains, fmu=fmu))
+                                   t_perturb=two.t_perturb, gains=gains, fmu=fmu,
+                                   variable_map=mapped))
     return tasks
 
 
@@ -128,8 +131,10 @@ def success_points(spec: TuneSpec, key: str, params: dict) -> tuple:
     """The uncertainty spec's runs of ``key`` with the trial's gains: its setup and points."""
     from ..sweep import SweepSetup, plan_runs
 
+    mapped = next(s for s in spec.controllers if s.key == key).variable_map
     sweep = dataclasses.replace(spec.success[0], controllers=(key,),
-                                gains=((key, tuple(params.items())),), gain_grid=())
+                                gains=((key, tuple(params.items())),), gain_grid=(),
+                                maps=((key, mapped),) if mapped else ())
     return SweepSetup.from_spec(sweep), tuple(plan_runs(sweep))
 
 
@@ -250,9 +255,10 @@ def fp_search_on_worker(item, fmu, controller_fmus) -> float | None:
     from ..study import search_fp
     from ..study.experiments import located_controller
 
-    controller, gains, quick, limits = item
+    controller, gains, quick, limits, variable_map = item
     two = experiment(2, quick)
     return search_fp(controller, gains=gains, t_perturb=two.t_perturb, t_end=two.t_end,
+                     variable_map=variable_map,
                      fmu=fmu.context().fmu, saturate=_saturation(limits, DEFAULT_DT),
                      located=located_controller(controller_fmus, controller)).fp_tolerated
 

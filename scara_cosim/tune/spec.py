@@ -29,7 +29,7 @@ SAMPLERS = ("tpe", "cmaes", "nsga2")
 SCALES = ("linear", "log")
 
 TOP_KEYS = ("name", "controllers", "budget", "seed", "batch", "quick", "objective",
-            "sampler", "target", "constraints", "gains")
+            "sampler", "target", "constraints", "gains", "map")
 _REQUIRED = ("name", "controllers", "budget", "seed", "gains")
 _GAIN_KEYS = ("low", "high", "scale", "per_joint")
 _CONSTRAINT_KEYS = ("fp_tolerated", "tau", "success")
@@ -154,8 +154,9 @@ def _controllers(data: Mapping) -> tuple[ControllerSpec, ...]:
     keys = data["controllers"]
     if not (isinstance(keys, list) and keys and all(isinstance(k, str) for k in keys)):
         raise TuneSpecError(f"controllers = {keys!r} must be a non-empty list of study keys")
+    maps = _CHECK.variable_maps(data, keys)
     try:
-        return tuple(study_specs(keys))
+        return tuple(study_specs(keys, variable_maps=maps))
     except ValueError as exc:
         raise TuneSpecError(f"controllers: {exc}") from None
 

@@ -7,9 +7,17 @@
 
 #include "pd_core.h"
 
-/* The start values, as tests/support/controller_fmus.py's VARIABLES declare them. */
+/* The start values, as tests/support/controller_fmus.py's VARIABLES declare them;
+ * PD_DEGREES: gains per degree (tests/support/foreign_controller_fmus.py), the same law
+ * once the inputs are in degrees. */
+#ifdef PD_DEGREES
+#define PD_GAIN(g) ((g) / 57.29577951308232)
+#else
+#define PD_GAIN(g) (g)
+#endif
 static const double START[PD_NVR] = {
-    [PD_KP1] = 40.0, [PD_KP2] = 40.0, [PD_KV1] = 10.0, [PD_KV2] = 10.0,
+    [PD_KP1] = PD_GAIN(40.0), [PD_KP2] = PD_GAIN(40.0),
+    [PD_KV1] = PD_GAIN(10.0), [PD_KV2] = PD_GAIN(10.0),
     [PD_FAIL_AT] = 1e300, [PD_NAN_AT] = 1e300,
 };
 
@@ -47,8 +55,13 @@ static void pd_law(const double *v, double tau[2])
     const double kp1 = v[PD_KP1], kp2 = v[PD_KP2], kv1 = v[PD_KV1], kv2 = v[PD_KV2];
     const double tau1 = kv1 * (q1d_dot - qd1) + kp1 * (q1d - q1);
     const double tau2 = kv2 * (q2d_dot - qd2) + kp2 * (q2d - q2);
+#ifdef PD_NEGATED /* the other sign convention: it outputs the torques' negatives */
+    tau[0] = -tau1;
+    tau[1] = -tau2;
+#else
     tau[0] = tau1;
     tau[1] = tau2;
+#endif
 }
 
 /* The torques the importer reads now: NaN from time nan_at on. */

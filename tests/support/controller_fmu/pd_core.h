@@ -9,7 +9,10 @@
  *               feedthrough); without it they are the law of the current inputs (feedthrough);
  * PD_NOSTATE    the FMU state functions refuse (canGetAndSetFMUstate="false");
  * PD_NOINSTANCE instantiation fails;
- * PD_CRASH      instantiation ends the host process (abort). */
+ * PD_CRASH      instantiation ends the host process (abort).
+ * Foreign conventions (tests/support/foreign_controller_fmus.py), with any of the above:
+ * PD_NEGATED    the outputs are the torques' negatives;
+ * PD_DEGREES    the gains start per degree (the inputs are then in degrees). */
 
 /* Value references, as tests/support/controller_fmus.py's VARIABLES number them; 0 is FMI 3.0's
  * independent variable time (FMI 2.0 does not declare it). */
