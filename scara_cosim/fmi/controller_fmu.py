@@ -175,7 +175,7 @@ def _wiring(path: str, md, variable_map: VariableMap | None) -> Wiring:
         return wire(variable_map, [v.name for v in md.modelVariables if v.causality == "input"],
                     [n for n, v in zip(names, md.modelVariables) if v.causality == "output"])
     except VariableMapError as exc:
-        where = f" (the map of {variable_map.origin})" if variable_map and variable_map.origin else ""
+        where = f" (in {variable_map.origin})" if variable_map and variable_map.origin else ""
         raise _refuse(path, f"{exc}{where}") from None
 
 

@@ -7,6 +7,7 @@ import sys
 
 from scara_cosim.app.cli.arguments import add_engine_flags, positive, refuse_uncompiled
 from scara_cosim.app.cli.assignments import controller_keys, keyed_gain
+from scara_cosim.app.cli.maps import add_map_flag, study_maps
 from scara_cosim.app.output_folder import add_folder_flags
 from scara_cosim.study import study_specs
 from scara_cosim.study.experiments import QUICK_SCALE, TOLERATED_ERROR
@@ -38,6 +39,7 @@ def study_flags(p: argparse.ArgumentParser) -> None:
                    help="change one controller's gain, e.g. pd:kp=60, pd:kp=60,30, "
                         "my_laws:JointPID:ki=5 or ctrl.fmu:kp1=60 (a controller FMU's "
                         "parameter) (repeatable); the row is then no longer the paper's")
+    add_map_flag(p, keyed=True)
 
 
 def tolerated_error_flag(p: argparse.ArgumentParser) -> None:
@@ -60,8 +62,9 @@ def study(parser, args):
     changes: dict[str, dict] = {}
     for key, name, value in args.gain:
         changes.setdefault(key, {})[name] = value
+    maps = study_maps(parser, args, list(args.controllers or []))
     try:
-        specs = study_specs(args.controllers, changes)
+        specs = study_specs(args.controllers, changes, maps)
     except ValueError as exc:
         parser.error(str(exc))
     refuse_uncompiled(parser, getattr(args, "stepper", "auto"), ((s.key, s.build()) for s in specs))

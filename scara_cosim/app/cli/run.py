@@ -11,6 +11,7 @@ from scara_cosim.app.cli.arguments import (add_stepper_flag, check_log_memory, n
                                            refuse_uncompiled, writable_file)
 from scara_cosim.app.cli.assignments import assignment, gain
 from scara_cosim.app.cli.common import progress, report_errors
+from scara_cosim.app.cli.maps import add_map_flag, run_map
 from scara_cosim.app.cli.tables import wrote
 from scara_cosim.control import CONTROLLERS
 from scara_cosim.fmi.coupling import COUPLINGS
@@ -41,6 +42,7 @@ def register(sub) -> None:
     run.add_argument("--gain", type=gain, action="append", default=[], metavar="NAME=VALUE",
                      help="controller argument, e.g. kp=40 or kp=40,20, or a controller "
                           "FMU's parameter, e.g. kp1=40 (repeatable)")
+    add_map_flag(run, keyed=False)
     run.add_argument("--divergence-bound", type=positive("--divergence-bound"),
                      default=DEFAULT_DIVERGENCE_BOUND,
                      help="tracking-error norm in m counted as divergence (default "
@@ -99,8 +101,10 @@ def handle(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
     if args.plot is not None and args.plot.suffix.lower() != ".png":
         parser.error(f"--plot {str(args.plot)!r}: the figure is written as .png")
     writable_file(parser, "--plot", args.plot)
+    variable_map = run_map(parser, args)
     try:
-        controller = controller_for_run(args.controller, dict(args.gain))
+        controller = controller_for_run(args.controller, dict(args.gain),
+                                        variable_map=variable_map)
     except ValueError as exc:
         parser.error(str(exc))
     refuse_uncompiled(parser, args.stepper, [(args.controller, controller)])
