@@ -17,6 +17,7 @@ from pathlib import Path
 
 from scara_cosim.model.controller_interface import (CONTROLLER_OUTPUT_NAMES, MEASURED_NAMES,
                                                     REFERENCE_NAMES)
+from scara_cosim.fmi.ssp_map import SSC_NAMESPACE, SSD_FILE, SSD_NAMESPACE
 from scara_cosim.sim import DEFAULT_DT
 from scara_cosim.study import ControllerSpec
 
@@ -25,15 +26,15 @@ from scara_cosim.app.export.fmus import export_controller, export_reference
 __all__ = ["SSP_NAMESPACES", "SSD_FILE", "PARAMETER_FILE", "export_ssp", "system_structure",
            "parameter_set"]
 
-#: The SSP 1.0 namespaces, and libcosim's annotations (com.opensimulationplatform).
+#: The SSP 1.0 namespaces (the two the map's reader knows are its), and libcosim's
+#: annotations (com.opensimulationplatform).
 SSP_NAMESPACES = {
-    "ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
-    "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
+    "ssd": SSD_NAMESPACE,
+    "ssc": SSC_NAMESPACE,
     "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues",
     "ssb": "http://ssp-standard.org/SSP1/SystemStructureSignalDictionary",
     "osp": "http://opensimulationplatform.com/SSP/OSPAnnotations",
 }
-SSD_FILE = "SystemStructure.ssd"
 #: The plant's parameter set inside the archive, relative to the SSD.
 PARAMETER_FILE = "resources/plant_parameters.ssv"
 _OSP_ANNOTATION = "com.opensimulationplatform"
