@@ -8,8 +8,9 @@ import pytest
 
 from scara_cosim.app.export.ssp import system_structure
 from scara_cosim.fmi.ssp_map import SSC_NAMESPACE, SSD_NAMESPACE, ssd_map
+from scara_cosim.fmi.map_forms import as_variable_map
 from scara_cosim.fmi.variable_map import (Conversion, VariableMap, VariableMapError,
-                                          as_variable_map, map_from_table, parse_map, wire)
+                                          map_from_table, parse_map, wire)
 from scara_cosim.model.controller_interface import (CONTROLLER_INPUT_NAMES, MEASURED_NAMES,
                                                     REFERENCE_NAMES)
 

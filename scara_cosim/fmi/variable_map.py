@@ -23,11 +23,10 @@ from collections.abc import Mapping, Sequence
 from scara_cosim.model.controller_interface import CONTROLLER_INPUT_NAMES, CONTROLLER_OUTPUT_NAMES
 
 __all__ = ["VariableMapError", "Conversion", "VariableMap", "Wiring", "parse_map",
-           "map_from_table", "as_variable_map", "wire", "MAP_FILE_SUFFIXES"]
+           "map_from_table", "wire", "GRAMMAR"]
 
-#: The files a map may be read from: an SSP system structure or an SSP archive.
-MAP_FILE_SUFFIXES = (".ssd", ".ssp")
-_GRAMMAR = "FMU_INPUT=[FACTOR*]INTERFACE_INPUT[+OFFSET] or TORQUE=[FACTOR*]FMU_OUTPUT[+OFFSET]"
+#: An entry's form, as the messages say it.
+GRAMMAR = "FMU_INPUT=[FACTOR*]INTERFACE_INPUT[+OFFSET] or TORQUE=[FACTOR*]FMU_OUTPUT[+OFFSET]"
 _NUMBER = r"(?:(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?|inf(?:inity)?|nan)"
 _NAME = r"[A-Za-z_][\w.\[\]$]*"
 _EXPRESSION = re.compile(
@@ -141,7 +140,7 @@ def _entry(text: str, where: str) -> Conversion:
     expression = "".join(expression.split())
     found = _EXPRESSION.fullmatch(expression)
     if not (eq and target and found) or "=" in expression:
-        raise VariableMapError(f"{where}: entry {text.strip()!r} must look like {_GRAMMAR}, "
+        raise VariableMapError(f"{where}: entry {text.strip()!r} must look like {GRAMMAR}, "
                                "e.g. theta1=57.29577951308232*q1 or tau1=-1*Out1")
     if found["lead"] and found["trail"]:
         raise VariableMapError(f"{where}: entry {text.strip()!r} has two factors; give one")
@@ -170,7 +169,7 @@ def parse_map(text: str, where: str = "--map") -> VariableMap:
     """
     parts = [p for p in text.split(",") if p.strip()]
     if not parts:
-        raise VariableMapError(f"{where} {text!r} has no entry; it must look like {_GRAMMAR}")
+        raise VariableMapError(f"{where} {text!r} has no entry; it must look like {GRAMMAR}")
     return VariableMap(tuple(_entry(p, where) for p in parts), where)
 
 
@@ -186,27 +185,6 @@ def map_from_table(table: Mapping, where: str) -> VariableMap:
                                    "such as \"57.29577951308232*q1\"")
         entries.append(_entry(f"{target}={expression}", where))
     return VariableMap(tuple(entries), where)
-
-
-def as_variable_map(value: object, where: str = "map") -> VariableMap | None:
-    """The map ``value`` says: None or empty (no map), a :class:`VariableMap`, the text
-    of :func:`parse_map`, the path of an .ssd or .ssp file (its connections:
-    :func:`scara_cosim.fmi.ssp_map.read_ssp_map`), or a mapping of entries."""
-    from .ssp_map import read_ssp_map  # the SSP reader is only loaded for a file
-
-    if value is None or isinstance(value, VariableMap):
-        return value or None
-    if isinstance(value, Mapping):
-        return map_from_table(value, where) if value else None
-    if not isinstance(value, str):
-        text = str(value)
-        if not text.lower().endswith(MAP_FILE_SUFFIXES):
-            raise VariableMapError(f"{where} = {value!r} is not a map: give entries "
-                                   f"{_GRAMMAR}, or an .ssd or .ssp file")
-        return read_ssp_map(text)
-    if value.strip().lower().endswith(MAP_FILE_SUFFIXES) and "=" not in value:
-        return read_ssp_map(value.strip())
-    return parse_map(value, where)
 
 
 def _reversed_hint(entry: Conversion, fmu_inputs, fmu_outputs) -> str:

@@ -10,7 +10,8 @@ from scara_cosim.control.base import FmuLaw
 from scara_cosim.fmi import ControllerDescription, ControllerFmuError, describe_controller_fmu
 from scara_cosim.fmi.controller_fmu import ControllerInstance
 from scara_cosim.fmi.coupling import Coupling
-from scara_cosim.fmi.variable_map import VariableMap, VariableMapError, as_variable_map
+from scara_cosim.fmi.map_forms import as_variable_map
+from scara_cosim.fmi.variable_map import VariableMap, VariableMapError
 
 __all__ = ["FmuController", "controller_for_run", "checked_controller_fmu"]
 
@@ -32,7 +33,7 @@ class FmuController(Controller):
         How results name it (the path as the study was given it); ``path`` by default.
     variable_map : VariableMap, str or mapping, optional
         Its variables' names and units in the interface's terms
-        (:func:`~scara_cosim.fmi.variable_map.as_variable_map`: ``"theta1=57.3*q1,..."``,
+        (:func:`~scara_cosim.fmi.map_forms.as_variable_map`: ``"theta1=57.3*q1,..."``,
         an .ssd or .ssp file, or ``{"theta1": "57.3*q1"}``); docs/controller-fmus.md.
 
     Raises

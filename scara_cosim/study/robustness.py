@@ -278,9 +278,8 @@ def search_fp(controller: str, *, criterion: ToleranceCriterion | None = None,
               t_end: float = EXPERIMENTS[2].t_end, dt: float = DEFAULT_DT,
               fp_max: float | None = None, coarse: int = 8,
               gains: Mapping[str, object] | None = None, fmu: str | None = None,
-              stepper: str = "auto", located: str | None = None,
-              saturate: Callable[[Controller], Controller] | None = None,
-              variable_map: object = None) -> FpSearchResult:
+              stepper: str = "auto", located: str | None = None, variable_map=None,
+              saturate: Callable[[Controller], Controller] | None = None) -> FpSearchResult:
     """Largest tolerated FP on [1, fp_max] by a coarse scan then bisection to ``tol``.
 
     [0, t_perturb] is simulated once; each candidate restores the FMU state, the
@@ -300,14 +299,12 @@ def search_fp(controller: str, *, criterion: ToleranceCriterion | None = None,
         Upper end; default the ceiling along the controller's nominal trajectory.
     coarse : int
         Intervals of the coarse scan, which guards against a non-monotone response.
-    gains, fmu, stepper, located : optional
+    gains, fmu, stepper, located, variable_map : optional
         Controller arguments; FMU path; the step engine (:data:`~scara_cosim.sim.STEPPERS`);
-        where this process has the controller FMU (a worker's).
+        where this process has the controller FMU (a worker's), and that FMU's map.
     saturate : callable, optional
         Wraps the built law as a study with limits does (the sweeps' torque limits:
         :class:`~scara_cosim.sweep.measurement.MeasuredController`).
-    variable_map : optional
-        A controller FMU's variable map (:class:`~scara_cosim.study.specs.ControllerSpec`).
 
     Returns
     -------

@@ -16,7 +16,8 @@ from pathlib import Path
 from typing import NoReturn
 
 from scara_cosim.control import is_fmu_path
-from scara_cosim.fmi.variable_map import VariableMap, VariableMapError, as_variable_map
+from scara_cosim.fmi.map_forms import as_variable_map
+from scara_cosim.fmi.variable_map import VariableMap, VariableMapError
 
 __all__ = ["SpecFileError", "SpecChecks"]
 

@@ -10,7 +10,8 @@ from pathlib import Path
 from scara_cosim.control import (CONTROLLERS, controller_label, design_surface, is_fmu_path,
                                  is_import_path, make_controller)
 from scara_cosim.fmi import ControllerDescription
-from scara_cosim.fmi.variable_map import VariableMap, VariableMapError, as_variable_map
+from scara_cosim.fmi.map_forms import as_variable_map
+from scara_cosim.fmi.variable_map import VariableMap, VariableMapError
 from scara_cosim.sim.fmu_controller import checked_controller_fmu, controller_for_run
 
 from .paper import PAPER_CONTROLLERS, PAPER_LABELS

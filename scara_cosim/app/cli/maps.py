@@ -5,7 +5,8 @@ from __future__ import annotations
 import argparse
 
 from scara_cosim.control import is_fmu_path
-from scara_cosim.fmi.variable_map import VariableMap, VariableMapError, as_variable_map
+from scara_cosim.fmi.map_forms import as_variable_map
+from scara_cosim.fmi.variable_map import VariableMap, VariableMapError
 
 # The command modules import these from here; they are no part of a face.
 __all__: list[str] = []
