@@ -11,7 +11,10 @@
  * PD_NOINSTANCE instantiation fails;
  * PD_CRASH      instantiation ends the host process (abort);
  * PD_DIRECTIONAL fmi2GetDirectionalDerivative gives the torques' derivatives in the inputs
- *               (providesDirectionalDerivative="true"; FMI 2.0). */
+ *               (providesDirectionalDerivative="true"; FMI 2.0).
+ * Foreign conventions (tests/support/foreign_controller_fmus.py), with any of the above:
+ * PD_NEGATED    the outputs are the torques' negatives;
+ * PD_DEGREES    the gains start per degree (the inputs are then in degrees). */
 
 /* Value references, as tests/support/controller_fmus.py's VARIABLES number them; 0 is FMI 3.0's
  * independent variable time (FMI 2.0 does not declare it). */
