@@ -227,3 +227,20 @@ def test_a_users_ssd_is_the_map_in_python_and_on_the_cli(foreign, tmp_path):
                 "ours.json", "--quiet", cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
     assert json.loads((tmp_path / "ours.json").read_text())["ise"] == ours.to_dict()["ise"]
+
+
+@pytest.mark.parametrize("foreign_name", ["simulink", "modelica"])
+def test_a_mapped_fmu_is_linearised_through_its_map_as_pd(foreign, foreign_name, fmu_path):
+    """The linear analysis sets the FMU's inputs and reads its torques through the map:
+    the renamed FMU of the other sign and the one in degrees have pd's sampled poles (to
+    1e-9, |z| about 1) and dt limit (to 1e-6 relative), as the unmapped C PD has."""
+    from scara_cosim.analysis.linear.linearisation import linearisation_points
+    from scara_cosim.analysis.sampled.loops import analyse_sampled
+
+    points = linearisation_points(4)
+    mapped = FmuController(foreign(foreign_name), variable_map=MAPS[foreign_name])
+    ours, theirs = (analyse_sampled(c, points, [1e-3], nominal=True, margins=False,
+                                    fmu=fmu_path) for c in (make_controller("pd"), mapped))
+    for z_law, z_fmu in zip(ours.at[0].poles, theirs.at[0].poles):
+        assert z_law.shape == z_fmu.shape and np.max(np.abs(z_law - z_fmu)) <= 1e-9
+    assert abs(theirs.dt_limit.limit - ours.dt_limit.limit) <= 1e-6 * ours.dt_limit.limit

@@ -58,15 +58,17 @@ def is_fmu_controller(controller) -> bool:
     return controller.fmu_law() is not None
 
 
-def fmu_inputs(names, x: np.ndarray, reference: np.ndarray,
+def fmu_inputs(conversions, x: np.ndarray, reference: np.ndarray,
                params: PlantParameters) -> list[float]:
-    """The FMU's inputs ``names`` as the master sets them for plant state x: q and qd
-    from x, the tool position from q (the link lengths of ``params``), the rest from the
-    reference row."""
+    """The FMU's inputs as the master sets them for plant state x, one per conversion of
+    its wiring (:class:`~scara_cosim.fmi.variable_map.Wiring`'s ``inputs``): q and qd from
+    x, the tool position from q (the link lengths of ``params``), the rest from the
+    reference row, each then converted by its map entry as the loops convert it."""
     q = np.asarray(x[:2], dtype=float)
     measured = dict(zip(MEASURED_NAMES, (*x[:4], *forward_kinematics(q, params))))
-    return [float(measured[n]) if n in measured else float(reference[COLUMN_INDEX[n]])
-            for n in names]
+    return [c.apply(float(measured[c.source]) if c.source in measured
+                    else float(reference[COLUMN_INDEX[c.source]]))
+            for c in conversions]
 
 
 def realise(markov: list[np.ndarray], scale: float) -> tuple[np.ndarray, ...]:
@@ -150,7 +152,7 @@ class FmuLawProbe:
         self.controller = controller
         self.params = nominal_parameters() if params is None else params
         self.eps, self.richardson = float(eps), bool(richardson)
-        self.names = controller.description.inputs
+        self.conversions = controller.description.wiring.inputs
         self.probe = ControllerProbe(controller.description, controller.parameter_values(),
                                      shown_as=controller.name)
         caps = self.probe.capabilities
@@ -165,7 +167,7 @@ class FmuLawProbe:
         x = np.array(law.x0, dtype=float)
         if i is not None:
             x[i] = x[i] + h  # as control.linearize moves a state: x0 + dx
-        return fmu_inputs(self.names, x, law.reference, self.params)
+        return fmu_inputs(self.conversions, x, law.reference, self.params)
 
     def _output_jacobian(self, point: int, law: SteppedLaw) -> np.ndarray:
         """D = d tau / d x: from the directional derivatives through the inputs' own

@@ -121,7 +121,7 @@ def observe(run: CheckRun, fmu: str, located: str | None = None,
     the copy of the process it runs in, as a study's runs do."""
     task = ExperimentRun(run.spec.controller, run.t_end, run.dt, fp=run.fp,
                          gains=dict(run.spec.gains), fmu=fmu, stepper=stepper,
-                         overrides=run.overrides)
+                         overrides=run.overrides, variable_map=run.spec.variable_map)
     result = run_task(task, located=located)
     half = 0.5 * run.t_end
     tolerated, why, max_error = ToleranceCriterion().judge(result, half)

@@ -8,7 +8,6 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 from fmpy.fmi1 import FMICallException
 
-from scara_cosim.model.controller_interface import CONTROLLER_OUTPUT_NAMES
 
 from .controller_fmu import ControllerDescription, ControllerFmuFailure, ControllerInstance
 from .instance import FmiStatus
@@ -82,7 +81,10 @@ class ControllerProbe:
         self._instance = ControllerInstance(description, "linearisation", shown_as)
         self._calls = self._instance.step_calls()
         self._points: list[tuple[object, float]] = []
-        self._tau_vr = [self._instance.value_reference(n) for n in CONTROLLER_OUTPUT_NAMES]
+        # tau1, tau2 are the FMU's outputs the map names, converted as the loops convert them
+        self._torque_map = description.wiring.torques
+        self._tau_vr = [self._instance.value_reference(n)
+                        for n in description.wiring.output_names]
         self._in_vr = [self._instance.value_reference(n) for n in description.inputs]
 
     def save_point(self, t: float) -> int:
@@ -115,7 +117,8 @@ class ControllerProbe:
             buf[i] = v
         self._check(self._calls.write_inputs(), "set")
         self._check(self._calls.read_outputs(), "get")
-        return np.array(self._instance.outputs[:2], dtype=float)
+        out = self._instance.outputs
+        return np.array([c.apply(out[i]) for i, c in enumerate(self._torque_map)], dtype=float)
 
     def torques(self, point: int, inputs: Sequence[float]) -> np.ndarray:
         """tau1, tau2 from the saved point with ``inputs`` (the values of
@@ -166,7 +169,11 @@ class ControllerProbe:
                 raise ControllerFmuFailure(self._instance._failure(
                     "the controller FMU's directional derivatives failed")) from None
             columns.append(np.asarray(found, dtype=float))
-        return np.column_stack(columns) if columns else np.zeros((2, 0))
+        if not columns:
+            return np.zeros((2, 0))
+        # d tau / d out is each torque's map factor (its offset does not move)
+        factors = np.array([[c.factor] for c in self._torque_map])
+        return factors * np.column_stack(columns)
 
     def close(self) -> None:
         """Free the saved states and the instance; safe to call twice."""
