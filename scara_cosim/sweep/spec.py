@@ -11,7 +11,7 @@ from collections.abc import Mapping
 from functools import lru_cache
 from pathlib import Path
 
-from ..control import is_fmu_path
+from ..control import is_fmu_path, is_import_path
 from ..model import ParameterError
 from ..model.parameters import check_parameter, parameter_variables
 from ..sim import DEFAULT_DIVERGENCE_BOUND, DEFAULT_DT
@@ -187,14 +187,15 @@ def _controllers(data: Mapping) -> tuple[str, ...]:
         raise SpecError(f"controllers = {keys!r} must be a non-empty list of study keys")
     accepted = list(_study())
     for k in keys:
-        if is_fmu_path(k):
-            try:
+        if is_fmu_path(k) or is_import_path(k):
+            try:  # built here, as every command checks a name before any run
                 study_specs([k])
-            except ValueError as exc:  # the FMU does not meet the controller interface
+            except ValueError as exc:  # no such module or class, or an FMU off the interface
                 raise SpecError(f"controllers: {exc}") from None
         elif k not in accepted:
             raise SpecError(f"unknown controller {k!r} in controllers; accepted: "
-                            f"{', '.join(accepted)}, or the path of a controller FMU")
+                            f"{', '.join(accepted)}, an import path 'package.module:ClassName' "
+                            "or the path of a controller FMU")
     if len(set(keys)) != len(keys):
         raise SpecError(f"controllers = {keys!r} lists a key twice")
     return tuple(keys)
