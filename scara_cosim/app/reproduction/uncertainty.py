@@ -8,6 +8,7 @@ import shutil
 from collections.abc import Sequence
 from pathlib import Path
 
+from scara_cosim.control import is_fmu_path, is_import_path
 from scara_cosim.report import Drawer
 from scara_cosim.report.sweep_figures import plot_ise_ecdf, plot_success
 from scara_cosim.study import ControllerSpec
@@ -54,16 +55,22 @@ class UncertaintyStudy:
 
 def uncertainty_spec(specs: Sequence[ControllerSpec], quick: bool,
                      path: Path = UNCERTAINTY_SPEC) -> SweepSpec | None:
-    """The shipped spec restricted to the reproduction's controllers and their gains.
+    """The shipped spec restricted to the reproduction's controllers and their gains,
+    with the controllers of the user's own after them.
 
-    Only the spec's controllers that the reproduction runs are kept; gains the
-    reproduction changed (``--gain``) are the sweep's fixed gains of that key. None when
-    no controller of the spec is left. A spec changed this way no longer matches the
-    file's text, so it keeps none (the sweep then writes no ``spec.toml``).
+    The spec's controllers that the reproduction runs are kept, in the spec's order; then
+    each controller the user gave that is not the study's own (an import path or a
+    controller FMU), in the reproduction's order: the study beyond the paper compares
+    them too. Gains the reproduction changed (``--gain``) are the sweep's fixed gains of
+    that key. None when no controller is left. A spec changed this way no longer matches
+    the file's text, so it keeps none (the sweep then writes no ``spec.toml``).
     """
     spec = load_spec(path, quick)
     chosen = {s.key: s for s in specs}
-    keys = tuple(k for k in spec.controllers if k in chosen)
+    # a key the sweep resolves by itself: the spec's own, or one that names its controller
+    own = tuple(k for k in chosen if k not in spec.controllers
+                and (is_import_path(k) or is_fmu_path(k)))
+    keys = tuple(k for k in spec.controllers if k in chosen) + own
     if not keys:
         return None
     fixed = {k: dict(v) for k, v in spec.gains if k in keys}
