@@ -10,7 +10,7 @@ from types import MappingProxyType
 
 from scara_cosim.control import CONTROLLERS, Controller, is_fmu_path, is_import_path
 from scara_cosim.engine import Engine, engine_for
-from scara_cosim.fmi import Plant, resolve_fmu
+from scara_cosim.fmi import Plant, describe_controller_fmu, resolve_fmu
 from scara_cosim.sim import DEFAULT_DIVERGENCE_BOUND, DEFAULT_DT, RunResult, SignalLog, simulate
 from scara_cosim.sim.fmu_controller import controller_for_run
 from scara_cosim.sim.result_file import gains_record
@@ -38,6 +38,7 @@ __all__ = [
     "study_gains",
     "write_logs",
     "log_file_name",
+    "log_file_names",
 ]
 
 #: Every registered controller, the paper's four first, then the variants.
@@ -355,11 +356,16 @@ def run_experiment(number: int, controllers: Iterable[str] = ALL_CONTROLLERS, *,
 
 
 def results_as_dicts(results: Mapping[str, RunResult],
-                     gains: Mapping[str, dict] | None = None) -> dict[str, dict]:
+                     gains: Mapping[str, dict] | None = None,
+                     log_prefix: str | None = None) -> dict[str, dict]:
     """table1.json form of results: key to its run-result mapping (docs/result-files.md),
-    with the key ``gains`` (:func:`gains_record`) of each run ``gains`` has."""
+    with the key ``gains`` (:func:`gains_record`) of each run ``gains`` has, and with
+    ``log_prefix`` the key ``log``: the name of the CSV signal log that
+    :func:`write_logs` writes with that prefix (:func:`log_file_names`)."""
     gains = gains or {}
-    return {name: {**res.to_dict(), **({"gains": gains[name]} if name in gains else {})}
+    logs = log_file_names(log_prefix, results) if log_prefix is not None else {}
+    return {name: {**res.to_dict(), **({"gains": gains[name]} if name in gains else {}),
+                   **({"log": logs[name]} if name in logs else {})}
             for name, res in results.items()}
 
 
@@ -370,19 +376,50 @@ def study_gains(specs: Iterable) -> dict[str, dict[str, object]]:
 
 def write_logs(results: Mapping[str, RunResult], folder: Path, prefix: str,
                every: int = 10) -> list[Path]:
-    """Write each result's signal log as ``folder/<prefix>_<key>.csv``.
+    """Write each result's signal log as ``folder/<prefix>_<name>.csv``, named as
+    :func:`log_file_names` says.
 
     ``every`` thins the samples (10 keeps 100 Hz from the 1 kHz runs) to keep files small.
-    Every character of a key that is not a letter, digit, ``.``, ``_`` or ``-`` becomes
-    ``-`` in the file name: the ``:`` of an import path (not allowed in the file names of
-    some systems) and the separators of a controller FMU's path.
     """
     folder.mkdir(parents=True, exist_ok=True)
-    return [res.log.to_csv(folder / log_file_name(prefix, name), every=every)
-            for name, res in results.items()]
+    names = log_file_names(prefix, results)
+    return [res.log.to_csv(folder / names[key], every=every) for key, res in results.items()]
+
+
+def _file_safe(text: str) -> str:
+    """``text`` with each character that is not a letter, digit, ``.``, ``_`` or ``-`` as
+    ``-``: the ``:`` of an import path is not allowed in the file names of some systems."""
+    return re.sub(r"[^A-Za-z0-9._-]", "-", text)
 
 
 def log_file_name(prefix: str, key: str) -> str:
-    """The name :func:`write_logs` gives the log of ``key``: ``<prefix>_<key>.csv``, each
-    character of the key that is not a letter, digit, ``.``, ``_`` or ``-`` as ``-``."""
-    return f"{prefix}_{re.sub(r'[^A-Za-z0-9._-]', '-', key)}.csv"
+    """The name of the log of a law's ``key``: ``<prefix>_<key>.csv``, each character of
+    the key that is not a letter, digit, ``.``, ``_`` or ``-`` as ``-``; the name of
+    folders written before controller FMUs were named by their model name."""
+    return f"{prefix}_{_file_safe(key)}.csv"
+
+
+def log_file_names(prefix: str, keys: Iterable[str]) -> dict[str, str]:
+    """The CSV file name of each key's signal log, as :func:`write_logs` writes them.
+
+    A law's log is ``<prefix>_<key>.csv`` (:func:`log_file_name`). A controller FMU's is
+    named by its model name, not its path: ``<prefix>_<modelName>.csv``; when that name is
+    taken (another FMU of the same model name, or a law's key), the FMU's gets the first
+    free of ``-2``, ``-3``, ... in the order of ``keys``, so that every log has a file of
+    its own. The laws' names never move.
+    """
+    keys = list(keys)
+    names = {k: log_file_name(prefix, k) for k in keys if not is_fmu_path(k)}
+    taken = set(names.values())
+    for key in keys:
+        if key in names:
+            continue
+        # the model description was read where the study was made (cached by file)
+        stem = f"{prefix}_{_file_safe(describe_controller_fmu(key).model_name)}"
+        name, number = f"{stem}.csv", 1
+        while name in taken:
+            number += 1
+            name = f"{stem}-{number}.csv"
+        names[key] = name
+        taken.add(name)
+    return {k: names[k] for k in keys}

@@ -52,7 +52,8 @@ def handle(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
     name = "table1.json" if args.number == 1 else "experiment2.json"
     files = write_experiment_outputs(args.number, results, out, args.quick,
                                      {s.key: s.label for s in specs})
-    finish_phase(folder, [write_json(out / name, results_as_dicts(results, study_gains(specs))),
+    finish_phase(folder, [write_json(out / name, results_as_dicts(
+        results, study_gains(specs), f"experiment{args.number}")),
                           *files.values()])
     _print_results(results)
     logs = sum(k.startswith("csv_") for k in files)

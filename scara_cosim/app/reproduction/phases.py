@@ -74,7 +74,8 @@ def _run_experiment(ctx: ReproductionContext, number: int, name: str
                              fmu=run.fmu, progress=run.bar(f"experiment {number}"),
                              stepper=run.stepper)
     files = {name: write_json(ctx.out / f"{name}.json",
-                              results_as_dicts(results, study_gains(ctx.specs)))}
+                              results_as_dicts(results, study_gains(ctx.specs),
+                                               f"experiment{number}"))}
     files.update(write_experiment_outputs(number, results, ctx.out, ctx.quick, ctx.labels,
                                           ctx.drawer))
     return results, files

@@ -153,7 +153,10 @@ def _runs(path: Path, experiment: str, csv_prefix: str | None) -> dict[str, Run]
     for key, entry in data.items():
         log = None
         if csv_prefix is not None:
-            log = path.parent / log_file_name(csv_prefix, key)
+            # the name the writer recorded; a folder written before it did: the key's
+            named = entry.get("log") if isinstance(entry, Mapping) else None
+            log = path.parent / (named if isinstance(named, str) and Path(named).name == named
+                                 else log_file_name(csv_prefix, key))
         runs[key] = _run(key, entry, experiment, path, log if log and log.exists() else None)
     return runs
 
