@@ -65,8 +65,9 @@ def test_the_c_core_numbers_the_variables_as_the_table_does():
     header = (cf.SOURCES / "pd_core.h").read_text(encoding="utf-8")
     body = re.search(r"enum \{(.*?)PD_NVR", header, re.S).group(1)
     names = [n.strip()[3:].lower() for n in body.split(",") if n.strip()]
-    assert names == [cf.TIME.name] + [v.name for v in cf.VARIABLES]
-    assert [v.vr for v in cf.VARIABLES] == list(range(1, len(cf.VARIABLES) + 1))
+    every = cf.VARIABLES + cf.LOGGED  # the variant "logged" declares the last ones too
+    assert names == [cf.TIME.name] + [v.name for v in every]
+    assert [v.vr for v in every] == list(range(1, len(every) + 1))
 
 
 def test_the_python_law_is_the_projects_pd_law_bit_for_bit():
@@ -123,9 +124,14 @@ def test_the_description_declares_the_variables_and_dependencies_of_the_variant(
                                                   for n in cf.OUTPUTS}
     assert {n: kinds[n] for n in cf.PARAMETERS} == {n: ("parameter", "tunable", real)
                                                      for n in cf.PARAMETERS}
+    extra = cf.LOGGED if variant == "logged" else ()  # its own, and only its own
+    assert {v.name: kinds.get(v.name) for v in cf.LOGGED} == {
+        v.name: (v.causality, "continuous", real) if v in extra else None for v in cf.LOGGED}
+    outputs = cf.OUTPUTS + tuple(v.name for v in extra if v.causality == "output")
     dependencies = {o.variable.name: [d.name for d in o.dependencies] for o in md.outputs}
     if cf.VARIANTS[variant].feedthrough:
-        assert dependencies == {o: list(cf.DEPENDENCIES[o]) for o in cf.OUTPUTS}
+        every = {**cf.DEPENDENCIES, **cf.LOGGED_DEPENDENCIES}
+        assert dependencies == {o: list(every[o]) for o in outputs}
     else:
         assert dependencies == {"tau1": [], "tau2": []}
     assert md.coSimulation.canGetAndSetFMUstate is cf.VARIANTS[variant].can_get_set_state

@@ -8,7 +8,7 @@ import functools
 import math
 import xml.etree.ElementTree as ET
 import zipfile
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import NamedTuple
 
@@ -318,6 +318,17 @@ class ControllerInstance(FmuInstance):
             write_inputs=functools.partial(lib.set_real, comp, self._vr_in, n_in, self.inputs),
             read_outputs=functools.partial(lib.get_real, comp, self._vr_out, 2, self.outputs),
             do_step=self._do_step)
+
+    def reader(self, names: Sequence[str]) -> tuple[Callable[[], int], ctypes.Array,
+                                                    tuple[int, ...]]:
+        """GetReal (GetFloat64) of the variables ``names`` into a buffer of their own, for
+        a run that logs them: the call (returns the status), the buffer, and the value
+        references (the compiled loop's)."""
+        vrs = tuple(self.value_reference(n) for n in names)
+        refs = (ctypes.c_uint * max(1, len(vrs)))(*vrs)
+        values = (ctypes.c_double * max(1, len(vrs)))()
+        call = functools.partial(self._lib.get_real, self._component, refs, len(vrs), values)
+        return call, values, vrs
 
     def compiled_binding(self) -> ControllerBinding:
         """Its step calls' C functions and addresses, for the compiled loop."""

@@ -82,14 +82,27 @@ def _torques(k, cout, limits, held, hold, u, tau_log, fail):
 
 
 @numba.njit(cache=True)
+def _read_logged(c_get, c_comp, c_vr_log, values, k, logged):
+    """GetReal of the logged variables into row k of ``logged``; False when it failed."""
+    n = logged.shape[1]
+    if _values(c_get, c_comp, c_vr_log, n, values.ctypes.data) > _WARNING:
+        return False
+    for i in range(n):
+        logged[k, i] = values[i]
+    return True
+
+
+@numba.njit(cache=True)
 def _loop(plant, controller, k0, k1, dt, buffers, sources, noise, noise_rate, limits, hold,
-          bound2, rows, out_log, tau_log):
+          bound2, rows, out_log, tau_log, c_vr_log, logged):
     """Steps [k0, k1): (next k, code). ``plant`` and ``controller`` are (get, set, step,
-    component, value-reference addresses..., doStep outputs) tuples."""
+    component, value-reference addresses..., doStep outputs) tuples; ``c_vr_log`` the
+    address of the logged variables' value references, ``logged`` their log."""
     p_get, p_set, p_step, p_comp, p_vr_out, p_vr_in, p_outs = plant
     c_set, c_get, c_step, c_comp, c_vr_in, c_vr_out, c_outs = controller
-    y, ym, u, cin, cout, held, fail = buffers
+    y, ym, u, cin, cout, held, fail, values = buffers
     yp, up, cinp, coutp = y.ctypes.data, u.ctypes.data, cin.ctypes.data, cout.ctypes.data
+    some = logged.shape[1] > 0  # none named: no call, as in the Python steps
     n_c = sources.shape[0]  # its declared inputs: none is nValues 0 (cin keeps one slot)
     for k in range(k0, k1):
         t = k * dt
@@ -105,6 +118,8 @@ def _loop(plant, controller, k0, k1, dt, buffers, sources, noise, noise_rate, li
         if _values(c_set, c_comp, c_vr_in, n_c, cinp) > _WARNING:
             return k, CONTROLLER_SET_FAILED
         if _values(c_get, c_comp, c_vr_out, 2, coutp) > _WARNING:
+            return k, CONTROLLER_GET_FAILED
+        if some and not _read_logged(c_get, c_comp, c_vr_log, values, k, logged):
             return k, CONTROLLER_GET_FAILED
         code = _torques(k, cout, limits, held, hold, u, tau_log, fail)
         if code != OK:
@@ -135,14 +150,21 @@ class CompiledFmuLoop:
         The master's own one-step delay.
     rows, out_log, tau_log : ndarray
         The reference table and the master's logs, written in place.
+    logged : (value references, ndarray), optional
+        The controller FMU's variables to log and their log (rows by columns), written
+        in place; by default none.
     """
 
     def __init__(self, plant, controller, sources, dt: float, noise, noise_rate: float,
-                 limits, hold: bool, rows, out_log, tau_log) -> None:
+                 limits, hold: bool, rows, out_log, tau_log, logged=((), None)) -> None:
+        vr_log, self.logged = logged
+        if self.logged is None:
+            self.logged = np.zeros((len(out_log), 0))
         # the value references stay alive with the loop: the tuples hold their addresses
         self._vrs = [np.array(v, dtype=np.uint32) for v in
-                     (plant.vr_out, plant.vr_in, controller.vr_in, controller.vr_out)]
-        p_out, p_in, c_in, c_out = (v.ctypes.data for v in self._vrs)
+                     (plant.vr_out, plant.vr_in, controller.vr_in, controller.vr_out,
+                      tuple(vr_log) or (0,))]
+        p_out, p_in, c_in, c_out, self._vr_log = (v.ctypes.data for v in self._vrs)
         pf, cf = plant.functions, controller.functions
         self._plant = (pf.get, pf.set, pf.step, plant.component, p_out, p_in,
                        np.array(plant.step_outputs, dtype=np.int64))
@@ -159,13 +181,15 @@ class CompiledFmuLoop:
         self.held = np.zeros(2)
         self.fail = np.zeros(2)  # a non-finite torque pair
         self._buffers = (self.y, np.zeros(_N_OUT), self.u, np.zeros(max(1, len(sources))),
-                         np.zeros(2), self.held, self.fail)
+                         np.zeros(2), self.held, self.fail,
+                         np.zeros(max(1, self.logged.shape[1])))
 
     def run(self, k0: int, k1: int, held: list[float], bound: float) -> tuple[int, int]:
         """Steps k0..k1-1 from the held torque ``held`` (updated in place); (next k, code)."""
         self.held[:] = held
         k, code = _loop(self._plant, self._controller, k0, k1, self.dt, self._buffers,
                         self.sources, self.noise, self.noise_rate, self.limits, self.hold,
-                        bound * bound, self.rows, self.out_log, self.tau_log)
+                        bound * bound, self.rows, self.out_log, self.tau_log, self._vr_log,
+                        self.logged)
         held[:] = self.held.tolist()
         return int(k), int(code)

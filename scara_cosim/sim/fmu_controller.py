@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 from scara_cosim.control import Controller, ControllerError, is_fmu_path, make_controller
@@ -10,6 +10,7 @@ from scara_cosim.control.base import FmuLaw
 from scara_cosim.fmi import ControllerDescription, ControllerFmuError, describe_controller_fmu
 from scara_cosim.fmi.controller_fmu import ControllerInstance
 from scara_cosim.fmi.coupling import Coupling
+from scara_cosim.fmi.logged_variables import checked_log_variables
 
 __all__ = ["FmuController", "controller_for_run", "checked_controller_fmu"]
 
@@ -29,21 +30,27 @@ class FmuController(Controller):
         Parameter start values by name.
     name : str, optional
         How results name it (the path as the study was given it); ``path`` by default.
+    log_variables : sequence of str, optional
+        Real outputs or locals of the FMU that each run logs beside its torques (the
+        signal log's columns ``controller.<name>``): one GetReal more per step when any
+        is given, none otherwise.
 
     Raises
     ------
     ControllerFmuError
-        A :class:`ValueError` naming what does not meet the interface, or a gain that is
-        not one of its real parameters.
+        A :class:`ValueError` naming what does not meet the interface, a gain that is
+        not one of its real parameters, or a variable to log that it cannot log (the
+        message lists those it can).
     """
 
     def __init__(self, path: str | Path, gains: Mapping[str, object] | None = None,
-                 name: str | None = None) -> None:
+                 name: str | None = None, log_variables: Sequence[str] = ()) -> None:
         self.description: ControllerDescription = describe_controller_fmu(path)
         self.path = str(path)
         self.name = self.path if name is None else name
         self.label = self.description.model_name
         self._gains = self.description.checked_gains(gains or {})
+        self.log_variables = checked_log_variables(path, log_variables, self.name)
 
     @property
     def coupling(self) -> Coupling | str:
@@ -72,11 +79,13 @@ class FmuController(Controller):
             "(scara_cosim.sim.simulate), not from a call in Python")
 
     def __repr__(self) -> str:
-        return f"FmuController({self.path!r}, {self._gains!r})"
+        logged = f", log_variables={self.log_variables!r}" if self.log_variables else ""
+        return f"FmuController({self.path!r}, {self._gains!r}{logged})"
 
 
 def controller_for_run(name: str, gains: Mapping[str, object] | None = None,
-                       located: str | None = None) -> Controller:
+                       located: str | None = None, log_variables: Sequence[str] = ()
+                       ) -> Controller:
     """The controller object one run uses, of any name a study takes: a registry name, an
     import path, or a controller FMU.
 
@@ -94,6 +103,9 @@ def controller_for_run(name: str, gains: Mapping[str, object] | None = None,
     located : str, optional
         Where the FMU ``name`` is in this process (a worker's copy); ``name`` itself when
         omitted. The controller keeps ``name`` as its name.
+    log_variables : sequence of str, optional
+        A controller FMU's variables its runs log (:class:`FmuController`); a law has
+        none, and is refused any.
 
     Raises
     ------
@@ -102,9 +114,13 @@ def controller_for_run(name: str, gains: Mapping[str, object] | None = None,
         FMU that does not meet the interface (the message names what).
     """
     if not is_fmu_path(name):
+        if log_variables:
+            raise ControllerError(f"controller {name!r} logs no variables "
+                                  f"{list(log_variables)}: only a controller FMU has them")
         return make_controller(name, **dict(gains or {}))
     try:
-        return FmuController(name if located is None else located, gains, name=name)
+        return FmuController(name if located is None else located, gains, name=name,
+                             log_variables=log_variables)
     except ControllerFmuError as exc:
         raise ControllerError(str(exc)) from exc
 

@@ -5,6 +5,8 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 
+import numpy as np
+
 from scara_cosim.control.base import FmuLaw
 from scara_cosim.fmi import FmiStatus, Plant
 from scara_cosim.fmi.controller_fmu import ControllerFmuFailure
@@ -41,14 +43,26 @@ class ControllerFmuLoop:
         controller FMU with direct feedthrough); 0 on the first step.
     compiled : bool
         Make the steps in numba's loop (:mod:`.compiled_fmu`), the same numbers.
+    rows : int
+        Samples of the run (its steps and the last), the length of :attr:`logged`.
+
+    Attributes
+    ----------
+    logged : ndarray, shape (rows, len(names))
+        The values of the FMU's variables the run logs (``law.adapter.log_variables``),
+        row k read at step k right after the torques, by one more GetReal; none is read
+        when none is named.
     """
 
     def __init__(self, law: FmuLaw, plant: Plant, dt: float, held: list[float],
-                 hold: bool = False, compiled: bool = False) -> None:
+                 hold: bool = False, compiled: bool = False, rows: int = 0) -> None:
         self.controller = law.adapter
         self.plant, self.dt, self.held, self.hold = plant, dt, held, hold
         self.compiled = compiled
         self.compiled_loop = None  # made on the first compiled steps
+        self.logged_names = tuple(getattr(self.controller, "log_variables", ()))
+        self.logged = np.zeros((rows, len(self.logged_names)))
+        self._read_logged = self._logged_values = None
         self._noise_table = law.noise
         self._noise = None if law.noise is None else law.noise.tolist()
         self._noise_rate = law.noise_rate
@@ -75,6 +89,8 @@ class ControllerFmuLoop:
         except ControllerFmuFailure as exc:
             return str(exc)
         self._calls = self.instance.step_calls()
+        if self.logged_names:
+            self._read_logged, self._logged_values, _ = self.instance.reader(self.logged_names)
         return ""
 
     def close(self) -> None:
@@ -111,6 +127,10 @@ class ControllerFmuLoop:
             return 1, self.failure("set"), 0.0, 0.0
         if read() > warning:
             return 1, self.failure("get"), 0.0, 0.0
+        if self._read_logged is not None:
+            if self._read_logged() > warning:
+                return 1, self.failure("get"), 0.0, 0.0
+            self.logged[k] = self._logged_values
         tau1, tau2 = inst.outputs[0], inst.outputs[1]
         lim1, lim2 = self._lim
         tau1 = lim1 if tau1 > lim1 else (-lim1 if tau1 < -lim1 else tau1)
@@ -168,10 +188,11 @@ class ControllerFmuLoop:
         from . import compiled_fmu  # numba loads only for runs that use it
 
         if self.compiled_loop is None:
+            vrs = self.instance.reader(self.logged_names)[2] if self.logged_names else ()
             self.compiled_loop = compiled_fmu.CompiledFmuLoop(
                 self.plant.compiled_binding(), self.instance.compiled_binding(),
                 self._sources, self.dt, self._noise_table, self._noise_rate, self._lim,
-                self.hold, table, out_log, tau_log)
+                self.hold, table, out_log, tau_log, logged=(vrs, self.logged))
         return self.compiled_loop.run(k0, k1, self.held, bound)
 
     def call_failure(self, k: int, code: int) -> tuple[int, str]:

@@ -288,7 +288,8 @@ class Master:
             t_fail, reason, n_logged, status = self._fail
         n_logged = max(0, min(n_logged, self.n + 1))
         log = SignalLog.from_arrays(self.t_grid[:n_logged], self.reference.rows[:n_logged],
-                                    self._out[:n_logged].copy(), self._tau[:n_logged].copy())
+                                    self._out[:n_logged].copy(), self._tau[:n_logged].copy(),
+                                    *self._engine.logged(n_logged))
         metrics = None
         if n_logged >= 2:
             metrics = tracking_metrics(log.t, log.ex, log.ey, log.torque)

@@ -12,10 +12,13 @@ from scara_cosim.model.trajectory import Q1D, Q1D_DOT, Q2D, Q2D_DOT, XD, YD
 
 from .result_file import write_atomic
 
-__all__ = ["ERROR_COLUMNS", "SignalLog"]
+__all__ = ["ERROR_COLUMNS", "LOGGED_PREFIX", "SignalLog"]
 
 #: ex = xd - x, ey = yd - y, e_i = q_id - q_i, ed_i = q_id_dot - qd_i.
 ERROR_COLUMNS = ("ex", "ey", "e1", "e2", "ed1", "ed2")
+#: The column of a controller FMU's variable that a run logs is this and its name
+#: (``controller.e1``): its own names may be the log's (``e1``, ``tau1``).
+LOGGED_PREFIX = "controller."
 
 
 @dataclasses.dataclass(frozen=True)
@@ -36,6 +39,11 @@ class SignalLog:
         Torque computed at t_k and held over [t_k, t_k+1), in N.m.
     errors : ndarray, shape (N, 6)
         Tracking errors, columns as :data:`ERROR_COLUMNS`.
+    logged_names : tuple of str
+        The controller FMU's variables the run logged (none by default).
+    logged : ndarray, shape (N, len(logged_names))
+        Their values at t_k, read after its inputs were set (as its torques); columns
+        ``controller.<name>`` (:data:`LOGGED_PREFIX`).
     """
 
     t: np.ndarray
@@ -43,6 +51,12 @@ class SignalLog:
     outputs: np.ndarray
     torque: np.ndarray
     errors: np.ndarray
+    logged_names: tuple[str, ...] = ()
+    logged: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        if self.logged is None:
+            object.__setattr__(self, "logged", np.zeros((self.t.shape[0], 0)))
 
     @classmethod
     def empty(cls) -> "SignalLog":
@@ -52,7 +66,8 @@ class SignalLog:
 
     @classmethod
     def from_arrays(cls, t: np.ndarray, reference: np.ndarray, outputs: np.ndarray,
-                    torque: np.ndarray) -> "SignalLog":
+                    torque: np.ndarray, logged_names: tuple[str, ...] = (),
+                    logged: np.ndarray | None = None) -> "SignalLog":
         """Assemble a log and compute its errors.
 
         Parameters
@@ -61,6 +76,10 @@ class SignalLog:
         reference : array_like, shape (N, 12)
         outputs : array_like, shape (N, 6)
         torque : array_like, shape (N, 2)
+        logged_names : tuple of str, optional
+            A controller FMU's variables logged by the run.
+        logged : array_like, shape (N, len(logged_names)), optional
+            Their values.
 
         Raises
         ------
@@ -71,7 +90,9 @@ class SignalLog:
         n = t.shape[0]
         shapes = {"reference": (np.shape(reference), (n, len(COLUMNS))),
                   "outputs": (np.shape(outputs), (n, len(OUTPUT_NAMES))),
-                  "torque": (np.shape(torque), (n, len(INPUT_NAMES)))}
+                  "torque": (np.shape(torque), (n, len(INPUT_NAMES))),
+                  "logged": (np.shape(logged) if logged is not None else (n, 0),
+                             (n, len(logged_names)))}
         for name, (got, want) in shapes.items():
             if got != want:
                 raise ValueError(f"{name} has shape {got}, expected {want}")
@@ -82,7 +103,8 @@ class SignalLog:
             ref[:, Q1D_DOT] - out[:, 2], ref[:, Q2D_DOT] - out[:, 3],
         ))
         return cls(t=t, reference=ref, outputs=out, torque=np.asarray(torque, float),
-                   errors=errors)
+                   errors=errors, logged_names=tuple(logged_names),
+                   logged=None if logged is None else np.asarray(logged, float))
 
     def __len__(self) -> int:
         return self.t.shape[0]
@@ -101,7 +123,10 @@ class SignalLog:
                              (INPUT_NAMES, self.torque), (ERROR_COLUMNS, self.errors)):
             if name in names:
                 return table[:, names.index(name)]
-        raise KeyError(f"no signal {name!r}; columns are {self.column_names()}")
+        own = name.removeprefix(LOGGED_PREFIX)
+        if name.startswith(LOGGED_PREFIX) and own in self.logged_names:
+            return self.logged[:, self.logged_names.index(own)]
+        raise KeyError(f"no signal {name!r}; columns are {self.header()}")
 
     @property
     def ex(self) -> np.ndarray:
@@ -121,12 +146,18 @@ class SignalLog:
     def head(self, n: int) -> "SignalLog":
         """The first ``n`` samples (views, no copy)."""
         return SignalLog(self.t[:n], self.reference[:n], self.outputs[:n], self.torque[:n],
-                         self.errors[:n])
+                         self.errors[:n], self.logged_names, self.logged[:n])
 
     @staticmethod
     def column_names() -> tuple[str, ...]:
-        """CSV header: time first, then references, outputs, torques and errors."""
+        """The columns of every log: time first, then references, outputs, torques and
+        errors."""
         return ("time",) + COLUMNS + OUTPUT_NAMES + INPUT_NAMES + ERROR_COLUMNS
+
+    def header(self) -> tuple[str, ...]:
+        """This log's CSV header: :meth:`column_names`, then ``controller.<name>`` of each
+        logged variable of a controller FMU."""
+        return self.column_names() + tuple(LOGGED_PREFIX + n for n in self.logged_names)
 
     def to_csv(self, path: str | Path, every: int = 1) -> Path:
         """Write the log as CSV with a header row, readable by ``fmpy.util.read_csv``.
@@ -146,9 +177,9 @@ class SignalLog:
         if every < 1:
             raise ValueError(f"every={every!r} must be >= 1")
         table = np.column_stack((self.t, self.reference, self.outputs, self.torque,
-                                 self.errors))[::every]
+                                 self.errors, self.logged))[::every]
         # written the atomic way of the JSON results: complete or absent, a pipe or device
         # written through, never replaced
         return write_atomic(path, lambda f: np.savetxt(
-            f, table, delimiter=",", header=",".join(self.column_names()), comments="",
+            f, table, delimiter=",", header=",".join(self.header()), comments="",
             fmt="%.17g"))

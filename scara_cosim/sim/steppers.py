@@ -59,6 +59,11 @@ class Stepper:
         """Prepare a run; "" or why it cannot start."""
         return ""
 
+    def logged(self, n: int) -> tuple[tuple[str, ...], object]:
+        """The names and first ``n`` rows of a controller FMU's variables the run logged;
+        a law logs none."""
+        return (), None
+
     def snapshot(self) -> object:
         return None
 
@@ -189,6 +194,9 @@ class FmuStepper(Stepper):
     def final_torque(self, m, n: int, y: list[float], r: list[float]):
         return self.fmu_loop.final_torque(n, y, r) or m._tau[n - 1]
 
+    def logged(self, n: int) -> tuple[tuple[str, ...], object]:
+        return self.fmu_loop.logged_names, self.fmu_loop.logged[:n].copy()
+
     def start(self) -> str:
         return self.fmu_loop.start()
 
@@ -267,7 +275,7 @@ def _fmu_stepper(m, law, stepper: str, coupling: Coupling | None) -> FmuStepper:
                          f"no direct feedthrough ({own}); its torques lag a step")
     hold = coupling is Coupling.DELAYED and own is Coupling.DIRECT
     fmu_loop = ControllerFmuLoop(law, m.plant, m.dt, m._held, hold=hold,
-                                 compiled=_compiles(m, stepper))
+                                 compiled=_compiles(m, stepper), rows=m.n + 1)
     return FmuStepper(fmu_loop, Coupling.DELAYED if hold else own)
 
 

@@ -147,6 +147,9 @@ class ExperimentRun:
         nominal model.
     stepper : str
         Which step engine makes the steps (:data:`scara_cosim.sim.steppers.STEPPERS`).
+    log_variables : tuple of str
+        A controller FMU's variables the run logs (its signal log's columns
+        ``controller.<name>``); none for a law.
     """
 
     controller: str
@@ -160,6 +163,7 @@ class ExperimentRun:
     q0: tuple = (0.0, 0.0)
     overrides: tuple = ()
     stepper: str = "auto"
+    log_variables: tuple = ()
 
 
 def run_task(task: ExperimentRun, plant: Plant | None = None,
@@ -177,7 +181,7 @@ def run_task(task: ExperimentRun, plant: Plant | None = None,
     own = plant is None
     plant = Plant(task.fmu) if own else plant
     try:
-        law = controller_for_run(task.controller, task.gains, located)
+        law = controller_for_run(task.controller, task.gains, located, task.log_variables)
         result = simulate(law if saturate is None else saturate(law), task.t_end,
                           task.dt, fp=task.fp, t_perturb=task.t_perturb, q0=task.q0,
                           divergence_bound=task.divergence_bound, plant=plant,
@@ -285,7 +289,8 @@ def run_experiment(number: int, controllers: Iterable[str] = ALL_CONTROLLERS, *,
                    dt: float = DEFAULT_DT, workers: int = 2,
                    progress: Callable[[int, int], None] | None = None,
                    fmu: str | None = None, engine: Engine | None = None,
-                   scheduler: str | None = None, stepper: str = "auto") -> dict[str, RunResult]:
+                   scheduler: str | None = None, stepper: str = "auto",
+                   log_variables: Iterable[str] = ()) -> dict[str, RunResult]:
     """Run experiment 1 or 2 for each controller.
 
     Parameters
@@ -312,6 +317,9 @@ def run_experiment(number: int, controllers: Iterable[str] = ALL_CONTROLLERS, *,
         As :func:`run_tasks`.
     stepper : str
         Which step engine makes the steps (:data:`scara_cosim.sim.steppers.STEPPERS`).
+    log_variables : iterable of str
+        Variables of every controller FMU among ``controllers`` that its run logs
+        (:class:`~scara_cosim.sim.FmuController`); the laws log none.
 
     Returns
     -------
@@ -337,11 +345,13 @@ def run_experiment(number: int, controllers: Iterable[str] = ALL_CONTROLLERS, *,
     exp = experiment(number, quick)
     specs = [as_spec(c) for c in controllers]
     tasks = []
+    logged = tuple(log_variables)
     for spec in specs:
         gains = dict(spec.gains)
+        own = dict(stepper=stepper, log_variables=logged if is_fmu_path(spec.controller) else ())
         if exp.t_perturb is None:
             tasks.append(ExperimentRun(spec.controller, exp.t_end, dt, gains=gains, fmu=fmu,
-                                       stepper=stepper))
+                                       **own))
             continue
         if fp is None:
             value = default_fp(spec.controller)
@@ -350,7 +360,7 @@ def run_experiment(number: int, controllers: Iterable[str] = ALL_CONTROLLERS, *,
         else:
             value = float(fp)
         tasks.append(ExperimentRun(spec.controller, exp.t_end, dt, fp=value,
-                                   t_perturb=exp.t_perturb, gains=gains, fmu=fmu, stepper=stepper))
+                                   t_perturb=exp.t_perturb, gains=gains, fmu=fmu, **own))
     results = run_tasks(tasks, workers, progress, engine=engine, scheduler=scheduler)
     return dict(zip([s.key for s in specs], results))
 

@@ -24,7 +24,7 @@ from pathlib import Path
 from xml.sax.saxutils import quoteattr
 
 __all__ = ["Variable", "VARIABLES", "TIME", "START", "INPUTS", "OUTPUTS", "PARAMETERS",
-           "DEPENDENCIES", "Variant", "VARIANTS", "FMI_VERSIONS", "BuildError", "NoCompiler",
+           "DEPENDENCIES", "Variant", "VARIANTS", "LOGGED", "LOGGED_DEPENDENCIES", "FMI_VERSIONS", "BuildError", "NoCompiler",
            "c_compiler", "model_identifier", "instantiation_token", "model_description",
            "build_controller_fmu", "edited_description", "pd_law", "ControllerFmus",
            "exported_controller_fmu", "moved_binaries"]
@@ -109,7 +109,14 @@ VARIANTS = {v.name: v for v in (
     Variant("crash", ("PD_CRASH",), True, True, "ends its host process when instantiated"),
     Variant("logformat", ("PD_LOG_FORMAT",), True, True,
             "logs each message as a printf format and its arguments (FMI 2.0)"),
+    Variant("logged", ("PD_LOGGED",), True, True,
+            "declares the joint-1 errors e1 (a local) and ed1 (an output) besides the torques"),
 )}
+#: The variables only the variant "logged" declares (pd_core.h computes them in every one).
+LOGGED = (Variable("e1", 17, "local", "continuous", None, "q1d - q1"),
+          Variable("ed1", 18, "output", "continuous", None, "q1d_dot - qd1"))
+#: The inputs of each of them (ed1's dependencies, an output's).
+LOGGED_DEPENDENCIES = {"e1": ("q1", "q1d"), "ed1": ("qd1", "q1d_dot")}
 
 
 class BuildError(RuntimeError):
@@ -149,6 +156,15 @@ def _attributes(**attributes) -> str:
                     if value is not None)
 
 
+def _variables(variant: Variant) -> tuple[Variable, ...]:
+    """The variables the variant declares, in the order of their value references."""
+    return VARIABLES + (LOGGED if variant.name == "logged" else ())
+
+
+def _outputs(variant: Variant) -> tuple[str, ...]:
+    return tuple(v.name for v in _variables(variant) if v.causality == "output")
+
+
 def _variable_attributes(v: Variable) -> dict:
     return {"name": v.name, "valueReference": v.vr, "causality": v.causality,
             "variability": v.variability,
@@ -159,7 +175,7 @@ def _variable_attributes(v: Variable) -> dict:
 def _dependencies(output: str, variant: Variant, number: Mapping[str, int]) -> dict:
     if not variant.feedthrough:
         return {"dependencies": ""}
-    inputs = DEPENDENCIES[output]
+    inputs = {**DEPENDENCIES, **LOGGED_DEPENDENCIES}[output]
     return {"dependencies": " ".join(str(number[name]) for name in inputs),
             "dependenciesKind": " ".join("dependent" for _ in inputs)}
 
@@ -188,30 +204,30 @@ def _header(variant: Variant, fmi_version: int) -> list[str]:
 
 def _fmi2_description(variant: Variant) -> str:
     lines = _header(variant, 2) + ["  <ModelVariables>"]
-    for v in VARIABLES:
+    for v in _variables(variant):
         start = "" if v.start is None else f" start={quoteattr(repr(v.start))}"
         lines += [f"    <ScalarVariable {_attributes(**_variable_attributes(v))}>",
                   f"      <Real{start}/>", "    </ScalarVariable>"]
-    index = {v.name: i for i, v in enumerate(VARIABLES, start=1)}
+    index = {v.name: i for i, v in enumerate(_variables(variant), start=1)}
     lines += ["  </ModelVariables>", "  <ModelStructure>", "    <Outputs>"]
     lines += [f"      <Unknown {_attributes(index=index[o], **_dependencies(o, variant, index))}/>"
-              for o in OUTPUTS]
+              for o in _outputs(variant)]
     lines += ["    </Outputs>", "    <InitialUnknowns>"]
-    lines += [f"      <Unknown index=\"{index[o]}\"/>" for o in OUTPUTS]
+    lines += [f"      <Unknown index=\"{index[o]}\"/>" for o in _outputs(variant)]
     lines += ["    </InitialUnknowns>", "  </ModelStructure>", "</fmiModelDescription>", ""]
     return "\n".join(lines)
 
 
 def _fmi3_description(variant: Variant) -> str:
     lines = _header(variant, 3) + ["  <ModelVariables>"]
-    for v in (TIME, *VARIABLES):
+    for v in (TIME, *_variables(variant)):
         start = None if v.start is None else repr(v.start)
         lines.append(f"    <Float64 {_attributes(**_variable_attributes(v), start=start)}/>")
-    vr = {v.name: v.vr for v in VARIABLES}
+    vr = {v.name: v.vr for v in _variables(variant)}
     lines += ["  </ModelVariables>", "  <ModelStructure>"]
     lines += [f"    <Output {_attributes(valueReference=vr[o], **_dependencies(o, variant, vr))}/>"
-              for o in OUTPUTS]
-    lines += [f"    <InitialUnknown valueReference=\"{vr[o]}\"/>" for o in OUTPUTS]
+              for o in _outputs(variant)]
+    lines += [f"    <InitialUnknown valueReference=\"{vr[o]}\"/>" for o in _outputs(variant)]
     lines += ["  </ModelStructure>", "</fmiModelDescription>", ""]
     return "\n".join(lines)
 

@@ -8,6 +8,7 @@ from pathlib import Path
 from scara_cosim.app.cli.arguments import positive, writable_dir
 from scara_cosim.app.cli.common import (QUICK_HELP, common_flags, progress, report_errors, study,
                                         study_flags)
+from scara_cosim.app.cli.log_variables import add_log_variables_flag, check_log_variables
 from scara_cosim.app.output_folder import finish_phase, one_phase_folder
 from scara_cosim.study import experiment
 
@@ -28,6 +29,7 @@ def register(sub) -> None:
     exp.add_argument("--out", type=Path, required=True, help="output folder")
     exp.add_argument("--quick", action="store_true", help=QUICK_HELP)
     study_flags(exp)
+    add_log_variables_flag(exp)
     common_flags(exp)
     exp.set_defaults(func=handle)
 
@@ -42,13 +44,14 @@ def handle(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
 
     out = writable_dir(parser, args.out)
     specs = study(parser, args)
+    check_log_variables(parser, args.log_variables, [s.controller for s in specs])
     folder = one_phase_folder(parser, args, f"experiment {args.number}")
     if folder is None:
         return 0
     results = run_experiment(args.number, specs, fp=args.fp, quick=args.quick,
                              workers=args.workers, scheduler=args.scheduler, fmu=args.fmu,
                              progress=progress(args, f"experiment {args.number}"),
-                             stepper=args.stepper)
+                             stepper=args.stepper, log_variables=args.log_variables)
     name = "table1.json" if args.number == 1 else "experiment2.json"
     files = write_experiment_outputs(args.number, results, out, args.quick,
                                      {s.key: s.label for s in specs})

@@ -11,6 +11,7 @@ from scara_cosim.app.cli.arguments import (add_stepper_flag, check_log_memory, n
                                            refuse_uncompiled, writable_file)
 from scara_cosim.app.cli.assignments import assignment, gain
 from scara_cosim.app.cli.common import progress, report_errors
+from scara_cosim.app.cli.log_variables import add_log_variables_flag, check_log_variables
 from scara_cosim.app.cli.tables import wrote
 from scara_cosim.control import CONTROLLERS
 from scara_cosim.fmi.coupling import COUPLINGS
@@ -60,6 +61,7 @@ def register(sub) -> None:
                           "(default: the controller's own; a controller FMU without direct "
                           "feedthrough is delayed)")
     add_stepper_flag(run)
+    add_log_variables_flag(run)
     run.set_defaults(func=handle)
 
 
@@ -99,8 +101,10 @@ def handle(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
     if args.plot is not None and args.plot.suffix.lower() != ".png":
         parser.error(f"--plot {str(args.plot)!r}: the figure is written as .png")
     writable_file(parser, "--plot", args.plot)
+    check_log_variables(parser, args.log_variables, [args.controller])
     try:
-        controller = controller_for_run(args.controller, dict(args.gain))
+        controller = controller_for_run(args.controller, dict(args.gain),
+                                        log_variables=args.log_variables)
     except ValueError as exc:
         parser.error(str(exc))
     refuse_uncompiled(parser, args.stepper, [(args.controller, controller)])

@@ -68,7 +68,7 @@ static void pd_outputs(const PdState *s, double tau[2])
 
 static int settable(unsigned vr)
 {
-    return (vr >= PD_Q1 && vr <= PD_Q2D_DOT) || (vr >= PD_KP1 && vr < PD_NVR);
+    return (vr >= PD_Q1 && vr <= PD_Q2D_DOT) || (vr >= PD_KP1 && vr <= PD_NAN_AT);
 }
 
 PdStatus pd_set(PdInstance *instance, const char *fn, const unsigned vr[], size_t n,
@@ -101,9 +101,12 @@ PdStatus pd_get(const PdInstance *instance, const char *fn, const unsigned vr[],
             pd_log(instance, 1, "%s: no variable has value reference %u", fn, vr[i]);
             return PD_ERROR;
         }
+        const double *v = instance->state.values;
         values[i] = vr[i] == PD_TAU1   ? tau[0]
                     : vr[i] == PD_TAU2 ? tau[1]
-                                       : instance->state.values[vr[i]];
+                    : vr[i] == PD_E1   ? v[PD_Q1D] - v[PD_Q1]
+                    : vr[i] == PD_ED1  ? v[PD_Q1D_DOT] - v[PD_QD1]
+                                       : v[vr[i]];
     }
     return PD_OK;
 }

@@ -9,7 +9,9 @@
  *               feedthrough); without it they are the law of the current inputs (feedthrough);
  * PD_NOSTATE    the FMU state functions refuse (canGetAndSetFMUstate="false");
  * PD_NOINSTANCE instantiation fails;
- * PD_CRASH      instantiation ends the host process (abort). */
+ * PD_CRASH      instantiation ends the host process (abort);
+ * PD_LOGGED     declares the joint-1 errors e1 = q1d - q1 (a local) and ed1 = q1d_dot - qd1
+ *               (an output), which the other variants compute but do not declare. */
 
 /* Value references, as tests/support/controller_fmus.py's VARIABLES number them; 0 is FMI 3.0's
  * independent variable time (FMI 2.0 does not declare it). */
@@ -18,6 +20,7 @@ enum {
     PD_Q1, PD_Q2, PD_QD1, PD_QD2, PD_Q1D, PD_Q2D, PD_Q1D_DOT, PD_Q2D_DOT,
     PD_TAU1, PD_TAU2,
     PD_KP1, PD_KP2, PD_KV1, PD_KV2, PD_FAIL_AT, PD_NAN_AT,
+    PD_E1, PD_ED1,
     PD_NVR
 };
 
