@@ -37,12 +37,14 @@ def test_api_subpackages_are_the_packages(page):
 
 @pytest.mark.parametrize("old, new, expected", [
     # a parameter dropped
-    ("scheduler=None, stepper=\"auto\")`\nreturns", "scheduler=None)`\nreturns",
+    ("stepper=\"auto\",\nlog_variables=())`\nreturns", "stepper=\"auto\")`\nreturns",
      "`run_experiment(number, controllers=ALL_CONTROLLERS, *, fp=None, quick=False, dt=1e-3, "
-     "workers=2, progress=None, fmu=None, engine=None, scheduler=None)` in docs/api.md, but the "
+     "workers=2, progress=None, fmu=None, engine=None, scheduler=None, stepper=\"auto\")` in "
+     "docs/api.md, but the "
      f"code has `run_experiment(number, controllers={ALL_CONTROLLERS!r}, *, "
      "fp=None, quick=False, dt=0.001, workers=2, progress=None, fmu=None, engine=None, "
-     "scheduler=None, stepper='auto')`: 10 parameters documented, 11 in the code"),
+     "scheduler=None, stepper='auto', log_variables=())`: 11 parameters documented, 12 in "
+     "the code"),
     # keyword-only documented as positional
     ("`search_all(controllers, *, workers=2,", "`search_all(controllers, workers=2,",
      "is positional or keyword in the doc, keyword-only in the code"),
