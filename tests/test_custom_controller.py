@@ -212,8 +212,9 @@ def test_reproduce_quick_runs_an_own_controller_from_pythonpath(foreign_reproduc
     table1 = json.loads((out / "table1.json").read_text())
     assert list(table1) == ["pd", own, run.fmu, str(run.delayed)]
     assert table1[own]["controller"] == own
-    assert _without(table1[own], "controller", "wall_time", "loop") == _without(
-        table1["pd"], "controller", "wall_time", "loop")
+    # each its own log file ("log"): the rest is the PD's
+    assert _without(table1[own], "controller", "wall_time", "loop", "log") == _without(
+        table1["pd"], "controller", "wall_time", "loop", "log")
     found = json.loads((out / "robustness.json").read_text())
     assert found[own]["paper_fp"] is None and found["pd"]["paper_fp"] == 110.0
     assert _without(found[own], "controller", "wall_time", "paper_fp", "loop") == _without(

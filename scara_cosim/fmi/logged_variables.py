@@ -75,6 +75,8 @@ def checked_log_variables(path: str | Path, names: Iterable[str],
         it can log.
     """
     names, shown = tuple(names), path if shown_as is None else shown_as
+    if not names:  # nothing to check: the model description is not read again
+        return names
     found = {name: (causality, kind, scalar) for name, causality, kind, scalar in _read(path)}
     can = list(loggable_variables(path))
     has = f"the variables it can log (real outputs and locals) are {can}"
