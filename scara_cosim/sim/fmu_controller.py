@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 from scara_cosim.control import Controller, ControllerError, is_fmu_path, make_controller
@@ -10,6 +10,7 @@ from scara_cosim.control.base import FmuLaw
 from scara_cosim.fmi import ControllerDescription, ControllerFmuError, describe_controller_fmu
 from scara_cosim.fmi.controller_fmu import ControllerInstance
 from scara_cosim.fmi.coupling import Coupling
+from scara_cosim.fmi.logged_variables import checked_log_variables
 from scara_cosim.fmi.map_forms import as_variable_map
 from scara_cosim.fmi.variable_map import VariableMap, VariableMapError
 
@@ -35,16 +36,22 @@ class FmuController(Controller):
         Its variables' names and units in the interface's terms
         (:func:`~scara_cosim.fmi.map_forms.as_variable_map`: ``"theta1=57.3*q1,..."``,
         an .ssd or .ssp file, or ``{"theta1": "57.3*q1"}``); docs/controller-fmus.md.
+    log_variables : sequence of str, optional
+        Real outputs or locals of the FMU that each run logs beside its torques (the
+        signal log's columns ``controller.<name>``): one GetReal more per step when any
+        is given, none otherwise.
 
     Raises
     ------
     ControllerFmuError
         A :class:`ValueError` naming what does not meet the interface, a map that does
-        not fit it, or a gain that is not one of its real parameters.
+        not fit it, a gain that is not one of its real parameters, or a variable to log
+        that it cannot log (the message lists those it can).
     """
 
     def __init__(self, path: str | Path, gains: Mapping[str, object] | None = None,
-                 name: str | None = None, variable_map: object = None) -> None:
+                 name: str | None = None, variable_map: object = None,
+                 log_variables: Sequence[str] = ()) -> None:
         self.variable_map: VariableMap | None = _map(variable_map)
         self.description: ControllerDescription = describe_controller_fmu(path,
                                                                           self.variable_map)
@@ -52,6 +59,7 @@ class FmuController(Controller):
         self.name = self.path if name is None else name
         self.label = self.description.model_name
         self._gains = self.description.checked_gains(gains or {})
+        self.log_variables = checked_log_variables(path, log_variables, self.name)
 
     @property
     def coupling(self) -> Coupling | str:
@@ -81,7 +89,8 @@ class FmuController(Controller):
 
     def __repr__(self) -> str:
         mapped = f", variable_map={self.variable_map.text!r}" if self.variable_map else ""
-        return f"FmuController({self.path!r}, {self._gains!r}{mapped})"
+        logged = f", log_variables={self.log_variables!r}" if self.log_variables else ""
+        return f"FmuController({self.path!r}, {self._gains!r}{mapped}{logged})"
 
 
 def _map(value: object) -> VariableMap | None:
@@ -93,7 +102,8 @@ def _map(value: object) -> VariableMap | None:
 
 
 def controller_for_run(name: str, gains: Mapping[str, object] | None = None,
-                       located: str | None = None, variable_map: object = None) -> Controller:
+                       located: str | None = None, variable_map: object = None,
+                       log_variables: Sequence[str] = ()) -> Controller:
     """The controller object one run uses, of any name a study takes: a registry name, an
     import path, or a controller FMU.
 
@@ -113,6 +123,9 @@ def controller_for_run(name: str, gains: Mapping[str, object] | None = None,
         omitted. The controller keeps ``name`` as its name.
     variable_map : optional
         A controller FMU's variable map (:class:`FmuController`); a law takes none.
+    log_variables : sequence of str, optional
+        A controller FMU's variables its runs log (:class:`FmuController`); a law has
+        none, and is refused any.
 
     Raises
     ------
@@ -124,10 +137,13 @@ def controller_for_run(name: str, gains: Mapping[str, object] | None = None,
         if variable_map:
             raise ControllerError(f"a variable map is for a controller FMU; {name!r} is a "
                                   "law, whose names are the interface's")
+        if log_variables:
+            raise ControllerError(f"controller {name!r} logs no variables "
+                                  f"{list(log_variables)}: only a controller FMU has them")
         return make_controller(name, **dict(gains or {}))
     try:
         return FmuController(name if located is None else located, gains, name=name,
-                             variable_map=variable_map)
+                             variable_map=variable_map, log_variables=log_variables)
     except ControllerFmuError as exc:
         raise ControllerError(str(exc)) from exc
 

@@ -11,7 +11,9 @@
  * PD_NOINSTANCE instantiation fails;
  * PD_CRASH      instantiation ends the host process (abort);
  * PD_DIRECTIONAL fmi2GetDirectionalDerivative gives the torques' derivatives in the inputs
- *               (providesDirectionalDerivative="true"; FMI 2.0).
+ *               (providesDirectionalDerivative="true"; FMI 2.0);
+ * PD_LOGGED     declares the joint-1 errors e1 = q1d - q1 (a local) and ed1 = q1d_dot - qd1
+ *               (an output), which the other variants compute but do not declare.
  * Foreign conventions (tests/support/foreign_controller_fmus.py), with any of the above:
  * PD_NEGATED    the outputs are the torques' negatives;
  * PD_DEGREES    the gains start per degree (the inputs are then in degrees). */
@@ -23,6 +25,7 @@ enum {
     PD_Q1, PD_Q2, PD_QD1, PD_QD2, PD_Q1D, PD_Q2D, PD_Q1D_DOT, PD_Q2D_DOT,
     PD_TAU1, PD_TAU2,
     PD_KP1, PD_KP2, PD_KV1, PD_KV2, PD_FAIL_AT, PD_NAN_AT,
+    PD_E1, PD_ED1,
     PD_NVR
 };
 
