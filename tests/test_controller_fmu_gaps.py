@@ -135,13 +135,10 @@ def test_names_it_cannot_log_exit_2_naming_them_and_what_it_has(controller_fmus,
 
 def test_log_names_follow_model_names_and_number_a_name_taken(monkeypatch):
     """Laws keep their key's name whatever comes first; FMUs are numbered in order."""
-    class Described:  # what log_file_names reads of an FMU: its model name
-        def __init__(self, name):
-            self.model_name = name
-
     models = {"a/one.fmu": "pd", "b/two.fmu": "Ctl", "c/three.fmu": "Ctl", "d/x y.fmu": "my ctl"}
-    monkeypatch.setattr("scara_cosim.study.experiments.describe_controller_fmu",
-                        lambda path: Described(models[path]))
+    # what log_file_names reads of an FMU: its model name
+    monkeypatch.setattr("scara_cosim.study.experiments.controller_model_name",
+                        lambda path: models[path])
     keys = ["a/one.fmu", "pd", "b/two.fmu", "mod:Cls", "c/three.fmu", "d/x y.fmu"]
     names = log_file_names("experiment2", keys)
     assert names == {"a/one.fmu": "experiment2_pd-2.csv", "pd": "experiment2_pd.csv",

@@ -23,7 +23,7 @@ from .library import RawStepFunctions, raw_step_functions, step_library
 from .variable_map import VariableMap, VariableMapError, Wiring, wire
 
 __all__ = ["ControllerFmuError", "ControllerFmuFailure", "ControllerDescription",
-           "describe_controller_fmu", "ControllerCalls", "ControllerBinding",
+           "describe_controller_fmu", "controller_model_name", "ControllerCalls", "ControllerBinding",
            "ControllerInstance"]
 
 _INTERFACE = "docs/controller-fmus.md"
@@ -140,16 +140,32 @@ def _read(path: str, validate: bool):
                                  f"{exc}") from None
 
 
-def _fmi_version(path: str) -> str:
-    """The fmiVersion of the archive's model description, read before fmpy parses it as
-    that version."""
+def _root(path: str) -> ET.Element:
+    """The root element of the archive's model description, unchecked."""
     try:
         with zipfile.ZipFile(path) as archive:
-            root = ET.fromstring(archive.read("modelDescription.xml"))
+            return ET.fromstring(archive.read("modelDescription.xml"))
     except (OSError, KeyError, zipfile.BadZipFile, ET.ParseError) as exc:
         raise ControllerFmuError(f"controller FMU {path}: its model description cannot be "
                                  f"read: {exc}") from None
-    return str(root.get("fmiVersion"))
+
+
+def _fmi_version(path: str) -> str:
+    """The fmiVersion of the archive's model description, read before fmpy parses it as
+    that version."""
+    return str(_root(path).get("fmiVersion"))
+
+
+def controller_model_name(path: str | Path) -> str:
+    """The modelName of a controller FMU's model description, read without checking it
+    against the interface (which may need its variable map): what names its files.
+
+    Raises
+    ------
+    ControllerFmuError
+        If the archive or its model description cannot be read.
+    """
+    return str(_root(str(path)).get("modelName"))
 
 
 def _check_binary(path: str, version: int, identifier: str) -> None:

@@ -10,7 +10,8 @@ from types import MappingProxyType
 
 from scara_cosim.control import CONTROLLERS, Controller, is_fmu_path, is_import_path
 from scara_cosim.engine import Engine, engine_for
-from scara_cosim.fmi import Plant, describe_controller_fmu, resolve_fmu
+from scara_cosim.fmi import Plant, resolve_fmu
+from scara_cosim.fmi.controller_fmu import controller_model_name
 from scara_cosim.sim import DEFAULT_DIVERGENCE_BOUND, DEFAULT_DT, RunResult, SignalLog, simulate
 from scara_cosim.sim.fmu_controller import controller_for_run
 from scara_cosim.sim.result_file import gains_record
@@ -429,8 +430,8 @@ def log_file_names(prefix: str, keys: Iterable[str]) -> dict[str, str]:
     for key in keys:
         if key in names:
             continue
-        # the model description was read where the study was made (cached by file)
-        stem = f"{prefix}_{_file_safe(describe_controller_fmu(key).model_name)}"
+        # its model name only: the interface check may need the FMU's variable map
+        stem = f"{prefix}_{_file_safe(controller_model_name(key))}"
         name, number = f"{stem}.csv", 1
         while name in taken:
             number += 1
