@@ -65,8 +65,9 @@ def test_the_c_core_numbers_the_variables_as_the_table_does():
     header = (cf.SOURCES / "pd_core.h").read_text(encoding="utf-8")
     body = re.search(r"enum \{(.*?)PD_NVR", header, re.S).group(1)
     names = [n.strip()[3:].lower() for n in body.split(",") if n.strip()]
-    assert names == [cf.TIME.name] + [v.name for v in cf.VARIABLES]
-    assert [v.vr for v in cf.VARIABLES] == list(range(1, len(cf.VARIABLES) + 1))
+    assert names == [cf.TIME.name] + [v.name for v in (*cf.VARIABLES, *cf.SWITCHES)]
+    numbered = (*cf.VARIABLES, *cf.SWITCHES)
+    assert [v.vr for v in numbered] == list(range(1, len(numbered) + 1))
 
 
 def test_the_python_law_is_the_projects_pd_law_bit_for_bit():

@@ -24,7 +24,7 @@ from pathlib import Path
 from xml.sax.saxutils import quoteattr
 
 __all__ = ["Variable", "VARIABLES", "TIME", "START", "INPUTS", "OUTPUTS", "PARAMETERS",
-           "DEPENDENCIES", "Variant", "VARIANTS", "FMI_VERSIONS", "BuildError", "NoCompiler",
+           "DEPENDENCIES", "SWITCHES", "LAW_ITEMS", "Variant", "VARIANTS", "FMI_VERSIONS", "BuildError", "NoCompiler",
            "c_compiler", "model_identifier", "instantiation_token", "model_description",
            "build_controller_fmu", "edited_description", "pd_law", "ControllerFmus",
            "exported_controller_fmu", "moved_binaries"]
@@ -42,7 +42,7 @@ MODEL_NAME = "PDController"
 
 @dataclasses.dataclass(frozen=True)
 class Variable:
-    """One variable of the controller FMU (all are Real / Float64)."""
+    """One variable of the controller FMU: a Real / Float64 but for the switches."""
 
     name: str
     vr: int
@@ -50,6 +50,8 @@ class Variable:
     variability: str        # continuous or tunable
     start: float | None     # None: no start value (the outputs, time)
     description: str
+    kind: str = "real"      # real; a switch's integer, boolean or enumeration
+    bounds: tuple[int, int] | None = None  # an integer's min and max
 
 
 def _input(name, vr, what):
@@ -79,6 +81,16 @@ VARIABLES = (
     _parameter("fail_at", 15, 1e300, "doStep fails from this communication point on"),
     _parameter("nan_at", 16, 1e300, "The outputs are NaN from this time on"),
 )
+#: The switches of the variant "switches" (pd_core.h): each turns the velocity term off,
+#: mode 1 (an Integer, FMI 3.0 Int32), use_kv false (a Boolean) and law "P" (an
+#: enumeration of LAW_ITEMS, set with fmi2SetInteger or fmi3SetInt64).
+SWITCHES = (
+    Variable("mode", 17, "parameter", "tunable", 0, "0: PD, 1: P only", "integer", (0, 1)),
+    Variable("use_kv", 18, "parameter", "tunable", True, "The velocity term counts", "boolean"),
+    Variable("law", 19, "parameter", "tunable", 1, "The law: PD or P", "enumeration"),
+)
+#: The items of the enumeration type of ``law``, (name, value, description).
+LAW_ITEMS = (("PD", 1, "PD, with the velocity term"), ("P", 2, "P only"))
 #: FMI 3.0's independent variable (FMI 2.0 has none declared).
 TIME = Variable("time", 0, "independent", "continuous", None, "Simulation time")
 START = {v.name: v.start for v in VARIABLES if v.start is not None}
@@ -109,6 +121,8 @@ VARIANTS = {v.name: v for v in (
     Variant("crash", ("PD_CRASH",), True, True, "ends its host process when instantiated"),
     Variant("logformat", ("PD_LOG_FORMAT",), True, True,
             "logs each message as a printf format and its arguments (FMI 2.0)"),
+    Variant("switches", (), True, True,
+            "declares an integer, a Boolean and an enumeration parameter (SWITCHES)"),
 )}
 
 
@@ -149,6 +163,38 @@ def _attributes(**attributes) -> str:
                     if value is not None)
 
 
+def _variables(variant: Variant) -> tuple[Variable, ...]:
+    return (*VARIABLES, *SWITCHES) if variant.name == "switches" else VARIABLES
+
+
+def _text(value) -> str:
+    """A start value as the model description writes it."""
+    return str(value).lower() if isinstance(value, bool) else repr(value)
+
+
+def _type_definitions(variant: Variant, fmi_version: int) -> list[str]:
+    if variant.name != "switches":
+        return []
+    items = [f"      <Item {_attributes(name=n, value=v, description=d)}/>"
+             for n, v, d in LAW_ITEMS]
+    if fmi_version == 2:
+        return ["  <TypeDefinitions>", '    <SimpleType name="Law">', "    <Enumeration>",
+                *items, "    </Enumeration>", "    </SimpleType>", "  </TypeDefinitions>"]
+    return ["  <TypeDefinitions>", '    <EnumerationType name="Law">', *items,
+            "    </EnumerationType>", "  </TypeDefinitions>"]
+
+
+def _bounds(v: Variable) -> dict:
+    return {} if v.bounds is None else {"min": v.bounds[0], "max": v.bounds[1]}
+
+
+# The element of each kind of variable, FMI 2.0 and 3.0.
+_ELEMENTS = {2: {"real": "Real", "integer": "Integer", "boolean": "Boolean",
+                 "enumeration": "Enumeration"},
+             3: {"real": "Float64", "integer": "Int32", "boolean": "Boolean",
+                 "enumeration": "Enumeration"}}
+
+
 def _variable_attributes(v: Variable) -> dict:
     return {"name": v.name, "valueReference": v.vr, "causality": v.causality,
             "variability": v.variability,
@@ -178,7 +224,7 @@ def _header(variant: Variant, fmi_version: int) -> list[str]:
                         **{state: str(variant.can_get_set_state).lower(),
                            serialize: "false"})
     return ['<?xml version="1.0" encoding="UTF-8"?>', f"<fmiModelDescription {top}>",
-            f"  <CoSimulation {cosim}/>",
+            f"  <CoSimulation {cosim}/>", *_type_definitions(variant, fmi_version),
             "  <LogCategories>",
             '    <Category name="logStatusError" description="Errors"/>',
             '    <Category name="logAll" description="Everything else"/>',
@@ -188,11 +234,16 @@ def _header(variant: Variant, fmi_version: int) -> list[str]:
 
 def _fmi2_description(variant: Variant) -> str:
     lines = _header(variant, 2) + ["  <ModelVariables>"]
-    for v in VARIABLES:
-        start = "" if v.start is None else f" start={quoteattr(repr(v.start))}"
+    variables = _variables(variant)
+    for v in variables:
+        start = None if v.start is None else _text(v.start)
+        declared = "Law" if v.kind == "enumeration" else None
         lines += [f"    <ScalarVariable {_attributes(**_variable_attributes(v))}>",
-                  f"      <Real{start}/>", "    </ScalarVariable>"]
-    index = {v.name: i for i, v in enumerate(VARIABLES, start=1)}
+                  f"      <{_ELEMENTS[2][v.kind]} "
+                  f"{_attributes(declaredType=declared, **_bounds(v), start=start)}/>"
+                  .replace(" />", "/>"),
+                  "    </ScalarVariable>"]
+    index = {v.name: i for i, v in enumerate(variables, start=1)}
     lines += ["  </ModelVariables>", "  <ModelStructure>", "    <Outputs>"]
     lines += [f"      <Unknown {_attributes(index=index[o], **_dependencies(o, variant, index))}/>"
               for o in OUTPUTS]
@@ -204,9 +255,12 @@ def _fmi2_description(variant: Variant) -> str:
 
 def _fmi3_description(variant: Variant) -> str:
     lines = _header(variant, 3) + ["  <ModelVariables>"]
-    for v in (TIME, *VARIABLES):
-        start = None if v.start is None else repr(v.start)
-        lines.append(f"    <Float64 {_attributes(**_variable_attributes(v), start=start)}/>")
+    for v in (TIME, *_variables(variant)):
+        start = None if v.start is None else _text(v.start)
+        declared = "Law" if v.kind == "enumeration" else None
+        lines.append(f"    <{_ELEMENTS[3][v.kind]} "
+                     f"{_attributes(**_variable_attributes(v), declaredType=declared, **_bounds(v))} "
+                     f"{_attributes(start=start)}".rstrip() + "/>")
     vr = {v.name: v.vr for v in VARIABLES}
     lines += ["  </ModelVariables>", "  <ModelStructure>"]
     lines += [f"    <Output {_attributes(valueReference=vr[o], **_dependencies(o, variant, vr))}/>"

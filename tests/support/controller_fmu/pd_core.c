@@ -11,6 +11,7 @@
 static const double START[PD_NVR] = {
     [PD_KP1] = 40.0, [PD_KP2] = 40.0, [PD_KV1] = 10.0, [PD_KV2] = 10.0,
     [PD_FAIL_AT] = 1e300, [PD_NAN_AT] = 1e300,
+    [PD_MODE] = 0.0, [PD_USE_KV] = 1.0, [PD_LAW] = PD_LAW_PD,
 };
 
 void pd_setup(PdInstance *instance, char *name, PdEmit emit)
@@ -45,8 +46,9 @@ static void pd_law(const double *v, double tau[2])
     const double q1d = v[PD_Q1D], q2d = v[PD_Q2D];
     const double q1d_dot = v[PD_Q1D_DOT], q2d_dot = v[PD_Q2D_DOT];
     const double kp1 = v[PD_KP1], kp2 = v[PD_KP2], kv1 = v[PD_KV1], kv2 = v[PD_KV2];
-    const double tau1 = kv1 * (q1d_dot - qd1) + kp1 * (q1d - q1);
-    const double tau2 = kv2 * (q2d_dot - qd2) + kp2 * (q2d - q2);
+    const int velocity = v[PD_MODE] == 0.0 && v[PD_USE_KV] != 0.0 && v[PD_LAW] == PD_LAW_PD;
+    const double tau1 = velocity ? kv1 * (q1d_dot - qd1) + kp1 * (q1d - q1) : kp1 * (q1d - q1);
+    const double tau2 = velocity ? kv2 * (q2d_dot - qd2) + kp2 * (q2d - q2) : kp2 * (q2d - q2);
     tau[0] = tau1;
     tau[1] = tau2;
 }
@@ -68,7 +70,7 @@ static void pd_outputs(const PdState *s, double tau[2])
 
 static int settable(unsigned vr)
 {
-    return (vr >= PD_Q1 && vr <= PD_Q2D_DOT) || (vr >= PD_KP1 && vr < PD_NVR);
+    return (vr >= PD_Q1 && vr <= PD_Q2D_DOT) || (vr >= PD_KP1 && vr <= PD_NAN_AT);
 }
 
 PdStatus pd_set(PdInstance *instance, const char *fn, const unsigned vr[], size_t n,
@@ -97,14 +99,52 @@ PdStatus pd_get(const PdInstance *instance, const char *fn, const unsigned vr[],
     double tau[2];
     pd_outputs(&instance->state, tau);
     for (size_t i = 0; i < n; ++i) {
-        if (vr[i] >= PD_NVR) {
-            pd_log(instance, 1, "%s: no variable has value reference %u", fn, vr[i]);
+        if (vr[i] >= PD_MODE) {
+            pd_log(instance, 1, "%s: no real variable has value reference %u", fn, vr[i]);
             return PD_ERROR;
         }
         values[i] = vr[i] == PD_TAU1   ? tau[0]
                     : vr[i] == PD_TAU2 ? tau[1]
                                        : instance->state.values[vr[i]];
     }
+    return PD_OK;
+}
+
+static const char *const SWITCH_NAMES[] = {"mode", "use_kv", "law"};
+
+PdStatus pd_check_switch(const PdInstance *instance, const char *fn, unsigned accepted,
+                         unsigned vr, long long value)
+{
+    if (instance->state.mode == PD_TERMINATED) {
+        pd_log(instance, 1, "%s: the instance is terminated", fn);
+        return PD_ERROR;
+    }
+    if (vr < PD_MODE || vr >= PD_NVR || !(accepted & PD_SWITCH(vr))) {
+        pd_log(instance, 1, "%s: value reference %u is not a parameter of this type", fn, vr);
+        return PD_ERROR;
+    }
+    const long long low = vr == PD_LAW ? PD_LAW_PD : 0;
+    if (value < low || value > low + 1) {
+        pd_log(instance, 1, "%s: %s = %lld is not %lld or %lld", fn, SWITCH_NAMES[vr - PD_MODE],
+               value, low, low + 1);
+        return PD_ERROR;
+    }
+    return PD_OK;
+}
+
+void pd_put_switch(PdInstance *instance, unsigned vr, long long value)
+{
+    instance->state.values[vr] = (double)value;
+}
+
+PdStatus pd_get_switch(const PdInstance *instance, const char *fn, unsigned accepted,
+                       unsigned vr, long long *value)
+{
+    if (vr < PD_MODE || vr >= PD_NVR || !(accepted & PD_SWITCH(vr))) {
+        pd_log(instance, 1, "%s: value reference %u is not a parameter of this type", fn, vr);
+        return PD_ERROR;
+    }
+    *value = (long long)instance->state.values[vr];
     return PD_OK;
 }
 

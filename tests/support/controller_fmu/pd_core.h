@@ -9,7 +9,8 @@
  *               feedthrough); without it they are the law of the current inputs (feedthrough);
  * PD_NOSTATE    the FMU state functions refuse (canGetAndSetFMUstate="false");
  * PD_NOINSTANCE instantiation fails;
- * PD_CRASH      instantiation ends the host process (abort). */
+ * PD_CRASH      instantiation ends the host process (abort).
+ * Every variant has the switches below; only the variant "switches" declares them. */
 
 /* Value references, as tests/support/controller_fmus.py's VARIABLES number them; 0 is FMI 3.0's
  * independent variable time (FMI 2.0 does not declare it). */
@@ -18,8 +19,16 @@ enum {
     PD_Q1, PD_Q2, PD_QD1, PD_QD2, PD_Q1D, PD_Q2D, PD_Q1D_DOT, PD_Q2D_DOT,
     PD_TAU1, PD_TAU2,
     PD_KP1, PD_KP2, PD_KV1, PD_KV2, PD_FAIL_AT, PD_NAN_AT,
+    PD_MODE, PD_USE_KV, PD_LAW,
     PD_NVR
 };
+
+/* The switches PD_MODE, PD_USE_KV, PD_LAW (an integer, a Boolean, an enumeration) select
+ * the law: the velocity term counts only with mode 0 (1: P only), use_kv true and law
+ * PD_LAW_PD (PD_LAW_P: P only). */
+enum { PD_LAW_PD = 1, PD_LAW_P = 2 };
+/* A set of switches, as the setter of one type accepts them. */
+#define PD_SWITCH(vr) (1u << ((vr) - PD_MODE))
 
 typedef enum { PD_OK, PD_ERROR } PdStatus;
 typedef enum { PD_INSTANTIATED, PD_INITIALIZATION, PD_STEPPING, PD_TERMINATED } PdMode;
@@ -48,6 +57,11 @@ PdStatus pd_set(PdInstance *instance, const char *fn, const unsigned vr[], size_
                 const double values[]);
 PdStatus pd_get(const PdInstance *instance, const char *fn, const unsigned vr[], size_t n,
                 double values[]);
+PdStatus pd_check_switch(const PdInstance *instance, const char *fn, unsigned accepted,
+                         unsigned vr, long long value);
+void pd_put_switch(PdInstance *instance, unsigned vr, long long value);
+PdStatus pd_get_switch(const PdInstance *instance, const char *fn, unsigned accepted,
+                       unsigned vr, long long *value);
 PdStatus pd_enter_initialization(PdInstance *instance, const char *fn, double start_time);
 PdStatus pd_exit_initialization(PdInstance *instance, const char *fn);
 PdStatus pd_do_step(PdInstance *instance, const char *fn, double t, double h);

@@ -174,6 +174,61 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
     return S(pd_set(C(c), "fmi2SetReal", vr, nvr, value));
 }
 
+/* The switches of one type, all or none: every value is checked before any is set. */
+#define SET_SWITCHES(fn, accepted, convert) \
+    do { \
+        CHECK(c); \
+        for (size_t i = 0; i < n; ++i) { \
+            if (pd_check_switch(C(c), fn, accepted, vr[i], convert(v[i])) != PD_OK) { \
+                return fmi2Error; \
+            } \
+        } \
+        for (size_t i = 0; i < n; ++i) { \
+            pd_put_switch(C(c), vr[i], convert(v[i])); \
+        } \
+        return fmi2OK; \
+    } while (0)
+#define GET_SWITCHES(fn, accepted, type) \
+    do { \
+        CHECK(c); \
+        for (size_t i = 0; i < n; ++i) { \
+            long long value; \
+            if (pd_get_switch(C(c), fn, accepted, vr[i], &value) != PD_OK) { \
+                return fmi2Error; \
+            } \
+            v[i] = (type)value; \
+        } \
+        return fmi2OK; \
+    } while (0)
+#define AS_INTEGER(x) ((long long)(x))
+#define AS_BOOLEAN(x) ((long long)((x) != fmi2False))
+/* FMI 2.0 sets an enumeration with fmi2SetInteger: mode and law share it. */
+#define INTEGERS (PD_SWITCH(PD_MODE) | PD_SWITCH(PD_LAW))
+
+fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t n,
+                          const fmi2Integer v[])
+{
+    SET_SWITCHES("fmi2SetInteger", INTEGERS, AS_INTEGER);
+}
+
+fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t n,
+                          const fmi2Boolean v[])
+{
+    SET_SWITCHES("fmi2SetBoolean", PD_SWITCH(PD_USE_KV), AS_BOOLEAN);
+}
+
+fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t n,
+                          fmi2Integer v[])
+{
+    GET_SWITCHES("fmi2GetInteger", INTEGERS, fmi2Integer);
+}
+
+fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t n,
+                          fmi2Boolean v[])
+{
+    GET_SWITCHES("fmi2GetBoolean", PD_SWITCH(PD_USE_KV), fmi2Boolean);
+}
+
 fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *state)
 {
     CHECK(c);
@@ -220,11 +275,7 @@ fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real *
     }
 
 typedef const fmi2ValueReference Vrs[];
-REFUSE(fmi2GetInteger, (fmi2Component c, Vrs vr, size_t n, fmi2Integer v[]))
-REFUSE(fmi2GetBoolean, (fmi2Component c, Vrs vr, size_t n, fmi2Boolean v[]))
 REFUSE(fmi2GetString, (fmi2Component c, Vrs vr, size_t n, fmi2String v[]))
-REFUSE(fmi2SetInteger, (fmi2Component c, Vrs vr, size_t n, const fmi2Integer v[]))
-REFUSE(fmi2SetBoolean, (fmi2Component c, Vrs vr, size_t n, const fmi2Boolean v[]))
 REFUSE(fmi2SetString, (fmi2Component c, Vrs vr, size_t n, const fmi2String v[]))
 REFUSE(fmi2SerializedFMUstateSize, (fmi2Component c, fmi2FMUstate s, size_t *n))
 REFUSE(fmi2SerializeFMUstate, (fmi2Component c, fmi2FMUstate s, fmi2Byte b[], size_t n))

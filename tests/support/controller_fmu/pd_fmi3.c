@@ -227,6 +227,78 @@ fmi3Instance fmi3InstantiateScheduledExecution(
                            "only");
 }
 
+/* The switches of one type, all or none: every value is checked before any is set. */
+#define SET_SWITCHES(fn, accepted, convert) \
+    do { \
+        CHECK(c); \
+        if (m != n) { \
+            return S(pd_refuse(C(c), fn " of arrays (nValues != nValueReferences)")); \
+        } \
+        for (size_t i = 0; i < n; ++i) { \
+            if (pd_check_switch(C(c), fn, accepted, vr[i], convert(v[i])) != PD_OK) { \
+                return fmi3Error; \
+            } \
+        } \
+        for (size_t i = 0; i < n; ++i) { \
+            pd_put_switch(C(c), vr[i], convert(v[i])); \
+        } \
+        return fmi3OK; \
+    } while (0)
+#define GET_SWITCHES(fn, accepted, type) \
+    do { \
+        CHECK(c); \
+        if (m != n) { \
+            return S(pd_refuse(C(c), fn " of arrays (nValues != nValueReferences)")); \
+        } \
+        for (size_t i = 0; i < n; ++i) { \
+            long long value; \
+            if (pd_get_switch(C(c), fn, accepted, vr[i], &value) != PD_OK) { \
+                return fmi3Error; \
+            } \
+            v[i] = (type)value; \
+        } \
+        return fmi3OK; \
+    } while (0)
+#define AS_INTEGER(x) ((long long)(x))
+#define AS_BOOLEAN(x) ((long long)((x) ? 1 : 0))
+
+/* mode is an Int32; law an enumeration, which FMI 3.0 sets with fmi3SetInt64. */
+fmi3Status fmi3SetInt32(fmi3Instance c, const fmi3ValueReference vr[], size_t n,
+                        const fmi3Int32 v[], size_t m)
+{
+    SET_SWITCHES("fmi3SetInt32", PD_SWITCH(PD_MODE), AS_INTEGER);
+}
+
+fmi3Status fmi3SetInt64(fmi3Instance c, const fmi3ValueReference vr[], size_t n,
+                        const fmi3Int64 v[], size_t m)
+{
+    SET_SWITCHES("fmi3SetInt64", PD_SWITCH(PD_LAW), AS_INTEGER);
+}
+
+fmi3Status fmi3SetBoolean(fmi3Instance c, const fmi3ValueReference vr[], size_t n,
+                          const fmi3Boolean v[], size_t m)
+{
+    SET_SWITCHES("fmi3SetBoolean", PD_SWITCH(PD_USE_KV), AS_BOOLEAN);
+}
+
+fmi3Status fmi3GetInt32(fmi3Instance c, const fmi3ValueReference vr[], size_t n, fmi3Int32 v[],
+                        size_t m)
+{
+    GET_SWITCHES("fmi3GetInt32", PD_SWITCH(PD_MODE), fmi3Int32);
+}
+
+fmi3Status fmi3GetInt64(fmi3Instance c, const fmi3ValueReference vr[], size_t n, fmi3Int64 v[],
+                        size_t m)
+{
+    GET_SWITCHES("fmi3GetInt64", PD_SWITCH(PD_LAW), fmi3Int64);
+}
+
+fmi3Status fmi3GetBoolean(fmi3Instance c, const fmi3ValueReference vr[], size_t n,
+                          fmi3Boolean v[], size_t m)
+{
+    GET_SWITCHES("fmi3GetBoolean", PD_SWITCH(PD_USE_KV), fmi3Boolean);
+}
+
 /* The functions of features this FMU does not have: each refuses, its arguments unused. */
 #define REFUSE(name, params) \
     fmi3Status name params \
@@ -244,22 +316,16 @@ REFUSE_GET(fmi3GetInt8, fmi3Int8)
 REFUSE_GET(fmi3GetUInt8, fmi3UInt8)
 REFUSE_GET(fmi3GetInt16, fmi3Int16)
 REFUSE_GET(fmi3GetUInt16, fmi3UInt16)
-REFUSE_GET(fmi3GetInt32, fmi3Int32)
 REFUSE_GET(fmi3GetUInt32, fmi3UInt32)
-REFUSE_GET(fmi3GetInt64, fmi3Int64)
 REFUSE_GET(fmi3GetUInt64, fmi3UInt64)
-REFUSE_GET(fmi3GetBoolean, fmi3Boolean)
 REFUSE_GET(fmi3GetString, fmi3String)
 REFUSE_SET(fmi3SetFloat32, fmi3Float32)
 REFUSE_SET(fmi3SetInt8, fmi3Int8)
 REFUSE_SET(fmi3SetUInt8, fmi3UInt8)
 REFUSE_SET(fmi3SetInt16, fmi3Int16)
 REFUSE_SET(fmi3SetUInt16, fmi3UInt16)
-REFUSE_SET(fmi3SetInt32, fmi3Int32)
 REFUSE_SET(fmi3SetUInt32, fmi3UInt32)
-REFUSE_SET(fmi3SetInt64, fmi3Int64)
 REFUSE_SET(fmi3SetUInt64, fmi3UInt64)
-REFUSE_SET(fmi3SetBoolean, fmi3Boolean)
 REFUSE_SET(fmi3SetString, fmi3String)
 REFUSE(fmi3GetBinary, (fmi3Instance c, Vrs vr, size_t n, size_t s[], fmi3Binary v[], size_t m))
 REFUSE(fmi3SetBinary, (fmi3Instance c, Vrs vr, size_t n, const size_t s[], const fmi3Binary v[],
