@@ -229,7 +229,7 @@ def test_a_gain_it_does_not_have_and_a_direct_coupling_it_cannot_give_are_refuse
     with pytest.raises(ValueError) as raised:
         controller_for_run(str(fmu), {"kp": 3.0})
     assert str(raised.value) == (
-        f"controller FMU {fmu}: no real parameter 'kp'; its parameters are "
+        f"controller FMU {fmu}: no parameter 'kp'; its parameters are "
         "['fail_at', 'kp1', 'kp2', 'kv1', 'kv2', 'nan_at']")
     with pytest.raises(ValueError) as raised:
         simulate(FmuController(controller_fmus("delayed")), 1.0, coupling="direct")
@@ -258,7 +258,7 @@ def test_a_replaced_spec_checks_its_gains_without_opening_the_fmu_again(controll
     slower = faster.with_gains(kp2=20.0)
     assert len(opens) == 1
     assert (faster.label, slower.gains) == (spec.label, (("kp1", 60.0), ("kp2", 20.0)))
-    with pytest.raises(ValueError, match="no real parameter 'kp'"):
+    with pytest.raises(ValueError, match="no parameter 'kp'"):
         dataclasses.replace(spec, gains=(("kp", 3.0),))  # still checked, still not opened
     assert len(opens) == 1
     assert slower.build().parameter_values() == {"kp1": 60.0, "kp2": 20.0}  # a run opens it

@@ -5,7 +5,6 @@ from __future__ import annotations
 import ctypes
 import dataclasses
 import functools
-import math
 import xml.etree.ElementTree as ET
 import zipfile
 from collections.abc import Callable, Mapping
@@ -17,6 +16,7 @@ from fmpy.fmi1 import FMICallException
 
 from scara_cosim.model.controller_interface import CONTROLLER_INPUT_NAMES, CONTROLLER_OUTPUT_NAMES
 
+from .controller_parameters import ParameterType, parameter_type, start_value
 from .coupling import Coupling
 from .instance import _PLATFORM_FOLDERS, FmuInstance
 from .library import RawStepFunctions, raw_step_functions, step_library
@@ -53,12 +53,16 @@ class ControllerDescription:
     inputs : tuple of str
         The interface inputs it declares, in model-description order.
     parameters : tuple of (name, start) pairs
-        Its real parameters (its gains), with their start values.
+        Its parameters of variability fixed or tunable (its gains and mode switches),
+        with their start values: a float for a real, an int for an integer or an
+        enumeration, a bool for a Boolean.
     feedthrough : tuple of 2 bool
         Whether tau1 and tau2 depend directly on its inputs (model structure; an output
         without a dependency list depends on all of them).
     can_snapshot : bool
         canGetAndSetFMUstate.
+    parameter_types : tuple of (name, ParameterType) pairs
+        What each of ``parameters`` takes, and the FMI call that sets it.
     """
 
     path: str
@@ -68,6 +72,7 @@ class ControllerDescription:
     parameters: tuple[tuple[str, float], ...]
     feedthrough: tuple[bool, bool]
     can_snapshot: bool
+    parameter_types: tuple[tuple[str, ParameterType], ...] = ()
 
     @property
     def coupling(self) -> Coupling | str:
@@ -78,24 +83,27 @@ class ControllerDescription:
             return kinds[0]
         return ", ".join(f"{n} {k.value}" for n, k in zip(CONTROLLER_OUTPUT_NAMES, kinds))
 
-    def checked_gains(self, gains: Mapping[str, object]) -> dict[str, float]:
-        """``gains`` as parameter values; raises ControllerFmuError naming a bad one."""
+    def parameter_type(self, name: str) -> ParameterType:
+        """What its parameter ``name`` takes (a real when the description does not say)."""
+        return dict(self.parameter_types).get(name, ParameterType("Real"))
+
+    def checked_gains(self, gains: Mapping[str, object]) -> dict[str, float | int | bool]:
+        """``gains`` as parameter values of their types (a float, an int, a bool); raises
+        ControllerFmuError naming a bad one, its value and what it takes."""
         known = dict(self.parameters)
         out = {}
         for name, value in gains.items():
             if name not in known:
                 raise ControllerFmuError(
-                    f"controller FMU {self.path}: no real parameter {name!r}; its parameters "
+                    f"controller FMU {self.path}: no parameter {name!r}; its parameters "
                     f"are {sorted(known)}")
+            kind = self.parameter_type(name)
             try:
-                number = float(value)
-            except (TypeError, ValueError):
-                raise ControllerFmuError(f"controller FMU {self.path}: parameter "
-                                         f"{name}={value!r} is not a number") from None
-            if not math.isfinite(number):
-                raise ControllerFmuError(f"controller FMU {self.path}: parameter "
-                                         f"{name}={value!r} is not finite")
-            out[name] = number
+                out[name] = kind.value(value)
+            except ValueError as exc:
+                raise ControllerFmuError(
+                    f"controller FMU {self.path}: parameter {name}={value!r} is not valid: "
+                    f"{name} ({kind.type}) {exc}") from None
         return out
 
 
@@ -161,6 +169,14 @@ def _check_binary(path: str, version: int, identifier: str) -> None:
     raise _refuse(path, f"it has no binary for this platform ({wanted}); {has}")
 
 
+def _start(path: str, var, kind: ParameterType):
+    try:
+        return start_value(kind, var.start)
+    except ValueError as exc:
+        raise _refuse(path, f"parameter {var.name!r} has the start value {var.start!r}, "
+                            f"which is not of its type: {var.type} {exc}") from None
+
+
 @functools.lru_cache(maxsize=32)
 def _describe(path: str, mtime: float) -> ControllerDescription:
     version = _fmi_version(path)
@@ -187,15 +203,16 @@ def _describe(path: str, mtime: float) -> ControllerDescription:
         _check_signal(path, by_name[name], "output")
         torques.append(by_name[name])
     _read(path, validate=True)
-    parameters = tuple((v.name, float(v.start) if v.start is not None else 0.0)
-                       for v in md.modelVariables if v.causality == "parameter"
-                       and v.type in _REAL_TYPES
-                       and v.variability in _PARAMETER_VARIABILITIES)
+    typed = [(v, parameter_type(v)) for v in md.modelVariables if v.causality == "parameter"
+             and v.variability in _PARAMETER_VARIABILITIES]
+    typed = [(v, kind) for v, kind in typed if kind is not None]
+    parameters = tuple((v.name, _start(path, v, kind)) for v, kind in typed)
     return ControllerDescription(
         path=path, fmi_version=int(version.split(".")[0]), model_name=str(md.modelName),
         inputs=tuple(v.name for v in inputs), parameters=parameters,
         feedthrough=tuple(_feedthrough(md, v) for v in torques),
-        can_snapshot=bool(md.coSimulation.canGetAndSetFMUstate))
+        can_snapshot=bool(md.coSimulation.canGetAndSetFMUstate),
+        parameter_types=tuple((v.name, kind) for v, kind in typed))
 
 
 def describe_controller_fmu(path: str | Path) -> ControllerDescription:
@@ -342,7 +359,10 @@ class ControllerInstance(FmuInstance):
             if self._initialized:
                 self._fmi("reset")
             for name, value in gains.items():
-                self._fmi("set", [self.value_reference(name)], [float(value)])
+                # the call of its type: fmi2SetInteger, fmi3SetBoolean, ... (a real's SetReal)
+                kind = self.description.parameter_type(name)
+                setter = getattr(self._fmu, kind.setter(self.fmi_version))
+                setter([self.value_reference(name)], [value])
             self._initialise(start_time)
         except FMICallException as exc:
             raise ControllerFmuFailure(self._failure(

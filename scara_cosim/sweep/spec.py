@@ -170,8 +170,12 @@ def _pair(value, where: str) -> tuple[float, float]:
     return v, v
 
 
-def _gain_value(value, where: str):
-    """A gain as TOML gives it: a number or a list of two numbers (checked by the law)."""
+def _gain_value(value, where: str, fmu: bool = False):
+    """A gain as TOML gives it: a number or a list of two numbers (checked by the law);
+    for a controller FMU (``fmu``) also a boolean or a string (an enumeration item),
+    which its parameter's type checks."""
+    if fmu and isinstance(value, (bool, str)):
+        return value
     if isinstance(value, list):
         if len(value) != 2:
             raise SpecError(f"{where} = {value!r} must be one number or two")
@@ -215,7 +219,8 @@ def _fixed_gains(data: Mapping, controllers) -> tuple:
     for key, gains in table.items():
         if not isinstance(gains, dict):
             raise SpecError(f"gains.{key} must be a table of gains, not {gains!r}")
-        values = {n: _gain_value(v, f"gains.{key}.{n}") for n, v in gains.items()}
+        values = {n: _gain_value(v, f"gains.{key}.{n}", is_fmu_path(key))
+                  for n, v in gains.items()}
         _check_gains(key, values, f"[gains.{key}]")
         out.append((key, tuple(values.items())))
     return tuple(out)
@@ -236,7 +241,8 @@ def _gain_grid(grid: Mapping, controllers, fixed: tuple) -> tuple:
                 raise SpecError(f"{where} is also fixed in [gains.{key}]; give it once")
             if not isinstance(values, list) or not values:
                 raise SpecError(f"{where} = {values!r} must be a non-empty list of values")
-            vals = tuple(_gain_value(v, f"{where}[{i}]") for i, v in enumerate(values))
+            vals = tuple(_gain_value(v, f"{where}[{i}]", is_fmu_path(key))
+                         for i, v in enumerate(values))
             for v in vals:
                 _check_gains(key, {**fixed.get(key, {}), name: v}, where)
             entries.append((name, vals))

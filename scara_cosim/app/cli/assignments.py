@@ -3,24 +3,34 @@
 from __future__ import annotations
 
 import argparse
+import re
 
 __all__ = ["gain", "assignment", "keyed_gain", "controller_keys"]
 
 
 def gain(text: str) -> tuple[str, object]:
-    """An argparse type: ``NAME=VALUE`` with one number or a pair ``a,b`` (``run --gain``)."""
+    """An argparse type: ``NAME=VALUE`` with one number, a pair ``a,b`` or a word
+    (``true``, an enumeration item of a controller FMU) (``run --gain``)."""
     name, sep, value = text.partition("=")
     if not sep or not name:
         raise argparse.ArgumentTypeError(f"--gain {text!r} must look like NAME=VALUE")
     return name, _gain_value(text, value)
 
 
+# A word, not a number: a controller FMU's Boolean (true, false) or enumeration item,
+# which the FMU's parameter checks (a law refuses it as not a number).
+_WORD = re.compile(r"[A-Za-z_][A-Za-z0-9_.\-]*")
+
+
 def _gain_value(text: str, value: str) -> object:
     try:
         parts = [float(v) for v in value.split(",")]
     except ValueError:
+        if _WORD.fullmatch(value.strip()):
+            return value.strip()
         raise argparse.ArgumentTypeError(
-            f"--gain {text!r}: {value!r} is not a number or a pair 'a,b'") from None
+            f"--gain {text!r}: {value!r} is not a number, a pair 'a,b' or a word (a "
+            "controller FMU's true, false or enumeration item)") from None
     if len(parts) not in (1, 2):
         raise argparse.ArgumentTypeError(f"--gain {text!r}: give one value or two (a,b)")
     return parts[0] if len(parts) == 1 else tuple(parts)
