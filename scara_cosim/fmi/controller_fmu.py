@@ -29,6 +29,10 @@ _INTERFACE = "docs/controller-fmus.md"
 _REAL_TYPES = ("Real", "Float64")
 _SIGNAL_VARIABILITIES = ("continuous", "discrete")
 _PARAMETER_VARIABILITIES = ("fixed", "tunable")
+# FMI's standard categories of error messages (FMI 2.0, 2.2.4; FMI 3.0 keeps them): an
+# FMU instantiated with loggingOn false may log nothing until they are on (pythonfmu's
+# FMUs), and the reason a parameter value is refused is such a message.
+_ERROR_CATEGORIES = ("logStatusError", "logStatusFatal")
 
 
 class ControllerFmuError(ValueError):
@@ -314,6 +318,7 @@ class ControllerInstance(FmuInstance):
             raise ControllerFmuFailure(self._failure(
                 f"the controller FMU {self.shown_as} could not be instantiated: "
                 f"{exc}")) from None
+        self._log_errors()
         self._lib = step_library(self.library_path, self.fmi_version)
         self._component = ctypes.c_void_p(self._fmu.component)
         self.fmi_names = {what: self.c_name(what) for what in ("get", "set", "step")}
@@ -327,6 +332,17 @@ class ControllerInstance(FmuInstance):
                                              for n in CONTROLLER_OUTPUT_NAMES))
         self.inputs = (ctypes.c_double * max(1, len(vr)))()
         self.outputs = (ctypes.c_double * 2)()
+
+    def _log_errors(self) -> None:
+        """Turn on the standard error categories the FMU declares, so that its reasons reach
+        :attr:`messages`; an FMU that refuses this logs as it would have."""
+        declared = [c.name for c in self.model_description.logCategories
+                    if c.name in _ERROR_CATEGORIES]
+        if declared:
+            try:
+                self._fmu.setDebugLogging(True, declared)
+            except FMICallException:
+                pass
 
     def step_calls(self) -> ControllerCalls:
         """The calls of one step, with every argument but the time bound."""
