@@ -11,6 +11,13 @@ computed when read, ``controller.torque(t, xc, y, r)`` of the current inputs and
 (direct feedthrough); ``doStep(t, h)`` integrates the state by forward Euler with the
 inputs set before it, ``xc += h * state_derivative(t, xc, y, r)``, and sets the time to
 ``t + h``.
+
+The law's gains are tunable parameters after the inputs and outputs (``kp1``, ``kp2``
+for a gain per joint, one for a scalar gain: :mod:`gain_parameters`, listed in the JSON
+resource's ``"parameters"``). Setting one rebuilds the law from the spec with the
+changed gains, before initialisation or between steps; the state ``xc`` is kept (every
+law here is a function of the state and its gains), and a value the law refuses fails
+that set with the law's message.
 """
 
 from __future__ import annotations
@@ -19,10 +26,13 @@ import json
 from pathlib import Path
 
 from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real
+from pythonfmu.enums import Fmi2Status
 
 from scara_cosim.model.controller_interface import (CONTROLLER_OUTPUT_NAMES, MEASURED_NAMES,
                                                     REFERENCE_NAMES)
 from scara_cosim.study import ControllerSpec
+
+from scara_cosim.app.export.gain_parameters import GainParameter, gain_changes
 
 __all__ = ["CONFIG_FILE", "ScaraController", "spec_from_config"]
 
@@ -47,6 +57,7 @@ class ScaraController(Fmi2Slave):
         super().__init__(**kwargs)
         config = json.loads((Path(self.resources) / CONFIG_FILE).read_text(encoding="utf-8"))
         spec = spec_from_config(config)
+        self._spec = spec
         self.controller = spec.build()
         self.description = (f"scara-cosim controller {spec.key!r} ({spec.label}): "
                             f"{self.controller!r}")
@@ -66,6 +77,27 @@ class ScaraController(Fmi2Slave):
             self.register_variable(Real(
                 name, causality=Fmi2Causality.output, variability=Fmi2Variability.continuous,
                 getter=lambda i=i: self._torque()[i]))
+        # an FMU exported before its gains were parameters has no "parameters"
+        self._parameters = tuple(GainParameter(**p) for p in config.get("parameters", ()))
+        self._values = {p.name: p.start for p in self._parameters}
+        for p in self._parameters:
+            self.register_variable(Real(
+                p.name, causality=Fmi2Causality.parameter, variability=Fmi2Variability.tunable,
+                start=p.start, getter=lambda n=p.name: self._values[n],
+                setter=lambda value, n=p.name: self._set_gain(n, value)))
+
+    def _set_gain(self, name: str, value: float) -> None:
+        values = {**self._values, name: float(value)}
+        changes = gain_changes(self._parameters, values)
+        try:
+            spec = self._spec.with_gains(**changes) if changes else self._spec
+            controller = spec.build()
+        except ValueError as exc:  # the law refuses it: SetReal fails with its message
+            self.log(f"{name}={value!r}: {exc}", Fmi2Status.error)
+            raise
+        self.controller = controller
+        self._values = values
+        self._tau = None
 
     def _set_input(self, values: list, i: int, value: float) -> None:
         values[i] = float(value)

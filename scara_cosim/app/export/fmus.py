@@ -24,6 +24,7 @@ from pathlib import Path
 from scara_cosim.study import ControllerSpec, study_specs
 
 from scara_cosim.app.export.controller_slave import CONFIG_FILE
+from scara_cosim.app.export.gain_parameters import gain_parameters
 
 __all__ = ["controller_spec", "export_controller", "export_reference", "declare_feedthrough"]
 
@@ -42,10 +43,22 @@ def controller_spec(key: str, gains: Mapping[str, object] | None = None) -> Cont
 
 
 def export_controller(spec: ControllerSpec, out: Path) -> Path:
-    """Write ``spec``'s controller as an FMU at ``out`` (a ``.fmu`` path); returns ``out``."""
+    """Write ``spec``'s controller as an FMU at ``out`` (a ``.fmu`` path); returns ``out``.
+
+    Its gains are tunable parameters (:func:`~.gain_parameters.gain_parameters`: ``kp1``,
+    ``kp2`` for a gain per joint, one parameter for a scalar gain), started at ``spec``'s
+    values.
+
+    Raises
+    ------
+    ValueError
+        For ``out`` not ending in ``.fmu``, or a gain whose parameter name the FMU has
+        already.
+    """
     config = {"key": spec.key, "controller": spec.controller, "label": spec.label,
               "gains": [[name, list(value) if isinstance(value, tuple) else value]
-                        for name, value in spec.gains]}
+                        for name, value in spec.gains],
+              "parameters": [p.as_config() for p in gain_parameters(spec)]}
     return _build(_HERE / "controller_slave.py", Path(out),
                   {CONFIG_FILE: json.dumps(config, indent=2) + "\n"})
 
