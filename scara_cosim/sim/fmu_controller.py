@@ -19,22 +19,25 @@ class FmuController(Controller):
 
     Its model description is checked against the controller interface
     (docs/controller-fmus.md) when it is made; each run opens an instance of its own.
-    Its gains are the FMU's real parameters.
+    Its gains are the FMU's parameters (real, integer, Boolean or enumeration, of
+    variability fixed or tunable), each checked by its type and set with its FMI call.
 
     Parameters
     ----------
     path : str or Path
         The FMU in this process.
     gains : mapping, optional
-        Parameter start values by name.
+        Parameter start values by name: a number for a real or an integer, true, false,
+        1 or 0 (or those words) for a Boolean, an item's name or value for an
+        enumeration.
     name : str, optional
         How results name it (the path as the study was given it); ``path`` by default.
 
     Raises
     ------
     ControllerFmuError
-        A :class:`ValueError` naming what does not meet the interface, or a gain that is
-        not one of its real parameters.
+        A :class:`ValueError` naming what does not meet the interface, a gain that is
+        not one of its parameters, or a value its type does not take.
     """
 
     def __init__(self, path: str | Path, gains: Mapping[str, object] | None = None,
@@ -58,12 +61,12 @@ class FmuController(Controller):
         """A new instance of the FMU (not initialised); raises ControllerFmuFailure."""
         return ControllerInstance(self.description, instance_name, shown_as=self.name)
 
-    def parameter_values(self) -> dict[str, float]:
-        """The gains the runs set, by parameter name."""
+    def parameter_values(self) -> dict[str, float | int | bool]:
+        """The gains the runs set, by parameter name, as values of their types."""
         return dict(self._gains)
 
-    def gains(self) -> dict[str, float]:
-        """Every real parameter of the FMU with the value the runs use."""
+    def gains(self) -> dict[str, float | int | bool]:
+        """Every parameter of the FMU with the value the runs use."""
         return {**dict(self.description.parameters), **self._gains}
 
     def torque(self, t, xc, y, r):

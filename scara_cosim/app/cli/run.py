@@ -40,7 +40,8 @@ def register(sub) -> None:
                      help="time in s from which --fp acts, at most --t-end (default 0)")
     run.add_argument("--gain", type=gain, action="append", default=[], metavar="NAME=VALUE",
                      help="controller argument, e.g. kp=40 or kp=40,20, or a controller "
-                          "FMU's parameter, e.g. kp1=40 (repeatable)")
+                          "FMU's parameter, e.g. kp1=40, mode=1, use_kv=false or law=P "
+                          "(repeatable)")
     run.add_argument("--divergence-bound", type=positive("--divergence-bound"),
                      default=DEFAULT_DIVERGENCE_BOUND,
                      help="tracking-error norm in m counted as divergence (default "
