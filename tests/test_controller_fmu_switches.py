@@ -135,3 +135,23 @@ def test_a_sweep_spec_sets_switches_and_refuses_a_bad_one(controller_fmus):
         parse_spec(spec('law = "PI"'))
     with pytest.raises(SpecError, match=r"gains.pd.kp = True is not a number"):
         parse_spec(spec("kp = true", key="pd"))
+
+
+def test_a_sweep_grids_an_enumeration_by_its_item_names(controller_fmus, tmp_path):
+    """grid.gains law = ["PD", "P"]: the grid's column holds the items' values (1, 2) and
+    each run's ISE is that of the law its item selects (the PD, the P-only twin)."""
+    from scara_cosim.app.cli import main
+    from scara_cosim.sweep.store import read_runs
+
+    fmu = str(controller_fmus("switches", 2))
+    spec = tmp_path / "spec.toml"
+    spec.write_text(f'name = "switches"\ncontrollers = ["{fmu}"]\nsamples = 1\nseed = 0\n'
+                    f't_end = 1.0\n[gains."{fmu}"]\nuse_kv = true\n'
+                    f'[grid.gains."{fmu}"]\nlaw = ["PD", "P"]\n')
+    assert main(["sweep", "run", str(spec), "--out", str(tmp_path / "out"), "--workers", "1",
+                 "--quiet"]) == 0
+    table = read_runs(tmp_path / "out").sort_values("law")
+    assert table["law"].tolist() == [1.0, 2.0]
+    for law, twin in zip(table.itertuples(), (make_controller("pd"), POnly())):
+        metrics = simulate(twin, 1.0).metrics
+        assert (law.ise_x, law.ise_y) == (metrics.ise_x, metrics.ise_y), law.law

@@ -212,6 +212,13 @@ def _check_gains(key: str, gains: Mapping, where: str) -> None:
         raise SpecError(f"{where}: {exc}") from None
 
 
+def _fmu_values(key: str, name: str, values) -> list:
+    """A controller FMU's gridded parameter values as its type has them (an enumeration's
+    item by its value, a Boolean as a bool), so that the grid's column holds numbers."""
+    description = study_specs([key])[0].description
+    return [description.checked_gains({name: v})[name] for v in values]
+
+
 def _fixed_gains(data: Mapping, controllers) -> tuple:
     table = _CHECK.table(data, "gains")
     _unknown(table, controllers, "[gains] (controller keys of this spec)")
@@ -245,6 +252,8 @@ def _gain_grid(grid: Mapping, controllers, fixed: tuple) -> tuple:
                          for i, v in enumerate(values))
             for v in vals:
                 _check_gains(key, {**fixed.get(key, {}), name: v}, where)
+            if is_fmu_path(key):  # the values of their types: a column of numbers
+                vals = tuple(_fmu_values(key, name, vals))
             entries.append((name, vals))
         out.append((key, tuple(entries)))
     return tuple(out)
