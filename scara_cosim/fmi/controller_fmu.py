@@ -73,7 +73,7 @@ class ControllerDescription:
     fmi_version: int
     model_name: str
     inputs: tuple[str, ...]
-    parameters: tuple[tuple[str, float], ...]
+    parameters: tuple[tuple[str, float | int | bool], ...]
     feedthrough: tuple[bool, bool]
     can_snapshot: bool
     parameter_types: tuple[tuple[str, ParameterType], ...] = ()

@@ -169,9 +169,21 @@ def parameter_type(variable) -> ParameterType | None:
 
 def start_value(kind: ParameterType, text) -> float | int | bool:
     """A parameter's start value as its type (fmpy keeps the text); a missing one is the
-    type's zero (false, an enumeration's first item)."""
+    type's zero (false, an enumeration's first item). Only its type is checked, not its
+    bounds: a start is the FMU's own, and a real's may be infinite.
+
+    Raises
+    ------
+    ValueError
+        When ``text`` is not a value of its type at all.
+    """
     if text is None:
         if kind.kind == "enumeration" and kind.items:
             return kind.items[0][1]
         return {"real": 0.0, "boolean": False}.get(kind.kind, 0)
-    return kind.value(text)
+    if kind.kind == "real":
+        return float(text)
+    found = _boolean(kind, text) if kind.kind == "boolean" else _integral(text)
+    if found is None:
+        raise ValueError(f"is not {'a Boolean' if kind.kind == 'boolean' else 'an integer'}")
+    return found
