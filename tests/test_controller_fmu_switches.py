@@ -155,3 +155,15 @@ def test_a_sweep_grids_an_enumeration_by_its_item_names(controller_fmus, tmp_pat
     for law, twin in zip(table.itertuples(), (make_controller("pd"), POnly())):
         metrics = simulate(twin, 1.0).metrics
         assert (law.ise_x, law.ise_y) == (metrics.ise_x, metrics.ise_y), law.law
+
+
+def test_a_study_commands_gain_takes_a_word_for_a_controller_fmu_only():
+    import argparse
+
+    from scara_cosim.app.cli.assignments import keyed_gain
+
+    assert keyed_gain("build/my_pd.fmu:law=P") == ("build/my_pd.fmu", "law", "P")
+    assert keyed_gain("build/my_pd.fmu:use_kv=false") == ("build/my_pd.fmu", "use_kv", "false")
+    with pytest.raises(argparse.ArgumentTypeError,
+                       match=r"--gain 'pd:kp=fast': 'fast' is not a number or a pair 'a,b'$"):
+        keyed_gain("pd:kp=fast")

@@ -22,15 +22,15 @@ def gain(text: str) -> tuple[str, object]:
 _WORD = re.compile(r"[A-Za-z_][A-Za-z0-9_.\-]*")
 
 
-def _gain_value(text: str, value: str) -> object:
+def _gain_value(text: str, value: str, words: bool = True) -> object:
     try:
         parts = [float(v) for v in value.split(",")]
     except ValueError:
-        if _WORD.fullmatch(value.strip()):
+        if words and _WORD.fullmatch(value.strip()):
             return value.strip()
-        raise argparse.ArgumentTypeError(
-            f"--gain {text!r}: {value!r} is not a number, a pair 'a,b' or a word (a "
-            "controller FMU's true, false or enumeration item)") from None
+        takes = ("a number, a pair 'a,b' or a word (a controller FMU's true, false or "
+                 "enumeration item)") if words else "a number or a pair 'a,b'"
+        raise argparse.ArgumentTypeError(f"--gain {text!r}: {value!r} is not {takes}") from None
     if len(parts) not in (1, 2):
         raise argparse.ArgumentTypeError(f"--gain {text!r}: give one value or two (a,b)")
     return parts[0] if len(parts) == 1 else tuple(parts)
@@ -59,7 +59,8 @@ def keyed_gain(text: str) -> tuple[str, str, object]:
     if not (sep and key and name and eq):
         raise argparse.ArgumentTypeError(f"--gain {text!r} must look like KEY:NAME=VALUE, "
                                          "e.g. pd:kp=60, smcd:lp=14.2 or mypkg.laws:MyLaw:kp=60")
-    return key, name, _gain_value(text, value)
+    # a word only for a controller FMU's key: a law's gains are numbers
+    return key, name, _gain_value(text, value, words=key.lower().endswith(".fmu"))
 
 
 def controller_keys(text: str) -> list[str]:
