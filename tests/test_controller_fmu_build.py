@@ -65,7 +65,8 @@ def test_the_c_core_numbers_the_variables_as_the_table_does():
     header = (cf.SOURCES / "pd_core.h").read_text(encoding="utf-8")
     body = re.search(r"enum \{(.*?)PD_NVR", header, re.S).group(1)
     names = [n.strip()[3:].lower() for n in body.split(",") if n.strip()]
-    every = cf.VARIABLES + cf.LOGGED  # the variant "logged" declares the last ones too
+    # the variants "logged" and "switches" declare the last ones too
+    every = (*cf.VARIABLES, *cf.LOGGED, *cf.SWITCHES)
     assert names == [cf.TIME.name] + [v.name for v in every]
     assert [v.vr for v in every] == list(range(1, len(every) + 1))
 

@@ -5,7 +5,6 @@ from __future__ import annotations
 import ctypes
 import dataclasses
 import functools
-import math
 import xml.etree.ElementTree as ET
 import zipfile
 from collections.abc import Callable, Mapping, Sequence
@@ -17,6 +16,7 @@ from fmpy.fmi1 import FMICallException
 
 from scara_cosim.model.controller_interface import CONTROLLER_OUTPUT_NAMES
 
+from .controller_parameters import ParameterType, parameter_type, start_value
 from .coupling import Coupling
 from .instance import _PLATFORM_FOLDERS, FmuInstance
 from .library import RawStepFunctions, raw_step_functions, step_library
@@ -30,6 +30,10 @@ _INTERFACE = "docs/controller-fmus.md"
 _REAL_TYPES = ("Real", "Float64")
 _SIGNAL_VARIABILITIES = ("continuous", "discrete")
 _PARAMETER_VARIABILITIES = ("fixed", "tunable")
+# FMI's standard categories of error messages (FMI 2.0, 2.2.4; FMI 3.0 keeps them): an
+# FMU instantiated with loggingOn false may log nothing until they are on (pythonfmu's
+# FMUs), and the reason a parameter value is refused is such a message.
+_ERROR_CATEGORIES = ("logStatusError", "logStatusFatal")
 
 
 class ControllerFmuError(ValueError):
@@ -54,7 +58,9 @@ class ControllerDescription:
     inputs : tuple of str
         Its inputs, by its own names, in model-description order.
     parameters : tuple of (name, start) pairs
-        Its real parameters (its gains), with their start values.
+        Its parameters of variability fixed or tunable (its gains and mode switches),
+        with their start values: a float for a real, an int for an integer or an
+        enumeration, a bool for a Boolean.
     feedthrough : tuple of 2 bool
         Whether tau1 and tau2 depend directly on its inputs (model structure; an output
         without a dependency list depends on all of them).
@@ -65,17 +71,20 @@ class ControllerDescription:
         (:mod:`.variable_map`); every name its own without a map.
     variable_map : VariableMap or None
         The map it was checked with.
+    parameter_types : tuple of (name, ParameterType) pairs
+        What each of ``parameters`` takes, and the FMI call that sets it.
     """
 
     path: str
     fmi_version: int
     model_name: str
     inputs: tuple[str, ...]
-    parameters: tuple[tuple[str, float], ...]
+    parameters: tuple[tuple[str, float | int | bool], ...]
     feedthrough: tuple[bool, bool]
     can_snapshot: bool
     wiring: Wiring | None = None
     variable_map: VariableMap | None = None
+    parameter_types: tuple[tuple[str, ParameterType], ...] = ()
 
     @property
     def coupling(self) -> Coupling | str:
@@ -86,24 +95,27 @@ class ControllerDescription:
             return kinds[0]
         return ", ".join(f"{n} {k.value}" for n, k in zip(CONTROLLER_OUTPUT_NAMES, kinds))
 
-    def checked_gains(self, gains: Mapping[str, object]) -> dict[str, float]:
-        """``gains`` as parameter values; raises ControllerFmuError naming a bad one."""
+    def parameter_type(self, name: str) -> ParameterType:
+        """What its parameter ``name`` takes (a real when the description does not say)."""
+        return dict(self.parameter_types).get(name, ParameterType("Real"))
+
+    def checked_gains(self, gains: Mapping[str, object]) -> dict[str, float | int | bool]:
+        """``gains`` as parameter values of their types (a float, an int, a bool); raises
+        ControllerFmuError naming a bad one, its value and what it takes."""
         known = dict(self.parameters)
         out = {}
         for name, value in gains.items():
             if name not in known:
                 raise ControllerFmuError(
-                    f"controller FMU {self.path}: no real parameter {name!r}; its parameters "
+                    f"controller FMU {self.path}: no parameter {name!r}; its parameters "
                     f"are {sorted(known)}")
+            kind = self.parameter_type(name)
             try:
-                number = float(value)
-            except (TypeError, ValueError):
-                raise ControllerFmuError(f"controller FMU {self.path}: parameter "
-                                         f"{name}={value!r} is not a number") from None
-            if not math.isfinite(number):
-                raise ControllerFmuError(f"controller FMU {self.path}: parameter "
-                                         f"{name}={value!r} is not finite")
-            out[name] = number
+                out[name] = kind.value(value)
+            except ValueError as exc:
+                raise ControllerFmuError(
+                    f"controller FMU {self.path}: parameter {name}={value!r} is not valid: "
+                    f"{name} ({kind.type}) {exc}") from None
         return out
 
 
@@ -195,6 +207,14 @@ def _wiring(path: str, md, variable_map: VariableMap | None) -> Wiring:
         raise _refuse(path, f"{exc}{where}") from None
 
 
+def _start(path: str, var, kind: ParameterType):
+    try:
+        return start_value(kind, var.start)
+    except ValueError as exc:
+        raise _refuse(path, f"parameter {var.name!r} has the start value {var.start!r}, "
+                            f"which is not of its type: {var.type} {exc}") from None
+
+
 @functools.lru_cache(maxsize=32)
 def _describe(path: str, mtime: float,
               variable_map: VariableMap | None = None) -> ControllerDescription:
@@ -219,16 +239,16 @@ def _describe(path: str, mtime: float,
     for var in torques:
         _check_signal(path, var, "output")
     _read(path, validate=True)
-    parameters = tuple((v.name, float(v.start) if v.start is not None else 0.0)
-                       for v in md.modelVariables if v.causality == "parameter"
-                       and v.type in _REAL_TYPES
-                       and v.variability in _PARAMETER_VARIABILITIES)
+    typed = [(v, parameter_type(v)) for v in md.modelVariables if v.causality == "parameter"
+             and v.variability in _PARAMETER_VARIABILITIES]
+    typed = [(v, kind) for v, kind in typed if kind is not None]
+    parameters = tuple((v.name, _start(path, v, kind)) for v, kind in typed)
     return ControllerDescription(
         path=path, fmi_version=int(version.split(".")[0]), model_name=str(md.modelName),
         inputs=tuple(v.name for v in inputs), parameters=parameters,
         feedthrough=tuple(_feedthrough(md, v) for v in torques),
         can_snapshot=bool(md.coSimulation.canGetAndSetFMUstate), wiring=wiring,
-        variable_map=variable_map)
+        variable_map=variable_map, parameter_types=tuple((v.name, kind) for v, kind in typed))
 
 
 def describe_controller_fmu(path: str | Path,
@@ -335,6 +355,7 @@ class ControllerInstance(FmuInstance):
             raise ControllerFmuFailure(self._failure(
                 f"the controller FMU {self.shown_as} could not be instantiated: "
                 f"{exc}")) from None
+        self._log_errors()
         self._lib = step_library(self.library_path, self.fmi_version)
         self._component = ctypes.c_void_p(self._fmu.component)
         self.fmi_names = {what: self.c_name(what) for what in ("get", "set", "step")}
@@ -348,6 +369,17 @@ class ControllerInstance(FmuInstance):
                                              for n in description.wiring.output_names))
         self.inputs = (ctypes.c_double * max(1, len(vr)))()
         self.outputs = (ctypes.c_double * 2)()
+
+    def _log_errors(self) -> None:
+        """Turn on the standard error categories the FMU declares, so that its reasons reach
+        :attr:`messages`; an FMU that refuses this logs as it would have."""
+        declared = [c.name for c in self.model_description.logCategories
+                    if c.name in _ERROR_CATEGORIES]
+        if declared:
+            try:
+                self._fmu.setDebugLogging(True, declared)
+            except FMICallException:
+                pass
 
     def step_calls(self) -> ControllerCalls:
         """The calls of one step, with every argument but the time bound."""
@@ -391,7 +423,10 @@ class ControllerInstance(FmuInstance):
             if self._initialized:
                 self._fmi("reset")
             for name, value in gains.items():
-                self._fmi("set", [self.value_reference(name)], [float(value)])
+                # the call of its type: fmi2SetInteger, fmi3SetBoolean, ... (a real's SetReal)
+                kind = self.description.parameter_type(name)
+                setter = getattr(self._fmu, kind.setter(self.fmi_version))
+                setter([self.value_reference(name)], [value])
             self._initialise(start_time)
         except FMICallException as exc:
             raise ControllerFmuFailure(self._failure(

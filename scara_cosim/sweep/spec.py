@@ -178,8 +178,12 @@ def _pair(value, where: str) -> tuple[float, float]:
     return v, v
 
 
-def _gain_value(value, where: str):
-    """A gain as TOML gives it: a number or a list of two numbers (checked by the law)."""
+def _gain_value(value, where: str, fmu: bool = False):
+    """A gain as TOML gives it: a number or a list of two numbers (checked by the law);
+    for a controller FMU (``fmu``) also a boolean or a string (an enumeration item),
+    which its parameter's type checks."""
+    if fmu and isinstance(value, (bool, str)):
+        return value
     if isinstance(value, list):
         if len(value) != 2:
             raise SpecError(f"{where} = {value!r} must be one number or two")
@@ -221,6 +225,13 @@ def _check_gains(key: str, gains: Mapping, where: str, maps: Mapping) -> None:
         raise SpecError(f"{where}: {exc}") from None
 
 
+def _fmu_values(key: str, name: str, values, maps: Mapping) -> list:
+    """A controller FMU's gridded parameter values as its type has them (an enumeration's
+    item by its value, a Boolean as a bool), so that the grid's column holds numbers."""
+    description = study_specs([key], variable_maps=_maps_of(maps, key))[0].description
+    return [description.checked_gains({name: v})[name] for v in values]
+
+
 def _fixed_gains(data: Mapping, controllers, maps: Mapping) -> tuple:
     table = _CHECK.table(data, "gains")
     _unknown(table, controllers, "[gains] (controller keys of this spec)")
@@ -228,7 +239,8 @@ def _fixed_gains(data: Mapping, controllers, maps: Mapping) -> tuple:
     for key, gains in table.items():
         if not isinstance(gains, dict):
             raise SpecError(f"gains.{key} must be a table of gains, not {gains!r}")
-        values = {n: _gain_value(v, f"gains.{key}.{n}") for n, v in gains.items()}
+        values = {n: _gain_value(v, f"gains.{key}.{n}", is_fmu_path(key))
+                  for n, v in gains.items()}
         _check_gains(key, values, f"[gains.{key}]", maps)
         out.append((key, tuple(values.items())))
     return tuple(out)
@@ -249,9 +261,12 @@ def _gain_grid(grid: Mapping, controllers, fixed: tuple, maps: Mapping) -> tuple
                 raise SpecError(f"{where} is also fixed in [gains.{key}]; give it once")
             if not isinstance(values, list) or not values:
                 raise SpecError(f"{where} = {values!r} must be a non-empty list of values")
-            vals = tuple(_gain_value(v, f"{where}[{i}]") for i, v in enumerate(values))
+            vals = tuple(_gain_value(v, f"{where}[{i}]", is_fmu_path(key))
+                         for i, v in enumerate(values))
             for v in vals:
                 _check_gains(key, {**fixed.get(key, {}), name: v}, where, maps)
+            if is_fmu_path(key):  # the values of their types: a column of numbers
+                vals = tuple(_fmu_values(key, name, vals, maps))
             entries.append((name, vals))
         out.append((key, tuple(entries)))
     return tuple(out)
