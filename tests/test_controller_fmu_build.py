@@ -20,13 +20,7 @@ from support import fmu_util
 from support.fmi_functions import FMI2_FUNCTIONS, FMI3_FUNCTIONS
 
 BY_VERSION = pytest.mark.parametrize("fmi_version", cf.FMI_VERSIONS, ids=["fmi2", "fmi3"])
-# every variant of every FMI version it is built for (the directional one: FMI 2.0 only)
-EVERY_BUILD = pytest.mark.parametrize(
-    ("variant", "fmi_version"),
-    [(v, n) for v in cf.VARIANTS for n in cf.FMI_VERSIONS
-     if n == 2 or not cf.VARIANTS[v].directional],
-    ids=[f"{v}-fmi{n}" for v in cf.VARIANTS for n in cf.FMI_VERSIONS
-         if n == 2 or not cf.VARIANTS[v].directional])
+EVERY_VARIANT = pytest.mark.parametrize("variant", list(cf.VARIANTS))
 # the variants that instantiate, and of them those whose outputs follow the current inputs
 INSTANTIATING = pytest.mark.parametrize("variant", ["feedthrough", "delayed", "nostate"])
 FEEDTHROUGH = pytest.mark.parametrize("variant", ["feedthrough", "nostate"])
@@ -85,7 +79,8 @@ def test_the_python_law_is_the_projects_pd_law_bit_for_bit():
         assert cf.pd_law({**sample, **GAINS}) == tuple(project_pd_law(0.0, (), y, r, p, None))
 
 
-@EVERY_BUILD
+@BY_VERSION
+@EVERY_VARIANT
 def test_every_variant_builds_and_passes_fmpys_validation(controller_fmus, variant, fmi_version):
     fmu = controller_fmus(variant, fmi_version)
     assert validate_fmu(str(fmu)) == []
@@ -105,7 +100,8 @@ def test_every_variant_has_a_model_identifier_and_token_of_its_own():
     assert len({cf.instantiation_token(*key) for key in keys}) == len(keys)
 
 
-@EVERY_BUILD
+@BY_VERSION
+@EVERY_VARIANT
 def test_the_binary_exports_every_function_of_its_fmi_version(controller_fmus, variant,
                                                               fmi_version):
     files = fmu_util.open_fmu(str(controller_fmus(variant, fmi_version)))
@@ -116,7 +112,8 @@ def test_the_binary_exports_every_function_of_its_fmi_version(controller_fmus, v
     assert sorted(name for name in functions if not hasattr(library, name)) == []
 
 
-@EVERY_BUILD
+@BY_VERSION
+@EVERY_VARIANT
 def test_the_description_declares_the_variables_and_dependencies_of_the_variant(
         controller_fmus, variant, fmi_version):
     md = read_model_description(str(controller_fmus(variant, fmi_version)))

@@ -229,6 +229,29 @@ def test_a_users_ssd_is_the_map_in_python_and_on_the_cli(foreign, tmp_path):
     assert json.loads((tmp_path / "ours.json").read_text())["ise"] == ours.to_dict()["ise"]
 
 
+def test_a_users_ssp_archive_runs_its_controller_under_its_connections(foreign, tmp_path):
+    """``run --controller system.ssp``: the controller FMU packed in the archive, its map
+    the system's connections (the other sign through a LinearTransformation) is pd, bit
+    for bit; a system without its controller inside is refused with exit 2."""
+    import zipfile
+
+    ssd = _users_ssd(tmp_path / "system.ssd")
+    with zipfile.ZipFile(tmp_path / "system.ssp", "w") as archive:
+        archive.write(ssd, "SystemStructure.ssd")
+        archive.write(foreign("simulink"), "resources/controller.fmu")
+    proc = _cli("run", "--controller", "system.ssp", "--t-end", "2", "--json", "ours.json",
+                "--quiet", cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    ours = json.loads((tmp_path / "ours.json").read_text())
+    pd = simulate(make_controller("pd"), 2.0).to_dict()
+    assert (ours["controller"], ours["ise"], ours["itse"]) == ("system.ssp", pd["ise"], pd["itse"])
+    with zipfile.ZipFile(tmp_path / "empty.ssp", "w") as archive:
+        archive.write(ssd, "SystemStructure.ssd")  # its controller's source left out
+    proc = _cli("run", "--controller", "empty.ssp", "--t-end", "2", cwd=tmp_path)
+    assert proc.returncode == 2
+    assert ("the controller element 'controller' has the source 'resources/controller.fmu', "
+            "which is not an FMU inside the archive") in proc.stderr
+
 @pytest.mark.parametrize("foreign_name", ["simulink", "modelica"])
 def test_a_mapped_fmu_is_linearised_through_its_map_as_pd(foreign, foreign_name, fmu_path):
     """The linear analysis sets the FMU's inputs and reads its torques through the map:

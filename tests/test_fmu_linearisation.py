@@ -81,8 +81,10 @@ def test_the_pid_fmu_equals_its_twin_in_runs_and_in_the_analysis(pid_fmu, points
     assert f.shape == (2, 2) and np.allclose(f, np.eye(2), rtol=0, atol=1e-9)
 
 
-def test_directional_derivatives_give_the_differences_torque_jacobian(controller_fmus, points):
-    fmu = FmuController(controller_fmus("directional"))
+@pytest.mark.parametrize("fmi_version", [2, 3])
+def test_directional_derivatives_give_the_differences_torque_jacobian(controller_fmus, points,
+                                                                       fmi_version):
+    fmu = FmuController(controller_fmus("directional", fmi_version))
     with FmuLawProbe(fmu) as through, FmuLawProbe(fmu, directional=False) as differenced:
         assert through.directional and not differenced.directional
         for p in points:

@@ -36,7 +36,7 @@ def _spec(budget=6, low=10.0, extra=""):
     (_spec(extra="[gains.pd.kq]\nlow = 1.0\nhigh = 2.0\n"),
      "gains.pd.kq: controller 'pd' takes no argument 'kq'; it takes ['kp', 'kv']"),
     ("colour = 1\n" + _spec(), "unknown key 'colour' in the top level of spec; accepted: batch, "
-     "budget, constraints, controllers, gains, name, "),
+     "budget, constraints, controllers, gains, map, name, "),
     ('name = "x"\ncontrollers = ["pd"]\nbudget = 2\nseed = 0\ngains = { pd = 3 }\n',
      "gains.pd must be a table ([gains.pd]), not 3"),
     (_spec().replace("budget = 6\n", ""), "spec needs budget (required: name, controllers, "),

@@ -46,13 +46,20 @@ class ProbeCapabilities:
 
 
 def probe_capabilities(description: ControllerDescription) -> ProbeCapabilities:
-    """A controller FMU's :class:`ProbeCapabilities`, read from its model description."""
-    from .instance import unpacked_fmu
+    """A controller FMU's :class:`ProbeCapabilities`, read from its model description.
 
-    cosim = unpacked_fmu(description.path)[1].coSimulation
-    return ProbeCapabilities(
-        directional=bool(getattr(cosim, "providesDirectionalDerivative", False)),
-        snapshot=bool(description.can_snapshot))
+    The CoSimulation element's attribute is read as written: FMI 3.0 spells it
+    ``providesDirectionalDerivatives``, which fmpy's reader (0.3) does not copy into the
+    FMI 2.0 name it keeps.
+    """
+    from .controller_fmu import _root
+
+    name = ("providesDirectionalDerivative" if description.fmi_version == 2
+            else "providesDirectionalDerivatives")
+    cosim = _root(description.path).find("CoSimulation")
+    flag = "" if cosim is None else cosim.get(name, "")
+    return ProbeCapabilities(directional=flag.strip() in ("true", "1"),
+                             snapshot=bool(description.can_snapshot))
 
 
 class ControllerProbe:

@@ -21,7 +21,8 @@ from scara_cosim.model.controller_interface import (CONTROLLER_OUTPUT_NAMES, MEA
 
 from .variable_map import Conversion, VariableMap, VariableMapError
 
-__all__ = ["SSD_NAMESPACE", "SSC_NAMESPACE", "SSD_FILE", "read_ssp_map", "ssd_map"]
+__all__ = ["SSD_NAMESPACE", "SSC_NAMESPACE", "SSD_FILE", "read_ssp_map", "ssd_map",
+           "extract_ssp_controller"]
 
 #: SSP 1.0's namespaces of the system structure and of its common elements.
 SSD_NAMESPACE = "http://ssp-standard.org/SSP1/SystemStructureDescription"
@@ -114,9 +115,9 @@ def _conversion(c: ET.Element, target: str, source: str, units, where: str) -> C
     return Conversion(target, source, values[0], values[1])
 
 
-def ssd_map(root: ET.Element, where: str = "ssd") -> VariableMap:
-    """The map of a parsed system structure ``root`` (see the module's description)."""
-    connections = _connections(root, where)
+def _wired(connections: list[ET.Element], where: str) -> tuple[str, str, dict]:
+    """(plant, controller, torques): the two elements the torque connections join, and
+    the connection into each of tau1, tau2."""
     torques = {}
     for c in connections:
         if c.get("endConnector") in CONTROLLER_OUTPUT_NAMES and c.get("endElement"):
@@ -132,6 +133,13 @@ def ssd_map(root: ET.Element, where: str = "ssd") -> VariableMap:
         raise VariableMapError(f"{where}: tau1 and tau2 must come from one controller element "
                                f"into one plant element; the connections give {ends}")
     plant, controller = ends[0]
+    return plant, controller, torques
+
+
+def ssd_map(root: ET.Element, where: str = "ssd") -> VariableMap:
+    """The map of a parsed system structure ``root`` (see the module's description)."""
+    connections = _connections(root, where)
+    plant, controller, torques = _wired(connections, where)
     units = _units(root)
     entries = []
     for c in connections:
@@ -149,3 +157,35 @@ def ssd_map(root: ET.Element, where: str = "ssd") -> VariableMap:
     entries += [_conversion(torques[n][0], n, torques[n][0].get("startConnector"), units, where)
                 for n in CONTROLLER_OUTPUT_NAMES]
     return VariableMap(tuple(entries), where)
+
+
+def extract_ssp_controller(path: str | Path, folder: str | Path) -> Path:
+    """The controller FMU of the ``.ssp`` archive ``path``, written into ``folder``: the
+    element the torque connections start at, its ``source`` a file of the archive (as
+    ``scara-cosim export ssp`` and other tools pack it, ``resources/NAME.fmu``).
+
+    Raises
+    ------
+    VariableMapError
+        For an archive that cannot be read, a system that does not wire one controller to
+        the plant, or a controller whose source is not an FMU inside the archive.
+    """
+    where = str(path)
+    try:
+        with zipfile.ZipFile(path) as archive:
+            root = ET.fromstring(archive.read(SSD_FILE))
+            _, controller, _ = _wired(_connections(root, where), where)
+            element = next((e for e in root.iter(_ssd("Component"))
+                            if e.get("name") == controller), None)
+            source = "" if element is None else (element.get("source") or "")
+            member = source.removeprefix("./")
+            if not member.lower().endswith(".fmu") or member not in archive.namelist():
+                raise VariableMapError(
+                    f"{where}: the controller element {controller!r} has the source "
+                    f"{source!r}, which is not an FMU inside the archive")
+            target = Path(folder) / Path(member).name
+            target.write_bytes(archive.read(member))
+    except (OSError, KeyError, zipfile.BadZipFile, ET.ParseError) as exc:
+        raise VariableMapError(f"the SSP system {where!r} cannot be read: "
+                               f"{getattr(exc, 'strerror', None) or exc}") from None
+    return target

@@ -112,7 +112,7 @@ class Variant:
     feedthrough: bool       # the outputs depend on the current inputs
     can_get_set_state: bool
     description: str
-    directional: bool = False  # providesDirectionalDerivative (FMI 2.0 only)
+    directional: bool = False  # providesDirectionalDerivative(s) (FMI 2.0, 3.0)
 
 
 VARIANTS = {v.name: v for v in (
@@ -125,7 +125,7 @@ VARIANTS = {v.name: v for v in (
     Variant("logformat", ("PD_LOG_FORMAT",), True, True,
             "logs each message as a printf format and its arguments (FMI 2.0)"),
     Variant("directional", ("PD_DIRECTIONAL",), True, True,
-            "gives its torques' directional derivatives in its inputs (FMI 2.0)",
+            "gives its torques' directional derivatives in its inputs",
             directional=True),
     Variant("logged", ("PD_LOGGED",), True, True,
             "declares the joint-1 errors e1 (a local) and ed1 (an output) besides the torques"),
@@ -168,8 +168,6 @@ def _check(variant: str, fmi_version: int) -> Variant:
         raise ValueError(f"unknown variant {variant!r}: one of {', '.join(VARIANTS)}")
     if fmi_version not in FMI_VERSIONS:
         raise ValueError(f"fmi_version must be 2 or 3, not {fmi_version!r}")
-    if VARIANTS[variant].directional and fmi_version != 2:
-        raise ValueError(f"the variant {variant!r} is built for FMI 2.0 only")
     return VARIANTS[variant]
 
 
@@ -235,6 +233,8 @@ def _header(variant: Variant, fmi_version: int) -> list[str]:
     token = "guid" if fmi_version == 2 else "instantiationToken"
     state = "canGetAndSetFMUstate" if fmi_version == 2 else "canGetAndSetFMUState"
     serialize = "canSerializeFMUstate" if fmi_version == 2 else "canSerializeFMUState"
+    directional = ("providesDirectionalDerivative" if fmi_version == 2
+                   else "providesDirectionalDerivatives")
     top = _attributes(fmiVersion=f"{fmi_version}.0", modelName=MODEL_NAME,
                       **{token: instantiation_token(variant.name, fmi_version)},
                       description=f"PD controller for the tests ({variant.name}: "
@@ -244,7 +244,7 @@ def _header(variant: Variant, fmi_version: int) -> list[str]:
                         canHandleVariableCommunicationStepSize="true",
                         **{state: str(variant.can_get_set_state).lower(),
                            serialize: "false"},
-                        providesDirectionalDerivative="true" if variant.directional else None)
+                        **({directional: "true"} if variant.directional else {}))
     return ['<?xml version="1.0" encoding="UTF-8"?>', f"<fmiModelDescription {top}>",
             f"  <CoSimulation {cosim}/>", *_type_definitions(variant, fmi_version),
             "  <LogCategories>",

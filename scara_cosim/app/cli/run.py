@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import sys
+import tempfile
 from pathlib import Path
 
 from scara_cosim.app.cli.arguments import (add_stepper_flag, check_log_memory, non_negative, positive,
@@ -30,8 +31,9 @@ def register(sub) -> None:
                          description="One closed-loop run from rest at q = (0, 0).")
     run.add_argument("--controller", required=True, metavar="NAME",
                      help=f"control law: {', '.join(CONTROLLERS)}, an import path "
-                          "package.module:ClassName of a Controller subclass of your own, or "
-                          "the path of a controller FMU (.fmu, docs/controller-fmus.md)")
+                          "package.module:ClassName of a Controller subclass of your own, "
+                          "the path of a controller FMU (.fmu, docs/controller-fmus.md), or an "
+                          "SSP system (.ssp) whose controller FMU is wired to the plant")
     run.add_argument("--t-end", type=positive("--t-end"), default=experiment(1).t_end,
                      help=f"run length in s (default {experiment(1).t_end:g}, experiment 1)")
     run.add_argument("--dt", type=positive("--dt"), default=DEFAULT_DT,
@@ -87,10 +89,6 @@ def _plant_values(parser, args) -> tuple[float, float, dict]:
 
 def handle(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
     """Check the arguments, run, print the one line of the result, write its files."""
-    from scara_cosim.fmi import Plant
-    from scara_cosim.sim import simulate
-    from scara_cosim.sim.fmu_controller import controller_for_run
-
     if args.t_end < args.dt:
         parser.error(f"--t-end {args.t_end!r} must be >= --dt {args.dt!r}")
     check_log_memory(parser, f"--t-end {args.t_end:g} with --dt {args.dt:g}", args.t_end,
@@ -104,14 +102,44 @@ def handle(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
     if args.plot is not None and args.plot.suffix.lower() != ".png":
         parser.error(f"--plot {str(args.plot)!r}: the figure is written as .png")
     writable_file(parser, "--plot", args.plot)
+    with tempfile.TemporaryDirectory(prefix="scara-cosim-ssp-") as scratch:
+        return _run(parser, args, _controller(parser, args, Path(scratch)), fp, t_perturb,
+                    overrides)
+
+
+def _controller(parser: argparse.ArgumentParser, args: argparse.Namespace, scratch: Path):
+    """The run's controller, or exit 2; for an SSP system (``--controller system.ssp``),
+    its controller FMU (unpacked into ``scratch``) under the map its connections make."""
+    from scara_cosim.sim.fmu_controller import FmuController, controller_for_run
+
+    if args.controller.lower().endswith(".ssp"):
+        from scara_cosim.fmi.ssp_map import extract_ssp_controller, read_ssp_map
+
+        if args.map:
+            parser.error(f"--map with --controller {args.controller!r}: the system's "
+                         "connections are the controller FMU's map")
+        try:
+            return FmuController(extract_ssp_controller(args.controller, scratch),
+                                 dict(args.gain), name=args.controller,
+                                 variable_map=read_ssp_map(args.controller),
+                                 log_variables=args.log_variables)
+        except ValueError as exc:
+            parser.error(str(exc))
     variable_map = run_map(parser, args)
     check_log_variables(parser, args.log_variables, [args.controller])
     try:
-        controller = controller_for_run(args.controller, dict(args.gain),
-                                        variable_map=variable_map,
-                                        log_variables=args.log_variables)
+        return controller_for_run(args.controller, dict(args.gain), variable_map=variable_map,
+                                  log_variables=args.log_variables)
     except ValueError as exc:
         parser.error(str(exc))
+
+
+def _run(parser: argparse.ArgumentParser, args: argparse.Namespace, controller, fp: float,
+         t_perturb: float, overrides: dict) -> int:
+    """Simulate ``controller`` as the flags say, print the result, write its files."""
+    from scara_cosim.fmi import Plant
+    from scara_cosim.sim import simulate
+
     refuse_uncompiled(parser, args.stepper, [(args.controller, controller)])
     plant = Plant(args.fmu)
     try:

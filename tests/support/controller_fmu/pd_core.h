@@ -10,8 +10,8 @@
  * PD_NOSTATE    the FMU state functions refuse (canGetAndSetFMUstate="false");
  * PD_NOINSTANCE instantiation fails;
  * PD_CRASH      instantiation ends the host process (abort);
- * PD_DIRECTIONAL fmi2GetDirectionalDerivative gives the torques' derivatives in the inputs
- *               (providesDirectionalDerivative="true"; FMI 2.0);
+ * PD_DIRECTIONAL fmi2GetDirectionalDerivative, fmi3GetDirectionalDerivative give the torques'
+ *               derivatives in the inputs (providesDirectionalDerivative(s)="true");
  * PD_LOGGED     declares the joint-1 errors e1 = q1d - q1 (a local) and ed1 = q1d_dot - qd1
  *               (an output), which the other variants compute but do not declare.
  * Foreign conventions (tests/support/foreign_controller_fmus.py), with any of the above:

@@ -340,9 +340,24 @@ REFUSE(fmi3GetVariableDependencies, (fmi3Instance c, fmi3ValueReference vr, size
 REFUSE(fmi3SerializedFMUStateSize, (fmi3Instance c, fmi3FMUState s, size_t *n))
 REFUSE(fmi3SerializeFMUState, (fmi3Instance c, fmi3FMUState s, fmi3Byte b[], size_t n))
 REFUSE(fmi3DeserializeFMUState, (fmi3Instance c, const fmi3Byte b[], size_t n, fmi3FMUState *s))
+#ifdef PD_DIRECTIONAL
+fmi3Status fmi3GetDirectionalDerivative(fmi3Instance c, Vrs u, size_t nu, Vrs k, size_t nk,
+                                        const fmi3Float64 s[], size_t ns, fmi3Float64 v[],
+                                        size_t nv)
+{
+    CHECK(c);
+    if (ns != nk || nv != nu) { /* one seed per known, one sensitivity per unknown (scalars) */
+        pd_log(C(c), 1, "fmi3GetDirectionalDerivative: %zu seeds for %zu knowns, %zu "
+                        "sensitivities for %zu unknowns", ns, nk, nv, nu);
+        return fmi3Error;
+    }
+    return S(pd_directional(C(c), "fmi3GetDirectionalDerivative", u, nu, k, nk, s, v));
+}
+#else
 REFUSE(fmi3GetDirectionalDerivative, (fmi3Instance c, Vrs u, size_t nu, Vrs k, size_t nk,
                                       const fmi3Float64 s[], size_t ns, fmi3Float64 v[],
                                       size_t nv))
+#endif
 REFUSE(fmi3GetAdjointDerivative, (fmi3Instance c, Vrs u, size_t nu, Vrs k, size_t nk,
                                   const fmi3Float64 s[], size_t ns, fmi3Float64 v[], size_t nv))
 REFUSE(fmi3EnterConfigurationMode, (fmi3Instance c))
