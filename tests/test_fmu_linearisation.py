@@ -144,3 +144,16 @@ def test_analyse_on_dask_takes_the_fmus_like_laws(controller_fmus, pid_fmu, tmp_
     assert sampled["nominal"][pd_fmu]["dt_limit"] == sampled["nominal"]["pd"]["dt_limit"]
     rows = {r["controller"]: r for r in sampled["limit_table"]}
     assert set(rows) == {"pd", pd_fmu, str(pid_fmu)}
+    # the margins and the predicted limits checked by runs, for the FMUs as for the law
+    ours, theirs = (sampled["nominal"][k]["at"][0]["margins"] for k in ("pd", pd_fmu))
+    for name in ("gain", "phase"):
+        assert np.allclose(theirs[name], ours[name], rtol=1e-6, atol=0)
+    assert theirs["disk"] == pytest.approx(ours["disk"], rel=1e-6)
+    for key in (pd_fmu, str(pid_fmu)):
+        checks = sampled["checks"][key]
+        assert checks["dt"]["runs"] and checks["fp"]["runs"]
+        # each FMU's predicted limits checked by runs (the PI-D's FP checks fail from 39:
+        # a result, not an error)
+        assert rows[key]["dt_tolerated"] is not None and rows[key]["fp_failed"] is not None
+    assert (rows[pd_fmu]["dt_tolerated"], rows[pd_fmu]["fp_tolerated"]) == (
+        rows["pd"]["dt_tolerated"], rows["pd"]["fp_tolerated"])
