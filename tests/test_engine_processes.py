@@ -5,6 +5,7 @@ import os
 import subprocess
 import sys
 import textwrap
+import time
 
 import pytest
 
@@ -53,3 +54,35 @@ def test_workers_start_with_their_modules_and_todays_environment(tmp_path):
             assert imported == {n: True for n in names}, imported
     # one server for both engines: its modules imported once in that process's life
     assert len({parent for views in seen for _, parent, _, _ in views}) == 1
+
+
+def test_a_cluster_closed_while_a_dead_worker_restarts_ends_quietly(monkeypatch):
+    """distributed asserts when the cluster closes while a nanny starts a worker again
+    (its process has no pid yet): the engine's exit says nothing, and closing once more
+    ends every worker process."""
+    from distributed.process import AsyncProcess
+
+    from scara_cosim.engine import Engine
+
+    real, calls = AsyncProcess.join, []
+
+    async def join_not_started_once(self, timeout=None):
+        calls.append(self)
+        if len(calls) == 1:
+            raise AssertionError("can only join a started process")
+        return await real(self, timeout)
+
+    engine = Engine(2)
+    with engine:
+        pids = list(engine.client.run(os.getpid).values())
+        monkeypatch.setattr(AsyncProcess, "join", join_not_started_once)
+    assert calls and engine.client is None
+    for pid in pids:  # each worker process ended (the one whose join failed too)
+        for _ in range(100):
+            try:
+                os.kill(pid, 0)
+            except ProcessLookupError:
+                break
+            time.sleep(0.05)
+        else:
+            raise AssertionError(f"worker process {pid} is still running")

@@ -34,6 +34,9 @@ TARGET_CHUNK_SECONDS = 2.0
 #: Chunks per worker thread at least, so the load evens out at the end of a sweep.
 CHUNKS_PER_THREAD = 4
 _CONNECT_TIMEOUT = "20s"
+#: What distributed (2024-2025) asserts when a LocalCluster closes while a nanny is starting
+#: again a worker process that died: the new process has no pid yet.
+_NOT_STARTED = "can only join a started process"
 #: Settings of the embedded cluster's workers. Dask's statistical profiler samples the
 #: running task's stack every 10 ms; over a Python co-simulation loop that costs a few
 #: per cent of every run, for a dashboard view we do not serve. Dask also starts its
@@ -170,6 +173,7 @@ class Engine:
         self.client: Client | None = None
         self._fmus: dict[str, FmuOnWorkers | FmuHere] = {}
         self._stack = contextlib.ExitStack()
+        self._cluster = None  # the LocalCluster this engine started, if any
         self._live: dict = {}  # key to the future of every task out (what stop() cancels)
 
     @classmethod
@@ -236,13 +240,23 @@ class Engine:
                 env=inherited_environment(),
                 # a task that failed for good is this process's one line to say
                 silence_logs=logging.CRITICAL))
+        self._cluster = cluster
         self.client = self._stack.enter_context(Client(cluster))
 
     def __exit__(self, kind, error, trace) -> None:
         if kind is not None and issubclass(kind, KeyboardInterrupt):
             self._quiet_shutdown()
         else:
-            self._stack.close()
+            try:
+                self._stack.close()
+            except AssertionError as exc:
+                if _NOT_STARTED not in str(exc) or self._cluster is None:
+                    raise
+                # the work is done; a worker that died was being started again: close
+                # the cluster once more, which ends the process now started
+                with contextlib.suppress(Exception):
+                    self._cluster.close(timeout=10)
+        self._cluster = None
         self._fmus.clear()
         self.client = None
 
